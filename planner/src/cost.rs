@@ -1,0 +1,159 @@
+//! Travel and plan costs (the paper's section IV-A).
+//!
+//! * Stationary robot: `TC(p, q)` is the end effector's Euclidean distance.
+//! * Mobile robot: the base walks to the edge point closest to each pick/place location;
+//!   `TC(p, q)` is the walk along the table's edge between the two edge points, the shorter
+//!   way round.
+//!
+//! Both are metrics (symmetric, triangle inequality), which is what makes Eq. A.2 a lower
+//! bound: each object not at goal needs at least `TC(p_i, g_i)` of carrying, and the robot
+//! must first reach some object. New travel models (say a reach-aware base that can serve
+//! several points from one stop) implement [`TravelCost`] and slot in as a new variant.
+
+use crate::geometry::Point;
+use crate::plan::Action;
+use crate::problem::RobotModel;
+use crate::scene::Table;
+
+/// A travel metric between two table points.
+pub trait TravelCost {
+    /// Travel cost from `a` to `b`; a metric.
+    fn travel(&self, a: Point, b: Point) -> f64;
+}
+
+/// Euclidean end-effector travel.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Euclidean;
+
+impl TravelCost for Euclidean {
+    fn travel(&self, a: Point, b: Point) -> f64 {
+        a.dist(b)
+    }
+}
+
+/// Travel of a base that walks the perimeter of the table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeWalk {
+    pub table: Table,
+}
+
+impl EdgeWalk {
+    /// The edge point closest to `p` (points off the table are clamped onto it first).
+    /// Ties between sides go bottom, right, top, left so the choice is deterministic.
+    pub fn edge_point(&self, p: Point) -> Point {
+        self.edge_point_and_arc(p).0
+    }
+
+    /// The closest edge point and its arc length along the perimeter, counter-clockwise from
+    /// the corner (0, 0).
+    pub fn edge_point_and_arc(&self, p: Point) -> (Point, f64) {
+        let (w, h) = (self.table.width, self.table.height);
+        let x = p.x.clamp(0.0, w);
+        let y = p.y.clamp(0.0, h);
+        let (db, dr, dt, dl) = (y, w - x, h - y, x);
+        let m = db.min(dr).min(dt).min(dl);
+        if db == m {
+            (Point::new(x, 0.0), x)
+        } else if dr == m {
+            (Point::new(w, y), w + y)
+        } else if dt == m {
+            (Point::new(x, h), w + h + (w - x))
+        } else {
+            (Point::new(0.0, y), 2.0 * w + h + (h - y))
+        }
+    }
+
+    /// Arc length along the perimeter of `p`'s edge point.
+    pub fn arc(&self, p: Point) -> f64 {
+        self.edge_point_and_arc(p).1
+    }
+}
+
+impl TravelCost for EdgeWalk {
+    fn travel(&self, a: Point, b: Point) -> f64 {
+        let d = (self.arc(a) - self.arc(b)).abs();
+        d.min(self.table.perimeter() - d)
+    }
+}
+
+/// The cost model of a problem: a travel metric plus a manipulation cost per action.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CostModel {
+    pub travel: Travel,
+    /// Cost of one pick-and-place, `MC` in the paper.
+    pub manipulation_cost: f64,
+}
+
+/// The travel metrics we know.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Travel {
+    Stationary(Euclidean),
+    Mobile(EdgeWalk),
+}
+
+impl TravelCost for Travel {
+    #[inline]
+    fn travel(&self, a: Point, b: Point) -> f64 {
+        match self {
+            Travel::Stationary(e) => e.travel(a, b),
+            Travel::Mobile(m) => m.travel(a, b),
+        }
+    }
+}
+
+impl CostModel {
+    pub fn for_robot(model: RobotModel, table: Table, manipulation_cost: f64) -> Self {
+        let travel = match model {
+            RobotModel::Stationary => Travel::Stationary(Euclidean),
+            RobotModel::Mobile => Travel::Mobile(EdgeWalk { table }),
+        };
+        Self {
+            travel,
+            manipulation_cost,
+        }
+    }
+
+    #[inline]
+    pub fn tc(&self, a: Point, b: Point) -> f64 {
+        self.travel.travel(a, b)
+    }
+
+    /// Cost of one action performed from robot pose `from`: reach the pick, carry to the
+    /// place, plus MC. The robot ends at the place location.
+    #[inline]
+    pub fn action_cost(&self, from: Point, pick: Point, place: Point) -> f64 {
+        self.manipulation_cost + self.tc(from, pick) + self.tc(pick, place)
+    }
+
+    /// Eq. A.1: cost of a whole action sequence from the robot's start (no return trip).
+    pub fn plan_cost(&self, robot_start: Point, actions: &[Action]) -> f64 {
+        let mut at = robot_start;
+        let mut c = 0.0;
+        for a in actions {
+            c += self.action_cost(at, a.pick, a.place);
+            at = a.place;
+        }
+        c
+    }
+
+    /// Eq. A.2 plus the robot's approach: `MC * l + sum_i TC(p_i, g_i) + min_i TC(robot, p_i)`
+    /// over the `l` objects not at their goal. Never overestimates the remaining cost
+    /// (admissible) and is consistent, because `TC` is a metric.
+    pub fn heuristic(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
+        let mut sum = 0.0;
+        let mut l = 0usize;
+        let mut approach = f64::INFINITY;
+        for (p, g) in current.iter().zip(goal) {
+            if p.dist2(*g) > crate::geometry::POSE_TOL * crate::geometry::POSE_TOL {
+                l += 1;
+                sum += self.tc(*p, *g);
+                approach = approach.min(self.tc(robot, *p));
+            }
+        }
+        if l == 0 {
+            0.0
+        } else {
+            self.manipulation_cost * l as f64 + sum + approach
+        }
+    }
+}

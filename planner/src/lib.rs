@@ -1,0 +1,28 @@
+//! Tabletop object rearrangement with overhand grasps (TORO) for equal disks.
+//!
+//! * [`problem`]: the validated problem and its JSON exchange format;
+//! * [`scene`]: collision and sampling questions, answered in one place;
+//! * [`cost`]: the stationary and mobile travel models, Eq. A.1 and Eq. A.2;
+//! * [`plan`] and [`validate`]: plans and the independent plan validator;
+//! * [`budget`]: the one planner interface (`solve(&problem, &budget) -> Outcome`);
+//! * [`trlb`]: the TRLB engine (also STRAP's goal attempter);
+//! * [`instances`]: seeded generation and import of the published TRLB files;
+//! * [`render`]: SVG pictures of instances and plans.
+
+pub mod algorithms;
+pub mod budget;
+pub mod cost;
+pub mod geometry;
+pub mod instances;
+pub mod plan;
+pub mod problem;
+pub mod render;
+pub mod rng;
+pub mod scene;
+pub mod trlb;
+pub mod validate;
+
+pub use budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+pub use geometry::Point;
+pub use plan::{Action, Plan};
+pub use problem::{Instance, Problem, ProblemError, RobotModel};

@@ -1,0 +1,247 @@
+//! `planner`: solve, validate, render, generate and import rearrangement instances.
+//!
+//! Exit codes: 0 success; 1 a plan failed validation; 2 invalid input or usage;
+//! 3 no plan within the budget (or the planner proved none exists in its search space).
+
+use clap::{Parser, Subcommand};
+use planner::algorithms::{self, AlgorithmOptions};
+use planner::instances::{self, GenSpec};
+use planner::scene::Table;
+use planner::{Budget, Outcome, Plan, Point, Problem, RobotModel};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "planner",
+    version,
+    about = "Tabletop rearrangement planning (STRAP, TRLB and baselines)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Plan a rearrangement; writes the plan JSON.
+    Solve {
+        instance: PathBuf,
+        #[arg(long, default_value = "trlb")]
+        algorithm: String,
+        /// Wall-clock budget in seconds.
+        #[arg(long, default_value_t = 10.0)]
+        timeout: f64,
+        /// Iteration cap (planner-defined: expansions, attempts, iterations).
+        #[arg(long)]
+        iterations: Option<u64>,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Check a plan against an instance: exit 0 when valid, 1 with the first violation.
+    Validate { instance: PathBuf, plan: PathBuf },
+    /// Draw an instance (and optionally a plan) as SVG.
+    Render {
+        instance: PathBuf,
+        plan: Option<PathBuf>,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Generate a seeded random instance.
+    Generate {
+        #[arg(long)]
+        objects: usize,
+        #[arg(long)]
+        density: f64,
+        #[arg(long)]
+        robot: RobotModel,
+        #[arg(long, default_value_t = 1000.0)]
+        width: f64,
+        #[arg(long, default_value_t = 1000.0)]
+        height: f64,
+        /// Robot start as `X,Y` (default: middle of the y = 0 edge).
+        #[arg(long, value_parser = parse_point)]
+        robot_start: Option<Point>,
+        #[arg(long, default_value_t = 1.0)]
+        manipulation_cost: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Build an instance from two published TRLB arrangement files.
+    ImportTrlb {
+        start: PathBuf,
+        goal: PathBuf,
+        #[arg(long)]
+        robot: RobotModel,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+}
+
+fn parse_point(s: &str) -> Result<Point, String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y, got `{s}`"))?;
+    let p = Point::new(
+        x.trim()
+            .parse()
+            .map_err(|e| format!("bad x in `{s}`: {e}"))?,
+        y.trim()
+            .parse()
+            .map_err(|e| format!("bad y in `{s}`: {e}"))?,
+    );
+    if p.is_finite() {
+        Ok(p)
+    } else {
+        Err(format!("robot start `{s}` is not finite"))
+    }
+}
+
+/// A failure with its exit code and one-line message.
+#[derive(Debug)]
+struct Failure {
+    code: u8,
+    message: String,
+}
+
+fn invalid(message: impl std::fmt::Display) -> Failure {
+    Failure {
+        code: 2,
+        message: message.to_string(),
+    }
+}
+
+fn read(path: &Path) -> Result<String, Failure> {
+    std::fs::read_to_string(path).map_err(|e| invalid(format!("{}: {e}", path.display())))
+}
+
+fn write(path: &Path, text: &str) -> Result<(), Failure> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| invalid(format!("{}: {e}", dir.display())))?;
+    }
+    std::fs::write(path, text).map_err(|e| invalid(format!("{}: {e}", path.display())))
+}
+
+fn load_problem(path: &Path) -> Result<Problem, Failure> {
+    Problem::from_json(&read(path)?).map_err(|e| invalid(format!("{}: {e}", path.display())))
+}
+
+fn load_plan(path: &Path) -> Result<Plan, Failure> {
+    Plan::from_json(&read(path)?).map_err(|e| invalid(format!("{}: {e}", path.display())))
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.cmd {
+        Cmd::Solve {
+            instance,
+            algorithm,
+            timeout,
+            iterations,
+            seed,
+            output,
+        } => {
+            if !(timeout.is_finite() && timeout > 0.0) {
+                return Err(invalid(format!(
+                    "--timeout must be a positive number of seconds, got {timeout}"
+                )));
+            }
+            let problem = load_problem(&instance)?;
+            let planner =
+                algorithms::by_name(&algorithm, &AlgorithmOptions { seed }).map_err(invalid)?;
+            let mut budget = Budget::timeout(Duration::from_secs_f64(timeout));
+            budget.max_iterations = iterations;
+            match planner.solve(&problem, &budget).map_err(invalid)? {
+                Outcome::Solved(plan) => {
+                    write(&output, &plan.to_json())?;
+                    eprintln!(
+                        "{}: {} actions, cost {:.3} (seed {seed})",
+                        plan.algorithm,
+                        plan.actions.len(),
+                        plan.cost
+                    );
+                    Ok(())
+                }
+                Outcome::TimedOut { stopped_by } => Err(Failure {
+                    code: 3,
+                    message: format!(
+                        "no plan found: {stopped_by} ({timeout} s budget, seed {seed})"
+                    ),
+                }),
+                Outcome::Infeasible { reason } => Err(Failure {
+                    code: 3,
+                    message: format!("no plan found: {reason}"),
+                }),
+            }
+        }
+        Cmd::Validate { instance, plan } => {
+            let problem = load_problem(&instance)?;
+            let plan = load_plan(&plan)?;
+            match planner::validate::validate(&problem, &plan) {
+                Ok(cost) => {
+                    println!("valid: {} actions, cost {cost:.6}", plan.actions.len());
+                    Ok(())
+                }
+                Err(v) => Err(Failure {
+                    code: 1,
+                    message: format!("invalid plan: {v}"),
+                }),
+            }
+        }
+        Cmd::Render {
+            instance,
+            plan,
+            output,
+        } => {
+            let problem = load_problem(&instance)?;
+            let plan = plan.as_deref().map(load_plan).transpose()?;
+            write(&output, &planner::render::svg(&problem, plan.as_ref()))
+        }
+        Cmd::Generate {
+            objects,
+            density,
+            robot,
+            width,
+            height,
+            robot_start,
+            manipulation_cost,
+            seed,
+            output,
+        } => {
+            let spec = GenSpec {
+                objects,
+                density,
+                table: Table { width, height },
+                robot,
+                robot_start,
+                manipulation_cost,
+                seed,
+            };
+            let p = instances::generate(&spec).map_err(invalid)?;
+            write(&output, &p.to_json())
+        }
+        Cmd::ImportTrlb {
+            start,
+            goal,
+            robot,
+            output,
+        } => {
+            let p = instances::load_trlb_pair(&start, &goal, robot).map_err(invalid)?;
+            write(&output, &p.to_json())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("planner: {}", f.message);
+            ExitCode::from(f.code)
+        }
+    }
+}

@@ -1,0 +1,282 @@
+//! The rearrangement problem (TORO with equal disks) and its exchange format.
+//!
+//! A [`Problem`] can only be built through [`Problem::new`] or [`Problem::from_json`], which
+//! validate everything, so planners may assume a well-formed problem: finite numbers, both
+//! arrangements on the table and collision-free, one goal per object.
+
+use crate::cost::CostModel;
+use crate::geometry::Point;
+use crate::scene::{Scene, Table};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// How the robot moves, which decides the travel cost.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RobotModel {
+    /// A fixed arm: travel is the end effector's Euclidean path.
+    Stationary,
+    /// A mobile base that walks the table's edge to the point closest to each pick/place.
+    Mobile,
+}
+
+impl std::str::FromStr for RobotModel {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "stationary" => Ok(Self::Stationary),
+            "mobile" => Ok(Self::Mobile),
+            other => Err(format!(
+                "unknown robot model `{other}`, expected `stationary` or `mobile`"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for RobotModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Stationary => "stationary",
+            Self::Mobile => "mobile",
+        })
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Robot {
+    pub model: RobotModel,
+    /// Where the end effector (stationary) or the base's reference point (mobile) starts.
+    pub start: Point,
+}
+
+fn default_mc() -> f64 {
+    1.0
+}
+
+/// The instance file as it is on disk. Extra fields are allowed (and ignored) so files can
+/// carry provenance such as a generator seed.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Instance {
+    pub table: Table,
+    pub radius: f64,
+    #[serde(default = "default_mc")]
+    pub manipulation_cost: f64,
+    pub robot: Robot,
+    pub start: Vec<Point>,
+    pub goal: Vec<Point>,
+}
+
+/// Why an instance was refused. Every message names the offending field and object.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ProblemError {
+    #[error("malformed instance JSON: {0}")]
+    Json(String),
+    #[error("{field} must be a finite number, got {value}")]
+    NotFinite { field: String, value: f64 },
+    #[error("{field} must be positive, got {value}")]
+    NotPositive { field: String, value: f64 },
+    #[error("manipulation_cost must be >= 0, got {0}")]
+    NegativeManipulationCost(f64),
+    #[error("start has {start} objects but goal has {goal}: object i must be index i in both")]
+    LengthMismatch { start: usize, goal: usize },
+    #[error(
+        "{which}[{index}]: disk at {pos} with radius {radius} is not wholly on the {width} x {height} table"
+    )]
+    OffTable {
+        which: &'static str,
+        index: usize,
+        pos: Point,
+        radius: f64,
+        width: f64,
+        height: f64,
+    },
+    #[error(
+        "{which}: objects {a} and {b} overlap (centres {dist:.4} apart, less than 2R = {min:.4})"
+    )]
+    Overlap {
+        which: &'static str,
+        a: usize,
+        b: usize,
+        dist: f64,
+        min: f64,
+    },
+    #[error("robot.start {pos} is not on the {width} x {height} table")]
+    RobotOffTable { pos: Point, width: f64, height: f64 },
+    #[error("an instance needs at least one object")]
+    Empty,
+}
+
+/// A validated rearrangement problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Problem {
+    scene: Scene,
+    manipulation_cost: f64,
+    robot: Robot,
+    start: Vec<Point>,
+    goal: Vec<Point>,
+}
+
+fn finite(field: impl Into<String>, value: f64) -> Result<f64, ProblemError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(ProblemError::NotFinite {
+            field: field.into(),
+            value,
+        })
+    }
+}
+
+fn positive(field: &str, value: f64) -> Result<f64, ProblemError> {
+    finite(field, value)?;
+    if value > 0.0 {
+        Ok(value)
+    } else {
+        Err(ProblemError::NotPositive {
+            field: field.into(),
+            value,
+        })
+    }
+}
+
+/// Checks that an arrangement is wholly on the table and collision-free; the error names the
+/// first offending object (or pair). `which` labels the arrangement in messages.
+pub fn check_arrangement(
+    scene: &Scene,
+    which: &'static str,
+    arr: &[Point],
+) -> Result<(), ProblemError> {
+    for (i, p) in arr.iter().enumerate() {
+        finite(format!("{which}[{i}].x"), p.x)?;
+        finite(format!("{which}[{i}].y"), p.y)?;
+        if !scene.on_table(*p) {
+            return Err(ProblemError::OffTable {
+                which,
+                index: i,
+                pos: *p,
+                radius: scene.radius,
+                width: scene.table.width,
+                height: scene.table.height,
+            });
+        }
+    }
+    for i in 0..arr.len() {
+        for j in i + 1..arr.len() {
+            if scene.overlaps(arr[i], arr[j]) {
+                return Err(ProblemError::Overlap {
+                    which,
+                    a: i,
+                    b: j,
+                    dist: arr[i].dist(arr[j]),
+                    min: 2.0 * scene.radius,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+impl Problem {
+    /// Validates an instance and builds the problem.
+    pub fn new(inst: Instance) -> Result<Self, ProblemError> {
+        let width = positive("table.width", inst.table.width)?;
+        let height = positive("table.height", inst.table.height)?;
+        let radius = positive("radius", inst.radius)?;
+        let mc = finite("manipulation_cost", inst.manipulation_cost)?;
+        if mc < 0.0 {
+            return Err(ProblemError::NegativeManipulationCost(mc));
+        }
+        finite("robot.start.x", inst.robot.start.x)?;
+        finite("robot.start.y", inst.robot.start.y)?;
+        let rs = inst.robot.start;
+        if rs.x < 0.0 || rs.x > width || rs.y < 0.0 || rs.y > height {
+            return Err(ProblemError::RobotOffTable {
+                pos: rs,
+                width,
+                height,
+            });
+        }
+        if inst.start.len() != inst.goal.len() {
+            return Err(ProblemError::LengthMismatch {
+                start: inst.start.len(),
+                goal: inst.goal.len(),
+            });
+        }
+        if inst.start.is_empty() {
+            return Err(ProblemError::Empty);
+        }
+        let scene = Scene::new(inst.table, radius);
+        check_arrangement(&scene, "start", &inst.start)?;
+        check_arrangement(&scene, "goal", &inst.goal)?;
+        Ok(Self {
+            scene,
+            manipulation_cost: mc,
+            robot: inst.robot,
+            start: inst.start,
+            goal: inst.goal,
+        })
+    }
+
+    /// Parses and validates instance JSON. Never panics on bad input.
+    pub fn from_json(text: &str) -> Result<Self, ProblemError> {
+        let inst: Instance =
+            serde_json::from_str(text).map_err(|e| ProblemError::Json(e.to_string()))?;
+        Self::new(inst)
+    }
+
+    /// The same problem started from another (valid) arrangement and robot pose, as the
+    /// executor needs after the world deviated from the plan.
+    pub fn with_start(&self, start: Vec<Point>, robot_start: Point) -> Result<Self, ProblemError> {
+        let mut inst = self.to_instance();
+        inst.start = start;
+        inst.robot.start = robot_start;
+        Self::new(inst)
+    }
+
+    pub fn to_instance(&self) -> Instance {
+        Instance {
+            table: self.scene.table,
+            radius: self.scene.radius,
+            manipulation_cost: self.manipulation_cost,
+            robot: self.robot,
+            start: self.start.clone(),
+            goal: self.goal.clone(),
+        }
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(&self.to_instance()).expect("instance serialises")
+    }
+
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+    pub fn table(&self) -> Table {
+        self.scene.table
+    }
+    pub fn radius(&self) -> f64 {
+        self.scene.radius
+    }
+    pub fn manipulation_cost(&self) -> f64 {
+        self.manipulation_cost
+    }
+    pub fn robot(&self) -> Robot {
+        self.robot
+    }
+    pub fn start(&self) -> &[Point] {
+        &self.start
+    }
+    pub fn goal(&self) -> &[Point] {
+        &self.goal
+    }
+    pub fn len(&self) -> usize {
+        self.start.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.start.is_empty()
+    }
+    /// The cost model the instance's robot implies.
+    pub fn cost_model(&self) -> CostModel {
+        CostModel::for_robot(self.robot.model, self.scene.table, self.manipulation_cost)
+    }
+}

@@ -1,0 +1,215 @@
+//! Lazy buffer allocation: buffer poses are chosen only once the step order is fixed.
+//!
+//! A buffer must stay clear of everything that occupies the table while it is occupied:
+//! objects resting where they were when it was created, targets reached while it is alive,
+//! and other buffers alive at the same time. The steps are walked in order and each buffer
+//! collects those obstacles as they appear. A new buffer is sampled against the table as it
+//! is; when a later target lands on a live buffer, the buffer is moved, retroactively, to a
+//! pose that is clear of everything it has collected so far (its pose is only fixed once the
+//! object leaves it). When a buffer cannot be served, other live buffers are moved to make
+//! room, up to `rounds` times; if that fails the attempt is cut before this step, and the
+//! prefix is a valid partial plan whose reached arrangement the search can start from.
+
+use super::rbm::Step;
+use super::{Attempt, TrlbConfig};
+use crate::budget::{Budget, StopReason};
+use crate::geometry::Point;
+use crate::plan::Action;
+use crate::rng::Rng;
+use crate::scene::Scene;
+
+struct Buffer {
+    from_step: usize,
+    /// Step at which the object leaves (`usize::MAX` while it is still there).
+    until_step: usize,
+    /// Fixed poses collected during the lifetime so far (other buffers excluded).
+    fixed: Vec<Point>,
+    pose: Point,
+}
+
+struct Alloc<'a> {
+    scene: &'a Scene,
+    cfg: &'a TrlbConfig,
+    buffers: Vec<Buffer>,
+}
+
+impl Alloc<'_> {
+    fn live(&self, b: usize) -> bool {
+        self.buffers[b].until_step == usize::MAX
+    }
+
+    /// Is `p` a valid pose for buffer `b`: clear of its fixed poses and of every other
+    /// buffer whose lifetime overlaps `b`'s?
+    fn valid_for(&self, b: usize, p: Point) -> bool {
+        let me = &self.buffers[b];
+        self.scene.clear_among(p, me.fixed.iter().copied())
+            && self.buffers.iter().enumerate().all(|(o, other)| {
+                o == b || other.until_step <= me.from_step || self.scene.well_clear(p, other.pose)
+            })
+    }
+
+    /// Tries to give buffer `b` a valid pose (keeping the current one if it is valid).
+    fn serve(&mut self, b: usize, rng: &mut Rng) -> bool {
+        if self.valid_for(b, self.buffers[b].pose) {
+            return true;
+        }
+        for _ in 0..self.cfg.samples_per_round {
+            let p = self.scene.sample(rng);
+            if self.valid_for(b, p) {
+                self.buffers[b].pose = p;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Stratified fallback for dense tables, where uniform samples rarely land in the
+    /// little free space left: every point of a lattice with spacing `R / 3` and a random
+    /// offset is tried, and one valid point is taken at random.
+    fn scan(&mut self, b: usize, rng: &mut Rng) -> bool {
+        let sc = self.scene;
+        let h = sc.radius / 3.0;
+        let lo = sc.radius + sc.margin();
+        let (hx, hy) = (sc.table.width - lo, sc.table.height - lo);
+        let (ox, oy) = (rng.range(0.0, h), rng.range(0.0, h));
+        let mut found = Vec::new();
+        let mut y = lo + oy;
+        while y <= hy {
+            let mut x = lo + ox;
+            while x <= hx {
+                let p = Point::new(x, y);
+                if self.valid_for(b, p) {
+                    found.push(p);
+                }
+                x += h;
+            }
+            y += h;
+        }
+        if found.is_empty() {
+            return false;
+        }
+        self.buffers[b].pose = found[rng.below(found.len())];
+        true
+    }
+
+    /// Serves buffer `b`: uniform samples, then the lattice scan, then up to `rounds`
+    /// rounds that each move one other live buffer (chosen at random) to make room.
+    fn serve_with_repairs(&mut self, b: usize, rng: &mut Rng) -> bool {
+        if self.serve(b, rng) || self.scan(b, rng) {
+            return true;
+        }
+        for _ in 0..self.cfg.rounds {
+            if self.serve(b, rng) {
+                return true;
+            }
+            let others: Vec<usize> = (0..self.buffers.len())
+                .filter(|&o| o != b && self.live(o))
+                .collect();
+            if others.is_empty() {
+                continue;
+            }
+            let v = others[rng.below(others.len())];
+            let keep = self.buffers[v].pose;
+            for _ in 0..self.cfg.samples_per_round {
+                let p = self.scene.sample(rng);
+                if p.dist2(keep) > 0.0 && self.valid_for(v, p) {
+                    self.buffers[v].pose = p;
+                    break;
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Allocates buffer poses for `steps` (from `from` towards `target`) and returns the valid
+/// prefix of actions, complete when every step was served.
+pub fn allocate(
+    scene: &Scene,
+    from: &[Point],
+    target: &[Point],
+    steps: &[Step],
+    cfg: &TrlbConfig,
+    rng: &mut Rng,
+    budget: &Budget,
+) -> Result<Attempt, StopReason> {
+    let n = from.len();
+    let mut pos = from.to_vec();
+    // Buffer index of each object while it sits in one.
+    let mut in_buffer: Vec<Option<usize>> = vec![None; n];
+    let mut buffer_of_step = vec![usize::MAX; steps.len()];
+    let mut al = Alloc {
+        scene,
+        cfg,
+        buffers: Vec::new(),
+    };
+    let mut cut = steps.len();
+    for (i, s) in steps.iter().enumerate() {
+        if i % 16 == 0
+            && let Some(r) = budget.interrupted()
+        {
+            return Err(r);
+        }
+        let o = s.object;
+        if s.to_goal {
+            if let Some(b) = in_buffer[o].take() {
+                al.buffers[b].until_step = i;
+            }
+            let g = target[o];
+            let mut hit = Vec::new();
+            for b in 0..al.buffers.len() {
+                if al.live(b) {
+                    al.buffers[b].fixed.push(g);
+                    if !scene.well_clear(al.buffers[b].pose, g) {
+                        hit.push(b);
+                    }
+                }
+            }
+            rng.shuffle(&mut hit);
+            if !hit.into_iter().all(|b| al.serve_with_repairs(b, rng)) {
+                cut = i;
+                break;
+            }
+            pos[o] = g;
+        } else {
+            let fixed: Vec<Point> = (0..n)
+                .filter(|&j| j != o && in_buffer[j].is_none())
+                .map(|j| pos[j])
+                .collect();
+            let b = al.buffers.len();
+            al.buffers.push(Buffer {
+                from_step: i,
+                until_step: usize::MAX,
+                fixed,
+                pose: Point::new(f64::NAN, f64::NAN),
+            });
+            if !al.serve_with_repairs(b, rng) {
+                al.buffers.pop();
+                cut = i;
+                break;
+            }
+            in_buffer[o] = Some(b);
+            buffer_of_step[i] = b;
+        }
+    }
+    // Emit actions with the final buffer poses (repairs may have moved earlier ones).
+    let mut cur = from.to_vec();
+    let mut actions = Vec::with_capacity(cut);
+    for (i, s) in steps[..cut].iter().enumerate() {
+        let place = if s.to_goal {
+            target[s.object]
+        } else {
+            al.buffers[buffer_of_step[i]].pose
+        };
+        actions.push(Action {
+            object: s.object,
+            pick: cur[s.object],
+            place,
+        });
+        cur[s.object] = place;
+    }
+    Ok(Attempt {
+        actions,
+        complete: cut == steps.len(),
+    })
+}

@@ -1,0 +1,258 @@
+//! TRLB (Gao, Lau, Huang, Bekris, Yu, ICRA 2022): fast, feasibility-first rearrangement with
+//! lazy buffer allocation.
+//!
+//! One *attempt* from an arrangement towards a target arrangement:
+//! 1. [`deps`]: the dependency graph over objects not at their target (`i -> j` when `j`'s
+//!    current pose overlaps `i`'s target);
+//! 2. [`rbm`]: a goal order that minimises running buffers (SCCs in topological order, DFS
+//!    over the set of objects already at target, with a raising buffer limit), turned into
+//!    to-buffer / to-goal steps;
+//! 3. [`alloc`]: buffer poses chosen only now, by sampling against every pose that exists
+//!    during each buffer's lifetime; the first step that cannot be served cuts the attempt,
+//!    and the prefix before it is still a valid partial plan.
+//!
+//! [`search`] grows a bidirectional tree of such attempts (one tree from the start, one
+//! from the goal whose actions are reversed at the end) until a complete plan appears.
+//! Attempts work from any valid arrangement, including objects sitting in buffers, which is
+//! what STRAP's goal attempting needs.
+
+pub mod alloc;
+pub mod deps;
+pub mod rbm;
+
+use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::geometry::{Point, arrangement_key};
+use crate::plan::{Action, Plan, Stats, count_buffer_moves, reverse_actions};
+use crate::problem::Problem;
+use crate::rng::Rng;
+use crate::scene::Scene;
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// Tunables, with the published code's values as defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrlbConfig {
+    /// Uniform samples drawn per buffer per round (TRLB: about 11).
+    pub samples_per_round: usize,
+    /// Repair rounds before an allocation gives up (TRLB: about 100).
+    pub rounds: usize,
+    /// Grow a second tree from the goal (the published default); off = one-directional.
+    pub bidirectional: bool,
+    /// DFS nodes per buffer limit in the RBM ordering before the limit is raised.
+    pub dfs_node_cap: usize,
+}
+
+impl Default for TrlbConfig {
+    fn default() -> Self {
+        Self {
+            samples_per_round: 11,
+            rounds: 100,
+            bidirectional: true,
+            dfs_node_cap: 500,
+        }
+    }
+}
+
+/// One attempt's result: a valid action prefix, complete when it reaches the target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Attempt {
+    pub actions: Vec<Action>,
+    pub complete: bool,
+}
+
+/// One TRLB attempt from `from` towards `target` (steps 1-3 above).
+pub fn attempt(
+    scene: &Scene,
+    from: &[Point],
+    target: &[Point],
+    cfg: &TrlbConfig,
+    rng: &mut Rng,
+    budget: &Budget,
+) -> Result<Attempt, StopReason> {
+    let graph = deps::DepGraph::build(scene, from, target);
+    let order = rbm::goal_order(&graph, cfg.dfs_node_cap, rng, budget)?;
+    let steps = rbm::steps_from_order(&graph, &order);
+    alloc::allocate(scene, from, target, &steps, cfg, rng, budget)
+}
+
+struct Node {
+    arr: Vec<Point>,
+    parent: Option<usize>,
+    /// Actions from the parent's arrangement to this one (in the tree's own direction).
+    actions: Vec<Action>,
+}
+
+struct Tree {
+    nodes: Vec<Node>,
+    index: HashMap<Vec<u64>, usize>,
+}
+
+impl Tree {
+    fn new(root: &[Point]) -> Self {
+        let mut index = HashMap::new();
+        index.insert(arrangement_key(root, None), 0);
+        Self {
+            nodes: vec![Node {
+                arr: root.to_vec(),
+                parent: None,
+                actions: Vec::new(),
+            }],
+            index,
+        }
+    }
+
+    /// Actions from the root to node `i`.
+    fn path(&self, mut i: usize) -> Vec<Action> {
+        let mut chunks = Vec::new();
+        while let Some(p) = self.nodes[i].parent {
+            chunks.push(&self.nodes[i].actions);
+            i = p;
+        }
+        chunks.into_iter().rev().flatten().copied().collect()
+    }
+}
+
+/// Search statistics of one [`search`] call.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SearchStats {
+    pub attempts: u64,
+    pub tree_nodes: usize,
+}
+
+/// The bidirectional TRLB search from `from` to `target`. Each tree attempt counts as one
+/// iteration against `budget`.
+pub fn search(
+    scene: &Scene,
+    from: &[Point],
+    target: &[Point],
+    cfg: &TrlbConfig,
+    rng: &mut Rng,
+    budget: &Budget,
+    stats: &mut SearchStats,
+) -> Result<Vec<Action>, StopReason> {
+    let mut fwd = Tree::new(from);
+    let mut bwd = Tree::new(target);
+    if fwd.index.contains_key(&arrangement_key(target, None)) {
+        return Ok(Vec::new());
+    }
+    loop {
+        if let Some(r) = budget.spent(stats.attempts) {
+            return Err(r);
+        }
+        // Start-side attempts first, so a one-shot solvable instance costs one attempt.
+        let backward = cfg.bidirectional && stats.attempts % 2 == 1;
+        stats.attempts += 1;
+        let (tree, other) = if backward {
+            (&mut bwd, &fwd)
+        } else {
+            (&mut fwd, &bwd)
+        };
+        let pick = rng.below(tree.nodes.len());
+        let res = attempt(
+            scene,
+            &tree.nodes[pick].arr,
+            &other.nodes[0].arr,
+            cfg,
+            rng,
+            budget,
+        )?;
+        if res.complete {
+            let mut head = tree.path(pick);
+            head.extend_from_slice(&res.actions);
+            stats.tree_nodes = fwd.nodes.len() + bwd.nodes.len();
+            return Ok(if backward {
+                reverse_actions(&head)
+            } else {
+                head
+            });
+        }
+        if res.actions.is_empty() {
+            continue;
+        }
+        let mut arr = tree.nodes[pick].arr.clone();
+        for a in &res.actions {
+            arr[a.object] = a.place;
+        }
+        let key = arrangement_key(&arr, None);
+        if tree.index.contains_key(&key) {
+            continue;
+        }
+        let id = tree.nodes.len();
+        tree.nodes.push(Node {
+            arr,
+            parent: Some(pick),
+            actions: res.actions,
+        });
+        let meet = other.index.get(&key).copied();
+        tree.index.insert(key, id);
+        if let Some(j) = meet {
+            let (f, b) = if backward { (j, id) } else { (id, j) };
+            let mut plan = fwd.path(f);
+            plan.extend(reverse_actions(&bwd.path(b)));
+            stats.tree_nodes = fwd.nodes.len() + bwd.nodes.len();
+            return Ok(plan);
+        }
+    }
+}
+
+/// TRLB behind the planner interface.
+#[derive(Clone, Debug, Default)]
+pub struct Trlb {
+    pub config: TrlbConfig,
+    pub seed: u64,
+}
+
+impl Planner for Trlb {
+    fn name(&self) -> &'static str {
+        "trlb"
+    }
+
+    fn solve_with(
+        &self,
+        problem: &Problem,
+        budget: &Budget,
+        on_improve: &mut dyn FnMut(&Improvement<'_>),
+    ) -> Result<Outcome, SolveError> {
+        let t0 = Instant::now();
+        let mut rng = Rng::seed_from_u64(self.seed);
+        let mut st = SearchStats::default();
+        let res = search(
+            problem.scene(),
+            problem.start(),
+            problem.goal(),
+            &self.config,
+            &mut rng,
+            budget,
+            &mut st,
+        );
+        let actions = match res {
+            Ok(a) => a,
+            Err(stopped_by) => return Ok(Outcome::TimedOut { stopped_by }),
+        };
+        let elapsed = t0.elapsed();
+        let cost = problem
+            .cost_model()
+            .plan_cost(problem.robot().start, &actions);
+        on_improve(&Improvement {
+            cost,
+            elapsed,
+            actions: &actions,
+        });
+        let mut stats = Stats::new();
+        stats.insert("seed".into(), self.seed.into());
+        stats.insert("attempts".into(), st.attempts.into());
+        stats.insert("tree_nodes".into(), st.tree_nodes.into());
+        stats.insert(
+            "buffer_moves".into(),
+            count_buffer_moves(&actions, problem.goal()).into(),
+        );
+        stats.insert("time_s".into(), elapsed.as_secs_f64().into());
+        stats.insert("time_to_first_s".into(), elapsed.as_secs_f64().into());
+        Ok(Outcome::Solved(Plan {
+            algorithm: self.name().into(),
+            cost,
+            actions,
+            stats,
+        }))
+    }
+}

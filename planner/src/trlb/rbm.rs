@@ -1,0 +1,269 @@
+//! Running-buffer minimisation (Gao, Feng, Yu, RSS 2021) as TRLB uses it: an order in which
+//! objects reach their targets that keeps the number of objects parked in buffers at any
+//! moment low, and the to-buffer / to-goal steps it implies.
+
+use super::deps::DepGraph;
+use crate::budget::{Budget, StopReason};
+use crate::rng::Rng;
+use std::collections::HashSet;
+
+/// A fixed-width bit set over a component's vertices.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+struct Bits(Vec<u64>);
+
+impl Bits {
+    fn new(n: usize) -> Self {
+        Self(vec![0; n.div_ceil(64).max(1)])
+    }
+    fn has(&self, i: usize) -> bool {
+        self.0[i / 64] >> (i % 64) & 1 == 1
+    }
+    fn set(&mut self, i: usize) {
+        self.0[i / 64] |= 1 << (i % 64);
+    }
+    fn clear(&mut self, i: usize) {
+        self.0[i / 64] &= !(1 << (i % 64));
+    }
+    fn count(&self) -> usize {
+        self.0.iter().map(|w| w.count_ones() as usize).sum()
+    }
+}
+
+/// One step of a primitive plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Step {
+    /// Global object id.
+    pub object: usize,
+    /// `true`: to its target; `false`: to a (not yet chosen) buffer.
+    pub to_goal: bool,
+}
+
+struct Dfs<'a> {
+    deps: &'a [Bits],
+    k: usize,
+    limit: usize,
+    failed: HashSet<Bits>,
+    nodes: usize,
+    cap: usize,
+    capped: bool,
+    budget: &'a Budget,
+    stopped: Option<StopReason>,
+    order: Vec<usize>,
+}
+
+impl Dfs<'_> {
+    /// Can the component be finished from `s` (objects at target) with `b` in buffers,
+    /// never exceeding `limit` running buffers? On success `order` holds the moves in
+    /// reverse.
+    fn go(&mut self, s: &mut Bits, b: &Bits, done: usize, rng: &mut Rng) -> bool {
+        if done == self.k {
+            return true;
+        }
+        if self.failed.contains(s) {
+            return false;
+        }
+        self.nodes += 1;
+        if self.nodes > self.cap {
+            self.capped = true;
+            return false;
+        }
+        if self.nodes % 1024 == 0 {
+            self.stopped = self.budget.interrupted();
+            if self.stopped.is_some() {
+                return false;
+            }
+        }
+        // Children with the fewest running buffers first (random among equals): the
+        // published code shuffles only, which on large components climbs to needlessly high
+        // limits before an order is found.
+        let nb_now = b.count();
+        let mut cands: Vec<(usize, u64, usize, Bits)> = Vec::new();
+        for o in (0..self.k).filter(|&o| !s.has(o)) {
+            // B' = (B ∪ (deps(o) \ S)) \ {o}
+            let mut nb = b.clone();
+            for (w, (d, sw)) in nb.0.iter_mut().zip(self.deps[o].0.iter().zip(&s.0)) {
+                *w |= d & !sw;
+            }
+            nb.clear(o);
+            let after = nb.count();
+            let running = if b.has(o) {
+                nb_now.max(after + 1)
+            } else {
+                nb_now.max(after)
+            };
+            if running <= self.limit {
+                cands.push((after, rng.next_u64(), o, nb));
+            }
+        }
+        cands.sort_unstable_by_key(|c| (c.0, c.1));
+        for (_, _, o, nb) in cands {
+            s.set(o);
+            if self.go(s, &nb, done + 1, rng) {
+                self.order.push(o);
+                return true;
+            }
+            s.clear(o);
+            if self.capped || self.stopped.is_some() {
+                return false;
+            }
+        }
+        self.failed.insert(s.clone());
+        false
+    }
+}
+
+/// The order (graph vertices) in which objects go to their targets: components in
+/// dependency order, each ordered by a DFS that raises the running-buffer limit from the
+/// previous component's until an order exists. A limit whose DFS exceeds `node_cap` nodes is
+/// treated as failed; at limit `|component|` the first path always succeeds, so this ends.
+pub fn goal_order(
+    graph: &DepGraph,
+    node_cap: usize,
+    rng: &mut Rng,
+    budget: &Budget,
+) -> Result<Vec<usize>, StopReason> {
+    let mut order = Vec::with_capacity(graph.len());
+    let mut limit = 0usize;
+    let mut local = vec![usize::MAX; graph.len()];
+    for comp in graph.sccs() {
+        if comp.len() == 1 {
+            order.push(comp[0]);
+            continue;
+        }
+        let k = comp.len();
+        for (li, &v) in comp.iter().enumerate() {
+            local[v] = li;
+        }
+        let deps: Vec<Bits> = comp
+            .iter()
+            .map(|&v| {
+                let mut bits = Bits::new(k);
+                for &w in &graph.deps[v] {
+                    // Dependencies outside the component are already at target.
+                    if local[w] != usize::MAX {
+                        bits.set(local[w]);
+                    }
+                }
+                bits
+            })
+            .collect();
+        loop {
+            let mut dfs = Dfs {
+                deps: &deps,
+                k,
+                limit,
+                failed: HashSet::new(),
+                nodes: 0,
+                cap: node_cap.max(k * 4),
+                capped: false,
+                budget,
+                stopped: None,
+                order: Vec::with_capacity(k),
+            };
+            let mut s = Bits::new(k);
+            let ok = dfs.go(&mut s, &Bits::new(k), 0, rng);
+            if let Some(r) = dfs.stopped {
+                return Err(r);
+            }
+            if ok {
+                order.extend(dfs.order.iter().rev().map(|&li| comp[li]));
+                break;
+            }
+            limit += 1;
+        }
+        for &v in &comp {
+            local[v] = usize::MAX;
+        }
+    }
+    Ok(order)
+}
+
+/// Turns a goal order into steps: before an object goes to its target, each of its
+/// dependencies still at its original pose goes to a buffer.
+pub fn steps_from_order(graph: &DepGraph, order: &[usize]) -> Vec<Step> {
+    #[derive(Clone, Copy, PartialEq)]
+    enum At {
+        Origin,
+        Buffer,
+        Target,
+    }
+    let mut at = vec![At::Origin; graph.len()];
+    let mut steps = Vec::with_capacity(order.len() + 4);
+    for &v in order {
+        for &d in &graph.deps[v] {
+            if at[d] == At::Origin {
+                at[d] = At::Buffer;
+                steps.push(Step {
+                    object: graph.objects[d],
+                    to_goal: false,
+                });
+            }
+        }
+        at[v] = At::Target;
+        steps.push(Step {
+            object: graph.objects[v],
+            to_goal: true,
+        });
+    }
+    steps
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn graph(deps: Vec<Vec<usize>>) -> DepGraph {
+        DepGraph {
+            objects: (0..deps.len()).collect(),
+            deps,
+        }
+    }
+
+    fn max_running(steps: &[Step]) -> usize {
+        let mut inbuf = 0usize;
+        let mut best = 0;
+        let mut buffered = std::collections::HashSet::new();
+        for s in steps {
+            if s.to_goal {
+                if buffered.remove(&s.object) {
+                    inbuf -= 1;
+                }
+            } else {
+                buffered.insert(s.object);
+                inbuf += 1;
+                best = best.max(inbuf);
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn chain_needs_no_buffer_and_cycle_needs_one() {
+        let mut rng = Rng::seed_from_u64(0);
+        let b = Budget::unlimited();
+        // 0 -> 1 -> 2: 2 goes first, then 1, then 0; nothing buffered.
+        let g = graph(vec![vec![1], vec![2], vec![]]);
+        let o = goal_order(&g, 1000, &mut rng, &b).unwrap();
+        assert_eq!(o, vec![2, 1, 0]);
+        assert_eq!(max_running(&steps_from_order(&g, &o)), 0);
+        // A 3-cycle needs exactly one buffer.
+        let g = graph(vec![vec![1], vec![2], vec![0]]);
+        let o = goal_order(&g, 1000, &mut rng, &b).unwrap();
+        let st = steps_from_order(&g, &o);
+        assert_eq!(st.len(), 4);
+        assert_eq!(max_running(&st), 1);
+    }
+
+    #[test]
+    fn finds_the_low_buffer_order_in_a_star() {
+        // Hub 0 blocks everyone and everyone blocks 0: moving 0 aside first costs one
+        // buffer; any other first move costs more.
+        let n = 6;
+        let mut deps = vec![(1..n).collect::<Vec<_>>()];
+        deps.extend((1..n).map(|_| vec![0]));
+        let g = graph(deps);
+        let mut rng = Rng::seed_from_u64(5);
+        let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited()).unwrap();
+        assert_eq!(max_running(&steps_from_order(&g, &o)), 1);
+    }
+}
