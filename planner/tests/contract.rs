@@ -1,0 +1,145 @@
+//! The contract every planner honours: on seeded scenes of several densities, both robot
+//! models and published files, every plan validates; budgets are obeyed; the same seed
+//! gives the same plan. A new algorithm joins by being listed in `algorithms::NAMES`.
+
+mod common;
+
+use common::*;
+use planner::algorithms::{self, AlgorithmOptions};
+use planner::{Budget, Outcome, RobotModel, StopReason};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::{Duration, Instant};
+
+fn scenes() -> Vec<(String, planner::Problem)> {
+    let mut v = Vec::new();
+    for robot in [RobotModel::Stationary, RobotModel::Mobile] {
+        for (i, d) in [0.2, 0.3, 0.4].into_iter().enumerate() {
+            for n in [6, 12] {
+                let seed = 100 + i as u64 * 10 + n as u64;
+                v.push((
+                    format!("gen n={n} D={d} {robot} seed={seed}"),
+                    generated(n, d, robot, seed),
+                ));
+            }
+        }
+        v.push((format!("trlb n=10 pair 0 {robot}"), trlb_pair(10, 0, robot)));
+        v.push((format!("trlb n=20 pair 3 {robot}"), trlb_pair(20, 3, robot)));
+    }
+    v
+}
+
+#[test]
+fn every_planner_returns_valid_plans() {
+    for name in algorithms::NAMES {
+        for (label, problem) in scenes() {
+            let planner = algorithms::by_name(name, &AlgorithmOptions { seed: 7 }).unwrap();
+            let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
+            let mut improvements = Vec::new();
+            let out = planner
+                .solve_with(&problem, &budget, &mut |imp| improvements.push(imp.cost))
+                .unwrap();
+            let Outcome::Solved(plan) = out else {
+                panic!("{name} found no plan on {label}: {out:?}");
+            };
+            let cost = assert_valid(&problem, &plan);
+            assert_eq!(plan.algorithm, *name);
+            assert!(
+                improvements
+                    .last()
+                    .is_some_and(|c| (c - cost).abs() < 1e-6 * cost.max(1.0)),
+                "{name} on {label}: last improvement {improvements:?} is not the plan cost {cost}"
+            );
+            assert!(
+                improvements.windows(2).all(|w| w[1] < w[0]),
+                "{name} on {label}: improvements must strictly decrease: {improvements:?}"
+            );
+            let lb = problem.cost_model().heuristic(
+                problem.robot().start,
+                problem.start(),
+                problem.goal(),
+            );
+            assert!(
+                cost >= lb - 1e-6,
+                "{name} on {label}: cost {cost} below lower bound {lb}"
+            );
+        }
+    }
+}
+
+#[test]
+fn same_seed_same_plan() {
+    for name in algorithms::NAMES {
+        let problem = generated(14, 0.35, RobotModel::Mobile, 5);
+        let run = |seed| {
+            let p = algorithms::by_name(name, &AlgorithmOptions { seed }).unwrap();
+            p.solve(&problem, &Budget::unlimited().with_iterations(200))
+                .unwrap()
+                .into_plan()
+                .expect("solved")
+        };
+        let (a, b) = (run(3), run(3));
+        assert_eq!(a.actions, b.actions, "{name}: same seed, different plans");
+        assert_eq!(a.cost, b.cost);
+    }
+}
+
+/// A scene too dense for any planner to finish in a millisecond.
+fn hard_scene() -> planner::Problem {
+    generated(120, 0.45, RobotModel::Stationary, 9)
+}
+
+#[test]
+fn tiny_deadline_is_obeyed() {
+    let problem = hard_scene();
+    for name in algorithms::NAMES {
+        let p = algorithms::by_name(name, &AlgorithmOptions { seed: 1 }).unwrap();
+        let t = Instant::now();
+        let out = p
+            .solve(&problem, &Budget::timeout(Duration::from_millis(1)))
+            .unwrap();
+        // Generous slack: this checks that the planner stops, not how fast the machine is.
+        assert!(
+            t.elapsed() < Duration::from_secs(2),
+            "{name} ignored its deadline"
+        );
+        match out {
+            Outcome::Solved(plan) => {
+                assert_valid(&problem, &plan);
+            }
+            Outcome::TimedOut { stopped_by } => assert_eq!(stopped_by, StopReason::Deadline),
+            Outcome::Infeasible { reason } => {
+                panic!("{name}: infeasible is not a budget outcome: {reason}")
+            }
+        }
+    }
+}
+
+#[test]
+fn cancel_flag_stops_before_any_work() {
+    let problem = hard_scene();
+    for name in algorithms::NAMES {
+        let p = algorithms::by_name(name, &AlgorithmOptions { seed: 1 }).unwrap();
+        let flag = Arc::new(AtomicBool::new(true));
+        let out = p
+            .solve(&problem, &Budget::unlimited().with_cancel(flag))
+            .unwrap();
+        assert!(
+            matches!(
+                out,
+                Outcome::TimedOut {
+                    stopped_by: StopReason::Cancelled
+                }
+            ),
+            "{name}: {out:?}"
+        );
+    }
+}
+
+#[test]
+fn unknown_algorithm_is_a_typed_error() {
+    let Err(err) = algorithms::by_name("dijkstra", &AlgorithmOptions::default()) else {
+        panic!("dijkstra is not an algorithm");
+    };
+    assert!(err.to_string().contains("dijkstra") && err.to_string().contains("trlb"));
+}

@@ -1,0 +1,113 @@
+//! TRLB-specific behaviour beyond the planner contract.
+
+mod common;
+
+use common::*;
+use planner::plan::count_buffer_moves;
+use planner::rng::Rng;
+use planner::trlb::{SearchStats, Trlb, TrlbConfig, search};
+use planner::{Budget, Outcome, Plan, Planner, RobotModel, StopReason};
+
+#[test]
+fn solves_a_published_pair_for_every_n() {
+    for n in (10..=120).step_by(10) {
+        let p = trlb_pair(n, 1, RobotModel::Stationary);
+        let plan = Trlb::default()
+            .solve(&p, &Budget::unlimited().with_iterations(1_000))
+            .unwrap()
+            .into_plan()
+            .unwrap_or_else(|| panic!("n={n} unsolved"));
+        assert_valid(&p, &plan);
+        assert!(plan.actions.len() >= p.len() - 1, "n={n}: too few actions");
+    }
+}
+
+#[test]
+fn works_from_an_arrangement_with_objects_in_buffers() {
+    // Run TRLB, stop after a prefix that leaves objects in buffers, and plan again from
+    // there: this is how STRAP's goal attempting calls it.
+    let p = generated(40, 0.4, RobotModel::Mobile, 21);
+    let full = Trlb::default()
+        .solve(&p, &Budget::unlimited().with_iterations(500))
+        .unwrap()
+        .into_plan()
+        .unwrap();
+    let first_buffer = full
+        .actions
+        .iter()
+        .position(|a| a.place != p.goal()[a.object])
+        .expect("a dense scene needs a buffer");
+    let mut arr = p.start().to_vec();
+    for a in &full.actions[..=first_buffer] {
+        arr[a.object] = a.place;
+    }
+    let mid = p
+        .with_start(arr.clone(), full.actions[first_buffer].place)
+        .unwrap();
+    assert!(count_buffer_moves(&full.actions[..=first_buffer], p.goal()) >= 1);
+    let mut rng = Rng::seed_from_u64(4);
+    let mut st = SearchStats::default();
+    let rest = search(
+        p.scene(),
+        &arr,
+        p.goal(),
+        &TrlbConfig::default(),
+        &mut rng,
+        &Budget::unlimited().with_iterations(500),
+        &mut st,
+    )
+    .unwrap();
+    let cost = mid.cost_model().plan_cost(mid.robot().start, &rest);
+    assert_valid(
+        &mid,
+        &Plan {
+            algorithm: "trlb".into(),
+            cost,
+            actions: rest,
+            stats: Default::default(),
+        },
+    );
+}
+
+#[test]
+fn dense_instances_are_solved() {
+    for (n, d, seed) in [(80, 0.5, 1), (150, 0.4, 1)] {
+        let p = generated(n, d, RobotModel::Stationary, seed);
+        let out = Trlb::default()
+            .solve(&p, &Budget::unlimited().with_iterations(200))
+            .unwrap();
+        let Outcome::Solved(plan) = out else {
+            panic!("n={n} D={d}: {out:?}");
+        };
+        assert_valid(&p, &plan);
+    }
+}
+
+#[test]
+fn iteration_cap_counts_attempts() {
+    let p = generated(120, 0.45, RobotModel::Stationary, 9);
+    let out = Trlb::default()
+        .solve(&p, &Budget::unlimited().with_iterations(1))
+        .unwrap();
+    match out {
+        Outcome::Solved(plan) => {
+            assert_eq!(plan.stats["attempts"], 1);
+            assert_valid(&p, &plan);
+        }
+        Outcome::TimedOut { stopped_by } => assert_eq!(stopped_by, StopReason::Iterations),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn already_solved_needs_no_actions() {
+    let p = generated(10, 0.2, RobotModel::Stationary, 2);
+    let same = p.with_start(p.goal().to_vec(), p.robot().start).unwrap();
+    let plan = Trlb::default()
+        .solve(&same, &Budget::unlimited())
+        .unwrap()
+        .into_plan()
+        .unwrap();
+    assert!(plan.actions.is_empty());
+    assert_eq!(plan.cost, 0.0);
+}
