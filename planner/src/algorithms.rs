@@ -1,24 +1,76 @@
 //! The registry behind `--algorithm`: one place maps names and options to planners.
 
 use crate::budget::{Planner, SolveError};
+use crate::strap::{Strap, StrapConfig};
 use crate::trlb::{Trlb, TrlbConfig};
 
 /// Names accepted by [`by_name`].
-pub const NAMES: &[&str] = &["trlb"];
+pub const NAMES: &[&str] = &["trlb", "strap"];
 
 /// Options shared by the command line and the benchmark harness.
 #[derive(Clone, Debug, Default)]
 pub struct AlgorithmOptions {
     pub seed: u64,
+    /// STRAP ablations (see [`StrapConfig`]); refused for planners they do not apply to.
+    pub ablation: Ablation,
+}
+
+impl AlgorithmOptions {
+    /// Default options with this seed.
+    pub fn seeded(seed: u64) -> Self {
+        Self {
+            seed,
+            ..Self::default()
+        }
+    }
+}
+
+/// STRAP's ablation switches as the command line spells them; all off = full STRAP.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Ablation {
+    pub no_goal_attempting: bool,
+    pub no_refinement: bool,
+    pub no_robot_in_state: bool,
+    /// Buffer samples per blocked object and expansion (`None`: the number of objects).
+    pub buffer_samples: Option<usize>,
+}
+
+impl Ablation {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// Builds the planner called `name`.
 pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, SolveError> {
     match name {
+        "trlb" if !opts.ablation.is_default() => Err(SolveError::InvalidOption(
+            "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
+             --no-robot-in-state, --buffer-samples) do not apply to trlb"
+                .into(),
+        )),
         "trlb" => Ok(Box::new(Trlb {
             config: TrlbConfig::default(),
             seed: opts.seed,
         })),
+        "strap" => {
+            let a = opts.ablation;
+            if a.buffer_samples == Some(0) {
+                return Err(SolveError::InvalidOption(
+                    "--buffer-samples must be at least 1".into(),
+                ));
+            }
+            Ok(Box::new(Strap {
+                config: StrapConfig {
+                    goal_attempting: !a.no_goal_attempting,
+                    refinement: !a.no_refinement,
+                    robot_in_state: !a.no_robot_in_state,
+                    buffer_samples: a.buffer_samples.unwrap_or(0),
+                    ..StrapConfig::default()
+                },
+                seed: opts.seed,
+            }))
+        }
         other => Err(SolveError::UnknownAlgorithm(other.into(), NAMES.join(", "))),
     }
 }

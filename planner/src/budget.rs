@@ -41,6 +41,15 @@ impl Budget {
         self
     }
 
+    /// A budget for a sub-search: the same deadline and cancel flag, its own iteration cap.
+    pub fn sub(&self, max_iterations: Option<u64>) -> Self {
+        Self {
+            deadline: self.deadline,
+            max_iterations,
+            cancel: self.cancel.clone(),
+        }
+    }
+
     /// Why the budget is spent after `iterations` iterations, if it is.
     pub fn spent(&self, iterations: u64) -> Option<StopReason> {
         if self

@@ -6,6 +6,7 @@
 //! * [`plan`] and [`validate`]: plans and the independent plan validator;
 //! * [`budget`]: the one planner interface (`solve(&problem, &budget) -> Outcome`);
 //! * [`trlb`]: the TRLB engine (also STRAP's goal attempter);
+//! * [`strap`]: STRAP, A* over robot pose + arrangement with goal attempting;
 //! * [`instances`]: seeded generation and import of the published TRLB files;
 //! * [`render`]: SVG pictures of instances and plans.
 
@@ -19,6 +20,7 @@ pub mod problem;
 pub mod render;
 pub mod rng;
 pub mod scene;
+pub mod strap;
 pub mod trlb;
 pub mod validate;
 

@@ -4,7 +4,7 @@
 //! 3 no plan within the budget (or the planner proved none exists in its search space).
 
 use clap::{Parser, Subcommand};
-use planner::algorithms::{self, AlgorithmOptions};
+use planner::algorithms::{self, Ablation, AlgorithmOptions};
 use planner::instances::{self, GenSpec};
 use planner::scene::Table;
 use planner::{Budget, Outcome, Plan, Point, Problem, RobotModel};
@@ -38,6 +38,18 @@ enum Cmd {
         iterations: Option<u64>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// STRAP: no goal attempting (pure A*, the paper's Fig. 7 ablation).
+        #[arg(long)]
+        no_goal_attempting: bool,
+        /// STRAP: return the search's plan without Alg. 1 refinement.
+        #[arg(long)]
+        no_refinement: bool,
+        /// STRAP: leave the robot pose out of the state (ORLA*-like states).
+        #[arg(long)]
+        no_robot_in_state: bool,
+        /// STRAP: buffer samples per blocked object and expansion (default: number of objects).
+        #[arg(long)]
+        buffer_samples: Option<usize>,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -143,6 +155,10 @@ fn run(cli: Cli) -> Result<(), Failure> {
             timeout,
             iterations,
             seed,
+            no_goal_attempting,
+            no_refinement,
+            no_robot_in_state,
+            buffer_samples,
             output,
         } => {
             if !(timeout.is_finite() && timeout > 0.0) {
@@ -151,8 +167,19 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 )));
             }
             let problem = load_problem(&instance)?;
-            let planner =
-                algorithms::by_name(&algorithm, &AlgorithmOptions { seed }).map_err(invalid)?;
+            let planner = algorithms::by_name(
+                &algorithm,
+                &AlgorithmOptions {
+                    seed,
+                    ablation: Ablation {
+                        no_goal_attempting,
+                        no_refinement,
+                        no_robot_in_state,
+                        buffer_samples,
+                    },
+                },
+            )
+            .map_err(invalid)?;
             let mut budget = Budget::timeout(Duration::from_secs_f64(timeout));
             budget.max_iterations = iterations;
             match planner.solve(&problem, &budget).map_err(invalid)? {

@@ -70,6 +70,12 @@ impl Scene {
         p.x >= r && p.x <= self.table.width - r && p.y >= r && p.y <= self.table.height - r
     }
 
+    /// The disk lies on the table with the planners' margin to the edges.
+    pub fn within_margin(&self, p: Point) -> bool {
+        let lo = self.radius + self.margin;
+        p.x >= lo && p.x <= self.table.width - lo && p.y >= lo && p.y <= self.table.height - lo
+    }
+
     /// Is `p` free of every pose in `others` (strict `2R` rule)?
     pub fn free_among(&self, p: Point, others: impl IntoIterator<Item = Point>) -> bool {
         others.into_iter().all(|q| !self.overlaps(p, q))

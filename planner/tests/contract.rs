@@ -33,7 +33,7 @@ fn scenes() -> Vec<(String, planner::Problem)> {
 fn every_planner_returns_valid_plans() {
     for name in algorithms::NAMES {
         for (label, problem) in scenes() {
-            let planner = algorithms::by_name(name, &AlgorithmOptions { seed: 7 }).unwrap();
+            let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(7)).unwrap();
             let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
             let mut improvements = Vec::new();
             let out = planner
@@ -72,7 +72,7 @@ fn same_seed_same_plan() {
     for name in algorithms::NAMES {
         let problem = generated(14, 0.35, RobotModel::Mobile, 5);
         let run = |seed| {
-            let p = algorithms::by_name(name, &AlgorithmOptions { seed }).unwrap();
+            let p = algorithms::by_name(name, &AlgorithmOptions::seeded(seed)).unwrap();
             p.solve(&problem, &Budget::unlimited().with_iterations(200))
                 .unwrap()
                 .into_plan()
@@ -93,7 +93,7 @@ fn hard_scene() -> planner::Problem {
 fn tiny_deadline_is_obeyed() {
     let problem = hard_scene();
     for name in algorithms::NAMES {
-        let p = algorithms::by_name(name, &AlgorithmOptions { seed: 1 }).unwrap();
+        let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let t = Instant::now();
         let out = p
             .solve(&problem, &Budget::timeout(Duration::from_millis(1)))
@@ -119,7 +119,7 @@ fn tiny_deadline_is_obeyed() {
 fn cancel_flag_stops_before_any_work() {
     let problem = hard_scene();
     for name in algorithms::NAMES {
-        let p = algorithms::by_name(name, &AlgorithmOptions { seed: 1 }).unwrap();
+        let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let flag = Arc::new(AtomicBool::new(true));
         let out = p
             .solve(&problem, &Budget::unlimited().with_cancel(flag))

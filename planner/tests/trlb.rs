@@ -5,7 +5,7 @@ mod common;
 use common::*;
 use planner::plan::count_buffer_moves;
 use planner::rng::Rng;
-use planner::trlb::{SearchStats, Trlb, TrlbConfig, search};
+use planner::trlb::{Query, SearchStats, Trlb, TrlbConfig, search};
 use planner::{Budget, Outcome, Plan, Planner, RobotModel, StopReason};
 
 #[test]
@@ -47,10 +47,14 @@ fn works_from_an_arrangement_with_objects_in_buffers() {
     assert!(count_buffer_moves(&full.actions[..=first_buffer], p.goal()) >= 1);
     let mut rng = Rng::seed_from_u64(4);
     let mut st = SearchStats::default();
+    let query = Query {
+        scene: p.scene(),
+        from: &arr,
+        target: p.goal(),
+        travel: None,
+    };
     let rest = search(
-        p.scene(),
-        &arr,
-        p.goal(),
+        query,
         &TrlbConfig::default(),
         &mut rng,
         &Budget::unlimited().with_iterations(500),

@@ -21,6 +21,7 @@ pub mod deps;
 pub mod rbm;
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::cost::CostModel;
 use crate::geometry::{Point, arrangement_key};
 use crate::plan::{Action, Plan, Stats, count_buffer_moves, reverse_actions};
 use crate::problem::Problem;
@@ -60,7 +61,15 @@ pub struct Attempt {
     pub complete: bool,
 }
 
-/// One TRLB attempt from `from` towards `target` (steps 1-3 above).
+/// Where the robot is and how it pays for travel, for travel-aware attempts.
+#[derive(Clone, Copy, Debug)]
+pub struct TravelAware<'a> {
+    pub cost: &'a CostModel,
+    pub robot: Point,
+}
+
+/// One TRLB attempt from `from` towards `target` (steps 1-3 above); with `travel`, the
+/// order prefers objects near the robot (see [`rbm::goal_order`]).
 pub fn attempt(
     scene: &Scene,
     from: &[Point],
@@ -68,9 +77,16 @@ pub fn attempt(
     cfg: &TrlbConfig,
     rng: &mut Rng,
     budget: &Budget,
+    travel: Option<TravelAware<'_>>,
 ) -> Result<Attempt, StopReason> {
     let graph = deps::DepGraph::build(scene, from, target);
-    let order = rbm::goal_order(&graph, cfg.dfs_node_cap, rng, budget)?;
+    let guide = travel.map(|t| rbm::Guide {
+        cost: t.cost,
+        robot: t.robot,
+        from,
+        target,
+    });
+    let order = rbm::goal_order(&graph, cfg.dfs_node_cap, rng, budget, guide)?;
     let steps = rbm::steps_from_order(&graph, &order);
     alloc::allocate(scene, from, target, &steps, cfg, rng, budget)
 }
@@ -119,17 +135,32 @@ pub struct SearchStats {
     pub tree_nodes: usize,
 }
 
-/// The bidirectional TRLB search from `from` to `target`. Each tree attempt counts as one
-/// iteration against `budget`.
+/// What one [`search`] is asked: from which arrangement to which, in which scene, and
+/// (optionally) where the robot stands so attempts can prefer nearby objects.
+#[derive(Clone, Copy, Debug)]
+pub struct Query<'a> {
+    pub scene: &'a Scene,
+    pub from: &'a [Point],
+    pub target: &'a [Point],
+    pub travel: Option<TravelAware<'a>>,
+}
+
+/// The bidirectional TRLB search for `q`. Each tree attempt counts as one iteration against
+/// `budget`. With `q.travel`, attempts from the start tree's root are travel-aware (the
+/// robot's pose is only known there).
 pub fn search(
-    scene: &Scene,
-    from: &[Point],
-    target: &[Point],
+    q: Query<'_>,
     cfg: &TrlbConfig,
     rng: &mut Rng,
     budget: &Budget,
     stats: &mut SearchStats,
 ) -> Result<Vec<Action>, StopReason> {
+    let Query {
+        scene,
+        from,
+        target,
+        travel,
+    } = q;
     let mut fwd = Tree::new(from);
     let mut bwd = Tree::new(target);
     if fwd.index.contains_key(&arrangement_key(target, None)) {
@@ -148,6 +179,7 @@ pub fn search(
             (&mut fwd, &bwd)
         };
         let pick = rng.below(tree.nodes.len());
+        let guide = travel.filter(|_| !backward && pick == 0);
         let res = attempt(
             scene,
             &tree.nodes[pick].arr,
@@ -155,6 +187,7 @@ pub fn search(
             cfg,
             rng,
             budget,
+            guide,
         )?;
         if res.complete {
             let mut head = tree.path(pick);
@@ -216,15 +249,13 @@ impl Planner for Trlb {
         let t0 = Instant::now();
         let mut rng = Rng::seed_from_u64(self.seed);
         let mut st = SearchStats::default();
-        let res = search(
-            problem.scene(),
-            problem.start(),
-            problem.goal(),
-            &self.config,
-            &mut rng,
-            budget,
-            &mut st,
-        );
+        let query = Query {
+            scene: problem.scene(),
+            from: problem.start(),
+            target: problem.goal(),
+            travel: None,
+        };
+        let res = search(query, &self.config, &mut rng, budget, &mut st);
         let actions = match res {
             Ok(a) => a,
             Err(stopped_by) => return Ok(Outcome::TimedOut { stopped_by }),

@@ -4,6 +4,8 @@
 
 use super::deps::DepGraph;
 use crate::budget::{Budget, StopReason};
+use crate::cost::CostModel;
+use crate::geometry::Point;
 use crate::rng::Rng;
 use std::collections::HashSet;
 
@@ -38,8 +40,20 @@ pub struct Step {
     pub to_goal: bool,
 }
 
+/// Makes the order travel-aware: among the choices the buffer rule leaves open, go to the
+/// object nearest the robot. Not part of published TRLB; STRAP's later goal attempts use it.
+#[derive(Clone, Copy, Debug)]
+pub struct Guide<'a> {
+    pub cost: &'a CostModel,
+    pub robot: Point,
+    pub from: &'a [Point],
+    pub target: &'a [Point],
+}
+
 struct Dfs<'a> {
     deps: &'a [Bits],
+    /// With a guide: (current pose, target) of each component vertex.
+    poses: Option<(&'a CostModel, Vec<Point>, Vec<Point>)>,
     k: usize,
     limit: usize,
     failed: HashSet<Bits>,
@@ -55,7 +69,7 @@ impl Dfs<'_> {
     /// Can the component be finished from `s` (objects at target) with `b` in buffers,
     /// never exceeding `limit` running buffers? On success `order` holds the moves in
     /// reverse.
-    fn go(&mut self, s: &mut Bits, b: &Bits, done: usize, rng: &mut Rng) -> bool {
+    fn go(&mut self, s: &mut Bits, b: &Bits, done: usize, at: Point, rng: &mut Rng) -> bool {
         if done == self.k {
             return true;
         }
@@ -92,13 +106,19 @@ impl Dfs<'_> {
                 nb_now.max(after)
             };
             if running <= self.limit {
-                cands.push((after, rng.next_u64(), o, nb));
+                // Travel (as ordered bits of a non-negative f64) or a random key.
+                let tie = match &self.poses {
+                    Some((cm, from, _)) => cm.tc(at, from[o]).to_bits(),
+                    None => rng.next_u64(),
+                };
+                cands.push((after, tie, o, nb));
             }
         }
         cands.sort_unstable_by_key(|c| (c.0, c.1));
         for (_, _, o, nb) in cands {
             s.set(o);
-            if self.go(s, &nb, done + 1, rng) {
+            let next_at = self.poses.as_ref().map_or(at, |(_, _, t)| t[o]);
+            if self.go(s, &nb, done + 1, next_at, rng) {
                 self.order.push(o);
                 return true;
             }
@@ -116,18 +136,34 @@ impl Dfs<'_> {
 /// dependency order, each ordered by a DFS that raises the running-buffer limit from the
 /// previous component's until an order exists. A limit whose DFS exceeds `node_cap` nodes is
 /// treated as failed; at limit `|component|` the first path always succeeds, so this ends.
+///
+/// Without a guide, components come in Tarjan's order and DFS children are tried in random
+/// order among equals (published TRLB). With a guide, the next component is the ready one
+/// (all its dependencies done) with a member nearest the robot, and DFS ties go to the
+/// nearest object.
 pub fn goal_order(
     graph: &DepGraph,
     node_cap: usize,
     rng: &mut Rng,
     budget: &Budget,
+    guide: Option<Guide<'_>>,
 ) -> Result<Vec<usize>, StopReason> {
     let mut order = Vec::with_capacity(graph.len());
     let mut limit = 0usize;
     let mut local = vec![usize::MAX; graph.len()];
-    for comp in graph.sccs() {
+    let comps = graph.sccs();
+    let sequence: Vec<usize> = match guide {
+        None => (0..comps.len()).collect(),
+        Some(g) => nearest_ready_sequence(graph, &comps, g),
+    };
+    let mut robot = guide.map(|g| g.robot);
+    for ci in sequence {
+        let comp = &comps[ci];
         if comp.len() == 1 {
             order.push(comp[0]);
+            if let (Some(r), Some(g)) = (robot.as_mut(), guide) {
+                *r = g.target[graph.objects[comp[0]]];
+            }
             continue;
         }
         let k = comp.len();
@@ -147,9 +183,15 @@ pub fn goal_order(
                 bits
             })
             .collect();
+        let poses = guide.map(|g| {
+            let f = comp.iter().map(|&v| g.from[graph.objects[v]]).collect();
+            let t = comp.iter().map(|&v| g.target[graph.objects[v]]).collect();
+            (g.cost, f, t)
+        });
         loop {
             let mut dfs = Dfs {
                 deps: &deps,
+                poses: poses.clone(),
                 k,
                 limit,
                 failed: HashSet::new(),
@@ -161,21 +203,85 @@ pub fn goal_order(
                 order: Vec::with_capacity(k),
             };
             let mut s = Bits::new(k);
-            let ok = dfs.go(&mut s, &Bits::new(k), 0, rng);
+            let at = robot.unwrap_or_default();
+            let ok = dfs.go(&mut s, &Bits::new(k), 0, at, rng);
             if let Some(r) = dfs.stopped {
                 return Err(r);
             }
             if ok {
                 order.extend(dfs.order.iter().rev().map(|&li| comp[li]));
+                if let (Some(r), Some(g), Some(&last)) = (robot.as_mut(), guide, dfs.order.first())
+                {
+                    *r = g.target[graph.objects[comp[last]]];
+                }
                 break;
             }
             limit += 1;
         }
-        for &v in &comp {
+        for &v in comp {
             local[v] = usize::MAX;
         }
     }
     Ok(order)
+}
+
+/// Components in an order that respects dependencies, greedily nearest to the robot.
+fn nearest_ready_sequence(graph: &DepGraph, comps: &[Vec<usize>], g: Guide<'_>) -> Vec<usize> {
+    let mut comp_of = vec![0usize; graph.len()];
+    for (c, comp) in comps.iter().enumerate() {
+        for &v in comp {
+            comp_of[v] = c;
+        }
+    }
+    // waiting[c]: dependencies of c in other components; dependents[d]: who waits on d.
+    let mut waiting = vec![0usize; comps.len()];
+    let mut dependents: Vec<Vec<usize>> = vec![Vec::new(); comps.len()];
+    for (c, comp) in comps.iter().enumerate() {
+        let mut on: Vec<usize> = comp
+            .iter()
+            .flat_map(|&v| graph.deps[v].iter().map(|&w| comp_of[w]))
+            .filter(|&d| d != c)
+            .collect();
+        on.sort_unstable();
+        on.dedup();
+        waiting[c] = on.len();
+        for d in on {
+            dependents[d].push(c);
+        }
+    }
+    let mut ready: Vec<usize> = (0..comps.len()).filter(|&c| waiting[c] == 0).collect();
+    let mut robot = g.robot;
+    let mut seq = Vec::with_capacity(comps.len());
+    while !ready.is_empty() {
+        let dist = |c: usize| {
+            comps[c]
+                .iter()
+                .map(|&v| g.cost.tc(robot, g.from[graph.objects[v]]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (pos, _) = ready
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (i, dist(c)))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
+            .expect("ready is not empty");
+        let c = ready.swap_remove(pos);
+        seq.push(c);
+        // The robot ends near the component's targets; the last one is unknown before the
+        // DFS, so take the member target nearest to where it starts.
+        robot = comps[c]
+            .iter()
+            .map(|&v| g.target[graph.objects[v]])
+            .min_by(|a, b| g.cost.tc(robot, *a).total_cmp(&g.cost.tc(robot, *b)))
+            .unwrap_or(robot);
+        for &d in &dependents[c] {
+            waiting[d] -= 1;
+            if waiting[d] == 0 {
+                ready.push(d);
+            }
+        }
+    }
+    seq
 }
 
 /// Turns a goal order into steps: before an object goes to its target, each of its
@@ -243,12 +349,12 @@ mod tests {
         let b = Budget::unlimited();
         // 0 -> 1 -> 2: 2 goes first, then 1, then 0; nothing buffered.
         let g = graph(vec![vec![1], vec![2], vec![]]);
-        let o = goal_order(&g, 1000, &mut rng, &b).unwrap();
+        let o = goal_order(&g, 1000, &mut rng, &b, None).unwrap();
         assert_eq!(o, vec![2, 1, 0]);
         assert_eq!(max_running(&steps_from_order(&g, &o)), 0);
         // A 3-cycle needs exactly one buffer.
         let g = graph(vec![vec![1], vec![2], vec![0]]);
-        let o = goal_order(&g, 1000, &mut rng, &b).unwrap();
+        let o = goal_order(&g, 1000, &mut rng, &b, None).unwrap();
         let st = steps_from_order(&g, &o);
         assert_eq!(st.len(), 4);
         assert_eq!(max_running(&st), 1);
@@ -263,7 +369,7 @@ mod tests {
         deps.extend((1..n).map(|_| vec![0]));
         let g = graph(deps);
         let mut rng = Rng::seed_from_u64(5);
-        let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited()).unwrap();
+        let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited(), None).unwrap();
         assert_eq!(max_running(&steps_from_order(&g, &o)), 1);
     }
 }
