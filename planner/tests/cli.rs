@@ -213,3 +213,52 @@ fn import_trlb_builds_a_valid_instance() {
     assert_eq!(p.len(), 30);
     assert!((p.radius() - planner::instances::radius_for_density(30, 0.2, p.table())).abs() < 1e-6);
 }
+
+#[test]
+fn strap_ablation_flags_are_wired_and_refused_elsewhere() {
+    let d = tmp("ablation");
+    let inst = gen_instance(&d, 5, 0.3, 4);
+    let plan = d.join("plan.json");
+    let out = bin()
+        .args(["solve", "--algorithm", "strap", "--no-goal-attempting"])
+        .args([
+            "--no-refinement",
+            "--no-robot-in-state",
+            "--buffer-samples",
+            "5",
+        ])
+        .args(["--iterations", "20000", "-o"])
+        .arg(&plan)
+        .arg(&inst)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(v["stats"]["goal_attempts"], 0);
+    assert_eq!(v["stats"]["buffer_samples"], 5);
+    assert_eq!(
+        v["stats"]["cost_before_refinement"],
+        v["stats"]["cost_after_refinement"]
+    );
+    let st = bin()
+        .arg("validate")
+        .arg(&inst)
+        .arg(&plan)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let out = bin()
+        .args(["solve", "--algorithm", "trlb", "--no-refinement", "-o"])
+        .arg(&plan)
+        .arg(&inst)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("do not apply to trlb"));
+}

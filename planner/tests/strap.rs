@@ -1,0 +1,475 @@
+//! STRAP's own guarantees: never worse than TRLB with the same seed, refinement never raises
+//! a cost, the two pruning rules forbid exactly the moves they should, exactness against
+//! brute force on small instances, ablations and budgets.
+
+mod common;
+
+use common::*;
+use planner::geometry::Point;
+use planner::plan::Action;
+use planner::problem::{Instance, Robot};
+use planner::rng::Rng;
+use planner::scene::{Scene, Table};
+use planner::strap::{Rules, StateView, Strap, StrapConfig, refine, successors};
+use planner::trlb::Trlb;
+use planner::{Budget, Outcome, Plan, Planner, Problem, RobotModel, StopReason};
+use std::time::Duration;
+
+const BOTH: [RobotModel; 2] = [RobotModel::Stationary, RobotModel::Mobile];
+
+fn strap(config: StrapConfig, seed: u64) -> Strap {
+    Strap { config, seed }
+}
+
+fn solved(p: &Problem, planner: &dyn Planner, budget: &Budget) -> Plan {
+    match planner.solve(p, budget).unwrap() {
+        Outcome::Solved(plan) => {
+            assert_valid(p, &plan);
+            plan
+        }
+        other => panic!("{} found no plan: {other:?}", planner.name()),
+    }
+}
+
+fn stat(plan: &Plan, key: &str) -> f64 {
+    plan.stats[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("stat {key} is not a number: {:?}", plan.stats[key]))
+}
+
+#[test]
+fn never_costs_more_than_trlb_with_the_same_seed() {
+    let mut cases = Vec::new();
+    for robot in BOTH {
+        for seed in 0..4 {
+            cases.push(generated(12, 0.35, robot, 40 + seed));
+        }
+        cases.push(trlb_pair(20, 1, robot));
+        cases.push(trlb_pair(40, 2, robot));
+    }
+    for p in &cases {
+        for seed in [0, 3] {
+            let t = solved(
+                p,
+                &Trlb {
+                    seed,
+                    ..Trlb::default()
+                },
+                &Budget::unlimited(),
+            );
+            let s = solved(
+                p,
+                &strap(StrapConfig::default(), seed),
+                &Budget::unlimited().with_iterations(150),
+            );
+            assert!(
+                s.cost <= t.cost + 1e-6 * t.cost,
+                "seed {seed}: STRAP {} > TRLB {}",
+                s.cost,
+                t.cost
+            );
+        }
+    }
+}
+
+#[test]
+fn refinement_never_raises_a_cost() {
+    for robot in BOTH {
+        for seed in 0..6 {
+            let p = generated(16, 0.4, robot, 70 + seed);
+            let t = solved(
+                &p,
+                &Trlb {
+                    seed,
+                    ..Trlb::default()
+                },
+                &Budget::unlimited(),
+            );
+            let cm = p.cost_model();
+            let mut rng = Rng::seed_from_u64(seed);
+            let refined = refine::refine(&p, &t.actions, 128, &mut rng);
+            let rc = cm.plan_cost(p.robot().start, &refined);
+            assert!(rc <= t.cost + 1e-9, "refined {rc} > original {}", t.cost);
+            assert_valid(
+                &p,
+                &Plan {
+                    algorithm: "refined-trlb".into(),
+                    cost: rc,
+                    actions: refined,
+                    stats: Default::default(),
+                },
+            );
+            let s = solved(
+                &p,
+                &strap(StrapConfig::default(), seed),
+                &Budget::unlimited().with_iterations(60),
+            );
+            assert!(stat(&s, "cost_after_refinement") <= stat(&s, "cost_before_refinement") + 1e-9);
+            assert!((stat(&s, "cost_after_refinement") - s.cost).abs() < 1e-9);
+        }
+    }
+}
+
+fn scene() -> Scene {
+    Scene::new(
+        Table {
+            width: 1000.0,
+            height: 1000.0,
+        },
+        50.0,
+    )
+}
+
+const ALL_RULES: Rules = Rules {
+    no_repeat: true,
+    buffer_to_buffer: true,
+};
+
+#[test]
+fn rule_one_never_moves_the_object_just_moved() {
+    let sc = scene();
+    // Object 0 was just moved to a buffer; its goal is free, so without the rule the
+    // policy would move it straight back out.
+    let arr = [Point::new(200.0, 200.0), Point::new(700.0, 700.0)];
+    let goal = [Point::new(500.0, 500.0), Point::new(300.0, 800.0)];
+    let view = StateView {
+        arr: &arr,
+        last_moved: Some(0),
+    };
+    let run = |rules| {
+        successors(
+            &sc,
+            view,
+            &goal,
+            |_| None,
+            20,
+            rules,
+            &mut Rng::seed_from_u64(1),
+        )
+    };
+    let with = run(ALL_RULES);
+    assert!(
+        with.iter().all(|a| a.object != 0),
+        "rule 1 allowed {with:?}"
+    );
+    assert!(with.iter().any(|a| a.object == 1));
+    let without = run(Rules {
+        no_repeat: false,
+        ..ALL_RULES
+    });
+    assert!(without.contains(&Action {
+        object: 0,
+        pick: arr[0],
+        place: goal[0]
+    }));
+}
+
+#[test]
+fn rule_two_only_allows_buffer_moves_impossible_from_the_ancestor() {
+    let sc = scene();
+    // Object 0 sits in a buffer at (200, 200). When it was put there, object 1 stood at
+    // (600, 300) and object 2 at (300, 700). Now object 1 has moved onto object 0's goal,
+    // so object 0 must go to a buffer again.
+    let ancestor = vec![
+        Point::new(200.0, 200.0),
+        Point::new(600.0, 300.0),
+        Point::new(300.0, 700.0),
+    ];
+    let arr = [
+        Point::new(200.0, 200.0),
+        Point::new(800.0, 800.0),
+        Point::new(300.0, 700.0),
+    ];
+    let goal = [
+        Point::new(800.0, 800.0),
+        Point::new(500.0, 900.0),
+        Point::new(300.0, 700.0),
+    ];
+    let view = StateView {
+        arr: &arr,
+        last_moved: Some(1),
+    };
+    let ancestor_of = |k: usize| (k == 0).then_some(ancestor.as_slice());
+    let buffer_moves = |rules| -> Vec<Action> {
+        successors(
+            &sc,
+            view,
+            &goal,
+            ancestor_of,
+            300,
+            rules,
+            &mut Rng::seed_from_u64(2),
+        )
+        .into_iter()
+        .filter(|a| a.object == 0)
+        .collect()
+    };
+    let blocked_in_ancestor = |p: Point| (1..3).any(|j| sc.overlaps(p, ancestor[j]));
+    let with = buffer_moves(ALL_RULES);
+    assert!(
+        !with.is_empty(),
+        "rule 2 must still allow some buffer moves"
+    );
+    for a in &with {
+        assert_ne!(a.place, goal[0], "goal is blocked");
+        assert!(
+            blocked_in_ancestor(a.place),
+            "rule 2 allowed {a:?}, reachable directly from the ancestor"
+        );
+        assert!(sc.clear_among(a.place, [arr[1], arr[2]]));
+    }
+    let without = buffer_moves(Rules {
+        buffer_to_buffer: false,
+        ..ALL_RULES
+    });
+    assert!(
+        without.iter().any(|a| !blocked_in_ancestor(a.place)),
+        "without rule 2, uniform buffers that were reachable from the ancestor appear"
+    );
+}
+
+/// Starts in the left part of the table, goals in the right: no goal overlaps any start,
+/// so the dependency graph is empty and every order of direct moves is feasible.
+fn separated(n: usize, robot: RobotModel, seed: u64) -> Problem {
+    let mut rng = Rng::seed_from_u64(seed);
+    let r = 40.0;
+    let place = |rng: &mut Rng, x0: f64, x1: f64, out: &mut Vec<Point>| loop {
+        let p = Point::new(rng.range(x0, x1), rng.range(r, 1000.0 - r));
+        if out.iter().all(|q| q.dist2(p) >= (2.0 * r + 1.0).powi(2)) {
+            out.push(p);
+            return;
+        }
+    };
+    let (mut start, mut goal) = (Vec::new(), Vec::new());
+    for _ in 0..n {
+        place(&mut rng, r, 450.0 - r, &mut start);
+        place(&mut rng, 550.0 + r, 1000.0 - r, &mut goal);
+    }
+    problem(robot, r, start, goal)
+}
+
+fn problem(robot: RobotModel, r: f64, start: Vec<Point>, goal: Vec<Point>) -> Problem {
+    Problem::new(Instance {
+        table: TABLE,
+        radius: r,
+        manipulation_cost: 1.0,
+        robot: Robot {
+            model: robot,
+            start: Point::new(500.0, 0.0),
+        },
+        start,
+        goal,
+    })
+    .expect("valid test instance")
+}
+
+fn permutations(n: usize) -> Vec<Vec<usize>> {
+    fn go(rest: &mut Vec<usize>, cur: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
+        if rest.is_empty() {
+            out.push(cur.clone());
+        }
+        for i in 0..rest.len() {
+            let x = rest.remove(i);
+            cur.push(x);
+            go(rest, cur, out);
+            cur.pop();
+            rest.insert(i, x);
+        }
+    }
+    let mut out = Vec::new();
+    go(&mut (0..n).collect(), &mut Vec::new(), &mut out);
+    out
+}
+
+/// The cheapest order of direct moves that is feasible (each goal free when its object
+/// moves), by brute force; `None` when no order is (cyclic dependencies).
+fn best_buffer_free(p: &Problem) -> Option<f64> {
+    let cm = p.cost_model();
+    let sc = p.scene();
+    let mut best: Option<f64> = None;
+    for order in permutations(p.len()) {
+        let mut arr = p.start().to_vec();
+        let mut acts = Vec::new();
+        let ok = order.iter().all(|&k| {
+            let free = sc.free_among(
+                p.goal()[k],
+                (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]),
+            );
+            acts.push(Action {
+                object: k,
+                pick: arr[k],
+                place: p.goal()[k],
+            });
+            arr[k] = p.goal()[k];
+            free
+        });
+        if ok {
+            let c = cm.plan_cost(p.robot().start, &acts);
+            best = Some(best.map_or(c, |b: f64| b.min(c)));
+        }
+    }
+    best
+}
+
+fn to_completion(p: &Problem, seed: u64) -> Plan {
+    let plan = solved(
+        p,
+        &strap(StrapConfig::default(), seed),
+        &Budget::timeout(Duration::from_secs(120)),
+    );
+    assert_eq!(
+        plan.stats["stopped_by"], "search_complete",
+        "the search must run to completion for an exactness check"
+    );
+    plan
+}
+
+#[test]
+fn exact_on_empty_dependency_graphs() {
+    for robot in BOTH {
+        for (n, seed) in [(4, 1), (5, 2), (6, 3), (7, 4)] {
+            let p = separated(n, robot, seed);
+            let opt = best_buffer_free(&p).expect("every order is feasible");
+            let plan = to_completion(&p, seed);
+            assert!(
+                (plan.cost - opt).abs() <= 1e-6 * opt,
+                "{robot} n={n}: STRAP {} vs optimal order {opt}",
+                plan.cost
+            );
+        }
+    }
+}
+
+/// Chains along rows: object i's goal overlaps the start of the next object in its row,
+/// so the dependency graph is a union of paths (acyclic, not empty).
+fn chains(n: usize, robot: RobotModel, seed: u64) -> Problem {
+    let mut rng = Rng::seed_from_u64(seed);
+    let r = 40.0;
+    let (mut start, mut goal) = (Vec::new(), Vec::new());
+    let mut row = 0;
+    while start.len() < n {
+        let y = 100.0 + 160.0 * row as f64;
+        let len = (2 + rng.below(2)).min(n - start.len());
+        let dir = if rng.below(2) == 0 { 1.0 } else { -1.0 };
+        let mut x = if dir > 0.0 { 120.0 } else { 880.0 } + rng.range(-20.0, 20.0);
+        for _ in 0..len {
+            start.push(Point::new(x, y + rng.range(-10.0, 10.0)));
+            goal.push(Point::new(
+                x + dir * rng.range(55.0, 70.0),
+                y + rng.range(-10.0, 10.0),
+            ));
+            x += dir * rng.range(100.0, 110.0);
+        }
+        row += 1;
+    }
+    problem(robot, r, start, goal)
+}
+
+#[test]
+fn at_most_the_best_buffer_free_order_on_acyclic_dependencies() {
+    let mut checked = 0;
+    for robot in BOTH {
+        for (n, seed) in [(5, 1), (6, 2), (6, 3), (7, 4), (7, 5)] {
+            let p = chains(n, robot, seed);
+            assert!(!separated_like(&p), "the chains make dependencies");
+            let best = best_buffer_free(&p).expect("chains are acyclic");
+            let plan = to_completion(&p, seed);
+            assert!(
+                plan.cost <= best + 1e-6 * best,
+                "{robot} n={n} seed {seed}: STRAP {} > best buffer-free order {best}",
+                plan.cost
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 10);
+}
+
+/// Does no goal overlap any other object's start (empty dependency graph)?
+fn separated_like(p: &Problem) -> bool {
+    let sc = p.scene();
+    (0..p.len()).all(|i| (0..p.len()).all(|j| i == j || !sc.overlaps(p.goal()[i], p.start()[j])))
+}
+
+#[test]
+fn ablations_still_give_valid_plans() {
+    for robot in BOTH {
+        let p = generated(8, 0.35, robot, 9);
+        let budget = Budget::unlimited().with_iterations(3_000);
+        let pure = solved(
+            &p,
+            &strap(
+                StrapConfig {
+                    goal_attempting: false,
+                    ..StrapConfig::default()
+                },
+                1,
+            ),
+            &budget,
+        );
+        assert_eq!(stat(&pure, "goal_attempts"), 0.0);
+        let raw = solved(
+            &p,
+            &strap(
+                StrapConfig {
+                    refinement: false,
+                    ..StrapConfig::default()
+                },
+                1,
+            ),
+            &budget,
+        );
+        assert_eq!(
+            stat(&raw, "cost_after_refinement"),
+            stat(&raw, "cost_before_refinement")
+        );
+        solved(
+            &p,
+            &strap(
+                StrapConfig {
+                    robot_in_state: false,
+                    ..StrapConfig::default()
+                },
+                1,
+            ),
+            &budget,
+        );
+    }
+}
+
+#[test]
+fn iteration_cap_bounds_expansions_and_pins_the_plan() {
+    let p = trlb_pair(30, 4, RobotModel::Mobile);
+    for cap in [1, 10, 100] {
+        let budget = Budget::unlimited().with_iterations(cap);
+        let a = solved(&p, &strap(StrapConfig::default(), 5), &budget);
+        let b = solved(&p, &strap(StrapConfig::default(), 5), &budget);
+        assert!(stat(&a, "expansions") <= cap as f64);
+        assert_eq!(a.stats["stopped_by"], "iterations");
+        assert_eq!(a.actions, b.actions, "same seed and cap, same plan");
+    }
+}
+
+#[test]
+fn pure_search_with_no_time_reports_no_plan_clearly() {
+    // Without goal attempting, a dense instance has no plan after one expansion.
+    let p = generated(30, 0.4, RobotModel::Stationary, 3);
+    let out = strap(
+        StrapConfig {
+            goal_attempting: false,
+            ..StrapConfig::default()
+        },
+        0,
+    )
+    .solve(&p, &Budget::unlimited().with_iterations(1))
+    .unwrap();
+    assert!(
+        matches!(
+            out,
+            Outcome::TimedOut {
+                stopped_by: StopReason::Iterations
+            }
+        ),
+        "{out:?}"
+    );
+}
