@@ -1,0 +1,318 @@
+//! The table in the world frame, base approach poses, and the reach test.
+//!
+//! Frames: the **world** frame is the map's (x, y on the floor, z up, metres). The
+//! **table** frame has its origin at one table corner, x along the table's width, y along
+//! its depth, z up from the floor; it is the planner's frame scaled to metres. The
+//! **base** frame is the robot's `base_link` (x forward, z up, on the floor).
+//!
+//! Units: the planner works in its own units (the published benchmark uses a 1000 x 1000
+//! table); [`PlannerUnits::metres_per_unit`] maps them to metres, and the planner's table
+//! `W x H` must equal this table's `width x depth` after scaling
+//! ([`TableGeometry::check_planner_table`]). Planner point `(u, v)` is table-frame point
+//! `(u * s, v * s)`.
+//!
+//! An approach pose for a table point is the point's closest edge point (ties in the order
+//! bottom `y = 0`, right, top, left, the planner's edge-walk order), pushed out along the
+//! edge's outward normal by base radius + clearance, the base facing the table. The reach
+//! test asks the IK for an overhand grasp at table height + object height from that pose.
+
+use crate::kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso, ready_pose};
+use crate::model::Chain;
+use nalgebra::{Isometry2, Point2, Vector2};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use thiserror::Error;
+
+/// A base pose on the floor: position (m) and heading (rad) in the world frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl Pose2 {
+    pub fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+
+    pub fn iso(&self) -> Isometry2<f64> {
+        Isometry2::new(Vector2::new(self.x, self.y), self.yaw)
+    }
+
+    /// A world point in this pose's frame.
+    pub fn to_local(&self, p: [f64; 2]) -> [f64; 2] {
+        let q = self.iso().inverse_transform_point(&Point2::new(p[0], p[1]));
+        [q.x, q.y]
+    }
+}
+
+/// The planner's length unit in metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerUnits {
+    pub metres_per_unit: f64,
+}
+
+/// The four table edges, in the planner's edge-walk tie order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edge {
+    Bottom,
+    Right,
+    Top,
+    Left,
+}
+
+/// A rectangular table in the world frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableGeometry {
+    /// World pose of the table frame's origin corner (x, y, yaw of the width axis).
+    pub corner: Pose2,
+    /// Extent along the table frame's x (m).
+    pub width: f64,
+    /// Extent along the table frame's y (m).
+    pub depth: f64,
+    /// Height of the top above the floor (m).
+    pub height: f64,
+}
+
+/// Why a table question could not be answered.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum TableError {
+    #[error("table {field} must be positive and finite, got {value}")]
+    BadSize { field: &'static str, value: f64 },
+    #[error("point ({0:.3}, {1:.3}) m (table frame) is not on the {2:.3} x {3:.3} m table")]
+    OffTable(f64, f64, f64, f64),
+    #[error(
+        "planner table {w} x {h} units at {s} m/unit is {sw:.3} x {sh:.3} m, but the table is {tw:.3} x {td:.3} m"
+    )]
+    UnitMismatch {
+        w: f64,
+        h: f64,
+        s: f64,
+        sw: f64,
+        sh: f64,
+        tw: f64,
+        td: f64,
+    },
+    #[error("cannot grasp at ({x:.3}, {y:.3}) m from base pose {base:?}: {source}")]
+    OutOfReach {
+        x: f64,
+        y: f64,
+        base: Pose2,
+        #[source]
+        source: IkError,
+    },
+}
+
+/// How the base stands off the table.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Approach {
+    /// Base footprint radius (m); the Fetch's costmap uses 0.30.
+    pub base_radius: f64,
+    /// Gap between the footprint and the table edge (m).
+    pub clearance: f64,
+}
+
+impl Default for Approach {
+    fn default() -> Self {
+        Self {
+            base_radius: 0.30,
+            clearance: 0.05,
+        }
+    }
+}
+
+/// An overhand grasp from a base pose: the pre-grasp above and the grasp itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OverhandGrasp {
+    pub base: Pose2,
+    pub target: GraspTarget,
+    pub pregrasp: Joints,
+    pub grasp: Joints,
+}
+
+impl TableGeometry {
+    pub fn check(&self) -> Result<(), TableError> {
+        for (field, value) in [
+            ("width", self.width),
+            ("depth", self.depth),
+            ("height", self.height),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(TableError::BadSize { field, value });
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks that a planner table of `w x h` units maps onto this table.
+    pub fn check_planner_table(&self, w: f64, h: f64, u: PlannerUnits) -> Result<(), TableError> {
+        let s = u.metres_per_unit;
+        let (sw, sh) = (w * s, h * s);
+        if (sw - self.width).abs() > 1e-6 || (sh - self.depth).abs() > 1e-6 {
+            return Err(TableError::UnitMismatch {
+                w,
+                h,
+                s,
+                sw,
+                sh,
+                tw: self.width,
+                td: self.depth,
+            });
+        }
+        Ok(())
+    }
+
+    /// Table-frame (m) to world (m).
+    pub fn to_world(&self, p: [f64; 2]) -> [f64; 2] {
+        let q = self.corner.iso() * Point2::new(p[0], p[1]);
+        [q.x, q.y]
+    }
+
+    /// World (m) to table frame (m).
+    pub fn to_table(&self, p: [f64; 2]) -> [f64; 2] {
+        self.corner.to_local(p)
+    }
+
+    /// Planner units to world metres.
+    pub fn planner_to_world(&self, p: [f64; 2], u: PlannerUnits) -> [f64; 2] {
+        self.to_world([p[0] * u.metres_per_unit, p[1] * u.metres_per_unit])
+    }
+
+    /// World metres to planner units.
+    pub fn world_to_planner(&self, p: [f64; 2], u: PlannerUnits) -> [f64; 2] {
+        let t = self.to_table(p);
+        [t[0] / u.metres_per_unit, t[1] / u.metres_per_unit]
+    }
+
+    /// The closest edge of a table-frame point (ties: bottom, right, top, left).
+    pub fn closest_edge(&self, t: [f64; 2]) -> Edge {
+        let d = [
+            (t[1], Edge::Bottom),
+            (self.width - t[0], Edge::Right),
+            (self.depth - t[1], Edge::Top),
+            (t[0], Edge::Left),
+        ];
+        let mut best = d[0];
+        for c in &d[1..] {
+            if c.0 < best.0 - 1e-12 {
+                best = *c;
+            }
+        }
+        best.1
+    }
+
+    /// Where the base stands to work on world point `p`: the closest edge point pushed out
+    /// by `base_radius + clearance`, facing the table.
+    pub fn approach_pose(&self, p: [f64; 2], a: &Approach) -> Result<Pose2, TableError> {
+        let t = self.to_table(p);
+        if !(t[0] >= -1e-9
+            && t[0] <= self.width + 1e-9
+            && t[1] >= -1e-9
+            && t[1] <= self.depth + 1e-9)
+        {
+            return Err(TableError::OffTable(t[0], t[1], self.width, self.depth));
+        }
+        let off = a.base_radius + a.clearance;
+        // (edge point, outward normal) in the table frame.
+        let (e, n) = match self.closest_edge(t) {
+            Edge::Bottom => ([t[0], 0.0], [0.0, -1.0]),
+            Edge::Right => ([self.width, t[1]], [1.0, 0.0]),
+            Edge::Top => ([t[0], self.depth], [0.0, 1.0]),
+            Edge::Left => ([0.0, t[1]], [-1.0, 0.0]),
+        };
+        let base_t = [e[0] + n[0] * off, e[1] + n[1] * off];
+        let w = self.to_world(base_t);
+        let yaw = (-n[1]).atan2(-n[0]) + self.corner.yaw;
+        Ok(Pose2::new(w[0], w[1], wrap(yaw)))
+    }
+
+    /// The distance from `base`'s centre to the table rectangle (m); positive when outside.
+    pub fn base_gap(&self, base: &Pose2) -> f64 {
+        let t = self.to_table([base.x, base.y]);
+        let dx = (-t[0]).max(t[0] - self.width).max(0.0);
+        let dy = (-t[1]).max(t[1] - self.depth).max(0.0);
+        if dx == 0.0 && dy == 0.0 {
+            -t[0].min(self.width - t[0]).min(t[1]).min(self.depth - t[1])
+        } else {
+            (dx * dx + dy * dy).sqrt()
+        }
+    }
+
+    /// The grasp target for world point `p` (object top at `object_height` above the table),
+    /// in `base`'s frame, with the gripper's z axis along the bearing from the base.
+    pub fn grasp_target(&self, base: &Pose2, p: [f64; 2], object_height: f64) -> GraspTarget {
+        let l = base.to_local(p);
+        GraspTarget {
+            position: [l[0], l[1], self.height + object_height],
+            yaw: l[1].atan2(l[0]),
+        }
+    }
+
+    /// The reach test: can an overhand grasp at world point `p` be made from `base`? Tries
+    /// the bearing yaw, then the fingers turned by +-pi/2 (a disk can be grasped at any
+    /// yaw), each with a pre-grasp `pregrasp_height` above. The forearm is kept above the
+    /// table top.
+    pub fn overhand_grasp(
+        &self,
+        chain: &Chain,
+        base: &Pose2,
+        p: [f64; 2],
+        object_height: f64,
+        pregrasp_height: f64,
+        opts: &IkOptions,
+    ) -> Result<OverhandGrasp, TableError> {
+        let t0 = self.grasp_target(base, p, object_height);
+        let opts = IkOptions {
+            min_joint_height: Some(self.height + 0.01),
+            ..opts.clone()
+        };
+        let mut last = None;
+        for dyaw in [0.0, PI / 2.0, -PI / 2.0] {
+            let target = GraspTarget {
+                yaw: wrap(t0.yaw + dyaw),
+                ..t0
+            };
+            let seed = ready_pose(0.2);
+            let pre = match chain.ik(&target.raised(pregrasp_height), Torso::Free, &seed, &opts) {
+                Ok(q) => q,
+                Err(e) => {
+                    last = Some(e);
+                    continue;
+                }
+            };
+            // The descent keeps the torso where the pre-grasp put it: a straight, arm-only
+            // move down.
+            match chain.ik(&target, Torso::Fixed(pre[0]), &pre, &opts) {
+                Ok(grasp) => {
+                    return Ok(OverhandGrasp {
+                        base: *base,
+                        target,
+                        pregrasp: pre,
+                        grasp,
+                    });
+                }
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(TableError::OutOfReach {
+            x: p[0],
+            y: p[1],
+            base: *base,
+            source: last.expect("at least one yaw was tried"),
+        })
+    }
+}
+
+pub(crate) fn wrap(a: f64) -> f64 {
+    let mut x = a.rem_euclid(2.0 * PI);
+    if x > PI {
+        x -= 2.0 * PI;
+    }
+    x
+}

@@ -1,0 +1,211 @@
+//! FK against the published figures, IK against FK, the reach map against the IK.
+
+use robot_description::kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso, ready_pose};
+use robot_description::{Chain, ReachMap};
+
+const MM: f64 = 1e-3;
+
+fn chain() -> Chain {
+    Chain::fetch()
+}
+
+/// Tiny seeded generator for test targets.
+struct Lcg(u64);
+impl Lcg {
+    fn f64(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn check_answer(c: &Chain, t: &GraspTarget, q: &Joints) {
+    assert!(c.within_limits(q), "joint limits violated: {q:?}");
+    let tip = c.fk(q);
+    let goal = t.pose();
+    let dp = (tip.translation.vector - goal.translation.vector).norm();
+    let dr = tip.rotation.angle_to(&goal.rotation).to_degrees();
+    assert!(dp <= MM, "position error {dp} m for {t:?}");
+    assert!(dr <= 0.5, "rotation error {dr} deg for {t:?}");
+}
+
+#[test]
+fn zero_pose_matches_the_published_figures() {
+    let c = chain();
+    let p = c.fk(&Joints::zeros()).translation.vector;
+    assert!(
+        (p.x - 1.128).abs() < MM && p.y.abs() < MM && (p.z - 0.786).abs() < MM,
+        "{p}"
+    );
+    let mut up = Joints::zeros();
+    up[0] = c.limits(0).1;
+    let p = c.fk(&up).translation.vector;
+    assert!((p.z - 1.172).abs() < MM, "torso raised: {p}");
+}
+
+#[test]
+fn jacobian_matches_finite_differences() {
+    let c = chain();
+    let q = ready_pose(0.1);
+    let (jac, tip) = c.jacobian(&q);
+    for d in 0..8 {
+        let mut q2 = q;
+        q2[d] += 1e-6;
+        let t2 = c.fk(&q2);
+        let num = (t2.translation.vector - tip.translation.vector) / 1e-6;
+        for r in 0..3 {
+            assert!((jac[(r, d)] - num[r]).abs() < 1e-4, "joint {d} row {r}");
+        }
+    }
+}
+
+fn map(c: &Chain, torso: f64, z: f64) -> ReachMap {
+    let bearings: Vec<f64> = (-6..=6).map(|k| k as f64 * 0.2).collect();
+    ReachMap::build(c, torso, z, &bearings)
+}
+
+#[test]
+fn ik_answers_reproduce_their_targets_and_respect_limits() {
+    let c = chain();
+    let torso = 0.2;
+    let z = 0.80;
+    let m = map(&c, torso, z);
+    let mut rng = Lcg(7);
+    let mut solved = 0;
+    while solved < 25 {
+        let th = -1.1 + 2.2 * rng.f64();
+        let Some((lo, hi)) = m.interval_at(th) else {
+            continue;
+        };
+        if hi - lo < 0.08 {
+            continue;
+        }
+        let r = lo + 0.03 + (hi - lo - 0.06) * rng.f64();
+        let t = GraspTarget {
+            position: [m.pan_axis[0] + r * th.cos(), r * th.sin(), z],
+            yaw: th + (rng.f64() - 0.5) * 0.6,
+        };
+        let q = c
+            .ik(
+                &t,
+                Torso::Fixed(torso),
+                &ready_pose(torso),
+                &IkOptions::default(),
+            )
+            .unwrap_or_else(|e| panic!("inside the map but refused: {e}"));
+        assert_eq!(q[0], torso, "a fixed torso stays fixed");
+        check_answer(&c, &t, &q);
+        // With a free torso too.
+        let q = c
+            .ik(&t, Torso::Free, &ready_pose(0.1), &IkOptions::default())
+            .unwrap();
+        check_answer(&c, &t, &q);
+        solved += 1;
+    }
+}
+
+#[test]
+fn reach_map_boundary_agrees_with_ik() {
+    let c = chain();
+    for torso in [0.0, 0.38] {
+        let m = map(&c, torso, 0.80);
+        assert!(m.r_max.iter().filter(|&&r| r > 0.0).count() >= 9, "{m:?}");
+        for (i, &th) in m.bearings.iter().enumerate() {
+            let (lo, rm) = (m.r_min[i], m.r_max[i]);
+            if rm == 0.0 {
+                continue;
+            }
+            let at = |r: f64| GraspTarget {
+                position: [m.pan_axis[0] + r * th.cos(), r * th.sin(), m.z],
+                yaw: th,
+            };
+            let inside = at(rm - 0.01);
+            let q = c
+                .ik(
+                    &inside,
+                    Torso::Fixed(torso),
+                    &ready_pose(torso),
+                    &IkOptions::default(),
+                )
+                .unwrap();
+            check_answer(&c, &inside, &q);
+            let beyond = at(rm + 0.02);
+            if lo > 0.12 {
+                // Too close in is refused as well.
+                let close = at(lo - 0.02);
+                assert!(!m.contains(close.position[0], close.position[1]));
+                assert!(
+                    c.ik(
+                        &close,
+                        Torso::Fixed(torso),
+                        &ready_pose(torso),
+                        &IkOptions::default()
+                    )
+                    .is_err()
+                );
+            }
+            assert!(!m.contains(beyond.position[0], beyond.position[1]));
+            match c.ik(
+                &beyond,
+                Torso::Fixed(torso),
+                &ready_pose(torso),
+                &IkOptions::default(),
+            ) {
+                Err(IkError::Unreachable { pos_err, .. }) => assert!(pos_err > 1e-4),
+                other => panic!("beyond the map at bearing {th} but IK said {other:?}"),
+            }
+        }
+    }
+}
+
+#[test]
+fn far_and_bad_targets_are_refused() {
+    let c = chain();
+    let t = GraspTarget {
+        position: [2.0, 0.0, 0.8],
+        yaw: 0.0,
+    };
+    assert!(matches!(
+        c.ik(&t, Torso::Free, &ready_pose(0.1), &IkOptions::default()),
+        Err(IkError::Unreachable { .. })
+    ));
+    let nan = GraspTarget {
+        position: [f64::NAN, 0.0, 0.8],
+        yaw: 0.0,
+    };
+    assert!(matches!(
+        c.ik(&nan, Torso::Free, &ready_pose(0.1), &IkOptions::default()),
+        Err(IkError::NotFinite(_))
+    ));
+    let near = GraspTarget {
+        position: [0.7, 0.0, 0.8],
+        yaw: 0.0,
+    };
+    assert!(matches!(
+        c.ik(
+            &near,
+            Torso::Fixed(0.5),
+            &ready_pose(0.1),
+            &IkOptions::default()
+        ),
+        Err(IkError::TorsoOutOfRange(..))
+    ));
+}
+
+#[test]
+fn same_seed_same_answer() {
+    let c = chain();
+    let t = GraspTarget {
+        position: [0.65, 0.2, 0.85],
+        yaw: 0.3,
+    };
+    let a = c
+        .ik(&t, Torso::Free, &Joints::zeros(), &IkOptions::default())
+        .unwrap();
+    let b = c
+        .ik(&t, Torso::Free, &Joints::zeros(), &IkOptions::default())
+        .unwrap();
+    assert_eq!(a, b);
+}

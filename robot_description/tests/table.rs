@@ -1,0 +1,121 @@
+//! Approach poses, the reach test and planner units.
+
+use robot_description::kinematics::IkOptions;
+use robot_description::table::Edge;
+use robot_description::{Approach, Chain, PlannerUnits, Pose2, TableError, TableGeometry};
+
+fn table() -> TableGeometry {
+    // A rotated, displaced table so frame mistakes show.
+    TableGeometry {
+        corner: Pose2::new(2.0, -1.0, 0.7),
+        width: 1.2,
+        depth: 0.8,
+        height: 0.72,
+    }
+}
+
+#[test]
+fn approach_poses_face_the_table_and_keep_the_base_clear() {
+    let t = table();
+    let a = Approach::default();
+    let mut k = 0u64;
+    for i in 0..=12 {
+        for j in 0..=8 {
+            let tp = [i as f64 * 0.1, j as f64 * 0.1];
+            let p = t.to_world(tp);
+            let base = t.approach_pose(p, &a).unwrap();
+            // Clear of the table by at least the footprint radius plus clearance.
+            let gap = t.base_gap(&base);
+            assert!(
+                gap >= a.base_radius + a.clearance - 1e-9,
+                "gap {gap} at {tp:?}"
+            );
+            // Facing the point: it lies straight ahead.
+            let l = base.to_local(p);
+            assert!(l[0] > 0.0 && l[1].abs() < 1e-9, "{tp:?} seen at {l:?}");
+            // Facing the table: a step forward gets closer to it.
+            let step = Pose2::new(
+                base.x + 0.1 * base.yaw.cos(),
+                base.y + 0.1 * base.yaw.sin(),
+                base.yaw,
+            );
+            assert!(t.base_gap(&step) < gap);
+            k += 1;
+        }
+    }
+    assert_eq!(k, 117);
+    assert_eq!(t.closest_edge([0.6, 0.1]), Edge::Bottom);
+    assert_eq!(t.closest_edge([1.15, 0.4]), Edge::Right);
+    assert_eq!(t.closest_edge([0.6, 0.75]), Edge::Top);
+    assert_eq!(t.closest_edge([0.02, 0.4]), Edge::Left);
+    assert!(matches!(
+        t.approach_pose(t.to_world([1.5, 0.4]), &a),
+        Err(TableError::OffTable(..))
+    ));
+}
+
+#[test]
+fn overhand_grasps_from_the_approach_pose() {
+    let c = Chain::fetch();
+    let t = table();
+    let a = Approach::default();
+    let opts = IkOptions::default();
+    for tp in [[0.6, 0.15], [0.3, 0.35], [1.0, 0.6], [0.6, 0.4]] {
+        let p = t.to_world(tp);
+        let base = t.approach_pose(p, &a).unwrap();
+        let g = t
+            .overhand_grasp(&c, &base, p, 0.06, 0.10, &opts)
+            .unwrap_or_else(|e| panic!("{tp:?}: {e}"));
+        assert!(c.within_limits(&g.grasp) && c.within_limits(&g.pregrasp));
+        let tip = c.fk(&g.grasp).translation.vector;
+        let pre = c.fk(&g.pregrasp).translation.vector;
+        assert!((tip.z - (0.72 + 0.06)).abs() < 1e-3);
+        assert!((pre.z - tip.z - 0.10).abs() < 1e-3);
+        assert!(
+            (pre.xy() - tip.xy()).norm() < 1e-3,
+            "pre-grasp straight above"
+        );
+        // The grasp point is the table point, seen from the base.
+        let l = base.to_local(p);
+        assert!((tip.x - l[0]).abs() < 1e-3 && (tip.y - l[1]).abs() < 1e-3);
+        assert_eq!(g.grasp[0], g.pregrasp[0], "descent is arm-only");
+    }
+    // A point in the middle of a deep table is out of reach from its closest edge.
+    let deep = TableGeometry {
+        depth: 1.6,
+        ..table()
+    };
+    let p = deep.to_world([0.6, 0.8]);
+    let base = deep.approach_pose(p, &a).unwrap();
+    assert!(matches!(
+        deep.overhand_grasp(&c, &base, p, 0.06, 0.10, &opts),
+        Err(TableError::OutOfReach { .. })
+    ));
+}
+
+#[test]
+fn planner_units_map_to_metres_and_back() {
+    let t = table();
+    let u = PlannerUnits {
+        metres_per_unit: 0.001,
+    };
+    t.check_planner_table(1200.0, 800.0, u).unwrap();
+    let e = t.check_planner_table(1000.0, 1000.0, u).unwrap_err();
+    assert!(e.to_string().contains("1000 x 1000 units"), "{e}");
+    let w = t.planner_to_world([300.0, 200.0], u);
+    let back = t.world_to_planner(w, u);
+    assert!((back[0] - 300.0).abs() < 1e-9 && (back[1] - 200.0).abs() < 1e-9);
+    let direct = t.to_world([0.3, 0.2]);
+    assert!((w[0] - direct[0]).abs() < 1e-12 && (w[1] - direct[1]).abs() < 1e-12);
+    let bad = TableGeometry {
+        height: f64::NAN,
+        ..t
+    };
+    assert!(matches!(
+        bad.check(),
+        Err(TableError::BadSize {
+            field: "height",
+            ..
+        })
+    ));
+}
