@@ -1,0 +1,45 @@
+//! The one codec: JSON (sent with zenoh's `APPLICATION_JSON` encoding), with the version
+//! checked on every decode.
+
+use crate::VERSION;
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use thiserror::Error;
+
+/// Why bytes did not decode into a message.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum CodecError {
+    #[error("malformed {what} message: {reason}")]
+    Malformed { what: &'static str, reason: String },
+    #[error("{what} message has protocol version {found}, this build speaks {VERSION}")]
+    Version { what: &'static str, found: u64 },
+}
+
+/// Encodes a message as JSON bytes.
+pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
+    serde_json::to_vec(msg).expect("protocol messages always serialise")
+}
+
+/// Decodes a message of kind `what`, refusing other protocol versions first so a version
+/// mismatch is reported as such, not as a missing field.
+pub fn decode<T: DeserializeOwned>(what: &'static str, bytes: &[u8]) -> Result<T, CodecError> {
+    let v: serde_json::Value =
+        serde_json::from_slice(bytes).map_err(|e| CodecError::Malformed {
+            what,
+            reason: e.to_string(),
+        })?;
+    match v.get("v").and_then(serde_json::Value::as_u64) {
+        Some(x) if x == VERSION as u64 => {}
+        Some(found) => return Err(CodecError::Version { what, found }),
+        None => {
+            return Err(CodecError::Malformed {
+                what,
+                reason: "missing protocol version field `v`".into(),
+            });
+        }
+    }
+    serde_json::from_value(v).map_err(|e| CodecError::Malformed {
+        what,
+        reason: e.to_string(),
+    })
+}

@@ -1,0 +1,114 @@
+//! Every key expression, built in one place from the robot id: `rearrange/<robot>/...`.
+
+/// Key expressions for one robot.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Keys {
+    robot: String,
+}
+
+/// Why a robot id cannot be used in key expressions.
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+#[error("robot id `{0}` must be non-empty ASCII letters, digits, `-` or `_`")]
+pub struct BadRobotId(pub String);
+
+impl Keys {
+    pub fn new(robot: &str) -> Result<Self, BadRobotId> {
+        let ok = !robot.is_empty()
+            && robot
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+        if !ok {
+            return Err(BadRobotId(robot.into()));
+        }
+        Ok(Self {
+            robot: robot.into(),
+        })
+    }
+
+    pub fn robot_id(&self) -> &str {
+        &self.robot
+    }
+
+    fn k(&self, tail: &str) -> String {
+        format!("rearrange/{}/{tail}", self.robot)
+    }
+
+    /// Queryable (planner service): `PlanRequest` -> `PlanReply`.
+    pub fn plan_request(&self) -> String {
+        self.k("planner/request")
+    }
+    /// Publication (planner service): `PlanUpdate`, every improvement and every final plan.
+    pub fn plan_updates(&self) -> String {
+        self.k("planner/plans")
+    }
+    /// Liveliness token of the planner service.
+    pub fn planner_alive(&self) -> String {
+        self.k("planner/alive")
+    }
+
+    /// Queryable (robot bridge): `ActionGoal` -> `GoalAck`.
+    pub fn action_goal(&self) -> String {
+        self.k("robot/action/goal")
+    }
+    /// Queryable (robot bridge): `CancelRequest` -> `CancelAck`.
+    pub fn action_cancel(&self) -> String {
+        self.k("robot/action/cancel")
+    }
+    /// Publication (robot bridge): `ActionFeedback`.
+    pub fn action_feedback(&self) -> String {
+        self.k("robot/action/feedback")
+    }
+    /// Publication (robot bridge): `ActionResult`.
+    pub fn action_result(&self) -> String {
+        self.k("robot/action/result")
+    }
+    /// Queryable (perception bridge): `ObserveRequest` -> `Observation`.
+    pub fn observe(&self) -> String {
+        self.k("robot/observe")
+    }
+    /// Liveliness token of the robot bridge.
+    pub fn robot_alive(&self) -> String {
+        self.k("robot/alive")
+    }
+    /// Queryable (mock bridge only, for tests): `GroundTruthRequest` -> `GroundTruth`.
+    pub fn ground_truth(&self) -> String {
+        self.k("sim/ground_truth")
+    }
+
+    /// Queryable (executor): `OperatorCommand` -> `OperatorReply`.
+    pub fn operator_command(&self) -> String {
+        self.k("executor/command")
+    }
+    /// Publication (executor): `Status`.
+    pub fn status(&self) -> String {
+        self.k("executor/status")
+    }
+    /// Publication (executor): `Event`.
+    pub fn events(&self) -> String {
+        self.k("executor/events")
+    }
+    /// Liveliness token of the executor.
+    pub fn executor_alive(&self) -> String {
+        self.k("executor/alive")
+    }
+
+    /// Every key above, for documentation and tests.
+    pub fn all(&self) -> Vec<String> {
+        vec![
+            self.plan_request(),
+            self.plan_updates(),
+            self.planner_alive(),
+            self.action_goal(),
+            self.action_cancel(),
+            self.action_feedback(),
+            self.action_result(),
+            self.observe(),
+            self.robot_alive(),
+            self.ground_truth(),
+            self.operator_command(),
+            self.status(),
+            self.events(),
+            self.executor_alive(),
+        ]
+    }
+}

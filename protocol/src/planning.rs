@@ -1,0 +1,92 @@
+//! Executor <-> planner service. Problems and plans are the planner's own JSON formats
+//! (README, "Formats"), in planner units. The messages are generic over those types
+//! (`planner::Instance`, `planner::Plan`, `planner::Action`) so this crate does not depend on
+//! the planner, whose binary serves them; `PlanRequest<planner::Instance>` is the concrete
+//! message.
+
+use crate::VERSION;
+use serde::{Deserialize, Serialize};
+
+/// Query payload on `planner/request` (executor -> planner service).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanRequest<Instance> {
+    pub v: u32,
+    /// Echoed in the reply and in every `PlanUpdate` of this request.
+    pub request_id: String,
+    pub problem: Instance,
+    pub algorithm: String,
+    /// Wall-clock budget (s).
+    pub timeout_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<u64>,
+    pub seed: u64,
+}
+
+/// Why the planner service produced no plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanErrorKind {
+    /// The request itself did not decode (malformed JSON, wrong version, bad fields).
+    BadRequest,
+    /// The problem was refused (NaN, overlaps, off-table objects, ...).
+    InvalidProblem,
+    /// Unknown algorithm or bad planner options.
+    InvalidOption,
+    /// The budget ran out before any plan.
+    NoPlan,
+    /// The planner proved there is none within its search space.
+    Infeasible,
+}
+
+/// Reply payload on `planner/request`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanReply<Plan> {
+    pub v: u32,
+    /// The request's id; empty when the request did not decode far enough to have one.
+    pub request_id: String,
+    pub result: PlanResult<Plan>,
+}
+
+/// A plan or a typed error.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlanResult<Plan> {
+    Solved {
+        plan: Plan,
+    },
+    Error {
+        kind: PlanErrorKind,
+        message: String,
+    },
+}
+
+/// Publication on `planner/plans`: each anytime improvement and each final plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanUpdate<Action> {
+    pub v: u32,
+    /// Per planner-service session, strictly increasing.
+    pub seq: u64,
+    pub request_id: String,
+    pub cost: f64,
+    pub elapsed_s: f64,
+    /// `true` for the plan the reply carries (after refinement).
+    #[serde(rename = "final")]
+    pub is_final: bool,
+    pub actions: Vec<Action>,
+}
+
+impl<Plan> PlanReply<Plan> {
+    pub fn error(request_id: &str, kind: PlanErrorKind, message: impl Into<String>) -> Self {
+        Self {
+            v: VERSION,
+            request_id: request_id.into(),
+            result: PlanResult::Error {
+                kind,
+                message: message.into(),
+            },
+        }
+    }
+}

@@ -1,0 +1,195 @@
+//! Executor <-> robot bridge, in the world frame (metres, radians).
+//!
+//! Robot commands follow the pattern that bridges ROS actions: a short query on
+//! `robot/action/goal` only accepts or rejects a goal; progress and the result come as
+//! publications tagged with the goal's `goal_id`; `robot/action/cancel` cancels. A query is
+//! never held open during a motion.
+
+use crate::Xy;
+use robot_description::Pose2;
+use serde::{Deserialize, Serialize};
+
+/// Query payload on `robot/action/goal` (executor -> bridge).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionGoal {
+    pub v: u32,
+    /// Unique per executor session and strictly increasing; results carry it back.
+    pub goal_id: u64,
+    pub task_id: String,
+    pub command: Command,
+}
+
+/// What the robot is asked to do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Command {
+    /// Drive the base to `pose` (the bridge's navigation goes around the table).
+    Navigate { pose: Pose2 },
+    /// Overhand pick: pre-grasp above `position`, descend, close, lift. `yaw` is the
+    /// gripper's yaw in the world frame; the joint targets are the executor's IK answers in
+    /// the base frame (torso first, then the seven arm joints), for bridges that drive the
+    /// arm by joint trajectories.
+    Pick {
+        object: String,
+        position: Xy,
+        yaw: f64,
+        pregrasp: [f64; 8],
+        grasp: [f64; 8],
+    },
+    /// Overhand place of the held object at `position`: pre-place above, descend, open,
+    /// retreat.
+    Place {
+        object: String,
+        position: Xy,
+        yaw: f64,
+        pregrasp: [f64; 8],
+        grasp: [f64; 8],
+    },
+}
+
+impl Command {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Command::Navigate { .. } => "navigate",
+            Command::Pick { .. } => "pick",
+            Command::Place { .. } => "place",
+        }
+    }
+}
+
+/// Reply to an `ActionGoal`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalAck {
+    pub v: u32,
+    pub goal_id: u64,
+    pub accepted: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// Query payload on `robot/action/cancel`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CancelRequest {
+    pub v: u32,
+    pub goal_id: u64,
+}
+
+/// Reply to a `CancelRequest`; `cancelled` is false when the goal was not running.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CancelAck {
+    pub v: u32,
+    pub goal_id: u64,
+    pub cancelled: bool,
+}
+
+/// Publication on `robot/action/feedback` while a goal runs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionFeedback {
+    pub v: u32,
+    /// Per bridge session, strictly increasing over feedback and results together.
+    pub seq: u64,
+    pub goal_id: u64,
+    /// `navigating`, `pregrasp`, `descend`, `close`, `lift`, `open`, `retreat`.
+    pub phase: String,
+    /// 0..1 within the goal.
+    pub progress: f64,
+    pub robot: Pose2,
+}
+
+/// Publication on `robot/action/result`: the end of a goal.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionResult {
+    pub v: u32,
+    pub seq: u64,
+    pub goal_id: u64,
+    pub outcome: Outcome,
+    /// Where the base ended up.
+    pub robot: Pose2,
+    /// The object in the gripper after the goal, if any.
+    #[serde(default)]
+    pub holding: Option<String>,
+}
+
+/// How a goal ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "status", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Outcome {
+    Succeeded,
+    Failed { reason: Failure, message: String },
+    Cancelled,
+}
+
+/// Typed failure reasons the executor's recovery matches on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    /// The gripper closed on nothing.
+    GraspMissed,
+    /// The object to place is no longer in the gripper (dropped in transport).
+    NothingHeld,
+    /// The place location is occupied.
+    PlacementBlocked,
+    /// The base did not reach its goal.
+    NavigationFailed,
+    /// The arm cannot reach the target from where the base stands.
+    Unreachable,
+    /// The command did not make sense to the bridge (e.g. pick while holding).
+    BadCommand,
+}
+
+/// Query payload on `robot/observe`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserveRequest {
+    pub v: u32,
+    pub request_id: String,
+}
+
+/// Reply on `robot/observe`: what perception sees now.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Observation {
+    pub v: u32,
+    pub request_id: String,
+    /// Per bridge session, strictly increasing.
+    pub seq: u64,
+    /// Bridge clock (s) when the scene was captured.
+    pub stamp: f64,
+    pub robot: Pose2,
+    /// Objects on the table (world frame); a held object is not listed here.
+    pub objects: Vec<ObservedObject>,
+    pub holding: Option<String>,
+}
+
+/// One object seen on the table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObservedObject {
+    pub name: String,
+    pub position: Xy,
+}
+
+/// Query payload on `sim/ground_truth` (mock bridges only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundTruthRequest {
+    pub v: u32,
+}
+
+/// The simulator's true state (tests only).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroundTruth {
+    pub v: u32,
+    pub robot: Pose2,
+    pub objects: Vec<ObservedObject>,
+    pub holding: Option<String>,
+    /// Faults injected so far, in order (`grasp_miss`, `drop`, ...).
+    pub faults: Vec<String>,
+}
