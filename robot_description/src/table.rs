@@ -309,7 +309,8 @@ impl TableGeometry {
     }
 }
 
-pub(crate) fn wrap(a: f64) -> f64 {
+/// Wraps an angle to (-pi, pi].
+pub fn wrap(a: f64) -> f64 {
     let mut x = a.rem_euclid(2.0 * PI);
     if x > PI {
         x -= 2.0 * PI;

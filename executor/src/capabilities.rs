@@ -1,0 +1,92 @@
+//! What the executor needs from the world, as small traits with typed errors the recovery
+//! logic matches on. Implementations: Zenoh ([`crate::zenoh_io`]) for the real robot and the
+//! mock bridges, in-process fakes ([`crate::fake`]) for unit tests.
+
+use protocol::robot::{Failure, Observation};
+use robot_description::Pose2;
+use std::time::Duration;
+use thiserror::Error;
+
+/// Why a robot capability call did not succeed.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum RobotError {
+    /// The robot tried and reported a typed failure.
+    #[error("{reason:?}: {message}")]
+    Failed { reason: Failure, message: String },
+    /// The bridge is gone (liveliness lost) or does not answer.
+    #[error("robot bridge unavailable: {0}")]
+    Unavailable(String),
+    /// The bridge refused the command.
+    #[error("robot refused the command: {0}")]
+    Rejected(String),
+    /// No result within the configured time.
+    #[error("timed out: {0}")]
+    Timeout(String),
+}
+
+impl RobotError {
+    pub fn failure(&self) -> Option<Failure> {
+        match self {
+            RobotError::Failed { reason, .. } => Some(*reason),
+            _ => None,
+        }
+    }
+}
+
+/// A pick or place, already resolved to world coordinates and IK answers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Manipulation {
+    pub object: String,
+    pub position: [f64; 2],
+    /// Gripper yaw in the world frame.
+    pub yaw: f64,
+    pub pregrasp: [f64; 8],
+    pub grasp: [f64; 8],
+}
+
+/// Drive the base.
+pub trait Navigate {
+    /// Returns the pose the base reached.
+    fn navigate(&mut self, goal: &Pose2) -> Result<Pose2, RobotError>;
+}
+
+/// Arm and gripper.
+pub trait Manipulate {
+    /// Overhand pick; success means the object is in the gripper.
+    fn pick(&mut self, m: &Manipulation) -> Result<(), RobotError>;
+    /// Overhand place of the held object; success means the gripper opened at the target.
+    fn place(&mut self, m: &Manipulation) -> Result<(), RobotError>;
+}
+
+/// Perception.
+pub trait Observe {
+    fn observe(&mut self) -> Result<Observation, RobotError>;
+}
+
+/// The whole robot, plus knowing whether its bridge is there.
+pub trait Robot: Navigate + Manipulate + Observe {
+    /// Blocks until the bridge is available or `timeout` passes; true when available.
+    fn wait_available(&mut self, timeout: Duration) -> bool;
+}
+
+/// Why the planner service gave no plan.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum PlanServiceError {
+    /// No answer (service down, timeout): worth retrying.
+    #[error("planner service unavailable: {0}")]
+    Unavailable(String),
+    /// A typed refusal: retrying the same request will not help.
+    #[error("planner refused ({kind:?}): {message}")]
+    Refused {
+        kind: protocol::planning::PlanErrorKind,
+        message: String,
+    },
+}
+
+/// The plan request the executor sends.
+pub type PlanRequest = protocol::planning::PlanRequest<planner::Instance>;
+
+/// Something that plans.
+pub trait PlanService {
+    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError>;
+}

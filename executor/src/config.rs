@@ -1,0 +1,256 @@
+//! The executor's one configuration file (TOML, unknown keys refused). Every field has a
+//! default, so an empty file is a working loopback configuration for the mock robot.
+
+use robot_description::{Approach, Pose2, TableGeometry};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum ConfigError {
+    #[error("cannot read config {0}: {1}")]
+    Io(String, String),
+    #[error("bad config {0}: {1}")]
+    Parse(String, String),
+    #[error("bad config: {0}")]
+    Invalid(String),
+}
+
+/// The whole configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// Prefixes every key expression: `rearrange/<robot_id>/...`.
+    pub robot_id: String,
+    pub zenoh: ZenohConfig,
+    pub table: TableGeometry,
+    /// The planner's length unit in metres (the planner table is `table / metres_per_unit`).
+    pub metres_per_unit: f64,
+    pub objects: ObjectConfig,
+    pub approach: Approach,
+    pub tolerances: Tolerances,
+    pub retries: Retries,
+    pub timeouts: Timeouts,
+    pub planner: PlannerConfig,
+    /// JSON-lines log of every message in and out; empty = no log.
+    pub log: String,
+}
+
+/// The Zenoh session.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ZenohConfig {
+    /// `peer`, `client` or `router`.
+    pub mode: String,
+    pub listen: Vec<String>,
+    pub connect: Vec<String>,
+    pub multicast_scouting: bool,
+    pub gossip_scouting: bool,
+}
+
+/// The objects on the table (equal disks).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObjectConfig {
+    /// Footprint radius (m).
+    pub radius: f64,
+    /// Height of an object's top above the table (m): where the gripper closes.
+    pub height: f64,
+    /// Pre-grasp height above the grasp (m).
+    pub pregrasp_height: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Tolerances {
+    /// A placed object must be observed this close to its target (m).
+    pub placement: f64,
+    /// An object further than this from where the plan expects it has been moved (m).
+    pub belief: f64,
+    /// An object this close to its goal counts as at goal (m).
+    pub at_goal: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Retries {
+    /// Pick attempts per action before re-observing and replanning.
+    pub grasp: u32,
+    /// Navigation attempts per goal before replanning.
+    pub navigation: u32,
+    /// Plan requests before the task fails (backoff doubles from `planner_backoff_s`).
+    pub planner: u32,
+    pub planner_backoff_s: f64,
+    /// Replans per task before it fails.
+    pub max_replans: u32,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Timeouts {
+    /// Perception query (s).
+    pub observe_s: f64,
+    /// Goal acceptance query (s).
+    pub accept_s: f64,
+    /// A robot action's result (s).
+    pub action_s: f64,
+    /// Extra wait for the planner's reply beyond its budget (s).
+    pub plan_reply_margin_s: f64,
+    /// How long to hold for a lost robot bridge before failing the task (s).
+    pub robot_lost_s: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlannerConfig {
+    pub algorithm: String,
+    /// Planning budget per request (s).
+    pub timeout_s: f64,
+    pub seed: u64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            robot_id: "fetch".into(),
+            zenoh: ZenohConfig::default(),
+            table: TableGeometry {
+                corner: Pose2::new(0.0, 0.0, 0.0),
+                width: 1.2,
+                depth: 0.8,
+                height: 0.72,
+            },
+            metres_per_unit: 0.001,
+            objects: ObjectConfig::default(),
+            approach: Approach::default(),
+            tolerances: Tolerances::default(),
+            retries: Retries::default(),
+            timeouts: Timeouts::default(),
+            planner: PlannerConfig::default(),
+            log: String::new(),
+        }
+    }
+}
+
+impl Default for ZenohConfig {
+    fn default() -> Self {
+        Self {
+            mode: "peer".into(),
+            listen: vec![],
+            connect: vec!["tcp/127.0.0.1:7447".into()],
+            multicast_scouting: false,
+            gossip_scouting: false,
+        }
+    }
+}
+
+impl Default for ObjectConfig {
+    fn default() -> Self {
+        Self {
+            radius: 0.04,
+            height: 0.06,
+            pregrasp_height: 0.10,
+        }
+    }
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            placement: 0.01,
+            belief: 0.02,
+            at_goal: 0.01,
+        }
+    }
+}
+
+impl Default for Retries {
+    fn default() -> Self {
+        Self {
+            grasp: 3,
+            navigation: 2,
+            planner: 4,
+            planner_backoff_s: 0.2,
+            max_replans: 20,
+        }
+    }
+}
+
+impl Default for Timeouts {
+    fn default() -> Self {
+        Self {
+            observe_s: 2.0,
+            accept_s: 2.0,
+            action_s: 60.0,
+            plan_reply_margin_s: 3.0,
+            robot_lost_s: 30.0,
+        }
+    }
+}
+
+impl Default for PlannerConfig {
+    fn default() -> Self {
+        Self {
+            algorithm: "strap".into(),
+            timeout_s: 1.0,
+            seed: 0,
+        }
+    }
+}
+
+impl Config {
+    pub fn from_toml(text: &str, name: &str) -> Result<Self, ConfigError> {
+        let c: Self =
+            toml::from_str(text).map_err(|e| ConfigError::Parse(name.into(), e.to_string()))?;
+        c.check()?;
+        Ok(c)
+    }
+
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ConfigError::Io(path.display().to_string(), e.to_string()))?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Checks values serde cannot.
+    pub fn check(&self) -> Result<(), ConfigError> {
+        protocol::keys::Keys::new(&self.robot_id)
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        self.table
+            .check()
+            .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        let positive = [
+            ("metres_per_unit", self.metres_per_unit),
+            ("objects.radius", self.objects.radius),
+            ("objects.height", self.objects.height),
+            ("objects.pregrasp_height", self.objects.pregrasp_height),
+            ("tolerances.placement", self.tolerances.placement),
+            ("tolerances.belief", self.tolerances.belief),
+            ("tolerances.at_goal", self.tolerances.at_goal),
+            ("timeouts.observe_s", self.timeouts.observe_s),
+            ("timeouts.accept_s", self.timeouts.accept_s),
+            ("timeouts.action_s", self.timeouts.action_s),
+            ("timeouts.robot_lost_s", self.timeouts.robot_lost_s),
+            ("planner.timeout_s", self.planner.timeout_s),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ConfigError::Invalid(format!(
+                    "{name} must be a positive number, got {v}"
+                )));
+            }
+        }
+        if !["peer", "client", "router"].contains(&self.zenoh.mode.as_str()) {
+            return Err(ConfigError::Invalid(format!(
+                "zenoh.mode must be peer, client or router, got `{}`",
+                self.zenoh.mode
+            )));
+        }
+        if self.retries.grasp == 0 || self.retries.navigation == 0 || self.retries.planner == 0 {
+            return Err(ConfigError::Invalid(
+                "retries.grasp, retries.navigation and retries.planner must be at least 1".into(),
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,295 @@
+//! In-process fakes of the robot and the planner service, for unit tests of the state
+//! machine without Zenoh. The fake robot keeps a ground truth and a script of faults;
+//! the fake planner calls the planner library directly.
+
+use crate::capabilities::{
+    Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService, PlanServiceError, Robot,
+    RobotError,
+};
+use crate::core::Control;
+use planner::{Budget, Outcome, Problem, algorithms};
+use protocol::VERSION;
+use protocol::planning::PlanErrorKind;
+use protocol::robot::{Failure, Observation, ObservedObject};
+use robot_description::Pose2;
+use std::collections::BTreeMap;
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// Faults the fake robot injects, each consumed when it fires.
+#[derive(Clone, Debug, Default)]
+pub struct Faults {
+    /// Object -> number of picks that miss.
+    pub grasp_misses: BTreeMap<String, u32>,
+    /// The next time this object is carried, it falls at the given spot.
+    pub drop: Option<(String, [f64; 2])>,
+    /// After this many robot commands, a person moves an object.
+    pub moves: Vec<(usize, String, [f64; 2])>,
+    /// Object -> number of places that find the spot blocked.
+    pub blocked_places: BTreeMap<String, u32>,
+    /// Navigation failures left.
+    pub nav_failures: u32,
+    /// After this many commands, the bridge disappears for this many availability polls.
+    pub bridge_gone: Option<(usize, u32)>,
+    /// Observations that time out.
+    pub perception_dropouts: u32,
+    /// After this many commands, send this operator command.
+    pub operator: Vec<(usize, Control)>,
+}
+
+/// The fake robot's state.
+#[derive(Clone, Debug)]
+pub struct FakeWorld {
+    pub objects: BTreeMap<String, [f64; 2]>,
+    pub holding: Option<String>,
+    pub robot: Pose2,
+    pub radius: f64,
+    pub faults: Faults,
+    /// Every command the robot received, as `kind object`.
+    pub commands: Vec<String>,
+    /// Faults that fired.
+    pub fired: Vec<String>,
+    gone_polls: u32,
+    seq: u64,
+}
+
+impl FakeWorld {
+    pub fn new(objects: &[(&str, [f64; 2])], radius: f64, robot: Pose2) -> Self {
+        Self {
+            objects: objects.iter().map(|(n, p)| (n.to_string(), *p)).collect(),
+            holding: None,
+            robot,
+            radius,
+            faults: Faults::default(),
+            commands: vec![],
+            fired: vec![],
+            gone_polls: 0,
+            seq: 0,
+        }
+    }
+}
+
+/// The fake robot: shares its world with the test.
+#[derive(Clone, Debug)]
+pub struct FakeRobot {
+    pub world: Arc<Mutex<FakeWorld>>,
+    ctl: Option<Sender<Control>>,
+}
+
+impl FakeRobot {
+    pub fn new(world: FakeWorld, ctl: Option<Sender<Control>>) -> Self {
+        Self {
+            world: Arc::new(Mutex::new(world)),
+            ctl,
+        }
+    }
+
+    /// Records a command and fires the faults due at this count; `Err` when the bridge is
+    /// gone.
+    fn command(&mut self, what: String) -> Result<(), RobotError> {
+        let mut w = self.world.lock().unwrap();
+        if w.gone_polls > 0 {
+            return Err(RobotError::Unavailable("liveliness lost".into()));
+        }
+        w.commands.push(what);
+        let n = w.commands.len();
+        if let Some((at, polls)) = w.faults.bridge_gone
+            && n >= at
+        {
+            w.faults.bridge_gone = None;
+            w.gone_polls = polls;
+            w.fired.push("bridge_gone".into());
+            return Err(RobotError::Unavailable("liveliness lost".into()));
+        }
+        let due: Vec<_> = w
+            .faults
+            .moves
+            .iter()
+            .filter(|m| n >= m.0)
+            .cloned()
+            .collect();
+        w.faults.moves.retain(|m| n < m.0);
+        for (_, name, p) in due {
+            w.objects.insert(name, p);
+            w.fired.push("moved".into());
+        }
+        let ops: Vec<_> = w
+            .faults
+            .operator
+            .iter()
+            .filter(|m| n >= m.0)
+            .cloned()
+            .collect();
+        w.faults.operator.retain(|m| n < m.0);
+        drop(w);
+        for (_, c) in ops {
+            if let Some(tx) = &self.ctl {
+                let _ = tx.send(c);
+            }
+        }
+        Ok(())
+    }
+}
+
+fn failed(reason: Failure, message: &str) -> RobotError {
+    RobotError::Failed {
+        reason,
+        message: message.into(),
+    }
+}
+
+impl Navigate for FakeRobot {
+    fn navigate(&mut self, goal: &Pose2) -> Result<Pose2, RobotError> {
+        self.command(format!("navigate {:.3} {:.3}", goal.x, goal.y))?;
+        let mut w = self.world.lock().unwrap();
+        if w.faults.nav_failures > 0 {
+            w.faults.nav_failures -= 1;
+            w.fired.push("nav_failure".into());
+            return Err(failed(Failure::NavigationFailed, "path blocked"));
+        }
+        w.robot = *goal;
+        Ok(*goal)
+    }
+}
+
+impl Manipulate for FakeRobot {
+    fn pick(&mut self, m: &Manipulation) -> Result<(), RobotError> {
+        self.command(format!("pick {}", m.object))?;
+        let mut w = self.world.lock().unwrap();
+        if w.holding.is_some() {
+            return Err(failed(Failure::BadCommand, "already holding"));
+        }
+        if let Some(k) = w.faults.grasp_misses.get_mut(&m.object)
+            && *k > 0
+        {
+            *k -= 1;
+            w.fired.push("grasp_miss".into());
+            return Err(failed(Failure::GraspMissed, "gripper closed on nothing"));
+        }
+        match w.objects.get(&m.object) {
+            Some(p) if crate::world::dist(*p, m.position) < 0.01 => {
+                w.objects.remove(&m.object);
+                w.holding = Some(m.object.clone());
+                Ok(())
+            }
+            _ => Err(failed(Failure::GraspMissed, "nothing at the grasp point")),
+        }
+    }
+
+    fn place(&mut self, m: &Manipulation) -> Result<(), RobotError> {
+        self.command(format!("place {}", m.object))?;
+        let mut w = self.world.lock().unwrap();
+        if w.holding.as_deref() != Some(m.object.as_str()) {
+            return Err(failed(Failure::NothingHeld, "gripper is empty"));
+        }
+        if let Some((name, at)) = w.faults.drop.clone()
+            && name == m.object
+        {
+            w.faults.drop = None;
+            w.holding = None;
+            w.objects.insert(name, at);
+            w.fired.push("drop".into());
+            return Err(failed(Failure::NothingHeld, "object fell during transport"));
+        }
+        if let Some(k) = w.faults.blocked_places.get_mut(&m.object)
+            && *k > 0
+        {
+            *k -= 1;
+            w.fired.push("blocked".into());
+            return Err(failed(Failure::PlacementBlocked, "something is in the way"));
+        }
+        let r = w.radius;
+        if w.objects
+            .values()
+            .any(|p| crate::world::dist(*p, m.position) < 2.0 * r - 1e-6)
+        {
+            return Err(failed(Failure::PlacementBlocked, "overlaps another object"));
+        }
+        w.holding = None;
+        w.objects.insert(m.object.clone(), m.position);
+        Ok(())
+    }
+}
+
+impl Observe for FakeRobot {
+    fn observe(&mut self) -> Result<Observation, RobotError> {
+        let mut w = self.world.lock().unwrap();
+        if w.gone_polls > 0 {
+            return Err(RobotError::Unavailable("liveliness lost".into()));
+        }
+        if w.faults.perception_dropouts > 0 {
+            w.faults.perception_dropouts -= 1;
+            w.fired.push("perception_dropout".into());
+            return Err(RobotError::Timeout("no scene from perception".into()));
+        }
+        w.seq += 1;
+        Ok(Observation {
+            v: VERSION,
+            request_id: format!("obs-{}", w.seq),
+            seq: w.seq,
+            stamp: w.seq as f64,
+            robot: w.robot,
+            objects: w
+                .objects
+                .iter()
+                .map(|(n, p)| ObservedObject {
+                    name: n.clone(),
+                    position: *p,
+                })
+                .collect(),
+            holding: w.holding.clone(),
+        })
+    }
+}
+
+impl Robot for FakeRobot {
+    fn wait_available(&mut self, _timeout: Duration) -> bool {
+        let mut w = self.world.lock().unwrap();
+        if w.gone_polls > 0 {
+            w.gone_polls -= 1;
+        }
+        w.gone_polls == 0
+    }
+}
+
+/// The planner library in-process, optionally unavailable for the first requests.
+#[derive(Clone, Debug, Default)]
+pub struct FakePlanner {
+    pub unavailable_for: u32,
+    pub requests: u32,
+}
+
+impl PlanService for FakePlanner {
+    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+        self.requests += 1;
+        if self.unavailable_for > 0 {
+            self.unavailable_for -= 1;
+            return Err(PlanServiceError::Unavailable("no reply".into()));
+        }
+        solve_request(req)
+    }
+}
+
+/// Solves a plan request with the planner library: what `planner serve` does per query.
+pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+    let refused = |kind, message: String| PlanServiceError::Refused { kind, message };
+    let problem = Problem::new(req.problem.clone())
+        .map_err(|e| refused(PlanErrorKind::InvalidProblem, e.to_string()))?;
+    let p = algorithms::by_name(
+        &req.algorithm,
+        &algorithms::AlgorithmOptions::seeded(req.seed),
+    )
+    .map_err(|e| refused(PlanErrorKind::InvalidOption, e.to_string()))?;
+    let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s));
+    budget.max_iterations = req.iterations;
+    match p.solve(&problem, &budget) {
+        Ok(Outcome::Solved(plan)) => Ok(plan),
+        Ok(Outcome::TimedOut { stopped_by }) => Err(refused(
+            PlanErrorKind::NoPlan,
+            format!("no plan: {stopped_by}"),
+        )),
+        Ok(Outcome::Infeasible { reason }) => Err(refused(PlanErrorKind::Infeasible, reason)),
+        Err(e) => Err(refused(PlanErrorKind::InvalidOption, e.to_string())),
+    }
+}

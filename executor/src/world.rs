@@ -1,0 +1,266 @@
+//! Between the robot's world (metres, named objects, base poses) and the planner's problem
+//! (planner units, indexed disks, the base as a point on the table's edge).
+//!
+//! Objects are indexed by name in sorted order, so the same scene always gives the same
+//! problem. Objects the task does not name keep their observed pose as goal (they are
+//! obstacles that may still be moved out of the way and back). An object already within
+//! `tolerances.at_goal` of its goal gets its observed pose as goal, so noise never makes the
+//! planner move it by a millimetre.
+
+use crate::capabilities::Manipulation;
+use crate::config::Config;
+use planner::problem::{Instance, Robot};
+use planner::scene::Table;
+use planner::{Point, RobotModel};
+use protocol::Xy;
+use protocol::operator::Task;
+use protocol::robot::Observation;
+use robot_description::kinematics::IkOptions;
+use robot_description::{Chain, PlannerUnits, Pose2, TableError};
+use std::collections::BTreeMap;
+
+/// Unit conversion and scene questions for one configuration.
+#[derive(Clone, Debug)]
+pub struct World {
+    pub cfg: Config,
+    pub chain: Chain,
+}
+
+/// A problem built from an observation, with the index -> name map.
+#[derive(Clone, Debug)]
+pub struct Built {
+    pub instance: Instance,
+    pub names: Vec<String>,
+}
+
+impl World {
+    pub fn new(cfg: Config) -> Self {
+        Self {
+            cfg,
+            chain: Chain::fetch(),
+        }
+    }
+
+    fn units(&self) -> PlannerUnits {
+        PlannerUnits {
+            metres_per_unit: self.cfg.metres_per_unit,
+        }
+    }
+
+    pub fn planner_table(&self) -> Table {
+        Table {
+            width: self.cfg.table.width / self.cfg.metres_per_unit,
+            height: self.cfg.table.depth / self.cfg.metres_per_unit,
+        }
+    }
+
+    pub fn to_planner(&self, p: Xy) -> Point {
+        let q = self.cfg.table.world_to_planner(p, self.units());
+        Point::new(q[0], q[1])
+    }
+
+    pub fn to_world(&self, p: Point) -> Xy {
+        self.cfg.table.planner_to_world([p.x, p.y], self.units())
+    }
+
+    /// The base as the mobile model sees it: its closest point on the table's boundary.
+    pub fn robot_start(&self, base: &Pose2) -> Point {
+        let t = self.planner_table();
+        let p = self.to_planner([base.x, base.y]);
+        let (x, y) = (p.x.clamp(0.0, t.width), p.y.clamp(0.0, t.height));
+        let inside = x > 0.0 && x < t.width && y > 0.0 && y < t.height;
+        if !inside {
+            return Point::new(x, y);
+        }
+        // Inside the rectangle (should not happen for a base): push to the nearest edge.
+        let d = [y, t.width - x, t.height - y, x];
+        let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
+        match i {
+            0 => Point::new(x, 0.0),
+            1 => Point::new(t.width, y),
+            2 => Point::new(x, t.height),
+            _ => Point::new(0.0, y),
+        }
+    }
+
+    /// Checks a task before accepting it: unique names, finite goals on the table, goals
+    /// apart from each other.
+    pub fn check_task(&self, task: &Task) -> Result<(), String> {
+        if task.goals.is_empty() {
+            return Err(format!("task {} has no goals", task.task_id));
+        }
+        let r = self.cfg.objects.radius;
+        let mut seen = BTreeMap::new();
+        for g in &task.goals {
+            if seen.insert(g.name.clone(), g.position).is_some() {
+                return Err(format!("object `{}` has two goals", g.name));
+            }
+            if !g.position.iter().all(|x| x.is_finite()) {
+                return Err(format!(
+                    "goal of `{}` is not finite: {:?}",
+                    g.name, g.position
+                ));
+            }
+            let t = self.cfg.table.to_table(g.position);
+            let (w, d) = (self.cfg.table.width, self.cfg.table.depth);
+            if t[0] < r - 1e-9 || t[0] > w - r + 1e-9 || t[1] < r - 1e-9 || t[1] > d - r + 1e-9 {
+                return Err(format!(
+                    "goal of `{}` at {:?} puts the object off the table",
+                    g.name, g.position
+                ));
+            }
+        }
+        let goals: Vec<_> = task.goals.iter().collect();
+        for (i, a) in goals.iter().enumerate() {
+            for b in &goals[i + 1..] {
+                let d = (a.position[0] - b.position[0]).hypot(a.position[1] - b.position[1]);
+                if d < 2.0 * r {
+                    return Err(format!(
+                        "goals of `{}` and `{}` overlap ({d:.3} m apart, disks need {:.3} m)",
+                        a.name,
+                        b.name,
+                        2.0 * r
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Names of task objects that are not within `at_goal` of their goal in `obs`.
+    pub fn not_at_goal(&self, obs: &Observation, task: &Task) -> Vec<String> {
+        task.goals
+            .iter()
+            .filter(|g| {
+                obs.objects
+                    .iter()
+                    .find(|o| o.name == g.name)
+                    .is_none_or(|o| dist(o.position, g.position) > self.cfg.tolerances.at_goal)
+            })
+            .map(|g| g.name.clone())
+            .collect()
+    }
+
+    /// The planner problem from an observation (nothing held) and a task.
+    pub fn problem(&self, obs: &Observation, task: &Task) -> Result<Built, String> {
+        let mut objs: Vec<_> = obs.objects.iter().collect();
+        objs.sort_by(|a, b| a.name.cmp(&b.name));
+        for w in objs.windows(2) {
+            if w[0].name == w[1].name {
+                return Err(format!("perception reports `{}` twice", w[0].name));
+            }
+        }
+        for g in &task.goals {
+            if !objs.iter().any(|o| o.name == g.name) {
+                return Err(format!("object `{}` is not on the table", g.name));
+            }
+        }
+        let mut start = Vec::new();
+        let mut goal = Vec::new();
+        let mut names = Vec::new();
+        for o in &objs {
+            let s = self.to_planner(o.position);
+            let g = match task.goals.iter().find(|g| g.name == o.name) {
+                Some(g) if dist(o.position, g.position) > self.cfg.tolerances.at_goal => {
+                    self.to_planner(g.position)
+                }
+                _ => s,
+            };
+            start.push(s);
+            goal.push(g);
+            names.push(o.name.clone());
+        }
+        let instance = Instance {
+            table: self.planner_table(),
+            radius: self.cfg.objects.radius / self.cfg.metres_per_unit,
+            manipulation_cost: 1.0,
+            robot: Robot {
+                model: RobotModel::Mobile,
+                start: self.robot_start(&obs.robot),
+            },
+            start,
+            goal,
+        };
+        planner::Problem::new(instance.clone()).map_err(|e| {
+            let index: Vec<String> = names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| format!("{i}={n}"))
+                .collect();
+            format!(
+                "the observed scene is not plannable: {e} (objects {})",
+                index.join(", ")
+            )
+        })?;
+        Ok(Built { instance, names })
+    }
+
+    /// The base pose for working on world point `p`.
+    pub fn approach(&self, p: Xy) -> Result<Pose2, TableError> {
+        self.cfg.table.approach_pose(p, &self.cfg.approach)
+    }
+
+    /// Resolves a pick or place at `p` from `base` through the IK.
+    pub fn manipulation(
+        &self,
+        base: &Pose2,
+        object: &str,
+        p: Xy,
+    ) -> Result<Manipulation, TableError> {
+        let g = self.cfg.table.overhand_grasp(
+            &self.chain,
+            base,
+            p,
+            self.cfg.objects.height,
+            self.cfg.objects.pregrasp_height,
+            &IkOptions::default(),
+        )?;
+        let arr = |q: &robot_description::Joints| {
+            let mut a = [0.0; 8];
+            a.copy_from_slice(q.as_slice());
+            a
+        };
+        Ok(Manipulation {
+            object: object.into(),
+            position: p,
+            yaw: robot_description::table::wrap(base.yaw + g.target.yaw),
+            pregrasp: arr(&g.pregrasp),
+            grasp: arr(&g.grasp),
+        })
+    }
+
+    /// Free spots to put a held object down, best first: `preferred` (if free), then table
+    /// points on a grid, nearest to `base` first. Free = on the table and `2R` + 5 mm clear of
+    /// every observed object; reachability is left to the caller's IK.
+    pub fn free_spots(&self, obs: &Observation, base: &Pose2, preferred: Option<Xy>) -> Vec<Xy> {
+        let r = self.cfg.objects.radius;
+        let clear = 2.0 * r + 0.005;
+        let (w, d) = (self.cfg.table.width, self.cfg.table.depth);
+        let free = |p: Xy| obs.objects.iter().all(|o| dist(o.position, p) >= clear);
+        let mut out = Vec::new();
+        if let Some(p) = preferred.filter(|&p| free(p)) {
+            out.push(p);
+        }
+        let step = r;
+        let mut grid = Vec::new();
+        let mut x = r + 0.005;
+        while x <= w - r - 0.005 {
+            let mut y = r + 0.005;
+            while y <= d - r - 0.005 {
+                let p = self.cfg.table.to_world([x, y]);
+                if free(p) {
+                    grid.push(p);
+                }
+                y += step;
+            }
+            x += step;
+        }
+        grid.sort_by(|a, b| dist(*a, [base.x, base.y]).total_cmp(&dist(*b, [base.x, base.y])));
+        out.extend(grid);
+        out
+    }
+}
+
+pub fn dist(a: Xy, b: Xy) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}

@@ -1,0 +1,419 @@
+//! The state machine against the in-process fakes: the nominal run, every failure path and
+//! every operator command, without Zenoh. Each test checks the fake's ground truth.
+
+use executor::config::Config;
+use executor::core::{Control, Executor, Reporter};
+use executor::fake::{FakePlanner, FakeRobot, FakeWorld, Faults};
+use executor::world::dist;
+use protocol::operator::{Event, EventPhase, ObjectGoal, State, Status, Task};
+use robot_description::Pose2;
+use std::sync::mpsc::{Sender, channel};
+use std::sync::{Arc, Mutex};
+
+#[derive(Clone, Default)]
+struct Record {
+    statuses: Arc<Mutex<Vec<Status>>>,
+    events: Arc<Mutex<Vec<Event>>>,
+    /// Sends Resume when the executor reports Paused (a stand-in operator).
+    resume_on_pause: Option<Sender<Control>>,
+}
+
+impl Reporter for Record {
+    fn status(&mut self, s: &Status) {
+        if s.state == State::Paused
+            && let Some(tx) = &self.resume_on_pause
+        {
+            let _ = tx.send(Control::Resume);
+        }
+        self.statuses.lock().unwrap().push(s.clone());
+    }
+    fn event(&mut self, e: &Event) {
+        self.events.lock().unwrap().push(e.clone());
+    }
+}
+
+fn config() -> Config {
+    let mut c = Config::default();
+    c.planner.timeout_s = 0.2;
+    c.timeouts.robot_lost_s = 5.0;
+    c.retries.planner_backoff_s = 0.01;
+    c
+}
+
+/// Five objects along the front of the table; the task shifts them and swaps two.
+fn scene() -> (Vec<(&'static str, [f64; 2])>, Task) {
+    let objs = vec![
+        ("a", [0.2, 0.15]),
+        ("b", [0.4, 0.15]),
+        ("c", [0.6, 0.15]),
+        ("d", [0.8, 0.3]),
+        ("e", [1.0, 0.6]),
+    ];
+    let goals = vec![
+        ("a", [0.4, 0.15]),
+        ("b", [0.2, 0.15]),
+        ("c", [0.6, 0.65]),
+        ("d", [0.3, 0.5]),
+        ("e", [1.0, 0.2]),
+    ];
+    let task = Task {
+        task_id: "t1".into(),
+        goals: goals
+            .into_iter()
+            .map(|(n, p)| ObjectGoal {
+                name: n.into(),
+                position: p,
+            })
+            .collect(),
+    };
+    (objs, task)
+}
+
+struct Run {
+    status: Status,
+    world: FakeWorld,
+    rec: Record,
+}
+
+fn run_with(faults: Faults, planner: FakePlanner, auto_resume: bool, task: Option<Task>) -> Run {
+    let (objs, default_task) = scene();
+    let task = task.unwrap_or(default_task);
+    let (tx, rx) = channel();
+    let mut w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    w.faults = faults;
+    let robot = FakeRobot::new(w, Some(tx.clone()));
+    let shared = robot.world.clone();
+    let rec = Record {
+        resume_on_pause: auto_resume.then_some(tx),
+        ..Record::default()
+    };
+    let mut ex = Executor::new(config(), robot, planner, rx, Box::new(rec.clone()));
+    let status = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    Run { status, world, rec }
+}
+
+fn run(faults: Faults) -> Run {
+    run_with(faults, FakePlanner::default(), true, None)
+}
+
+/// Every object exists exactly once, on the table or in the gripper.
+fn conserved(w: &FakeWorld) {
+    let mut names: Vec<&str> = w.objects.keys().map(String::as_str).collect();
+    if let Some(h) = &w.holding {
+        names.push(h);
+    }
+    names.sort();
+    assert_eq!(
+        names,
+        ["a", "b", "c", "d", "e"],
+        "objects lost or duplicated"
+    );
+}
+
+fn all_at_goal(r: &Run) {
+    let (_, task) = scene();
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    conserved(&r.world);
+    assert!(r.world.holding.is_none());
+    for g in &task.goals {
+        let p = r.world.objects[&g.name];
+        assert!(
+            dist(p, g.position) < 1e-9,
+            "{} at {p:?}, goal {:?}",
+            g.name,
+            g.position
+        );
+    }
+    assert!(r.status.not_at_goal.is_empty());
+    // The event log tells the same story: the task ended in success.
+    let ev = r.rec.events.lock().unwrap();
+    let last = ev.last().unwrap();
+    assert_eq!(
+        (last.step.as_str(), &last.phase),
+        ("task", &EventPhase::Succeeded)
+    );
+}
+
+fn count(w: &FakeWorld, prefix: &str) -> usize {
+    w.commands.iter().filter(|c| c.starts_with(prefix)).count()
+}
+
+#[test]
+fn nominal_task_puts_everything_at_its_goal() {
+    let r = run(Faults::default());
+    all_at_goal(&r);
+    assert_eq!(r.status.faults_recovered, 0);
+    assert!(count(&r.world, "pick") >= 5);
+    assert_eq!(count(&r.world, "pick"), count(&r.world, "place"));
+}
+
+#[test]
+fn a_missed_grasp_is_retried() {
+    let mut f = Faults::default();
+    f.grasp_misses.insert("c".into(), 1);
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["grasp_miss"]);
+    assert_eq!(count(&r.world, "pick c"), 2);
+    assert_eq!(r.status.replans, 0, "one miss is absorbed by a retry");
+    assert!(r.status.faults_recovered >= 1);
+}
+
+#[test]
+fn repeated_grasp_misses_lead_to_a_replan() {
+    let mut f = Faults::default();
+    f.grasp_misses.insert("c".into(), 3);
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(count(&r.world, "pick c"), 4);
+    assert!(r.status.replans >= 1);
+}
+
+#[test]
+fn a_dropped_object_is_replanned_from_where_it_landed() {
+    let mut f = Faults::default();
+    f.drop = Some(("d".into(), [0.9, 0.55]));
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["drop"]);
+    assert!(r.status.replans >= 1);
+    assert!(count(&r.world, "pick d") >= 2);
+}
+
+#[test]
+fn an_object_moved_by_a_person_triggers_a_replan() {
+    let mut f = Faults::default();
+    // After the third command, someone moves `e` (not yet handled) elsewhere.
+    f.moves.push((3, "e".into(), [0.15, 0.6]));
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["moved"]);
+    assert!(r.status.replans >= 1);
+    let ev = r.rec.events.lock().unwrap();
+    assert!(ev.iter().any(|e| e.phase
+        == EventPhase::Failed {
+            reason: "object_moved".into()
+        }));
+}
+
+#[test]
+fn a_blocked_placement_puts_the_object_down_and_replans() {
+    let mut f = Faults::default();
+    f.blocked_places.insert("a".into(), 1);
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["blocked"]);
+    let ev = r.rec.events.lock().unwrap();
+    assert!(
+        ev.iter()
+            .any(|e| e.step == "put_down" && e.phase == EventPhase::Succeeded)
+    );
+    assert!(r.status.replans >= 1);
+}
+
+#[test]
+fn navigation_failures_are_retried_then_replanned() {
+    let mut f = Faults::default();
+    f.nav_failures = 1;
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.status.replans, 0);
+    let mut f = Faults::default();
+    f.nav_failures = 2;
+    let r = run(f);
+    all_at_goal(&r);
+    assert!(
+        r.status.replans >= 1,
+        "two failures exhaust the two attempts"
+    );
+}
+
+#[test]
+fn a_lost_bridge_is_waited_for_then_the_scene_is_reobserved() {
+    let mut f = Faults::default();
+    f.bridge_gone = Some((4, 3));
+    let r = run(f);
+    all_at_goal(&r);
+    let st = r.rec.statuses.lock().unwrap();
+    assert!(st.iter().any(|s| s.state == State::WaitingForRobot));
+    let ev = r.rec.events.lock().unwrap();
+    assert!(
+        ev.iter()
+            .any(|e| e.step == "wait_for_robot" && e.phase == EventPhase::Succeeded)
+    );
+}
+
+#[test]
+fn a_bridge_that_never_returns_fails_the_task_clearly() {
+    let mut f = Faults::default();
+    f.bridge_gone = Some((2, u32::MAX));
+    let r = run(f);
+    assert_eq!(r.status.state, State::Failed);
+    assert!(
+        r.status.message.contains("did not come back"),
+        "{}",
+        r.status.message
+    );
+    assert!(!r.status.not_at_goal.is_empty());
+}
+
+#[test]
+fn planner_outages_are_retried_with_backoff_then_fail_clearly() {
+    let r = run_with(
+        Faults::default(),
+        FakePlanner {
+            unavailable_for: 2,
+            requests: 0,
+        },
+        true,
+        None,
+    );
+    all_at_goal(&r);
+    let r = run_with(
+        Faults::default(),
+        FakePlanner {
+            unavailable_for: 100,
+            requests: 0,
+        },
+        true,
+        None,
+    );
+    assert_eq!(r.status.state, State::Failed);
+    assert!(
+        r.status
+            .message
+            .contains("planner service unavailable after 4 attempts")
+    );
+    // Nothing moved, and the status names every object not at goal.
+    assert_eq!(r.world.commands.len(), 0);
+    assert_eq!(r.status.not_at_goal.len(), 5);
+}
+
+#[test]
+fn a_perception_dropout_is_retried() {
+    let f = Faults {
+        perception_dropouts: 2,
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["perception_dropout", "perception_dropout"]);
+}
+
+#[test]
+fn pause_takes_effect_after_the_current_action_and_resume_continues() {
+    let f = Faults {
+        // Arrives during the first pick (command 2: navigate, pick).
+        operator: vec![(2, Control::Pause)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    let ev = r.rec.events.lock().unwrap();
+    let paused = ev
+        .iter()
+        .position(|e| e.step == "pause" && e.phase == EventPhase::Started)
+        .expect("paused");
+    let placed = ev
+        .iter()
+        .position(|e| e.step == "place" && e.phase == EventPhase::Succeeded)
+        .expect("placed");
+    assert!(
+        placed < paused,
+        "the pause waited for the place (nothing held)"
+    );
+    let st = r.rec.statuses.lock().unwrap();
+    assert!(st.iter().any(|s| s.state == State::Paused));
+}
+
+#[test]
+fn abort_during_a_pick_puts_the_object_down_and_ends_the_task() {
+    let f = Faults {
+        operator: vec![(2, Control::Abort)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    assert_eq!(r.status.state, State::Aborted);
+    conserved(&r.world);
+    assert!(r.world.holding.is_none(), "nothing is left in the gripper");
+    // The status says where the objects not at goal are, and it matches the truth.
+    for n in &r.status.not_at_goal {
+        assert_eq!(Some(r.world.objects[&n.name]), n.position, "{}", n.name);
+    }
+    assert_eq!(count(&r.world, "pick"), 1);
+    let ev = r.rec.events.lock().unwrap();
+    assert!(
+        ev.iter()
+            .any(|e| e.step == "put_down" && e.phase == EventPhase::Succeeded)
+    );
+}
+
+#[test]
+fn replan_command_replans_and_still_finishes() {
+    let f = Faults {
+        operator: vec![(3, Control::Replan)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.status.replans, 1);
+}
+
+#[test]
+fn bad_tasks_are_refused_with_the_reason() {
+    let (_, mut task) = scene();
+    task.goals[1].position = [0.41, 0.16];
+    let r = run_with(Faults::default(), FakePlanner::default(), true, Some(task));
+    assert_eq!(r.status.state, State::Failed);
+    assert!(r.status.message.contains("overlap"), "{}", r.status.message);
+    assert!(r.world.commands.is_empty());
+
+    let (_, mut task) = scene();
+    task.goals[0].name = "zebra".into();
+    let r = run_with(Faults::default(), FakePlanner::default(), true, Some(task));
+    assert_eq!(r.status.state, State::Failed);
+    assert!(
+        r.status.message.contains("`zebra` is not on the table"),
+        "{}",
+        r.status.message
+    );
+
+    let (_, mut task) = scene();
+    task.goals[0].position = [f64::NAN, 0.1];
+    let r = run_with(Faults::default(), FakePlanner::default(), true, Some(task));
+    assert!(
+        r.status.message.contains("not finite"),
+        "{}",
+        r.status.message
+    );
+
+    let (_, mut task) = scene();
+    task.goals[0].position = [1.19, 0.1];
+    let r = run_with(Faults::default(), FakePlanner::default(), true, Some(task));
+    assert!(
+        r.status.message.contains("off the table"),
+        "{}",
+        r.status.message
+    );
+}
+
+#[test]
+fn operator_command_rules() {
+    use executor::zenoh_io::judge_command;
+    use protocol::operator::OpCommand;
+    let (_, task) = scene();
+    let submit = OpCommand::Submit { task };
+    assert!(judge_command(&submit, false, State::Idle).is_ok());
+    assert!(judge_command(&submit, true, State::Executing).is_err());
+    assert!(judge_command(&OpCommand::Pause, false, State::Idle).is_err());
+    assert!(judge_command(&OpCommand::Pause, true, State::Executing).is_ok());
+    assert!(judge_command(&OpCommand::Resume, true, State::Executing).is_err());
+    assert!(judge_command(&OpCommand::Resume, true, State::Paused).is_ok());
+    assert!(judge_command(&OpCommand::Status, false, State::Idle).is_ok());
+    assert!(judge_command(&OpCommand::Abort, true, State::Planning).is_ok());
+}
