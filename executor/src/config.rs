@@ -1,6 +1,7 @@
 //! The executor's one configuration file (TOML, unknown keys refused). Every field has a
 //! default, so an empty file is a working loopback configuration for the mock robot.
 
+pub use protocol::session::ZenohConfig;
 use robot_description::{Approach, Pose2, TableGeometry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -34,18 +35,6 @@ pub struct Config {
     pub planner: PlannerConfig,
     /// JSON-lines log of every message in and out; empty = no log.
     pub log: String,
-}
-
-/// The Zenoh session.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ZenohConfig {
-    /// `peer`, `client` or `router`.
-    pub mode: String,
-    pub listen: Vec<String>,
-    pub connect: Vec<String>,
-    pub multicast_scouting: bool,
-    pub gossip_scouting: bool,
 }
 
 /// The objects on the table (equal disks).
@@ -128,18 +117,6 @@ impl Default for Config {
             timeouts: Timeouts::default(),
             planner: PlannerConfig::default(),
             log: String::new(),
-        }
-    }
-}
-
-impl Default for ZenohConfig {
-    fn default() -> Self {
-        Self {
-            mode: "peer".into(),
-            listen: vec![],
-            connect: vec!["tcp/127.0.0.1:7447".into()],
-            multicast_scouting: false,
-            gossip_scouting: false,
         }
     }
 }

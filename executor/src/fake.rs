@@ -7,7 +7,8 @@ use crate::capabilities::{
     RobotError,
 };
 use crate::core::Control;
-use planner::{Budget, Outcome, Problem, algorithms};
+use planner::Budget;
+use planner::algorithms::{self, RequestError};
 use protocol::VERSION;
 use protocol::planning::PlanErrorKind;
 use protocol::robot::{Failure, Observation, ObservedObject};
@@ -271,25 +272,29 @@ impl PlanService for FakePlanner {
     }
 }
 
-/// Solves a plan request with the planner library: what `planner serve` does per query.
+/// Solves a plan request with the planner library, as `planner serve` does.
 pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
-    let refused = |kind, message: String| PlanServiceError::Refused { kind, message };
-    let problem = Problem::new(req.problem.clone())
-        .map_err(|e| refused(PlanErrorKind::InvalidProblem, e.to_string()))?;
-    let p = algorithms::by_name(
-        &req.algorithm,
-        &algorithms::AlgorithmOptions::seeded(req.seed),
-    )
-    .map_err(|e| refused(PlanErrorKind::InvalidOption, e.to_string()))?;
     let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s));
     budget.max_iterations = req.iterations;
-    match p.solve(&problem, &budget) {
-        Ok(Outcome::Solved(plan)) => Ok(plan),
-        Ok(Outcome::TimedOut { stopped_by }) => Err(refused(
-            PlanErrorKind::NoPlan,
-            format!("no plan: {stopped_by}"),
-        )),
-        Ok(Outcome::Infeasible { reason }) => Err(refused(PlanErrorKind::Infeasible, reason)),
-        Err(e) => Err(refused(PlanErrorKind::InvalidOption, e.to_string())),
+    algorithms::solve_instance(
+        req.problem.clone(),
+        &req.algorithm,
+        &algorithms::AlgorithmOptions::seeded(req.seed),
+        &budget,
+        &mut |_| {},
+    )
+    .map_err(|e| PlanServiceError::Refused {
+        kind: error_kind(&e),
+        message: e.to_string(),
+    })
+}
+
+/// The wire kind of a planner library error.
+pub fn error_kind(e: &RequestError) -> PlanErrorKind {
+    match e {
+        RequestError::InvalidProblem(_) => PlanErrorKind::InvalidProblem,
+        RequestError::InvalidOption(_) => PlanErrorKind::InvalidOption,
+        RequestError::NoPlan(_) => PlanErrorKind::NoPlan,
+        RequestError::Infeasible(_) => PlanErrorKind::Infeasible,
     }
 }

@@ -12,7 +12,7 @@ use crate::capabilities::{
     Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService, PlanServiceError, Robot,
     RobotError,
 };
-use crate::config::{Config, ZenohConfig};
+use crate::config::Config;
 use crate::core::{Control, Reporter};
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
@@ -33,48 +33,7 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::sample::{Sample, SampleKind};
 use zenoh::{Session, Wait};
 
-/// Builds a zenoh config from ours (scouting as configured, normally off).
-pub fn zenoh_config(z: &ZenohConfig) -> Result<zenoh::Config, String> {
-    let mut c = zenoh::Config::default();
-    let j = |v: &dyn erased::Json| v.json();
-    let set = |c: &mut zenoh::Config, k: &str, v: String| {
-        c.insert_json5(k, &v)
-            .map_err(|e| format!("zenoh config {k} = {v}: {e}"))
-    };
-    set(&mut c, "mode", j(&z.mode))?;
-    set(&mut c, "listen/endpoints", j(&z.listen))?;
-    set(&mut c, "connect/endpoints", j(&z.connect))?;
-    set(
-        &mut c,
-        "scouting/multicast/enabled",
-        j(&z.multicast_scouting),
-    )?;
-    set(&mut c, "scouting/gossip/enabled", j(&z.gossip_scouting))?;
-    // Wait for a router that is not up yet rather than failing at once, and reconnect fast
-    // after a restart.
-    set(&mut c, "connect/timeout_ms", "10000".into())?;
-    set(&mut c, "connect/retry/period_init_ms", "100".into())?;
-    set(&mut c, "connect/retry/period_max_ms", "1000".into())?;
-    Ok(c)
-}
-
-mod erased {
-    pub trait Json {
-        fn json(&self) -> String;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn json(&self) -> String {
-            serde_json::to_string(self).expect("config values serialise")
-        }
-    }
-}
-
-pub fn open(z: &ZenohConfig) -> Result<Session, String> {
-    let c = zenoh_config(z)?;
-    zenoh::open(c)
-        .wait()
-        .map_err(|e| format!("cannot open the zenoh session: {e}"))
-}
+pub use protocol::session::{open, zenoh_config};
 
 /// Sends a query and decodes the first good reply; `Ok(None)` when nobody answered.
 fn query<T: serde::de::DeserializeOwned>(

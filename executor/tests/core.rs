@@ -176,8 +176,10 @@ fn repeated_grasp_misses_lead_to_a_replan() {
 
 #[test]
 fn a_dropped_object_is_replanned_from_where_it_landed() {
-    let mut f = Faults::default();
-    f.drop = Some(("d".into(), [0.9, 0.55]));
+    let f = Faults {
+        drop: Some(("d".into(), [0.9, 0.55])),
+        ..Faults::default()
+    };
     let r = run(f);
     all_at_goal(&r);
     assert_eq!(r.world.fired, ["drop"]);
@@ -218,13 +220,17 @@ fn a_blocked_placement_puts_the_object_down_and_replans() {
 
 #[test]
 fn navigation_failures_are_retried_then_replanned() {
-    let mut f = Faults::default();
-    f.nav_failures = 1;
+    let f = Faults {
+        nav_failures: 1,
+        ..Faults::default()
+    };
     let r = run(f);
     all_at_goal(&r);
     assert_eq!(r.status.replans, 0);
-    let mut f = Faults::default();
-    f.nav_failures = 2;
+    let f = Faults {
+        nav_failures: 2,
+        ..Faults::default()
+    };
     let r = run(f);
     all_at_goal(&r);
     assert!(
@@ -235,8 +241,10 @@ fn navigation_failures_are_retried_then_replanned() {
 
 #[test]
 fn a_lost_bridge_is_waited_for_then_the_scene_is_reobserved() {
-    let mut f = Faults::default();
-    f.bridge_gone = Some((4, 3));
+    let f = Faults {
+        bridge_gone: Some((4, 3)),
+        ..Faults::default()
+    };
     let r = run(f);
     all_at_goal(&r);
     let st = r.rec.statuses.lock().unwrap();
@@ -250,8 +258,10 @@ fn a_lost_bridge_is_waited_for_then_the_scene_is_reobserved() {
 
 #[test]
 fn a_bridge_that_never_returns_fails_the_task_clearly() {
-    let mut f = Faults::default();
-    f.bridge_gone = Some((2, u32::MAX));
+    let f = Faults {
+        bridge_gone: Some((2, u32::MAX)),
+        ..Faults::default()
+    };
     let r = run(f);
     assert_eq!(r.status.state, State::Failed);
     assert!(

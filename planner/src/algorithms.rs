@@ -74,3 +74,39 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
         other => Err(SolveError::UnknownAlgorithm(other.into(), NAMES.join(", "))),
     }
 }
+
+/// Why [`solve_instance`] produced no plan.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RequestError {
+    #[error("invalid problem: {0}")]
+    InvalidProblem(String),
+    #[error("invalid planner option: {0}")]
+    InvalidOption(String),
+    #[error("no plan within the budget: {0}")]
+    NoPlan(String),
+    #[error("infeasible: {0}")]
+    Infeasible(String),
+}
+
+/// Validates `instance`, builds `algorithm` and solves: what the planner service does per
+/// request, and what in-process fakes of it call.
+pub fn solve_instance(
+    instance: crate::Instance,
+    algorithm: &str,
+    opts: &AlgorithmOptions,
+    budget: &crate::Budget,
+    on_improve: &mut dyn FnMut(&crate::Improvement<'_>),
+) -> Result<crate::Plan, RequestError> {
+    let problem =
+        crate::Problem::new(instance).map_err(|e| RequestError::InvalidProblem(e.to_string()))?;
+    let planner =
+        by_name(algorithm, opts).map_err(|e| RequestError::InvalidOption(e.to_string()))?;
+    match planner.solve_with(&problem, budget, on_improve) {
+        Ok(crate::Outcome::Solved(plan)) => Ok(plan),
+        Ok(crate::Outcome::TimedOut { stopped_by }) => {
+            Err(RequestError::NoPlan(stopped_by.to_string()))
+        }
+        Ok(crate::Outcome::Infeasible { reason }) => Err(RequestError::Infeasible(reason)),
+        Err(e) => Err(RequestError::InvalidOption(e.to_string())),
+    }
+}

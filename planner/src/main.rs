@@ -84,6 +84,18 @@ enum Cmd {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Serve plan requests over Zenoh (see docs/PROTOCOL.md) until interrupted.
+    Serve {
+        /// Robot id: keys are `rearrange/<robot-id>/planner/...`.
+        #[arg(long, default_value = "fetch")]
+        robot_id: String,
+        /// Router endpoint(s) to connect to as a client (the executor listens on this one by
+        /// default). With --listen and no --connect the service runs as a peer.
+        #[arg(long)]
+        connect: Vec<String>,
+        #[arg(long)]
+        listen: Vec<String>,
+    },
     /// Build an instance from two published TRLB arrangement files.
     ImportTrlb {
         start: PathBuf,
@@ -251,6 +263,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             let p = instances::generate(&spec).map_err(invalid)?;
             write(&output, &p.to_json())
         }
+        Cmd::Serve {
+            robot_id,
+            connect,
+            listen,
+        } => serve::run(&robot_id, &connect, &listen).map_err(invalid),
         Cmd::ImportTrlb {
             start,
             goal,
@@ -262,6 +279,8 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
     }
 }
+
+mod serve;
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {

@@ -14,6 +14,7 @@ pub mod keys;
 pub mod operator;
 pub mod planning;
 pub mod robot;
+pub mod session;
 
 pub use codec::{CodecError, decode, encode};
 

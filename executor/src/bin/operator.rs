@@ -1,0 +1,217 @@
+//! `operator`: sends commands to the executor and follows its status and events live.
+//!
+//! ```text
+//! operator [--robot-id fetch] [--connect tcp/127.0.0.1:7447] submit TASK.json [--follow]
+//! operator ... pause | resume | replan | abort | status | follow
+//! ```
+//!
+//! Exit codes: 0 accepted (with `--follow` / `follow`: the task succeeded); 1 refused, or the
+//! task ended failed or aborted; 2 usage error or no executor reachable.
+
+use clap::{Parser, Subcommand};
+use protocol::keys::Keys;
+use protocol::operator::{Event, OpCommand, OperatorCommand, OperatorReply, State, Status, Task};
+use protocol::session::{DEFAULT_ENDPOINT, ZenohConfig};
+use protocol::{VERSION, decode, encode};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "operator",
+    version,
+    about = "Operate the rearrangement executor"
+)]
+struct Cli {
+    #[arg(long, default_value = "fetch")]
+    robot_id: String,
+    #[arg(long, default_value = DEFAULT_ENDPOINT)]
+    connect: Vec<String>,
+    /// Seconds to wait for the executor to be reachable.
+    #[arg(long, default_value_t = 10.0)]
+    wait: f64,
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Submit a task (JSON: {"task_id": ..., "goals": [{"name": ..., "position": [x, y]}]}).
+    Submit {
+        task: PathBuf,
+        /// Follow status and events until the task ends.
+        #[arg(long)]
+        follow: bool,
+    },
+    Pause,
+    Resume,
+    Replan,
+    Abort,
+    Status,
+    /// Follow status and events until the current task ends.
+    Follow,
+}
+
+fn fail(code: u8, msg: impl std::fmt::Display) -> (u8, String) {
+    (code, msg.to_string())
+}
+
+fn run(cli: Cli) -> Result<(), (u8, String)> {
+    let keys = Keys::new(&cli.robot_id).map_err(|e| fail(2, e))?;
+    let session =
+        protocol::session::open(&ZenohConfig::client(&cli.connect)).map_err(|e| fail(2, e))?;
+    // Readiness by liveliness, not by sleeping.
+    let deadline = Instant::now() + Duration::from_secs_f64(cli.wait);
+    loop {
+        let replies = session
+            .liveliness()
+            .get(keys.executor_alive())
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .map_err(|e| fail(2, e))?;
+        if replies
+            .recv_timeout(Duration::from_millis(700))
+            .ok()
+            .flatten()
+            .is_some()
+        {
+            break;
+        }
+        if Instant::now() >= deadline {
+            return Err(fail(
+                2,
+                format!("no executor for robot `{}` is reachable", cli.robot_id),
+            ));
+        }
+    }
+    let (command, follow) = match cli.cmd {
+        Cmd::Submit { task, follow } => {
+            let text = std::fs::read_to_string(&task)
+                .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
+            let task: Task = serde_json::from_str(&text)
+                .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
+            (Some(OpCommand::Submit { task }), follow)
+        }
+        Cmd::Pause => (Some(OpCommand::Pause), false),
+        Cmd::Resume => (Some(OpCommand::Resume), false),
+        Cmd::Replan => (Some(OpCommand::Replan), false),
+        Cmd::Abort => (Some(OpCommand::Abort), false),
+        Cmd::Status => (Some(OpCommand::Status), false),
+        Cmd::Follow => (None, true),
+    };
+    // Subscribe before sending so no event of the task is missed.
+    let status_sub = session
+        .declare_subscriber(keys.status())
+        .wait()
+        .map_err(|e| fail(2, e))?;
+    let event_sub = session
+        .declare_subscriber(keys.events())
+        .wait()
+        .map_err(|e| fail(2, e))?;
+    let mut task_id = None;
+    if let Some(command) = command {
+        let cmd = OperatorCommand {
+            v: VERSION,
+            command_id: format!("op-{}-{}", std::process::id(), now_ms()),
+            command,
+        };
+        let replies = session
+            .get(keys.operator_command())
+            .payload(encode(&cmd))
+            .encoding(Encoding::APPLICATION_JSON)
+            .timeout(Duration::from_secs(5))
+            .wait()
+            .map_err(|e| fail(2, e))?;
+        let reply = replies
+            .recv_timeout(Duration::from_secs(6))
+            .ok()
+            .flatten()
+            .ok_or_else(|| fail(2, "the executor did not answer"))?;
+        let sample = reply.result().map_err(|e| fail(2, format!("{e:?}")))?;
+        let r: OperatorReply =
+            decode("operator reply", &sample.payload().to_bytes()).map_err(|e| fail(2, e))?;
+        println!("{}", serde_json::to_string(&r).unwrap_or_default());
+        if !r.accepted {
+            return Err(fail(
+                1,
+                format!("refused: {}", r.reason.unwrap_or_default()),
+            ));
+        }
+        if let OpCommand::Submit { task } = &cmd.command {
+            task_id = Some(task.task_id.clone());
+        }
+    }
+    if !follow {
+        return Ok(());
+    }
+    loop {
+        while let Ok(Some(s)) = event_sub.try_recv() {
+            if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
+                let obj = e.object.as_deref().unwrap_or("-");
+                println!(
+                    "event {:8.2}s {:<14} {:<10} {obj:<8} {}",
+                    e.t,
+                    e.step,
+                    phase(&e),
+                    e.detail
+                );
+            }
+        }
+        if let Ok(Some(s)) = status_sub.recv_timeout(Duration::from_millis(50))
+            && let Ok(st) = decode::<Status>("status", &s.payload().to_bytes())
+        {
+            let mine = task_id.is_none() || st.task_id == task_id;
+            if mine && st.state.is_terminal() {
+                // Print the remaining events first.
+                std::thread::sleep(Duration::from_millis(100));
+                while let Ok(Some(s)) = event_sub.try_recv() {
+                    if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
+                        println!(
+                            "event {:8.2}s {:<14} {:<10} {}",
+                            e.t,
+                            e.step,
+                            phase(&e),
+                            e.detail
+                        );
+                    }
+                }
+                println!("{}", serde_json::to_string(&st).unwrap_or_default());
+                return if st.state == State::Succeeded {
+                    Ok(())
+                } else {
+                    Err(fail(
+                        1,
+                        format!("task ended {:?}: {}", st.state, st.message),
+                    ))
+                };
+            }
+        }
+    }
+}
+
+fn phase(e: &Event) -> String {
+    match &e.phase {
+        protocol::operator::EventPhase::Started => "started".into(),
+        protocol::operator::EventPhase::Succeeded => "ok".into(),
+        protocol::operator::EventPhase::Failed { reason } => format!("FAILED({reason})"),
+    }
+}
+
+fn now_ms() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err((code, msg)) => {
+            eprintln!("operator: {msg}");
+            ExitCode::from(code)
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! `planner serve` over Zenoh: another session on a private unix-socket endpoint gets plans,
+//! typed errors for bad requests, and the service keeps serving. Scouting off, every await
+//! bounded, readiness by liveliness.
+
+mod common;
+
+use common::*;
+use planner::{Instance, Plan, RobotModel};
+use protocol::keys::Keys;
+use protocol::planning::{PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate};
+use protocol::session::ZenohConfig;
+use protocol::{VERSION, decode, encode};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+use tokio::time::timeout;
+use zenoh::Session;
+use zenoh::bytes::Encoding;
+
+const T: Duration = Duration::from_secs(20);
+
+struct Service(Child);
+impl Drop for Service {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+async fn setup(name: &str) -> (Session, Keys, Service, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("planner-serve-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock = dir.join("z.sock");
+    let _ = std::fs::remove_file(&sock);
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let z = ZenohConfig {
+        listen: vec![endpoint.clone()],
+        ..ZenohConfig::default()
+    };
+    let session = timeout(T, zenoh::open(protocol::session::zenoh_config(&z).unwrap()))
+        .await
+        .expect("open in time")
+        .expect("open");
+    let keys = Keys::new("test-bot").unwrap();
+    let alive = session
+        .liveliness()
+        .declare_subscriber(keys.planner_alive())
+        .history(true)
+        .await
+        .unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_planner"))
+        .args(["serve", "--robot-id", "test-bot", "--connect", &endpoint])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let service = Service(child);
+    // Ready when its liveliness token appears.
+    timeout(T, alive.recv_async())
+        .await
+        .expect("planner service came up in time")
+        .unwrap();
+    (session, keys, service, dir)
+}
+
+async fn ask(session: &Session, keys: &Keys, payload: Vec<u8>) -> PlanReply<Plan> {
+    let replies = timeout(
+        T,
+        session
+            .get(keys.plan_request())
+            .payload(payload)
+            .encoding(Encoding::APPLICATION_JSON)
+            .timeout(T),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    let reply = timeout(T, replies.recv_async())
+        .await
+        .expect("a reply in time")
+        .unwrap();
+    decode(
+        "plan reply",
+        &reply.result().expect("an ok reply").payload().to_bytes(),
+    )
+    .unwrap()
+}
+
+fn request(id: &str, problem: Instance) -> PlanRequest<Instance> {
+    PlanRequest {
+        v: VERSION,
+        request_id: id.into(),
+        problem,
+        algorithm: "strap".into(),
+        timeout_s: 0.3,
+        iterations: None,
+        seed: 4,
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn serves_plans_and_typed_errors_and_keeps_serving() {
+    let (session, keys, _service, _dir) = setup("main").await;
+    let updates = session
+        .declare_subscriber(keys.plan_updates())
+        .await
+        .unwrap();
+    let problem = generated(10, 0.3, RobotModel::Mobile, 8);
+
+    let r = ask(
+        &session,
+        &keys,
+        encode(&request("r1", problem.to_instance())),
+    )
+    .await;
+    assert_eq!(r.request_id, "r1");
+    let PlanResult::Solved { plan } = r.result else {
+        panic!("{r:?}")
+    };
+    assert_valid(&problem, &plan);
+    // The final plan was also published, after at least one anytime improvement.
+    let mut saw_final = false;
+    while !saw_final {
+        let s = timeout(T, updates.recv_async())
+            .await
+            .expect("updates in time")
+            .unwrap();
+        let u: PlanUpdate<planner::Action> = decode("update", &s.payload().to_bytes()).unwrap();
+        assert_eq!(u.request_id, "r1");
+        saw_final = u.is_final;
+        if saw_final {
+            assert_eq!(u.actions, plan.actions);
+            assert!((u.cost - plan.cost).abs() < 1e-9);
+        }
+    }
+
+    // Malformed bytes: a typed error, then the service still serves.
+    let r = ask(&session, &keys, b"{not json".to_vec()).await;
+    assert!(
+        matches!(
+            r.result,
+            PlanResult::Error {
+                kind: PlanErrorKind::BadRequest,
+                ..
+            }
+        ),
+        "{r:?}"
+    );
+    // Wrong version, id still echoed.
+    let mut v = serde_json::to_value(request("r2", problem.to_instance())).unwrap();
+    v["v"] = 9.into();
+    let r = ask(&session, &keys, serde_json::to_vec(&v).unwrap()).await;
+    assert_eq!(r.request_id, "r2");
+    match &r.result {
+        PlanResult::Error { kind, message } => {
+            assert_eq!(*kind, PlanErrorKind::BadRequest);
+            assert!(message.contains("version 9"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // An invalid problem (two overlapping starts) is named.
+    let mut bad = problem.to_instance();
+    bad.start[1] = bad.start[0];
+    let r = ask(&session, &keys, encode(&request("r3", bad))).await;
+    match &r.result {
+        PlanResult::Error { kind, message } => {
+            assert_eq!(*kind, PlanErrorKind::InvalidProblem);
+            assert!(message.contains("overlap"), "{message}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // Unknown algorithm.
+    let mut req = request("r4", problem.to_instance());
+    req.algorithm = "dijkstra".into();
+    let r = ask(&session, &keys, encode(&req)).await;
+    assert!(
+        matches!(
+            r.result,
+            PlanResult::Error {
+                kind: PlanErrorKind::InvalidOption,
+                ..
+            }
+        ),
+        "{r:?}"
+    );
+
+    // Still serving; a repeated id gets the same answer without planning again.
+    let again = ask(
+        &session,
+        &keys,
+        encode(&request("r1", problem.to_instance())),
+    )
+    .await;
+    let PlanResult::Solved { plan: p2 } = again.result else {
+        panic!()
+    };
+    assert_eq!(p2, plan);
+    let fresh = ask(
+        &session,
+        &keys,
+        encode(&request("r5", problem.to_instance())),
+    )
+    .await;
+    assert!(matches!(fresh.result, PlanResult::Solved { .. }));
+    timeout(T, session.close()).await.unwrap().unwrap();
+}
