@@ -60,9 +60,9 @@ fn run(p: &Problem, n: usize, robot: RobotModel, budget_s: f64) -> Row {
     let cost_at = |t: f64| {
         trace
             .iter()
-            .filter(|(e, _)| *e <= t)
+            .rev()
+            .find(|(e, _)| *e <= t)
             .map(|(_, c)| *c)
-            .last()
             .unwrap_or(f64::NAN)
             / trlb.cost
     };

@@ -95,7 +95,7 @@ fn main() {
             actions,
         }),
     );
-    let pose = Pose2::new(1.6, -0.35, 1.5708);
+    let pose = Pose2::new(1.6, -0.35, 1.25);
     write(
         "action_goal_navigate",
         encode(&ActionGoal {
@@ -115,7 +115,7 @@ fn main() {
             command: Command::Pick {
                 object: "cup".into(),
                 position: [1.6, 0.1],
-                yaw: 1.5708,
+                yaw: 1.25,
                 pregrasp: q,
                 grasp: q,
             },
@@ -130,7 +130,7 @@ fn main() {
             command: Command::Place {
                 object: "cup".into(),
                 position: [1.9, 0.3],
-                yaw: 1.5708,
+                yaw: 1.25,
                 pregrasp: q,
                 grasp: q,
             },
