@@ -95,6 +95,9 @@ pub struct PlannerConfig {
     pub algorithm: String,
     /// Planning budget per request (s).
     pub timeout_s: f64,
+    /// Iteration cap per request; with it (and a generous timeout) plans are reproducible,
+    /// which replay tests need.
+    pub iterations: Option<u64>,
     pub seed: u64,
 }
 
@@ -170,6 +173,7 @@ impl Default for PlannerConfig {
         Self {
             algorithm: "strap".into(),
             timeout_s: 1.0,
+            iterations: None,
             seed: 0,
         }
     }

@@ -10,6 +10,9 @@
 //! Faults that retries do not absorb end the round the same way, so the next plan always
 //! starts from what the robot sees, never from the plan's belief.
 //!
+//! Perception noise is absorbed by [`Executor::snap`]: an object seen within tolerance of
+//! where the executor placed it is taken to be exactly there.
+//!
 //! Operator commands are taken between steps, with nothing in the gripper: pause waits for
 //! resume or abort; replan ends the round; abort puts a held object down at a free spot and
 //! ends the task. A lost robot bridge makes the executor hold (state `waiting_for_robot`)
@@ -24,6 +27,7 @@ use protocol::VERSION;
 use protocol::operator::{CurrentAction, Event, EventPhase, NotAtGoal, State, Status, Task};
 use protocol::robot::{Failure, Observation};
 use robot_description::Pose2;
+use std::collections::BTreeMap;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -67,6 +71,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     pause_requested: bool,
     replan_requested: bool,
     abort_requested: bool,
+    /// Where this executor put objects down (commanded poses).
+    placed: BTreeMap<String, [f64; 2]>,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -114,6 +120,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             pause_requested: false,
             replan_requested: false,
             abort_requested: false,
+            placed: BTreeMap::new(),
         }
     }
 
@@ -418,7 +425,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         // Confirm the placement by observation.
         let obs = self.observe()?;
         match obs.objects.iter().find(|o| o.name == name) {
-            Some(o) if dist(o.position, place) <= self.cfg().tolerances.placement => Ok(()),
+            Some(o) if dist(o.position, place) <= self.cfg().tolerances.placement => {
+                self.placed.insert(name.to_string(), place);
+                Ok(())
+            }
             Some(o) => {
                 self.status.faults_recovered += 1;
                 self.event(
@@ -528,11 +538,29 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         ))
     }
 
+    /// Perception noise must not turn two objects placed side by side into an "overlap" the
+    /// planner refuses: an object seen within `tolerances.belief` of where this executor put
+    /// it is taken to be exactly there; one seen further away has been moved and is taken as
+    /// seen.
+    fn snap(&mut self, mut o: Observation) -> Observation {
+        let tol = self.cfg().tolerances.belief;
+        for x in &mut o.objects {
+            match self.placed.get(&x.name) {
+                Some(p) if dist(*p, x.position) <= tol => x.position = *p,
+                Some(_) => {
+                    self.placed.remove(&x.name);
+                }
+                None => {}
+            }
+        }
+        o
+    }
+
     fn observe(&mut self) -> Step<Observation> {
         let mut last = String::new();
         for attempt in 1..=3 {
             match self.robot.observe() {
-                Ok(o) => return Ok(o),
+                Ok(o) => return Ok(self.snap(o)),
                 Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
                 Err(e) => {
                     last = e.to_string();
@@ -561,7 +589,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             problem: instance.clone(),
             algorithm: self.cfg().planner.algorithm.clone(),
             timeout_s: self.cfg().planner.timeout_s,
-            iterations: None,
+            iterations: self.cfg().planner.iterations,
             seed: self.cfg().planner.seed.wrapping_add(self.plan_id),
         };
         let tries = self.cfg().retries.planner;
