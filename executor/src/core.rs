@@ -560,7 +560,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut last = String::new();
         for attempt in 1..=3 {
             match self.robot.observe() {
-                Ok(o) => return Ok(self.snap(o)),
+                Ok(o) => {
+                    if attempt > 1 {
+                        self.status.faults_recovered += 1;
+                    }
+                    return Ok(self.snap(o));
+                }
                 Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
                 Err(e) => {
                     last = e.to_string();

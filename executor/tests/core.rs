@@ -313,6 +313,7 @@ fn a_perception_dropout_is_retried() {
     let r = run(f);
     all_at_goal(&r);
     assert_eq!(r.world.fired, ["perception_dropout", "perception_dropout"]);
+    assert!(r.status.faults_recovered >= 1);
 }
 
 #[test]

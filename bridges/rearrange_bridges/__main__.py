@@ -1,0 +1,59 @@
+"""``python -m rearrange_bridges mock|replay ...``: run a bridge until SIGTERM / Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import threading
+
+from . import faults as F
+from . import protocol as P
+from .mock_fetch import MockFetch
+from .replay import ReplayBridge
+from .world import Table, World
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="rearrange_bridges")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    m = sub.add_parser("mock", help="the mock Fetch")
+    m.add_argument("--scene", required=True, help="JSON: table, radius, objects, robot")
+    m.add_argument("--scenario", help="fault scenario JSON")
+    m.add_argument("--seed", type=int, default=0)
+    m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
+    m.add_argument("--time-scale", type=float, default=1.0)
+    r = sub.add_parser("replay", help="answer from a recorded executor log")
+    r.add_argument("--log", required=True)
+    for p in (m, r):
+        p.add_argument("--robot-id", default="fetch")
+        p.add_argument("--connect", action="append", default=[])
+    a = ap.parse_args(argv)
+    keys = P.Keys(a.robot_id)
+    connect = a.connect or ["tcp/127.0.0.1:7447"]
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    if a.cmd == "mock":
+        scene = json.load(open(a.scene))
+        world = World(table=Table(**scene["table"]), radius=scene["radius"],
+                      objects={k: list(v) for k, v in scene["objects"].items()},
+                      robot=dict(scene["robot"]), seed=a.seed, noise=a.noise)
+        faults = F.Faults(F.load(a.scenario) if a.scenario else [])
+        bridge = MockFetch(world, keys, connect, faults, time_scale=a.time_scale)
+        bridge.start()
+        stop.wait()
+        bridge.shutdown()
+    else:
+        bridge = ReplayBridge(a.log, keys, connect)
+        t = threading.Thread(target=bridge.run, daemon=True)
+        t.start()
+        stop.wait()
+        bridge.stop.set()
+        t.join(timeout=5)
+        for line in bridge.mismatches:
+            print(f"replay mismatch: {line}")
+
+
+if __name__ == "__main__":
+    main()

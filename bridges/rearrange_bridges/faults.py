@@ -1,0 +1,117 @@
+"""Fault injection from scenario files.
+
+A scenario is JSON: ``{"name": ..., "description": ..., "faults": [ ... ]}`` with one entry
+per fault; each fires once (or ``times`` times) and is recorded in ``fired``:
+
+=====================  ===========================================================
+kind                   fields
+=====================  ===========================================================
+``grasp_miss``         ``object``, ``attempt`` (k-th pick of that object misses)
+``drop``               ``object`` (falls at a random free spot while carried)
+``move``               ``object``, ``after_commands``, optional ``to`` [x, y]
+``block_place``        ``object``, ``times`` (its place finds the spot occupied)
+``nav_fail``           ``at_command``, ``times`` (navigations from then on fail)
+``crash``              ``at_command``, ``down_s`` (bridge dies mid-action, restarts)
+``perception_dropout`` ``at_observation``, ``times`` (observations go unanswered)
+=====================  ===========================================================
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+SPEC = {
+    "grasp_miss": ({"object", "attempt"}, set()),
+    "drop": ({"object"}, set()),
+    "move": ({"object", "after_commands"}, {"to"}),
+    "block_place": ({"object"}, {"times"}),
+    "nav_fail": ({"at_command"}, {"times"}),
+    "crash": ({"at_command"}, {"down_s"}),
+    "perception_dropout": ({"at_observation"}, {"times"}),
+}
+
+
+class ScenarioError(ValueError):
+    pass
+
+
+def parse(spec: dict) -> list[dict]:
+    if not isinstance(spec, dict) or not isinstance(spec.get("faults"), list):
+        raise ScenarioError("a scenario is an object with a `faults` list")
+    extra = spec.keys() - {"name", "description", "faults", "objects", "seed"}
+    if extra:
+        raise ScenarioError(f"unknown scenario field(s) {sorted(extra)}")
+    out = []
+    for i, f in enumerate(spec["faults"]):
+        kind = f.get("kind") if isinstance(f, dict) else None
+        if kind not in SPEC:
+            raise ScenarioError(f"fault {i}: unknown kind {kind!r}; known: {sorted(SPEC)}")
+        required, optional = SPEC[kind]
+        missing = required - f.keys()
+        if missing:
+            raise ScenarioError(f"fault {i} ({kind}): missing {sorted(missing)}")
+        unknown = f.keys() - required - optional - {"kind"}
+        if unknown:
+            raise ScenarioError(f"fault {i} ({kind}): unknown field(s) {sorted(unknown)}")
+        out.append(dict(f))
+    return out
+
+
+def load(path: str | Path) -> list[dict]:
+    return parse(json.loads(Path(path).read_text()))
+
+
+class Faults:
+    """Decides, command by command, which faults fire."""
+
+    def __init__(self, faults: list[dict] | None = None):
+        self.pending = [dict(f) for f in (faults or [])]
+        self.fired: list[str] = []
+        self.picks: dict[str, int] = {}
+
+    def _take(self, pred) -> dict | None:
+        for f in self.pending:
+            if pred(f):
+                n = f.get("times", 1) - 1
+                if n <= 0:
+                    self.pending.remove(f)
+                else:
+                    f["times"] = n
+                self.fired.append(f["kind"])
+                return f
+        return None
+
+    def crash_at(self, command_no: int) -> float | None:
+        f = self._take(lambda f: f["kind"] == "crash" and command_no >= f["at_command"])
+        return None if f is None else float(f.get("down_s", 1.0))
+
+    def moves_due(self, command_no: int) -> list[dict]:
+        due = []
+        while True:
+            f = self._take(lambda f: f["kind"] == "move" and command_no >= f["after_commands"])
+            if f is None:
+                return due
+            due.append(f)
+
+    def nav_fails(self, command_no: int) -> bool:
+        return self._take(lambda f: f["kind"] == "nav_fail" and command_no >= f["at_command"]) \
+            is not None
+
+    def grasp_misses(self, obj: str) -> bool:
+        self.picks[obj] = self.picks.get(obj, 0) + 1
+        k = self.picks[obj]
+        return self._take(
+            lambda f: f["kind"] == "grasp_miss" and f["object"] == obj and f["attempt"] == k
+        ) is not None
+
+    def drops(self, obj: str) -> bool:
+        return self._take(lambda f: f["kind"] == "drop" and f["object"] == obj) is not None
+
+    def blocks(self, obj: str) -> bool:
+        return self._take(lambda f: f["kind"] == "block_place" and f["object"] == obj) is not None
+
+    def dropout(self, observation_no: int) -> bool:
+        return self._take(
+            lambda f: f["kind"] == "perception_dropout" and observation_no >= f["at_observation"]
+        ) is not None

@@ -1,0 +1,325 @@
+"""The mock Fetch: serves the robot side of ``docs/PROTOCOL.md`` over Zenoh.
+
+* ``robot/action/goal`` (queryable): accepts or refuses a goal at once (busy, stale or
+  duplicate ``goal_id``, malformed); an accepted goal runs on the worker thread, which
+  publishes ``robot/action/feedback`` and finally ``robot/action/result``.
+* ``robot/action/cancel`` (queryable), ``robot/observe`` (queryable, noisy positions),
+  ``sim/ground_truth`` (queryable, tests only), ``robot/alive`` (liveliness token).
+
+Navigation drives around the table's edge at ``speed`` m/s; arm phases take ``arm_s`` each;
+all durations are multiplied by ``time_scale`` so tests run fast. A crash fault closes the
+Zenoh session in the middle of a goal (the token disappears, the goal never ends), waits,
+and opens a new session: the world, including the object in the gripper, survives.
+"""
+
+from __future__ import annotations
+
+import queue
+import sys
+import threading
+import time
+
+import zenoh
+
+from . import protocol as P
+from .faults import Faults
+from .world import World, dist
+
+JSON = zenoh.Encoding.APPLICATION_JSON
+
+
+def log(msg: str) -> None:
+    print(f"mock-fetch: {msg}", file=sys.stderr, flush=True)
+
+
+class MockFetch:
+    def __init__(self, world: World, keys: P.Keys, connect: list[str], faults: Faults | None = None,
+                 time_scale: float = 1.0, speed: float = 1.0, arm_s: float = 0.5):
+        self.world = world
+        self.keys = keys
+        self.connect = connect
+        self.faults = faults or Faults()
+        self.time_scale = time_scale
+        self.speed = speed
+        self.arm_s = arm_s
+        self.lock = threading.RLock()
+        self.goals: queue.Queue = queue.Queue()
+        self.running_goal: int | None = None
+        self.last_goal = 0
+        self.cancel_goal: int | None = None
+        self.commands = 0
+        self.observations = 0
+        self.seq = 0
+        self.session = None
+        self.stop_server = threading.Event()
+        self.server: threading.Thread | None = None
+        self.closed = threading.Event()
+        self.commands_log: list[dict] = []
+        self.worker = threading.Thread(target=self._work, daemon=True)
+
+    # -- session lifecycle -----------------------------------------------------------------
+
+    def start(self) -> None:
+        self._open()
+        self.worker.start()
+
+    def _open(self) -> None:
+        self.session = zenoh.open(P.zenoh_config(connect=self.connect))
+        s = self.session
+        self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
+        self.pub_result = s.declare_publisher(self.keys.action_result, encoding=JSON)
+        self.queryables = {
+            "goal": s.declare_queryable(self.keys.action_goal),
+            "cancel": s.declare_queryable(self.keys.action_cancel),
+            "observe": s.declare_queryable(self.keys.observe),
+            "truth": s.declare_queryable(self.keys.ground_truth),
+        }
+        self.token = s.liveliness().declare_token(self.keys.robot_alive)
+        with self.lock:
+            self.seq = 0  # a new session starts its sequence again
+        self.stop_server.clear()
+        self.server = threading.Thread(target=self._serve, daemon=True)
+        self.server.start()
+        log(f"up on {self.connect}")
+
+    def _close(self) -> None:
+        self.stop_server.set()
+        if self.server:
+            self.server.join(timeout=5)
+        try:
+            self.token.undeclare()
+            self.session.close()
+        except Exception as e:  # closing a session that is already gone
+            log(f"close: {e}")
+
+    def crash(self, down_s: float) -> None:
+        log(f"crash: down for {down_s} s")
+        self._close()
+        time.sleep(down_s)
+        self._open()
+
+    def shutdown(self) -> None:
+        self.closed.set()
+        self.goals.put(None)
+        self._close()
+
+    # -- serving queries ---------------------------------------------------------------------
+
+    def _serve(self) -> None:
+        handlers = {
+            "goal": self._on_goal,
+            "cancel": self._on_cancel,
+            "observe": self._on_observe,
+            "truth": self._on_truth,
+        }
+        qs = self.queryables
+        while not self.stop_server.is_set():
+            idle = True
+            for name, q in qs.items():
+                try:
+                    query = q.try_recv()
+                except Exception:
+                    return
+                if query is None:
+                    continue
+                idle = False
+                try:
+                    handlers[name](query)
+                except Exception as e:  # a bad query must not kill the bridge
+                    log(f"{name} query failed: {e}")
+                finally:
+                    query.drop()
+            if idle:
+                time.sleep(0.002)
+
+    def _reply(self, query, msg: dict) -> None:
+        query.reply(query.key_expr, P.encode(msg), encoding=JSON)
+
+    def _payload(self, query) -> bytes:
+        return bytes(query.payload.to_bytes()) if query.payload is not None else b""
+
+    def _on_goal(self, query) -> None:
+        try:
+            g = P.decode("action_goal", self._payload(query))
+        except P.ProtocolError as e:
+            log(f"refusing a goal: {e}")
+            self._reply(query, {"v": P.VERSION, "goal_id": 0, "accepted": False, "reason": str(e)})
+            return
+        gid = g["goal_id"]
+        with self.lock:
+            if gid <= self.last_goal:
+                reason = f"goal {gid} is not newer than goal {self.last_goal} (stale or duplicate)"
+            elif self.running_goal is not None:
+                reason = f"busy with goal {self.running_goal}"
+            else:
+                reason = None
+                self.last_goal = gid
+                self.running_goal = gid
+        if reason:
+            log(f"refusing goal {gid}: {reason}")
+            self._reply(query, {"v": P.VERSION, "goal_id": gid, "accepted": False,
+                                "reason": reason})
+            return
+        self._reply(query, {"v": P.VERSION, "goal_id": gid, "accepted": True})
+        self.goals.put(g)
+
+    def _on_cancel(self, query) -> None:
+        c = P.decode("cancel_request", self._payload(query))
+        with self.lock:
+            ok = self.running_goal == c["goal_id"]
+            if ok:
+                self.cancel_goal = c["goal_id"]
+        self._reply(query, {"v": P.VERSION, "goal_id": c["goal_id"], "cancelled": ok})
+
+    def _on_observe(self, query) -> None:
+        r = P.decode("observe_request", self._payload(query))
+        with self.lock:
+            self.observations += 1
+            if self.faults.dropout(self.observations):
+                log(f"perception dropout on observation {self.observations}")
+                return  # no reply: the asker times out
+            self.seq += 1
+            msg = {
+                "v": P.VERSION, "request_id": r["request_id"], "seq": self.seq,
+                "stamp": time.monotonic(), "robot": dict(self.world.robot),
+                "objects": self.world.observed(), "holding": self.world.holding,
+            }
+        self._reply(query, msg)
+
+    def _on_truth(self, query) -> None:
+        P.decode("ground_truth_request", self._payload(query))
+        with self.lock:
+            msg = {"v": P.VERSION, "robot": dict(self.world.robot), "objects": self.world.truth(),
+                   "holding": self.world.holding, "faults": list(self.faults.fired)}
+        self._reply(query, msg)
+
+    # -- executing goals ---------------------------------------------------------------------
+
+    def _publish(self, pub, msg: dict) -> None:
+        try:
+            pub.put(P.encode(msg))
+        except Exception as e:  # session closing under us
+            log(f"publish failed: {e}")
+
+    def _feedback(self, gid: int, phase: str, progress: float) -> None:
+        with self.lock:
+            self.seq += 1
+            msg = {"v": P.VERSION, "seq": self.seq, "goal_id": gid, "phase": phase,
+                   "progress": progress, "robot": dict(self.world.robot)}
+        self._publish(self.pub_feedback, msg)
+
+    def _result(self, gid: int, outcome: dict) -> None:
+        with self.lock:
+            self.seq += 1
+            msg = {"v": P.VERSION, "seq": self.seq, "goal_id": gid, "outcome": outcome,
+                   "robot": dict(self.world.robot), "holding": self.world.holding}
+            self.running_goal = None
+            self.cancel_goal = None
+        self._publish(self.pub_result, msg)
+
+    def _sleep(self, seconds: float, gid: int) -> bool:
+        """Sleeps scaled time; false when the goal was cancelled meanwhile."""
+        time.sleep(max(0.0, seconds * self.time_scale))
+        with self.lock:
+            return self.cancel_goal != gid
+
+    def _work(self) -> None:
+        while not self.closed.is_set():
+            g = self.goals.get()
+            if g is None:
+                return
+            gid, cmd = g["goal_id"], g["command"]
+            with self.lock:
+                self.commands += 1
+                n = self.commands
+                self.commands_log.append(cmd)
+                for f in self.faults.moves_due(n):
+                    to = f.get("to") or self.world.random_free_spot()
+                    if f["object"] in self.world.objects:
+                        self.world.objects[f["object"]] = list(to)
+                        log(f"a person moved {f['object']} to {to}")
+                crash = self.faults.crash_at(n)
+            if crash is not None:
+                self._feedback(gid, "starting", 0.0)
+                self.crash(crash)
+                with self.lock:
+                    self.running_goal = None
+                continue
+            try:
+                outcome = getattr(self, "_" + cmd["kind"])(gid, cmd)
+            except Exception as e:
+                outcome = failed("bad_command", str(e))
+            self._result(gid, outcome)
+
+    def _navigate(self, gid: int, cmd: dict) -> dict:
+        pose = cmd["pose"]
+        with self.lock:
+            here = (self.world.robot["x"], self.world.robot["y"])
+            fails = self.faults.nav_fails(self.commands)
+        length = self.world.table.walk(here, (pose["x"], pose["y"])) + 0.2
+        steps = 4
+        for k in range(steps):
+            if not self._sleep(length / self.speed / steps, gid):
+                return {"status": "cancelled"}
+            if fails and k == 1:
+                return failed("navigation_failed", "the path is blocked")
+            self._feedback(gid, "navigating", (k + 1) / steps)
+        with self.lock:
+            self.world.robot = {"x": pose["x"], "y": pose["y"], "yaw": pose["yaw"]}
+        return {"status": "succeeded"}
+
+    def _arm(self, gid: int, phases: list[str]) -> bool:
+        for k, ph in enumerate(phases):
+            self._feedback(gid, ph, k / len(phases))
+            if not self._sleep(self.arm_s, gid):
+                return False
+        return True
+
+    def _pick(self, gid: int, cmd: dict) -> dict:
+        obj, p = cmd["object"], cmd["position"]
+        with self.lock:
+            if self.world.holding is not None:
+                return failed("bad_command", f"already holding {self.world.holding}")
+            if not self.world.reachable(p):
+                return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
+        if not self._arm(gid, ["pregrasp", "descend"]):
+            return {"status": "cancelled"}
+        with self.lock:
+            if self.faults.grasp_misses(obj):
+                return failed("grasp_missed", "the gripper closed on nothing (injected)")
+            at = self.world.objects.get(obj)
+            if at is None or dist(at, p) > 0.015:
+                return failed("grasp_missed", f"no {obj} at {p}")
+            del self.world.objects[obj]
+            self.world.holding = obj
+        self._arm(gid, ["close", "lift"])
+        return {"status": "succeeded"}
+
+    def _place(self, gid: int, cmd: dict) -> dict:
+        obj, p = cmd["object"], cmd["position"]
+        with self.lock:
+            if self.world.holding != obj:
+                return failed("nothing_held", f"the gripper holds {self.world.holding}, not {obj}")
+            if self.faults.drops(obj):
+                spot = self.world.random_free_spot()
+                self.world.objects[obj] = spot
+                self.world.holding = None
+                log(f"{obj} fell during transport, landed at {spot}")
+                return failed("nothing_held", "the object fell during transport (injected)")
+            if not self.world.reachable(p):
+                return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
+        if not self._arm(gid, ["pregrasp", "descend"]):
+            return {"status": "cancelled"}
+        with self.lock:
+            if self.faults.blocks(obj):
+                return failed("placement_blocked", "something is in the way (injected)")
+            if not self.world.free(p):
+                return failed("placement_blocked", f"{p} overlaps another object")
+            self.world.objects[obj] = [p[0], p[1]]
+            self.world.holding = None
+        self._arm(gid, ["open", "retreat"])
+        return {"status": "succeeded"}
+
+
+def failed(reason: str, message: str) -> dict:
+    return {"status": "failed", "reason": reason, "message": message}

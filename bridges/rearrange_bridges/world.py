@@ -1,0 +1,146 @@
+"""The simulated world: a rectangular table with equal disks, the held object and the base.
+
+Frames and units are the executor's: world metres; the table frame has its origin at the
+corner ``(x0, y0)``, x along the width rotated by ``yaw``. Everything random comes from one
+seeded ``random.Random``, so a seed gives the same world, the same noise and the same fault
+landings.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+
+
+@dataclass(frozen=True)
+class Table:
+    x0: float = 0.0
+    y0: float = 0.0
+    yaw: float = 0.0
+    width: float = 1.2
+    depth: float = 0.8
+    height: float = 0.72
+
+    def to_table(self, p: tuple[float, float]) -> tuple[float, float]:
+        dx, dy = p[0] - self.x0, p[1] - self.y0
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return (c * dx + s * dy, -s * dx + c * dy)
+
+    def to_world(self, t: tuple[float, float]) -> tuple[float, float]:
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return (self.x0 + c * t[0] - s * t[1], self.y0 + s * t[0] + c * t[1])
+
+    def perimeter_arc(self, p: tuple[float, float]) -> float:
+        """Arc length along the perimeter (counter-clockwise from the origin corner) of the
+        boundary point closest to ``p``."""
+        x, y = self.to_table(p)
+        w, d = self.width, self.depth
+        x, y = min(max(x, 0.0), w), min(max(y, 0.0), d)
+        inside = 0 < x < w and 0 < y < d
+        cands = [(y, x), (w - x, w + y), (d - y, w + d + (w - x)), (x, 2 * w + d + (d - y))]
+        if not inside:
+            # Already on the boundary: pick the edge it lies on.
+            cands = [c for c in cands if abs(c[0]) < 1e-9] or cands
+        return min(cands)[1]
+
+    def walk(self, a: tuple[float, float], b: tuple[float, float]) -> float:
+        """Distance the base drives around the table between two stand-off points."""
+        per = 2 * (self.width + self.depth)
+        da = abs(self.perimeter_arc(a) - self.perimeter_arc(b))
+        return min(da, per - da)
+
+
+@dataclass
+class World:
+    table: Table
+    radius: float
+    objects: dict[str, list[float]]
+    robot: dict[str, float]
+    seed: int = 0
+    noise: float = 0.001
+    holding: str | None = None
+    rng: random.Random = field(init=False)
+
+    def __post_init__(self):
+        self.rng = random.Random(self.seed)
+        for name, p in self.objects.items():
+            if not self.on_table(p):
+                raise ValueError(f"object {name} at {p} is not on the table")
+        names = sorted(self.objects)
+        for i, a in enumerate(names):
+            for b in names[i + 1:]:
+                if dist(self.objects[a], self.objects[b]) < 2 * self.radius:
+                    raise ValueError(f"objects {a} and {b} overlap")
+
+    def on_table(self, p, margin: float | None = None) -> bool:
+        m = self.radius if margin is None else margin
+        x, y = self.table.to_table(p)
+        return m - 1e-9 <= x <= self.table.width - m + 1e-9 and (
+            m - 1e-9 <= y <= self.table.depth - m + 1e-9
+        )
+
+    def free(self, p, ignore: str | None = None, clearance: float | None = None) -> bool:
+        c = 2 * self.radius - 1e-3 if clearance is None else clearance
+        return self.on_table(p) and all(
+            dist(q, p) >= c for n, q in self.objects.items() if n != ignore
+        )
+
+    def random_free_spot(self, clearance: float | None = None) -> list[float]:
+        c = 2 * self.radius + 0.01 if clearance is None else clearance
+        m = self.radius + 0.01
+        for _ in range(10_000):
+            t = (
+                self.rng.uniform(m, self.table.width - m),
+                self.rng.uniform(m, self.table.depth - m),
+            )
+            p = list(self.table.to_world(t))
+            if self.free(p, clearance=c):
+                return p
+        raise RuntimeError("no free spot on the table")
+
+    def observed(self) -> list[dict]:
+        """Objects on the table with Gaussian position noise (sigma = ``noise``)."""
+        out = []
+        for name in sorted(self.objects):
+            x, y = self.objects[name]
+            n = self.noise
+            out.append({
+                "name": name,
+                "position": [x + self.rng.gauss(0, n), y + self.rng.gauss(0, n)] if n else [x, y],
+            })
+        return out
+
+    def reachable(self, p) -> bool:
+        """A coarse reach test from the current base pose: in front, within arm's length."""
+        dx, dy = p[0] - self.robot["x"], p[1] - self.robot["y"]
+        c, s = math.cos(self.robot["yaw"]), math.sin(self.robot["yaw"])
+        fx, fy = c * dx + s * dy, -s * dx + c * dy
+        return 0.2 <= math.hypot(fx, fy) <= 1.0 and fx > 0
+
+    def truth(self) -> list[dict]:
+        return [{"name": n, "position": list(p)} for n, p in sorted(self.objects.items())]
+
+
+def dist(a, b) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+def generate(n: int, seed: int, table: Table, radius: float = 0.04) -> tuple[dict, dict]:
+    """Random start and goal arrangements of ``n`` disks ``o0..``, each well apart (2R + 1 cm)
+    and 1 cm inside the table."""
+    rng = random.Random(seed)
+    m = radius + 0.01
+
+    def arrangement():
+        pts: list[list[float]] = []
+        while len(pts) < n:
+            t = (rng.uniform(m, table.width - m), rng.uniform(m, table.depth - m))
+            p = list(table.to_world(t))
+            if all(dist(p, q) >= 2 * radius + 0.01 for q in pts):
+                pts.append(p)
+        return pts
+
+    start, goal = arrangement(), arrangement()
+    names = [f"o{i}" for i in range(n)]
+    return dict(zip(names, start, strict=True)), dict(zip(names, goal, strict=True))

@@ -1,0 +1,97 @@
+"""The world simulator and the fault scripts, without Zenoh."""
+
+import math
+
+import pytest
+from rearrange_bridges import faults as F
+from rearrange_bridges.world import Table, World, dist, generate
+
+TABLE = Table(x0=0.5, y0=-0.2, yaw=0.3, width=1.2, depth=0.8, height=0.72)
+
+
+def test_generate_is_seeded_on_the_table_and_apart():
+    a = generate(12, 5, TABLE)
+    assert a == generate(12, 5, TABLE)
+    assert a != generate(12, 6, TABLE)
+    for arr in a:
+        w = World(table=TABLE, radius=0.04, objects=arr, robot={"x": 0, "y": 0, "yaw": 0})
+        names = sorted(arr)
+        for i, n in enumerate(names):
+            assert w.on_table(arr[n], margin=0.05 - 1e-9)
+            for m in names[i + 1:]:
+                assert dist(arr[n], arr[m]) >= 0.09 - 1e-9
+
+
+def test_world_refuses_overlaps_and_off_table_objects():
+    with pytest.raises(ValueError, match="overlap"):
+        World(table=TABLE, radius=0.04, objects={"a": TABLE.to_world((0.3, 0.3)),
+                                                 "b": TABLE.to_world((0.33, 0.3))},
+              robot={"x": 0, "y": 0, "yaw": 0})
+    with pytest.raises(ValueError, match="not on the table"):
+        World(table=TABLE, radius=0.04, objects={"a": TABLE.to_world((1.19, 0.3))},
+              robot={"x": 0, "y": 0, "yaw": 0})
+
+
+def test_noise_is_seeded_and_small():
+    objs, _ = generate(5, 1, TABLE)
+    w1 = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0},
+               seed=3, noise=0.001)
+    w2 = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0},
+               seed=3, noise=0.001)
+    o1, o2 = w1.observed(), w2.observed()
+    assert o1 == o2
+    for o in o1:
+        assert dist(o["position"], objs[o["name"]]) < 0.006
+
+
+def test_free_spots_are_free_and_walks_go_round_the_edge():
+    objs, _ = generate(10, 2, TABLE)
+    w = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0})
+    for _ in range(20):
+        p = w.random_free_spot()
+        assert w.free(p, clearance=0.09)
+    t = Table()
+    assert math.isclose(t.walk((0.6, -0.35), (0.6, -0.35)), 0.0, abs_tol=1e-9)
+    # Bottom middle to top middle: half the perimeter either way.
+    assert math.isclose(t.walk((0.6, -0.35), (0.6, 1.15)), 0.6 + 0.8 + 0.6)
+    assert math.isclose(t.walk((0.6, -0.35), (1.55, 0.4)), 0.6 + 0.4)
+
+
+def test_scenarios_parse_strictly():
+    with pytest.raises(F.ScenarioError, match="unknown kind"):
+        F.parse({"faults": [{"kind": "meteor"}]})
+    with pytest.raises(F.ScenarioError, match="missing"):
+        F.parse({"faults": [{"kind": "grasp_miss", "object": "o1"}]})
+    with pytest.raises(F.ScenarioError, match="unknown field"):
+        F.parse({"faults": [{"kind": "drop", "object": "o1", "when": 3}]})
+    with pytest.raises(F.ScenarioError, match="unknown scenario field"):
+        F.parse({"faults": [], "colour": "red"})
+
+
+def test_faults_fire_once_at_their_moment():
+    f = F.Faults(F.parse({"faults": [
+        {"kind": "grasp_miss", "object": "o1", "attempt": 2},
+        {"kind": "nav_fail", "at_command": 3, "times": 2},
+        {"kind": "perception_dropout", "at_observation": 2},
+        {"kind": "crash", "at_command": 5, "down_s": 0.5},
+    ]}))
+    assert not f.grasp_misses("o1")
+    assert f.grasp_misses("o1")
+    assert not f.grasp_misses("o1")
+    assert not f.nav_fails(2)
+    assert f.nav_fails(3) and f.nav_fails(4) and not f.nav_fails(5)
+    assert not f.dropout(1) and f.dropout(2) and not f.dropout(3)
+    assert f.crash_at(4) is None and f.crash_at(5) == 0.5 and f.crash_at(6) is None
+    assert f.fired == ["grasp_miss", "nav_fail", "nav_fail", "perception_dropout", "crash"]
+
+
+def test_every_committed_scenario_parses():
+    from pathlib import Path
+
+    d = Path(__file__).resolve().parents[2] / "tests" / "scenarios"
+    files = sorted(d.glob("*.json"))
+    assert len(files) >= 7
+    kinds = set()
+    for p in files:
+        kinds |= {f["kind"] for f in F.load(p)}
+    assert kinds >= set(F.SPEC), f"a fault kind has no scenario: {set(F.SPEC) - kinds}"

@@ -1,0 +1,231 @@
+"""Starts the real binaries (executor, planner serve) and the mock bridge on a private unix
+socket, and talks to them over Zenoh as an operator and as a test (ground truth).
+
+Readiness is by liveliness tokens; every wait has a deadline. The executor runs the Zenoh
+router; everyone else, this harness included, connects to it as a client.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+import zenoh
+from rearrange_bridges import protocol as P
+from rearrange_bridges.world import Table, dist, generate
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = Path(os.environ.get("REARRANGE_BIN_DIR", ROOT / "target" / "debug"))
+SCENARIOS = ROOT / "tests" / "scenarios"
+TABLE = Table()
+RADIUS = 0.04
+START_POSE = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
+
+
+def wait_until(pred, timeout: float, what: str, step: float = 0.02):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        v = pred()
+        if v:
+            return v
+        time.sleep(step)
+    raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+
+
+class Stack:
+    def __init__(self, tmp: Path, n: int = 10, seed: int = 1, scenario: str | Path | None = None,
+                 time_scale: float = 0.02, noise: float = 0.001, planner_timeout: float = 0.3,
+                 planner_iterations: int | None = None, replay_log: Path | None = None,
+                 objects: dict | None = None, echo: bool = False):
+        self.tmp = tmp
+        self.tmp.mkdir(parents=True, exist_ok=True)
+        self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
+        self.keys = P.Keys(self.robot_id)
+        self.endpoint = f"unixsock-stream/{tmp / 'z.sock'}"
+        self.n, self.seed = n, seed
+        start, goal = generate(n, seed, TABLE, RADIUS)
+        self.start_objects = objects if objects is not None else start
+        self.goals = goal
+        self.scenario = scenario
+        self.time_scale, self.noise = time_scale, noise
+        self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
+        self.replay_log = replay_log
+        self.echo = echo
+        self.log = tmp / "executor.jsonl"
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.session = None
+        self.task_no = 0
+
+    # -- processes -------------------------------------------------------------------------
+
+    def _spawn(self, name: str, args: list[str]):
+        out = open(self.tmp / f"{name}.log", "w")
+        self.procs[name] = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT)
+
+    def config(self) -> str:
+        it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
+        return f"""robot_id = "{self.robot_id}"
+log = "{self.log}"
+
+[zenoh]
+mode = "router"
+listen = ["{self.endpoint}"]
+
+[planner]
+algorithm = "strap"
+timeout_s = {self.planner_timeout}
+seed = 7
+{it}
+[timeouts]
+observe_s = 0.5
+accept_s = 2.0
+action_s = 20.0
+robot_lost_s = 20.0
+
+[retries]
+planner_backoff_s = 0.1
+"""
+
+    def start(self) -> Stack:
+        cfg = self.tmp / "executor.toml"
+        cfg.write_text(self.config())
+        self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
+        self.session = zenoh.open(P.zenoh_config(connect=[self.endpoint]))
+        self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id", self.robot_id,
+                                "--connect", self.endpoint])
+        if self.replay_log is not None:
+            self._spawn("bridge", [sys.executable, "-m", "rearrange_bridges", "replay",
+                                   "--log", str(self.replay_log), "--robot-id", self.robot_id,
+                                   "--connect", self.endpoint])
+        else:
+            scene = self.tmp / "scene.json"
+            scene.write_text(json.dumps({
+                "table": TABLE.__dict__, "radius": RADIUS, "objects": self.start_objects,
+                "robot": START_POSE}))
+            args = [sys.executable, "-m", "rearrange_bridges", "mock", "--scene", str(scene),
+                    "--robot-id", self.robot_id, "--connect", self.endpoint,
+                    "--seed", str(self.seed), "--noise", str(self.noise),
+                    "--time-scale", str(self.time_scale)]
+            if self.scenario:
+                f = self.scenario if isinstance(self.scenario, Path) else (
+                    SCENARIOS / f"{self.scenario}.json")
+                args += ["--scenario", str(f)]
+            self._spawn("bridge", args)
+        self.status_sub = self.session.declare_subscriber(self.keys.status)
+        for key in (self.keys.executor_alive, self.keys.planner_alive, self.keys.robot_alive):
+            wait_until(lambda k=key: self._alive(k), 30, f"liveliness of {key}")
+        return self
+
+    def _alive(self, key: str) -> bool:
+        return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
+
+    def stop(self) -> None:
+        for p in self.procs.values():
+            if p.poll() is None:
+                p.terminate()
+        for p in self.procs.values():
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        if self.session is not None:
+            self.session.close()
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
+
+    # -- talking ---------------------------------------------------------------------------
+
+    def _ask(self, key: str, msg: dict, timeout: float = 10.0) -> dict:
+        for r in self.session.get(key, payload=P.encode(msg), timeout=timeout):
+            if r.ok is not None:
+                return json.loads(bytes(r.ok.payload.to_bytes()))
+        raise TimeoutError(f"no reply on {key}")
+
+    def command(self, kind: str, **extra) -> dict:
+        cmd = {"kind": kind, **extra}
+        return self._ask(self.keys.operator_command,
+                         {"v": 1, "command_id": uuid.uuid4().hex, "command": cmd})
+
+    def task(self, goals: dict | None = None) -> dict:
+        self.task_no += 1
+        goals = goals or self.goals
+        return {"task_id": f"task-{self.task_no}",
+                "goals": [{"name": k, "position": list(v)} for k, v in sorted(goals.items())]}
+
+    def submit(self, task: dict) -> dict:
+        r = self.command("submit", task=task)
+        assert r["accepted"], r
+        return r
+
+    def statuses(self):
+        out = []
+        while (s := self.status_sub.try_recv()) is not None:
+            out.append(json.loads(bytes(s.payload.to_bytes())))
+        return out
+
+    def wait_status(self, pred, timeout: float, what: str) -> dict:
+        found = {}
+
+        def check():
+            for s in self.statuses():
+                if pred(s):
+                    found["s"] = s
+            return found.get("s")
+
+        return wait_until(check, timeout, what)
+
+    def wait_done(self, task_id: str, timeout: float = 120) -> dict:
+        return self.wait_status(lambda s: s["task_id"] == task_id and s["state"] in
+                                ("succeeded", "failed", "aborted"), timeout, f"{task_id} to end")
+
+    def truth(self) -> dict:
+        return self._ask(self.keys.ground_truth, {"v": 1})
+
+    def entries(self) -> list[dict]:
+        return [json.loads(line) for line in self.log.read_text().splitlines() if line.strip()]
+
+
+def positions(truth: dict) -> dict:
+    return {o["name"]: o["position"] for o in truth["objects"]}
+
+
+def assert_conserved(truth: dict, names) -> None:
+    seen = sorted(list(positions(truth)) + ([truth["holding"]] if truth["holding"] else []))
+    assert seen == sorted(names), f"objects lost or duplicated: {seen}"
+
+
+def assert_at_goals(truth: dict, goals: dict, tol: float = 1e-6) -> None:
+    pos = positions(truth)
+    assert truth["holding"] is None
+    for name, g in goals.items():
+        assert dist(pos[name], g) <= tol, f"{name} at {pos[name]}, goal {g}"
+
+
+def log_story(entries: list[dict]) -> dict:
+    """Final object positions as the executor's own log tells them: the position of each
+    object's last place goal whose result succeeded."""
+    goals = {}
+    final = {}
+    for e in entries:
+        m = e["msg"]
+        if e["key"].endswith("robot/action/goal") and e["dir"] == "out":
+            goals[m["goal_id"]] = m["command"]
+        elif e["key"].endswith("robot/action/result") and e["dir"] == "in":
+            c = goals.get(m["goal_id"])
+            if c and c["kind"] == "place" and m["outcome"]["status"] == "succeeded":
+                final[c["object"]] = c["position"]
+    return final
+
+
+def events(entries: list[dict]) -> list[dict]:
+    return [e["msg"] for e in entries if e["key"].endswith("executor/events")]

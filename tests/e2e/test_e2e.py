@@ -1,0 +1,213 @@
+"""End-to-end: the real `executor` and `planner serve` against the mock Fetch on a private
+endpoint. Every test checks the mock's ground truth and the executor's own event log."""
+
+from __future__ import annotations
+
+import json
+import random
+import subprocess
+
+import pytest
+from harness import (
+    BIN,
+    SCENARIOS,
+    TABLE,
+    Stack,
+    assert_at_goals,
+    assert_conserved,
+    events,
+    log_story,
+    positions,
+    wait_until,
+)
+from rearrange_bridges import faults as F
+from rearrange_bridges.replay import commands
+from rearrange_bridges.world import dist, generate
+
+
+def run_task(stack: Stack, timeout: float = 120) -> tuple[dict, dict]:
+    task = stack.task()
+    stack.submit(task)
+    final = stack.wait_done(task["task_id"], timeout)
+    return final, stack.truth()
+
+
+def check_success(stack: Stack, final: dict, truth: dict) -> None:
+    assert final["state"] == "succeeded", final
+    assert final["not_at_goal"] == []
+    assert_conserved(truth, stack.goals)
+    assert_at_goals(truth, stack.goals)
+    # The executor's log tells the same story: its last successful place of every object
+    # is where the object truly is.
+    story = log_story(stack.entries())
+    pos = positions(truth)
+    for name in stack.goals:
+        assert dist(story[name], pos[name]) < 1e-9, name
+    ev = events(stack.entries())
+    assert ev[-1]["step"] == "task" and ev[-1]["phase"] == {"phase": "succeeded"}
+
+
+def test_nominal_ten_objects(tmp_path):
+    with Stack(tmp_path, n=10, seed=1, scenario="nominal") as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        assert truth["faults"] == []
+        assert final["replans"] == 0
+
+
+EXPECTED_EVENT = {
+    "grasp_miss": ("pick", "grasp_missed"),
+    "drop": ("place", "nothing_held"),
+    "moved": ("observe", "object_moved"),
+    "blocked": ("place", "placement_blocked"),
+    "nav_fail": ("navigate", "navigation_failed"),
+    "crash": ("wait_for_robot", None),
+    "perception_dropout": ("observe", "perception"),
+}
+
+
+@pytest.mark.parametrize("scenario", sorted(EXPECTED_EVENT))
+def test_fault_scenario_is_recovered(tmp_path, scenario):
+    with Stack(tmp_path, n=10, seed=2, scenario=scenario) as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        spec = F.load(SCENARIOS / f"{scenario}.json")
+        want = sorted(f["kind"] for f in spec for _ in range(f.get("times", 1)))
+        assert sorted(truth["faults"]) == want, "every injected fault fired"
+        assert final["faults_recovered"] >= 1
+        step, reason = EXPECTED_EVENT[scenario]
+        ev = events(s.entries())
+        hits = [e for e in ev if e["step"] == step and
+                (reason is None or e["phase"] == {"phase": "failed", "reason": reason})]
+        assert hits, f"no {step}/{reason} event in the executor log"
+
+
+def test_operator_pause_resume_replan_abort(tmp_path):
+    with Stack(tmp_path, n=10, seed=3, time_scale=0.05) as s:
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["state"] == "executing" and st["done"] >= 1, 60, "progress")
+        assert s.command("pause")["accepted"]
+        s.wait_status(lambda st: st["state"] == "paused", 30, "paused")
+        t1 = s.truth()
+        assert t1["holding"] is None, "paused with nothing held"
+        # Nothing moves while paused.
+        snapshot = positions(t1)
+        assert positions(s.truth()) == snapshot
+        refused = s.command("resume")
+        assert refused["accepted"]
+        s.wait_status(lambda st: st["state"] == "executing", 30, "resumed")
+        before = s.wait_status(lambda st: st["state"] == "executing", 30, "status")["replans"]
+        assert s.command("replan")["accepted"]
+        s.wait_status(lambda st: st["replans"] > before, 30, "a replan")
+        s.wait_status(lambda st: st["state"] == "executing", 30, "executing again")
+        assert s.command("abort")["accepted"]
+        final = s.wait_done(task["task_id"], 60)
+        assert final["state"] == "aborted"
+        truth = s.truth()
+        assert truth["holding"] is None, "a held object was put down first"
+        assert_conserved(truth, s.goals)
+        pos = positions(truth)
+        for n in final["not_at_goal"]:
+            assert n["position"] is not None
+            assert dist(n["position"], pos[n["name"]]) < 0.006, n
+        # After abort, commands that need a task are refused.
+        r = s.command("pause")
+        assert not r["accepted"] and "no task" in r["reason"]
+
+
+def test_bad_commands_are_refused_and_state_is_kept(tmp_path):
+    with Stack(tmp_path, n=4, seed=4) as s:
+        key = s.keys.operator_command
+        r = s._ask(key, {"v": 1, "command_id": "x", "command": {"kind": "fly"}})
+        assert not r["accepted"] and "fly" in r["reason"]
+        r = s._ask(key, {"v": 7, "command_id": "y", "command": {"kind": "status"}})
+        assert not r["accepted"] and "version 7" in r["reason"]
+        bad = s.task()
+        bad["goals"][1]["position"] = bad["goals"][0]["position"]
+        r = s.command("submit", task=bad)
+        assert not r["accepted"] and "overlap" in r["reason"]
+        ghost = s.task()
+        ghost["goals"][0]["position"] = [float("nan"), 0.1]
+        r = s._ask(s.keys.operator_command, {"v": 1, "command_id": "z",
+                                              "command": {"kind": "submit", "task": ghost}})
+        assert not r["accepted"]
+        # A repeated command id is answered again, not executed twice.
+        task = s.task()
+        msg = {"v": 1, "command_id": "same", "command": {"kind": "submit", "task": task}}
+        first = s._ask(s.keys.operator_command, msg)
+        again = s._ask(s.keys.operator_command, msg)
+        assert first == again and first["accepted"]
+        final = s.wait_done(task["task_id"])
+        truth = s.truth()
+        assert final["state"] == "succeeded"
+        assert_at_goals(truth, s.goals)
+
+
+def random_scenario(rng: random.Random, names: list[str], n_faults: int) -> dict:
+    faults = []
+    for _ in range(n_faults):
+        k = rng.choice(["grasp_miss", "drop", "move", "block_place", "nav_fail",
+                        "perception_dropout"])
+        o = rng.choice(names)
+        at = rng.randint(3, 300)
+        faults.append({
+            "grasp_miss": {"kind": k, "object": o, "attempt": rng.randint(1, 4)},
+            "drop": {"kind": k, "object": o},
+            "move": {"kind": k, "object": o, "after_commands": at},
+            "block_place": {"kind": k, "object": o},
+            "nav_fail": {"kind": k, "at_command": at},
+            "perception_dropout": {"kind": k, "at_observation": at},
+        }[k])
+    faults.append({"kind": "crash", "at_command": rng.randint(20, 200), "down_s": 1.0})
+    return {"name": "random", "faults": faults}
+
+
+def test_twenty_tasks_back_to_back_with_random_faults(tmp_path):
+    rng = random.Random(20)
+    n = 6
+    names = [f"o{i}" for i in range(n)]
+    scen_file = tmp_path / "random_scenario.json"
+    scen_file.write_text(json.dumps(random_scenario(rng, names, 14)))
+    with Stack(tmp_path / "run", n=n, seed=5, time_scale=0.01, scenario=scen_file) as s:
+        for k in range(20):
+            _, s.goals = generate(n, 100 + k, TABLE)
+            final, truth = run_task(s)
+            assert final["state"] == "succeeded", (k, final)
+            assert_conserved(truth, names)
+            assert_at_goals(truth, s.goals)
+        assert len(truth["faults"]) >= 5, truth["faults"]
+
+
+def test_replay_issues_the_same_commands(tmp_path):
+    rec = tmp_path / "rec"
+    with Stack(rec, n=6, seed=6, scenario="grasp_miss", planner_timeout=30,
+               planner_iterations=60) as s:
+        final, truth = run_task(s)
+        assert final["state"] == "succeeded"
+    recorded = commands(rec / "executor.jsonl")
+    assert len(recorded) >= 18
+    rep = tmp_path / "replay"
+    with Stack(rep, n=6, seed=6, planner_timeout=30, planner_iterations=60,
+               replay_log=rec / "executor.jsonl") as r:
+        task = r.task()
+        r.submit(task)
+        final = r.wait_done(task["task_id"])
+        assert final["state"] == "succeeded"
+    assert commands(rep / "executor.jsonl") == recorded
+
+
+def test_operator_cli_submits_and_follows(tmp_path):
+    with Stack(tmp_path, n=4, seed=8) as s:
+        task_file = tmp_path / "task.json"
+        task_file.write_text(json.dumps(s.task()))
+        p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
+                            s.endpoint, "submit", str(task_file), "--follow"],
+                           capture_output=True, text=True, timeout=120)
+        assert p.returncode == 0, p.stdout + p.stderr
+        assert "event" in p.stdout and '"state":"succeeded"' in p.stdout
+        wait_until(lambda: s.truth()["holding"] is None, 5, "hands free")
+        assert_at_goals(s.truth(), s.goals)
+        p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
+                            s.endpoint, "resume"], capture_output=True, text=True, timeout=30)
+        assert p.returncode == 1 and "refused" in p.stderr
