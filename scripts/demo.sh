@@ -1,13 +1,70 @@
 #!/usr/bin/env bash
-# The main job: build, generate a seeded 20-object mobile instance, plan it, validate the
-# plan and draw it. Writes out/instance.json, out/plan.json and out/plan.svg.
+# The main job, on a default that needs no hardware: builds, sets up the Python venv,
+# starts the executor (Zenoh router on a private socket), the planner service and the mock
+# Fetch, runs a 12-object mobile task with injected faults (a missed grasp, a drop in
+# transport, an object moved by a person), shows progress live, and writes out/replay.html.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q -p planner
-P=target/release/planner
-mkdir -p out
-$P generate --objects 20 --density 0.3 --robot mobile --seed 1 -o out/instance.json
-$P solve out/instance.json --algorithm "${ALGORITHM:-strap}" --seed 1 --timeout 2 -o out/plan.json
-$P validate out/instance.json out/plan.json
-$P render out/instance.json out/plan.json -o out/plan.svg
-echo "wrote out/instance.json, out/plan.json, out/plan.svg"
+ROOT="$(pwd)"
+OUT="$ROOT/out"
+mkdir -p "$OUT"
+echo "== building"
+cargo build -q --bins
+bash scripts/setup-python.sh
+PY="$ROOT/.venv/bin/python"
+BIN="$ROOT/target/debug"
+EP="unixsock-stream/$OUT/demo.sock"
+rm -f "$OUT/demo.sock" "$OUT/executor.jsonl"
+
+# A seeded 12-object scene and task on the 1.2 x 0.8 m table.
+"$PY" - "$OUT" <<'PYEOF'
+import json, math, sys
+from rearrange_bridges.world import Table, generate
+out = sys.argv[1]
+start, goal = generate(12, 12, Table(), 0.04)
+json.dump({"table": Table().__dict__, "radius": 0.04, "objects": start,
+           "robot": {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}}, open(f"{out}/scene.json", "w"))
+json.dump({"task_id": "demo", "goals": [{"name": k, "position": v} for k, v in sorted(goal.items())]},
+          open(f"{out}/task.json", "w"))
+PYEOF
+
+cat > "$OUT/executor.toml" <<TOML
+robot_id = "fetch"
+log = "$OUT/executor.jsonl"
+
+[zenoh]
+mode = "router"
+listen = ["$EP"]
+
+[planner]
+algorithm = "strap"
+timeout_s = 1.0
+TOML
+
+PIDS=()
+cleanup() { for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; }
+trap cleanup EXIT
+"$BIN/executor" --config "$OUT/executor.toml" > "$OUT/executor.log" 2>&1 & PIDS+=($!)
+"$BIN/planner" serve --robot-id fetch --connect "$EP" > "$OUT/planner.log" 2>&1 & PIDS+=($!)
+"$PY" -m rearrange_bridges mock --scene "$OUT/scene.json" --scenario tests/scenarios/demo.json \
+  --seed 12 --time-scale 0.1 --connect "$EP" > "$OUT/bridge.log" 2>&1 & PIDS+=($!)
+"$PY" -m rearrange_bridges wait --connect "$EP" --for executor,planner,robot --timeout 60
+echo "== executor, planner service and mock Fetch are up; submitting the task"
+
+set +e
+"$BIN/operator" --connect "$EP" submit "$OUT/task.json" --follow | tee "$OUT/operator.log"
+set -e
+"$PY" -m rearrange_bridges truth --connect "$EP" > "$OUT/truth.json"
+"$PY" -m rearrange_bridges.report "$OUT/executor.jsonl" --goals "$OUT/task.json" -o "$OUT/replay.html"
+echo "== wrote out/replay.html (open it in a browser), logs in out/"
+"$PY" - "$OUT" <<'PYEOF'
+import json, math, sys
+out = sys.argv[1]
+truth = json.load(open(f"{out}/truth.json"))
+goals = {g["name"]: g["position"] for g in json.load(open(f"{out}/task.json"))["goals"]}
+pos = {o["name"]: o["position"] for o in truth["objects"]}
+k = sum(1 for n, g in goals.items() if n in pos and math.dist(pos[n], g) <= 0.01)
+status = [json.loads(l) for l in open(f"{out}/operator.log") if l.startswith("{")][-1]
+print(f"objects at goal: {k}/{len(goals)}, replans: {status['replans']}, "
+      f"faults recovered: {status['faults_recovered']}")
+PYEOF

@@ -1,7 +1,15 @@
 #!/usr/bin/env bash
-# The whole test suite: formatting, lints, and every test of the workspace.
+# The whole test suite: formatting and lints (Rust and Python), every Rust test, the
+# bridges' pytest, and the end-to-end tests that run the real binaries against the mock
+# Fetch. Installs the Python side into .venv first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+bash scripts/setup-python.sh
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
+.venv/bin/ruff check --config bridges/pyproject.toml bridges tests
 cargo test --workspace --all-targets
+# The end-to-end tests use the debug binaries that `cargo test` has just built.
+cargo build --workspace --bins
+(cd bridges && ../.venv/bin/python -m pytest -q tests)
+(cd tests/e2e && ../../.venv/bin/python -m pytest -q .)

@@ -25,12 +25,19 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--time-scale", type=float, default=1.0)
     r = sub.add_parser("replay", help="answer from a recorded executor log")
     r.add_argument("--log", required=True)
-    for p in (m, r):
+    w = sub.add_parser("wait", help="wait for liveliness tokens (planner, robot, executor)")
+    w.add_argument("--for", dest="who", default="planner,robot,executor")
+    w.add_argument("--timeout", type=float, default=60.0)
+    t = sub.add_parser("truth", help="print the mock's ground truth as JSON")
+    for p in (m, r, w, t):
         p.add_argument("--robot-id", default="fetch")
         p.add_argument("--connect", action="append", default=[])
     a = ap.parse_args(argv)
     keys = P.Keys(a.robot_id)
     connect = a.connect or ["tcp/127.0.0.1:7447"]
+    if a.cmd in ("wait", "truth"):
+        tool(a, keys, connect)
+        return
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -53,6 +60,32 @@ def main(argv: list[str] | None = None) -> None:
         t.join(timeout=5)
         for line in bridge.mismatches:
             print(f"replay mismatch: {line}")
+
+
+def tool(a, keys: P.Keys, connect: list[str]) -> None:
+    import sys
+    import time
+
+    import zenoh
+
+    s = zenoh.open(P.zenoh_config(connect=connect))
+    try:
+        if a.cmd == "wait":
+            deadline = time.monotonic() + a.timeout
+            for who in a.who.split(","):
+                key = getattr(keys, f"{who}_alive")
+                while not any(r.ok is not None for r in s.liveliness().get(key, timeout=0.5)):
+                    if time.monotonic() > deadline:
+                        sys.exit(f"timed out waiting for {who}")
+                    time.sleep(0.05)
+        else:
+            for r in s.get(keys.ground_truth, payload=P.encode({"v": 1}), timeout=10):
+                if r.ok is not None:
+                    print(bytes(r.ok.payload.to_bytes()).decode())
+                    return
+            sys.exit("no ground truth")
+    finally:
+        s.close()
 
 
 if __name__ == "__main__":
