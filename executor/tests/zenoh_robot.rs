@@ -1,0 +1,177 @@
+//! The executor's Zenoh robot client against a scripted bridge on a private unix socket:
+//! stale, malformed and duplicate results are ignored; a lost liveliness token fails the
+//! pending goal at once. Scouting off, every wait bounded, readiness by liveliness.
+
+use executor::capabilities::{Navigate, Observe, RobotError};
+use executor::config::Config;
+use executor::wirelog::WireLog;
+use executor::zenoh_io::{ZenohRobot, zenoh_config};
+use protocol::keys::Keys;
+use protocol::robot::{ActionGoal, ActionResult, GoalAck, Observation, ObserveRequest, Outcome};
+use protocol::session::ZenohConfig;
+use protocol::{VERSION, decode, encode};
+use robot_description::Pose2;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+use zenoh::Wait;
+use zenoh::bytes::Encoding;
+
+const T: Duration = Duration::from_secs(20);
+
+fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
+    encode(&ActionResult {
+        v: VERSION,
+        seq,
+        goal_id,
+        outcome: Outcome::Succeeded,
+        robot: pose,
+        holding: None,
+    })
+}
+
+fn scenario(sock: std::path::PathBuf) {
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-test").unwrap();
+    // The "bridge": a router session with the bridge's entities.
+    let router = zenoh::open(
+        zenoh_config(&ZenohConfig {
+            listen: vec![endpoint.clone()],
+            ..ZenohConfig::default()
+        })
+        .unwrap(),
+    )
+    .wait()
+    .unwrap();
+    let token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
+    let observe = router.declare_queryable(keys.observe()).wait().unwrap();
+    let results = router
+        .declare_publisher(keys.action_result())
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+        .unwrap();
+
+    let mut cfg = Config {
+        robot_id: "zr-test".into(),
+        zenoh: ZenohConfig::client(&[endpoint]),
+        ..Config::default()
+    };
+    cfg.timeouts.action_s = 10.0;
+    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
+    let mut robot = ZenohRobot::new(
+        &client,
+        &cfg,
+        Arc::new(WireLog::disabled()),
+        Arc::new(Mutex::new("t".into())),
+    )
+    .unwrap();
+    use executor::capabilities::Robot;
+    assert!(robot.wait_available(T), "bridge liveliness seen");
+    // The result subscriber must be known to the router before results are published.
+    let deadline = std::time::Instant::now() + T;
+    while !results.matching_status().wait().unwrap().matching() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "result subscriber matched"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+
+    let target = Pose2::new(0.4, -0.35, 1.0);
+    let bridge = std::thread::scope(|sc| {
+        let h = sc.spawn(|| {
+            // Goal 1: stale, malformed and out-of-order results before the real one.
+            let q = goals.recv_timeout(T).unwrap().expect("a goal in time");
+            let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            let ack = GoalAck {
+                v: VERSION,
+                goal_id: g.goal_id,
+                accepted: true,
+                reason: None,
+            };
+            q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+            drop(q);
+            let wrong = Pose2::new(9.0, 9.0, 0.0);
+            results.put(result(g.goal_id - 1, 1, wrong)).wait().unwrap();
+            results
+                .put(b"{\"v\":1,\"garbage\":true}".to_vec())
+                .wait()
+                .unwrap();
+            results.put(result(g.goal_id, 5, target)).wait().unwrap();
+            results.put(result(g.goal_id, 5, wrong)).wait().unwrap();
+            // Goal 2: a duplicate seq, then a fresh one.
+            let q = goals
+                .recv_timeout(T)
+                .unwrap()
+                .expect("a second goal in time");
+            let g2: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            assert!(g2.goal_id > g.goal_id, "goal ids only grow");
+            let ack = GoalAck {
+                goal_id: g2.goal_id,
+                ..ack
+            };
+            q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+            drop(q);
+            results.put(result(g2.goal_id, 4, wrong)).wait().unwrap();
+            results.put(result(g2.goal_id, 6, target)).wait().unwrap();
+            // An observation for another request id is not taken.
+            let q = observe.recv_timeout(T).unwrap().expect("an observe query");
+            let r: ObserveRequest = decode("obs", &q.payload().unwrap().to_bytes()).unwrap();
+            let o = Observation {
+                v: VERSION,
+                request_id: format!("{}-other", r.request_id),
+                seq: 7,
+                stamp: 0.0,
+                robot: target,
+                objects: vec![],
+                holding: None,
+            };
+            q.reply(q.key_expr().clone(), encode(&o)).wait().unwrap();
+            drop(q);
+            // Goal 3: accepted, then the bridge dies.
+            let q = goals.recv_timeout(T).unwrap().expect("a third goal");
+            let g3: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            let ack = GoalAck {
+                goal_id: g3.goal_id,
+                ..ack
+            };
+            q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+            drop(q);
+            std::thread::sleep(Duration::from_millis(200));
+            token.undeclare().wait().unwrap();
+        });
+        let first = robot.navigate(&target).unwrap();
+        assert_eq!(
+            first, target,
+            "the stale, malformed and duplicate results were ignored"
+        );
+        let second = robot.navigate(&target).unwrap();
+        assert_eq!(second, target);
+        let e = robot.observe().unwrap_err();
+        assert!(e.to_string().contains("instead of"), "{e}");
+        // Unavailable (not Timeout): the lost token ended the wait, not the 10 s limit.
+        let e = robot.navigate(&target).unwrap_err();
+        assert!(matches!(e, RobotError::Unavailable(_)), "{e}");
+        h.join()
+    });
+    bridge.unwrap();
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn results_are_filtered_and_liveliness_loss_fails_fast() {
+    let dir = std::env::temp_dir().join(format!("zenoh-robot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock = dir.join("z.sock");
+    let _ = std::fs::remove_file(&sock);
+    let run = tokio::task::spawn_blocking(move || scenario(sock));
+    tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("the scenario finished in time")
+        .unwrap();
+}
