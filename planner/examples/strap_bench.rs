@@ -86,8 +86,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let budget_s: f64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(10.0);
     let n_max: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(60);
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/trlb-disks/D=0.2");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../benchmarks/trlb-disks/D=0.2");
     let mut jobs = Vec::new();
     for n in (10..=n_max).step_by(10) {
         for robot in [RobotModel::Stationary, RobotModel::Mobile] {

@@ -27,8 +27,7 @@ fn main() {
         .nth(1)
         .and_then(|s| s.parse().ok())
         .unwrap_or(5);
-    let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/trlb-disks/D=0.2");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../benchmarks/trlb-disks/D=0.2");
     println!("| n | robot | solved | median ms | max ms | mean actions |");
     println!("|---|---|---|---|---|---|");
     for n in (10..=120).step_by(10) {

@@ -1,11 +1,12 @@
 //! The registry behind `--algorithm`: one place maps names and options to planners.
 
 use crate::budget::{Planner, SolveError};
+use crate::itrlb::{Itrlb, ItrlbConfig};
 use crate::strap::{Strap, StrapConfig};
 use crate::trlb::{Trlb, TrlbConfig};
 
 /// Names accepted by [`by_name`].
-pub const NAMES: &[&str] = &["trlb", "strap"];
+pub const NAMES: &[&str] = &["trlb", "strap", "itrlb"];
 
 /// Options shared by the command line and the benchmark harness.
 #[derive(Clone, Debug, Default)]
@@ -44,11 +45,14 @@ impl Ablation {
 /// Builds the planner called `name`.
 pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, SolveError> {
     match name {
-        "trlb" if !opts.ablation.is_default() => Err(SolveError::InvalidOption(
+        "trlb" | "itrlb" if !opts.ablation.is_default() => Err(SolveError::InvalidOption(format!(
             "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
-             --no-robot-in-state, --buffer-samples) do not apply to trlb"
-                .into(),
-        )),
+             --no-robot-in-state, --buffer-samples) do not apply to {name}"
+        ))),
+        "itrlb" => Ok(Box::new(Itrlb {
+            config: ItrlbConfig::default(),
+            seed: opts.seed,
+        })),
         "trlb" => Ok(Box::new(Trlb {
             config: TrlbConfig::default(),
             seed: opts.seed,

@@ -7,6 +7,7 @@
 //! * [`budget`]: the one planner interface (`solve(&problem, &budget) -> Outcome`);
 //! * [`trlb`]: the TRLB engine (also STRAP's goal attempter);
 //! * [`strap`]: STRAP, A* over robot pose + arrangement with goal attempting;
+//! * [`itrlb`]: iterative TRLB, the anytime baseline;
 //! * [`instances`]: seeded generation and import of the published TRLB files;
 //! * [`render`]: SVG pictures of instances and plans.
 
@@ -15,6 +16,7 @@ pub mod budget;
 pub mod cost;
 pub mod geometry;
 pub mod instances;
+pub mod itrlb;
 pub mod plan;
 pub mod problem;
 pub mod render;

@@ -197,8 +197,7 @@ fn invalid_plan_exits_1_naming_the_violation() {
 #[test]
 fn import_trlb_builds_a_valid_instance() {
     let d = tmp("imp");
-    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/benchmarks/trlb-disks/D=0.2/n=30");
+    let src = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../benchmarks/trlb-disks/D=0.2/n=30");
     let out_path = d.join("t.json");
     let st = bin()
         .arg("import-trlb")

@@ -115,3 +115,48 @@ fn already_solved_needs_no_actions() {
     assert!(plan.actions.is_empty());
     assert_eq!(plan.cost, 0.0);
 }
+
+#[test]
+fn iterative_trlb_never_costs_more_than_one_run_with_the_same_seed() {
+    use planner::itrlb::Itrlb;
+    for robot in [RobotModel::Stationary, RobotModel::Mobile] {
+        for (i, p) in [generated(15, 0.35, robot, 61), trlb_pair(30, 5, robot)]
+            .iter()
+            .enumerate()
+        {
+            for seed in [0, 9] {
+                let one = Trlb {
+                    seed,
+                    ..Trlb::default()
+                }
+                .solve(p, &Budget::unlimited())
+                .unwrap()
+                .into_plan()
+                .unwrap();
+                let mut trace = Vec::new();
+                let it = Itrlb {
+                    seed,
+                    ..Itrlb::default()
+                }
+                .solve_with(p, &Budget::unlimited().with_iterations(25), &mut |imp| {
+                    trace.push(imp.cost)
+                })
+                .unwrap()
+                .into_plan()
+                .unwrap();
+                assert_valid(p, &it);
+                assert!(
+                    it.cost <= one.cost + 1e-9,
+                    "case {i} seed {seed}: {} > {}",
+                    it.cost,
+                    one.cost
+                );
+                assert!(
+                    (trace[0] - one.cost).abs() < 1e-9,
+                    "run 0 is the single TRLB run"
+                );
+                assert_eq!(it.stats["runs"], 25);
+            }
+        }
+    }
+}

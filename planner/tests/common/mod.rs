@@ -26,7 +26,7 @@ pub fn generated(n: usize, density: f64, robot: RobotModel, seed: u64) -> Proble
 }
 
 pub fn benchmark_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/benchmarks/trlb-disks/D=0.2")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../benchmarks/trlb-disks/D=0.2")
 }
 
 /// The published pair (2t, 2t+1) for `n` objects.

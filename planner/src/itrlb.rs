@@ -1,0 +1,131 @@
+//! Iterative TRLB: the randomised TRLB search rerun until the budget ends, keeping the
+//! cheapest plan under the problem's cost model (the paper's anytime TRLB baseline).
+//!
+//! Run 0 uses exactly the generator a single [`Trlb`](crate::trlb::Trlb) run with the same
+//! seed uses, so its plan is that run's plan and iterative TRLB can only improve on it; later
+//! runs use generators forked from a master seeded with the seed. One iteration of the
+//! budget is one TRLB run. Each run gets the caller's deadline and cancel flag; without a
+//! deadline a run is capped at [`ItrlbConfig::attempts_per_run`] tree attempts so an
+//! iteration-capped call always ends.
+
+use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::plan::{Plan, Stats, count_buffer_moves};
+use crate::problem::Problem;
+use crate::rng::Rng;
+use crate::trlb::{self, Query, SearchStats, TrlbConfig};
+use std::time::Instant;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct ItrlbConfig {
+    pub trlb: TrlbConfig,
+    /// Tree attempts per run when the budget has no deadline.
+    pub attempts_per_run: u64,
+}
+
+impl Default for ItrlbConfig {
+    fn default() -> Self {
+        Self {
+            trlb: TrlbConfig::default(),
+            attempts_per_run: 100_000,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Itrlb {
+    pub config: ItrlbConfig,
+    pub seed: u64,
+}
+
+impl Planner for Itrlb {
+    fn name(&self) -> &'static str {
+        "itrlb"
+    }
+
+    fn solve_with(
+        &self,
+        problem: &Problem,
+        budget: &Budget,
+        on_improve: &mut dyn FnMut(&Improvement<'_>),
+    ) -> Result<Outcome, SolveError> {
+        let t0 = Instant::now();
+        let cm = problem.cost_model();
+        let robot = problem.robot().start;
+        let mut master = Rng::seed_from_u64(self.seed);
+        let per_run = if budget.deadline.is_some() {
+            budget.sub(None)
+        } else {
+            budget.sub(Some(self.config.attempts_per_run))
+        };
+        let mut best: Option<(f64, Vec<crate::Action>, f64)> = None;
+        let (mut runs, mut failed_runs, mut improvements, mut attempts) = (0u64, 0u64, 0u64, 0u64);
+        let mut first_at = None;
+        let stopped_by: StopReason = loop {
+            if let Some(r) = budget.spent(runs) {
+                break r;
+            }
+            let mut rng = if runs == 0 {
+                Rng::seed_from_u64(self.seed)
+            } else {
+                master.fork()
+            };
+            runs += 1;
+            let mut st = SearchStats::default();
+            let q = Query {
+                scene: problem.scene(),
+                from: problem.start(),
+                target: problem.goal(),
+                travel: None,
+            };
+            let res = trlb::search(q, &self.config.trlb, &mut rng, &per_run, &mut st);
+            attempts += st.attempts;
+            match res {
+                Ok(actions) => {
+                    let cost = cm.plan_cost(robot, &actions);
+                    if best.as_ref().is_none_or(|b| cost < b.0 - 1e-9) {
+                        let at = t0.elapsed();
+                        first_at.get_or_insert(at);
+                        improvements += 1;
+                        on_improve(&Improvement {
+                            cost,
+                            elapsed: at,
+                            actions: &actions,
+                        });
+                        best = Some((cost, actions, at.as_secs_f64()));
+                    }
+                }
+                Err(StopReason::Iterations) => failed_runs += 1,
+                Err(r) => break r,
+            }
+        };
+        let Some((cost, actions, best_at)) = best else {
+            return Ok(Outcome::TimedOut { stopped_by });
+        };
+        let mut stats = Stats::new();
+        stats.insert("seed".into(), self.seed.into());
+        stats.insert("runs".into(), runs.into());
+        stats.insert("failed_runs".into(), failed_runs.into());
+        stats.insert("attempts".into(), attempts.into());
+        stats.insert("improvements".into(), improvements.into());
+        stats.insert(
+            "time_to_first_s".into(),
+            first_at.map_or(0.0, |d| d.as_secs_f64()).into(),
+        );
+        stats.insert("time_best_s".into(), best_at.into());
+        stats.insert("time_s".into(), t0.elapsed().as_secs_f64().into());
+        stats.insert(
+            "buffer_moves".into(),
+            count_buffer_moves(&actions, problem.goal()).into(),
+        );
+        stats.insert(
+            "stopped_by".into(),
+            serde_json::to_value(stopped_by).unwrap_or_default(),
+        );
+        Ok(Outcome::Solved(Plan {
+            algorithm: self.name().into(),
+            cost,
+            actions,
+            stats,
+        }))
+    }
+}
