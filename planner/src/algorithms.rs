@@ -2,11 +2,12 @@
 
 use crate::budget::{Planner, SolveError};
 use crate::itrlb::{Itrlb, ItrlbConfig};
+use crate::mcts::{Mcts, MctsConfig};
 use crate::strap::{Strap, StrapConfig};
 use crate::trlb::{Trlb, TrlbConfig};
 
 /// Names accepted by [`by_name`].
-pub const NAMES: &[&str] = &["trlb", "strap", "itrlb"];
+pub const NAMES: &[&str] = &["trlb", "strap", "itrlb", "mcts"];
 
 /// Options shared by the command line and the benchmark harness.
 #[derive(Clone, Debug, Default)]
@@ -45,10 +46,16 @@ impl Ablation {
 /// Builds the planner called `name`.
 pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, SolveError> {
     match name {
-        "trlb" | "itrlb" if !opts.ablation.is_default() => Err(SolveError::InvalidOption(format!(
-            "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
+        "trlb" | "itrlb" | "mcts" if !opts.ablation.is_default() => {
+            Err(SolveError::InvalidOption(format!(
+                "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
              --no-robot-in-state, --buffer-samples) do not apply to {name}"
-        ))),
+            )))
+        }
+        "mcts" => Ok(Box::new(Mcts {
+            config: MctsConfig::default(),
+            seed: opts.seed,
+        })),
         "itrlb" => Ok(Box::new(Itrlb {
             config: ItrlbConfig::default(),
             seed: opts.seed,

@@ -8,6 +8,7 @@
 //! * [`trlb`]: the TRLB engine (also STRAP's goal attempter);
 //! * [`strap`]: STRAP, A* over robot pose + arrangement with goal attempting;
 //! * [`itrlb`]: iterative TRLB, the anytime baseline;
+//! * [`mcts`]: Monte Carlo tree search baseline (PUCT, bounded rollouts);
 //! * [`instances`]: seeded generation and import of the published TRLB files;
 //! * [`render`]: SVG pictures of instances and plans.
 
@@ -17,6 +18,7 @@ pub mod cost;
 pub mod geometry;
 pub mod instances;
 pub mod itrlb;
+pub mod mcts;
 pub mod plan;
 pub mod problem;
 pub mod render;

@@ -1,0 +1,375 @@
+//! MCTS baseline, after Huang et al. (2024): Monte Carlo tree search over (arrangement,
+//! robot pose) with PUCT selection and bounded-depth random rollouts.
+//!
+//! * **Actions** of a state: every object not at its goal (except the one just moved) goes
+//!   to its goal if that is free; otherwise to sampled buffers, in the order the method
+//!   prescribes: near the goal first, then near the object's current pose, then uniform.
+//! * **Reward** of a state `s` at depth `d`: `gamma^d * (at_goal(s) / n - g(s) / C)`, a
+//!   per-object bonus minus the cost so far, with `C = 2 * LB` (Eq. A.2 from the start) so both
+//!   terms are of order one. A rollout scores the **best** reward it reaches; a node's value is
+//!   the mean of the best rewards of the rollouts through it.
+//! * **Selection**: PUCT, `Q + c * P * sqrt(N_parent) / (1 + N)`, with priors twice as high
+//!   for to-goal moves as for buffer moves. Ties go to the earlier child (generation order),
+//!   so a seed fixes the search.
+//! * **Rollouts** move a random object with a free goal to it when one exists, else a random
+//!   object to a random buffer, up to `3n + 5` steps; one that reaches the goal arrangement is a
+//!   complete plan. Anytime: the cheapest complete plan is kept and reported.
+//!
+//! One iteration (selection, expansion, one rollout, back-propagation) is one unit of the
+//! budget's iteration cap.
+
+use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::geometry::{POSE_TOL, Point};
+use crate::plan::{Action, Plan, Stats, count_buffer_moves};
+use crate::problem::Problem;
+use crate::rng::Rng;
+use crate::scene::Scene;
+use std::time::Instant;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct MctsConfig {
+    /// PUCT exploration constant.
+    pub exploration: f64,
+    /// Depth discount of rewards.
+    pub discount: f64,
+    /// Buffer samples per blocked object at expansion (near goal, near pose, uniform, ...).
+    pub buffer_samples: usize,
+}
+
+impl Default for MctsConfig {
+    fn default() -> Self {
+        Self {
+            exploration: 1.0,
+            discount: 0.99,
+            buffer_samples: 3,
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct Mcts {
+    pub config: MctsConfig,
+    pub seed: u64,
+}
+
+struct Node {
+    arr: Vec<Point>,
+    robot: Point,
+    g: f64,
+    depth: u32,
+    parent: Option<usize>,
+    action: Option<Action>,
+    children: Vec<usize>,
+    expanded: bool,
+    visits: u32,
+    value: f64,
+    prior: f64,
+}
+
+fn at_goal(p: Point, q: Point) -> bool {
+    p.dist2(q) <= POSE_TOL * POSE_TOL
+}
+
+struct Ctx<'a> {
+    scene: &'a Scene,
+    goal: &'a [Point],
+    cm: crate::cost::CostModel,
+    n: usize,
+    norm: f64,
+    discount: f64,
+}
+
+impl Ctx<'_> {
+    fn reward(&self, arr: &[Point], g: f64, depth: u32) -> f64 {
+        let k = arr
+            .iter()
+            .zip(self.goal)
+            .filter(|(p, q)| at_goal(**p, **q))
+            .count();
+        self.discount.powi(depth as i32) * (k as f64 / self.n as f64 - g / self.norm)
+    }
+
+    fn free_goal(&self, arr: &[Point], k: usize) -> bool {
+        let others = (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]);
+        self.scene.free_among(self.goal[k], others)
+    }
+
+    fn buffer_ok(&self, arr: &[Point], k: usize, p: Point) -> bool {
+        let others = (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]);
+        self.scene.within_margin(p) && self.scene.clear_among(p, others)
+    }
+
+    /// A buffer sample: `which` 0 = near the goal, 1 = near the current pose, else uniform.
+    fn sample_buffer(&self, arr: &[Point], k: usize, which: usize, rng: &mut Rng) -> Option<Point> {
+        let r = self.scene.radius;
+        for _ in 0..8 {
+            let p = match which {
+                0 | 1 => {
+                    let c = if which == 0 { self.goal[k] } else { arr[k] };
+                    let ang = rng.range(0.0, std::f64::consts::TAU);
+                    let rad = rng.range(2.0 * r, 6.0 * r);
+                    Point::new(c.x + rad * ang.cos(), c.y + rad * ang.sin())
+                }
+                _ => self.scene.sample(rng),
+            };
+            if self.buffer_ok(arr, k, p) {
+                return Some(p);
+            }
+        }
+        None
+    }
+
+    fn actions(&self, node: &Node, samples: usize, rng: &mut Rng) -> Vec<(Action, f64)> {
+        let last = node.action.map(|a| a.object);
+        let mut out = Vec::new();
+        for k in 0..self.n {
+            if at_goal(node.arr[k], self.goal[k]) || last == Some(k) {
+                continue;
+            }
+            if self.free_goal(&node.arr, k) {
+                out.push((
+                    Action {
+                        object: k,
+                        pick: node.arr[k],
+                        place: self.goal[k],
+                    },
+                    2.0,
+                ));
+                continue;
+            }
+            for s in 0..samples {
+                if let Some(p) = self.sample_buffer(&node.arr, k, s, rng) {
+                    out.push((
+                        Action {
+                            object: k,
+                            pick: node.arr[k],
+                            place: p,
+                        },
+                        1.0,
+                    ));
+                }
+            }
+        }
+        let total: f64 = out.iter().map(|a| a.1).sum();
+        out.into_iter().map(|(a, w)| (a, w / total)).collect()
+    }
+}
+
+impl Planner for Mcts {
+    fn name(&self) -> &'static str {
+        "mcts"
+    }
+
+    fn solve_with(
+        &self,
+        problem: &Problem,
+        budget: &Budget,
+        on_improve: &mut dyn FnMut(&Improvement<'_>),
+    ) -> Result<Outcome, SolveError> {
+        let t0 = Instant::now();
+        let cm = problem.cost_model();
+        let robot0 = problem.robot().start;
+        let lb = cm.heuristic(robot0, problem.start(), problem.goal());
+        let ctx = Ctx {
+            scene: problem.scene(),
+            goal: problem.goal(),
+            cm,
+            n: problem.len(),
+            norm: (2.0 * lb).max(1e-9),
+            discount: self.config.discount,
+        };
+        let mut rng = Rng::seed_from_u64(self.seed);
+        let mut nodes = vec![Node {
+            arr: problem.start().to_vec(),
+            robot: robot0,
+            g: 0.0,
+            depth: 0,
+            parent: None,
+            action: None,
+            children: vec![],
+            expanded: false,
+            visits: 0,
+            value: 0.0,
+            prior: 1.0,
+        }];
+        let mut best: Option<(f64, Vec<Action>, f64)> = None;
+        let (mut iterations, mut rollouts, mut improvements) = (0u64, 0u64, 0u64);
+        let mut first_at = None;
+        let path = |nodes: &[Node], mut i: usize| {
+            let mut v = Vec::new();
+            while let (Some(a), Some(p)) = (nodes[i].action, nodes[i].parent) {
+                v.push(a);
+                i = p;
+            }
+            v.reverse();
+            v
+        };
+        let rollout_depth = 3 * ctx.n + 5;
+        let stopped_by: StopReason = loop {
+            if let Some(r) = budget.spent(iterations) {
+                break r;
+            }
+            iterations += 1;
+            // Selection.
+            let mut i = 0usize;
+            while nodes[i].expanded && !nodes[i].children.is_empty() {
+                let nv = (nodes[i].visits.max(1) as f64).sqrt();
+                let c = self.config.exploration;
+                let mut pick = nodes[i].children[0];
+                let mut score = f64::NEG_INFINITY;
+                for &ch in &nodes[i].children {
+                    let q = if nodes[ch].visits == 0 {
+                        0.0
+                    } else {
+                        nodes[ch].value / nodes[ch].visits as f64
+                    };
+                    let s = q + c * nodes[ch].prior * nv / (1.0 + nodes[ch].visits as f64);
+                    if s > score {
+                        score = s;
+                        pick = ch;
+                    }
+                }
+                i = pick;
+            }
+            // Expansion.
+            let done = nodes[i]
+                .arr
+                .iter()
+                .zip(ctx.goal)
+                .all(|(p, q)| at_goal(*p, *q));
+            if !nodes[i].expanded && !done {
+                nodes[i].expanded = true;
+                for (a, prior) in ctx.actions(&nodes[i], self.config.buffer_samples, &mut rng) {
+                    let mut arr = nodes[i].arr.clone();
+                    arr[a.object] = a.place;
+                    let g = nodes[i].g + ctx.cm.action_cost(nodes[i].robot, a.pick, a.place);
+                    let id = nodes.len();
+                    let depth = nodes[i].depth + 1;
+                    nodes.push(Node {
+                        arr,
+                        robot: a.place,
+                        g,
+                        depth,
+                        parent: Some(i),
+                        action: Some(a),
+                        children: vec![],
+                        expanded: false,
+                        visits: 0,
+                        value: 0.0,
+                        prior,
+                    });
+                    nodes[i].children.push(id);
+                }
+                if let Some(&c) = nodes[i].children.first() {
+                    // The first child in prior order is the one rolled out.
+                    let best_prior = nodes[i]
+                        .children
+                        .iter()
+                        .copied()
+                        .max_by(|&a, &b| nodes[a].prior.total_cmp(&nodes[b].prior).then(b.cmp(&a)))
+                        .unwrap_or(c);
+                    i = best_prior;
+                }
+            }
+            // Rollout from node i.
+            rollouts += 1;
+            let mut arr = nodes[i].arr.clone();
+            let mut robot = nodes[i].robot;
+            let mut g = nodes[i].g;
+            let mut last = nodes[i].action.map(|a| a.object);
+            let mut tail = Vec::new();
+            let mut best_r = ctx.reward(&arr, g, nodes[i].depth);
+            let mut complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+            for step in 0..rollout_depth {
+                if complete {
+                    break;
+                }
+                let open: Vec<usize> = (0..ctx.n)
+                    .filter(|&k| !at_goal(arr[k], ctx.goal[k]) && last != Some(k))
+                    .collect();
+                if open.is_empty() {
+                    break;
+                }
+                let ready: Vec<usize> = open
+                    .iter()
+                    .copied()
+                    .filter(|&k| ctx.free_goal(&arr, k))
+                    .collect();
+                let a = if !ready.is_empty() {
+                    let k = ready[rng.below(ready.len())];
+                    Some(Action {
+                        object: k,
+                        pick: arr[k],
+                        place: ctx.goal[k],
+                    })
+                } else {
+                    let k = open[rng.below(open.len())];
+                    let which = rng.below(3);
+                    ctx.sample_buffer(&arr, k, which, &mut rng).map(|p| Action {
+                        object: k,
+                        pick: arr[k],
+                        place: p,
+                    })
+                };
+                let Some(a) = a else { continue };
+                g += ctx.cm.action_cost(robot, a.pick, a.place);
+                arr[a.object] = a.place;
+                robot = a.place;
+                last = Some(a.object);
+                tail.push(a);
+                let d = nodes[i].depth + step as u32 + 1;
+                best_r = best_r.max(ctx.reward(&arr, g, d));
+                complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+            }
+            if complete && best.as_ref().is_none_or(|b| g < b.0 - 1e-9) {
+                let mut plan = path(&nodes, i);
+                plan.extend(tail);
+                let at = t0.elapsed();
+                first_at.get_or_insert(at);
+                improvements += 1;
+                on_improve(&Improvement {
+                    cost: g,
+                    elapsed: at,
+                    actions: &plan,
+                });
+                best = Some((g, plan, at.as_secs_f64()));
+            }
+            // Back-propagation of the rollout's best reward.
+            let mut j = Some(i);
+            while let Some(k) = j {
+                nodes[k].visits += 1;
+                nodes[k].value += best_r;
+                j = nodes[k].parent;
+            }
+        };
+        let Some((cost, actions, best_at)) = best else {
+            return Ok(Outcome::TimedOut { stopped_by });
+        };
+        let mut stats = Stats::new();
+        stats.insert("seed".into(), self.seed.into());
+        stats.insert("iterations".into(), iterations.into());
+        stats.insert("rollouts".into(), rollouts.into());
+        stats.insert("nodes".into(), nodes.len().into());
+        stats.insert("improvements".into(), improvements.into());
+        stats.insert(
+            "time_to_first_s".into(),
+            first_at.map_or(0.0, |d| d.as_secs_f64()).into(),
+        );
+        stats.insert("time_best_s".into(), best_at.into());
+        stats.insert("time_s".into(), t0.elapsed().as_secs_f64().into());
+        stats.insert(
+            "buffer_moves".into(),
+            count_buffer_moves(&actions, problem.goal()).into(),
+        );
+        stats.insert(
+            "stopped_by".into(),
+            serde_json::to_value(stopped_by).unwrap_or_default(),
+        );
+        Ok(Outcome::Solved(Plan {
+            algorithm: self.name().into(),
+            cost,
+            actions,
+            stats,
+        }))
+    }
+}
