@@ -83,22 +83,6 @@ impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
     }
 }
 
-fn idle_status() -> Status {
-    Status {
-        v: VERSION,
-        seq: 0,
-        task_id: None,
-        state: State::Idle,
-        current_action: None,
-        done: 0,
-        total: 0,
-        replans: 0,
-        faults_recovered: 0,
-        not_at_goal: vec![],
-        message: "idle".into(),
-    }
-}
-
 impl<R: Robot, P: PlanService> Executor<R, P> {
     pub fn new(
         cfg: Config,
@@ -113,7 +97,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             planner,
             ctl,
             out,
-            status: idle_status(),
+            status: Status::idle(),
             event_seq: 0,
             plan_id: 0,
             t0: Instant::now(),
@@ -180,7 +164,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.status = Status {
             seq: self.status.seq,
             task_id: Some(task.task_id.clone()),
-            ..idle_status()
+            ..Status::idle()
         };
         self.pause_requested = false;
         self.replan_requested = false;

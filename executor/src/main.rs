@@ -10,9 +10,8 @@ use executor::core::Executor;
 use executor::wirelog::WireLog;
 use executor::world::World;
 use executor::zenoh_io::{self, Shared, ZenohPlanner, ZenohReporter, ZenohRobot};
-use protocol::VERSION;
 use protocol::keys::Keys;
-use protocol::operator::{State, Status};
+use protocol::operator::Status;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -50,19 +49,7 @@ fn run(cli: Cli) -> Result<(), String> {
         WireLog::create(&PathBuf::from(&cfg.log)).map_err(|e| format!("log {}: {e}", cfg.log))?
     });
     let session = zenoh_io::open(&cfg.zenoh)?;
-    let latest = Arc::new(Mutex::new(Status {
-        v: VERSION,
-        seq: 0,
-        task_id: None,
-        state: State::Idle,
-        current_action: None,
-        done: 0,
-        total: 0,
-        replans: 0,
-        faults_recovered: 0,
-        not_at_goal: vec![],
-        message: "idle".into(),
-    }));
+    let latest = Arc::new(Mutex::new(Status::idle()));
     let shared = Shared {
         latest: latest.clone(),
         busy: Arc::new(AtomicBool::new(false)),

@@ -319,15 +319,32 @@ impl Navigate for ZenohRobot {
     }
 }
 
+/// The pick (or place) command for a resolved manipulation.
+fn arm_command(pick: bool, m: &Manipulation) -> Command {
+    let (object, position, yaw, pregrasp, grasp) =
+        (m.object.clone(), m.position, m.yaw, m.pregrasp, m.grasp);
+    if pick {
+        Command::Pick {
+            object,
+            position,
+            yaw,
+            pregrasp,
+            grasp,
+        }
+    } else {
+        Command::Place {
+            object,
+            position,
+            yaw,
+            pregrasp,
+            grasp,
+        }
+    }
+}
+
 impl Manipulate for ZenohRobot {
     fn pick(&mut self, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(Command::Pick {
-            object: m.object.clone(),
-            position: m.position,
-            yaw: m.yaw,
-            pregrasp: m.pregrasp,
-            grasp: m.grasp,
-        })?;
+        let r = self.run(arm_command(true, m))?;
         outcome(&r)?;
         if r.holding.as_deref() != Some(m.object.as_str()) {
             return Err(RobotError::Failed {
@@ -339,13 +356,7 @@ impl Manipulate for ZenohRobot {
     }
 
     fn place(&mut self, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(Command::Place {
-            object: m.object.clone(),
-            position: m.position,
-            yaw: m.yaw,
-            pregrasp: m.pregrasp,
-            grasp: m.grasp,
-        })?;
+        let r = self.run(arm_command(false, m))?;
         outcome(&r)
     }
 }

@@ -9,7 +9,7 @@
 //! iteration-capped call always ends.
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
-use crate::plan::{Plan, Stats, count_buffer_moves};
+use crate::plan::{AnytimeStats, Plan, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
@@ -102,25 +102,18 @@ impl Planner for Itrlb {
             return Ok(Outcome::TimedOut { stopped_by });
         };
         let mut stats = Stats::new();
-        stats.insert("seed".into(), self.seed.into());
         stats.insert("runs".into(), runs.into());
         stats.insert("failed_runs".into(), failed_runs.into());
         stats.insert("attempts".into(), attempts.into());
-        stats.insert("improvements".into(), improvements.into());
-        stats.insert(
-            "time_to_first_s".into(),
-            first_at.map_or(0.0, |d| d.as_secs_f64()).into(),
-        );
-        stats.insert("time_best_s".into(), best_at.into());
-        stats.insert("time_s".into(), t0.elapsed().as_secs_f64().into());
-        stats.insert(
-            "buffer_moves".into(),
-            count_buffer_moves(&actions, problem.goal()).into(),
-        );
-        stats.insert(
-            "stopped_by".into(),
-            serde_json::to_value(stopped_by).unwrap_or_default(),
-        );
+        AnytimeStats {
+            seed: self.seed,
+            improvements,
+            time_to_first: first_at,
+            time_best_s: best_at,
+            time: t0.elapsed(),
+            stopped_by,
+        }
+        .fill(&mut stats, &actions, problem.goal());
         Ok(Outcome::Solved(Plan {
             algorithm: self.name().into(),
             cost,

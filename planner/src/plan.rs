@@ -69,3 +69,36 @@ pub fn count_buffer_moves(actions: &[Action], goal: &[Point]) -> usize {
         })
         .count()
 }
+
+/// The statistics every anytime planner reports besides its own counters.
+#[derive(Clone, Debug)]
+pub struct AnytimeStats {
+    pub seed: u64,
+    pub improvements: u64,
+    pub time_to_first: Option<std::time::Duration>,
+    pub time_best_s: f64,
+    pub time: std::time::Duration,
+    pub stopped_by: crate::budget::StopReason,
+}
+
+impl AnytimeStats {
+    /// Adds these statistics, and the plan's buffer moves, to `stats`.
+    pub fn fill(&self, stats: &mut Stats, actions: &[Action], goal: &[Point]) {
+        stats.insert("seed".into(), self.seed.into());
+        stats.insert("improvements".into(), self.improvements.into());
+        stats.insert(
+            "time_to_first_s".into(),
+            self.time_to_first.map_or(0.0, |d| d.as_secs_f64()).into(),
+        );
+        stats.insert("time_best_s".into(), self.time_best_s.into());
+        stats.insert("time_s".into(), self.time.as_secs_f64().into());
+        stats.insert(
+            "buffer_moves".into(),
+            count_buffer_moves(actions, goal).into(),
+        );
+        stats.insert(
+            "stopped_by".into(),
+            serde_json::to_value(self.stopped_by).unwrap_or_default(),
+        );
+    }
+}

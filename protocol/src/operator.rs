@@ -118,6 +118,25 @@ pub struct Status {
     pub message: String,
 }
 
+impl Status {
+    /// The status of an executor with no task.
+    pub fn idle() -> Self {
+        Self {
+            v: crate::VERSION,
+            seq: 0,
+            task_id: None,
+            state: State::Idle,
+            current_action: None,
+            done: 0,
+            total: 0,
+            replans: 0,
+            faults_recovered: 0,
+            not_at_goal: vec![],
+            message: "idle".into(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CurrentAction {
