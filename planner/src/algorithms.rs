@@ -3,11 +3,18 @@
 use crate::budget::{Planner, SolveError};
 use crate::itrlb::{Itrlb, ItrlbConfig};
 use crate::mcts::{Mcts, MctsConfig};
+use crate::orla::{Orla, OrlaConfig};
 use crate::strap::{Strap, StrapConfig};
 use crate::trlb::{Trlb, TrlbConfig};
 
 /// Names accepted by [`by_name`].
-pub const NAMES: &[&str] = &["trlb", "strap", "itrlb", "mcts"];
+pub const NAMES: &[&str] = &["trlb", "strap", "itrlb", "mcts", "orla", "orla-ga"];
+
+/// The planners the contract test holds to "a valid plan on every seeded scene within a
+/// small budget". ORLA* is an optimal search without a fast completion: within 2,000
+/// expansions it solves n = 6 but not n = 12, and its one-buffer-per-object model has no plan
+/// on some dense (D = 0.4) scenes, so it is checked by its own tests (tests/baselines.rs).
+pub const CONTRACT: &[&str] = &["trlb", "strap", "itrlb", "mcts"];
 
 /// Options shared by the command line and the benchmark harness.
 #[derive(Clone, Debug, Default)]
@@ -46,12 +53,23 @@ impl Ablation {
 /// Builds the planner called `name`.
 pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, SolveError> {
     match name {
-        "trlb" | "itrlb" | "mcts" if !opts.ablation.is_default() => {
+        "trlb" | "itrlb" | "mcts" | "orla" | "orla-ga" if !opts.ablation.is_default() => {
             Err(SolveError::InvalidOption(format!(
                 "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
              --no-robot-in-state, --buffer-samples) do not apply to {name}"
             )))
         }
+        "orla" => Ok(Box::new(Orla {
+            config: OrlaConfig::default(),
+            seed: opts.seed,
+        })),
+        "orla-ga" => Ok(Box::new(Orla {
+            config: OrlaConfig {
+                goal_attempting: true,
+                ..OrlaConfig::default()
+            },
+            seed: opts.seed,
+        })),
         "mcts" => Ok(Box::new(Mcts {
             config: MctsConfig::default(),
             seed: opts.seed,

@@ -9,6 +9,7 @@
 //! * [`strap`]: STRAP, A* over robot pose + arrangement with goal attempting;
 //! * [`itrlb`]: iterative TRLB, the anytime baseline;
 //! * [`mcts`]: Monte Carlo tree search baseline (PUCT, bounded rollouts);
+//! * [`orla`]: ORLA*, lazy A* over object statuses (optimal-planner baseline);
 //! * [`instances`]: seeded generation and import of the published TRLB files;
 //! * [`render`]: SVG pictures of instances and plans.
 
@@ -19,6 +20,7 @@ pub mod geometry;
 pub mod instances;
 pub mod itrlb;
 pub mod mcts;
+pub mod orla;
 pub mod plan;
 pub mod problem;
 pub mod render;

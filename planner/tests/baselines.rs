@@ -34,3 +34,81 @@ fn mcts_solves_small_sparse_instances_within_its_iteration_budget() {
         }
     }
 }
+
+#[test]
+fn orla_costs_are_real_and_never_below_strap_on_empty_dependency_graphs() {
+    use planner::orla::Orla;
+    use planner::strap::Strap;
+    let (mut cases, mut worse) = (0, 0);
+    for robot in [RobotModel::Stationary, RobotModel::Mobile] {
+        for (n, seed) in [(4, 11), (5, 12), (6, 13), (7, 14), (5, 15), (6, 16)] {
+            let p = separated(n, robot, seed);
+            let opt = best_buffer_free(&p).expect("every order is feasible");
+            let budget = Budget::timeout(std::time::Duration::from_secs(120));
+            let orla = Orla {
+                seed,
+                ..Orla::default()
+            }
+            .solve(&p, &budget)
+            .unwrap()
+            .into_plan()
+            .expect("ORLA* solves small instances");
+            let o = assert_valid(&p, &orla);
+            assert_eq!(orla.stats["stopped_by"], "search_complete");
+            let strap = Strap {
+                seed,
+                ..Strap::default()
+            }
+            .solve(&p, &budget)
+            .unwrap()
+            .into_plan()
+            .unwrap();
+            let s = assert_valid(&p, &strap);
+            assert!(
+                o >= opt - 1e-6 * opt,
+                "{robot} n={n}: ORLA* {o} below the optimum {opt}"
+            );
+            assert!(
+                o >= s - 1e-6 * s,
+                "{robot} n={n}: ORLA* {o} below STRAP {s}"
+            );
+            cases += 1;
+            if o > s + 1e-6 * s {
+                worse += 1;
+            }
+        }
+    }
+    // How often the missing robot pose costs ORLA* (printed for the closing note).
+    eprintln!("ORLA* worse than STRAP on {worse} of {cases} empty-dependency instances");
+    assert_eq!(cases, 12);
+}
+
+#[test]
+fn orla_lazily_allocated_buffers_validate() {
+    use planner::orla::{Orla, OrlaConfig};
+    for robot in [RobotModel::Stationary, RobotModel::Mobile] {
+        for seed in 0..4 {
+            // D = 0.3: dense enough that buffers are needed, sparse enough that ORLA*'s
+            // single buffer per object has a pose (at D = 0.4 it often has none).
+            let p = generated(7, 0.3, robot, 700 + seed);
+            for ga in [false, true] {
+                let plan = Orla {
+                    seed,
+                    config: OrlaConfig {
+                        goal_attempting: ga,
+                        ..OrlaConfig::default()
+                    },
+                }
+                .solve(&p, &Budget::timeout(std::time::Duration::from_secs(60)))
+                .unwrap()
+                .into_plan()
+                .expect("solved");
+                assert_valid(&p, &plan);
+                assert!(
+                    plan.stats["allocations"].as_u64().unwrap() >= 1
+                        || plan.stats["buffer_moves"] == 0
+                );
+            }
+        }
+    }
+}

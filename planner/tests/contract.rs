@@ -1,6 +1,6 @@
 //! The contract every planner honours: on seeded scenes of several densities, both robot
 //! models and published files, every plan validates; budgets are obeyed; the same seed
-//! gives the same plan. A new algorithm joins by being listed in `algorithms::NAMES`.
+//! gives the same plan. A new algorithm joins by being listed in `algorithms::CONTRACT`.
 
 mod common;
 
@@ -31,7 +31,7 @@ fn scenes() -> Vec<(String, planner::Problem)> {
 
 #[test]
 fn every_planner_returns_valid_plans() {
-    for name in algorithms::NAMES {
+    for name in algorithms::CONTRACT {
         for (label, problem) in scenes() {
             let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(7)).unwrap();
             let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
@@ -69,7 +69,7 @@ fn every_planner_returns_valid_plans() {
 
 #[test]
 fn same_seed_same_plan() {
-    for name in algorithms::NAMES {
+    for name in algorithms::CONTRACT {
         let problem = generated(14, 0.35, RobotModel::Mobile, 5);
         let run = |seed| {
             let p = algorithms::by_name(name, &AlgorithmOptions::seeded(seed)).unwrap();
@@ -92,7 +92,7 @@ fn hard_scene() -> planner::Problem {
 #[test]
 fn tiny_deadline_is_obeyed() {
     let problem = hard_scene();
-    for name in algorithms::NAMES {
+    for name in algorithms::CONTRACT {
         let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let t = Instant::now();
         let out = p
@@ -118,7 +118,7 @@ fn tiny_deadline_is_obeyed() {
 #[test]
 fn cancel_flag_stops_before_any_work() {
     let problem = hard_scene();
-    for name in algorithms::NAMES {
+    for name in algorithms::CONTRACT {
         let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let flag = Arc::new(AtomicBool::new(true));
         let out = p

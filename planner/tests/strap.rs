@@ -7,7 +7,6 @@ mod common;
 use common::*;
 use planner::geometry::Point;
 use planner::plan::Action;
-use planner::problem::{Instance, Robot};
 use planner::rng::Rng;
 use planner::scene::{Scene, Table};
 use planner::strap::{Rules, StateView, Strap, StrapConfig, refine, successors};
@@ -226,89 +225,6 @@ fn rule_two_only_allows_buffer_moves_impossible_from_the_ancestor() {
         without.iter().any(|a| !blocked_in_ancestor(a.place)),
         "without rule 2, uniform buffers that were reachable from the ancestor appear"
     );
-}
-
-/// Starts in the left part of the table, goals in the right: no goal overlaps any start,
-/// so the dependency graph is empty and every order of direct moves is feasible.
-fn separated(n: usize, robot: RobotModel, seed: u64) -> Problem {
-    let mut rng = Rng::seed_from_u64(seed);
-    let r = 40.0;
-    let place = |rng: &mut Rng, x0: f64, x1: f64, out: &mut Vec<Point>| loop {
-        let p = Point::new(rng.range(x0, x1), rng.range(r, 1000.0 - r));
-        if out.iter().all(|q| q.dist2(p) >= (2.0 * r + 1.0).powi(2)) {
-            out.push(p);
-            return;
-        }
-    };
-    let (mut start, mut goal) = (Vec::new(), Vec::new());
-    for _ in 0..n {
-        place(&mut rng, r, 450.0 - r, &mut start);
-        place(&mut rng, 550.0 + r, 1000.0 - r, &mut goal);
-    }
-    problem(robot, r, start, goal)
-}
-
-fn problem(robot: RobotModel, r: f64, start: Vec<Point>, goal: Vec<Point>) -> Problem {
-    Problem::new(Instance {
-        table: TABLE,
-        radius: r,
-        manipulation_cost: 1.0,
-        robot: Robot {
-            model: robot,
-            start: Point::new(500.0, 0.0),
-        },
-        start,
-        goal,
-    })
-    .expect("valid test instance")
-}
-
-fn permutations(n: usize) -> Vec<Vec<usize>> {
-    fn go(rest: &mut Vec<usize>, cur: &mut Vec<usize>, out: &mut Vec<Vec<usize>>) {
-        if rest.is_empty() {
-            out.push(cur.clone());
-        }
-        for i in 0..rest.len() {
-            let x = rest.remove(i);
-            cur.push(x);
-            go(rest, cur, out);
-            cur.pop();
-            rest.insert(i, x);
-        }
-    }
-    let mut out = Vec::new();
-    go(&mut (0..n).collect(), &mut Vec::new(), &mut out);
-    out
-}
-
-/// The cheapest order of direct moves that is feasible (each goal free when its object
-/// moves), by brute force; `None` when no order is (cyclic dependencies).
-fn best_buffer_free(p: &Problem) -> Option<f64> {
-    let cm = p.cost_model();
-    let sc = p.scene();
-    let mut best: Option<f64> = None;
-    for order in permutations(p.len()) {
-        let mut arr = p.start().to_vec();
-        let mut acts = Vec::new();
-        let ok = order.iter().all(|&k| {
-            let free = sc.free_among(
-                p.goal()[k],
-                (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]),
-            );
-            acts.push(Action {
-                object: k,
-                pick: arr[k],
-                place: p.goal()[k],
-            });
-            arr[k] = p.goal()[k];
-            free
-        });
-        if ok {
-            let c = cm.plan_cost(p.robot().start, &acts);
-            best = Some(best.map_or(c, |b: f64| b.min(c)));
-        }
-    }
-    best
 }
 
 fn to_completion(p: &Problem, seed: u64) -> Plan {
