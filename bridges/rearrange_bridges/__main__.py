@@ -22,7 +22,9 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--scenario", help="fault scenario JSON")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
-    m.add_argument("--time-scale", type=float, default=1.0)
+    m.add_argument("--time-scale", type=float, default=1.0,
+                   help="multiplies every motion's duration (0.02 in tests)")
+    m.add_argument("--speed", type=float, default=1.0, help="base speed along the edge (m/s)")
     r = sub.add_parser("replay", help="answer from a recorded executor log")
     r.add_argument("--log", required=True)
     w = sub.add_parser("wait", help="wait for liveliness tokens (planner, robot, executor)")
@@ -47,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
                       objects={k: list(v) for k, v in scene["objects"].items()},
                       robot=dict(scene["robot"]), seed=a.seed, noise=a.noise)
         faults = F.Faults(F.load(a.scenario) if a.scenario else [])
-        bridge = MockFetch(world, keys, connect, faults, time_scale=a.time_scale)
+        bridge = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed)
         bridge.start()
         stop.wait()
         bridge.shutdown()
