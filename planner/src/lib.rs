@@ -14,6 +14,7 @@
 //! * [`render`]: SVG pictures of instances and plans.
 
 pub mod algorithms;
+pub mod bench;
 pub mod budget;
 pub mod cost;
 pub mod geometry;

@@ -84,6 +84,22 @@ enum Cmd {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Run a benchmark config (JSON); appends one JSON line per run, skipping runs already in
+    /// the results file (so an interrupted benchmark resumes).
+    Bench {
+        config: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Summarise a results file: summary.md and SVG plots in DIR.
+    Report {
+        results: PathBuf,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Serve plan requests over Zenoh (see docs/PROTOCOL.md) until interrupted.
     Serve {
         /// Robot id: keys are `rearrange/<robot-id>/planner/...`.
@@ -262,6 +278,28 @@ fn run(cli: Cli) -> Result<(), Failure> {
             };
             let p = instances::generate(&spec).map_err(invalid)?;
             write(&output, &p.to_json())
+        }
+        Cmd::Bench {
+            config,
+            output,
+            threads,
+        } => {
+            let cfg = planner::bench::BenchConfig::from_json(&read(&config)?).map_err(invalid)?;
+            let threads = threads
+                .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+            let n = planner::bench::run(&cfg, &output, threads).map_err(invalid)?;
+            eprintln!("planner: {n} runs done, results in {}", output.display());
+            Ok(())
+        }
+        Cmd::Report { results, output } => {
+            let rs = planner::bench::read_results(&results).map_err(invalid)?;
+            if rs.is_empty() {
+                return Err(invalid(format!("{} holds no results", results.display())));
+            }
+            for f in planner::bench::report(&rs, &output).map_err(invalid)? {
+                eprintln!("planner: wrote {}", f.display());
+            }
+            Ok(())
         }
         Cmd::Serve {
             robot_id,

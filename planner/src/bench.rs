@@ -1,0 +1,508 @@
+//! The benchmark harness behind `planner bench` and `planner report`.
+//!
+//! A [`BenchConfig`] (JSON, unknown keys refused) names algorithms, robot models, an
+//! instance source (the published TRLB pairs or generated instances), budgets and seeds. It
+//! expands into [`RunSpec`]s with stable ids; [`run`] executes the missing ones on worker
+//! threads, validates every plan with the project's validator (an invalid plan is recorded
+//! as a failure, never a success) and appends one JSON line per run to the results file, so
+//! an interrupted benchmark resumes where it stopped. [`report`] turns results into a
+//! Markdown summary and SVG plots (success, cost, actions and time against n).
+
+use crate::algorithms::{self, Ablation, AlgorithmOptions};
+use crate::budget::{Budget, Outcome};
+use crate::instances::{self, GenSpec};
+use crate::problem::{Problem, RobotModel};
+use crate::scene::Table;
+use crate::validate::validate;
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, HashSet};
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BenchConfig {
+    pub name: String,
+    pub algorithms: Vec<AlgorithmSpec>,
+    pub robots: Vec<RobotModel>,
+    pub instances: InstanceSource,
+    /// Wall-clock budgets per run (s).
+    pub budgets_s: Vec<f64>,
+    /// Planner seeds per instance.
+    pub seeds: Vec<u64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlgorithmSpec {
+    pub name: String,
+    #[serde(default)]
+    pub no_goal_attempting: bool,
+    #[serde(default)]
+    pub no_refinement: bool,
+    #[serde(default)]
+    pub no_robot_in_state: bool,
+    /// Label in results and reports (default: the name plus its flags).
+    #[serde(default)]
+    pub label: Option<String>,
+}
+
+impl AlgorithmSpec {
+    pub fn label(&self) -> String {
+        self.label.clone().unwrap_or_else(|| {
+            let mut s = self.name.clone();
+            for (on, f) in [
+                (self.no_goal_attempting, "-noga"),
+                (self.no_refinement, "-noref"),
+                (self.no_robot_in_state, "-norobot"),
+            ] {
+                if on {
+                    s.push_str(f);
+                }
+            }
+            s
+        })
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InstanceSource {
+    /// The published files: pairs (2t, 2t+1) for t in `pairs`, per n.
+    Trlb {
+        dir: PathBuf,
+        ns: Vec<usize>,
+        pairs: Vec<usize>,
+    },
+    /// Generated on a 1000 x 1000 table.
+    Generated {
+        ns: Vec<usize>,
+        density: f64,
+        seeds: Vec<u64>,
+    },
+}
+
+/// One run to do.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    pub id: String,
+    pub instance: String,
+    pub n: usize,
+    pub algorithm: AlgorithmSpec,
+    pub robot: RobotModel,
+    pub budget_s: f64,
+    pub seed: u64,
+}
+
+/// One line of the results file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunResult {
+    pub id: String,
+    pub instance: String,
+    pub n: usize,
+    pub algorithm: String,
+    pub options: AlgorithmSpec,
+    pub robot: RobotModel,
+    pub budget_s: f64,
+    pub seed: u64,
+    pub success: bool,
+    pub error: Option<String>,
+    pub cost: Option<f64>,
+    pub actions: Option<usize>,
+    pub buffer_moves: Option<u64>,
+    pub lower_bound: f64,
+    pub time_to_first_s: Option<f64>,
+    pub time_best_s: Option<f64>,
+    pub total_s: f64,
+    pub states_stored: Option<u64>,
+    /// (elapsed s, cost) of every improvement.
+    pub trace: Vec<(f64, f64)>,
+}
+
+impl BenchConfig {
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let c: Self = serde_json::from_str(text).map_err(|e| format!("bench config: {e}"))?;
+        if c.algorithms.is_empty()
+            || c.robots.is_empty()
+            || c.budgets_s.is_empty()
+            || c.seeds.is_empty()
+        {
+            return Err(
+                "bench config: algorithms, robots, budgets_s and seeds must be non-empty".into(),
+            );
+        }
+        if let Some(b) = c.budgets_s.iter().find(|b| !(b.is_finite() && **b > 0.0)) {
+            return Err(format!(
+                "bench config: budget {b} s is not a positive number"
+            ));
+        }
+        for a in &c.algorithms {
+            options(a, 0).map_err(|e| format!("bench config: algorithm {}: {e}", a.name))?;
+        }
+        Ok(c)
+    }
+
+    /// Every run, in a fixed order; ids are stable across invocations (for resuming).
+    pub fn runs(&self) -> Vec<RunSpec> {
+        let mut insts = Vec::new();
+        match &self.instances {
+            InstanceSource::Trlb { ns, pairs, .. } => {
+                for &n in ns {
+                    for &t in pairs {
+                        insts.push((format!("trlb-n{n}-p{t}"), n));
+                    }
+                }
+            }
+            InstanceSource::Generated { ns, density, seeds } => {
+                for &n in ns {
+                    for &s in seeds {
+                        insts.push((format!("gen-n{n}-d{density}-s{s}"), n));
+                    }
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (inst, n) in &insts {
+            for robot in &self.robots {
+                for a in &self.algorithms {
+                    for &budget_s in &self.budgets_s {
+                        for &seed in &self.seeds {
+                            out.push(RunSpec {
+                                id: format!("{inst}/{robot}/{}/{budget_s}s/seed{seed}", a.label()),
+                                instance: inst.clone(),
+                                n: *n,
+                                algorithm: a.clone(),
+                                robot: *robot,
+                                budget_s,
+                                seed,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    fn problem(&self, r: &RunSpec) -> Result<Problem, String> {
+        match &self.instances {
+            InstanceSource::Trlb { dir, .. } => {
+                let t: usize = r
+                    .instance
+                    .rsplit("-p")
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .ok_or("bad instance id")?;
+                let d = dir.join(format!("n={}", r.n));
+                instances::load_trlb_pair(
+                    &d.join(format!("{}_{}_0.2.json", 2 * t, r.n)),
+                    &d.join(format!("{}_{}_0.2.json", 2 * t + 1, r.n)),
+                    r.robot,
+                )
+                .map_err(|e| e.to_string())
+            }
+            InstanceSource::Generated { density, .. } => {
+                let seed: u64 = r
+                    .instance
+                    .rsplit("-s")
+                    .next()
+                    .and_then(|s| s.parse().ok())
+                    .ok_or("bad instance id")?;
+                instances::generate(&GenSpec {
+                    objects: r.n,
+                    density: *density,
+                    table: Table {
+                        width: 1000.0,
+                        height: 1000.0,
+                    },
+                    robot: r.robot,
+                    robot_start: None,
+                    manipulation_cost: 1.0,
+                    seed,
+                })
+                .map_err(|e| e.to_string())
+            }
+        }
+    }
+}
+
+fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn crate::Planner>, String> {
+    algorithms::by_name(
+        &a.name,
+        &AlgorithmOptions {
+            seed,
+            ablation: Ablation {
+                no_goal_attempting: a.no_goal_attempting,
+                no_refinement: a.no_refinement,
+                no_robot_in_state: a.no_robot_in_state,
+                buffer_samples: None,
+            },
+        },
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// Executes one run.
+pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
+    let t0 = Instant::now();
+    let mut res = RunResult {
+        id: r.id.clone(),
+        instance: r.instance.clone(),
+        n: r.n,
+        algorithm: r.algorithm.label(),
+        options: r.algorithm.clone(),
+        robot: r.robot,
+        budget_s: r.budget_s,
+        seed: r.seed,
+        success: false,
+        error: None,
+        cost: None,
+        actions: None,
+        buffer_moves: None,
+        lower_bound: 0.0,
+        time_to_first_s: None,
+        time_best_s: None,
+        total_s: 0.0,
+        states_stored: None,
+        trace: vec![],
+    };
+    let problem = match cfg.problem(r) {
+        Ok(p) => p,
+        Err(e) => {
+            res.error = Some(e);
+            return res;
+        }
+    };
+    res.lower_bound =
+        problem
+            .cost_model()
+            .heuristic(problem.robot().start, problem.start(), problem.goal());
+    let planner = match options(&r.algorithm, r.seed) {
+        Ok(p) => p,
+        Err(e) => {
+            res.error = Some(e);
+            return res;
+        }
+    };
+    let mut trace = Vec::new();
+    let out = planner.solve_with(
+        &problem,
+        &Budget::timeout(Duration::from_secs_f64(r.budget_s)),
+        &mut |imp| trace.push((imp.elapsed.as_secs_f64(), imp.cost)),
+    );
+    res.total_s = t0.elapsed().as_secs_f64();
+    res.trace = trace;
+    match out {
+        Ok(Outcome::Solved(plan)) => match validate(&problem, &plan) {
+            Ok(cost) => {
+                let f = |k: &str| plan.stats.get(k).and_then(|v| v.as_f64());
+                res.success = true;
+                res.cost = Some(cost);
+                res.actions = Some(plan.actions.len());
+                res.buffer_moves = plan.stats.get("buffer_moves").and_then(|v| v.as_u64());
+                res.time_to_first_s = f("time_to_first_s").or(res.trace.first().map(|t| t.0));
+                res.time_best_s = f("time_best_s").or(res.trace.last().map(|t| t.0));
+                res.states_stored = plan.stats.get("states_stored").and_then(|v| v.as_u64());
+            }
+            Err(v) => res.error = Some(format!("invalid plan: {v}")),
+        },
+        Ok(Outcome::TimedOut { stopped_by }) => res.error = Some(format!("no plan: {stopped_by}")),
+        Ok(Outcome::Infeasible { reason }) => res.error = Some(format!("infeasible: {reason}")),
+        Err(e) => res.error = Some(e.to_string()),
+    }
+    res
+}
+
+/// Reads a results file (missing file = no results).
+pub fn read_results(path: &Path) -> Result<Vec<RunResult>, String> {
+    let Ok(f) = std::fs::File::open(path) else {
+        return Ok(vec![]);
+    };
+    std::io::BufReader::new(f)
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| l.as_ref().map_or(true, |l| !l.trim().is_empty()))
+        .map(|(i, l)| {
+            let l = l.map_err(|e| e.to_string())?;
+            serde_json::from_str(&l).map_err(|e| format!("{} line {}: {e}", path.display(), i + 1))
+        })
+        .collect()
+}
+
+/// Runs every run of `cfg` not yet in `results`, on `threads` workers, appending as they
+/// finish; returns how many were run.
+pub fn run(cfg: &BenchConfig, results: &Path, threads: usize) -> Result<usize, String> {
+    let done: HashSet<String> = read_results(results)?.into_iter().map(|r| r.id).collect();
+    let todo: Vec<RunSpec> = cfg
+        .runs()
+        .into_iter()
+        .filter(|r| !done.contains(&r.id))
+        .collect();
+    let total = todo.len();
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(results)
+        .map_err(|e| format!("{}: {e}", results.display()))?;
+    let out = Mutex::new(file);
+    let next = Mutex::new(todo.into_iter());
+    let count = Mutex::new(0usize);
+    let t0 = Instant::now();
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| {
+                loop {
+                    let Some(r) = next.lock().unwrap_or_else(|p| p.into_inner()).next() else {
+                        break;
+                    };
+                    let res = execute(cfg, &r);
+                    let line = serde_json::to_string(&res).expect("results serialise");
+                    let mut f = out.lock().unwrap_or_else(|p| p.into_inner());
+                    let _ = writeln!(f, "{line}");
+                    let _ = f.flush();
+                    drop(f);
+                    let mut c = count.lock().unwrap_or_else(|p| p.into_inner());
+                    *c += 1;
+                    let el = t0.elapsed().as_secs_f64();
+                    let eta = el / *c as f64 * (total - *c) as f64;
+                    eprint!(
+                        "\r[{:>5}/{total}] {:>5.0}% eta {eta:>6.0} s  {:<60}",
+                        *c,
+                        100.0 * *c as f64 / total as f64,
+                        r.id
+                    );
+                }
+            });
+        }
+    });
+    if total > 0 {
+        eprintln!();
+    }
+    Ok(total)
+}
+
+/// Writes `summary.md` and `success.svg`, `cost.svg`, `actions.svg`, `time.svg` into `dir`.
+pub fn report(results: &[RunResult], dir: &Path) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    // (algorithm, robot, n) -> runs
+    let mut groups: BTreeMap<(String, String, usize), Vec<&RunResult>> = BTreeMap::new();
+    for r in results {
+        groups
+            .entry((r.algorithm.clone(), r.robot.to_string(), r.n))
+            .or_default()
+            .push(r);
+    }
+    let mean = |v: &[f64]| {
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    let mut md = String::from(
+        "| algorithm | robot | n | runs | success | mean cost | mean cost / LB | mean actions | mean time s |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    // metric -> (algorithm, robot) -> [(n, value)]
+    let mut series: BTreeMap<&str, Series> = BTreeMap::new();
+    for ((alg, robot, n), rs) in &groups {
+        let ok: Vec<&&RunResult> = rs.iter().filter(|r| r.success).collect();
+        let succ = ok.len() as f64 / rs.len() as f64;
+        let cost = mean(&ok.iter().filter_map(|r| r.cost).collect::<Vec<_>>());
+        let ratio = mean(
+            &ok.iter()
+                .filter_map(|r| r.cost.map(|c| c / r.lower_bound))
+                .collect::<Vec<_>>(),
+        );
+        let acts = mean(
+            &ok.iter()
+                .filter_map(|r| r.actions.map(|a| a as f64))
+                .collect::<Vec<_>>(),
+        );
+        let time = mean(&ok.iter().filter_map(|r| r.time_best_s).collect::<Vec<_>>());
+        md.push_str(&format!(
+            "| {alg} | {robot} | {n} | {} | {:.0}% | {cost:.1} | {ratio:.3} | {acts:.1} | {time:.4} |\n",
+            rs.len(),
+            100.0 * succ
+        ));
+        let key = format!("{alg} ({robot})");
+        for (metric, v) in [
+            ("success", succ),
+            ("cost", cost),
+            ("actions", acts),
+            ("time", time),
+        ] {
+            if v.is_finite() {
+                series
+                    .entry(metric)
+                    .or_default()
+                    .entry(key.clone())
+                    .or_default()
+                    .push((*n as f64, v));
+            }
+        }
+    }
+    let mut files = vec![dir.join("summary.md")];
+    std::fs::write(&files[0], md).map_err(|e| e.to_string())?;
+    for (metric, s) in series {
+        let p = dir.join(format!("{metric}.svg"));
+        std::fs::write(&p, line_plot(metric, &s)).map_err(|e| e.to_string())?;
+        files.push(p);
+    }
+    Ok(files)
+}
+
+/// Named lines of (n, value) points.
+type Series = BTreeMap<String, Vec<(f64, f64)>>;
+
+/// A minimal SVG line plot: one polyline per series, axes with min/max labels.
+fn line_plot(title: &str, series: &Series) -> String {
+    let (w, h, m) = (640.0, 400.0, 50.0);
+    let pts: Vec<(f64, f64)> = series.values().flatten().copied().collect();
+    let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let (y0, y1) = pts.iter().fold((0.0f64, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.1), a.1.max(p.1))
+    });
+    let sx = |x: f64| m + (x - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m);
+    let sy = |y: f64| h - m - (y - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
+    let colours = [
+        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
+    ];
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\"><rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\
+         <text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">{title} against n</text>\
+         <line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\
+         <text x=\"{m}\" y=\"{}\" font-size=\"10\">{x0}</text><text x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{x1}</text>\
+         <text x=\"5\" y=\"{}\" font-size=\"10\">{y0:.3}</text><text x=\"5\" y=\"{}\" font-size=\"10\">{y1:.3}</text>",
+        w / 2.0,
+        h - m,
+        w - m,
+        h - m,
+        h - m,
+        h - m + 15.0,
+        w - m,
+        h - m + 15.0,
+        h - m,
+        m
+    );
+    for (i, (name, v)) in series.iter().enumerate() {
+        let c = colours[i % colours.len()];
+        let poly: Vec<String> = v
+            .iter()
+            .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
+            .collect();
+        s.push_str(&format!(
+            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/><text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{c}\">{}</text>",
+            poly.join(" "),
+            w - m - 150.0,
+            m + 14.0 * i as f64,
+            name.replace('&', "&amp;").replace('<', "&lt;")
+        ));
+    }
+    s.push_str("</svg>");
+    s
+}
