@@ -77,7 +77,13 @@ impl Planner for Itrlb {
                 target: problem.goal(),
                 travel: None,
             };
-            let res = trlb::search(q, &self.config.trlb, &mut rng, &per_run, &mut st);
+            // Run 0 is published TRLB; later runs also vary the order of independent
+            // components, or on acyclic dependencies every run would pick the same order.
+            let cfg = TrlbConfig {
+                random_component_order: runs > 1,
+                ..self.config.trlb.clone()
+            };
+            let res = trlb::search(q, &cfg, &mut rng, &per_run, &mut st);
             attempts += st.attempts;
             match res {
                 Ok(actions) => {

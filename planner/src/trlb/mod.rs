@@ -41,6 +41,9 @@ pub struct TrlbConfig {
     pub bidirectional: bool,
     /// DFS nodes per buffer limit in the RBM ordering before the limit is raised.
     pub dfs_node_cap: usize,
+    /// Order independent components randomly (respecting dependencies) instead of in
+    /// Tarjan's fixed order; iterative TRLB's later runs use it so reruns explore orders.
+    pub random_component_order: bool,
 }
 
 impl Default for TrlbConfig {
@@ -50,6 +53,7 @@ impl Default for TrlbConfig {
             rounds: 100,
             bidirectional: true,
             dfs_node_cap: 500,
+            random_component_order: false,
         }
     }
 }
@@ -86,7 +90,14 @@ pub fn attempt(
         from,
         target,
     });
-    let order = rbm::goal_order(&graph, cfg.dfs_node_cap, rng, budget, guide)?;
+    let order = rbm::goal_order(
+        &graph,
+        cfg.dfs_node_cap,
+        rng,
+        budget,
+        guide,
+        cfg.random_component_order,
+    )?;
     let steps = rbm::steps_from_order(&graph, &order);
     alloc::allocate(scene, from, target, &steps, cfg, rng, budget)
 }

@@ -137,8 +137,9 @@ impl Dfs<'_> {
 /// previous component's until an order exists. A limit whose DFS exceeds `node_cap` nodes is
 /// treated as failed; at limit `|component|` the first path always succeeds, so this ends.
 ///
-/// Without a guide, components come in Tarjan's order and DFS children are tried in random
-/// order among equals (published TRLB). With a guide, the next component is the ready one
+/// Without a guide, components come in Tarjan's order (or, with `random_components`, in a
+/// random order that respects dependencies) and DFS children are tried in random order
+/// among equals (published TRLB). With a guide, the next component is the ready one
 /// (all its dependencies done) with a member nearest the robot, and DFS ties go to the
 /// nearest object.
 pub fn goal_order(
@@ -147,12 +148,14 @@ pub fn goal_order(
     rng: &mut Rng,
     budget: &Budget,
     guide: Option<Guide<'_>>,
+    random_components: bool,
 ) -> Result<Vec<usize>, StopReason> {
     let mut order = Vec::with_capacity(graph.len());
     let mut limit = 0usize;
     let mut local = vec![usize::MAX; graph.len()];
     let comps = graph.sccs();
     let sequence: Vec<usize> = match guide {
+        None if random_components => ready_sequence(graph, &comps, |r| rng.below(r.len())),
         None => (0..comps.len()).collect(),
         Some(g) => nearest_ready_sequence(graph, &comps, g),
     };
@@ -225,8 +228,13 @@ pub fn goal_order(
     Ok(order)
 }
 
-/// Components in an order that respects dependencies, greedily nearest to the robot.
-fn nearest_ready_sequence(graph: &DepGraph, comps: &[Vec<usize>], g: Guide<'_>) -> Vec<usize> {
+/// Components in an order that respects dependencies, each next one chosen by `choose`
+/// (given the ready components, it returns a position in that slice).
+fn ready_sequence(
+    graph: &DepGraph,
+    comps: &[Vec<usize>],
+    mut choose: impl FnMut(&[usize]) -> usize,
+) -> Vec<usize> {
     let mut comp_of = vec![0usize; graph.len()];
     for (c, comp) in comps.iter().enumerate() {
         for &v in comp {
@@ -250,30 +258,10 @@ fn nearest_ready_sequence(graph: &DepGraph, comps: &[Vec<usize>], g: Guide<'_>) 
         }
     }
     let mut ready: Vec<usize> = (0..comps.len()).filter(|&c| waiting[c] == 0).collect();
-    let mut robot = g.robot;
     let mut seq = Vec::with_capacity(comps.len());
     while !ready.is_empty() {
-        let dist = |c: usize| {
-            comps[c]
-                .iter()
-                .map(|&v| g.cost.tc(robot, g.from[graph.objects[v]]))
-                .fold(f64::INFINITY, f64::min)
-        };
-        let (pos, _) = ready
-            .iter()
-            .enumerate()
-            .map(|(i, &c)| (i, dist(c)))
-            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0)))
-            .expect("ready is not empty");
-        let c = ready.swap_remove(pos);
+        let c = ready.swap_remove(choose(&ready));
         seq.push(c);
-        // The robot ends near the component's targets; the last one is unknown before the
-        // DFS, so take the member target nearest to where it starts.
-        robot = comps[c]
-            .iter()
-            .map(|&v| g.target[graph.objects[v]])
-            .min_by(|a, b| g.cost.tc(robot, *a).total_cmp(&g.cost.tc(robot, *b)))
-            .unwrap_or(robot);
         for &d in &dependents[c] {
             waiting[d] -= 1;
             if waiting[d] == 0 {
@@ -282,6 +270,34 @@ fn nearest_ready_sequence(graph: &DepGraph, comps: &[Vec<usize>], g: Guide<'_>) 
         }
     }
     seq
+}
+
+/// Components in dependency order, greedily nearest to the robot.
+fn nearest_ready_sequence(graph: &DepGraph, comps: &[Vec<usize>], g: Guide<'_>) -> Vec<usize> {
+    let mut robot = g.robot;
+    ready_sequence(graph, comps, |ready| {
+        let dist = |c: usize| {
+            comps[c]
+                .iter()
+                .map(|&v| g.cost.tc(robot, g.from[graph.objects[v]]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (pos, c) = ready
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| (i, c, dist(c)))
+            .min_by(|a, b| a.2.total_cmp(&b.2).then(a.0.cmp(&b.0)))
+            .map(|(i, c, _)| (i, c))
+            .expect("ready is not empty");
+        // The robot ends near the component's targets; the last one is unknown before the
+        // DFS, so take the member target nearest to where it starts.
+        robot = comps[c]
+            .iter()
+            .map(|&v| g.target[graph.objects[v]])
+            .min_by(|a, b| g.cost.tc(robot, *a).total_cmp(&g.cost.tc(robot, *b)))
+            .unwrap_or(robot);
+        pos
+    })
 }
 
 /// Turns a goal order into steps: before an object goes to its target, each of its
@@ -349,12 +365,12 @@ mod tests {
         let b = Budget::unlimited();
         // 0 -> 1 -> 2: 2 goes first, then 1, then 0; nothing buffered.
         let g = graph(vec![vec![1], vec![2], vec![]]);
-        let o = goal_order(&g, 1000, &mut rng, &b, None).unwrap();
+        let o = goal_order(&g, 1000, &mut rng, &b, None, false).unwrap();
         assert_eq!(o, vec![2, 1, 0]);
         assert_eq!(max_running(&steps_from_order(&g, &o)), 0);
         // A 3-cycle needs exactly one buffer.
         let g = graph(vec![vec![1], vec![2], vec![0]]);
-        let o = goal_order(&g, 1000, &mut rng, &b, None).unwrap();
+        let o = goal_order(&g, 1000, &mut rng, &b, None, false).unwrap();
         let st = steps_from_order(&g, &o);
         assert_eq!(st.len(), 4);
         assert_eq!(max_running(&st), 1);
@@ -369,7 +385,7 @@ mod tests {
         deps.extend((1..n).map(|_| vec![0]));
         let g = graph(deps);
         let mut rng = Rng::seed_from_u64(5);
-        let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited(), None).unwrap();
+        let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited(), None, false).unwrap();
         assert_eq!(max_running(&steps_from_order(&g, &o)), 1);
     }
 }
