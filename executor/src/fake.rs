@@ -8,7 +8,7 @@ use crate::capabilities::{
 };
 use crate::core::Control;
 use planner::Budget;
-use planner::algorithms::{self, RequestError};
+use planner::algorithms;
 use protocol::VERSION;
 use protocol::planning::PlanErrorKind;
 use protocol::robot::{Failure, Observation, ObservedObject};
@@ -284,17 +284,7 @@ pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceErro
         &mut |_| {},
     )
     .map_err(|e| PlanServiceError::Refused {
-        kind: error_kind(&e),
+        kind: PlanErrorKind::from(&e),
         message: e.to_string(),
     })
-}
-
-/// The wire kind of a planner library error.
-pub fn error_kind(e: &RequestError) -> PlanErrorKind {
-    match e {
-        RequestError::InvalidProblem(_) => PlanErrorKind::InvalidProblem,
-        RequestError::InvalidOption(_) => PlanErrorKind::InvalidOption,
-        RequestError::NoPlan(_) => PlanErrorKind::NoPlan,
-        RequestError::Infeasible(_) => PlanErrorKind::Infeasible,
-    }
 }

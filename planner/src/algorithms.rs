@@ -117,6 +117,18 @@ pub enum RequestError {
     Infeasible(String),
 }
 
+impl From<&RequestError> for protocol::planning::PlanErrorKind {
+    /// The wire kind of a planner error, for `planner serve` and in-process stand-ins of it.
+    fn from(e: &RequestError) -> Self {
+        match e {
+            RequestError::InvalidProblem(_) => Self::InvalidProblem,
+            RequestError::InvalidOption(_) => Self::InvalidOption,
+            RequestError::NoPlan(_) => Self::NoPlan,
+            RequestError::Infeasible(_) => Self::Infeasible,
+        }
+    }
+}
+
 /// Validates `instance`, builds `algorithm` and solves: what the planner service does per
 /// request, and what in-process fakes of it call.
 pub fn solve_instance(

@@ -117,7 +117,7 @@ impl Planner for Itrlb {
             time_to_first: first_at,
             time_best_s: best_at,
             time: t0.elapsed(),
-            stopped_by,
+            stopped_by: Some(stopped_by),
         }
         .fill(&mut stats, &actions, problem.goal());
         Ok(Outcome::Solved(Plan {

@@ -110,9 +110,7 @@ impl PartialOrd for Open {
 impl Ord for Open {
     /// Max-heap: lower f first, then higher g, then earlier.
     fn cmp(&self, o: &Self) -> Ordering {
-        o.f.total_cmp(&self.f)
-            .then(self.g.total_cmp(&o.g))
-            .then(o.seq.cmp(&self.seq))
+        crate::strap::best_first((self.f, self.g, self.seq), (o.f, o.g, o.seq))
     }
 }
 
@@ -557,12 +555,9 @@ impl Planner for Orla {
             time_to_first: first_at,
             time_best_s: best_at,
             time: t0.elapsed(),
-            stopped_by: stopped_by.unwrap_or(StopReason::Iterations),
+            stopped_by,
         }
         .fill(&mut stats, &actions, problem.goal());
-        if stopped_by.is_none() {
-            stats.insert("stopped_by".into(), "search_complete".into());
-        }
         Ok(Outcome::Solved(Plan {
             algorithm: self.name().into(),
             cost,

@@ -78,7 +78,8 @@ pub struct AnytimeStats {
     pub time_to_first: Option<std::time::Duration>,
     pub time_best_s: f64,
     pub time: std::time::Duration,
-    pub stopped_by: crate::budget::StopReason,
+    /// `None`: the search completed before any limit.
+    pub stopped_by: Option<crate::budget::StopReason>,
 }
 
 impl AnytimeStats {
@@ -96,9 +97,10 @@ impl AnytimeStats {
             "buffer_moves".into(),
             count_buffer_moves(actions, goal).into(),
         );
-        stats.insert(
-            "stopped_by".into(),
-            serde_json::to_value(self.stopped_by).unwrap_or_default(),
-        );
+        let stopped = match self.stopped_by {
+            Some(r) => serde_json::to_value(r).unwrap_or_default(),
+            None => "search_complete".into(),
+        };
+        stats.insert("stopped_by".into(), stopped);
     }
 }

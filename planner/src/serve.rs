@@ -7,7 +7,7 @@
 //! gets a `bad_request` error and the service keeps serving; a repeated `request_id` gets
 //! its first answer again without planning twice.
 
-use planner::algorithms::{self, AlgorithmOptions, RequestError};
+use planner::algorithms::{self, AlgorithmOptions};
 use planner::{Action, Budget, Instance, Plan};
 use protocol::keys::Keys;
 use protocol::planning::{PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate};
@@ -20,15 +20,6 @@ use zenoh::bytes::Encoding;
 
 /// Replies remembered for repeated request ids.
 const REMEMBERED: usize = 64;
-
-fn kind(e: &RequestError) -> PlanErrorKind {
-    match e {
-        RequestError::InvalidProblem(_) => PlanErrorKind::InvalidProblem,
-        RequestError::InvalidOption(_) => PlanErrorKind::InvalidOption,
-        RequestError::NoPlan(_) => PlanErrorKind::NoPlan,
-        RequestError::Infeasible(_) => PlanErrorKind::Infeasible,
-    }
-}
 
 pub fn run(robot_id: &str, connect: &[String], listen: &[String]) -> Result<(), String> {
     let keys = Keys::new(robot_id).map_err(|e| e.to_string())?;
@@ -159,7 +150,7 @@ fn answer(
             PlanResult::Solved { plan }
         }
         Err(e) => PlanResult::Error {
-            kind: kind(&e),
+            kind: PlanErrorKind::from(&e),
             message: e.to_string(),
         },
     };

@@ -94,8 +94,7 @@ def test_operator_pause_resume_replan_abort(tmp_path):
         # Nothing moves while paused.
         snapshot = positions(t1)
         assert positions(s.truth()) == snapshot
-        refused = s.command("resume")
-        assert refused["accepted"]
+        assert s.command("resume")["accepted"]
         s.wait_status(lambda st: st["state"] == "executing", 30, "resumed")
         before = s.wait_status(lambda st: st["state"] == "executing", 30, "status")["replans"]
         assert s.command("replan")["accepted"]

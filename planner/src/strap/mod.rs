@@ -218,11 +218,16 @@ impl Ord for Open {
     /// Max-heap order: the *best* entry is the greatest. Lower f, then higher g, then
     /// lower sequence number.
     fn cmp(&self, o: &Self) -> Ordering {
-        let (a, b) = (self.key(), o.key());
-        b.0.total_cmp(&a.0)
-            .then(a.1.total_cmp(&b.1))
-            .then(b.2.cmp(&a.2))
+        best_first(self.key(), o.key())
     }
+}
+
+/// The open-list order shared by the A* searches (STRAP, ORLA*), as a max-heap order on
+/// `(f, g, seq)`: lower `f` is greater, then higher `g` (deeper), then lower `seq` (earlier).
+pub(crate) fn best_first(a: (f64, f64, u64), b: (f64, f64, u64)) -> Ordering {
+    b.0.total_cmp(&a.0)
+        .then(a.1.total_cmp(&b.1))
+        .then(b.2.cmp(&a.2))
 }
 
 /// The state about to be expanded (the start state, or one popped from the open list).
