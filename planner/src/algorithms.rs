@@ -10,11 +10,17 @@ use crate::trlb::{Trlb, TrlbConfig};
 /// Names accepted by [`by_name`].
 pub const NAMES: &[&str] = &["trlb", "strap", "itrlb", "mcts", "orla", "orla-ga"];
 
-/// The planners the contract test holds to "a valid plan on every seeded scene within a
-/// small budget". ORLA* is an optimal search without a fast completion: within 2,000
-/// expansions it solves n = 6 but not n = 12, and its one-buffer-per-object model has no plan
-/// on some dense (D = 0.4) scenes, so it is checked by its own tests (tests/baselines.rs).
-pub const CONTRACT: &[&str] = &["trlb", "strap", "itrlb", "mcts"];
+/// The planners the contract test (tests/contract.rs) holds to: every plan validates,
+/// budgets and the cancel flag are obeyed, the same seed gives the same plan. All of them.
+pub const CONTRACT: &[&str] = NAMES;
+
+/// Planners that return only when their search reaches the goal, with no fast completion
+/// to fall back on: ORLA* without goal attempting. The contract holds them to solving the
+/// small scenes (n = 6); on larger ones their small-budget outcome may be "no plan within
+/// the budget" (ORLA* needs 10^5 expansions at n = 12), and where the one-buffer-per-object
+/// model has no plan (dense D = 0.4 scenes whose solutions move an object buffer to buffer)
+/// it reports its search space exhausted. Every other planner must solve every scene.
+pub const EXACT: &[&str] = &["orla"];
 
 /// Options shared by the command line and the benchmark harness.
 #[derive(Clone, Debug, Default)]

@@ -20,17 +20,23 @@
 //!   [`crate::strap::refine`]). The state is re-queued with its true cost, or dropped when
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`).
-//!   Duplicates: an in-buffer state is judged on its estimate against states with the same
-//!   status *from the same deterministic anchor* (so that an allocation failure on one path
-//!   does not lose the status altogether); a deterministic state on its true cost. Ties in
-//!   `f` go to the larger `g`, then to the earlier state.
+//!   Duplicates and the closed set: an in-buffer state is keyed by its status *and its
+//!   deterministic anchor* and judged on its estimate (so that an allocation failure on one
+//!   path does not lose the status altogether: with the status alone as key, dense D = 0.4
+//!   scenes with n = 12 had no plan; keyed per anchor they are solved, at about ten times
+//!   the expansions); a deterministic state is keyed by status and judged on its true cost.
+//!   Ties in `f` go to the larger `g`, then to the earlier state.
 //! * **Goal attempting** (off by default, the paper's Fig. 8 variant): TRLB from every
 //!   allocated deterministic state; the best complete plan prunes the open list.
 //!
 //! Choices where the description is open: buffers are allocated sequentially (not by a
-//! joint optimiser) with 96 candidates each, retried once with 384; an allocated state keeps its allocation (no
-//! re-allocation when it is reached again by a cheaper estimate); one iteration of the
-//! budget is one pop of the open list.
+//! joint optimiser) with 96 candidates each, then the cheapest point of a lattice with
+//! spacing R / 3 when no candidate is clear (dense tables), the whole segment retried once
+//! with 384; an allocated state keeps its allocation (no re-allocation when it is reached
+//! again by a cheaper estimate); one iteration of the budget is one pop of the open list.
+//! The status model allows one buffer visit per object, so scenes whose every solution
+//! moves an object from buffer to buffer (some dense D = 0.4 scenes) have no ORLA* plan:
+//! the search then reports its space exhausted.
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
 use crate::cost::CostModel;
@@ -221,6 +227,15 @@ impl Ctx<'_> {
             let p3 = known(acts[t + 1].pick, p4);
             let p2 = known(acts[i - 1].place, known(acts[i - 1].pick, p1));
             let anchors = [p1, p2, p3, p4];
+            // The travel this buffer adds: in from its pick and the step before its place,
+            // out to the next pick and to its goal.
+            let local = |q: Point| {
+                if t + 1 == i {
+                    self.cm.tc(p1, q) + self.cm.tc(q, p4)
+                } else {
+                    self.cm.tc(p1, q) + self.cm.tc(q, p3) + self.cm.tc(p2, q) + self.cm.tc(q, p4)
+                }
+            };
             let mut best: Option<(f64, Point)> = None;
             for s in 0..samples {
                 let q = if s % 2 == 0 {
@@ -238,15 +253,35 @@ impl Ctx<'_> {
                 {
                     continue;
                 }
-                let c = if t + 1 == i {
-                    self.cm.tc(p1, q) + self.cm.tc(q, p4)
-                } else {
-                    self.cm.tc(p1, q) + self.cm.tc(q, p3) + self.cm.tc(p2, q) + self.cm.tc(q, p4)
-                };
+                let c = local(q);
                 if best.is_none_or(|b| c < b.0) {
                     best = Some((c, q));
                 }
             }
+            // Dense tables leave little free space that uniform samples rarely hit: scan a
+            // lattice (spacing R/3, as TRLB's allocator does) and take its cheapest point.
+            let best = best.or_else(|| {
+                let lo = r + self.scene.margin();
+                let step = r / 3.0;
+                let (hx, hy) = (self.scene.table.width - lo, self.scene.table.height - lo);
+                let mut best: Option<(f64, Point)> = None;
+                let mut y = lo;
+                while y <= hy {
+                    let mut x = lo;
+                    while x <= hx {
+                        let q = Point::new(x, y);
+                        if self.scene.clear_among(q, obstacles.iter().copied()) {
+                            let c = local(q);
+                            if best.is_none_or(|b| c < b.0) {
+                                best = Some((c, q));
+                            }
+                        }
+                        x += step;
+                    }
+                    y += step;
+                }
+                best
+            });
             let (_, b) = best?;
             acts[t].place = b;
             acts[i].pick = b;
@@ -316,7 +351,9 @@ impl Planner for Orla {
         // the method is), and lowest true g per allocated deterministic status.
         let mut best_g: HashMap<(usize, Vec<u8>), f64> = HashMap::new();
         let mut best_true: HashMap<Vec<u8>, f64> = HashMap::new();
-        let mut closed: HashMap<Vec<u8>, ()> = HashMap::new();
+        // Expanded states: deterministic ones by status, in-buffer ones by (anchor, status),
+        // matching how duplicates are judged.
+        let mut closed: HashMap<(usize, Vec<u8>), ()> = HashMap::new();
         let mut best: Option<(f64, Vec<Action>, f64)> = None;
         let (
             mut expansions,
@@ -408,10 +445,15 @@ impl Planner for Orla {
                 }
                 continue;
             }
-            if closed.contains_key(&nodes[id].status) {
+            let det_anchor = if det {
+                usize::MAX
+            } else {
+                nodes[id].anchor.expect("set")
+            };
+            if closed.contains_key(&(det_anchor, nodes[id].status.clone())) {
                 continue;
             }
-            closed.insert(nodes[id].status.clone(), ());
+            closed.insert((det_anchor, nodes[id].status.clone()), ());
             expansions += 1;
             if nodes[id].status.iter().all(|&s| s == GOAL) {
                 let acts = nodes[id].actions.clone().unwrap_or_default();
@@ -480,7 +522,8 @@ impl Planner for Orla {
                 // A deterministic child of a deterministic state has an exact cost; one
                 // reached through buffers has an estimate that only allocation can judge.
                 let exact = child_det && det;
-                if closed.contains_key(&st) {
+                let key_anchor = if child_det { usize::MAX } else { anchor };
+                if closed.contains_key(&(key_anchor, st.clone())) {
                     continue;
                 }
                 let dominated = if !child_det {

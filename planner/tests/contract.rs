@@ -1,6 +1,7 @@
 //! The contract every planner honours: on seeded scenes of several densities, both robot
 //! models and published files, every plan validates; budgets are obeyed; the same seed
-//! gives the same plan. A new algorithm joins by being listed in `algorithms::CONTRACT`.
+//! gives the same plan. A new algorithm joins by being listed in `algorithms::CONTRACT`;
+//! what an exact (non-anytime) planner may leave unsolved is said at `algorithms::EXACT`.
 
 mod common;
 
@@ -32,17 +33,42 @@ fn scenes() -> Vec<(String, planner::Problem)> {
 #[test]
 fn every_planner_returns_valid_plans() {
     for name in algorithms::CONTRACT {
-        for (label, problem) in scenes() {
+        let exact = algorithms::EXACT.contains(name);
+        let mut unsolved = 0;
+        let scenes = scenes();
+        for (label, problem) in &scenes {
+            let (label, problem, n) = (label.as_str(), problem, problem.len());
             let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(7)).unwrap();
             let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
             let mut improvements = Vec::new();
             let out = planner
-                .solve_with(&problem, &budget, &mut |imp| improvements.push(imp.cost))
+                .solve_with(problem, &budget, &mut |imp| improvements.push(imp.cost))
                 .unwrap();
-            let Outcome::Solved(plan) = out else {
-                panic!("{name} found no plan on {label}: {out:?}");
+            let plan = match out {
+                Outcome::Solved(plan) => plan,
+                // An exact planner may run out of budget on the larger scenes, and reports
+                // an exhausted search where its action model has no plan; both are
+                // checked to be what they claim, never counted as solved.
+                Outcome::TimedOut { stopped_by } if exact && n > 6 => {
+                    assert_ne!(stopped_by, StopReason::Cancelled, "{name} on {label}");
+                    assert!(
+                        improvements.is_empty(),
+                        "{name} on {label}: improved, no plan"
+                    );
+                    unsolved += 1;
+                    continue;
+                }
+                Outcome::Infeasible { reason } if exact && reason.contains("exhausted") => {
+                    assert!(
+                        improvements.is_empty(),
+                        "{name} on {label}: improved, no plan"
+                    );
+                    unsolved += 1;
+                    continue;
+                }
+                out => panic!("{name} found no plan on {label}: {out:?}"),
             };
-            let cost = assert_valid(&problem, &plan);
+            let cost = assert_valid(problem, &plan);
             assert_eq!(plan.algorithm, *name);
             assert!(
                 improvements
@@ -64,16 +90,35 @@ fn every_planner_returns_valid_plans() {
                 "{name} on {label}: cost {cost} below lower bound {lb}"
             );
         }
+        // Not vacuous: the arms above let an exact planner off only on n > 6 or where it
+        // exhausted its model; it must still have solved the rest.
+        assert!(
+            unsolved < scenes.len(),
+            "{name} solved only {} of {} scenes",
+            scenes.len() - unsolved,
+            scenes.len()
+        );
+        eprintln!(
+            "{name}: solved {} of {}",
+            scenes.len() - unsolved,
+            scenes.len()
+        );
     }
 }
 
 #[test]
 fn same_seed_same_plan() {
     for name in algorithms::CONTRACT {
-        let problem = generated(14, 0.35, RobotModel::Mobile, 5);
+        // An exact planner solves only small scenes within a small budget.
+        let (n, iterations) = if algorithms::EXACT.contains(name) {
+            (6, 2_000)
+        } else {
+            (14, 200)
+        };
+        let problem = generated(n, 0.35, RobotModel::Mobile, 5);
         let run = |seed| {
             let p = algorithms::by_name(name, &AlgorithmOptions::seeded(seed)).unwrap();
-            p.solve(&problem, &Budget::unlimited().with_iterations(200))
+            p.solve(&problem, &Budget::unlimited().with_iterations(iterations))
                 .unwrap()
                 .into_plan()
                 .expect("solved")
