@@ -94,11 +94,18 @@ enum Cmd {
         #[arg(long)]
         threads: Option<usize>,
     },
-    /// Summarise a results file: summary.md and SVG plots in DIR.
+    /// Summarise a results file: summary.md and SVG plots in DIR (the paper's Fig. 5-8,
+    /// cost over the lower bound, anytime curves).
     Report {
         results: PathBuf,
         #[arg(short, long)]
         output: PathBuf,
+        /// The algorithm whose mean time sets the relative budgets (Fig. 6).
+        #[arg(long, default_value = "orla")]
+        reference: String,
+        /// Fractions and multiples of the reference's mean time (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "0.1,0.25,0.5,1,2,4,8")]
+        factors: Vec<f64>,
     },
     /// Serve plan requests over Zenoh (see docs/PROTOCOL.md) until interrupted.
     Serve {
@@ -291,12 +298,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
             eprintln!("planner: {n} runs done, results in {}", output.display());
             Ok(())
         }
-        Cmd::Report { results, output } => {
+        Cmd::Report {
+            results,
+            output,
+            reference,
+            factors,
+        } => {
             let rs = planner::bench::read_results(&results).map_err(invalid)?;
             if rs.is_empty() {
                 return Err(invalid(format!("{} holds no results", results.display())));
             }
-            for f in planner::bench::report(&rs, &output).map_err(invalid)? {
+            if let Some(f) = factors.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
+                return Err(invalid(format!("--factors: {f} is not a positive number")));
+            }
+            let opts = planner::bench::ReportOptions { reference, factors };
+            for f in planner::bench::report(&rs, &output, &opts).map_err(invalid)? {
                 eprintln!("planner: wrote {}", f.display());
             }
             Ok(())

@@ -1,7 +1,7 @@
 //! The benchmark harness on a tiny config: results decode and hold validated costs, the
 //! report's files exist and parse, and a rerun skips finished runs.
 
-use planner::bench::{self, BenchConfig};
+use planner::bench::{self, BenchConfig, ReportOptions};
 
 fn config() -> BenchConfig {
     let dir =
@@ -17,11 +17,36 @@ fn config() -> BenchConfig {
     .unwrap()
 }
 
-#[test]
-fn runs_report_and_resume() {
-    let tmp = std::env::temp_dir().join(format!("bench-{}", std::process::id()));
+/// ORLA* against STRAP on small generated scenes: enough for every report section.
+fn relative_config() -> BenchConfig {
+    BenchConfig::from_json(
+        r#"{"name": "tiny-relative",
+            "algorithms": [{"name": "orla"}, {"name": "strap"}],
+            "robots": ["stationary"],
+            "instances": {"kind": "generated", "ns": [5], "density": 0.2, "seeds": [0, 1]},
+            "budgets_s": [0.5],
+            "seeds": [0]}"#,
+    )
+    .unwrap()
+}
+
+fn tmp_dir(tag: &str) -> std::path::PathBuf {
+    let tmp = std::env::temp_dir().join(format!("bench-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).unwrap();
+    tmp
+}
+
+fn file_names(files: &[std::path::PathBuf]) -> Vec<String> {
+    files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect()
+}
+
+#[test]
+fn runs_report_and_resume() {
+    let tmp = tmp_dir("resume");
     let results = tmp.join("results.jsonl");
     let cfg = config();
     assert_eq!(cfg.runs().len(), 4);
@@ -33,7 +58,9 @@ fn runs_report_and_resume() {
         let c = r.cost.unwrap();
         assert!(c >= r.lower_bound - 1e-6, "{} below its bound", r.id);
         assert!(
-            (r.trace.last().unwrap().1 - c).abs() < 1e-6 * c || r.algorithm.starts_with("strap")
+            (r.trace.last().unwrap().1 - c).abs() < 1e-6 * c,
+            "{}: the trace ends at the returned cost",
+            r.id
         );
         assert!(r.time_to_first_s.unwrap() <= r.total_s);
     }
@@ -46,21 +73,29 @@ fn runs_report_and_resume() {
     assert_eq!(bench::run(&cfg, &results, 1).unwrap(), 1);
     assert_eq!(bench::read_results(&results).unwrap().len(), 4);
     // Report.
-    let files =
-        bench::report(&bench::read_results(&results).unwrap(), &tmp.join("report")).unwrap();
-    let names: Vec<String> = files
-        .iter()
-        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
-        .collect();
+    let files = bench::report(
+        &bench::read_results(&results).unwrap(),
+        &tmp.join("report"),
+        &ReportOptions::default(),
+    )
+    .unwrap();
+    let names = file_names(&files);
     for want in [
         "summary.md",
         "success.svg",
         "cost.svg",
+        "cost_over_lb.svg",
         "actions.svg",
         "time.svg",
+        "anytime-mobile-n10.svg",
     ] {
         assert!(names.iter().any(|n| n == want), "{want} missing: {names:?}");
     }
+    // No ORLA* in these results: no relative section.
+    assert!(
+        !names.iter().any(|n| n.starts_with("relative")),
+        "{names:?}"
+    );
     let md = std::fs::read_to_string(tmp.join("report/summary.md")).unwrap();
     assert_eq!(
         md.lines()
@@ -80,6 +115,69 @@ fn runs_report_and_resume() {
             "{}: one line per algorithm",
             f.display()
         );
+    }
+}
+
+/// Fig. 6: costs at multiples of the reference's mean time, read from the traces.
+#[test]
+fn relative_report_reads_traces_at_the_reference_time() {
+    let tmp = tmp_dir("relative");
+    let results = tmp.join("results.jsonl");
+    let cfg = relative_config();
+    assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 4);
+    let rs = bench::read_results(&results).unwrap();
+    assert!(rs.iter().all(|r| r.success), "{rs:?}");
+    let opts = ReportOptions {
+        reference: "orla".into(),
+        factors: vec![1.0, 1e6],
+    };
+    let files = bench::report(&rs, &tmp.join("report"), &opts).unwrap();
+    let names = file_names(&files);
+    assert!(
+        names.iter().any(|n| n == "relative-stationary.svg"),
+        "{names:?}"
+    );
+    let table = std::fs::read_to_string(tmp.join("report/relative.md")).unwrap();
+    let rows: Vec<Vec<&str>> = table
+        .lines()
+        .skip(2)
+        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
+        .collect();
+    // A factor of 10^6 is past the 0.5 s budget: not evaluated, so one row (factor 1).
+    assert_eq!(rows.len(), 1, "{table}");
+    let row = &rows[0];
+    assert_eq!(
+        (row[0], row[1], row[3], row[4]),
+        ("stationary", "5", "strap", "1")
+    );
+    let orla: Vec<_> = rs.iter().filter(|r| r.algorithm == "orla").collect();
+    let t_ref = orla.iter().map(|r| r.time_best_s.unwrap()).sum::<f64>() / 2.0;
+    let reported: f64 = row[2].parse().unwrap();
+    assert!((reported - t_ref).abs() < 1e-5, "{reported} vs {t_ref}");
+    // The mean ratio, recomputed from the traces by hand.
+    let mut ratios = Vec::new();
+    for o in &orla {
+        let s = rs
+            .iter()
+            .find(|r| r.algorithm == "strap" && r.instance == o.instance)
+            .unwrap();
+        let at = if t_ref >= s.total_s {
+            s.cost
+        } else {
+            s.trace
+                .iter()
+                .take_while(|p| p.0 <= t_ref)
+                .last()
+                .map(|p| p.1)
+        };
+        if let Some(c) = at {
+            ratios.push(c / o.cost.unwrap());
+        }
+    }
+    assert_eq!(row[6], format!("{}/2", ratios.len()));
+    if !ratios.is_empty() {
+        let m = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        assert_eq!(row[7], format!("{m:.3}"));
     }
 }
 

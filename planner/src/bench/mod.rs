@@ -5,8 +5,8 @@
 //! expands into [`RunSpec`]s with stable ids; [`run`] executes the missing ones on worker
 //! threads, validates every plan with the project's validator (an invalid plan is recorded
 //! as a failure, never a success) and appends one JSON line per run to the results file, so
-//! an interrupted benchmark resumes where it stopped. [`report`] turns results into a
-//! Markdown summary and SVG plots (success, cost, actions and time against n).
+//! an interrupted benchmark resumes where it stopped. [`report`] turns results into the
+//! paper's tables and plots (see its module).
 
 use crate::algorithms::{self, Ablation, AlgorithmOptions};
 use crate::budget::{Budget, Outcome};
@@ -15,9 +15,12 @@ use crate::problem::{Problem, RobotModel};
 use crate::scene::Table;
 use crate::validate::validate;
 use serde::{Deserialize, Serialize};
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
+
+mod report;
+pub use report::{ReportOptions, report};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -382,127 +385,4 @@ pub fn run(cfg: &BenchConfig, results: &Path, threads: usize) -> Result<usize, S
         eprintln!();
     }
     Ok(total)
-}
-
-/// Writes `summary.md` and `success.svg`, `cost.svg`, `actions.svg`, `time.svg` into `dir`.
-pub fn report(results: &[RunResult], dir: &Path) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
-    // (algorithm, robot, n) -> runs
-    let mut groups: BTreeMap<(String, String, usize), Vec<&RunResult>> = BTreeMap::new();
-    for r in results {
-        groups
-            .entry((r.algorithm.clone(), r.robot.to_string(), r.n))
-            .or_default()
-            .push(r);
-    }
-    let mean = |v: &[f64]| {
-        if v.is_empty() {
-            f64::NAN
-        } else {
-            v.iter().sum::<f64>() / v.len() as f64
-        }
-    };
-    let mut md = String::from(
-        "| algorithm | robot | n | runs | success | mean cost | mean cost / LB | mean actions | mean time s |\n|---|---|---|---|---|---|---|---|---|\n",
-    );
-    // metric -> (algorithm, robot) -> [(n, value)]
-    let mut series: BTreeMap<&str, Series> = BTreeMap::new();
-    for ((alg, robot, n), rs) in &groups {
-        let ok: Vec<&&RunResult> = rs.iter().filter(|r| r.success).collect();
-        let succ = ok.len() as f64 / rs.len() as f64;
-        let cost = mean(&ok.iter().filter_map(|r| r.cost).collect::<Vec<_>>());
-        let ratio = mean(
-            &ok.iter()
-                .filter_map(|r| r.cost.map(|c| c / r.lower_bound))
-                .collect::<Vec<_>>(),
-        );
-        let acts = mean(
-            &ok.iter()
-                .filter_map(|r| r.actions.map(|a| a as f64))
-                .collect::<Vec<_>>(),
-        );
-        let time = mean(&ok.iter().filter_map(|r| r.time_best_s).collect::<Vec<_>>());
-        md.push_str(&format!(
-            "| {alg} | {robot} | {n} | {} | {:.0}% | {cost:.1} | {ratio:.3} | {acts:.1} | {time:.4} |\n",
-            rs.len(),
-            100.0 * succ
-        ));
-        let key = format!("{alg} ({robot})");
-        for (metric, v) in [
-            ("success", succ),
-            ("cost", cost),
-            ("actions", acts),
-            ("time", time),
-        ] {
-            if v.is_finite() {
-                series
-                    .entry(metric)
-                    .or_default()
-                    .entry(key.clone())
-                    .or_default()
-                    .push((*n as f64, v));
-            }
-        }
-    }
-    let mut files = vec![dir.join("summary.md")];
-    std::fs::write(&files[0], md).map_err(|e| e.to_string())?;
-    for (metric, s) in series {
-        let p = dir.join(format!("{metric}.svg"));
-        std::fs::write(&p, line_plot(metric, &s)).map_err(|e| e.to_string())?;
-        files.push(p);
-    }
-    Ok(files)
-}
-
-/// Named lines of (n, value) points.
-type Series = BTreeMap<String, Vec<(f64, f64)>>;
-
-/// A minimal SVG line plot: one polyline per series, axes with min/max labels.
-fn line_plot(title: &str, series: &Series) -> String {
-    let (w, h, m) = (640.0, 400.0, 50.0);
-    let pts: Vec<(f64, f64)> = series.values().flatten().copied().collect();
-    let (x0, x1) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
-        (a.0.min(p.0), a.1.max(p.0))
-    });
-    let (y0, y1) = pts.iter().fold((0.0f64, f64::NEG_INFINITY), |a, p| {
-        (a.0.min(p.1), a.1.max(p.1))
-    });
-    let sx = |x: f64| m + (x - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m);
-    let sy = |y: f64| h - m - (y - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
-    let colours = [
-        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
-    ];
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\"><rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\
-         <text x=\"{}\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">{title} against n</text>\
-         <line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/><line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\
-         <text x=\"{m}\" y=\"{}\" font-size=\"10\">{x0}</text><text x=\"{}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{x1}</text>\
-         <text x=\"5\" y=\"{}\" font-size=\"10\">{y0:.3}</text><text x=\"5\" y=\"{}\" font-size=\"10\">{y1:.3}</text>",
-        w / 2.0,
-        h - m,
-        w - m,
-        h - m,
-        h - m,
-        h - m + 15.0,
-        w - m,
-        h - m + 15.0,
-        h - m,
-        m
-    );
-    for (i, (name, v)) in series.iter().enumerate() {
-        let c = colours[i % colours.len()];
-        let poly: Vec<String> = v
-            .iter()
-            .map(|(x, y)| format!("{:.1},{:.1}", sx(*x), sy(*y)))
-            .collect();
-        s.push_str(&format!(
-            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/><text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{c}\">{}</text>",
-            poly.join(" "),
-            w - m - 150.0,
-            m + 14.0 * i as f64,
-            name.replace('&', "&amp;").replace('<', "&lt;")
-        ));
-    }
-    s.push_str("</svg>");
-    s
 }

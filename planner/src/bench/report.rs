@@ -1,0 +1,514 @@
+//! `planner report`: the paper's tables and plots from a results file.
+//!
+//! * **Against n** (Fig. 5, and Figs. 7 and 8 when the results hold those algorithms):
+//!   success rate, mean travel cost, mean cost over the lower bound, mean actions and mean
+//!   time to the best plan, per algorithm and robot, as a table and as `success.svg`,
+//!   `cost.svg`, `cost_over_lb.svg`, `actions.svg`, `time.svg`.
+//! * **Relative to a reference** (Fig. 6): for each robot and n, the reference's (ORLA*'s)
+//!   mean time T over its solved runs; then, for every other algorithm and every factor f,
+//!   its cost at time f T divided by the reference's cost on the same instance, averaged over
+//!   the instances the reference solved (`relative.md`, `relative-<robot>.svg`). The cost at
+//!   time t is read from the run's anytime trace (the best plan reported by t), which is what
+//!   a run with deadline t would return: no planner here steers its search by the deadline
+//!   before it is reached. A factor whose f T exceeds a run's own budget is not evaluated.
+//! * **Anytime curves**: per robot and n, best cost against time (log scale) relative to the
+//!   best final cost any algorithm found on the instance, averaged over the instances every
+//!   algorithm solved; a curve starts once the algorithm has a plan on all of them
+//!   (`anytime-<robot>-n<n>.svg`).
+//!
+//! Plots are plain SVG (no scripts, no fonts beyond the default), so they render in a
+//! browser and on GitHub.
+
+use super::RunResult;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+/// What [`report`] compares against.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReportOptions {
+    /// The algorithm label whose mean time sets the relative budgets (Fig. 6); the relative
+    /// section is left out when the results hold no solved run of it.
+    pub reference: String,
+    /// Fractions and multiples of the reference's mean time.
+    pub factors: Vec<f64>,
+}
+
+impl Default for ReportOptions {
+    fn default() -> Self {
+        Self {
+            reference: "orla".into(),
+            factors: vec![0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0],
+        }
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// The best cost run `r` had reported by `t` seconds (its final, validated cost once it
+/// had stopped).
+fn cost_at(r: &RunResult, t: f64) -> Option<f64> {
+    if !r.success {
+        return None;
+    }
+    if t >= r.total_s {
+        return r.cost;
+    }
+    r.trace
+        .iter()
+        .take_while(|(at, _)| *at <= t)
+        .last()
+        .map(|p| p.1)
+}
+
+/// For anytime views: one run per (algorithm, robot, instance, seed), the one with the
+/// largest budget.
+fn longest_runs(results: &[RunResult]) -> Vec<&RunResult> {
+    let mut m: BTreeMap<(String, String, String, u64), &RunResult> = BTreeMap::new();
+    for r in results {
+        let k = (
+            r.algorithm.clone(),
+            r.robot.to_string(),
+            r.instance.clone(),
+            r.seed,
+        );
+        if m.get(&k).is_none_or(|o| o.budget_s < r.budget_s) {
+            m.insert(k, r);
+        }
+    }
+    m.into_values().collect()
+}
+
+/// Writes `summary.md` (every table, with the plots linked) and the SVG plots into `dir`;
+/// returns the files written.
+pub fn report(
+    results: &[RunResult],
+    dir: &Path,
+    opts: &ReportOptions,
+) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    let mut files = Vec::new();
+    let write = |name: &str, text: String, files: &mut Vec<PathBuf>| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).map_err(|e| format!("{}: {e}", p.display()))?;
+        files.push(p);
+        Ok::<(), String>(())
+    };
+    let mut md = String::from("# Benchmark report\n\n## Against n\n\n");
+    let (table, plots) = against_n(results);
+    md.push_str(&table);
+    for (name, svg) in plots {
+        md.push_str(&format!("\n![{name}]({name}.svg)\n"));
+        write(&format!("{name}.svg"), svg, &mut files)?;
+    }
+    if let Some((table, plots)) = relative(results, opts) {
+        md.push_str(&format!(
+            "\n## Cost relative to {} at fractions and multiples of its mean time\n\n",
+            opts.reference
+        ));
+        md.push_str(&table);
+        write("relative.md", table, &mut files)?;
+        for (name, svg) in plots {
+            md.push_str(&format!("\n![{name}]({name}.svg)\n"));
+            write(&format!("{name}.svg"), svg, &mut files)?;
+        }
+    }
+    let curves = anytime(results);
+    if !curves.is_empty() {
+        md.push_str("\n## Anytime curves\n");
+    }
+    for (name, svg) in curves {
+        md.push_str(&format!("\n![{name}]({name}.svg)\n"));
+        write(&format!("{name}.svg"), svg, &mut files)?;
+    }
+    write("summary.md", md, &mut files)?;
+    // The summary first: it is what a reader opens.
+    files.rotate_right(1);
+    Ok(files)
+}
+
+/// The Fig. 5 table and plots.
+fn against_n(results: &[RunResult]) -> (String, Vec<(String, String)>) {
+    // (algorithm, robot, n, budget) -> runs
+    let mut groups: BTreeMap<(String, String, usize, u64), Vec<&RunResult>> = BTreeMap::new();
+    let budgets: BTreeSet<u64> = results.iter().map(|r| r.budget_s.to_bits()).collect();
+    for r in results {
+        groups
+            .entry((
+                r.algorithm.clone(),
+                r.robot.to_string(),
+                r.n,
+                r.budget_s.to_bits(),
+            ))
+            .or_default()
+            .push(r);
+    }
+    let mut md = String::from(
+        "| algorithm | robot | n | budget s | runs | success | mean cost | mean cost / LB | mean actions | mean buffer moves | mean time to first s | mean time to best s | max time to best s | mean states |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut series: BTreeMap<&str, Series> = BTreeMap::new();
+    for ((alg, robot, n, budget), rs) in &groups {
+        let budget = f64::from_bits(*budget);
+        let ok: Vec<&&RunResult> = rs.iter().filter(|r| r.success).collect();
+        let col = |f: &dyn Fn(&RunResult) -> Option<f64>| {
+            ok.iter().filter_map(|r| f(r)).collect::<Vec<f64>>()
+        };
+        let succ = ok.len() as f64 / rs.len() as f64;
+        let cost = mean(&col(&|r| r.cost));
+        let ratio = mean(&col(&|r| r.cost.map(|c| c / r.lower_bound)));
+        let acts = mean(&col(&|r| r.actions.map(|a| a as f64)));
+        let bufs = mean(&col(&|r| r.buffer_moves.map(|a| a as f64)));
+        let first = mean(&col(&|r| r.time_to_first_s));
+        let best_t = col(&|r| r.time_best_s);
+        let time = mean(&best_t);
+        let max_t = best_t.iter().copied().fold(f64::NAN, f64::max);
+        let states = mean(&col(&|r| r.states_stored.map(|s| s as f64)));
+        md.push_str(&format!(
+            "| {alg} | {robot} | {n} | {budget} | {} | {:.0}% | {cost:.1} | {ratio:.3} | {acts:.1} | {bufs:.1} | {first:.5} | {time:.4} | {max_t:.4} | {states:.0} |\n",
+            rs.len(),
+            100.0 * succ
+        ));
+        let key = if budgets.len() > 1 {
+            format!("{alg} ({robot}, {budget} s)")
+        } else {
+            format!("{alg} ({robot})")
+        };
+        for (metric, v) in [
+            ("success", succ),
+            ("cost", cost),
+            ("cost_over_lb", ratio),
+            ("actions", acts),
+            ("time", time),
+        ] {
+            if v.is_finite() {
+                series
+                    .entry(metric)
+                    .or_default()
+                    .entry(key.clone())
+                    .or_default()
+                    .push((*n as f64, v));
+            }
+        }
+    }
+    let plots = series
+        .into_iter()
+        .map(|(metric, s)| {
+            let axes = Axes {
+                title: format!("{metric} against n"),
+                x_label: "objects n".into(),
+                log_x: false,
+                log_y: metric == "time",
+                zero_y: metric != "cost_over_lb" && metric != "time",
+            };
+            (metric.to_string(), line_plot(&axes, &s))
+        })
+        .collect();
+    (md, plots)
+}
+
+/// The Fig. 6 table and one plot per robot.
+fn relative(
+    results: &[RunResult],
+    opts: &ReportOptions,
+) -> Option<(String, Vec<(String, String)>)> {
+    let runs = longest_runs(results);
+    let mut md = String::from(
+        "| robot | n | reference mean time s | algorithm | factor | budget s | solved | mean cost / reference |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut plots: BTreeMap<String, Series> = BTreeMap::new();
+    let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
+    let mut any = false;
+    for (robot, n) in keys {
+        let here: Vec<&&RunResult> = runs
+            .iter()
+            .filter(|r| r.robot.to_string() == robot && r.n == n)
+            .collect();
+        // Reference cost per instance (mean over its seeds) and mean time.
+        let mut ref_cost: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
+        let mut ref_time = Vec::new();
+        for r in here
+            .iter()
+            .filter(|r| r.algorithm == opts.reference && r.success)
+        {
+            ref_cost
+                .entry(&r.instance)
+                .or_default()
+                .push(r.cost.expect("solved"));
+            ref_time.push(r.time_best_s.unwrap_or(r.total_s));
+        }
+        if ref_cost.is_empty() {
+            continue;
+        }
+        any = true;
+        let t_ref = mean(&ref_time);
+        let algs: BTreeSet<&str> = here
+            .iter()
+            .map(|r| r.algorithm.as_str())
+            .filter(|a| *a != opts.reference)
+            .collect();
+        for alg in algs {
+            let mine: Vec<&&&RunResult> = here
+                .iter()
+                .filter(|r| r.algorithm == alg && ref_cost.contains_key(r.instance.as_str()))
+                .collect();
+            for &f in &opts.factors {
+                let t = f * t_ref;
+                let evaluable: Vec<&&&RunResult> =
+                    mine.iter().copied().filter(|r| t <= r.budget_s).collect();
+                if evaluable.is_empty() {
+                    continue;
+                }
+                let ratios: Vec<f64> = evaluable
+                    .iter()
+                    .filter_map(|r| cost_at(r, t).map(|c| c / mean(&ref_cost[r.instance.as_str()])))
+                    .collect();
+                let m = mean(&ratios);
+                md.push_str(&format!(
+                    "| {robot} | {n} | {t_ref:.5} | {alg} | {f} | {t:.5} | {}/{} | {} |\n",
+                    ratios.len(),
+                    evaluable.len(),
+                    if m.is_finite() {
+                        format!("{m:.3}")
+                    } else {
+                        "-".into()
+                    }
+                ));
+                // A point only where every evaluable instance has a plan, so the mean is
+                // over the same instances along the line.
+                if ratios.len() == evaluable.len() {
+                    plots
+                        .entry(robot.clone())
+                        .or_default()
+                        .entry(format!("{alg} n={n}"))
+                        .or_default()
+                        .push((f, m));
+                }
+            }
+        }
+    }
+    if !any {
+        return None;
+    }
+    let plots = plots
+        .into_iter()
+        .map(|(robot, s)| {
+            let axes = Axes {
+                title: format!(
+                    "{robot}: cost / {} cost at a multiple of its mean time",
+                    opts.reference
+                ),
+                x_label: format!("budget / {} mean time", opts.reference),
+                log_x: true,
+                log_y: false,
+                zero_y: false,
+            };
+            (format!("relative-{robot}"), line_plot(&axes, &s))
+        })
+        .collect();
+    Some((md, plots))
+}
+
+/// Best cost against time per robot and n.
+fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
+    let runs = longest_runs(results);
+    let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
+    let mut out = Vec::new();
+    for (robot, n) in keys {
+        let here: Vec<&&RunResult> = runs
+            .iter()
+            .filter(|r| r.robot.to_string() == robot && r.n == n)
+            .collect();
+        let algs: BTreeSet<&str> = here.iter().map(|r| r.algorithm.as_str()).collect();
+        // Instances every algorithm solved (in all its runs), and the best final cost on each.
+        let mut best: BTreeMap<&str, f64> = BTreeMap::new();
+        let mut unsolved: BTreeSet<&str> = BTreeSet::new();
+        for r in &here {
+            match r.cost.filter(|_| r.success) {
+                Some(c) => {
+                    let b = best.entry(&r.instance).or_insert(c);
+                    *b = b.min(c);
+                }
+                None => {
+                    unsolved.insert(&r.instance);
+                }
+            }
+        }
+        let insts: Vec<&str> = best
+            .keys()
+            .copied()
+            .filter(|i| !unsolved.contains(i))
+            .filter(|i| {
+                algs.iter()
+                    .all(|a| here.iter().any(|r| r.algorithm == *a && r.instance == *i))
+            })
+            .collect();
+        if insts.is_empty() {
+            continue;
+        }
+        let chosen: Vec<&&&RunResult> = here
+            .iter()
+            .filter(|r| insts.contains(&r.instance.as_str()))
+            .collect();
+        let t_min = chosen
+            .iter()
+            .filter_map(|r| r.trace.first().map(|p| p.0))
+            .fold(f64::INFINITY, f64::min)
+            .max(1e-6);
+        let t_max = chosen
+            .iter()
+            .map(|r| r.total_s)
+            .fold(0.0, f64::max)
+            .max(t_min * 10.0);
+        let steps = 48;
+        let mut series = Series::new();
+        for alg in &algs {
+            let mine: Vec<&&&&RunResult> = chosen.iter().filter(|r| r.algorithm == *alg).collect();
+            for s in 0..=steps {
+                let t = t_min * (t_max / t_min).powf(s as f64 / steps as f64);
+                let ratios: Option<Vec<f64>> = mine
+                    .iter()
+                    .map(|r| cost_at(r, t).map(|c| c / best[r.instance.as_str()]))
+                    .collect();
+                if let Some(v) = ratios {
+                    series
+                        .entry(alg.to_string())
+                        .or_default()
+                        .push((t, mean(&v)));
+                }
+            }
+        }
+        let axes = Axes {
+            title: format!(
+                "{robot}, n = {n}: best cost / best known, over {} instances",
+                insts.len()
+            ),
+            x_label: "time s".into(),
+            log_x: true,
+            log_y: false,
+            zero_y: false,
+        };
+        out.push((format!("anytime-{robot}-n{n}"), line_plot(&axes, &series)));
+    }
+    out
+}
+
+/// Named lines of (x, y) points.
+type Series = BTreeMap<String, Vec<(f64, f64)>>;
+
+struct Axes {
+    title: String,
+    x_label: String,
+    log_x: bool,
+    log_y: bool,
+    /// Start the y axis at zero (counts and rates) rather than at the data's minimum.
+    zero_y: bool,
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// A minimal SVG line plot: one polyline per series, axes labelled at their ends.
+fn line_plot(axes: &Axes, series: &Series) -> String {
+    let (w, h, m) = (720.0, 420.0, 60.0);
+    let tx = |x: f64| if axes.log_x { x.max(1e-12).log10() } else { x };
+    let ty = |y: f64| if axes.log_y { y.max(1e-12).log10() } else { y };
+    let pts: Vec<(f64, f64)> = series
+        .values()
+        .flatten()
+        .map(|&(x, y)| (tx(x), ty(y)))
+        .collect();
+    let lo_hi = |v: &mut dyn Iterator<Item = f64>| {
+        v.fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
+            (a.0.min(x), a.1.max(x))
+        })
+    };
+    let (x0, x1) = lo_hi(&mut pts.iter().map(|p| p.0));
+    let (mut y0, y1) = lo_hi(&mut pts.iter().map(|p| p.1));
+    if axes.zero_y {
+        y0 = y0.min(0.0);
+    }
+    let (x0, x1, y0, y1) = if pts.is_empty() {
+        (0.0, 1.0, 0.0, 1.0)
+    } else {
+        (x0, x1, y0, y1)
+    };
+    let sx = |x: f64| m + (x - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m - 170.0);
+    let sy = |y: f64| h - m - (y - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
+    let shown = |v: f64, log: bool| {
+        let v = if log { 10f64.powf(v) } else { v };
+        if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e5) {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    let right = w - m - 170.0;
+    let mut s = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\">\
+         <rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\
+         <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">{}</text>\
+         <line x1=\"{m}\" y1=\"{b}\" x2=\"{right}\" y2=\"{b}\" stroke=\"black\"/>\
+         <line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{b}\" stroke=\"black\"/>\
+         <text x=\"{m}\" y=\"{}\" font-size=\"10\">{}</text>\
+         <text x=\"{right}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{}</text>\
+         <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">{}{}</text>\
+         <text x=\"5\" y=\"{b}\" font-size=\"10\">{}</text>\
+         <text x=\"5\" y=\"{}\" font-size=\"10\">{}</text>{}",
+        w / 2.0,
+        esc(&axes.title),
+        h - m + 15.0,
+        shown(x0, axes.log_x),
+        h - m + 15.0,
+        shown(x1, axes.log_x),
+        (m + right) / 2.0,
+        h - m + 32.0,
+        esc(&axes.x_label),
+        if axes.log_x { " (log)" } else { "" },
+        shown(y0, axes.log_y),
+        m + 4.0,
+        shown(y1, axes.log_y),
+        if axes.log_y {
+            format!(
+                "<text x=\"5\" y=\"{}\" font-size=\"10\">(log)</text>",
+                m + 16.0
+            )
+        } else {
+            String::new()
+        },
+        b = h - m,
+    );
+    let colours = [
+        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
+        "#7f7f7f", "#bcbd22",
+    ];
+    for (i, (name, v)) in series.iter().enumerate() {
+        let c = colours[i % colours.len()];
+        let poly: Vec<String> = v
+            .iter()
+            .map(|&(x, y)| format!("{:.1},{:.1}", sx(tx(x)), sy(ty(y))))
+            .collect();
+        let dash = if i >= colours.len() {
+            " stroke-dasharray=\"6 3\""
+        } else {
+            ""
+        };
+        s.push_str(&format!(
+            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"{dash} points=\"{}\"/>\
+             <text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{c}\">{}</text>",
+            poly.join(" "),
+            right + 10.0,
+            m + 14.0 * i as f64,
+            esc(name)
+        ));
+    }
+    s.push_str("</svg>");
+    s
+}
