@@ -111,6 +111,8 @@ impl Planner for Itrlb {
         stats.insert("runs".into(), runs.into());
         stats.insert("failed_runs".into(), failed_runs.into());
         stats.insert("attempts".into(), attempts.into());
+        // Every tree attempt ends in one lazy buffer allocation of its goal order.
+        stats.insert("buffer_allocations".into(), attempts.into());
         AnytimeStats {
             seed: self.seed,
             improvements,

@@ -77,6 +77,8 @@ struct Ctx<'a> {
     n: usize,
     norm: f64,
     discount: f64,
+    /// Buffer poses drawn (the allocation work, reported in stats).
+    buffer_samples: std::cell::Cell<u64>,
 }
 
 impl Ctx<'_> {
@@ -112,6 +114,7 @@ impl Ctx<'_> {
                 }
                 _ => self.scene.sample(rng),
             };
+            self.buffer_samples.set(self.buffer_samples.get() + 1);
             if self.buffer_ok(arr, k, p) {
                 return Some(p);
             }
@@ -177,6 +180,7 @@ impl Planner for Mcts {
             n: problem.len(),
             norm: (2.0 * lb).max(1e-9),
             discount: self.config.discount,
+            buffer_samples: std::cell::Cell::new(0),
         };
         let mut rng = Rng::seed_from_u64(self.seed);
         let mut nodes = vec![Node {
@@ -349,6 +353,8 @@ impl Planner for Mcts {
         stats.insert("iterations".into(), iterations.into());
         stats.insert("rollouts".into(), rollouts.into());
         stats.insert("nodes".into(), nodes.len().into());
+        stats.insert("states_stored".into(), nodes.len().into());
+        stats.insert("buffer_samples".into(), ctx.buffer_samples.get().into());
         AnytimeStats {
             seed: self.seed,
             improvements,

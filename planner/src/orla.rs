@@ -588,7 +588,7 @@ impl Planner for Orla {
         };
         let mut stats = Stats::new();
         stats.insert("expansions".into(), expansions.into());
-        stats.insert("states".into(), nodes.len().into());
+        stats.insert("states_stored".into(), nodes.len().into());
         stats.insert("allocations".into(), allocations.into());
         stats.insert("failed_allocations".into(), failed_allocations.into());
         stats.insert("goal_attempts".into(), goal_attempts.into());

@@ -12,9 +12,9 @@
 //!   a run with deadline t would return: no planner here steers its search by the deadline
 //!   before it is reached. A factor whose f T exceeds a run's own budget is not evaluated.
 //! * **Anytime curves**: per robot and n, best cost against time (log scale) relative to the
-//!   best final cost any algorithm found on the instance, averaged over the instances every
-//!   algorithm solved; a curve starts once the algorithm has a plan on all of them
-//!   (`anytime-<robot>-n<n>.svg`).
+//!   best final cost any algorithm found on the instance, averaged over the instances; an
+//!   algorithm gets a curve when it solved every instance (others are named in the title),
+//!   and the curve starts once it has a plan on all of them (`anytime-<robot>-n<n>.svg`).
 //!
 //! Plots are plain SVG (no scripts, no fonts beyond the default), so they render in a
 //! browser and on GitHub.
@@ -244,7 +244,6 @@ fn relative(
         if ref_cost.is_empty() {
             continue;
         }
-        any = true;
         let t_ref = mean(&ref_time);
         let algs: BTreeSet<&str> = here
             .iter()
@@ -268,6 +267,7 @@ fn relative(
                     .filter_map(|r| cost_at(r, t).map(|c| c / mean(&ref_cost[r.instance.as_str()])))
                     .collect();
                 let m = mean(&ratios);
+                any = true;
                 md.push_str(&format!(
                     "| {robot} | {n} | {t_ref:.5} | {alg} | {f} | {t:.5} | {}/{} | {} |\n",
                     ratios.len(),
@@ -323,36 +323,33 @@ fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
             .iter()
             .filter(|r| r.robot.to_string() == robot && r.n == n)
             .collect();
-        let algs: BTreeSet<&str> = here.iter().map(|r| r.algorithm.as_str()).collect();
-        // Instances every algorithm solved (in all its runs), and the best final cost on each.
-        let mut best: BTreeMap<&str, f64> = BTreeMap::new();
-        let mut unsolved: BTreeSet<&str> = BTreeSet::new();
-        for r in &here {
-            match r.cost.filter(|_| r.success) {
-                Some(c) => {
-                    let b = best.entry(&r.instance).or_insert(c);
-                    *b = b.min(c);
-                }
-                None => {
-                    unsolved.insert(&r.instance);
-                }
-            }
-        }
-        let insts: Vec<&str> = best
-            .keys()
-            .copied()
-            .filter(|i| !unsolved.contains(i))
-            .filter(|i| {
-                algs.iter()
-                    .all(|a| here.iter().any(|r| r.algorithm == *a && r.instance == *i))
-            })
+        let all_algs: BTreeSet<&str> = here.iter().map(|r| r.algorithm.as_str()).collect();
+        // Algorithms with a plan on every instance of the group get a curve; the others
+        // (ORLA* beyond its reach) are named in the title instead of skewing the means.
+        let (algs, left_out): (BTreeSet<&str>, BTreeSet<&str>) = all_algs.iter().partition(|a| {
+            here.iter()
+                .filter(|r| r.algorithm == **a)
+                .all(|r| r.success)
+        });
+        let insts: Vec<&str> = here
+            .iter()
+            .map(|r| r.instance.as_str())
+            .collect::<BTreeSet<_>>()
+            .into_iter()
             .collect();
-        if insts.is_empty() {
+        if algs.is_empty() || insts.is_empty() {
             continue;
+        }
+        // The best final cost any algorithm found on each instance.
+        let mut best: BTreeMap<&str, f64> = BTreeMap::new();
+        for r in here.iter().filter(|r| r.success) {
+            let c = r.cost.expect("solved");
+            let b = best.entry(&r.instance).or_insert(c);
+            *b = b.min(c);
         }
         let chosen: Vec<&&&RunResult> = here
             .iter()
-            .filter(|r| insts.contains(&r.instance.as_str()))
+            .filter(|r| algs.contains(r.algorithm.as_str()))
             .collect();
         let t_min = chosen
             .iter()
@@ -384,8 +381,16 @@ fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
         }
         let axes = Axes {
             title: format!(
-                "{robot}, n = {n}: best cost / best known, over {} instances",
-                insts.len()
+                "{robot}, n = {n}: best cost / best known, {} instances{}",
+                insts.len(),
+                if left_out.is_empty() {
+                    String::new()
+                } else {
+                    format!(
+                        " (no curve, unsolved somewhere: {})",
+                        left_out.into_iter().collect::<Vec<_>>().join(", ")
+                    )
+                }
             ),
             x_label: "time s".into(),
             log_x: true,

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Runs the committed benchmark configs and writes their reports: the numbers in
+# BENCHMARKS.md. Usage: scripts/bench.sh [CONFIG_NAME ...] (default: all but quick, in the
+# order below; about 45 minutes on 2 cores). Results append to benchmarks/results/NAME.jsonl,
+# so an interrupted run resumes; delete that file to start a config afresh.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+names=("$@")
+if [ ${#names[@]} -eq 0 ]; then
+    names=(fig6 fig7 fig8 orla-scaling fig5 fig6-large)
+fi
+cargo build --release -p planner
+mkdir -p benchmarks/results benchmarks/report
+for name in "${names[@]}"; do
+    echo "== $name"
+    start=$(date +%s)
+    ./target/release/planner bench "planner/benches/configs/$name.json" \
+        -o "benchmarks/results/$name.jsonl"
+    ./target/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name"
+    echo "== $name: $(( $(date +%s) - start )) s"
+done
