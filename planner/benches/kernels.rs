@@ -7,11 +7,12 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use planner::budget::Budget;
+use planner::cost::ChildHeuristic;
 use planner::instances;
 use planner::rng::Rng;
 use planner::strap::{Rules, StateView, successors};
 use planner::trlb::{self, Query, SearchStats, TrlbConfig};
-use planner::{Point, Problem, RobotModel};
+use planner::{Problem, RobotModel};
 use std::hint::black_box;
 use std::path::PathBuf;
 
@@ -87,14 +88,8 @@ fn kernels(c: &mut Criterion) {
                 last_moved: None,
             };
             let acts = successors(&scene, state, goal, |_| None, n, rules, &mut rng);
-            let mut child: Vec<Point> = start.to_vec();
-            let mut hs = 0.0;
-            for a in &acts {
-                let old = child[a.object];
-                child[a.object] = a.place;
-                hs += cm.heuristic(a.place, &child, goal);
-                child[a.object] = old;
-            }
+            let child_h = ChildHeuristic::new(cm, start, goal);
+            let hs: f64 = acts.iter().map(|a| child_h.child(a.object, a.place)).sum();
             black_box((acts.len(), hs))
         })
     });

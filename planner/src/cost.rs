@@ -157,3 +157,68 @@ impl CostModel {
         }
     }
 }
+
+/// Eq. A.2 (with the approach term) for the children of one state, each of which moves one
+/// object: the sum term is updated in O(1) per child, and the approach term is free for a
+/// child that leaves its object in a buffer (the robot stands on an object not at goal) and
+/// one O(n) pass for a child that places at a goal. A* generates about `n` buffer children
+/// per blocked object and at most `n` goal children, so a state's children cost O(n^2)
+/// instead of O(n) each. Gives exactly [`CostModel::heuristic`] of the child (up to
+/// floating-point rounding of the updated sum).
+#[derive(Clone, Debug)]
+pub struct ChildHeuristic<'a> {
+    cm: CostModel,
+    arr: &'a [Point],
+    goal: &'a [Point],
+    /// `TC(p_i, g_i)` summed over the objects not at goal, and their number.
+    sum: f64,
+    open: usize,
+}
+
+fn at_goal(p: Point, g: Point) -> bool {
+    p.dist2(g) <= crate::geometry::POSE_TOL * crate::geometry::POSE_TOL
+}
+
+impl<'a> ChildHeuristic<'a> {
+    pub fn new(cm: CostModel, arr: &'a [Point], goal: &'a [Point]) -> Self {
+        let (mut sum, mut open) = (0.0, 0);
+        for (p, g) in arr.iter().zip(goal) {
+            if !at_goal(*p, *g) {
+                sum += cm.tc(*p, *g);
+                open += 1;
+            }
+        }
+        Self {
+            cm,
+            arr,
+            goal,
+            sum,
+            open,
+        }
+    }
+
+    /// `h` of the state reached by moving object `k` to `place` (the robot ends there).
+    pub fn child(&self, k: usize, place: Point) -> f64 {
+        let (cm, g) = (&self.cm, self.goal[k]);
+        let (mut sum, mut open) = (self.sum, self.open);
+        if !at_goal(self.arr[k], g) {
+            sum -= cm.tc(self.arr[k], g);
+            open -= 1;
+        }
+        let approach = if at_goal(place, g) {
+            (0..self.arr.len())
+                .filter(|&j| j != k && !at_goal(self.arr[j], self.goal[j]))
+                .map(|j| cm.tc(place, self.arr[j]))
+                .fold(f64::INFINITY, f64::min)
+        } else {
+            sum += cm.tc(place, g);
+            open += 1;
+            0.0 // the robot stands on `k`, which is not at its goal
+        };
+        if open == 0 {
+            0.0
+        } else {
+            cm.manipulation_cost * open as f64 + sum.max(0.0) + approach
+        }
+    }
+}

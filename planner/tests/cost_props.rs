@@ -1,6 +1,6 @@
 //! Properties of the travel models and of the lower bound.
 
-use planner::cost::{CostModel, EdgeWalk, TravelCost};
+use planner::cost::{ChildHeuristic, CostModel, EdgeWalk, TravelCost};
 use planner::plan::Action;
 use planner::scene::Table;
 use planner::{Point, RobotModel};
@@ -25,6 +25,31 @@ fn models() -> [CostModel; 2] {
 }
 
 proptest! {
+    /// STRAP's per-child heuristic is Eq. A.2 of the child, for moves to goals and to
+    /// buffers alike, with some objects already at goal.
+    #[test]
+    fn child_heuristic_equals_the_full_one(
+        arr in prop::collection::vec(pt(), 1..12),
+        goal_seed in prop::collection::vec(pt(), 12),
+        done in prop::collection::vec(any::<bool>(), 12),
+        k_raw in 0usize..12,
+        place in pt(),
+        to_goal in any::<bool>(),
+    ) {
+        let n = arr.len();
+        // Some objects start at their goal.
+        let goal: Vec<Point> = (0..n).map(|j| if done[j] { arr[j] } else { goal_seed[j] }).collect();
+        let k = k_raw % n;
+        let place = if to_goal { goal[k] } else { place };
+        for m in models() {
+            let fast = ChildHeuristic::new(m, &arr, &goal).child(k, place);
+            let mut child = arr.clone();
+            child[k] = place;
+            let full = m.heuristic(place, &child, &goal);
+            prop_assert!((fast - full).abs() <= 1e-6 * full.max(1.0), "{fast} vs {full}");
+        }
+    }
+
     #[test]
     fn symmetric_and_zero_on_self(a in pt(), b in pt()) {
         for m in models() {

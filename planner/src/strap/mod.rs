@@ -24,12 +24,16 @@
 //! * **Termination**: a goal state popped, open list empty, or budget spent; the best plan
 //!   is then refined ([`refine`], the paper's Alg. 1).
 //!
+//! Children's `h` comes from [`ChildHeuristic`] (O(1) per buffer child, O(n) per goal
+//! child, checked against the full Eq. A.2 in debug builds).
+//!
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
 pub mod refine;
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::cost::ChildHeuristic;
 use crate::geometry::{POSE_TOL, Point};
 use crate::plan::{Action, Plan, Stats, count_buffer_moves};
 use crate::problem::Problem;
@@ -566,29 +570,21 @@ impl Planner for Strap {
                 )
             };
             let bound = s.bound();
+            let parent_arr = s.closed[id].arr.clone();
+            let child_h = ChildHeuristic::new(cm, &parent_arr, goal);
             for a in succ {
                 s.c.generated += 1;
                 let cg = g + cm.action_cost(robot, a.pick, a.place);
-                let ch = {
-                    let arr = &s.closed[id].arr;
-                    // h of the child without materialising it.
-                    let mut sum = 0.0;
-                    let mut l = 0usize;
-                    let mut approach = f64::INFINITY;
-                    for (j, (p, q)) in arr.iter().zip(goal).enumerate() {
-                        let p = if j == a.object { a.place } else { *p };
-                        if p.dist2(*q) > POSE_TOL * POSE_TOL {
-                            l += 1;
-                            sum += cm.tc(p, *q);
-                            approach = approach.min(cm.tc(a.place, p));
-                        }
-                    }
-                    if l == 0 {
-                        0.0
-                    } else {
-                        cm.manipulation_cost * l as f64 + sum + approach
-                    }
-                };
+                let ch = child_h.child(a.object, a.place);
+                debug_assert!(
+                    {
+                        let mut child = s.closed[id].arr.clone();
+                        child[a.object] = a.place;
+                        let full = cm.heuristic(a.place, &child, goal);
+                        (full - ch).abs() <= 1e-6 * full.max(1.0)
+                    },
+                    "incremental h disagrees with Eq. A.2"
+                );
                 let f = cg + ch;
                 if f >= bound {
                     s.c.pruned += 1;
