@@ -2,7 +2,7 @@
 //! goal attempting after every expansion, best-plan pruning and plan refinement.
 //!
 //! * **State**: the arrangement and the robot pose (where the last place left the robot).
-//!   `g` is Eq. A.1 along the path, `h` is [`CostModel::heuristic`] (Eq. A.2 plus the robot's
+//!   `g` is Eq. A.1 along the path, `h` is [`CostModel::heuristic`](crate::cost::CostModel::heuristic) (Eq. A.2 plus the robot's
 //!   approach to the nearest object not at goal), which is consistent, so a popped state's
 //!   `g` is optimal within the graph the search has generated.
 //! * **Open list**: ordered by `f = g + h`; ties go to the larger `g` (the deeper state,
