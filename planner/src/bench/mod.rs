@@ -193,12 +193,7 @@ impl BenchConfig {
     fn problem(&self, r: &RunSpec) -> Result<Problem, String> {
         match &self.instances {
             InstanceSource::Trlb { dir, .. } => {
-                let t: usize = r
-                    .instance
-                    .rsplit("-p")
-                    .next()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or("bad instance id")?;
+                let t: usize = id_suffix(&r.instance, "-p")?;
                 let d = dir.join(format!("n={}", r.n));
                 instances::load_trlb_pair(
                     &d.join(format!("{}_{}_0.2.json", 2 * t, r.n)),
@@ -208,12 +203,7 @@ impl BenchConfig {
                 .map_err(|e| e.to_string())
             }
             InstanceSource::Generated { density, .. } => {
-                let seed: u64 = r
-                    .instance
-                    .rsplit("-s")
-                    .next()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or("bad instance id")?;
+                let seed: u64 = id_suffix(&r.instance, "-s")?;
                 instances::generate(&GenSpec {
                     objects: r.n,
                     density: *density,
@@ -230,6 +220,15 @@ impl BenchConfig {
             }
         }
     }
+}
+
+/// The number after the last `sep` of an instance id (`trlb-n10-p3` -> 3 for `-p`).
+fn id_suffix<T: std::str::FromStr>(instance: &str, sep: &str) -> Result<T, String> {
+    instance
+        .rsplit(sep)
+        .next()
+        .and_then(|s| s.parse().ok())
+        .ok_or_else(|| format!("bad instance id `{instance}`"))
 }
 
 fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn crate::Planner>, String> {
