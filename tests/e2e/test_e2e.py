@@ -173,8 +173,8 @@ def test_twenty_tasks_back_to_back_with_random_faults(tmp_path):
             _, s.goals = generate(n, 100 + k, TABLE)
             final, truth = run_task(s)
             assert final["state"] == "succeeded", (k, final)
-            assert_conserved(truth, names)
-            assert_at_goals(truth, s.goals)
+            # Ground truth and the executor's log agree after every task, not just the last.
+            check_success(s, final, truth)
         assert len(truth["faults"]) >= 5, truth["faults"]
 
 
