@@ -199,4 +199,14 @@ fn bad_configs_are_refused_by_name() {
     assert!(e.contains("dijkstra"), "{e}");
     let e = BenchConfig::from_json(r#"{"name": "x", "colour": 1}"#).unwrap_err();
     assert!(e.contains("unknown field"), "{e}");
+    let missing = BenchConfig::from_json(
+        r#"{"name": "x", "algorithms": [{"name": "trlb"}], "robots": ["mobile"],
+        "instances": {"kind": "trlb", "dir": "no/such/folder", "ns": [10], "pairs": [0]},
+        "budgets_s": [1.0], "seeds": [0]}"#,
+    )
+    .unwrap();
+    let results = std::env::temp_dir().join(format!("bench-missing-{}.jsonl", std::process::id()));
+    let e = bench::run(&missing, &results, 1).unwrap_err();
+    assert!(e.contains("no/such/folder"), "{e}");
+    assert!(!results.exists(), "nothing written for a refused config");
 }

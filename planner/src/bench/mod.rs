@@ -337,6 +337,17 @@ pub fn read_results(path: &Path) -> Result<Vec<RunResult>, String> {
 /// Runs every run of `cfg` not yet in `results`, on `threads` workers, appending as they
 /// finish; returns how many were run.
 pub fn run(cfg: &BenchConfig, results: &Path, threads: usize) -> Result<usize, String> {
+    // A wrong instance folder would otherwise fail every run one by one.
+    if let InstanceSource::Trlb { dir, .. } = &cfg.instances {
+        if !dir.is_dir() {
+            return Err(format!(
+                "bench config {}: instances.dir `{}` is not a folder (relative paths are taken \
+                 from the current directory; the committed configs expect the repository root)",
+                cfg.name,
+                dir.display()
+            ));
+        }
+    }
     let done: HashSet<String> = read_results(results)?.into_iter().map(|r| r.id).collect();
     let todo: Vec<RunSpec> = cfg
         .runs()
