@@ -9,7 +9,7 @@
 //! iteration-capped call always ends.
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
-use crate::plan::{AnytimeStats, Plan, Stats};
+use crate::plan::{AnytimeStats, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
@@ -113,7 +113,7 @@ impl Planner for Itrlb {
         stats.insert("attempts".into(), attempts.into());
         // Every tree attempt ends in one lazy buffer allocation of its goal order.
         stats.insert("buffer_allocations".into(), attempts.into());
-        AnytimeStats {
+        let plan = AnytimeStats {
             seed: self.seed,
             improvements,
             time_to_first: first_at,
@@ -121,12 +121,7 @@ impl Planner for Itrlb {
             time: t0.elapsed(),
             stopped_by: Some(stopped_by),
         }
-        .fill(&mut stats, &actions, problem.goal());
-        Ok(Outcome::Solved(Plan {
-            algorithm: self.name().into(),
-            cost,
-            actions,
-            stats,
-        }))
+        .into_plan(self.name(), cost, actions, stats, problem.goal());
+        Ok(Outcome::Solved(plan))
     }
 }

@@ -20,7 +20,7 @@
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
 use crate::geometry::{POSE_TOL, Point};
-use crate::plan::{Action, AnytimeStats, Plan, Stats};
+use crate::plan::{Action, AnytimeStats, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
@@ -355,7 +355,7 @@ impl Planner for Mcts {
         stats.insert("nodes".into(), nodes.len().into());
         stats.insert("states_stored".into(), nodes.len().into());
         stats.insert("buffer_samples".into(), ctx.buffer_samples.get().into());
-        AnytimeStats {
+        let plan = AnytimeStats {
             seed: self.seed,
             improvements,
             time_to_first: first_at,
@@ -363,12 +363,7 @@ impl Planner for Mcts {
             time: t0.elapsed(),
             stopped_by: Some(stopped_by),
         }
-        .fill(&mut stats, &actions, problem.goal());
-        Ok(Outcome::Solved(Plan {
-            algorithm: self.name().into(),
-            cost,
-            actions,
-            stats,
-        }))
+        .into_plan(self.name(), cost, actions, stats, problem.goal());
+        Ok(Outcome::Solved(plan))
     }
 }

@@ -41,13 +41,12 @@
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
 use crate::cost::CostModel;
 use crate::geometry::Point;
-use crate::plan::{Action, AnytimeStats, Plan, Stats};
+use crate::plan::{Action, AnytimeStats, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
-use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::{BinaryHeap, HashMap, HashSet};
 use std::time::Instant;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -102,23 +101,13 @@ struct Open {
     node: usize,
 }
 
-impl PartialEq for Open {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
+impl Open {
+    fn key(&self) -> (f64, f64, u64) {
+        (self.f, self.g, self.seq)
     }
 }
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Open {
-    /// Max-heap: lower f first, then higher g, then earlier.
-    fn cmp(&self, o: &Self) -> Ordering {
-        crate::strap::best_first((self.f, self.g, self.seq), (o.f, o.g, o.seq))
-    }
-}
+
+crate::strap::best_first_ord!(Open);
 
 struct Ctx<'a> {
     problem: &'a Problem,
@@ -353,7 +342,7 @@ impl Planner for Orla {
         let mut best_true: HashMap<Vec<u8>, f64> = HashMap::new();
         // Expanded states: deterministic ones by status, in-buffer ones by (anchor, status),
         // matching how duplicates are judged.
-        let mut closed: HashMap<(usize, Vec<u8>), ()> = HashMap::new();
+        let mut closed: HashSet<(usize, Vec<u8>)> = HashSet::new();
         let mut best: Option<(f64, Vec<Action>, f64)> = None;
         let (
             mut expansions,
@@ -450,10 +439,9 @@ impl Planner for Orla {
             } else {
                 nodes[id].anchor.expect("set")
             };
-            if closed.contains_key(&(det_anchor, nodes[id].status.clone())) {
+            if !closed.insert((det_anchor, nodes[id].status.clone())) {
                 continue;
             }
-            closed.insert((det_anchor, nodes[id].status.clone()), ());
             expansions += 1;
             if nodes[id].status.iter().all(|&s| s == GOAL) {
                 let acts = nodes[id].actions.clone().unwrap_or_default();
@@ -523,7 +511,7 @@ impl Planner for Orla {
                 // reached through buffers has an estimate that only allocation can judge.
                 let exact = child_det && det;
                 let key_anchor = if child_det { usize::MAX } else { anchor };
-                if closed.contains_key(&(key_anchor, st.clone())) {
+                if closed.contains(&(key_anchor, st.clone())) {
                     continue;
                 }
                 let dominated = if !child_det {
@@ -592,7 +580,7 @@ impl Planner for Orla {
         stats.insert("allocations".into(), allocations.into());
         stats.insert("failed_allocations".into(), failed_allocations.into());
         stats.insert("goal_attempts".into(), goal_attempts.into());
-        AnytimeStats {
+        let plan = AnytimeStats {
             seed: self.seed,
             improvements,
             time_to_first: first_at,
@@ -600,12 +588,7 @@ impl Planner for Orla {
             time: t0.elapsed(),
             stopped_by,
         }
-        .fill(&mut stats, &actions, problem.goal());
-        Ok(Outcome::Solved(Plan {
-            algorithm: self.name().into(),
-            cost,
-            actions,
-            stats,
-        }))
+        .into_plan(self.name(), cost, actions, stats, problem.goal());
+        Ok(Outcome::Solved(plan))
     }
 }

@@ -83,8 +83,27 @@ pub struct AnytimeStats {
 }
 
 impl AnytimeStats {
+    /// The solved plan: `stats` (the planner's own counters) completed with these
+    /// statistics and the plan's buffer moves.
+    pub fn into_plan(
+        self,
+        algorithm: &str,
+        cost: f64,
+        actions: Vec<Action>,
+        mut stats: Stats,
+        goal: &[Point],
+    ) -> Plan {
+        self.fill(&mut stats, &actions, goal);
+        Plan {
+            algorithm: algorithm.into(),
+            cost,
+            actions,
+            stats,
+        }
+    }
+
     /// Adds these statistics, and the plan's buffer moves, to `stats`.
-    pub fn fill(&self, stats: &mut Stats, actions: &[Action], goal: &[Point]) {
+    fn fill(&self, stats: &mut Stats, actions: &[Action], goal: &[Point]) {
         stats.insert("seed".into(), self.seed.into());
         stats.insert("improvements".into(), self.improvements.into());
         stats.insert(

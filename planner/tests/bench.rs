@@ -175,10 +175,13 @@ fn relative_report_reads_traces_at_the_reference_time() {
         }
     }
     assert_eq!(row[6], format!("{}/2", ratios.len()));
-    if !ratios.is_empty() {
-        let m = ratios.iter().sum::<f64>() / ratios.len() as f64;
-        assert_eq!(row[7], format!("{m:.3}"));
-    }
+    // STRAP's first plan (one TRLB run) comes long before ORLA* finishes.
+    assert!(
+        !ratios.is_empty(),
+        "STRAP had no plan by ORLA*'s mean time: {table}"
+    );
+    let m = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    assert_eq!(row[7], format!("{m:.3}"));
 }
 
 #[test]

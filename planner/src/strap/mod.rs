@@ -30,12 +30,44 @@
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
+/// The open-list order shared by the A* searches (STRAP, ORLA*), as a max-heap order on
+/// `(f, g, seq)`: lower `f` is greater, then higher `g` (deeper), then lower `seq` (earlier).
+pub(crate) fn best_first(a: (f64, f64, u64), b: (f64, f64, u64)) -> Ordering {
+    b.0.total_cmp(&a.0)
+        .then(a.1.total_cmp(&b.1))
+        .then(b.2.cmp(&a.2))
+}
+
+/// Orders an open-list entry type that has a `key(&self) -> (f, g, seq)` method by
+/// [`best_first`], so a `BinaryHeap` pops the best entry first.
+macro_rules! best_first_ord {
+    ($t:ty) => {
+        impl PartialEq for $t {
+            fn eq(&self, o: &Self) -> bool {
+                self.cmp(o) == std::cmp::Ordering::Equal
+            }
+        }
+        impl Eq for $t {}
+        impl PartialOrd for $t {
+            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
+                Some(self.cmp(o))
+            }
+        }
+        impl Ord for $t {
+            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+                $crate::strap::best_first(self.key(), o.key())
+            }
+        }
+    };
+}
+pub(crate) use best_first_ord;
+
 pub mod refine;
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
 use crate::cost::ChildHeuristic;
 use crate::geometry::{POSE_TOL, Point};
-use crate::plan::{Action, Plan, Stats, count_buffer_moves};
+use crate::plan::{Action, AnytimeStats, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
@@ -215,32 +247,7 @@ impl Open {
     }
 }
 
-impl PartialEq for Open {
-    fn eq(&self, o: &Self) -> bool {
-        self.cmp(o) == Ordering::Equal
-    }
-}
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Open {
-    /// Max-heap order: the *best* entry is the greatest. Lower f, then higher g, then
-    /// lower sequence number.
-    fn cmp(&self, o: &Self) -> Ordering {
-        best_first(self.key(), o.key())
-    }
-}
-
-/// The open-list order shared by the A* searches (STRAP, ORLA*), as a max-heap order on
-/// `(f, g, seq)`: lower `f` is greater, then higher `g` (deeper), then lower `seq` (earlier).
-pub(crate) fn best_first(a: (f64, f64, u64), b: (f64, f64, u64)) -> Ordering {
-    b.0.total_cmp(&a.0)
-        .then(a.1.total_cmp(&b.1))
-        .then(b.2.cmp(&a.2))
-}
+best_first_ord!(Open);
 
 /// The state about to be expanded (the start state, or one popped from the open list).
 struct Pending {
@@ -653,42 +660,27 @@ impl Planner for Strap {
         let total = s.t0.elapsed();
         let mut stats = Stats::new();
         let c = &s.c;
-        stats.insert("seed".into(), self.seed.into());
         stats.insert("expansions".into(), c.expansions.into());
         stats.insert("generated".into(), c.generated.into());
         stats.insert("duplicates".into(), c.duplicates.into());
         stats.insert("goal_attempts".into(), c.goal_attempts.into());
-        stats.insert("improvements".into(), c.improvements.into());
         stats.insert("pruned".into(), c.pruned.into());
         stats.insert("open_dropped".into(), c.open_dropped.into());
         stats.insert("max_open".into(), c.max_open.into());
         stats.insert("states_stored".into(), (s.closed.len() + c.max_open).into());
         stats.insert("buffer_samples".into(), samples.into());
-        stats.insert(
-            "time_to_first_s".into(),
-            s.first_at.map_or(0.0, |d| d.as_secs_f64()).into(),
-        );
-        stats.insert("time_best_s".into(), best_at.as_secs_f64().into());
         stats.insert("search_time_s".into(), elapsed_search.as_secs_f64().into());
-        stats.insert("time_s".into(), total.as_secs_f64().into());
         stats.insert("cost_before_refinement".into(), before.into());
         stats.insert("cost_after_refinement".into(), cost.into());
-        stats.insert(
-            "buffer_moves".into(),
-            count_buffer_moves(&actions, goal).into(),
-        );
-        stats.insert(
-            "stopped_by".into(),
-            match stopped_by {
-                Some(r) => serde_json::to_value(r).unwrap_or_default(),
-                None => "search_complete".into(),
-            },
-        );
-        Ok(Outcome::Solved(Plan {
-            algorithm: self.name().into(),
-            cost,
-            actions,
-            stats,
-        }))
+        let plan = AnytimeStats {
+            seed: self.seed,
+            improvements: c.improvements,
+            time_to_first: s.first_at,
+            time_best_s: best_at.as_secs_f64(),
+            time: total,
+            stopped_by,
+        }
+        .into_plan(self.name(), cost, actions, stats, goal);
+        Ok(Outcome::Solved(plan))
     }
 }
