@@ -247,29 +247,20 @@ impl Ctx<'_> {
                     best = Some((c, q));
                 }
             }
-            // Dense tables leave little free space that uniform samples rarely hit: scan a
-            // lattice (spacing R/3, as TRLB's allocator does) and take its cheapest point.
+            // Dense tables leave little free space that uniform samples rarely hit: take
+            // the cheapest clear point of the scene's lattice (TRLB's fallback too).
             let best = best.or_else(|| {
-                let lo = r + self.scene.margin();
-                let step = r / 3.0;
-                let (hx, hy) = (self.scene.table.width - lo, self.scene.table.height - lo);
-                let mut best: Option<(f64, Point)> = None;
-                let mut y = lo;
-                while y <= hy {
-                    let mut x = lo;
-                    while x <= hx {
-                        let q = Point::new(x, y);
-                        if self.scene.clear_among(q, obstacles.iter().copied()) {
-                            let c = local(q);
-                            if best.is_none_or(|b| c < b.0) {
-                                best = Some((c, q));
-                            }
+                self.scene
+                    .lattice(0.0, 0.0)
+                    .filter(|&q| self.scene.clear_among(q, obstacles.iter().copied()))
+                    .map(|q| (local(q), q))
+                    .fold(None, |best: Option<(f64, Point)>, c| {
+                        if best.is_none_or(|b| c.0 < b.0) {
+                            Some(c)
+                        } else {
+                            best
                         }
-                        x += step;
-                    }
-                    y += step;
-                }
-                best
+                    })
             });
             let (_, b) = best?;
             acts[t].place = b;

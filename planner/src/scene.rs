@@ -86,6 +86,23 @@ impl Scene {
         others.into_iter().all(|q| self.well_clear(p, q))
     }
 
+    /// The points of a square lattice with spacing `R / 3` over the poses whose disk lies on
+    /// the table with the edge margin, shifted by `(ox, oy)` (each in `[0, R / 3)`), row by
+    /// row: the fallback of the buffer samplers on dense tables, where uniform samples
+    /// rarely land in the little free space left.
+    pub fn lattice(&self, ox: f64, oy: f64) -> impl Iterator<Item = Point> + '_ {
+        let h = self.radius / 3.0;
+        let lo = self.radius + self.margin;
+        let (hx, hy) = (self.table.width - lo, self.table.height - lo);
+        std::iter::successors(Some(lo + oy), move |y| Some(y + h))
+            .take_while(move |y| *y <= hy)
+            .flat_map(move |y| {
+                std::iter::successors(Some(lo + ox), move |x| Some(x + h))
+                    .take_while(move |x| *x <= hx)
+                    .map(move |x| Point::new(x, y))
+            })
+    }
+
     /// A uniform pose whose disk lies on the table with the margin to the edges.
     pub fn sample(&self, rng: &mut Rng) -> Point {
         let lo = self.radius + self.margin;

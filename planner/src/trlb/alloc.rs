@@ -63,28 +63,16 @@ impl Alloc<'_> {
         false
     }
 
-    /// Stratified fallback for dense tables, where uniform samples rarely land in the
-    /// little free space left: every point of a lattice with spacing `R / 3` and a random
-    /// offset is tried, and one valid point is taken at random.
+    /// Stratified fallback for dense tables: every point of [`Scene::lattice`] with a
+    /// random offset is tried, and one valid point is taken at random.
     fn scan(&mut self, b: usize, rng: &mut Rng) -> bool {
-        let sc = self.scene;
-        let h = sc.radius / 3.0;
-        let lo = sc.radius + sc.margin();
-        let (hx, hy) = (sc.table.width - lo, sc.table.height - lo);
+        let h = self.scene.radius / 3.0;
         let (ox, oy) = (rng.range(0.0, h), rng.range(0.0, h));
-        let mut found = Vec::new();
-        let mut y = lo + oy;
-        while y <= hy {
-            let mut x = lo + ox;
-            while x <= hx {
-                let p = Point::new(x, y);
-                if self.valid_for(b, p) {
-                    found.push(p);
-                }
-                x += h;
-            }
-            y += h;
-        }
+        let found: Vec<Point> = self
+            .scene
+            .lattice(ox, oy)
+            .filter(|&p| self.valid_for(b, p))
+            .collect();
         if found.is_empty() {
             return false;
         }
