@@ -1,0 +1,122 @@
+#!/usr/bin/env bash
+# Records the plan of every algorithm, with iteration caps and fixed seeds, on a fixed set of
+# generated instances (both robots, n = 5-50), so a restructuring can show that behaviour is
+# unchanged: the plans must be byte-identical before and after.
+#
+#   bash scripts/record-plans.sh record [FILE]   # default benchmarks/behaviour/plans.jsonl
+#   bash scripts/record-plans.sh check  [FILE]   # re-records to a temp file and diffs
+#
+# Wall-clock statistics (every stats key containing `time`) are dropped: they are the only
+# part of a plan that a seed and an iteration cap do not fix. The generous --timeout exists
+# only so that a hang cannot block forever; a run the deadline stopped would not be
+# reproducible, so the script fails if any run reports `stopped_by: deadline`.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mode=${1:-check}
+file=${2:-benchmarks/behaviour/plans.jsonl}
+cargo build --release -q --bin planner
+bin=target/release/planner
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# algorithm and its iteration cap (TRLB: tree attempts; STRAP, ORLA*: expansions; MCTS:
+# iterations; iterative TRLB: TRLB runs).
+runs=(
+  "trlb 50" "strap 60" "itrlb 8" "mcts 60" "orla 3000" "orla-ga 200"
+)
+out="$work/plans.jsonl"
+: >"$out"
+for robot in stationary mobile; do
+  for n in 5 8 12 20 35 50; do
+    inst="$work/$robot-$n.json"
+    "$bin" generate --objects "$n" --density 0.3 --robot "$robot" --seed "$n" -o "$inst"
+    for r in "${runs[@]}"; do
+      set -- $r
+      alg=$1 it=$2
+      plan="$work/plan.json"
+      rm -f "$plan"
+      code=0
+      "$bin" solve "$inst" --algorithm "$alg" --iterations "$it" --seed 3 --timeout 600 \
+        -o "$plan" 2>"$work/err" || code=$?
+      python3 - "$robot" "$n" "$alg" "$it" "$code" "$plan" "$work/err" "$inst" >>"$out" <<'EOF'
+import json, sys, os, hashlib
+robot, n, alg, it, code, plan_path, err_path, inst_path = sys.argv[1:]
+rec = {"robot": robot, "n": int(n), "algorithm": alg, "iterations": int(it), "exit": int(code),
+       "instance_sha256": hashlib.sha256(open(inst_path, "rb").read()).hexdigest()}
+if os.path.exists(plan_path):
+    plan = json.load(open(plan_path))
+    plan["stats"] = {k: v for k, v in plan.get("stats", {}).items() if "time" not in k}
+    if plan["stats"].get("stopped_by") == "deadline":
+        sys.exit(f"{robot} n={n} {alg}: stopped by the deadline; raise --timeout")
+    rec["plan"] = plan
+else:
+    # The message names the outcome; the budget in seconds is printed too, so strip it.
+    rec["message"] = open(err_path).read().strip()
+print(json.dumps(rec, sort_keys=True))
+EOF
+    done
+  done
+  # STRAP's ablations on one size.
+  for flag in --no-goal-attempting --no-refinement --no-robot-in-state "--buffer-samples 3"; do
+    inst="$work/$robot-12.json"
+    plan="$work/plan.json"
+    rm -f "$plan"
+    code=0
+    # shellcheck disable=SC2086
+    "$bin" solve "$inst" --algorithm strap $flag --iterations 60 --seed 3 --timeout 600 \
+      -o "$plan" 2>"$work/err" || code=$?
+    python3 - "$robot" "$flag" "$code" "$plan" "$work/err" >>"$out" <<'EOF'
+import json, sys, os
+robot, flag, code, plan_path, err_path = sys.argv[1:]
+rec = {"robot": robot, "n": 12, "algorithm": "strap " + flag, "exit": int(code)}
+if os.path.exists(plan_path):
+    plan = json.load(open(plan_path))
+    plan["stats"] = {k: v for k, v in plan.get("stats", {}).items() if "time" not in k}
+    rec["plan"] = plan
+else:
+    rec["message"] = open(err_path).read().strip()
+print(json.dumps(rec, sort_keys=True))
+EOF
+  done
+done
+
+case "$mode" in
+  record)
+    mkdir -p "$(dirname "$file")"
+    cp "$out" "$file"
+    echo "record-plans: $(wc -l <"$file") runs written to $file"
+    ;;
+  check)
+    # The plans (algorithm, cost, actions, or the no-plan message) must be byte-identical;
+    # statistics may gain keys on purpose, so those differences are listed, not fatal.
+    python3 - "$file" "$out" <<'EOF'
+import json, sys
+old = [json.loads(l) for l in open(sys.argv[1])]
+new = [json.loads(l) for l in open(sys.argv[2])]
+if len(old) != len(new):
+    sys.exit(f"record-plans: {len(old)} recorded runs, {len(new)} now")
+bad, stat_changes = 0, {}
+for a, b in zip(old, new):
+    name = f"{a['robot']} n={a['n']} {a['algorithm']}"
+    pa = {k: v for k, v in a.get("plan", {}).items() if k != "stats"}
+    pb = {k: v for k, v in b.get("plan", {}).items() if k != "stats"}
+    ka = {k: v for k, v in a.items() if k != "plan"}
+    kb = {k: v for k, v in b.items() if k != "plan"}
+    if json.dumps(pa, sort_keys=True) != json.dumps(pb, sort_keys=True) or ka != kb:
+        bad += 1
+        print(f"DIFFERENT: {name}\n  was {json.dumps(ka)} {json.dumps(pa)[:300]}\n  now {json.dumps(kb)} {json.dumps(pb)[:300]}")
+    sa, sb = a.get("plan", {}).get("stats", {}), b.get("plan", {}).get("stats", {})
+    for k in sorted(set(sa) | set(sb)):
+        if sa.get(k) != sb.get(k):
+            what = "added" if k not in sa else "removed" if k not in sb else "changed"
+            key = (a["algorithm"].split()[0], k, what)
+            stat_changes[key] = stat_changes.get(key, 0) + 1
+for (alg, k, what), c in sorted(stat_changes.items()):
+    print(f"stats: {alg}: `{k}` {what} in {c} runs")
+if bad:
+    sys.exit(f"record-plans: {bad} of {len(old)} plans differ from {sys.argv[1]}")
+print(f"record-plans: {len(old)} runs, every plan byte-identical to {sys.argv[1]}")
+EOF
+    ;;
+  *) echo "usage: $0 record|check [FILE]" >&2; exit 2 ;;
+esac
