@@ -9,12 +9,12 @@ names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
     names=(fig6 fig7 fig8 orla-scaling fig5 fig6-large)
 fi
-cargo build --release -p planner
+cargo build --release -p planner_cli
 mkdir -p benchmarks/results benchmarks/report
 for name in "${names[@]}"; do
     echo "== $name"
     start=$(date +%s)
-    ./target/release/planner bench "planner/benches/configs/$name.json" \
+    ./target/release/planner bench "planner_cli/configs/$name.json" \
         -o "benchmarks/results/$name.jsonl"
     ./target/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name"
     echo "== $name: $(( $(date +%s) - start )) s"

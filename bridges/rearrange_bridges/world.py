@@ -12,6 +12,29 @@ import math
 import random
 from dataclasses import dataclass, field
 
+Edge = str  # "bottom" | "right" | "top" | "left"
+
+
+def closest_edge(
+    width: float, height: float, p: tuple[float, float]
+) -> tuple[Edge, tuple[float, float], float]:
+    """The one closest-edge rule, mirrored from the Rust ``rearrange_types::table``: clamp
+    ``p`` onto ``[0, width] x [0, height]``, take the edge at the smallest distance (ties
+    bottom, right, top, left, compared exactly); return the edge, the edge point and its arc
+    counter-clockwise from ``(0, 0)``. ``bridges/tests/test_edge_rule.py`` checks it against
+    answers the Rust rule wrote."""
+    w, h = width, height
+    x, y = min(max(p[0], 0.0), w), min(max(p[1], 0.0), h)
+    db, dr, dt, dl = y, w - x, h - y, x
+    m = min(db, dr, dt, dl)
+    if db == m:
+        return "bottom", (x, 0.0), x
+    if dr == m:
+        return "right", (w, y), w + y
+    if dt == m:
+        return "top", (x, h), w + h + (w - x)
+    return "left", (0.0, y), 2.0 * w + h + (h - y)
+
 
 @dataclass(frozen=True)
 class Table:
@@ -33,16 +56,8 @@ class Table:
 
     def perimeter_arc(self, p: tuple[float, float]) -> float:
         """Arc length along the perimeter (counter-clockwise from the origin corner) of the
-        boundary point closest to ``p``."""
-        x, y = self.to_table(p)
-        w, d = self.width, self.depth
-        x, y = min(max(x, 0.0), w), min(max(y, 0.0), d)
-        inside = 0 < x < w and 0 < y < d
-        cands = [(y, x), (w - x, w + y), (d - y, w + d + (w - x)), (x, 2 * w + d + (d - y))]
-        if not inside:
-            # Already on the boundary: pick the edge it lies on.
-            cands = [c for c in cands if abs(c[0]) < 1e-9] or cands
-        return min(cands)[1]
+        edge point of world point ``p``, by the closest-edge rule (:func:`closest_edge`)."""
+        return closest_edge(self.width, self.depth, self.to_table(p))[2]
 
     def walk(self, a: tuple[float, float], b: tuple[float, float]) -> float:
         """Distance the base drives around the table between two stand-off points."""

@@ -3,7 +3,7 @@
 //! mock bridges, in-process fakes ([`crate::fake`]) for unit tests.
 
 use protocol::robot::{Failure, Observation};
-use robot_description::Pose2;
+use protocol::{JointVector, Pose2};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -40,8 +40,8 @@ pub struct Manipulation {
     pub position: [f64; 2],
     /// Gripper yaw in the world frame.
     pub yaw: f64,
-    pub pregrasp: [f64; 8],
-    pub grasp: [f64; 8],
+    pub pregrasp: JointVector,
+    pub grasp: JointVector,
 }
 
 /// Drive the base.
@@ -83,8 +83,7 @@ pub enum PlanServiceError {
     },
 }
 
-/// The plan request the executor sends.
-pub type PlanRequest = protocol::planning::PlanRequest<planner::Instance>;
+pub use protocol::planning::PlanRequest;
 
 /// Something that plans.
 pub trait PlanService {

@@ -7,12 +7,10 @@ use crate::capabilities::{
     RobotError,
 };
 use crate::core::Control;
-use planner::Budget;
-use planner::algorithms;
+use protocol::Pose2;
 use protocol::VERSION;
-use protocol::planning::PlanErrorKind;
+use protocol::planning::PlanResult;
 use protocol::robot::{Failure, Observation, ObservedObject};
-use robot_description::Pose2;
 use std::collections::BTreeMap;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
@@ -272,19 +270,10 @@ impl PlanService for FakePlanner {
     }
 }
 
-/// Solves a plan request with the planner library, as `planner serve` does.
+/// Solves a plan request with the planner library, exactly as `planner serve` does.
 pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
-    let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s));
-    budget.max_iterations = req.iterations;
-    algorithms::solve_instance(
-        req.problem.clone(),
-        &req.algorithm,
-        &algorithms::AlgorithmOptions::seeded(req.seed),
-        &budget,
-        &mut |_| {},
-    )
-    .map_err(|e| PlanServiceError::Refused {
-        kind: PlanErrorKind::from(&e),
-        message: e.to_string(),
-    })
+    match planner_service::answer(req, &mut |_| {}).result {
+        PlanResult::Solved { plan } => Ok(plan),
+        PlanResult::Error { kind, message } => Err(PlanServiceError::Refused { kind, message }),
+    }
 }

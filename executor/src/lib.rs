@@ -6,7 +6,7 @@
 //!   as small traits with typed errors.
 //! * [`core`]: the state machine, written against those traits only.
 //! * [`world`]: units and frames between the robot's world and the planner's problem.
-//! * [`fake`]: in-process fakes for unit tests.
+//! * `fake` (feature `test-support`): in-process fakes for tests.
 //! * [`zenoh_io`]: the Zenoh implementations, the operator command server, status and
 //!   event publication, and the wire log ([`wirelog`]).
 //! * [`config`]: the typed configuration file.
@@ -14,6 +14,7 @@
 pub mod capabilities;
 pub mod config;
 pub mod core;
+#[cfg(feature = "test-support")]
 pub mod fake;
 pub mod wirelog;
 pub mod world;

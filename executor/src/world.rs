@@ -12,11 +12,13 @@ use crate::config::Config;
 use planner::problem::{Instance, Robot};
 use planner::scene::Table;
 use planner::{Point, RobotModel};
+use protocol::Pose2;
 use protocol::Xy;
 use protocol::operator::Task;
 use protocol::robot::Observation;
+use rearrange_types::wrap_angle;
 use robot_description::kinematics::IkOptions;
-use robot_description::{Chain, PlannerUnits, Pose2, TableError};
+use robot_description::{Chain, PlannerUnits, TableError};
 use std::collections::BTreeMap;
 
 /// Unit conversion and scene questions for one configuration.
@@ -63,24 +65,12 @@ impl World {
         self.cfg.table.planner_to_world([p.x, p.y], self.units())
     }
 
-    /// The base as the mobile model sees it: its closest point on the table's boundary.
+    /// The base as the mobile model sees it: its point on the table's boundary by the one
+    /// closest-edge rule (a base stands outside the table, so this is its clamped position;
+    /// one reported inside is pushed to the nearest edge).
     pub fn robot_start(&self, base: &Pose2) -> Point {
-        let t = self.planner_table();
         let p = self.to_planner([base.x, base.y]);
-        let (x, y) = (p.x.clamp(0.0, t.width), p.y.clamp(0.0, t.height));
-        let inside = x > 0.0 && x < t.width && y > 0.0 && y < t.height;
-        if !inside {
-            return Point::new(x, y);
-        }
-        // Inside the rectangle (should not happen for a base): push to the nearest edge.
-        let d = [y, t.width - x, t.height - y, x];
-        let i = (0..4).min_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap_or(0);
-        match i {
-            0 => Point::new(x, 0.0),
-            1 => Point::new(t.width, y),
-            2 => Point::new(x, t.height),
-            _ => Point::new(0.0, y),
-        }
+        self.planner_table().closest_edge(p).point
     }
 
     /// Checks a task before accepting it: unique names, finite goals on the table, goals
@@ -223,7 +213,7 @@ impl World {
         Ok(Manipulation {
             object: object.into(),
             position: p,
-            yaw: robot_description::table::wrap(base.yaw + g.target.yaw),
+            yaw: wrap_angle(base.yaw + g.target.yaw),
             pregrasp: arr(&g.pregrasp),
             grasp: arr(&g.grasp),
         })

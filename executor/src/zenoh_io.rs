@@ -422,7 +422,7 @@ impl ZenohPlanner {
 impl PlanService for ZenohPlanner {
     fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
         let timeout = Duration::from_secs_f64(req.timeout_s) + self.margin;
-        let reply: Option<PlanReply<planner::Plan>> = query(
+        let reply: Option<PlanReply> = query(
             &self.session,
             &self.log,
             &self.keys.plan_request(),

@@ -123,18 +123,6 @@ pub enum RequestError {
     Infeasible(String),
 }
 
-impl From<&RequestError> for protocol::planning::PlanErrorKind {
-    /// The wire kind of a planner error, for `planner serve` and in-process stand-ins of it.
-    fn from(e: &RequestError) -> Self {
-        match e {
-            RequestError::InvalidProblem(_) => Self::InvalidProblem,
-            RequestError::InvalidOption(_) => Self::InvalidOption,
-            RequestError::NoPlan(_) => Self::NoPlan,
-            RequestError::Infeasible(_) => Self::Infeasible,
-        }
-    }
-}
-
 /// Validates `instance`, builds `algorithm` and solves: what the planner service does per
 /// request, and what in-process fakes of it call.
 pub fn solve_instance(
@@ -149,11 +137,10 @@ pub fn solve_instance(
     let planner =
         by_name(algorithm, opts).map_err(|e| RequestError::InvalidOption(e.to_string()))?;
     match planner.solve_with(&problem, budget, on_improve) {
-        Ok(crate::Outcome::Solved(plan)) => Ok(plan),
-        Ok(crate::Outcome::TimedOut { stopped_by }) => {
+        crate::Outcome::Solved(plan) => Ok(plan),
+        crate::Outcome::TimedOut { stopped_by } => {
             Err(RequestError::NoPlan(stopped_by.to_string()))
         }
-        Ok(crate::Outcome::Infeasible { reason }) => Err(RequestError::Infeasible(reason)),
-        Err(e) => Err(RequestError::InvalidOption(e.to_string())),
+        crate::Outcome::Infeasible { reason } => Err(RequestError::Infeasible(reason)),
     }
 }

@@ -1,9 +1,12 @@
 //! Budgets and the one planner interface.
 //!
-//! Every algorithm implements [`Planner`]: `solve(&problem, &budget) -> Result<Outcome, _>`.
+//! Every algorithm implements [`Planner`]: `solve(&problem, &budget) -> Outcome`.
 //! A [`Budget`] combines a deadline, an iteration cap and a cancel flag; whichever is hit
-//! first stops the search. [`Outcome`] tells solved, out-of-budget and infeasible apart;
-//! invalid input is an `Err`, never an outcome.
+//! first stops the search. [`Outcome`] tells solved, out-of-budget and infeasible apart.
+//! A planner cannot be handed invalid input: the [`Problem`] is valid by construction and
+//! options are checked when a planner is built ([`crate::algorithms::by_name`]), so `solve`
+//! has no error path. Every planner keeps its best plan in the one
+//! [`Incumbent`](crate::incumbent::Incumbent).
 
 use crate::plan::{Action, Plan};
 use crate::problem::Problem;
@@ -93,6 +96,17 @@ pub enum StopReason {
     Cancelled,
 }
 
+impl StopReason {
+    /// The name written into `stats.stopped_by`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Deadline => "deadline",
+            Self::Iterations => "iterations",
+            Self::Cancelled => "cancelled",
+        }
+    }
+}
+
 impl std::fmt::Display for StopReason {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
@@ -139,7 +153,7 @@ pub struct Improvement<'a> {
     pub actions: &'a [Action],
 }
 
-/// Errors for input a planner refuses (the problem itself is valid by construction).
+/// Options a planner cannot be built with.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SolveError {
     #[error("invalid planner option: {0}")]
@@ -160,9 +174,9 @@ pub trait Planner: Send + Sync {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError>;
+    ) -> Outcome;
 
-    fn solve(&self, problem: &Problem, budget: &Budget) -> Result<Outcome, SolveError> {
+    fn solve(&self, problem: &Problem, budget: &Budget) -> Outcome {
         self.solve_with(problem, budget, &mut |_| {})
     }
 }

@@ -38,8 +38,8 @@ pub struct EdgeWalk {
 }
 
 impl EdgeWalk {
-    /// The edge point closest to `p` (points off the table are clamped onto it first).
-    /// Ties between sides go bottom, right, top, left so the choice is deterministic.
+    /// The edge point closest to `p`, by the one closest-edge rule
+    /// ([`Table::closest_edge`]: clamped first, ties bottom, right, top, left).
     pub fn edge_point(&self, p: Point) -> Point {
         self.edge_point_and_arc(p).0
     }
@@ -47,20 +47,8 @@ impl EdgeWalk {
     /// The closest edge point and its arc length along the perimeter, counter-clockwise from
     /// the corner (0, 0).
     pub fn edge_point_and_arc(&self, p: Point) -> (Point, f64) {
-        let (w, h) = (self.table.width, self.table.height);
-        let x = p.x.clamp(0.0, w);
-        let y = p.y.clamp(0.0, h);
-        let (db, dr, dt, dl) = (y, w - x, h - y, x);
-        let m = db.min(dr).min(dt).min(dl);
-        if db == m {
-            (Point::new(x, 0.0), x)
-        } else if dr == m {
-            (Point::new(w, y), w + y)
-        } else if dt == m {
-            (Point::new(x, h), w + h + (w - x))
-        } else {
-            (Point::new(0.0, y), 2.0 * w + h + (h - y))
-        }
+        let e = self.table.closest_edge(p);
+        (e.point, e.arc)
     }
 
     /// Arc length along the perimeter of `p`'s edge point.
@@ -71,8 +59,7 @@ impl EdgeWalk {
 
 impl TravelCost for EdgeWalk {
     fn travel(&self, a: Point, b: Point) -> f64 {
-        let d = (self.arc(a) - self.arc(b)).abs();
-        d.min(self.table.perimeter() - d)
+        self.table.edge_walk(a, b)
     }
 }
 
@@ -144,7 +131,7 @@ impl CostModel {
         let mut l = 0usize;
         let mut approach = f64::INFINITY;
         for (p, g) in current.iter().zip(goal) {
-            if p.dist2(*g) > crate::geometry::POSE_TOL * crate::geometry::POSE_TOL {
+            if !p.same_place(*g) {
                 l += 1;
                 sum += self.tc(*p, *g);
                 approach = approach.min(self.tc(robot, *p));
@@ -176,7 +163,7 @@ pub struct ChildHeuristic<'a> {
 }
 
 fn at_goal(p: Point, g: Point) -> bool {
-    p.dist2(g) <= crate::geometry::POSE_TOL * crate::geometry::POSE_TOL
+    p.same_place(g)
 }
 
 impl<'a> ChildHeuristic<'a> {

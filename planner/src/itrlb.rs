@@ -8,12 +8,12 @@
 //! deadline a run is capped at [`ItrlbConfig::attempts_per_run`] tree attempts so an
 //! iteration-capped call always ends.
 
-use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
-use crate::plan::{AnytimeStats, Stats};
+use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
+use crate::incumbent::Incumbent;
+use crate::plan::Stats;
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
-use std::time::Instant;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct ItrlbConfig {
@@ -47,8 +47,8 @@ impl Planner for Itrlb {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError> {
-        let t0 = Instant::now();
+    ) -> Outcome {
+        let mut incumbent = Incumbent::new(on_improve);
         let cm = problem.cost_model();
         let robot = problem.robot().start;
         let mut master = Rng::seed_from_u64(self.seed);
@@ -57,9 +57,7 @@ impl Planner for Itrlb {
         } else {
             budget.sub(Some(self.config.attempts_per_run))
         };
-        let mut best: Option<(f64, Vec<crate::Action>, f64)> = None;
-        let (mut runs, mut failed_runs, mut improvements, mut attempts) = (0u64, 0u64, 0u64, 0u64);
-        let mut first_at = None;
+        let (mut runs, mut failed_runs, mut attempts) = (0u64, 0u64, 0u64);
         let stopped_by: StopReason = loop {
             if let Some(r) = budget.spent(runs) {
                 break r;
@@ -87,25 +85,11 @@ impl Planner for Itrlb {
             attempts += st.attempts;
             match res {
                 Ok(actions) => {
-                    let cost = cm.plan_cost(robot, &actions);
-                    if best.as_ref().is_none_or(|b| cost < b.0 - 1e-9) {
-                        let at = t0.elapsed();
-                        first_at.get_or_insert(at);
-                        improvements += 1;
-                        on_improve(&Improvement {
-                            cost,
-                            elapsed: at,
-                            actions: &actions,
-                        });
-                        best = Some((cost, actions, at.as_secs_f64()));
-                    }
+                    incumbent.offer(cm.plan_cost(robot, &actions), actions);
                 }
                 Err(StopReason::Iterations) => failed_runs += 1,
                 Err(r) => break r,
             }
-        };
-        let Some((cost, actions, best_at)) = best else {
-            return Ok(Outcome::TimedOut { stopped_by });
         };
         let mut stats = Stats::new();
         stats.insert("runs".into(), runs.into());
@@ -113,15 +97,14 @@ impl Planner for Itrlb {
         stats.insert("attempts".into(), attempts.into());
         // Every tree attempt ends in one lazy buffer allocation of its goal order.
         stats.insert("buffer_allocations".into(), attempts.into());
-        let plan = AnytimeStats {
-            seed: self.seed,
-            improvements,
-            time_to_first: first_at,
-            time_best_s: best_at,
-            time: t0.elapsed(),
-            stopped_by: Some(stopped_by),
-        }
-        .into_plan(self.name(), cost, actions, stats, problem.goal());
-        Ok(Outcome::Solved(plan))
+        // Reruns end only at a limit: without a plan that is "no plan within the budget".
+        incumbent.finish(
+            self.name(),
+            self.seed,
+            Some(stopped_by),
+            stats,
+            problem.goal(),
+            String::new,
+        )
     }
 }

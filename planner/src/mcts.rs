@@ -18,13 +18,13 @@
 //! One iteration (selection, expansion, one rollout, back-propagation) is one unit of the
 //! budget's iteration cap.
 
-use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
-use crate::geometry::{POSE_TOL, Point};
-use crate::plan::{Action, AnytimeStats, Stats};
+use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
+use crate::geometry::Point;
+use crate::incumbent::Incumbent;
+use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use std::time::Instant;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct MctsConfig {
@@ -67,7 +67,7 @@ struct Node {
 }
 
 fn at_goal(p: Point, q: Point) -> bool {
-    p.dist2(q) <= POSE_TOL * POSE_TOL
+    p.same_place(q)
 }
 
 struct Ctx<'a> {
@@ -168,8 +168,8 @@ impl Planner for Mcts {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError> {
-        let t0 = Instant::now();
+    ) -> Outcome {
+        let mut incumbent = Incumbent::new(on_improve);
         let cm = problem.cost_model();
         let robot0 = problem.robot().start;
         let lb = cm.heuristic(robot0, problem.start(), problem.goal());
@@ -196,9 +196,7 @@ impl Planner for Mcts {
             value: 0.0,
             prior: 1.0,
         }];
-        let mut best: Option<(f64, Vec<Action>, f64)> = None;
-        let (mut iterations, mut rollouts, mut improvements) = (0u64, 0u64, 0u64);
-        let mut first_at = None;
+        let (mut iterations, mut rollouts) = (0u64, 0u64);
         let path = |nodes: &[Node], mut i: usize| {
             let mut v = Vec::new();
             while let (Some(a), Some(p)) = (nodes[i].action, nodes[i].parent) {
@@ -325,18 +323,10 @@ impl Planner for Mcts {
                 best_r = best_r.max(ctx.reward(&arr, g, d));
                 complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
             }
-            if complete && best.as_ref().is_none_or(|b| g < b.0 - 1e-9) {
+            if complete && incumbent.improves(g) {
                 let mut plan = path(&nodes, i);
                 plan.extend(tail);
-                let at = t0.elapsed();
-                first_at.get_or_insert(at);
-                improvements += 1;
-                on_improve(&Improvement {
-                    cost: g,
-                    elapsed: at,
-                    actions: &plan,
-                });
-                best = Some((g, plan, at.as_secs_f64()));
+                incumbent.offer(g, plan);
             }
             // Back-propagation of the rollout's best reward.
             let mut j = Some(i);
@@ -346,24 +336,19 @@ impl Planner for Mcts {
                 j = nodes[k].parent;
             }
         };
-        let Some((cost, actions, best_at)) = best else {
-            return Ok(Outcome::TimedOut { stopped_by });
-        };
         let mut stats = Stats::new();
         stats.insert("iterations".into(), iterations.into());
         stats.insert("rollouts".into(), rollouts.into());
         stats.insert("nodes".into(), nodes.len().into());
         stats.insert("states_stored".into(), nodes.len().into());
         stats.insert("buffer_samples".into(), ctx.buffer_samples.get().into());
-        let plan = AnytimeStats {
-            seed: self.seed,
-            improvements,
-            time_to_first: first_at,
-            time_best_s: best_at,
-            time: t0.elapsed(),
-            stopped_by: Some(stopped_by),
-        }
-        .into_plan(self.name(), cost, actions, stats, problem.goal());
-        Ok(Outcome::Solved(plan))
+        incumbent.finish(
+            self.name(),
+            self.seed,
+            Some(stopped_by),
+            stats,
+            problem.goal(),
+            String::new,
+        )
     }
 }

@@ -17,7 +17,7 @@
 //!   their to-buffer actions, each takes the sampled pose (uniform and near the travel's
 //!   anchor points) clear of everything present during its lifetime that minimises its local
 //!   travel; then the segment is locally optimised (the refinement pass of
-//!   [`crate::strap::refine`]). The state is re-queued with its true cost, or dropped when
+//!   [`crate::search::refine`]). The state is re-queued with its true cost, or dropped when
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`).
 //!   Duplicates and the closed set: an in-buffer state is keyed by its status *and its
@@ -25,7 +25,8 @@
 //!   path does not lose the status altogether: with the status alone as key, dense D = 0.4
 //!   scenes with n = 12 had no plan; keyed per anchor they are solved, at about ten times
 //!   the expansions); a deterministic state is keyed by status and judged on its true cost.
-//!   Ties in `f` go to the larger `g`, then to the earlier state.
+//!   The open list is ordered by [`crate::search::best_first`] (ties in `f` to the larger
+//!   `g`, then to the earlier state).
 //! * **Goal attempting** (off by default, the paper's Fig. 8 variant): TRLB from every
 //!   allocated deterministic state; the best complete plan prunes the open list.
 //!
@@ -38,16 +39,17 @@
 //! moves an object from buffer to buffer (some dense D = 0.4 scenes) have no ORLA* plan:
 //! the search then reports its space exhausted.
 
-use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
 use crate::geometry::Point;
-use crate::plan::{Action, AnytimeStats, Stats};
+use crate::incumbent::Incumbent;
+use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::search::{best_first_ord, refine};
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
 use std::collections::{BinaryHeap, HashMap, HashSet};
-use std::time::Instant;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrlaConfig {
@@ -74,23 +76,42 @@ pub struct Orla {
     pub seed: u64,
 }
 
-const START: u8 = 0;
-const BUFFER: u8 = 1;
-const GOAL: u8 = 2;
+/// Where an object is, as ORLA*'s state sees it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+enum Status {
+    AtStart,
+    /// In a buffer whose pose is chosen only when the segment is allocated.
+    InBuffer,
+    AtGoal,
+}
+
+/// A status move: which object, from which status to which.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Move {
+    object: usize,
+    from: Status,
+    to: Status,
+}
 
 struct Node {
-    status: Vec<u8>,
+    status: Vec<Status>,
     parent: Option<usize>,
-    /// The status move that made this node: (object, from, to).
-    moved: Option<(usize, u8, u8)>,
+    /// The status move that made this node.
+    moved: Option<Move>,
     /// Estimated (or, once allocated, true) cost from the root.
     g: f64,
     /// Where the robot is taken to be, for costing the next action.
     robot: Point,
-    /// For deterministic nodes: the index of the previous deterministic ancestor.
+    /// For non-root nodes: the index of the previous deterministic ancestor.
     anchor: Option<usize>,
     /// For allocated deterministic nodes: the concrete actions from the root.
     actions: Option<Vec<Action>>,
+}
+
+impl Node {
+    fn deterministic(&self) -> bool {
+        !self.status.contains(&Status::InBuffer)
+    }
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -107,7 +128,15 @@ impl Open {
     }
 }
 
-crate::strap::best_first_ord!(Open);
+best_first_ord!(Open);
+
+/// An action whose buffer poses may still be open (`None`) during allocation.
+#[derive(Clone, Copy, Debug)]
+struct Draft {
+    object: usize,
+    pick: Option<Point>,
+    place: Option<Point>,
+}
 
 struct Ctx<'a> {
     problem: &'a Problem,
@@ -118,22 +147,22 @@ struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
-    fn pose(&self, status: &[u8], j: usize) -> Option<Point> {
+    fn pose(&self, status: &[Status], j: usize) -> Option<Point> {
         match status[j] {
-            START => Some(self.start[j]),
-            GOAL => Some(self.goal[j]),
-            _ => None,
+            Status::AtStart => Some(self.start[j]),
+            Status::AtGoal => Some(self.goal[j]),
+            Status::InBuffer => None,
         }
     }
 
-    fn goal_free(&self, status: &[u8], k: usize) -> bool {
+    fn goal_free(&self, status: &[Status], k: usize) -> bool {
         let others = (0..status.len())
             .filter(|&j| j != k)
             .filter_map(|j| self.pose(status, j));
         self.scene.free_among(self.goal[k], others)
     }
 
-    fn h(&self, status: &[u8], robot: Point) -> f64 {
+    fn h(&self, status: &[Status], robot: Point) -> f64 {
         let mc = self.cm.manipulation_cost;
         let mut sum = 0.0;
         let mut approach = f64::INFINITY;
@@ -141,17 +170,17 @@ impl Ctx<'_> {
         let mut open = 0;
         for (k, &s) in status.iter().enumerate() {
             match s {
-                START => {
+                Status::AtStart => {
                     open += 1;
                     sum += mc + self.cm.tc(self.start[k], self.goal[k]);
                     approach = approach.min(self.cm.tc(robot, self.start[k]));
                 }
-                BUFFER => {
+                Status::InBuffer => {
                     open += 1;
                     any_buffer = true;
                     sum += mc;
                 }
-                _ => {}
+                Status::AtGoal => {}
             }
         }
         if open == 0 {
@@ -163,32 +192,40 @@ impl Ctx<'_> {
         }
     }
 
-    /// Allocates the buffers of the segment `head ++ seg` (whose buffers all live inside
-    /// `seg`), from the anchor's arrangement; `None` when some buffer has no pose.
+    /// Allocates the buffers of the segment `moves` (whose buffers all live inside it),
+    /// from the anchor's arrangement; `None` when some buffer has no pose.
     fn allocate(
         &self,
         anchor_arr: &[Point],
         anchor_robot: Point,
-        moves: &[(usize, u8, u8)],
+        moves: &[Move],
         samples: usize,
         rng: &mut Rng,
     ) -> Option<Vec<Action>> {
-        let nan = Point::new(f64::NAN, f64::NAN);
-        let mut acts: Vec<Action> = Vec::with_capacity(moves.len());
-        let mut cur = anchor_arr.to_vec();
+        let mut acts: Vec<Draft> = Vec::with_capacity(moves.len());
+        let mut cur: Vec<Option<Point>> = anchor_arr.iter().copied().map(Some).collect();
         let mut opened: HashMap<usize, usize> = HashMap::new();
         let mut lifetimes = Vec::new();
-        for (idx, &(k, from, to)) in moves.iter().enumerate() {
-            let pick = if from == BUFFER { nan } else { cur[k] };
-            let place = if to == BUFFER { nan } else { self.goal[k] };
-            if to == BUFFER {
+        for (idx, m) in moves.iter().enumerate() {
+            let k = m.object;
+            let pick = if m.from == Status::InBuffer {
+                None
+            } else {
+                cur[k]
+            };
+            let place = if m.to == Status::InBuffer {
+                None
+            } else {
+                Some(self.goal[k])
+            };
+            if m.to == Status::InBuffer {
                 opened.insert(k, idx);
             }
-            if from == BUFFER {
+            if m.from == Status::InBuffer {
                 let t = opened.remove(&k)?;
                 lifetimes.push((t, idx, k));
             }
-            acts.push(Action {
+            acts.push(Draft {
                 object: k,
                 pick,
                 place,
@@ -199,79 +236,473 @@ impl Ctx<'_> {
             return None;
         }
         lifetimes.sort_unstable();
-        let r = self.scene.radius;
         for &(t, i, k) in &lifetimes {
-            // Everything else present during (t, i): poses before i, and picks in (t, i).
-            let mut arr = anchor_arr.to_vec();
-            for a in &acts[..i] {
-                arr[a.object] = a.place;
-            }
-            let mut obstacles: Vec<Point> =
-                (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]).collect();
-            obstacles.extend(acts[t + 1..i].iter().map(|a| a.pick));
-            obstacles.retain(|p| p.x.is_finite());
-            let p1 = acts[t].pick;
-            let p4 = acts[i].place;
-            let known = |p: Point, alt: Point| if p.x.is_finite() { p } else { alt };
-            let p3 = known(acts[t + 1].pick, p4);
-            let p2 = known(acts[i - 1].place, known(acts[i - 1].pick, p1));
-            let anchors = [p1, p2, p3, p4];
-            // The travel this buffer adds: in from its pick and the step before its place,
-            // out to the next pick and to its goal.
-            let local = |q: Point| {
-                if t + 1 == i {
-                    self.cm.tc(p1, q) + self.cm.tc(q, p4)
-                } else {
-                    self.cm.tc(p1, q) + self.cm.tc(q, p3) + self.cm.tc(p2, q) + self.cm.tc(q, p4)
-                }
-            };
-            let mut best: Option<(f64, Point)> = None;
-            for s in 0..samples {
-                let q = if s % 2 == 0 {
-                    self.scene.sample(rng)
-                } else {
-                    let a = anchors[rng.below(4)];
-                    let spread = 4.0 * r;
-                    Point::new(
-                        a.x + rng.range(-spread, spread),
-                        a.y + rng.range(-spread, spread),
-                    )
-                };
-                if !self.scene.within_margin(q)
-                    || !self.scene.clear_among(q, obstacles.iter().copied())
-                {
-                    continue;
-                }
-                let c = local(q);
-                if best.is_none_or(|b| c < b.0) {
-                    best = Some((c, q));
-                }
-            }
-            // Dense tables leave little free space that uniform samples rarely hit: take
-            // the cheapest clear point of the scene's lattice (TRLB's fallback too).
-            let best = best.or_else(|| {
-                self.scene
-                    .lattice(0.0, 0.0)
-                    .filter(|&q| self.scene.clear_among(q, obstacles.iter().copied()))
-                    .map(|q| (local(q), q))
-                    .fold(None, |best: Option<(f64, Point)>, c| {
-                        if best.is_none_or(|b| c.0 < b.0) {
-                            Some(c)
-                        } else {
-                            best
-                        }
-                    })
-            });
-            let (_, b) = best?;
-            acts[t].place = b;
-            acts[i].pick = b;
+            let b = self.buffer_pose(anchor_arr, &acts, t, i, k, samples, rng)?;
+            acts[t].place = Some(b);
+            acts[i].pick = Some(b);
         }
+        // Every pose is known now: the first loop set all but the buffers, which the second
+        // set in pairs.
+        let acts: Vec<Action> = acts
+            .iter()
+            .map(|d| {
+                Some(Action {
+                    object: d.object,
+                    pick: d.pick?,
+                    place: d.place?,
+                })
+            })
+            .collect::<Option<_>>()?;
         // Local optimisation of the segment's travel.
         let sub = self
             .problem
             .with_start(anchor_arr.to_vec(), anchor_robot)
             .ok()?;
-        Some(crate::strap::refine::refine(&sub, &acts, samples, rng))
+        Some(refine::refine(&sub, &acts, samples, rng))
+    }
+
+    /// The pose of the buffer object `k` occupies from action `t` to action `i`: of the
+    /// sampled poses (uniform and near the travel's anchor points) clear of everything
+    /// present during its lifetime, the one that minimises its local travel; on a dense
+    /// table the cheapest clear lattice point.
+    #[allow(clippy::too_many_arguments)]
+    fn buffer_pose(
+        &self,
+        anchor_arr: &[Point],
+        acts: &[Draft],
+        t: usize,
+        i: usize,
+        k: usize,
+        samples: usize,
+        rng: &mut Rng,
+    ) -> Option<Point> {
+        let r = self.scene.radius;
+        // Everything else present during (t, i): poses before i, and picks in (t, i).
+        let mut arr: Vec<Option<Point>> = anchor_arr.iter().copied().map(Some).collect();
+        for a in &acts[..i] {
+            arr[a.object] = a.place;
+        }
+        let obstacles: Vec<Point> = (0..arr.len())
+            .filter(|&j| j != k)
+            .filter_map(|j| arr[j])
+            .chain(acts[t + 1..i].iter().filter_map(|a| a.pick))
+            .collect();
+        // The to-buffer action picks from a known pose and the from-buffer one places at
+        // the goal, so both ends are known.
+        let p1 = acts[t].pick?;
+        let p4 = acts[i].place?;
+        let p3 = acts[t + 1].pick.unwrap_or(p4);
+        let p2 = acts[i - 1].place.or(acts[i - 1].pick).unwrap_or(p1);
+        let anchors = [p1, p2, p3, p4];
+        // The travel this buffer adds: in from its pick and the step before its place,
+        // out to the next pick and to its goal.
+        let local = |q: Point| {
+            if t + 1 == i {
+                self.cm.tc(p1, q) + self.cm.tc(q, p4)
+            } else {
+                self.cm.tc(p1, q) + self.cm.tc(q, p3) + self.cm.tc(p2, q) + self.cm.tc(q, p4)
+            }
+        };
+        let clear = |q: Point| self.scene.clear_among(q, obstacles.iter().copied());
+        let mut best: Option<(f64, Point)> = None;
+        for s in 0..samples {
+            let q = if s % 2 == 0 {
+                self.scene.sample(rng)
+            } else {
+                let a = anchors[rng.below(4)];
+                let spread = 4.0 * r;
+                Point::new(
+                    a.x + rng.range(-spread, spread),
+                    a.y + rng.range(-spread, spread),
+                )
+            };
+            if !self.scene.within_margin(q) || !clear(q) {
+                continue;
+            }
+            let c = local(q);
+            if best.is_none_or(|b| c < b.0) {
+                best = Some((c, q));
+            }
+        }
+        // Dense tables leave little free space that uniform samples rarely hit: take the
+        // cheapest clear point of the scene's lattice (TRLB's fallback too).
+        let best = best.or_else(|| {
+            self.scene
+                .lattice(0.0, 0.0)
+                .filter(|&q| clear(q))
+                .map(|q| (local(q), q))
+                .fold(None, |best: Option<(f64, Point)>, c| {
+                    if best.is_none_or(|b| c.0 < b.0) {
+                        Some(c)
+                    } else {
+                        best
+                    }
+                })
+        });
+        best.map(|b| b.1)
+    }
+}
+
+/// Counters reported in `stats`.
+#[derive(Clone, Debug, Default)]
+struct Counters {
+    expansions: u64,
+    allocations: u64,
+    failed_allocations: u64,
+    goal_attempts: u64,
+}
+
+/// The key of an in-buffer state's anchor in the closed set; deterministic states use
+/// [`DETERMINISTIC`] (they are keyed by status alone).
+const DETERMINISTIC: usize = usize::MAX;
+
+/// One ORLA* search.
+struct Search<'a, 'i> {
+    orla: &'a Orla,
+    ctx: Ctx<'a>,
+    rng: Rng,
+    nodes: Vec<Node>,
+    open: BinaryHeap<Open>,
+    seq: u64,
+    /// Lowest estimated g per (anchor, in-buffer status): duplicates are judged on
+    /// estimates, as lazily as the method is.
+    best_g: HashMap<(usize, Vec<Status>), f64>,
+    /// Lowest true g per allocated deterministic status.
+    best_true: HashMap<Vec<Status>, f64>,
+    /// Expanded states: deterministic ones by status, in-buffer ones by (anchor, status),
+    /// matching how duplicates are judged.
+    closed: HashSet<(usize, Vec<Status>)>,
+    incumbent: Incumbent<'i>,
+    c: Counters,
+}
+
+impl<'a, 'i> Search<'a, 'i> {
+    fn new(
+        orla: &'a Orla,
+        problem: &'a Problem,
+        on_improve: &'i mut dyn FnMut(&Improvement<'_>),
+    ) -> Self {
+        let ctx = Ctx {
+            problem,
+            scene: problem.scene(),
+            cm: problem.cost_model(),
+            start: problem.start(),
+            goal: problem.goal(),
+        };
+        let robot0 = problem.robot().start;
+        let status0: Vec<Status> = (0..problem.len())
+            .map(|k| {
+                if ctx.start[k].same_place(ctx.goal[k]) {
+                    Status::AtGoal
+                } else {
+                    Status::AtStart
+                }
+            })
+            .collect();
+        let mut open = BinaryHeap::new();
+        open.push(Open {
+            f: ctx.h(&status0, robot0),
+            g: 0.0,
+            seq: 0,
+            node: 0,
+        });
+        Self {
+            orla,
+            ctx,
+            rng: Rng::seed_from_u64(orla.seed),
+            nodes: vec![Node {
+                status: status0,
+                parent: None,
+                moved: None,
+                g: 0.0,
+                robot: robot0,
+                anchor: None,
+                actions: Some(Vec::new()),
+            }],
+            open,
+            seq: 0,
+            best_g: HashMap::new(),
+            best_true: HashMap::new(),
+            closed: HashSet::new(),
+            incumbent: Incumbent::new(on_improve),
+            c: Counters::default(),
+        }
+    }
+
+    /// The arrangement after an allocated node's actions.
+    fn arrangement(&self, actions: &[Action]) -> Vec<Point> {
+        let mut arr = self.ctx.start.to_vec();
+        for a in actions {
+            arr[a.object] = a.place;
+        }
+        arr
+    }
+
+    fn push(&mut self, f: f64, g: f64, node: usize) {
+        self.seq += 1;
+        self.open.push(Open {
+            f,
+            g,
+            seq: self.seq,
+            node,
+        });
+    }
+
+    /// Lazy allocation of the buffers in the segment since `id`'s anchor; the node is
+    /// re-queued with its true cost, or dropped when some buffer has no pose.
+    fn allocate(&mut self, id: usize) {
+        self.c.allocations += 1;
+        let Some(anchor) = self.nodes[id].anchor else {
+            return; // only the root has no anchor, and it is allocated
+        };
+        let mut moves = Vec::new();
+        let mut j = id;
+        while j != anchor {
+            let (Some(m), Some(p)) = (self.nodes[j].moved, self.nodes[j].parent) else {
+                return; // a non-root node always has both
+            };
+            moves.push(m);
+            j = p;
+        }
+        moves.reverse();
+        let Some(base) = self.nodes[anchor].actions.clone() else {
+            return; // anchors are allocated before their descendants are popped
+        };
+        let arr = self.arrangement(&base);
+        let arobot = base.last().map_or(self.nodes[0].robot, |a| a.place);
+        let samples = self.orla.config.alloc_samples;
+        let seg = self
+            .ctx
+            .allocate(&arr, arobot, &moves, samples, &mut self.rng)
+            .or_else(|| {
+                self.ctx
+                    .allocate(&arr, arobot, &moves, 4 * samples, &mut self.rng)
+            });
+        let Some(seg) = seg else {
+            self.c.failed_allocations += 1;
+            return;
+        };
+        let g = self.nodes[anchor].g + self.ctx.cm.plan_cost(arobot, &seg);
+        let robot = seg.last().map_or(arobot, |a| a.place);
+        let mut all = base;
+        all.extend(seg);
+        let node = &mut self.nodes[id];
+        node.g = g;
+        node.robot = robot;
+        node.actions = Some(all);
+        let st = node.status.clone();
+        // Compare true costs with true costs: estimates are lower.
+        if self.best_true.get(&st).is_none_or(|&b| g < b - 1e-9) {
+            self.best_true.insert(st.clone(), g);
+            let f = g + self.ctx.h(&st, robot);
+            self.push(f, g, id);
+        }
+    }
+
+    /// TRLB from an allocated deterministic node; an improving plan prunes the open list.
+    fn attempt_goal(&mut self, id: usize, budget: &Budget) {
+        self.c.goal_attempts += 1;
+        let Some(base) = self.nodes[id].actions.clone() else {
+            return;
+        };
+        let arr = self.arrangement(&base);
+        let mut arng = self.rng.fork();
+        let mut st = SearchStats::default();
+        let q = Query {
+            scene: self.ctx.scene,
+            from: &arr,
+            target: self.ctx.goal,
+            travel: None,
+        };
+        if let Ok(rest) = trlb::search(
+            q,
+            &self.orla.config.trlb,
+            &mut arng,
+            &budget.sub(Some(8)),
+            &mut st,
+        ) {
+            let cost = self.nodes[id].g + self.ctx.cm.plan_cost(self.nodes[id].robot, &rest);
+            let mut full = base;
+            full.extend(rest);
+            if self.incumbent.offer(cost, full) {
+                let bound = self.incumbent.bound();
+                self.open.retain(|e| e.f < bound);
+            }
+        }
+    }
+
+    /// The children of node `id` under the decision policy (see the module docs).
+    fn expand(&mut self, id: usize) {
+        let det = self.nodes[id].deterministic();
+        let last = self.nodes[id].moved.map(|m| m.object);
+        let anchor = if det {
+            id
+        } else {
+            self.nodes[id].anchor.unwrap_or(id)
+        };
+        let (status, robot, g) = (
+            self.nodes[id].status.clone(),
+            self.nodes[id].robot,
+            self.nodes[id].g,
+        );
+        let ctx = &self.ctx;
+        let mc = ctx.cm.manipulation_cost;
+        for k in 0..status.len() {
+            if status[k] == Status::AtGoal || last == Some(k) {
+                continue;
+            }
+            let free = ctx.goal_free(&status, k);
+            let (to, cost, next_robot) = match (status[k], free) {
+                (Status::AtStart, true) => (
+                    Status::AtGoal,
+                    mc + ctx.cm.tc(robot, ctx.start[k]) + ctx.cm.tc(ctx.start[k], ctx.goal[k]),
+                    ctx.goal[k],
+                ),
+                (Status::AtStart, false) => (
+                    Status::InBuffer,
+                    mc + ctx.cm.tc(robot, ctx.start[k]),
+                    ctx.start[k],
+                ),
+                (Status::InBuffer, true) => (
+                    Status::AtGoal,
+                    mc + ctx.cm.tc(robot, ctx.goal[k]),
+                    ctx.goal[k],
+                ),
+                _ => continue,
+            };
+            let mut st = status.clone();
+            st[k] = to;
+            let cg = g + cost;
+            let child_det = !st.contains(&Status::InBuffer);
+            // A deterministic child of a deterministic state has an exact cost; one
+            // reached through buffers has an estimate that only allocation can judge.
+            let exact = child_det && det;
+            let key_anchor = if child_det { DETERMINISTIC } else { anchor };
+            if self.closed.contains(&(key_anchor, st.clone())) {
+                continue;
+            }
+            let dominated = if !child_det {
+                self.best_g
+                    .get(&(anchor, st.clone()))
+                    .is_some_and(|&b| b <= cg)
+            } else {
+                exact && self.best_true.get(&st).is_some_and(|&b| b <= cg)
+            };
+            if dominated {
+                continue;
+            }
+            let f = cg + ctx.h(&st, next_robot);
+            if f >= self.incumbent.bound() {
+                continue;
+            }
+            if !child_det {
+                self.best_g.insert((anchor, st.clone()), cg);
+            } else if exact {
+                self.best_true.insert(st.clone(), cg);
+            }
+            // start -> goal from an allocated deterministic state: the cost is exact and
+            // the child needs no allocation.
+            let actions = if exact {
+                self.nodes[id].actions.clone().map(|mut all| {
+                    all.push(Action {
+                        object: k,
+                        pick: ctx.start[k],
+                        place: ctx.goal[k],
+                    });
+                    all
+                })
+            } else {
+                None
+            };
+            let nid = self.nodes.len();
+            self.seq += 1;
+            self.open.push(Open {
+                f,
+                g: cg,
+                seq: self.seq,
+                node: nid,
+            });
+            self.nodes.push(Node {
+                status: st,
+                parent: Some(id),
+                moved: Some(Move {
+                    object: k,
+                    from: status[k],
+                    to,
+                }),
+                g: cg,
+                robot: next_robot,
+                anchor: Some(anchor),
+                actions,
+            });
+        }
+    }
+
+    /// The lazy A* loop; returns the limit that stopped it, if any.
+    fn run(&mut self, budget: &Budget) -> Option<StopReason> {
+        loop {
+            if let Some(r) = budget.spent(self.c.expansions) {
+                return Some(r);
+            }
+            let o = self.open.pop()?;
+            if o.f >= self.incumbent.bound() {
+                continue;
+            }
+            let id = o.node;
+            if (o.g - self.nodes[id].g).abs() > 1e-9 {
+                continue; // stale entry
+            }
+            let det = self.nodes[id].deterministic();
+            if det && self.nodes[id].actions.is_none() {
+                self.allocate(id);
+                continue;
+            }
+            let key_anchor = if det {
+                DETERMINISTIC
+            } else {
+                self.nodes[id].anchor.unwrap_or(id)
+            };
+            if !self
+                .closed
+                .insert((key_anchor, self.nodes[id].status.clone()))
+            {
+                continue;
+            }
+            self.c.expansions += 1;
+            if self.nodes[id].status.iter().all(|&s| s == Status::AtGoal) {
+                let acts = self.nodes[id].actions.clone().unwrap_or_default();
+                self.incumbent.offer(self.nodes[id].g, acts);
+                return None;
+            }
+            if det && self.orla.config.goal_attempting {
+                self.attempt_goal(id, budget);
+            }
+            self.expand(id);
+        }
+    }
+
+    fn finish(self, stopped_by: Option<StopReason>) -> Outcome {
+        let c = self.c;
+        let mut stats = Stats::new();
+        stats.insert("expansions".into(), c.expansions.into());
+        stats.insert("states_stored".into(), self.nodes.len().into());
+        stats.insert("allocations".into(), c.allocations.into());
+        stats.insert("failed_allocations".into(), c.failed_allocations.into());
+        stats.insert("goal_attempts".into(), c.goal_attempts.into());
+        self.incumbent.finish(
+            self.orla.name(),
+            self.orla.seed,
+            stopped_by,
+            stats,
+            self.ctx.goal,
+            || {
+                format!(
+                    "ORLA* exhausted its search space without a plan ({} expansions, \
+                     {} buffer allocations of which {} found no poses)",
+                    c.expansions, c.allocations, c.failed_allocations
+                )
+            },
+        )
     }
 }
 
@@ -289,297 +720,9 @@ impl Planner for Orla {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError> {
-        let t0 = Instant::now();
-        let ctx = Ctx {
-            problem,
-            scene: problem.scene(),
-            cm: problem.cost_model(),
-            start: problem.start(),
-            goal: problem.goal(),
-        };
-        let n = problem.len();
-        let robot0 = problem.robot().start;
-        let mut rng = Rng::seed_from_u64(self.seed);
-        let status0: Vec<u8> = (0..n)
-            .map(|k| {
-                if ctx.start[k].dist2(ctx.goal[k]) <= crate::geometry::POSE_TOL.powi(2) {
-                    GOAL
-                } else {
-                    START
-                }
-            })
-            .collect();
-        let mut nodes = vec![Node {
-            status: status0.clone(),
-            parent: None,
-            moved: None,
-            g: 0.0,
-            robot: robot0,
-            anchor: None,
-            actions: Some(Vec::new()),
-        }];
-        let mut open = BinaryHeap::new();
-        let mut seq = 0u64;
-        open.push(Open {
-            f: ctx.h(&status0, robot0),
-            g: 0.0,
-            seq,
-            node: 0,
-        });
-        // Lowest estimated g per status (duplicates are judged on estimates, as lazily as
-        // the method is), and lowest true g per allocated deterministic status.
-        let mut best_g: HashMap<(usize, Vec<u8>), f64> = HashMap::new();
-        let mut best_true: HashMap<Vec<u8>, f64> = HashMap::new();
-        // Expanded states: deterministic ones by status, in-buffer ones by (anchor, status),
-        // matching how duplicates are judged.
-        let mut closed: HashSet<(usize, Vec<u8>)> = HashSet::new();
-        let mut best: Option<(f64, Vec<Action>, f64)> = None;
-        let (
-            mut expansions,
-            mut allocations,
-            mut failed_allocations,
-            mut improvements,
-            mut goal_attempts,
-        ) = (0u64, 0u64, 0u64, 0u64, 0u64);
-        let mut first_at = None;
-        let mut offer =
-            |cost: f64, actions: Vec<Action>, best: &mut Option<(f64, Vec<Action>, f64)>| {
-                if best.as_ref().is_some_and(|b| cost >= b.0 - 1e-9) {
-                    return false;
-                }
-                let at = t0.elapsed();
-                first_at.get_or_insert(at);
-                improvements += 1;
-                on_improve(&Improvement {
-                    cost,
-                    elapsed: at,
-                    actions: &actions,
-                });
-                *best = Some((cost, actions, at.as_secs_f64()));
-                true
-            };
-        let stopped_by: Option<StopReason> = loop {
-            if let Some(r) = budget.spent(expansions) {
-                break Some(r);
-            }
-            let Some(o) = open.pop() else { break None };
-            if best.as_ref().is_some_and(|b| o.f >= b.0 - 1e-9) {
-                continue;
-            }
-            let id = o.node;
-            if (o.g - nodes[id].g).abs() > 1e-9 {
-                continue; // stale entry
-            }
-            let det = !nodes[id].status.contains(&BUFFER);
-            if det && nodes[id].actions.is_none() {
-                // Lazy allocation of the segment since the anchor, then re-queue.
-                allocations += 1;
-                let anchor = nodes[id]
-                    .anchor
-                    .expect("non-root deterministic nodes have anchors");
-                let mut moves = Vec::new();
-                let mut j = id;
-                while j != anchor {
-                    moves.push(nodes[j].moved.expect("non-root"));
-                    j = nodes[j].parent.expect("non-root");
-                }
-                moves.reverse();
-                let base = nodes[anchor]
-                    .actions
-                    .clone()
-                    .expect("anchors are allocated");
-                let mut arr = ctx.start.to_vec();
-                for a in &base {
-                    arr[a.object] = a.place;
-                }
-                let arobot = base.last().map_or(robot0, |a| a.place);
-                let samples = self.config.alloc_samples;
-                let seg = ctx
-                    .allocate(&arr, arobot, &moves, samples, &mut rng)
-                    .or_else(|| ctx.allocate(&arr, arobot, &moves, 4 * samples, &mut rng));
-                match seg {
-                    None => failed_allocations += 1,
-                    Some(seg) => {
-                        let g = nodes[anchor].g + ctx.cm.plan_cost(arobot, &seg);
-                        let robot = seg.last().map_or(arobot, |a| a.place);
-                        let mut all = base;
-                        all.extend(seg);
-                        let node = &mut nodes[id];
-                        node.g = g;
-                        node.robot = robot;
-                        node.actions = Some(all);
-                        let st = node.status.clone();
-                        // Compare true costs with true costs: estimates are lower.
-                        if best_true.get(&st).is_none_or(|&b| g < b - 1e-9) {
-                            best_true.insert(st.clone(), g);
-                            seq += 1;
-                            open.push(Open {
-                                f: g + ctx.h(&st, robot),
-                                g,
-                                seq,
-                                node: id,
-                            });
-                        }
-                    }
-                }
-                continue;
-            }
-            let det_anchor = if det {
-                usize::MAX
-            } else {
-                nodes[id].anchor.expect("set")
-            };
-            if !closed.insert((det_anchor, nodes[id].status.clone())) {
-                continue;
-            }
-            expansions += 1;
-            if nodes[id].status.iter().all(|&s| s == GOAL) {
-                let acts = nodes[id].actions.clone().unwrap_or_default();
-                offer(nodes[id].g, acts, &mut best);
-                break None;
-            }
-            if det && self.config.goal_attempting {
-                goal_attempts += 1;
-                let base = nodes[id].actions.clone().expect("allocated");
-                let mut arr = ctx.start.to_vec();
-                for a in &base {
-                    arr[a.object] = a.place;
-                }
-                let mut arng = rng.fork();
-                let mut st = SearchStats::default();
-                let q = Query {
-                    scene: ctx.scene,
-                    from: &arr,
-                    target: ctx.goal,
-                    travel: None,
-                };
-                if let Ok(rest) = trlb::search(
-                    q,
-                    &self.config.trlb,
-                    &mut arng,
-                    &budget.sub(Some(8)),
-                    &mut st,
-                ) {
-                    let cost = nodes[id].g + ctx.cm.plan_cost(nodes[id].robot, &rest);
-                    let mut full = base;
-                    full.extend(rest);
-                    if offer(cost, full, &mut best) {
-                        let bound = cost - 1e-9;
-                        open.retain(|e| e.f < bound);
-                    }
-                }
-            }
-            // Successors.
-            let last = nodes[id].moved.map(|m| m.0);
-            let anchor = if det {
-                id
-            } else {
-                nodes[id].anchor.expect("set")
-            };
-            let (status, robot, g) = (nodes[id].status.clone(), nodes[id].robot, nodes[id].g);
-            let mc = ctx.cm.manipulation_cost;
-            for k in 0..n {
-                if status[k] == GOAL || last == Some(k) {
-                    continue;
-                }
-                let free = ctx.goal_free(&status, k);
-                let (to, cost, next_robot) = match (status[k], free) {
-                    (START, true) => (
-                        GOAL,
-                        mc + ctx.cm.tc(robot, ctx.start[k]) + ctx.cm.tc(ctx.start[k], ctx.goal[k]),
-                        ctx.goal[k],
-                    ),
-                    (START, false) => (BUFFER, mc + ctx.cm.tc(robot, ctx.start[k]), ctx.start[k]),
-                    (BUFFER, true) => (GOAL, mc + ctx.cm.tc(robot, ctx.goal[k]), ctx.goal[k]),
-                    _ => continue,
-                };
-                let mut st = status.clone();
-                st[k] = to;
-                let cg = g + cost;
-                let child_det = !st.contains(&BUFFER);
-                // A deterministic child of a deterministic state has an exact cost; one
-                // reached through buffers has an estimate that only allocation can judge.
-                let exact = child_det && det;
-                let key_anchor = if child_det { usize::MAX } else { anchor };
-                if closed.contains(&(key_anchor, st.clone())) {
-                    continue;
-                }
-                let dominated = if !child_det {
-                    best_g.get(&(anchor, st.clone())).is_some_and(|&b| b <= cg)
-                } else {
-                    exact && best_true.get(&st).is_some_and(|&b| b <= cg)
-                };
-                if dominated {
-                    continue;
-                }
-                let f = cg + ctx.h(&st, next_robot);
-                if best.as_ref().is_some_and(|b| f >= b.0 - 1e-9) {
-                    continue;
-                }
-                if !child_det {
-                    best_g.insert((anchor, st.clone()), cg);
-                } else if exact {
-                    best_true.insert(st.clone(), cg);
-                }
-                let nid = nodes.len();
-                nodes.push(Node {
-                    status: st,
-                    parent: Some(id),
-                    moved: Some((k, status[k], to)),
-                    g: cg,
-                    robot: next_robot,
-                    anchor: Some(anchor),
-                    // A deterministic child reached without buffers needs no allocation.
-                    actions: None,
-                });
-                if exact {
-                    // start -> goal from a deterministic state: costs are exact already.
-                    if let Some(base) = nodes[id].actions.clone() {
-                        let mut all = base;
-                        all.push(Action {
-                            object: k,
-                            pick: ctx.start[k],
-                            place: ctx.goal[k],
-                        });
-                        nodes[nid].actions = Some(all);
-                    }
-                }
-                seq += 1;
-                open.push(Open {
-                    f,
-                    g: cg,
-                    seq,
-                    node: nid,
-                });
-            }
-        };
-        let Some((cost, actions, best_at)) = best else {
-            return Ok(match stopped_by {
-                Some(r) => Outcome::TimedOut { stopped_by: r },
-                None => Outcome::Infeasible {
-                    reason: format!(
-                        "ORLA* exhausted its search space without a plan ({expansions} expansions, \
-                         {allocations} buffer allocations of which {failed_allocations} found no poses)"
-                    ),
-                },
-            });
-        };
-        let mut stats = Stats::new();
-        stats.insert("expansions".into(), expansions.into());
-        stats.insert("states_stored".into(), nodes.len().into());
-        stats.insert("allocations".into(), allocations.into());
-        stats.insert("failed_allocations".into(), failed_allocations.into());
-        stats.insert("goal_attempts".into(), goal_attempts.into());
-        let plan = AnytimeStats {
-            seed: self.seed,
-            improvements,
-            time_to_first: first_at,
-            time_best_s: best_at,
-            time: t0.elapsed(),
-            stopped_by,
-        }
-        .into_plan(self.name(), cost, actions, stats, problem.goal());
-        Ok(Outcome::Solved(plan))
+    ) -> Outcome {
+        let mut s = Search::new(self, problem, on_improve);
+        let stopped_by = s.run(budget);
+        s.finish(stopped_by)
     }
 }

@@ -7,64 +7,9 @@
 use crate::cost::CostModel;
 use crate::geometry::Point;
 use crate::scene::{Scene, Table};
-use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// How the robot moves, which decides the travel cost.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum RobotModel {
-    /// A fixed arm: travel is the end effector's Euclidean path.
-    Stationary,
-    /// A mobile base that walks the table's edge to the point closest to each pick/place.
-    Mobile,
-}
-
-impl std::str::FromStr for RobotModel {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "stationary" => Ok(Self::Stationary),
-            "mobile" => Ok(Self::Mobile),
-            other => Err(format!(
-                "unknown robot model `{other}`, expected `stationary` or `mobile`"
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for RobotModel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Stationary => "stationary",
-            Self::Mobile => "mobile",
-        })
-    }
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Robot {
-    pub model: RobotModel,
-    /// Where the end effector (stationary) or the base's reference point (mobile) starts.
-    pub start: Point,
-}
-
-fn default_mc() -> f64 {
-    1.0
-}
-
-/// The instance file as it is on disk. Extra fields are allowed (and ignored) so files can
-/// carry provenance such as a generator seed.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Instance {
-    pub table: Table,
-    pub radius: f64,
-    #[serde(default = "default_mc")]
-    pub manipulation_cost: f64,
-    pub robot: Robot,
-    pub start: Vec<Point>,
-    pub goal: Vec<Point>,
-}
+pub use rearrange_types::instance::{Instance, Robot, RobotModel};
 
 /// Why an instance was refused. Every message names the offending field and object.
 #[derive(Debug, Error, Clone, PartialEq)]

@@ -1,7 +1,7 @@
 //! SVG pictures of an instance and, optionally, a plan: start disks solid and numbered, goal
 //! disks dashed, each move a numbered arrow, buffer placements marked with a cross.
 
-use crate::geometry::{POSE_TOL, Point};
+use crate::geometry::Point;
 use crate::plan::Plan;
 use crate::problem::Problem;
 use std::fmt::Write;
@@ -79,9 +79,7 @@ pub fn svg(problem: &Problem, plan: Option<&Plan>) -> String {
                 fs * 0.7,
                 k + 1
             );
-            let to_buffer = goal
-                .get(a.object)
-                .is_none_or(|g| g.dist(a.place) > POSE_TOL);
+            let to_buffer = goal.get(a.object).is_none_or(|g| !g.same_place(a.place));
             if to_buffer {
                 let d = r * 0.35;
                 let _ = writeln!(

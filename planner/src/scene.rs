@@ -3,27 +3,15 @@
 //! pose. Planners never compute distances against `2R` themselves, so the collision
 //! convention lives in one place.
 //!
-//! Convention (see `reference/baselines.md`): two disks collide when their centres are
-//! closer than `2R`. Given poses (start, goal) are used as they are; poses the planners
+//! Convention: two disks collide when their centres are closer than `2R` (touching disks
+//! do not collide). Given poses (start, goal) are used as they are; poses the planners
 //! invent (buffers, generated instances) keep an extra [`Scene::margin`] so a validator that
 //! also counts touching as a collision agrees with ours.
 
 use crate::geometry::Point;
 use crate::rng::Rng;
-use serde::{Deserialize, Serialize};
 
-/// A rectangular table `[0, width] x [0, height]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Table {
-    pub width: f64,
-    pub height: f64,
-}
-
-impl Table {
-    pub fn perimeter(&self) -> f64 {
-        2.0 * (self.width + self.height)
-    }
-}
+pub use rearrange_types::table::Table;
 
 /// Table plus the common disk radius.
 #[derive(Clone, Copy, Debug, PartialEq)]

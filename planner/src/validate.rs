@@ -5,7 +5,7 @@
 //! validator that makes the same mistake. Collisions use `2R` with a float tolerance of
 //! [`COLLISION_TOL`]: the planners keep a margin above that.
 
-use crate::geometry::{POSE_TOL, Point};
+use crate::geometry::Point;
 use crate::plan::Plan;
 use crate::problem::Problem;
 use thiserror::Error;
@@ -86,7 +86,7 @@ pub fn validate(problem: &Problem, plan: &Plan) -> Result<f64, Violation> {
             });
         }
         let actual = cur[a.object];
-        if actual.dist(a.pick) > POSE_TOL {
+        if !actual.same_place(a.pick) {
             return Err(Violation::PickMismatch {
                 index,
                 object: a.object,
@@ -123,7 +123,7 @@ pub fn validate(problem: &Problem, plan: &Plan) -> Result<f64, Violation> {
         cur[a.object] = p;
     }
     for (object, (actual, goal)) in cur.iter().zip(problem.goal()).enumerate() {
-        if actual.dist(*goal) > POSE_TOL {
+        if !actual.same_place(*goal) {
             return Err(Violation::NotAtGoal {
                 object,
                 actual: *actual,

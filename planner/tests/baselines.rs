@@ -21,7 +21,6 @@ fn mcts_solves_small_sparse_instances_within_its_iteration_budget() {
                 &Budget::unlimited().with_iterations(1_500),
                 &mut |imp| trace.push(imp.cost),
             )
-            .unwrap()
             .into_plan()
             .unwrap_or_else(|| panic!("MCTS found no plan for n={n} {robot}"));
             let cost = assert_valid(&p, &plan);
@@ -50,7 +49,6 @@ fn orla_costs_are_real_and_never_below_strap_on_empty_dependency_graphs() {
                 ..Orla::default()
             }
             .solve(&p, &budget)
-            .unwrap()
             .into_plan()
             .expect("ORLA* solves small instances");
             let o = assert_valid(&p, &orla);
@@ -60,7 +58,6 @@ fn orla_costs_are_real_and_never_below_strap_on_empty_dependency_graphs() {
                 ..Strap::default()
             }
             .solve(&p, &budget)
-            .unwrap()
             .into_plan()
             .unwrap();
             let s = assert_valid(&p, &strap);
@@ -100,7 +97,6 @@ fn orla_lazily_allocated_buffers_validate() {
                     },
                 }
                 .solve(&p, &Budget::timeout(std::time::Duration::from_secs(60)))
-                .unwrap()
                 .into_plan()
                 .expect("solved");
                 assert_valid(&p, &plan);

@@ -41,9 +41,7 @@ fn every_planner_returns_valid_plans() {
             let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(7)).unwrap();
             let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
             let mut improvements = Vec::new();
-            let out = planner
-                .solve_with(problem, &budget, &mut |imp| improvements.push(imp.cost))
-                .unwrap();
+            let out = planner.solve_with(problem, &budget, &mut |imp| improvements.push(imp.cost));
             let plan = match out {
                 Outcome::Solved(plan) => plan,
                 // An exact planner may run out of budget on the larger scenes, and reports
@@ -119,7 +117,6 @@ fn same_seed_same_plan() {
         let run = |seed| {
             let p = algorithms::by_name(name, &AlgorithmOptions::seeded(seed)).unwrap();
             p.solve(&problem, &Budget::unlimited().with_iterations(iterations))
-                .unwrap()
                 .into_plan()
                 .expect("solved")
         };
@@ -140,9 +137,7 @@ fn tiny_deadline_is_obeyed() {
     for name in algorithms::CONTRACT {
         let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let t = Instant::now();
-        let out = p
-            .solve(&problem, &Budget::timeout(Duration::from_millis(1)))
-            .unwrap();
+        let out = p.solve(&problem, &Budget::timeout(Duration::from_millis(1)));
         // Generous slack: this checks that the planner stops, not how fast the machine is.
         assert!(
             t.elapsed() < Duration::from_secs(2),
@@ -166,9 +161,7 @@ fn cancel_flag_stops_before_any_work() {
     for name in algorithms::CONTRACT {
         let p = algorithms::by_name(name, &AlgorithmOptions::seeded(1)).unwrap();
         let flag = Arc::new(AtomicBool::new(true));
-        let out = p
-            .solve(&problem, &Budget::unlimited().with_cancel(flag))
-            .unwrap();
+        let out = p.solve(&problem, &Budget::unlimited().with_cancel(flag));
         assert!(
             matches!(
                 out,

@@ -9,7 +9,8 @@ use planner::geometry::Point;
 use planner::plan::Action;
 use planner::rng::Rng;
 use planner::scene::{Scene, Table};
-use planner::strap::{Rules, StateView, Strap, StrapConfig, refine, successors};
+use planner::search::refine;
+use planner::strap::{Rules, StateView, Strap, StrapConfig, successors};
 use planner::trlb::Trlb;
 use planner::{Budget, Outcome, Plan, Planner, Problem, RobotModel, StopReason};
 use std::time::Duration;
@@ -21,7 +22,7 @@ fn strap(config: StrapConfig, seed: u64) -> Strap {
 }
 
 fn solved(p: &Problem, planner: &dyn Planner, budget: &Budget) -> Plan {
-    match planner.solve(p, budget).unwrap() {
+    match planner.solve(p, budget) {
         Outcome::Solved(plan) => {
             assert_valid(p, &plan);
             plan
@@ -377,8 +378,7 @@ fn pure_search_with_no_time_reports_no_plan_clearly() {
         },
         0,
     )
-    .solve(&p, &Budget::unlimited().with_iterations(1))
-    .unwrap();
+    .solve(&p, &Budget::unlimited().with_iterations(1));
     assert!(
         matches!(
             out,

@@ -14,7 +14,6 @@ fn solves_a_published_pair_for_every_n() {
         let p = trlb_pair(n, 1, RobotModel::Stationary);
         let plan = Trlb::default()
             .solve(&p, &Budget::unlimited().with_iterations(1_000))
-            .unwrap()
             .into_plan()
             .unwrap_or_else(|| panic!("n={n} unsolved"));
         assert_valid(&p, &plan);
@@ -29,7 +28,6 @@ fn works_from_an_arrangement_with_objects_in_buffers() {
     let p = generated(40, 0.4, RobotModel::Mobile, 21);
     let full = Trlb::default()
         .solve(&p, &Budget::unlimited().with_iterations(500))
-        .unwrap()
         .into_plan()
         .unwrap();
     let first_buffer = full
@@ -77,9 +75,7 @@ fn works_from_an_arrangement_with_objects_in_buffers() {
 fn dense_instances_are_solved() {
     for (n, d, seed) in [(80, 0.5, 1), (150, 0.4, 1)] {
         let p = generated(n, d, RobotModel::Stationary, seed);
-        let out = Trlb::default()
-            .solve(&p, &Budget::unlimited().with_iterations(200))
-            .unwrap();
+        let out = Trlb::default().solve(&p, &Budget::unlimited().with_iterations(200));
         let Outcome::Solved(plan) = out else {
             panic!("n={n} D={d}: {out:?}");
         };
@@ -90,9 +86,7 @@ fn dense_instances_are_solved() {
 #[test]
 fn iteration_cap_counts_attempts() {
     let p = generated(120, 0.45, RobotModel::Stationary, 9);
-    let out = Trlb::default()
-        .solve(&p, &Budget::unlimited().with_iterations(1))
-        .unwrap();
+    let out = Trlb::default().solve(&p, &Budget::unlimited().with_iterations(1));
     match out {
         Outcome::Solved(plan) => {
             assert_eq!(plan.stats["attempts"], 1);
@@ -109,7 +103,6 @@ fn already_solved_needs_no_actions() {
     let same = p.with_start(p.goal().to_vec(), p.robot().start).unwrap();
     let plan = Trlb::default()
         .solve(&same, &Budget::unlimited())
-        .unwrap()
         .into_plan()
         .unwrap();
     assert!(plan.actions.is_empty());
@@ -130,7 +123,6 @@ fn iterative_trlb_never_costs_more_than_one_run_with_the_same_seed() {
                     ..Trlb::default()
                 }
                 .solve(p, &Budget::unlimited())
-                .unwrap()
                 .into_plan()
                 .unwrap();
                 let mut trace = Vec::new();
@@ -141,7 +133,6 @@ fn iterative_trlb_never_costs_more_than_one_run_with_the_same_seed() {
                 .solve_with(p, &Budget::unlimited().with_iterations(25), &mut |imp| {
                     trace.push(imp.cost)
                 })
-                .unwrap()
                 .into_plan()
                 .unwrap();
                 assert_valid(p, &it);

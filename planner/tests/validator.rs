@@ -10,7 +10,6 @@ fn good() -> (planner::Problem, Plan) {
     let p = generated(12, 0.3, RobotModel::Stationary, 42);
     let plan = Trlb::default()
         .solve(&p, &Budget::unlimited().with_iterations(100))
-        .unwrap()
         .into_plan()
         .unwrap();
     assert!(validate(&p, &plan).is_ok());

@@ -3,14 +3,12 @@
 //!
 //! `cargo run -p protocol --example write_fixtures`
 
-use planner::problem::{Instance, Robot};
-use planner::scene::Table;
-use planner::{Action, Plan, Point, RobotModel};
 use protocol::operator::*;
 use protocol::planning::*;
 use protocol::robot::*;
 use protocol::{VERSION, encode};
-use robot_description::Pose2;
+use rearrange_types::Pose2;
+use rearrange_types::{Action, Instance, Plan, Point, Robot, RobotModel, Stats, Table};
 use std::path::PathBuf;
 
 fn main() {
@@ -47,7 +45,7 @@ fn main() {
             place: Point::new(100.0, 100.0),
         },
     ];
-    let mut stats = planner::plan::Stats::new();
+    let mut stats = Stats::new();
     stats.insert("seed".into(), 3.into());
     let plan = Plan {
         algorithm: "strap".into(),
@@ -77,7 +75,7 @@ fn main() {
     );
     write(
         "plan_reply_error",
-        encode(&PlanReply::<Plan>::error(
+        encode(&PlanReply::error(
             "task-1/plan-3",
             PlanErrorKind::InvalidProblem,
             "start object 2 overlaps start object 5",

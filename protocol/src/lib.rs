@@ -1,5 +1,6 @@
 //! The wire protocol between the planner service, the executor, the robot bridge and the
-//! operator: key expressions ([`keys`]), messages per direction ([`planning`], [`robot`],
+//! operator. A thin crate: serde messages over the value types of [`rearrange_types`]
+//! (re-exported here), zenoh only for the session setup. The pieces: key expressions ([`keys`]), messages per direction ([`planning`], [`robot`],
 //! [`operator`]), and the one codec ([`codec`]). `docs/PROTOCOL.md` is the prose version;
 //! `protocol/fixtures/` holds one JSON file per message that the Rust tests here and the
 //! Python bridge tests both round-trip.
@@ -17,6 +18,8 @@ pub mod robot;
 pub mod session;
 
 pub use codec::{CodecError, decode, encode};
+/// The plain value types the messages carry, from the leaf crate every peer shares.
+pub use rearrange_types::{Action, Instance, JointVector, Plan, Point, Pose2};
 
 /// Protocol version carried in every message as `v`.
 pub const VERSION: u32 = 1;

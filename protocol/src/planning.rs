@@ -1,16 +1,15 @@
 //! Executor <-> planner service. Problems and plans are the planner's own JSON formats
-//! (README, "Formats"), in planner units. The messages are generic over those types
-//! (`planner::Instance`, `planner::Plan`, `planner::Action`) so this crate does not depend on
-//! the planner, whose binary serves them; `PlanRequest<planner::Instance>` is the concrete
-//! message.
+//! (README, "Formats"), in planner units: [`Instance`], [`Plan`] and [`Action`] from
+//! [`rearrange_types`].
 
 use crate::VERSION;
+use rearrange_types::{Action, Instance, Plan};
 use serde::{Deserialize, Serialize};
 
 /// Query payload on `planner/request` (executor -> planner service).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlanRequest<Instance> {
+pub struct PlanRequest {
     pub v: u32,
     /// Echoed in the reply and in every `PlanUpdate` of this request.
     pub request_id: String,
@@ -42,17 +41,17 @@ pub enum PlanErrorKind {
 /// Reply payload on `planner/request`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlanReply<Plan> {
+pub struct PlanReply {
     pub v: u32,
     /// The request's id; empty when the request did not decode far enough to have one.
     pub request_id: String,
-    pub result: PlanResult<Plan>,
+    pub result: PlanResult,
 }
 
 /// A plan or a typed error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case", deny_unknown_fields)]
-pub enum PlanResult<Plan> {
+pub enum PlanResult {
     Solved {
         plan: Plan,
     },
@@ -65,7 +64,7 @@ pub enum PlanResult<Plan> {
 /// Publication on `planner/plans`: each anytime improvement and each final plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlanUpdate<Action> {
+pub struct PlanUpdate {
     pub v: u32,
     /// Per planner-service session, strictly increasing.
     pub seq: u64,
@@ -78,7 +77,7 @@ pub struct PlanUpdate<Action> {
     pub actions: Vec<Action>,
 }
 
-impl<Plan> PlanReply<Plan> {
+impl PlanReply {
     pub fn error(request_id: &str, kind: PlanErrorKind, message: impl Into<String>) -> Self {
         Self {
             v: VERSION,

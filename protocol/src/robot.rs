@@ -6,7 +6,7 @@
 //! never held open during a motion.
 
 use crate::Xy;
-use robot_description::Pose2;
+use rearrange_types::{JointVector, Pose2};
 use serde::{Deserialize, Serialize};
 
 /// Query payload on `robot/action/goal` (executor -> bridge).
@@ -34,8 +34,8 @@ pub enum Command {
         object: String,
         position: Xy,
         yaw: f64,
-        pregrasp: [f64; 8],
-        grasp: [f64; 8],
+        pregrasp: JointVector,
+        grasp: JointVector,
     },
     /// Overhand place of the held object at `position`: pre-place above, descend, open,
     /// retreat.
@@ -43,8 +43,8 @@ pub enum Command {
         object: String,
         position: Xy,
         yaw: f64,
-        pregrasp: [f64; 8],
-        grasp: [f64; 8],
+        pregrasp: JointVector,
+        grasp: JointVector,
     },
 }
 

@@ -6,9 +6,7 @@ use protocol::operator::*;
 use protocol::robot::*;
 use protocol::{CodecError, decode, encode};
 
-type PlanRequest = protocol::planning::PlanRequest<planner::Instance>;
-type PlanReply = protocol::planning::PlanReply<planner::Plan>;
-type PlanUpdate = protocol::planning::PlanUpdate<planner::Action>;
+use protocol::planning::{PlanReply, PlanRequest, PlanUpdate};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! Which links and joints form the manipulator chain, so a Fetch-class robot with other
 //! link names loads without code changes.
 
-use crate::model::ModelError;
+use crate::error::ModelError;
 use serde::{Deserialize, Serialize};
 
 /// The chain: base link, prismatic torso joint, seven arm joints (base to tip) and the

@@ -14,6 +14,7 @@ use crate::model::{Chain, DOF, JointKind};
 use nalgebra::{
     Isometry3, Matrix6, SMatrix, SVector, Translation3, UnitQuaternion, Vector3, Vector6,
 };
+use rearrange_types::{SplitMixRng, wrap_angle};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::{FRAC_PI_2, PI};
 use thiserror::Error;
@@ -175,7 +176,7 @@ impl Chain {
         for d in 0..DOF {
             let j = self.dof_joint(d);
             q[d] = match j.kind {
-                JointKind::Continuous => wrap(q[d]),
+                JointKind::Continuous => wrap_angle(q[d]),
                 _ => q[d].clamp(j.lower, j.upper),
             };
         }
@@ -209,7 +210,7 @@ impl Chain {
             return Err(IkError::TorsoOutOfRange(h, tlo, thi));
         }
         let goal = target.pose();
-        let mut rng = SplitMix(opts.seed);
+        let mut rng = SplitMixRng::seed_from_u64(opts.seed);
         let mut best = (f64::INFINITY, f64::INFINITY);
         let tries = opts.restarts + 1;
         for attempt in 0..tries {
@@ -278,7 +279,7 @@ impl Chain {
         Some((q, e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm()))
     }
 
-    fn random_joints(&self, rng: &mut SplitMix) -> Joints {
+    fn random_joints(&self, rng: &mut SplitMixRng) -> Joints {
         let mut q = Joints::zeros();
         for d in 0..DOF {
             let j = self.dof_joint(d);
@@ -298,30 +299,4 @@ pub fn pose_error(goal: &Isometry3<f64>, tip: &Isometry3<f64>) -> Vector6<f64> {
     let dp = goal.translation.vector - tip.translation.vector;
     let dr = (goal.rotation * tip.rotation.inverse()).scaled_axis();
     Vector6::new(dp.x, dp.y, dp.z, dr.x, dr.y, dr.z)
-}
-
-fn wrap(a: f64) -> f64 {
-    let mut x = a.rem_euclid(2.0 * PI);
-    if x > PI {
-        x -= 2.0 * PI;
-    }
-    x
-}
-
-/// Small deterministic generator for restarts (no global state, stable across versions).
-#[derive(Clone, Debug)]
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    fn f64(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
 }

@@ -15,13 +15,16 @@
 //! Units are metres and radians throughout; see [`table`] for the planner's units.
 
 pub mod config;
+pub mod error;
 pub mod kinematics;
 pub mod model;
 pub mod reach;
 pub mod table;
 
 pub use config::ChainConfig;
+pub use error::ModelError;
 pub use kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso};
-pub use model::{Chain, ModelError};
+pub use model::Chain;
 pub use reach::ReachMap;
-pub use table::{Approach, OverhandGrasp, PlannerUnits, Pose2, TableError, TableGeometry};
+pub use rearrange_types::Pose2;
+pub use table::{Approach, OverhandGrasp, PlannerUnits, TableError, TableGeometry};

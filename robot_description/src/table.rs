@@ -18,51 +18,17 @@
 
 use crate::kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso, ready_pose};
 use crate::model::Chain;
-use nalgebra::{Isometry2, Point2, Vector2};
+pub use rearrange_types::table::Edge;
+use rearrange_types::{Point, Pose2, Table, wrap_angle};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use thiserror::Error;
-
-/// A base pose on the floor: position (m) and heading (rad) in the world frame.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Pose2 {
-    pub x: f64,
-    pub y: f64,
-    pub yaw: f64,
-}
-
-impl Pose2 {
-    pub fn new(x: f64, y: f64, yaw: f64) -> Self {
-        Self { x, y, yaw }
-    }
-
-    pub fn iso(&self) -> Isometry2<f64> {
-        Isometry2::new(Vector2::new(self.x, self.y), self.yaw)
-    }
-
-    /// A world point in this pose's frame.
-    pub fn to_local(&self, p: [f64; 2]) -> [f64; 2] {
-        let q = self.iso().inverse_transform_point(&Point2::new(p[0], p[1]));
-        [q.x, q.y]
-    }
-}
 
 /// The planner's length unit in metres.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlannerUnits {
     pub metres_per_unit: f64,
-}
-
-/// The four table edges, in the planner's edge-walk tie order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Edge {
-    Bottom,
-    Right,
-    Top,
-    Left,
 }
 
 /// A rectangular table in the world frame.
@@ -170,8 +136,9 @@ impl TableGeometry {
 
     /// Table-frame (m) to world (m).
     pub fn to_world(&self, p: [f64; 2]) -> [f64; 2] {
-        let q = self.corner.iso() * Point2::new(p[0], p[1]);
-        [q.x, q.y]
+        let c = &self.corner;
+        let (s, co) = c.yaw.sin_cos();
+        [c.x + co * p[0] - s * p[1], c.y + s * p[0] + co * p[1]]
     }
 
     /// World (m) to table frame (m).
@@ -190,21 +157,18 @@ impl TableGeometry {
         [t[0] / u.metres_per_unit, t[1] / u.metres_per_unit]
     }
 
-    /// The closest edge of a table-frame point (ties: bottom, right, top, left).
-    pub fn closest_edge(&self, t: [f64; 2]) -> Edge {
-        let d = [
-            (t[1], Edge::Bottom),
-            (self.width - t[0], Edge::Right),
-            (self.depth - t[1], Edge::Top),
-            (t[0], Edge::Left),
-        ];
-        let mut best = d[0];
-        for c in &d[1..] {
-            if c.0 < best.0 - 1e-12 {
-                best = *c;
-            }
+    /// The table rectangle in its own frame (m).
+    pub fn rectangle(&self) -> Table {
+        Table {
+            width: self.width,
+            height: self.depth,
         }
-        best.1
+    }
+
+    /// The closest edge of a table-frame point, by the one closest-edge rule
+    /// ([`Table::closest_edge`]: ties bottom, right, top, left).
+    pub fn closest_edge(&self, t: [f64; 2]) -> Edge {
+        self.rectangle().closest_edge(Point::new(t[0], t[1])).edge
     }
 
     /// Where the base stands to work on world point `p`: the closest edge point pushed out
@@ -219,17 +183,12 @@ impl TableGeometry {
             return Err(TableError::OffTable(t[0], t[1], self.width, self.depth));
         }
         let off = a.base_radius + a.clearance;
-        // (edge point, outward normal) in the table frame.
-        let (e, n) = match self.closest_edge(t) {
-            Edge::Bottom => ([t[0], 0.0], [0.0, -1.0]),
-            Edge::Right => ([self.width, t[1]], [1.0, 0.0]),
-            Edge::Top => ([t[0], self.depth], [0.0, 1.0]),
-            Edge::Left => ([0.0, t[1]], [-1.0, 0.0]),
-        };
-        let base_t = [e[0] + n[0] * off, e[1] + n[1] * off];
+        let e = self.rectangle().closest_edge(Point::new(t[0], t[1]));
+        let n = e.edge.outward_normal();
+        let base_t = [e.point.x + n[0] * off, e.point.y + n[1] * off];
         let w = self.to_world(base_t);
         let yaw = (-n[1]).atan2(-n[0]) + self.corner.yaw;
-        Ok(Pose2::new(w[0], w[1], wrap(yaw)))
+        Ok(Pose2::new(w[0], w[1], wrap_angle(yaw)))
     }
 
     /// The distance from `base`'s centre to the table rectangle (m); positive when outside.
@@ -275,7 +234,7 @@ impl TableGeometry {
         let mut last = None;
         for dyaw in [0.0, PI / 2.0, -PI / 2.0] {
             let target = GraspTarget {
-                yaw: wrap(t0.yaw + dyaw),
+                yaw: wrap_angle(t0.yaw + dyaw),
                 ..t0
             };
             let seed = ready_pose(0.2);
@@ -307,13 +266,4 @@ impl TableGeometry {
             source: last.expect("at least one yaw was tried"),
         })
     }
-}
-
-/// Wraps an angle to (-pi, pi].
-pub fn wrap(a: f64) -> f64 {
-    let mut x = a.rem_euclid(2.0 * PI);
-    if x > PI {
-        x -= 2.0 * PI;
-    }
-    x
 }

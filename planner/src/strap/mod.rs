@@ -5,8 +5,8 @@
 //!   `g` is Eq. A.1 along the path, `h` is [`CostModel::heuristic`](crate::cost::CostModel::heuristic) (Eq. A.2 plus the robot's
 //!   approach to the nearest object not at goal), which is consistent, so a popped state's
 //!   `g` is optimal within the graph the search has generated.
-//! * **Open list**: ordered by `f = g + h`; ties go to the larger `g` (the deeper state,
-//!   closer to a goal), then to the earlier generated state, so the order never depends on
+//! * **Open list**: ordered by [`crate::search::best_first`] (`f = g + h`, ties to the
+//!   larger `g`, then to the earlier generated state), so the order never depends on
 //!   hashing. A state generated again keeps its lower-`g` (same `h`, so lower-`f`) version;
 //!   stale heap entries are skipped when popped. Closed states are never reopened (sound
 //!   for a consistent heuristic).
@@ -19,10 +19,12 @@
 //!   above the best cost is dropped (it cannot lead to a strictly cheaper plan). Each kept
 //!   plan is refined at once by a cheap Alg. 1 pass (32 candidates per buffer): the bound
 //!   then prunes with the cost the plan will really have, and an anytime caller holds what a
-//!   deadline at that moment would return (on 3 + 3 small ORLA* comparison scenes this moved
-//!   STRAP's mobile n = 9 cost from 1.063 to 1.046 of ORLA*'s).
+//!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
+//!   refinement").
 //! * **Termination**: a goal state popped, open list empty, or budget spent; the best plan
-//!   is then refined ([`refine`], the paper's Alg. 1).
+//!   is then refined ([`crate::search::refine`], the paper's Alg. 1).
+//! * **Anytime contract**: the best plan lives in an [`Incumbent`]; its bound is the
+//!   pruning bound.
 //!
 //! Children's `h` comes from [`ChildHeuristic`] (O(1) per buffer child, O(n) per goal
 //! child, checked against the full Eq. A.2 in debug builds).
@@ -30,51 +32,18 @@
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
-/// The open-list order shared by the A* searches (STRAP, ORLA*), as a max-heap order on
-/// `(f, g, seq)`: lower `f` is greater, then higher `g` (deeper), then lower `seq` (earlier).
-pub(crate) fn best_first(a: (f64, f64, u64), b: (f64, f64, u64)) -> Ordering {
-    b.0.total_cmp(&a.0)
-        .then(a.1.total_cmp(&b.1))
-        .then(b.2.cmp(&a.2))
-}
-
-/// Orders an open-list entry type that has a `key(&self) -> (f, g, seq)` method by
-/// [`best_first`], so a `BinaryHeap` pops the best entry first.
-macro_rules! best_first_ord {
-    ($t:ty) => {
-        impl PartialEq for $t {
-            fn eq(&self, o: &Self) -> bool {
-                self.cmp(o) == std::cmp::Ordering::Equal
-            }
-        }
-        impl Eq for $t {}
-        impl PartialOrd for $t {
-            fn partial_cmp(&self, o: &Self) -> Option<std::cmp::Ordering> {
-                Some(self.cmp(o))
-            }
-        }
-        impl Ord for $t {
-            fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-                $crate::strap::best_first(self.key(), o.key())
-            }
-        }
-    };
-}
-pub(crate) use best_first_ord;
-
-pub mod refine;
-
-use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
-use crate::cost::ChildHeuristic;
-use crate::geometry::{POSE_TOL, Point};
-use crate::plan::{Action, AnytimeStats, Stats};
+use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
+use crate::cost::{ChildHeuristic, CostModel};
+use crate::geometry::{Point, all_at_goal};
+use crate::incumbent::Incumbent;
+use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::search::{best_first_ord, refine};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
-use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// STRAP's options; the defaults are the full algorithm.
 #[derive(Clone, Debug, PartialEq)]
@@ -161,7 +130,7 @@ pub fn successors<'a>(
     let n = arr.len();
     let mut out = Vec::new();
     for k in 0..n {
-        if arr[k].dist2(goal[k]) <= POSE_TOL * POSE_TOL {
+        if arr[k].same_place(goal[k]) {
             continue;
         }
         if rules.no_repeat && state.last_moved == Some(k) {
@@ -212,7 +181,10 @@ pub fn successors<'a>(
     out
 }
 
-/// Incremental 128-bit Zobrist-style hash of (object, pose) pairs.
+/// The Zobrist key of "object `object` at pose `p`": a hash, not a random source. A state's
+/// key is the XOR of its (object, pose) keys, so a move updates it in O(1). 128 bits: two
+/// rounds of the SplitMix64 finaliser over the object index and the pose's exact bits make
+/// accidental collisions between the ~10^7 states a search can hold negligible.
 fn zob(object: usize, p: Point) -> u128 {
     let (x, y) = p.key();
     let mut s = (object as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ x.rotate_left(17) ^ y;
@@ -273,7 +245,6 @@ struct Counters {
     generated: u64,
     duplicates: u64,
     goal_attempts: u64,
-    improvements: u64,
     pruned: u64,
     open_dropped: u64,
     max_open: usize,
@@ -286,15 +257,18 @@ pub struct Strap {
     pub seed: u64,
 }
 
-struct Best {
-    cost: f64,
-    actions: Vec<Action>,
-    at: Duration,
-}
-
-struct Search<'p> {
+/// One STRAP search: the tree, the open list and the incumbent.
+struct Search<'p, 'i> {
     cfg: &'p StrapConfig,
     problem: &'p Problem,
+    scene: Scene,
+    cm: CostModel,
+    seed: u64,
+    samples: usize,
+    /// Buffer sampling for successors.
+    rng: Rng,
+    /// Forked for every goal attempt after the first.
+    attempt_rng: Rng,
     /// For refining improvements (its own stream, so refinement never shifts the search's).
     refine_rng: Rng,
     closed: Vec<Closed>,
@@ -302,13 +276,42 @@ struct Search<'p> {
     best_g: HashMap<u128, f64>,
     open: BinaryHeap<Open>,
     seq: u64,
-    best: Option<Best>,
-    first_at: Option<Duration>,
+    incumbent: Incumbent<'i>,
     c: Counters,
-    t0: Instant,
 }
 
-impl Search<'_> {
+impl<'p, 'i> Search<'p, 'i> {
+    fn new(
+        strap: &'p Strap,
+        problem: &'p Problem,
+        on_improve: &'i mut dyn FnMut(&Improvement<'_>),
+    ) -> Self {
+        let cfg = &strap.config;
+        let samples = if cfg.buffer_samples == 0 {
+            problem.len()
+        } else {
+            cfg.buffer_samples
+        };
+        Self {
+            cfg,
+            problem,
+            scene: *problem.scene(),
+            cm: problem.cost_model(),
+            seed: strap.seed,
+            samples,
+            rng: Rng::seed_from_u64(strap.seed),
+            attempt_rng: Rng::seed_from_u64(strap.seed),
+            refine_rng: Rng::seed_from_u64(strap.seed ^ 0x0005_EED0_FA12),
+            closed: Vec::new(),
+            closed_index: HashMap::new(),
+            best_g: HashMap::new(),
+            open: BinaryHeap::new(),
+            seq: 0,
+            incumbent: Incumbent::new(on_improve),
+            c: Counters::default(),
+        }
+    }
+
     fn state_hash(&self, arr_hash: u128, robot: Point) -> u128 {
         if self.cfg.robot_in_state {
             arr_hash ^ robot_hash(robot)
@@ -327,15 +330,68 @@ impl Search<'_> {
         v
     }
 
-    /// Offers a complete plan; on improvement records it, reports it and prunes the open
-    /// list.
-    fn offer(
-        &mut self,
-        cost: f64,
-        actions: impl FnOnce() -> Vec<Action>,
-        on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) {
-        if self.best.as_ref().is_some_and(|b| cost >= b.cost - 1e-9) {
+    /// The start state, expanded first, outside the heap.
+    fn start_state(&self) -> Pending {
+        let start = self.problem.start().to_vec();
+        let arr_hash = start
+            .iter()
+            .enumerate()
+            .fold(0u128, |h, (i, p)| h ^ zob(i, *p));
+        Pending {
+            parent: None,
+            arr: start,
+            robot: self.problem.robot().start,
+            g: 0.0,
+            action: None,
+            arr_hash,
+        }
+    }
+
+    /// The best open state worth expanding: stale entries (closed since, or superseded by
+    /// a cheaper copy) and entries the incumbent's bound prunes are skipped. `None` when
+    /// the open list is empty.
+    fn pop(&mut self) -> Option<Pending> {
+        while let Some(o) = self.open.pop() {
+            let h = self.state_hash(o.arr_hash, o.action.place);
+            if self.closed_index.contains_key(&h) || self.best_g.get(&h).is_some_and(|&bg| bg < o.g)
+            {
+                continue;
+            }
+            if o.f >= self.incumbent.bound() {
+                continue;
+            }
+            let mut arr = self.closed[o.parent].arr.clone();
+            arr[o.action.object] = o.action.place;
+            return Some(Pending {
+                parent: Some(o.parent),
+                arr,
+                robot: o.action.place,
+                g: o.g,
+                action: Some(o.action),
+                arr_hash: o.arr_hash,
+            });
+        }
+        None
+    }
+
+    /// Moves a state into the tree and returns its index.
+    fn close(&mut self, p: Pending) -> usize {
+        let id = self.closed.len();
+        let h = self.state_hash(p.arr_hash, p.robot);
+        self.closed_index.insert(h, id);
+        self.closed.push(Closed {
+            arr: p.arr,
+            parent: p.parent,
+            action: p.action,
+        });
+        self.c.expansions += 1;
+        id
+    }
+
+    /// Offers a complete plan; on improvement refines it (cheaply), records it and prunes
+    /// the open list with the new bound.
+    fn offer(&mut self, cost: f64, actions: impl FnOnce() -> Vec<Action>) {
+        if !self.incumbent.improves(cost) {
             return;
         }
         let mut actions = actions();
@@ -349,24 +405,13 @@ impl Search<'_> {
                 self.cfg.improve_refine_samples,
                 &mut self.refine_rng,
             );
-            let rc = self
-                .problem
-                .cost_model()
-                .plan_cost(self.problem.robot().start, &refined);
+            let rc = self.cm.plan_cost(self.problem.robot().start, &refined);
             if rc < cost - 1e-9 {
                 (actions, cost) = (refined, rc);
             }
         }
-        let at = self.t0.elapsed();
-        on_improve(&Improvement {
-            cost,
-            elapsed: at,
-            actions: &actions,
-        });
-        self.first_at.get_or_insert(at);
-        self.c.improvements += 1;
-        self.best = Some(Best { cost, actions, at });
-        let bound = cost - 1e-9;
+        self.incumbent.offer(cost, actions);
+        let bound = self.incumbent.bound();
         let (keep, gone): (Vec<Open>, Vec<Open>) = std::mem::take(&mut self.open)
             .into_vec()
             .into_iter()
@@ -374,6 +419,128 @@ impl Search<'_> {
         self.c.pruned += gone.len() as u64;
         self.forget(&gone);
         self.open = keep.into();
+    }
+
+    /// Goal attempting from closed state `id` (robot at `robot`, path cost `g`): TRLB to
+    /// the goal; path + attempt is offered as a complete plan. The first attempt, from the
+    /// start, is exactly a plain TRLB run with this seed; later ones are travel-aware and
+    /// capped at `attempt_iterations` tree attempts.
+    fn attempt_goal(&mut self, id: usize, robot: Point, g: f64, budget: &Budget) {
+        self.c.goal_attempts += 1;
+        let first = id == 0;
+        let (mut arng, sub) = if first {
+            (Rng::seed_from_u64(self.seed), budget.sub(None))
+        } else {
+            (
+                self.attempt_rng.fork(),
+                budget.sub(Some(self.cfg.attempt_iterations)),
+            )
+        };
+        let mut st = SearchStats::default();
+        let cm = self.cm;
+        let travel = (!first).then_some(TravelAware { cost: &cm, robot });
+        let query = Query {
+            scene: &self.scene,
+            from: &self.closed[id].arr,
+            target: self.problem.goal(),
+            travel,
+        };
+        if let Ok(rest) = trlb::search(query, &self.cfg.trlb, &mut arng, &sub, &mut st) {
+            let cost = g + cm.plan_cost(robot, &rest);
+            if cost < self.incumbent.bound() {
+                let mut full = self.path(id);
+                full.extend(rest);
+                self.offer(cost, || full);
+            }
+        }
+    }
+
+    /// For each object, the closed state whose action last moved it (rule 2's ancestors),
+    /// walking up from `id`.
+    fn moved_in(&self, id: usize) -> Vec<Option<usize>> {
+        let n = self.problem.len();
+        let mut moved_in: Vec<Option<usize>> = vec![None; n];
+        let mut i = id;
+        let mut remaining = n;
+        while let (Some(a), Some(p)) = (self.closed[i].action, self.closed[i].parent) {
+            if moved_in[a.object].is_none() {
+                moved_in[a.object] = Some(i);
+                remaining -= 1;
+                if remaining == 0 {
+                    break;
+                }
+            }
+            i = p;
+        }
+        moved_in
+    }
+
+    /// Generates the children of closed state `id` and pushes those that neither the
+    /// bound nor a cheaper copy rule out.
+    fn expand(&mut self, id: usize, robot: Point, g: f64, arr_hash: u128) {
+        let goal = self.problem.goal();
+        let last_moved = self.closed[id].action.map(|a| a.object);
+        let moved_in = self.moved_in(id);
+        let succ = {
+            let closed = &self.closed;
+            successors(
+                &self.scene,
+                StateView {
+                    arr: &closed[id].arr,
+                    last_moved,
+                },
+                goal,
+                |k| moved_in[k].map(|c| closed[c].arr.as_slice()),
+                self.samples,
+                self.cfg.rules,
+                &mut self.rng,
+            )
+        };
+        let bound = self.incumbent.bound();
+        let cm = self.cm;
+        let parent_arr = self.closed[id].arr.clone();
+        let child_h = ChildHeuristic::new(cm, &parent_arr, goal);
+        for a in succ {
+            self.c.generated += 1;
+            let cg = g + cm.action_cost(robot, a.pick, a.place);
+            let ch = child_h.child(a.object, a.place);
+            debug_assert!(
+                {
+                    let mut child = parent_arr.clone();
+                    child[a.object] = a.place;
+                    let full = cm.heuristic(a.place, &child, goal);
+                    (full - ch).abs() <= 1e-6 * full.max(1.0)
+                },
+                "incremental h disagrees with Eq. A.2"
+            );
+            let f = cg + ch;
+            if f >= bound {
+                self.c.pruned += 1;
+                continue;
+            }
+            let ah = arr_hash ^ zob(a.object, a.pick) ^ zob(a.object, a.place);
+            let sh = self.state_hash(ah, a.place);
+            if self.closed_index.contains_key(&sh)
+                || self.best_g.get(&sh).is_some_and(|&bg| bg <= cg)
+            {
+                self.c.duplicates += 1;
+                continue;
+            }
+            self.best_g.insert(sh, cg);
+            self.seq += 1;
+            self.open.push(Open {
+                f,
+                g: cg,
+                seq: self.seq,
+                parent: id,
+                action: a,
+                arr_hash: ah,
+            });
+        }
+        self.c.max_open = self.c.max_open.max(self.open.len());
+        if self.open.len() > self.cfg.max_open {
+            self.drop_worst_half();
+        }
     }
 
     /// Memory valve: keeps the better half of the open list (O(n) selection plus an O(n)
@@ -400,8 +567,78 @@ impl Search<'_> {
         }
     }
 
-    fn bound(&self) -> f64 {
-        self.best.as_ref().map_or(f64::INFINITY, |b| b.cost - 1e-9)
+    /// The A* loop: expand until a goal state is popped, the open list empties or the
+    /// budget is spent (which is returned).
+    fn run(&mut self, budget: &Budget) -> Option<StopReason> {
+        let mut next = Some(self.start_state());
+        loop {
+            if let Some(r) = budget.spent(self.c.expansions) {
+                return Some(r);
+            }
+            // An empty open list ends the search with no limit hit.
+            let p = next.take().or_else(|| self.pop())?;
+            let (robot, g, arr_hash) = (p.robot, p.g, p.arr_hash);
+            let id = self.close(p);
+            if all_at_goal(&self.closed[id].arr, self.problem.goal()) {
+                // A popped goal state ends A*.
+                let path = self.path(id);
+                self.offer(g, || path);
+                return None;
+            }
+            if self.cfg.goal_attempting {
+                self.attempt_goal(id, robot, g, budget);
+            }
+            self.expand(id, robot, g, arr_hash);
+        }
+    }
+
+    /// The returned plan: the incumbent refined by Alg. 1 (offered again, so a cheaper
+    /// refinement counts as an improvement), with STRAP's counters.
+    fn finish(mut self, stopped_by: Option<StopReason>, search_time: Duration) -> Outcome {
+        let before = self.incumbent.cost();
+        let refined = match self.incumbent.actions() {
+            Some(actions) if self.cfg.refinement => {
+                let mut rrng = Rng::seed_from_u64(self.seed ^ 0x0005_EED0_FA11);
+                Some(refine::refine(
+                    self.problem,
+                    actions,
+                    self.cfg.refine_samples,
+                    &mut rrng,
+                ))
+            }
+            _ => None,
+        };
+        if let Some(refined) = refined {
+            let rc = self.cm.plan_cost(self.problem.robot().start, &refined);
+            self.incumbent.offer(rc, refined);
+        }
+        let mut stats = Stats::new();
+        let c = &self.c;
+        stats.insert("expansions".into(), c.expansions.into());
+        stats.insert("generated".into(), c.generated.into());
+        stats.insert("duplicates".into(), c.duplicates.into());
+        stats.insert("goal_attempts".into(), c.goal_attempts.into());
+        stats.insert("pruned".into(), c.pruned.into());
+        stats.insert("open_dropped".into(), c.open_dropped.into());
+        stats.insert("max_open".into(), c.max_open.into());
+        stats.insert(
+            "states_stored".into(),
+            (self.closed.len() + c.max_open).into(),
+        );
+        stats.insert("buffer_samples".into(), self.samples.into());
+        stats.insert("search_time_s".into(), search_time.as_secs_f64().into());
+        if let (Some(before), Some(after)) = (before, self.incumbent.cost()) {
+            stats.insert("cost_before_refinement".into(), before.into());
+            stats.insert("cost_after_refinement".into(), after.into());
+        }
+        self.incumbent.finish(
+            "strap",
+            self.seed,
+            stopped_by,
+            stats,
+            self.problem.goal(),
+            || "the search space (with its sampled buffers) was exhausted without a plan".into(),
+        )
     }
 }
 
@@ -415,272 +652,10 @@ impl Planner for Strap {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError> {
-        let cfg = &self.config;
-        let n = problem.len();
-        let samples = if cfg.buffer_samples == 0 {
-            n
-        } else {
-            cfg.buffer_samples
-        };
-        let scene = *problem.scene();
-        let goal = problem.goal();
-        let cm = problem.cost_model();
-        let mut rng = Rng::seed_from_u64(self.seed);
-        let mut s = Search {
-            cfg,
-            problem,
-            refine_rng: Rng::seed_from_u64(self.seed ^ 0x0005_EED0_FA12),
-            closed: Vec::new(),
-            closed_index: HashMap::new(),
-            best_g: HashMap::new(),
-            open: BinaryHeap::new(),
-            seq: 0,
-            best: None,
-            first_at: None,
-            c: Counters::default(),
-            t0: Instant::now(),
-        };
-        let start = problem.start().to_vec();
-        let robot0 = problem.robot().start;
-        let arr_hash0 = start
-            .iter()
-            .enumerate()
-            .fold(0u128, |h, (i, p)| h ^ zob(i, *p));
-        let mut stopped_by: Option<StopReason> = None;
-        // The start state is expanded first, outside the heap.
-        let mut next = Some(Pending {
-            parent: None,
-            arr: start,
-            robot: robot0,
-            g: 0.0,
-            action: None,
-            arr_hash: arr_hash0,
-        });
-        let mut attempt_rng = Rng::seed_from_u64(self.seed);
-        loop {
-            if let Some(r) = budget.spent(s.c.expansions) {
-                stopped_by = Some(r);
-                break;
-            }
-            let Pending {
-                parent,
-                arr,
-                robot,
-                g,
-                action,
-                arr_hash,
-            } = match next.take() {
-                Some(x) => x,
-                None => {
-                    let Some(o) = s.open.pop() else {
-                        break;
-                    };
-                    let h = s.state_hash(o.arr_hash, o.action.place);
-                    if s.closed_index.contains_key(&h)
-                        || s.best_g.get(&h).is_some_and(|&bg| bg < o.g)
-                    {
-                        continue;
-                    }
-                    if o.f >= s.bound() {
-                        continue;
-                    }
-                    let mut arr = s.closed[o.parent].arr.clone();
-                    arr[o.action.object] = o.action.place;
-                    Pending {
-                        parent: Some(o.parent),
-                        arr,
-                        robot: o.action.place,
-                        g: o.g,
-                        action: Some(o.action),
-                        arr_hash: o.arr_hash,
-                    }
-                }
-            };
-            let id = s.closed.len();
-            let h_state = s.state_hash(arr_hash, robot);
-            s.closed_index.insert(h_state, id);
-            s.closed.push(Closed {
-                arr,
-                parent,
-                action,
-            });
-            s.c.expansions += 1;
-            let at_goal = s.closed[id]
-                .arr
-                .iter()
-                .zip(goal)
-                .all(|(p, q)| p.dist2(*q) <= POSE_TOL * POSE_TOL);
-            if at_goal {
-                let path = s.path(id);
-                // A popped goal state ends A*.
-                s.offer(g, || path, on_improve);
-                break;
-            }
-            // Goal attempting from this state.
-            if cfg.goal_attempting {
-                s.c.goal_attempts += 1;
-                let first = id == 0;
-                let (mut arng, sub) = if first {
-                    // Exactly a plain TRLB run with this seed.
-                    (Rng::seed_from_u64(self.seed), budget.sub(None))
-                } else {
-                    (attempt_rng.fork(), budget.sub(Some(cfg.attempt_iterations)))
-                };
-                let mut st = SearchStats::default();
-                // Later attempts are travel-aware; the first is the published TRLB.
-                let travel = (!first).then_some(TravelAware { cost: &cm, robot });
-                let query = Query {
-                    scene: &scene,
-                    from: &s.closed[id].arr,
-                    target: goal,
-                    travel,
-                };
-                if let Ok(rest) = trlb::search(query, &cfg.trlb, &mut arng, &sub, &mut st) {
-                    let cost = g + cm.plan_cost(robot, &rest);
-                    if cost < s.bound() {
-                        let mut full = s.path(id);
-                        full.extend(rest);
-                        s.offer(cost, || full, on_improve);
-                    }
-                }
-            }
-            // Successors.
-            let last_moved = s.closed[id].action.map(|a| a.object);
-            let succ = {
-                let closed = &s.closed;
-                // For each object, the closed state whose action last moved it.
-                let mut moved_in: Vec<Option<usize>> = vec![None; n];
-                let mut i = id;
-                let mut remaining = n;
-                while let (Some(a), Some(p)) = (closed[i].action, closed[i].parent) {
-                    if moved_in[a.object].is_none() {
-                        moved_in[a.object] = Some(i);
-                        remaining -= 1;
-                        if remaining == 0 {
-                            break;
-                        }
-                    }
-                    i = p;
-                }
-                successors(
-                    &scene,
-                    StateView {
-                        arr: &closed[id].arr,
-                        last_moved,
-                    },
-                    goal,
-                    |k| moved_in[k].map(|c| closed[c].arr.as_slice()),
-                    samples,
-                    cfg.rules,
-                    &mut rng,
-                )
-            };
-            let bound = s.bound();
-            let parent_arr = s.closed[id].arr.clone();
-            let child_h = ChildHeuristic::new(cm, &parent_arr, goal);
-            for a in succ {
-                s.c.generated += 1;
-                let cg = g + cm.action_cost(robot, a.pick, a.place);
-                let ch = child_h.child(a.object, a.place);
-                debug_assert!(
-                    {
-                        let mut child = s.closed[id].arr.clone();
-                        child[a.object] = a.place;
-                        let full = cm.heuristic(a.place, &child, goal);
-                        (full - ch).abs() <= 1e-6 * full.max(1.0)
-                    },
-                    "incremental h disagrees with Eq. A.2"
-                );
-                let f = cg + ch;
-                if f >= bound {
-                    s.c.pruned += 1;
-                    continue;
-                }
-                let ah = arr_hash ^ zob(a.object, a.pick) ^ zob(a.object, a.place);
-                let sh = s.state_hash(ah, a.place);
-                if s.closed_index.contains_key(&sh) {
-                    s.c.duplicates += 1;
-                    continue;
-                }
-                match s.best_g.get(&sh) {
-                    Some(&bg) if bg <= cg => {
-                        s.c.duplicates += 1;
-                        continue;
-                    }
-                    _ => {}
-                }
-                s.best_g.insert(sh, cg);
-                s.seq += 1;
-                s.open.push(Open {
-                    f,
-                    g: cg,
-                    seq: s.seq,
-                    parent: id,
-                    action: a,
-                    arr_hash: ah,
-                });
-            }
-            s.c.max_open = s.c.max_open.max(s.open.len());
-            if s.open.len() > cfg.max_open {
-                s.drop_worst_half();
-            }
-        }
-        let elapsed_search = s.t0.elapsed();
-        let Some(best) = s.best.take() else {
-            return Ok(match stopped_by {
-                Some(r) => Outcome::TimedOut { stopped_by: r },
-                None => Outcome::Infeasible {
-                    reason:
-                        "the search space (with its sampled buffers) was exhausted without a plan"
-                            .into(),
-                },
-            });
-        };
-        let before = best.cost;
-        let mut actions = best.actions;
-        let mut cost = before;
-        let mut best_at = best.at;
-        if cfg.refinement {
-            let mut rrng = Rng::seed_from_u64(self.seed ^ 0x0005_EED0_FA11);
-            let refined = refine::refine(problem, &actions, cfg.refine_samples, &mut rrng);
-            let rc = cm.plan_cost(robot0, &refined);
-            if rc < cost - 1e-9 {
-                actions = refined;
-                cost = rc;
-                best_at = s.t0.elapsed();
-                on_improve(&Improvement {
-                    cost,
-                    elapsed: best_at,
-                    actions: &actions,
-                });
-                s.c.improvements += 1;
-            }
-        }
-        let total = s.t0.elapsed();
-        let mut stats = Stats::new();
-        let c = &s.c;
-        stats.insert("expansions".into(), c.expansions.into());
-        stats.insert("generated".into(), c.generated.into());
-        stats.insert("duplicates".into(), c.duplicates.into());
-        stats.insert("goal_attempts".into(), c.goal_attempts.into());
-        stats.insert("pruned".into(), c.pruned.into());
-        stats.insert("open_dropped".into(), c.open_dropped.into());
-        stats.insert("max_open".into(), c.max_open.into());
-        stats.insert("states_stored".into(), (s.closed.len() + c.max_open).into());
-        stats.insert("buffer_samples".into(), samples.into());
-        stats.insert("search_time_s".into(), elapsed_search.as_secs_f64().into());
-        stats.insert("cost_before_refinement".into(), before.into());
-        stats.insert("cost_after_refinement".into(), cost.into());
-        let plan = AnytimeStats {
-            seed: self.seed,
-            improvements: c.improvements,
-            time_to_first: s.first_at,
-            time_best_s: best_at.as_secs_f64(),
-            time: total,
-            stopped_by,
-        }
-        .into_plan(self.name(), cost, actions, stats, goal);
-        Ok(Outcome::Solved(plan))
+    ) -> Outcome {
+        let mut s = Search::new(self, problem, on_improve);
+        let stopped_by = s.run(budget);
+        let search_time = s.incumbent.elapsed();
+        s.finish(stopped_by, search_time)
     }
 }

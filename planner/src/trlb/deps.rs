@@ -1,6 +1,6 @@
 //! The dependency graph of one TRLB attempt.
 
-use crate::geometry::{POSE_TOL, Point};
+use crate::geometry::Point;
 use crate::scene::Scene;
 
 /// Objects not at their target, and for each the objects that must leave their current pose
@@ -16,7 +16,7 @@ pub struct DepGraph {
 impl DepGraph {
     pub fn build(scene: &Scene, from: &[Point], target: &[Point]) -> Self {
         let objects: Vec<usize> = (0..from.len())
-            .filter(|&i| from[i].dist2(target[i]) > POSE_TOL * POSE_TOL)
+            .filter(|&i| !from[i].same_place(target[i]))
             .collect();
         let deps = objects
             .iter()

@@ -20,15 +20,15 @@ pub mod alloc;
 pub mod deps;
 pub mod rbm;
 
-use crate::budget::{Budget, Improvement, Outcome, Planner, SolveError, StopReason};
+use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
 use crate::geometry::{Point, arrangement_key};
-use crate::plan::{Action, Plan, Stats, count_buffer_moves, reverse_actions};
+use crate::incumbent::Incumbent;
+use crate::plan::{Action, Stats, reverse_actions};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use std::collections::HashMap;
-use std::time::Instant;
 
 /// Tunables, with the published code's values as defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -256,8 +256,8 @@ impl Planner for Trlb {
         problem: &Problem,
         budget: &Budget,
         on_improve: &mut dyn FnMut(&Improvement<'_>),
-    ) -> Result<Outcome, SolveError> {
-        let t0 = Instant::now();
+    ) -> Outcome {
+        let mut incumbent = Incumbent::new(on_improve);
         let mut rng = Rng::seed_from_u64(self.seed);
         let mut st = SearchStats::default();
         let query = Query {
@@ -266,35 +266,28 @@ impl Planner for Trlb {
             target: problem.goal(),
             travel: None,
         };
-        let res = search(query, &self.config, &mut rng, budget, &mut st);
-        let actions = match res {
-            Ok(a) => a,
-            Err(stopped_by) => return Ok(Outcome::TimedOut { stopped_by }),
+        // One search, one plan: TRLB is not anytime, so the search either completes with a
+        // plan or a limit stops it with none.
+        let stopped_by = match search(query, &self.config, &mut rng, budget, &mut st) {
+            Ok(actions) => {
+                let cost = problem
+                    .cost_model()
+                    .plan_cost(problem.robot().start, &actions);
+                incumbent.offer(cost, actions);
+                None
+            }
+            Err(r) => Some(r),
         };
-        let elapsed = t0.elapsed();
-        let cost = problem
-            .cost_model()
-            .plan_cost(problem.robot().start, &actions);
-        on_improve(&Improvement {
-            cost,
-            elapsed,
-            actions: &actions,
-        });
         let mut stats = Stats::new();
-        stats.insert("seed".into(), self.seed.into());
         stats.insert("attempts".into(), st.attempts.into());
         stats.insert("tree_nodes".into(), st.tree_nodes.into());
-        stats.insert(
-            "buffer_moves".into(),
-            count_buffer_moves(&actions, problem.goal()).into(),
-        );
-        stats.insert("time_s".into(), elapsed.as_secs_f64().into());
-        stats.insert("time_to_first_s".into(), elapsed.as_secs_f64().into());
-        Ok(Outcome::Solved(Plan {
-            algorithm: self.name().into(),
-            cost,
-            actions,
+        incumbent.finish(
+            self.name(),
+            self.seed,
+            stopped_by,
             stats,
-        }))
+            problem.goal(),
+            String::new,
+        )
     }
 }

@@ -8,12 +8,12 @@
 //! an interrupted benchmark resumes where it stopped. [`report`] turns results into the
 //! paper's tables and plots (see its module).
 
-use crate::algorithms::{self, Ablation, AlgorithmOptions};
-use crate::budget::{Budget, Outcome};
-use crate::instances::{self, GenSpec};
-use crate::problem::{Problem, RobotModel};
-use crate::scene::Table;
-use crate::validate::validate;
+use planner::algorithms::{self, Ablation, AlgorithmOptions};
+use planner::budget::{Budget, Outcome};
+use planner::instances::{self, GenSpec};
+use planner::problem::{Problem, RobotModel};
+use planner::scene::Table;
+use planner::validate::validate;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
 use std::io::{BufRead, Write};
@@ -231,7 +231,7 @@ fn id_suffix<T: std::str::FromStr>(instance: &str, sep: &str) -> Result<T, Strin
         .ok_or_else(|| format!("bad instance id `{instance}`"))
 }
 
-fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn crate::Planner>, String> {
+fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn planner::Planner>, String> {
     algorithms::by_name(
         &a.name,
         &AlgorithmOptions {
@@ -298,7 +298,7 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
     res.total_s = t0.elapsed().as_secs_f64();
     res.trace = trace;
     match out {
-        Ok(Outcome::Solved(plan)) => match validate(&problem, &plan) {
+        Outcome::Solved(plan) => match validate(&problem, &plan) {
             Ok(cost) => {
                 let f = |k: &str| plan.stats.get(k).and_then(|v| v.as_f64());
                 res.success = true;
@@ -311,9 +311,8 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
             }
             Err(v) => res.error = Some(format!("invalid plan: {v}")),
         },
-        Ok(Outcome::TimedOut { stopped_by }) => res.error = Some(format!("no plan: {stopped_by}")),
-        Ok(Outcome::Infeasible { reason }) => res.error = Some(format!("infeasible: {reason}")),
-        Err(e) => res.error = Some(e.to_string()),
+        Outcome::TimedOut { stopped_by } => res.error = Some(format!("no plan: {stopped_by}")),
+        Outcome::Infeasible { reason } => res.error = Some(format!("infeasible: {reason}")),
     }
     res
 }

@@ -2,10 +2,7 @@
 //! typed errors for bad requests, and the service keeps serving. Scouting off, every await
 //! bounded, readiness by liveliness.
 
-mod common;
-
-use common::*;
-use planner::{Instance, Plan, RobotModel};
+use planner::{Instance, RobotModel};
 use protocol::keys::Keys;
 use protocol::planning::{PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate};
 use protocol::session::ZenohConfig;
@@ -61,7 +58,7 @@ async fn setup(name: &str) -> (Session, Keys, Service, std::path::PathBuf) {
     (session, keys, service, dir)
 }
 
-async fn ask(session: &Session, keys: &Keys, payload: Vec<u8>) -> PlanReply<Plan> {
+async fn ask(session: &Session, keys: &Keys, payload: Vec<u8>) -> PlanReply {
     let replies = timeout(
         T,
         session
@@ -84,7 +81,7 @@ async fn ask(session: &Session, keys: &Keys, payload: Vec<u8>) -> PlanReply<Plan
     .unwrap()
 }
 
-fn request(id: &str, problem: Instance) -> PlanRequest<Instance> {
+fn request(id: &str, problem: Instance) -> PlanRequest {
     PlanRequest {
         v: VERSION,
         request_id: id.into(),
@@ -103,7 +100,19 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
         .declare_subscriber(keys.plan_updates())
         .await
         .unwrap();
-    let problem = generated(10, 0.3, RobotModel::Mobile, 8);
+    let problem = planner::instances::generate(&planner::instances::GenSpec {
+        objects: 10,
+        density: 0.3,
+        table: planner::scene::Table {
+            width: 1000.0,
+            height: 1000.0,
+        },
+        robot: RobotModel::Mobile,
+        robot_start: None,
+        manipulation_cost: 1.0,
+        seed: 8,
+    })
+    .expect("generate");
 
     let r = ask(
         &session,
@@ -115,7 +124,7 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
     let PlanResult::Solved { plan } = r.result else {
         panic!("{r:?}")
     };
-    assert_valid(&problem, &plan);
+    planner::validate::validate(&problem, &plan).expect("a valid plan");
     // The final plan was also published, after at least one anytime improvement.
     let mut saw_final = false;
     while !saw_final {
@@ -123,7 +132,7 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
             .await
             .expect("updates in time")
             .unwrap();
-        let u: PlanUpdate<planner::Action> = decode("update", &s.payload().to_bytes()).unwrap();
+        let u: PlanUpdate = decode("update", &s.payload().to_bytes()).unwrap();
         assert_eq!(u.request_id, "r1");
         saw_final = u.is_final;
         if saw_final {

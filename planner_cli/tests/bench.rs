@@ -1,7 +1,7 @@
 //! The benchmark harness on a tiny config: results decode and hold validated costs, the
 //! report's files exist and parse, and a rerun skips finished runs.
 
-use planner::bench::{self, BenchConfig, ReportOptions};
+use planner_cli::bench::{self, BenchConfig, ReportOptions};
 
 fn config() -> BenchConfig {
     let dir =
@@ -212,4 +212,47 @@ fn bad_configs_are_refused_by_name() {
     let e = bench::run(&missing, &results, 1).unwrap_err();
     assert!(e.contains("no/such/folder"), "{e}");
     assert!(!results.exists(), "nothing written for a refused config");
+}
+
+/// Every committed config (the figures, the scaling runs, the former example programs)
+/// loads, names existing instance folders, and expands to the runs it promises.
+#[test]
+fn every_committed_config_loads() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(root.join("configs")).unwrap() {
+        let path = entry.unwrap().path();
+        let cfg = BenchConfig::from_json(&std::fs::read_to_string(&path).unwrap())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(
+            path.file_stem().unwrap().to_str().unwrap(),
+            cfg.name,
+            "a config's file is named after it"
+        );
+        let per_instance = cfg.algorithms.len() * cfg.robots.len() * cfg.budgets_s.len();
+        let instances = match &cfg.instances {
+            bench::InstanceSource::Trlb { dir, ns, pairs } => {
+                for n in ns {
+                    let d = root.join("..").join(dir).join(format!("n={n}"));
+                    assert!(d.is_dir(), "{}: {} is missing", cfg.name, d.display());
+                }
+                ns.len() * pairs.len()
+            }
+            bench::InstanceSource::Generated { ns, seeds, .. } => ns.len() * seeds.len(),
+        };
+        assert_eq!(
+            cfg.runs().len(),
+            per_instance * instances * cfg.seeds.len(),
+            "{}",
+            cfg.name
+        );
+        names.push(cfg.name);
+    }
+    names.sort();
+    for expected in ["fig5", "fig6", "quick", "strap-vs-trlb", "trlb-scaling"] {
+        assert!(
+            names.iter().any(|n| n == expected),
+            "{expected} missing: {names:?}"
+        );
+    }
 }

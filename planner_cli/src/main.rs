@@ -217,7 +217,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             .map_err(invalid)?;
             let mut budget = Budget::timeout(Duration::from_secs_f64(timeout));
             budget.max_iterations = iterations;
-            match planner.solve(&problem, &budget).map_err(invalid)? {
+            match planner.solve(&problem, &budget) {
                 Outcome::Solved(plan) => {
                     write(&output, &plan.to_json())?;
                     eprintln!(
@@ -291,10 +291,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             output,
             threads,
         } => {
-            let cfg = planner::bench::BenchConfig::from_json(&read(&config)?).map_err(invalid)?;
+            let cfg =
+                planner_cli::bench::BenchConfig::from_json(&read(&config)?).map_err(invalid)?;
             let threads = threads
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let n = planner::bench::run(&cfg, &output, threads).map_err(invalid)?;
+            let n = planner_cli::bench::run(&cfg, &output, threads).map_err(invalid)?;
             eprintln!("planner: {n} runs done, results in {}", output.display());
             Ok(())
         }
@@ -304,15 +305,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
             reference,
             factors,
         } => {
-            let rs = planner::bench::read_results(&results).map_err(invalid)?;
+            let rs = planner_cli::bench::read_results(&results).map_err(invalid)?;
             if rs.is_empty() {
                 return Err(invalid(format!("{} holds no results", results.display())));
             }
             if let Some(f) = factors.iter().find(|f| !(f.is_finite() && **f > 0.0)) {
                 return Err(invalid(format!("--factors: {f} is not a positive number")));
             }
-            let opts = planner::bench::ReportOptions { reference, factors };
-            for f in planner::bench::report(&rs, &output, &opts).map_err(invalid)? {
+            let opts = planner_cli::bench::ReportOptions { reference, factors };
+            for f in planner_cli::bench::report(&rs, &output, &opts).map_err(invalid)? {
                 eprintln!("planner: wrote {}", f.display());
             }
             Ok(())
@@ -321,7 +322,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             robot_id,
             connect,
             listen,
-        } => serve::run(&robot_id, &connect, &listen).map_err(invalid),
+        } => planner_service::serve(&robot_id, &connect, &listen).map_err(invalid),
         Cmd::ImportTrlb {
             start,
             goal,
@@ -333,8 +334,6 @@ fn run(cli: Cli) -> Result<(), Failure> {
         }
     }
 }
-
-mod serve;
 
 fn main() -> ExitCode {
     match run(Cli::parse()) {

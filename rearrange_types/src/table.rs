@@ -1,0 +1,186 @@
+//! The table rectangle and the one closest-edge rule.
+//!
+//! A mobile base works on a table point from the edge closest to it. Three places need
+//! that rule and must agree on it to the tie: the mobile travel cost (the planner's edge
+//! walk), the base's approach pose (`robot_description`) and the executor's view of where
+//! the base stands. They all call [`Table::closest_edge`]; the Python mock mirrors it and is
+//! checked against `protocol/fixtures/edge_rule.json`, written from this function.
+//!
+//! The rule: clamp the point onto the rectangle `[0, width] x [0, height]`, take the edge
+//! at the smallest distance, ties going bottom (`y = 0`), right, top, left, compared
+//! exactly. The arc is measured counter-clockwise along the perimeter from the corner
+//! `(0, 0)`, so the bottom edge holds arcs `[0, w]`, the right `[w, w + h]`, and so on.
+
+use crate::point::Point;
+use serde::{Deserialize, Serialize};
+
+/// A rectangular table `[0, width] x [0, height]` (in whatever unit its user works in).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Table {
+    pub width: f64,
+    pub height: f64,
+}
+
+/// The four table edges, in the rule's tie order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Edge {
+    Bottom,
+    Right,
+    Top,
+    Left,
+}
+
+impl Edge {
+    /// The outward unit normal of this edge, in the table frame.
+    pub fn outward_normal(self) -> [f64; 2] {
+        match self {
+            Edge::Bottom => [0.0, -1.0],
+            Edge::Right => [1.0, 0.0],
+            Edge::Top => [0.0, 1.0],
+            Edge::Left => [-1.0, 0.0],
+        }
+    }
+}
+
+/// Where a point meets the table's boundary under the closest-edge rule.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EdgePoint {
+    pub edge: Edge,
+    /// The point on that edge.
+    pub point: Point,
+    /// Its arc length along the perimeter, counter-clockwise from the corner `(0, 0)`.
+    pub arc: f64,
+}
+
+impl Table {
+    pub fn perimeter(&self) -> f64 {
+        2.0 * (self.width + self.height)
+    }
+
+    /// The closest-edge rule (module docs): the edge, edge point and arc of `p`.
+    #[inline]
+    pub fn closest_edge(&self, p: Point) -> EdgePoint {
+        let (w, h) = (self.width, self.height);
+        let x = p.x.clamp(0.0, w);
+        let y = p.y.clamp(0.0, h);
+        let (db, dr, dt, dl) = (y, w - x, h - y, x);
+        let m = db.min(dr).min(dt).min(dl);
+        let (edge, point, arc) = if db == m {
+            (Edge::Bottom, Point::new(x, 0.0), x)
+        } else if dr == m {
+            (Edge::Right, Point::new(w, y), w + y)
+        } else if dt == m {
+            (Edge::Top, Point::new(x, h), w + h + (w - x))
+        } else {
+            (Edge::Left, Point::new(0.0, y), 2.0 * w + h + (h - y))
+        };
+        EdgePoint { edge, point, arc }
+    }
+
+    /// The shorter walk along the perimeter between the edge points of `a` and `b`.
+    #[inline]
+    pub fn edge_walk(&self, a: Point, b: Point) -> f64 {
+        let d = (self.closest_edge(a).arc - self.closest_edge(b).arc).abs();
+        d.min(self.perimeter() - d)
+    }
+}
+
+/// The rule's answers for a fixed set of points on two tables, as pretty JSON: the fixture
+/// the Python mock's mirror of the rule is checked against (see the module docs).
+pub fn edge_rule_fixture() -> String {
+    let tables = [
+        Table {
+            width: 1.2,
+            height: 0.8,
+        },
+        Table {
+            width: 1000.0,
+            height: 600.0,
+        },
+    ];
+    let mut cases = Vec::new();
+    for t in tables {
+        let (w, h) = (t.width, t.height);
+        let pts = [
+            // Inside, near each edge.
+            (0.3 * w, 0.1 * h),
+            (0.95 * w, 0.5 * h),
+            (0.5 * w, 0.9 * h),
+            (0.02 * w, 0.6 * h),
+            // Ties: bottom-left, bottom-right, top-right, top-left corners' diagonals, the
+            // centre (all four at once when square; bottom/top otherwise).
+            (0.25 * h, 0.25 * h),
+            (w - 0.25 * h, 0.25 * h),
+            (w - 0.25 * h, 0.75 * h),
+            (0.25 * h, 0.75 * h),
+            (0.5 * w, 0.5 * h),
+            // On the boundary and at the corners.
+            (0.4 * w, 0.0),
+            (w, 0.3 * h),
+            (0.0, 0.0),
+            (w, h),
+            // Outside: clamped first.
+            (-0.5 * w, 0.5 * h),
+            (0.5 * w, -0.2 * h),
+            (1.5 * w, 1.5 * h),
+            (0.7 * w, 1.3 * h),
+        ];
+        for (x, y) in pts {
+            let p = Point::new(x, y);
+            cases.push(serde_json::json!({
+                "table": t,
+                "point": p,
+                "closest": t.closest_edge(p),
+            }));
+        }
+    }
+    let walks: Vec<_> = cases
+        .windows(2)
+        .filter_map(|w| {
+            let t: Table = serde_json::from_value(w[0]["table"].clone()).ok()?;
+            let a: Point = serde_json::from_value(w[0]["point"].clone()).ok()?;
+            let b: Point = serde_json::from_value(w[1]["point"].clone()).ok()?;
+            Some(serde_json::json!({"table": t, "a": a, "b": b, "walk": t.edge_walk(a, b)}))
+        })
+        .collect();
+    let doc = serde_json::json!({
+        "rule": "clamp onto [0, width] x [0, height]; the edge at the smallest distance, \
+                 ties bottom, right, top, left; arc counter-clockwise from (0, 0)",
+        "cases": cases,
+        "walks": walks,
+    });
+    serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: Table = Table {
+        width: 4.0,
+        height: 2.0,
+    };
+
+    #[test]
+    fn edges_ties_and_arcs() {
+        let e = T.closest_edge(Point::new(1.0, 0.5));
+        assert_eq!(
+            (e.edge, e.point, e.arc),
+            (Edge::Bottom, Point::new(1.0, 0.0), 1.0)
+        );
+        assert_eq!(T.closest_edge(Point::new(3.8, 1.0)).edge, Edge::Right);
+        assert_eq!(T.closest_edge(Point::new(2.0, 1.9)).edge, Edge::Top);
+        assert_eq!(T.closest_edge(Point::new(0.1, 1.0)).edge, Edge::Left);
+        // Equidistant from bottom and left: bottom wins; from top and right: right wins.
+        assert_eq!(T.closest_edge(Point::new(0.5, 0.5)).edge, Edge::Bottom);
+        assert_eq!(T.closest_edge(Point::new(3.5, 1.5)).edge, Edge::Right);
+        // Outside points are clamped first.
+        let o = T.closest_edge(Point::new(-1.0, 1.0));
+        assert_eq!(
+            (o.edge, o.point, o.arc),
+            (Edge::Left, Point::new(0.0, 1.0), 11.0)
+        );
+        assert_eq!(T.edge_walk(Point::new(1.0, 0.0), Point::new(0.0, 1.0)), 2.0);
+    }
+}
