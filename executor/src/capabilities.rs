@@ -1,7 +1,8 @@
 //! What the executor needs from the world, as small traits with typed errors the recovery
 //! logic matches on. Implementations: Zenoh ([`crate::zenoh_io`]) for the real robot and the
-//! mock bridges, in-process fakes ([`crate::fake`]) for unit tests.
+//! mock bridges; in-process fakes (`executor::fake`, feature `test-support`) for tests.
 
+use crate::control::Inbox;
 use protocol::robot::{Failure, Observation};
 use protocol::{JointVector, Pose2};
 use std::time::Duration;
@@ -44,18 +45,26 @@ pub struct Manipulation {
     pub grasp: JointVector,
 }
 
+/// What travels with every robot command: the task it serves, and the operator's inbox,
+/// so an adapter can see a command arrive while the motion is in flight.
+#[derive(Clone, Copy, Debug)]
+pub struct CommandContext<'a> {
+    pub task_id: &'a str,
+    pub inbox: &'a Inbox,
+}
+
 /// Drive the base.
 pub trait Navigate {
     /// Returns the pose the base reached.
-    fn navigate(&mut self, goal: &Pose2) -> Result<Pose2, RobotError>;
+    fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError>;
 }
 
 /// Arm and gripper.
 pub trait Manipulate {
     /// Overhand pick; success means the object is in the gripper.
-    fn pick(&mut self, m: &Manipulation) -> Result<(), RobotError>;
+    fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError>;
     /// Overhand place of the held object; success means the gripper opened at the target.
-    fn place(&mut self, m: &Manipulation) -> Result<(), RobotError>;
+    fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError>;
 }
 
 /// Perception.

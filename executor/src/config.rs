@@ -1,8 +1,10 @@
 //! The executor's one configuration file (TOML, unknown keys refused). Every field has a
 //! default, so an empty file is a working loopback configuration for the mock robot.
 
+use protocol::Pose2;
 pub use protocol::session::ZenohConfig;
-use robot_description::{Approach, Pose2, TableGeometry};
+use rearrange_types::PoseTolerance;
+use robot_description::{Approach, TableGeometry};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use thiserror::Error;
@@ -58,6 +60,9 @@ pub struct Tolerances {
     pub belief: f64,
     /// An object this close to its goal counts as at goal (m).
     pub at_goal: f64,
+    /// Two base poses closer than this (position m, yaw rad, yaw modulo 2 pi) are the same
+    /// stand: the base does not drive between a pick and a place from the same stand.
+    pub same_pose: PoseTolerance,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -72,6 +77,12 @@ pub struct Retries {
     pub planner_backoff_s: f64,
     /// Replans per task before it fails.
     pub max_replans: u32,
+    /// Observation attempts before the task fails (the wait grows by
+    /// `observe_backoff_s` per attempt).
+    pub observe: u32,
+    pub observe_backoff_s: f64,
+    /// Free spots tried when putting a held object down before the task fails.
+    pub put_down: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,6 +151,10 @@ impl Default for Tolerances {
             placement: 0.01,
             belief: 0.02,
             at_goal: 0.01,
+            same_pose: PoseTolerance {
+                position: 0.01,
+                yaw: 0.02,
+            },
         }
     }
 }
@@ -152,6 +167,9 @@ impl Default for Retries {
             planner: 4,
             planner_backoff_s: 0.2,
             max_replans: 20,
+            observe: 3,
+            observe_backoff_s: 0.1,
+            put_down: 5,
         }
     }
 }
@@ -208,6 +226,11 @@ impl Config {
             ("tolerances.placement", self.tolerances.placement),
             ("tolerances.belief", self.tolerances.belief),
             ("tolerances.at_goal", self.tolerances.at_goal),
+            (
+                "tolerances.same_pose.position",
+                self.tolerances.same_pose.position,
+            ),
+            ("tolerances.same_pose.yaw", self.tolerances.same_pose.yaw),
             ("timeouts.observe_s", self.timeouts.observe_s),
             ("timeouts.accept_s", self.timeouts.accept_s),
             ("timeouts.action_s", self.timeouts.action_s),
@@ -227,10 +250,22 @@ impl Config {
                 self.zenoh.mode
             )));
         }
-        if self.retries.grasp == 0 || self.retries.navigation == 0 || self.retries.planner == 0 {
-            return Err(ConfigError::Invalid(
-                "retries.grasp, retries.navigation and retries.planner must be at least 1".into(),
-            ));
+        for (name, v) in [
+            ("retries.grasp", self.retries.grasp),
+            ("retries.navigation", self.retries.navigation),
+            ("retries.planner", self.retries.planner),
+            ("retries.observe", self.retries.observe),
+            ("retries.put_down", self.retries.put_down),
+        ] {
+            if v == 0 {
+                return Err(ConfigError::Invalid(format!("{name} must be at least 1")));
+            }
+        }
+        if !(self.retries.observe_backoff_s.is_finite() && self.retries.observe_backoff_s >= 0.0) {
+            return Err(ConfigError::Invalid(format!(
+                "retries.observe_backoff_s must be a number >= 0, got {}",
+                self.retries.observe_backoff_s
+            )));
         }
         Ok(())
     }

@@ -3,10 +3,10 @@
 //! the fake planner calls the planner library directly.
 
 use crate::capabilities::{
-    Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService, PlanServiceError, Robot,
-    RobotError,
+    CommandContext, Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService,
+    PlanServiceError, Robot, RobotError,
 };
-use crate::core::Control;
+use crate::control::Control;
 use protocol::Pose2;
 use protocol::VERSION;
 use protocol::planning::PlanResult;
@@ -139,7 +139,7 @@ fn failed(reason: Failure, message: &str) -> RobotError {
 }
 
 impl Navigate for FakeRobot {
-    fn navigate(&mut self, goal: &Pose2) -> Result<Pose2, RobotError> {
+    fn navigate(&mut self, _ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
         self.command(format!("navigate {:.3} {:.3}", goal.x, goal.y))?;
         let mut w = self.world.lock().unwrap();
         if w.faults.nav_failures > 0 {
@@ -153,7 +153,7 @@ impl Navigate for FakeRobot {
 }
 
 impl Manipulate for FakeRobot {
-    fn pick(&mut self, m: &Manipulation) -> Result<(), RobotError> {
+    fn pick(&mut self, _ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
         self.command(format!("pick {}", m.object))?;
         let mut w = self.world.lock().unwrap();
         if w.holding.is_some() {
@@ -176,7 +176,7 @@ impl Manipulate for FakeRobot {
         }
     }
 
-    fn place(&mut self, m: &Manipulation) -> Result<(), RobotError> {
+    fn place(&mut self, _ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
         self.command(format!("place {}", m.object))?;
         let mut w = self.world.lock().unwrap();
         if w.holding.as_deref() != Some(m.object.as_str()) {

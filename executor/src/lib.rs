@@ -4,18 +4,21 @@
 //!
 //! * [`capabilities`]: the robot (navigate, manipulate, observe) and the planner service
 //!   as small traits with typed errors.
-//! * [`core`]: the state machine, written against those traits only.
+//! * [`machine`]: the state machine, written against those traits only; it also decides
+//!   which operator commands are accepted ([`machine::commands`]).
+//! * [`control`]: operator commands and the inbox they wait in.
 //! * [`world`]: units and frames between the robot's world and the planner's problem.
-//! * `fake` (feature `test-support`): in-process fakes for tests.
-//! * [`zenoh_io`]: the Zenoh implementations, the operator command server, status and
-//!   event publication, and the wire log ([`wirelog`]).
+//! * [`zenoh_io`]: the Zenoh adapters, one a module (robot, planner, operator, reporter,
+//!   presence), and the wire log ([`wirelog`]).
 //! * [`config`]: the typed configuration file.
+//! * `fake` (feature `test-support`): in-process fakes for tests.
 
 pub mod capabilities;
 pub mod config;
-pub mod core;
+pub mod control;
 #[cfg(feature = "test-support")]
 pub mod fake;
+pub mod machine;
 pub mod wirelog;
 pub mod world;
 pub mod zenoh_io;

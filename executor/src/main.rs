@@ -6,17 +6,18 @@
 
 use clap::Parser;
 use executor::config::Config;
-use executor::core::Executor;
+use executor::machine::Executor;
+use executor::machine::commands::Gate;
 use executor::wirelog::WireLog;
 use executor::world::World;
-use executor::zenoh_io::{self, Shared, ZenohPlanner, ZenohReporter, ZenohRobot};
+use executor::zenoh_io::{
+    self, operator::serve_operator, planner::ZenohPlanner, reporter::ZenohReporter,
+    robot::ZenohRobot,
+};
 use protocol::keys::Keys;
-use protocol::operator::Status;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::channel;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use zenoh::Wait;
 
 #[derive(Parser, Debug)]
@@ -49,26 +50,11 @@ fn run(cli: Cli) -> Result<(), String> {
         WireLog::create(&PathBuf::from(&cfg.log)).map_err(|e| format!("log {}: {e}", cfg.log))?
     });
     let session = zenoh_io::open(&cfg.zenoh)?;
-    let latest = Arc::new(Mutex::new(Status::idle()));
-    let shared = Shared {
-        latest: latest.clone(),
-        busy: Arc::new(AtomicBool::new(false)),
-    };
-    let (ctl_tx, ctl_rx) = channel();
-    let (task_tx, task_rx) = channel();
-    let task_id = Arc::new(Mutex::new(String::new()));
-    let robot = ZenohRobot::new(&session, &cfg, log.clone(), task_id.clone())?;
+    let (gate, ctl_rx, task_rx) = Gate::new(World::new(cfg.clone()));
+    let robot = ZenohRobot::new(&session, &cfg, log.clone())?;
     let planner = ZenohPlanner::new(&session, &cfg, log.clone())?;
-    let reporter = ZenohReporter::new(&session, &keys, log.clone(), latest, cli.echo)?;
-    let _server = zenoh_io::serve_operator(
-        &session,
-        &keys,
-        log.clone(),
-        shared.clone(),
-        World::new(cfg.clone()),
-        ctl_tx,
-        task_tx,
-    )?;
+    let reporter = ZenohReporter::new(&session, &keys, log.clone(), cli.echo)?;
+    let _server = serve_operator(&session, &keys, log.clone(), gate.clone())?;
     let _token = session
         .liveliness()
         .declare_token(keys.executor_alive())
@@ -79,16 +65,18 @@ fn run(cli: Cli) -> Result<(), String> {
         keys.robot_id(),
         cfg.zenoh.listen
     );
-    let mut ex = Executor::new(cfg, robot, planner, ctl_rx, Box::new(reporter));
+    let mut ex = Executor::new(cfg, robot, planner, ctl_rx, Box::new(reporter)).with_gate(gate);
     let mut done = 0u64;
     while let Ok(task) = task_rx.recv() {
-        *task_id.lock().unwrap_or_else(|p| p.into_inner()) = task.task_id.clone();
-        let s = ex.run_task(&task);
+        let s = ex.run_accepted(&task);
         eprintln!(
             "executor: task {} {:?}: {} (replans {}, faults recovered {})",
-            task.task_id, s.state, s.message, s.replans, s.faults_recovered
+            task.task().task_id,
+            s.state,
+            s.message,
+            s.replans,
+            s.faults_recovered
         );
-        shared.busy.store(false, Ordering::SeqCst);
         done += 1;
         if cli.tasks.is_some_and(|n| done >= n) {
             break;

@@ -5,13 +5,14 @@
 use executor::capabilities::{Navigate, Observe, RobotError};
 use executor::config::Config;
 use executor::wirelog::WireLog;
-use executor::zenoh_io::{ZenohRobot, zenoh_config};
+use executor::zenoh_io::robot::ZenohRobot;
+use executor::zenoh_io::zenoh_config;
 use protocol::keys::Keys;
 use protocol::robot::{ActionGoal, ActionResult, GoalAck, Observation, ObserveRequest, Outcome};
 use protocol::session::ZenohConfig;
 use protocol::{VERSION, decode, encode};
 use robot_description::Pose2;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -62,13 +63,7 @@ fn scenario(sock: std::path::PathBuf) {
     };
     cfg.timeouts.action_s = 10.0;
     let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
-    let mut robot = ZenohRobot::new(
-        &client,
-        &cfg,
-        Arc::new(WireLog::disabled()),
-        Arc::new(Mutex::new("t".into())),
-    )
-    .unwrap();
+    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
     use executor::capabilities::Robot;
     assert!(robot.wait_available(T), "bridge liveliness seen");
     // The result subscriber must be known to the router before results are published.
@@ -87,6 +82,7 @@ fn scenario(sock: std::path::PathBuf) {
             // Goal 1: stale, malformed and out-of-order results before the real one.
             let q = goals.recv_timeout(T).unwrap().expect("a goal in time");
             let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            assert_eq!(g.task_id, "t", "the task id travels with the command");
             let ack = GoalAck {
                 v: VERSION,
                 goal_id: g.goal_id,
@@ -144,17 +140,23 @@ fn scenario(sock: std::path::PathBuf) {
             std::thread::sleep(Duration::from_millis(200));
             token.undeclare().wait().unwrap();
         });
-        let first = robot.navigate(&target).unwrap();
+        let (_tx, rx) = std::sync::mpsc::channel();
+        let inbox = executor::control::Inbox::new(rx);
+        let ctx = executor::capabilities::CommandContext {
+            task_id: "t",
+            inbox: &inbox,
+        };
+        let first = robot.navigate(&ctx, &target).unwrap();
         assert_eq!(
             first, target,
             "the stale, malformed and duplicate results were ignored"
         );
-        let second = robot.navigate(&target).unwrap();
+        let second = robot.navigate(&ctx, &target).unwrap();
         assert_eq!(second, target);
         let e = robot.observe().unwrap_err();
         assert!(e.to_string().contains("instead of"), "{e}");
         // Unavailable (not Timeout): the lost token ended the wait, not the 10 s limit.
-        let e = robot.navigate(&target).unwrap_err();
+        let e = robot.navigate(&ctx, &target).unwrap_err();
         assert!(matches!(e, RobotError::Unavailable(_)), "{e}");
         h.join()
     });

@@ -12,8 +12,8 @@
 
 use crate::geometry::Point;
 use crate::plan::Action;
-use crate::problem::RobotModel;
 use crate::scene::Table;
+use rearrange_types::RobotModel;
 
 /// A travel metric between two table points.
 pub trait TravelCost {

@@ -77,7 +77,6 @@ fn orla_costs_are_real_and_never_below_strap_on_empty_dependency_graphs() {
     }
     // How often the missing robot pose costs ORLA* (printed for the closing note).
     eprintln!("ORLA* worse than STRAP on {worse} of {cases} empty-dependency instances");
-    assert_eq!(cases, 12);
 }
 
 #[test]

@@ -10,21 +10,17 @@
 //!   liveliness token on `planner/alive` says the service is up. Requests are served one at
 //!   a time in arrival order. A request that does not decode gets a `bad_request` error and
 //!   the service keeps serving; a repeated `request_id` gets its first answer again without
-//!   planning twice (the last [`REMEMBERED`] answers are kept).
+//!   planning twice (the last [`ReplyCache::CAPACITY`] answers are kept).
 
 use planner::algorithms::{self, AlgorithmOptions, RequestError};
 use planner::{Action, Budget};
 use protocol::keys::Keys;
 use protocol::planning::{PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate};
 use protocol::session::ZenohConfig;
-use protocol::{VERSION, decode, encode};
-use std::collections::VecDeque;
+use protocol::{ReplyCache, VERSION, decode, encode};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
-
-/// Replies remembered for repeated request ids.
-pub const REMEMBERED: usize = 64;
 
 /// The longest budget a request may ask for (s); longer ones are cut to this.
 pub const MAX_TIMEOUT_S: f64 = 3600.0;
@@ -90,22 +86,6 @@ pub fn answer(req: &PlanRequest, on_update: &mut dyn FnMut(PlanUpdate)) -> PlanR
     }
 }
 
-/// The last [`REMEMBERED`] encoded replies by request id.
-#[derive(Debug, Default)]
-struct Remembered(VecDeque<(String, Vec<u8>)>);
-
-impl Remembered {
-    fn get(&self, id: &str) -> Option<&Vec<u8>> {
-        self.0.iter().find(|(k, _)| k == id).map(|(_, r)| r)
-    }
-    fn put(&mut self, id: String, reply: Vec<u8>) {
-        self.0.push_back((id, reply));
-        if self.0.len() > REMEMBERED {
-            self.0.pop_front();
-        }
-    }
-}
-
 /// Serves plan requests until the session ends (module docs).
 pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<(), String> {
     let keys = Keys::new(robot_id).map_err(|e| e.to_string())?;
@@ -136,7 +116,7 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
         .map_err(err)?;
     eprintln!("planner: serving {} ", keys.plan_request());
     let mut seq = 0u64;
-    let mut remembered = Remembered::default();
+    let mut remembered = ReplyCache::default();
     while let Ok(query) = queries.recv() {
         let bytes = query
             .payload()
@@ -162,7 +142,7 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
                         "planner: repeated request {}; answering again",
                         req.request_id
                     );
-                    r.clone()
+                    r.to_vec()
                 } else {
                     let reply = answer(&req, &mut |mut u| {
                         seq += 1;
@@ -194,23 +174,4 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
         }
     }
     session.close().wait().map_err(err)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn remembers_a_bounded_number_of_replies() {
-        let mut r = Remembered::default();
-        for i in 0..REMEMBERED + 5 {
-            r.put(format!("r{i}"), vec![i as u8]);
-        }
-        assert_eq!(r.0.len(), REMEMBERED);
-        assert!(r.get("r0").is_none(), "the oldest answers are forgotten");
-        assert_eq!(
-            r.get(&format!("r{}", REMEMBERED + 4)),
-            Some(&vec![(REMEMBERED + 4) as u8])
-        );
-    }
 }

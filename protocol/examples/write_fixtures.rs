@@ -301,7 +301,7 @@ fn main() {
             seq: 30,
             t: 4.25,
             task_id: Some("task-1".into()),
-            step: "pick".into(),
+            step: EventStep::Pick,
             phase: EventPhase::Failed {
                 reason: "grasp_missed".into(),
             },

@@ -27,6 +27,40 @@ pub const VERSION: u32 = 1;
 /// A 2-D world point (m).
 pub type Xy = [f64; 2];
 
+/// The answers to the last [`ReplyCache::CAPACITY`] requests, by request id, so a repeated
+/// request (a retry whose first answer was lost) is answered again without being executed
+/// twice; older answers are forgotten, so memory stays bounded however long a peer runs.
+#[derive(Clone, Debug, Default)]
+pub struct ReplyCache {
+    entries: std::collections::VecDeque<(String, Vec<u8>)>,
+}
+
+impl ReplyCache {
+    pub const CAPACITY: usize = 64;
+
+    pub fn get(&self, id: &str) -> Option<&[u8]> {
+        self.entries
+            .iter()
+            .find(|(k, _)| k == id)
+            .map(|(_, r)| r.as_slice())
+    }
+
+    pub fn put(&mut self, id: String, reply: Vec<u8>) {
+        self.entries.push_back((id, reply));
+        if self.entries.len() > Self::CAPACITY {
+            self.entries.pop_front();
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+}
+
 /// Per-sender sequence filter: accepts each `seq` once and only in increasing order.
 #[derive(Clone, Debug, Default)]
 pub struct SeqFilter {
@@ -57,5 +91,61 @@ impl SeqFilter {
     /// Forgets the sender's history (it restarted: a new session starts its seq at 0).
     pub fn reset(&mut self) {
         self.last = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reply_cache_is_bounded_and_forgets_the_oldest() {
+        let mut c = ReplyCache::default();
+        for i in 0..ReplyCache::CAPACITY + 5 {
+            c.put(format!("r{i}"), vec![i as u8]);
+        }
+        assert_eq!(c.len(), ReplyCache::CAPACITY);
+        assert!(c.get("r0").is_none());
+        let last = ReplyCache::CAPACITY + 4;
+        assert_eq!(c.get(&format!("r{last}")), Some(&[last as u8][..]));
+    }
+
+    #[test]
+    fn names_match_the_serde_names() {
+        use crate::operator::EventStep;
+        use crate::robot::Failure;
+        for f in [
+            Failure::GraspMissed,
+            Failure::NothingHeld,
+            Failure::PlacementBlocked,
+            Failure::NavigationFailed,
+            Failure::Unreachable,
+            Failure::BadCommand,
+        ] {
+            assert_eq!(serde_json::to_value(f).unwrap(), f.name());
+        }
+        use crate::planning::PlanErrorKind;
+        for k in [
+            PlanErrorKind::BadRequest,
+            PlanErrorKind::InvalidProblem,
+            PlanErrorKind::InvalidOption,
+            PlanErrorKind::NoPlan,
+            PlanErrorKind::Infeasible,
+        ] {
+            assert_eq!(serde_json::to_value(k).unwrap(), k.name());
+        }
+        for s in [
+            EventStep::Task,
+            EventStep::Observe,
+            EventStep::Plan,
+            EventStep::Navigate,
+            EventStep::Pick,
+            EventStep::Place,
+            EventStep::PutDown,
+            EventStep::Pause,
+            EventStep::WaitForRobot,
+        ] {
+            assert_eq!(serde_json::to_value(s).unwrap(), s.name());
+        }
     }
 }

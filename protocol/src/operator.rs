@@ -165,13 +165,50 @@ pub struct Event {
     /// Seconds since the executor started.
     pub t: f64,
     pub task_id: Option<String>,
-    /// `observe`, `plan`, `navigate`, `pick`, `place`, `put_down`, `wait_for_robot`, `task`.
-    pub step: String,
+    pub step: EventStep,
     pub phase: EventPhase,
     /// Object concerned, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object: Option<String>,
     pub detail: String,
+}
+
+/// The step an event is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EventStep {
+    Task,
+    Observe,
+    Plan,
+    Navigate,
+    Pick,
+    Place,
+    PutDown,
+    Pause,
+    WaitForRobot,
+}
+
+impl EventStep {
+    /// The name on the wire.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Task => "task",
+            Self::Observe => "observe",
+            Self::Plan => "plan",
+            Self::Navigate => "navigate",
+            Self::Pick => "pick",
+            Self::Place => "place",
+            Self::PutDown => "put_down",
+            Self::Pause => "pause",
+            Self::WaitForRobot => "wait_for_robot",
+        }
+    }
+}
+
+impl std::fmt::Display for EventStep {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -38,6 +38,19 @@ pub enum PlanErrorKind {
     Infeasible,
 }
 
+impl PlanErrorKind {
+    /// The name on the wire.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::BadRequest => "bad_request",
+            Self::InvalidProblem => "invalid_problem",
+            Self::InvalidOption => "invalid_option",
+            Self::NoPlan => "no_plan",
+            Self::Infeasible => "infeasible",
+        }
+    }
+}
+
 /// Reply payload on `planner/request`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

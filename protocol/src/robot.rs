@@ -143,6 +143,20 @@ pub enum Failure {
     BadCommand,
 }
 
+impl Failure {
+    /// The name on the wire.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::GraspMissed => "grasp_missed",
+            Self::NothingHeld => "nothing_held",
+            Self::PlacementBlocked => "placement_blocked",
+            Self::NavigationFailed => "navigation_failed",
+            Self::Unreachable => "unreachable",
+            Self::BadCommand => "bad_command",
+        }
+    }
+}
+
 /// Query payload on `robot/observe`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

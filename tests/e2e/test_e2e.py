@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import random
 import subprocess
+import time
 
 import pytest
 from harness import (
@@ -91,9 +92,15 @@ def test_operator_pause_resume_replan_abort(tmp_path):
         s.wait_status(lambda st: st["state"] == "paused", 30, "paused")
         t1 = s.truth()
         assert t1["holding"] is None, "paused with nothing held"
-        # Nothing moves while paused.
+        # Nothing moves while paused. This needs time to pass: 0.5 s here is 10 s of mock
+        # time at this time scale, in which an executing robot completes several motions.
         snapshot = positions(t1)
-        assert positions(s.truth()) == snapshot
+        commands_before = len(commands(s.log))
+        time.sleep(0.5)
+        t2 = s.truth()
+        assert positions(t2) == snapshot, "an object moved while paused"
+        assert t2["robot"] == t1["robot"], "the base moved while paused"
+        assert len(commands(s.log)) == commands_before, "a command was sent while paused"
         assert s.command("resume")["accepted"]
         s.wait_status(lambda st: st["state"] == "executing", 30, "resumed")
         before = s.wait_status(lambda st: st["state"] == "executing", 30, "status")["replans"]
@@ -162,6 +169,38 @@ def random_scenario(rng: random.Random, names: list[str], n_faults: int) -> dict
     return {"name": "random", "faults": faults}
 
 
+# What the executor's log shows for each kind of fault the mock fires: a failed event of
+# one of these (step, reason) pairs, one per firing.
+RECOVERY = {
+    "grasp_miss": {("pick", "grasp_missed")},
+    "drop": {("place", "nothing_held"), ("put_down", "nothing_held")},
+    "block_place": {("place", "placement_blocked"), ("put_down", "placement_blocked")},
+    "nav_fail": {("navigate", "navigation_failed")},
+    "perception_dropout": {("observe", "perception")},
+}
+
+
+def recoveries(ev: list[dict]) -> dict[str, int]:
+    """Per fault kind, how many recoveries the executor's events show."""
+    got = {k: 0 for k in [*RECOVERY, "crash", "move"]}
+    for e in ev:
+        ph = e["phase"]
+        if ph.get("phase") == "failed":
+            for kind, pairs in RECOVERY.items():
+                if (e["step"], ph["reason"]) in pairs:
+                    got[kind] += 1
+        if e["step"] == "wait_for_robot" and ph == {"phase": "succeeded"}:
+            got["crash"] += 1
+        # A moved object is noticed before the next action, or when the plan ends with it
+        # off its goal; either way the round ends in a replan that names it.
+        if (e["step"], ph.get("phase")) == ("observe", "failed") and \
+                ph["reason"] == "object_moved":
+            got["move"] += 1
+        if e["step"] == "plan" and "not at goal" in e["detail"]:
+            got["move"] += 1
+    return got
+
+
 def test_twenty_tasks_back_to_back_with_random_faults(tmp_path):
     rng = random.Random(20)
     n = 6
@@ -175,7 +214,17 @@ def test_twenty_tasks_back_to_back_with_random_faults(tmp_path):
             assert final["state"] == "succeeded", (k, final)
             # Ground truth and the executor's log agree after every task, not just the last.
             check_success(s, final, truth)
-        assert len(truth["faults"]) >= 5, truth["faults"]
+        fired = {k: truth["faults"].count(k) for k in set(truth["faults"])}
+        # 15 faults are scheduled (seed 20); some are due after the last command or on a
+        # fourth pick that never comes. At least 10 must fire for the run to test much.
+        assert len(truth["faults"]) >= 10, truth["faults"]
+        got = recoveries(events(s.entries()))
+        for kind, n in fired.items():
+            if kind == "move":
+                # Two moves can be absorbed by one replan; each move still ends a round.
+                assert got["move"] >= 1, (kind, n, got)
+            else:
+                assert got[kind] >= n, f"{kind} fired {n} times, {got[kind]} recoveries logged"
 
 
 def test_replay_issues_the_same_commands(tmp_path):

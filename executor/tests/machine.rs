@@ -2,8 +2,8 @@
 //! every operator command, without Zenoh. Each test checks the fake's ground truth.
 
 use executor::config::Config;
-use executor::core::{Control, Executor, Reporter};
 use executor::fake::{FakePlanner, FakeRobot, FakeWorld, Faults};
+use executor::machine::{Control, Executor, Reporter};
 use executor::world::dist;
 use protocol::operator::{Event, EventPhase, ObjectGoal, State, Status, Task};
 use robot_description::Pose2;
@@ -134,7 +134,7 @@ fn all_at_goal(r: &Run) {
     let ev = r.rec.events.lock().unwrap();
     let last = ev.last().unwrap();
     assert_eq!(
-        (last.step.as_str(), &last.phase),
+        (last.step.name(), &last.phase),
         ("task", &EventPhase::Succeeded)
     );
 }
@@ -213,7 +213,7 @@ fn a_blocked_placement_puts_the_object_down_and_replans() {
     let ev = r.rec.events.lock().unwrap();
     assert!(
         ev.iter()
-            .any(|e| e.step == "put_down" && e.phase == EventPhase::Succeeded)
+            .any(|e| e.step.name() == "put_down" && e.phase == EventPhase::Succeeded)
     );
     assert!(r.status.replans >= 1);
 }
@@ -252,7 +252,7 @@ fn a_lost_bridge_is_waited_for_then_the_scene_is_reobserved() {
     let ev = r.rec.events.lock().unwrap();
     assert!(
         ev.iter()
-            .any(|e| e.step == "wait_for_robot" && e.phase == EventPhase::Succeeded)
+            .any(|e| e.step.name() == "wait_for_robot" && e.phase == EventPhase::Succeeded)
     );
 }
 
@@ -328,11 +328,11 @@ fn pause_takes_effect_after_the_current_action_and_resume_continues() {
     let ev = r.rec.events.lock().unwrap();
     let paused = ev
         .iter()
-        .position(|e| e.step == "pause" && e.phase == EventPhase::Started)
+        .position(|e| e.step.name() == "pause" && e.phase == EventPhase::Started)
         .expect("paused");
     let placed = ev
         .iter()
-        .position(|e| e.step == "place" && e.phase == EventPhase::Succeeded)
+        .position(|e| e.step.name() == "place" && e.phase == EventPhase::Succeeded)
         .expect("placed");
     assert!(
         placed < paused,
@@ -360,7 +360,7 @@ fn abort_during_a_pick_puts_the_object_down_and_ends_the_task() {
     let ev = r.rec.events.lock().unwrap();
     assert!(
         ev.iter()
-            .any(|e| e.step == "put_down" && e.phase == EventPhase::Succeeded)
+            .any(|e| e.step.name() == "put_down" && e.phase == EventPhase::Succeeded)
     );
 }
 
@@ -415,7 +415,7 @@ fn bad_tasks_are_refused_with_the_reason() {
 
 #[test]
 fn operator_command_rules() {
-    use executor::zenoh_io::judge_command;
+    use executor::machine::commands::judge as judge_command;
     use protocol::operator::OpCommand;
     let (_, task) = scene();
     let submit = OpCommand::Submit { task };
@@ -427,4 +427,55 @@ fn operator_command_rules() {
     assert!(judge_command(&OpCommand::Resume, true, State::Paused).is_ok());
     assert!(judge_command(&OpCommand::Status, false, State::Idle).is_ok());
     assert!(judge_command(&OpCommand::Abort, true, State::Planning).is_ok());
+}
+
+/// The gate is the machine's: it refuses a second task while one runs and a bad task with
+/// its reason, forwards what it accepts, and takes tasks again once the machine ends one.
+#[test]
+fn the_gate_accepts_by_the_machines_state() {
+    use executor::machine::commands::Gate;
+    use executor::world::World;
+    use protocol::operator::OpCommand;
+    let (objs, task) = scene();
+    let (gate, ctl_rx, task_rx) = Gate::new(World::new(config()));
+    let (_, mut bad) = scene();
+    bad.goals[1].position = [0.41, 0.16];
+    let e = gate.offer(&OpCommand::Submit { task: bad }).unwrap_err();
+    assert!(e.contains("overlap"), "{e}");
+    assert!(
+        gate.offer(&OpCommand::Pause)
+            .unwrap_err()
+            .contains("no task")
+    );
+    gate.offer(&OpCommand::Submit { task: task.clone() })
+        .unwrap();
+    let e = gate
+        .offer(&OpCommand::Submit { task: task.clone() })
+        .unwrap_err();
+    assert!(e.contains("already running"), "{e}");
+    let accepted = task_rx.try_recv().expect("the accepted task was forwarded");
+    assert!(task_rx.try_recv().is_err(), "exactly one task forwarded");
+    assert_eq!(accepted.task(), &task);
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    let robot = FakeRobot::new(w, None);
+    let mut ex = Executor::new(
+        config(),
+        robot,
+        FakePlanner::default(),
+        ctl_rx,
+        Box::new(Record::default()),
+    )
+    .with_gate(gate.clone());
+    let s = ex.run_accepted(&accepted);
+    assert_eq!(s.state, State::Succeeded);
+    assert_eq!(
+        gate.status().state,
+        State::Succeeded,
+        "the gate saw the final status"
+    );
+    gate.offer(&OpCommand::Submit { task }).unwrap();
 }

@@ -16,29 +16,33 @@
 //! Operator commands are taken between steps, with nothing in the gripper: pause waits for
 //! resume or abort; replan ends the round; abort puts a held object down at a free spot and
 //! ends the task. A lost robot bridge makes the executor hold (state `waiting_for_robot`)
-//! until it returns, then re-observe and replan.
+//! until it returns, then re-observe and replan. Which commands are accepted at all is
+//! decided by [`commands`]; they wait in the shared [`Inbox`], which robot adapters are
+//! handed with every command so that a command can reach a motion in flight.
+//!
+//! * [`commands`]: command acceptance (the gate the command server asks);
+//! * [`steps`]: observe, plan, navigate, pick, place, put down, and the one retry helper;
+//! * [`events`]: typed failure reasons.
 
-use crate::capabilities::{
-    Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
-};
+pub mod commands;
+pub mod events;
+mod steps;
+
+use crate::capabilities::{Manipulation, PlanService, Robot};
 use crate::config::Config;
+pub use crate::control::Control;
+use crate::control::Inbox;
 use crate::world::{World, dist};
+use commands::{AcceptedTask, Gate, accept_task};
+use events::Reason;
 use protocol::VERSION;
-use protocol::operator::{CurrentAction, Event, EventPhase, NotAtGoal, State, Status, Task};
-use protocol::robot::{Failure, Observation};
-use robot_description::Pose2;
+use protocol::operator::{
+    CurrentAction, Event, EventPhase, EventStep, NotAtGoal, State, Status, Task,
+};
+use protocol::robot::Observation;
 use std::collections::BTreeMap;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
-
-/// Operator commands the core acts on (submit and status are handled by the server).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Control {
-    Replan,
-    Pause,
-    Resume,
-    Abort,
-}
 
 /// Where status and events go (Zenoh publications, a test recorder).
 pub trait Reporter: Send {
@@ -62,7 +66,9 @@ pub struct Executor<R: Robot, P: PlanService> {
     world: World,
     robot: R,
     planner: P,
-    ctl: Receiver<Control>,
+    inbox: Inbox,
+    /// Where accepted commands come from; told of every status and of the task's end.
+    gate: Option<Gate>,
     out: Box<dyn Reporter>,
     status: Status,
     event_seq: u64,
@@ -95,7 +101,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             world: World::new(cfg),
             robot,
             planner,
-            ctl,
+            inbox: Inbox::new(ctl),
+            gate: None,
             out,
             status: Status::idle(),
             event_seq: 0,
@@ -106,6 +113,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             abort_requested: false,
             placed: BTreeMap::new(),
         }
+    }
+
+    /// Reports every status to `gate` and marks it idle when a task ends.
+    pub fn with_gate(mut self, gate: Gate) -> Self {
+        self.gate = Some(gate);
+        self
     }
 
     pub fn status(&self) -> &Status {
@@ -123,7 +136,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     fn publish(&mut self) {
         self.status.seq += 1;
         let s = self.status.clone();
+        if let Some(g) = &self.gate {
+            g.set_status(&s);
+        }
         self.out.status(&s);
+    }
+
+    fn task_id(&self) -> String {
+        self.status.task_id.clone().unwrap_or_default()
     }
 
     fn set_state(&mut self, state: State, message: impl Into<String>) {
@@ -134,7 +154,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
 
     fn event(
         &mut self,
-        step: &str,
+        step: EventStep,
         phase: EventPhase,
         object: Option<&str>,
         detail: impl Into<String>,
@@ -145,7 +165,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             seq: self.event_seq,
             t: self.t0.elapsed().as_secs_f64(),
             task_id: self.status.task_id.clone(),
-            step: step.into(),
+            step,
             phase,
             object: object.map(String::from),
             detail: detail.into(),
@@ -153,14 +173,36 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.out.event(&e);
     }
 
-    fn failed(reason: impl Into<String>) -> EventPhase {
-        EventPhase::Failed {
-            reason: reason.into(),
+    /// Checks `task` and runs it to its end; returns the final status.
+    pub fn run_task(&mut self, task: &Task) -> Status {
+        match accept_task(&self.world, task.clone()) {
+            Ok(t) => self.run_accepted(&t),
+            Err(e) => {
+                self.start(task);
+                let s = self.finish(task, State::Failed, e, None);
+                self.end();
+                s
+            }
         }
     }
 
-    /// Runs `task` to its end and returns the final status.
-    pub fn run_task(&mut self, task: &Task) -> Status {
+    /// Runs an accepted task to its end and returns the final status.
+    pub fn run_accepted(&mut self, task: &AcceptedTask) -> Status {
+        let task = task.task();
+        self.start(task);
+        let s = self.rounds(task);
+        self.end();
+        s
+    }
+
+    /// The task ended: the gate may accept the next.
+    fn end(&mut self) {
+        if let Some(g) = &self.gate {
+            g.set_idle();
+        }
+    }
+
+    fn start(&mut self, task: &Task) {
         self.status = Status {
             seq: self.status.seq,
             task_id: Some(task.task_id.clone()),
@@ -170,16 +212,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.replan_requested = false;
         self.abort_requested = false;
         // Drain commands meant for an earlier task.
-        while self.ctl.try_recv().is_ok() {}
+        while self.inbox.try_take().is_some() {}
         self.event(
-            "task",
+            EventStep::Task,
             EventPhase::Started,
             None,
             format!("{} goals", task.goals.len()),
         );
-        if let Err(e) = self.world.check_task(task) {
-            return self.finish(task, State::Failed, e, None);
-        }
+    }
+
+    /// Rounds until the task succeeds, fails or is aborted.
+    fn rounds(&mut self, task: &Task) -> Status {
         let mut last_obs: Option<Observation> = None;
         let mut rounds = 0u32;
         loop {
@@ -199,7 +242,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         let msg = format!("gave up after {} replans; last: {why}", rounds - 1);
                         return self.fail_safely(task, msg, last_obs);
                     }
-                    self.event("plan", EventPhase::Started, None, format!("replan: {why}"));
+                    self.event(
+                        EventStep::Plan,
+                        EventPhase::Started,
+                        None,
+                        format!("replan: {why}"),
+                    );
                 }
                 Err(Interrupt::Abort) => {
                     let obs = self.put_down_if_holding().ok().or(last_obs);
@@ -257,9 +305,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let phase = if state == State::Succeeded {
             EventPhase::Succeeded
         } else {
-            Self::failed(msg.clone())
+            Reason::TaskEnded(msg.clone()).failed()
         };
-        self.event("task", phase, None, msg.clone());
+        self.event(EventStep::Task, phase, None, msg.clone());
         self.set_state(state, msg);
         self.status.clone()
     }
@@ -287,13 +335,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let obs_index: Vec<usize> = built
             .names
             .iter()
-            .map(|n| {
-                obs.objects
-                    .iter()
-                    .position(|o| &o.name == n)
-                    .expect("built from obs")
-            })
-            .collect();
+            .map(|n| obs.objects.iter().position(|o| &o.name == n))
+            .collect::<Option<_>>()
+            .ok_or_else(|| Interrupt::Fail("the problem names an object not observed".into()))?;
         for (i, a) in plan.actions.iter().enumerate() {
             self.checkpoint()?;
             let name = built.names[a.object].clone();
@@ -356,8 +400,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Some(x) if dist(x.position, *b) > tol => {
                     self.status.faults_recovered += 1;
                     self.event(
-                        "observe",
-                        Self::failed("object_moved"),
+                        EventStep::Observe,
+                        Reason::ObjectMoved.failed(),
                         Some(&o.name),
                         format!("expected at {b:?}, seen at {:?}", x.position),
                     );
@@ -398,12 +442,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .world
             .approach(place)
             .map_err(|e| Interrupt::Fail(e.to_string()))?;
-        let at2 =
-            if dist([at.x, at.y], [base2.x, base2.y]) < 0.01 && (at.yaw - base2.yaw).abs() < 0.02 {
-                at
-            } else {
-                self.navigate(&base2, Some(name))?
-            };
+        let at2 = if self.cfg().tolerances.same_pose.same(&at, &base2) {
+            at
+        } else {
+            self.navigate(&base2, Some(name))?
+        };
         let m2 = self.resolve(&at2, name, place)?;
         self.place(&m2)?;
         // Confirm the placement by observation.
@@ -416,8 +459,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Some(o) => {
                 self.status.faults_recovered += 1;
                 self.event(
-                    "place",
-                    Self::failed("placement_not_confirmed"),
+                    EventStep::Place,
+                    Reason::PlacementNotConfirmed.failed(),
                     Some(name),
                     format!("placed at {place:?}, seen at {:?}", o.position),
                 );
@@ -434,7 +477,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    fn resolve(&mut self, base: &Pose2, name: &str, p: [f64; 2]) -> Step<Manipulation> {
+    fn resolve(&mut self, base: &protocol::Pose2, name: &str, p: [f64; 2]) -> Step<Manipulation> {
         self.world.manipulation(base, name, p).map_err(|e| {
             Interrupt::Fail(format!(
                 "`{name}` cannot be reached for an overhand grasp: {e}"
@@ -451,10 +494,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if self.pause_requested {
             self.pause_requested = false;
             let before = self.status.state;
-            self.event("pause", EventPhase::Started, None, "paused by the operator");
+            self.event(
+                EventStep::Pause,
+                EventPhase::Started,
+                None,
+                "paused by the operator",
+            );
             self.set_state(State::Paused, "paused by the operator");
             loop {
-                match self.ctl.recv_timeout(Duration::from_millis(100)) {
+                match self.inbox.take_timeout(Duration::from_millis(100)) {
                     Ok(Control::Resume) => break,
                     Ok(Control::Abort) => return Err(Interrupt::Abort),
                     Ok(Control::Replan) => self.replan_requested = true,
@@ -463,7 +511,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     Err(RecvTimeoutError::Disconnected) => return Err(Interrupt::Abort),
                 }
             }
-            self.event("pause", EventPhase::Succeeded, None, "resumed");
+            self.event(EventStep::Pause, EventPhase::Succeeded, None, "resumed");
             self.set_state(before, "resumed");
             // The world may have changed while paused: observe and plan again.
             return Err(Interrupt::Replan("resumed after a pause".into()));
@@ -476,7 +524,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     fn drain(&mut self) {
-        while let Ok(c) = self.ctl.try_recv() {
+        while let Some(c) = self.inbox.try_take() {
             match c {
                 Control::Abort => self.abort_requested = true,
                 Control::Pause => self.pause_requested = true,
@@ -489,7 +537,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// Waits for a lost bridge; then the caller replans from a fresh observation.
     fn robot_lost(&mut self, why: &str) -> Interrupt {
         let before = self.status.state;
-        self.event("wait_for_robot", EventPhase::Started, None, why.to_string());
+        self.event(
+            EventStep::WaitForRobot,
+            EventPhase::Started,
+            None,
+            why.to_string(),
+        );
         self.set_state(State::WaitingForRobot, format!("robot bridge lost: {why}"));
         let limit = Duration::from_secs_f64(self.cfg().timeouts.robot_lost_s);
         let t = Instant::now();
@@ -501,7 +554,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             if self.robot.wait_available(Duration::from_millis(200)) {
                 self.status.faults_recovered += 1;
                 self.event(
-                    "wait_for_robot",
+                    EventStep::WaitForRobot,
                     EventPhase::Succeeded,
                     None,
                     "robot bridge is back",
@@ -511,8 +564,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             }
         }
         self.event(
-            "wait_for_robot",
-            Self::failed("robot_lost"),
+            EventStep::WaitForRobot,
+            Reason::RobotLost.failed(),
             None,
             why.to_string(),
         );
@@ -520,297 +573,5 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             "robot bridge did not come back within {} s ({why})",
             limit.as_secs_f64()
         ))
-    }
-
-    /// Perception noise must not turn two objects placed side by side into an "overlap" the
-    /// planner refuses: an object seen within `tolerances.belief` of where this executor put
-    /// it is taken to be exactly there; one seen further away has been moved and is taken as
-    /// seen.
-    fn snap(&mut self, mut o: Observation) -> Observation {
-        let tol = self.cfg().tolerances.belief;
-        for x in &mut o.objects {
-            match self.placed.get(&x.name) {
-                Some(p) if dist(*p, x.position) <= tol => x.position = *p,
-                Some(_) => {
-                    self.placed.remove(&x.name);
-                }
-                None => {}
-            }
-        }
-        o
-    }
-
-    fn observe(&mut self) -> Step<Observation> {
-        let mut last = String::new();
-        for attempt in 1..=3 {
-            match self.robot.observe() {
-                Ok(o) => {
-                    if attempt > 1 {
-                        self.status.faults_recovered += 1;
-                    }
-                    return Ok(self.snap(o));
-                }
-                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
-                Err(e) => {
-                    last = e.to_string();
-                    self.event(
-                        "observe",
-                        Self::failed("perception"),
-                        None,
-                        format!("attempt {attempt}: {e}"),
-                    );
-                    std::thread::sleep(Duration::from_millis(100 * attempt));
-                }
-            }
-        }
-        Err(Interrupt::Fail(format!(
-            "perception gives no scene: {last}"
-        )))
-    }
-
-    fn plan(&mut self, instance: &planner::Instance) -> Step<planner::Plan> {
-        self.plan_id += 1;
-        self.set_state(State::Planning, format!("planning (plan {})", self.plan_id));
-        let task_id = self.status.task_id.clone().unwrap_or_default();
-        let req = PlanRequest {
-            v: VERSION,
-            request_id: format!("{task_id}/plan-{}", self.plan_id),
-            problem: instance.clone(),
-            algorithm: self.cfg().planner.algorithm.clone(),
-            timeout_s: self.cfg().planner.timeout_s,
-            iterations: self.cfg().planner.iterations,
-            seed: self.cfg().planner.seed.wrapping_add(self.plan_id),
-        };
-        let tries = self.cfg().retries.planner;
-        let mut backoff = self.cfg().retries.planner_backoff_s;
-        self.event("plan", EventPhase::Started, None, req.request_id.clone());
-        for attempt in 1..=tries {
-            match self.planner.plan(&req) {
-                Ok(plan) => {
-                    self.event(
-                        "plan",
-                        EventPhase::Succeeded,
-                        None,
-                        format!(
-                            "{}: {} actions, cost {:.1}",
-                            req.request_id,
-                            plan.actions.len(),
-                            plan.cost
-                        ),
-                    );
-                    return Ok(plan);
-                }
-                Err(PlanServiceError::Refused { kind, message }) => {
-                    self.event(
-                        "plan",
-                        Self::failed(format!("{kind:?}")),
-                        None,
-                        message.clone(),
-                    );
-                    return Err(Interrupt::Fail(format!("the planner refused: {message}")));
-                }
-                Err(PlanServiceError::Unavailable(why)) => {
-                    self.event(
-                        "plan",
-                        Self::failed("planner_unavailable"),
-                        None,
-                        format!("attempt {attempt} of {tries}: {why}"),
-                    );
-                    if attempt < tries {
-                        std::thread::sleep(Duration::from_secs_f64(backoff));
-                        backoff *= 2.0;
-                    }
-                }
-            }
-        }
-        Err(Interrupt::Fail(format!(
-            "planner service unavailable after {tries} attempts"
-        )))
-    }
-
-    fn navigate(&mut self, goal: &Pose2, object: Option<&str>) -> Step<Pose2> {
-        let tries = self.cfg().retries.navigation;
-        for attempt in 1..=tries {
-            self.event(
-                "navigate",
-                EventPhase::Started,
-                object,
-                format!("to {goal:?}"),
-            );
-            match self.robot.navigate(goal) {
-                Ok(p) => {
-                    self.event(
-                        "navigate",
-                        EventPhase::Succeeded,
-                        object,
-                        format!("at {p:?}"),
-                    );
-                    if attempt > 1 {
-                        self.status.faults_recovered += 1;
-                    }
-                    return Ok(p);
-                }
-                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
-                Err(e) => {
-                    self.event(
-                        "navigate",
-                        Self::failed(reason(&e)),
-                        object,
-                        format!("attempt {attempt}: {e}"),
-                    );
-                }
-            }
-        }
-        self.status.faults_recovered += 1;
-        Err(Interrupt::Replan(format!(
-            "navigation failed {tries} times"
-        )))
-    }
-
-    fn pick(&mut self, m: &Manipulation) -> Step<()> {
-        let tries = self.cfg().retries.grasp;
-        for attempt in 1..=tries {
-            self.event(
-                "pick",
-                EventPhase::Started,
-                Some(&m.object),
-                format!("attempt {attempt} at {:?}", m.position),
-            );
-            match self.robot.pick(m) {
-                Ok(()) => {
-                    self.event("pick", EventPhase::Succeeded, Some(&m.object), "holding");
-                    if attempt > 1 {
-                        self.status.faults_recovered += 1;
-                    }
-                    return Ok(());
-                }
-                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
-                Err(e) => {
-                    self.event(
-                        "pick",
-                        Self::failed(reason(&e)),
-                        Some(&m.object),
-                        format!("attempt {attempt} of {tries}: {e}"),
-                    );
-                    if e.failure() != Some(Failure::GraspMissed) {
-                        break;
-                    }
-                }
-            }
-        }
-        self.status.faults_recovered += 1;
-        Err(Interrupt::Replan(format!("could not pick `{}`", m.object)))
-    }
-
-    fn place(&mut self, m: &Manipulation) -> Step<()> {
-        self.event(
-            "place",
-            EventPhase::Started,
-            Some(&m.object),
-            format!("at {:?}", m.position),
-        );
-        match self.robot.place(m) {
-            Ok(()) => {
-                self.event("place", EventPhase::Succeeded, Some(&m.object), "released");
-                Ok(())
-            }
-            Err(RobotError::Unavailable(why)) => Err(self.robot_lost(&why)),
-            Err(e) => {
-                self.event(
-                    "place",
-                    Self::failed(reason(&e)),
-                    Some(&m.object),
-                    e.to_string(),
-                );
-                self.status.faults_recovered += 1;
-                Err(Interrupt::Replan(match e.failure() {
-                    Some(Failure::NothingHeld) => {
-                        format!("`{}` was dropped in transport", m.object)
-                    }
-                    Some(Failure::PlacementBlocked) => {
-                        format!("the place for `{}` is blocked", m.object)
-                    }
-                    _ => format!("placing `{}` failed: {e}", m.object),
-                }))
-            }
-        }
-    }
-
-    /// Puts the held object down at a free spot reachable from where the base stands (its
-    /// goal first if free), and returns the observation after.
-    fn put_down(&mut self, obs: &Observation) -> Step<Observation> {
-        let Some(held) = obs.holding.clone() else {
-            return Ok(obs.clone());
-        };
-        let base = obs.robot;
-        let spots = self.world.free_spots(obs, &base, None);
-        self.event(
-            "put_down",
-            EventPhase::Started,
-            Some(&held),
-            format!("{} candidate spots", spots.len()),
-        );
-        let mut tried = 0;
-        for p in spots {
-            let Ok(m) = self.world.manipulation(&base, &held, p) else {
-                continue;
-            };
-            tried += 1;
-            match self.robot.place(&m) {
-                Ok(()) => {
-                    self.event(
-                        "put_down",
-                        EventPhase::Succeeded,
-                        Some(&held),
-                        format!("at {p:?}"),
-                    );
-                    return self.observe();
-                }
-                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
-                Err(e) if e.failure() == Some(Failure::NothingHeld) => {
-                    self.event(
-                        "put_down",
-                        Self::failed("nothing_held"),
-                        Some(&held),
-                        e.to_string(),
-                    );
-                    return self.observe();
-                }
-                Err(e) => {
-                    self.event(
-                        "put_down",
-                        Self::failed(reason(&e)),
-                        Some(&held),
-                        e.to_string(),
-                    );
-                    if tried >= 5 {
-                        break;
-                    }
-                }
-            }
-        }
-        Err(Interrupt::Fail(format!(
-            "cannot put `{held}` down anywhere reachable"
-        )))
-    }
-
-    fn put_down_if_holding(&mut self) -> Result<Observation, ()> {
-        let obs = self.robot.observe().map_err(|_| ())?;
-        if obs.holding.is_none() {
-            return Ok(obs);
-        }
-        self.put_down(&obs).map_err(|_| ())
-    }
-}
-
-fn reason(e: &RobotError) -> String {
-    match e {
-        RobotError::Failed { reason, .. } => serde_json::to_value(reason)
-            .ok()
-            .and_then(|v| v.as_str().map(String::from))
-            .unwrap_or_else(|| format!("{reason:?}")),
-        RobotError::Unavailable(_) => "unavailable".into(),
-        RobotError::Rejected(_) => "rejected".into(),
-        RobotError::Timeout(_) => "timeout".into(),
     }
 }

@@ -1,0 +1,407 @@
+//! The machine's steps against the robot and the planner: observe, plan, navigate, pick,
+//! place and put down, each an event pair and a typed outcome; retried through one helper
+//! ([`Executor::retry`]) whose counts come from the config.
+
+use super::{Executor, Interrupt, Step};
+use crate::capabilities::{
+    CommandContext, Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
+};
+use crate::machine::events::Reason;
+use crate::world::dist;
+use protocol::Pose2;
+use protocol::VERSION;
+use protocol::operator::{EventPhase, EventStep, State};
+use protocol::robot::{Failure, Observation};
+use std::time::Duration;
+
+/// What a failed attempt means to [`Executor::retry`].
+pub(super) enum Next {
+    /// Try again (after waiting this long) if attempts remain.
+    Retry(Duration),
+    /// Stop retrying; the step fails with this interrupt.
+    Stop(Interrupt),
+}
+
+/// How a step's retries ended.
+pub(super) enum Retried<T> {
+    Done(T),
+    /// Every attempt failed with errors worth retrying.
+    Exhausted,
+    Stopped(Interrupt),
+}
+
+impl<R: Robot, P: PlanService> Executor<R, P> {
+    /// The one retry loop: runs `op` for attempts `1..=tries` until it succeeds or
+    /// `on_error` says stop. A success after a failed attempt counts as a recovered fault
+    /// when `count_recovery` is set.
+    pub(super) fn retry<T, E>(
+        &mut self,
+        tries: u32,
+        count_recovery: bool,
+        mut op: impl FnMut(&mut Self, u32) -> Result<T, E>,
+        mut on_error: impl FnMut(&mut Self, u32, E) -> Next,
+    ) -> Retried<T> {
+        for attempt in 1..=tries {
+            match op(self, attempt) {
+                Ok(v) => {
+                    if attempt > 1 && count_recovery {
+                        self.status.faults_recovered += 1;
+                    }
+                    return Retried::Done(v);
+                }
+                Err(e) => match on_error(self, attempt, e) {
+                    Next::Stop(i) => return Retried::Stopped(i),
+                    Next::Retry(wait) => {
+                        if attempt < tries && !wait.is_zero() {
+                            std::thread::sleep(wait);
+                        }
+                    }
+                },
+            }
+        }
+        Retried::Exhausted
+    }
+
+    /// Perception noise must not turn two objects placed side by side into an "overlap" the
+    /// planner refuses: an object seen within `tolerances.belief` of where this executor put
+    /// it is taken to be exactly there; one seen further away has been moved and is taken as
+    /// seen.
+    fn snap(&mut self, mut o: Observation) -> Observation {
+        let tol = self.cfg().tolerances.belief;
+        for x in &mut o.objects {
+            match self.placed.get(&x.name) {
+                Some(p) if dist(*p, x.position) <= tol => x.position = *p,
+                Some(_) => {
+                    self.placed.remove(&x.name);
+                }
+                None => {}
+            }
+        }
+        o
+    }
+
+    pub(super) fn observe(&mut self) -> Step<Observation> {
+        let tries = self.cfg().retries.observe;
+        let backoff = self.cfg().retries.observe_backoff_s;
+        let mut last = String::new();
+        let r = self.retry(
+            tries,
+            true,
+            |ex, _| ex.robot.observe(),
+            |ex, attempt, e| match e {
+                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e => {
+                    last = e.to_string();
+                    ex.event(
+                        EventStep::Observe,
+                        Reason::Perception.failed(),
+                        None,
+                        format!("attempt {attempt}: {e}"),
+                    );
+                    Next::Retry(Duration::from_secs_f64(backoff * attempt as f64))
+                }
+            },
+        );
+        match r {
+            Retried::Done(o) => Ok(self.snap(o)),
+            Retried::Stopped(i) => Err(i),
+            Retried::Exhausted => Err(Interrupt::Fail(format!(
+                "perception gives no scene: {last}"
+            ))),
+        }
+    }
+
+    pub(super) fn plan(&mut self, instance: &planner::Instance) -> Step<planner::Plan> {
+        self.plan_id += 1;
+        self.set_state(State::Planning, format!("planning (plan {})", self.plan_id));
+        let task_id = self.status.task_id.clone().unwrap_or_default();
+        let req = PlanRequest {
+            v: VERSION,
+            request_id: format!("{task_id}/plan-{}", self.plan_id),
+            problem: instance.clone(),
+            algorithm: self.cfg().planner.algorithm.clone(),
+            timeout_s: self.cfg().planner.timeout_s,
+            iterations: self.cfg().planner.iterations,
+            seed: self.cfg().planner.seed.wrapping_add(self.plan_id),
+        };
+        let tries = self.cfg().retries.planner;
+        let mut backoff = self.cfg().retries.planner_backoff_s;
+        self.event(
+            EventStep::Plan,
+            EventPhase::Started,
+            None,
+            req.request_id.clone(),
+        );
+        let r = self.retry(
+            tries,
+            false,
+            |ex, _| ex.planner.plan(&req),
+            |ex, attempt, e| match e {
+                PlanServiceError::Refused { kind, message } => {
+                    ex.event(
+                        EventStep::Plan,
+                        Reason::PlannerRefused(kind).failed(),
+                        None,
+                        message.clone(),
+                    );
+                    Next::Stop(Interrupt::Fail(format!("the planner refused: {message}")))
+                }
+                PlanServiceError::Unavailable(why) => {
+                    ex.event(
+                        EventStep::Plan,
+                        Reason::PlannerUnavailable.failed(),
+                        None,
+                        format!("attempt {attempt} of {tries}: {why}"),
+                    );
+                    let wait = Duration::from_secs_f64(backoff);
+                    backoff *= 2.0;
+                    Next::Retry(wait)
+                }
+            },
+        );
+        match r {
+            Retried::Done(plan) => {
+                self.event(
+                    EventStep::Plan,
+                    EventPhase::Succeeded,
+                    None,
+                    format!(
+                        "{}: {} actions, cost {:.1}",
+                        req.request_id,
+                        plan.actions.len(),
+                        plan.cost
+                    ),
+                );
+                Ok(plan)
+            }
+            Retried::Stopped(i) => Err(i),
+            Retried::Exhausted => Err(Interrupt::Fail(format!(
+                "planner service unavailable after {tries} attempts"
+            ))),
+        }
+    }
+
+    pub(super) fn navigate(&mut self, goal: &Pose2, object: Option<&str>) -> Step<Pose2> {
+        let tries = self.cfg().retries.navigation;
+        let r = self.retry(
+            tries,
+            true,
+            |ex, _| {
+                ex.event(
+                    EventStep::Navigate,
+                    EventPhase::Started,
+                    object,
+                    format!("to {goal:?}"),
+                );
+                let task_id = ex.task_id();
+                let ctx = CommandContext {
+                    task_id: &task_id,
+                    inbox: &ex.inbox,
+                };
+                let p = ex.robot.navigate(&ctx, goal)?;
+                ex.event(
+                    EventStep::Navigate,
+                    EventPhase::Succeeded,
+                    object,
+                    format!("at {p:?}"),
+                );
+                Ok(p)
+            },
+            |ex, attempt, e| match e {
+                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e => {
+                    ex.event(
+                        EventStep::Navigate,
+                        Reason::of(&e).failed(),
+                        object,
+                        format!("attempt {attempt}: {e}"),
+                    );
+                    Next::Retry(Duration::ZERO)
+                }
+            },
+        );
+        match r {
+            Retried::Done(p) => Ok(p),
+            Retried::Stopped(i) => Err(i),
+            Retried::Exhausted => {
+                self.status.faults_recovered += 1;
+                Err(Interrupt::Replan(format!(
+                    "navigation failed {tries} times"
+                )))
+            }
+        }
+    }
+
+    pub(super) fn pick(&mut self, m: &Manipulation) -> Step<()> {
+        let tries = self.cfg().retries.grasp;
+        let mut gave_up = false;
+        let r = self.retry(
+            tries,
+            true,
+            |ex, attempt| {
+                ex.event(
+                    EventStep::Pick,
+                    EventPhase::Started,
+                    Some(&m.object),
+                    format!("attempt {attempt} at {:?}", m.position),
+                );
+                let task_id = ex.task_id();
+                let ctx = CommandContext {
+                    task_id: &task_id,
+                    inbox: &ex.inbox,
+                };
+                ex.robot.pick(&ctx, m)?;
+                ex.event(
+                    EventStep::Pick,
+                    EventPhase::Succeeded,
+                    Some(&m.object),
+                    "holding",
+                );
+                Ok(())
+            },
+            |ex, attempt, e| match e {
+                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e => {
+                    ex.event(
+                        EventStep::Pick,
+                        Reason::of(&e).failed(),
+                        Some(&m.object),
+                        format!("attempt {attempt} of {tries}: {e}"),
+                    );
+                    if e.failure() == Some(Failure::GraspMissed) {
+                        Next::Retry(Duration::ZERO)
+                    } else {
+                        // Only a missed grasp is worth the same motion again.
+                        gave_up = true;
+                        Next::Stop(Interrupt::Replan(String::new()))
+                    }
+                }
+            },
+        );
+        match r {
+            Retried::Done(()) => Ok(()),
+            Retried::Stopped(i) if !gave_up => Err(i),
+            Retried::Stopped(_) | Retried::Exhausted => {
+                self.status.faults_recovered += 1;
+                Err(Interrupt::Replan(format!("could not pick `{}`", m.object)))
+            }
+        }
+    }
+
+    pub(super) fn place(&mut self, m: &Manipulation) -> Step<()> {
+        self.event(
+            EventStep::Place,
+            EventPhase::Started,
+            Some(&m.object),
+            format!("at {:?}", m.position),
+        );
+        let task_id = self.task_id();
+        let ctx = CommandContext {
+            task_id: &task_id,
+            inbox: &self.inbox,
+        };
+        match self.robot.place(&ctx, m) {
+            Ok(()) => {
+                self.event(
+                    EventStep::Place,
+                    EventPhase::Succeeded,
+                    Some(&m.object),
+                    "released",
+                );
+                Ok(())
+            }
+            Err(RobotError::Unavailable(why)) => Err(self.robot_lost(&why)),
+            Err(e) => {
+                self.event(
+                    EventStep::Place,
+                    Reason::of(&e).failed(),
+                    Some(&m.object),
+                    e.to_string(),
+                );
+                self.status.faults_recovered += 1;
+                Err(Interrupt::Replan(match e.failure() {
+                    Some(Failure::NothingHeld) => {
+                        format!("`{}` was dropped in transport", m.object)
+                    }
+                    Some(Failure::PlacementBlocked) => {
+                        format!("the place for `{}` is blocked", m.object)
+                    }
+                    _ => format!("placing `{}` failed: {e}", m.object),
+                }))
+            }
+        }
+    }
+
+    /// Puts the held object down at a free spot reachable from where the base stands (its
+    /// goal first if free), trying at most `retries.put_down` spots, and returns the
+    /// observation after.
+    pub(super) fn put_down(&mut self, obs: &Observation) -> Step<Observation> {
+        let Some(held) = obs.holding.clone() else {
+            return Ok(obs.clone());
+        };
+        let base = obs.robot;
+        let spots = self.world.free_spots(obs, &base, None);
+        self.event(
+            EventStep::PutDown,
+            EventPhase::Started,
+            Some(&held),
+            format!("{} candidate spots", spots.len()),
+        );
+        let max_tries = self.cfg().retries.put_down;
+        let mut tried = 0;
+        for p in spots {
+            let Ok(m) = self.world.manipulation(&base, &held, p) else {
+                continue;
+            };
+            tried += 1;
+            let task_id = self.task_id();
+            let ctx = CommandContext {
+                task_id: &task_id,
+                inbox: &self.inbox,
+            };
+            match self.robot.place(&ctx, &m) {
+                Ok(()) => {
+                    self.event(
+                        EventStep::PutDown,
+                        EventPhase::Succeeded,
+                        Some(&held),
+                        format!("at {p:?}"),
+                    );
+                    return self.observe();
+                }
+                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
+                Err(e) if e.failure() == Some(Failure::NothingHeld) => {
+                    self.event(
+                        EventStep::PutDown,
+                        Reason::Robot(Failure::NothingHeld).failed(),
+                        Some(&held),
+                        e.to_string(),
+                    );
+                    return self.observe();
+                }
+                Err(e) => {
+                    self.event(
+                        EventStep::PutDown,
+                        Reason::of(&e).failed(),
+                        Some(&held),
+                        e.to_string(),
+                    );
+                    if tried >= max_tries {
+                        break;
+                    }
+                }
+            }
+        }
+        Err(Interrupt::Fail(format!(
+            "cannot put `{held}` down anywhere reachable"
+        )))
+    }
+
+    pub(super) fn put_down_if_holding(&mut self) -> Result<Observation, ()> {
+        let obs = self.robot.observe().map_err(|_| ())?;
+        if obs.holding.is_none() {
+            return Ok(obs);
+        }
+        self.put_down(&obs).map_err(|_| ())
+    }
+}

@@ -1,0 +1,64 @@
+//! The capability traits over Zenoh, one adapter a module, all on zenoh's blocking API
+//! (`Wait`) from plain threads: the state machine is sequential, and zenoh runs its own
+//! multi-thread runtime underneath.
+//!
+//! * [`robot`]: the robot bridge (ROS-action-style goals, results matched on `goal_id`,
+//!   stale and duplicate results dropped, liveliness loss failing a goal at once);
+//! * [`planner`]: the planner service;
+//! * [`operator`]: the operator command server, which asks the machine's gate;
+//! * [`reporter`]: status and event publication;
+//! * [`presence`]: following a liveliness token.
+
+pub mod operator;
+pub mod planner;
+pub mod presence;
+pub mod reporter;
+pub mod robot;
+
+use crate::wirelog::{Dir, WireLog};
+use protocol::decode;
+use std::time::{Duration, Instant};
+use zenoh::bytes::Encoding;
+use zenoh::{Session, Wait};
+
+pub use protocol::session::{open, zenoh_config};
+
+/// Sends a query and decodes the first good reply; `Ok(None)` when nobody answered.
+pub(crate) fn query<T: serde::de::DeserializeOwned>(
+    session: &Session,
+    log: &WireLog,
+    key: &str,
+    what: &'static str,
+    payload: Vec<u8>,
+    timeout: Duration,
+) -> Result<Option<T>, String> {
+    log.record(Dir::Out, key, &payload);
+    let replies = session
+        .get(key)
+        .payload(payload)
+        .encoding(Encoding::APPLICATION_JSON)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| e.to_string())?;
+    let deadline = Instant::now() + timeout + Duration::from_millis(200);
+    if let Ok(Some(reply)) =
+        replies.recv_timeout(deadline.saturating_duration_since(Instant::now()))
+    {
+        // The first reply decides: one queryable serves each of our keys.
+        match reply.result() {
+            Ok(sample) => {
+                let bytes = sample.payload().to_bytes();
+                log.record(Dir::In, key, &bytes);
+                return decode::<T>(what, &bytes)
+                    .map(Some)
+                    .map_err(|e| e.to_string());
+            }
+            Err(e) => {
+                let bytes = e.payload().to_bytes();
+                log.record(Dir::In, key, &bytes);
+                return Err(String::from_utf8_lossy(&bytes).into());
+            }
+        }
+    }
+    Ok(None)
+}

@@ -1,0 +1,61 @@
+//! The planner service over Zenoh.
+
+use super::query;
+use crate::capabilities::{PlanRequest, PlanService, PlanServiceError};
+use crate::config::Config;
+use crate::wirelog::WireLog;
+use protocol::encode;
+use protocol::keys::Keys;
+use protocol::planning::{PlanReply, PlanResult};
+use std::sync::Arc;
+use std::time::Duration;
+use zenoh::Session;
+
+/// The planner service over Zenoh.
+#[derive(Debug)]
+pub struct ZenohPlanner {
+    session: Session,
+    keys: Keys,
+    log: Arc<WireLog>,
+    margin: Duration,
+}
+
+impl ZenohPlanner {
+    pub fn new(session: &Session, cfg: &Config, log: Arc<WireLog>) -> Result<Self, String> {
+        Ok(Self {
+            session: session.clone(),
+            keys: Keys::new(&cfg.robot_id).map_err(|e| e.to_string())?,
+            log,
+            margin: Duration::from_secs_f64(cfg.timeouts.plan_reply_margin_s.max(0.5)),
+        })
+    }
+}
+
+impl PlanService for ZenohPlanner {
+    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+        let timeout = Duration::from_secs_f64(req.timeout_s) + self.margin;
+        let reply: Option<PlanReply> = query(
+            &self.session,
+            &self.log,
+            &self.keys.plan_request(),
+            "plan reply",
+            encode(req),
+            timeout,
+        )
+        .map_err(PlanServiceError::Unavailable)?;
+        match reply {
+            None => Err(PlanServiceError::Unavailable(
+                "no planner service answered".into(),
+            )),
+            Some(r) if r.request_id != req.request_id => Err(PlanServiceError::Unavailable(
+                format!("reply for {} instead of {}", r.request_id, req.request_id),
+            )),
+            Some(r) => match r.result {
+                PlanResult::Solved { plan } => Ok(plan),
+                PlanResult::Error { kind, message } => {
+                    Err(PlanServiceError::Refused { kind, message })
+                }
+            },
+        }
+    }
+}
