@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Creates .venv (if needed) and installs the bridges package with its pinned dependencies
-# (eclipse-zenoh 1.10.2, pytest, ruff). Idempotent; used by the demo and the test suite.
+# (eclipse-zenoh 1.10.2, pytest, ruff, mypy). Idempotent; used by the demo and the test suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY="${PYTHON:-python3}"

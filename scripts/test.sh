@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
-# The whole test suite: formatting and lints (Rust and Python), every Rust test, the
-# bridges' pytest, and the end-to-end tests that run the real binaries against the mock
-# Fetch. Installs the Python side into .venv first.
+# The whole test suite: formatting and lints (Rust and Python, with mypy over the bridges),
+# every Rust test, the bridges' pytest, and the end-to-end tests that run the real binaries
+# against the mock Fetch. Installs the Python side into .venv first.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup-python.sh
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 .venv/bin/ruff check --config bridges/pyproject.toml bridges tests
+.venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange_bridges
 cargo test --workspace --all-targets
 # The end-to-end tests use the debug binaries that `cargo test` has just built.
 cargo build --workspace --bins

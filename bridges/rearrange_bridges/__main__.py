@@ -49,18 +49,18 @@ def main(argv: list[str] | None = None) -> None:
                       objects={k: list(v) for k, v in scene["objects"].items()},
                       robot=dict(scene["robot"]), seed=a.seed, noise=a.noise)
         faults = F.Faults(F.load(a.scenario) if a.scenario else [])
-        bridge = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed)
-        bridge.start()
+        mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed)
+        mock.start()
         stop.wait()
-        bridge.shutdown()
+        mock.shutdown()
     else:
-        bridge = ReplayBridge(a.log, keys, connect)
-        t = threading.Thread(target=bridge.run, daemon=True)
-        t.start()
+        replay = ReplayBridge(a.log, keys, connect)
+        worker = threading.Thread(target=replay.run, daemon=True)
+        worker.start()
         stop.wait()
-        bridge.stop.set()
-        t.join(timeout=5)
-        for line in bridge.mismatches:
+        replay.stop.set()
+        worker.join(timeout=5)
+        for line in replay.mismatches:
             print(f"replay mismatch: {line}")
 
 

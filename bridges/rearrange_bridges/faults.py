@@ -87,7 +87,7 @@ class Faults:
         return None if f is None else float(f.get("down_s", 1.0))
 
     def moves_due(self, command_no: int) -> list[dict]:
-        due = []
+        due: list[dict] = []
         while True:
             f = self._take(lambda f: f["kind"] == "move" and command_no >= f["after_commands"])
             if f is None:

@@ -18,6 +18,8 @@ import queue
 import sys
 import threading
 import time
+from collections.abc import Mapping
+from typing import Any
 
 import zenoh
 
@@ -50,7 +52,7 @@ class MockFetch:
         self.commands = 0
         self.observations = 0
         self.seq = 0
-        self.session = None
+        self.session: zenoh.Session | None = None
         self.stop_server = threading.Event()
         self.server: threading.Thread | None = None
         self.closed = threading.Event()
@@ -64,8 +66,8 @@ class MockFetch:
         self.worker.start()
 
     def _open(self) -> None:
-        self.session = zenoh.open(P.zenoh_config(connect=self.connect))
-        s = self.session
+        s = zenoh.open(P.zenoh_config(connect=self.connect))
+        self.session = s
         self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
         self.pub_result = s.declare_publisher(self.keys.action_result, encoding=JSON)
         self.queryables = {
@@ -88,7 +90,8 @@ class MockFetch:
             self.server.join(timeout=5)
         try:
             self.token.undeclare()
-            self.session.close()
+            if self.session is not None:
+                self.session.close()
         except Exception as e:  # closing a session that is already gone
             log(f"close: {e}")
 
@@ -132,18 +135,21 @@ class MockFetch:
             if idle:
                 time.sleep(0.002)
 
-    def _reply(self, query, msg: dict) -> None:
-        query.reply(query.key_expr, P.encode(msg), encoding=JSON)
+    def _pose(self) -> P.Pose:
+        r = self.world.robot
+        return {"x": r["x"], "y": r["y"], "yaw": r["yaw"]}
 
-    def _payload(self, query) -> bytes:
-        return bytes(query.payload.to_bytes()) if query.payload is not None else b""
+    def _reply(self, query, msg: Mapping[str, Any]) -> None:
+        query.reply(query.key_expr, P.encode(msg), encoding=JSON)
 
     def _on_goal(self, query) -> None:
         try:
-            g = P.decode("action_goal", self._payload(query))
+            g = P.decode("action_goal", P.payload(query))
         except P.ProtocolError as e:
             log(f"refusing a goal: {e}")
-            self._reply(query, {"v": P.VERSION, "goal_id": 0, "accepted": False, "reason": str(e)})
+            refused: P.GoalAck = {"v": P.VERSION, "goal_id": 0, "accepted": False,
+                                  "reason": str(e)}
+            self._reply(query, refused)
             return
         gid = g["goal_id"]
         with self.lock:
@@ -157,45 +163,49 @@ class MockFetch:
                 self.running_goal = gid
         if reason:
             log(f"refusing goal {gid}: {reason}")
-            self._reply(query, {"v": P.VERSION, "goal_id": gid, "accepted": False,
-                                "reason": reason})
+            no: P.GoalAck = {"v": P.VERSION, "goal_id": gid, "accepted": False, "reason": reason}
+            self._reply(query, no)
             return
-        self._reply(query, {"v": P.VERSION, "goal_id": gid, "accepted": True})
+        yes: P.GoalAck = {"v": P.VERSION, "goal_id": gid, "accepted": True}
+        self._reply(query, yes)
         self.goals.put(g)
 
     def _on_cancel(self, query) -> None:
-        c = P.decode("cancel_request", self._payload(query))
+        c = P.decode("cancel_request", P.payload(query))
         with self.lock:
             ok = self.running_goal == c["goal_id"]
             if ok:
                 self.cancel_goal = c["goal_id"]
-        self._reply(query, {"v": P.VERSION, "goal_id": c["goal_id"], "cancelled": ok})
+        ack: P.CancelAck = {"v": P.VERSION, "goal_id": c["goal_id"], "cancelled": ok}
+        self._reply(query, ack)
 
     def _on_observe(self, query) -> None:
-        r = P.decode("observe_request", self._payload(query))
+        r = P.decode("observe_request", P.payload(query))
         with self.lock:
             self.observations += 1
             if self.faults.dropout(self.observations):
                 log(f"perception dropout on observation {self.observations}")
                 return  # no reply: the asker times out
             self.seq += 1
-            msg = {
+            msg: P.Observation = {
                 "v": P.VERSION, "request_id": r["request_id"], "seq": self.seq,
-                "stamp": time.monotonic(), "robot": dict(self.world.robot),
+                "stamp": time.monotonic(), "robot": self._pose(),
                 "objects": self.world.observed(), "holding": self.world.holding,
             }
         self._reply(query, msg)
 
     def _on_truth(self, query) -> None:
-        P.decode("ground_truth_request", self._payload(query))
+        P.decode("ground_truth_request", P.payload(query))
         with self.lock:
-            msg = {"v": P.VERSION, "robot": dict(self.world.robot), "objects": self.world.truth(),
-                   "holding": self.world.holding, "faults": list(self.faults.fired)}
+            msg: P.GroundTruth = {
+                "v": P.VERSION, "robot": self._pose(), "objects": self.world.truth(),
+                "holding": self.world.holding, "faults": list(self.faults.fired),
+            }
         self._reply(query, msg)
 
     # -- executing goals ---------------------------------------------------------------------
 
-    def _publish(self, pub, msg: dict) -> None:
+    def _publish(self, pub, msg: Mapping[str, Any]) -> None:
         try:
             pub.put(P.encode(msg))
         except Exception as e:  # session closing under us
@@ -204,15 +214,16 @@ class MockFetch:
     def _feedback(self, gid: int, phase: str, progress: float) -> None:
         with self.lock:
             self.seq += 1
-            msg = {"v": P.VERSION, "seq": self.seq, "goal_id": gid, "phase": phase,
-                   "progress": progress, "robot": dict(self.world.robot)}
+            msg: P.ActionFeedback = {"v": P.VERSION, "seq": self.seq, "goal_id": gid,
+                                     "phase": phase, "progress": progress, "robot": self._pose()}
         self._publish(self.pub_feedback, msg)
 
-    def _result(self, gid: int, outcome: dict) -> None:
+    def _result(self, gid: int, outcome: P.Outcome) -> None:
         with self.lock:
             self.seq += 1
-            msg = {"v": P.VERSION, "seq": self.seq, "goal_id": gid, "outcome": outcome,
-                   "robot": dict(self.world.robot), "holding": self.world.holding}
+            msg: P.ActionResult = {"v": P.VERSION, "seq": self.seq, "goal_id": gid,
+                                   "outcome": outcome, "robot": self._pose(),
+                                   "holding": self.world.holding}
             self.running_goal = None
             self.cancel_goal = None
         self._publish(self.pub_result, msg)
@@ -251,7 +262,7 @@ class MockFetch:
                 outcome = failed("bad_command", str(e))
             self._result(gid, outcome)
 
-    def _navigate(self, gid: int, cmd: dict) -> dict:
+    def _navigate(self, gid: int, cmd: dict) -> P.Outcome:
         pose = cmd["pose"]
         with self.lock:
             here = (self.world.robot["x"], self.world.robot["y"])
@@ -275,7 +286,7 @@ class MockFetch:
                 return False
         return True
 
-    def _pick(self, gid: int, cmd: dict) -> dict:
+    def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
             if self.world.holding is not None:
@@ -295,7 +306,7 @@ class MockFetch:
         self._arm(gid, ["close", "lift"])
         return {"status": "succeeded"}
 
-    def _place(self, gid: int, cmd: dict) -> dict:
+    def _place(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
             if self.world.holding != obj:
@@ -321,5 +332,5 @@ class MockFetch:
         return {"status": "succeeded"}
 
 
-def failed(reason: str, message: str) -> dict:
+def failed(reason: P.Failure, message: str) -> P.Failed:
     return {"status": "failed", "reason": reason, "message": message}

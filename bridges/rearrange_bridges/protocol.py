@@ -1,79 +1,451 @@
-"""Key expressions, the protocol version and the JSON codec (mirrors the Rust ``protocol``
-crate; the fixtures in ``protocol/fixtures`` are round-tripped by both)."""
+"""Key expressions, the protocol version, the messages and the JSON codec (mirrors the Rust
+``protocol`` crate; the fixtures in ``protocol/fixtures`` are checked by both)."""
 
-from __future__ import annotations
 
 import json
 import re
-from typing import Any
+import types
+from collections.abc import Mapping
+from typing import Any, Literal, NotRequired, TypedDict, Union, get_args, get_origin, get_type_hints
 
 VERSION = 1
 
-# Required fields per message kind, as the Rust types declare them (extra fields are
-# refused there, so they are refused here too).
-FIELDS: dict[str, tuple[set[str], set[str]]] = {
-    # kind: (required, optional)
-    "action_goal": ({"v", "goal_id", "task_id", "command"}, set()),
-    "goal_ack": ({"v", "goal_id", "accepted"}, {"reason"}),
-    "cancel_request": ({"v", "goal_id"}, set()),
-    "cancel_ack": ({"v", "goal_id", "cancelled"}, set()),
-    "action_feedback": ({"v", "seq", "goal_id", "phase", "progress", "robot"}, set()),
-    "action_result": ({"v", "seq", "goal_id", "outcome", "robot"}, {"holding"}),
-    "observe_request": ({"v", "request_id"}, set()),
-    "observation": ({"v", "request_id", "seq", "stamp", "robot", "objects", "holding"}, set()),
-    "ground_truth_request": ({"v"}, set()),
-    "ground_truth": ({"v", "robot", "objects", "holding", "faults"}, set()),
-    "operator_command": ({"v", "command_id", "command"}, set()),
-    "operator_reply": ({"v", "command_id", "accepted", "status"}, {"reason"}),
-    "status": (
-        {
-            "v", "seq", "task_id", "state", "current_action", "done", "total", "replans",
-            "faults_recovered", "not_at_goal", "message",
-        },
-        set(),
-    ),
-    "event": ({"v", "seq", "t", "task_id", "step", "phase", "detail"}, {"object"}),
-    "plan_request": (
-        {"v", "request_id", "problem", "algorithm", "timeout_s", "seed"}, {"iterations"},
-    ),
-    "plan_reply": ({"v", "request_id", "result"}, set()),
-    "plan_update": ({"v", "seq", "request_id", "cost", "elapsed_s", "final", "actions"}, set()),
+# -- the messages, as the Rust types declare them ---------------------------------------------
+# Each TypedDict below is both the static type mypy checks the bridges against and the runtime
+# schema `check` validates every incoming message with, nested fields included: field names,
+# required or optional (`NotRequired`), and types. Extra fields are refused, as the Rust side
+# refuses them (`deny_unknown_fields`), except where the Rust type allows them (the instance).
+
+Xy = list[float]  # [x, y] in metres (world) or planner units (problems and plans)
+Joints = list[float]  # DOF = 8: torso lift, then the seven arm joints
+
+
+class Pose(TypedDict):
+    x: float
+    y: float
+    yaw: float
+
+
+class NavigateCommand(TypedDict):
+    kind: Literal["navigate"]
+    pose: Pose
+
+
+class PickCommand(TypedDict):
+    kind: Literal["pick"]
+    object: str
+    position: Xy
+    yaw: float
+    pregrasp: Joints
+    grasp: Joints
+
+
+class PlaceCommand(TypedDict):
+    kind: Literal["place"]
+    object: str
+    position: Xy
+    yaw: float
+    pregrasp: Joints
+    grasp: Joints
+
+
+Command = NavigateCommand | PickCommand | PlaceCommand
+
+
+class ActionGoal(TypedDict):
+    v: int
+    goal_id: int
+    task_id: str
+    command: Command
+
+
+class GoalAck(TypedDict):
+    v: int
+    goal_id: int
+    accepted: bool
+    reason: NotRequired[str | None]
+
+
+class CancelRequest(TypedDict):
+    v: int
+    goal_id: int
+
+
+class CancelAck(TypedDict):
+    v: int
+    goal_id: int
+    cancelled: bool
+
+
+class ActionFeedback(TypedDict):
+    v: int
+    seq: int
+    goal_id: int
+    phase: str
+    progress: float
+    robot: Pose
+
+
+Failure = Literal[
+    "grasp_missed", "nothing_held", "placement_blocked", "navigation_failed", "unreachable",
+    "bad_command",
+]
+
+
+class Succeeded(TypedDict):
+    status: Literal["succeeded"]
+
+
+class Failed(TypedDict):
+    status: Literal["failed"]
+    reason: Failure
+    message: str
+
+
+class Cancelled(TypedDict):
+    status: Literal["cancelled"]
+
+
+Outcome = Succeeded | Failed | Cancelled
+
+
+class ActionResult(TypedDict):
+    v: int
+    seq: int
+    goal_id: int
+    outcome: Outcome
+    robot: Pose
+    holding: NotRequired[str | None]
+
+
+class ObserveRequest(TypedDict):
+    v: int
+    request_id: str
+
+
+class ObservedObject(TypedDict):
+    name: str
+    position: Xy
+
+
+class Observation(TypedDict):
+    v: int
+    request_id: str
+    seq: int
+    stamp: float
+    robot: Pose
+    objects: list[ObservedObject]
+    holding: str | None
+
+
+class GroundTruthRequest(TypedDict):
+    v: int
+
+
+class GroundTruth(TypedDict):
+    v: int
+    robot: Pose
+    objects: list[ObservedObject]
+    holding: str | None
+    faults: list[str]
+
+
+class ObjectGoal(TypedDict):
+    name: str
+    position: Xy
+
+
+class Task(TypedDict):
+    task_id: str
+    goals: list[ObjectGoal]
+
+
+class Submit(TypedDict):
+    kind: Literal["submit"]
+    task: Task
+
+
+class Bare(TypedDict):
+    kind: Literal["replan", "pause", "resume", "abort", "status"]
+
+
+class OperatorCommand(TypedDict):
+    v: int
+    command_id: str
+    command: Submit | Bare
+
+
+State = Literal[
+    "idle", "observing", "planning", "executing", "paused", "waiting_for_robot", "succeeded",
+    "failed", "aborted",
+]
+
+
+class CurrentAction(TypedDict):
+    plan_id: int
+    index: int
+    object: str
+    pick: Xy
+    place: Xy
+
+
+class NotAtGoal(TypedDict):
+    name: str
+    position: Xy | None
+    reason: str
+
+
+class Status(TypedDict):
+    v: int
+    seq: int
+    task_id: str | None
+    state: State
+    current_action: CurrentAction | None
+    done: int
+    total: int
+    replans: int
+    faults_recovered: int
+    not_at_goal: list[NotAtGoal]
+    message: str
+
+
+class OperatorReply(TypedDict):
+    v: int
+    command_id: str
+    accepted: bool
+    reason: NotRequired[str | None]
+    status: Status
+
+
+EventStep = Literal[
+    "task", "observe", "plan", "navigate", "pick", "place", "put_down", "pause", "wait_for_robot",
+]
+
+
+class PhaseStarted(TypedDict):
+    phase: Literal["started"]
+
+
+class PhaseSucceeded(TypedDict):
+    phase: Literal["succeeded"]
+
+
+class PhaseFailed(TypedDict):
+    phase: Literal["failed"]
+    reason: str
+
+
+class Event(TypedDict):
+    v: int
+    seq: int
+    t: float
+    task_id: str | None
+    step: EventStep
+    phase: PhaseStarted | PhaseSucceeded | PhaseFailed
+    object: NotRequired[str | None]
+    detail: str
+
+
+class TableSize(TypedDict):
+    width: float
+    height: float
+
+
+class RobotStart(TypedDict):
+    model: Literal["stationary", "mobile"]
+    start: Xy
+
+
+class Instance(TypedDict):
+    """Extra fields are allowed (provenance), as the Rust `Instance` allows them."""
+
+    table: TableSize
+    radius: float
+    manipulation_cost: NotRequired[float]
+    robot: RobotStart
+    start: list[Xy]
+    goal: list[Xy]
+
+
+class Action(TypedDict):
+    object: int
+    pick: Xy
+    place: Xy
+
+
+class Plan(TypedDict):
+    algorithm: str
+    cost: float
+    actions: list[Action]
+    stats: NotRequired[dict[str, Any]]
+
+
+class PlanRequest(TypedDict):
+    v: int
+    request_id: str
+    problem: Instance
+    algorithm: str
+    timeout_s: float
+    iterations: NotRequired[int | None]
+    seed: int
+
+
+class Solved(TypedDict):
+    status: Literal["solved"]
+    plan: Plan
+
+
+class PlanError(TypedDict):
+    status: Literal["error"]
+    kind: Literal["bad_request", "invalid_problem", "invalid_option", "no_plan", "infeasible"]
+    message: str
+
+
+class PlanReply(TypedDict):
+    v: int
+    request_id: str
+    result: Solved | PlanError
+
+
+class PlanUpdate(TypedDict):
+    v: int
+    seq: int
+    request_id: str
+    cost: float
+    elapsed_s: float
+    final: bool
+    actions: list[Action]
+
+
+#: Message kind -> its type.
+KINDS: dict[str, Any] = {
+    "action_goal": ActionGoal, "goal_ack": GoalAck, "cancel_request": CancelRequest,
+    "cancel_ack": CancelAck, "action_feedback": ActionFeedback, "action_result": ActionResult,
+    "observe_request": ObserveRequest, "observation": Observation,
+    "ground_truth_request": GroundTruthRequest, "ground_truth": GroundTruth,
+    "operator_command": OperatorCommand, "operator_reply": OperatorReply, "status": Status,
+    "event": Event, "plan_request": PlanRequest, "plan_reply": PlanReply,
+    "plan_update": PlanUpdate,
 }
 
-COMMANDS = {
-    "navigate": {"kind", "pose"},
-    "pick": {"kind", "object", "position", "yaw", "pregrasp", "grasp"},
-    "place": {"kind", "object", "position", "yaw", "pregrasp", "grasp"},
-}
+#: TypedDicts whose extra fields are allowed.
+OPEN = {Instance}
 
 
 class ProtocolError(ValueError):
     """A message that does not decode: names what is wrong."""
 
 
-def check(kind: str, msg: Any) -> dict:
-    """Checks a decoded message's version and fields; returns it."""
+def _is_typeddict(t: Any) -> bool:
+    return isinstance(t, type) and hasattr(t, "__required_keys__")
+
+
+def _check_value(where: str, t: Any, v: Any) -> None:
+    """Raises ProtocolError unless `v` is of type `t` (a TypedDict, a Literal, a union, a list,
+    a dict or a plain type), naming the first path that is wrong."""
+    origin = get_origin(t)
+    if t is Any:
+        return
+    if origin is NotRequired:
+        return _check_value(where, get_args(t)[0], v)
+    if origin is Literal:
+        if v not in get_args(t):
+            raise ProtocolError(f"{where}: {v!r} is not one of {list(get_args(t))}")
+        return
+    if origin in (Union, types.UnionType):
+        errors = []
+        for alt in get_args(t):
+            try:
+                _check_value(where, alt, v)
+                return
+            except _TagMismatch:
+                continue
+            except ProtocolError as e:
+                errors.append(str(e))
+        if not errors:
+            # A tagged union none of whose tags matched: name them all.
+            tags = [x for alt in get_args(t) for x in _tags(alt)]
+            got = v.get(_tag_field(get_args(t)[0])) if isinstance(v, dict) else v
+            raise ProtocolError(f"{where}: unknown kind {got!r}; expected one of {tags}")
+        raise ProtocolError(" / ".join(errors))
+    if origin is list:
+        if not isinstance(v, list):
+            raise ProtocolError(f"{where}: expected a list, got {type(v).__name__}")
+        (item,) = get_args(t)
+        for i, x in enumerate(v):
+            _check_value(f"{where}[{i}]", item, x)
+        return
+    if origin is dict or t is dict:
+        if not isinstance(v, dict):
+            raise ProtocolError(f"{where}: expected an object, got {type(v).__name__}")
+        return
+    if _is_typeddict(t):
+        _check_fields(where, t, v)
+        return
+    if t is type(None):
+        if v is not None:
+            raise ProtocolError(f"{where}: expected null, got {v!r}")
+        return
+    if t is float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ProtocolError(f"{where}: expected a number, got {v!r}")
+        return
+    if t is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise ProtocolError(f"{where}: expected an integer, got {v!r}")
+        return
+    if not isinstance(v, t):
+        raise ProtocolError(f"{where}: expected {t.__name__}, got {type(v).__name__}")
+
+
+class _TagMismatch(ProtocolError):
+    """A tagged-union alternative whose tag field does not match: try the next one."""
+
+
+def _tag_field(td: Any) -> str | None:
+    """The field of a TypedDict whose type is a Literal (the union tag), if any."""
+    if not _is_typeddict(td):
+        return None
+    for k, t in get_type_hints(td).items():
+        if get_origin(t) is Literal:
+            return k
+    return None
+
+
+def _tags(td: Any) -> list[Any]:
+    f = _tag_field(td)
+    return list(get_args(get_type_hints(td)[f])) if f else []
+
+
+def _check_fields(where: str, td: Any, msg: Any) -> None:
+    if not isinstance(msg, dict):
+        raise ProtocolError(f"{where}: expected a JSON object, got {type(msg).__name__}")
+    hints = get_type_hints(td)
+    tag = _tag_field(td)
+    if tag is not None and msg.get(tag) not in get_args(hints[tag]):
+        raise _TagMismatch(f"{where}.{tag}: {msg.get(tag)!r} is not one of {_tags(td)}")
+    missing = td.__required_keys__ - msg.keys()
+    if missing:
+        raise ProtocolError(f"{where}: missing field(s) {sorted(missing)}")
+    extra = msg.keys() - hints.keys()
+    if extra and td not in OPEN:
+        raise ProtocolError(f"{where}: unknown field(s) {sorted(extra)}")
+    for k, t in hints.items():
+        if k in msg:
+            _check_value(f"{where}.{k}", t, msg[k])
+
+
+def check(kind: str, msg: Any) -> dict[str, Any]:
+    """Checks a decoded message's version and every field, nested ones included; returns it."""
     if not isinstance(msg, dict):
         raise ProtocolError(f"{kind}: expected a JSON object, got {type(msg).__name__}")
     if msg.get("v") != VERSION:
         raise ProtocolError(f"{kind}: protocol version {msg.get('v')!r}, expected {VERSION}")
-    required, optional = FIELDS[kind]
-    missing = required - msg.keys()
-    if missing:
-        raise ProtocolError(f"{kind}: missing field(s) {sorted(missing)}")
-    extra = msg.keys() - required - optional
-    if extra:
-        raise ProtocolError(f"{kind}: unknown field(s) {sorted(extra)}")
-    if kind == "action_goal":
-        cmd = msg["command"]
-        if not isinstance(cmd, dict) or cmd.get("kind") not in COMMANDS:
-            raise ProtocolError(f"action_goal: unknown command {cmd!r}")
-        if set(cmd) != COMMANDS[cmd["kind"]]:
-            raise ProtocolError(f"action_goal: {cmd['kind']} needs fields {COMMANDS[cmd['kind']]}")
+    _check_fields(kind, KINDS[kind], msg)
     return msg
 
 
-def decode(kind: str, data: bytes) -> dict:
+def decode(kind: str, data: bytes) -> dict[str, Any]:
     try:
         msg = json.loads(data)
     except (ValueError, UnicodeDecodeError) as e:
@@ -81,7 +453,13 @@ def decode(kind: str, data: bytes) -> dict:
     return check(kind, msg)
 
 
-def encode(msg: dict) -> bytes:
+def payload(query: Any) -> bytes:
+    """A zenoh query's payload as bytes (empty when it carries none)."""
+    p = query.payload
+    return b"" if p is None else bytes(p.to_bytes())
+
+
+def encode(msg: Mapping[str, Any]) -> bytes:
     return json.dumps(msg, separators=(",", ":")).encode()
 
 

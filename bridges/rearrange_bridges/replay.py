@@ -70,7 +70,7 @@ class ReplayBridge:
         while not self.stop.is_set():
             q = qg.try_recv()
             if q is not None:
-                g = P.decode("action_goal", bytes(q.payload.to_bytes()))
+                g = P.decode("action_goal", P.payload(q))
                 if not pairs:
                     q.reply(q.key_expr, P.encode({"v": 1, "goal_id": g["goal_id"],
                                                   "accepted": False, "reason": "log exhausted"}),
@@ -88,7 +88,7 @@ class ReplayBridge:
                 continue
             q = qo.try_recv()
             if q is not None:
-                r = P.decode("observe_request", bytes(q.payload.to_bytes()))
+                r = P.decode("observe_request", P.payload(q))
                 if obs:
                     self.seq += 1
                     m = {**obs.pop(0), "request_id": r["request_id"], "seq": self.seq}

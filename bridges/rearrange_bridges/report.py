@@ -18,9 +18,15 @@ SCALE = 400  # pixels per metre
 PAD = 0.55  # metres around the table
 
 
-def frames(entries: list[dict]) -> tuple[list[tuple[float, dict, dict]], list[tuple[float, list]]]:
-    """(time, robot pose, object positions) per observation; (time, target) per arm goal."""
-    obs, targets = [], []
+Frame = tuple[float, dict, dict | None]  # time, robot pose, object positions (None: a goal)
+Target = tuple[float, list, str, str]  # time, position, pick or place, object
+
+
+def frames(entries: list[dict]) -> tuple[list[Frame], list[Target]]:
+    """(time, robot pose, object positions) per observation and navigation goal; (time,
+    target, kind, object) per arm goal."""
+    obs: list[Frame] = []
+    targets: list[Target] = []
     for e in entries:
         m = e["msg"]
         if e["dir"] == "in" and e["key"].endswith("robot/observe"):

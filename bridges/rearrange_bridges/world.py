@@ -12,6 +12,8 @@ import math
 import random
 from dataclasses import dataclass, field
 
+from .protocol import ObservedObject
+
 Edge = str  # "bottom" | "right" | "top" | "left"
 
 
@@ -114,9 +116,9 @@ class World:
                 return p
         raise RuntimeError("no free spot on the table")
 
-    def observed(self) -> list[dict]:
+    def observed(self) -> list[ObservedObject]:
         """Objects on the table with Gaussian position noise (sigma = ``noise``)."""
-        out = []
+        out: list[ObservedObject] = []
         for name in sorted(self.objects):
             x, y = self.objects[name]
             n = self.noise
@@ -133,7 +135,7 @@ class World:
         fx, fy = c * dx + s * dy, -s * dx + c * dy
         return 0.2 <= math.hypot(fx, fy) <= 1.0 and fx > 0
 
-    def truth(self) -> list[dict]:
+    def truth(self) -> list[ObservedObject]:
         return [{"name": n, "position": list(p)} for n, p in sorted(self.objects.items())]
 
 

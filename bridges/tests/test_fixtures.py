@@ -1,5 +1,7 @@
-"""The protocol fixtures the Rust tests round-trip decode here too, and re-encode to the
-same JSON; bad messages are refused naming what is wrong."""
+"""The protocol fixtures the Rust tests check decode here too, nested fields included, and hold
+the values written below (independently of both codecs, from what
+`protocol/examples/write_fixtures.rs` was asked to write); bad messages are refused naming what
+is wrong."""
 
 import json
 from pathlib import Path
@@ -24,13 +26,107 @@ KIND = {
 }
 
 
-def test_every_fixture_round_trips():
+POSE = {"x": 1.6, "y": -0.35, "yaw": 1.25}
+JOINTS = [0.2, 0.1, -0.4, 0.0, 1.0, 0.0, 0.9, 0.0]
+ACTIONS = [
+    {"object": 0, "pick": [100.0, 100.0], "place": [900.0, 600.0]},
+    {"object": 1, "pick": [300.0, 500.0], "place": [100.0, 100.0]},
+]
+STATUS = {
+    "v": 1, "seq": 9, "task_id": "task-1", "state": "executing",
+    "current_action": {"plan_id": 2, "index": 0, "object": "cup", "pick": [1.6, 0.1],
+                       "place": [1.9, 0.3]},
+    "done": 0, "total": 1, "replans": 1, "faults_recovered": 1,
+    "not_at_goal": [{"name": "cup", "position": [1.6, 0.1], "reason": "not yet moved"}],
+    "message": "executing plan 2",
+}
+OBJECTS = [{"name": "cup", "position": [1.6, 0.1]}, {"name": "bowl", "position": [1.8, 0.5]}]
+
+# fixture -> (path, expected value) pairs, paths as tuples of keys and indices.
+EXPECT: dict[str, list[tuple[tuple, object]]] = {
+    "plan_request": [
+        (("problem", "table"), {"width": 1200.0, "height": 800.0}),
+        (("problem", "radius"), 40.0),
+        (("problem", "robot"), {"model": "mobile", "start": [600.0, 0.0]}),
+        (("problem", "start", 1), [300.0, 500.0]),
+        (("problem", "goal", 0), [900.0, 600.0]),
+        (("timeout_s",), 2.0), (("seed",), 3), (("algorithm",), "strap"),
+    ],
+    "plan_reply_solved": [
+        (("result", "status"), "solved"), (("result", "plan", "actions"), ACTIONS),
+        (("result", "plan", "cost"), 2904.5), (("result", "plan", "stats", "seed"), 3),
+    ],
+    "plan_reply_error": [
+        (("result",), {"status": "error", "kind": "invalid_problem",
+                       "message": "start object 2 overlaps start object 5"}),
+    ],
+    "plan_update": [(("actions",), ACTIONS), (("final",), False), (("seq",), 7)],
+    "action_goal_navigate": [(("command",), {"kind": "navigate", "pose": POSE}),
+                             (("goal_id",), 11), (("task_id",), "task-1")],
+    "action_goal_pick": [(("command", "kind"), "pick"), (("command", "pregrasp"), JOINTS),
+                         (("command", "grasp", 6), 0.9), (("command", "position"), [1.6, 0.1])],
+    "action_goal_place": [(("command", "kind"), "place"), (("command", "position"), [1.9, 0.3]),
+                          (("goal_id",), 13)],
+    "goal_ack": [(("accepted",), False), (("reason",), "already running goal 11")],
+    "cancel_request": [(("goal_id",), 12)],
+    "cancel_ack": [(("cancelled",), True)],
+    "action_feedback": [(("robot",), POSE), (("progress",), 0.5), (("phase",), "navigating")],
+    "action_result_succeeded": [(("outcome",), {"status": "succeeded"}), (("holding",), "cup")],
+    "action_result_failed": [
+        (("outcome",), {"status": "failed", "reason": "grasp_missed",
+                        "message": "gripper closed on nothing"}),
+        (("robot",), POSE), (("holding",), None),
+    ],
+    "observe_request": [(("request_id",), "obs-4")],
+    "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25), (("stamp",), 12.5)],
+    "ground_truth_request": [(("v",), 1)],
+    "ground_truth": [(("objects", 1, "name"), "bowl"), (("faults",), ["grasp_miss"])],
+    "operator_submit": [(("command", "task", "goals", 0),
+                         {"name": "cup", "position": [1.9, 0.3]})],
+    "operator_pause": [(("command",), {"kind": "pause"}), (("command_id",), "op-2")],
+    "operator_reply": [(("status",), STATUS), (("accepted",), True)],
+    "status": [(("current_action", "place"), [1.9, 0.3]), (("not_at_goal",),
+                                                          STATUS["not_at_goal"])],
+    "event": [(("phase",), {"phase": "failed", "reason": "grasp_missed"}), (("step",), "pick"),
+              (("object",), "cup"), (("t",), 4.25)],
+}
+
+
+def _at(msg: object, path: tuple) -> object:
+    for k in path:
+        msg = msg[k]  # type: ignore[index]
+    return msg
+
+
+def test_every_fixture_decodes_and_holds_the_expected_values():
     files = sorted(FIX.glob("*.json"))
-    assert {f.stem for f in files} == set(KIND), "fixtures and this table disagree"
+    assert {f.stem for f in files} == set(KIND) == set(EXPECT), "fixtures and tables disagree"
     for f in files:
-        raw = f.read_bytes()
-        msg = P.decode(KIND[f.stem], raw)
-        assert json.loads(P.encode(msg)) == json.loads(raw), f.stem
+        msg = P.decode(KIND[f.stem], f.read_bytes())
+        for path, want in EXPECT[f.stem]:
+            assert _at(msg, path) == want, (f.stem, path)
+
+
+def test_nested_fields_are_checked():
+    good = json.loads((FIX / "action_result_failed.json").read_text())
+    bad_pose = {**good, "robot": {"x": 1.0, "y": 2.0}}
+    missing_yaw = r"action_result\.robot: missing field\(s\) \['yaw'\]"
+    with pytest.raises(P.ProtocolError, match=missing_yaw):
+        P.check("action_result", bad_pose)
+    bad_reason = {**good, "outcome": {**good["outcome"], "reason": "sneezed"}}
+    with pytest.raises(P.ProtocolError, match="sneezed"):
+        P.check("action_result", bad_reason)
+    obs = json.loads((FIX / "observation.json").read_text())
+    obs["objects"][1]["position"] = [1.8, "half"]
+    with pytest.raises(P.ProtocolError, match=r"objects\[1\]\.position\[1\]"):
+        P.check("observation", obs)
+    goal = json.loads((FIX / "action_goal_pick.json").read_text())
+    goal["command"]["colour"] = "red"
+    with pytest.raises(P.ProtocolError, match="unknown field"):
+        P.check("action_goal", goal)
+    req = json.loads((FIX / "plan_request.json").read_text())
+    req["problem"]["provenance"] = {"seed": 1}
+    P.check("plan_request", req)  # the instance allows extra fields, as in Rust
 
 
 def test_bad_messages_are_refused_by_name():
@@ -43,7 +139,7 @@ def test_bad_messages_are_refused_by_name():
         P.check("action_goal", {**good, "extra": 1})
     with pytest.raises(P.ProtocolError, match="missing"):
         P.check("action_goal", {k: v for k, v in good.items() if k != "goal_id"})
-    with pytest.raises(P.ProtocolError, match="unknown command"):
+    with pytest.raises(P.ProtocolError, match="unknown kind .dance."):
         P.check("action_goal", {**good, "command": {"kind": "dance"}})
 
 
