@@ -26,57 +26,47 @@ runs=(
 )
 out="$work/plans.jsonl"
 : >"$out"
-for robot in stationary mobile; do
-  for n in 5 8 12 20 35 50; do
-    inst="$work/$robot-$n.json"
-    "$bin" generate --objects "$n" --density 0.3 --robot "$robot" --seed "$n" -o "$inst"
-    for r in "${runs[@]}"; do
-      set -- $r
-      alg=$1 it=$2
-      plan="$work/plan.json"
-      rm -f "$plan"
-      code=0
-      "$bin" solve "$inst" --algorithm "$alg" --iterations "$it" --seed 3 --timeout 600 \
-        -o "$plan" 2>"$work/err" || code=$?
-      python3 - "$robot" "$n" "$alg" "$it" "$code" "$plan" "$work/err" "$inst" >>"$out" <<'EOF'
-import json, sys, os, hashlib
-robot, n, alg, it, code, plan_path, err_path, inst_path = sys.argv[1:]
-rec = {"robot": robot, "n": int(n), "algorithm": alg, "iterations": int(it), "exit": int(code),
-       "instance_sha256": hashlib.sha256(open(inst_path, "rb").read()).hexdigest()}
+
+# record ROBOT N LABEL INSTANCE EXTRA_JSON SOLVE_ARGS...: solves and appends one record
+# (EXTRA_JSON: fields the record carries besides robot, n, algorithm, exit and the plan).
+record() {
+  local robot=$1 n=$2 label=$3 inst=$4 extra=$5
+  shift 5
+  local plan="$work/plan.json" code=0
+  rm -f "$plan"
+  "$bin" solve "$inst" "$@" --seed 3 --timeout 600 -o "$plan" 2>"$work/err" || code=$?
+  python3 - "$robot" "$n" "$label" "$code" "$plan" "$work/err" "$extra" >>"$out" <<'EOF'
+import json, os, sys
+robot, n, label, code, plan_path, err_path, extra = sys.argv[1:]
+rec = {"robot": robot, "n": int(n), "algorithm": label, "exit": int(code), **json.loads(extra)}
 if os.path.exists(plan_path):
     plan = json.load(open(plan_path))
     plan["stats"] = {k: v for k, v in plan.get("stats", {}).items() if "time" not in k}
     if plan["stats"].get("stopped_by") == "deadline":
-        sys.exit(f"{robot} n={n} {alg}: stopped by the deadline; raise --timeout")
+        sys.exit(f"{robot} n={n} {label}: stopped by the deadline; raise --timeout")
     rec["plan"] = plan
 else:
-    # The message names the outcome; the budget in seconds is printed too, so strip it.
     rec["message"] = open(err_path).read().strip()
 print(json.dumps(rec, sort_keys=True))
 EOF
+}
+
+for robot in stationary mobile; do
+  for n in 5 8 12 20 35 50; do
+    inst="$work/$robot-$n.json"
+    "$bin" generate --objects "$n" --density 0.3 --robot "$robot" --seed "$n" -o "$inst"
+    sha=$(sha256sum "$inst" | cut -d' ' -f1)
+    for r in "${runs[@]}"; do
+      set -- $r
+      record "$robot" "$n" "$1" "$inst" "{\"iterations\": $2, \"instance_sha256\": \"$sha\"}" \
+        --algorithm "$1" --iterations "$2"
     done
   done
   # STRAP's ablations on one size.
   for flag in --no-goal-attempting --no-refinement --no-robot-in-state "--buffer-samples 3"; do
-    inst="$work/$robot-12.json"
-    plan="$work/plan.json"
-    rm -f "$plan"
-    code=0
     # shellcheck disable=SC2086
-    "$bin" solve "$inst" --algorithm strap $flag --iterations 60 --seed 3 --timeout 600 \
-      -o "$plan" 2>"$work/err" || code=$?
-    python3 - "$robot" "$flag" "$code" "$plan" "$work/err" >>"$out" <<'EOF'
-import json, sys, os
-robot, flag, code, plan_path, err_path = sys.argv[1:]
-rec = {"robot": robot, "n": 12, "algorithm": "strap " + flag, "exit": int(code)}
-if os.path.exists(plan_path):
-    plan = json.load(open(plan_path))
-    plan["stats"] = {k: v for k, v in plan.get("stats", {}).items() if "time" not in k}
-    rec["plan"] = plan
-else:
-    rec["message"] = open(err_path).read().strip()
-print(json.dumps(rec, sort_keys=True))
-EOF
+    record "$robot" 12 "strap $flag" "$work/$robot-12.json" "{}" \
+      --algorithm strap $flag --iterations 60
   done
 done
 
