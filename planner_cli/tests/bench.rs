@@ -108,12 +108,18 @@ fn runs_report_and_resume() {
         .filter(|f| f.extension().is_some_and(|e| e == "svg"))
     {
         let s = std::fs::read_to_string(f).unwrap();
-        assert!(s.starts_with("<svg") && s.ends_with("</svg>"));
-        assert_eq!(
-            s.matches("<polyline").count(),
-            2,
-            "{}: one line per algorithm",
-            f.display()
+        assert!(s.starts_with("<svg") && s.trim_end().ends_with("</svg>"));
+        // Anytime curves exist only for algorithms that solved every instance; the plots
+        // against n have a legend entry per (algorithm, robot).
+        let name = f.file_name().unwrap().to_string_lossy();
+        if !name.starts_with("anytime") {
+            for legend in ["strap-noref (mobile)", "trlb (mobile)"] {
+                assert!(s.contains(legend), "{name}: no legend entry {legend}");
+            }
+        }
+        assert!(
+            s.contains("objects n") || s.contains("time (s)"),
+            "{name}: x axis label"
         );
     }
 }

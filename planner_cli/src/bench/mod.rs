@@ -19,6 +19,7 @@ use std::collections::HashSet;
 use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 
+pub mod plot;
 mod report;
 pub use report::{ReportOptions, report};
 use std::sync::Mutex;

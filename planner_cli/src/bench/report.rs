@@ -16,10 +16,11 @@
 //!   algorithm gets a curve when it solved every instance (others are named in the title),
 //!   and the curve starts once it has a plan on all of them (`anytime-<robot>-n<n>.svg`).
 //!
-//! Plots are plain SVG (no scripts, no fonts beyond the default), so they render in a
-//! browser and on GitHub.
+//! Plots are drawn by [`super::plot`] (plotters, SVG): ticks, grid, min-max bands over the
+//! instances, the 1.0 line on ratio plots, one colour and marker per algorithm.
 
 use super::RunResult;
+use super::plot::{Axes, Line, Point, line_plot};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
@@ -100,13 +101,13 @@ pub fn report(
         Ok::<(), String>(())
     };
     let mut md = String::from("# Benchmark report\n\n## Against n\n\n");
-    let (table, plots) = against_n(results);
+    let (table, plots) = against_n(results)?;
     md.push_str(&table);
     for (name, svg) in plots {
         md.push_str(&format!("\n![{name}]({name}.svg)\n"));
         write(&format!("{name}.svg"), svg, &mut files)?;
     }
-    if let Some((table, plots)) = relative(results, opts) {
+    if let Some((table, plots)) = relative(results, opts)? {
         md.push_str(&format!(
             "\n## Cost relative to {} at fractions and multiples of its mean time\n\n",
             opts.reference
@@ -118,7 +119,7 @@ pub fn report(
             write(&format!("{name}.svg"), svg, &mut files)?;
         }
     }
-    let curves = anytime(results);
+    let curves = anytime(results)?;
     if !curves.is_empty() {
         md.push_str("\n## Anytime curves\n");
     }
@@ -133,7 +134,9 @@ pub fn report(
 }
 
 /// The Fig. 5 table and plots.
-fn against_n(results: &[RunResult]) -> (String, Vec<(String, String)>) {
+type Plots = Vec<(String, String)>;
+
+fn against_n(results: &[RunResult]) -> Result<(String, Plots), String> {
     // (algorithm, robot, n, budget) -> runs
     let mut groups: BTreeMap<(String, String, usize, u64), Vec<&RunResult>> = BTreeMap::new();
     let budgets: BTreeSet<u64> = results.iter().map(|r| r.budget_s.to_bits()).collect();
@@ -151,7 +154,8 @@ fn against_n(results: &[RunResult]) -> (String, Vec<(String, String)>) {
     let mut md = String::from(
         "| algorithm | robot | n | budget s | runs | success | mean cost | mean cost / LB | mean actions | mean buffer moves | mean time to first s | mean time to best s | max time to best s | mean states |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
-    let mut series: BTreeMap<&str, Series> = BTreeMap::new();
+    // metric -> (algorithm, group) -> points
+    let mut series: BTreeMap<&str, BTreeMap<(String, String), Vec<Point>>> = BTreeMap::new();
     for ((alg, robot, n, budget), rs) in &groups {
         let budget = f64::from_bits(*budget);
         let ok: Vec<&&RunResult> = rs.iter().filter(|r| r.success).collect();
@@ -173,54 +177,87 @@ fn against_n(results: &[RunResult]) -> (String, Vec<(String, String)>) {
             rs.len(),
             100.0 * succ
         ));
-        let key = if budgets.len() > 1 {
-            format!("{alg} ({robot}, {budget} s)")
+        let group = if budgets.len() > 1 {
+            format!("{robot}, {budget} s")
         } else {
-            format!("{alg} ({robot})")
+            robot.clone()
         };
-        for (metric, v) in [
-            ("success", succ),
-            ("cost", cost),
-            ("cost_over_lb", ratio),
-            ("actions", acts),
-            ("time", time),
+        let x = *n as f64;
+        for (metric, p) in [
+            ("success", Some(Point::exact(x, succ))),
+            ("cost", Point::over(x, &col(&|r| r.cost))),
+            (
+                "cost_over_lb",
+                Point::over(x, &col(&|r| r.cost.map(|c| c / r.lower_bound))),
+            ),
+            (
+                "actions",
+                Point::over(x, &col(&|r| r.actions.map(|a| a as f64))),
+            ),
+            ("time", Point::over(x, &best_t)),
         ] {
-            if v.is_finite() {
+            if let Some(p) = p.filter(|p| p.y.is_finite()) {
                 series
                     .entry(metric)
                     .or_default()
-                    .entry(key.clone())
+                    .entry((alg.clone(), group.clone()))
                     .or_default()
-                    .push((*n as f64, v));
+                    .push(p);
             }
         }
     }
+    let y_label = |metric: &str| match metric {
+        "success" => "fraction of runs solved",
+        "cost" => "mean plan cost",
+        "cost_over_lb" => "mean cost / lower bound",
+        "actions" => "mean actions",
+        _ => "mean time to the best plan (s)",
+    };
     let plots = series
         .into_iter()
         .map(|(metric, s)| {
             let axes = Axes {
-                title: format!("{metric} against n"),
+                title: format!(
+                    "{} against n (bands: min-max over instances)",
+                    y_label(metric)
+                ),
                 x_label: "objects n".into(),
+                y_label: y_label(metric).into(),
                 log_x: false,
                 log_y: metric == "time",
                 zero_y: metric != "cost_over_lb" && metric != "time",
+                reference: (metric == "cost_over_lb").then_some(1.0),
             };
-            (metric.to_string(), line_plot(&axes, &s))
+            Ok((metric.to_string(), plot(&axes, s)?))
+        })
+        .collect::<Result<_, String>>()?;
+    Ok((md, plots))
+}
+
+/// Lines from (algorithm, group) -> points, drawn.
+fn plot(axes: &Axes, lines: BTreeMap<(String, String), Vec<Point>>) -> Result<String, String> {
+    let lines: Vec<Line> = lines
+        .into_iter()
+        .map(|((algorithm, group), points)| Line {
+            algorithm,
+            group,
+            points,
         })
         .collect();
-    (md, plots)
+    line_plot(axes, &lines)
 }
 
 /// The Fig. 6 table and one plot per robot.
 fn relative(
     results: &[RunResult],
     opts: &ReportOptions,
-) -> Option<(String, Vec<(String, String)>)> {
+) -> Result<Option<(String, Plots)>, String> {
     let runs = longest_runs(results);
     let mut md = String::from(
         "| robot | n | reference mean time s | algorithm | factor | budget s | solved | mean cost / reference |\n|---|---|---|---|---|---|---|---|\n",
     );
-    let mut plots: BTreeMap<String, Series> = BTreeMap::new();
+    // robot -> (algorithm, n) -> points
+    let mut plots: BTreeMap<String, BTreeMap<(String, String), Vec<Point>>> = BTreeMap::new();
     let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
     let mut any = false;
     for (robot, n) in keys {
@@ -281,18 +318,20 @@ fn relative(
                 // A point only where every evaluable instance has a plan, so the mean is
                 // over the same instances along the line.
                 if ratios.len() == evaluable.len() {
-                    plots
-                        .entry(robot.clone())
-                        .or_default()
-                        .entry(format!("{alg} n={n}"))
-                        .or_default()
-                        .push((f, m));
+                    if let Some(p) = Point::over(f, &ratios) {
+                        plots
+                            .entry(robot.clone())
+                            .or_default()
+                            .entry((alg.to_string(), format!("n = {n}")))
+                            .or_default()
+                            .push(p);
+                    }
                 }
             }
         }
     }
     if !any {
-        return None;
+        return Ok(None);
     }
     let plots = plots
         .into_iter()
@@ -303,18 +342,20 @@ fn relative(
                     opts.reference
                 ),
                 x_label: format!("budget / {} mean time", opts.reference),
+                y_label: format!("mean cost / {} cost", opts.reference),
                 log_x: true,
                 log_y: false,
                 zero_y: false,
+                reference: Some(1.0),
             };
-            (format!("relative-{robot}"), line_plot(&axes, &s))
+            Ok((format!("relative-{robot}"), plot(&axes, s)?))
         })
-        .collect();
-    Some((md, plots))
+        .collect::<Result<_, String>>()?;
+    Ok(Some((md, plots)))
 }
 
 /// Best cost against time per robot and n.
-fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
+fn anytime(results: &[RunResult]) -> Result<Plots, String> {
     let runs = longest_runs(results);
     let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
     let mut out = Vec::new();
@@ -362,7 +403,7 @@ fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
             .fold(0.0, f64::max)
             .max(t_min * 10.0);
         let steps = 48;
-        let mut series = Series::new();
+        let mut series: BTreeMap<(String, String), Vec<Point>> = BTreeMap::new();
         for alg in &algs {
             let mine: Vec<&&&&RunResult> = chosen.iter().filter(|r| r.algorithm == *alg).collect();
             for s in 0..=steps {
@@ -371,11 +412,11 @@ fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
                     .iter()
                     .map(|r| cost_at(r, t).map(|c| c / best[r.instance.as_str()]))
                     .collect();
-                if let Some(v) = ratios {
+                if let Some(p) = ratios.and_then(|v| Point::over(t, &v)) {
                     series
-                        .entry(alg.to_string())
+                        .entry((alg.to_string(), String::new()))
                         .or_default()
-                        .push((t, mean(&v)));
+                        .push(p);
                 }
             }
         }
@@ -392,128 +433,14 @@ fn anytime(results: &[RunResult]) -> Vec<(String, String)> {
                     )
                 }
             ),
-            x_label: "time s".into(),
+            x_label: "time (s)".into(),
+            y_label: "mean best cost / best known".into(),
             log_x: true,
             log_y: false,
             zero_y: false,
+            reference: Some(1.0),
         };
-        out.push((format!("anytime-{robot}-n{n}"), line_plot(&axes, &series)));
+        out.push((format!("anytime-{robot}-n{n}"), plot(&axes, series)?));
     }
-    out
-}
-
-/// Named lines of (x, y) points.
-type Series = BTreeMap<String, Vec<(f64, f64)>>;
-
-struct Axes {
-    title: String,
-    x_label: String,
-    log_x: bool,
-    log_y: bool,
-    /// Start the y axis at zero (counts and rates) rather than at the data's minimum.
-    zero_y: bool,
-}
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-}
-
-/// A minimal SVG line plot: one polyline per series, axes labelled at their ends.
-fn line_plot(axes: &Axes, series: &Series) -> String {
-    let (w, h, m) = (720.0, 420.0, 60.0);
-    let tx = |x: f64| if axes.log_x { x.max(1e-12).log10() } else { x };
-    let ty = |y: f64| if axes.log_y { y.max(1e-12).log10() } else { y };
-    let pts: Vec<(f64, f64)> = series
-        .values()
-        .flatten()
-        .map(|&(x, y)| (tx(x), ty(y)))
-        .collect();
-    let lo_hi = |v: &mut dyn Iterator<Item = f64>| {
-        v.fold((f64::INFINITY, f64::NEG_INFINITY), |a, x| {
-            (a.0.min(x), a.1.max(x))
-        })
-    };
-    let (x0, x1) = lo_hi(&mut pts.iter().map(|p| p.0));
-    let (mut y0, y1) = lo_hi(&mut pts.iter().map(|p| p.1));
-    if axes.zero_y {
-        y0 = y0.min(0.0);
-    }
-    let (x0, x1, y0, y1) = if pts.is_empty() {
-        (0.0, 1.0, 0.0, 1.0)
-    } else {
-        (x0, x1, y0, y1)
-    };
-    let sx = |x: f64| m + (x - x0) / (x1 - x0).max(1e-9) * (w - 2.0 * m - 170.0);
-    let sy = |y: f64| h - m - (y - y0) / (y1 - y0).max(1e-9) * (h - 2.0 * m);
-    let shown = |v: f64, log: bool| {
-        let v = if log { 10f64.powf(v) } else { v };
-        if v != 0.0 && (v.abs() < 1e-2 || v.abs() >= 1e5) {
-            format!("{v:.2e}")
-        } else {
-            format!("{v:.3}")
-        }
-    };
-    let right = w - m - 170.0;
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\">\
-         <rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\
-         <text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">{}</text>\
-         <line x1=\"{m}\" y1=\"{b}\" x2=\"{right}\" y2=\"{b}\" stroke=\"black\"/>\
-         <line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{b}\" stroke=\"black\"/>\
-         <text x=\"{m}\" y=\"{}\" font-size=\"10\">{}</text>\
-         <text x=\"{right}\" y=\"{}\" font-size=\"10\" text-anchor=\"end\">{}</text>\
-         <text x=\"{}\" y=\"{}\" font-size=\"11\" text-anchor=\"middle\">{}{}</text>\
-         <text x=\"5\" y=\"{b}\" font-size=\"10\">{}</text>\
-         <text x=\"5\" y=\"{}\" font-size=\"10\">{}</text>{}",
-        w / 2.0,
-        esc(&axes.title),
-        h - m + 15.0,
-        shown(x0, axes.log_x),
-        h - m + 15.0,
-        shown(x1, axes.log_x),
-        (m + right) / 2.0,
-        h - m + 32.0,
-        esc(&axes.x_label),
-        if axes.log_x { " (log)" } else { "" },
-        shown(y0, axes.log_y),
-        m + 4.0,
-        shown(y1, axes.log_y),
-        if axes.log_y {
-            format!(
-                "<text x=\"5\" y=\"{}\" font-size=\"10\">(log)</text>",
-                m + 16.0
-            )
-        } else {
-            String::new()
-        },
-        b = h - m,
-    );
-    let colours = [
-        "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf",
-        "#7f7f7f", "#bcbd22",
-    ];
-    for (i, (name, v)) in series.iter().enumerate() {
-        let c = colours[i % colours.len()];
-        let poly: Vec<String> = v
-            .iter()
-            .map(|&(x, y)| format!("{:.1},{:.1}", sx(tx(x)), sy(ty(y))))
-            .collect();
-        let dash = if i >= colours.len() {
-            " stroke-dasharray=\"6 3\""
-        } else {
-            ""
-        };
-        s.push_str(&format!(
-            "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\"{dash} points=\"{}\"/>\
-             <text x=\"{}\" y=\"{}\" font-size=\"11\" fill=\"{c}\">{}</text>",
-            poly.join(" "),
-            right + 10.0,
-            m + 14.0 * i as f64,
-            esc(name)
-        ));
-    }
-    s.push_str("</svg>");
-    s
+    Ok(out)
 }
