@@ -158,6 +158,174 @@ impl Ctx<'_> {
     }
 }
 
+/// The search tree (node 0 is the root, the start state).
+struct Tree {
+    nodes: Vec<Node>,
+}
+
+/// What one rollout reached.
+struct Rollout {
+    /// Cost of the path to the rolled-out node plus the rollout's actions.
+    g: f64,
+    tail: Vec<Action>,
+    /// The best (discounted) reward along the rollout.
+    best_reward: f64,
+    complete: bool,
+}
+
+impl Tree {
+    fn path(&self, mut i: usize) -> Vec<Action> {
+        let mut v = Vec::new();
+        while let (Some(a), Some(p)) = (self.nodes[i].action, self.nodes[i].parent) {
+            v.push(a);
+            i = p;
+        }
+        v.reverse();
+        v
+    }
+
+    /// Selection: from the root, the child with the best PUCT score (ties to the first
+    /// child), down to a leaf or an unexpanded node.
+    fn select(&self, exploration: f64) -> usize {
+        let nodes = &self.nodes;
+        let mut i = 0usize;
+        while nodes[i].expanded && !nodes[i].children.is_empty() {
+            let nv = (nodes[i].visits.max(1) as f64).sqrt();
+            let mut pick = nodes[i].children[0];
+            let mut score = f64::NEG_INFINITY;
+            for &ch in &nodes[i].children {
+                let q = if nodes[ch].visits == 0 {
+                    0.0
+                } else {
+                    nodes[ch].value / nodes[ch].visits as f64
+                };
+                let s = q + exploration * nodes[ch].prior * nv / (1.0 + nodes[ch].visits as f64);
+                if s > score {
+                    score = s;
+                    pick = ch;
+                }
+            }
+            i = pick;
+        }
+        i
+    }
+
+    /// Expansion of node `i` (unless expanded or at the goal): one child per action of the
+    /// decision policy; returns the node to roll out from, the child of highest prior
+    /// (ties to the first), or `i` itself.
+    fn expand(&mut self, i: usize, ctx: &Ctx<'_>, samples: usize, rng: &mut Rng) -> usize {
+        let done = self.nodes[i]
+            .arr
+            .iter()
+            .zip(ctx.goal)
+            .all(|(p, q)| at_goal(*p, *q));
+        if self.nodes[i].expanded || done {
+            return i;
+        }
+        self.nodes[i].expanded = true;
+        for (a, prior) in ctx.actions(&self.nodes[i], samples, rng) {
+            let parent = &self.nodes[i];
+            let mut arr = parent.arr.clone();
+            arr[a.object] = a.place;
+            let g = parent.g + ctx.cm.action_cost(parent.robot, a.pick, a.place);
+            let depth = parent.depth + 1;
+            let id = self.nodes.len();
+            self.nodes.push(Node {
+                arr,
+                robot: a.place,
+                g,
+                depth,
+                parent: Some(i),
+                action: Some(a),
+                children: vec![],
+                expanded: false,
+                visits: 0,
+                value: 0.0,
+                prior,
+            });
+            self.nodes[i].children.push(id);
+        }
+        let nodes = &self.nodes;
+        nodes[i]
+            .children
+            .iter()
+            .copied()
+            .max_by(|&a, &b| nodes[a].prior.total_cmp(&nodes[b].prior).then(b.cmp(&a)))
+            .unwrap_or(i)
+    }
+
+    /// A bounded random rollout from node `i` under the decision policy: a random object
+    /// whose goal is free goes there; otherwise a random blocked object goes to a sampled
+    /// buffer.
+    fn rollout(&self, i: usize, ctx: &Ctx<'_>, depth: usize, rng: &mut Rng) -> Rollout {
+        let node = &self.nodes[i];
+        let mut arr = node.arr.clone();
+        let mut robot = node.robot;
+        let mut g = node.g;
+        let mut last = node.action.map(|a| a.object);
+        let mut tail = Vec::new();
+        let mut best_reward = ctx.reward(&arr, g, node.depth);
+        let mut complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+        for step in 0..depth {
+            if complete {
+                break;
+            }
+            let open: Vec<usize> = (0..ctx.n)
+                .filter(|&k| !at_goal(arr[k], ctx.goal[k]) && last != Some(k))
+                .collect();
+            if open.is_empty() {
+                break;
+            }
+            let ready: Vec<usize> = open
+                .iter()
+                .copied()
+                .filter(|&k| ctx.free_goal(&arr, k))
+                .collect();
+            let a = if !ready.is_empty() {
+                let k = ready[rng.below(ready.len())];
+                Some(Action {
+                    object: k,
+                    pick: arr[k],
+                    place: ctx.goal[k],
+                })
+            } else {
+                let k = open[rng.below(open.len())];
+                let which = rng.below(3);
+                ctx.sample_buffer(&arr, k, which, rng).map(|p| Action {
+                    object: k,
+                    pick: arr[k],
+                    place: p,
+                })
+            };
+            let Some(a) = a else { continue };
+            g += ctx.cm.action_cost(robot, a.pick, a.place);
+            arr[a.object] = a.place;
+            robot = a.place;
+            last = Some(a.object);
+            tail.push(a);
+            let d = node.depth + step as u32 + 1;
+            best_reward = best_reward.max(ctx.reward(&arr, g, d));
+            complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+        }
+        Rollout {
+            g,
+            tail,
+            best_reward,
+            complete,
+        }
+    }
+
+    /// Back-propagation of a reward from node `i` to the root.
+    fn backpropagate(&mut self, i: usize, reward: f64) {
+        let mut j = Some(i);
+        while let Some(k) = j {
+            self.nodes[k].visits += 1;
+            self.nodes[k].value += reward;
+            j = self.nodes[k].parent;
+        }
+    }
+}
+
 impl Planner for Mcts {
     fn name(&self) -> &'static str {
         "mcts"
@@ -183,164 +351,44 @@ impl Planner for Mcts {
             buffer_samples: std::cell::Cell::new(0),
         };
         let mut rng = Rng::seed_from_u64(self.seed);
-        let mut nodes = vec![Node {
-            arr: problem.start().to_vec(),
-            robot: robot0,
-            g: 0.0,
-            depth: 0,
-            parent: None,
-            action: None,
-            children: vec![],
-            expanded: false,
-            visits: 0,
-            value: 0.0,
-            prior: 1.0,
-        }];
-        let (mut iterations, mut rollouts) = (0u64, 0u64);
-        let path = |nodes: &[Node], mut i: usize| {
-            let mut v = Vec::new();
-            while let (Some(a), Some(p)) = (nodes[i].action, nodes[i].parent) {
-                v.push(a);
-                i = p;
-            }
-            v.reverse();
-            v
+        let mut tree = Tree {
+            nodes: vec![Node {
+                arr: problem.start().to_vec(),
+                robot: robot0,
+                g: 0.0,
+                depth: 0,
+                parent: None,
+                action: None,
+                children: vec![],
+                expanded: false,
+                visits: 0,
+                value: 0.0,
+                prior: 1.0,
+            }],
         };
+        let (mut iterations, mut rollouts) = (0u64, 0u64);
         let rollout_depth = 3 * ctx.n + 5;
         let stopped_by: StopReason = loop {
             if let Some(r) = budget.spent(iterations) {
                 break r;
             }
             iterations += 1;
-            // Selection.
-            let mut i = 0usize;
-            while nodes[i].expanded && !nodes[i].children.is_empty() {
-                let nv = (nodes[i].visits.max(1) as f64).sqrt();
-                let c = self.config.exploration;
-                let mut pick = nodes[i].children[0];
-                let mut score = f64::NEG_INFINITY;
-                for &ch in &nodes[i].children {
-                    let q = if nodes[ch].visits == 0 {
-                        0.0
-                    } else {
-                        nodes[ch].value / nodes[ch].visits as f64
-                    };
-                    let s = q + c * nodes[ch].prior * nv / (1.0 + nodes[ch].visits as f64);
-                    if s > score {
-                        score = s;
-                        pick = ch;
-                    }
-                }
-                i = pick;
-            }
-            // Expansion.
-            let done = nodes[i]
-                .arr
-                .iter()
-                .zip(ctx.goal)
-                .all(|(p, q)| at_goal(*p, *q));
-            if !nodes[i].expanded && !done {
-                nodes[i].expanded = true;
-                for (a, prior) in ctx.actions(&nodes[i], self.config.buffer_samples, &mut rng) {
-                    let mut arr = nodes[i].arr.clone();
-                    arr[a.object] = a.place;
-                    let g = nodes[i].g + ctx.cm.action_cost(nodes[i].robot, a.pick, a.place);
-                    let id = nodes.len();
-                    let depth = nodes[i].depth + 1;
-                    nodes.push(Node {
-                        arr,
-                        robot: a.place,
-                        g,
-                        depth,
-                        parent: Some(i),
-                        action: Some(a),
-                        children: vec![],
-                        expanded: false,
-                        visits: 0,
-                        value: 0.0,
-                        prior,
-                    });
-                    nodes[i].children.push(id);
-                }
-                if let Some(&c) = nodes[i].children.first() {
-                    // The first child in prior order is the one rolled out.
-                    let best_prior = nodes[i]
-                        .children
-                        .iter()
-                        .copied()
-                        .max_by(|&a, &b| nodes[a].prior.total_cmp(&nodes[b].prior).then(b.cmp(&a)))
-                        .unwrap_or(c);
-                    i = best_prior;
-                }
-            }
-            // Rollout from node i.
+            let leaf = tree.select(self.config.exploration);
+            let i = tree.expand(leaf, &ctx, self.config.buffer_samples, &mut rng);
             rollouts += 1;
-            let mut arr = nodes[i].arr.clone();
-            let mut robot = nodes[i].robot;
-            let mut g = nodes[i].g;
-            let mut last = nodes[i].action.map(|a| a.object);
-            let mut tail = Vec::new();
-            let mut best_r = ctx.reward(&arr, g, nodes[i].depth);
-            let mut complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
-            for step in 0..rollout_depth {
-                if complete {
-                    break;
-                }
-                let open: Vec<usize> = (0..ctx.n)
-                    .filter(|&k| !at_goal(arr[k], ctx.goal[k]) && last != Some(k))
-                    .collect();
-                if open.is_empty() {
-                    break;
-                }
-                let ready: Vec<usize> = open
-                    .iter()
-                    .copied()
-                    .filter(|&k| ctx.free_goal(&arr, k))
-                    .collect();
-                let a = if !ready.is_empty() {
-                    let k = ready[rng.below(ready.len())];
-                    Some(Action {
-                        object: k,
-                        pick: arr[k],
-                        place: ctx.goal[k],
-                    })
-                } else {
-                    let k = open[rng.below(open.len())];
-                    let which = rng.below(3);
-                    ctx.sample_buffer(&arr, k, which, &mut rng).map(|p| Action {
-                        object: k,
-                        pick: arr[k],
-                        place: p,
-                    })
-                };
-                let Some(a) = a else { continue };
-                g += ctx.cm.action_cost(robot, a.pick, a.place);
-                arr[a.object] = a.place;
-                robot = a.place;
-                last = Some(a.object);
-                tail.push(a);
-                let d = nodes[i].depth + step as u32 + 1;
-                best_r = best_r.max(ctx.reward(&arr, g, d));
-                complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+            let r = tree.rollout(i, &ctx, rollout_depth, &mut rng);
+            if r.complete && incumbent.improves(r.g) {
+                let mut plan = tree.path(i);
+                plan.extend(r.tail);
+                incumbent.offer(r.g, plan);
             }
-            if complete && incumbent.improves(g) {
-                let mut plan = path(&nodes, i);
-                plan.extend(tail);
-                incumbent.offer(g, plan);
-            }
-            // Back-propagation of the rollout's best reward.
-            let mut j = Some(i);
-            while let Some(k) = j {
-                nodes[k].visits += 1;
-                nodes[k].value += best_r;
-                j = nodes[k].parent;
-            }
+            tree.backpropagate(i, r.best_reward);
         };
         let mut stats = Stats::new();
         stats.insert("iterations".into(), iterations.into());
         stats.insert("rollouts".into(), rollouts.into());
-        stats.insert("nodes".into(), nodes.len().into());
-        stats.insert("states_stored".into(), nodes.len().into());
+        stats.insert("nodes".into(), tree.nodes.len().into());
+        stats.insert("states_stored".into(), tree.nodes.len().into());
         stats.insert("buffer_samples".into(), ctx.buffer_samples.get().into());
         incumbent.finish(
             self.name(),

@@ -22,9 +22,9 @@
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`).
 //!   Duplicates and the closed set: an in-buffer state is keyed by its status *and its
 //!   deterministic anchor* and judged on its estimate (so that an allocation failure on one
-//!   path does not lose the status altogether: with the status alone as key, dense D = 0.4
-//!   scenes with n = 12 had no plan; keyed per anchor they are solved, at about ten times
-//!   the expansions); a deterministic state is keyed by status and judged on its true cost.
+//!   path does not lose the status altogether; what that costs and gains is measured in
+//!   BENCHMARKS.md, "ORLA*"); a deterministic state is keyed by status and judged on its
+//!   true cost.
 //!   The open list is ordered by [`crate::search::best_first`] (ties in `f` to the larger
 //!   `g`, then to the earlier state).
 //! * **Goal attempting** (off by default, the paper's Fig. 8 variant): TRLB from every

@@ -1,0 +1,81 @@
+//! `router`: the project's Zenoh router for a deployment (docs/DEPLOYMENT.md), in place of
+//! `zenohd`, which cannot be installed here. Router mode, configured from a zenoh JSON5 file
+//! and listen flags (precedence in the library docs), with a liveliness token of its own
+//! (`rearrange-router/<id>/alive`) so peers and tests see it come and go. Runs until
+//! SIGTERM or Ctrl-C.
+//!
+//! `router [--config zenoh.json5] [--listen tcp/0.0.0.0:7447 ...] [--id router]`
+
+use clap::Parser;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use zenoh::Wait;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "router",
+    version,
+    about = "Zenoh router for the rearrangement stack"
+)]
+struct Cli {
+    /// A zenoh JSON5 config file (TLS, access control, timeouts, scouting).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Endpoint(s) to listen on; replaces the file's `listen/endpoints`.
+    #[arg(long)]
+    listen: Vec<String>,
+    /// Name in the liveliness key.
+    #[arg(long, default_value = "router")]
+    id: String,
+}
+
+fn run(cli: Cli) -> Result<(), String> {
+    router::check_id(&cli.id)?;
+    let text = match &cli.config {
+        Some(p) => Some(std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?),
+        None => None,
+    };
+    let file = cli.config.as_deref().zip(text.as_deref());
+    let config = router::config(file, &cli.listen)?;
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|e| format!("cannot start the router: {e}"))?;
+    let _token = session
+        .liveliness()
+        .declare_token(router::alive_key(&cli.id))
+        .wait()
+        .map_err(|e| e.to_string())?;
+    let listening = session
+        .info()
+        .locators()
+        .wait()
+        .iter()
+        .map(|l| l.to_string())
+        .collect::<Vec<_>>();
+    eprintln!("router: {} up on {listening:?}", cli.id);
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+            .map_err(|e| e.to_string())?;
+        tokio::select! {
+            _ = term.recv() => {}
+            _ = tokio::signal::ctrl_c() => {}
+        }
+        Ok::<(), String>(())
+    })?;
+    eprintln!("router: {} shutting down", cli.id);
+    session.close().wait().map_err(|e| e.to_string())
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("router: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
