@@ -69,7 +69,7 @@ class MockFetch:
         s = zenoh.open(P.zenoh_config(connect=self.connect))
         self.session = s
         self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
-        self.pub_result = s.declare_publisher(self.keys.action_result, encoding=JSON)
+        self.pub_result = P.reliable_publisher(s, self.keys.action_result)
         self.queryables = {
             "goal": s.declare_queryable(self.keys.action_goal),
             "cancel": s.declare_queryable(self.keys.action_cancel),

@@ -493,6 +493,19 @@ class Keys:
     executor_alive = property(lambda s: s._k("executor/alive"))
 
 
+def reliable_publisher(session: Any, key: str) -> Any:
+    """A publisher for messages that must not be lost (robot results): blocking congestion
+    control, marked reliable, like ``protocol::session::reliable_publisher``. Progress
+    (feedback) keeps zenoh's drop-on-congestion default."""
+    import zenoh
+
+    return session.declare_publisher(
+        key, encoding=zenoh.Encoding.APPLICATION_JSON,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        reliability=zenoh.Reliability.RELIABLE,
+    )
+
+
 def zenoh_config(connect: list[str] | None = None, listen: list[str] | None = None,
                  mode: str = "client"):
     """A zenoh config with scouting off and explicit endpoints, like the Rust side's."""

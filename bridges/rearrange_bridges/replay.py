@@ -62,7 +62,7 @@ class ReplayBridge:
 
     def run(self) -> None:
         s = zenoh.open(P.zenoh_config(connect=self.connect))
-        pub = s.declare_publisher(self.keys.action_result, encoding=JSON)
+        pub = P.reliable_publisher(s, self.keys.action_result)
         qg = s.declare_queryable(self.keys.action_goal)
         qo = s.declare_queryable(self.keys.observe)
         token = s.liveliness().declare_token(self.keys.robot_alive)

@@ -85,6 +85,24 @@ mod erased {
     }
 }
 
+/// A publisher for messages that must not be lost: robot results, the executor's status and
+/// events. Zenoh's default for publications is to drop on congestion; these block instead
+/// (and are marked reliable), so a slow link delays them rather than losing them. Progress
+/// (feedback, anytime plan updates) keeps the default: a newer one replaces a dropped one.
+pub fn reliable_publisher(
+    session: &Session,
+    key: String,
+) -> Result<zenoh::pubsub::Publisher<'static>, String> {
+    use zenoh::qos::{CongestionControl, Reliability};
+    session
+        .declare_publisher(key)
+        .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+        .congestion_control(CongestionControl::Block)
+        .reliability(Reliability::Reliable)
+        .wait()
+        .map_err(|e| e.to_string())
+}
+
 pub fn open(z: &ZenohConfig) -> Result<Session, String> {
     let c = zenoh_config(z)?;
     zenoh::open(c)

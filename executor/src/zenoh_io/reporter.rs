@@ -5,8 +5,8 @@ use crate::wirelog::{Dir, WireLog};
 use protocol::encode;
 use protocol::keys::Keys;
 use protocol::operator::{Event, Status};
+use protocol::session::reliable_publisher;
 use std::sync::Arc;
-use zenoh::bytes::Encoding;
 use zenoh::{Session, Wait};
 
 /// Publishes status and events and logs them.
@@ -26,16 +26,9 @@ impl ZenohReporter {
         log: Arc<WireLog>,
         echo: bool,
     ) -> Result<Self, String> {
-        let p = |k: String| {
-            session
-                .declare_publisher(k)
-                .encoding(Encoding::APPLICATION_JSON)
-                .wait()
-                .map_err(|e| e.to_string())
-        };
         Ok(Self {
-            status_pub: p(keys.status())?,
-            events_pub: p(keys.events())?,
+            status_pub: reliable_publisher(session, keys.status())?,
+            events_pub: reliable_publisher(session, keys.events())?,
             keys: keys.clone(),
             log,
             echo,
