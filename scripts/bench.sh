@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
-    names=(fig6 fig7 fig8 orla-scaling fig5 fig6-large)
+    names=(fig6 fig7 fig8 orla-scaling fig5 fig6-large trlb-scaling trlb-dense-04 trlb-dense-05
+           strap-vs-trlb)
 fi
 cargo build --release -p planner_cli
 mkdir -p benchmarks/results benchmarks/report
@@ -16,6 +17,10 @@ for name in "${names[@]}"; do
     start=$(date +%s)
     ./target/release/planner bench "planner_cli/configs/$name.json" \
         -o "benchmarks/results/$name.jsonl"
-    ./target/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name"
+    # STRAP against TRLB is read relative to TRLB; every other config relative to ORLA*.
+    reference=orla
+    [ "$name" = strap-vs-trlb ] && reference=trlb
+    ./target/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name" \
+        --reference "$reference"
     echo "== $name: $(( $(date +%s) - start )) s"
 done
