@@ -86,9 +86,11 @@ class ActionFeedback(TypedDict):
     robot: Pose
 
 
+# The reasons a bridge may send (what the mock sends is checked against this by mypy).
 Failure = Literal[
     "grasp_missed", "nothing_held", "placement_blocked", "navigation_failed", "unreachable",
-    "bad_command",
+    "bad_command", "emergency_stop", "controller_failed", "motion_planning_failed", "collision",
+    "timeout", "perception_failed",
 ]
 
 
@@ -98,7 +100,9 @@ class Succeeded(TypedDict):
 
 class Failed(TypedDict):
     status: Literal["failed"]
-    reason: Failure
+    # Any text: a receiver keeps a reason it does not know (Rust `Failure::Unknown`) rather
+    # than refusing the result, so the schema does not restrict it to `Failure`.
+    reason: str
     message: str
 
 

@@ -113,8 +113,11 @@ def test_nested_fields_are_checked():
     missing_yaw = r"action_result\.robot: missing field\(s\) \['yaw'\]"
     with pytest.raises(P.ProtocolError, match=missing_yaw):
         P.check("action_result", bad_pose)
-    bad_reason = {**good, "outcome": {**good["outcome"], "reason": "sneezed"}}
-    with pytest.raises(P.ProtocolError, match="sneezed"):
+    # An unknown failure reason is kept (as the Rust side keeps it), a non-string is refused.
+    unknown = {**good, "outcome": {**good["outcome"], "reason": "sneezed"}}
+    assert P.check("action_result", unknown)["outcome"]["reason"] == "sneezed"
+    bad_reason = {**good, "outcome": {**good["outcome"], "reason": 7}}
+    with pytest.raises(P.ProtocolError, match=r"outcome\.reason"):
         P.check("action_result", bad_reason)
     obs = json.loads((FIX / "observation.json").read_text())
     obs["objects"][1]["position"] = [1.8, "half"]

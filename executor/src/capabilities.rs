@@ -28,7 +28,7 @@ pub enum RobotError {
 impl RobotError {
     pub fn failure(&self) -> Option<Failure> {
         match self {
-            RobotError::Failed { reason, .. } => Some(*reason),
+            RobotError::Failed { reason, .. } => Some(reason.clone()),
             _ => None,
         }
     }

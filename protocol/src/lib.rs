@@ -114,15 +114,8 @@ mod tests {
     fn names_match_the_serde_names() {
         use crate::operator::EventStep;
         use crate::robot::Failure;
-        for f in [
-            Failure::GraspMissed,
-            Failure::NothingHeld,
-            Failure::PlacementBlocked,
-            Failure::NavigationFailed,
-            Failure::Unreachable,
-            Failure::BadCommand,
-        ] {
-            assert_eq!(serde_json::to_value(f).unwrap(), f.name());
+        for f in Failure::KNOWN {
+            assert_eq!(serde_json::to_value(&f).unwrap(), f.name());
         }
         use crate::planning::PlanErrorKind;
         for k in [

@@ -126,8 +126,12 @@ pub enum Outcome {
 }
 
 /// Typed failure reasons the executor's recovery matches on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+///
+/// On the wire each is its snake_case name. A receiver that meets a name it does not know
+/// decodes it as [`Failure::Unknown`] with the text kept, instead of refusing the whole
+/// message (which would leave the executor waiting out its timeout): so a newer bridge can
+/// report a reason this executor predates, and the executor still sees that the goal failed.
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Failure {
     /// The gripper closed on nothing.
     GraspMissed,
@@ -141,11 +145,41 @@ pub enum Failure {
     Unreachable,
     /// The command did not make sense to the bridge (e.g. pick while holding).
     BadCommand,
+    /// The robot's run-stop is pressed.
+    EmergencyStop,
+    /// A controller aborted or rejected the motion.
+    ControllerFailed,
+    /// The motion planner found no path.
+    MotionPlanningFailed,
+    /// The robot detected a collision.
+    Collision,
+    /// The goal ran past its deadline.
+    Timeout,
+    /// Perception failed while the goal needed it.
+    PerceptionFailed,
+    /// A reason this build does not know, as the sender spelled it.
+    Unknown(String),
 }
 
 impl Failure {
-    /// The name on the wire.
-    pub fn name(self) -> &'static str {
+    /// Every reason this build knows, in wire order.
+    pub const KNOWN: [Failure; 12] = [
+        Self::GraspMissed,
+        Self::NothingHeld,
+        Self::PlacementBlocked,
+        Self::NavigationFailed,
+        Self::Unreachable,
+        Self::BadCommand,
+        Self::EmergencyStop,
+        Self::ControllerFailed,
+        Self::MotionPlanningFailed,
+        Self::Collision,
+        Self::Timeout,
+        Self::PerceptionFailed,
+    ];
+
+    /// The name on the wire (for [`Failure::Unknown`], the text as received).
+    pub fn name(&self) -> &str {
         match self {
             Self::GraspMissed => "grasp_missed",
             Self::NothingHeld => "nothing_held",
@@ -153,7 +187,36 @@ impl Failure {
             Self::NavigationFailed => "navigation_failed",
             Self::Unreachable => "unreachable",
             Self::BadCommand => "bad_command",
+            Self::EmergencyStop => "emergency_stop",
+            Self::ControllerFailed => "controller_failed",
+            Self::MotionPlanningFailed => "motion_planning_failed",
+            Self::Collision => "collision",
+            Self::Timeout => "timeout",
+            Self::PerceptionFailed => "perception_failed",
+            Self::Unknown(s) => s,
         }
+    }
+
+    /// The reason a wire name stands for; unknown names are kept as [`Failure::Unknown`].
+    pub fn from_name(name: &str) -> Self {
+        Self::KNOWN
+            .iter()
+            .find(|f| f.name() == name)
+            .cloned()
+            .unwrap_or_else(|| Self::Unknown(name.to_string()))
+    }
+}
+
+impl Serialize for Failure {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Failure {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Ok(Self::from_name(&name))
     }
 }
 

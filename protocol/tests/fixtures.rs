@@ -115,3 +115,48 @@ fn seq_filter_spots_duplicates_and_stale_messages() {
     f.reset();
     assert_eq!(f.judge(0), Fresh);
 }
+
+/// Every failure reason survives a round trip inside a result, spelled as written here; a
+/// reason this build does not know decodes as `Unknown` with its text kept, and goes out
+/// again unchanged, instead of the whole result being refused.
+#[test]
+fn every_failure_reason_round_trips_and_unknown_ones_are_kept() {
+    let names = [
+        "grasp_missed",
+        "nothing_held",
+        "placement_blocked",
+        "navigation_failed",
+        "unreachable",
+        "bad_command",
+        "emergency_stop",
+        "controller_failed",
+        "motion_planning_failed",
+        "collision",
+        "timeout",
+        "perception_failed",
+        "gripper_on_fire",
+    ];
+    let base = fixture("action_result_failed");
+    let mut v: serde_json::Value = serde_json::from_slice(&base).unwrap();
+    for name in names {
+        v["outcome"]["reason"] = name.into();
+        let bytes = serde_json::to_vec(&v).unwrap();
+        let r: ActionResult = decode("result", &bytes).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let Outcome::Failed { reason, .. } = &r.outcome else {
+            panic!("{name}: not a failure");
+        };
+        assert_eq!(reason.name(), name);
+        let known = name != "gripper_on_fire";
+        assert_eq!(matches!(reason, Failure::Unknown(_)), !known, "{name}");
+        let again: serde_json::Value = serde_json::from_slice(&encode(&r)).unwrap();
+        assert_eq!(
+            again["outcome"]["reason"], name,
+            "{name} goes out as it came in"
+        );
+    }
+    assert_eq!(
+        Failure::KNOWN.len(),
+        names.len() - 1,
+        "a test name per known reason"
+    );
+}

@@ -37,7 +37,7 @@ impl Reason {
     /// The reason for a robot error.
     pub fn of(e: &RobotError) -> Self {
         match e {
-            RobotError::Failed { reason, .. } => Self::Robot(*reason),
+            RobotError::Failed { reason, .. } => Self::Robot(reason.clone()),
             RobotError::Unavailable(_) => Self::Unavailable,
             RobotError::Rejected(_) => Self::Rejected,
             RobotError::Timeout(_) => Self::Timeout,

@@ -190,7 +190,7 @@ fn outcome(r: &ActionResult) -> Result<(), RobotError> {
     match &r.outcome {
         Outcome::Succeeded => Ok(()),
         Outcome::Failed { reason, message } => Err(RobotError::Failed {
-            reason: *reason,
+            reason: reason.clone(),
             message: message.clone(),
         }),
         Outcome::Cancelled => Err(RobotError::Rejected("the goal was cancelled".into())),
