@@ -29,6 +29,9 @@ from .world import World, dist
 
 JSON = zenoh.Encoding.APPLICATION_JSON
 
+#: The mock's version, reported in its robot status.
+VERSION = "0.1.0"
+
 
 def log(msg: str) -> None:
     print(f"mock-fetch: {msg}", file=sys.stderr, flush=True)
@@ -49,6 +52,8 @@ class MockFetch:
         self.running_goal: int | None = None
         self.last_goal = 0
         self.cancel_goal: int | None = None
+        self.running_task: tuple[str, P.CommandKind] | None = None  # (task id, kind)
+        self.last_result: P.ActionResult | None = None
         self.commands = 0
         self.observations = 0
         self.seq = 0
@@ -74,6 +79,7 @@ class MockFetch:
             "goal": s.declare_queryable(self.keys.action_goal),
             "cancel": s.declare_queryable(self.keys.action_cancel),
             "observe": s.declare_queryable(self.keys.observe),
+            "status": s.declare_queryable(self.keys.robot_status),
             "truth": s.declare_queryable(self.keys.ground_truth),
         }
         self.token = s.liveliness().declare_token(self.keys.robot_alive)
@@ -113,6 +119,7 @@ class MockFetch:
             "goal": self._on_goal,
             "cancel": self._on_cancel,
             "observe": self._on_observe,
+            "status": self._on_status,
             "truth": self._on_truth,
         }
         qs = self.queryables
@@ -161,6 +168,7 @@ class MockFetch:
                 reason = None
                 self.last_goal = gid
                 self.running_goal = gid
+                self.running_task = (g["task_id"], g["command"]["kind"])
         if reason:
             log(f"refusing goal {gid}: {reason}")
             no: P.GoalAck = {"v": P.VERSION, "goal_id": gid, "accepted": False, "reason": reason}
@@ -178,6 +186,24 @@ class MockFetch:
                 self.cancel_goal = c["goal_id"]
         ack: P.CancelAck = {"v": P.VERSION, "goal_id": c["goal_id"], "cancelled": ok}
         self._reply(query, ack)
+
+    def _on_status(self, query) -> None:
+        r = P.decode("robot_status_request", P.payload(query))
+        with self.lock:
+            goal: P.GoalInFlight | None = None
+            if self.running_goal is not None and self.running_task is not None:
+                task_id, kind = self.running_task
+                state: P.GoalState = (
+                    "cancelling" if self.cancel_goal == self.running_goal else "running"
+                )
+                goal = {"goal_id": self.running_goal, "task_id": task_id, "kind": kind,
+                        "state": state}
+            msg: P.RobotStatus = {
+                "v": P.VERSION, "request_id": r["request_id"], "bridge": f"mock-fetch {VERSION}",
+                "goal": goal, "holding": self.world.holding, "emergency_stop": False,
+                "last_result": self.last_result,
+            }
+        self._reply(query, msg)
 
     def _on_observe(self, query) -> None:
         r = P.decode("observe_request", P.payload(query))
@@ -225,7 +251,9 @@ class MockFetch:
                                    "outcome": outcome, "robot": self._pose(),
                                    "holding": self.world.holding}
             self.running_goal = None
+            self.running_task = None
             self.cancel_goal = None
+            self.last_result = msg
         self._publish(self.pub_result, msg)
 
     def _sleep(self, seconds: float, gid: int) -> bool:

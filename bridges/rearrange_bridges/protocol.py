@@ -122,6 +122,32 @@ class ActionResult(TypedDict):
     holding: NotRequired[str | None]
 
 
+class RobotStatusRequest(TypedDict):
+    v: int
+    request_id: str
+
+
+CommandKind = Literal["navigate", "pick", "place"]
+GoalState = Literal["running", "cancelling"]
+
+
+class GoalInFlight(TypedDict):
+    goal_id: int
+    task_id: str
+    kind: CommandKind
+    state: GoalState
+
+
+class RobotStatus(TypedDict):
+    v: int
+    request_id: str
+    bridge: str
+    goal: GoalInFlight | None
+    holding: str | None
+    emergency_stop: bool
+    last_result: ActionResult | None
+
+
 class ObserveRequest(TypedDict):
     v: int
     request_id: str
@@ -326,6 +352,7 @@ KINDS: dict[str, Any] = {
     "action_goal": ActionGoal, "goal_ack": GoalAck, "cancel_request": CancelRequest,
     "cancel_ack": CancelAck, "action_feedback": ActionFeedback, "action_result": ActionResult,
     "observe_request": ObserveRequest, "observation": Observation,
+    "robot_status_request": RobotStatusRequest, "robot_status": RobotStatus,
     "ground_truth_request": GroundTruthRequest, "ground_truth": GroundTruth,
     "operator_command": OperatorCommand, "operator_reply": OperatorReply, "status": Status,
     "event": Event, "plan_request": PlanRequest, "plan_reply": PlanReply,
@@ -489,6 +516,7 @@ class Keys:
     action_feedback = property(lambda s: s._k("robot/action/feedback"))
     action_result = property(lambda s: s._k("robot/action/result"))
     observe = property(lambda s: s._k("robot/observe"))
+    robot_status = property(lambda s: s._k("robot/status"))
     robot_alive = property(lambda s: s._k("robot/alive"))
     ground_truth = property(lambda s: s._k("sim/ground_truth"))
     operator_command = property(lambda s: s._k("executor/command"))

@@ -20,6 +20,7 @@ KIND = {
     "action_feedback": "action_feedback", "action_result_succeeded": "action_result",
     "action_result_failed": "action_result", "observe_request": "observe_request",
     "observation": "observation", "ground_truth_request": "ground_truth_request",
+    "robot_status_request": "robot_status_request", "robot_status": "robot_status",
     "ground_truth": "ground_truth", "operator_submit": "operator_command",
     "operator_pause": "operator_command", "operator_reply": "operator_reply",
     "status": "status", "event": "event",
@@ -78,6 +79,12 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
         (("robot",), POSE), (("holding",), None),
     ],
     "observe_request": [(("request_id",), "obs-4")],
+    "robot_status_request": [(("request_id",), "status-1")],
+    "robot_status": [
+        (("goal",), {"goal_id": 13, "task_id": "task-1", "kind": "place", "state": "cancelling"}),
+        (("bridge",), "mock-fetch 0.1.0"), (("emergency_stop",), False), (("holding",), "cup"),
+        (("last_result", "outcome"), {"status": "succeeded"}), (("last_result", "seq"), 41),
+    ],
     "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25), (("stamp",), 12.5)],
     "ground_truth_request": [(("v",), 1)],
     "ground_truth": [(("objects", 1, "name"), "bowl"), (("faults",), ["grasp_miss"])],
@@ -151,5 +158,6 @@ def test_keys_match_the_rust_module():
     assert k.action_goal == "rearrange/fetch-1/robot/action/goal"
     assert k.plan_request == "rearrange/fetch-1/planner/request"
     assert k.executor_alive == "rearrange/fetch-1/executor/alive"
+    assert k.robot_status == "rearrange/fetch-1/robot/status"
     with pytest.raises(ValueError):
         P.Keys("a/b")

@@ -23,11 +23,11 @@ def rig(tmp_path):
     alive = router.liveliness().declare_subscriber(KEYS.robot_alive, history=True)
     results = router.declare_subscriber(KEYS.action_result)
 
-    def make(faults=None, objects=None):
+    def make(faults=None, objects=None, time_scale=0.01):
         w = World(table=Table(), radius=0.04,
                   objects=objects or {"a": [0.3, 0.2], "b": [0.9, 0.2]},
                   robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963}, seed=1, noise=0.0)
-        m = MockFetch(w, KEYS, [ep], Faults(faults or []), time_scale=0.01)
+        m = MockFetch(w, KEYS, [ep], Faults(faults or []), time_scale=time_scale)
         m.start()
         deadline = time.monotonic() + T
         s = None
@@ -179,3 +179,21 @@ def test_perception_dropout_leaves_queries_unanswered(rig):
                               timeout=1.0))
     assert [r for r in replies if r.ok is not None] == []
     assert ask(router, KEYS.observe, {"v": 1, "request_id": "b"})["request_id"] == "b"
+
+
+def test_status_shows_the_goal_in_flight_and_serves_the_last_result_again(rig):
+    router, results, make = rig
+    # Real time (scale 1): the navigation below takes over a second, so the status query
+    # right after its acceptance finds it running.
+    make(time_scale=1.0)
+    idle = P.check("robot_status", ask(router, KEYS.robot_status, {"v": 1, "request_id": "s0"}))
+    assert idle["request_id"] == "s0" and idle["goal"] is None and idle["last_result"] is None
+    assert idle["bridge"].startswith("mock-fetch ")
+    assert ask(router, KEYS.action_goal, goal(7, nav(1.9, 0.4)))["accepted"]
+    running = ask(router, KEYS.robot_status, {"v": 1, "request_id": "s1"})
+    assert running["goal"] == {"goal_id": 7, "task_id": "t", "kind": "navigate",
+                               "state": "running"}
+    published = result_for(results, 7)
+    after = P.check("robot_status", ask(router, KEYS.robot_status, {"v": 1, "request_id": "s2"}))
+    assert after["goal"] is None
+    assert after["last_result"] == published, "the result is fetched again unchanged"

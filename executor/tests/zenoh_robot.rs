@@ -177,3 +177,98 @@ async fn results_are_filtered_and_liveliness_loss_fails_fast() {
         .expect("the scenario finished in time")
         .unwrap();
 }
+
+/// The status query: the adapter asks, the bridge answers with its goal in flight and its
+/// last result, and the adapter hands both back unchanged (a reply for another request is
+/// refused).
+fn status_scenario(sock: std::path::PathBuf) {
+    use protocol::robot::{GoalInFlight, GoalState, RobotStatus, RobotStatusRequest};
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-status").unwrap();
+    let router = zenoh::open(
+        zenoh_config(&ZenohConfig {
+            listen: vec![endpoint.clone()],
+            ..ZenohConfig::default()
+        })
+        .unwrap(),
+    )
+    .wait()
+    .unwrap();
+    let _token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let status = router
+        .declare_queryable(keys.robot_status())
+        .wait()
+        .unwrap();
+    let pose = Pose2::new(1.0, -0.4, 0.5);
+    let answer = move |request_id: String| RobotStatus {
+        v: VERSION,
+        request_id,
+        bridge: "test-bridge 1".into(),
+        goal: Some(GoalInFlight {
+            goal_id: 44,
+            task_id: "t".into(),
+            kind: "pick".into(),
+            state: GoalState::Running,
+        }),
+        holding: None,
+        emergency_stop: false,
+        last_result: Some(decode("result", &result(43, 9, pose)).unwrap()),
+    };
+    let mut cfg = Config {
+        robot_id: "zr-status".into(),
+        zenoh: ZenohConfig::client(&[endpoint]),
+        ..Config::default()
+    };
+    cfg.timeouts.accept_s = 5.0;
+    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
+    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    std::thread::scope(|s| {
+        let bridge = s.spawn(|| {
+            for wrong in [false, true] {
+                let q = status.recv_timeout(T).unwrap().expect("a status query");
+                let req: RobotStatusRequest =
+                    decode("status request", &q.payload().unwrap().to_bytes()).unwrap();
+                let id = if wrong {
+                    "someone-else".to_string()
+                } else {
+                    req.request_id
+                };
+                q.reply(q.key_expr().clone(), encode(&answer(id)))
+                    .wait()
+                    .unwrap();
+            }
+        });
+        use executor::capabilities::Robot;
+        // Ready when the bridge's token is seen: its queryable was declared before it.
+        assert!(robot.wait_available(T), "bridge liveliness seen");
+        let got = robot.status().unwrap();
+        assert_eq!(got.goal.as_ref().map(|g| g.goal_id), Some(44));
+        assert_eq!(
+            got.last_result.as_ref().map(|r| (r.goal_id, r.seq)),
+            Some((43, 9))
+        );
+        assert_eq!(got, answer(got.request_id.clone()), "handed back unchanged");
+        let e = robot.status().unwrap_err();
+        assert!(e.to_string().contains("instead of"), "{e}");
+        bridge.join().unwrap();
+    });
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_status_query_returns_the_goal_in_flight_and_the_last_result() {
+    let dir = std::env::temp_dir().join(format!("zenoh-robot-status-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock = dir.join("z.sock");
+    let _ = std::fs::remove_file(&sock);
+    let run = tokio::task::spawn_blocking(move || status_scenario(sock));
+    tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("the scenario finished in time")
+        .unwrap();
+}

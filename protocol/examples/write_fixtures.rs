@@ -195,6 +195,37 @@ fn main() {
         }),
     );
     write(
+        "robot_status_request",
+        encode(&RobotStatusRequest {
+            v: VERSION,
+            request_id: "status-1".into(),
+        }),
+    );
+    write(
+        "robot_status",
+        encode(&RobotStatus {
+            v: VERSION,
+            request_id: "status-1".into(),
+            bridge: "mock-fetch 0.1.0".into(),
+            goal: Some(GoalInFlight {
+                goal_id: 13,
+                task_id: "task-1".into(),
+                kind: "place".into(),
+                state: GoalState::Cancelling,
+            }),
+            holding: Some("cup".into()),
+            emergency_stop: false,
+            last_result: Some(ActionResult {
+                v: VERSION,
+                seq: 41,
+                goal_id: 12,
+                outcome: Outcome::Succeeded,
+                robot: pose,
+                holding: Some("cup".into()),
+            }),
+        }),
+    );
+    write(
         "observe_request",
         encode(&ObserveRequest {
             v: VERSION,

@@ -66,6 +66,11 @@ impl Keys {
     pub fn observe(&self) -> String {
         self.k("robot/observe")
     }
+    /// Queryable (robot bridge): `RobotStatusRequest` -> `RobotStatus`: what the bridge is
+    /// doing, and its last result again.
+    pub fn robot_status(&self) -> String {
+        self.k("robot/status")
+    }
     /// Liveliness token of the robot bridge.
     pub fn robot_alive(&self) -> String {
         self.k("robot/alive")
@@ -103,6 +108,7 @@ impl Keys {
             self.action_feedback(),
             self.action_result(),
             self.observe(),
+            self.robot_status(),
             self.robot_alive(),
             self.ground_truth(),
             self.operator_command(),

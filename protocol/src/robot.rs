@@ -220,6 +220,51 @@ impl<'de> Deserialize<'de> for Failure {
     }
 }
 
+/// Query payload on `robot/status` (anyone -> bridge).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotStatusRequest {
+    pub v: u32,
+    pub request_id: String,
+}
+
+/// Reply on `robot/status`: what the bridge is doing. A restarted executor finds an orphaned
+/// goal here, and a result whose publication it missed (`last_result`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotStatus {
+    pub v: u32,
+    pub request_id: String,
+    /// The bridge's name and version, e.g. `mock-fetch 0.1.0`.
+    pub bridge: String,
+    /// The goal in flight, if any.
+    pub goal: Option<GoalInFlight>,
+    pub holding: Option<String>,
+    /// The robot's run-stop is pressed.
+    pub emergency_stop: bool,
+    /// The result of the last goal that ended, as it was published.
+    pub last_result: Option<ActionResult>,
+}
+
+/// A goal the bridge is running.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalInFlight {
+    pub goal_id: u64,
+    pub task_id: String,
+    /// `navigate`, `pick` or `place`.
+    pub kind: String,
+    pub state: GoalState,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GoalState {
+    Running,
+    /// A cancel was accepted; the terminal result is still to come.
+    Cancelling,
+}
+
 /// Query payload on `robot/observe`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

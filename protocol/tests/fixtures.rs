@@ -43,6 +43,8 @@ fn every_fixture_round_trips() {
     round_trip::<ActionResult>("action_result_succeeded");
     round_trip::<ActionResult>("action_result_failed");
     round_trip::<ObserveRequest>("observe_request");
+    round_trip::<RobotStatusRequest>("robot_status_request");
+    round_trip::<RobotStatus>("robot_status");
     round_trip::<Observation>("observation");
     round_trip::<GroundTruthRequest>("ground_truth_request");
     round_trip::<GroundTruth>("ground_truth");
@@ -53,11 +55,51 @@ fn every_fixture_round_trips() {
     round_trip::<Event>("event");
 }
 
+/// The fixtures `every_fixture_round_trips` decodes, each with its type.
+const COVERED: &[&str] = &[
+    "plan_request",
+    "plan_reply_solved",
+    "plan_reply_error",
+    "plan_update",
+    "action_goal_navigate",
+    "action_goal_pick",
+    "action_goal_place",
+    "goal_ack",
+    "cancel_request",
+    "cancel_ack",
+    "action_feedback",
+    "action_result_succeeded",
+    "action_result_failed",
+    "observe_request",
+    "robot_status_request",
+    "robot_status",
+    "observation",
+    "ground_truth_request",
+    "ground_truth",
+    "operator_submit",
+    "operator_pause",
+    "operator_reply",
+    "status",
+    "event",
+];
+
 #[test]
 fn every_fixture_file_is_covered() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-    let n = std::fs::read_dir(dir).unwrap().count();
-    assert_eq!(n, 22, "a fixture was added without a round-trip line above");
+    let mut files: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            p.file_stem().unwrap().to_string_lossy().into_owned()
+        })
+        .collect();
+    files.sort();
+    let mut covered: Vec<String> = COVERED.iter().map(|s| s.to_string()).collect();
+    covered.sort();
+    assert_eq!(
+        files, covered,
+        "a fixture was added without a round-trip line above"
+    );
 }
 
 #[test]

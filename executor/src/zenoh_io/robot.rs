@@ -16,7 +16,8 @@ use crate::config::Config;
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
 use protocol::robot::{
-    ActionGoal, ActionResult, CancelRequest, Command, GoalAck, Observation, ObserveRequest, Outcome,
+    ActionGoal, ActionResult, CancelRequest, Command, GoalAck, Observation, ObserveRequest,
+    Outcome, RobotStatus, RobotStatusRequest,
 };
 use protocol::{Pose2, SeqFilter, SeqVerdict, VERSION, decode, encode};
 use std::sync::Arc;
@@ -274,6 +275,37 @@ impl Observe for ZenohRobot {
                 o.request_id
             ))),
             Some(o) => Ok(o),
+        }
+    }
+}
+
+impl ZenohRobot {
+    /// Asks the bridge what it is doing: the goal in flight, what it holds, the run-stop,
+    /// and its last result (for a result whose publication was missed).
+    pub fn status(&mut self) -> Result<RobotStatus, RobotError> {
+        self.observe_n += 1;
+        let request_id = format!("status-{}-{}", self.next_goal, self.observe_n);
+        let s: Option<RobotStatus> = query(
+            &self.session,
+            &self.log,
+            &self.keys.robot_status(),
+            "robot status",
+            encode(&RobotStatusRequest {
+                v: VERSION,
+                request_id: request_id.clone(),
+            }),
+            self.accept,
+        )
+        .map_err(RobotError::Rejected)?;
+        match s {
+            None => Err(RobotError::Unavailable(
+                "no bridge answered the status query".into(),
+            )),
+            Some(s) if s.request_id != request_id => Err(RobotError::Rejected(format!(
+                "status for {} instead of {request_id}",
+                s.request_id
+            ))),
+            Some(s) => Ok(s),
         }
     }
 }
