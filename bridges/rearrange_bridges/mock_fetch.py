@@ -60,6 +60,7 @@ class MockFetch:
         self.session: zenoh.Session | None = None
         self.stop_server = threading.Event()
         self.server: threading.Thread | None = None
+        self.beat: threading.Thread | None = None
         self.closed = threading.Event()
         self.commands_log: list[dict] = []
         self.worker = threading.Thread(target=self._work, daemon=True)
@@ -83,17 +84,22 @@ class MockFetch:
             "truth": s.declare_queryable(self.keys.ground_truth),
         }
         self.token = s.liveliness().declare_token(self.keys.robot_alive)
+        self.pub_heartbeat = s.declare_publisher(self.keys.robot_heartbeat, encoding=JSON)
         with self.lock:
             self.seq = 0  # a new session starts its sequence again
         self.stop_server.clear()
         self.server = threading.Thread(target=self._serve, daemon=True)
         self.server.start()
+        self.beat = threading.Thread(target=self._beat, daemon=True)
+        self.beat.start()
         log(f"up on {self.connect}")
 
     def _close(self) -> None:
         self.stop_server.set()
         if self.server:
             self.server.join(timeout=5)
+        if self.beat:
+            self.beat.join(timeout=5)
         try:
             self.token.undeclare()
             if self.session is not None:
@@ -111,6 +117,16 @@ class MockFetch:
         self.closed.set()
         self.goals.put(None)
         self._close()
+
+    def _beat(self) -> None:
+        """Publishes a heartbeat every period while the session is up (a new session starts
+        its sequence again)."""
+        seq = 0
+        while not self.stop_server.wait(P.HEARTBEAT_PERIOD_S if seq else 0.0):
+            seq += 1
+            hb: P.Heartbeat = {"v": P.VERSION, "seq": seq, "sender": f"mock-fetch {VERSION}",
+                               "period_s": P.HEARTBEAT_PERIOD_S}
+            self._publish(self.pub_heartbeat, hb)
 
     # -- serving queries ---------------------------------------------------------------------
 

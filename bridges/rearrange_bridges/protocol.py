@@ -10,6 +10,9 @@ from typing import Any, Literal, NotRequired, TypedDict, Union, get_args, get_or
 
 VERSION = 1
 
+#: How often the executor and the robot bridge publish a heartbeat (s); as the Rust side.
+HEARTBEAT_PERIOD_S = 0.2
+
 # -- the messages, as the Rust types declare them ---------------------------------------------
 # Each TypedDict below is both the static type mypy checks the bridges against and the runtime
 # schema `check` validates every incoming message with, nested fields included: field names,
@@ -120,6 +123,13 @@ class ActionResult(TypedDict):
     outcome: Outcome
     robot: Pose
     holding: NotRequired[str | None]
+
+
+class Heartbeat(TypedDict):
+    v: int
+    seq: int
+    sender: str
+    period_s: float
 
 
 class RobotStatusRequest(TypedDict):
@@ -353,6 +363,7 @@ KINDS: dict[str, Any] = {
     "cancel_ack": CancelAck, "action_feedback": ActionFeedback, "action_result": ActionResult,
     "observe_request": ObserveRequest, "observation": Observation,
     "robot_status_request": RobotStatusRequest, "robot_status": RobotStatus,
+    "heartbeat": Heartbeat,
     "ground_truth_request": GroundTruthRequest, "ground_truth": GroundTruth,
     "operator_command": OperatorCommand, "operator_reply": OperatorReply, "status": Status,
     "event": Event, "plan_request": PlanRequest, "plan_reply": PlanReply,
@@ -517,6 +528,8 @@ class Keys:
     action_result = property(lambda s: s._k("robot/action/result"))
     observe = property(lambda s: s._k("robot/observe"))
     robot_status = property(lambda s: s._k("robot/status"))
+    robot_heartbeat = property(lambda s: s._k("robot/heartbeat"))
+    executor_heartbeat = property(lambda s: s._k("executor/heartbeat"))
     robot_alive = property(lambda s: s._k("robot/alive"))
     ground_truth = property(lambda s: s._k("sim/ground_truth"))
     operator_command = property(lambda s: s._k("executor/command"))

@@ -21,6 +21,7 @@ KIND = {
     "action_result_failed": "action_result", "observe_request": "observe_request",
     "observation": "observation", "ground_truth_request": "ground_truth_request",
     "robot_status_request": "robot_status_request", "robot_status": "robot_status",
+    "heartbeat": "heartbeat",
     "ground_truth": "ground_truth", "operator_submit": "operator_command",
     "operator_pause": "operator_command", "operator_reply": "operator_reply",
     "status": "status", "event": "event",
@@ -80,6 +81,7 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
     ],
     "observe_request": [(("request_id",), "obs-4")],
     "robot_status_request": [(("request_id",), "status-1")],
+    "heartbeat": [(("seq",), 17), (("sender",), "executor"), (("period_s",), 0.2)],
     "robot_status": [
         (("goal",), {"goal_id": 13, "task_id": "task-1", "kind": "place", "state": "cancelling"}),
         (("bridge",), "mock-fetch 0.1.0"), (("emergency_stop",), False), (("holding",), "cup"),

@@ -197,3 +197,23 @@ def test_status_shows_the_goal_in_flight_and_serves_the_last_result_again(rig):
     after = P.check("robot_status", ask(router, KEYS.robot_status, {"v": 1, "request_id": "s2"}))
     assert after["goal"] is None
     assert after["last_result"] == published, "the result is fetched again unchanged"
+
+
+def test_heartbeats_come_every_period_with_a_growing_seq(rig):
+    router, _, make = rig
+    beats = router.declare_subscriber(KEYS.robot_heartbeat)
+    make()
+    got = []
+    deadline = time.monotonic() + T
+    while len(got) < 4 and time.monotonic() < deadline:
+        s = beats.try_recv()
+        if s is None:
+            time.sleep(0.01)
+            continue
+        got.append((time.monotonic(), P.decode("heartbeat", bytes(s.payload.to_bytes()))))
+    assert len(got) == 4, "four heartbeats in time"
+    seqs = [hb["seq"] for _, hb in got]
+    assert seqs == sorted(seqs) and len(set(seqs)) == 4
+    assert all(hb["period_s"] == P.HEARTBEAT_PERIOD_S for _, hb in got)
+    gaps = [b[0] - a[0] for a, b in zip(got, got[1:], strict=False)]
+    assert max(gaps) < 5 * P.HEARTBEAT_PERIOD_S, gaps

@@ -98,6 +98,9 @@ pub struct Timeouts {
     pub plan_reply_margin_s: f64,
     /// How long to hold for a lost robot bridge before failing the task (s).
     pub robot_lost_s: f64,
+    /// A bridge whose heartbeats stop for this long counts as gone even while its
+    /// liveliness token stays (a hung process), s. Heartbeats come every 0.2 s.
+    pub heartbeat_miss_s: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -182,6 +185,7 @@ impl Default for Timeouts {
             action_s: 60.0,
             plan_reply_margin_s: 3.0,
             robot_lost_s: 30.0,
+            heartbeat_miss_s: 1.0,
         }
     }
 }
@@ -235,6 +239,7 @@ impl Config {
             ("timeouts.accept_s", self.timeouts.accept_s),
             ("timeouts.action_s", self.timeouts.action_s),
             ("timeouts.robot_lost_s", self.timeouts.robot_lost_s),
+            ("timeouts.heartbeat_miss_s", self.timeouts.heartbeat_miss_s),
             ("planner.timeout_s", self.planner.timeout_s),
         ];
         for (name, v) in positive {

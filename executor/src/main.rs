@@ -55,6 +55,9 @@ fn run(cli: Cli) -> Result<(), String> {
     let planner = ZenohPlanner::new(&session, &cfg, log.clone())?;
     let reporter = ZenohReporter::new(&session, &keys, log.clone(), cli.echo)?;
     let _server = serve_operator(&session, &keys, log.clone(), gate.clone())?;
+    // Our heartbeat runs on its own thread, so it stops only when the process does.
+    let _heartbeat =
+        zenoh_io::heartbeat::Beat::start(&session, keys.executor_heartbeat(), "executor")?;
     let _token = session
         .liveliness()
         .declare_token(keys.executor_alive())

@@ -272,3 +272,97 @@ async fn the_status_query_returns_the_goal_in_flight_and_the_last_result() {
         .expect("the scenario finished in time")
         .unwrap();
 }
+
+/// A bridge that keeps its liveliness token but stops its heartbeats (a hung process) is
+/// taken as gone, and as back when they resume.
+fn heartbeat_scenario(sock: std::path::PathBuf) {
+    use executor::capabilities::Robot;
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-beat").unwrap();
+    let router = zenoh::open(
+        zenoh_config(&ZenohConfig {
+            listen: vec![endpoint.clone()],
+            ..ZenohConfig::default()
+        })
+        .unwrap(),
+    )
+    .wait()
+    .unwrap();
+    let _token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let beats = router
+        .declare_publisher(keys.robot_heartbeat())
+        .wait()
+        .unwrap();
+    let mut cfg = Config {
+        robot_id: "zr-beat".into(),
+        zenoh: ZenohConfig::client(&[endpoint]),
+        ..Config::default()
+    };
+    cfg.timeouts.heartbeat_miss_s = 0.5;
+    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
+    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    let beating = AtomicBool::new(true);
+    let done = AtomicBool::new(false);
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            let mut seq = 0;
+            while !done.load(Ordering::Relaxed) {
+                if beating.load(Ordering::Relaxed) {
+                    seq += 1;
+                    let hb = protocol::Heartbeat {
+                        v: VERSION,
+                        seq,
+                        sender: "test".into(),
+                        period_s: 0.05,
+                    };
+                    beats.put(encode(&hb)).wait().unwrap();
+                }
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        });
+        // Heartbeats arrive once the subscriber has matched; wait for them to be seen.
+        let t0 = std::time::Instant::now();
+        while !beats.matching_status().wait().unwrap().matching() {
+            assert!(t0.elapsed() < T, "the heartbeat subscriber matched");
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        assert!(robot.wait_available(T), "token and heartbeats seen");
+        beating.store(false, Ordering::Relaxed);
+        // The token stays; the missing heartbeats alone make the bridge unavailable.
+        let t0 = std::time::Instant::now();
+        let e = loop {
+            match robot.observe() {
+                Err(e @ RobotError::Unavailable(_)) => break e,
+                _ => {
+                    assert!(t0.elapsed() < T, "the stopped heartbeats were noticed");
+                    std::thread::sleep(Duration::from_millis(50));
+                }
+            }
+        };
+        assert!(e.to_string().contains("heartbeats stopped"), "{e}");
+        assert!(!robot.wait_available(Duration::from_millis(200)));
+        beating.store(true, Ordering::Relaxed);
+        assert!(robot.wait_available(T), "back once the heartbeats resume");
+        done.store(true, Ordering::Relaxed);
+    });
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_bridge_whose_heartbeats_stop_is_taken_as_gone() {
+    let dir = std::env::temp_dir().join(format!("zenoh-robot-beat-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock = dir.join("z.sock");
+    let _ = std::fs::remove_file(&sock);
+    let run = tokio::task::spawn_blocking(move || heartbeat_scenario(sock));
+    tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("the scenario finished in time")
+        .unwrap();
+}

@@ -195,6 +195,15 @@ fn main() {
         }),
     );
     write(
+        "heartbeat",
+        encode(&protocol::Heartbeat {
+            v: VERSION,
+            seq: 17,
+            sender: "executor".into(),
+            period_s: protocol::HEARTBEAT_PERIOD_S,
+        }),
+    );
+    write(
         "robot_status_request",
         encode(&RobotStatusRequest {
             v: VERSION,

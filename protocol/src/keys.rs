@@ -71,6 +71,14 @@ impl Keys {
     pub fn robot_status(&self) -> String {
         self.k("robot/status")
     }
+    /// Publication (robot bridge): `Heartbeat` every [`crate::HEARTBEAT_PERIOD_S`].
+    pub fn robot_heartbeat(&self) -> String {
+        self.k("robot/heartbeat")
+    }
+    /// Publication (executor): `Heartbeat` every [`crate::HEARTBEAT_PERIOD_S`].
+    pub fn executor_heartbeat(&self) -> String {
+        self.k("executor/heartbeat")
+    }
     /// Liveliness token of the robot bridge.
     pub fn robot_alive(&self) -> String {
         self.k("robot/alive")
@@ -109,6 +117,8 @@ impl Keys {
             self.action_result(),
             self.observe(),
             self.robot_status(),
+            self.robot_heartbeat(),
+            self.executor_heartbeat(),
             self.robot_alive(),
             self.ground_truth(),
             self.operator_command(),

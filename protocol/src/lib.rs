@@ -24,6 +24,24 @@ pub use rearrange_types::{Action, Instance, JointVector, Plan, Point, Pose2};
 /// Protocol version carried in every message as `v`.
 pub const VERSION: u32 = 1;
 
+/// How often the executor and the robot bridge publish a [`Heartbeat`] (s). Liveliness says
+/// a session is connected; a heartbeat says the process behind it is still running, so a
+/// hung but connected peer is noticed.
+pub const HEARTBEAT_PERIOD_S: f64 = 0.2;
+
+/// Publication on `executor/heartbeat` and `robot/heartbeat`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Heartbeat {
+    pub v: u32,
+    /// Per sender session, strictly increasing.
+    pub seq: u64,
+    /// `executor` or the bridge's name.
+    pub sender: String,
+    /// The sender's period (s).
+    pub period_s: f64,
+}
+
 /// A 2-D world point (m).
 pub type Xy = [f64; 2];
 

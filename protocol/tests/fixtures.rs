@@ -44,6 +44,7 @@ fn every_fixture_round_trips() {
     round_trip::<ActionResult>("action_result_failed");
     round_trip::<ObserveRequest>("observe_request");
     round_trip::<RobotStatusRequest>("robot_status_request");
+    round_trip::<protocol::Heartbeat>("heartbeat");
     round_trip::<RobotStatus>("robot_status");
     round_trip::<Observation>("observation");
     round_trip::<GroundTruthRequest>("ground_truth_request");
@@ -73,6 +74,7 @@ const COVERED: &[&str] = &[
     "observe_request",
     "robot_status_request",
     "robot_status",
+    "heartbeat",
     "observation",
     "ground_truth_request",
     "ground_truth",

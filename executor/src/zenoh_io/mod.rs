@@ -7,8 +7,10 @@
 //! * [`planner`]: the planner service;
 //! * [`operator`]: the operator command server, which asks the machine's gate;
 //! * [`reporter`]: status and event publication;
-//! * [`presence`]: following a liveliness token.
+//! * [`presence`]: following a liveliness token;
+//! * [`heartbeat`]: the executor's heartbeat and a follower of the bridge's.
 
+pub mod heartbeat;
 pub mod operator;
 pub mod planner;
 pub mod presence;

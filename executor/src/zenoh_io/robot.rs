@@ -7,6 +7,7 @@
 //! goal fails with `Unavailable` at once instead of waiting for its timeout. The task id of
 //! each goal comes with the command ([`CommandContext`]).
 
+use super::heartbeat::LastBeat;
 use super::presence::Presence;
 use super::query;
 use crate::capabilities::{
@@ -34,6 +35,9 @@ pub struct ZenohRobot {
     log: Arc<WireLog>,
     presence: Presence,
     _presence_sub: zenoh::pubsub::Subscriber<()>,
+    heartbeat: LastBeat,
+    _heartbeat_sub: zenoh::pubsub::Subscriber<()>,
+    heartbeat_miss: Duration,
     results: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
     next_goal: u64,
     seq: SeqFilter,
@@ -48,6 +52,7 @@ impl ZenohRobot {
     pub fn new(session: &Session, cfg: &Config, log: Arc<WireLog>) -> Result<Self, String> {
         let keys = Keys::new(&cfg.robot_id).map_err(|e| e.to_string())?;
         let (presence, sub) = Presence::follow(session, &keys.robot_alive())?;
+        let (heartbeat, hb_sub) = LastBeat::follow(session, &keys.robot_heartbeat())?;
         let results = session
             .declare_subscriber(keys.action_result())
             .wait()
@@ -62,6 +67,9 @@ impl ZenohRobot {
             log,
             presence,
             _presence_sub: sub,
+            heartbeat,
+            _heartbeat_sub: hb_sub,
+            heartbeat_miss: Duration::from_secs_f64(cfg.timeouts.heartbeat_miss_s),
             results,
             next_goal,
             seq: SeqFilter::default(),
@@ -71,6 +79,24 @@ impl ZenohRobot {
             observe_timeout: Duration::from_secs_f64(cfg.timeouts.observe_s),
             observe_n: 0,
         })
+    }
+
+    /// The bridge is there: its liveliness token is present and, once it has sent
+    /// heartbeats, they have not stopped for longer than `timeouts.heartbeat_miss_s` (a
+    /// connected but hung bridge keeps its token).
+    fn check_alive(&self) -> Result<(), RobotError> {
+        if !self.presence.is_up() {
+            return Err(RobotError::Unavailable(
+                "robot liveliness token is absent".into(),
+            ));
+        }
+        if self.heartbeat.stopped(self.heartbeat_miss) {
+            return Err(RobotError::Unavailable(format!(
+                "robot heartbeats stopped {:.1} s ago",
+                self.heartbeat.age().unwrap_or_default().as_secs_f64()
+            )));
+        }
+        Ok(())
     }
 
     fn check_generation(&mut self) {
@@ -83,11 +109,7 @@ impl ZenohRobot {
     }
 
     fn run(&mut self, task_id: &str, command: Command) -> Result<ActionResult, RobotError> {
-        if !self.presence.is_up() {
-            return Err(RobotError::Unavailable(
-                "robot liveliness token is absent".into(),
-            ));
-        }
+        self.check_alive()?;
         self.check_generation();
         self.next_goal += 1;
         let goal_id = self.next_goal;
@@ -130,9 +152,9 @@ impl ZenohRobot {
         }
         let deadline = Instant::now() + self.action;
         loop {
-            if !self.presence.is_up() {
+            if let Err(RobotError::Unavailable(why)) = self.check_alive() {
                 return Err(RobotError::Unavailable(format!(
-                    "robot liveliness lost during goal {goal_id}"
+                    "{why} during goal {goal_id}"
                 )));
             }
             if Instant::now() >= deadline {
@@ -249,11 +271,7 @@ impl Manipulate for ZenohRobot {
 
 impl Observe for ZenohRobot {
     fn observe(&mut self) -> Result<Observation, RobotError> {
-        if !self.presence.is_up() {
-            return Err(RobotError::Unavailable(
-                "robot liveliness token is absent".into(),
-            ));
-        }
+        self.check_alive()?;
         self.observe_n += 1;
         let request_id = format!("obs-{}-{}", self.next_goal, self.observe_n);
         let o: Option<Observation> = query(
@@ -312,6 +330,18 @@ impl ZenohRobot {
 
 impl Robot for ZenohRobot {
     fn wait_available(&mut self, timeout: Duration) -> bool {
-        self.presence.wait_up(timeout)
+        let deadline = Instant::now() + timeout;
+        if !self.presence.wait_up(timeout) {
+            return false;
+        }
+        // Connected; wait (within the same limit) for its heartbeats to resume if they had
+        // stopped.
+        while self.heartbeat.stopped(self.heartbeat_miss) {
+            if Instant::now() >= deadline {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        true
     }
 }

@@ -1,0 +1,101 @@
+//! Heartbeats: this executor's own, published every [`HEARTBEAT_PERIOD_S`] from a thread of
+//! their own (so a hung state machine does not stop them, but a hung or frozen process
+//! does), and a follower of a peer's, which says when the last one arrived.
+
+use protocol::{HEARTBEAT_PERIOD_S, Heartbeat, VERSION, encode};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use zenoh::sample::Sample;
+use zenoh::{Session, Wait};
+
+/// A running heartbeat; stops (and joins its thread) when dropped.
+#[derive(Debug)]
+pub struct Beat {
+    stop: Arc<AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Beat {
+    /// Publishes a heartbeat on `key` as `sender` every [`HEARTBEAT_PERIOD_S`].
+    pub fn start(session: &Session, key: String, sender: &str) -> Result<Self, String> {
+        let publisher = session
+            .declare_publisher(key)
+            .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+            .wait()
+            .map_err(|e| e.to_string())?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let flag = stop.clone();
+        let sender = sender.to_string();
+        let thread = std::thread::spawn(move || {
+            let period = Duration::from_secs_f64(HEARTBEAT_PERIOD_S);
+            let mut seq = 0u64;
+            while !flag.load(Ordering::Relaxed) {
+                seq += 1;
+                let hb = Heartbeat {
+                    v: VERSION,
+                    seq,
+                    sender: sender.clone(),
+                    period_s: HEARTBEAT_PERIOD_S,
+                };
+                // A lost heartbeat is replaced by the next one.
+                let _ = publisher.put(encode(&hb)).wait();
+                std::thread::sleep(period);
+            }
+        });
+        Ok(Self {
+            stop,
+            thread: Some(thread),
+        })
+    }
+}
+
+impl Drop for Beat {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// When a peer's last heartbeat arrived.
+#[derive(Clone, Debug)]
+pub struct LastBeat {
+    at: Arc<Mutex<Option<Instant>>>,
+}
+
+impl LastBeat {
+    /// Follows the heartbeats on `key`.
+    pub fn follow(
+        session: &Session,
+        key: &str,
+    ) -> Result<(Self, zenoh::pubsub::Subscriber<()>), String> {
+        let at = Arc::new(Mutex::new(None));
+        let a2 = at.clone();
+        let sub = session
+            .declare_subscriber(key)
+            .callback(move |s: Sample| {
+                if protocol::decode::<Heartbeat>("heartbeat", &s.payload().to_bytes()).is_ok() {
+                    *a2.lock().unwrap_or_else(|p| p.into_inner()) = Some(Instant::now());
+                }
+            })
+            .wait()
+            .map_err(|e| e.to_string())?;
+        Ok((Self { at }, sub))
+    }
+
+    /// Time since the last heartbeat; `None` before the first.
+    pub fn age(&self) -> Option<Duration> {
+        self.at
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .map(|t| t.elapsed())
+    }
+
+    /// The peer sent heartbeats and then stopped for longer than `limit`. A peer that never
+    /// sent one is judged by its liveliness alone.
+    pub fn stopped(&self, limit: Duration) -> bool {
+        self.age().is_some_and(|a| a > limit)
+    }
+}
