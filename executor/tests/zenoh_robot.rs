@@ -308,7 +308,16 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
     let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
     let beating = AtomicBool::new(true);
     let done = AtomicBool::new(false);
+    // Stops the heartbeat thread however the scope ends, so a failed assertion fails the
+    // test instead of leaving the scope waiting for that thread.
+    struct Stop<'a>(&'a AtomicBool);
+    impl Drop for Stop<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
     std::thread::scope(|s| {
+        let _stop = Stop(&done);
         s.spawn(|| {
             let mut seq = 0;
             while !done.load(Ordering::Relaxed) {
@@ -331,7 +340,12 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
             assert!(t0.elapsed() < T, "the heartbeat subscriber matched");
             std::thread::sleep(Duration::from_millis(10));
         }
-        assert!(robot.wait_available(T), "token and heartbeats seen");
+        assert!(robot.wait_available(T), "token seen");
+        let t0 = std::time::Instant::now();
+        while robot.heartbeat_age().is_none() {
+            assert!(t0.elapsed() < T, "a heartbeat arrived");
+            std::thread::sleep(Duration::from_millis(10));
+        }
         beating.store(false, Ordering::Relaxed);
         // The token stays; the missing heartbeats alone make the bridge unavailable.
         let t0 = std::time::Instant::now();

@@ -81,6 +81,11 @@ impl ZenohRobot {
         })
     }
 
+    /// Time since the bridge's last heartbeat; `None` before its first.
+    pub fn heartbeat_age(&self) -> Option<Duration> {
+        self.heartbeat.age()
+    }
+
     /// The bridge is there: its liveliness token is present and, once it has sent
     /// heartbeats, they have not stopped for longer than `timeouts.heartbeat_miss_s` (a
     /// connected but hung bridge keeps its token).
