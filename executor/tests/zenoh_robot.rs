@@ -19,6 +19,32 @@ use zenoh::bytes::Encoding;
 
 const T: Duration = Duration::from_secs(20);
 
+/// The fake bridge's session: a router on the test's private endpoint.
+fn bridge_session(endpoint: &str) -> zenoh::Session {
+    zenoh::open(
+        zenoh_config(&ZenohConfig {
+            listen: vec![endpoint.to_string()],
+            ..ZenohConfig::default()
+        })
+        .unwrap(),
+    )
+    .wait()
+    .unwrap()
+}
+
+/// Runs `scenario` on a fresh private unix socket, on a blocking thread, within 60 s.
+async fn within_a_minute(tag: &str, scenario: fn(std::path::PathBuf)) {
+    let dir = std::env::temp_dir().join(format!("zenoh-robot-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let sock = dir.join("z.sock");
+    let _ = std::fs::remove_file(&sock);
+    let run = tokio::task::spawn_blocking(move || scenario(sock));
+    tokio::time::timeout(Duration::from_secs(60), run)
+        .await
+        .expect("the scenario finished in time")
+        .unwrap();
+}
+
 fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
     encode(&ActionResult {
         v: VERSION,
@@ -34,15 +60,7 @@ fn scenario(sock: std::path::PathBuf) {
     let endpoint = format!("unixsock-stream/{}", sock.display());
     let keys = Keys::new("zr-test").unwrap();
     // The "bridge": a router session with the bridge's entities.
-    let router = zenoh::open(
-        zenoh_config(&ZenohConfig {
-            listen: vec![endpoint.clone()],
-            ..ZenohConfig::default()
-        })
-        .unwrap(),
-    )
-    .wait()
-    .unwrap();
+    let router = bridge_session(&endpoint);
     let token = router
         .liveliness()
         .declare_token(keys.robot_alive())
@@ -167,15 +185,7 @@ fn scenario(sock: std::path::PathBuf) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn results_are_filtered_and_liveliness_loss_fails_fast() {
-    let dir = std::env::temp_dir().join(format!("zenoh-robot-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let sock = dir.join("z.sock");
-    let _ = std::fs::remove_file(&sock);
-    let run = tokio::task::spawn_blocking(move || scenario(sock));
-    tokio::time::timeout(Duration::from_secs(60), run)
-        .await
-        .expect("the scenario finished in time")
-        .unwrap();
+    within_a_minute("results", scenario).await;
 }
 
 /// The status query: the adapter asks, the bridge answers with its goal in flight and its
@@ -185,15 +195,7 @@ fn status_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{GoalInFlight, GoalState, RobotStatus, RobotStatusRequest};
     let endpoint = format!("unixsock-stream/{}", sock.display());
     let keys = Keys::new("zr-status").unwrap();
-    let router = zenoh::open(
-        zenoh_config(&ZenohConfig {
-            listen: vec![endpoint.clone()],
-            ..ZenohConfig::default()
-        })
-        .unwrap(),
-    )
-    .wait()
-    .unwrap();
+    let router = bridge_session(&endpoint);
     let _token = router
         .liveliness()
         .declare_token(keys.robot_alive())
@@ -262,15 +264,7 @@ fn status_scenario(sock: std::path::PathBuf) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_status_query_returns_the_goal_in_flight_and_the_last_result() {
-    let dir = std::env::temp_dir().join(format!("zenoh-robot-status-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let sock = dir.join("z.sock");
-    let _ = std::fs::remove_file(&sock);
-    let run = tokio::task::spawn_blocking(move || status_scenario(sock));
-    tokio::time::timeout(Duration::from_secs(60), run)
-        .await
-        .expect("the scenario finished in time")
-        .unwrap();
+    within_a_minute("status", status_scenario).await;
 }
 
 /// A bridge that keeps its liveliness token but stops its heartbeats (a hung process) is
@@ -280,15 +274,7 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
     use std::sync::atomic::{AtomicBool, Ordering};
     let endpoint = format!("unixsock-stream/{}", sock.display());
     let keys = Keys::new("zr-beat").unwrap();
-    let router = zenoh::open(
-        zenoh_config(&ZenohConfig {
-            listen: vec![endpoint.clone()],
-            ..ZenohConfig::default()
-        })
-        .unwrap(),
-    )
-    .wait()
-    .unwrap();
+    let router = bridge_session(&endpoint);
     let _token = router
         .liveliness()
         .declare_token(keys.robot_alive())
@@ -370,13 +356,5 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_bridge_whose_heartbeats_stop_is_taken_as_gone() {
-    let dir = std::env::temp_dir().join(format!("zenoh-robot-beat-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let sock = dir.join("z.sock");
-    let _ = std::fs::remove_file(&sock);
-    let run = tokio::task::spawn_blocking(move || heartbeat_scenario(sock));
-    tokio::time::timeout(Duration::from_secs(60), run)
-        .await
-        .expect("the scenario finished in time")
-        .unwrap();
+    within_a_minute("beat", heartbeat_scenario).await;
 }
