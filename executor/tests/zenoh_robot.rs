@@ -32,6 +32,33 @@ fn bridge_session(endpoint: &str) -> zenoh::Session {
     .unwrap()
 }
 
+/// The executor's side: a client session of the bridge's router and the robot adapter on it,
+/// with the config adjusted by `tweak`.
+fn robot_client(
+    endpoint: &str,
+    robot_id: &str,
+    tweak: impl FnOnce(&mut Config),
+) -> (zenoh::Session, ZenohRobot) {
+    let mut cfg = Config {
+        robot_id: robot_id.into(),
+        zenoh: ZenohConfig::client(&[endpoint.to_string()]),
+        ..Config::default()
+    };
+    tweak(&mut cfg);
+    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
+    let robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    (client, robot)
+}
+
+/// Waits until `f` holds, failing the test after `T`.
+fn until(what: &str, mut f: impl FnMut() -> bool) {
+    let t0 = std::time::Instant::now();
+    while !f() {
+        assert!(t0.elapsed() < T, "timed out waiting: {what}");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
 /// Runs `scenario` on a fresh private unix socket, on a blocking thread, within 60 s.
 async fn within_a_minute(tag: &str, scenario: fn(std::path::PathBuf)) {
     let dir = std::env::temp_dir().join(format!("zenoh-robot-{tag}-{}", std::process::id()));
@@ -74,25 +101,15 @@ fn scenario(sock: std::path::PathBuf) {
         .wait()
         .unwrap();
 
-    let mut cfg = Config {
-        robot_id: "zr-test".into(),
-        zenoh: ZenohConfig::client(&[endpoint]),
-        ..Config::default()
-    };
-    cfg.timeouts.action_s = 10.0;
-    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
-    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-test", |c| {
+        c.timeouts.action_s = 10.0;
+    });
     use executor::capabilities::Robot;
     assert!(robot.wait_available(T), "bridge liveliness seen");
     // The result subscriber must be known to the router before results are published.
-    let deadline = std::time::Instant::now() + T;
-    while !results.matching_status().wait().unwrap().matching() {
-        assert!(
-            std::time::Instant::now() < deadline,
-            "result subscriber matched"
-        );
-        std::thread::sleep(Duration::from_millis(10));
-    }
+    until("result subscriber matched", || {
+        results.matching_status().wait().unwrap().matching()
+    });
 
     let target = Pose2::new(0.4, -0.35, 1.0);
     let bridge = std::thread::scope(|sc| {
@@ -220,14 +237,9 @@ fn status_scenario(sock: std::path::PathBuf) {
         emergency_stop: false,
         last_result: Some(decode("result", &result(43, 9, pose)).unwrap()),
     };
-    let mut cfg = Config {
-        robot_id: "zr-status".into(),
-        zenoh: ZenohConfig::client(&[endpoint]),
-        ..Config::default()
-    };
-    cfg.timeouts.accept_s = 5.0;
-    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
-    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-status", |c| {
+        c.timeouts.accept_s = 5.0;
+    });
     std::thread::scope(|s| {
         let bridge = s.spawn(|| {
             for wrong in [false, true] {
@@ -284,14 +296,9 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
         .declare_publisher(keys.robot_heartbeat())
         .wait()
         .unwrap();
-    let mut cfg = Config {
-        robot_id: "zr-beat".into(),
-        zenoh: ZenohConfig::client(&[endpoint]),
-        ..Config::default()
-    };
-    cfg.timeouts.heartbeat_miss_s = 0.5;
-    let client = executor::zenoh_io::open(&cfg.zenoh).unwrap();
-    let mut robot = ZenohRobot::new(&client, &cfg, Arc::new(WireLog::disabled())).unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-beat", |c| {
+        c.timeouts.heartbeat_miss_s = 0.5;
+    });
     let beating = AtomicBool::new(true);
     let done = AtomicBool::new(false);
     // Stops the heartbeat thread however the scope ends, so a failed assertion fails the
@@ -321,17 +328,11 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
             }
         });
         // Heartbeats arrive once the subscriber has matched; wait for them to be seen.
-        let t0 = std::time::Instant::now();
-        while !beats.matching_status().wait().unwrap().matching() {
-            assert!(t0.elapsed() < T, "the heartbeat subscriber matched");
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        until("the heartbeat subscriber matched", || {
+            beats.matching_status().wait().unwrap().matching()
+        });
         assert!(robot.wait_available(T), "token seen");
-        let t0 = std::time::Instant::now();
-        while robot.heartbeat_age().is_none() {
-            assert!(t0.elapsed() < T, "a heartbeat arrived");
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        until("a heartbeat arrived", || robot.heartbeat_age().is_some());
         beating.store(false, Ordering::Relaxed);
         // The token stays; the missing heartbeats alone make the bridge unavailable.
         let t0 = std::time::Instant::now();

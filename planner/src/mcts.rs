@@ -19,7 +19,7 @@
 //! budget's iteration cap.
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
-use crate::geometry::Point;
+use crate::geometry::{Point, all_at_goal};
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats};
 use crate::problem::Problem;
@@ -214,11 +214,7 @@ impl Tree {
     /// decision policy; returns the node to roll out from, the child of highest prior
     /// (ties to the first), or `i` itself.
     fn expand(&mut self, i: usize, ctx: &Ctx<'_>, samples: usize, rng: &mut Rng) -> usize {
-        let done = self.nodes[i]
-            .arr
-            .iter()
-            .zip(ctx.goal)
-            .all(|(p, q)| at_goal(*p, *q));
+        let done = all_at_goal(&self.nodes[i].arr, ctx.goal);
         if self.nodes[i].expanded || done {
             return i;
         }
@@ -265,7 +261,7 @@ impl Tree {
         let mut last = node.action.map(|a| a.object);
         let mut tail = Vec::new();
         let mut best_reward = ctx.reward(&arr, g, node.depth);
-        let mut complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+        let mut complete = all_at_goal(&arr, ctx.goal);
         for step in 0..depth {
             if complete {
                 break;
@@ -305,7 +301,7 @@ impl Tree {
             tail.push(a);
             let d = node.depth + step as u32 + 1;
             best_reward = best_reward.max(ctx.reward(&arr, g, d));
-            complete = arr.iter().zip(ctx.goal).all(|(p, q)| at_goal(*p, *q));
+            complete = all_at_goal(&arr, ctx.goal);
         }
         Rollout {
             g,

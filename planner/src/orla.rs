@@ -130,6 +130,17 @@ impl Open {
 
 best_first_ord!(Open);
 
+/// Queues `node` with a fresh sequence number (the last tie-break of the order).
+fn push_open(open: &mut BinaryHeap<Open>, seq: &mut u64, f: f64, g: f64, node: usize) {
+    *seq += 1;
+    open.push(Open {
+        f,
+        g,
+        seq: *seq,
+        node,
+    });
+}
+
 /// An action whose buffer poses may still be open (`None`) during allocation.
 #[derive(Clone, Copy, Debug)]
 struct Draft {
@@ -439,13 +450,7 @@ impl<'a, 'i> Search<'a, 'i> {
     }
 
     fn push(&mut self, f: f64, g: f64, node: usize) {
-        self.seq += 1;
-        self.open.push(Open {
-            f,
-            g,
-            seq: self.seq,
-            node,
-        });
+        push_open(&mut self.open, &mut self.seq, f, g, node);
     }
 
     /// Lazy allocation of the buffers in the segment since `id`'s anchor; the node is
@@ -615,13 +620,8 @@ impl<'a, 'i> Search<'a, 'i> {
                 None
             };
             let nid = self.nodes.len();
-            self.seq += 1;
-            self.open.push(Open {
-                f,
-                g: cg,
-                seq: self.seq,
-                node: nid,
-            });
+            // Not `self.push`: `ctx` borrows `self` here.
+            push_open(&mut self.open, &mut self.seq, f, cg, nid);
             self.nodes.push(Node {
                 status: st,
                 parent: Some(id),

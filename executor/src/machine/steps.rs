@@ -20,12 +20,14 @@ pub(super) enum Next {
     Retry(Duration),
     /// Stop retrying; the step fails with this interrupt.
     Stop(Interrupt),
+    /// Stop retrying: more attempts will not help; the step ends as if exhausted.
+    GiveUp,
 }
 
 /// How a step's retries ended.
 pub(super) enum Retried<T> {
     Done(T),
-    /// Every attempt failed with errors worth retrying.
+    /// Every attempt failed, or one failed in a way retrying cannot mend.
     Exhausted,
     Stopped(Interrupt),
 }
@@ -51,6 +53,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 }
                 Err(e) => match on_error(self, attempt, e) {
                     Next::Stop(i) => return Retried::Stopped(i),
+                    Next::GiveUp => return Retried::Exhausted,
                     Next::Retry(wait) => {
                         if attempt < tries && !wait.is_zero() {
                             std::thread::sleep(wait);
@@ -234,7 +237,6 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
 
     pub(super) fn pick(&mut self, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
-        let mut gave_up = false;
         let r = self.retry(
             tries,
             true,
@@ -272,16 +274,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         Next::Retry(Duration::ZERO)
                     } else {
                         // Only a missed grasp is worth the same motion again.
-                        gave_up = true;
-                        Next::Stop(Interrupt::Replan(String::new()))
+                        Next::GiveUp
                     }
                 }
             },
         );
         match r {
             Retried::Done(()) => Ok(()),
-            Retried::Stopped(i) if !gave_up => Err(i),
-            Retried::Stopped(_) | Retried::Exhausted => {
+            Retried::Stopped(i) => Err(i),
+            Retried::Exhausted => {
                 self.status.faults_recovered += 1;
                 Err(Interrupt::Replan(format!("could not pick `{}`", m.object)))
             }
