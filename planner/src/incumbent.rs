@@ -147,11 +147,7 @@ mod tests {
     use super::*;
 
     fn act(x: f64) -> Vec<Action> {
-        vec![Action {
-            object: 0,
-            pick: Point::new(0.0, 0.0),
-            place: Point::new(x, 0.0),
-        }]
+        vec![Action::new(0, Point::new(0.0, 0.0), Point::new(x, 0.0))]
     }
 
     #[test]

@@ -130,26 +130,12 @@ impl Ctx<'_> {
                 continue;
             }
             if self.free_goal(&node.arr, k) {
-                out.push((
-                    Action {
-                        object: k,
-                        pick: node.arr[k],
-                        place: self.goal[k],
-                    },
-                    2.0,
-                ));
+                out.push((Action::new(k, node.arr[k], self.goal[k]), 2.0));
                 continue;
             }
             for s in 0..samples {
                 if let Some(p) = self.sample_buffer(&node.arr, k, s, rng) {
-                    out.push((
-                        Action {
-                            object: k,
-                            pick: node.arr[k],
-                            place: p,
-                        },
-                        1.0,
-                    ));
+                    out.push((Action::new(k, node.arr[k], p), 1.0));
                 }
             }
         }
@@ -279,19 +265,12 @@ impl Tree {
                 .collect();
             let a = if !ready.is_empty() {
                 let k = ready[rng.below(ready.len())];
-                Some(Action {
-                    object: k,
-                    pick: arr[k],
-                    place: ctx.goal[k],
-                })
+                Some(Action::new(k, arr[k], ctx.goal[k]))
             } else {
                 let k = open[rng.below(open.len())];
                 let which = rng.below(3);
-                ctx.sample_buffer(&arr, k, which, rng).map(|p| Action {
-                    object: k,
-                    pick: arr[k],
-                    place: p,
-                })
+                ctx.sample_buffer(&arr, k, which, rng)
+                    .map(|p| Action::new(k, arr[k], p))
             };
             let Some(a) = a else { continue };
             g += ctx.cm.action_cost(robot, a.pick, a.place);

@@ -256,13 +256,7 @@ impl Ctx<'_> {
         // set in pairs.
         let acts: Vec<Action> = acts
             .iter()
-            .map(|d| {
-                Some(Action {
-                    object: d.object,
-                    pick: d.pick?,
-                    place: d.place?,
-                })
-            })
+            .map(|d| Some(Action::new(d.object, d.pick?, d.place?)))
             .collect::<Option<_>>()?;
         // Local optimisation of the segment's travel.
         let sub = self
@@ -609,11 +603,7 @@ impl<'a, 'i> Search<'a, 'i> {
             // the child needs no allocation.
             let actions = if exact {
                 self.nodes[id].actions.clone().map(|mut all| {
-                    all.push(Action {
-                        object: k,
-                        pick: ctx.start[k],
-                        place: ctx.goal[k],
-                    });
+                    all.push(Action::new(k, ctx.start[k], ctx.goal[k]));
                     all
                 })
             } else {

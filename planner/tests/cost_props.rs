@@ -98,10 +98,10 @@ proptest! {
         let mut actions = Vec::new();
         for (k, &i) in idx.iter().enumerate() {
             if k % 2 == 0 {
-                actions.push(Action { object: i, pick: starts[i], place: buffers[i] });
-                actions.push(Action { object: i, pick: buffers[i], place: goals[i] });
+                actions.push(Action::new(i, starts[i], buffers[i]));
+                actions.push(Action::new(i, buffers[i], goals[i]));
             } else {
-                actions.push(Action { object: i, pick: starts[i], place: goals[i] });
+                actions.push(Action::new(i, starts[i], goals[i]));
             }
         }
         for m in models() {
@@ -134,16 +134,8 @@ fn plan_cost_follows_eq_a1() {
     let m = models()[0];
     let r = Point::new(0.0, 0.0);
     let acts = [
-        Action {
-            object: 0,
-            pick: Point::new(3.0, 4.0),
-            place: Point::new(3.0, 0.0),
-        },
-        Action {
-            object: 1,
-            pick: Point::new(6.0, 0.0),
-            place: Point::new(6.0, 8.0),
-        },
+        Action::new(0, Point::new(3.0, 4.0), Point::new(3.0, 0.0)),
+        Action::new(1, Point::new(6.0, 0.0), Point::new(6.0, 8.0)),
     ];
     // MC*2 + |r->p1| 5 + |p1->q1| 4 + |q1->p2| 3 + |p2->q2| 8, no return.
     assert!((m.plan_cost(r, &acts) - (2.0 + 5.0 + 4.0 + 3.0 + 8.0)).abs() < 1e-12);

@@ -157,11 +157,7 @@ fn rule_one_never_moves_the_object_just_moved() {
         no_repeat: false,
         ..ALL_RULES
     });
-    assert!(without.contains(&Action {
-        object: 0,
-        pick: arr[0],
-        place: goal[0]
-    }));
+    assert!(without.contains(&Action::new(0, arr[0], goal[0])));
 }
 
 #[test]

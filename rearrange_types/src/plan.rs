@@ -1,25 +1,48 @@
 //! Plans: the pick-and-place sequence every planner returns, and its JSON form.
 
 use crate::point::Point;
+use crate::pose::Pose2;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// One pick-and-place: take `object` from `pick` and put it at `place`.
+///
+/// A reach-aware robot model may also say where the base stands for each (`pick_from`,
+/// `place_from`: poses in the table frame, planner units, yaw from the table's x axis); the
+/// executor then drives there instead of to its own approach pose. The planners here leave
+/// both out (their cost models place the base by the closest-edge rule).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Action {
     pub object: usize,
     pub pick: Point,
     pub place: Point,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pick_from: Option<Pose2>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub place_from: Option<Pose2>,
 }
 
 impl Action {
+    /// A pick-and-place with no stand points.
+    pub fn new(object: usize, pick: Point, place: Point) -> Self {
+        Self {
+            object,
+            pick,
+            place,
+            pick_from: None,
+            place_from: None,
+        }
+    }
+
     /// The same move undone (used to turn a plan grown from the goal into one towards it).
     pub fn reversed(self) -> Self {
         Self {
             object: self.object,
             pick: self.place,
             place: self.pick,
+            pick_from: self.place_from,
+            place_from: self.pick_from,
         }
     }
 }

@@ -139,11 +139,7 @@ pub fn successors<'a>(
         let g = goal[k];
         let others = || (0..n).filter(move |&j| j != k).map(|j| arr[j]);
         if scene.free_among(g, others()) {
-            out.push(Action {
-                object: k,
-                pick: arr[k],
-                place: g,
-            });
+            out.push(Action::new(k, arr[k], g));
             continue;
         }
         let anc = if rules.buffer_to_buffer {
@@ -170,11 +166,7 @@ pub fn successors<'a>(
                 }
             };
             if scene.within_margin(p) && scene.clear_among(p, others()) {
-                out.push(Action {
-                    object: k,
-                    pick: arr[k],
-                    place: p,
-                });
+                out.push(Action::new(k, arr[k], p));
             }
         }
     }

@@ -189,11 +189,7 @@ pub fn allocate(
         } else {
             al.buffers[buffer_of_step[i]].pose
         };
-        actions.push(Action {
-            object: s.object,
-            pick: cur[s.object],
-            place,
-        });
+        actions.push(Action::new(s.object, cur[s.object], place));
         cur[s.object] = place;
     }
     Ok(Attempt {

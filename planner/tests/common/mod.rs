@@ -119,11 +119,7 @@ pub fn best_buffer_free(p: &Problem) -> Option<f64> {
                 p.goal()[k],
                 (0..arr.len()).filter(|&j| j != k).map(|j| arr[j]),
             );
-            acts.push(Action {
-                object: k,
-                pick: arr[k],
-                place: p.goal()[k],
-            });
+            acts.push(Action::new(k, arr[k], p.goal()[k]));
             arr[k] = p.goal()[k];
             free
         });
