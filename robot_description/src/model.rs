@@ -178,6 +178,13 @@ impl Chain {
     }
 
     /// The actuated joint `d`.
+    /// The URDF names of the actuated joints, in joint-vector order.
+    pub fn joint_names(&self) -> Vec<String> {
+        (0..self.actuated.len())
+            .map(|d| self.dof_joint(d).name.clone())
+            .collect()
+    }
+
     pub fn dof_joint(&self, d: usize) -> &ChainJoint {
         &self.joints[self.actuated[d]]
     }

@@ -266,4 +266,50 @@ impl TableGeometry {
             source: last.expect("at least one yaw was tried"),
         })
     }
+
+    /// The straight descent of grasp `g`, made `pregrasp_height` above: IK waypoints every
+    /// `step` metres or closer, from just below the pre-grasp down to the grasp itself
+    /// (the last waypoint is `g.grasp`). The torso stays where the pre-grasp put it and each
+    /// waypoint is seeded from the one above, so consecutive waypoints are close in joint
+    /// space and the arm follows the vertical line. Reversed, it is the lift.
+    pub fn descent(
+        &self,
+        chain: &Chain,
+        g: &OverhandGrasp,
+        pregrasp_height: f64,
+        step: f64,
+        opts: &IkOptions,
+    ) -> Result<Vec<Joints>, TableError> {
+        let opts = IkOptions {
+            min_joint_height: Some(self.height + 0.01),
+            ..opts.clone()
+        };
+        let n = if step > 0.0 && pregrasp_height.is_finite() {
+            ((pregrasp_height / step).ceil() as usize).max(1)
+        } else {
+            1
+        };
+        let mut out = Vec::with_capacity(n);
+        let mut seed = g.pregrasp;
+        for k in 1..n {
+            let dz = pregrasp_height * (1.0 - k as f64 / n as f64);
+            let q = chain
+                .ik(
+                    &g.target.raised(dz),
+                    Torso::Fixed(g.pregrasp[0]),
+                    &seed,
+                    &opts,
+                )
+                .map_err(|source| TableError::OutOfReach {
+                    x: g.target.position[0],
+                    y: g.target.position[1],
+                    base: g.base,
+                    source,
+                })?;
+            out.push(q);
+            seed = q;
+        }
+        out.push(g.grasp);
+        Ok(out)
+    }
 }

@@ -93,6 +93,41 @@ fn overhand_grasps_from_the_approach_pose() {
     ));
 }
 
+/// The descent is a straight vertical line in waypoints at most `step` apart, ending at
+/// the grasp, with the torso still and no joint jumping between waypoints.
+#[test]
+fn the_descent_follows_the_vertical_line_in_small_steps() {
+    let c = Chain::fetch();
+    let t = table();
+    let opts = IkOptions::default();
+    for tp in [[0.6, 0.15], [0.3, 0.35], [1.0, 0.6]] {
+        let p = t.to_world(tp);
+        let base = t.approach_pose(p, &Approach::default()).unwrap();
+        let g = t.overhand_grasp(&c, &base, p, 0.06, 0.10, &opts).unwrap();
+        let d = t.descent(&c, &g, 0.10, 0.02, &opts).unwrap();
+        assert_eq!(d.len(), 5, "{tp:?}: 10 cm in steps of 2 cm");
+        assert_eq!(*d.last().unwrap(), g.grasp);
+        let top = c.fk(&g.pregrasp).translation.vector;
+        let mut prev = (g.pregrasp, top.z);
+        for (i, q) in d.iter().enumerate() {
+            assert!(c.within_limits(q));
+            assert_eq!(q[0], g.pregrasp[0], "{tp:?} waypoint {i}: torso still");
+            let tip = c.fk(q).translation.vector;
+            assert!(
+                (tip.xy() - top.xy()).norm() < 2e-3,
+                "{tp:?} waypoint {i} off the line"
+            );
+            let dz = prev.1 - tip.z;
+            assert!((dz - 0.02).abs() < 2e-3, "{tp:?} waypoint {i} steps {dz} m");
+            let jump = (0..8).map(|j| (q[j] - prev.0[j]).abs()).fold(0.0, f64::max);
+            assert!(jump < 0.3, "{tp:?} waypoint {i}: a joint jumps {jump} rad");
+            prev = (*q, tip.z);
+        }
+    }
+    assert_eq!(c.joint_names().len(), 8);
+    assert_eq!(c.joint_names()[0], "torso_lift_joint");
+}
+
 #[test]
 fn planner_units_map_to_metres_and_back() {
     let t = table();
