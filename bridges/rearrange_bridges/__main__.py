@@ -81,7 +81,7 @@ def tool(a, keys: P.Keys, connect: list[str]) -> None:
                         sys.exit(f"timed out waiting for {who}")
                     time.sleep(0.05)
         else:
-            for r in s.get(keys.ground_truth, payload=P.encode({"v": 1}), timeout=10):
+            for r in s.get(keys.ground_truth, payload=P.encode({"v": P.VERSION}), timeout=10):
                 if r.ok is not None:
                     print(bytes(r.ok.payload.to_bytes()).decode())
                     return

@@ -7,9 +7,13 @@
   ``sim/ground_truth`` (queryable, tests only), ``robot/alive`` (liveliness token).
 
 Navigation drives around the table's edge at ``speed`` m/s; arm phases take ``arm_s`` each;
-all durations are multiplied by ``time_scale`` so tests run fast. A crash fault closes the
-Zenoh session in the middle of a goal (the token disappears, the goal never ends), waits,
-and opens a new session: the world, including the object in the gripper, survives.
+all durations are multiplied by ``time_scale`` so tests run fast. A goal that outlives its
+``deadline_s`` is stopped and reported as ``timeout``; a cancelled goal stops within one
+``POLL_S`` slice and publishes ``cancelled`` (well within the protocol's
+``CANCEL_RESULT_WITHIN_S``). A crash fault closes the Zenoh session in the middle of a goal
+(the token disappears, the goal never ends), waits, and opens a new session: the world,
+including the object in the gripper, survives. Every pose goes out in the ``map`` frame,
+stamped on the mock's monotonic clock.
 """
 
 from __future__ import annotations
@@ -30,7 +34,10 @@ from .world import World, dist
 JSON = zenoh.Encoding.APPLICATION_JSON
 
 #: The mock's version, reported in its robot status.
-VERSION = "0.1.0"
+VERSION = "0.2.0"
+
+#: How often a running goal looks for a cancel or its deadline (s).
+POLL_S = 0.02
 
 
 def log(msg: str) -> None:
@@ -52,6 +59,7 @@ class MockFetch:
         self.running_goal: int | None = None
         self.last_goal = 0
         self.cancel_goal: int | None = None
+        self.deadline: float = float("inf")  # monotonic time the running goal must end by
         self.running_task: tuple[str, P.CommandKind] | None = None  # (task id, kind)
         self.last_result: P.ActionResult | None = None
         self.commands = 0
@@ -175,8 +183,19 @@ class MockFetch:
             self._reply(query, refused)
             return
         gid = g["goal_id"]
+        cmd = g["command"]
+        problem = None
+        if g["header"]["frame_id"] != P.MAP_FRAME:
+            problem = f"the goal is in frame `{g['header']['frame_id']}`, expected `map`"
+        elif not g["deadline_s"] > 0:
+            problem = f"deadline_s must be positive, got {g['deadline_s']}"
+        elif cmd["kind"] != "navigate":
+            problem = P.arm_problem(cmd["arm"])
+        reason: str | None
         with self.lock:
-            if gid <= self.last_goal:
+            if problem is not None:
+                reason = f"malformed goal: {problem}"
+            elif gid <= self.last_goal:
                 reason = f"goal {gid} is not newer than goal {self.last_goal} (stale or duplicate)"
             elif self.running_goal is not None:
                 reason = f"busy with goal {self.running_goal}"
@@ -185,6 +204,7 @@ class MockFetch:
                 self.last_goal = gid
                 self.running_goal = gid
                 self.running_task = (g["task_id"], g["command"]["kind"])
+                self.deadline = time.monotonic() + g["deadline_s"]
         if reason:
             log(f"refusing goal {gid}: {reason}")
             no: P.GoalAck = {"v": P.VERSION, "goal_id": gid, "accepted": False, "reason": reason}
@@ -231,7 +251,7 @@ class MockFetch:
             self.seq += 1
             msg: P.Observation = {
                 "v": P.VERSION, "request_id": r["request_id"], "seq": self.seq,
-                "stamp": time.monotonic(), "robot": self._pose(),
+                "header": P.header(), "robot": self._pose(),
                 "objects": self.world.observed(), "holding": self.world.holding,
             }
         self._reply(query, msg)
@@ -240,8 +260,9 @@ class MockFetch:
         P.decode("ground_truth_request", P.payload(query))
         with self.lock:
             msg: P.GroundTruth = {
-                "v": P.VERSION, "robot": self._pose(), "objects": self.world.truth(),
-                "holding": self.world.holding, "faults": list(self.faults.fired),
+                "v": P.VERSION, "header": P.header(), "robot": self._pose(),
+                "objects": self.world.truth(), "holding": self.world.holding,
+                "faults": list(self.faults.fired),
             }
         self._reply(query, msg)
 
@@ -257,26 +278,37 @@ class MockFetch:
         with self.lock:
             self.seq += 1
             msg: P.ActionFeedback = {"v": P.VERSION, "seq": self.seq, "goal_id": gid,
-                                     "phase": phase, "progress": progress, "robot": self._pose()}
+                                     "header": P.header(), "phase": phase,
+                                     "progress": progress, "robot": self._pose()}
         self._publish(self.pub_feedback, msg)
 
     def _result(self, gid: int, outcome: P.Outcome) -> None:
         with self.lock:
             self.seq += 1
             msg: P.ActionResult = {"v": P.VERSION, "seq": self.seq, "goal_id": gid,
-                                   "outcome": outcome, "robot": self._pose(),
+                                   "header": P.header(), "outcome": outcome, "robot": self._pose(),
                                    "holding": self.world.holding}
             self.running_goal = None
             self.running_task = None
             self.cancel_goal = None
+            self.deadline = float("inf")
             self.last_result = msg
         self._publish(self.pub_result, msg)
 
-    def _sleep(self, seconds: float, gid: int) -> bool:
-        """Sleeps scaled time; false when the goal was cancelled meanwhile."""
-        time.sleep(max(0.0, seconds * self.time_scale))
-        with self.lock:
-            return self.cancel_goal != gid
+    def _sleep(self, seconds: float, gid: int) -> P.Outcome | None:
+        """Sleeps scaled time in slices of ``POLL_S``; the outcome that ends the goal early
+        (cancelled, or past its deadline), or None."""
+        until = time.monotonic() + max(0.0, seconds * self.time_scale)
+        while True:
+            with self.lock:
+                if self.cancel_goal == gid:
+                    return {"status": "cancelled"}
+                if time.monotonic() > self.deadline:
+                    return failed("timeout", "the goal ran past its deadline")
+            left = until - time.monotonic()
+            if left <= 0:
+                return None
+            time.sleep(min(left, POLL_S))
 
     def _work(self) -> None:
         while not self.closed.is_set():
@@ -314,8 +346,8 @@ class MockFetch:
         length = self.world.table.walk(here, (pose["x"], pose["y"])) + 0.2
         steps = 4
         for k in range(steps):
-            if not self._sleep(length / self.speed / steps, gid):
-                return {"status": "cancelled"}
+            if (early := self._sleep(length / self.speed / steps, gid)) is not None:
+                return early
             if fails and k == 1:
                 return failed("navigation_failed", "the path is blocked")
             self._feedback(gid, "navigating", (k + 1) / steps)
@@ -323,12 +355,13 @@ class MockFetch:
             self.world.robot = {"x": pose["x"], "y": pose["y"], "yaw": pose["yaw"]}
         return {"status": "succeeded"}
 
-    def _arm(self, gid: int, phases: list[str]) -> bool:
+    def _arm(self, gid: int, phases: list[str]) -> P.Outcome | None:
+        """Runs arm phases; the outcome that ended them early, or None."""
         for k, ph in enumerate(phases):
             self._feedback(gid, ph, k / len(phases))
-            if not self._sleep(self.arm_s, gid):
-                return False
-        return True
+            if (early := self._sleep(self.arm_s, gid)) is not None:
+                return early
+        return None
 
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
@@ -337,8 +370,8 @@ class MockFetch:
                 return failed("bad_command", f"already holding {self.world.holding}")
             if not self.world.reachable(p):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
-        if not self._arm(gid, ["pregrasp", "descend"]):
-            return {"status": "cancelled"}
+        if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
+            return early
         with self.lock:
             if self.faults.grasp_misses(obj):
                 return failed("grasp_missed", "the gripper closed on nothing (injected)")
@@ -347,6 +380,8 @@ class MockFetch:
                 return failed("grasp_missed", f"no {obj} at {p}")
             del self.world.objects[obj]
             self.world.holding = obj
+        # The object is held once the fingers close: the lift runs to its end, and the goal
+        # succeeds, whatever arrives meanwhile.
         self._arm(gid, ["close", "lift"])
         return {"status": "succeeded"}
 
@@ -363,8 +398,8 @@ class MockFetch:
                 return failed("nothing_held", "the object fell during transport (injected)")
             if not self.world.reachable(p):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
-        if not self._arm(gid, ["pregrasp", "descend"]):
-            return {"status": "cancelled"}
+        if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
+            return early
         with self.lock:
             if self.faults.blocks(obj):
                 return failed("placement_blocked", "something is in the way (injected)")

@@ -8,10 +8,18 @@ import types
 from collections.abc import Mapping
 from typing import Any, Literal, NotRequired, TypedDict, Union, get_args, get_origin, get_type_hints
 
-VERSION = 1
+#: The protocol major version (docs/PROTOCOL.md, "Version policy").
+VERSION = 2
 
 #: How often the executor and the robot bridge publish a heartbeat (s); as the Rust side.
 HEARTBEAT_PERIOD_S = 0.2
+
+#: The world frame, and the planner messages' table frame.
+MAP_FRAME = "map"
+TABLE_FRAME = "table"
+
+#: A cancelled goal's terminal result is published within this time of the cancel ack (s).
+CANCEL_RESULT_WITHIN_S = 2.0
 
 # -- the messages, as the Rust types declare them ---------------------------------------------
 # Each TypedDict below is both the static type mypy checks the bridges against and the runtime
@@ -29,9 +37,31 @@ class Pose(TypedDict):
     yaw: float
 
 
+class Header(TypedDict):
+    """The frame of a message's poses, and when they held on the sender's clock (s)."""
+
+    frame_id: str
+    stamp: float
+
+
 class NavigateCommand(TypedDict):
     kind: Literal["navigate"]
     pose: Pose
+
+
+class GripperGoal(TypedDict):
+    position: float  # finger gap (m)
+    max_effort: float  # N
+
+
+class ArmMotion(TypedDict):
+    """Joint waypoints per phase, in `joints` order; the bridge sets the timing."""
+
+    joints: list[str]
+    pregrasp: list[Joints]
+    descend: list[Joints]
+    gripper: GripperGoal
+    retreat: list[Joints]
 
 
 class PickCommand(TypedDict):
@@ -39,8 +69,7 @@ class PickCommand(TypedDict):
     object: str
     position: Xy
     yaw: float
-    pregrasp: Joints
-    grasp: Joints
+    arm: ArmMotion
 
 
 class PlaceCommand(TypedDict):
@@ -48,8 +77,7 @@ class PlaceCommand(TypedDict):
     object: str
     position: Xy
     yaw: float
-    pregrasp: Joints
-    grasp: Joints
+    arm: ArmMotion
 
 
 Command = NavigateCommand | PickCommand | PlaceCommand
@@ -59,6 +87,8 @@ class ActionGoal(TypedDict):
     v: int
     goal_id: int
     task_id: str
+    header: Header
+    deadline_s: float
     command: Command
 
 
@@ -84,6 +114,7 @@ class ActionFeedback(TypedDict):
     v: int
     seq: int
     goal_id: int
+    header: Header
     phase: str
     progress: float
     robot: Pose
@@ -120,6 +151,7 @@ class ActionResult(TypedDict):
     v: int
     seq: int
     goal_id: int
+    header: Header
     outcome: Outcome
     robot: Pose
     holding: NotRequired[str | None]
@@ -172,7 +204,7 @@ class Observation(TypedDict):
     v: int
     request_id: str
     seq: int
-    stamp: float
+    header: Header
     robot: Pose
     objects: list[ObservedObject]
     holding: str | None
@@ -184,6 +216,7 @@ class GroundTruthRequest(TypedDict):
 
 class GroundTruth(TypedDict):
     v: int
+    header: Header
     robot: Pose
     objects: list[ObservedObject]
     holding: str | None
@@ -197,6 +230,7 @@ class ObjectGoal(TypedDict):
 
 class Task(TypedDict):
     task_id: str
+    header: Header
     goals: list[ObjectGoal]
 
 
@@ -206,7 +240,7 @@ class Submit(TypedDict):
 
 
 class Bare(TypedDict):
-    kind: Literal["replan", "pause", "resume", "abort", "status"]
+    kind: Literal["replan", "pause", "resume", "abort", "stop", "status"]
 
 
 class OperatorCommand(TypedDict):
@@ -216,8 +250,8 @@ class OperatorCommand(TypedDict):
 
 
 State = Literal[
-    "idle", "observing", "planning", "executing", "paused", "waiting_for_robot", "succeeded",
-    "failed", "aborted",
+    "idle", "observing", "planning", "executing", "paused", "stopped", "waiting_for_robot",
+    "waiting_for_planner", "succeeded", "failed", "aborted",
 ]
 
 
@@ -235,9 +269,25 @@ class NotAtGoal(TypedDict):
     reason: str
 
 
+class GoalProgress(TypedDict):
+    goal_id: int
+    kind: CommandKind
+    phase: str
+    fraction: float
+    robot: Pose
+
+
+class Metrics(TypedDict):
+    elapsed_s: float
+    goals_sent: int
+    goals_failed: int
+    plan_cost: NotRequired[float | None]
+
+
 class Status(TypedDict):
     v: int
     seq: int
+    header: Header
     task_id: str | None
     state: State
     current_action: CurrentAction | None
@@ -247,6 +297,8 @@ class Status(TypedDict):
     faults_recovered: int
     not_at_goal: list[NotAtGoal]
     message: str
+    progress: NotRequired[GoalProgress | None]
+    metrics: NotRequired[Metrics | None]
 
 
 class OperatorReply(TypedDict):
@@ -258,7 +310,8 @@ class OperatorReply(TypedDict):
 
 
 EventStep = Literal[
-    "task", "observe", "plan", "navigate", "pick", "place", "put_down", "pause", "wait_for_robot",
+    "task", "observe", "plan", "navigate", "pick", "place", "put_down", "pause", "stop",
+    "resume", "wait_for_robot", "wait_for_planner",
 ]
 
 
@@ -275,15 +328,26 @@ class PhaseFailed(TypedDict):
     reason: str
 
 
+class EventData(TypedDict):
+    goal_id: NotRequired[int]
+    attempt: NotRequired[int]
+    pose: NotRequired[Pose]
+    position: NotRequired[Xy]
+    cost: NotRequired[float]
+    actions: NotRequired[int]
+
+
 class Event(TypedDict):
     v: int
     seq: int
     t: float
+    header: Header
     task_id: str | None
     step: EventStep
     phase: PhaseStarted | PhaseSucceeded | PhaseFailed
     object: NotRequired[str | None]
     detail: str
+    data: NotRequired[EventData]
 
 
 class TableSize(TypedDict):
@@ -311,6 +375,8 @@ class Action(TypedDict):
     object: int
     pick: Xy
     place: Xy
+    pick_from: NotRequired[Pose]  # base stand points, table frame, planner units
+    place_from: NotRequired[Pose]
 
 
 class Plan(TypedDict):
@@ -323,11 +389,24 @@ class Plan(TypedDict):
 class PlanRequest(TypedDict):
     v: int
     request_id: str
+    header: Header
     problem: Instance
     algorithm: str
     timeout_s: float
     iterations: NotRequired[int | None]
     seed: int
+    warm_start: NotRequired[Plan | None]
+
+
+class PlanCancel(TypedDict):
+    v: int
+    request_id: str
+
+
+class PlanCancelAck(TypedDict):
+    v: int
+    request_id: str
+    cancelled: bool
 
 
 class Solved(TypedDict):
@@ -337,13 +416,16 @@ class Solved(TypedDict):
 
 class PlanError(TypedDict):
     status: Literal["error"]
-    kind: Literal["bad_request", "invalid_problem", "invalid_option", "no_plan", "infeasible"]
+    kind: Literal[
+        "bad_request", "invalid_problem", "invalid_option", "no_plan", "infeasible", "cancelled",
+    ]
     message: str
 
 
 class PlanReply(TypedDict):
     v: int
     request_id: str
+    header: Header
     result: Solved | PlanError
 
 
@@ -351,6 +433,7 @@ class PlanUpdate(TypedDict):
     v: int
     seq: int
     request_id: str
+    header: Header
     cost: float
     elapsed_s: float
     final: bool
@@ -367,7 +450,7 @@ KINDS: dict[str, Any] = {
     "ground_truth_request": GroundTruthRequest, "ground_truth": GroundTruth,
     "operator_command": OperatorCommand, "operator_reply": OperatorReply, "status": Status,
     "event": Event, "plan_request": PlanRequest, "plan_reply": PlanReply,
-    "plan_update": PlanUpdate,
+    "plan_update": PlanUpdate, "plan_cancel": PlanCancel, "plan_cancel_ack": PlanCancelAck,
 }
 
 #: TypedDicts whose extra fields are allowed.
@@ -482,7 +565,9 @@ def check(kind: str, msg: Any) -> dict[str, Any]:
     if not isinstance(msg, dict):
         raise ProtocolError(f"{kind}: expected a JSON object, got {type(msg).__name__}")
     if msg.get("v") != VERSION:
-        raise ProtocolError(f"{kind}: protocol version {msg.get('v')!r}, expected {VERSION}")
+        raise ProtocolError(
+            f"{kind} message has protocol version {msg.get('v')!r}, this bridge speaks {VERSION}"
+        )
     _check_fields(kind, KINDS[kind], msg)
     return msg
 
@@ -499,6 +584,29 @@ def payload(query: Any) -> bytes:
     """A zenoh query's payload as bytes (empty when it carries none)."""
     p = query.payload
     return b"" if p is None else bytes(p.to_bytes())
+
+
+def header(frame_id: str = MAP_FRAME, stamp: float | None = None) -> Header:
+    """A header in `frame_id`, stamped on this process's monotonic clock unless given."""
+    import time
+
+    return {"frame_id": frame_id, "stamp": time.monotonic() if stamp is None else stamp}
+
+
+def arm_problem(arm: ArmMotion) -> str | None:
+    """Why an arm motion cannot run as sent (as Rust ``ArmMotion::check``), or None."""
+    if len(arm["joints"]) != 8:
+        return f"{len(arm['joints'])} joint names, expected 8"
+    for name in ("pregrasp", "descend", "retreat"):
+        phase = arm[name]
+        if not phase:
+            return f"phase `{name}` has no waypoints"
+        for i, q in enumerate(phase):
+            if len(q) != 8:
+                return f"phase `{name}` waypoint {i} has {len(q)} joints, expected 8"
+            if any(x != x or x in (float("inf"), float("-inf")) for x in q):
+                return f"phase `{name}` waypoint {i} is not finite"
+    return None
 
 
 def encode(msg: Mapping[str, Any]) -> bytes:
@@ -521,6 +629,7 @@ class Keys:
 
     plan_request = property(lambda s: s._k("planner/request"))
     plan_updates = property(lambda s: s._k("planner/plans"))
+    plan_cancel = property(lambda s: s._k("planner/cancel"))
     planner_alive = property(lambda s: s._k("planner/alive"))
     action_goal = property(lambda s: s._k("robot/action/goal"))
     action_cancel = property(lambda s: s._k("robot/action/cancel"))

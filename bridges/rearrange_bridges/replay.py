@@ -72,7 +72,7 @@ class ReplayBridge:
             if q is not None:
                 g = P.decode("action_goal", P.payload(q))
                 if not pairs:
-                    q.reply(q.key_expr, P.encode({"v": 1, "goal_id": g["goal_id"],
+                    q.reply(q.key_expr, P.encode({"v": P.VERSION, "goal_id": g["goal_id"],
                                                   "accepted": False, "reason": "log exhausted"}),
                             encoding=JSON)
                     q.drop()
@@ -80,8 +80,8 @@ class ReplayBridge:
                 rec, res = pairs.pop(0)
                 if rec["command"] != g["command"]:
                     self.mismatches.append(f"{g['command']} != recorded {rec['command']}")
-                q.reply(q.key_expr, P.encode({"v": 1, "goal_id": g["goal_id"], "accepted": True}),
-                        encoding=JSON)
+                yes = {"v": P.VERSION, "goal_id": g["goal_id"], "accepted": True}
+                q.reply(q.key_expr, P.encode(yes), encoding=JSON)
                 q.drop()
                 self.seq += 1
                 pub.put(P.encode({**res, "goal_id": g["goal_id"], "seq": self.seq}))

@@ -5,15 +5,18 @@ is wrong."""
 
 import json
 from pathlib import Path
+from typing import get_args
 
 import pytest
 from rearrange_bridges import protocol as P
 
-FIX = Path(__file__).resolve().parents[2] / "protocol" / "fixtures"
+FIXTURES = Path(__file__).resolve().parents[2] / "protocol" / "fixtures"
+FIX = FIXTURES / f"v{P.VERSION}"
 
 KIND = {
     "plan_request": "plan_request", "plan_reply_solved": "plan_reply",
     "plan_reply_error": "plan_reply", "plan_update": "plan_update",
+    "plan_cancel": "plan_cancel", "plan_cancel_ack": "plan_cancel_ack",
     "action_goal_navigate": "action_goal", "action_goal_pick": "action_goal",
     "action_goal_place": "action_goal", "goal_ack": "goal_ack",
     "cancel_request": "cancel_request", "cancel_ack": "cancel_ack",
@@ -23,38 +26,53 @@ KIND = {
     "robot_status_request": "robot_status_request", "robot_status": "robot_status",
     "heartbeat": "heartbeat",
     "ground_truth": "ground_truth", "operator_submit": "operator_command",
-    "operator_pause": "operator_command", "operator_reply": "operator_reply",
-    "status": "status", "event": "event",
+    "operator_pause": "operator_command", "operator_stop": "operator_command",
+    "operator_reply": "operator_reply", "status": "status", "event": "event",
 }
+
+
+def map_at(stamp):
+    return {"frame_id": "map", "stamp": stamp}
 
 
 POSE = {"x": 1.6, "y": -0.35, "yaw": 1.25}
 JOINTS = [0.2, 0.1, -0.4, 0.0, 1.0, 0.0, 0.9, 0.0]
+Q2 = [0.2, 0.1, -0.3, 0.0, 1.1, 0.0, 0.8, 0.0]
+Q3 = [0.2, 0.1, -0.2, 0.0, 1.2, 0.0, 0.7, 0.0]
+NAMES = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "upperarm_roll_joint",
+         "elbow_flex_joint", "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint"]
 ACTIONS = [
-    {"object": 0, "pick": [100.0, 100.0], "place": [900.0, 600.0]},
+    {"object": 0, "pick": [100.0, 100.0], "place": [900.0, 600.0],
+     "pick_from": {"x": 100.0, "y": -80.0, "yaw": 1.5}},
     {"object": 1, "pick": [300.0, 500.0], "place": [100.0, 100.0]},
 ]
 STATUS = {
-    "v": 1, "seq": 9, "task_id": "task-1", "state": "executing",
+    "v": 2, "seq": 9, "header": map_at(10.0), "task_id": "task-1", "state": "executing",
     "current_action": {"plan_id": 2, "index": 0, "object": "cup", "pick": [1.6, 0.1],
                        "place": [1.9, 0.3]},
     "done": 0, "total": 1, "replans": 1, "faults_recovered": 1,
     "not_at_goal": [{"name": "cup", "position": [1.6, 0.1], "reason": "not yet moved"}],
     "message": "executing plan 2",
+    "progress": {"goal_id": 12, "kind": "pick", "phase": "descend", "fraction": 0.25,
+                 "robot": POSE},
+    "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5},
 }
 OBJECTS = [{"name": "cup", "position": [1.6, 0.1]}, {"name": "bowl", "position": [1.8, 0.5]}]
 
 # fixture -> (path, expected value) pairs, paths as tuples of keys and indices.
 EXPECT: dict[str, list[tuple[tuple, object]]] = {
     "plan_request": [
+        (("header", "frame_id"), "table"),
         (("problem", "table"), {"width": 1200.0, "height": 800.0}),
         (("problem", "radius"), 40.0),
         (("problem", "robot"), {"model": "mobile", "start": [600.0, 0.0]}),
         (("problem", "start", 1), [300.0, 500.0]),
         (("problem", "goal", 0), [900.0, 600.0]),
         (("timeout_s",), 2.0), (("seed",), 3), (("algorithm",), "strap"),
+        (("warm_start", "actions"), ACTIONS), (("warm_start", "cost"), 2904.5),
     ],
     "plan_reply_solved": [
+        (("header",), {"frame_id": "table", "stamp": 5.5}),
         (("result", "status"), "solved"), (("result", "plan", "actions"), ACTIONS),
         (("result", "plan", "cost"), 2904.5), (("result", "plan", "stats", "seed"), 3),
     ],
@@ -62,18 +80,30 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
         (("result",), {"status": "error", "kind": "invalid_problem",
                        "message": "start object 2 overlaps start object 5"}),
     ],
-    "plan_update": [(("actions",), ACTIONS), (("final",), False), (("seq",), 7)],
+    "plan_update": [(("actions",), ACTIONS), (("final",), False), (("seq",), 7),
+                    (("header", "frame_id"), "table")],
+    "plan_cancel": [(("request_id",), "task-1/plan-4")],
+    "plan_cancel_ack": [(("request_id",), "task-1/plan-4"), (("cancelled",), True)],
     "action_goal_navigate": [(("command",), {"kind": "navigate", "pose": POSE}),
-                             (("goal_id",), 11), (("task_id",), "task-1")],
-    "action_goal_pick": [(("command", "kind"), "pick"), (("command", "pregrasp"), JOINTS),
-                         (("command", "grasp", 6), 0.9), (("command", "position"), [1.6, 0.1])],
+                             (("goal_id",), 11), (("task_id",), "task-1"),
+                             (("header",), map_at(7.0)), (("deadline_s",), 60.0)],
+    "action_goal_pick": [
+        (("command", "kind"), "pick"), (("command", "position"), [1.6, 0.1]),
+        (("command", "arm", "joints"), NAMES), (("command", "arm", "pregrasp"), [JOINTS]),
+        (("command", "arm", "descend"), [Q2, Q3]), (("command", "arm", "retreat"), [Q2, JOINTS]),
+        (("command", "arm", "gripper"), {"position": 0.0, "max_effort": 60.0}),
+        (("deadline_s",), 30.0),
+    ],
     "action_goal_place": [(("command", "kind"), "place"), (("command", "position"), [1.9, 0.3]),
+                          (("command", "arm", "gripper", "position"), 0.1),
                           (("goal_id",), 13)],
     "goal_ack": [(("accepted",), False), (("reason",), "already running goal 11")],
     "cancel_request": [(("goal_id",), 12)],
     "cancel_ack": [(("cancelled",), True)],
-    "action_feedback": [(("robot",), POSE), (("progress",), 0.5), (("phase",), "navigating")],
-    "action_result_succeeded": [(("outcome",), {"status": "succeeded"}), (("holding",), "cup")],
+    "action_feedback": [(("robot",), POSE), (("progress",), 0.5), (("phase",), "navigating"),
+                        (("header",), map_at(7.5))],
+    "action_result_succeeded": [(("outcome",), {"status": "succeeded"}), (("holding",), "cup"),
+                                (("header",), map_at(8.5))],
     "action_result_failed": [
         (("outcome",), {"status": "failed", "reason": "grasp_missed",
                         "message": "gripper closed on nothing"}),
@@ -87,18 +117,28 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
         (("bridge",), "mock-fetch 0.1.0"), (("emergency_stop",), False), (("holding",), "cup"),
         (("last_result", "outcome"), {"status": "succeeded"}), (("last_result", "seq"), 41),
     ],
-    "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25), (("stamp",), 12.5)],
-    "ground_truth_request": [(("v",), 1)],
-    "ground_truth": [(("objects", 1, "name"), "bowl"), (("faults",), ["grasp_miss"])],
+    "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25),
+                    (("header",), map_at(12.5))],
+    "ground_truth_request": [(("v",), 2)],
+    "ground_truth": [(("objects", 1, "name"), "bowl"), (("faults",), ["grasp_miss"]),
+                     (("header",), map_at(13.0))],
     "operator_submit": [(("command", "task", "goals", 0),
-                         {"name": "cup", "position": [1.9, 0.3]})],
+                         {"name": "cup", "position": [1.9, 0.3]}),
+                        (("command", "task", "header"), map_at(0.5))],
     "operator_pause": [(("command",), {"kind": "pause"}), (("command_id",), "op-2")],
+    "operator_stop": [(("command",), {"kind": "stop"}), (("command_id",), "op-3")],
     "operator_reply": [(("status",), STATUS), (("accepted",), True)],
     "status": [(("current_action", "place"), [1.9, 0.3]), (("not_at_goal",),
-                                                          STATUS["not_at_goal"])],
+                                                          STATUS["not_at_goal"]),
+               (("progress",), STATUS["progress"]), (("metrics",), STATUS["metrics"])],
     "event": [(("phase",), {"phase": "failed", "reason": "grasp_missed"}), (("step",), "pick"),
-              (("object",), "cup"), (("t",), 4.25)],
+              (("object",), "cup"), (("t",), 4.25), (("header",), map_at(4.25)),
+              (("data",), {"goal_id": 12, "attempt": 1, "position": [1.6, 0.1]})],
 }
+
+#: v1 fixture -> its message kind (as it was in v1), for the refusal test.
+V1_KIND = {k: v for k, v in KIND.items() if k not in {"plan_cancel", "plan_cancel_ack",
+                                                      "operator_stop"}}
 
 
 def _at(msg: object, path: tuple) -> object:
@@ -145,8 +185,8 @@ def test_bad_messages_are_refused_by_name():
     good = json.loads((FIX / "action_goal_pick.json").read_text())
     with pytest.raises(P.ProtocolError, match="malformed JSON"):
         P.decode("action_goal", b"{nope")
-    with pytest.raises(P.ProtocolError, match="version 2"):
-        P.check("action_goal", {**good, "v": 2})
+    with pytest.raises(P.ProtocolError, match="version 3"):
+        P.check("action_goal", {**good, "v": 3})
     with pytest.raises(P.ProtocolError, match="unknown field"):
         P.check("action_goal", {**good, "extra": 1})
     with pytest.raises(P.ProtocolError, match="missing"):
@@ -163,3 +203,38 @@ def test_keys_match_the_rust_module():
     assert k.robot_status == "rearrange/fetch-1/robot/status"
     with pytest.raises(ValueError):
         P.Keys("a/b")
+
+
+def test_every_version_1_message_is_refused_naming_both_versions():
+    """Golden: the v1 fixtures, as v1 peers sent them, are refused before any field is
+    looked at, with a message naming both versions."""
+    old = sorted((FIXTURES / "v1").glob("*.json"))
+    assert {f.stem for f in old} == set(V1_KIND)
+    for f in old:
+        with pytest.raises(P.ProtocolError) as e:
+            P.decode(V1_KIND[f.stem], f.read_bytes())
+        assert "protocol version 1, this bridge speaks 2" in str(e.value), f.stem
+
+
+REASONS = ["grasp_missed", "nothing_held", "placement_blocked", "navigation_failed",
+           "unreachable", "bad_command", "emergency_stop", "controller_failed",
+           "motion_planning_failed", "collision", "timeout", "perception_failed"]
+
+
+def test_every_failure_reason_survives_a_round_trip_unknown_ones_too():
+    good = json.loads((FIX / "action_result_failed.json").read_text())
+    assert sorted(REASONS) == sorted(get_args(P.Failure)), "a test name per known reason"
+    for reason in [*REASONS, "gripper_on_fire"]:
+        msg = {**good, "outcome": {**good["outcome"], "reason": reason}}
+        back = P.decode("action_result", P.encode(msg))
+        assert back["outcome"]["reason"] == reason
+
+
+def test_arm_motions_that_cannot_run_are_named():
+    goal = json.loads((FIX / "action_goal_pick.json").read_text())
+    arm = goal["command"]["arm"]
+    assert P.arm_problem(arm) is None
+    assert P.arm_problem({**arm, "descend": []}) == "phase `descend` has no waypoints"
+    assert "not finite" in str(P.arm_problem({**arm, "retreat": [[float("nan")] * 8]}))
+    assert "7 joint names" in str(P.arm_problem({**arm, "joints": arm["joints"][:7]}))
+    assert "has 3 joints" in str(P.arm_problem({**arm, "pregrasp": [[0.0, 0.0, 0.0]]}))

@@ -71,13 +71,19 @@ def result_for(results, gid):
     raise AssertionError(f"no result for goal {gid}")
 
 
-def goal(gid, cmd):
-    return {"v": 1, "goal_id": gid, "task_id": "t", "command": cmd}
+def goal(gid, cmd, deadline_s=60.0):
+    return {"v": P.VERSION, "goal_id": gid, "task_id": "t", "header": P.header(),
+            "deadline_s": deadline_s, "command": cmd}
+
+
+def arm():
+    q = [0.0] * 8
+    return {"joints": [f"j{i}" for i in range(8)], "pregrasp": [q], "descend": [q, q],
+            "gripper": {"position": 0.0, "max_effort": 60.0}, "retreat": [q, q]}
 
 
 def pick(obj, pos):
-    q = [0.0] * 8
-    return {"kind": "pick", "object": obj, "position": pos, "yaw": 0.0, "pregrasp": q, "grasp": q}
+    return {"kind": "pick", "object": obj, "position": pos, "yaw": 0.0, "arm": arm()}
 
 
 def place(obj, pos):
@@ -89,7 +95,7 @@ def nav(x, y, yaw=1.5707963):
 
 
 def truth(router):
-    return ask(router, KEYS.ground_truth, {"v": 1})
+    return ask(router, KEYS.ground_truth, {"v": P.VERSION})
 
 
 def test_pick_place_cycle_and_ground_truth(rig):
@@ -105,7 +111,7 @@ def test_pick_place_cycle_and_ground_truth(rig):
     t = truth(router)
     assert {o["name"]: o["position"] for o in t["objects"]} == {"a": [0.4, 0.3], "b": [0.9, 0.2]}
     assert t["holding"] is None
-    o = ask(router, KEYS.observe, {"v": 1, "request_id": "x"})
+    o = ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x"})
     assert o["request_id"] == "x" and len(o["objects"]) == 2
 
 
@@ -120,8 +126,18 @@ def test_stale_duplicate_busy_and_malformed_goals_are_refused(rig):
     assert not dup["accepted"] and "not newer" in dup["reason"]
     stale = ask(router, KEYS.action_goal, goal(4, nav(0.3, -0.35)))
     assert not stale["accepted"]
-    bad = ask(router, KEYS.action_goal, {"v": 1, "goal_id": 9})
+    bad = ask(router, KEYS.action_goal, {"v": P.VERSION, "goal_id": 9})
     assert not bad["accepted"] and "missing" in bad["reason"]
+    old = ask(router, KEYS.action_goal, {**goal(9, nav(0.3, -0.35)), "v": 1})
+    assert not old["accepted"]
+    assert "protocol version 1, this bridge speaks 2" in old["reason"], old
+    empty = pick("a", [0.3, 0.2])
+    empty["arm"]["descend"] = []
+    r = ask(router, KEYS.action_goal, goal(9, empty))
+    assert not r["accepted"] and "`descend` has no waypoints" in r["reason"], r
+    elsewhere = {**goal(9, nav(0.3, -0.35)), "header": P.header("odom")}
+    r = ask(router, KEYS.action_goal, elsewhere)
+    assert not r["accepted"] and "frame `odom`" in r["reason"], r
     # Still serving.
     assert ask(router, KEYS.action_goal, goal(10, nav(0.9, -0.35)))["accepted"]
     assert result_for(results, 10)["outcome"]["status"] == "succeeded"
@@ -175,10 +191,10 @@ def test_crash_drops_the_token_and_comes_back(rig):
 def test_perception_dropout_leaves_queries_unanswered(rig):
     router, _, make = rig
     make(faults=[{"kind": "perception_dropout", "at_observation": 1}])
-    replies = list(router.get(KEYS.observe, payload=P.encode({"v": 1, "request_id": "a"}),
+    replies = list(router.get(KEYS.observe, payload=P.encode({"v": P.VERSION, "request_id": "a"}),
                               timeout=1.0))
     assert [r for r in replies if r.ok is not None] == []
-    assert ask(router, KEYS.observe, {"v": 1, "request_id": "b"})["request_id"] == "b"
+    assert ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "b"})["request_id"] == "b"
 
 
 def test_status_shows_the_goal_in_flight_and_serves_the_last_result_again(rig):
@@ -186,15 +202,16 @@ def test_status_shows_the_goal_in_flight_and_serves_the_last_result_again(rig):
     # Real time (scale 1): the navigation below takes over a second, so the status query
     # right after its acceptance finds it running.
     make(time_scale=1.0)
-    idle = P.check("robot_status", ask(router, KEYS.robot_status, {"v": 1, "request_id": "s0"}))
+    status = lambda rid: ask(router, KEYS.robot_status, {"v": P.VERSION, "request_id": rid})  # noqa: E731
+    idle = P.check("robot_status", status("s0"))
     assert idle["request_id"] == "s0" and idle["goal"] is None and idle["last_result"] is None
     assert idle["bridge"].startswith("mock-fetch ")
     assert ask(router, KEYS.action_goal, goal(7, nav(1.9, 0.4)))["accepted"]
-    running = ask(router, KEYS.robot_status, {"v": 1, "request_id": "s1"})
+    running = status("s1")
     assert running["goal"] == {"goal_id": 7, "task_id": "t", "kind": "navigate",
                                "state": "running"}
     published = result_for(results, 7)
-    after = P.check("robot_status", ask(router, KEYS.robot_status, {"v": 1, "request_id": "s2"}))
+    after = P.check("robot_status", status("s2"))
     assert after["goal"] is None
     assert after["last_result"] == published, "the result is fetched again unchanged"
 
@@ -217,3 +234,37 @@ def test_heartbeats_come_every_period_with_a_growing_seq(rig):
     assert all(hb["period_s"] == P.HEARTBEAT_PERIOD_S for _, hb in got)
     gaps = [b[0] - a[0] for a, b in zip(got, got[1:], strict=False)]
     assert max(gaps) < 5 * P.HEARTBEAT_PERIOD_S, gaps
+
+
+def test_results_and_scenes_are_in_the_map_frame(rig):
+    router, results, make = rig
+    make()
+    assert ask(router, KEYS.action_goal, goal(1, nav(0.3, -0.35)))["accepted"]
+    r = P.check("action_result", result_for(results, 1))
+    o = P.check("observation", ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x"}))
+    assert r["header"]["frame_id"] == o["header"]["frame_id"] == P.MAP_FRAME
+    assert o["header"]["stamp"] >= r["header"]["stamp"], "one clock, stamps in order"
+
+
+def test_a_goal_past_its_deadline_ends_as_timeout(rig):
+    router, results, make = rig
+    make(time_scale=1.0)  # the navigation takes over a second; its deadline is 0.2 s
+    assert ask(router, KEYS.action_goal, goal(1, nav(1.9, 0.4), deadline_s=0.2))["accepted"]
+    t0 = time.monotonic()
+    r = result_for(results, 1)
+    assert r["outcome"]["status"] == "failed" and r["outcome"]["reason"] == "timeout", r
+    assert time.monotonic() - t0 < 1.0, "stopped at its deadline, not at the end"
+
+
+def test_a_cancel_ends_in_a_cancelled_result_within_the_stated_time(rig):
+    router, results, make = rig
+    make(time_scale=1.0)
+    assert ask(router, KEYS.action_goal, goal(1, nav(1.9, 0.4)))["accepted"]
+    ack = P.check("cancel_ack", ask(router, KEYS.action_cancel, {"v": P.VERSION, "goal_id": 1}))
+    assert ack["cancelled"]
+    t0 = time.monotonic()
+    r = result_for(results, 1)
+    assert r["outcome"] == {"status": "cancelled"}
+    assert time.monotonic() - t0 < P.CANCEL_RESULT_WITHIN_S
+    again = ask(router, KEYS.action_cancel, {"v": P.VERSION, "goal_id": 1})
+    assert not again["cancelled"], "nothing is running now"

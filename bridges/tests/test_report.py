@@ -8,18 +8,22 @@ from rearrange_bridges.world import Table
 
 def entries():
     obs = lambda t, a: {"t": t, "dir": "in", "key": "rearrange/f/robot/observe", "msg": {  # noqa: E731
-        "v": 1, "request_id": "r", "seq": 1, "stamp": t, "holding": None,
+        "v": 2, "request_id": "r", "seq": 1, "header": {"frame_id": "map", "stamp": t},
+        "holding": None,
         "robot": {"x": 0.6, "y": -0.35, "yaw": 1.57},
         "objects": [{"name": "a", "position": a}, {"name": "b", "position": [0.9, 0.2]}]}}
     q = [0.0] * 8
     return [
         obs(0.1, [0.3, 0.2]),
         {"t": 0.2, "dir": "out", "key": "rearrange/f/robot/action/goal", "msg": {
-            "v": 1, "goal_id": 1, "task_id": "t", "command": {
-                "kind": "pick", "object": "a", "position": [0.3, 0.2], "yaw": 0, "pregrasp": q,
-                "grasp": q}}},
+            "v": 2, "goal_id": 1, "task_id": "t", "header": {"frame_id": "map", "stamp": 0.2},
+            "deadline_s": 60.0, "command": {
+                "kind": "pick", "object": "a", "position": [0.3, 0.2], "yaw": 0,
+                "arm": {"joints": ["j"] * 8, "pregrasp": [q], "descend": [q],
+                        "gripper": {"position": 0.0, "max_effort": 60.0}, "retreat": [q]}}}},
         {"t": 0.3, "dir": "out", "key": "rearrange/f/executor/events", "msg": {
-            "v": 1, "seq": 1, "t": 0.3, "task_id": "t", "step": "pick", "object": "a",
+            "v": 2, "seq": 1, "t": 0.3, "header": {"frame_id": "map", "stamp": 0.3},
+            "task_id": "t", "step": "pick", "object": "a",
             "phase": {"phase": "failed", "reason": "grasp_missed"}, "detail": "attempt 1 <x>"}},
         obs(0.5, [0.5, 0.4]),
     ]

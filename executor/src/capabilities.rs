@@ -3,7 +3,8 @@
 //! mock bridges; in-process fakes (`executor::fake`, feature `test-support`) for tests.
 
 use crate::control::Inbox;
-use protocol::robot::{Failure, Observation};
+use protocol::operator::GoalProgress;
+use protocol::robot::{ArmMotion, Failure, GripperGoal, Observation};
 use protocol::{JointVector, Pose2};
 use std::time::Duration;
 use thiserror::Error;
@@ -23,12 +24,16 @@ pub enum RobotError {
     /// No result within the configured time.
     #[error("timed out: {0}")]
     Timeout(String),
+    /// The bridge speaks another protocol version: nothing it says can be trusted, and a
+    /// retry will not change it.
+    #[error("robot bridge refused: {0}")]
+    Incompatible(String),
 }
 
 impl RobotError {
     pub fn failure(&self) -> Option<Failure> {
         match self {
-            RobotError::Failed { reason, .. } => Some(reason.clone()),
+            RobotError::Failed { reason, .. } => Some(reason.for_recovery()),
             _ => None,
         }
     }
@@ -41,16 +46,61 @@ pub struct Manipulation {
     pub position: [f64; 2],
     /// Gripper yaw in the world frame.
     pub yaw: f64,
+    /// The joints, by URDF name, in the order of every joint vector here.
+    pub joints: Vec<String>,
+    /// Above the object.
     pub pregrasp: JointVector,
-    pub grasp: JointVector,
+    /// The straight descent from the pre-grasp; the last waypoint is the grasp. Reversed, it
+    /// is the lift or retreat.
+    pub descent: Vec<JointVector>,
 }
 
-/// What travels with every robot command: the task it serves, and the operator's inbox,
-/// so an adapter can see a command arrive while the motion is in flight.
-#[derive(Clone, Copy, Debug)]
+impl Manipulation {
+    /// The whole arm motion with the gripper goal `gripper`: pre-grasp, descent, gripper,
+    /// and the descent run back up to the pre-grasp.
+    pub fn arm_motion(&self, gripper: GripperGoal) -> ArmMotion {
+        let mut retreat: Vec<JointVector> = self.descent.iter().rev().skip(1).copied().collect();
+        retreat.push(self.pregrasp);
+        ArmMotion {
+            joints: self.joints.clone(),
+            pregrasp: vec![self.pregrasp],
+            descend: self.descent.clone(),
+            gripper,
+            retreat,
+        }
+    }
+}
+
+/// Where an adapter reports the bridge's feedback on the goal in flight (the executor
+/// shows it in its status).
+pub trait ProgressSink {
+    fn progress(&self, p: GoalProgress);
+}
+
+/// A sink that drops progress (for callers with nobody to tell).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoProgress;
+
+impl ProgressSink for NoProgress {
+    fn progress(&self, _: GoalProgress) {}
+}
+
+/// What travels with every robot command: the task it serves, the operator's inbox (so an
+/// adapter can see a command arrive while the motion is in flight) and where its feedback
+/// goes.
+#[derive(Clone, Copy)]
 pub struct CommandContext<'a> {
     pub task_id: &'a str,
     pub inbox: &'a Inbox,
+    pub progress: &'a dyn ProgressSink,
+}
+
+impl std::fmt::Debug for CommandContext<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CommandContext")
+            .field("task_id", &self.task_id)
+            .finish_non_exhaustive()
+    }
 }
 
 /// Drive the base.

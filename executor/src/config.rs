@@ -30,6 +30,7 @@ pub struct Config {
     /// The planner's length unit in metres (the planner table is `table / metres_per_unit`).
     pub metres_per_unit: f64,
     pub objects: ObjectConfig,
+    pub gripper: GripperConfig,
     pub approach: Approach,
     pub tolerances: Tolerances,
     pub retries: Retries,
@@ -49,6 +50,28 @@ pub struct ObjectConfig {
     pub height: f64,
     /// Pre-grasp height above the grasp (m).
     pub pregrasp_height: f64,
+    /// The straight descent and lift are sent as IK waypoints at most this far apart (m).
+    pub descent_step: f64,
+}
+
+/// The gripper goals sent with picks and places (as `control_msgs/GripperCommand`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GripperConfig {
+    /// Finger gap a place opens to (m); a pick closes to 0.
+    pub open_width: f64,
+    /// Most force the fingers may use (N).
+    pub max_effort: f64,
+}
+
+impl Default for GripperConfig {
+    fn default() -> Self {
+        // The Fetch's gripper opens 10 cm; its driver's default effort limit.
+        Self {
+            open_width: 0.10,
+            max_effort: 60.0,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -92,7 +115,8 @@ pub struct Timeouts {
     pub observe_s: f64,
     /// Goal acceptance query (s).
     pub accept_s: f64,
-    /// A robot action's result (s).
+    /// The deadline every robot goal is sent with (s from acceptance); the executor waits
+    /// that long for the result, then cancels and waits `protocol::CANCEL_RESULT_WITHIN_S`.
     pub action_s: f64,
     /// Extra wait for the planner's reply beyond its budget (s).
     pub plan_reply_margin_s: f64,
@@ -128,6 +152,7 @@ impl Default for Config {
             },
             metres_per_unit: 0.001,
             objects: ObjectConfig::default(),
+            gripper: GripperConfig::default(),
             approach: Approach::default(),
             tolerances: Tolerances::default(),
             retries: Retries::default(),
@@ -144,6 +169,7 @@ impl Default for ObjectConfig {
             radius: 0.04,
             height: 0.06,
             pregrasp_height: 0.10,
+            descent_step: 0.02,
         }
     }
 }
@@ -227,6 +253,9 @@ impl Config {
             ("objects.radius", self.objects.radius),
             ("objects.height", self.objects.height),
             ("objects.pregrasp_height", self.objects.pregrasp_height),
+            ("objects.descent_step", self.objects.descent_step),
+            ("gripper.open_width", self.gripper.open_width),
+            ("gripper.max_effort", self.gripper.max_effort),
             ("tolerances.placement", self.tolerances.placement),
             ("tolerances.belief", self.tolerances.belief),
             ("tolerances.at_goal", self.tolerances.at_goal),

@@ -17,6 +17,7 @@ pub enum Control {
     Pause,
     Resume,
     Abort,
+    Stop,
 }
 
 /// Commands waiting for the machine (module docs).

@@ -9,6 +9,7 @@ use crate::capabilities::{
 use crate::control::Control;
 use protocol::Pose2;
 use protocol::VERSION;
+use protocol::operator::GoalProgress;
 use protocol::planning::PlanResult;
 use protocol::robot::{Failure, Observation, ObservedObject};
 use std::collections::BTreeMap;
@@ -35,6 +36,8 @@ pub struct Faults {
     pub perception_dropouts: u32,
     /// After this many commands, send this operator command.
     pub operator: Vec<(usize, Control)>,
+    /// The next picks fail with these reasons, in order (one per pick).
+    pub pick_failures: Vec<Failure>,
 }
 
 /// The fake robot's state.
@@ -139,8 +142,16 @@ fn failed(reason: Failure, message: &str) -> RobotError {
 }
 
 impl Navigate for FakeRobot {
-    fn navigate(&mut self, _ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
+    fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
         self.command(format!("navigate {:.3} {:.3}", goal.x, goal.y))?;
+        let n = self.world.lock().unwrap().commands.len() as u64;
+        ctx.progress.progress(GoalProgress {
+            goal_id: n,
+            kind: "navigate".into(),
+            phase: "navigating".into(),
+            fraction: 0.5,
+            robot: *goal,
+        });
         let mut w = self.world.lock().unwrap();
         if w.faults.nav_failures > 0 {
             w.faults.nav_failures -= 1;
@@ -158,6 +169,11 @@ impl Manipulate for FakeRobot {
         let mut w = self.world.lock().unwrap();
         if w.holding.is_some() {
             return Err(failed(Failure::BadCommand, "already holding"));
+        }
+        if !w.faults.pick_failures.is_empty() {
+            let reason = w.faults.pick_failures.remove(0);
+            w.fired.push(format!("pick_failure {}", reason.name()));
+            return Err(failed(reason, "the arm controller reported a failure"));
         }
         if let Some(k) = w.faults.grasp_misses.get_mut(&m.object)
             && *k > 0
@@ -227,7 +243,10 @@ impl Observe for FakeRobot {
             v: VERSION,
             request_id: format!("obs-{}", w.seq),
             seq: w.seq,
-            stamp: w.seq as f64,
+            header: protocol::Header {
+                frame_id: protocol::MAP_FRAME.into(),
+                stamp: w.seq as f64,
+            },
             robot: w.robot,
             objects: w
                 .objects
@@ -272,7 +291,7 @@ impl PlanService for FakePlanner {
 
 /// Solves a plan request with the planner library, exactly as `planner serve` does.
 pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
-    match planner_service::answer(req, &mut |_| {}).result {
+    match planner_service::answer(req, None, &mut |_| {}).result {
         PlanResult::Solved { plan } => Ok(plan),
         PlanResult::Error { kind, message } => Err(PlanServiceError::Refused { kind, message }),
     }

@@ -79,6 +79,9 @@ impl World {
         if task.goals.is_empty() {
             return Err(format!("task {} has no goals", task.task_id));
         }
+        task.header
+            .expect("the task's goals", protocol::MAP_FRAME)
+            .map_err(|e| e.to_string())?;
         let r = self.cfg.objects.radius;
         let mut seen = BTreeMap::new();
         for g in &task.goals {
@@ -190,6 +193,20 @@ impl World {
         self.cfg.table.approach_pose(p, &self.cfg.approach)
     }
 
+    /// A plan's stand point (table frame, planner units) as a world pose; `None` if it is
+    /// not finite.
+    pub fn stand_point(&self, p: Pose2) -> Option<Pose2> {
+        if !p.is_finite() {
+            return None;
+        }
+        let w = self.to_world(Point::new(p.x, p.y));
+        Some(Pose2::new(
+            w[0],
+            w[1],
+            wrap_angle(p.yaw + self.cfg.table.corner.yaw),
+        ))
+    }
+
     /// Resolves a pick or place at `p` from `base` through the IK.
     pub fn manipulation(
         &self,
@@ -205,6 +222,13 @@ impl World {
             self.cfg.objects.pregrasp_height,
             &IkOptions::default(),
         )?;
+        let d = self.cfg.table.descent(
+            &self.chain,
+            &g,
+            self.cfg.objects.pregrasp_height,
+            self.cfg.objects.descent_step,
+            &IkOptions::default(),
+        )?;
         let arr = |q: &robot_description::Joints| {
             let mut a = [0.0; 8];
             a.copy_from_slice(q.as_slice());
@@ -214,8 +238,9 @@ impl World {
             object: object.into(),
             position: p,
             yaw: wrap_angle(base.yaw + g.target.yaw),
+            joints: self.chain.joint_names(),
             pregrasp: arr(&g.pregrasp),
-            grasp: arr(&g.grasp),
+            descent: d.iter().map(arr).collect(),
         })
     }
 

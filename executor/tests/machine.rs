@@ -16,6 +16,8 @@ struct Record {
     events: Arc<Mutex<Vec<Event>>>,
     /// Sends Resume when the executor reports Paused (a stand-in operator).
     resume_on_pause: Option<Sender<Control>>,
+    /// Sends this when the executor reports Stopped.
+    on_stop: Option<(Sender<Control>, Control)>,
 }
 
 impl Reporter for Record {
@@ -24,6 +26,11 @@ impl Reporter for Record {
             && let Some(tx) = &self.resume_on_pause
         {
             let _ = tx.send(Control::Resume);
+        }
+        if s.state == State::Stopped
+            && let Some((tx, c)) = &self.on_stop
+        {
+            let _ = tx.send(*c);
         }
         self.statuses.lock().unwrap().push(s.clone());
     }
@@ -58,6 +65,7 @@ fn scene() -> (Vec<(&'static str, [f64; 2])>, Task) {
     ];
     let task = Task {
         task_id: "t1".into(),
+        header: protocol::Header::map(),
         goals: goals
             .into_iter()
             .map(|(n, p)| ObjectGoal {
@@ -76,6 +84,17 @@ struct Run {
 }
 
 fn run_with(faults: Faults, planner: FakePlanner, auto_resume: bool, task: Option<Task>) -> Run {
+    run_full(faults, planner, auto_resume, None, task)
+}
+
+/// As [`run_with`], answering a stop with `on_stop`.
+fn run_full(
+    faults: Faults,
+    planner: FakePlanner,
+    auto_resume: bool,
+    on_stop: Option<Control>,
+    task: Option<Task>,
+) -> Run {
     let (objs, default_task) = scene();
     let task = task.unwrap_or(default_task);
     let (tx, rx) = channel();
@@ -88,7 +107,8 @@ fn run_with(faults: Faults, planner: FakePlanner, auto_resume: bool, task: Optio
     let robot = FakeRobot::new(w, Some(tx.clone()));
     let shared = robot.world.clone();
     let rec = Record {
-        resume_on_pause: auto_resume.then_some(tx),
+        resume_on_pause: auto_resume.then_some(tx.clone()),
+        on_stop: on_stop.map(|c| (tx, c)),
         ..Record::default()
     };
     let mut ex = Executor::new(config(), robot, planner, rx, Box::new(rec.clone()));
@@ -364,6 +384,117 @@ fn abort_during_a_pick_puts_the_object_down_and_ends_the_task() {
     );
 }
 
+/// `stop` during a pick holds still with the object in the gripper (state `stopped`,
+/// nothing put down, no further command) until `resume`, which re-observes and replans.
+#[test]
+fn stop_holds_still_with_the_object_and_resume_replans() {
+    let f = Faults {
+        operator: vec![(2, Control::Stop)],
+        ..Faults::default()
+    };
+    let r = run_full(f, FakePlanner::default(), true, Some(Control::Resume), None);
+    all_at_goal(&r);
+    assert!(r.status.replans >= 1);
+    let ev = r.rec.events.lock().unwrap();
+    let step = |name: &str, phase: EventPhase| {
+        ev.iter()
+            .position(|e| e.step.name() == name && e.phase == phase)
+            .unwrap_or_else(|| panic!("no {name} {phase:?}"))
+    };
+    let picked = step("pick", EventPhase::Succeeded);
+    let stopped = step("stop", EventPhase::Started);
+    let resumed = step("resume", EventPhase::Started);
+    assert!(picked < stopped && stopped < resumed);
+    // Between the stop and the resume the robot did nothing: no step started.
+    assert!(
+        ev[stopped + 1..resumed]
+            .iter()
+            .all(|e| e.phase != EventPhase::Started),
+        "{:?}",
+        &ev[stopped..=resumed]
+    );
+    // The held object went down only after the resume.
+    let put_down = ev
+        .iter()
+        .position(|e| e.step.name() == "put_down" && e.phase == EventPhase::Started)
+        .expect("the object held through the stop is put down after the resume");
+    assert!(put_down > resumed);
+    let st = r.rec.statuses.lock().unwrap();
+    assert!(st.iter().any(|s| s.state == State::Stopped));
+}
+
+/// `abort` from `stopped` puts down what is held and ends the task.
+#[test]
+fn abort_from_stopped_puts_the_object_down() {
+    let f = Faults {
+        operator: vec![(2, Control::Stop)],
+        ..Faults::default()
+    };
+    let r = run_full(f, FakePlanner::default(), true, Some(Control::Abort), None);
+    assert_eq!(r.status.state, State::Aborted);
+    conserved(&r.world);
+    assert!(r.world.holding.is_none(), "nothing is left in the gripper");
+    assert_eq!(count(&r.world, "pick"), 1);
+}
+
+/// A failure reason this build does not know is handled as `controller_failed`: the same
+/// commands follow as for a controller failure (no retry of the same grasp; a replan), and
+/// the event keeps the reason's text.
+#[test]
+fn an_unknown_failure_reason_is_handled_as_a_controller_failure() {
+    use protocol::robot::Failure;
+    let run_failing = |reason: Failure| {
+        run(Faults {
+            pick_failures: vec![reason],
+            ..Faults::default()
+        })
+    };
+    let unknown = run_failing(Failure::Unknown("gripper_sneezed".into()));
+    let controller = run_failing(Failure::ControllerFailed);
+    all_at_goal(&unknown);
+    all_at_goal(&controller);
+    assert_eq!(unknown.world.commands, controller.world.commands);
+    assert_eq!(unknown.status.replans, controller.status.replans);
+    let ev = unknown.rec.events.lock().unwrap();
+    assert!(ev.iter().any(|e| e.phase
+        == EventPhase::Failed {
+            reason: "gripper_sneezed".into()
+        }));
+}
+
+/// The bridge's feedback shows up as progress in the status, and every status (progress
+/// ones included) has a fresh `seq`; events carry typed data and the map frame.
+#[test]
+fn feedback_is_shown_as_progress_in_the_status() {
+    let r = run(Faults::default());
+    all_at_goal(&r);
+    let st = r.rec.statuses.lock().unwrap();
+    let with: Vec<_> = st.iter().filter_map(|s| s.progress.as_ref()).collect();
+    assert!(!with.is_empty(), "progress was published");
+    assert!(
+        with.iter()
+            .all(|p| p.kind == "navigate" && p.phase == "navigating")
+    );
+    assert!(st.windows(2).all(|w| w[0].seq < w[1].seq), "seq only grows");
+    assert!(
+        st.last().unwrap().progress.is_none(),
+        "no progress once ended"
+    );
+    let m = st.last().unwrap().metrics.clone().expect("metrics");
+    assert_eq!(m.goals_sent, r.world.commands.len() as u64);
+    assert!(m.plan_cost.is_some_and(|c| c > 0.0));
+    let ev = r.rec.events.lock().unwrap();
+    assert!(ev.iter().all(|e| e.header.frame_id == "map"));
+    assert!(
+        ev.iter()
+            .any(|e| e.step.name() == "navigate" && e.data.pose.is_some())
+    );
+    assert!(
+        ev.iter()
+            .any(|e| e.step.name() == "plan" && e.data.cost.is_some())
+    );
+}
+
 #[test]
 fn replan_command_replans_and_still_finishes() {
     let f = Faults {
@@ -425,6 +556,9 @@ fn operator_command_rules() {
     assert!(judge_command(&OpCommand::Pause, true, State::Executing).is_ok());
     assert!(judge_command(&OpCommand::Resume, true, State::Executing).is_err());
     assert!(judge_command(&OpCommand::Resume, true, State::Paused).is_ok());
+    assert!(judge_command(&OpCommand::Resume, true, State::Stopped).is_ok());
+    assert!(judge_command(&OpCommand::Stop, false, State::Idle).is_err());
+    assert!(judge_command(&OpCommand::Stop, true, State::Executing).is_ok());
     assert!(judge_command(&OpCommand::Status, false, State::Idle).is_ok());
     assert!(judge_command(&OpCommand::Abort, true, State::Planning).is_ok());
 }

@@ -1,8 +1,8 @@
 //! The event log records messages in and out and turns back into the robot commands sent.
 
 use executor::wirelog::{Dir, WireLog, read, robot_commands};
-use protocol::robot::{ActionGoal, Command};
-use protocol::{VERSION, encode};
+use protocol::robot::{ActionGoal, ArmMotion, Command, GripperGoal};
+use protocol::{Header, VERSION, encode};
 use robot_description::Pose2;
 
 #[test]
@@ -17,8 +17,16 @@ fn a_log_turns_back_into_the_robot_commands() {
             object: "cup".into(),
             position: [0.5, 0.2],
             yaw: 0.3,
-            pregrasp: [0.1; 8],
-            grasp: [0.2; 8],
+            arm: ArmMotion {
+                joints: (0..8).map(|j| format!("j{j}")).collect(),
+                pregrasp: vec![[0.1; 8]],
+                descend: vec![[0.15; 8], [0.2; 8]],
+                gripper: GripperGoal {
+                    position: 0.0,
+                    max_effort: 60.0,
+                },
+                retreat: vec![[0.15; 8], [0.1; 8]],
+            },
         },
     ];
     for (i, c) in cmds.iter().enumerate() {
@@ -26,6 +34,8 @@ fn a_log_turns_back_into_the_robot_commands() {
             v: VERSION,
             goal_id: i as u64 + 1,
             task_id: "t".into(),
+            header: Header::map(),
+            deadline_s: 60.0,
             command: c.clone(),
         };
         log.record(Dir::Out, "rearrange/fetch/robot/action/goal", &encode(&g));
@@ -33,9 +43,9 @@ fn a_log_turns_back_into_the_robot_commands() {
         log.record(
             Dir::In,
             "rearrange/fetch/robot/action/goal",
-            b"{\"v\":1,\"goal_id\":1,\"accepted\":true}",
+            b"{\"v\":2,\"goal_id\":1,\"accepted\":true}",
         );
-        log.record(Dir::Out, "rearrange/fetch/executor/status", b"{\"v\":1}");
+        log.record(Dir::Out, "rearrange/fetch/executor/status", b"{\"v\":2}");
     }
     log.record(Dir::In, "rearrange/fetch/robot/observe", b"not json");
     drop(log);

@@ -1,6 +1,8 @@
 //! The executor's Zenoh robot client against a scripted bridge on a private unix socket:
 //! stale, malformed and duplicate results are ignored; a lost liveliness token fails the
-//! pending goal at once. Scouting off, every wait bounded, readiness by liveliness.
+//! pending goal at once; a goal past its deadline is cancelled and its result fetched from
+//! the status query; feedback reaches the progress sink; a bridge of protocol v1 is refused
+//! at its first message. Scouting off, every wait bounded, readiness by liveliness.
 
 use executor::capabilities::{Navigate, Observe, RobotError};
 use executor::config::Config;
@@ -10,7 +12,7 @@ use executor::zenoh_io::zenoh_config;
 use protocol::keys::Keys;
 use protocol::robot::{ActionGoal, ActionResult, GoalAck, Observation, ObserveRequest, Outcome};
 use protocol::session::ZenohConfig;
-use protocol::{VERSION, decode, encode};
+use protocol::{Header, VERSION, decode, encode};
 use robot_description::Pose2;
 use std::sync::Arc;
 use std::time::Duration;
@@ -77,6 +79,10 @@ fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
         v: VERSION,
         seq,
         goal_id,
+        header: Header {
+            frame_id: protocol::MAP_FRAME.into(),
+            stamp: seq as f64,
+        },
         outcome: Outcome::Succeeded,
         robot: pose,
         holding: None,
@@ -129,7 +135,7 @@ fn scenario(sock: std::path::PathBuf) {
             let wrong = Pose2::new(9.0, 9.0, 0.0);
             results.put(result(g.goal_id - 1, 1, wrong)).wait().unwrap();
             results
-                .put(b"{\"v\":1,\"garbage\":true}".to_vec())
+                .put(b"{\"v\":2,\"garbage\":true}".to_vec())
                 .wait()
                 .unwrap();
             results.put(result(g.goal_id, 5, target)).wait().unwrap();
@@ -156,7 +162,7 @@ fn scenario(sock: std::path::PathBuf) {
                 v: VERSION,
                 request_id: format!("{}-other", r.request_id),
                 seq: 7,
-                stamp: 0.0,
+                header: Header::map(),
                 robot: target,
                 objects: vec![],
                 holding: None,
@@ -180,6 +186,7 @@ fn scenario(sock: std::path::PathBuf) {
         let ctx = executor::capabilities::CommandContext {
             task_id: "t",
             inbox: &inbox,
+            progress: &executor::capabilities::NoProgress,
         };
         let first = robot.navigate(&ctx, &target).unwrap();
         assert_eq!(
@@ -358,4 +365,223 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_bridge_whose_heartbeats_stop_is_taken_as_gone() {
     within_a_minute("beat", heartbeat_scenario).await;
+}
+
+/// Records the progress a command reports.
+#[derive(Default)]
+struct Recorder(std::sync::Mutex<Vec<protocol::operator::GoalProgress>>);
+
+impl executor::capabilities::ProgressSink for Recorder {
+    fn progress(&self, p: protocol::operator::GoalProgress) {
+        self.0.lock().unwrap().push(p);
+    }
+}
+
+/// The goal carries its deadline and frame; feedback is handed to the progress sink; the
+/// goal outlives its deadline, so the adapter cancels it, and when no result is published
+/// after the cancel it takes the result the bridge's status query still holds.
+fn deadline_scenario(sock: std::path::PathBuf) {
+    use protocol::robot::{ActionFeedback, CancelAck, CancelRequest, Failure, RobotStatus};
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-deadline").unwrap();
+    let router = bridge_session(&endpoint);
+    let _token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
+    let cancels = router
+        .declare_queryable(keys.action_cancel())
+        .wait()
+        .unwrap();
+    let status = router
+        .declare_queryable(keys.robot_status())
+        .wait()
+        .unwrap();
+    let feedback = router
+        .declare_publisher(keys.action_feedback())
+        .wait()
+        .unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-deadline", |c| {
+        c.timeouts.action_s = 0.5;
+    });
+    use executor::capabilities::Robot;
+    assert!(robot.wait_available(T));
+    until("feedback subscriber matched", || {
+        feedback.matching_status().wait().unwrap().matching()
+    });
+    let pose = Pose2::new(0.4, -0.35, 1.0);
+    let rec = Recorder::default();
+    std::thread::scope(|sc| {
+        let bridge = sc.spawn(|| {
+            let q = goals.recv_timeout(T).unwrap().expect("a goal");
+            let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            assert_eq!(
+                g.deadline_s, 0.5,
+                "the configured deadline travels with the goal"
+            );
+            assert_eq!(g.header.frame_id, "map");
+            let ack = GoalAck {
+                v: VERSION,
+                goal_id: g.goal_id,
+                accepted: true,
+                reason: None,
+            };
+            q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+            drop(q);
+            for (seq, phase) in [(1, "navigating"), (2, "docking")] {
+                let f = ActionFeedback {
+                    v: VERSION,
+                    seq,
+                    goal_id: g.goal_id,
+                    header: Header::map(),
+                    phase: phase.into(),
+                    progress: 0.5,
+                    robot: pose,
+                };
+                feedback.put(encode(&f)).wait().unwrap();
+            }
+            // No result: the executor's cancel comes; acknowledged, but the result is
+            // "lost" (never published), so it must be fetched from the status.
+            let q = cancels.recv_timeout(T).unwrap().expect("a cancel");
+            let c: CancelRequest = decode("cancel", &q.payload().unwrap().to_bytes()).unwrap();
+            assert_eq!(c.goal_id, g.goal_id);
+            let a = CancelAck {
+                v: VERSION,
+                goal_id: c.goal_id,
+                cancelled: true,
+            };
+            q.reply(q.key_expr().clone(), encode(&a)).wait().unwrap();
+            drop(q);
+            let q = status.recv_timeout(T).unwrap().expect("a status query");
+            let req: protocol::robot::RobotStatusRequest =
+                decode("req", &q.payload().unwrap().to_bytes()).unwrap();
+            let mut last: ActionResult = decode("r", &result(g.goal_id, 3, pose)).unwrap();
+            last.outcome = Outcome::Failed {
+                reason: Failure::Timeout,
+                message: "stopped at its deadline".into(),
+            };
+            let st = RobotStatus {
+                v: VERSION,
+                request_id: req.request_id,
+                bridge: "test".into(),
+                goal: None,
+                holding: None,
+                emergency_stop: false,
+                last_result: Some(last),
+            };
+            q.reply(q.key_expr().clone(), encode(&st)).wait().unwrap();
+        });
+        let (_tx, rx) = std::sync::mpsc::channel();
+        let inbox = executor::control::Inbox::new(rx);
+        let ctx = executor::capabilities::CommandContext {
+            task_id: "t",
+            inbox: &inbox,
+            progress: &rec,
+        };
+        let e = robot.navigate(&ctx, &pose).unwrap_err();
+        assert_eq!(
+            e.failure(),
+            Some(Failure::Timeout),
+            "the result from the status query: {e}"
+        );
+        bridge.join().unwrap();
+    });
+    let shown = rec.0.lock().unwrap();
+    let phases: Vec<&str> = shown.iter().map(|p| p.phase.as_str()).collect();
+    assert_eq!(phases, ["navigating", "docking"], "each new phase is shown");
+    assert!(
+        shown
+            .iter()
+            .all(|p| p.kind == "navigate" && p.robot == pose)
+    );
+    drop(shown);
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_overdue_goal_is_cancelled_and_its_result_fetched_again() {
+    within_a_minute("deadline", deadline_scenario).await;
+}
+
+/// A bridge of protocol version 1 is refused at its first message (a heartbeat), naming
+/// both versions, before any goal is sent; an observation of version 1 is refused the same
+/// way.
+fn old_bridge_scenario(sock: std::path::PathBuf) {
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-v1").unwrap();
+    let router = bridge_session(&endpoint);
+    let _token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let beats = router
+        .declare_publisher(keys.robot_heartbeat())
+        .wait()
+        .unwrap();
+    let observe = router.declare_queryable(keys.observe()).wait().unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-v1", |_| {});
+    use executor::capabilities::Robot;
+    assert!(robot.wait_available(T));
+    until("heartbeat subscriber matched", || {
+        beats.matching_status().wait().unwrap().matching()
+    });
+    let v1_beat = b"{\"v\":1,\"seq\":1,\"sender\":\"old-bridge\",\"period_s\":0.2}";
+    beats.put(v1_beat.to_vec()).wait().unwrap();
+    let (_tx, rx) = std::sync::mpsc::channel();
+    let inbox = executor::control::Inbox::new(rx);
+    let ctx = executor::capabilities::CommandContext {
+        task_id: "t",
+        inbox: &inbox,
+        progress: &executor::capabilities::NoProgress,
+    };
+    let t0 = std::time::Instant::now();
+    let e = loop {
+        match robot.navigate(&ctx, &Pose2::new(0.0, 0.0, 0.0)) {
+            Err(e @ RobotError::Incompatible(_)) => break e,
+            other => {
+                assert!(t0.elapsed() < T, "the v1 heartbeat was noticed: {other:?}");
+                std::thread::sleep(Duration::from_millis(20));
+            }
+        }
+    };
+    assert!(
+        e.to_string().contains("version 1, this build speaks 2"),
+        "{e}"
+    );
+    // A v1 reply is refused the same way, and not retried as a timeout.
+    std::thread::scope(|sc| {
+        sc.spawn(|| {
+            let q = observe.recv_timeout(T).unwrap().expect("an observe query");
+            let r = b"{\"v\":1,\"request_id\":\"x\",\"seq\":1,\"stamp\":0.0}";
+            q.reply(q.key_expr().clone(), r.to_vec()).wait().unwrap();
+        });
+        // The heartbeat check comes first; a v2 heartbeat clears it, leaving the reply.
+        let hb = protocol::Heartbeat {
+            v: VERSION,
+            seq: 2,
+            sender: "bridge".into(),
+            period_s: 0.2,
+        };
+        beats.put(encode(&hb)).wait().unwrap();
+        until("the v2 heartbeat was seen", || {
+            robot.heartbeat_age().is_some()
+        });
+        let e = robot.observe().unwrap_err();
+        assert!(matches!(e, RobotError::Incompatible(_)), "{e}");
+        assert!(
+            e.to_string().contains("version 1, this build speaks 2"),
+            "{e}"
+        );
+    });
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_version_1_bridge_is_refused_naming_both_versions() {
+    within_a_minute("v1", old_bridge_scenario).await;
 }

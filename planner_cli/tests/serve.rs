@@ -85,11 +85,13 @@ fn request(id: &str, problem: Instance) -> PlanRequest {
     PlanRequest {
         v: VERSION,
         request_id: id.into(),
+        header: protocol::Header::table(),
         problem,
         algorithm: "strap".into(),
         timeout_s: 0.3,
         iterations: None,
         seed: 4,
+        warm_start: None,
     }
 }
 
@@ -155,13 +157,16 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
     );
     // Wrong version, id still echoed.
     let mut v = serde_json::to_value(request("r2", problem.to_instance())).unwrap();
-    v["v"] = 9.into();
+    v["v"] = 1.into();
     let r = ask(&session, &keys, serde_json::to_vec(&v).unwrap()).await;
     assert_eq!(r.request_id, "r2");
     match &r.result {
         PlanResult::Error { kind, message } => {
             assert_eq!(*kind, PlanErrorKind::BadRequest);
-            assert!(message.contains("version 9"), "{message}");
+            assert!(
+                message.contains("version 1, this build speaks 2"),
+                "{message}"
+            );
         }
         other => panic!("{other:?}"),
     }
@@ -209,5 +214,85 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
     )
     .await;
     assert!(matches!(fresh.result, PlanResult::Solved { .. }));
+    timeout(T, session.close()).await.unwrap().unwrap();
+}
+
+/// `planner/cancel` stops the request being planned: it is answered at once (here long
+/// before its 60 s budget, and within the test's bound) with its best plan so far; a cancel
+/// for a request not being planned says so.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_cancel_stops_the_request_being_planned() {
+    let (session, keys, _service, _dir) = setup("cancel").await;
+    let updates = session
+        .declare_subscriber(keys.plan_updates())
+        .await
+        .unwrap();
+    let problem = planner::instances::generate(&planner::instances::GenSpec {
+        objects: 20,
+        density: 0.3,
+        table: planner::scene::Table {
+            width: 1000.0,
+            height: 1000.0,
+        },
+        robot: RobotModel::Mobile,
+        robot_start: None,
+        manipulation_cost: 1.0,
+        seed: 9,
+    })
+    .expect("generate");
+    let mut req = request("long", problem.to_instance());
+    req.timeout_s = 60.0;
+    let replies = timeout(
+        T,
+        session
+            .get(keys.plan_request())
+            .payload(encode(&req))
+            .encoding(Encoding::APPLICATION_JSON)
+            .timeout(Duration::from_secs(90)),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    // Planning has begun once its first improvement is published.
+    let s = timeout(T, updates.recv_async())
+        .await
+        .expect("an update")
+        .unwrap();
+    let u: PlanUpdate = decode("update", &s.payload().to_bytes()).unwrap();
+    assert_eq!(u.request_id, "long");
+    let cancel = |id: &str| protocol::planning::PlanCancel {
+        v: VERSION,
+        request_id: id.into(),
+    };
+    let ack = |bytes: Vec<u8>| {
+        let session = session.clone();
+        let key = keys.plan_cancel();
+        async move {
+            let r = timeout(T, session.get(key).payload(bytes).timeout(T))
+                .await
+                .unwrap()
+                .unwrap();
+            let reply = timeout(T, r.recv_async()).await.expect("an ack").unwrap();
+            decode::<protocol::planning::PlanCancelAck>(
+                "ack",
+                &reply.result().expect("ok").payload().to_bytes(),
+            )
+            .unwrap()
+        }
+    };
+    let a = ack(encode(&cancel("long"))).await;
+    assert!(a.cancelled, "{a:?}");
+    let reply = timeout(T, replies.recv_async())
+        .await
+        .expect("the cancelled request is answered at once")
+        .unwrap();
+    let r: PlanReply = decode("reply", &reply.result().unwrap().payload().to_bytes()).unwrap();
+    let PlanResult::Solved { plan } = r.result else {
+        panic!("{r:?}")
+    };
+    planner::validate::validate(&problem, &plan).expect("the best plan so far is valid");
+    assert_eq!(plan.stats["stopped_by"], "cancelled", "{:?}", plan.stats);
+    let a = ack(encode(&cancel("long"))).await;
+    assert!(!a.cancelled, "nothing is being planned now");
     timeout(T, session.close()).await.unwrap().unwrap();
 }

@@ -10,14 +10,25 @@
 //!   liveliness token on `planner/alive` says the service is up. Requests are served one at
 //!   a time in arrival order. A request that does not decode gets a `bad_request` error and
 //!   the service keeps serving; a repeated `request_id` gets its first answer again without
-//!   planning twice (the last [`ReplyCache::CAPACITY`] answers are kept).
+//!   planning twice (the last [`ReplyCache::CAPACITY`] answers are kept). A queryable on
+//!   `planner/cancel` stops the request being planned: it is answered at once with its best
+//!   plan so far, or `cancelled`.
+//!
+//! A warm start (a plan the request carries) is checked with the planner's validator
+//! against the request's problem: when valid, the answer is never costlier than it (the
+//! warm start itself is returned when the planner found nothing cheaper, or nothing); when
+//! not, it is ignored. Either way the plan's `warm_start` statistic says what happened.
 
 use planner::algorithms::{self, AlgorithmOptions, RequestError};
-use planner::{Action, Budget};
+use planner::{Action, Budget, Plan};
 use protocol::keys::Keys;
-use protocol::planning::{PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate};
+use protocol::planning::{
+    PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate,
+};
 use protocol::session::ZenohConfig;
-use protocol::{ReplyCache, VERSION, decode, encode};
+use protocol::{Header, ReplyCache, VERSION, decode, encode};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
@@ -35,9 +46,27 @@ pub fn error_kind(e: &RequestError) -> PlanErrorKind {
     }
 }
 
+/// The warm start of `req`, with its cost, if it is valid for the request's problem; else
+/// why it is ignored.
+fn warm_start(req: &PlanRequest) -> Option<Result<(f64, &Plan), String>> {
+    let w = req.warm_start.as_ref()?;
+    Some(
+        planner::Problem::new(req.problem.clone())
+            .map_err(|e| e.to_string())
+            .and_then(|p| planner::validate::validate(&p, w).map_err(|v| v.to_string()))
+            .map(|cost| (cost, w)),
+    )
+}
+
 /// Solves `req` with the planner library; `on_update` gets every anytime improvement
 /// (`is_final` false) and then the returned plan (`is_final` true), numbered from `seq`.
-pub fn answer(req: &PlanRequest, on_update: &mut dyn FnMut(PlanUpdate)) -> PlanReply {
+/// Setting `cancel` stops the search (the answer is then the best plan so far, or
+/// `cancelled`).
+pub fn answer(
+    req: &PlanRequest,
+    cancel: Option<Arc<AtomicBool>>,
+    on_update: &mut dyn FnMut(PlanUpdate),
+) -> PlanReply {
     if !(req.timeout_s.is_finite() && req.timeout_s > 0.0) {
         return PlanReply::error(
             &req.request_id,
@@ -50,11 +79,15 @@ pub fn answer(req: &PlanRequest, on_update: &mut dyn FnMut(PlanUpdate)) -> PlanR
     }
     let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s.min(MAX_TIMEOUT_S)));
     budget.max_iterations = req.iterations;
+    if let Some(c) = &cancel {
+        budget = budget.with_cancel(c.clone());
+    }
     let mut update = |cost: f64, elapsed_s: f64, is_final: bool, actions: &[Action]| {
         on_update(PlanUpdate {
             v: VERSION,
             seq: 0,
             request_id: req.request_id.clone(),
+            header: Header::table(),
             cost,
             elapsed_s,
             is_final,
@@ -69,11 +102,48 @@ pub fn answer(req: &PlanRequest, on_update: &mut dyn FnMut(PlanUpdate)) -> PlanR
         &budget,
         &mut |imp| update(imp.cost, imp.elapsed.as_secs_f64(), false, imp.actions),
     );
-    let result = match res {
+    let warm = warm_start(req);
+    let note = |plan: &mut Plan, text: String| {
+        plan.stats.insert("warm_start".into(), text.into());
+    };
+    let from_warm = |cost: f64, w: &Plan, why: String| {
+        let mut plan = Plan { cost, ..w.clone() };
+        note(&mut plan, format!("returned: {why}"));
+        plan
+    };
+    let planned = match (res, warm) {
+        (Ok(plan), Some(Ok((wc, w)))) if wc < plan.cost => Ok(from_warm(
+            wc,
+            w,
+            format!("{} found only cost {:.1}", req.algorithm, plan.cost),
+        )),
+        (Ok(mut plan), warm) => {
+            match warm {
+                Some(Ok((wc, _))) => note(&mut plan, format!("not better (cost {wc:.1})")),
+                Some(Err(why)) => note(&mut plan, format!("ignored: {why}")),
+                None => {}
+            }
+            Ok(plan)
+        }
+        (Err(e @ (RequestError::NoPlan(_) | RequestError::Infeasible(_))), Some(Ok((wc, w)))) => {
+            Ok(from_warm(
+                wc,
+                w,
+                format!("{} found none: {e}", req.algorithm),
+            ))
+        }
+        (Err(e), _) => Err(e),
+    };
+    let cancelled = cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let result = match planned {
         Ok(plan) => {
             update(plan.cost, t0.elapsed().as_secs_f64(), true, &plan.actions);
             PlanResult::Solved { plan }
         }
+        Err(RequestError::NoPlan(why)) if cancelled => PlanResult::Error {
+            kind: PlanErrorKind::Cancelled,
+            message: format!("cancelled before any plan ({why})"),
+        },
         Err(e) => PlanResult::Error {
             kind: error_kind(&e),
             message: e.to_string(),
@@ -82,9 +152,13 @@ pub fn answer(req: &PlanRequest, on_update: &mut dyn FnMut(PlanUpdate)) -> PlanR
     PlanReply {
         v: VERSION,
         request_id: req.request_id.clone(),
+        header: Header::table(),
         result,
     }
 }
+
+/// The request being planned, with its cancel flag.
+type InFlight = Arc<Mutex<Option<(String, Arc<AtomicBool>)>>>;
 
 /// Serves plan requests until the session ends (module docs).
 pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<(), String> {
@@ -107,6 +181,45 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
         .map_err(err)?;
     let queries = session
         .declare_queryable(keys.plan_request())
+        .wait()
+        .map_err(err)?;
+    // The request being planned, and its cancel flag.
+    let current: InFlight = Arc::new(Mutex::new(None));
+    let cur2 = current.clone();
+    let _cancels = session
+        .declare_queryable(keys.plan_cancel())
+        .callback(move |q| {
+            let bytes = q
+                .payload()
+                .map(|p| p.to_bytes().into_owned())
+                .unwrap_or_default();
+            let reply = match decode::<PlanCancel>("plan cancel", &bytes) {
+                Err(e) => {
+                    let _ = q.reply_err(e.to_string()).wait();
+                    return;
+                }
+                Ok(c) => {
+                    let g = cur2.lock().unwrap_or_else(|p| p.into_inner());
+                    let hit = match &*g {
+                        Some((id, flag)) if *id == c.request_id => {
+                            flag.store(true, Ordering::Relaxed);
+                            true
+                        }
+                        _ => false,
+                    };
+                    eprintln!("planner: cancel {} ({hit})", c.request_id);
+                    PlanCancelAck {
+                        v: VERSION,
+                        request_id: c.request_id,
+                        cancelled: hit,
+                    }
+                }
+            };
+            let _ = q
+                .reply(q.key_expr().clone(), encode(&reply))
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait();
+        })
         .wait()
         .map_err(err)?;
     let _token = session
@@ -144,13 +257,17 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
                     );
                     r.to_vec()
                 } else {
-                    let reply = answer(&req, &mut |mut u| {
+                    let flag = Arc::new(AtomicBool::new(false));
+                    *current.lock().unwrap_or_else(|p| p.into_inner()) =
+                        Some((req.request_id.clone(), flag.clone()));
+                    let reply = answer(&req, Some(flag), &mut |mut u| {
                         seq += 1;
                         u.seq = seq;
                         if let Err(e) = updates.put(encode(&u)).wait() {
                             eprintln!("planner: cannot publish an update: {e}");
                         }
                     });
+                    current.lock().unwrap_or_else(|p| p.into_inner()).take();
                     if let PlanResult::Solved { plan } = &reply.result {
                         eprintln!(
                             "planner: {} -> {} actions, cost {:.1}",

@@ -1,18 +1,29 @@
-//! Writes one JSON fixture per message to `protocol/fixtures/` (run after changing a
-//! message; the fixtures are committed and round-tripped by the Rust and Python tests).
+//! Writes one JSON fixture per message of this protocol version to
+//! `protocol/fixtures/v<VERSION>/` (run after changing a message; the fixtures are committed
+//! and checked by the Rust and Python tests). Older versions' directories are kept as they
+//! were written, for the tests that refuse them.
 //!
 //! `cargo run -p protocol --example write_fixtures`
 
 use protocol::operator::*;
 use protocol::planning::*;
 use protocol::robot::*;
-use protocol::{VERSION, encode};
+use protocol::{Header, VERSION, encode};
 use rearrange_types::Pose2;
 use rearrange_types::{Action, Instance, Plan, Point, Robot, RobotModel, Stats, Table};
 use std::path::PathBuf;
 
 fn main() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/v{VERSION}"));
+    // Stamps fixed, so the files do not change from one run to the next.
+    let map = |stamp: f64| Header {
+        frame_id: protocol::MAP_FRAME.into(),
+        stamp,
+    };
+    let table = |stamp: f64| Header {
+        frame_id: protocol::TABLE_FRAME.into(),
+        stamp,
+    };
     std::fs::create_dir_all(&dir).unwrap();
     let write = |name: &str, bytes: Vec<u8>| {
         let v: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
@@ -35,15 +46,10 @@ fn main() {
     };
     let actions = vec![
         Action {
-            object: 0,
-            pick: Point::new(100.0, 100.0),
-            place: Point::new(900.0, 600.0),
+            pick_from: Some(Pose2::new(100.0, -80.0, 1.5)),
+            ..Action::new(0, Point::new(100.0, 100.0), Point::new(900.0, 600.0))
         },
-        Action {
-            object: 1,
-            pick: Point::new(300.0, 500.0),
-            place: Point::new(100.0, 100.0),
-        },
+        Action::new(1, Point::new(300.0, 500.0), Point::new(100.0, 100.0)),
     ];
     let mut stats = Stats::new();
     stats.insert("seed".into(), 3.into());
@@ -58,11 +64,13 @@ fn main() {
         encode(&PlanRequest {
             v: VERSION,
             request_id: "task-1/plan-2".into(),
+            header: table(3.5),
             problem: instance,
             algorithm: "strap".into(),
             timeout_s: 2.0,
             iterations: None,
             seed: 3,
+            warm_start: Some(plan.clone()),
         }),
     );
     write(
@@ -70,16 +78,35 @@ fn main() {
         encode(&PlanReply {
             v: VERSION,
             request_id: "task-1/plan-2".into(),
+            header: table(5.5),
             result: PlanResult::Solved { plan },
         }),
     );
     write(
         "plan_reply_error",
-        encode(&PlanReply::error(
-            "task-1/plan-3",
-            PlanErrorKind::InvalidProblem,
-            "start object 2 overlaps start object 5",
-        )),
+        encode(&PlanReply {
+            header: table(6.0),
+            ..PlanReply::error(
+                "task-1/plan-3",
+                PlanErrorKind::InvalidProblem,
+                "start object 2 overlaps start object 5",
+            )
+        }),
+    );
+    write(
+        "plan_cancel",
+        encode(&PlanCancel {
+            v: VERSION,
+            request_id: "task-1/plan-4".into(),
+        }),
+    );
+    write(
+        "plan_cancel_ack",
+        encode(&PlanCancelAck {
+            v: VERSION,
+            request_id: "task-1/plan-4".into(),
+            cancelled: true,
+        }),
     );
     write(
         "plan_update",
@@ -87,6 +114,7 @@ fn main() {
             v: VERSION,
             seq: 7,
             request_id: "task-1/plan-2".into(),
+            header: table(4.0),
             cost: 2904.5,
             elapsed_s: 0.012,
             is_final: false,
@@ -100,22 +128,49 @@ fn main() {
             v: VERSION,
             goal_id: 11,
             task_id: "task-1".into(),
+            header: map(7.0),
+            deadline_s: 60.0,
             command: Command::Navigate { pose },
         }),
     );
     let q = [0.2, 0.1, -0.4, 0.0, 1.0, 0.0, 0.9, 0.0];
+    let q2 = [0.2, 0.1, -0.3, 0.0, 1.1, 0.0, 0.8, 0.0];
+    let q3 = [0.2, 0.1, -0.2, 0.0, 1.2, 0.0, 0.7, 0.0];
+    let joints: Vec<String> = [
+        "torso_lift_joint",
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "upperarm_roll_joint",
+        "elbow_flex_joint",
+        "forearm_roll_joint",
+        "wrist_flex_joint",
+        "wrist_roll_joint",
+    ]
+    .map(String::from)
+    .into();
+    let arm = |position: f64, max_effort: f64| ArmMotion {
+        joints: joints.clone(),
+        pregrasp: vec![q],
+        descend: vec![q2, q3],
+        gripper: GripperGoal {
+            position,
+            max_effort,
+        },
+        retreat: vec![q2, q],
+    };
     write(
         "action_goal_pick",
         encode(&ActionGoal {
             v: VERSION,
             goal_id: 12,
             task_id: "task-1".into(),
+            header: map(8.0),
+            deadline_s: 30.0,
             command: Command::Pick {
                 object: "cup".into(),
                 position: [1.6, 0.1],
                 yaw: 1.25,
-                pregrasp: q,
-                grasp: q,
+                arm: arm(0.0, 60.0),
             },
         }),
     );
@@ -125,12 +180,13 @@ fn main() {
             v: VERSION,
             goal_id: 13,
             task_id: "task-1".into(),
+            header: map(9.0),
+            deadline_s: 30.0,
             command: Command::Place {
                 object: "cup".into(),
                 position: [1.9, 0.3],
                 yaw: 1.25,
-                pregrasp: q,
-                grasp: q,
+                arm: arm(0.1, 60.0),
             },
         }),
     );
@@ -164,6 +220,7 @@ fn main() {
             v: VERSION,
             seq: 40,
             goal_id: 11,
+            header: map(7.5),
             phase: "navigating".into(),
             progress: 0.5,
             robot: pose,
@@ -175,6 +232,7 @@ fn main() {
             v: VERSION,
             seq: 41,
             goal_id: 12,
+            header: map(8.5),
             outcome: Outcome::Succeeded,
             robot: pose,
             holding: Some("cup".into()),
@@ -186,6 +244,7 @@ fn main() {
             v: VERSION,
             seq: 42,
             goal_id: 12,
+            header: map(8.75),
             outcome: Outcome::Failed {
                 reason: Failure::GraspMissed,
                 message: "gripper closed on nothing".into(),
@@ -228,6 +287,7 @@ fn main() {
                 v: VERSION,
                 seq: 41,
                 goal_id: 12,
+                header: map(8.5),
                 outcome: Outcome::Succeeded,
                 robot: pose,
                 holding: Some("cup".into()),
@@ -257,7 +317,7 @@ fn main() {
             v: VERSION,
             request_id: "obs-4".into(),
             seq: 43,
-            stamp: 12.5,
+            header: map(12.5),
             robot: pose,
             objects: objects.clone(),
             holding: None,
@@ -271,6 +331,7 @@ fn main() {
         "ground_truth",
         encode(&GroundTruth {
             v: VERSION,
+            header: map(13.0),
             robot: pose,
             objects: objects.clone(),
             holding: None,
@@ -279,6 +340,7 @@ fn main() {
     );
     let task = Task {
         task_id: "task-1".into(),
+        header: map(0.5),
         goals: vec![ObjectGoal {
             name: "cup".into(),
             position: [1.9, 0.3],
@@ -300,9 +362,18 @@ fn main() {
             command: OpCommand::Pause,
         }),
     );
+    write(
+        "operator_stop",
+        encode(&OperatorCommand {
+            v: VERSION,
+            command_id: "op-3".into(),
+            command: OpCommand::Stop,
+        }),
+    );
     let status = Status {
         v: VERSION,
         seq: 9,
+        header: map(10.0),
         task_id: Some("task-1".into()),
         state: State::Executing,
         current_action: Some(CurrentAction {
@@ -322,6 +393,19 @@ fn main() {
             reason: "not yet moved".into(),
         }],
         message: "executing plan 2".into(),
+        progress: Some(GoalProgress {
+            goal_id: 12,
+            kind: "pick".into(),
+            phase: "descend".into(),
+            fraction: 0.25,
+            robot: pose,
+        }),
+        metrics: Some(Metrics {
+            elapsed_s: 9.5,
+            goals_sent: 4,
+            goals_failed: 1,
+            plan_cost: Some(2904.5),
+        }),
     };
     write(
         "operator_reply",
@@ -340,6 +424,7 @@ fn main() {
             v: VERSION,
             seq: 30,
             t: 4.25,
+            header: map(4.25),
             task_id: Some("task-1".into()),
             step: EventStep::Pick,
             phase: EventPhase::Failed {
@@ -347,6 +432,12 @@ fn main() {
             },
             object: Some("cup".into()),
             detail: "attempt 1 of 3".into(),
+            data: EventData {
+                goal_id: Some(12),
+                attempt: Some(1),
+                position: Some([1.6, 0.1]),
+                ..EventData::default()
+            },
         }),
     );
     println!("fixtures written to {}", dir.display());

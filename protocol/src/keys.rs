@@ -41,6 +41,10 @@ impl Keys {
     pub fn plan_updates(&self) -> String {
         self.k("planner/plans")
     }
+    /// Queryable (planner service): `PlanCancel` -> `PlanCancelAck`.
+    pub fn plan_cancel(&self) -> String {
+        self.k("planner/cancel")
+    }
     /// Liveliness token of the planner service.
     pub fn planner_alive(&self) -> String {
         self.k("planner/alive")
@@ -110,6 +114,7 @@ impl Keys {
         vec![
             self.plan_request(),
             self.plan_updates(),
+            self.plan_cancel(),
             self.planner_alive(),
             self.action_goal(),
             self.action_cancel(),

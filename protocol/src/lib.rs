@@ -5,8 +5,10 @@
 //! `protocol/fixtures/` holds one JSON file per message that the Rust tests here and the
 //! Python bridge tests both round-trip.
 //!
-//! Every message carries `v` (the protocol version, [`VERSION`]); a receiver refuses any
-//! other version. Messages that can arrive late or twice carry ids: requests a
+//! Every message carries `v` (the protocol major version, [`VERSION`]); a receiver refuses
+//! any other version, naming both (`docs/PROTOCOL.md`, "Version policy"). Every message
+//! that carries poses or positions carries a [`Header`]: the frame they are in and when the
+//! sender stamped them. Messages that can arrive late or twice carry ids: requests a
 //! `request_id`, robot goals a `goal_id`, publications a per-sender `seq` that only grows,
 //! so a receiver recognises stale, duplicate and out-of-order messages ([`SeqFilter`]).
 
@@ -21,8 +23,82 @@ pub use codec::{CodecError, decode, encode};
 /// The plain value types the messages carry, from the leaf crate every peer shares.
 pub use rearrange_types::{Action, Instance, JointVector, Plan, Point, Pose2};
 
-/// Protocol version carried in every message as `v`.
-pub const VERSION: u32 = 1;
+/// Protocol major version carried in every message as `v`.
+pub const VERSION: u32 = 2;
+
+/// The world frame: robot poses, object positions, goals, in metres and radians.
+pub const MAP_FRAME: &str = "map";
+/// The table frame of the planner messages: origin at the table's corner
+/// (`table.corner` in the executor's config), x along the width, y along the depth, in
+/// planner units (`metres_per_unit` metres each).
+pub const TABLE_FRAME: &str = "table";
+
+/// A bridge publishes the terminal result of a cancelled goal within this time (s) of
+/// acknowledging the cancel: `cancelled`, or the goal's real outcome if it ended first.
+/// The executor waits this long for it before asking `robot/status`.
+pub const CANCEL_RESULT_WITHIN_S: f64 = 2.0;
+
+/// Where the poses and positions of a message are, and when they were true.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    /// [`MAP_FRAME`] or [`TABLE_FRAME`].
+    pub frame_id: String,
+    /// Seconds on the sender's clock: a bridge's is its robot's (ROS time on a robot, the
+    /// mock's monotonic clock in tests); the executor's, the planner service's and the
+    /// operator's are seconds since that process started ([`stamp_now`]). Receivers order
+    /// by it only against the same sender.
+    pub stamp: f64,
+}
+
+/// Why a message's frame was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{what} is in frame `{found}`, expected `{expected}`")]
+pub struct FrameError {
+    pub what: &'static str,
+    pub found: String,
+    pub expected: &'static str,
+}
+
+impl Header {
+    /// A header in the world frame, stamped now on this process's clock.
+    pub fn map() -> Self {
+        Self {
+            frame_id: MAP_FRAME.into(),
+            stamp: stamp_now(),
+        }
+    }
+
+    /// A header in the table frame, stamped now on this process's clock.
+    pub fn table() -> Self {
+        Self {
+            frame_id: TABLE_FRAME.into(),
+            stamp: stamp_now(),
+        }
+    }
+
+    /// Refuses a message in another frame than `expected` (there is no transform here: a
+    /// pose in an unexpected frame would be misread, not converted).
+    pub fn expect(&self, what: &'static str, expected: &'static str) -> Result<(), FrameError> {
+        if self.frame_id == expected {
+            Ok(())
+        } else {
+            Err(FrameError {
+                what,
+                found: self.frame_id.clone(),
+                expected,
+            })
+        }
+    }
+}
+
+/// Seconds since this process first asked (the stamp clock of Rust senders).
+pub fn stamp_now() -> f64 {
+    static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    T0.get_or_init(std::time::Instant::now)
+        .elapsed()
+        .as_secs_f64()
+}
 
 /// How often the executor and the robot bridge publish a [`Heartbeat`] (s). Liveliness says
 /// a session is connected; a heartbeat says the process behind it is still running, so a
@@ -142,6 +218,7 @@ mod tests {
             PlanErrorKind::InvalidOption,
             PlanErrorKind::NoPlan,
             PlanErrorKind::Infeasible,
+            PlanErrorKind::Cancelled,
         ] {
             assert_eq!(serde_json::to_value(k).unwrap(), k.name());
         }
@@ -154,7 +231,10 @@ mod tests {
             EventStep::Place,
             EventStep::PutDown,
             EventStep::Pause,
+            EventStep::Stop,
+            EventStep::Resume,
             EventStep::WaitForRobot,
+            EventStep::WaitForPlanner,
         ] {
             assert_eq!(serde_json::to_value(s).unwrap(), s.name());
         }

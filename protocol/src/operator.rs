@@ -1,7 +1,8 @@
 //! Operator <-> executor: commands (a query, answered at once), status and events
-//! (publications).
+//! (publications). Positions are in the world frame ([`crate::MAP_FRAME`]), named by each
+//! message's [`Header`].
 
-use crate::Xy;
+use crate::{Header, Pose2, Xy};
 use serde::{Deserialize, Serialize};
 
 /// Query payload on `executor/command`.
@@ -29,6 +30,10 @@ pub enum OpCommand {
     Resume,
     /// Stop safely: a held object is put down at a free spot first.
     Abort,
+    /// Hold still where the robot is, an object in the gripper or not (state `stopped`),
+    /// until `resume` (re-observe and replan) or `abort` (put down what is held). Not an
+    /// emergency stop: the robot's run-stop is.
+    Stop,
     /// Just answer with the status.
     Status,
 }
@@ -41,6 +46,7 @@ impl OpCommand {
             OpCommand::Pause => "pause",
             OpCommand::Resume => "resume",
             OpCommand::Abort => "abort",
+            OpCommand::Stop => "stop",
             OpCommand::Status => "status",
         }
     }
@@ -52,6 +58,8 @@ impl OpCommand {
 #[serde(deny_unknown_fields)]
 pub struct Task {
     pub task_id: String,
+    /// The frame of the goals: [`crate::MAP_FRAME`].
+    pub header: Header,
     pub goals: Vec<ObjectGoal>,
 }
 
@@ -84,8 +92,12 @@ pub enum State {
     Executing,
     /// Paused by the operator, nothing held.
     Paused,
+    /// Stopped by the operator where it was, holding what it held.
+    Stopped,
     /// The robot bridge is gone; waiting for it to come back.
     WaitingForRobot,
+    /// The planner service is unreachable; waiting for it (or falling back).
+    WaitingForPlanner,
     Succeeded,
     Failed,
     Aborted,
@@ -104,6 +116,8 @@ pub struct Status {
     pub v: u32,
     /// Per executor session, strictly increasing.
     pub seq: u64,
+    /// The frame of the positions below ([`crate::MAP_FRAME`]).
+    pub header: Header,
     pub task_id: Option<String>,
     pub state: State,
     /// `object: pick -> place` of the action under way.
@@ -116,6 +130,40 @@ pub struct Status {
     /// Objects not at their goal when the task ended, with why.
     pub not_at_goal: Vec<NotAtGoal>,
     pub message: String,
+    /// The robot goal in flight and how far it is, from the bridge's feedback.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub progress: Option<GoalProgress>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metrics: Option<Metrics>,
+}
+
+/// The bridge's latest feedback on the goal in flight.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GoalProgress {
+    pub goal_id: u64,
+    /// `navigate`, `pick` or `place`.
+    pub kind: String,
+    /// The bridge's phase name (`navigating`, `descend`, ...).
+    pub phase: String,
+    /// 0..1 within the goal.
+    pub fraction: f64,
+    /// Where the base is.
+    pub robot: Pose2,
+}
+
+/// Counts and measures of the task so far.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Metrics {
+    /// Seconds since the task started.
+    pub elapsed_s: f64,
+    /// Robot goals sent, and how many of them failed.
+    pub goals_sent: u64,
+    pub goals_failed: u64,
+    /// The cost of the plan in use (planner units), if any.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_cost: Option<f64>,
 }
 
 impl Status {
@@ -124,6 +172,7 @@ impl Status {
         Self {
             v: crate::VERSION,
             seq: 0,
+            header: Header::map(),
             task_id: None,
             state: State::Idle,
             current_action: None,
@@ -133,6 +182,8 @@ impl Status {
             faults_recovered: 0,
             not_at_goal: vec![],
             message: "idle".into(),
+            progress: None,
+            metrics: None,
         }
     }
 }
@@ -164,13 +215,48 @@ pub struct Event {
     pub seq: u64,
     /// Seconds since the executor started.
     pub t: f64,
+    /// The frame of `data`'s pose and position ([`crate::MAP_FRAME`]); `stamp` equals `t`.
+    pub header: Header,
     pub task_id: Option<String>,
     pub step: EventStep,
     pub phase: EventPhase,
     /// Object concerned, if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub object: Option<String>,
+    /// Human text.
     pub detail: String,
+    /// The same facts typed, for programs: every field optional.
+    #[serde(default, skip_serializing_if = "EventData::is_empty")]
+    pub data: EventData,
+}
+
+/// Typed facts of an [`Event`] beside its human text.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EventData {
+    /// The robot goal the event is about.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_id: Option<u64>,
+    /// 1-based attempt of a retried step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attempt: Option<u32>,
+    /// A base pose: a navigation's goal when started, where the base is when it ended.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose: Option<Pose2>,
+    /// A pick or place position.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position: Option<Xy>,
+    /// A plan's cost (planner units) and length.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actions: Option<usize>,
+}
+
+impl EventData {
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
 }
 
 /// The step an event is about.
@@ -185,7 +271,11 @@ pub enum EventStep {
     Place,
     PutDown,
     Pause,
+    Stop,
+    /// A task taken up again (after a stop, or by a restarted executor).
+    Resume,
     WaitForRobot,
+    WaitForPlanner,
 }
 
 impl EventStep {
@@ -200,7 +290,10 @@ impl EventStep {
             Self::Place => "place",
             Self::PutDown => "put_down",
             Self::Pause => "pause",
+            Self::Stop => "stop",
+            Self::Resume => "resume",
             Self::WaitForRobot => "wait_for_robot",
+            Self::WaitForPlanner => "wait_for_planner",
         }
     }
 }

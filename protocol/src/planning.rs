@@ -1,8 +1,12 @@
 //! Executor <-> planner service. Problems and plans are the planner's own JSON formats
 //! (README, "Formats"), in planner units: [`Instance`], [`Plan`] and [`Action`] from
-//! [`rearrange_types`].
+//! [`rearrange_types`], in the table frame ([`crate::TABLE_FRAME`]).
+//!
+//! A request may carry a warm start (a previous plan: the service never answers worse than
+//! it when it is valid for the problem) and may be cancelled on `planner/cancel`: the
+//! service stops the search and answers at once with the best plan so far, or `cancelled`.
 
-use crate::VERSION;
+use crate::{Header, VERSION};
 use rearrange_types::{Action, Instance, Plan};
 use serde::{Deserialize, Serialize};
 
@@ -13,6 +17,8 @@ pub struct PlanRequest {
     pub v: u32,
     /// Echoed in the reply and in every `PlanUpdate` of this request.
     pub request_id: String,
+    /// [`crate::TABLE_FRAME`].
+    pub header: Header,
     pub problem: Instance,
     pub algorithm: String,
     /// Wall-clock budget (s).
@@ -20,6 +26,29 @@ pub struct PlanRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<u64>,
     pub seed: u64,
+    /// A plan to start from (typically the rest of the previous plan). Used only if it is
+    /// valid for `problem`; the answer is then never costlier than it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_start: Option<Plan>,
+}
+
+/// Query payload on `planner/cancel`: stop planning request `request_id`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanCancel {
+    pub v: u32,
+    pub request_id: String,
+}
+
+/// Reply on `planner/cancel`: `cancelled` is false when the request was not being planned
+/// (already answered, or never seen). A cancelled request is still answered on
+/// `planner/request`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanCancelAck {
+    pub v: u32,
+    pub request_id: String,
+    pub cancelled: bool,
 }
 
 /// Why the planner service produced no plan.
@@ -36,6 +65,8 @@ pub enum PlanErrorKind {
     NoPlan,
     /// The planner proved there is none within its search space.
     Infeasible,
+    /// Cancelled on `planner/cancel` before any plan was found.
+    Cancelled,
 }
 
 impl PlanErrorKind {
@@ -47,6 +78,7 @@ impl PlanErrorKind {
             Self::InvalidOption => "invalid_option",
             Self::NoPlan => "no_plan",
             Self::Infeasible => "infeasible",
+            Self::Cancelled => "cancelled",
         }
     }
 }
@@ -58,6 +90,8 @@ pub struct PlanReply {
     pub v: u32,
     /// The request's id; empty when the request did not decode far enough to have one.
     pub request_id: String,
+    /// [`crate::TABLE_FRAME`].
+    pub header: Header,
     pub result: PlanResult,
 }
 
@@ -82,6 +116,8 @@ pub struct PlanUpdate {
     /// Per planner-service session, strictly increasing.
     pub seq: u64,
     pub request_id: String,
+    /// [`crate::TABLE_FRAME`].
+    pub header: Header,
     pub cost: f64,
     pub elapsed_s: f64,
     /// `true` for the plan the reply carries (after refinement).
@@ -95,6 +131,7 @@ impl PlanReply {
         Self {
             v: VERSION,
             request_id: request_id.into(),
+            header: Header::table(),
             result: PlanResult::Error {
                 kind,
                 message: message.into(),

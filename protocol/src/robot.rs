@@ -3,9 +3,16 @@
 //! Robot commands follow the pattern that bridges ROS actions: a short query on
 //! `robot/action/goal` only accepts or rejects a goal; progress and the result come as
 //! publications tagged with the goal's `goal_id`; `robot/action/cancel` cancels. A query is
-//! never held open during a motion.
+//! never held open during a motion. Every goal ends in exactly one published result; a
+//! cancelled one within [`crate::CANCEL_RESULT_WITHIN_S`] of its cancel ack, and a result
+//! can be fetched again from `robot/status` (`last_result`).
+//!
+//! Arm goals carry the whole motion as joint waypoints per phase ([`ArmMotion`]), solved by
+//! the executor's IK, so a bridge never needs IK of its own. Waypoints carry no times: the
+//! bridge sets `time_from_start` from the joints' URDF velocity limits (`docs/PROTOCOL.md`,
+//! "Arm motions").
 
-use crate::Xy;
+use crate::{Header, Xy};
 use rearrange_types::{JointVector, Pose2};
 use serde::{Deserialize, Serialize};
 
@@ -17,6 +24,11 @@ pub struct ActionGoal {
     /// Unique per executor session and strictly increasing; results carry it back.
     pub goal_id: u64,
     pub task_id: String,
+    /// The frame of the command's pose or position ([`crate::MAP_FRAME`]).
+    pub header: Header,
+    /// The goal must end within this many seconds of being accepted; a bridge whose goal
+    /// runs longer stops it and reports [`Failure::Timeout`].
+    pub deadline_s: f64,
     pub command: Command,
 }
 
@@ -26,16 +38,13 @@ pub struct ActionGoal {
 pub enum Command {
     /// Drive the base to `pose` (the bridge's navigation goes around the table).
     Navigate { pose: Pose2 },
-    /// Overhand pick: pre-grasp above `position`, descend, close, lift. `yaw` is the
-    /// gripper's yaw in the world frame; the joint targets are the executor's IK answers in
-    /// the base frame (torso first, then the seven arm joints), for bridges that drive the
-    /// arm by joint trajectories.
+    /// Overhand pick of the object at `position`: `arm` goes to the pre-grasp above it,
+    /// descends, closes the gripper and lifts. `yaw` is the gripper's yaw in the world frame.
     Pick {
         object: String,
         position: Xy,
         yaw: f64,
-        pregrasp: JointVector,
-        grasp: JointVector,
+        arm: ArmMotion,
     },
     /// Overhand place of the held object at `position`: pre-place above, descend, open,
     /// retreat.
@@ -43,9 +52,63 @@ pub enum Command {
         object: String,
         position: Xy,
         yaw: f64,
-        pregrasp: JointVector,
-        grasp: JointVector,
+        arm: ArmMotion,
     },
+}
+
+/// An overhand pick or place as joint waypoints per phase, in the order the arm runs
+/// them: `pregrasp` (from wherever the arm is to above the object), `descend` (the straight
+/// descent, ending at the grasp), the `gripper` closing (pick) or opening (place), then
+/// `retreat` (the lift or retreat, ending back above). Each waypoint is a joint vector in
+/// `joints` order (torso first, then the seven arm joints); no phase is empty.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmMotion {
+    /// The URDF joint names, in waypoint order.
+    pub joints: Vec<String>,
+    pub pregrasp: Vec<JointVector>,
+    pub descend: Vec<JointVector>,
+    pub gripper: GripperGoal,
+    pub retreat: Vec<JointVector>,
+}
+
+/// A gripper command, as `control_msgs/GripperCommand`: the finger gap to reach (m) and
+/// the most force to use getting there (N).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperGoal {
+    pub position: f64,
+    pub max_effort: f64,
+}
+
+impl ArmMotion {
+    /// Why the motion cannot be run as sent, if it cannot: names the first problem.
+    pub fn check(&self) -> Result<(), String> {
+        if self.joints.len() != rearrange_types::DOF {
+            return Err(format!(
+                "{} joint names, expected {}",
+                self.joints.len(),
+                rearrange_types::DOF
+            ));
+        }
+        for (name, phase) in [
+            ("pregrasp", &self.pregrasp),
+            ("descend", &self.descend),
+            ("retreat", &self.retreat),
+        ] {
+            if phase.is_empty() {
+                return Err(format!("phase `{name}` has no waypoints"));
+            }
+            if let Some(i) = phase.iter().position(|q| q.iter().any(|x| !x.is_finite())) {
+                return Err(format!("phase `{name}` waypoint {i} is not finite"));
+            }
+        }
+        let g = self.gripper;
+        if !(g.position.is_finite() && g.position >= 0.0 && g.max_effort.is_finite()) {
+            return Err(format!("bad gripper goal {g:?}"));
+        }
+        Ok(())
+    }
 }
 
 impl Command {
@@ -94,6 +157,7 @@ pub struct ActionFeedback {
     /// Per bridge session, strictly increasing over feedback and results together.
     pub seq: u64,
     pub goal_id: u64,
+    pub header: Header,
     /// `navigating`, `pregrasp`, `descend`, `close`, `lift`, `open`, `retreat`.
     pub phase: String,
     /// 0..1 within the goal.
@@ -108,6 +172,7 @@ pub struct ActionResult {
     pub v: u32,
     pub seq: u64,
     pub goal_id: u64,
+    pub header: Header,
     pub outcome: Outcome,
     /// Where the base ended up.
     pub robot: Pose2,
@@ -205,6 +270,16 @@ impl Failure {
             .cloned()
             .unwrap_or_else(|| Self::Unknown(name.to_string()))
     }
+
+    /// The reason recovery acts on: an unknown reason is handled as
+    /// [`Failure::ControllerFailed`] (something below the bridge failed in a way this
+    /// build cannot name); its text stays in the [`Failure::Unknown`] it came as.
+    pub fn for_recovery(&self) -> Failure {
+        match self {
+            Self::Unknown(_) => Self::ControllerFailed,
+            f => f.clone(),
+        }
+    }
 }
 
 impl Serialize for Failure {
@@ -281,8 +356,8 @@ pub struct Observation {
     pub request_id: String,
     /// Per bridge session, strictly increasing.
     pub seq: u64,
-    /// Bridge clock (s) when the scene was captured.
-    pub stamp: f64,
+    /// The frame of every pose and position below; `stamp` is when the scene was captured.
+    pub header: Header,
     pub robot: Pose2,
     /// Objects on the table (world frame); a held object is not listed here.
     pub objects: Vec<ObservedObject>,
@@ -309,6 +384,7 @@ pub struct GroundTruthRequest {
 #[serde(deny_unknown_fields)]
 pub struct GroundTruth {
     pub v: u32,
+    pub header: Header,
     pub robot: Pose2,
     pub objects: Vec<ObservedObject>,
     pub holding: Option<String>,

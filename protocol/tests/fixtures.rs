@@ -1,19 +1,30 @@
-//! Every fixture decodes into its message type and re-encodes to the same JSON; bad bytes
-//! and other versions are refused with a clear error. The Python bridge tests round-trip
-//! the same files.
+//! Every fixture of this version decodes into its message type, holds the values written
+//! below (by hand, from what the fixture writer was asked to write, not from its code) and
+//! re-encodes to the same JSON; every fixture of version 1 is refused naming both versions;
+//! bad bytes and fields are refused with a clear error. The Python bridge tests check the
+//! same files.
 
 use protocol::operator::*;
+use protocol::planning::{
+    PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanResult, PlanUpdate,
+};
 use protocol::robot::*;
-use protocol::{CodecError, decode, encode};
-
-use protocol::planning::{PlanReply, PlanRequest, PlanUpdate};
+use protocol::{CodecError, VERSION, decode, encode};
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::path::PathBuf;
 
-fn fixture(name: &str) -> Vec<u8> {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/{name}.json"));
+fn dir(version: u32) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/v{version}"))
+}
+
+fn fixture_of(version: u32, name: &str) -> Vec<u8> {
+    let p = dir(version).join(format!("{name}.json"));
     std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+fn fixture(name: &str) -> Vec<u8> {
+    fixture_of(VERSION, name)
 }
 
 fn round_trip<T: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug>(name: &str) -> T {
@@ -27,41 +38,206 @@ fn round_trip<T: Serialize + DeserializeOwned + PartialEq + std::fmt::Debug>(nam
     msg
 }
 
-#[test]
-fn every_fixture_round_trips() {
-    round_trip::<PlanRequest>("plan_request");
-    round_trip::<PlanReply>("plan_reply_solved");
-    round_trip::<PlanReply>("plan_reply_error");
-    round_trip::<PlanUpdate>("plan_update");
-    round_trip::<ActionGoal>("action_goal_navigate");
-    round_trip::<ActionGoal>("action_goal_pick");
-    round_trip::<ActionGoal>("action_goal_place");
-    round_trip::<GoalAck>("goal_ack");
-    round_trip::<CancelRequest>("cancel_request");
-    round_trip::<CancelAck>("cancel_ack");
-    round_trip::<ActionFeedback>("action_feedback");
-    round_trip::<ActionResult>("action_result_succeeded");
-    round_trip::<ActionResult>("action_result_failed");
-    round_trip::<ObserveRequest>("observe_request");
-    round_trip::<RobotStatusRequest>("robot_status_request");
-    round_trip::<protocol::Heartbeat>("heartbeat");
-    round_trip::<RobotStatus>("robot_status");
-    round_trip::<Observation>("observation");
-    round_trip::<GroundTruthRequest>("ground_truth_request");
-    round_trip::<GroundTruth>("ground_truth");
-    round_trip::<OperatorCommand>("operator_submit");
-    round_trip::<OperatorCommand>("operator_pause");
-    round_trip::<OperatorReply>("operator_reply");
-    round_trip::<Status>("status");
-    round_trip::<Event>("event");
+/// Decodes fixture bytes as the message type of fixture `name`.
+fn decode_as(name: &str, bytes: &[u8]) -> Result<(), CodecError> {
+    fn d<T: DeserializeOwned>(b: &[u8]) -> Result<(), CodecError> {
+        decode::<T>("fixture", b).map(|_| ())
+    }
+    match name {
+        "plan_request" => d::<PlanRequest>(bytes),
+        "plan_reply_solved" | "plan_reply_error" => d::<PlanReply>(bytes),
+        "plan_update" => d::<PlanUpdate>(bytes),
+        "plan_cancel" => d::<PlanCancel>(bytes),
+        "plan_cancel_ack" => d::<PlanCancelAck>(bytes),
+        "action_goal_navigate" | "action_goal_pick" | "action_goal_place" => d::<ActionGoal>(bytes),
+        "goal_ack" => d::<GoalAck>(bytes),
+        "cancel_request" => d::<CancelRequest>(bytes),
+        "cancel_ack" => d::<CancelAck>(bytes),
+        "action_feedback" => d::<ActionFeedback>(bytes),
+        "action_result_succeeded" | "action_result_failed" => d::<ActionResult>(bytes),
+        "observe_request" => d::<ObserveRequest>(bytes),
+        "robot_status_request" => d::<RobotStatusRequest>(bytes),
+        "robot_status" => d::<RobotStatus>(bytes),
+        "heartbeat" => d::<protocol::Heartbeat>(bytes),
+        "observation" => d::<Observation>(bytes),
+        "ground_truth_request" => d::<GroundTruthRequest>(bytes),
+        "ground_truth" => d::<GroundTruth>(bytes),
+        "operator_submit" | "operator_pause" | "operator_stop" => d::<OperatorCommand>(bytes),
+        "operator_reply" => d::<OperatorReply>(bytes),
+        "status" => d::<Status>(bytes),
+        "event" => d::<Event>(bytes),
+        other => panic!("fixture `{other}` has no message type here"),
+    }
 }
 
-/// The fixtures `every_fixture_round_trips` decodes, each with its type.
+fn stems(version: u32) -> Vec<String> {
+    let mut files: Vec<String> = std::fs::read_dir(dir(version))
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            p.file_stem().unwrap().to_string_lossy().into_owned()
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+fn map(stamp: f64) -> protocol::Header {
+    protocol::Header {
+        frame_id: "map".into(),
+        stamp,
+    }
+}
+
+const JOINTS: [&str; 8] = [
+    "torso_lift_joint",
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "upperarm_roll_joint",
+    "elbow_flex_joint",
+    "forearm_roll_joint",
+    "wrist_flex_joint",
+    "wrist_roll_joint",
+];
+
+#[test]
+fn every_fixture_round_trips_and_holds_the_written_values() {
+    let pose = protocol::Pose2::new(1.6, -0.35, 1.25);
+    let r: PlanRequest = round_trip("plan_request");
+    assert_eq!(r.header.frame_id, "table");
+    assert_eq!(
+        (r.timeout_s, r.seed, r.algorithm.as_str()),
+        (2.0, 3, "strap")
+    );
+    assert_eq!(r.problem.start[1].x, 300.0);
+    let warm = r.warm_start.expect("the fixture carries a warm start");
+    assert_eq!(warm.cost, 2904.5);
+    let from = warm.actions[0].pick_from.expect("a stand point");
+    assert_eq!((from.x, from.y), (100.0, -80.0));
+    assert_eq!(warm.actions[1].pick_from, None);
+    let r: PlanReply = round_trip("plan_reply_solved");
+    assert_eq!(r.header.frame_id, "table");
+    let PlanResult::Solved { plan } = r.result else {
+        panic!("solved")
+    };
+    assert_eq!(plan.actions.len(), 2);
+    assert_eq!(plan.actions[1].place.x, 100.0);
+    let r: PlanReply = round_trip("plan_reply_error");
+    assert!(matches!(
+        r.result,
+        PlanResult::Error {
+            kind: protocol::planning::PlanErrorKind::InvalidProblem,
+            ..
+        }
+    ));
+    let u: PlanUpdate = round_trip("plan_update");
+    assert_eq!((u.seq, u.is_final, u.actions.len()), (7, false, 2));
+    let c: PlanCancel = round_trip("plan_cancel");
+    assert_eq!(c.request_id, "task-1/plan-4");
+    let c: PlanCancelAck = round_trip("plan_cancel_ack");
+    assert!(c.cancelled);
+
+    let g: ActionGoal = round_trip("action_goal_navigate");
+    assert_eq!((g.goal_id, g.deadline_s, g.header), (11, 60.0, map(7.0)));
+    assert_eq!(g.command, Command::Navigate { pose });
+    let g: ActionGoal = round_trip("action_goal_pick");
+    assert_eq!((g.goal_id, g.deadline_s), (12, 30.0));
+    let Command::Pick { arm, position, .. } = g.command else {
+        panic!("pick")
+    };
+    assert_eq!(position, [1.6, 0.1]);
+    assert_eq!(arm.joints, JOINTS.map(String::from).to_vec());
+    assert_eq!(
+        (arm.pregrasp.len(), arm.descend.len(), arm.retreat.len()),
+        (1, 2, 2)
+    );
+    assert_eq!(arm.descend[1][6], 0.7);
+    assert_eq!(arm.retreat[1], arm.pregrasp[0]);
+    assert_eq!((arm.gripper.position, arm.gripper.max_effort), (0.0, 60.0));
+    assert_eq!(arm.check(), Ok(()));
+    let g: ActionGoal = round_trip("action_goal_place");
+    let Command::Place { arm, .. } = g.command else {
+        panic!("place")
+    };
+    assert_eq!(arm.gripper.position, 0.1);
+    let a: GoalAck = round_trip("goal_ack");
+    assert_eq!(a.reason.as_deref(), Some("already running goal 11"));
+    let c: CancelRequest = round_trip("cancel_request");
+    assert_eq!(c.goal_id, 12);
+    let c: CancelAck = round_trip("cancel_ack");
+    assert!(c.cancelled);
+    let f: ActionFeedback = round_trip("action_feedback");
+    assert_eq!((f.robot, f.progress, f.header), (pose, 0.5, map(7.5)));
+    let r: ActionResult = round_trip("action_result_succeeded");
+    assert_eq!(
+        (r.outcome, r.holding.as_deref()),
+        (Outcome::Succeeded, Some("cup"))
+    );
+    let r: ActionResult = round_trip("action_result_failed");
+    assert_eq!(
+        r.outcome,
+        Outcome::Failed {
+            reason: Failure::GraspMissed,
+            message: "gripper closed on nothing".into()
+        }
+    );
+    let o: ObserveRequest = round_trip("observe_request");
+    assert_eq!(o.request_id, "obs-4");
+    let s: RobotStatusRequest = round_trip("robot_status_request");
+    assert_eq!(s.request_id, "status-1");
+    let s: RobotStatus = round_trip("robot_status");
+    assert_eq!(
+        s.goal.map(|g| (g.goal_id, g.state)),
+        Some((13, GoalState::Cancelling))
+    );
+    assert_eq!(s.last_result.map(|r| r.seq), Some(41));
+    let h: protocol::Heartbeat = round_trip("heartbeat");
+    assert_eq!((h.seq, h.period_s), (17, 0.2));
+    let o: Observation = round_trip("observation");
+    assert_eq!((o.header, o.objects.len()), (map(12.5), 2));
+    assert_eq!(o.objects[1].position, [1.8, 0.5]);
+    let _: GroundTruthRequest = round_trip("ground_truth_request");
+    let g: GroundTruth = round_trip("ground_truth");
+    assert_eq!(g.faults, vec!["grasp_miss".to_string()]);
+    let c: OperatorCommand = round_trip("operator_submit");
+    let OpCommand::Submit { task } = c.command else {
+        panic!("submit")
+    };
+    assert_eq!(
+        (task.header, task.goals[0].position),
+        (map(0.5), [1.9, 0.3])
+    );
+    let c: OperatorCommand = round_trip("operator_pause");
+    assert_eq!(c.command, OpCommand::Pause);
+    let c: OperatorCommand = round_trip("operator_stop");
+    assert_eq!(c.command, OpCommand::Stop);
+    let r: OperatorReply = round_trip("operator_reply");
+    assert_eq!(r.status.state, State::Executing);
+    let s: Status = round_trip("status");
+    let p = s.progress.expect("progress");
+    assert_eq!(
+        (p.goal_id, p.phase.as_str(), p.fraction),
+        (12, "descend", 0.25)
+    );
+    let m = s.metrics.expect("metrics");
+    assert_eq!(
+        (m.goals_sent, m.goals_failed, m.plan_cost),
+        (4, 1, Some(2904.5))
+    );
+    let e: Event = round_trip("event");
+    assert_eq!((e.step, e.t), (EventStep::Pick, 4.25));
+    assert_eq!((e.data.goal_id, e.data.attempt), (Some(12), Some(1)));
+    assert_eq!(e.data.position, Some([1.6, 0.1]));
+}
+
+/// The fixtures the test above checks.
 const COVERED: &[&str] = &[
     "plan_request",
     "plan_reply_solved",
     "plan_reply_error",
     "plan_update",
+    "plan_cancel",
+    "plan_cancel_ack",
     "action_goal_navigate",
     "action_goal_pick",
     "action_goal_place",
@@ -80,6 +256,7 @@ const COVERED: &[&str] = &[
     "ground_truth",
     "operator_submit",
     "operator_pause",
+    "operator_stop",
     "operator_reply",
     "status",
     "event",
@@ -87,21 +264,40 @@ const COVERED: &[&str] = &[
 
 #[test]
 fn every_fixture_file_is_covered() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures");
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| {
-            let p = e.unwrap().path();
-            p.file_stem().unwrap().to_string_lossy().into_owned()
-        })
-        .collect();
-    files.sort();
     let mut covered: Vec<String> = COVERED.iter().map(|s| s.to_string()).collect();
     covered.sort();
     assert_eq!(
-        files, covered,
-        "a fixture was added without a round-trip line above"
+        stems(VERSION),
+        covered,
+        "a fixture was added without a check above"
     );
+    for name in COVERED {
+        decode_as(name, &fixture(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}
+
+/// Golden: every message of version 1, as v1 peers sent it, is refused by this build with
+/// the version message naming both versions, before any field is looked at.
+#[test]
+fn version_1_messages_are_refused_naming_both_versions() {
+    let old = stems(1);
+    assert!(old.len() >= 20, "the v1 fixtures are kept: {old:?}");
+    for name in &old {
+        let e = decode_as(name, &fixture_of(1, name)).unwrap_err();
+        assert_eq!(
+            e,
+            CodecError::Version {
+                what: "fixture",
+                found: 1
+            },
+            "{name}"
+        );
+        assert_eq!(
+            e.to_string(),
+            "fixture message has protocol version 1, this build speaks 2",
+            "{name}"
+        );
+    }
 }
 
 #[test]
@@ -109,17 +305,17 @@ fn bad_bytes_versions_and_fields_are_refused() {
     let e = decode::<PlanRequest>("plan request", b"{not json").unwrap_err();
     assert!(matches!(e, CodecError::Malformed { .. }), "{e}");
     let mut v: serde_json::Value = serde_json::from_slice(&fixture("plan_request")).unwrap();
-    v["v"] = 2.into();
+    v["v"] = 3.into();
     let e = decode::<PlanRequest>("plan request", &serde_json::to_vec(&v).unwrap()).unwrap_err();
     assert_eq!(
         e,
         CodecError::Version {
             what: "plan request",
-            found: 2
+            found: 3
         }
     );
-    assert!(e.to_string().contains("version 2"));
-    v["v"] = 1.into();
+    assert!(e.to_string().contains("version 3"));
+    v["v"] = 2.into();
     v["extra"] = true.into();
     let e = decode::<PlanRequest>("plan request", &serde_json::to_vec(&v).unwrap()).unwrap_err();
     assert!(e.to_string().contains("unknown field `extra`"), "{e}");
@@ -130,6 +326,40 @@ fn bad_bytes_versions_and_fields_are_refused() {
     g.as_object_mut().unwrap().remove("v");
     let e = decode::<ActionGoal>("action goal", &serde_json::to_vec(&g).unwrap()).unwrap_err();
     assert!(e.to_string().contains("missing protocol version"), "{e}");
+    let mut g: serde_json::Value = serde_json::from_slice(&fixture("action_goal_pick")).unwrap();
+    g.as_object_mut().unwrap().remove("header");
+    let e = decode::<ActionGoal>("action goal", &serde_json::to_vec(&g).unwrap()).unwrap_err();
+    assert!(e.to_string().contains("missing field `header`"), "{e}");
+}
+
+#[test]
+fn frames_are_checked_and_arm_motions_refuse_what_cannot_run() {
+    let o: Observation = decode("observation", &fixture("observation")).unwrap();
+    assert_eq!(o.header.expect("observation", protocol::MAP_FRAME), Ok(()));
+    let e = o
+        .header
+        .expect("observation", protocol::TABLE_FRAME)
+        .unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "observation is in frame `map`, expected `table`"
+    );
+    let g: ActionGoal = decode("goal", &fixture("action_goal_pick")).unwrap();
+    let Command::Pick { arm, .. } = g.command else {
+        panic!("pick")
+    };
+    let mut bad = arm.clone();
+    bad.descend.clear();
+    assert_eq!(bad.check(), Err("phase `descend` has no waypoints".into()));
+    let mut bad = arm.clone();
+    bad.retreat[0][3] = f64::NAN;
+    assert_eq!(
+        bad.check(),
+        Err("phase `retreat` waypoint 0 is not finite".into())
+    );
+    let mut bad = arm;
+    bad.joints.pop();
+    assert!(bad.check().unwrap_err().contains("7 joint names"));
 }
 
 #[test]
@@ -192,6 +422,13 @@ fn every_failure_reason_round_trips_and_unknown_ones_are_kept() {
         assert_eq!(reason.name(), name);
         let known = name != "gripper_on_fire";
         assert_eq!(matches!(reason, Failure::Unknown(_)), !known, "{name}");
+        // Recovery handles an unknown reason as a controller failure, a known one as itself.
+        let want = if known {
+            reason.clone()
+        } else {
+            Failure::ControllerFailed
+        };
+        assert_eq!(reason.for_recovery(), want, "{name}");
         let again: serde_json::Value = serde_json::from_slice(&encode(&r)).unwrap();
         assert_eq!(
             again["outcome"]["reason"], name,

@@ -152,9 +152,16 @@ planner_backoff_s = 0.1
         raise TimeoutError(f"no reply on {key}")
 
     def command(self, kind: str, **extra) -> dict:
+        if "task" in extra:
+            extra["task"] = self.wire_task(extra["task"])
         cmd = {"kind": kind, **extra}
         return self._ask(self.keys.operator_command,
-                         {"v": 1, "command_id": uuid.uuid4().hex, "command": cmd})
+                         {"v": P.VERSION, "command_id": uuid.uuid4().hex, "command": cmd})
+
+    @staticmethod
+    def wire_task(task: dict) -> dict:
+        """A task as a file holds it, with the header the wire message carries."""
+        return {"header": P.header(), **task}
 
     def task(self, goals: dict | None = None) -> dict:
         self.task_no += 1
@@ -189,7 +196,7 @@ planner_backoff_s = 0.1
                                 ("succeeded", "failed", "aborted"), timeout, f"{task_id} to end")
 
     def truth(self) -> dict:
-        return self._ask(self.keys.ground_truth, {"v": 1})
+        return self._ask(self.keys.ground_truth, {"v": P.VERSION})
 
     def entries(self) -> list[dict]:
         return [json.loads(line) for line in self.log.read_text().splitlines() if line.strip()]

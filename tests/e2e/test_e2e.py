@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import random
+import re
 import subprocess
 import time
 
@@ -22,6 +23,7 @@ from harness import (
     wait_until,
 )
 from rearrange_bridges import faults as F
+from rearrange_bridges import protocol as P
 from rearrange_bridges.replay import commands
 from rearrange_bridges.world import dist, generate
 
@@ -125,8 +127,11 @@ def test_operator_pause_resume_replan_abort(tmp_path):
 def test_bad_commands_are_refused_and_state_is_kept(tmp_path):
     with Stack(tmp_path, n=4, seed=4) as s:
         key = s.keys.operator_command
-        r = s._ask(key, {"v": 1, "command_id": "x", "command": {"kind": "fly"}})
+        r = s._ask(key, {"v": P.VERSION, "command_id": "x", "command": {"kind": "fly"}})
         assert not r["accepted"] and "fly" in r["reason"]
+        r = s._ask(key, {"v": 1, "command_id": "w", "command": {"kind": "status"}})
+        assert not r["accepted"]
+        assert "protocol version 1, this build speaks 2" in r["reason"], r
         r = s._ask(key, {"v": 7, "command_id": "y", "command": {"kind": "status"}})
         assert not r["accepted"] and "version 7" in r["reason"]
         bad = s.task()
@@ -135,12 +140,14 @@ def test_bad_commands_are_refused_and_state_is_kept(tmp_path):
         assert not r["accepted"] and "overlap" in r["reason"]
         ghost = s.task()
         ghost["goals"][0]["position"] = [float("nan"), 0.1]
-        r = s._ask(s.keys.operator_command, {"v": 1, "command_id": "z",
-                                              "command": {"kind": "submit", "task": ghost}})
+        r = s._ask(s.keys.operator_command, {"v": P.VERSION, "command_id": "z",
+                                              "command": {"kind": "submit",
+                                                          "task": s.wire_task(ghost)}})
         assert not r["accepted"]
         # A repeated command id is answered again, not executed twice.
         task = s.task()
-        msg = {"v": 1, "command_id": "same", "command": {"kind": "submit", "task": task}}
+        msg = {"v": P.VERSION, "command_id": "same",
+               "command": {"kind": "submit", "task": s.wire_task(task)}}
         first = s._ask(s.keys.operator_command, msg)
         again = s._ask(s.keys.operator_command, msg)
         assert first == again and first["accepted"]
@@ -254,6 +261,11 @@ def test_operator_cli_submits_and_follows(tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert p.returncode == 0, p.stdout + p.stderr
         assert "event" in p.stdout and '"state":"succeeded"' in p.stdout
+        # The bridge's feedback, shown as progress (which phases are caught depends on timing).
+        shown = re.findall(r"^progress goal \d+ (\w+) +(\w+)", p.stdout, re.M)
+        phases = {"navigating", "pregrasp", "descend", "close", "lift", "open", "retreat"}
+        assert shown and all(k in {"navigate", "pick", "place"} and ph in phases
+                             for k, ph in shown), p.stdout
         wait_until(lambda: s.truth()["holding"] is None, 5, "hands free")
         assert_at_goals(s.truth(), s.goals)
         p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",

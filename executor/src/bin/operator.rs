@@ -2,17 +2,22 @@
 //!
 //! ```text
 //! operator [--robot-id fetch] [--connect tcp/127.0.0.1:7447] submit TASK.json [--follow]
-//! operator ... pause | resume | replan | abort | status | follow
+//! operator ... pause | resume | replan | abort | stop | status | follow
 //! ```
+//!
+//! A task file is `{"task_id": ..., "goals": [{"name": ..., "position": [x, y]}]}` in the
+//! world frame (`map`); the operator stamps it with the message header. `follow` prints
+//! every event, and the bridge's progress on the goal in flight as it changes phase.
 //!
 //! Exit codes: 0 accepted (with `--follow` / `follow`: the task succeeded); 1 refused, or the
 //! task ended failed or aborted; 2 usage error or no executor reachable.
 
 use clap::{Parser, Subcommand};
 use protocol::keys::Keys;
+use protocol::operator::ObjectGoal;
 use protocol::operator::{Event, OpCommand, OperatorCommand, OperatorReply, State, Status, Task};
 use protocol::session::{DEFAULT_ENDPOINT, ZenohConfig};
-use protocol::{VERSION, decode, encode};
+use protocol::{Header, VERSION, decode, encode};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -50,9 +55,20 @@ enum Cmd {
     Resume,
     Replan,
     Abort,
+    /// Hold still where the robot is, holding what it holds, until resume or abort. Not an
+    /// emergency stop: use the robot's run-stop for that.
+    Stop,
     Status,
     /// Follow status and events until the current task ends.
     Follow,
+}
+
+/// A task as an operator writes it: the goals, in the world frame.
+#[derive(serde::Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    task_id: String,
+    goals: Vec<ObjectGoal>,
 }
 
 fn fail(code: u8, msg: impl std::fmt::Display) -> (u8, String) {
@@ -91,14 +107,20 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
         Cmd::Submit { task, follow } => {
             let text = std::fs::read_to_string(&task)
                 .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
-            let task: Task = serde_json::from_str(&text)
+            let file: TaskFile = serde_json::from_str(&text)
                 .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
+            let task = Task {
+                task_id: file.task_id,
+                header: Header::map(),
+                goals: file.goals,
+            };
             (Some(OpCommand::Submit { task }), follow)
         }
         Cmd::Pause => (Some(OpCommand::Pause), false),
         Cmd::Resume => (Some(OpCommand::Resume), false),
         Cmd::Replan => (Some(OpCommand::Replan), false),
         Cmd::Abort => (Some(OpCommand::Abort), false),
+        Cmd::Stop => (Some(OpCommand::Stop), false),
         Cmd::Status => (Some(OpCommand::Status), false),
         Cmd::Follow => (None, true),
     };
@@ -147,6 +169,7 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
     if !follow {
         return Ok(());
     }
+    let mut shown_phase: Option<(u64, String)> = None;
     loop {
         while let Ok(Some(s)) = event_sub.try_recv() {
             if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
@@ -164,6 +187,19 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             && let Ok(st) = decode::<Status>("status", &s.payload().to_bytes())
         {
             let mine = task_id.is_none() || st.task_id == task_id;
+            if let Some(p) = st.progress.as_ref().filter(|_| mine) {
+                let key = (p.goal_id, p.phase.clone());
+                if shown_phase.as_ref() != Some(&key) {
+                    println!(
+                        "progress goal {} {:<8} {:<12} {:3.0}%",
+                        p.goal_id,
+                        p.kind,
+                        p.phase,
+                        100.0 * p.fraction
+                    );
+                    shown_phase = Some(key);
+                }
+            }
             if mine && st.state.is_terminal() {
                 // Print the remaining events first.
                 std::thread::sleep(Duration::from_millis(100));

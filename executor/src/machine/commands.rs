@@ -37,7 +37,9 @@ pub fn judge(cmd: &OpCommand, busy: bool, state: State) -> Result<(), String> {
         OpCommand::Submit { .. } if busy => Err("a task is already running; abort it first".into()),
         OpCommand::Status | OpCommand::Submit { .. } => Ok(()),
         _ if !busy => Err(format!("no task is running; `{}` does nothing", cmd.name())),
-        OpCommand::Resume if state != State::Paused => Err("not paused".into()),
+        OpCommand::Resume if !matches!(state, State::Paused | State::Stopped) => {
+            Err("not paused or stopped".into())
+        }
         _ => Ok(()),
     }
 }
@@ -97,6 +99,7 @@ impl Gate {
             OpCommand::Pause => self.control.send(Control::Pause).is_ok(),
             OpCommand::Resume => self.control.send(Control::Resume).is_ok(),
             OpCommand::Abort => self.control.send(Control::Abort).is_ok(),
+            OpCommand::Stop => self.control.send(Control::Stop).is_ok(),
             OpCommand::Status => true,
         };
         if sent {

@@ -17,6 +17,8 @@ pub enum Reason {
     Timeout,
     /// The bridge disappeared.
     Unavailable,
+    /// The bridge speaks another protocol version.
+    Incompatible,
     /// An observation failed.
     Perception,
     /// An object is not where the plan expects it.
@@ -41,6 +43,7 @@ impl Reason {
             RobotError::Unavailable(_) => Self::Unavailable,
             RobotError::Rejected(_) => Self::Rejected,
             RobotError::Timeout(_) => Self::Timeout,
+            RobotError::Incompatible(_) => Self::Incompatible,
         }
     }
 
@@ -51,6 +54,7 @@ impl Reason {
             Self::Rejected => "rejected",
             Self::Timeout => "timeout",
             Self::Unavailable => "unavailable",
+            Self::Incompatible => "incompatible",
             Self::Perception => "perception",
             Self::ObjectMoved => "object_moved",
             Self::PlacementNotConfirmed => "placement_not_confirmed",

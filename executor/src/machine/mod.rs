@@ -28,19 +28,24 @@ pub mod commands;
 pub mod events;
 mod steps;
 
-use crate::capabilities::{Manipulation, PlanService, Robot};
+use crate::capabilities::{
+    CommandContext, Manipulation, PlanService, ProgressSink, Robot, RobotError,
+};
 use crate::config::Config;
 pub use crate::control::Control;
 use crate::control::Inbox;
 use crate::world::{World, dist};
 use commands::{AcceptedTask, Gate, accept_task};
 use events::Reason;
-use protocol::VERSION;
 use protocol::operator::{
-    CurrentAction, Event, EventPhase, EventStep, NotAtGoal, State, Status, Task,
+    CurrentAction, Event, EventData, EventPhase, EventStep, GoalProgress, Metrics, NotAtGoal,
+    State, Status, Task,
 };
 use protocol::robot::Observation;
+use protocol::{Header, MAP_FRAME, VERSION};
 use std::collections::BTreeMap;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
@@ -61,6 +66,38 @@ enum Interrupt {
 
 type Step<T> = Result<T, Interrupt>;
 
+/// Status publication: numbers each status and tells the gate and the reporter.
+struct Outbox<'a> {
+    out: &'a Mutex<Box<dyn Reporter>>,
+    gate: &'a Option<Gate>,
+    seq: &'a AtomicU64,
+}
+
+impl Outbox<'_> {
+    fn status(&self, s: &mut Status) {
+        s.seq = self.seq.fetch_add(1, Ordering::Relaxed) + 1;
+        if let Some(g) = self.gate {
+            g.set_status(s);
+        }
+        self.out.lock().unwrap_or_else(|p| p.into_inner()).status(s);
+    }
+}
+
+/// The progress sink a robot command gets: the machine's status with the goal's progress.
+struct ProgressOut<'a> {
+    outbox: Outbox<'a>,
+    status: &'a Status,
+}
+
+impl ProgressSink for ProgressOut<'_> {
+    fn progress(&self, p: GoalProgress) {
+        let mut s = self.status.clone();
+        s.header = Header::map();
+        s.progress = Some(p);
+        self.outbox.status(&mut s);
+    }
+}
+
 /// The executor for one robot.
 pub struct Executor<R: Robot, P: PlanService> {
     world: World,
@@ -69,14 +106,20 @@ pub struct Executor<R: Robot, P: PlanService> {
     inbox: Inbox,
     /// Where accepted commands come from; told of every status and of the task's end.
     gate: Option<Gate>,
-    out: Box<dyn Reporter>,
+    /// Behind a lock so a robot adapter can publish progress while the machine waits on it.
+    out: Mutex<Box<dyn Reporter>>,
     status: Status,
+    /// The `seq` of the last status published (shared with progress publications).
+    status_seq: AtomicU64,
+    /// When the current task started.
+    task_t0: Instant,
     event_seq: u64,
     plan_id: u64,
     t0: Instant,
     pause_requested: bool,
     replan_requested: bool,
     abort_requested: bool,
+    stop_requested: bool,
     /// Where this executor put objects down (commanded poses).
     placed: BTreeMap<String, [f64; 2]>,
 }
@@ -103,14 +146,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             planner,
             inbox: Inbox::new(ctl),
             gate: None,
-            out,
+            out: Mutex::new(out),
             status: Status::idle(),
+            status_seq: AtomicU64::new(0),
+            task_t0: Instant::now(),
             event_seq: 0,
             plan_id: 0,
             t0: Instant::now(),
             pause_requested: false,
             replan_requested: false,
             abort_requested: false,
+            stop_requested: false,
             placed: BTreeMap::new(),
         }
     }
@@ -134,12 +180,47 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     fn publish(&mut self) {
-        self.status.seq += 1;
-        let s = self.status.clone();
-        if let Some(g) = &self.gate {
-            g.set_status(&s);
+        self.status.header = Header::map();
+        if self.status.task_id.is_some() {
+            let m = self.status.metrics.get_or_insert_with(Metrics::default);
+            m.elapsed_s = self.task_t0.elapsed().as_secs_f64();
         }
-        self.out.status(&s);
+        let mut s = self.status.clone();
+        Outbox {
+            out: &self.out,
+            gate: &self.gate,
+            seq: &self.status_seq,
+        }
+        .status(&mut s);
+        self.status.seq = s.seq;
+    }
+
+    /// Runs one robot command with its context, counting it in the task's metrics.
+    fn command<T>(
+        &mut self,
+        f: impl FnOnce(&mut R, &CommandContext<'_>) -> Result<T, RobotError>,
+    ) -> Result<T, RobotError> {
+        let task_id = self.task_id();
+        let sink = ProgressOut {
+            outbox: Outbox {
+                out: &self.out,
+                gate: &self.gate,
+                seq: &self.status_seq,
+            },
+            status: &self.status,
+        };
+        let ctx = CommandContext {
+            task_id: &task_id,
+            inbox: &self.inbox,
+            progress: &sink,
+        };
+        let r = f(&mut self.robot, &ctx);
+        let m = self.status.metrics.get_or_insert_with(Metrics::default);
+        m.goals_sent += 1;
+        if r.is_err() {
+            m.goals_failed += 1;
+        }
+        r
     }
 
     fn task_id(&self) -> String {
@@ -159,18 +240,36 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         object: Option<&str>,
         detail: impl Into<String>,
     ) {
+        self.event_with(step, phase, object, detail, EventData::default());
+    }
+
+    /// An event with typed facts beside its text.
+    fn event_with(
+        &mut self,
+        step: EventStep,
+        phase: EventPhase,
+        object: Option<&str>,
+        detail: impl Into<String>,
+        data: EventData,
+    ) {
         self.event_seq += 1;
+        let t = self.t0.elapsed().as_secs_f64();
         let e = Event {
             v: VERSION,
             seq: self.event_seq,
-            t: self.t0.elapsed().as_secs_f64(),
+            t,
+            header: Header {
+                frame_id: MAP_FRAME.into(),
+                stamp: t,
+            },
             task_id: self.status.task_id.clone(),
             step,
             phase,
             object: object.map(String::from),
             detail: detail.into(),
+            data,
         };
-        self.out.event(&e);
+        self.out.lock().unwrap_or_else(|p| p.into_inner()).event(&e);
     }
 
     /// Checks `task` and runs it to its end; returns the final status.
@@ -208,9 +307,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             task_id: Some(task.task_id.clone()),
             ..Status::idle()
         };
+        self.task_t0 = Instant::now();
         self.pause_requested = false;
         self.replan_requested = false;
         self.abort_requested = false;
+        self.stop_requested = false;
         // Drain commands meant for an earlier task.
         while self.inbox.try_take().is_some() {}
         self.event(
@@ -354,7 +455,16 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let now = self.observe()?;
             *last_obs = Some(now.clone());
             self.check_belief(&now, &obs, &belief)?;
-            self.execute_action(&name, pick, place)?;
+            let stand = |from: Option<protocol::Pose2>| -> Step<Option<protocol::Pose2>> {
+                from.map(|p| {
+                    self.world.stand_point(p).ok_or_else(|| {
+                        Interrupt::Fail(format!("the plan's stand point {p:?} is not finite"))
+                    })
+                })
+                .transpose()
+            };
+            let (pick_from, place_from) = (stand(a.pick_from)?, stand(a.place_from)?);
+            self.execute_action(&name, (pick, pick_from), (place, place_from))?;
             belief[obs_index[a.object]] = place;
             self.status.done = i + 1;
             self.publish();
@@ -423,25 +533,37 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         Ok(())
     }
 
-    fn execute_action(&mut self, name: &str, pick: [f64; 2], place: [f64; 2]) -> Step<()> {
-        let base = self
-            .world
-            .approach(pick)
-            .map_err(|e| Interrupt::Fail(e.to_string()))?;
+    /// One pick-and-place; each end with the plan's stand point if it gave one, else the
+    /// approach pose.
+    fn execute_action(
+        &mut self,
+        name: &str,
+        (pick, pick_from): ([f64; 2], Option<protocol::Pose2>),
+        (place, place_from): ([f64; 2], Option<protocol::Pose2>),
+    ) -> Step<()> {
+        let stand = |ex: &Self, p: [f64; 2], from: Option<protocol::Pose2>| match from {
+            Some(b) => Ok(b),
+            None => ex
+                .world
+                .approach(p)
+                .map_err(|e| Interrupt::Fail(e.to_string())),
+        };
+        let base = stand(self, pick, pick_from)?;
         let at = self.navigate(&base, Some(name))?;
         let m = self.resolve(&at, name, pick)?;
         self.pick(&m)?;
-        // An abort during the pick stops here: put the object down rather than carry on.
+        // A stop during the pick holds here, object in hand; an abort puts it down rather
+        // than carry on.
         self.drain();
+        if self.stop_requested {
+            self.hold_stopped()?;
+        }
         if self.abort_requested {
             let obs = self.observe()?;
             self.put_down(&obs)?;
             return Err(Interrupt::Abort);
         }
-        let base2 = self
-            .world
-            .approach(place)
-            .map_err(|e| Interrupt::Fail(e.to_string()))?;
+        let base2 = stand(self, place, place_from)?;
         let at2 = if self.cfg().tolerances.same_pose.same(&at, &base2) {
             at
         } else {
@@ -485,11 +607,46 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         })
     }
 
+    /// Holds still after a `stop`, whatever is in the gripper, until `resume` (observe and
+    /// replan) or `abort`.
+    fn hold_stopped(&mut self) -> Step<()> {
+        self.stop_requested = false;
+        let before = self.status.state;
+        self.event(
+            EventStep::Stop,
+            EventPhase::Started,
+            None,
+            "stopped by the operator",
+        );
+        self.set_state(State::Stopped, "stopped by the operator; holding still");
+        loop {
+            match self.inbox.take_timeout(Duration::from_millis(100)) {
+                Ok(Control::Resume) => break,
+                Ok(Control::Abort) | Err(RecvTimeoutError::Disconnected) => {
+                    return Err(Interrupt::Abort);
+                }
+                Ok(Control::Replan | Control::Pause | Control::Stop)
+                | Err(RecvTimeoutError::Timeout) => {}
+            }
+        }
+        self.event(
+            EventStep::Resume,
+            EventPhase::Started,
+            None,
+            "resumed after a stop",
+        );
+        self.set_state(before, "resumed after a stop; re-observing");
+        Err(Interrupt::Replan("resumed after a stop".into()))
+    }
+
     /// Takes operator commands; called only between steps with nothing held.
     fn checkpoint(&mut self) -> Step<()> {
         self.drain();
         if self.abort_requested {
             return Err(Interrupt::Abort);
+        }
+        if self.stop_requested {
+            self.hold_stopped()?;
         }
         if self.pause_requested {
             self.pause_requested = false;
@@ -507,6 +664,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     Ok(Control::Abort) => return Err(Interrupt::Abort),
                     Ok(Control::Replan) => self.replan_requested = true,
                     Ok(Control::Pause) => {}
+                    // Paused is already still, with nothing held.
+                    Ok(Control::Stop) => {}
                     Err(RecvTimeoutError::Timeout) => {}
                     Err(RecvTimeoutError::Disconnected) => return Err(Interrupt::Abort),
                 }
@@ -530,6 +689,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Control::Pause => self.pause_requested = true,
                 Control::Resume => self.pause_requested = false,
                 Control::Replan => self.replan_requested = true,
+                Control::Stop => self.stop_requested = true,
             }
         }
     }

@@ -4,13 +4,13 @@
 
 use super::{Executor, Interrupt, Step};
 use crate::capabilities::{
-    CommandContext, Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
+    Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
 };
 use crate::machine::events::Reason;
 use crate::world::dist;
 use protocol::Pose2;
 use protocol::VERSION;
-use protocol::operator::{EventPhase, EventStep, State};
+use protocol::operator::{EventData, EventPhase, EventStep, State};
 use protocol::robot::{Failure, Observation};
 use std::time::Duration;
 
@@ -92,7 +92,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             true,
             |ex, _| ex.robot.observe(),
             |ex, attempt, e| match e {
-                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
+                    Next::Stop(ex.robot_gone(e))
+                }
                 e => {
                     last = e.to_string();
                     ex.event(
@@ -121,11 +123,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let req = PlanRequest {
             v: VERSION,
             request_id: format!("{task_id}/plan-{}", self.plan_id),
+            header: protocol::Header::table(),
             problem: instance.clone(),
             algorithm: self.cfg().planner.algorithm.clone(),
             timeout_s: self.cfg().planner.timeout_s,
             iterations: self.cfg().planner.iterations,
             seed: self.cfg().planner.seed.wrapping_add(self.plan_id),
+            warm_start: None,
         };
         let tries = self.cfg().retries.planner;
         let mut backoff = self.cfg().retries.planner_backoff_s;
@@ -164,7 +168,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         );
         match r {
             Retried::Done(plan) => {
-                self.event(
+                self.event_with(
                     EventStep::Plan,
                     EventPhase::Succeeded,
                     None,
@@ -174,7 +178,16 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         plan.actions.len(),
                         plan.cost
                     ),
+                    EventData {
+                        cost: Some(plan.cost),
+                        actions: Some(plan.actions.len()),
+                        ..EventData::default()
+                    },
                 );
+                self.status
+                    .metrics
+                    .get_or_insert_with(Default::default)
+                    .plan_cost = Some(plan.cost);
                 Ok(plan)
             }
             Retried::Stopped(i) => Err(i),
@@ -190,28 +203,33 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tries,
             true,
             |ex, _| {
-                ex.event(
+                ex.event_with(
                     EventStep::Navigate,
                     EventPhase::Started,
                     object,
                     format!("to {goal:?}"),
+                    EventData {
+                        pose: Some(*goal),
+                        ..EventData::default()
+                    },
                 );
-                let task_id = ex.task_id();
-                let ctx = CommandContext {
-                    task_id: &task_id,
-                    inbox: &ex.inbox,
-                };
-                let p = ex.robot.navigate(&ctx, goal)?;
-                ex.event(
+                let p = ex.command(|r, ctx| r.navigate(ctx, goal))?;
+                ex.event_with(
                     EventStep::Navigate,
                     EventPhase::Succeeded,
                     object,
                     format!("at {p:?}"),
+                    EventData {
+                        pose: Some(p),
+                        ..EventData::default()
+                    },
                 );
                 Ok(p)
             },
             |ex, attempt, e| match e {
-                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
+                    Next::Stop(ex.robot_gone(e))
+                }
                 e => {
                     ex.event(
                         EventStep::Navigate,
@@ -241,18 +259,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tries,
             true,
             |ex, attempt| {
-                ex.event(
+                ex.event_with(
                     EventStep::Pick,
                     EventPhase::Started,
                     Some(&m.object),
                     format!("attempt {attempt} at {:?}", m.position),
+                    EventData {
+                        attempt: Some(attempt),
+                        position: Some(m.position),
+                        ..EventData::default()
+                    },
                 );
-                let task_id = ex.task_id();
-                let ctx = CommandContext {
-                    task_id: &task_id,
-                    inbox: &ex.inbox,
-                };
-                ex.robot.pick(&ctx, m)?;
+                ex.command(|r, ctx| r.pick(ctx, m))?;
                 ex.event(
                     EventStep::Pick,
                     EventPhase::Succeeded,
@@ -262,7 +280,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Ok(())
             },
             |ex, attempt, e| match e {
-                RobotError::Unavailable(why) => Next::Stop(ex.robot_lost(&why)),
+                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
+                    Next::Stop(ex.robot_gone(e))
+                }
                 e => {
                     ex.event(
                         EventStep::Pick,
@@ -290,18 +310,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     pub(super) fn place(&mut self, m: &Manipulation) -> Step<()> {
-        self.event(
+        self.event_with(
             EventStep::Place,
             EventPhase::Started,
             Some(&m.object),
             format!("at {:?}", m.position),
+            EventData {
+                position: Some(m.position),
+                ..EventData::default()
+            },
         );
-        let task_id = self.task_id();
-        let ctx = CommandContext {
-            task_id: &task_id,
-            inbox: &self.inbox,
-        };
-        match self.robot.place(&ctx, m) {
+        match self.command(|r, ctx| r.place(ctx, m)) {
             Ok(()) => {
                 self.event(
                     EventStep::Place,
@@ -311,7 +330,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 );
                 Ok(())
             }
-            Err(RobotError::Unavailable(why)) => Err(self.robot_lost(&why)),
+            Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
+                Err(self.robot_gone(e))
+            }
             Err(e) => {
                 self.event(
                     EventStep::Place,
@@ -355,12 +376,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 continue;
             };
             tried += 1;
-            let task_id = self.task_id();
-            let ctx = CommandContext {
-                task_id: &task_id,
-                inbox: &self.inbox,
-            };
-            match self.robot.place(&ctx, &m) {
+            match self.command(|r, ctx| r.place(ctx, &m)) {
                 Ok(()) => {
                     self.event(
                         EventStep::PutDown,
@@ -370,7 +386,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     );
                     return self.observe();
                 }
-                Err(RobotError::Unavailable(why)) => return Err(self.robot_lost(&why)),
+                Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
+                    return Err(self.robot_gone(e));
+                }
                 Err(e) if e.failure() == Some(Failure::NothingHeld) => {
                     self.event(
                         EventStep::PutDown,
@@ -396,6 +414,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         Err(Interrupt::Fail(format!(
             "cannot put `{held}` down anywhere reachable"
         )))
+    }
+
+    /// A bridge that is gone is waited for; one that speaks another protocol version fails
+    /// the task at once (waiting or retrying will not change what it speaks).
+    fn robot_gone(&mut self, e: RobotError) -> Interrupt {
+        match e {
+            RobotError::Incompatible(why) => {
+                Interrupt::Fail(format!("robot bridge refused: {why}"))
+            }
+            RobotError::Unavailable(why) => self.robot_lost(&why),
+            e => Interrupt::Fail(e.to_string()),
+        }
     }
 
     pub(super) fn put_down_if_holding(&mut self) -> Result<Observation, ()> {

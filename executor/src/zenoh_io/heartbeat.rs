@@ -59,10 +59,13 @@ impl Drop for Beat {
     }
 }
 
-/// When a peer's last heartbeat arrived.
+/// When a peer's last heartbeat arrived, and whether its last one was of another protocol
+/// version (the first message a bridge sends: so an incompatible bridge is refused before
+/// any goal is sent to it).
 #[derive(Clone, Debug)]
 pub struct LastBeat {
     at: Arc<Mutex<Option<Instant>>>,
+    incompatible: Arc<Mutex<Option<String>>>,
 }
 
 impl LastBeat {
@@ -72,17 +75,38 @@ impl LastBeat {
         key: &str,
     ) -> Result<(Self, zenoh::pubsub::Subscriber<()>), String> {
         let at = Arc::new(Mutex::new(None));
-        let a2 = at.clone();
+        let incompatible = Arc::new(Mutex::new(None));
+        let (a2, i2) = (at.clone(), incompatible.clone());
+        let key_name = key.to_string();
         let sub = session
             .declare_subscriber(key)
             .callback(move |s: Sample| {
-                if protocol::decode::<Heartbeat>("heartbeat", &s.payload().to_bytes()).is_ok() {
-                    *a2.lock().unwrap_or_else(|p| p.into_inner()) = Some(Instant::now());
+                match protocol::decode::<Heartbeat>("heartbeat", &s.payload().to_bytes()) {
+                    Ok(_) => {
+                        i2.lock().unwrap_or_else(|p| p.into_inner()).take();
+                        *a2.lock().unwrap_or_else(|p| p.into_inner()) = Some(Instant::now());
+                    }
+                    Err(e @ protocol::CodecError::Version { .. }) => {
+                        let mut g = i2.lock().unwrap_or_else(|p| p.into_inner());
+                        if g.is_none() {
+                            eprintln!("executor: refusing the peer on {key_name}: {e}");
+                        }
+                        *g = Some(e.to_string());
+                    }
+                    Err(_) => {}
                 }
             })
             .wait()
             .map_err(|e| e.to_string())?;
-        Ok((Self { at }, sub))
+        Ok((Self { at, incompatible }, sub))
+    }
+
+    /// The version message of the peer's last heartbeat, if it was of another version.
+    pub fn incompatible(&self) -> Option<String> {
+        self.incompatible
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .clone()
     }
 
     /// Time since the last heartbeat; `None` before the first.

@@ -25,6 +25,23 @@ use zenoh::{Session, Wait};
 
 pub use protocol::session::{open, zenoh_config};
 
+/// Why a query got no usable reply.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum QueryError {
+    /// The peer speaks another protocol version (the codec's message names both).
+    Incompatible(String),
+    /// Anything else: the query failed, the reply was an error or did not decode.
+    Failed(String),
+}
+
+impl std::fmt::Display for QueryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Incompatible(m) | Self::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
 /// Sends a query and decodes the first good reply; `Ok(None)` when nobody answered.
 pub(crate) fn query<T: serde::de::DeserializeOwned>(
     session: &Session,
@@ -33,7 +50,7 @@ pub(crate) fn query<T: serde::de::DeserializeOwned>(
     what: &'static str,
     payload: Vec<u8>,
     timeout: Duration,
-) -> Result<Option<T>, String> {
+) -> Result<Option<T>, QueryError> {
     log.record(Dir::Out, key, &payload);
     let replies = session
         .get(key)
@@ -41,7 +58,7 @@ pub(crate) fn query<T: serde::de::DeserializeOwned>(
         .encoding(Encoding::APPLICATION_JSON)
         .timeout(timeout)
         .wait()
-        .map_err(|e| e.to_string())?;
+        .map_err(|e| QueryError::Failed(e.to_string()))?;
     let deadline = Instant::now() + timeout + Duration::from_millis(200);
     if let Ok(Some(reply)) =
         replies.recv_timeout(deadline.saturating_duration_since(Instant::now()))
@@ -51,14 +68,15 @@ pub(crate) fn query<T: serde::de::DeserializeOwned>(
             Ok(sample) => {
                 let bytes = sample.payload().to_bytes();
                 log.record(Dir::In, key, &bytes);
-                return decode::<T>(what, &bytes)
-                    .map(Some)
-                    .map_err(|e| e.to_string());
+                return decode::<T>(what, &bytes).map(Some).map_err(|e| match e {
+                    protocol::CodecError::Version { .. } => QueryError::Incompatible(e.to_string()),
+                    e => QueryError::Failed(e.to_string()),
+                });
             }
             Err(e) => {
                 let bytes = e.payload().to_bytes();
                 log.record(Dir::In, key, &bytes);
-                return Err(String::from_utf8_lossy(&bytes).into());
+                return Err(QueryError::Failed(String::from_utf8_lossy(&bytes).into()));
             }
         }
     }

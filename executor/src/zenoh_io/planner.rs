@@ -1,6 +1,6 @@
 //! The planner service over Zenoh.
 
-use super::query;
+use super::{QueryError, query};
 use crate::capabilities::{PlanRequest, PlanService, PlanServiceError};
 use crate::config::Config;
 use crate::wirelog::WireLog;
@@ -42,7 +42,14 @@ impl PlanService for ZenohPlanner {
             encode(req),
             timeout,
         )
-        .map_err(PlanServiceError::Unavailable)?;
+        .map_err(|e| match e {
+            // Another protocol version will not change on a retry.
+            QueryError::Incompatible(message) => PlanServiceError::Refused {
+                kind: protocol::planning::PlanErrorKind::BadRequest,
+                message,
+            },
+            QueryError::Failed(why) => PlanServiceError::Unavailable(why),
+        })?;
         match reply {
             None => Err(PlanServiceError::Unavailable(
                 "no planner service answered".into(),

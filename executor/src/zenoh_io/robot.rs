@@ -9,18 +9,23 @@
 
 use super::heartbeat::LastBeat;
 use super::presence::Presence;
-use super::query;
+use super::{QueryError, query};
 use crate::capabilities::{
     CommandContext, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
 };
 use crate::config::Config;
+use crate::config::GripperConfig;
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
+use protocol::operator::GoalProgress;
 use protocol::robot::{
-    ActionGoal, ActionResult, CancelRequest, Command, GoalAck, Observation, ObserveRequest,
-    Outcome, RobotStatus, RobotStatusRequest,
+    ActionFeedback, ActionGoal, ActionResult, CancelRequest, Command, GoalAck, GripperGoal,
+    Observation, ObserveRequest, Outcome, RobotStatus, RobotStatusRequest,
 };
-use protocol::{Pose2, SeqFilter, SeqVerdict, VERSION, decode, encode};
+use protocol::{
+    CANCEL_RESULT_WITHIN_S, Header, MAP_FRAME, Pose2, SeqFilter, SeqVerdict, VERSION, decode,
+    encode,
+};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use zenoh::handlers::FifoChannelHandler;
@@ -39,6 +44,8 @@ pub struct ZenohRobot {
     _heartbeat_sub: zenoh::pubsub::Subscriber<()>,
     heartbeat_miss: Duration,
     results: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    feedback: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    gripper: GripperConfig,
     next_goal: u64,
     seq: SeqFilter,
     generation: u64,
@@ -57,6 +64,10 @@ impl ZenohRobot {
             .declare_subscriber(keys.action_result())
             .wait()
             .map_err(|e| e.to_string())?;
+        let feedback = session
+            .declare_subscriber(keys.action_feedback())
+            .wait()
+            .map_err(|e| e.to_string())?;
         // Goal ids only grow, across executor restarts too: start from the clock.
         let next_goal = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -71,6 +82,8 @@ impl ZenohRobot {
             _heartbeat_sub: hb_sub,
             heartbeat_miss: Duration::from_secs_f64(cfg.timeouts.heartbeat_miss_s),
             results,
+            feedback,
+            gripper: cfg.gripper.clone(),
             next_goal,
             seq: SeqFilter::default(),
             generation: 0,
@@ -90,6 +103,9 @@ impl ZenohRobot {
     /// heartbeats, they have not stopped for longer than `timeouts.heartbeat_miss_s` (a
     /// connected but hung bridge keeps its token).
     fn check_alive(&self) -> Result<(), RobotError> {
+        if let Some(why) = self.heartbeat.incompatible() {
+            return Err(RobotError::Incompatible(why));
+        }
         if !self.presence.is_up() {
             return Err(RobotError::Unavailable(
                 "robot liveliness token is absent".into(),
@@ -113,21 +129,35 @@ impl ZenohRobot {
         }
     }
 
-    fn run(&mut self, task_id: &str, command: Command) -> Result<ActionResult, RobotError> {
+    fn run(
+        &mut self,
+        ctx: &CommandContext<'_>,
+        command: Command,
+    ) -> Result<ActionResult, RobotError> {
         self.check_alive()?;
         self.check_generation();
         self.next_goal += 1;
         let goal_id = self.next_goal;
+        let kind = command.name();
         let goal = ActionGoal {
             v: VERSION,
             goal_id,
-            task_id: task_id.to_string(),
+            task_id: ctx.task_id.to_string(),
+            header: Header::map(),
+            deadline_s: self.action.as_secs_f64(),
             command,
         };
-        // Drop results that arrived while idle (late results of earlier goals).
+        // Drop results and feedback that arrived while idle (late ones of earlier goals).
         while let Ok(Some(s)) = self.results.try_recv() {
             self.log
                 .record(Dir::In, &self.keys.action_result(), &s.payload().to_bytes());
+        }
+        while let Ok(Some(s)) = self.feedback.try_recv() {
+            self.log.record(
+                Dir::In,
+                &self.keys.action_feedback(),
+                &s.payload().to_bytes(),
+            );
         }
         let ack: Option<GoalAck> = query(
             &self.session,
@@ -137,7 +167,7 @@ impl ZenohRobot {
             encode(&goal),
             self.accept,
         )
-        .map_err(RobotError::Rejected)?;
+        .map_err(|e| refused(e, RobotError::Rejected))?;
         match ack {
             None => {
                 return Err(RobotError::Unavailable(
@@ -155,47 +185,138 @@ impl ZenohRobot {
             }
             Some(_) => {}
         }
-        let deadline = Instant::now() + self.action;
+        // The bridge ends the goal by its deadline (with `timeout` if it must); allow the
+        // result time to travel before cancelling it ourselves.
+        let deadline = Instant::now() + self.action + RESULT_TRAVEL;
+        let mut shown = Shown::default();
         loop {
-            if let Err(RobotError::Unavailable(why)) = self.check_alive() {
-                return Err(RobotError::Unavailable(format!(
-                    "{why} during goal {goal_id}"
-                )));
+            if let Err(e) = self.check_alive() {
+                return Err(match e {
+                    RobotError::Unavailable(why) => {
+                        RobotError::Unavailable(format!("{why} during goal {goal_id}"))
+                    }
+                    e => e,
+                });
             }
             if Instant::now() >= deadline {
-                self.cancel(goal_id);
-                return Err(RobotError::Timeout(format!(
-                    "goal {goal_id} gave no result in {} s",
-                    self.action.as_secs_f64()
-                )));
+                return self.cancel_and_settle(goal_id);
             }
-            let Ok(Some(s)) = self.results.recv_timeout(Duration::from_millis(50)) else {
-                continue;
-            };
+            self.forward_feedback(ctx, goal_id, kind, &mut shown);
+            if let Some(r) = self.next_result(goal_id, Duration::from_millis(50))? {
+                return Ok(r);
+            }
+        }
+    }
+
+    /// The next fresh result for `goal_id` within `wait`, if one comes. Results for other
+    /// goals (stale) and repeated or older `seq`s are logged and skipped; a result in
+    /// another frame than `map` is refused.
+    fn next_result(
+        &mut self,
+        goal_id: u64,
+        wait: Duration,
+    ) -> Result<Option<ActionResult>, RobotError> {
+        let Ok(Some(s)) = self.results.recv_timeout(wait) else {
+            return Ok(None);
+        };
+        let bytes = s.payload().to_bytes();
+        self.log.record(Dir::In, &self.keys.action_result(), &bytes);
+        let r: ActionResult = match decode("action result", &bytes) {
+            Ok(r) => r,
+            Err(e @ protocol::CodecError::Version { .. }) => {
+                return Err(RobotError::Incompatible(e.to_string()));
+            }
+            Err(e) => {
+                eprintln!("executor: ignoring a malformed result: {e}");
+                return Ok(None);
+            }
+        };
+        if r.goal_id != goal_id {
+            eprintln!(
+                "executor: ignoring a stale result for goal {} (waiting for {goal_id})",
+                r.goal_id
+            );
+            return Ok(None);
+        }
+        r.header
+            .expect("action result", MAP_FRAME)
+            .map_err(|e| RobotError::Incompatible(e.to_string()))?;
+        self.check_generation();
+        match self.seq.judge(r.seq) {
+            SeqVerdict::Fresh => Ok(Some(r)),
+            v => {
+                eprintln!(
+                    "executor: ignoring a {v:?} result seq {} for goal {goal_id}",
+                    r.seq
+                );
+                Ok(None)
+            }
+        }
+    }
+
+    /// Passes the bridge's feedback on `goal_id` to the command's progress sink: each new
+    /// phase at once, progress within a phase at most every [`FEEDBACK_SHOWN_EVERY`].
+    fn forward_feedback(
+        &mut self,
+        ctx: &CommandContext<'_>,
+        goal_id: u64,
+        kind: &str,
+        shown: &mut Shown,
+    ) {
+        while let Ok(Some(s)) = self.feedback.try_recv() {
             let bytes = s.payload().to_bytes();
-            self.log.record(Dir::In, &self.keys.action_result(), &bytes);
-            let r: ActionResult = match decode("action result", &bytes) {
-                Ok(r) => r,
+            self.log
+                .record(Dir::In, &self.keys.action_feedback(), &bytes);
+            let f = match decode::<ActionFeedback>("action feedback", &bytes) {
+                Ok(f) if f.goal_id == goal_id && f.header.frame_id == MAP_FRAME => f,
+                Ok(_) => continue,
                 Err(e) => {
-                    eprintln!("executor: ignoring a malformed result: {e}");
+                    eprintln!("executor: ignoring malformed feedback: {e}");
                     continue;
                 }
             };
-            if r.goal_id != goal_id {
-                eprintln!(
-                    "executor: ignoring a stale result for goal {} (waiting for {goal_id})",
-                    r.goal_id
-                );
-                continue;
+            let new_phase = shown.phase.as_deref() != Some(f.phase.as_str());
+            if new_phase || shown.at.is_none_or(|t| t.elapsed() >= FEEDBACK_SHOWN_EVERY) {
+                shown.phase = Some(f.phase.clone());
+                shown.at = Some(Instant::now());
+                ctx.progress.progress(GoalProgress {
+                    goal_id,
+                    kind: kind.into(),
+                    phase: f.phase,
+                    fraction: f.progress,
+                    robot: f.robot,
+                });
             }
-            self.check_generation();
-            match self.seq.judge(r.seq) {
-                SeqVerdict::Fresh => return Ok(r),
-                v => eprintln!(
-                    "executor: ignoring a {v:?} result seq {} for goal {goal_id}",
-                    r.seq
-                ),
-            }
+        }
+    }
+
+    /// The goal outlived its deadline: cancel it and wait, as the cancel rule allows, for
+    /// its terminal result; if none is published, ask the bridge's status for it (the
+    /// publication may have been lost).
+    fn cancel_and_settle(&mut self, goal_id: u64) -> Result<ActionResult, RobotError> {
+        let overdue = format!(
+            "goal {goal_id} gave no result within its {} s deadline",
+            self.action.as_secs_f64()
+        );
+        self.cancel(goal_id);
+        let until = Instant::now() + Duration::from_secs_f64(CANCEL_RESULT_WITHIN_S);
+        let mut got = None;
+        while got.is_none() && Instant::now() < until {
+            got = self.next_result(goal_id, Duration::from_millis(50))?;
+        }
+        if got.is_none() {
+            got = self
+                .status()
+                .ok()
+                .and_then(|s| s.last_result)
+                .filter(|r| r.goal_id == goal_id);
+        }
+        match got {
+            Some(r) if r.outcome != Outcome::Cancelled => Ok(r),
+            Some(_) => Err(RobotError::Timeout(format!("{overdue}; cancelled"))),
+            None => Err(RobotError::Timeout(format!(
+                "{overdue}; cancelled, and no result followed within {CANCEL_RESULT_WITHIN_S} s"
+            ))),
         }
     }
 
@@ -214,6 +335,27 @@ impl ZenohRobot {
     }
 }
 
+/// Time allowed for a result to arrive after the goal's deadline.
+const RESULT_TRAVEL: Duration = Duration::from_secs(1);
+/// Progress within one phase is shown at most this often.
+const FEEDBACK_SHOWN_EVERY: Duration = Duration::from_millis(250);
+
+/// What feedback was last shown.
+#[derive(Default)]
+struct Shown {
+    phase: Option<String>,
+    at: Option<Instant>,
+}
+
+/// A query error as a robot error: another protocol version is [`RobotError::Incompatible`],
+/// anything else `other`.
+fn refused(e: QueryError, other: fn(String) -> RobotError) -> RobotError {
+    match e {
+        QueryError::Incompatible(m) => RobotError::Incompatible(m),
+        QueryError::Failed(m) => other(m),
+    }
+}
+
 fn outcome(r: &ActionResult) -> Result<(), RobotError> {
     match &r.outcome {
         Outcome::Succeeded => Ok(()),
@@ -227,37 +369,42 @@ fn outcome(r: &ActionResult) -> Result<(), RobotError> {
 
 impl Navigate for ZenohRobot {
     fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
-        let r = self.run(ctx.task_id, Command::Navigate { pose: *goal })?;
+        let r = self.run(ctx, Command::Navigate { pose: *goal })?;
         outcome(&r).map(|()| r.robot)
     }
 }
 
-/// The pick (or place) command for a resolved manipulation.
-fn arm_command(pick: bool, m: &Manipulation) -> Command {
-    let (object, position, yaw, pregrasp, grasp) =
-        (m.object.clone(), m.position, m.yaw, m.pregrasp, m.grasp);
-    if pick {
-        Command::Pick {
-            object,
-            position,
-            yaw,
-            pregrasp,
-            grasp,
-        }
-    } else {
-        Command::Place {
-            object,
-            position,
-            yaw,
-            pregrasp,
-            grasp,
+impl ZenohRobot {
+    /// The pick (or place) command for a resolved manipulation: the gripper closes on a
+    /// pick and opens to `gripper.open_width` on a place.
+    fn arm_command(&self, pick: bool, m: &Manipulation) -> Command {
+        let g = &self.gripper;
+        let (object, position, yaw) = (m.object.clone(), m.position, m.yaw);
+        let arm = m.arm_motion(GripperGoal {
+            position: if pick { 0.0 } else { g.open_width },
+            max_effort: g.max_effort,
+        });
+        if pick {
+            Command::Pick {
+                object,
+                position,
+                yaw,
+                arm,
+            }
+        } else {
+            Command::Place {
+                object,
+                position,
+                yaw,
+                arm,
+            }
         }
     }
 }
 
 impl Manipulate for ZenohRobot {
     fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(ctx.task_id, arm_command(true, m))?;
+        let r = self.run(ctx, self.arm_command(true, m))?;
         outcome(&r)?;
         if r.holding.as_deref() != Some(m.object.as_str()) {
             return Err(RobotError::Failed {
@@ -269,7 +416,7 @@ impl Manipulate for ZenohRobot {
     }
 
     fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(ctx.task_id, arm_command(false, m))?;
+        let r = self.run(ctx, self.arm_command(false, m))?;
         outcome(&r)
     }
 }
@@ -290,14 +437,19 @@ impl Observe for ZenohRobot {
             }),
             self.observe_timeout,
         )
-        .map_err(RobotError::Timeout)?;
+        .map_err(|e| refused(e, RobotError::Timeout))?;
         match o {
             None => Err(RobotError::Timeout("perception did not answer".into())),
             Some(o) if o.request_id != request_id => Err(RobotError::Timeout(format!(
                 "observation for {} instead of {request_id}",
                 o.request_id
             ))),
-            Some(o) => Ok(o),
+            Some(o) => {
+                o.header
+                    .expect("observation", MAP_FRAME)
+                    .map_err(|e| RobotError::Incompatible(e.to_string()))?;
+                Ok(o)
+            }
         }
     }
 }
@@ -319,7 +471,7 @@ impl ZenohRobot {
             }),
             self.accept,
         )
-        .map_err(RobotError::Rejected)?;
+        .map_err(|e| refused(e, RobotError::Rejected))?;
         match s {
             None => Err(RobotError::Unavailable(
                 "no bridge answered the status query".into(),
