@@ -24,6 +24,10 @@ pub enum RobotError {
     /// No result within the configured time.
     #[error("timed out: {0}")]
     Timeout(String),
+    /// An operator command cancelled the goal (the bridge stopped it at a safe point);
+    /// the machine takes the command from the inbox and acts on it.
+    #[error("cancelled for an operator command: {0}")]
+    Preempted(String),
     /// The bridge speaks another protocol version: nothing it says can be trusted, and a
     /// retry will not change it.
     #[error("robot bridge refused: {0}")]

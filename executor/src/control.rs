@@ -2,8 +2,8 @@
 //!
 //! The [`Inbox`] is shared: the state machine takes commands from it between steps, and a
 //! robot adapter is handed it with every command ([`crate::capabilities::CommandContext`]),
-//! so it can see a command arrive while a motion is in flight. (Today's adapters only carry
-//! it; acting on a command mid-motion is the preemption work.)
+//! so it can see a command arrive while a motion is in flight and cancel that motion
+//! ([`Inbox::preempting`]); the machine then takes the command and acts on it.
 
 use std::collections::VecDeque;
 use std::sync::Mutex;
@@ -18,6 +18,13 @@ pub enum Control {
     Resume,
     Abort,
     Stop,
+}
+
+impl Control {
+    /// Whether this command cancels the robot's motion in flight.
+    pub fn preempts(self) -> bool {
+        !matches!(self, Control::Resume)
+    }
 }
 
 /// Commands waiting for the machine (module docs).
@@ -54,6 +61,18 @@ impl Inbox {
             .is_empty()
     }
 
+    /// The first waiting command that must stop a motion in flight (abort, pause, replan,
+    /// stop), if any. Leaves it for the machine to take.
+    pub fn preempting(&self) -> Option<Control> {
+        self.pull();
+        self.pulled
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .iter()
+            .copied()
+            .find(|c| c.preempts())
+    }
+
     /// The oldest waiting command, if any.
     pub fn try_take(&self) -> Option<Control> {
         self.pull();
@@ -80,6 +99,17 @@ mod tests {
     use super::*;
 
     #[test]
+    fn resume_does_not_preempt_but_everything_else_does() {
+        let (tx, rx) = std::sync::mpsc::channel();
+        let inbox = Inbox::new(rx);
+        tx.send(Control::Resume).unwrap();
+        assert_eq!(inbox.preempting(), None);
+        tx.send(Control::Stop).unwrap();
+        assert_eq!(inbox.preempting(), Some(Control::Stop));
+        assert_eq!(inbox.try_take(), Some(Control::Resume), "order is kept");
+    }
+
+    #[test]
     fn pending_commands_stay_until_taken_in_order() {
         let (tx, rx) = std::sync::mpsc::channel();
         let inbox = Inbox::new(rx);
@@ -88,6 +118,7 @@ mod tests {
         tx.send(Control::Abort).unwrap();
         assert!(inbox.has_pending());
         assert!(inbox.has_pending(), "looking does not consume");
+        assert_eq!(inbox.preempting(), Some(Control::Pause), "peeking");
         assert_eq!(inbox.try_take(), Some(Control::Pause));
         assert_eq!(
             inbox.take_timeout(Duration::from_millis(10)),

@@ -134,6 +134,16 @@ impl FakeRobot {
     }
 }
 
+/// The fake's motions take no time, so an operator command that arrived with a command
+/// (a fault above) cancels it before it does anything: the base stays, the gripper is as
+/// it was.
+fn preempted(ctx: &CommandContext<'_>) -> Result<(), RobotError> {
+    match ctx.inbox.preempting() {
+        Some(c) => Err(RobotError::Preempted(format!("{c:?}"))),
+        None => Ok(()),
+    }
+}
+
 fn failed(reason: Failure, message: &str) -> RobotError {
     RobotError::Failed {
         reason,
@@ -144,6 +154,7 @@ fn failed(reason: Failure, message: &str) -> RobotError {
 impl Navigate for FakeRobot {
     fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
         self.command(format!("navigate {:.3} {:.3}", goal.x, goal.y))?;
+        preempted(ctx)?;
         let n = self.world.lock().unwrap().commands.len() as u64;
         ctx.progress.progress(GoalProgress {
             goal_id: n,
@@ -164,8 +175,9 @@ impl Navigate for FakeRobot {
 }
 
 impl Manipulate for FakeRobot {
-    fn pick(&mut self, _ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
+    fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
         self.command(format!("pick {}", m.object))?;
+        preempted(ctx)?;
         let mut w = self.world.lock().unwrap();
         if w.holding.is_some() {
             return Err(failed(Failure::BadCommand, "already holding"));
@@ -192,8 +204,9 @@ impl Manipulate for FakeRobot {
         }
     }
 
-    fn place(&mut self, _ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
+    fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
         self.command(format!("place {}", m.object))?;
+        preempted(ctx)?;
         let mut w = self.world.lock().unwrap();
         if w.holding.as_deref() != Some(m.object.as_str()) {
             return Err(failed(Failure::NothingHeld, "gripper is empty"));

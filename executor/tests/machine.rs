@@ -336,36 +336,105 @@ fn a_perception_dropout_is_retried() {
     assert!(r.status.faults_recovered >= 1);
 }
 
+/// Positions of the events matching (step, phase, object), in order.
+fn at(ev: &[Event], step: &str, phase: &EventPhase, object: Option<&str>) -> Vec<usize> {
+    ev.iter()
+        .enumerate()
+        .filter(|(_, e)| {
+            e.step.name() == step
+                && &e.phase == phase
+                && (object.is_none() || e.object.as_deref() == object)
+        })
+        .map(|(i, _)| i)
+        .collect()
+}
+
+fn preempted() -> EventPhase {
+    EventPhase::Failed {
+        reason: "preempted".into(),
+    }
+}
+
+/// `pause` cancels the pick in flight (nothing is held: the fingers had not closed), holds
+/// still, and after `resume` the task re-observes, replans and finishes.
 #[test]
-fn pause_takes_effect_after_the_current_action_and_resume_continues() {
+fn pause_cancels_the_motion_in_flight_and_resume_replans() {
     let f = Faults {
-        // Arrives during the first pick (command 2: navigate, pick).
+        // Arrives with the first pick (command 2: navigate, pick).
         operator: vec![(2, Control::Pause)],
         ..Faults::default()
     };
     let r = run(f);
     all_at_goal(&r);
     let ev = r.rec.events.lock().unwrap();
-    let paused = ev
-        .iter()
-        .position(|e| e.step.name() == "pause" && e.phase == EventPhase::Started)
-        .expect("paused");
-    let placed = ev
-        .iter()
-        .position(|e| e.step.name() == "place" && e.phase == EventPhase::Succeeded)
-        .expect("placed");
+    let paused = at(&ev, "pause", &EventPhase::Started, None);
+    assert_eq!(paused.len(), 1);
+    let cancelled = at(&ev, "pick", &preempted(), None);
+    assert_eq!(cancelled.len(), 1, "the pick was cancelled");
+    assert!(cancelled[0] < paused[0]);
     assert!(
-        placed < paused,
-        "the pause waited for the place (nothing held)"
+        at(&ev, "pick", &EventPhase::Succeeded, None)
+            .iter()
+            .all(|&i| i > paused[0]),
+        "nothing was picked before the pause"
     );
     let st = r.rec.statuses.lock().unwrap();
     assert!(st.iter().any(|s| s.state == State::Paused));
+    assert!(r.status.replans >= 1);
 }
 
+/// `pause` while carrying holds the object still; after `resume` it goes to its planned
+/// place first (nothing put down elsewhere), then the task replans and finishes.
 #[test]
-fn abort_during_a_pick_puts_the_object_down_and_ends_the_task() {
+fn pause_while_carrying_holds_the_object_then_places_it_where_planned() {
+    let f = Faults {
+        // Command 3: the navigation to the first place, with the object held.
+        operator: vec![(3, Control::Pause)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    let ev = r.rec.events.lock().unwrap();
+    let paused = at(&ev, "pause", &EventPhase::Started, None)[0];
+    let held = ev[paused].object.clone().expect("paused holding an object");
+    assert!(
+        ev[paused].detail.contains("holding"),
+        "{}",
+        ev[paused].detail
+    );
+    let placed = at(&ev, "place", &EventPhase::Succeeded, Some(&held));
+    assert!(
+        placed.iter().any(|&i| i > paused),
+        "placed after the resume"
+    );
+    assert!(
+        at(&ev, "put_down", &EventPhase::Started, None).is_empty(),
+        "nothing put down at a free spot"
+    );
+}
+
+/// `abort` during a pick cancels it: nothing is held, nothing to put down, the task ends
+/// aborted after the two commands it had sent.
+#[test]
+fn abort_during_a_pick_cancels_it_and_ends_the_task() {
     let f = Faults {
         operator: vec![(2, Control::Abort)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    assert_eq!(r.status.state, State::Aborted);
+    conserved(&r.world);
+    assert!(r.world.holding.is_none());
+    assert_eq!(r.world.commands.len(), 2, "{:?}", r.world.commands);
+    let ev = r.rec.events.lock().unwrap();
+    assert!(at(&ev, "put_down", &EventPhase::Started, None).is_empty());
+}
+
+/// `abort` while carrying cancels the navigation and puts the object down at a free spot.
+#[test]
+fn abort_while_carrying_puts_the_object_down_and_ends_the_task() {
+    let f = Faults {
+        operator: vec![(3, Control::Abort)],
         ..Faults::default()
     };
     let r = run(f);
@@ -378,18 +447,41 @@ fn abort_during_a_pick_puts_the_object_down_and_ends_the_task() {
     }
     assert_eq!(count(&r.world, "pick"), 1);
     let ev = r.rec.events.lock().unwrap();
-    assert!(
-        ev.iter()
-            .any(|e| e.step.name() == "put_down" && e.phase == EventPhase::Succeeded)
-    );
+    assert_eq!(at(&ev, "navigate", &preempted(), None).len(), 1);
+    assert_eq!(at(&ev, "put_down", &EventPhase::Succeeded, None).len(), 1);
 }
 
-/// `stop` during a pick holds still with the object in the gripper (state `stopped`,
-/// nothing put down, no further command) until `resume`, which re-observes and replans.
+/// `replan` while carrying cancels the navigation, places the object at its planned place
+/// first, then replans.
+#[test]
+fn replan_while_carrying_places_first_then_replans() {
+    let f = Faults {
+        operator: vec![(3, Control::Replan)],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.status.replans, 1);
+    let ev = r.rec.events.lock().unwrap();
+    let nav_cancelled = at(&ev, "navigate", &preempted(), None);
+    assert_eq!(nav_cancelled.len(), 1);
+    let held = ev[nav_cancelled[0]].object.clone().unwrap();
+    let placed = at(&ev, "place", &EventPhase::Succeeded, Some(&held))[0];
+    let replan = ev
+        .iter()
+        .position(|e| e.step.name() == "plan" && e.detail.starts_with("replan"))
+        .expect("a replan");
+    assert!(nav_cancelled[0] < placed && placed < replan);
+    assert!(at(&ev, "put_down", &EventPhase::Started, None).is_empty());
+}
+
+/// `stop` while carrying cancels the navigation and holds still with the object in the
+/// gripper (state `stopped`, no command meanwhile) until `resume`, which re-observes, places
+/// the object where planned and replans.
 #[test]
 fn stop_holds_still_with_the_object_and_resume_replans() {
     let f = Faults {
-        operator: vec![(2, Control::Stop)],
+        operator: vec![(3, Control::Stop)],
         ..Faults::default()
     };
     let r = run_full(f, FakePlanner::default(), true, Some(Control::Resume), None);
@@ -413,12 +505,10 @@ fn stop_holds_still_with_the_object_and_resume_replans() {
         "{:?}",
         &ev[stopped..=resumed]
     );
-    // The held object went down only after the resume.
-    let put_down = ev
-        .iter()
-        .position(|e| e.step.name() == "put_down" && e.phase == EventPhase::Started)
-        .expect("the object held through the stop is put down after the resume");
-    assert!(put_down > resumed);
+    let held = ev[picked].object.clone().unwrap();
+    let placed = at(&ev, "place", &EventPhase::Succeeded, Some(&held));
+    assert!(!placed.is_empty() && placed.iter().all(|&i| i > resumed));
+    assert!(at(&ev, "put_down", &EventPhase::Started, None).is_empty());
     let st = r.rec.statuses.lock().unwrap();
     assert!(st.iter().any(|s| s.state == State::Stopped));
 }
@@ -427,7 +517,7 @@ fn stop_holds_still_with_the_object_and_resume_replans() {
 #[test]
 fn abort_from_stopped_puts_the_object_down() {
     let f = Faults {
-        operator: vec![(2, Control::Stop)],
+        operator: vec![(3, Control::Stop)],
         ..Faults::default()
     };
     let r = run_full(f, FakePlanner::default(), true, Some(Control::Abort), None);

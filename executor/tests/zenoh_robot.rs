@@ -585,3 +585,102 @@ fn old_bridge_scenario(sock: std::path::PathBuf) {
 async fn a_version_1_bridge_is_refused_naming_both_versions() {
     within_a_minute("v1", old_bridge_scenario).await;
 }
+
+/// An operator command during a goal cancels it at once: the bridge gets the cancel, its
+/// `cancelled` result ends the command as preempted (the command stays in the inbox for
+/// the machine); a goal that had already succeeded keeps its outcome.
+fn preempt_scenario(sock: std::path::PathBuf) {
+    use executor::control::{Control, Inbox};
+    use protocol::robot::{CancelAck, CancelRequest};
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new("zr-preempt").unwrap();
+    let router = bridge_session(&endpoint);
+    let _token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
+    let cancels = router
+        .declare_queryable(keys.action_cancel())
+        .wait()
+        .unwrap();
+    let results = router
+        .declare_publisher(keys.action_result())
+        .wait()
+        .unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-preempt", |_| {});
+    use executor::capabilities::Robot;
+    assert!(robot.wait_available(T));
+    until("result subscriber matched", || {
+        results.matching_status().wait().unwrap().matching()
+    });
+    let pose = Pose2::new(0.4, -0.35, 1.0);
+    let (tx, rx) = std::sync::mpsc::channel();
+    let inbox = Inbox::new(rx);
+    std::thread::scope(|sc| {
+        let bridge = sc.spawn(|| {
+            for finish_first in [false, true] {
+                let q = goals.recv_timeout(T).unwrap().expect("a goal");
+                let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+                let ack = GoalAck {
+                    v: VERSION,
+                    goal_id: g.goal_id,
+                    accepted: true,
+                    reason: None,
+                };
+                q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+                drop(q);
+                tx.send(Control::Abort).unwrap();
+                let q = cancels.recv_timeout(T).unwrap().expect("a cancel in time");
+                let c: CancelRequest = decode("c", &q.payload().unwrap().to_bytes()).unwrap();
+                assert_eq!(c.goal_id, g.goal_id);
+                let a = CancelAck {
+                    v: VERSION,
+                    goal_id: c.goal_id,
+                    cancelled: !finish_first,
+                };
+                q.reply(q.key_expr().clone(), encode(&a)).wait().unwrap();
+                drop(q);
+                let mut r: ActionResult = decode("r", &result(g.goal_id, 10, pose)).unwrap();
+                r.seq = if finish_first { 12 } else { 11 };
+                if !finish_first {
+                    r.outcome = Outcome::Cancelled;
+                }
+                results.put(encode(&r)).wait().unwrap();
+            }
+        });
+        let ctx = executor::capabilities::CommandContext {
+            task_id: "t",
+            inbox: &inbox,
+            progress: &executor::capabilities::NoProgress,
+        };
+        let e = robot.navigate(&ctx, &pose).unwrap_err();
+        assert!(matches!(e, RobotError::Preempted(_)), "{e}");
+        assert_eq!(
+            inbox.try_take(),
+            Some(Control::Abort),
+            "left for the machine"
+        );
+        // A command already waiting is not sent to the bridge at all...
+        let (tx2, rx2) = std::sync::mpsc::channel();
+        let waiting = Inbox::new(rx2);
+        tx2.send(Control::Pause).unwrap();
+        let ctx2 = executor::capabilities::CommandContext {
+            inbox: &waiting,
+            ..ctx
+        };
+        let e = robot.navigate(&ctx2, &pose).unwrap_err();
+        assert!(e.to_string().contains("before the goal was sent"), "{e}");
+        // ...and a goal that succeeded before its cancel keeps its success.
+        assert_eq!(robot.navigate(&ctx, &pose).unwrap(), pose);
+        bridge.join().unwrap();
+    });
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_operator_command_cancels_the_goal_in_flight() {
+    within_a_minute("preempt", preempt_scenario).await;
+}

@@ -19,6 +19,8 @@ pub enum Reason {
     Unavailable,
     /// The bridge speaks another protocol version.
     Incompatible,
+    /// An operator command cancelled the goal.
+    Preempted,
     /// An observation failed.
     Perception,
     /// An object is not where the plan expects it.
@@ -44,6 +46,7 @@ impl Reason {
             RobotError::Rejected(_) => Self::Rejected,
             RobotError::Timeout(_) => Self::Timeout,
             RobotError::Incompatible(_) => Self::Incompatible,
+            RobotError::Preempted(_) => Self::Preempted,
         }
     }
 
@@ -55,6 +58,7 @@ impl Reason {
             Self::Timeout => "timeout",
             Self::Unavailable => "unavailable",
             Self::Incompatible => "incompatible",
+            Self::Preempted => "preempted",
             Self::Perception => "perception",
             Self::ObjectMoved => "object_moved",
             Self::PlacementNotConfirmed => "placement_not_confirmed",

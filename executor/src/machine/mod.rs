@@ -62,6 +62,16 @@ enum Interrupt {
     Replan(String),
     Abort,
     Fail(String),
+    /// An operator command cancelled the robot's goal; [`Executor::preempted`] acts on it.
+    Preempted,
+}
+
+/// The object in the gripper and where the plan puts it (`None` once a place there
+/// failed: it is not tried again).
+#[derive(Clone, Debug)]
+struct Carry {
+    name: String,
+    place: Option<[f64; 2]>,
 }
 
 type Step<T> = Result<T, Interrupt>;
@@ -120,6 +130,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     replan_requested: bool,
     abort_requested: bool,
     stop_requested: bool,
+    /// What the gripper holds by this executor's account, and its planned place.
+    carry: Option<Carry>,
     /// Where this executor put objects down (commanded poses).
     placed: BTreeMap<String, [f64; 2]>,
 }
@@ -157,6 +169,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             replan_requested: false,
             abort_requested: false,
             stop_requested: false,
+            carry: None,
             placed: BTreeMap::new(),
         }
     }
@@ -312,6 +325,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.replan_requested = false;
         self.abort_requested = false;
         self.stop_requested = false;
+        self.carry = None;
         // Drain commands meant for an earlier task.
         while self.inbox.try_take().is_some() {}
         self.event(
@@ -327,7 +341,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut last_obs: Option<Observation> = None;
         let mut rounds = 0u32;
         loop {
-            match self.round(task, &mut last_obs) {
+            let mut r = self.round(task, &mut last_obs);
+            if let Err(Interrupt::Preempted) = r {
+                let held = self.carry.as_ref().map(|c| c.name.clone());
+                r = self
+                    .preempted(held.as_deref())
+                    .and(Err(Interrupt::Replan("after an operator command".into())));
+            }
+            match r {
+                Err(Interrupt::Preempted) => unreachable!("handled above"),
                 Ok(()) => {
                     return self.finish(
                         task,
@@ -419,7 +441,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.set_state(State::Observing, "observing the table");
         let mut obs = self.observe()?;
         if obs.holding.is_some() {
-            obs = self.put_down(&obs)?;
+            obs = self.settle(&obs)?;
         }
         *last_obs = Some(obs.clone());
         let missing = self.world.not_at_goal(&obs, task);
@@ -549,28 +571,26 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 .map_err(|e| Interrupt::Fail(e.to_string())),
         };
         let base = stand(self, pick, pick_from)?;
-        let at = self.navigate(&base, Some(name))?;
+        let at = self.preemptible(None, |ex| ex.navigate(&base, Some(name)))?;
         let m = self.resolve(&at, name, pick)?;
-        self.pick(&m)?;
-        // A stop during the pick holds here, object in hand; an abort puts it down rather
-        // than carry on.
-        self.drain();
-        if self.stop_requested {
-            self.hold_stopped()?;
-        }
-        if self.abort_requested {
-            let obs = self.observe()?;
-            self.put_down(&obs)?;
-            return Err(Interrupt::Abort);
+        self.preemptible(None, |ex| ex.pick(&m))?;
+        self.carry = Some(Carry {
+            name: name.to_string(),
+            place: Some(place),
+        });
+        // A command that came as the fingers closed acts now, with the object in hand.
+        if self.inbox.preempting().is_some() {
+            self.preempted(Some(name))?;
         }
         let base2 = stand(self, place, place_from)?;
         let at2 = if self.cfg().tolerances.same_pose.same(&at, &base2) {
             at
         } else {
-            self.navigate(&base2, Some(name))?
+            self.preemptible(Some(name), |ex| ex.navigate(&base2, Some(name)))?
         };
         let m2 = self.resolve(&at2, name, place)?;
-        self.place(&m2)?;
+        self.preemptible(Some(name), |ex| ex.place(&m2))?;
+        self.carry = None;
         // Confirm the placement by observation.
         let obs = self.observe()?;
         match obs.objects.iter().find(|o| o.name == name) {
@@ -607,6 +627,107 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         })
     }
 
+    /// Holds still after a `pause` (with `held` in the gripper, if any) until `resume`
+    /// (observe and replan: the world may have changed) or `abort`.
+    fn hold_paused(&mut self, held: Option<&str>) -> Step<()> {
+        self.pause_requested = false;
+        let before = self.status.state;
+        let what = match held {
+            Some(h) => format!("paused by the operator, holding `{h}`"),
+            None => "paused by the operator".to_string(),
+        };
+        self.event(EventStep::Pause, EventPhase::Started, held, what.clone());
+        self.set_state(State::Paused, what);
+        loop {
+            match self.inbox.take_timeout(Duration::from_millis(20)) {
+                Ok(Control::Resume) => break,
+                Ok(Control::Abort) | Err(RecvTimeoutError::Disconnected) => {
+                    return Err(Interrupt::Abort);
+                }
+                Ok(Control::Replan) => self.replan_requested = true,
+                // Paused is already still.
+                Ok(Control::Pause | Control::Stop) | Err(RecvTimeoutError::Timeout) => {}
+            }
+        }
+        self.event(EventStep::Pause, EventPhase::Succeeded, held, "resumed");
+        self.set_state(before, "resumed");
+        Err(Interrupt::Replan("resumed after a pause".into()))
+    }
+
+    /// Runs `step` until it ends other than by an operator command: a preempted step
+    /// gets the command acted on ([`Executor::preempted`]) and, if that says carry on, runs
+    /// again. `held` is the object in the gripper during the step.
+    fn preemptible<T>(
+        &mut self,
+        held: Option<&str>,
+        mut step: impl FnMut(&mut Self) -> Step<T>,
+    ) -> Step<T> {
+        loop {
+            match step(self) {
+                Err(Interrupt::Preempted) => self.preempted(held)?,
+                r => return r,
+            }
+        }
+    }
+
+    /// An operator command stopped the robot's goal (or arrived between the fingers closing
+    /// and the next motion): act on it now. `abort` ends the task (the round's end puts a
+    /// held object down); `stop` and `pause` hold still, object or not, until `resume`;
+    /// `replan` with nothing held replans at once, and with an object held lets the caller
+    /// finish placing it (the replan follows at the next checkpoint). `Ok` means carry on.
+    fn preempted(&mut self, held: Option<&str>) -> Step<()> {
+        self.drain();
+        if self.abort_requested {
+            return Err(Interrupt::Abort);
+        }
+        if self.stop_requested {
+            self.hold_stopped()?;
+        }
+        if self.pause_requested {
+            self.hold_paused(held)?;
+        }
+        if self.replan_requested && held.is_none() {
+            self.replan_requested = false;
+            return Err(Interrupt::Replan("the operator asked for a replan".into()));
+        }
+        Ok(())
+    }
+
+    /// The gripper holds an object at the start of a round (a replan, pause or stop caught
+    /// it in transit): place it at its planned place when that is known and free, else put
+    /// it down at a free spot. Returns the observation after.
+    fn settle(&mut self, obs: &Observation) -> Step<Observation> {
+        let Some(held) = obs.holding.clone() else {
+            return Ok(obs.clone());
+        };
+        let planned = self
+            .carry
+            .as_ref()
+            .filter(|c| c.name == held)
+            .and_then(|c| c.place)
+            .filter(|&p| self.world.free_spots(obs, &obs.robot, Some(p)).first() == Some(&p));
+        if let Some(place) = planned {
+            let base = self
+                .world
+                .approach(place)
+                .map_err(|e| Interrupt::Fail(e.to_string()))?;
+            let at = self.preemptible(Some(&held), |ex| ex.navigate(&base, Some(&held)))?;
+            let m = self.resolve(&at, &held, place)?;
+            match self.preemptible(Some(&held), |ex| ex.place(&m)) {
+                Ok(()) => {
+                    self.carry = None;
+                    self.placed.insert(held, place);
+                    return self.observe();
+                }
+                // A failed place: fall back to a free spot, from a fresh look.
+                Err(Interrupt::Replan(_)) => {}
+                Err(i) => return Err(i),
+            }
+        }
+        let now = self.observe()?;
+        self.put_down(&now)
+    }
+
     /// Holds still after a `stop`, whatever is in the gripper, until `resume` (observe and
     /// replan) or `abort`.
     fn hold_stopped(&mut self) -> Step<()> {
@@ -620,7 +741,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         );
         self.set_state(State::Stopped, "stopped by the operator; holding still");
         loop {
-            match self.inbox.take_timeout(Duration::from_millis(100)) {
+            match self.inbox.take_timeout(Duration::from_millis(20)) {
                 Ok(Control::Resume) => break,
                 Ok(Control::Abort) | Err(RecvTimeoutError::Disconnected) => {
                     return Err(Interrupt::Abort);
@@ -649,31 +770,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             self.hold_stopped()?;
         }
         if self.pause_requested {
-            self.pause_requested = false;
-            let before = self.status.state;
-            self.event(
-                EventStep::Pause,
-                EventPhase::Started,
-                None,
-                "paused by the operator",
-            );
-            self.set_state(State::Paused, "paused by the operator");
-            loop {
-                match self.inbox.take_timeout(Duration::from_millis(100)) {
-                    Ok(Control::Resume) => break,
-                    Ok(Control::Abort) => return Err(Interrupt::Abort),
-                    Ok(Control::Replan) => self.replan_requested = true,
-                    Ok(Control::Pause) => {}
-                    // Paused is already still, with nothing held.
-                    Ok(Control::Stop) => {}
-                    Err(RecvTimeoutError::Timeout) => {}
-                    Err(RecvTimeoutError::Disconnected) => return Err(Interrupt::Abort),
-                }
-            }
-            self.event(EventStep::Pause, EventPhase::Succeeded, None, "resumed");
-            self.set_state(before, "resumed");
-            // The world may have changed while paused: observe and plan again.
-            return Err(Interrupt::Replan("resumed after a pause".into()));
+            self.hold_paused(None)?;
         }
         if self.replan_requested {
             self.replan_requested = false;

@@ -230,6 +230,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
                     Next::Stop(ex.robot_gone(e))
                 }
+                RobotError::Preempted(why) => {
+                    ex.event(EventStep::Navigate, Reason::Preempted.failed(), object, why);
+                    Next::Stop(Interrupt::Preempted)
+                }
                 e => {
                     ex.event(
                         EventStep::Navigate,
@@ -283,6 +287,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
                     Next::Stop(ex.robot_gone(e))
                 }
+                RobotError::Preempted(why) => {
+                    let object = Some(m.object.as_str());
+                    ex.event(EventStep::Pick, Reason::Preempted.failed(), object, why);
+                    Next::Stop(Interrupt::Preempted)
+                }
                 e => {
                     ex.event(
                         EventStep::Pick,
@@ -333,7 +342,16 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
                 Err(self.robot_gone(e))
             }
+            Err(RobotError::Preempted(why)) => {
+                let object = Some(m.object.as_str());
+                self.event(EventStep::Place, Reason::Preempted.failed(), object, why);
+                Err(Interrupt::Preempted)
+            }
             Err(e) => {
+                // Not this place again: a settle puts the object down elsewhere.
+                if let Some(c) = &mut self.carry {
+                    c.place = None;
+                }
                 self.event(
                     EventStep::Place,
                     Reason::of(&e).failed(),
@@ -384,11 +402,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         Some(&held),
                         format!("at {p:?}"),
                     );
+                    self.carry = None;
                     return self.observe();
                 }
                 Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
                     return Err(self.robot_gone(e));
                 }
+                Err(RobotError::Preempted(_)) => return Err(Interrupt::Preempted),
                 Err(e) if e.failure() == Some(Failure::NothingHeld) => {
                     self.event(
                         EventStep::PutDown,

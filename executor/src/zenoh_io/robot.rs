@@ -15,6 +15,7 @@ use crate::capabilities::{
 };
 use crate::config::Config;
 use crate::config::GripperConfig;
+use crate::control::Control;
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
 use protocol::operator::GoalProgress;
@@ -135,6 +136,12 @@ impl ZenohRobot {
         command: Command,
     ) -> Result<ActionResult, RobotError> {
         self.check_alive()?;
+        if let Some(c) = ctx.inbox.preempting() {
+            // Nothing sent yet: the command is the machine's to act on.
+            return Err(RobotError::Preempted(format!(
+                "{c:?} before the goal was sent"
+            )));
+        }
         self.check_generation();
         self.next_goal += 1;
         let goal_id = self.next_goal;
@@ -201,8 +208,11 @@ impl ZenohRobot {
             if Instant::now() >= deadline {
                 return self.cancel_and_settle(goal_id);
             }
+            if let Some(c) = ctx.inbox.preempting() {
+                return self.preempt(goal_id, c);
+            }
             self.forward_feedback(ctx, goal_id, kind, &mut shown);
-            if let Some(r) = self.next_result(goal_id, Duration::from_millis(50))? {
+            if let Some(r) = self.next_result(goal_id, POLL)? {
                 return Ok(r);
             }
         }
@@ -290,19 +300,15 @@ impl ZenohRobot {
         }
     }
 
-    /// The goal outlived its deadline: cancel it and wait, as the cancel rule allows, for
-    /// its terminal result; if none is published, ask the bridge's status for it (the
-    /// publication may have been lost).
-    fn cancel_and_settle(&mut self, goal_id: u64) -> Result<ActionResult, RobotError> {
-        let overdue = format!(
-            "goal {goal_id} gave no result within its {} s deadline",
-            self.action.as_secs_f64()
-        );
+    /// Cancels `goal_id` and waits, as the cancel rule allows, for its terminal result; if
+    /// none is published, asks the bridge's status for it (the publication may have been
+    /// lost). `None` when neither gives it.
+    fn cancel_and_wait(&mut self, goal_id: u64) -> Result<Option<ActionResult>, RobotError> {
         self.cancel(goal_id);
         let until = Instant::now() + Duration::from_secs_f64(CANCEL_RESULT_WITHIN_S);
         let mut got = None;
         while got.is_none() && Instant::now() < until {
-            got = self.next_result(goal_id, Duration::from_millis(50))?;
+            got = self.next_result(goal_id, POLL)?;
         }
         if got.is_none() {
             got = self
@@ -311,7 +317,30 @@ impl ZenohRobot {
                 .and_then(|s| s.last_result)
                 .filter(|r| r.goal_id == goal_id);
         }
-        match got {
+        Ok(got)
+    }
+
+    /// An operator command arrived during the goal: cancel it, so the base stops (or the
+    /// arm at its next safe point). A goal that ended on its own first keeps its outcome.
+    fn preempt(&mut self, goal_id: u64, c: Control) -> Result<ActionResult, RobotError> {
+        match self.cancel_and_wait(goal_id)? {
+            Some(r) if r.outcome != Outcome::Cancelled => Ok(r),
+            Some(_) => Err(RobotError::Preempted(format!(
+                "{c:?}: goal {goal_id} cancelled"
+            ))),
+            None => Err(RobotError::Preempted(format!(
+                "{c:?}: goal {goal_id} cancelled; no result followed within {CANCEL_RESULT_WITHIN_S} s"
+            ))),
+        }
+    }
+
+    /// The goal outlived its deadline: cancel it and take its terminal result.
+    fn cancel_and_settle(&mut self, goal_id: u64) -> Result<ActionResult, RobotError> {
+        let overdue = format!(
+            "goal {goal_id} gave no result within its {} s deadline",
+            self.action.as_secs_f64()
+        );
+        match self.cancel_and_wait(goal_id)? {
             Some(r) if r.outcome != Outcome::Cancelled => Ok(r),
             Some(_) => Err(RobotError::Timeout(format!("{overdue}; cancelled"))),
             None => Err(RobotError::Timeout(format!(
@@ -335,6 +364,9 @@ impl ZenohRobot {
     }
 }
 
+/// How often a running goal looks at the inbox and for its result: bounds the latency from
+/// an operator command to the cancel.
+const POLL: Duration = Duration::from_millis(10);
 /// Time allowed for a result to arrive after the goal's deadline.
 const RESULT_TRAVEL: Duration = Duration::from_secs(1);
 /// Progress within one phase is shown at most this often.
