@@ -1,17 +1,37 @@
-"""``python -m rearrange_bridges mock|replay ...``: run a bridge until SIGTERM / Ctrl-C."""
+"""``python -m rearrange_bridges mock|replay ...``: run a bridge until SIGTERM / Ctrl-C.
+
+Shutdown is prompt whatever state the Zenoh session is in: the first signal cancels the
+goal in flight and closes the session in the background, and the process exits within
+``EXIT_WITHIN_S`` even if closing hangs (a router that is gone); a second signal exits at
+once."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import signal
 import threading
+from collections.abc import Callable
 
 from . import faults as F
 from . import protocol as P
 from .mock_fetch import MockFetch
 from .replay import ReplayBridge
 from .world import Table, World
+
+#: The process exits this long after the first SIGTERM / Ctrl-C at the latest (s).
+EXIT_WITHIN_S = 1.5
+
+
+def _exit_promptly(close: Callable[[], None]) -> None:
+    """Runs ``close`` in the background and exits when it is done or after EXIT_WITHIN_S."""
+    t = threading.Thread(target=close, daemon=True)
+    t.start()
+    t.join(timeout=EXIT_WITHIN_S)
+    if t.is_alive():
+        print("rearrange_bridges: closing took too long; exiting", flush=True)
+    os._exit(0)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -25,6 +45,8 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--time-scale", type=float, default=1.0,
                    help="multiplies every motion's duration (0.02 in tests)")
     m.add_argument("--speed", type=float, default=1.0, help="base speed along the edge (m/s)")
+    m.add_argument("--deadman-s", type=float, default=1.0,
+                   help="cancel the goal in flight after this long without executor heartbeats")
     r = sub.add_parser("replay", help="answer from a recorded executor log")
     r.add_argument("--log", required=True)
     w = sub.add_parser("wait", help="wait for liveliness tokens (planner, robot, executor)")
@@ -41,27 +63,38 @@ def main(argv: list[str] | None = None) -> None:
         tool(a, keys, connect)
         return
     stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
+
+    def on_signal(*_: object) -> None:
+        if stop.is_set():
+            os._exit(0)  # a second signal: no more waiting
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
     if a.cmd == "mock":
         scene = json.load(open(a.scene))
         world = World(table=Table(**scene["table"]), radius=scene["radius"],
                       objects={k: list(v) for k, v in scene["objects"].items()},
                       robot=dict(scene["robot"]), seed=a.seed, noise=a.noise)
         faults = F.Faults(F.load(a.scenario) if a.scenario else [])
-        mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed)
+        mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
+                         deadman_s=a.deadman_s)
         mock.start()
         stop.wait()
-        mock.shutdown()
+        _exit_promptly(mock.shutdown)
     else:
         replay = ReplayBridge(a.log, keys, connect)
         worker = threading.Thread(target=replay.run, daemon=True)
         worker.start()
         stop.wait()
-        replay.stop.set()
-        worker.join(timeout=5)
-        for line in replay.mismatches:
-            print(f"replay mismatch: {line}")
+
+        def close_replay() -> None:
+            replay.stop.set()
+            worker.join(timeout=EXIT_WITHIN_S)
+            for line in replay.mismatches:
+                print(f"replay mismatch: {line}", flush=True)
+
+        _exit_promptly(close_replay)
 
 
 def tool(a, keys: P.Keys, connect: list[str]) -> None:

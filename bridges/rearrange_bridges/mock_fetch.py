@@ -14,6 +14,11 @@ all durations are multiplied by ``time_scale`` so tests run fast. A goal that ou
 (the token disappears, the goal never ends), waits, and opens a new session: the world,
 including the object in the gripper, survives. Every pose goes out in the ``map`` frame,
 stamped on the mock's monotonic clock.
+
+The dead-man: once the executor has been seen (its liveliness token or its heartbeats), a
+goal in flight is cancelled, and the robot holds still, when the executor's token goes or
+its heartbeats stop for ``deadman_s`` (default 1 s); the goal ends ``cancelled``. A bridge
+that never saw an executor (a test driving it directly) has no dead-man to trip.
 """
 
 from __future__ import annotations
@@ -46,7 +51,8 @@ def log(msg: str) -> None:
 
 class MockFetch:
     def __init__(self, world: World, keys: P.Keys, connect: list[str], faults: Faults | None = None,
-                 time_scale: float = 1.0, speed: float = 1.0, arm_s: float = 0.5):
+                 time_scale: float = 1.0, speed: float = 1.0, arm_s: float = 0.5,
+                 deadman_s: float = 1.0):
         self.world = world
         self.keys = keys
         self.connect = connect
@@ -54,7 +60,13 @@ class MockFetch:
         self.time_scale = time_scale
         self.speed = speed
         self.arm_s = arm_s
+        self.deadman_s = deadman_s
         self.lock = threading.RLock()
+        # What the dead-man knows of the executor: its token (None: never seen) and the
+        # monotonic time of its last heartbeat (None: never seen).
+        self.executor_alive: bool | None = None
+        self.executor_beat: float | None = None
+        self.deadman_trips = 0
         self.goals: queue.Queue = queue.Queue()
         self.running_goal: int | None = None
         self.last_goal = 0
@@ -80,6 +92,11 @@ class MockFetch:
         self.worker.start()
 
     def _open(self) -> None:
+        with self.lock:
+            self.seq = 0  # a new session starts its sequence again
+            # ...and learns of the executor afresh: what an old session saw is stale.
+            self.executor_alive = None
+            self.executor_beat = None
         s = zenoh.open(P.zenoh_config(connect=self.connect))
         self.session = s
         self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
@@ -91,10 +108,13 @@ class MockFetch:
             "status": s.declare_queryable(self.keys.robot_status),
             "truth": s.declare_queryable(self.keys.ground_truth),
         }
+        # The dead-man's followers before the token: a bridge that is seen is watching.
+        self.sub_executor = s.liveliness().declare_subscriber(
+            self.keys.executor_alive, history=True, handler=self._on_executor_token)
+        self.sub_executor_beat = s.declare_subscriber(
+            self.keys.executor_heartbeat, handler=self._on_executor_beat)
         self.token = s.liveliness().declare_token(self.keys.robot_alive)
         self.pub_heartbeat = s.declare_publisher(self.keys.robot_heartbeat, encoding=JSON)
-        with self.lock:
-            self.seq = 0  # a new session starts its sequence again
         self.stop_server.clear()
         self.server = threading.Thread(target=self._serve, daemon=True)
         self.server.start()
@@ -122,19 +142,77 @@ class MockFetch:
         self._open()
 
     def shutdown(self) -> None:
+        """Cancels the goal in flight (its result goes out if the session still can), then
+        closes. Callers that must exit promptly bound this with a timeout."""
+        with self.lock:
+            gid = self.running_goal
+            if gid is not None:
+                self.cancel_goal = gid
+        deadline = time.monotonic() + 0.5
+        while gid is not None and time.monotonic() < deadline:
+            with self.lock:
+                if self.running_goal != gid:
+                    break
+            time.sleep(POLL_S)
         self.closed.set()
         self.goals.put(None)
         self._close()
 
     def _beat(self) -> None:
         """Publishes a heartbeat every period while the session is up (a new session starts
-        its sequence again)."""
+        its sequence again), and looks after the dead-man every ``POLL_S``."""
         seq = 0
-        while not self.stop_server.wait(P.HEARTBEAT_PERIOD_S if seq else 0.0):
-            seq += 1
-            hb: P.Heartbeat = {"v": P.VERSION, "seq": seq, "sender": f"mock-fetch {VERSION}",
-                               "period_s": P.HEARTBEAT_PERIOD_S}
-            self._publish(self.pub_heartbeat, hb)
+        next_beat = 0.0
+        while not self.stop_server.wait(POLL_S if seq else 0.0):
+            now = time.monotonic()
+            if now >= next_beat:
+                seq += 1
+                next_beat = now + P.HEARTBEAT_PERIOD_S
+                hb: P.Heartbeat = {"v": P.VERSION, "seq": seq,
+                                   "sender": f"mock-fetch {VERSION}",
+                                   "period_s": P.HEARTBEAT_PERIOD_S}
+                self._publish(self.pub_heartbeat, hb)
+            self._deadman(now)
+
+    # -- the dead-man --------------------------------------------------------------------------
+
+    def _on_executor_token(self, sample) -> None:
+        alive = sample.kind == zenoh.SampleKind.PUT
+        with self.lock:
+            self.executor_alive = alive
+        log(f"executor {'up' if alive else 'gone'}")
+
+    def _on_executor_beat(self, sample) -> None:
+        try:
+            P.decode("heartbeat", bytes(sample.payload.to_bytes()))
+        except P.ProtocolError as e:
+            log(f"ignoring an executor heartbeat: {e}")
+            return
+        with self.lock:
+            if self.executor_beat is None:
+                log("executor heartbeats seen")
+            self.executor_beat = time.monotonic()
+
+    def executor_lost(self, now: float) -> str | None:
+        """Why the executor counts as gone, if it does (never, before it was seen)."""
+        with self.lock:
+            if self.executor_alive is False:
+                return "the executor's liveliness token is gone"
+            if self.executor_beat is not None and now - self.executor_beat > self.deadman_s:
+                return f"no executor heartbeat for {now - self.executor_beat:.2f} s"
+        return None
+
+    def _deadman(self, now: float) -> None:
+        why = self.executor_lost(now)
+        if why is None:
+            return
+        with self.lock:
+            gid = self.running_goal
+            if gid is None or self.cancel_goal == gid:
+                return
+            self.cancel_goal = gid
+            self.deadman_trips += 1
+        log(f"dead-man: {why}; cancelling goal {gid} and holding still")
 
     # -- serving queries ---------------------------------------------------------------------
 
@@ -216,10 +294,13 @@ class MockFetch:
 
     def _on_cancel(self, query) -> None:
         c = P.decode("cancel_request", P.payload(query))
+        at = time.monotonic()
         with self.lock:
             ok = self.running_goal == c["goal_id"]
             if ok:
                 self.cancel_goal = c["goal_id"]
+        # The benchmark of command-to-cancel latency reads this line (monotonic clock).
+        log(f"cancel of goal {c['goal_id']} received at {at:.6f} (running: {ok})")
         ack: P.CancelAck = {"v": P.VERSION, "goal_id": c["goal_id"], "cancelled": ok}
         self._reply(query, ack)
 

@@ -3,6 +3,9 @@
 //! `executor [--config executor.toml] [--echo]`: opens the session (by default a router on
 //! tcp/127.0.0.1:7447 that the planner service, the robot bridge and the operator connect
 //! to), declares its liveliness token, serves operator commands and runs one task at a time.
+//!
+//! SIGTERM or Ctrl-C: the goal in flight is cancelled (the bridge stops the robot) and the
+//! process exits within [`EXIT_WITHIN`], whatever state the Zenoh session is in.
 
 use clap::Parser;
 use executor::config::Config;
@@ -52,6 +55,7 @@ fn run(cli: Cli) -> Result<(), String> {
     let session = zenoh_io::open(&cfg.zenoh)?;
     let (gate, ctl_rx, task_rx) = Gate::new(World::new(cfg.clone()));
     let robot = ZenohRobot::new(&session, &cfg, log.clone())?;
+    on_signal_cancel_and_exit(robot.cancel_handle())?;
     let planner = ZenohPlanner::new(&session, &cfg, log.clone())?;
     let reporter = ZenohReporter::new(&session, &keys, log.clone(), cli.echo)?;
     let _server = serve_operator(&session, &keys, log.clone(), gate.clone())?;
@@ -86,6 +90,45 @@ fn run(cli: Cli) -> Result<(), String> {
         }
     }
     session.close().wait().map_err(|e| e.to_string())
+}
+
+/// The process exits this long after SIGTERM or Ctrl-C at the latest.
+const EXIT_WITHIN: std::time::Duration = std::time::Duration::from_millis(1500);
+
+/// On SIGTERM or Ctrl-C: cancel the goal in flight (bounded) and exit. A thread of its own,
+/// so a machine blocked in a step, or a session whose router is gone, cannot delay it.
+fn on_signal_cancel_and_exit(
+    cancel: executor::zenoh_io::robot::CancelHandle,
+) -> Result<(), String> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| e.to_string())?;
+    std::thread::spawn(move || {
+        rt.block_on(async {
+            let Ok(mut term) =
+                tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+            else {
+                return;
+            };
+            tokio::select! {
+                _ = term.recv() => {}
+                _ = tokio::signal::ctrl_c() => {}
+            }
+        });
+        // The cancel gets most of the time; exit regardless of its answer.
+        let t = std::thread::spawn(move || cancel.cancel(EXIT_WITHIN / 2));
+        let deadline = std::time::Instant::now() + EXIT_WITHIN;
+        while !t.is_finished() && std::time::Instant::now() < deadline {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
+        match t.is_finished().then(|| t.join().ok().flatten()).flatten() {
+            Some(g) => eprintln!("executor: signalled; cancelled goal {g}; exiting"),
+            None => eprintln!("executor: signalled; exiting"),
+        }
+        std::process::exit(0);
+    });
+    Ok(())
 }
 
 fn main() -> ExitCode {

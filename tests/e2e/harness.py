@@ -2,7 +2,9 @@
 socket, and talks to them over Zenoh as an operator and as a test (ground truth).
 
 Readiness is by liveliness tokens; every wait has a deadline. The executor runs the Zenoh
-router; everyone else, this harness included, connects to it as a client.
+router (the default) or, with ``router=True``, the standalone ``router`` binary does, so the
+executor can be killed or frozen while the network stays; everyone else, this harness
+included, connects to it as a client.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import math
 import os
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from pathlib import Path
@@ -42,7 +45,8 @@ class Stack:
     def __init__(self, tmp: Path, n: int = 10, seed: int = 1, scenario: str | Path | None = None,
                  time_scale: float = 0.02, noise: float = 0.001, planner_timeout: float = 0.3,
                  planner_iterations: int | None = None, replay_log: Path | None = None,
-                 objects: dict | None = None, echo: bool = False):
+                 objects: dict | None = None, echo: bool = False, router: bool = False,
+                 deadman_s: float = 1.0, speed: float = 1.0):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -57,6 +61,9 @@ class Stack:
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
         self.replay_log = replay_log
         self.echo = echo
+        self.router = router
+        self.deadman_s = deadman_s
+        self.speed = speed
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
         self.session = None
@@ -70,12 +77,13 @@ class Stack:
 
     def config(self) -> str:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
+        zenoh = (f'mode = "client"\nconnect = ["{self.endpoint}"]\nlisten = []' if self.router
+                 else f'mode = "router"\nlisten = ["{self.endpoint}"]')
         return f"""robot_id = "{self.robot_id}"
 log = "{self.log}"
 
 [zenoh]
-mode = "router"
-listen = ["{self.endpoint}"]
+{zenoh}
 
 [planner]
 algorithm = "strap"
@@ -95,6 +103,9 @@ planner_backoff_s = 0.1
     def start(self) -> Stack:
         cfg = self.tmp / "executor.toml"
         cfg.write_text(self.config())
+        if self.router:
+            self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint,
+                                   "--id", self.robot_id])
         self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
         self.session = zenoh.open(P.zenoh_config(connect=[self.endpoint]))
         self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id", self.robot_id,
@@ -111,7 +122,8 @@ planner_backoff_s = 0.1
             args = [sys.executable, "-m", "rearrange_bridges", "mock", "--scene", str(scene),
                     "--robot-id", self.robot_id, "--connect", self.endpoint,
                     "--seed", str(self.seed), "--noise", str(self.noise),
-                    "--time-scale", str(self.time_scale)]
+                    "--time-scale", str(self.time_scale), "--deadman-s", str(self.deadman_s),
+                    "--speed", str(self.speed)]
             if self.scenario:
                 f = self.scenario if isinstance(self.scenario, Path) else (
                     SCENARIOS / f"{self.scenario}.json")
@@ -126,16 +138,22 @@ planner_backoff_s = 0.1
         return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
 
     def stop(self) -> None:
-        for p in self.procs.values():
+        # The router last, so the others leave a network that is still there.
+        procs = sorted(self.procs.items(), key=lambda kv: kv[0] == "router")
+        for _, p in procs:
             if p.poll() is None:
                 p.terminate()
-        for p in self.procs.values():
+        for name, p in procs:
             try:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 p.kill()
+                raise AssertionError(f"{name} did not exit within 10 s of SIGTERM") from None
         if self.session is not None:
-            self.session.close()
+            # Bounded: a session whose router is gone may take long to close.
+            t = threading.Thread(target=self.session.close, daemon=True)
+            t.start()
+            t.join(timeout=3)
 
     def __enter__(self):
         return self.start()

@@ -54,6 +54,40 @@ pub struct ZenohRobot {
     action: Duration,
     observe_timeout: Duration,
     observe_n: u64,
+    /// The goal the bridge is running for us, for a shutdown to cancel.
+    in_flight: Arc<std::sync::Mutex<Option<u64>>>,
+}
+
+/// Cancels the goal in flight from another thread (a signal handler's): the shutdown path,
+/// which must not wait for the machine.
+#[derive(Clone, Debug)]
+pub struct CancelHandle {
+    session: Session,
+    key: String,
+    in_flight: Arc<std::sync::Mutex<Option<u64>>>,
+}
+
+impl CancelHandle {
+    /// Sends a cancel for the goal in flight, if any, waiting at most `timeout` for its
+    /// ack; the goal id cancelled.
+    pub fn cancel(&self, timeout: Duration) -> Option<u64> {
+        let goal_id = (*self.in_flight.lock().unwrap_or_else(|p| p.into_inner()))?;
+        let req = encode(&CancelRequest {
+            v: VERSION,
+            goal_id,
+        });
+        if let Ok(replies) = self
+            .session
+            .get(&self.key)
+            .payload(req)
+            .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
+            .timeout(timeout)
+            .wait()
+        {
+            let _ = replies.recv_timeout(timeout);
+        }
+        Some(goal_id)
+    }
 }
 
 impl ZenohRobot {
@@ -92,7 +126,21 @@ impl ZenohRobot {
             action: Duration::from_secs_f64(cfg.timeouts.action_s),
             observe_timeout: Duration::from_secs_f64(cfg.timeouts.observe_s),
             observe_n: 0,
+            in_flight: Arc::new(std::sync::Mutex::new(None)),
         })
+    }
+
+    /// A handle that cancels the goal in flight from another thread.
+    pub fn cancel_handle(&self) -> CancelHandle {
+        CancelHandle {
+            session: self.session.clone(),
+            key: self.keys.action_cancel(),
+            in_flight: self.in_flight.clone(),
+        }
+    }
+
+    fn set_in_flight(&self, goal: Option<u64>) {
+        *self.in_flight.lock().unwrap_or_else(|p| p.into_inner()) = goal;
     }
 
     /// Time since the bridge's last heartbeat; `None` before its first.
@@ -131,6 +179,16 @@ impl ZenohRobot {
     }
 
     fn run(
+        &mut self,
+        ctx: &CommandContext<'_>,
+        command: Command,
+    ) -> Result<ActionResult, RobotError> {
+        let r = self.run_goal(ctx, command);
+        self.set_in_flight(None);
+        r
+    }
+
+    fn run_goal(
         &mut self,
         ctx: &CommandContext<'_>,
         command: Command,
@@ -192,6 +250,7 @@ impl ZenohRobot {
             }
             Some(_) => {}
         }
+        self.set_in_flight(Some(goal_id));
         // The bridge ends the goal by its deadline (with `timeout` if it must); allow the
         // result time to travel before cancelling it ourselves.
         let deadline = Instant::now() + self.action + RESULT_TRAVEL;
