@@ -17,6 +17,7 @@ import sys
 import threading
 import time
 import uuid
+from collections import deque
 from pathlib import Path
 
 import zenoh
@@ -46,7 +47,7 @@ class Stack:
                  time_scale: float = 0.02, noise: float = 0.001, planner_timeout: float = 0.3,
                  planner_iterations: int | None = None, replay_log: Path | None = None,
                  objects: dict | None = None, echo: bool = False, router: bool = False,
-                 deadman_s: float = 1.0, speed: float = 1.0):
+                 deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -64,6 +65,7 @@ class Stack:
         self.router = router
         self.deadman_s = deadman_s
         self.speed = speed
+        self.max_replans = max_replans
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
         self.session = None
@@ -98,6 +100,7 @@ robot_lost_s = 20.0
 
 [retries]
 planner_backoff_s = 0.1
+max_replans = {self.max_replans}
 """
 
     def start(self) -> Stack:
@@ -129,7 +132,11 @@ planner_backoff_s = 0.1
                     SCENARIOS / f"{self.scenario}.json")
                 args += ["--scenario", str(f)]
             self._spawn("bridge", args)
-        self.status_sub = self.session.declare_subscriber(self.keys.status)
+        # A callback into an unbounded queue: a bounded channel nobody drains would fill and
+        # hold up everything this session receives.
+        self._statuses: deque[bytes] = deque()
+        self.status_sub = self.session.declare_subscriber(
+            self.keys.status, handler=lambda s: self._statuses.append(bytes(s.payload.to_bytes())))
         for key in (self.keys.executor_alive, self.keys.planner_alive, self.keys.robot_alive):
             wait_until(lambda k=key: self._alive(k), 30, f"liveliness of {key}")
         return self
@@ -194,8 +201,8 @@ planner_backoff_s = 0.1
 
     def statuses(self):
         out = []
-        while (s := self.status_sub.try_recv()) is not None:
-            out.append(json.loads(bytes(s.payload.to_bytes())))
+        while self._statuses:
+            out.append(json.loads(self._statuses.popleft()))
         return out
 
     def wait_status(self, pred, timeout: float, what: str) -> dict:

@@ -283,3 +283,62 @@ def test_a_task_file_with_a_header_is_refused_by_name(tmp_path):
                             s.endpoint, "submit", str(f)], capture_output=True, text=True,
                            timeout=30)
         assert p.returncode == 2 and "unknown field `header`" in p.stderr, p.stderr
+
+
+# -- every command during every kind of motion ------------------------------------------------
+
+#: Where the motion is caught: the event that starts it, and whether the object is in the
+#: gripper while it runs (the navigation is the first, to the pick).
+MOTIONS = {"navigate": False, "pick": False, "place": True}
+
+
+@pytest.mark.parametrize("motion", list(MOTIONS))
+@pytest.mark.parametrize("command", ["abort", "pause", "replan", "stop"])
+def test_each_command_during_each_motion(tmp_path, command, motion):
+    """The command cancels the motion in flight (a cancel for that goal, answered
+    `cancelled`); nothing is lost or duplicated; the gripper holds what the rule says; and the
+    task ends as the command says (aborted, or finished after resume / the replan)."""
+    with slow_stack(tmp_path) as s:
+        t = task(s)
+        s.submit(t)
+        wait_event(s, motion, "started")
+        before = s.truth()
+        assert s.command(command)["accepted"]
+        if command == "abort":
+            final = s.wait_done(t["task_id"], timeout=30)
+            assert final["state"] == "aborted", final
+            truth = s.truth()
+            assert truth["holding"] is None, "a held object is put down"
+        elif command in ("pause", "stop"):
+            state = "paused" if command == "pause" else "stopped"
+            s.wait_status(lambda st, state=state: st["state"] == state, 10, state)
+            truth = s.truth()
+            # Caught before the fingers moved: as it was when the motion started.
+            assert truth["holding"] == before["holding"], (truth, before)
+            assert (truth["holding"] is not None) == MOTIONS[motion]
+            if motion == "navigate":
+                assert pose_of(truth) == pose_of(before), "the base stopped where it was"
+            assert s.command("resume")["accepted"]
+            final = s.wait_done(t["task_id"], timeout=60)
+            assert final["state"] == "succeeded", final
+            assert_at_goals(s.truth(), GOALS)
+        else:
+            final = s.wait_done(t["task_id"], timeout=60)
+            assert final["state"] == "succeeded", final
+            assert final["replans"] >= 1
+            assert_at_goals(s.truth(), GOALS)
+        assert_conserved(s.truth(), GOALS)
+        cancelled = cancels(s)
+        assert cancelled, "a cancel was sent"
+        kinds = goal_commands(s)
+        assert kinds[cancelled[0]]["kind"] == motion, (kinds[cancelled[0]], motion)
+        assert results(s)[cancelled[0]]["outcome"] == {"status": "cancelled"}
+
+
+def test_every_process_exits_promptly_when_idle(tmp_path):
+    with slow_stack(tmp_path, router=True) as s:
+        op = follow(s)
+        times = {"operator follow": exit_time(op)}
+        for name in ("bridge", "executor", "planner", "router"):
+            times[name] = exit_time(s.procs[name])
+        assert all(v < 2.0 for v in times.values()), times
