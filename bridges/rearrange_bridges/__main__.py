@@ -24,6 +24,15 @@ from .world import Table, World
 EXIT_WITHIN_S = 1.5
 
 
+def wait_for(stop: threading.Event) -> None:
+    """Waits for ``stop`` in short slices. Python runs signal handlers in the main thread
+    only, when it wakes; a signal delivered to another thread (zenoh's) does not interrupt a
+    wait without a timeout, so one long ``stop.wait()`` could sleep through SIGTERM (the
+    demo's hang)."""
+    while not stop.wait(0.05):
+        pass
+
+
 def _exit_promptly(close: Callable[[], None]) -> None:
     """Runs ``close`` in the background and exits when it is done or after EXIT_WITHIN_S."""
     t = threading.Thread(target=close, daemon=True)
@@ -80,13 +89,13 @@ def main(argv: list[str] | None = None) -> None:
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
                          deadman_s=a.deadman_s)
         mock.start()
-        stop.wait()
+        wait_for(stop)
         _exit_promptly(mock.shutdown)
     else:
         replay = ReplayBridge(a.log, keys, connect)
         worker = threading.Thread(target=replay.run, daemon=True)
         worker.start()
-        stop.wait()
+        wait_for(stop)
 
         def close_replay() -> None:
             replay.stop.set()
