@@ -299,6 +299,7 @@ class Status(TypedDict):
     message: str
     progress: NotRequired[GoalProgress | None]
     metrics: NotRequired[Metrics | None]
+    planner: NotRequired[str | None]  # "service <algorithm>" or "fallback <algorithm>"
 
 
 class OperatorReply(TypedDict):

@@ -56,6 +56,7 @@ STATUS = {
     "progress": {"goal_id": 12, "kind": "pick", "phase": "descend", "fraction": 0.25,
                  "robot": POSE},
     "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5},
+    "planner": "fallback trlb",
 }
 OBJECTS = [{"name": "cup", "position": [1.6, 0.1]}, {"name": "bowl", "position": [1.8, 0.5]}]
 

@@ -137,6 +137,19 @@ pub struct PlannerConfig {
     /// which replay tests need.
     pub iterations: Option<u64>,
     pub seed: u64,
+    /// In-process planners tried in order when the service gives no valid plan (down after
+    /// its retries, refused with `no_plan`/`infeasible`, or answered a plan that fails
+    /// validation). Empty: no fallback.
+    pub fallback: Vec<FallbackPlanner>,
+}
+
+/// One rung of the in-process fallback.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FallbackPlanner {
+    pub algorithm: String,
+    /// Its budget (s).
+    pub timeout_s: f64,
 }
 
 impl Default for Config {
@@ -223,6 +236,17 @@ impl Default for PlannerConfig {
             timeout_s: 1.0,
             iterations: None,
             seed: 0,
+            // TRLB first (fast, usually finds a plan), then STRAP with a larger budget.
+            fallback: vec![
+                FallbackPlanner {
+                    algorithm: "trlb".into(),
+                    timeout_s: 1.0,
+                },
+                FallbackPlanner {
+                    algorithm: "strap".into(),
+                    timeout_s: 5.0,
+                },
+            ],
         }
     }
 }
@@ -271,6 +295,20 @@ impl Config {
             ("timeouts.heartbeat_miss_s", self.timeouts.heartbeat_miss_s),
             ("planner.timeout_s", self.planner.timeout_s),
         ];
+        for (i, f) in self.planner.fallback.iter().enumerate() {
+            if !(f.timeout_s.is_finite() && f.timeout_s > 0.0) {
+                return Err(ConfigError::Invalid(format!(
+                    "planner.fallback[{i}].timeout_s must be a positive number, got {}",
+                    f.timeout_s
+                )));
+            }
+            if planner::algorithms::by_name(&f.algorithm, &Default::default()).is_err() {
+                return Err(ConfigError::Invalid(format!(
+                    "planner.fallback[{i}].algorithm `{}` is not a planner",
+                    f.algorithm
+                )));
+            }
+        }
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
                 return Err(ConfigError::Invalid(format!(

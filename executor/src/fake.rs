@@ -284,11 +284,30 @@ impl Robot for FakeRobot {
     }
 }
 
-/// The planner library in-process, optionally unavailable for the first requests.
+/// How a rogue planner service spoils its plans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rogue {
+    /// An action for object 99.
+    UnknownObject,
+    /// The second action places its object where the first one's is.
+    Overlap,
+    /// A place far off the table.
+    OffTable,
+    /// A plan for another problem (every pick shifted).
+    OtherProblem,
+    /// The right actions with a cost that is not theirs.
+    WrongCost,
+    /// Always `no_plan`.
+    NoPlan,
+}
+
+/// The planner library in-process, optionally unavailable for the first requests, or a
+/// rogue that spoils every answer.
 #[derive(Clone, Debug, Default)]
 pub struct FakePlanner {
     pub unavailable_for: u32,
     pub requests: u32,
+    pub rogue: Option<Rogue>,
 }
 
 impl PlanService for FakePlanner {
@@ -298,7 +317,31 @@ impl PlanService for FakePlanner {
             self.unavailable_for -= 1;
             return Err(PlanServiceError::Unavailable("no reply".into()));
         }
-        solve_request(req)
+        let Some(rogue) = self.rogue else {
+            return solve_request(req);
+        };
+        if rogue == Rogue::NoPlan {
+            return Err(PlanServiceError::Refused {
+                kind: protocol::planning::PlanErrorKind::NoPlan,
+                message: "no plan within the budget (rogue)".into(),
+            });
+        }
+        let mut plan = solve_request(req)?;
+        let a = &mut plan.actions;
+        match rogue {
+            Rogue::UnknownObject => a[0].object = 99,
+            Rogue::Overlap if a.len() > 1 => a[1].place = a[0].place,
+            Rogue::Overlap => a.push(a[0]),
+            Rogue::OffTable => a[0].place = planner::Point::new(1e9, 1e9),
+            Rogue::OtherProblem => {
+                for x in a.iter_mut() {
+                    x.pick = planner::Point::new(x.pick.x + 7.0, x.pick.y);
+                }
+            }
+            Rogue::WrongCost => plan.cost *= 0.5,
+            Rogue::NoPlan => unreachable!(),
+        }
+        Ok(plan)
     }
 }
 

@@ -95,6 +95,17 @@ fn run_full(
     on_stop: Option<Control>,
     task: Option<Task>,
 ) -> Run {
+    run_configured(config(), faults, planner, auto_resume, on_stop, task)
+}
+
+fn run_configured(
+    cfg: Config,
+    faults: Faults,
+    planner: FakePlanner,
+    auto_resume: bool,
+    on_stop: Option<Control>,
+    task: Option<Task>,
+) -> Run {
     let (objs, default_task) = scene();
     let task = task.unwrap_or(default_task);
     let (tx, rx) = channel();
@@ -111,7 +122,7 @@ fn run_full(
         on_stop: on_stop.map(|c| (tx, c)),
         ..Record::default()
     };
-    let mut ex = Executor::new(config(), robot, planner, rx, Box::new(rec.clone()));
+    let mut ex = Executor::new(cfg, robot, planner, rx, Box::new(rec.clone()));
     let status = ex.run_task(&task);
     let world = shared.lock().unwrap().clone();
     Run { status, world, rec }
@@ -293,35 +304,102 @@ fn a_bridge_that_never_returns_fails_the_task_clearly() {
 }
 
 #[test]
-fn planner_outages_are_retried_with_backoff_then_fail_clearly() {
+fn planner_outages_are_waited_for_then_the_fallback_plans() {
     let r = run_with(
         Faults::default(),
         FakePlanner {
             unavailable_for: 2,
-            requests: 0,
+            ..FakePlanner::default()
         },
         true,
         None,
     );
     all_at_goal(&r);
+    assert_eq!(r.status.planner.as_deref(), Some("service strap"));
+    let st = r.rec.statuses.lock().unwrap();
+    assert!(st.iter().any(|s| s.state == State::WaitingForPlanner));
+    drop(st);
+    // Down for good: after its retries the in-process fallback plans, and the task ends.
     let r = run_with(
         Faults::default(),
         FakePlanner {
             unavailable_for: 100,
-            requests: 0,
+            ..FakePlanner::default()
         },
         true,
         None,
     );
+    all_at_goal(&r);
+    assert_eq!(r.status.planner.as_deref(), Some("fallback trlb"));
+    let ev = r.rec.events.lock().unwrap();
+    assert!(ev.iter().any(|e| e.step.name() == "wait_for_planner"));
+    drop(ev);
+    // With no fallback configured, the task fails clearly and nothing moved.
+    let mut cfg = config();
+    cfg.planner.fallback.clear();
+    let r = run_configured(
+        cfg,
+        Faults::default(),
+        FakePlanner {
+            unavailable_for: 100,
+            ..FakePlanner::default()
+        },
+        true,
+        None,
+        None,
+    );
     assert_eq!(r.status.state, State::Failed);
     assert!(
-        r.status
-            .message
-            .contains("planner service unavailable after 4 attempts")
+        r.status.message.contains("unreachable after 4 attempts"),
+        "{}",
+        r.status.message
     );
-    // Nothing moved, and the status names every object not at goal.
     assert_eq!(r.world.commands.len(), 0);
     assert_eq!(r.status.not_at_goal.len(), 5);
+}
+
+/// A planner service that answers bad plans: each is refused by the validator (the
+/// violation named in the events), nothing of it reaches the robot, and the task succeeds
+/// through the fallback.
+#[test]
+fn rogue_plans_are_refused_and_the_fallback_finishes_the_task() {
+    use executor::fake::Rogue;
+    for (rogue, names) in [
+        (Rogue::UnknownObject, "unknown object 99"),
+        (Rogue::Overlap, "collides"),
+        (Rogue::OffTable, "not wholly on the table"),
+        (Rogue::OtherProblem, "but lies at"),
+        (Rogue::WrongCost, "differs from the recomputed cost"),
+        (Rogue::NoPlan, "no_plan"),
+    ] {
+        let r = run_with(
+            Faults::default(),
+            FakePlanner {
+                rogue: Some(rogue),
+                ..FakePlanner::default()
+            },
+            true,
+            None,
+        );
+        all_at_goal(&r);
+        assert_eq!(
+            r.status.planner.as_deref(),
+            Some("fallback trlb"),
+            "{rogue:?}"
+        );
+        let ev = r.rec.events.lock().unwrap();
+        let refused: Vec<&Event> = ev
+            .iter()
+            .filter(|e| e.step.name() == "plan" && matches!(e.phase, EventPhase::Failed { .. }))
+            .collect();
+        assert!(!refused.is_empty(), "{rogue:?}");
+        assert!(
+            refused
+                .iter()
+                .any(|e| e.detail.contains(names) || format!("{:?}", e.phase).contains(names)),
+            "{rogue:?}: {refused:?}"
+        );
+    }
 }
 
 #[test]

@@ -74,6 +74,36 @@ async fn within_a_minute(tag: &str, scenario: fn(std::path::PathBuf)) {
         .unwrap();
 }
 
+type Queries = zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>;
+
+/// The scripted bridge takes the next goal and accepts it.
+fn accept_goal(goals: &Queries) -> ActionGoal {
+    let q = goals.recv_timeout(T).unwrap().expect("a goal in time");
+    let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+    let ack = GoalAck {
+        v: VERSION,
+        goal_id: g.goal_id,
+        accepted: true,
+        reason: None,
+    };
+    q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+    g
+}
+
+/// The scripted bridge takes the next cancel and acknowledges it as `cancelled`.
+fn answer_cancel(cancels: &Queries, cancelled: bool) -> protocol::robot::CancelRequest {
+    let q = cancels.recv_timeout(T).unwrap().expect("a cancel in time");
+    let c: protocol::robot::CancelRequest =
+        decode("cancel", &q.payload().unwrap().to_bytes()).unwrap();
+    let a = protocol::robot::CancelAck {
+        v: VERSION,
+        goal_id: c.goal_id,
+        cancelled,
+    };
+    q.reply(q.key_expr().clone(), encode(&a)).wait().unwrap();
+    c
+}
+
 fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
     encode(&ActionResult {
         v: VERSION,
@@ -381,7 +411,7 @@ impl executor::capabilities::ProgressSink for Recorder {
 /// goal outlives its deadline, so the adapter cancels it, and when no result is published
 /// after the cancel it takes the result the bridge's status query still holds.
 fn deadline_scenario(sock: std::path::PathBuf) {
-    use protocol::robot::{ActionFeedback, CancelAck, CancelRequest, Failure, RobotStatus};
+    use protocol::robot::{ActionFeedback, Failure, RobotStatus};
     let endpoint = format!("unixsock-stream/{}", sock.display());
     let keys = Keys::new("zr-deadline").unwrap();
     let router = bridge_session(&endpoint);
@@ -415,21 +445,12 @@ fn deadline_scenario(sock: std::path::PathBuf) {
     let rec = Recorder::default();
     std::thread::scope(|sc| {
         let bridge = sc.spawn(|| {
-            let q = goals.recv_timeout(T).unwrap().expect("a goal");
-            let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+            let g = accept_goal(&goals);
             assert_eq!(
                 g.deadline_s, 0.5,
                 "the configured deadline travels with the goal"
             );
             assert_eq!(g.header.frame_id, "map");
-            let ack = GoalAck {
-                v: VERSION,
-                goal_id: g.goal_id,
-                accepted: true,
-                reason: None,
-            };
-            q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
-            drop(q);
             for (seq, phase) in [(1, "navigating"), (2, "docking")] {
                 let f = ActionFeedback {
                     v: VERSION,
@@ -444,16 +465,8 @@ fn deadline_scenario(sock: std::path::PathBuf) {
             }
             // No result: the executor's cancel comes; acknowledged, but the result is
             // "lost" (never published), so it must be fetched from the status.
-            let q = cancels.recv_timeout(T).unwrap().expect("a cancel");
-            let c: CancelRequest = decode("cancel", &q.payload().unwrap().to_bytes()).unwrap();
+            let c = answer_cancel(&cancels, true);
             assert_eq!(c.goal_id, g.goal_id);
-            let a = CancelAck {
-                v: VERSION,
-                goal_id: c.goal_id,
-                cancelled: true,
-            };
-            q.reply(q.key_expr().clone(), encode(&a)).wait().unwrap();
-            drop(q);
             let q = status.recv_timeout(T).unwrap().expect("a status query");
             let req: protocol::robot::RobotStatusRequest =
                 decode("req", &q.payload().unwrap().to_bytes()).unwrap();
@@ -591,7 +604,6 @@ async fn a_version_1_bridge_is_refused_naming_both_versions() {
 /// the machine); a goal that had already succeeded keeps its outcome.
 fn preempt_scenario(sock: std::path::PathBuf) {
     use executor::control::{Control, Inbox};
-    use protocol::robot::{CancelAck, CancelRequest};
     let endpoint = format!("unixsock-stream/{}", sock.display());
     let keys = Keys::new("zr-preempt").unwrap();
     let router = bridge_session(&endpoint);
@@ -621,27 +633,10 @@ fn preempt_scenario(sock: std::path::PathBuf) {
     std::thread::scope(|sc| {
         let bridge = sc.spawn(|| {
             for finish_first in [false, true] {
-                let q = goals.recv_timeout(T).unwrap().expect("a goal");
-                let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
-                let ack = GoalAck {
-                    v: VERSION,
-                    goal_id: g.goal_id,
-                    accepted: true,
-                    reason: None,
-                };
-                q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
-                drop(q);
+                let g = accept_goal(&goals);
                 tx.send(Control::Abort).unwrap();
-                let q = cancels.recv_timeout(T).unwrap().expect("a cancel in time");
-                let c: CancelRequest = decode("c", &q.payload().unwrap().to_bytes()).unwrap();
+                let c = answer_cancel(&cancels, !finish_first);
                 assert_eq!(c.goal_id, g.goal_id);
-                let a = CancelAck {
-                    v: VERSION,
-                    goal_id: c.goal_id,
-                    cancelled: !finish_first,
-                };
-                q.reply(q.key_expr().clone(), encode(&a)).wait().unwrap();
-                drop(q);
                 let mut r: ActionResult = decode("r", &result(g.goal_id, 10, pose)).unwrap();
                 r.seq = if finish_first { 12 } else { 11 };
                 if !finish_first {

@@ -406,6 +406,7 @@ fn main() {
             goals_failed: 1,
             plan_cost: Some(2904.5),
         }),
+        planner: Some("fallback trlb".into()),
     };
     write(
         "operator_reply",

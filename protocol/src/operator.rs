@@ -135,6 +135,10 @@ pub struct Status {
     pub progress: Option<GoalProgress>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub metrics: Option<Metrics>,
+    /// Which planner produced the plan in use: `service <algorithm>` (the planner service)
+    /// or `fallback <algorithm>` (the executor's in-process fallback).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub planner: Option<String>,
 }
 
 /// The bridge's latest feedback on the goal in flight.
@@ -184,6 +188,7 @@ impl Status {
             message: "idle".into(),
             progress: None,
             metrics: None,
+            planner: None,
         }
     }
 }

@@ -219,6 +219,7 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (p.goal_id, p.phase.as_str(), p.fraction),
         (12, "descend", 0.25)
     );
+    assert_eq!(s.planner.as_deref(), Some("fallback trlb"));
     let m = s.metrics.expect("metrics");
     assert_eq!(
         (m.goals_sent, m.goals_failed, m.plan_cost),

@@ -47,7 +47,8 @@ class Stack:
                  time_scale: float = 0.02, noise: float = 0.001, planner_timeout: float = 0.3,
                  planner_iterations: int | None = None, replay_log: Path | None = None,
                  objects: dict | None = None, echo: bool = False, router: bool = False,
-                 deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20):
+                 deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
+                 planner: str | None = "serve"):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -66,6 +67,8 @@ class Stack:
         self.deadman_s = deadman_s
         self.speed = speed
         self.max_replans = max_replans
+        # "serve" (planner serve), "rogue:<mode>" (tests/e2e/rogue_planner.py) or None.
+        self.planner = planner
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
         self.session = None
@@ -111,8 +114,13 @@ max_replans = {self.max_replans}
                                    "--id", self.robot_id])
         self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
         self.session = zenoh.open(P.zenoh_config(connect=[self.endpoint]))
-        self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id", self.robot_id,
-                                "--connect", self.endpoint])
+        if self.planner == "serve":
+            self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id",
+                                    self.robot_id, "--connect", self.endpoint])
+        elif self.planner is not None and self.planner.startswith("rogue:"):
+            self._spawn("planner", [sys.executable, str(Path(__file__).parent / "rogue_planner.py"),
+                                    "--mode", self.planner.split(":", 1)[1], "--robot-id",
+                                    self.robot_id, "--connect", self.endpoint])
         if self.replay_log is not None:
             self._spawn("bridge", [sys.executable, "-m", "rearrange_bridges", "replay",
                                    "--log", str(self.replay_log), "--robot-id", self.robot_id,
@@ -137,7 +145,10 @@ max_replans = {self.max_replans}
         self._statuses: deque[bytes] = deque()
         self.status_sub = self.session.declare_subscriber(
             self.keys.status, handler=lambda s: self._statuses.append(bytes(s.payload.to_bytes())))
-        for key in (self.keys.executor_alive, self.keys.planner_alive, self.keys.robot_alive):
+        keys = [self.keys.executor_alive, self.keys.robot_alive]
+        if self.planner is not None:
+            keys.append(self.keys.planner_alive)
+        for key in keys:
             wait_until(lambda k=key: self._alive(k), 30, f"liveliness of {key}")
         return self
 

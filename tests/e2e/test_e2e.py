@@ -271,3 +271,41 @@ def test_operator_cli_submits_and_follows(tmp_path):
         p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
                             s.endpoint, "resume"], capture_output=True, text=True, timeout=30)
         assert p.returncode == 1 and "refused" in p.stderr
+
+
+@pytest.mark.parametrize("mode", ["unknown_object", "overlap", "off_table", "other_problem",
+                                  "nan", "endless", "no_plan"])
+def test_a_rogue_planner_cannot_crash_the_executor_and_the_fallback_finishes(tmp_path, mode):
+    """Any process may answer planner/request. A rogue one's plans are refused with the
+    violation named, nothing of them reaches the robot, the executor lives on, and the task
+    succeeds with the in-process fallback."""
+    with Stack(tmp_path, n=4, seed=5, planner=f"rogue:{mode}") as s:
+        task = s.task()
+        s.submit(task)
+        final = s.wait_done(task["task_id"], timeout=120)
+        assert s.procs["executor"].poll() is None, "the executor is still running"
+        assert final["state"] == "succeeded", final
+        assert final["planner"] == "fallback trlb", final
+        truth = s.truth()
+        assert_conserved(truth, s.goals)
+        assert_at_goals(truth, s.goals)
+        failed = [e for e in events(s.entries())
+                  if e["step"] == "plan" and e["phase"]["phase"] == "failed"]
+        assert failed, "the rogue's answer was refused"
+        if mode not in ("nan", "no_plan"):
+            assert any(e["phase"]["reason"] == "invalid_plan" for e in failed), failed
+
+
+def test_planner_down_waits_then_the_fallback_finishes(tmp_path):
+    with Stack(tmp_path, n=4, seed=6, planner=None) as s:
+        task = s.task()
+        s.submit(task)
+        final = s.wait_done(task["task_id"], timeout=120)
+        assert final["state"] == "succeeded", final
+        assert final["planner"] == "fallback trlb", final
+        assert_at_goals(s.truth(), s.goals)
+        ev = events(s.entries())
+        assert [e["phase"]["phase"] for e in ev if e["step"] == "wait_for_planner"][:1] == \
+            ["started"]
+        states = [e["msg"]["state"] for e in s.entries() if e["key"].endswith("executor/status")]
+        assert "waiting_for_planner" in states

@@ -31,6 +31,8 @@ pub enum Reason {
     PlannerUnavailable,
     /// The planner service refused the request.
     PlannerRefused(PlanErrorKind),
+    /// A plan failed validation against the observed problem.
+    InvalidPlan,
     /// The bridge did not come back in time.
     RobotLost,
     /// A task ended without success; the text is its end message.
@@ -64,6 +66,7 @@ impl Reason {
             Self::PlacementNotConfirmed => "placement_not_confirmed",
             Self::PlannerUnavailable => "planner_unavailable",
             Self::PlannerRefused(kind) => kind.name(),
+            Self::InvalidPlan => "invalid_plan",
             Self::RobotLost => "robot_lost",
             Self::TaskEnded(msg) => msg,
         }

@@ -62,7 +62,7 @@ enum Interrupt {
     Replan(String),
     Abort,
     Fail(String),
-    /// An operator command cancelled the robot's goal; [`Executor::preempted`] acts on it.
+    /// An operator command cancelled the robot's goal; [`Executor::act_on_commands`] acts on it.
     Preempted,
 }
 
@@ -345,11 +345,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             if let Err(Interrupt::Preempted) = r {
                 let held = self.carry.as_ref().map(|c| c.name.clone());
                 r = self
-                    .preempted(held.as_deref())
+                    .act_on_commands(held.as_deref())
                     .and(Err(Interrupt::Replan("after an operator command".into())));
             }
             match r {
-                Err(Interrupt::Preempted) => unreachable!("handled above"),
+                // Acted on above; never left over, but if it were, the next round observes.
+                Err(Interrupt::Preempted) => {}
                 Ok(()) => {
                     return self.finish(
                         task,
@@ -580,7 +581,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         });
         // A command that came as the fingers closed acts now, with the object in hand.
         if self.inbox.preempting().is_some() {
-            self.preempted(Some(name))?;
+            self.act_on_commands(Some(name))?;
         }
         let base2 = stand(self, place, place_from)?;
         let at2 = if self.cfg().tolerances.same_pose.same(&at, &base2) {
@@ -627,17 +628,25 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         })
     }
 
-    /// Holds still after a `pause` (with `held` in the gripper, if any) until `resume`
-    /// (observe and replan: the world may have changed) or `abort`.
-    fn hold_paused(&mut self, held: Option<&str>) -> Step<()> {
-        self.pause_requested = false;
+    /// Holds still after a `pause` or a `stop` (`state` `paused` or `stopped`, with `held`
+    /// in the gripper, if any) until `resume`, then observes and replans (the world may have
+    /// changed); `abort` ends the task instead. Further pauses, stops and replans change
+    /// nothing while held.
+    fn hold(&mut self, state: State, held: Option<&str>) -> Step<()> {
+        let (step, by) = if state == State::Stopped {
+            self.stop_requested = false;
+            (EventStep::Stop, "stopped")
+        } else {
+            self.pause_requested = false;
+            (EventStep::Pause, "paused")
+        };
         let before = self.status.state;
         let what = match held {
-            Some(h) => format!("paused by the operator, holding `{h}`"),
-            None => "paused by the operator".to_string(),
+            Some(h) => format!("{by} by the operator, holding `{h}`"),
+            None => format!("{by} by the operator"),
         };
-        self.event(EventStep::Pause, EventPhase::Started, held, what.clone());
-        self.set_state(State::Paused, what);
+        self.event(step, EventPhase::Started, held, what.clone());
+        self.set_state(state, what);
         loop {
             match self.inbox.take_timeout(Duration::from_millis(20)) {
                 Ok(Control::Resume) => break,
@@ -645,17 +654,21 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     return Err(Interrupt::Abort);
                 }
                 Ok(Control::Replan) => self.replan_requested = true,
-                // Paused is already still.
                 Ok(Control::Pause | Control::Stop) | Err(RecvTimeoutError::Timeout) => {}
             }
         }
-        self.event(EventStep::Pause, EventPhase::Succeeded, held, "resumed");
-        self.set_state(before, "resumed");
-        Err(Interrupt::Replan("resumed after a pause".into()))
+        let why = format!("resumed after a {}", step.name());
+        if state == State::Stopped {
+            self.event(EventStep::Resume, EventPhase::Started, held, why.clone());
+        } else {
+            self.event(step, EventPhase::Succeeded, held, why.clone());
+        }
+        self.set_state(before, format!("{why}; re-observing"));
+        Err(Interrupt::Replan(why))
     }
 
     /// Runs `step` until it ends other than by an operator command: a preempted step
-    /// gets the command acted on ([`Executor::preempted`]) and, if that says carry on, runs
+    /// gets the command acted on ([`Executor::act_on_commands`]) and, if that says carry on, runs
     /// again. `held` is the object in the gripper during the step.
     fn preemptible<T>(
         &mut self,
@@ -664,27 +677,27 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     ) -> Step<T> {
         loop {
             match step(self) {
-                Err(Interrupt::Preempted) => self.preempted(held)?,
+                Err(Interrupt::Preempted) => self.act_on_commands(held)?,
                 r => return r,
             }
         }
     }
 
-    /// An operator command stopped the robot's goal (or arrived between the fingers closing
-    /// and the next motion): act on it now. `abort` ends the task (the round's end puts a
+    /// Acts on the operator's commands now: between steps, when one stopped the robot's goal,
+    /// or when one arrived as the fingers closed. `abort` ends the task (the round's end puts a
     /// held object down); `stop` and `pause` hold still, object or not, until `resume`;
     /// `replan` with nothing held replans at once, and with an object held lets the caller
     /// finish placing it (the replan follows at the next checkpoint). `Ok` means carry on.
-    fn preempted(&mut self, held: Option<&str>) -> Step<()> {
+    fn act_on_commands(&mut self, held: Option<&str>) -> Step<()> {
         self.drain();
         if self.abort_requested {
             return Err(Interrupt::Abort);
         }
         if self.stop_requested {
-            self.hold_stopped()?;
+            self.hold(State::Stopped, held)?;
         }
         if self.pause_requested {
-            self.hold_paused(held)?;
+            self.hold(State::Paused, held)?;
         }
         if self.replan_requested && held.is_none() {
             self.replan_requested = false;
@@ -728,55 +741,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.put_down(&now)
     }
 
-    /// Holds still after a `stop`, whatever is in the gripper, until `resume` (observe and
-    /// replan) or `abort`.
-    fn hold_stopped(&mut self) -> Step<()> {
-        self.stop_requested = false;
-        let before = self.status.state;
-        self.event(
-            EventStep::Stop,
-            EventPhase::Started,
-            None,
-            "stopped by the operator",
-        );
-        self.set_state(State::Stopped, "stopped by the operator; holding still");
-        loop {
-            match self.inbox.take_timeout(Duration::from_millis(20)) {
-                Ok(Control::Resume) => break,
-                Ok(Control::Abort) | Err(RecvTimeoutError::Disconnected) => {
-                    return Err(Interrupt::Abort);
-                }
-                Ok(Control::Replan | Control::Pause | Control::Stop)
-                | Err(RecvTimeoutError::Timeout) => {}
-            }
-        }
-        self.event(
-            EventStep::Resume,
-            EventPhase::Started,
-            None,
-            "resumed after a stop",
-        );
-        self.set_state(before, "resumed after a stop; re-observing");
-        Err(Interrupt::Replan("resumed after a stop".into()))
-    }
-
-    /// Takes operator commands; called only between steps with nothing held.
+    /// Takes operator commands between steps, with nothing held.
     fn checkpoint(&mut self) -> Step<()> {
-        self.drain();
-        if self.abort_requested {
-            return Err(Interrupt::Abort);
-        }
-        if self.stop_requested {
-            self.hold_stopped()?;
-        }
-        if self.pause_requested {
-            self.hold_paused(None)?;
-        }
-        if self.replan_requested {
-            self.replan_requested = false;
-            return Err(Interrupt::Replan("the operator asked for a replan".into()));
-        }
-        Ok(())
+        self.act_on_commands(None)
     }
 
     fn drain(&mut self) {
