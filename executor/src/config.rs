@@ -86,6 +86,10 @@ pub struct Tolerances {
     /// Two base poses closer than this (position m, yaw rad, yaw modulo 2 pi) are the same
     /// stand: the base does not drive between a pick and a place from the same stand.
     pub same_pose: PoseTolerance,
+    /// Objects seen overlapping by at most this much (m) after `retries.unplannable` fresh
+    /// observations are taken as perception noise and pushed apart; a deeper overlap fails
+    /// the task.
+    pub overlap_noise: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -106,6 +110,9 @@ pub struct Retries {
     pub observe_backoff_s: f64,
     /// Free spots tried when putting a held object down before the task fails.
     pub put_down: u32,
+    /// Fresh observations taken when the planner's problem cannot be built from the scene
+    /// (two disks seen overlapping), before overlaps are pushed apart.
+    pub unplannable: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -197,6 +204,7 @@ impl Default for Tolerances {
                 position: 0.01,
                 yaw: 0.02,
             },
+            overlap_noise: 0.01,
         }
     }
 }
@@ -212,6 +220,7 @@ impl Default for Retries {
             observe: 3,
             observe_backoff_s: 0.1,
             put_down: 5,
+            unplannable: 2,
         }
     }
 }
@@ -288,6 +297,7 @@ impl Config {
                 self.tolerances.same_pose.position,
             ),
             ("tolerances.same_pose.yaw", self.tolerances.same_pose.yaw),
+            ("tolerances.overlap_noise", self.tolerances.overlap_noise),
             ("timeouts.observe_s", self.timeouts.observe_s),
             ("timeouts.accept_s", self.timeouts.accept_s),
             ("timeouts.action_s", self.timeouts.action_s),

@@ -134,6 +134,73 @@ impl World {
             .collect()
     }
 
+    /// The observation with objects seen overlapping pushed apart, each pair along the line
+    /// between their centres to `2R` + 1 mm (and kept on the table), with the names of those
+    /// moved; `Err` naming the pair when an overlap is deeper than
+    /// `tolerances.overlap_noise` (that is not noise).
+    pub fn separate(&self, obs: &Observation) -> Result<(Observation, Vec<String>), String> {
+        let r = self.cfg.objects.radius;
+        let want = 2.0 * r + 0.001;
+        let limit = self.cfg.tolerances.overlap_noise;
+        let mut out = obs.clone();
+        let mut moved = std::collections::BTreeSet::new();
+        let n = out.objects.len();
+        for i in 0..n {
+            for j in i + 1..n {
+                let d = dist(out.objects[i].position, out.objects[j].position);
+                if d < want && want - d > limit {
+                    return Err(format!(
+                        "`{}` and `{}` are seen {:.3} m apart, {:.3} m deeper than perception \
+                         noise ({limit} m)",
+                        out.objects[i].name,
+                        out.objects[j].name,
+                        d,
+                        want - d - limit
+                    ));
+                }
+            }
+        }
+        // A few passes: pushing one pair apart can close another.
+        for _ in 0..20 {
+            let mut any = false;
+            for i in 0..n {
+                for j in i + 1..n {
+                    let (a, b) = (out.objects[i].position, out.objects[j].position);
+                    let d = dist(a, b);
+                    if d >= want {
+                        continue;
+                    }
+                    let (ux, uy) = if d > 1e-9 {
+                        ((b[0] - a[0]) / d, (b[1] - a[1]) / d)
+                    } else {
+                        (1.0, 0.0)
+                    };
+                    let h = (want - d) / 2.0 + 1e-6;
+                    out.objects[i].position = self.on_table([a[0] - ux * h, a[1] - uy * h]);
+                    out.objects[j].position = self.on_table([b[0] + ux * h, b[1] + uy * h]);
+                    moved.insert(out.objects[i].name.clone());
+                    moved.insert(out.objects[j].name.clone());
+                    any = true;
+                }
+            }
+            if !any {
+                return Ok((out, moved.into_iter().collect()));
+            }
+        }
+        Err("overlapping objects could not be pushed apart on the table".into())
+    }
+
+    /// `p` moved, if needed, so a disk there is wholly on the table.
+    fn on_table(&self, p: Xy) -> Xy {
+        let r = self.cfg.objects.radius + 1e-6;
+        let t = self.cfg.table.to_table(p);
+        let c = [
+            t[0].clamp(r, self.cfg.table.width - r),
+            t[1].clamp(r, self.cfg.table.depth - r),
+        ];
+        self.cfg.table.to_world(c)
+    }
+
     /// The planner problem from an observation (nothing held) and a task.
     pub fn problem(&self, obs: &Observation, task: &Task) -> Result<Built, String> {
         let mut objs: Vec<_> = obs.objects.iter().collect();

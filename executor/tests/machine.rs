@@ -781,3 +781,68 @@ fn the_gate_accepts_by_the_machines_state() {
     );
     gate.offer(&OpCommand::Submit { task }).unwrap();
 }
+
+/// Runs the default task on a scene with two objects seen `gap` metres apart (centre to
+/// centre; the disks need 0.08).
+fn run_with_gap(gap: f64) -> Run {
+    let (mut objs, task) = scene();
+    // `b` beside `a`, overlapping it by 0.08 - gap.
+    objs[1].1 = [objs[0].1[0] + gap, objs[0].1[1]];
+    let (tx, rx) = channel();
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    let robot = FakeRobot::new(w, Some(tx.clone()));
+    let shared = robot.world.clone();
+    let rec = Record::default();
+    let mut ex = Executor::new(
+        config(),
+        robot,
+        FakePlanner::default(),
+        rx,
+        Box::new(rec.clone()),
+    );
+    let status = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    Run { status, world, rec }
+}
+
+/// Two disks seen overlapping by a few millimetres (perception noise) are looked at again,
+/// then pushed apart with a logged warning, and the task succeeds; a deep overlap is not
+/// noise, and the task fails naming the pair.
+#[test]
+fn a_shallow_overlap_is_pushed_apart_and_a_deep_one_fails_clearly() {
+    let r = run_with_gap(0.076);
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    conserved(&r.world);
+    let ev = r.rec.events.lock().unwrap();
+    let looked = ev
+        .iter()
+        .filter(|e| {
+            e.phase
+                == EventPhase::Failed {
+                    reason: "unplannable".into(),
+                }
+        })
+        .count();
+    assert_eq!(looked, 2, "looked again retries.unplannable times");
+    assert!(
+        ev.iter()
+            .any(|e| e.detail.contains("pushed apart as perception noise")
+                && e.detail.contains("a, b")),
+        "the warning names the objects"
+    );
+    drop(ev);
+    let r = run_with_gap(0.05);
+    assert_eq!(r.status.state, State::Failed);
+    assert!(
+        r.status
+            .message
+            .contains("`a` and `b` are seen 0.050 m apart"),
+        "{}",
+        r.status.message
+    );
+    assert!(r.world.commands.is_empty(), "nothing moved");
+}

@@ -25,6 +25,8 @@ pub enum Reason {
     Perception,
     /// An object is not where the plan expects it.
     ObjectMoved,
+    /// The scene cannot be made a planner problem (objects seen overlapping, ...).
+    Unplannable,
     /// The object is not seen where it was just placed.
     PlacementNotConfirmed,
     /// No planner service answered.
@@ -63,6 +65,7 @@ impl Reason {
             Self::Preempted => "preempted",
             Self::Perception => "perception",
             Self::ObjectMoved => "object_moved",
+            Self::Unplannable => "unplannable",
             Self::PlacementNotConfirmed => "placement_not_confirmed",
             Self::PlannerUnavailable => "planner_unavailable",
             Self::PlannerRefused(kind) => kind.name(),

@@ -34,7 +34,7 @@ use crate::capabilities::{
 use crate::config::Config;
 pub use crate::control::Control;
 use crate::control::Inbox;
-use crate::world::{World, dist};
+use crate::world::{self, World, dist};
 use commands::{AcceptedTask, Gate, accept_task};
 use events::Reason;
 use protocol::operator::{
@@ -449,7 +449,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if missing.is_empty() {
             return Ok(());
         }
-        let built = self.world.problem(&obs, task).map_err(Interrupt::Fail)?;
+        let built = match self.world.problem(&obs, task) {
+            Ok(b) => b,
+            Err(why) => {
+                let (seen, b) = self.plannable(task, why)?;
+                obs = seen;
+                *last_obs = Some(obs.clone());
+                b
+            }
+        };
         let plan = self.plan(&built.instance)?;
         self.status.done = 0;
         self.status.total = plan.actions.len();
@@ -494,6 +502,50 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
         self.status.current_action = None;
         self.round_after_plan(task, last_obs)
+    }
+
+    /// The scene could not be made a planner problem (`why`): look again up to
+    /// `retries.unplannable` times; if it persists, push shallow overlaps apart as
+    /// perception noise (a logged warning) rather than fail the task.
+    fn plannable(&mut self, task: &Task, why: String) -> Step<(Observation, world::Built)> {
+        let mut why = why;
+        let mut obs = None;
+        for attempt in 1..=self.cfg().retries.unplannable {
+            self.event(
+                EventStep::Observe,
+                Reason::Unplannable.failed(),
+                None,
+                format!("attempt {attempt}: {why}"),
+            );
+            let o = self.observe()?;
+            match self.world.problem(&o, task) {
+                Ok(b) => return Ok((o, b)),
+                Err(e) => why = e,
+            }
+            obs = Some(o);
+        }
+        let o = match obs {
+            Some(o) => o,
+            None => self.observe()?,
+        };
+        let (snapped, moved) = self
+            .world
+            .separate(&o)
+            .map_err(|e| Interrupt::Fail(format!("{why}; {e}")))?;
+        let b = self
+            .world
+            .problem(&snapped, task)
+            .map_err(|e| Interrupt::Fail(format!("{why}; pushed apart, still: {e}")))?;
+        self.event(
+            EventStep::Observe,
+            EventPhase::Succeeded,
+            None,
+            format!(
+                "warning: {} seen overlapping; pushed apart as perception noise ({why})",
+                moved.join(", ")
+            ),
+        );
+        Ok((snapped, b))
     }
 
     /// After a plan completes: observe once; done if every object is at goal, else replan.
