@@ -110,6 +110,11 @@ pub struct Retries {
     pub observe_backoff_s: f64,
     /// Free spots tried when putting a held object down before the task fails.
     pub put_down: u32,
+    /// Stands tried for one pick or place when a navigation keeps failing or the arm cannot
+    /// reach from where the base arrived: the approach pose, then `approach_shift` (m) to
+    /// either side along the same edge, then the next-closest edge (at most 4).
+    pub approach_poses: u32,
+    pub approach_shift: f64,
     /// Fresh observations taken when the planner's problem cannot be built from the scene
     /// (two disks seen overlapping), before overlaps are pushed apart.
     pub unplannable: u32,
@@ -220,6 +225,8 @@ impl Default for Retries {
             observe: 3,
             observe_backoff_s: 0.1,
             put_down: 5,
+            approach_poses: 4,
+            approach_shift: 0.15,
             unplannable: 2,
         }
     }
@@ -298,6 +305,7 @@ impl Config {
             ),
             ("tolerances.same_pose.yaw", self.tolerances.same_pose.yaw),
             ("tolerances.overlap_noise", self.tolerances.overlap_noise),
+            ("retries.approach_shift", self.retries.approach_shift),
             ("timeouts.observe_s", self.timeouts.observe_s),
             ("timeouts.accept_s", self.timeouts.accept_s),
             ("timeouts.action_s", self.timeouts.action_s),
@@ -338,6 +346,7 @@ impl Config {
             ("retries.planner", self.retries.planner),
             ("retries.observe", self.retries.observe),
             ("retries.put_down", self.retries.put_down),
+            ("retries.approach_poses", self.retries.approach_poses),
         ] {
             if v == 0 {
                 return Err(ConfigError::Invalid(format!("{name} must be at least 1")));

@@ -260,6 +260,19 @@ impl World {
         self.cfg.table.approach_pose(p, &self.cfg.approach)
     }
 
+    /// Where the base may stand for `p`, best first, at most `retries.approach_poses`
+    /// (`robot_description::TableGeometry::approach_candidates`, shifted
+    /// `retries.approach_shift` along the edge).
+    pub fn approach_candidates(&self, p: Xy) -> Result<Vec<Pose2>, TableError> {
+        let mut c = self.cfg.table.approach_candidates(
+            p,
+            &self.cfg.approach,
+            self.cfg.retries.approach_shift,
+        )?;
+        c.truncate(self.cfg.retries.approach_poses.max(1) as usize);
+        Ok(c)
+    }
+
     /// A plan's stand point (table frame, planner units) as a world pose; `None` if it is
     /// not finite.
     pub fn stand_point(&self, p: Pose2) -> Option<Pose2> {

@@ -250,7 +250,7 @@ fn a_blocked_placement_puts_the_object_down_and_replans() {
 }
 
 #[test]
-fn navigation_failures_are_retried_then_replanned() {
+fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() {
     let f = Faults {
         nav_failures: 1,
         ..Faults::default()
@@ -258,16 +258,30 @@ fn navigation_failures_are_retried_then_replanned() {
     let r = run(f);
     all_at_goal(&r);
     assert_eq!(r.status.replans, 0);
+    // Two failures exhaust the first approach pose's two attempts: the next pose is tried,
+    // no replan.
     let f = Faults {
         nav_failures: 2,
         ..Faults::default()
     };
     let r = run(f);
     all_at_goal(&r);
+    assert_eq!(r.status.replans, 0);
+    let ev = r.rec.events.lock().unwrap();
     assert!(
-        r.status.replans >= 1,
-        "two failures exhaust the two attempts"
+        ev.iter()
+            .any(|e| e.detail.contains("trying approach pose 2 of 4")),
+        "the next approach pose was tried"
     );
+    drop(ev);
+    // Every approach pose fails twice: then the round replans.
+    let f = Faults {
+        nav_failures: 8,
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert!(r.status.replans >= 1);
 }
 
 #[test]

@@ -31,6 +31,9 @@ pub enum Edge {
     Left,
 }
 
+/// The edges in the closest-edge rule's tie order.
+const EDGES: [Edge; 4] = [Edge::Bottom, Edge::Right, Edge::Top, Edge::Left];
+
 impl Edge {
     /// The outward unit normal of this edge, in the table frame.
     pub fn outward_normal(self) -> [f64; 2] {
@@ -58,24 +61,51 @@ impl Table {
         2.0 * (self.width + self.height)
     }
 
-    /// The closest-edge rule (module docs): the edge, edge point and arc of `p`.
+    /// `p` clamped onto the table and its distance to each edge, in the rule's tie order
+    /// (bottom, right, top, left).
     #[inline]
-    pub fn closest_edge(&self, p: Point) -> EdgePoint {
+    fn edge_distances(&self, p: Point) -> (f64, f64, [f64; 4]) {
         let (w, h) = (self.width, self.height);
         let x = p.x.clamp(0.0, w);
         let y = p.y.clamp(0.0, h);
-        let (db, dr, dt, dl) = (y, w - x, h - y, x);
-        let m = db.min(dr).min(dt).min(dl);
-        let (edge, point, arc) = if db == m {
-            (Edge::Bottom, Point::new(x, 0.0), x)
-        } else if dr == m {
-            (Edge::Right, Point::new(w, y), w + y)
-        } else if dt == m {
-            (Edge::Top, Point::new(x, h), w + h + (w - x))
-        } else {
-            (Edge::Left, Point::new(0.0, y), 2.0 * w + h + (h - y))
+        (x, y, [y, w - x, h - y, x])
+    }
+
+    /// The foot of the clamped point `(x, y)` on `edge`, with its arc.
+    #[inline]
+    fn on_edge(&self, edge: Edge, x: f64, y: f64) -> EdgePoint {
+        let (w, h) = (self.width, self.height);
+        let (point, arc) = match edge {
+            Edge::Bottom => (Point::new(x, 0.0), x),
+            Edge::Right => (Point::new(w, y), w + y),
+            Edge::Top => (Point::new(x, h), w + h + (w - x)),
+            Edge::Left => (Point::new(0.0, y), 2.0 * w + h + (h - y)),
         };
         EdgePoint { edge, point, arc }
+    }
+
+    /// The closest-edge rule (module docs): the edge, edge point and arc of `p`. Ties go to
+    /// the first edge in the order bottom, right, top, left.
+    #[inline]
+    pub fn closest_edge(&self, p: Point) -> EdgePoint {
+        let (x, y, d) = self.edge_distances(p);
+        let mut best = 0;
+        for (i, &di) in d.iter().enumerate().skip(1) {
+            if di < d[best] {
+                best = i;
+            }
+        }
+        self.on_edge(EDGES[best], x, y)
+    }
+
+    /// Every edge's foot of `p`, nearest first, ties in the rule's order: the first is
+    /// [`Table::closest_edge`]. For choosing another side to stand at when the closest fails.
+    pub fn edges_by_distance(&self, p: Point) -> [EdgePoint; 4] {
+        let (x, y, d) = self.edge_distances(p);
+        let mut order = [0, 1, 2, 3];
+        // Stable: equal distances keep the rule's order.
+        order.sort_by(|&a, &b| d[a].total_cmp(&d[b]));
+        order.map(|i| self.on_edge(EDGES[i], x, y))
     }
 
     /// The shorter walk along the perimeter between the edge points of `a` and `b`.
@@ -156,6 +186,32 @@ pub fn edge_rule_fixture() -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edges_by_distance_starts_with_the_closest_edge_and_grows() {
+        let t = Table {
+            width: 1.2,
+            height: 0.8,
+        };
+        for i in -2..=14 {
+            for j in -2..=10 {
+                // Steps of 0.1 hit the ties (centre lines, diagonals) exactly.
+                let p = Point::new(i as f64 * 0.1, j as f64 * 0.1);
+                let all = t.edges_by_distance(p);
+                assert_eq!(all[0], t.closest_edge(p), "{p:?}");
+                let d = |e: &EdgePoint| {
+                    (e.point.x - p.x.clamp(0.0, 1.2)).hypot(e.point.y - p.y.clamp(0.0, 0.8))
+                };
+                assert!(
+                    all.windows(2).all(|w| d(&w[0]) <= d(&w[1]) + 1e-12),
+                    "{p:?}"
+                );
+                let mut edges: Vec<Edge> = all.iter().map(|e| e.edge).collect();
+                edges.dedup();
+                assert_eq!(edges.len(), 4, "every edge once");
+            }
+        }
+    }
 
     const T: Table = Table {
         width: 4.0,

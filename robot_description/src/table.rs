@@ -191,6 +191,53 @@ impl TableGeometry {
         Ok(Pose2::new(w[0], w[1], wrap_angle(yaw)))
     }
 
+    /// Where the base may stand to work on world point `p`, best first: the approach pose
+    /// ([`TableGeometry::approach_pose`]), then the same edge `shift` metres to either side
+    /// (facing the point, kept on the edge), then the foot on the next-closest edge (ties in
+    /// the one closest-edge rule's order). Recovery walks down this list when a navigation
+    /// fails or the arm cannot reach from where the base arrived.
+    pub fn approach_candidates(
+        &self,
+        p: [f64; 2],
+        a: &Approach,
+        shift: f64,
+    ) -> Result<Vec<Pose2>, TableError> {
+        let first = self.approach_pose(p, a)?;
+        let t = self.to_table(p);
+        let off = a.base_radius + a.clearance;
+        let edges = self.rectangle().edges_by_distance(Point::new(t[0], t[1]));
+        let stand = |foot: [f64; 2], n: [f64; 2]| {
+            let b = self.to_world([foot[0] + n[0] * off, foot[1] + n[1] * off]);
+            let yaw = (p[1] - b[1]).atan2(p[0] - b[0]);
+            Pose2::new(b[0], b[1], wrap_angle(yaw))
+        };
+        let mut out = vec![first];
+        let e0 = edges[0];
+        let n0 = e0.edge.outward_normal();
+        // Along the edge: the direction perpendicular to its normal.
+        let along = [-n0[1], n0[0]];
+        for sgn in [1.0, -1.0] {
+            let f = [
+                (e0.point.x + sgn * shift * along[0]).clamp(0.0, self.width),
+                (e0.point.y + sgn * shift * along[1]).clamp(0.0, self.depth),
+            ];
+            out.push(stand(f, n0));
+        }
+        let e1 = edges[1];
+        out.push(stand([e1.point.x, e1.point.y], e1.edge.outward_normal()));
+        // Shifts clamped at a corner can repeat a pose.
+        let mut unique: Vec<Pose2> = Vec::new();
+        for c in out {
+            if !unique
+                .iter()
+                .any(|u| (u.x - c.x).hypot(u.y - c.y) < 1e-6 && (u.yaw - c.yaw).abs() < 1e-9)
+            {
+                unique.push(c);
+            }
+        }
+        Ok(unique)
+    }
+
     /// The distance from `base`'s centre to the table rectangle (m); positive when outside.
     pub fn base_gap(&self, base: &Pose2) -> f64 {
         let t = self.to_table([base.x, base.y]);

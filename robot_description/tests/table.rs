@@ -128,6 +128,36 @@ fn the_descent_follows_the_vertical_line_in_small_steps() {
     assert_eq!(c.joint_names()[0], "torso_lift_joint");
 }
 
+/// The approach candidates start with the approach pose, then stand beside it on the same
+/// edge facing the point, then on the next-closest edge; every one is off the table by the
+/// footprint and clearance, and the point is reachable from the first and the shifted ones.
+#[test]
+fn approach_candidates_walk_along_the_edge_then_to_the_next() {
+    let t = table();
+    let a = Approach::default();
+    let c = Chain::fetch();
+    let p = t.to_world([0.3, 0.2]);
+    let cands = t.approach_candidates(p, &a, 0.15).unwrap();
+    assert_eq!(cands.len(), 4);
+    assert_eq!(cands[0], t.approach_pose(p, &a).unwrap());
+    for b in &cands {
+        assert!(
+            (t.base_gap(b) - 0.35).abs() < 1e-9,
+            "{b:?} stands 0.35 m off the table"
+        );
+        let l = b.to_local(p);
+        assert!(l[1].abs() < 1e-9 && l[0] > 0.0, "{b:?} faces the point");
+    }
+    // Same edge (bottom), shifted 15 cm each way; then the left edge (0.3 from it).
+    let tb: Vec<[f64; 2]> = cands.iter().map(|b| t.to_table([b.x, b.y])).collect();
+    assert!((tb[1][0] - 0.45).abs() < 1e-9 && (tb[2][0] - 0.15).abs() < 1e-9);
+    assert!((tb[3][0] + 0.35).abs() < 1e-9 && (tb[3][1] - 0.2).abs() < 1e-9);
+    for b in &cands[..3] {
+        t.overhand_grasp(&c, b, p, 0.06, 0.10, &IkOptions::default())
+            .unwrap_or_else(|e| panic!("{b:?}: {e}"));
+    }
+}
+
 #[test]
 fn planner_units_map_to_metres_and_back() {
     let t = table();

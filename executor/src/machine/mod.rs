@@ -64,6 +64,8 @@ enum Interrupt {
     Fail(String),
     /// An operator command cancelled the robot's goal; [`Executor::act_on_commands`] acts on it.
     Preempted,
+    /// The base could not get to a stand after its retries: try the next stand, or replan.
+    Unreached(String),
 }
 
 /// The object in the gripper and where the plan puts it (`None` once a place there
@@ -359,7 +361,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         last_obs,
                     );
                 }
-                Err(Interrupt::Replan(why)) => {
+                Err(Interrupt::Replan(why) | Interrupt::Unreached(why)) => {
                     rounds += 1;
                     self.status.replans += 1;
                     if rounds > self.cfg().retries.max_replans {
@@ -616,16 +618,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (pick, pick_from): ([f64; 2], Option<protocol::Pose2>),
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
-        let stand = |ex: &Self, p: [f64; 2], from: Option<protocol::Pose2>| match from {
-            Some(b) => Ok(b),
-            None => ex
-                .world
-                .approach(p)
-                .map_err(|e| Interrupt::Fail(e.to_string())),
-        };
-        let base = stand(self, pick, pick_from)?;
-        let at = self.preemptible(None, |ex| ex.navigate(&base, Some(name)))?;
-        let m = self.resolve(&at, name, pick)?;
+        let (at, m) = self.stand_to_work(name, pick, pick_from, None, None)?;
         self.preemptible(None, |ex| ex.pick(&m))?;
         self.carry = Some(Carry {
             name: name.to_string(),
@@ -635,13 +628,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if self.inbox.preempting().is_some() {
             self.act_on_commands(Some(name))?;
         }
-        let base2 = stand(self, place, place_from)?;
-        let at2 = if self.cfg().tolerances.same_pose.same(&at, &base2) {
-            at
-        } else {
-            self.preemptible(Some(name), |ex| ex.navigate(&base2, Some(name)))?
-        };
-        let m2 = self.resolve(&at2, name, place)?;
+        let (_, m2) = self.stand_to_work(name, place, place_from, Some(name), Some(at))?;
         self.preemptible(Some(name), |ex| ex.place(&m2))?;
         self.carry = None;
         // Confirm the placement by observation.
@@ -672,12 +659,80 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    fn resolve(&mut self, base: &protocol::Pose2, name: &str, p: [f64; 2]) -> Step<Manipulation> {
-        self.world.manipulation(base, name, p).map_err(|e| {
-            Interrupt::Fail(format!(
-                "`{name}` cannot be reached for an overhand grasp: {e}"
-            ))
-        })
+    /// Drives to a stand from which the arm reaches `p` and resolves the manipulation there.
+    /// The plan's stand point if it gave one; else the approach candidates in order
+    /// (`World::approach_candidates`: the approach pose, beside it on the same edge, the
+    /// next edge), moving on when the navigation fails after its retries or the arm cannot
+    /// reach from where the base arrived. `here`: where the base already stands (no drive
+    /// when that is the first candidate and reaches).
+    fn stand_to_work(
+        &mut self,
+        name: &str,
+        p: [f64; 2],
+        from: Option<protocol::Pose2>,
+        held: Option<&str>,
+        here: Option<protocol::Pose2>,
+    ) -> Step<(protocol::Pose2, Manipulation)> {
+        let cands = match from {
+            Some(b) => vec![b],
+            None => self
+                .world
+                .approach_candidates(p)
+                .map_err(|e| Interrupt::Fail(e.to_string()))?,
+        };
+        let from_here = here
+            .filter(|h| self.cfg().tolerances.same_pose.same(h, &cands[0]))
+            .and_then(|h| self.world.manipulation(&h, name, p).ok().map(|m| (h, m)));
+        if let Some(hm) = from_here {
+            return Ok(hm);
+        }
+        let n = cands.len();
+        let mut last = None;
+        for (k, base) in cands.iter().enumerate() {
+            let next = if k + 1 < n {
+                format!("; trying approach pose {} of {n}", k + 2)
+            } else {
+                String::new()
+            };
+            match self.preemptible(held, |ex| ex.navigate(base, Some(name))) {
+                Ok(at) => match self.world.manipulation(&at, name, p) {
+                    Ok(m) => {
+                        if k > 0 {
+                            self.status.faults_recovered += 1;
+                        }
+                        return Ok((at, m));
+                    }
+                    Err(e) => {
+                        self.event(
+                            EventStep::Navigate,
+                            Reason::Robot(protocol::robot::Failure::Unreachable).failed(),
+                            Some(name),
+                            format!("{p:?} out of reach from {at:?}: {e}{next}"),
+                        );
+                        last = Some(Interrupt::Fail(format!(
+                            "`{name}` cannot be reached for an overhand grasp from any of {n} \
+                             approach poses: {e}"
+                        )));
+                    }
+                },
+                Err(Interrupt::Unreached(why)) if k + 1 < n => {
+                    self.event(
+                        EventStep::Navigate,
+                        Reason::Robot(protocol::robot::Failure::NavigationFailed).failed(),
+                        Some(name),
+                        format!("{why}{next}"),
+                    );
+                    last = Some(Interrupt::Unreached(why));
+                }
+                Err(Interrupt::Unreached(why)) => {
+                    return Err(Interrupt::Replan(format!(
+                        "{why} at each of {n} approach poses"
+                    )));
+                }
+                Err(i) => return Err(i),
+            }
+        }
+        Err(last.unwrap_or_else(|| Interrupt::Fail(format!("no approach pose for `{name}`"))))
     }
 
     /// Holds still after a `pause` or a `stop` (`state` `paused` or `stopped`, with `held`
@@ -772,12 +827,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .and_then(|c| c.place)
             .filter(|&p| self.world.free_spots(obs, &obs.robot, Some(p)).first() == Some(&p));
         if let Some(place) = planned {
-            let base = self
-                .world
-                .approach(place)
-                .map_err(|e| Interrupt::Fail(e.to_string()))?;
-            let at = self.preemptible(Some(&held), |ex| ex.navigate(&base, Some(&held)))?;
-            let m = self.resolve(&at, &held, place)?;
+            let (_, m) = self.stand_to_work(&held, place, None, Some(&held), Some(obs.robot))?;
             match self.preemptible(Some(&held), |ex| ex.place(&m)) {
                 Ok(()) => {
                     self.carry = None;

@@ -353,7 +353,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Retried::Stopped(i) => Err(i),
             Retried::Exhausted => {
                 self.status.faults_recovered += 1;
-                Err(Interrupt::Replan(format!(
+                Err(Interrupt::Unreached(format!(
                     "navigation failed {tries} times"
                 )))
             }
