@@ -860,3 +860,43 @@ fn a_shallow_overlap_is_pushed_apart_and_a_deep_one_fails_clearly() {
     );
     assert!(r.world.commands.is_empty(), "nothing moved");
 }
+
+/// A task that starts with an object in the gripper and the base away from the table (no
+/// free spot in reach): the put-down drives back to the table first, then the task runs.
+#[test]
+fn the_put_down_drives_back_to_the_table_when_nothing_is_in_reach() {
+    let (objs, task) = scene();
+    let (tx, rx) = channel();
+    let mut w = FakeWorld::new(&objs[1..], 0.04, Pose2::new(3.0, 2.5, 0.0));
+    w.holding = Some("a".into());
+    let robot = FakeRobot::new(w, Some(tx.clone()));
+    let shared = robot.world.clone();
+    let rec = Record::default();
+    let mut ex = Executor::new(
+        config(),
+        robot,
+        FakePlanner::default(),
+        rx,
+        Box::new(rec.clone()),
+    );
+    let status = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    let r = Run { status, world, rec };
+    all_at_goal(&r);
+    let ev = r.rec.events.lock().unwrap();
+    let drive = ev
+        .iter()
+        .position(|e| e.step.name() == "put_down" && e.detail.contains("driving back"))
+        .expect("drove back");
+    assert_eq!(
+        ev[drive + 1].step.name(),
+        "navigate",
+        "{:?}",
+        &ev[drive..drive + 2]
+    );
+    assert!(
+        ev[drive..]
+            .iter()
+            .any(|e| e.step.name() == "put_down" && e.phase == EventPhase::Succeeded)
+    );
+}

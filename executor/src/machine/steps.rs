@@ -475,9 +475,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    /// Puts the held object down at a free spot reachable from where the base stands (its
-    /// goal first if free), trying at most `retries.put_down` spots, and returns the
-    /// observation after.
+    /// Puts the held object down at a free spot reachable from where the base stands,
+    /// trying at most `retries.put_down` spots; when none is reachable from there, drives to
+    /// the nearest free spot's stand and puts it down there. Returns the observation after.
     pub(super) fn put_down(&mut self, obs: &Observation) -> Step<Observation> {
         let Some(held) = obs.holding.clone() else {
             return Ok(obs.clone());
@@ -492,6 +492,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         );
         let max_tries = self.cfg().retries.put_down;
         let mut tried = 0;
+        let nearest = spots.first().copied();
         for p in spots {
             let Ok(m) = self.world.manipulation(&base, &held, p) else {
                 continue;
@@ -531,6 +532,38 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     if tried >= max_tries {
                         break;
                     }
+                }
+            }
+        }
+        // Nothing reachable from where the base stands (it was caught away from the table):
+        // drive back to the nearest free spot and put the object down there.
+        if let (0, Some(p)) = (tried, nearest) {
+            self.event(
+                EventStep::PutDown,
+                EventPhase::Started,
+                Some(&held),
+                format!("no free spot reachable from {base:?}; driving back to {p:?}"),
+            );
+            let (_, m) = self.stand_to_work(&held, p, None, Some(&held), None)?;
+            match self.command(|r, ctx| r.place(ctx, &m)) {
+                Ok(()) => {
+                    self.event(
+                        EventStep::PutDown,
+                        EventPhase::Succeeded,
+                        Some(&held),
+                        format!("at {p:?}"),
+                    );
+                    self.carry = None;
+                    return self.observe();
+                }
+                Err(RobotError::Preempted(_)) => return Err(Interrupt::Preempted),
+                Err(e) => {
+                    self.event(
+                        EventStep::PutDown,
+                        Reason::of(&e).failed(),
+                        Some(&held),
+                        e.to_string(),
+                    );
                 }
             }
         }
