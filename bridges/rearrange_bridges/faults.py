@@ -7,6 +7,8 @@ per fault; each fires once (or ``times`` times) and is recorded in ``fired``:
 kind                   fields
 =====================  ===========================================================
 ``grasp_miss``         ``object``, ``attempt`` (k-th pick of that object misses)
+``grasp_needs_turn``   ``object`` (its picks miss until the fingers come at it turned by
+                       more than 0.3 rad, mod pi, from the first pick's yaw)
 ``drop``               ``object`` (falls at a random free spot while carried)
 ``move``               ``object``, ``after_commands``, optional ``to`` [x, y]
 ``block_place``        ``object``, ``times`` (its place finds the spot occupied)
@@ -19,10 +21,12 @@ kind                   fields
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 SPEC = {
     "grasp_miss": ({"object", "attempt"}, set()),
+    "grasp_needs_turn": ({"object"}, set()),
     "drop": ({"object"}, set()),
     "move": ({"object", "after_commands"}, {"to"}),
     "block_place": ({"object"}, {"times"}),
@@ -69,6 +73,7 @@ class Faults:
         self.pending = [dict(f) for f in (faults or [])]
         self.fired: list[str] = []
         self.picks: dict[str, int] = {}
+        self.first_yaw: dict[str, float] = {}
 
     def _take(self, pred) -> dict | None:
         for f in self.pending:
@@ -104,6 +109,18 @@ class Faults:
         return self._take(
             lambda f: f["kind"] == "grasp_miss" and f["object"] == obj and f["attempt"] == k
         ) is not None
+
+    def needs_turn(self, obj: str, yaw: float) -> bool:
+        """True when this pick misses because the fingers are not turned from the first
+        pick's yaw; the fault fires (is recorded) when a turned pick gets through."""
+        if not any(f["kind"] == "grasp_needs_turn" and f["object"] == obj for f in self.pending):
+            return False
+        first = self.first_yaw.setdefault(obj, yaw)
+        turn = abs((yaw - first + math.pi / 2) % math.pi - math.pi / 2)
+        if turn <= 0.3:
+            return True
+        self._take(lambda f: f["kind"] == "grasp_needs_turn" and f["object"] == obj)
+        return False
 
     def drops(self, obj: str) -> bool:
         return self._take(lambda f: f["kind"] == "drop" and f["object"] == obj) is not None

@@ -456,6 +456,8 @@ class MockFetch:
         with self.lock:
             if self.faults.grasp_misses(obj):
                 return failed("grasp_missed", "the gripper closed on nothing (injected)")
+            if self.faults.needs_turn(obj, cmd["yaw"]):
+                return failed("grasp_missed", "the fingers slid off at this yaw (injected)")
             at = self.world.objects.get(obj)
             if at is None or dist(at, p) > 0.015:
                 return failed("grasp_missed", f"no {obj} at {p}")

@@ -95,3 +95,14 @@ def test_every_committed_scenario_parses():
     for p in files:
         kinds |= {f["kind"] for f in F.load(p)}
     assert kinds >= set(F.SPEC), f"a fault kind has no scenario: {set(F.SPEC) - kinds}"
+
+
+def test_grasp_needs_turn_misses_until_the_fingers_turn():
+    f = F.Faults(F.parse({"faults": [{"kind": "grasp_needs_turn", "object": "a"}]}))
+    assert f.needs_turn("a", 0.5), "the first pick misses"
+    assert f.needs_turn("a", 0.5 + math.pi), "turned by pi is the same grasp"
+    assert f.needs_turn("a", 0.6) and f.fired == []
+    assert not f.needs_turn("a", 0.5 + math.pi / 2), "turned a quarter: it holds"
+    assert f.fired == ["grasp_needs_turn"]
+    assert not f.needs_turn("a", 0.5), "spent"
+    assert not f.needs_turn("b", 0.0), "other objects are not affected"

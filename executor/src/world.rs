@@ -294,13 +294,26 @@ impl World {
         object: &str,
         p: Xy,
     ) -> Result<Manipulation, TableError> {
-        let g = self.cfg.table.overhand_grasp(
+        self.manipulation_turned(base, object, p, 0)
+    }
+
+    /// As [`World::manipulation`], with the grasp yaws tried from the `turn`-th on
+    /// (`TableGeometry::overhand_grasp_turned`).
+    pub fn manipulation_turned(
+        &self,
+        base: &Pose2,
+        object: &str,
+        p: Xy,
+        turn: usize,
+    ) -> Result<Manipulation, TableError> {
+        let g = self.cfg.table.overhand_grasp_turned(
             &self.chain,
             base,
             p,
             self.cfg.objects.height,
             self.cfg.objects.pregrasp_height,
             &IkOptions::default(),
+            turn,
         )?;
         let d = self.cfg.table.descent(
             &self.chain,

@@ -273,13 +273,32 @@ impl TableGeometry {
         pregrasp_height: f64,
         opts: &IkOptions,
     ) -> Result<OverhandGrasp, TableError> {
+        self.overhand_grasp_turned(chain, base, p, object_height, pregrasp_height, opts, 0)
+    }
+
+    /// [`TableGeometry::overhand_grasp`] with the yaws tried in turn starting from the
+    /// `turn`-th (mod 3) of bearing, +pi/2, -pi/2: a retry after a missed grasp comes at the
+    /// object with the fingers turned.
+    #[allow(clippy::too_many_arguments)]
+    pub fn overhand_grasp_turned(
+        &self,
+        chain: &Chain,
+        base: &Pose2,
+        p: [f64; 2],
+        object_height: f64,
+        pregrasp_height: f64,
+        opts: &IkOptions,
+        turn: usize,
+    ) -> Result<OverhandGrasp, TableError> {
         let t0 = self.grasp_target(base, p, object_height);
         let opts = IkOptions {
             min_joint_height: Some(self.height + 0.01),
             ..opts.clone()
         };
         let mut last = None;
-        for dyaw in [0.0, PI / 2.0, -PI / 2.0] {
+        let yaws = [0.0, PI / 2.0, -PI / 2.0];
+        for k in 0..3 {
+            let dyaw = yaws[(k + turn) % 3];
             let target = GraspTarget {
                 yaw: wrap_angle(t0.yaw + dyaw),
                 ..t0

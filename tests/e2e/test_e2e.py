@@ -60,6 +60,7 @@ def test_nominal_ten_objects(tmp_path):
 
 EXPECTED_EVENT = {
     "grasp_miss": ("pick", "grasp_missed"),
+    "grasp_turn": ("pick", "grasp_missed"),
     "drop": ("place", "nothing_held"),
     "moved": ("observe", "object_moved"),
     "blocked": ("place", "placement_blocked"),

@@ -619,7 +619,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
         let (at, m) = self.stand_to_work(name, pick, pick_from, None, None)?;
-        self.preemptible(None, |ex| ex.pick(&m))?;
+        self.preemptible(None, |ex| ex.pick(&at, &m))?;
         self.carry = Some(Carry {
             name: name.to_string(),
             place: Some(place),

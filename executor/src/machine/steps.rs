@@ -360,12 +360,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    pub(super) fn pick(&mut self, m: &Manipulation) -> Step<()> {
+    /// Picks with `m` from the base at `at`; a missed grasp is retried from a fresh look at
+    /// the object, with the fingers turned (`World::manipulation_turned`), up to
+    /// `retries.grasp` attempts.
+    pub(super) fn pick(&mut self, at: &Pose2, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
+        let current = std::cell::RefCell::new(m.clone());
         let r = self.retry(
             tries,
             true,
             |ex, attempt| {
+                let m = current.borrow().clone();
+                let m = &m;
                 ex.event_with(
                     EventStep::Pick,
                     EventPhase::Started,
@@ -403,7 +409,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         format!("attempt {attempt} of {tries}: {e}"),
                     );
                     if e.failure() == Some(Failure::GraspMissed) {
-                        Next::Retry(Duration::ZERO)
+                        match ex.regrasp(at, m, attempt) {
+                            Ok(next) => {
+                                *current.borrow_mut() = next;
+                                Next::Retry(Duration::ZERO)
+                            }
+                            Err(i) => Next::Stop(i),
+                        }
                     } else {
                         // Only a missed grasp is worth the same motion again.
                         Next::GiveUp
@@ -419,6 +431,32 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Err(Interrupt::Replan(format!("could not pick `{}`", m.object)))
             }
         }
+    }
+
+    /// The grasp for retry `attempt + 1` after a miss: look at the object again (it may
+    /// have been nudged) and come at it with the fingers turned by the attempt's rung.
+    fn regrasp(&mut self, at: &Pose2, m: &Manipulation, attempt: u32) -> Step<Manipulation> {
+        let obs = self.observe()?;
+        if obs.holding.is_some() {
+            return Err(Interrupt::Replan(
+                "the gripper holds an object after a missed grasp".into(),
+            ));
+        }
+        let Some(o) = obs.objects.iter().find(|o| o.name == m.object) else {
+            return Err(Interrupt::Replan(format!(
+                "`{}` is no longer seen after a missed grasp",
+                m.object
+            )));
+        };
+        if dist(o.position, m.position) > self.cfg().tolerances.belief {
+            return Err(Interrupt::Replan(format!(
+                "`{}` moved to {:?} in the missed grasp",
+                m.object, o.position
+            )));
+        }
+        self.world
+            .manipulation_turned(at, &m.object, o.position, attempt as usize)
+            .map_err(|e| Interrupt::Replan(format!("no turned grasp of `{}`: {e}", m.object)))
     }
 
     pub(super) fn place(&mut self, m: &Manipulation) -> Step<()> {
