@@ -13,6 +13,8 @@ kind                   fields
 ``move``               ``object``, ``after_commands``, optional ``to`` [x, y]
 ``block_place``        ``object``, ``times`` (its place finds the spot occupied)
 ``nav_fail``           ``at_command``, ``times`` (navigations from then on fail)
+``stand_blocked``      ``at_command`` (the goal of the first navigation from then on is
+                       blocked for good: every navigation to within 5 cm of it fails)
 ``crash``              ``at_command``, ``down_s`` (bridge dies mid-action, restarts)
 ``perception_dropout`` ``at_observation``, ``times`` (observations go unanswered)
 =====================  ===========================================================
@@ -31,6 +33,7 @@ SPEC = {
     "move": ({"object", "after_commands"}, {"to"}),
     "block_place": ({"object"}, {"times"}),
     "nav_fail": ({"at_command"}, {"times"}),
+    "stand_blocked": ({"at_command"}, set()),
     "crash": ({"at_command"}, {"down_s"}),
     "perception_dropout": ({"at_observation"}, {"times"}),
 }
@@ -74,6 +77,7 @@ class Faults:
         self.fired: list[str] = []
         self.picks: dict[str, int] = {}
         self.first_yaw: dict[str, float] = {}
+        self.blocked: tuple[float, float] | None = None
 
     def _take(self, pred) -> dict | None:
         for f in self.pending:
@@ -102,6 +106,22 @@ class Faults:
     def nav_fails(self, command_no: int) -> bool:
         return self._take(lambda f: f["kind"] == "nav_fail" and command_no >= f["at_command"]) \
             is not None
+
+    def stand_blocked(self, command_no: int, goal: tuple[float, float]) -> bool:
+        """True when this navigation fails because its goal is the blocked stand. The stand
+        is the goal of the first navigation at or after ``at_command`` and stays blocked; the
+        fault fires (is recorded) when a navigation elsewhere is tried after it."""
+        if self.blocked is None:
+            f = next((f for f in self.pending if f["kind"] == "stand_blocked"
+                      and command_no >= f["at_command"]), None)
+            if f is None:
+                return False
+            self.blocked = goal
+        if math.dist(goal, self.blocked) <= 0.05:
+            return True
+        if any(f["kind"] == "stand_blocked" for f in self.pending):
+            self._take(lambda f: f["kind"] == "stand_blocked")
+        return False
 
     def grasp_misses(self, obj: str) -> bool:
         self.picks[obj] = self.picks.get(obj, 0) + 1

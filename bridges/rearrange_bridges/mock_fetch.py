@@ -424,6 +424,9 @@ class MockFetch:
         with self.lock:
             here = (self.world.robot["x"], self.world.robot["y"])
             fails = self.faults.nav_fails(self.commands)
+            blocked = self.faults.stand_blocked(self.commands, (pose["x"], pose["y"]))
+        if blocked:
+            return failed("navigation_failed", "the stand is blocked (injected)")
         length = self.world.table.walk(here, (pose["x"], pose["y"])) + 0.2
         steps = 4
         for k in range(steps):

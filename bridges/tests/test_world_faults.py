@@ -106,3 +106,14 @@ def test_grasp_needs_turn_misses_until_the_fingers_turn():
     assert f.fired == ["grasp_needs_turn"]
     assert not f.needs_turn("a", 0.5), "spent"
     assert not f.needs_turn("b", 0.0), "other objects are not affected"
+
+
+def test_a_blocked_stand_stays_blocked_and_others_are_free():
+    f = F.Faults(F.parse({"faults": [{"kind": "stand_blocked", "at_command": 3}]}))
+    assert not f.stand_blocked(1, (0.5, -0.35)), "not yet"
+    assert f.stand_blocked(3, (0.3, -0.35)), "the first navigation from command 3 is blocked"
+    assert f.stand_blocked(4, (0.33, -0.34)), "so is anywhere within 5 cm of it"
+    assert f.fired == []
+    assert not f.stand_blocked(5, (0.45, -0.35)), "15 cm along the edge is free"
+    assert f.fired == ["stand_blocked"]
+    assert f.stand_blocked(9, (0.3, -0.35)), "blocked for good"

@@ -65,6 +65,7 @@ EXPECTED_EVENT = {
     "moved": ("observe", "object_moved"),
     "blocked": ("place", "placement_blocked"),
     "nav_fail": ("navigate", "navigation_failed"),
+    "stand_blocked": ("navigate", "navigation_failed"),
     "crash": ("wait_for_robot", None),
     "perception_dropout": ("observe", "perception"),
 }
