@@ -536,41 +536,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 continue;
             };
             tried += 1;
-            match self.command(|r, ctx| r.place(ctx, &m)) {
-                Ok(()) => {
-                    self.event(
-                        EventStep::PutDown,
-                        EventPhase::Succeeded,
-                        Some(&held),
-                        format!("at {p:?}"),
-                    );
-                    self.carry = None;
-                    return self.observe();
-                }
-                Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
-                    return Err(self.robot_gone(e));
-                }
-                Err(RobotError::Preempted(_)) => return Err(Interrupt::Preempted),
-                Err(e) if e.failure() == Some(Failure::NothingHeld) => {
-                    self.event(
-                        EventStep::PutDown,
-                        Reason::Robot(Failure::NothingHeld).failed(),
-                        Some(&held),
-                        e.to_string(),
-                    );
-                    return self.observe();
-                }
-                Err(e) => {
-                    self.event(
-                        EventStep::PutDown,
-                        Reason::of(&e).failed(),
-                        Some(&held),
-                        e.to_string(),
-                    );
-                    if tried >= max_tries {
-                        break;
-                    }
-                }
+            if let Some(after) = self.put_down_at(&held, p, &m)? {
+                return Ok(after);
+            }
+            if tried >= max_tries {
+                break;
             }
         }
         // Nothing reachable from where the base stands (it was caught away from the table):
@@ -583,31 +553,58 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 format!("no free spot reachable from {base:?}; driving back to {p:?}"),
             );
             let (_, m) = self.stand_to_work(&held, p, None, Some(&held), None)?;
-            match self.command(|r, ctx| r.place(ctx, &m)) {
-                Ok(()) => {
-                    self.event(
-                        EventStep::PutDown,
-                        EventPhase::Succeeded,
-                        Some(&held),
-                        format!("at {p:?}"),
-                    );
-                    self.carry = None;
-                    return self.observe();
-                }
-                Err(RobotError::Preempted(_)) => return Err(Interrupt::Preempted),
-                Err(e) => {
-                    self.event(
-                        EventStep::PutDown,
-                        Reason::of(&e).failed(),
-                        Some(&held),
-                        e.to_string(),
-                    );
-                }
+            if let Some(after) = self.put_down_at(&held, p, &m)? {
+                return Ok(after);
             }
         }
         Err(Interrupt::Fail(format!(
             "cannot put `{held}` down anywhere reachable"
         )))
+    }
+
+    /// One put-down of `held` at `p` with `m`: the observation after when it is done (put
+    /// down, or found not held any more), `None` when this spot failed and another may be
+    /// tried.
+    fn put_down_at(
+        &mut self,
+        held: &str,
+        p: [f64; 2],
+        m: &Manipulation,
+    ) -> Step<Option<Observation>> {
+        match self.command(|r, ctx| r.place(ctx, m)) {
+            Ok(()) => {
+                self.event(
+                    EventStep::PutDown,
+                    EventPhase::Succeeded,
+                    Some(held),
+                    format!("at {p:?}"),
+                );
+                self.carry = None;
+                self.observe().map(Some)
+            }
+            Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
+                Err(self.robot_gone(e))
+            }
+            Err(RobotError::Preempted(_)) => Err(Interrupt::Preempted),
+            Err(e) if e.failure() == Some(Failure::NothingHeld) => {
+                self.event(
+                    EventStep::PutDown,
+                    Reason::Robot(Failure::NothingHeld).failed(),
+                    Some(held),
+                    e.to_string(),
+                );
+                self.observe().map(Some)
+            }
+            Err(e) => {
+                self.event(
+                    EventStep::PutDown,
+                    Reason::of(&e).failed(),
+                    Some(held),
+                    e.to_string(),
+                );
+                Ok(None)
+            }
+        }
     }
 
     /// A bridge that is gone is waited for; one that speaks another protocol version fails
