@@ -255,11 +255,6 @@ impl World {
         Ok(Built { instance, names })
     }
 
-    /// The base pose for working on world point `p`.
-    pub fn approach(&self, p: Xy) -> Result<Pose2, TableError> {
-        self.cfg.table.approach_pose(p, &self.cfg.approach)
-    }
-
     /// Where the base may stand for `p`, best first, at most `retries.approach_poses`
     /// (`robot_description::TableGeometry::approach_candidates`, shifted
     /// `retries.approach_shift` along the edge).

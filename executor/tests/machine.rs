@@ -802,13 +802,18 @@ fn run_with_gap(gap: f64) -> Run {
     let (mut objs, task) = scene();
     // `b` beside `a`, overlapping it by 0.08 - gap.
     objs[1].1 = [objs[0].1[0] + gap, objs[0].1[1]];
-    let (tx, rx) = channel();
     let w = FakeWorld::new(
         &objs,
         0.04,
         Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
     );
-    let robot = FakeRobot::new(w, Some(tx.clone()));
+    run_on(w, &task)
+}
+
+/// Runs `task` on the fake world `w` with the default config and planner.
+fn run_on(w: FakeWorld, task: &Task) -> Run {
+    let (tx, rx) = channel();
+    let robot = FakeRobot::new(w, Some(tx));
     let shared = robot.world.clone();
     let rec = Record::default();
     let mut ex = Executor::new(
@@ -818,7 +823,7 @@ fn run_with_gap(gap: f64) -> Run {
         rx,
         Box::new(rec.clone()),
     );
-    let status = ex.run_task(&task);
+    let status = ex.run_task(task);
     let world = shared.lock().unwrap().clone();
     Run { status, world, rec }
 }
@@ -866,22 +871,9 @@ fn a_shallow_overlap_is_pushed_apart_and_a_deep_one_fails_clearly() {
 #[test]
 fn the_put_down_drives_back_to_the_table_when_nothing_is_in_reach() {
     let (objs, task) = scene();
-    let (tx, rx) = channel();
     let mut w = FakeWorld::new(&objs[1..], 0.04, Pose2::new(3.0, 2.5, 0.0));
     w.holding = Some("a".into());
-    let robot = FakeRobot::new(w, Some(tx.clone()));
-    let shared = robot.world.clone();
-    let rec = Record::default();
-    let mut ex = Executor::new(
-        config(),
-        robot,
-        FakePlanner::default(),
-        rx,
-        Box::new(rec.clone()),
-    );
-    let status = ex.run_task(&task);
-    let world = shared.lock().unwrap().clone();
-    let r = Run { status, world, rec };
+    let r = run_on(w, &task);
     all_at_goal(&r);
     let ev = r.rec.events.lock().unwrap();
     let drive = ev

@@ -34,6 +34,28 @@ fn bridge_session(endpoint: &str) -> zenoh::Session {
     .unwrap()
 }
 
+/// A scripted bridge on the test's socket: its endpoint, keys for `robot_id`, its router
+/// session and its liveliness token.
+fn bridge(
+    sock: &std::path::Path,
+    robot_id: &str,
+) -> (
+    String,
+    Keys,
+    zenoh::Session,
+    zenoh::liveliness::LivelinessToken,
+) {
+    let endpoint = format!("unixsock-stream/{}", sock.display());
+    let keys = Keys::new(robot_id).unwrap();
+    let router = bridge_session(&endpoint);
+    let token = router
+        .liveliness()
+        .declare_token(keys.robot_alive())
+        .wait()
+        .unwrap();
+    (endpoint, keys, router, token)
+}
+
 /// The executor's side: a client session of the bridge's router and the robot adapter on it,
 /// with the config adjusted by `tweak`.
 fn robot_client(
@@ -120,15 +142,8 @@ fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
 }
 
 fn scenario(sock: std::path::PathBuf) {
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-test").unwrap();
     // The "bridge": a router session with the bridge's entities.
-    let router = bridge_session(&endpoint);
-    let token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, token) = bridge(&sock, "zr-test");
     let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
     let observe = router.declare_queryable(keys.observe()).wait().unwrap();
     let results = router
@@ -247,14 +262,7 @@ async fn results_are_filtered_and_liveliness_loss_fails_fast() {
 /// refused).
 fn status_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{GoalInFlight, GoalState, RobotStatus, RobotStatusRequest};
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-status").unwrap();
-    let router = bridge_session(&endpoint);
-    let _token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, _token) = bridge(&sock, "zr-status");
     let status = router
         .declare_queryable(keys.robot_status())
         .wait()
@@ -321,14 +329,7 @@ async fn the_status_query_returns_the_goal_in_flight_and_the_last_result() {
 fn heartbeat_scenario(sock: std::path::PathBuf) {
     use executor::capabilities::Robot;
     use std::sync::atomic::{AtomicBool, Ordering};
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-beat").unwrap();
-    let router = bridge_session(&endpoint);
-    let _token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, _token) = bridge(&sock, "zr-beat");
     let beats = router
         .declare_publisher(keys.robot_heartbeat())
         .wait()
@@ -412,14 +413,7 @@ impl executor::capabilities::ProgressSink for Recorder {
 /// after the cancel it takes the result the bridge's status query still holds.
 fn deadline_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{ActionFeedback, Failure, RobotStatus};
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-deadline").unwrap();
-    let router = bridge_session(&endpoint);
-    let _token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, _token) = bridge(&sock, "zr-deadline");
     let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
     let cancels = router
         .declare_queryable(keys.action_cancel())
@@ -523,14 +517,7 @@ async fn an_overdue_goal_is_cancelled_and_its_result_fetched_again() {
 /// both versions, before any goal is sent; an observation of version 1 is refused the same
 /// way.
 fn old_bridge_scenario(sock: std::path::PathBuf) {
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-v1").unwrap();
-    let router = bridge_session(&endpoint);
-    let _token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, _token) = bridge(&sock, "zr-v1");
     let beats = router
         .declare_publisher(keys.robot_heartbeat())
         .wait()
@@ -604,14 +591,7 @@ async fn a_version_1_bridge_is_refused_naming_both_versions() {
 /// the machine); a goal that had already succeeded keeps its outcome.
 fn preempt_scenario(sock: std::path::PathBuf) {
     use executor::control::{Control, Inbox};
-    let endpoint = format!("unixsock-stream/{}", sock.display());
-    let keys = Keys::new("zr-preempt").unwrap();
-    let router = bridge_session(&endpoint);
-    let _token = router
-        .liveliness()
-        .declare_token(keys.robot_alive())
-        .wait()
-        .unwrap();
+    let (endpoint, keys, router, _token) = bridge(&sock, "zr-preempt");
     let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
     let cancels = router
         .declare_queryable(keys.action_cancel())

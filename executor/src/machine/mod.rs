@@ -610,8 +610,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         Ok(())
     }
 
-    /// One pick-and-place; each end with the plan's stand point if it gave one, else the
-    /// approach pose.
+    /// One pick-and-place; each end from the plan's stand point if it gave one, else from
+    /// the approach candidates ([`Executor::stand_to_work`]).
     fn execute_action(
         &mut self,
         name: &str,

@@ -64,6 +64,7 @@ pub struct ZenohRobot {
 pub struct CancelHandle {
     session: Session,
     key: String,
+    log: Arc<WireLog>,
     in_flight: Arc<std::sync::Mutex<Option<u64>>>,
 }
 
@@ -72,21 +73,24 @@ impl CancelHandle {
     /// ack; the goal id cancelled.
     pub fn cancel(&self, timeout: Duration) -> Option<u64> {
         let goal_id = (*self.in_flight.lock().unwrap_or_else(|p| p.into_inner()))?;
-        let req = encode(&CancelRequest {
-            v: VERSION,
-            goal_id,
-        });
-        if let Ok(replies) = self
-            .session
-            .get(&self.key)
-            .payload(req)
-            .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-            .timeout(timeout)
-            .wait()
-        {
-            let _ = replies.recv_timeout(timeout);
-        }
+        self.cancel_goal(goal_id, timeout);
         Some(goal_id)
+    }
+
+    /// The one way a cancel is sent (and logged): for `goal_id`, waiting at most `timeout`
+    /// for the ack, which the cancel rule makes advisory (the terminal result decides).
+    fn cancel_goal(&self, goal_id: u64, timeout: Duration) {
+        let _ = query::<protocol::robot::CancelAck>(
+            &self.session,
+            &self.log,
+            &self.key,
+            "cancel ack",
+            encode(&CancelRequest {
+                v: VERSION,
+                goal_id,
+            }),
+            timeout,
+        );
     }
 }
 
@@ -135,6 +139,7 @@ impl ZenohRobot {
         CancelHandle {
             session: self.session.clone(),
             key: self.keys.action_cancel(),
+            log: self.log.clone(),
             in_flight: self.in_flight.clone(),
         }
     }
@@ -409,17 +414,7 @@ impl ZenohRobot {
     }
 
     fn cancel(&self, goal_id: u64) {
-        let _ = query::<protocol::robot::CancelAck>(
-            &self.session,
-            &self.log,
-            &self.keys.action_cancel(),
-            "cancel ack",
-            encode(&CancelRequest {
-                v: VERSION,
-                goal_id,
-            }),
-            self.accept,
-        );
+        self.cancel_handle().cancel_goal(goal_id, self.accept);
     }
 }
 
