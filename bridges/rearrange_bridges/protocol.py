@@ -282,6 +282,7 @@ class Metrics(TypedDict):
     goals_sent: int
     goals_failed: int
     plan_cost: NotRequired[float | None]
+    counts: NotRequired[dict[str, int]]
 
 
 class Status(TypedDict):
@@ -504,6 +505,10 @@ def _check_value(where: str, t: Any, v: Any) -> None:
     if origin is dict or t is dict:
         if not isinstance(v, dict):
             raise ProtocolError(f"{where}: expected an object, got {type(v).__name__}")
+        args = get_args(t)
+        if len(args) == 2:
+            for k, x in v.items():
+                _check_value(f"{where}.{k}", args[1], x)
         return
     if _is_typeddict(t):
         _check_fields(where, t, v)

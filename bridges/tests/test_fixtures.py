@@ -55,7 +55,8 @@ STATUS = {
     "message": "executing plan 2",
     "progress": {"goal_id": 12, "kind": "pick", "phase": "descend", "fraction": 0.25,
                  "robot": POSE},
-    "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5},
+    "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5,
+                "counts": {"grasp.retry_turned_and_offset": 1}},
     "planner": "fallback trlb",
 }
 OBJECTS = [{"name": "cup", "position": [1.6, 0.1]}, {"name": "bowl", "position": [1.8, 0.5]}]

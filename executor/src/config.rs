@@ -1,6 +1,7 @@
 //! The executor's one configuration file (TOML, unknown keys refused). Every field has a
 //! default, so an empty file is a working loopback configuration for the mock robot.
 
+pub use crate::perception::PerceptionConfig;
 use protocol::Pose2;
 pub use protocol::session::ZenohConfig;
 use rearrange_types::PoseTolerance;
@@ -36,6 +37,7 @@ pub struct Config {
     pub retries: Retries,
     pub timeouts: Timeouts,
     pub planner: PlannerConfig,
+    pub perception: PerceptionConfig,
     /// JSON-lines log of every message in and out; empty = no log.
     pub log: String,
 }
@@ -95,8 +97,11 @@ pub struct Tolerances {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Retries {
-    /// Pick attempts per action before re-observing and replanning.
+    /// Pick attempts per action before replanning. Each retry looks again, turns the
+    /// fingers (bearing, +pi/2, -pi/2) and aims `grasp_offset` (m) off the seen centre
+    /// (further, nearer, left, right); 0 = no offset.
     pub grasp: u32,
+    pub grasp_offset: f64,
     /// Navigation attempts per goal before replanning.
     pub navigation: u32,
     /// Plan requests before the task fails (backoff doubles from `planner_backoff_s`).
@@ -183,6 +188,7 @@ impl Default for Config {
             retries: Retries::default(),
             timeouts: Timeouts::default(),
             planner: PlannerConfig::default(),
+            perception: PerceptionConfig::default(),
             log: String::new(),
         }
     }
@@ -218,6 +224,7 @@ impl Default for Retries {
     fn default() -> Self {
         Self {
             grasp: 3,
+            grasp_offset: 0.008,
             navigation: 2,
             planner: 4,
             planner_backoff_s: 0.2,
@@ -347,10 +354,24 @@ impl Config {
             ("retries.observe", self.retries.observe),
             ("retries.put_down", self.retries.put_down),
             ("retries.approach_poses", self.retries.approach_poses),
+            (
+                "perception.missing_in_a_row",
+                self.perception.missing_in_a_row,
+            ),
+            ("perception.confirm_after", self.perception.confirm_after),
         ] {
             if v == 0 {
                 return Err(ConfigError::Invalid(format!("{name} must be at least 1")));
             }
+        }
+        if !(self.retries.grasp_offset.is_finite()
+            && (0.0..=0.02).contains(&self.retries.grasp_offset))
+        {
+            return Err(ConfigError::Invalid(format!(
+                "retries.grasp_offset must be between 0 and 0.02 m (the fingers' clearance), \
+                 got {}",
+                self.retries.grasp_offset
+            )));
         }
         if !(self.retries.observe_backoff_s.is_finite() && self.retries.observe_backoff_s >= 0.0) {
             return Err(ConfigError::Invalid(format!(

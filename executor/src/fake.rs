@@ -38,6 +38,12 @@ pub struct Faults {
     pub operator: Vec<(usize, Control)>,
     /// The next picks fail with these reasons, in order (one per pick).
     pub pick_failures: Vec<Failure>,
+    /// Objects whose picks miss until one is aimed at least 4 mm from where the first was.
+    pub grasp_needs_offset: Vec<String>,
+    /// (observation number from 1, object): the object is missing from that observation.
+    pub missed_detections: Vec<(u64, String)>,
+    /// (observation number from 1, name, position): a detection of nothing real.
+    pub false_detections: Vec<(u64, String, [f64; 2])>,
 }
 
 /// The fake robot's state.
@@ -52,6 +58,8 @@ pub struct FakeWorld {
     pub commands: Vec<String>,
     /// Faults that fired.
     pub fired: Vec<String>,
+    /// Where the first pick of each object was aimed.
+    first_pick: BTreeMap<String, [f64; 2]>,
     gone_polls: u32,
     seq: u64,
 }
@@ -66,6 +74,7 @@ impl FakeWorld {
             faults: Faults::default(),
             commands: vec![],
             fired: vec![],
+            first_pick: BTreeMap::new(),
             gone_polls: 0,
             seq: 0,
         }
@@ -194,6 +203,14 @@ impl Manipulate for FakeRobot {
             w.fired.push("grasp_miss".into());
             return Err(failed(Failure::GraspMissed, "gripper closed on nothing"));
         }
+        if w.faults.grasp_needs_offset.contains(&m.object) {
+            let first = *w.first_pick.entry(m.object.clone()).or_insert(m.position);
+            if crate::world::dist(first, m.position) < 0.004 {
+                return Err(failed(Failure::GraspMissed, "fingers on the rim (offset)"));
+            }
+            w.faults.grasp_needs_offset.retain(|n| n != &m.object);
+            w.fired.push("grasp_needs_offset".into());
+        }
         match w.objects.get(&m.object) {
             Some(p) if crate::world::dist(*p, m.position) < 0.01 => {
                 w.objects.remove(&m.object);
@@ -252,6 +269,38 @@ impl Observe for FakeRobot {
             return Err(RobotError::Timeout("no scene from perception".into()));
         }
         w.seq += 1;
+        let k = w.seq;
+        let missed: Vec<String> = w
+            .faults
+            .missed_detections
+            .iter()
+            .filter(|m| m.0 == k)
+            .map(|m| m.1.clone())
+            .collect();
+        let ghosts: Vec<ObservedObject> = w
+            .faults
+            .false_detections
+            .iter()
+            .filter(|m| m.0 == k)
+            .map(|m| ObservedObject {
+                name: m.1.clone(),
+                position: m.2,
+            })
+            .collect();
+        w.fired
+            .extend(missed.iter().map(|_| "missed_detection".to_string()));
+        w.fired
+            .extend(ghosts.iter().map(|_| "false_detection".to_string()));
+        let mut objects: Vec<ObservedObject> = w
+            .objects
+            .iter()
+            .filter(|(n, _)| !missed.contains(n))
+            .map(|(n, p)| ObservedObject {
+                name: n.clone(),
+                position: *p,
+            })
+            .collect();
+        objects.extend(ghosts);
         Ok(Observation {
             v: VERSION,
             request_id: format!("obs-{}", w.seq),
@@ -261,14 +310,7 @@ impl Observe for FakeRobot {
                 stamp: w.seq as f64,
             },
             robot: w.robot,
-            objects: w
-                .objects
-                .iter()
-                .map(|(n, p)| ObservedObject {
-                    name: n.clone(),
-                    position: *p,
-                })
-                .collect(),
+            objects,
             holding: w.holding.clone(),
         })
     }

@@ -7,6 +7,7 @@
 //! * [`machine`]: the state machine, written against those traits only; it also decides
 //!   which operator commands are accepted ([`machine::commands`]).
 //! * [`control`]: operator commands and the inbox they wait in.
+//! * [`perception`]: the flicker filter between raw observations and the machine.
 //! * [`world`]: units and frames between the robot's world and the planner's problem.
 //! * [`zenoh_io`]: the Zenoh adapters, one a module (robot, planner, operator, reporter,
 //!   presence), and the wire log ([`wirelog`]).
@@ -19,6 +20,7 @@ pub mod control;
 #[cfg(feature = "test-support")]
 pub mod fake;
 pub mod machine;
+pub mod perception;
 pub mod wirelog;
 pub mod world;
 pub mod zenoh_io;

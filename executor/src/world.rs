@@ -332,6 +332,29 @@ impl World {
         })
     }
 
+    /// Where retry `attempt` (1 = the first retry) aims a grasp at an object seen at `p`
+    /// from `base`: `retries.grasp_offset` off the seen centre, in turn further from the
+    /// base, nearer, to its left, to its right (then round again). A miss that a fresh look
+    /// does not explain is most often the detector's error along one axis; stepping around
+    /// the seen centre covers it, and 1 cm of clearance per finger (10 cm open, 8 cm object)
+    /// leaves room for an 8 mm step. `attempt` 0 is the seen centre.
+    pub fn grasp_target(&self, base: &Pose2, p: Xy, attempt: u32) -> Xy {
+        let d = self.cfg.retries.grasp_offset;
+        if attempt == 0 || d == 0.0 {
+            return p;
+        }
+        let (dx, dy) = (p[0] - base.x, p[1] - base.y);
+        let n = dx.hypot(dy);
+        let (ux, uy) = if n > 1e-9 {
+            (dx / n, dy / n)
+        } else {
+            (base.yaw.cos(), base.yaw.sin())
+        };
+        // (along the bearing, to its left) in units of d.
+        let (a, l) = [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0)][(attempt as usize - 1) % 4];
+        [p[0] + d * (a * ux - l * uy), p[1] + d * (a * uy + l * ux)]
+    }
+
     /// Free spots to put a held object down, best first: `preferred` (if free), then table
     /// points on a grid, nearest to `base` first. Free = on the table and `2R` + 5 mm clear of
     /// every observed object; reachability is left to the caller's IK.

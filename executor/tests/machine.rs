@@ -892,3 +892,128 @@ fn the_put_down_drives_back_to_the_table_when_nothing_is_in_reach() {
             .any(|e| e.step.name() == "put_down" && e.phase == EventPhase::Succeeded)
     );
 }
+
+fn counted(s: &Status, rule: &str) -> u64 {
+    s.metrics
+        .as_ref()
+        .and_then(|m| m.counts.get(rule).copied())
+        .unwrap_or(0)
+}
+
+fn run_perceiving(cfg: Config, faults: Faults) -> Run {
+    run_configured(cfg, faults, FakePlanner::default(), true, None, None)
+}
+
+#[test]
+fn a_missed_detection_is_held_over_not_taken_as_a_move() {
+    // `e` missing from the second and third observations: two in a row, fewer than
+    // `perception.missing_in_a_row` = 3.
+    let misses = || Faults {
+        missed_detections: (2..4).map(|k| (k, "e".to_string())).collect(),
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), misses());
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["missed_detection", "missed_detection"]);
+    assert_eq!(r.status.replans, 0, "a flicker is not a move");
+    assert_eq!(counted(&r.status, "perception.held_over"), 2);
+    let ev = r.rec.events.lock().unwrap().clone();
+    let missed = EventPhase::Failed {
+        reason: "object_missed".into(),
+    };
+    assert_eq!(at(&ev, "observe", &missed, Some("e")).len(), 2);
+
+    // Believing every observation, the same two misses cost a replan.
+    let mut cfg = config();
+    cfg.perception.missing_in_a_row = 1;
+    let r = run_perceiving(cfg, misses());
+    all_at_goal(&r);
+    assert!(r.status.replans >= 1, "{:?}", r.status);
+}
+
+#[test]
+fn a_false_detection_is_ignored() {
+    let ghost = || Faults {
+        false_detections: vec![(2, "ghost".into(), [0.9, 0.7])],
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), ghost());
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["false_detection"]);
+    assert_eq!(r.status.replans, 0, "one sighting is not an object");
+    assert_eq!(counted(&r.status, "perception.ignored"), 1);
+    assert_eq!(counted(&r.status, "perception.confirmed"), 0);
+    assert!(r.world.commands.iter().all(|c| !c.contains("ghost")));
+
+    // Believing every observation, the ghost is a new object: a replan.
+    let mut cfg = config();
+    cfg.perception.confirm_after = 1;
+    let r = run_perceiving(cfg, ghost());
+    all_at_goal(&r);
+    assert!(r.status.replans >= 1, "{:?}", r.status);
+}
+
+#[test]
+fn a_persistent_unknown_object_is_planned_around_from_the_first_plan() {
+    let (mut objs, task) = scene();
+    objs.push(("box", [0.95, 0.74]));
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    let r = run_on(w, &task);
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    // The first look saw the box once; the machine looked again at once and took it as
+    // an obstacle, so the first plan had it (otherwise the check before the first action
+    // would find "a new object" and replan).
+    assert_eq!(counted(&r.status, "perception.ignored"), 1);
+    assert_eq!(counted(&r.status, "perception.confirmed"), 1);
+    assert_eq!(r.status.replans, 0);
+    assert!(
+        r.world.objects.contains_key("box"),
+        "the obstacle is conserved"
+    );
+    for g in &task.goals {
+        assert!(
+            dist(r.world.objects[&g.name], g.position) < 1e-9,
+            "{}",
+            g.name
+        );
+    }
+}
+
+#[test]
+fn a_grasp_retry_aims_off_the_seen_centre() {
+    let needs = || Faults {
+        grasp_needs_offset: vec!["c".into()],
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), needs());
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["grasp_needs_offset"]);
+    assert_eq!(
+        count(&r.world, "pick c"),
+        2,
+        "the first retry's offset gets it"
+    );
+    assert_eq!(r.status.replans, 0);
+    assert_eq!(counted(&r.status, "grasp.retry_turned_and_offset"), 1);
+    let ev = r.rec.events.lock().unwrap().clone();
+    let picks: Vec<_> = ev
+        .iter()
+        .filter(|e| e.step.name() == "pick" && e.phase == EventPhase::Started)
+        .filter(|e| e.object.as_deref() == Some("c"))
+        .map(|e| e.data.position.unwrap())
+        .collect();
+    assert!((dist(picks[0], picks[1]) - 0.008).abs() < 1e-9, "{picks:?}");
+
+    // Without the offset every retry aims at the same centre: the pick never holds and the
+    // task runs out of replans.
+    let mut cfg = config();
+    cfg.retries.grasp_offset = 0.0;
+    cfg.retries.max_replans = 2;
+    let r = run_perceiving(cfg, needs());
+    assert_eq!(r.status.state, State::Failed, "{:?}", r.status);
+    conserved(&r.world);
+}

@@ -405,6 +405,7 @@ fn main() {
             goals_sent: 4,
             goals_failed: 1,
             plan_cost: Some(2904.5),
+            counts: [("grasp.retry_turned_and_offset".to_string(), 1)].into(),
         }),
         planner: Some("fallback trlb".into()),
     };

@@ -4,6 +4,7 @@
 
 use crate::{Header, Pose2, Xy};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Query payload on `executor/command`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -168,6 +169,10 @@ pub struct Metrics {
     /// The cost of the plan in use (planner units), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_cost: Option<f64>,
+    /// How often each recovery and perception rule fired in this task, by rule name
+    /// (`grasp.turned`, `perception.held_over`, ...; docs/PROTOCOL.md lists them).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub counts: BTreeMap<String, u64>,
 }
 
 impl Status {

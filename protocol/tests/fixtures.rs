@@ -225,6 +225,7 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (m.goals_sent, m.goals_failed, m.plan_cost),
         (4, 1, Some(2904.5))
     );
+    assert_eq!(m.counts.get("grasp.retry_turned_and_offset"), Some(&1));
     let e: Event = round_trip("event");
     assert_eq!((e.step, e.t), (EventStep::Pick, 4.25));
     assert_eq!((e.data.goal_id, e.data.attempt), (Some(12), Some(1)));

@@ -25,6 +25,11 @@ pub enum Reason {
     Perception,
     /// An object is not where the plan expects it.
     ObjectMoved,
+    /// A known object is missing from an observation (held over, or after enough misses
+    /// in a row taken as gone).
+    ObjectMissed,
+    /// An object nobody named is seen, not yet often enough to be believed.
+    UnknownObject,
     /// The scene cannot be made a planner problem (objects seen overlapping, ...).
     Unplannable,
     /// The object is not seen where it was just placed.
@@ -65,6 +70,8 @@ impl Reason {
             Self::Preempted => "preempted",
             Self::Perception => "perception",
             Self::ObjectMoved => "object_moved",
+            Self::ObjectMissed => "object_missed",
+            Self::UnknownObject => "unknown_object",
             Self::Unplannable => "unplannable",
             Self::PlacementNotConfirmed => "placement_not_confirmed",
             Self::PlannerUnavailable => "planner_unavailable",

@@ -34,6 +34,7 @@ use crate::capabilities::{
 use crate::config::Config;
 pub use crate::control::Control;
 use crate::control::Inbox;
+use crate::perception::Tracker;
 use crate::world::{self, World, dist};
 use commands::{AcceptedTask, Gate, accept_task};
 use events::Reason;
@@ -136,6 +137,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     carry: Option<Carry>,
     /// Where this executor put objects down (commanded poses).
     placed: BTreeMap<String, [f64; 2]>,
+    /// The flicker filter over this task's observations.
+    tracker: Tracker,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -173,6 +176,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             stop_requested: false,
             carry: None,
             placed: BTreeMap::new(),
+            tracker: Tracker::default(),
         }
     }
 
@@ -236,6 +240,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             m.goals_failed += 1;
         }
         r
+    }
+
+    /// Counts one firing of the rule `rule` in the task's metrics.
+    fn count(&mut self, rule: &str) {
+        let m = self.status.metrics.get_or_insert_with(Metrics::default);
+        *m.counts.entry(rule.to_string()).or_default() += 1;
     }
 
     fn task_id(&self) -> String {
@@ -328,6 +338,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.abort_requested = false;
         self.stop_requested = false;
         self.carry = None;
+        self.tracker = Tracker::new(
+            self.cfg().perception.clone(),
+            task.goals.iter().map(|g| g.name.clone()),
+        );
         // Drain commands meant for an earlier task.
         while self.inbox.try_take().is_some() {}
         self.event(
@@ -631,8 +645,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let (_, m2) = self.stand_to_work(name, place, place_from, Some(name), Some(at))?;
         self.preemptible(Some(name), |ex| ex.place(&m2))?;
         self.carry = None;
-        // Confirm the placement by observation.
-        let obs = self.observe()?;
+        // Confirm the placement by observation: a sighting, not the filter's memory.
+        let obs = self.observe_seeing(name)?;
         match obs.objects.iter().find(|o| o.name == name) {
             Some(o) if dist(o.position, place) <= self.cfg().tolerances.placement => {
                 self.placed.insert(name.to_string(), place);

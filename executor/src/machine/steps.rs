@@ -7,6 +7,7 @@ use crate::capabilities::{
     Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
 };
 use crate::machine::events::Reason;
+use crate::perception::Note;
 use crate::world::dist;
 use protocol::Pose2;
 use protocol::VERSION;
@@ -84,7 +85,86 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         o
     }
 
+    /// The scene as the machine should take it: a raw observation through the flicker
+    /// filter ([`crate::perception`]), its notes logged. While an unknown object waits for
+    /// confirmation the robot looks again at once (at most `perception.confirm_after` looks
+    /// in all), so persistence is decided before anything is planned from the scene.
     pub(super) fn observe(&mut self) -> Step<Observation> {
+        let looks = self.cfg().perception.confirm_after.max(1);
+        let mut look = 1;
+        loop {
+            let raw = self.look()?;
+            let f = self.tracker.update(&raw);
+            self.note(&f.notes);
+            if !f.pending() || look >= looks {
+                return Ok(self.snap(f.obs));
+            }
+            look += 1;
+        }
+    }
+
+    /// Observes until `name` is really seen, not only held over by the filter (at most
+    /// `perception.missing_in_a_row` looks: then the filter has dropped it).
+    pub(super) fn observe_seeing(&mut self, name: &str) -> Step<Observation> {
+        let looks = self.cfg().perception.missing_in_a_row.max(1);
+        let mut look = 1;
+        loop {
+            let raw = self.look()?;
+            let f = self.tracker.update(&raw);
+            self.note(&f.notes);
+            if !f.held_over(name) || look >= looks {
+                return Ok(self.snap(f.obs));
+            }
+            look += 1;
+        }
+    }
+
+    /// The filter's notes as events and counts.
+    fn note(&mut self, notes: &[Note]) {
+        let cfg = self.cfg().perception.clone();
+        for n in notes {
+            let (name, reason, detail, count) = match n {
+                Note::HeldOver { name, in_a_row } => (
+                    name,
+                    Reason::ObjectMissed.failed(),
+                    format!(
+                        "not seen ({in_a_row} in a row, gone at {}); kept at its last position",
+                        cfg.missing_in_a_row
+                    ),
+                    "perception.held_over",
+                ),
+                Note::Gone { name, in_a_row } => (
+                    name,
+                    Reason::ObjectMissed.failed(),
+                    format!("not seen {in_a_row} times in a row; taken as gone"),
+                    "perception.gone",
+                ),
+                Note::Ignored { name, seen } => (
+                    name,
+                    Reason::UnknownObject.failed(),
+                    format!(
+                        "unknown object seen {seen} in a row, ignored until {}",
+                        cfg.confirm_after
+                    ),
+                    "perception.ignored",
+                ),
+                Note::Confirmed { name } => (
+                    name,
+                    EventPhase::Succeeded,
+                    format!(
+                        "unknown object seen {} in a row: an obstacle from now on",
+                        cfg.confirm_after
+                    ),
+                    "perception.confirmed",
+                ),
+            };
+            self.count(count);
+            self.event(EventStep::Observe, reason, Some(name), detail);
+        }
+    }
+
+    /// One raw observation, retried with backoff.
+    fn look(&mut self) -> Step<Observation> {
         let tries = self.cfg().retries.observe;
         let backoff = self.cfg().retries.observe_backoff_s;
         let mut last = String::new();
@@ -109,7 +189,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             },
         );
         match r {
-            Retried::Done(o) => Ok(self.snap(o)),
+            Retried::Done(o) => Ok(o),
             Retried::Stopped(i) => Err(i),
             Retried::Exhausted => Err(Interrupt::Fail(format!(
                 "perception gives no scene: {last}"
@@ -434,7 +514,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     /// The grasp for retry `attempt + 1` after a miss: look at the object again (it may
-    /// have been nudged) and come at it with the fingers turned by the attempt's rung.
+    /// have been nudged) and come at it with the fingers turned by the attempt's rung, aimed
+    /// a step off the seen centre (`World::grasp_target`).
     fn regrasp(&mut self, at: &Pose2, m: &Manipulation, attempt: u32) -> Step<Manipulation> {
         let obs = self.observe()?;
         if obs.holding.is_some() {
@@ -454,8 +535,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 m.object, o.position
             )));
         }
+        let target = self.world.grasp_target(at, o.position, attempt);
+        self.count("grasp.retry_turned_and_offset");
         self.world
-            .manipulation_turned(at, &m.object, o.position, attempt as usize)
+            .manipulation_turned(at, &m.object, target, attempt as usize)
             .map_err(|e| Interrupt::Replan(format!("no turned grasp of `{}`: {e}", m.object)))
     }
 
@@ -478,6 +561,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     Some(&m.object),
                     "released",
                 );
+                self.tracker.placed(&m.object, m.position);
                 Ok(())
             }
             Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
@@ -580,6 +664,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     format!("at {p:?}"),
                 );
                 self.carry = None;
+                self.tracker.placed(held, p);
                 self.observe().map(Some)
             }
             Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {

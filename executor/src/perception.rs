@@ -1,0 +1,332 @@
+//! Perception that flickers: a filter between the robot's raw observations and the machine.
+//!
+//! A detector misses an object now and then and now and then reports one that is not there.
+//! Taking each observation at its word would turn a single missed detection into "the object
+//! was moved" (a replan, and the plan's belief thrown away) and a single false detection into
+//! an obstacle the planner routes around. So the filter keeps a track per object:
+//!
+//! * an object it knows (named in the task, or confirmed earlier) that is missing from an
+//!   observation is kept at its last seen position until it has been missing from
+//!   `perception.missing_in_a_row` observations in a row; then it is taken as gone. Seen
+//!   anywhere, it is where it is seen: a far-away sighting is a move, not a flicker;
+//! * an object it does not know is ignored until it has been seen in
+//!   `perception.confirm_after` observations in a row; then it is known, and the planner
+//!   treats it as an obstacle (a non-task object keeps its pose as goal, `World::problem`);
+//! * the object in the gripper has no track (it is not on the table); the executor tells
+//!   the filter where it put an object down ([`Tracker::placed`]), so a missed detection
+//!   right after a place is held at the place, not at the pick.
+//!
+//! The filter is pure and deterministic: the same observations give the same output. The
+//! machine turns its [`Note`]s into events and decides when to look again.
+
+use protocol::Xy;
+use protocol::robot::{Observation, ObservedObject};
+use serde::{Deserialize, Serialize};
+use std::collections::{BTreeMap, BTreeSet};
+
+/// `[perception]` in the config.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PerceptionConfig {
+    /// A known object missing from this many observations in a row is taken as gone;
+    /// before that it is kept at its last seen position. 1 = believe every observation.
+    pub missing_in_a_row: u32,
+    /// An object the task does not name is taken as real (an obstacle) once seen in this
+    /// many observations in a row; before that it is ignored. 1 = believe every
+    /// observation.
+    pub confirm_after: u32,
+}
+
+impl Default for PerceptionConfig {
+    fn default() -> Self {
+        // One flicker is absorbed, two in a row are believed: a real change costs at most one
+        // extra look, a one-off false or missed detection costs nothing.
+        Self {
+            missing_in_a_row: 3,
+            confirm_after: 2,
+        }
+    }
+}
+
+/// What the filter did with one observation, object by object.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Note {
+    /// A known object not seen: kept at its last position (`in_a_row` misses so far).
+    HeldOver { name: String, in_a_row: u32 },
+    /// A known object missing `in_a_row` times: dropped, taken as gone.
+    Gone { name: String, in_a_row: u32 },
+    /// An unknown object seen `seen` times in a row: ignored for now.
+    Ignored { name: String, seen: u32 },
+    /// An unknown object seen often enough: known from now on.
+    Confirmed { name: String },
+}
+
+/// One object's track.
+#[derive(Clone, Debug)]
+struct Track {
+    position: Xy,
+    missed: u32,
+}
+
+/// The filter's memory across the observations of one task.
+#[derive(Clone, Debug, Default)]
+pub struct Tracker {
+    cfg: PerceptionConfig,
+    /// Names the task gives goals: known from the first sighting.
+    expected: BTreeSet<String>,
+    known: BTreeMap<String, Track>,
+    /// Unknown objects seen in the last observation: their position and run of sightings.
+    candidates: BTreeMap<String, (Xy, u32)>,
+}
+
+/// A filtered observation and what the filter did.
+#[derive(Clone, Debug)]
+pub struct Filtered {
+    pub obs: Observation,
+    pub notes: Vec<Note>,
+}
+
+impl Filtered {
+    /// An unknown object is waiting for confirmation: looking again decides it.
+    pub fn pending(&self) -> bool {
+        self.notes.iter().any(|n| matches!(n, Note::Ignored { .. }))
+    }
+
+    /// `name` is in the output only because it was seen before (not in this observation).
+    pub fn held_over(&self, name: &str) -> bool {
+        self.notes
+            .iter()
+            .any(|n| matches!(n, Note::HeldOver { name: m, .. } if m == name))
+    }
+}
+
+impl Tracker {
+    /// A fresh filter for a task naming `expected` objects.
+    pub fn new(cfg: PerceptionConfig, expected: impl IntoIterator<Item = String>) -> Self {
+        Self {
+            cfg,
+            expected: expected.into_iter().collect(),
+            known: BTreeMap::new(),
+            candidates: BTreeMap::new(),
+        }
+    }
+
+    /// The executor put `name` down at `at`: that is its position until seen otherwise.
+    pub fn placed(&mut self, name: &str, at: Xy) {
+        self.known.insert(
+            name.to_string(),
+            Track {
+                position: at,
+                missed: 0,
+            },
+        );
+        self.candidates.remove(name);
+    }
+
+    /// Filters one raw observation. Objects come out sorted by name.
+    pub fn update(&mut self, raw: &Observation) -> Filtered {
+        let mut notes = Vec::new();
+        let held = raw.holding.as_deref();
+        if let Some(h) = held {
+            self.known.remove(h);
+            self.candidates.remove(h);
+        }
+        let seen: BTreeMap<&str, Xy> = raw
+            .objects
+            .iter()
+            .filter(|o| Some(o.name.as_str()) != held)
+            .map(|o| (o.name.as_str(), o.position))
+            .collect();
+        let mut out: BTreeMap<String, Xy> = BTreeMap::new();
+        let mut candidates = BTreeMap::new();
+        for (&name, &p) in &seen {
+            if self.expected.contains(name) || self.known.contains_key(name) {
+                self.known.insert(
+                    name.to_string(),
+                    Track {
+                        position: p,
+                        missed: 0,
+                    },
+                );
+                out.insert(name.to_string(), p);
+                continue;
+            }
+            let run = self.candidates.get(name).map_or(0, |c| c.1) + 1;
+            if run >= self.cfg.confirm_after.max(1) {
+                self.known.insert(
+                    name.to_string(),
+                    Track {
+                        position: p,
+                        missed: 0,
+                    },
+                );
+                out.insert(name.to_string(), p);
+                notes.push(Note::Confirmed {
+                    name: name.to_string(),
+                });
+            } else {
+                candidates.insert(name.to_string(), (p, run));
+                notes.push(Note::Ignored {
+                    name: name.to_string(),
+                    seen: run,
+                });
+            }
+        }
+        // A candidate not seen this time starts again from nothing: "in a row".
+        self.candidates = candidates;
+        let limit = self.cfg.missing_in_a_row.max(1);
+        let mut gone = Vec::new();
+        for (name, t) in &mut self.known {
+            if seen.contains_key(name.as_str()) {
+                continue;
+            }
+            t.missed += 1;
+            if t.missed >= limit {
+                gone.push(name.clone());
+                notes.push(Note::Gone {
+                    name: name.clone(),
+                    in_a_row: t.missed,
+                });
+            } else {
+                out.insert(name.clone(), t.position);
+                notes.push(Note::HeldOver {
+                    name: name.clone(),
+                    in_a_row: t.missed,
+                });
+            }
+        }
+        for n in gone {
+            self.known.remove(&n);
+        }
+        let mut obs = raw.clone();
+        obs.objects = out
+            .into_iter()
+            .map(|(name, position)| ObservedObject { name, position })
+            .collect();
+        Filtered { obs, notes }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use protocol::Pose2;
+
+    fn obs(objects: &[(&str, Xy)], holding: Option<&str>) -> Observation {
+        Observation {
+            v: protocol::VERSION,
+            request_id: String::new(),
+            seq: 0,
+            header: protocol::Header::map(),
+            robot: Pose2::new(0.0, 0.0, 0.0),
+            objects: objects
+                .iter()
+                .map(|(n, p)| ObservedObject {
+                    name: n.to_string(),
+                    position: *p,
+                })
+                .collect(),
+            holding: holding.map(String::from),
+        }
+    }
+
+    fn names(f: &Filtered) -> Vec<&str> {
+        f.obs.objects.iter().map(|o| o.name.as_str()).collect()
+    }
+
+    fn tracker() -> Tracker {
+        Tracker::new(PerceptionConfig::default(), ["a".into(), "b".into()])
+    }
+
+    #[test]
+    fn a_missed_object_is_held_at_its_last_position_until_missing_in_a_row() {
+        let mut t = tracker();
+        t.update(&obs(&[("a", [0.1, 0.1]), ("b", [0.5, 0.5])], None));
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert_eq!(names(&f), ["a", "b"]);
+        assert_eq!(f.obs.objects[1].position, [0.5, 0.5]);
+        assert!(f.held_over("b") && !f.held_over("a"));
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert_eq!(names(&f), ["a", "b"], "2 misses of 3: still held");
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert_eq!(names(&f), ["a"], "3 in a row: gone");
+        assert!(f.notes.contains(&Note::Gone {
+            name: "b".into(),
+            in_a_row: 3
+        }));
+    }
+
+    #[test]
+    fn a_sighting_resets_the_run_of_misses_and_moves_the_object() {
+        let mut t = tracker();
+        t.update(&obs(&[("a", [0.1, 0.1]), ("b", [0.5, 0.5])], None));
+        t.update(&obs(&[("a", [0.1, 0.1])], None));
+        t.update(&obs(&[("a", [0.1, 0.1])], None));
+        let f = t.update(&obs(&[("a", [0.1, 0.1]), ("b", [0.9, 0.2])], None));
+        assert_eq!(
+            f.obs.objects[1].position,
+            [0.9, 0.2],
+            "seen elsewhere: moved"
+        );
+        t.update(&obs(&[("a", [0.1, 0.1])], None));
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert_eq!(names(&f), ["a", "b"], "the run started again");
+        assert_eq!(f.obs.objects[1].position, [0.9, 0.2]);
+    }
+
+    #[test]
+    fn an_unknown_object_is_ignored_until_seen_in_a_row() {
+        let mut t = tracker();
+        let f = t.update(&obs(&[("a", [0.1, 0.1]), ("ghost", [0.3, 0.3])], None));
+        assert_eq!(names(&f), ["a"]);
+        assert!(f.pending());
+        // Not seen in the next: the run restarts.
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert!(!f.pending());
+        let f = t.update(&obs(&[("ghost", [0.3, 0.3])], None));
+        assert!(f.pending(), "seen once in a row again");
+        let f = t.update(&obs(&[("ghost", [0.3, 0.3])], None));
+        assert_eq!(names(&f), ["a", "ghost"], "confirmed; a held over");
+        assert!(f.notes.contains(&Note::Confirmed {
+            name: "ghost".into()
+        }));
+        // Known now: a single miss is held over like any known object.
+        let f = t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert!(f.held_over("ghost"));
+    }
+
+    #[test]
+    fn task_objects_are_known_from_the_first_sighting() {
+        let mut t = tracker();
+        let f = t.update(&obs(&[("b", [0.2, 0.2])], None));
+        assert_eq!(names(&f), ["b"]);
+        assert!(
+            f.notes.is_empty(),
+            "never-seen task objects are not invented"
+        );
+    }
+
+    #[test]
+    fn the_held_object_has_no_track_and_a_place_sets_one() {
+        let mut t = tracker();
+        t.update(&obs(&[("a", [0.1, 0.1]), ("b", [0.5, 0.5])], None));
+        let f = t.update(&obs(&[("b", [0.5, 0.5])], Some("a")));
+        assert_eq!(names(&f), ["b"], "a is in the gripper, not held over");
+        t.placed("a", [0.7, 0.7]);
+        let f = t.update(&obs(&[("b", [0.5, 0.5])], None));
+        assert_eq!(f.obs.objects[0].position, [0.7, 0.7]);
+        assert!(f.held_over("a"));
+    }
+
+    #[test]
+    fn one_in_a_row_believes_every_observation() {
+        let cfg = PerceptionConfig {
+            missing_in_a_row: 1,
+            confirm_after: 1,
+        };
+        let mut t = Tracker::new(cfg, ["a".into()]);
+        t.update(&obs(&[("a", [0.1, 0.1])], None));
+        let f = t.update(&obs(&[("x", [0.4, 0.4])], None));
+        assert_eq!(names(&f), ["x"]);
+    }
+}
