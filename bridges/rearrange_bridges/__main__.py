@@ -47,7 +47,8 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="rearrange_bridges")
     sub = ap.add_subparsers(dest="cmd", required=True)
     m = sub.add_parser("mock", help="the mock Fetch")
-    m.add_argument("--scene", required=True, help="JSON: table, radius, objects, robot")
+    m.add_argument("--scene", required=True,
+                   help="JSON: table, radius, objects, robot, optional holding")
     m.add_argument("--scenario", help="fault scenario JSON")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
@@ -84,7 +85,8 @@ def main(argv: list[str] | None = None) -> None:
         scene = json.load(open(a.scene))
         world = World(table=Table(**scene["table"]), radius=scene["radius"],
                       objects={k: list(v) for k, v in scene["objects"].items()},
-                      robot=dict(scene["robot"]), seed=a.seed, noise=a.noise)
+                      robot=dict(scene["robot"]), seed=a.seed, noise=a.noise,
+                      holding=scene.get("holding"))
         faults = F.Faults(F.load(a.scenario) if a.scenario else [])
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
                          deadman_s=a.deadman_s)

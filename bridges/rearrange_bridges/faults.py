@@ -17,6 +17,19 @@ kind                   fields
                        blocked for good: every navigation to within 5 cm of it fails)
 ``crash``              ``at_command``, ``down_s`` (bridge dies mid-action, restarts)
 ``perception_dropout`` ``at_observation``, ``times`` (observations go unanswered)
+``grasp_needs_offset`` ``object`` (its picks miss until one is aimed at least 4 mm from where
+                       the first pick was aimed)
+``missed_detection``   ``object``, ``at_observation``, ``times`` (the object is missing from
+                       that many observations in a row from then on)
+``false_detection``    ``at_observation``, ``times``, optional ``name`` (default ``ghost``),
+                       ``position`` [x, y] (default a random free spot): a detection of
+                       nothing, in that many observations in a row
+``perception_bias``    ``offset`` [dx, dy], optional ``object`` (every reported position, or
+                       that object's, is off by it for good; fires at the first observation)
+``localisation_error`` ``max_m`` (every navigation ends up to ``max_m`` from its goal, uniform
+                       in a disk, while the base reports the goal: the objects are seen, the
+                       grasp lands and the object is put down as from the true base; fires
+                       at the first navigation)
 =====================  ===========================================================
 """
 
@@ -36,6 +49,11 @@ SPEC = {
     "stand_blocked": ({"at_command"}, set()),
     "crash": ({"at_command"}, {"down_s"}),
     "perception_dropout": ({"at_observation"}, {"times"}),
+    "grasp_needs_offset": ({"object"}, set()),
+    "missed_detection": ({"object", "at_observation"}, {"times"}),
+    "false_detection": ({"at_observation"}, {"times", "name", "position"}),
+    "perception_bias": ({"offset"}, {"object"}),
+    "localisation_error": ({"max_m"}, set()),
 }
 
 
@@ -78,6 +96,9 @@ class Faults:
         self.picks: dict[str, int] = {}
         self.first_yaw: dict[str, float] = {}
         self.blocked: tuple[float, float] | None = None
+        self.first_aim: dict[str, tuple[float, float]] = {}
+        self.persistent: dict[str, dict] = {}
+        self.bias_by: dict[str | None, tuple[float, float]] = {}
 
     def _take(self, pred) -> dict | None:
         for f in self.pending:
@@ -152,3 +173,48 @@ class Faults:
         return self._take(
             lambda f: f["kind"] == "perception_dropout" and observation_no >= f["at_observation"]
         ) is not None
+
+    def needs_offset(self, obj: str, aim: tuple[float, float]) -> bool:
+        """True when this pick misses because it is aimed where the first one was (within
+        4 mm); the fault fires when a pick aimed elsewhere gets through."""
+        if not any(f["kind"] == "grasp_needs_offset" and f["object"] == obj
+                   for f in self.pending):
+            return False
+        first = self.first_aim.setdefault(obj, aim)
+        if math.dist(first, aim) < 0.004:
+            return True
+        self._take(lambda f: f["kind"] == "grasp_needs_offset" and f["object"] == obj)
+        return False
+
+    def missed(self, observation_no: int, names) -> set[str]:
+        """Objects missing from this observation."""
+        out = set()
+        for name in sorted(names):
+            if self._take(lambda f, n=name: f["kind"] == "missed_detection"
+                          and f["object"] == n and observation_no >= f["at_observation"]):
+                out.add(name)
+        return out
+
+    def ghost(self, observation_no: int) -> dict | None:
+        """A false detection due in this observation (its ``name`` and ``position``)."""
+        return self._take(lambda f: f["kind"] == "false_detection"
+                          and observation_no >= f["at_observation"])
+
+    def _persistent(self, kind: str) -> dict | None:
+        """A fault that holds for good: taken (recorded) at its first use, then kept."""
+        if kind not in self.persistent:
+            f = self._take(lambda f: f["kind"] == kind)
+            if f is None:
+                return None
+            self.persistent[kind] = f
+        return self.persistent[kind]
+
+    def biases(self) -> dict[str | None, tuple[float, float]]:
+        """Perception biases by object (``None``: every object), taken at the first call."""
+        while (f := self._take(lambda f: f["kind"] == "perception_bias")) is not None:
+            self.bias_by[f.get("object")] = (float(f["offset"][0]), float(f["offset"][1]))
+        return self.bias_by
+
+    def localisation_error(self) -> float:
+        f = self._persistent("localisation_error")
+        return 0.0 if f is None else float(f["max_m"])

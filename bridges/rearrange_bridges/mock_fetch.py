@@ -23,6 +23,7 @@ that never saw an executor (a test driving it directly) has no dead-man to trip.
 
 from __future__ import annotations
 
+import math
 import queue
 import sys
 import threading
@@ -329,19 +330,31 @@ class MockFetch:
             if self.faults.dropout(self.observations):
                 log(f"perception dropout on observation {self.observations}")
                 return  # no reply: the asker times out
+            n = self.observations
+            missed = self.faults.missed(n, self.world.objects.keys())
+            objects = self.world.observed(hide=missed, bias=self.faults.biases())
+            if missed:
+                log(f"observation {n} misses {sorted(missed)}")
+            if (g := self.faults.ghost(n)) is not None:
+                at = g.get("position") or self.world.random_free_spot()
+                objects.append({"name": g.get("name", "ghost"), "position": list(at)})
+                log(f"observation {n} sees {g.get('name', 'ghost')} at {at}, which is not there")
             self.seq += 1
             msg: P.Observation = {
                 "v": P.VERSION, "request_id": r["request_id"], "seq": self.seq,
                 "header": P.header(), "robot": self._pose(),
-                "objects": self.world.observed(), "holding": self.world.holding,
+                "objects": objects, "holding": self.world.holding,
             }
         self._reply(query, msg)
 
     def _on_truth(self, query) -> None:
         P.decode("ground_truth_request", P.payload(query))
         with self.lock:
+            r = self.world.robot
+            e = self.world.base_error
             msg: P.GroundTruth = {
-                "v": P.VERSION, "header": P.header(), "robot": self._pose(),
+                "v": P.VERSION, "header": P.header(),
+                "robot": {"x": r["x"] + e[0], "y": r["y"] + e[1], "yaw": r["yaw"]},
                 "objects": self.world.truth(), "holding": self.world.holding,
                 "faults": list(self.faults.fired),
             }
@@ -437,6 +450,11 @@ class MockFetch:
             self._feedback(gid, "navigating", (k + 1) / steps)
         with self.lock:
             self.world.robot = {"x": pose["x"], "y": pose["y"], "yaw": pose["yaw"]}
+            if (m := self.faults.localisation_error()) > 0:
+                # Uniform in the disk of radius m: the base is off, and does not know it.
+                rho, phi = m * math.sqrt(self.world.rng.random()), self.world.rng.uniform(
+                    -math.pi, math.pi)
+                self.world.base_error = (rho * math.cos(phi), rho * math.sin(phi))
         return {"status": "succeeded"}
 
     def _arm(self, gid: int, phases: list[str]) -> P.Outcome | None:
@@ -461,8 +479,10 @@ class MockFetch:
                 return failed("grasp_missed", "the gripper closed on nothing (injected)")
             if self.faults.needs_turn(obj, cmd["yaw"]):
                 return failed("grasp_missed", "the fingers slid off at this yaw (injected)")
+            if self.faults.needs_offset(obj, (p[0], p[1])):
+                return failed("grasp_missed", "a finger landed on the rim (injected)")
             at = self.world.objects.get(obj)
-            if at is None or dist(at, p) > 0.015:
+            if at is None or dist(at, self.world.true_point(p)) > 0.015:
                 return failed("grasp_missed", f"no {obj} at {p}")
             del self.world.objects[obj]
             self.world.holding = obj
@@ -489,9 +509,10 @@ class MockFetch:
         with self.lock:
             if self.faults.blocks(obj):
                 return failed("placement_blocked", "something is in the way (injected)")
-            if not self.world.free(p):
+            lands = self.world.true_point(p)
+            if not self.world.free(lands):
                 return failed("placement_blocked", f"{p} overlaps another object")
-            self.world.objects[obj] = [p[0], p[1]]
+            self.world.objects[obj] = lands
             self.world.holding = None
         self._arm(gid, ["open", "retreat"])
         return {"status": "succeeded"}

@@ -77,6 +77,8 @@ class World:
     seed: int = 0
     noise: float = 0.001
     holding: str | None = None
+    #: Where the base truly is minus where it reports being (localisation error, m).
+    base_error: tuple[float, float] = (0.0, 0.0)
     rng: random.Random = field(init=False)
 
     def __post_init__(self):
@@ -116,11 +118,21 @@ class World:
                 return p
         raise RuntimeError("no free spot on the table")
 
-    def observed(self) -> list[ObservedObject]:
-        """Objects on the table with Gaussian position noise (sigma = ``noise``)."""
+    def observed(self, hide: set[str] | None = None,
+                 bias: dict[str | None, tuple[float, float]] | None = None
+                 ) -> list[ObservedObject]:
+        """Objects on the table with Gaussian position noise (sigma = ``noise``), as the
+        robot sees them: from where it believes it stands (off by ``base_error``), off by
+        ``bias`` (by name; ``None`` for every object), without the ``hide`` ones."""
         out: list[ObservedObject] = []
+        biases = bias or {}
         for name in sorted(self.objects):
+            if hide and name in hide:
+                continue
+            b = biases.get(name, biases.get(None, (0.0, 0.0)))
             x, y = self.objects[name]
+            x += b[0] - self.base_error[0]
+            y += b[1] - self.base_error[1]
             n = self.noise
             out.append({
                 "name": name,
@@ -134,6 +146,10 @@ class World:
         c, s = math.cos(self.robot["yaw"]), math.sin(self.robot["yaw"])
         fx, fy = c * dx + s * dy, -s * dx + c * dy
         return 0.2 <= math.hypot(fx, fy) <= 1.0 and fx > 0
+
+    def true_point(self, p) -> list[float]:
+        """Where a point the robot aims at (in the frame it believes) truly is."""
+        return [p[0] + self.base_error[0], p[1] + self.base_error[1]]
 
     def truth(self) -> list[ObservedObject]:
         return [{"name": n, "position": list(p)} for n, p in sorted(self.objects.items())]

@@ -117,3 +117,49 @@ def test_a_blocked_stand_stays_blocked_and_others_are_free():
     assert not f.stand_blocked(5, (0.45, -0.35)), "15 cm along the edge is free"
     assert f.fired == ["stand_blocked"]
     assert f.stand_blocked(9, (0.3, -0.35)), "blocked for good"
+
+
+def test_grasp_needs_offset_misses_until_the_aim_moves():
+    f = F.Faults(F.parse({"faults": [{"kind": "grasp_needs_offset", "object": "a"}]}))
+    assert f.needs_offset("a", (0.5, 0.5)), "the first pick misses"
+    assert f.needs_offset("a", (0.503, 0.5)) and f.fired == [], "3 mm is the same aim"
+    assert not f.needs_offset("a", (0.508, 0.5)), "8 mm off: it holds"
+    assert f.fired == ["grasp_needs_offset"]
+    assert not f.needs_offset("a", (0.5, 0.5)), "spent"
+
+
+def test_missed_and_false_detections_fire_in_a_row_from_their_observation():
+    f = F.Faults(F.parse({"faults": [
+        {"kind": "missed_detection", "object": "a", "at_observation": 2, "times": 2},
+        {"kind": "false_detection", "at_observation": 3, "name": "g", "position": [0.1, 0.2]}]}))
+    assert f.missed(1, ["a", "b"]) == set()
+    assert f.missed(2, ["a", "b"]) == {"a"}
+    assert f.missed(3, ["a", "b"]) == {"a"}
+    assert f.missed(4, ["a", "b"]) == set(), "two in a row, then seen"
+    assert f.ghost(2) is None
+    g = f.ghost(3)
+    assert g is not None and g["name"] == "g" and g["position"] == [0.1, 0.2]
+    assert f.ghost(4) is None
+    assert sorted(f.fired) == ["false_detection", "missed_detection", "missed_detection"]
+
+
+def test_bias_and_localisation_error_hold_for_good_and_fire_once():
+    f = F.Faults(F.parse({"faults": [{"kind": "perception_bias", "offset": [0.01, -0.02]},
+                                     {"kind": "localisation_error", "max_m": 0.004}]}))
+    assert f.biases() == {None: (0.01, -0.02)} and f.biases() == {None: (0.01, -0.02)}
+    assert f.localisation_error() == 0.004 and f.localisation_error() == 0.004
+    assert sorted(f.fired) == ["localisation_error", "perception_bias"]
+    none = F.Faults()
+    assert none.biases() == {} and none.localisation_error() == 0.0
+
+
+def test_the_world_is_seen_from_where_the_base_believes_it_stands():
+    w = World(table=TABLE, radius=0.04, objects={"a": [1.0, 0.3]},
+              robot={"x": 0, "y": 0, "yaw": 0}, noise=0.0)
+    w.base_error = (0.003, -0.002)
+    (o,) = w.observed(bias={None: (0.001, 0.0), "b": (0.5, 0.5)})
+    assert o["position"] == pytest.approx([1.0 - 0.003 + 0.001, 0.3 + 0.002])
+    # Aiming at what it sees (without the bias) reaches the true object.
+    seen = [1.0 - 0.003, 0.3 + 0.002]
+    assert w.true_point(seen) == pytest.approx([1.0, 0.3])
+    assert w.observed(hide={"a"}) == []

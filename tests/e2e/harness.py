@@ -48,7 +48,8 @@ class Stack:
                  planner_iterations: int | None = None, replay_log: Path | None = None,
                  objects: dict | None = None, echo: bool = False, router: bool = False,
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
-                 planner: str | None = "serve"):
+                 planner: str | None = "serve", robot: dict | None = None,
+                 holding: str | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -69,6 +70,8 @@ class Stack:
         self.max_replans = max_replans
         # "serve" (planner serve), "rogue:<mode>" (tests/e2e/rogue_planner.py) or None.
         self.planner = planner
+        self.robot = robot or START_POSE
+        self.holding = holding
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
         self.session = None
@@ -129,7 +132,7 @@ max_replans = {self.max_replans}
             scene = self.tmp / "scene.json"
             scene.write_text(json.dumps({
                 "table": TABLE.__dict__, "radius": RADIUS, "objects": self.start_objects,
-                "robot": START_POSE}))
+                "robot": self.robot, "holding": self.holding}))
             args = [sys.executable, "-m", "rearrange_bridges", "mock", "--scene", str(scene),
                     "--robot-id", self.robot_id, "--connect", self.endpoint,
                     "--seed", str(self.seed), "--noise", str(self.noise),

@@ -4,6 +4,7 @@ endpoint. Every test checks the mock's ground truth and the executor's own event
 from __future__ import annotations
 
 import json
+import math
 import random
 import re
 import subprocess
@@ -35,17 +36,19 @@ def run_task(stack: Stack, timeout: float = 120) -> tuple[dict, dict]:
     return final, stack.truth()
 
 
-def check_success(stack: Stack, final: dict, truth: dict) -> None:
+def check_success(stack: Stack, final: dict, truth: dict, tol: float = 1e-6) -> None:
+    """Succeeded, every object once and at its goal (within ``tol``: exactly, unless the
+    robot is not where it believes), and the executor's log agrees with the ground truth."""
     assert final["state"] == "succeeded", final
     assert final["not_at_goal"] == []
     assert_conserved(truth, stack.goals)
-    assert_at_goals(truth, stack.goals)
+    assert_at_goals(truth, stack.goals, tol)
     # The executor's log tells the same story: its last successful place of every object
     # is where the object truly is.
     story = log_story(stack.entries())
     pos = positions(truth)
     for name in stack.goals:
-        assert dist(story[name], pos[name]) < 1e-9, name
+        assert dist(story[name], pos[name]) <= max(tol, 1e-9), name
     ev = events(stack.entries())
     assert ev[-1]["step"] == "task" and ev[-1]["phase"] == {"phase": "succeeded"}
 
@@ -68,6 +71,9 @@ EXPECTED_EVENT = {
     "stand_blocked": ("navigate", "navigation_failed"),
     "crash": ("wait_for_robot", None),
     "perception_dropout": ("observe", "perception"),
+    "grasp_offset": ("pick", "grasp_missed"),
+    "missed_detection": ("observe", "object_missed"),
+    "false_detection": ("observe", "unknown_object"),
 }
 
 
@@ -311,3 +317,105 @@ def test_planner_down_waits_then_the_fallback_finishes(tmp_path):
             ["started"]
         states = [e["msg"]["state"] for e in s.entries() if e["key"].endswith("executor/status")]
         assert "waiting_for_planner" in states
+
+
+def counts(status: dict) -> dict:
+    return (status.get("metrics") or {}).get("counts", {})
+
+
+@pytest.mark.parametrize("scenario", ["missed_detection", "false_detection"])
+def test_a_flickering_detection_costs_no_replan(tmp_path, scenario):
+    """Missed and false detections are absorbed by the executor's filter: the task finishes
+    without a replan, nothing is planned around a ghost, no command names one."""
+    with Stack(tmp_path, n=10, seed=2, scenario=scenario) as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        assert final["replans"] == 0, final
+        c = counts(final)
+        if scenario == "missed_detection":
+            assert c.get("perception.held_over", 0) >= 3, c
+        else:
+            assert c.get("perception.ignored", 0) == 2 and "perception.confirmed" not in c, c
+            assert all("ghost" not in json.dumps(cmd) for cmd in commands(s.log))
+
+
+def test_a_perception_bias_below_tolerance_is_worked_through(tmp_path):
+    with Stack(tmp_path, n=8, seed=5, scenario="perception_bias") as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        assert truth["faults"] == ["perception_bias"]
+        # The executor saw every object off by the bias: its last look disagrees with the
+        # truth by about 7 mm, while the truth is exact.
+        seen = [e["msg"] for e in s.entries() if e["key"].endswith("robot/observe")
+                and e["dir"] == "in"][-1]
+        pos = positions(truth)
+        off = [dist(o["position"], pos[o["name"]]) for o in seen["objects"]]
+        assert min(off) > 0.004, off
+
+
+def test_localisation_error_lands_objects_within_it(tmp_path):
+    max_m = F.load(SCENARIOS / "localisation_error.json")[0]["max_m"]
+    with Stack(tmp_path, n=8, seed=6, scenario="localisation_error") as s:
+        final, truth = run_task(s)
+        # Objects land where the true base aims; the executor stops when, seen from its last
+        # stand, every object is within tolerances.at_goal (0.01) of its goal.
+        check_success(s, final, truth, tol=0.01 + 2 * max_m)
+        assert truth["faults"] == ["localisation_error"]
+        pos = positions(truth)
+        off = [dist(pos[n], g) for n, g in s.goals.items()]
+        assert max(off) > 1e-6, "the error was really there"
+
+
+def crowd(seed: int, gap: float) -> tuple[dict, str, str]:
+    """A generated start scene with `o1` moved to `gap` from `o0` (centre to centre), on the
+    table and clear of the others."""
+    start, _ = generate(6, seed, TABLE, 0.04)
+    a = start["o0"]
+    for k in range(16):
+        th = 2 * math.pi * k / 16
+        p = [a[0] + gap * math.cos(th), a[1] + gap * math.sin(th)]
+        t = TABLE.to_table(p)
+        if not (0.05 <= t[0] <= TABLE.width - 0.05 and 0.05 <= t[1] <= TABLE.depth - 0.05):
+            continue
+        if all(dist(p, q) >= 0.09 for n, q in start.items() if n not in ("o0", "o1")):
+            start["o1"] = p
+            return start, "o0", "o1"
+    raise AssertionError("no room beside o0")
+
+
+def test_objects_seen_overlapping_are_pushed_apart_and_the_task_runs(tmp_path):
+    # o1 truly 2R + 2 mm from o0, seen 6 mm nearer: the disks seem to overlap by 4 mm, below
+    # tolerances.overlap_noise (0.01), in every look.
+    start, a, b = crowd(3, 0.082)
+    u = [(start[a][i] - start[b][i]) / 0.082 for i in range(2)]
+    spec = {"name": "overlap", "description": "o1 seen 6 mm towards o0",
+            "faults": [{"kind": "perception_bias", "object": b,
+                        "offset": [0.006 * u[0], 0.006 * u[1]]}]}
+    scenario = tmp_path / "overlap.json"
+    scenario.write_text(json.dumps(spec))
+    with Stack(tmp_path, n=6, seed=3, objects=start, scenario=scenario) as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        ev = events(s.entries())
+        refused = [e for e in ev if e["step"] == "observe"
+                   and e["phase"] == {"phase": "failed", "reason": "unplannable"}]
+        assert len(refused) == 2, "looked again retries.unplannable times"
+        assert any(e["step"] == "observe" and "pushed apart" in e["detail"] for e in ev)
+
+
+def test_the_put_down_drives_back_when_caught_away_from_the_table(tmp_path):
+    # The robot starts far from the table with o0 in the gripper: no free spot is in reach,
+    # so the put-down drives back first, then the task runs.
+    start, goals = generate(6, 4, TABLE, 0.04)
+    start.pop("o0")
+    with Stack(tmp_path, n=6, seed=4, objects=start, holding="o0",
+               robot={"x": 3.0, "y": 2.5, "yaw": 0.0}) as s:
+        final, truth = run_task(s)
+        check_success(s, final, truth)
+        ev = events(s.entries())
+        back = [i for i, e in enumerate(ev)
+                if e["step"] == "put_down" and "driving back" in e["detail"]]
+        assert back, "drove back"
+        assert ev[back[0] + 1]["step"] == "navigate"
+        assert any(e["step"] == "put_down" and e["phase"] == {"phase": "succeeded"}
+                   for e in ev[back[0]:])

@@ -158,6 +158,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     "perception.confirmed",
                 ),
             };
+            if matches!(n, Note::HeldOver { .. } | Note::Ignored { .. }) {
+                // A flicker absorbed without a replan.
+                self.status.faults_recovered += 1;
+            }
             self.count(count);
             self.event(EventStep::Observe, reason, Some(name), detail);
         }
