@@ -67,4 +67,6 @@ k = sum(1 for n, g in goals.items() if n in pos and math.dist(pos[n], g) <= 0.01
 status = [json.loads(l) for l in open(f"{out}/operator.log") if l.startswith("{")][-1]
 print(f"objects at goal: {k}/{len(goals)}, replans: {status['replans']}, "
       f"faults recovered: {status['faults_recovered']}")
+counts = (status.get("metrics") or {}).get("counts", {})
+print("rules fired: " + (", ".join(f"{r} {n}" for r, n in sorted(counts.items())) or "none"))
 PYEOF

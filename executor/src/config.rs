@@ -54,6 +54,9 @@ pub struct ObjectConfig {
     pub pregrasp_height: f64,
     /// The straight descent and lift are sent as IK waypoints at most this far apart (m).
     pub descent_step: f64,
+    /// The open fingers and the descending gripper keep at least this far (m) from every
+    /// neighbouring object and from the table; a grasp yaw that does not is refused.
+    pub finger_clearance: f64,
 }
 
 /// The gripper goals sent with picks and places (as `control_msgs/GripperCommand`).
@@ -201,6 +204,7 @@ impl Default for ObjectConfig {
             height: 0.06,
             pregrasp_height: 0.10,
             descent_step: 0.02,
+            finger_clearance: 0.005,
         }
     }
 }
@@ -364,6 +368,14 @@ impl Config {
                 return Err(ConfigError::Invalid(format!("{name} must be at least 1")));
             }
         }
+        if !(self.objects.finger_clearance.is_finite() && self.objects.finger_clearance >= 0.0) {
+            return Err(ConfigError::Invalid(format!(
+                "objects.finger_clearance must be a number >= 0, got {}",
+                self.objects.finger_clearance
+            )));
+        }
+        robot_description::clearance::Gripper::fetch(self.gripper.open_width)
+            .map_err(|e| ConfigError::Invalid(format!("gripper.open_width: {e}")))?;
         if !(self.retries.grasp_offset.is_finite()
             && (0.0..=0.02).contains(&self.retries.grasp_offset))
         {

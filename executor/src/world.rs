@@ -16,9 +16,12 @@ use protocol::Pose2;
 use protocol::Xy;
 use protocol::operator::Task;
 use protocol::robot::Observation;
+use protocol::robot::ObservedObject;
 use rearrange_types::wrap_angle;
+use robot_description::clearance::{Gripper, Surroundings};
 use robot_description::kinematics::IkOptions;
-use robot_description::{Chain, PlannerUnits, TableError};
+use robot_description::table::YawChoice;
+use robot_description::{Chain, GraspTarget, PlannerUnits, TableError};
 use std::collections::BTreeMap;
 
 /// Unit conversion and scene questions for one configuration.
@@ -26,6 +29,9 @@ use std::collections::BTreeMap;
 pub struct World {
     pub cfg: Config,
     pub chain: Chain,
+    /// The gripper's collision boxes, open `gripper.open_width`; `Err` (a configuration
+    /// `Config::check` refuses) refuses every grasp with the reason.
+    pub gripper: Result<Gripper, String>,
 }
 
 /// A problem built from an observation, with the index -> name map.
@@ -37,9 +43,11 @@ pub struct Built {
 
 impl World {
     pub fn new(cfg: Config) -> Self {
+        let gripper = Gripper::fetch(cfg.gripper.open_width).map_err(|e| e.to_string());
         Self {
             cfg,
             chain: Chain::fetch(),
+            gripper,
         }
     }
 
@@ -282,26 +290,42 @@ impl World {
         ))
     }
 
-    /// Resolves a pick or place at `p` from `base` through the IK.
+    /// Resolves a pick (`picking`) or place of `object` at `p` from `base` through the IK
+    /// and the grasp clearance check against `seen` (the objects on the table): the first
+    /// yaw of `robot_description::table::GRASP_YAWS`, from the `turn`-th on, that the arm
+    /// reaches and the open fingers and descending gripper clear by
+    /// `objects.finger_clearance`. For a pick the object itself only has to fit between the
+    /// fingers; for a place it is in the gripper, not on the table.
     pub fn manipulation(
         &self,
         base: &Pose2,
         object: &str,
         p: Xy,
-    ) -> Result<Manipulation, TableError> {
-        self.manipulation_turned(base, object, p, 0)
-    }
-
-    /// As [`World::manipulation`], with the grasp yaws tried from the `turn`-th on
-    /// (`TableGeometry::overhand_grasp_turned`).
-    pub fn manipulation_turned(
-        &self,
-        base: &Pose2,
-        object: &str,
-        p: Xy,
         turn: usize,
-    ) -> Result<Manipulation, TableError> {
-        let g = self.cfg.table.overhand_grasp_turned(
+        seen: &[ObservedObject],
+        picking: bool,
+    ) -> Result<(Manipulation, YawChoice), TableError> {
+        let objects: Vec<(&str, Xy)> = seen
+            .iter()
+            .filter(|o| picking || o.name != object)
+            .map(|o| (o.name.as_str(), o.position))
+            .collect();
+        let around = Surroundings {
+            table: &self.cfg.table,
+            objects: &objects,
+            radius: self.cfg.objects.radius,
+            height: self.cfg.objects.height,
+            margin: self.cfg.objects.finger_clearance,
+            target: picking.then_some(object),
+        };
+        let sweep = self.cfg.objects.pregrasp_height;
+        let clear = |t: &GraspTarget| match &self.gripper {
+            Ok(g) => g
+                .contact(&t.pose(), sweep, &around)
+                .map_or(Ok(()), |c| Err(c.to_string())),
+            Err(e) => Err(format!("no gripper model: {e}")),
+        };
+        let (g, choice) = self.cfg.table.overhand_grasp_clear(
             &self.chain,
             base,
             p,
@@ -309,6 +333,7 @@ impl World {
             self.cfg.objects.pregrasp_height,
             &IkOptions::default(),
             turn,
+            &clear,
         )?;
         let d = self.cfg.table.descent(
             &self.chain,
@@ -322,14 +347,15 @@ impl World {
             a.copy_from_slice(q.as_slice());
             a
         };
-        Ok(Manipulation {
+        let m = Manipulation {
             object: object.into(),
             position: p,
             yaw: wrap_angle(base.yaw + g.target.yaw),
             joints: self.chain.joint_names(),
             pregrasp: arr(&g.pregrasp),
             descent: d.iter().map(arr).collect(),
-        })
+        };
+        Ok((m, choice))
     }
 
     /// Where retry `attempt` (1 = the first retry) aims a grasp at an object seen at `p`

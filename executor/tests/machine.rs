@@ -1017,3 +1017,113 @@ fn a_grasp_retry_aims_off_the_seen_centre() {
     assert_eq!(r.status.state, State::Failed, "{:?}", r.status);
     conserved(&r.world);
 }
+
+#[test]
+fn the_grasp_yaw_turns_so_the_fingers_clear_a_neighbour() {
+    // `n` (not in the task) stands 9 cm beside `a`'s pick and place along the table's
+    // front: the bearing yaw opens the fingers along that line, into `n`.
+    let (mut objs, task) = scene();
+    objs.push(("n", [0.29, 0.15]));
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    let r = run_on(w, &task);
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    for g in &task.goals {
+        assert!(
+            dist(r.world.objects[&g.name], g.position) < 1e-9,
+            "{}",
+            g.name
+        );
+    }
+    assert!(counted(&r.status, "grasp.clearance_refused") >= 1);
+    assert!(counted(&r.status, "grasp.yaw.quarter_turn") >= 1);
+    assert!(counted(&r.status, "grasp.yaw.bearing") >= 1);
+    let ev = r.rec.events.lock().unwrap().clone();
+    let refused: Vec<_> = ev
+        .iter()
+        .filter(|e| {
+            e.phase
+                == EventPhase::Failed {
+                    reason: "clearance".into(),
+                }
+        })
+        .collect();
+    assert!(!refused.is_empty());
+    assert!(
+        refused.iter().any(|e| e.detail.contains("`n`")),
+        "{:?}",
+        refused.iter().map(|e| &e.detail).collect::<Vec<_>>()
+    );
+}
+
+/// `a` at (0.6, 0.4) with `k` neighbours `radius` away, the first at `first` degrees, and a
+/// task that only moves `a`.
+fn ringed(k: usize, radius: f64, first: f64) -> (FakeWorld, Task) {
+    let names = ["e1", "e2", "e3", "e4", "e5", "e6", "e7", "e8"];
+    let mut objs = vec![("a", [0.6, 0.4])];
+    for (i, n) in names.iter().take(k).enumerate() {
+        let th = (first + 360.0 / k as f64 * i as f64).to_radians();
+        objs.push((n, [0.6 + radius * th.cos(), 0.4 + radius * th.sin()]));
+    }
+    let task = Task {
+        task_id: "t-ringed".into(),
+        header: protocol::Header::map(),
+        goals: vec![ObjectGoal {
+            name: "a".into(),
+            position: [1.0, 0.7],
+        }],
+    };
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    (w, task)
+}
+
+#[test]
+fn a_grasp_blocked_from_one_stand_is_made_from_the_next() {
+    // Four neighbours 10 cm away at 22.5 + k 90 degrees: from the first stand every yaw puts
+    // a finger on one of them; the next stand comes at `a` from another bearing, where an
+    // eighth turn clears.
+    let (w, task) = ringed(4, 0.10, 22.5);
+    let r = run_on(w, &task);
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    assert_eq!(r.world.objects["a"], [1.0, 0.7]);
+    assert!(counted(&r.status, "grasp.blocked") >= 1, "{:?}", r.status);
+    assert_eq!(r.status.replans, 0);
+}
+
+#[test]
+fn a_grasp_no_yaw_clears_is_refused_without_touching_the_robot() {
+    // Eight neighbours 10.5 cm away all round: whatever the bearing, every yaw's finger line
+    // passes within reach of one. The pick is never sent; the task fails after its replans,
+    // with the neighbours named.
+    let (w, task) = ringed(8, 0.105, 0.0);
+    let mut cfg = config();
+    cfg.retries.max_replans = 1;
+    let (tx, rx) = channel();
+    let robot = FakeRobot::new(w, Some(tx));
+    let shared = robot.world.clone();
+    let mut ex = Executor::new(
+        cfg,
+        robot,
+        FakePlanner::default(),
+        rx,
+        Box::new(Record::default()),
+    );
+    let s = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    assert_eq!(s.state, State::Failed, "{s:?}");
+    assert!(counted(&s, "grasp.blocked") >= 2, "{s:?}");
+    assert!(s.message.contains("clears its neighbours"), "{}", s.message);
+    assert!(
+        world.commands.iter().all(|c| !c.starts_with("pick")),
+        "{:?}",
+        world.commands
+    );
+    assert_eq!(world.objects["a"], [0.6, 0.4], "nothing moved");
+}

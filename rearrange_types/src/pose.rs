@@ -24,6 +24,12 @@ impl Pose2 {
         [c * dx + s * dy, -s * dx + c * dy]
     }
 
+    /// A point in this pose's frame in the world: the inverse of [`Pose2::to_local`].
+    pub fn to_world(&self, l: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.yaw.sin_cos();
+        [self.x + c * l[0] - s * l[1], self.y + s * l[0] + c * l[1]]
+    }
+
     pub fn is_finite(&self) -> bool {
         self.x.is_finite() && self.y.is_finite() && self.yaw.is_finite()
     }
@@ -57,6 +63,18 @@ impl PoseTolerance {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn to_world_undoes_to_local() {
+        let p = Pose2::new(1.5, -0.3, 2.2);
+        for q in [[0.0, 0.0], [0.7, -1.1], [-2.0, 0.4]] {
+            let back = p.to_world(p.to_local(q));
+            assert!((back[0] - q[0]).abs() < 1e-12 && (back[1] - q[1]).abs() < 1e-12);
+        }
+        // Forward is the heading: one metre ahead of a base facing +y is +y.
+        let a = Pose2::new(0.0, 0.0, PI / 2.0).to_world([1.0, 0.0]);
+        assert!(a[0].abs() < 1e-12 && (a[1] - 1.0).abs() < 1e-12);
+    }
 
     #[test]
     fn yaw_is_compared_modulo_two_pi() {

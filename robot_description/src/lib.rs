@@ -10,10 +10,14 @@
 //!   `(x, y, z)` with a yaw); unreachable targets are errors, never approximations.
 //! * [`table`]: the table in the world frame, approach poses at the closest edge, the reach
 //!   test with pre-grasp, and the mapping from planner units to metres.
+//! * [`clearance`]: the gripper's collision boxes from the URDF, fingers open, checked with
+//!   parry against the neighbouring objects and the table along the descent, so a grasp
+//!   yaw can be chosen that clears them.
 //! * [`reach`]: a reach map built from the IK, for quick coverage questions.
 //!
 //! Units are metres and radians throughout; see [`table`] for the planner's units.
 
+pub mod clearance;
 pub mod config;
 pub mod error;
 pub mod kinematics;

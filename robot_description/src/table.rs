@@ -72,6 +72,38 @@ pub enum TableError {
         #[source]
         source: IkError,
     },
+    #[error(
+        "no grasp yaw at ({x:.3}, {y:.3}) m from base pose {base:?} clears its surroundings: {reasons}"
+    )]
+    Blocked {
+        x: f64,
+        y: f64,
+        base: Pose2,
+        /// What each reachable yaw would hit.
+        reasons: String,
+    },
+}
+
+/// The grasp yaws, relative to the bearing from the base, in the order they are tried:
+/// the bearing, a quarter turn either way (the reach test), then eighth turns, tried only
+/// when a reachable yaw was refused for clearance.
+pub const GRASP_YAWS: [(f64, &str); 7] = [
+    (0.0, "bearing"),
+    (PI / 2.0, "quarter_turn"),
+    (-PI / 2.0, "quarter_turn"),
+    (PI / 4.0, "eighth_turn"),
+    (-PI / 4.0, "eighth_turn"),
+    (3.0 * PI / 4.0, "eighth_turn"),
+    (-3.0 * PI / 4.0, "eighth_turn"),
+];
+
+/// How a grasp's yaw was chosen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct YawChoice {
+    /// The rule of [`GRASP_YAWS`] that gave the yaw.
+    pub rule: &'static str,
+    /// Reachable yaws refused before it, with what they would hit.
+    pub refused: Vec<String>,
 }
 
 /// How the base stands off the table.
@@ -290,15 +322,52 @@ impl TableGeometry {
         opts: &IkOptions,
         turn: usize,
     ) -> Result<OverhandGrasp, TableError> {
+        self.overhand_grasp_clear(
+            chain,
+            base,
+            p,
+            object_height,
+            pregrasp_height,
+            opts,
+            turn,
+            &|_| Ok(()),
+        )
+        .map(|(g, _)| g)
+    }
+
+    /// [`TableGeometry::overhand_grasp_turned`] with every reachable yaw also asked
+    /// `clear` (the target in the world frame: `Err` says what the hand would hit); the first
+    /// yaw that is reachable and clear wins. When a reachable yaw was refused, the eighth
+    /// turns of [`GRASP_YAWS`] are tried too; when none clears, [`TableError::Blocked`]
+    /// names what each would hit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn overhand_grasp_clear(
+        &self,
+        chain: &Chain,
+        base: &Pose2,
+        p: [f64; 2],
+        object_height: f64,
+        pregrasp_height: f64,
+        opts: &IkOptions,
+        turn: usize,
+        clear: &dyn Fn(&GraspTarget) -> Result<(), String>,
+    ) -> Result<(OverhandGrasp, YawChoice), TableError> {
         let t0 = self.grasp_target(base, p, object_height);
         let opts = IkOptions {
             min_joint_height: Some(self.height + 0.01),
             ..opts.clone()
         };
         let mut last = None;
-        let yaws = [0.0, PI / 2.0, -PI / 2.0];
-        for k in 0..3 {
-            let dyaw = yaws[(k + turn) % 3];
+        let mut refused = Vec::new();
+        for k in 0..GRASP_YAWS.len() {
+            // The reach test's three yaws, rotated by `turn`; the eighths after them.
+            let (dyaw, rule) = if k < 3 {
+                GRASP_YAWS[(k + turn) % 3]
+            } else if refused.is_empty() {
+                break;
+            } else {
+                GRASP_YAWS[k]
+            };
             let target = GraspTarget {
                 yaw: wrap_angle(t0.yaw + dyaw),
                 ..t0
@@ -315,15 +384,35 @@ impl TableGeometry {
             // move down.
             match chain.ik(&target, Torso::Fixed(pre[0]), &pre, &opts) {
                 Ok(grasp) => {
-                    return Ok(OverhandGrasp {
+                    let world = GraspTarget {
+                        position: {
+                            let w = base.to_world([target.position[0], target.position[1]]);
+                            [w[0], w[1], target.position[2]]
+                        },
+                        yaw: wrap_angle(base.yaw + target.yaw),
+                    };
+                    if let Err(why) = clear(&world) {
+                        refused.push(format!("{rule} ({:+.2} rad): {why}", dyaw));
+                        continue;
+                    }
+                    let g = OverhandGrasp {
                         base: *base,
                         target,
                         pregrasp: pre,
                         grasp,
-                    });
+                    };
+                    return Ok((g, YawChoice { rule, refused }));
                 }
                 Err(e) => last = Some(e),
             }
+        }
+        if !refused.is_empty() {
+            return Err(TableError::Blocked {
+                x: p[0],
+                y: p[1],
+                base: *base,
+                reasons: refused.join("; "),
+            });
         }
         Err(TableError::OutOfReach {
             x: p[0],

@@ -184,3 +184,55 @@ fn planner_units_map_to_metres_and_back() {
         })
     ));
 }
+
+#[test]
+fn the_clearance_filter_picks_the_first_clear_yaw_in_order() {
+    let c = Chain::fetch();
+    let t = table();
+    let opts = IkOptions::default();
+    let p = t.to_world([0.6, 0.15]);
+    let base = t.approach_pose(p, &Approach::default()).unwrap();
+    let bearing = {
+        let l = base.to_local(p);
+        base.yaw + l[1].atan2(l[0])
+    };
+    let turn = |w: f64| rearrange_types::wrap_angle(w - bearing).abs();
+    // Refuse the bearing: the next yaw in order is a quarter turn, and the refusal is kept.
+    let refuse_bearing = |g: &robot_description::GraspTarget| {
+        if turn(g.yaw) < 1e-6 {
+            Err("fingers on `n`".to_string())
+        } else {
+            Ok(())
+        }
+    };
+    let (g, choice) = t
+        .overhand_grasp_clear(&c, &base, p, 0.06, 0.10, &opts, 0, &refuse_bearing)
+        .unwrap();
+    assert_eq!(choice.rule, "quarter_turn");
+    assert_eq!(choice.refused.len(), 1);
+    assert!(choice.refused[0].contains("fingers on `n`"));
+    assert!((turn(base.yaw + g.target.yaw) - std::f64::consts::FRAC_PI_2).abs() < 1e-6);
+    // Refuse everything but the eighth turns: they are tried once a reachable yaw was refused.
+    let eighths_only = |g: &robot_description::GraspTarget| {
+        let d = turn(g.yaw);
+        if (d - std::f64::consts::FRAC_PI_4).abs() < 1e-6
+            || (d - 0.75 * std::f64::consts::PI).abs() < 1e-6
+        {
+            Ok(())
+        } else {
+            Err("blocked".to_string())
+        }
+    };
+    let (_, choice) = t
+        .overhand_grasp_clear(&c, &base, p, 0.06, 0.10, &opts, 0, &eighths_only)
+        .unwrap();
+    assert_eq!(choice.rule, "eighth_turn");
+    // Refuse everything: blocked, with every reachable yaw's reason.
+    let e = t
+        .overhand_grasp_clear(&c, &base, p, 0.06, 0.10, &opts, 0, &|_| Err("no".into()))
+        .unwrap_err();
+    let TableError::Blocked { reasons, .. } = e else {
+        panic!("{e}");
+    };
+    assert!(reasons.matches("no").count() >= 3, "{reasons}");
+}

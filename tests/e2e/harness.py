@@ -231,8 +231,16 @@ max_replans = {self.max_replans}
         return wait_until(check, timeout, what)
 
     def wait_done(self, task_id: str, timeout: float = 120) -> dict:
-        return self.wait_status(lambda s: s["task_id"] == task_id and s["state"] in
-                                ("succeeded", "failed", "aborted"), timeout, f"{task_id} to end")
+        final = self.wait_status(lambda s: s["task_id"] == task_id and s["state"] in
+                                 ("succeeded", "failed", "aborted"), timeout, f"{task_id} to end")
+        # With REARRANGE_COUNTS set, every task's rule counts are appended there, so a run of
+        # the suite says how often each rule fired (scripts/rule-counts.py sums them).
+        if path := os.environ.get("REARRANGE_COUNTS"):
+            with open(path, "a") as f:
+                f.write(json.dumps({"test": os.environ.get("PYTEST_CURRENT_TEST", ""),
+                                    "counts": (final.get("metrics") or {}).get("counts", {})})
+                        + "\n")
+        return final
 
     def truth(self) -> dict:
         return self._ask(self.keys.ground_truth, {"v": P.VERSION})

@@ -30,6 +30,8 @@ pub enum Reason {
     ObjectMissed,
     /// An object nobody named is seen, not yet often enough to be believed.
     UnknownObject,
+    /// A grasp yaw the arm reaches was refused: the hand would hit a neighbour or the table.
+    Clearance,
     /// The scene cannot be made a planner problem (objects seen overlapping, ...).
     Unplannable,
     /// The object is not seen where it was just placed.
@@ -72,6 +74,7 @@ impl Reason {
             Self::ObjectMoved => "object_moved",
             Self::ObjectMissed => "object_missed",
             Self::UnknownObject => "unknown_object",
+            Self::Clearance => "clearance",
             Self::Unplannable => "unplannable",
             Self::PlacementNotConfirmed => "placement_not_confirmed",
             Self::PlannerUnavailable => "planner_unavailable",

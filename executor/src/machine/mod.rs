@@ -139,6 +139,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     placed: BTreeMap<String, [f64; 2]>,
     /// The flicker filter over this task's observations.
     tracker: Tracker,
+    /// The objects on the table in the last filtered observation: what a grasp must clear.
+    seen: Vec<protocol::robot::ObservedObject>,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -177,6 +179,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             carry: None,
             placed: BTreeMap::new(),
             tracker: Tracker::default(),
+            seen: Vec::new(),
         }
     }
 
@@ -696,7 +699,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         let from_here = here
             .filter(|h| self.cfg().tolerances.same_pose.same(h, &cands[0]))
-            .and_then(|h| self.world.manipulation(&h, name, p).ok().map(|m| (h, m)));
+            .and_then(|h| {
+                self.resolve(&h, name, p, 0, held.is_none())
+                    .ok()
+                    .map(|m| (h, m))
+            });
         if let Some(hm) = from_here {
             return Ok(hm);
         }
@@ -709,12 +716,26 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 String::new()
             };
             match self.preemptible(held, |ex| ex.navigate(base, Some(name))) {
-                Ok(at) => match self.world.manipulation(&at, name, p) {
+                Ok(at) => match self.resolve(&at, name, p, 0, held.is_none()) {
                     Ok(m) => {
                         if k > 0 {
                             self.status.faults_recovered += 1;
                         }
                         return Ok((at, m));
+                    }
+                    Err(e @ robot_description::TableError::Blocked { .. }) => {
+                        self.event(
+                            EventStep::Navigate,
+                            Reason::Robot(protocol::robot::Failure::Unreachable).failed(),
+                            Some(name),
+                            format!("{e}{next}"),
+                        );
+                        // The hand does not fit: another stand may come at it from a side
+                        // that clears, else the next plan (objects move) may.
+                        last = Some(Interrupt::Replan(format!(
+                            "no grasp of `{name}` clears its neighbours from any of {n} \
+                             approach poses: {e}"
+                        )));
                     }
                     Err(e) => {
                         self.event(

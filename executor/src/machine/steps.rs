@@ -97,7 +97,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
             if !f.pending() || look >= looks {
-                return Ok(self.snap(f.obs));
+                return Ok(self.snapped(f.obs));
             }
             look += 1;
         }
@@ -113,9 +113,55 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
             if !f.held_over(name) || look >= looks {
-                return Ok(self.snap(f.obs));
+                return Ok(self.snapped(f.obs));
             }
             look += 1;
+        }
+    }
+
+    /// The filtered observation snapped to where this executor put objects, kept as what
+    /// the next grasp must clear.
+    fn snapped(&mut self, o: Observation) -> Observation {
+        let o = self.snap(o);
+        self.seen = o.objects.clone();
+        o
+    }
+
+    /// A pick (`picking`) or place of `object` at `p` from `base`, its grasp yaw chosen to
+    /// clear what was last seen (`World::manipulation`); yaws refused for clearance are
+    /// logged and every choice is counted (`grasp.yaw.<rule>`, `grasp.clearance_refused`,
+    /// `grasp.blocked`).
+    pub(super) fn resolve(
+        &mut self,
+        base: &Pose2,
+        object: &str,
+        p: [f64; 2],
+        turn: usize,
+        picking: bool,
+    ) -> Result<Manipulation, robot_description::TableError> {
+        let r = self
+            .world
+            .manipulation(base, object, p, turn, &self.seen, picking);
+        let step = if picking {
+            EventStep::Pick
+        } else {
+            EventStep::Place
+        };
+        match r {
+            Ok((m, choice)) => {
+                for why in &choice.refused {
+                    self.count("grasp.clearance_refused");
+                    self.event(step, Reason::Clearance.failed(), Some(object), why.clone());
+                }
+                self.count(&format!("grasp.yaw.{}", choice.rule));
+                Ok(m)
+            }
+            Err(e) => {
+                if matches!(e, robot_description::TableError::Blocked { .. }) {
+                    self.count("grasp.blocked");
+                }
+                Err(e)
+            }
         }
     }
 
@@ -541,8 +587,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
         let target = self.world.grasp_target(at, o.position, attempt);
         self.count("grasp.retry_turned_and_offset");
-        self.world
-            .manipulation_turned(at, &m.object, target, attempt as usize)
+        self.resolve(at, &m.object, target, attempt as usize, true)
             .map_err(|e| Interrupt::Replan(format!("no turned grasp of `{}`: {e}", m.object)))
     }
 
@@ -620,7 +665,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut tried = 0;
         let nearest = spots.first().copied();
         for p in spots {
-            let Ok(m) = self.world.manipulation(&base, &held, p) else {
+            let Ok(m) = self.resolve(&base, &held, p, 0, false) else {
                 continue;
             };
             tried += 1;
