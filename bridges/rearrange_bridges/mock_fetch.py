@@ -481,6 +481,9 @@ class MockFetch:
                 return failed("grasp_missed", "the fingers slid off at this yaw (injected)")
             if self.faults.needs_offset(obj, (p[0], p[1])):
                 return failed("grasp_missed", "a finger landed on the rim (injected)")
+            hit = self.world.finger_hits(self.world.true_point(p), cmd["yaw"], ignore=obj)
+            if hit is not None:
+                return failed("collision", f"a finger came down on {hit}")
             at = self.world.objects.get(obj)
             if at is None or dist(at, self.world.true_point(p)) > 0.015:
                 return failed("grasp_missed", f"no {obj} at {p}")
@@ -510,6 +513,9 @@ class MockFetch:
             if self.faults.blocks(obj):
                 return failed("placement_blocked", "something is in the way (injected)")
             lands = self.world.true_point(p)
+            hit = self.world.finger_hits(lands, cmd["yaw"], ignore=obj)
+            if hit is not None:
+                return failed("collision", f"a finger came down on {hit}")
             if not self.world.free(lands):
                 return failed("placement_blocked", f"{p} overlaps another object")
             self.world.objects[obj] = lands

@@ -16,6 +16,12 @@ from .protocol import ObservedObject
 
 Edge = str  # "bottom" | "right" | "top" | "left"
 
+#: The Fetch gripper's fingers (its URDF's finger collision boxes) and the opening the
+#: executor commands before a grasp (m).
+FINGER_THICKNESS = 0.015
+FINGER_WIDTH = 0.025
+FINGER_OPENING = 0.10
+
 
 def closest_edge(
     width: float, height: float, p: tuple[float, float]
@@ -150,6 +156,27 @@ class World:
     def true_point(self, p) -> list[float]:
         """Where a point the robot aims at (in the frame it believes) truly is."""
         return [p[0] + self.base_error[0], p[1] + self.base_error[1]]
+
+    def finger_hits(self, aim, yaw: float, ignore: str | None = None,
+                    opening: float = FINGER_OPENING) -> str | None:
+        """The object a finger comes down on when the hand descends over (true) point
+        ``aim`` at grasp ``yaw``, or None. The fingers open along ``yaw + pi/2``; each is a
+        Fetch finger's footprint (1.5 cm thick, 2.5 cm wide) with its inner face
+        ``opening / 2`` from the aim."""
+        ux, uy = -math.sin(yaw), math.cos(yaw)  # the line the fingers open on
+        for name in sorted(self.objects):
+            if name == ignore:
+                continue
+            q = self.objects[name]
+            dx, dy = q[0] - aim[0], q[1] - aim[1]
+            along, across = dx * ux + dy * uy, -dx * uy + dy * ux
+            for side in (1.0, -1.0):
+                c = side * (opening / 2 + FINGER_THICKNESS / 2)
+                ex = max(abs(along - c) - FINGER_THICKNESS / 2, 0.0)
+                ey = max(abs(across) - FINGER_WIDTH / 2, 0.0)
+                if math.hypot(ex, ey) < self.radius:
+                    return name
+        return None
 
     def truth(self) -> list[ObservedObject]:
         return [{"name": n, "position": list(p)} for n, p in sorted(self.objects.items())]

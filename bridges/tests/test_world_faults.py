@@ -163,3 +163,16 @@ def test_the_world_is_seen_from_where_the_base_believes_it_stands():
     seen = [1.0 - 0.003, 0.3 + 0.002]
     assert w.true_point(seen) == pytest.approx([1.0, 0.3])
     assert w.observed(hide={"a"}) == []
+
+
+def test_a_finger_comes_down_on_a_neighbour_on_the_finger_line_only():
+    t = Table()
+    w = World(table=t, radius=0.04, objects={"a": [0.6, 0.4], "b": [0.6, 0.49]},
+              robot={"x": 0, "y": 0, "yaw": 0}, noise=0.0)
+    # yaw 0: the fingers open along y, where b stands 9 cm away.
+    assert w.finger_hits([0.6, 0.4], 0.0, ignore="a") == "b"
+    assert w.finger_hits([0.6, 0.4], math.pi, ignore="a") == "b", "the same line"
+    assert w.finger_hits([0.6, 0.4], math.pi / 2, ignore="a") is None
+    # Without ignoring the target, a finger 1.5 cm off its centre lands on it.
+    assert w.finger_hits([0.6, 0.415], math.pi / 2 + math.pi / 2, ignore="b") == "a"
+    assert w.finger_hits([0.6, 0.4], math.pi / 2, ignore="b") is None
