@@ -26,6 +26,8 @@ kind                   fields
                        nothing, in that many observations in a row
 ``perception_bias``    ``offset`` [dx, dy], optional ``object`` (every reported position, or
                        that object's, is off by it for good; fires at the first observation)
+``arm_unreachable``    ``at_command``, ``times`` (the first picks or places from then on say
+                       the arm cannot reach from where the base stands)
 ``localisation_error`` ``max_m`` (every navigation ends up to ``max_m`` from its goal, uniform
                        in a disk, while the base reports the goal: the objects are seen, the
                        grasp lands and the object is put down as from the true base; fires
@@ -54,6 +56,7 @@ SPEC = {
     "false_detection": ({"at_observation"}, {"times", "name", "position"}),
     "perception_bias": ({"offset"}, {"object"}),
     "localisation_error": ({"max_m"}, set()),
+    "arm_unreachable": ({"at_command"}, {"times"}),
 }
 
 
@@ -218,3 +221,7 @@ class Faults:
     def localisation_error(self) -> float:
         f = self._persistent("localisation_error")
         return 0.0 if f is None else float(f["max_m"])
+
+    def arm_unreachable(self, command_no: int) -> bool:
+        return self._take(lambda f: f["kind"] == "arm_unreachable"
+                          and command_no >= f["at_command"]) is not None

@@ -470,7 +470,7 @@ class MockFetch:
         with self.lock:
             if self.world.holding is not None:
                 return failed("bad_command", f"already holding {self.world.holding}")
-            if not self.world.reachable(p):
+            if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
         if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
             return early
@@ -505,7 +505,7 @@ class MockFetch:
                 self.world.holding = None
                 log(f"{obj} fell during transport, landed at {spot}")
                 return failed("nothing_held", "the object fell during transport (injected)")
-            if not self.world.reachable(p):
+            if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
         if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
             return early

@@ -38,6 +38,8 @@ pub struct Faults {
     pub operator: Vec<(usize, Control)>,
     /// The next picks fail with these reasons, in order (one per pick).
     pub pick_failures: Vec<Failure>,
+    /// The next places fail with these reasons, in order (one per place).
+    pub place_failures: Vec<Failure>,
     /// Objects whose picks miss until one is aimed at least 4 mm from where the first was.
     pub grasp_needs_offset: Vec<String>,
     /// (observation number from 1, object): the object is missing from that observation.
@@ -227,6 +229,11 @@ impl Manipulate for FakeRobot {
         let mut w = self.world.lock().unwrap();
         if w.holding.as_deref() != Some(m.object.as_str()) {
             return Err(failed(Failure::NothingHeld, "gripper is empty"));
+        }
+        if !w.faults.place_failures.is_empty() {
+            let reason = w.faults.place_failures.remove(0);
+            w.fired.push(format!("place_failure {}", reason.name()));
+            return Err(failed(reason, "the arm controller reported a failure"));
         }
         if let Some((name, at)) = w.faults.drop.clone()
             && name == m.object

@@ -1127,3 +1127,35 @@ fn a_grasp_no_yaw_clears_is_refused_without_touching_the_robot() {
     );
     assert_eq!(world.objects["a"], [0.6, 0.4], "nothing moved");
 }
+
+#[test]
+fn an_arm_that_cannot_reach_after_arrival_moves_to_the_next_stand() {
+    use protocol::robot::Failure;
+    let f = Faults {
+        pick_failures: vec![Failure::Unreachable],
+        place_failures: vec![Failure::Unreachable],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(
+        r.world.fired,
+        ["pick_failure unreachable", "place_failure unreachable"]
+    );
+    assert_eq!(r.status.replans, 0, "the next stand, not a replan");
+    assert_eq!(counted(&r.status, "approach.after_unreachable"), 2);
+    let ev = r.rec.events.lock().unwrap().clone();
+    let moved_on: Vec<_> = ev
+        .iter()
+        .filter(|e| e.step.name() == "navigate" && e.detail.contains("trying approach pose 2"))
+        .collect();
+    assert_eq!(moved_on.len(), 2, "{moved_on:?}");
+    // Every stand saying no ends the round: a replan, and the task still finishes.
+    let f = Faults {
+        pick_failures: vec![Failure::Unreachable; 4],
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert!(r.status.replans >= 1);
+}

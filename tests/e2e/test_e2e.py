@@ -74,6 +74,7 @@ EXPECTED_EVENT = {
     "grasp_offset": ("pick", "grasp_missed"),
     "missed_detection": ("observe", "object_missed"),
     "false_detection": ("observe", "unknown_object"),
+    "arm_unreachable": ("navigate", "unreachable"),
 }
 
 

@@ -635,8 +635,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (pick, pick_from): ([f64; 2], Option<protocol::Pose2>),
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
-        let (at, m) = self.stand_to_work(name, pick, pick_from, None, None)?;
-        self.preemptible(None, |ex| ex.pick(&at, &m))?;
+        let at = self.work_at(name, pick, pick_from, None, None, |ex, at, m| {
+            ex.preemptible(None, |ex| ex.pick(at, m))
+        })?;
         self.carry = Some(Carry {
             name: name.to_string(),
             place: Some(place),
@@ -645,8 +646,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if self.inbox.preempting().is_some() {
             self.act_on_commands(Some(name))?;
         }
-        let (_, m2) = self.stand_to_work(name, place, place_from, Some(name), Some(at))?;
-        self.preemptible(Some(name), |ex| ex.place(&m2))?;
+        self.work_at(name, place, place_from, Some(name), Some(at), |ex, _, m| {
+            ex.preemptible(Some(name), |ex| ex.place(m))
+        })?;
         self.carry = None;
         // Confirm the placement by observation: a sighting, not the filter's memory.
         let obs = self.observe_seeing(name)?;
@@ -682,6 +684,48 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// next edge), moving on when the navigation fails after its retries or the arm cannot
     /// reach from where the base arrived. `here`: where the base already stands (no drive
     /// when that is the first candidate and reaches).
+    /// Stands to work on `p` ([`Executor::stand_to_work`]) and does `act` there; when the
+    /// robot answers `act` with `unreachable` (its arm cannot reach from where the base
+    /// truly is, whatever the IK said), moves on to the next approach pose and acts again,
+    /// and after the last one replans. Returns where the base stood.
+    fn work_at(
+        &mut self,
+        name: &str,
+        p: [f64; 2],
+        from: Option<protocol::Pose2>,
+        held: Option<&str>,
+        here: Option<protocol::Pose2>,
+        mut act: impl FnMut(&mut Self, &protocol::Pose2, &Manipulation) -> Step<()>,
+    ) -> Step<protocol::Pose2> {
+        let mut skip = 0;
+        let mut here = here;
+        loop {
+            let (at, m, next, n) = self.stand_to_work_from(name, p, from, held, here, skip)?;
+            match act(self, &at, &m) {
+                Ok(()) => return Ok(at),
+                Err(Interrupt::Unreached(why)) if next < n => {
+                    self.event(
+                        EventStep::Navigate,
+                        Reason::Robot(protocol::robot::Failure::Unreachable).failed(),
+                        Some(name),
+                        format!(
+                            "{why} from {at:?}; trying approach pose {} of {n}",
+                            next + 1
+                        ),
+                    );
+                    self.count("approach.after_unreachable");
+                    (skip, here) = (next, None);
+                }
+                Err(Interrupt::Unreached(why)) => {
+                    return Err(Interrupt::Replan(format!(
+                        "{why} from each of {n} approach poses"
+                    )));
+                }
+                Err(i) => return Err(i),
+            }
+        }
+    }
+
     fn stand_to_work(
         &mut self,
         name: &str,
@@ -690,6 +734,21 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         held: Option<&str>,
         here: Option<protocol::Pose2>,
     ) -> Step<(protocol::Pose2, Manipulation)> {
+        self.stand_to_work_from(name, p, from, held, here, 0)
+            .map(|(at, m, _, _)| (at, m))
+    }
+
+    /// [`Executor::stand_to_work`] from the `skip`-th candidate on; also returns the index
+    /// after the candidate used and how many there are.
+    fn stand_to_work_from(
+        &mut self,
+        name: &str,
+        p: [f64; 2],
+        from: Option<protocol::Pose2>,
+        held: Option<&str>,
+        here: Option<protocol::Pose2>,
+        skip: usize,
+    ) -> Step<(protocol::Pose2, Manipulation, usize, usize)> {
         let cands = match from {
             Some(b) => vec![b],
             None => self
@@ -697,19 +756,24 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 .approach_candidates(p)
                 .map_err(|e| Interrupt::Fail(e.to_string()))?,
         };
+        if skip >= cands.len() {
+            return Err(Interrupt::Replan(format!(
+                "no approach pose for `{name}` left to try"
+            )));
+        }
+        let n = cands.len();
         let from_here = here
-            .filter(|h| self.cfg().tolerances.same_pose.same(h, &cands[0]))
+            .filter(|h| skip == 0 && self.cfg().tolerances.same_pose.same(h, &cands[0]))
             .and_then(|h| {
                 self.resolve(&h, name, p, 0, held.is_none())
                     .ok()
-                    .map(|m| (h, m))
+                    .map(|m| (h, m, 1, n))
             });
         if let Some(hm) = from_here {
             return Ok(hm);
         }
-        let n = cands.len();
         let mut last = None;
-        for (k, base) in cands.iter().enumerate() {
+        for (k, base) in cands.iter().enumerate().skip(skip) {
             let next = if k + 1 < n {
                 format!("; trying approach pose {} of {n}", k + 2)
             } else {
@@ -721,7 +785,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         if k > 0 {
                             self.status.faults_recovered += 1;
                         }
-                        return Ok((at, m));
+                        return Ok((at, m, k + 1, n));
                     }
                     Err(e @ robot_description::TableError::Blocked { .. }) => {
                         self.event(
@@ -767,7 +831,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Err(i) => return Err(i),
             }
         }
-        Err(last.unwrap_or_else(|| Interrupt::Fail(format!("no approach pose for `{name}`"))))
+        match last {
+            // Earlier stands reached by the IK were refused by the robot: what the IK says of
+            // the rest does not make the object unreachable; the next plan starts afresh.
+            Some(Interrupt::Fail(why)) if skip > 0 => Err(Interrupt::Replan(why)),
+            Some(i) => Err(i),
+            None => Err(Interrupt::Fail(format!("no approach pose for `{name}`"))),
+        }
     }
 
     /// Holds still after a `pause` or a `stop` (`state` `paused` or `stopped`, with `held`

@@ -546,6 +546,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                             }
                             Err(i) => Next::Stop(i),
                         }
+                    } else if e.failure() == Some(Failure::Unreachable) {
+                        // The arm says no from where the base is: another stand may do.
+                        ex.status.faults_recovered += 1;
+                        Next::Stop(Interrupt::Unreached(format!("the arm cannot reach: {e}")))
                     } else {
                         // Only a missed grasp is worth the same motion again.
                         Next::GiveUp
@@ -620,6 +624,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 let object = Some(m.object.as_str());
                 self.event(EventStep::Place, Reason::Preempted.failed(), object, why);
                 Err(Interrupt::Preempted)
+            }
+            Err(e) if e.failure() == Some(Failure::Unreachable) => {
+                self.event(
+                    EventStep::Place,
+                    Reason::of(&e).failed(),
+                    Some(&m.object),
+                    e.to_string(),
+                );
+                // The place is fine, the stand is not: another stand may do.
+                self.status.faults_recovered += 1;
+                Err(Interrupt::Unreached(format!("the arm cannot reach: {e}")))
             }
             Err(e) => {
                 // Not this place again: a settle puts the object down elsewhere.
