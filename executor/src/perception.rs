@@ -140,37 +140,29 @@ impl Tracker {
         let mut out: BTreeMap<String, Xy> = BTreeMap::new();
         let mut candidates = BTreeMap::new();
         for (&name, &p) in &seen {
-            if self.expected.contains(name) || self.known.contains_key(name) {
-                self.known.insert(
-                    name.to_string(),
-                    Track {
-                        position: p,
-                        missed: 0,
-                    },
-                );
-                out.insert(name.to_string(), p);
-                continue;
-            }
+            let known = self.expected.contains(name) || self.known.contains_key(name);
             let run = self.candidates.get(name).map_or(0, |c| c.1) + 1;
-            if run >= self.cfg.confirm_after.max(1) {
-                self.known.insert(
-                    name.to_string(),
-                    Track {
-                        position: p,
-                        missed: 0,
-                    },
-                );
-                out.insert(name.to_string(), p);
-                notes.push(Note::Confirmed {
-                    name: name.to_string(),
-                });
-            } else {
+            if !known && run < self.cfg.confirm_after.max(1) {
                 candidates.insert(name.to_string(), (p, run));
                 notes.push(Note::Ignored {
                     name: name.to_string(),
                     seen: run,
                 });
+                continue;
             }
+            if !known {
+                notes.push(Note::Confirmed {
+                    name: name.to_string(),
+                });
+            }
+            self.known.insert(
+                name.to_string(),
+                Track {
+                    position: p,
+                    missed: 0,
+                },
+            );
+            out.insert(name.to_string(), p);
         }
         // A candidate not seen this time starts again from nothing: "in a row".
         self.candidates = candidates;

@@ -900,6 +900,18 @@ fn counted(s: &Status, rule: &str) -> u64 {
         .unwrap_or(0)
 }
 
+/// The default task on the default scene with one more object, not in the task, at `p`.
+fn run_with_object(name: &'static str, p: [f64; 2]) -> (Run, Task) {
+    let (mut objs, task) = scene();
+    objs.push((name, p));
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    (run_on(w, &task), task)
+}
+
 fn run_perceiving(cfg: Config, faults: Faults) -> Run {
     run_configured(cfg, faults, FakePlanner::default(), true, None, None)
 }
@@ -955,14 +967,7 @@ fn a_false_detection_is_ignored() {
 
 #[test]
 fn a_persistent_unknown_object_is_planned_around_from_the_first_plan() {
-    let (mut objs, task) = scene();
-    objs.push(("box", [0.95, 0.74]));
-    let w = FakeWorld::new(
-        &objs,
-        0.04,
-        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
-    );
-    let r = run_on(w, &task);
+    let (r, task) = run_with_object("box", [0.95, 0.74]);
     assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
     // The first look saw the box once; the machine looked again at once and took it as
     // an obstacle, so the first plan had it (otherwise the check before the first action
@@ -1022,14 +1027,7 @@ fn a_grasp_retry_aims_off_the_seen_centre() {
 fn the_grasp_yaw_turns_so_the_fingers_clear_a_neighbour() {
     // `n` (not in the task) stands 9 cm beside `a`'s pick and place along the table's
     // front: the bearing yaw opens the fingers along that line, into `n`.
-    let (mut objs, task) = scene();
-    objs.push(("n", [0.29, 0.15]));
-    let w = FakeWorld::new(
-        &objs,
-        0.04,
-        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
-    );
-    let r = run_on(w, &task);
+    let (r, task) = run_with_object("n", [0.29, 0.15]);
     assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
     for g in &task.goals {
         assert!(

@@ -305,23 +305,6 @@ impl TableGeometry {
         pregrasp_height: f64,
         opts: &IkOptions,
     ) -> Result<OverhandGrasp, TableError> {
-        self.overhand_grasp_turned(chain, base, p, object_height, pregrasp_height, opts, 0)
-    }
-
-    /// [`TableGeometry::overhand_grasp`] with the yaws tried in turn starting from the
-    /// `turn`-th (mod 3) of bearing, +pi/2, -pi/2: a retry after a missed grasp comes at the
-    /// object with the fingers turned.
-    #[allow(clippy::too_many_arguments)]
-    pub fn overhand_grasp_turned(
-        &self,
-        chain: &Chain,
-        base: &Pose2,
-        p: [f64; 2],
-        object_height: f64,
-        pregrasp_height: f64,
-        opts: &IkOptions,
-        turn: usize,
-    ) -> Result<OverhandGrasp, TableError> {
         self.overhand_grasp_clear(
             chain,
             base,
@@ -329,15 +312,17 @@ impl TableGeometry {
             object_height,
             pregrasp_height,
             opts,
-            turn,
+            0,
             &|_| Ok(()),
         )
         .map(|(g, _)| g)
     }
 
-    /// [`TableGeometry::overhand_grasp_turned`] with every reachable yaw also asked
-    /// `clear` (the target in the world frame: `Err` says what the hand would hit); the first
-    /// yaw that is reachable and clear wins. When a reachable yaw was refused, the eighth
+    /// [`TableGeometry::overhand_grasp`] with the yaws tried from the `turn`-th (mod 3) of
+    /// bearing, +pi/2, -pi/2 (a retry after a missed grasp comes at the object with the
+    /// fingers turned), and every reachable yaw also asked `clear` (the target in the world
+    /// frame: `Err` says what the hand would hit); the first yaw that is reachable and clear
+    /// wins. When a reachable yaw was refused, the eighth
     /// turns of [`GRASP_YAWS`] are tried too; when none clears, [`TableError::Blocked`]
     /// names what each would hit.
     #[allow(clippy::too_many_arguments)]

@@ -787,31 +787,32 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         }
                         return Ok((at, m, k + 1, n));
                     }
-                    Err(e @ robot_description::TableError::Blocked { .. }) => {
-                        self.event(
-                            EventStep::Navigate,
-                            Reason::Robot(protocol::robot::Failure::Unreachable).failed(),
-                            Some(name),
-                            format!("{e}{next}"),
-                        );
-                        // The hand does not fit: another stand may come at it from a side
-                        // that clears, else the next plan (objects move) may.
-                        last = Some(Interrupt::Replan(format!(
-                            "no grasp of `{name}` clears its neighbours from any of {n} \
-                             approach poses: {e}"
-                        )));
-                    }
                     Err(e) => {
+                        let blocked = matches!(e, robot_description::TableError::Blocked { .. });
+                        let detail = if blocked {
+                            format!("{e}{next}")
+                        } else {
+                            format!("{p:?} out of reach from {at:?}: {e}{next}")
+                        };
                         self.event(
                             EventStep::Navigate,
                             Reason::Robot(protocol::robot::Failure::Unreachable).failed(),
                             Some(name),
-                            format!("{p:?} out of reach from {at:?}: {e}{next}"),
+                            detail,
                         );
-                        last = Some(Interrupt::Fail(format!(
-                            "`{name}` cannot be reached for an overhand grasp from any of {n} \
-                             approach poses: {e}"
-                        )));
+                        last = Some(if blocked {
+                            // The hand does not fit: another stand may come at it from a side
+                            // that clears, else the next plan (objects move) may.
+                            Interrupt::Replan(format!(
+                                "no grasp of `{name}` clears its neighbours from any of {n} \
+                                 approach poses: {e}"
+                            ))
+                        } else {
+                            Interrupt::Fail(format!(
+                                "`{name}` cannot be reached for an overhand grasp from any of \
+                                 {n} approach poses: {e}"
+                            ))
+                        });
                     }
                 },
                 Err(Interrupt::Unreached(why)) if k + 1 < n => {

@@ -90,29 +90,29 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// confirmation the robot looks again at once (at most `perception.confirm_after` looks
     /// in all), so persistence is decided before anything is planned from the scene.
     pub(super) fn observe(&mut self) -> Step<Observation> {
-        let looks = self.cfg().perception.confirm_after.max(1);
-        let mut look = 1;
-        loop {
-            let raw = self.look()?;
-            let f = self.tracker.update(&raw);
-            self.note(&f.notes);
-            if !f.pending() || look >= looks {
-                return Ok(self.snapped(f.obs));
-            }
-            look += 1;
-        }
+        let looks = self.cfg().perception.confirm_after;
+        self.observe_until(looks, |f| !f.pending())
     }
 
     /// Observes until `name` is really seen, not only held over by the filter (at most
     /// `perception.missing_in_a_row` looks: then the filter has dropped it).
     pub(super) fn observe_seeing(&mut self, name: &str) -> Step<Observation> {
-        let looks = self.cfg().perception.missing_in_a_row.max(1);
+        let looks = self.cfg().perception.missing_in_a_row;
+        self.observe_until(looks, |f| !f.held_over(name))
+    }
+
+    /// Filtered observations until `settled` holds of one, or `looks` have been taken.
+    fn observe_until(
+        &mut self,
+        looks: u32,
+        settled: impl Fn(&crate::perception::Filtered) -> bool,
+    ) -> Step<Observation> {
         let mut look = 1;
         loop {
             let raw = self.look()?;
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
-            if !f.held_over(name) || look >= looks {
+            if settled(&f) || look >= looks.max(1) {
                 return Ok(self.snapped(f.obs));
             }
             look += 1;
@@ -491,7 +491,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     /// Picks with `m` from the base at `at`; a missed grasp is retried from a fresh look at
-    /// the object, with the fingers turned (`World::manipulation_turned`), up to
+    /// the object, with the fingers turned and the aim stepped (`Executor::regrasp`), up to
     /// `retries.grasp` attempts.
     pub(super) fn pick(&mut self, at: &Pose2, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
@@ -625,29 +625,22 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 self.event(EventStep::Place, Reason::Preempted.failed(), object, why);
                 Err(Interrupt::Preempted)
             }
-            Err(e) if e.failure() == Some(Failure::Unreachable) => {
+            Err(e) => {
                 self.event(
                     EventStep::Place,
                     Reason::of(&e).failed(),
                     Some(&m.object),
                     e.to_string(),
                 );
-                // The place is fine, the stand is not: another stand may do.
                 self.status.faults_recovered += 1;
-                Err(Interrupt::Unreached(format!("the arm cannot reach: {e}")))
-            }
-            Err(e) => {
+                if e.failure() == Some(Failure::Unreachable) {
+                    // The place is fine, the stand is not: another stand may do.
+                    return Err(Interrupt::Unreached(format!("the arm cannot reach: {e}")));
+                }
                 // Not this place again: a settle puts the object down elsewhere.
                 if let Some(c) = &mut self.carry {
                     c.place = None;
                 }
-                self.event(
-                    EventStep::Place,
-                    Reason::of(&e).failed(),
-                    Some(&m.object),
-                    e.to_string(),
-                );
-                self.status.faults_recovered += 1;
                 Err(Interrupt::Replan(match e.failure() {
                     Some(Failure::NothingHeld) => {
                         format!("`{}` was dropped in transport", m.object)
