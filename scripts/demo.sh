@@ -14,7 +14,9 @@ bash scripts/setup-python.sh
 PY="$ROOT/.venv/bin/python"
 BIN="$ROOT/target/debug"
 EP="unixsock-stream/$OUT/demo.sock"
-rm -f "$OUT/demo.sock" "$OUT/executor.jsonl"
+# A fresh scene each run: last run's log and journal (the log appends, the journal would
+# resume an interrupted demo task) go.
+rm -f "$OUT/demo.sock" "$OUT"/executor.jsonl* "$OUT"/journal.jsonl*
 
 # A seeded 12-object scene and task on the 1.2 x 0.8 m table.
 "$PY" - "$OUT" <<'PYEOF'
@@ -31,6 +33,7 @@ PYEOF
 cat > "$OUT/executor.toml" <<TOML
 robot_id = "fetch"
 log = "$OUT/executor.jsonl"
+journal = "$OUT/journal.jsonl"
 
 [zenoh]
 mode = "router"

@@ -130,6 +130,13 @@ pub trait Observe {
 pub trait Robot: Navigate + Manipulate + Observe {
     /// Blocks until the bridge is available or `timeout` passes; true when available.
     fn wait_available(&mut self, timeout: Duration) -> bool;
+
+    /// Stops a goal the bridge is still running that no executor is watching (one a dead
+    /// executor sent): cancels it and waits for its end as the cancel rule allows. What was
+    /// found, if anything. A robot without a status query has nothing to find.
+    fn cancel_leftover(&mut self) -> Result<Option<String>, RobotError> {
+        Ok(None)
+    }
 }
 
 /// Why the planner service gave no plan.

@@ -38,8 +38,17 @@ pub struct Config {
     pub timeouts: Timeouts,
     pub planner: PlannerConfig,
     pub perception: PerceptionConfig,
-    /// JSON-lines log of every message in and out; empty = no log.
+    /// JSON-lines log of every message in and out, appended to; empty = no log.
     pub log: String,
+    /// The log is rotated past this size, keeping `log_keep` old files (`<log>.1`, ...).
+    pub log_max_bytes: u64,
+    pub log_keep: u32,
+    /// The task journal a restarted executor resumes an unfinished task from (see
+    /// `executor::journal`). Absent: `$XDG_STATE_HOME/rearrange/<robot_id>.journal.jsonl`
+    /// (`~/.local/state/...` without it); empty: no journal, nothing survives a restart.
+    pub journal: Option<String>,
+    /// Between tasks, a journal over this size is rotated to `<journal>.1`.
+    pub journal_max_bytes: u64,
 }
 
 /// The objects on the table (equal disks).
@@ -193,6 +202,10 @@ impl Default for Config {
             planner: PlannerConfig::default(),
             perception: PerceptionConfig::default(),
             log: String::new(),
+            log_max_bytes: 64 << 20,
+            log_keep: 3,
+            journal: None,
+            journal_max_bytes: 4 << 20,
         }
     }
 }
@@ -279,6 +292,28 @@ impl Default for PlannerConfig {
 }
 
 impl Config {
+    /// Where the journal is (`journal`'s rule), or `None` for no journal.
+    pub fn journal_path(&self) -> Option<std::path::PathBuf> {
+        match self.journal.as_deref() {
+            Some("") => None,
+            Some(p) => Some(p.into()),
+            None => {
+                let state = std::env::var_os("XDG_STATE_HOME")
+                    .filter(|s| !s.is_empty())
+                    .map(std::path::PathBuf::from)
+                    .or_else(|| {
+                        std::env::var_os("HOME")
+                            .map(|h| std::path::PathBuf::from(h).join(".local/state"))
+                    })?;
+                Some(
+                    state
+                        .join("rearrange")
+                        .join(format!("{}.journal.jsonl", self.robot_id)),
+                )
+            }
+        }
+    }
+
     pub fn from_toml(text: &str, name: &str) -> Result<Self, ConfigError> {
         let c: Self =
             toml::from_str(text).map_err(|e| ConfigError::Parse(name.into(), e.to_string()))?;

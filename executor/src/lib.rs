@@ -19,6 +19,7 @@ pub mod config;
 pub mod control;
 #[cfg(feature = "test-support")]
 pub mod fake;
+pub mod journal;
 pub mod machine;
 pub mod perception;
 pub mod wirelog;

@@ -9,8 +9,9 @@
 
 use clap::Parser;
 use executor::config::Config;
+use executor::journal::Journal;
 use executor::machine::Executor;
-use executor::machine::commands::Gate;
+use executor::machine::commands::{Gate, accept_task};
 use executor::wirelog::WireLog;
 use executor::world::World;
 use executor::zenoh_io::{
@@ -50,8 +51,13 @@ fn run(cli: Cli) -> Result<(), String> {
     let log = Arc::new(if cfg.log.is_empty() {
         WireLog::disabled()
     } else {
-        WireLog::create(&PathBuf::from(&cfg.log)).map_err(|e| format!("log {}: {e}", cfg.log))?
+        WireLog::open(&PathBuf::from(&cfg.log), cfg.log_max_bytes, cfg.log_keep)
+            .map_err(|e| format!("log {}: {e}", cfg.log))?
     });
+    let journal = match cfg.journal_path() {
+        Some(p) => Some(Journal::open(&p, cfg.journal_max_bytes)?),
+        None => None,
+    };
     let session = zenoh_io::open(&cfg.zenoh)?;
     let (gate, ctl_rx, task_rx) = Gate::new(World::new(cfg.clone()));
     let robot = ZenohRobot::new(&session, &cfg, log.clone())?;
@@ -72,22 +78,48 @@ fn run(cli: Cli) -> Result<(), String> {
         keys.robot_id(),
         cfg.zenoh.listen
     );
-    let mut ex = Executor::new(cfg, robot, planner, ctl_rx, Box::new(reporter)).with_gate(gate);
-    let mut done = 0u64;
-    while let Ok(task) = task_rx.recv() {
-        let s = ex.run_accepted(&task);
-        eprintln!(
-            "executor: task {} {:?}: {} (replans {}, faults recovered {})",
-            task.task().task_id,
-            s.state,
-            s.message,
-            s.replans,
-            s.faults_recovered
-        );
-        done += 1;
-        if cli.tasks.is_some_and(|n| done >= n) {
-            break;
+    let mut ex =
+        Executor::new(cfg, robot, planner, ctl_rx, Box::new(reporter)).with_gate(gate.clone());
+    let mut unfinished = None;
+    if let Some(o) = journal {
+        for w in &o.warnings {
+            eprintln!("executor: {w}");
         }
+        unfinished = o.unfinished;
+        ex = ex.with_journal(o.journal);
+    }
+    let report = |task: &str, s: &protocol::operator::Status| {
+        eprintln!(
+            "executor: task {task} {:?}: {} (replans {}, faults recovered {})",
+            s.state, s.message, s.replans, s.faults_recovered
+        );
+    };
+    let mut done = 0u64;
+    // A task a dead executor left running is finished first, without being resubmitted; the
+    // journal is outside input, so the task is checked like a submitted one.
+    if let Some(r) = unfinished {
+        match accept_task(ex.world(), r.task.clone()) {
+            Ok(task) => {
+                eprintln!(
+                    "executor: resuming task {} from the journal",
+                    r.task.task_id
+                );
+                gate.set_busy();
+                let s = ex.resume(&task, &r);
+                report(&r.task.task_id, &s);
+                done += 1;
+            }
+            Err(e) => eprintln!(
+                "executor: not resuming journaled task {}: {e}",
+                r.task.task_id
+            ),
+        }
+    }
+    while cli.tasks.is_none_or(|n| done < n) {
+        let Ok(task) = task_rx.recv() else { break };
+        let s = ex.run_accepted(&task);
+        report(&task.task().task_id, &s);
+        done += 1;
     }
     session.close().wait().map_err(|e| e.to_string())
 }

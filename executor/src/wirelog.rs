@@ -1,12 +1,18 @@
 //! The event log: every message in and out, timestamped, as JSON lines
-//! `{"t": s, "dir": "in"|"out", "key": "...", "msg": {...}}`, for replay tests and
+//! `{"t": s, "wall": s, "dir": "in"|"out", "key": "...", "msg": {...}}`, for replay tests and
 //! post-mortems. [`robot_commands`] turns a log back into the robot commands it sent.
+//!
+//! `t` is monotonic seconds since this process started (it restarts at 0 with a restarted
+//! executor), `wall` the wall clock (seconds since the Unix epoch), so the lines of several
+//! runs appended to one file can be put side by side with other machines' logs. The log is
+//! appended to, never truncated; when it grows past its size limit it is renamed to
+//! `<log>.1` (older ones shift to `.2`, ... up to the number kept) and a new file starts.
 
 use protocol::robot::{ActionGoal, Command};
 use serde::{Deserialize, Serialize};
-use std::fs::File;
+use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -23,6 +29,9 @@ pub enum Dir {
 #[serde(deny_unknown_fields)]
 pub struct Entry {
     pub t: f64,
+    /// Wall-clock seconds since the Unix epoch (absent in logs from before it was kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall: Option<f64>,
     pub dir: Dir,
     pub key: String,
     /// The message as JSON; bytes that were not JSON are kept as a string.
@@ -32,8 +41,68 @@ pub struct Entry {
 /// An append-only JSON-lines log; a disabled log records nothing.
 #[derive(Debug)]
 pub struct WireLog {
-    out: Option<Mutex<BufWriter<File>>>,
+    out: Option<Mutex<Sink>>,
     t0: Instant,
+}
+
+#[derive(Debug)]
+struct Sink {
+    path: PathBuf,
+    w: BufWriter<File>,
+    written: u64,
+    max_bytes: u64,
+    keep: u32,
+}
+
+impl Sink {
+    fn open(path: &Path, max_bytes: u64, keep: u32) -> std::io::Result<Self> {
+        let f = OpenOptions::new().create(true).append(true).open(path)?;
+        let written = f.metadata()?.len();
+        let mut s = Self {
+            path: path.to_path_buf(),
+            w: BufWriter::new(f),
+            written,
+            max_bytes,
+            keep,
+        };
+        if s.written >= s.max_bytes {
+            s.rotate()?;
+        }
+        Ok(s)
+    }
+
+    /// `<log>.k` -> `<log>.k+1` for the kept ones, `<log>` -> `<log>.1`, a new `<log>`.
+    fn rotate(&mut self) -> std::io::Result<()> {
+        self.w.flush()?;
+        if self.keep == 0 {
+            std::fs::remove_file(&self.path)?;
+        } else {
+            for k in (1..self.keep).rev() {
+                let from = crate::journal::rotated(&self.path, k);
+                if from.exists() {
+                    std::fs::rename(&from, crate::journal::rotated(&self.path, k + 1))?;
+                }
+            }
+            std::fs::rename(&self.path, crate::journal::rotated(&self.path, 1))?;
+        }
+        let f = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(&self.path)?;
+        self.w = BufWriter::new(f);
+        self.written = 0;
+        Ok(())
+    }
+
+    fn line(&mut self, text: &str) -> std::io::Result<()> {
+        if self.written > 0 && self.written + text.len() as u64 > self.max_bytes {
+            self.rotate()?;
+        }
+        self.w.write_all(text.as_bytes())?;
+        self.w.flush()?;
+        self.written += text.len() as u64;
+        Ok(())
+    }
 }
 
 impl WireLog {
@@ -44,12 +113,14 @@ impl WireLog {
         }
     }
 
-    pub fn create(path: &Path) -> std::io::Result<Self> {
-        if let Some(dir) = path.parent() {
+    /// Appends to the log at `path` (creating it), rotated past `max_bytes` keeping `keep`
+    /// old files.
+    pub fn open(path: &Path, max_bytes: u64, keep: u32) -> std::io::Result<Self> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir)?;
         }
         Ok(Self {
-            out: Some(Mutex::new(BufWriter::new(File::create(path)?))),
+            out: Some(Mutex::new(Sink::open(path, max_bytes, keep)?)),
             t0: Instant::now(),
         })
     }
@@ -60,15 +131,20 @@ impl WireLog {
             .unwrap_or_else(|_| serde_json::Value::String(String::from_utf8_lossy(bytes).into()));
         let e = Entry {
             t: self.t0.elapsed().as_secs_f64(),
+            wall: std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .ok()
+                .map(|d| d.as_secs_f64()),
             dir,
             key: key.into(),
             msg,
         };
+        let mut text = serde_json::to_string(&e).unwrap_or_default();
+        text.push('\n');
         let mut w = out.lock().unwrap_or_else(|p| p.into_inner());
-        // A log write failure must not stop the robot; it is reported once on stderr.
-        if serde_json::to_writer(&mut *w, &e).is_err() || writeln!(w).is_err() || w.flush().is_err()
-        {
-            eprintln!("executor: cannot write the event log");
+        // A log write failure must not stop the robot; it is reported on stderr.
+        if let Err(err) = w.line(&text) {
+            eprintln!("executor: cannot write the event log: {err}");
         }
     }
 }

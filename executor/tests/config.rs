@@ -22,7 +22,24 @@ fn committed_configs_load_and_build_zenoh_configs() {
     // The loopback file is the default, spelled out.
     let mut lo = Config::from_file(&dir().join("loopback.toml")).unwrap();
     lo.log.clear();
+    lo.journal = None;
     assert_eq!(lo, Config::default());
+}
+
+#[test]
+fn the_journal_is_on_by_default_and_off_when_empty() {
+    let mut c = Config::default();
+    if let Some(p) = c.journal_path() {
+        assert!(
+            p.ends_with("rearrange/fetch.journal.jsonl"),
+            "{}",
+            p.display()
+        );
+    }
+    c.journal = Some(String::new());
+    assert_eq!(c.journal_path(), None);
+    c.journal = Some("/var/lib/x.jsonl".into());
+    assert_eq!(c.journal_path(), Some("/var/lib/x.jsonl".into()));
 }
 
 #[test]

@@ -1157,3 +1157,84 @@ fn an_arm_that_cannot_reach_after_arrival_moves_to_the_next_stand() {
     all_at_goal(&r);
     assert!(r.status.replans >= 1);
 }
+
+#[test]
+fn a_journaled_task_is_resumed_with_the_held_object_placed_where_planned() {
+    use executor::journal::{Journal, Record as J};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("journal.jsonl");
+    let (objs, task) = scene();
+    // A dead executor's journal: the task, a checkpoint, `a` picked for its goal, and the
+    // place in flight when it died.
+    {
+        let mut j = Journal::open(&path, 1 << 20).unwrap().journal;
+        j.write(J::TaskStarted {
+            task: task.clone(),
+            resumes: 0,
+        });
+        j.write(J::Checkpoint {
+            state: State::Executing,
+            done: 0,
+            total: 5,
+            replans: 1,
+            faults_recovered: 2,
+        });
+        j.write(J::Carry {
+            object: Some("a".into()),
+            place: Some([0.4, 0.15]),
+        });
+        j.write(J::Command {
+            kind: "place".into(),
+            object: Some("a".into()),
+        });
+    }
+    // The robot holds `a`, and `b` (whose goal is `a`'s start) waits where it was.
+    let mut w = FakeWorld::new(
+        &objs[1..],
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    w.holding = Some("a".into());
+    let opened = Journal::open(&path, 1 << 20).unwrap();
+    let r = opened
+        .unfinished
+        .clone()
+        .expect("the journal has an unfinished task");
+    assert_eq!(r.in_flight.as_deref(), Some("place a"));
+    let (tx, rx) = channel();
+    let robot = FakeRobot::new(w, Some(tx));
+    let shared = robot.world.clone();
+    let rec = Record::default();
+    let mut ex = Executor::new(
+        config(),
+        robot,
+        FakePlanner::default(),
+        rx,
+        Box::new(rec.clone()),
+    )
+    .with_journal(opened.journal);
+    let accepted = executor::machine::commands::accept_task(ex.world(), r.task.clone()).unwrap();
+    let status = ex.resume(&accepted, &r);
+    let world = shared.lock().unwrap().clone();
+    let run = Run { status, world, rec };
+    all_at_goal(&run);
+    assert_eq!(counted(&run.status, "task.resumed"), 1);
+    assert!(run.status.replans >= 1, "the journaled counters carry on");
+    // `a` went straight to its planned place: the first command is its place.
+    assert_eq!(
+        run.world.commands.first().map(String::as_str),
+        Some("place a")
+    );
+    let ev = run.rec.events.lock().unwrap().clone();
+    let resumed: Vec<_> = ev.iter().filter(|e| e.step.name() == "resume").collect();
+    assert_eq!(resumed.len(), 1);
+    assert!(
+        resumed[0].detail.contains("`place a` was in flight"),
+        "{}",
+        resumed[0].detail
+    );
+    // Finished: a third executor finds nothing to resume.
+    let again = Journal::open(&path, 1 << 20).unwrap();
+    assert_eq!(again.unfinished, None);
+    assert!(again.warnings.is_empty());
+}

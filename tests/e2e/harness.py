@@ -74,14 +74,40 @@ class Stack:
         self.holding = holding
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
+        self.args: dict[str, list[str]] = {}
+        self.history: list[dict] = []
         self.session = None
         self.task_no = 0
 
     # -- processes -------------------------------------------------------------------------
 
     def _spawn(self, name: str, args: list[str]):
-        out = open(self.tmp / f"{name}.log", "w")
+        # Appended: a restarted process keeps its predecessor's output beside its own.
+        out = open(self.tmp / f"{name}.log", "a")
         self.procs[name] = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT)
+        self.args[name] = args
+
+    def _token(self, name: str) -> str | None:
+        return {"executor": self.keys.executor_alive, "bridge": self.keys.robot_alive,
+                "planner": self.keys.planner_alive}.get(name)
+
+    def kill(self, name: str) -> None:
+        """``kill -9`` of one process: no handler runs, nothing is cleaned up. Returns once
+        the network has noticed (its liveliness token is gone), so a restarted process's
+        token cannot be mistaken for the dead one's."""
+        p = self.procs[name]
+        p.kill()
+        p.wait(timeout=10)
+        if (key := self._token(name)) is not None and self.router:
+            wait_until(lambda: not self._alive(key), 30, f"{key} to go")
+
+    def restart(self, name: str) -> None:
+        """Starts a killed process again with the same arguments and waits (bounded) for
+        its liveliness token when it has one."""
+        assert self.procs[name].poll() is not None, f"{name} is still running"
+        self._spawn(name, self.args[name])
+        if (key := self._token(name)) is not None:
+            wait_until(lambda: self._alive(key), 30, f"liveliness of {key}")
 
     def config(self) -> str:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
@@ -89,6 +115,7 @@ class Stack:
                  else f'mode = "router"\nlisten = ["{self.endpoint}"]')
         return f"""robot_id = "{self.robot_id}"
 log = "{self.log}"
+journal = "{self.tmp / 'journal.jsonl'}"
 
 [zenoh]
 {zenoh}
@@ -214,9 +241,11 @@ max_replans = {self.max_replans}
         return r
 
     def statuses(self):
+        """The statuses received since the last call (all of them stay in ``history``)."""
         out = []
         while self._statuses:
             out.append(json.loads(self._statuses.popleft()))
+        self.history.extend(out)
         return out
 
     def wait_status(self, pred, timeout: float, what: str) -> dict:

@@ -110,6 +110,12 @@ impl Gate {
         }
     }
 
+    /// A task taken up from the journal at start-up runs: commands are judged against it
+    /// as against a submitted one.
+    pub fn set_busy(&self) {
+        self.lock().busy = true;
+    }
+
     /// The machine published `status`.
     pub(crate) fn set_status(&self, status: &Status) {
         self.lock().status = status.clone();

@@ -34,6 +34,7 @@ use crate::capabilities::{
 use crate::config::Config;
 pub use crate::control::Control;
 use crate::control::Inbox;
+use crate::journal::{Journal, Record, Resumable};
 use crate::perception::Tracker;
 use crate::world::{self, World, dist};
 use commands::{AcceptedTask, Gate, accept_task};
@@ -139,6 +140,10 @@ pub struct Executor<R: Robot, P: PlanService> {
     placed: BTreeMap<String, [f64; 2]>,
     /// The flicker filter over this task's observations.
     tracker: Tracker,
+    /// Where every transition is written before it is acted on, for a restarted executor.
+    journal: Option<Journal>,
+    /// The last checkpoint journaled (state, done, total, replans, faults recovered).
+    checkpoint: Option<(State, usize, usize, u32, u32)>,
     /// The objects on the table in the last filtered observation: what a grasp must clear.
     seen: Vec<protocol::robot::ObservedObject>,
 }
@@ -180,7 +185,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             placed: BTreeMap::new(),
             tracker: Tracker::default(),
             seen: Vec::new(),
+            journal: None,
+            checkpoint: None,
         }
+    }
+
+    /// Journals every transition to `journal` (see [`crate::journal`]).
+    pub fn with_journal(mut self, journal: Journal) -> Self {
+        self.journal = Some(journal);
+        self
     }
 
     /// Reports every status to `gate` and marks it idle when a task ends.
@@ -202,6 +215,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     fn publish(&mut self) {
+        let s = &self.status;
+        let cp = (s.state, s.done, s.total, s.replans, s.faults_recovered);
+        if s.task_id.is_some() && self.checkpoint != Some(cp) {
+            self.checkpoint = Some(cp);
+            self.journal(Record::Checkpoint {
+                state: cp.0,
+                done: cp.1,
+                total: cp.2,
+                replans: cp.3,
+                faults_recovered: cp.4,
+            });
+        }
         self.status.header = Header::map();
         if self.status.task_id.is_some() {
             let m = self.status.metrics.get_or_insert_with(Metrics::default);
@@ -217,11 +242,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.status.seq = s.seq;
     }
 
-    /// Runs one robot command with its context, counting it in the task's metrics.
+    /// Runs one robot command (`kind` on `object`) with its context, counting it in the
+    /// task's metrics and journaling it before it is sent and when it ends.
     fn command<T>(
         &mut self,
+        kind: &str,
+        object: Option<&str>,
         f: impl FnOnce(&mut R, &CommandContext<'_>) -> Result<T, RobotError>,
     ) -> Result<T, RobotError> {
+        self.journal(Record::Command {
+            kind: kind.into(),
+            object: object.map(String::from),
+        });
         let task_id = self.task_id();
         let sink = ProgressOut {
             outbox: Outbox {
@@ -242,7 +274,24 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if r.is_err() {
             m.goals_failed += 1;
         }
+        self.journal(Record::CommandEnded { ok: r.is_ok() });
         r
+    }
+
+    /// Writes `r` to the task journal, if there is one.
+    fn journal(&mut self, r: Record) {
+        if let Some(j) = &mut self.journal {
+            j.write(r);
+        }
+    }
+
+    /// What the gripper holds by this executor's account, journaled.
+    fn set_carry(&mut self, carry: Option<Carry>) {
+        self.journal(Record::Carry {
+            object: carry.as_ref().map(|c| c.name.clone()),
+            place: carry.as_ref().and_then(|c| c.place),
+        });
+        self.carry = carry;
     }
 
     /// Counts one firing of the rule `rule` in the task's metrics.
@@ -322,25 +371,52 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         s
     }
 
-    /// The task ended: the gate may accept the next.
+    /// Takes up a task a dead executor left unfinished (`r`, from the journal) and runs it
+    /// to its end: its counters and the carried object as journaled, a goal the bridge is
+    /// still running cancelled, then rounds from a fresh observation as always. The status
+    /// says `resumed` and a `resume` event tells what was found.
+    pub fn resume(&mut self, task: &AcceptedTask, r: &Resumable) -> Status {
+        let task = task.task();
+        self.start_with(task, Some(r));
+        let s = self.rounds(task);
+        self.end();
+        s
+    }
+
+    /// The task ended: journaled, and the gate may accept the next.
     fn end(&mut self) {
+        if let Some(id) = self.status.task_id.clone() {
+            let state = self.status.state;
+            self.journal(Record::TaskEnded { task_id: id, state });
+        }
         if let Some(g) = &self.gate {
             g.set_idle();
         }
     }
 
     fn start(&mut self, task: &Task) {
+        self.start_with(task, None);
+    }
+
+    fn start_with(&mut self, task: &Task, resumed: Option<&Resumable>) {
         self.status = Status {
             seq: self.status.seq,
             task_id: Some(task.task_id.clone()),
             ..Status::idle()
         };
+        self.checkpoint = None;
+        self.journal(Record::TaskStarted {
+            task: task.clone(),
+            resumes: resumed.map_or(0, |r| r.resumes + 1),
+        });
         self.task_t0 = Instant::now();
         self.pause_requested = false;
         self.replan_requested = false;
         self.abort_requested = false;
         self.stop_requested = false;
-        self.carry = None;
+        self.set_carry(
+            resumed.and_then(|r| r.carry.clone().map(|(name, place)| Carry { name, place })),
+        );
         self.tracker = Tracker::new(
             self.cfg().perception.clone(),
             task.goals.iter().map(|g| g.name.clone()),
@@ -353,6 +429,31 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             None,
             format!("{} goals", task.goals.len()),
         );
+        if let Some(r) = resumed {
+            self.status.replans = r.replans;
+            self.status.faults_recovered = r.faults_recovered;
+            self.count("task.resumed");
+            let left = match self.robot.cancel_leftover() {
+                Ok(Some(what)) => format!("; cancelled what the bridge was still running: {what}"),
+                Ok(None) => String::new(),
+                Err(e) => format!("; could not ask the bridge for a leftover goal: {e}"),
+            };
+            let carry = match &r.carry {
+                Some((o, _)) => format!("; `{o}` was in the gripper"),
+                None => String::new(),
+            };
+            let in_flight = match &r.in_flight {
+                Some(c) => format!("; `{c}` was in flight"),
+                None => String::new(),
+            };
+            let msg = format!(
+                "resumed task {} after a restart (resume {}){in_flight}{carry}{left}",
+                task.task_id,
+                r.resumes + 1
+            );
+            self.event(EventStep::Resume, EventPhase::Succeeded, None, msg.clone());
+            self.set_state(State::Observing, msg);
+        }
     }
 
     /// Rounds until the task succeeds, fails or is aborted.
@@ -638,10 +739,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let at = self.work_at(name, pick, pick_from, None, None, |ex, at, m| {
             ex.preemptible(None, |ex| ex.pick(at, m))
         })?;
-        self.carry = Some(Carry {
+        self.set_carry(Some(Carry {
             name: name.to_string(),
             place: Some(place),
-        });
+        }));
         // A command that came as the fingers closed acts now, with the object in hand.
         if self.inbox.preempting().is_some() {
             self.act_on_commands(Some(name))?;
@@ -649,7 +750,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.work_at(name, place, place_from, Some(name), Some(at), |ex, _, m| {
             ex.preemptible(Some(name), |ex| ex.place(m))
         })?;
-        self.carry = None;
+        self.set_carry(None);
         // Confirm the placement by observation: a sighting, not the filter's memory.
         let obs = self.observe_seeing(name)?;
         match obs.objects.iter().find(|o| o.name == name) {
@@ -936,7 +1037,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let (_, m) = self.stand_to_work(&held, place, None, Some(&held), Some(obs.robot))?;
             match self.preemptible(Some(&held), |ex| ex.place(&m)) {
                 Ok(()) => {
-                    self.carry = None;
+                    self.set_carry(None);
                     self.placed.insert(held, place);
                     return self.observe();
                 }

@@ -2,7 +2,7 @@
 //! place and put down, each an event pair and a typed outcome; retried through one helper
 //! ([`Executor::retry`]) whose counts come from the config.
 
-use super::{Executor, Interrupt, Step};
+use super::{Carry, Executor, Interrupt, Step};
 use crate::capabilities::{
     Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
 };
@@ -446,7 +446,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         ..EventData::default()
                     },
                 );
-                let p = ex.command(|r, ctx| r.navigate(ctx, goal))?;
+                let p = ex.command("navigate", object, |r, ctx| r.navigate(ctx, goal))?;
                 ex.event_with(
                     EventStep::Navigate,
                     EventPhase::Succeeded,
@@ -513,7 +513,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         ..EventData::default()
                     },
                 );
-                ex.command(|r, ctx| r.pick(ctx, m))?;
+                ex.command("pick", Some(&m.object), |r, ctx| r.pick(ctx, m))?;
                 ex.event(
                     EventStep::Pick,
                     EventPhase::Succeeded,
@@ -606,7 +606,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 ..EventData::default()
             },
         );
-        match self.command(|r, ctx| r.place(ctx, m)) {
+        match self.command("place", Some(&m.object), |r, ctx| r.place(ctx, m)) {
             Ok(()) => {
                 self.event(
                     EventStep::Place,
@@ -638,8 +638,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     return Err(Interrupt::Unreached(format!("the arm cannot reach: {e}")));
                 }
                 // Not this place again: a settle puts the object down elsewhere.
-                if let Some(c) = &mut self.carry {
-                    c.place = None;
+                if let Some(c) = self.carry.clone() {
+                    self.set_carry(Some(Carry { place: None, ..c }));
                 }
                 Err(Interrupt::Replan(match e.failure() {
                     Some(Failure::NothingHeld) => {
@@ -712,7 +712,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         p: [f64; 2],
         m: &Manipulation,
     ) -> Step<Option<Observation>> {
-        match self.command(|r, ctx| r.place(ctx, m)) {
+        match self.command("place", Some(&m.object), |r, ctx| r.place(ctx, m)) {
             Ok(()) => {
                 self.event(
                     EventStep::PutDown,
@@ -720,7 +720,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     Some(held),
                     format!("at {p:?}"),
                 );
-                self.carry = None;
+                self.set_carry(None);
                 self.tracker.placed(held, p);
                 self.observe().map(Some)
             }

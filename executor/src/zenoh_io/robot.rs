@@ -572,6 +572,20 @@ impl ZenohRobot {
 }
 
 impl Robot for ZenohRobot {
+    fn cancel_leftover(&mut self) -> Result<Option<String>, RobotError> {
+        let Some(g) = self.status()?.goal else {
+            return Ok(None);
+        };
+        let end = match self.cancel_and_wait(g.goal_id)? {
+            Some(r) => format!("ended {:?}", r.outcome),
+            None => format!("no result within {CANCEL_RESULT_WITHIN_S} s"),
+        };
+        Ok(Some(format!(
+            "{} goal {} of task {} ({end})",
+            g.kind, g.goal_id, g.task_id
+        )))
+    }
+
     fn wait_available(&mut self, timeout: Duration) -> bool {
         let deadline = Instant::now() + timeout;
         if !self.presence.wait_up(timeout) {
