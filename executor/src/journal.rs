@@ -38,12 +38,13 @@ pub enum Record {
         replans: u32,
         faults_recovered: u32,
     },
-    /// The plan now in use: who made it, its cost and length.
+    /// The plan now in use (planner frame and units, objects by index into `names`) and
+    /// who made it.
     Plan {
         plan_id: u64,
         source: String,
-        cost: f64,
-        actions: usize,
+        names: Vec<String>,
+        plan: planner::Plan,
     },
     /// What the gripper holds by the executor's account, and its planned place.
     Carry {

@@ -1233,6 +1233,19 @@ fn a_journaled_task_is_resumed_with_the_held_object_placed_where_planned() {
         "{}",
         resumed[0].detail
     );
+    // The plan in use was journaled, whole, with the names its indices refer to.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let plan_line = text
+        .lines()
+        .find(|l| l.contains("\"record\":\"plan\""))
+        .expect("a plan record");
+    let v: serde_json::Value = serde_json::from_str(plan_line).unwrap();
+    assert!(
+        v["plan"]["actions"]
+            .as_array()
+            .is_some_and(|a| !a.is_empty())
+    );
+    assert!(v["names"].as_array().is_some_and(|n| n.len() == 5), "{v}");
     // Finished: a third executor finds nothing to resume.
     let again = Journal::open(&path, 1 << 20).unwrap();
     assert_eq!(again.unfinished, None);

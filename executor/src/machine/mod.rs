@@ -579,6 +579,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             }
         };
         let plan = self.plan(&built.instance)?;
+        self.journal(Record::Plan {
+            plan_id: self.plan_id,
+            source: self.status.planner.clone().unwrap_or_default(),
+            names: built.names.clone(),
+            plan: plan.clone(),
+        });
         self.status.done = 0;
         self.status.total = plan.actions.len();
         self.set_state(State::Executing, format!("executing plan {}", self.plan_id));
