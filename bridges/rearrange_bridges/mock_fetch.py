@@ -66,6 +66,7 @@ class MockFetch:
         # What the dead-man knows of the executor: its token (None: never seen) and the
         # monotonic time of its last heartbeat (None: never seen).
         self.executor_alive: bool | None = None
+        self.executor_tokens: set[str] = set()
         self.executor_beat: float | None = None
         self.deadman_trips = 0
         self.goals: queue.Queue = queue.Queue()
@@ -97,6 +98,7 @@ class MockFetch:
             self.seq = 0  # a new session starts its sequence again
             # ...and learns of the executor afresh: what an old session saw is stale.
             self.executor_alive = None
+            self.executor_tokens = set()
             self.executor_beat = None
         s = zenoh.open(P.zenoh_config(connect=self.connect))
         self.session = s
@@ -114,7 +116,7 @@ class MockFetch:
             self.keys.executor_alive, history=True, handler=self._on_executor_token)
         self.sub_executor_beat = s.declare_subscriber(
             self.keys.executor_heartbeat, handler=self._on_executor_beat)
-        self.token = s.liveliness().declare_token(self.keys.robot_alive)
+        self.token = s.liveliness().declare_token(P.Keys.token(self.keys.robot_alive, s))
         self.pub_heartbeat = s.declare_publisher(self.keys.robot_heartbeat, encoding=JSON)
         self.stop_server.clear()
         self.server = threading.Thread(target=self._serve, daemon=True)
@@ -178,10 +180,17 @@ class MockFetch:
     # -- the dead-man --------------------------------------------------------------------------
 
     def _on_executor_token(self, sample) -> None:
-        alive = sample.kind == zenoh.SampleKind.PUT
+        # One key per executor session: a restarted executor's token may come before the
+        # old one's delete, so the executor is up while any instance is.
+        key = str(sample.key_expr)
         with self.lock:
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.executor_tokens.add(key)
+            else:
+                self.executor_tokens.discard(key)
+            alive = bool(self.executor_tokens)
             self.executor_alive = alive
-        log(f"executor {'up' if alive else 'gone'}")
+        log(f"executor {'up' if alive else 'gone'} ({key} {sample.kind})")
 
     def _on_executor_beat(self, sample) -> None:
         try:

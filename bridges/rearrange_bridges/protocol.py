@@ -636,7 +636,9 @@ class Keys:
     plan_request = property(lambda s: s._k("planner/request"))
     plan_updates = property(lambda s: s._k("planner/plans"))
     plan_cancel = property(lambda s: s._k("planner/cancel"))
-    planner_alive = property(lambda s: s._k("planner/alive"))
+    # Liveliness: followers subscribe or query these patterns; a session declares its token
+    # at ``token(pattern, session)`` (one key per session, as ``protocol::keys::Keys::token``).
+    planner_alive = property(lambda s: s._k("planner/alive/**"))
     action_goal = property(lambda s: s._k("robot/action/goal"))
     action_cancel = property(lambda s: s._k("robot/action/cancel"))
     action_feedback = property(lambda s: s._k("robot/action/feedback"))
@@ -645,12 +647,17 @@ class Keys:
     robot_status = property(lambda s: s._k("robot/status"))
     robot_heartbeat = property(lambda s: s._k("robot/heartbeat"))
     executor_heartbeat = property(lambda s: s._k("executor/heartbeat"))
-    robot_alive = property(lambda s: s._k("robot/alive"))
+    robot_alive = property(lambda s: s._k("robot/alive/**"))
     ground_truth = property(lambda s: s._k("sim/ground_truth"))
     operator_command = property(lambda s: s._k("executor/command"))
     status = property(lambda s: s._k("executor/status"))
     events = property(lambda s: s._k("executor/events"))
-    executor_alive = property(lambda s: s._k("executor/alive"))
+    executor_alive = property(lambda s: s._k("executor/alive/**"))
+
+    @staticmethod
+    def token(alive: str, session: Any) -> str:
+        """The key ``session`` declares its liveliness token on, under pattern ``alive``."""
+        return f"{alive.removesuffix('/**')}/{session.info.zid()}"
 
 
 def reliable_publisher(session: Any, key: str) -> Any:

@@ -65,7 +65,7 @@ class ReplayBridge:
         pub = P.reliable_publisher(s, self.keys.action_result)
         qg = s.declare_queryable(self.keys.action_goal)
         qo = s.declare_queryable(self.keys.observe)
-        token = s.liveliness().declare_token(self.keys.robot_alive)
+        token = s.liveliness().declare_token(P.Keys.token(self.keys.robot_alive, s))
         pairs, obs = list(self.pairs), list(self.observations)
         while not self.stop.is_set():
             q = qg.try_recv()

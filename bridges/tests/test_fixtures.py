@@ -201,7 +201,16 @@ def test_keys_match_the_rust_module():
     k = P.Keys("fetch-1")
     assert k.action_goal == "rearrange/fetch-1/robot/action/goal"
     assert k.plan_request == "rearrange/fetch-1/planner/request"
-    assert k.executor_alive == "rearrange/fetch-1/executor/alive"
+    assert k.executor_alive == "rearrange/fetch-1/executor/alive/**"
+    assert k.robot_alive == "rearrange/fetch-1/robot/alive/**"
+
+    class Session:  # what Keys.token reads of a zenoh session
+        class info:  # noqa: N801
+            @staticmethod
+            def zid():
+                return "a1b2"
+
+    assert P.Keys.token(k.robot_alive, Session) == "rearrange/fetch-1/robot/alive/a1b2"
     assert k.robot_status == "rearrange/fetch-1/robot/status"
     with pytest.raises(ValueError):
         P.Keys("a/b")

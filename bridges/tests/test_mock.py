@@ -268,3 +268,23 @@ def test_a_cancel_ends_in_a_cancelled_result_within_the_stated_time(rig):
     assert time.monotonic() - t0 < P.CANCEL_RESULT_WITHIN_S
     again = ask(router, KEYS.action_cancel, {"v": P.VERSION, "goal_id": 1})
     assert not again["cancelled"], "nothing is running now"
+
+
+def test_the_dead_man_counts_executor_token_instances():
+    """A restarted executor's token (a key of its own) can come before the old one's
+    delete: the executor stays up, and goes only when the last instance does."""
+    w = World(table=Table(), radius=0.04, objects={"a": [0.3, 0.2]},
+              robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963})
+    m = MockFetch(w, KEYS, [], Faults())
+
+    class Sample:
+        def __init__(self, key, kind):
+            self.key_expr, self.kind = key, kind
+
+    old, new = KEYS.executor_alive[:-2] + "old", KEYS.executor_alive[:-2] + "new"
+    m._on_executor_token(Sample(old, zenoh.SampleKind.PUT))
+    m._on_executor_token(Sample(new, zenoh.SampleKind.PUT))
+    m._on_executor_token(Sample(old, zenoh.SampleKind.DELETE))
+    assert m.executor_lost(time.monotonic()) is None, "the new instance is still up"
+    m._on_executor_token(Sample(new, zenoh.SampleKind.DELETE))
+    assert m.executor_lost(time.monotonic()) == "the executor's liveliness token is gone"

@@ -70,7 +70,10 @@ fn run(cli: Cli) -> Result<(), String> {
         zenoh_io::heartbeat::Beat::start(&session, keys.executor_heartbeat(), "executor")?;
     let _token = session
         .liveliness()
-        .declare_token(keys.executor_alive())
+        .declare_token(Keys::token(
+            &keys.executor_alive(),
+            &session.zid().to_string(),
+        ))
         .wait()
         .map_err(|e| e.to_string())?;
     eprintln!(

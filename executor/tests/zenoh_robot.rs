@@ -50,7 +50,7 @@ fn bridge(
     let router = bridge_session(&endpoint);
     let token = router
         .liveliness()
-        .declare_token(keys.robot_alive())
+        .declare_token(Keys::token(&keys.robot_alive(), &router.zid().to_string()))
         .wait()
         .unwrap();
     (endpoint, keys, router, token)

@@ -224,7 +224,10 @@ pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<()
         .map_err(err)?;
     let _token = session
         .liveliness()
-        .declare_token(keys.planner_alive())
+        .declare_token(Keys::token(
+            &keys.planner_alive(),
+            &session.zid().to_string(),
+        ))
         .wait()
         .map_err(err)?;
     eprintln!("planner: serving {} ", keys.plan_request());

@@ -45,9 +45,10 @@ impl Keys {
     pub fn plan_cancel(&self) -> String {
         self.k("planner/cancel")
     }
-    /// Liveliness token of the planner service.
+    /// Liveliness tokens of the planner service (followers subscribe or query this; a
+    /// service declares [`Keys::token`] of it).
     pub fn planner_alive(&self) -> String {
-        self.k("planner/alive")
+        self.k("planner/alive/**")
     }
 
     /// Queryable (robot bridge): `ActionGoal` -> `GoalAck`.
@@ -83,9 +84,9 @@ impl Keys {
     pub fn executor_heartbeat(&self) -> String {
         self.k("executor/heartbeat")
     }
-    /// Liveliness token of the robot bridge.
+    /// Liveliness tokens of the robot bridge (see [`Keys::token`]).
     pub fn robot_alive(&self) -> String {
-        self.k("robot/alive")
+        self.k("robot/alive/**")
     }
     /// Queryable (mock bridge only, for tests): `GroundTruthRequest` -> `GroundTruth`.
     pub fn ground_truth(&self) -> String {
@@ -104,9 +105,18 @@ impl Keys {
     pub fn events(&self) -> String {
         self.k("executor/events")
     }
-    /// Liveliness token of the executor.
+    /// Liveliness tokens of the executor (see [`Keys::token`]).
     pub fn executor_alive(&self) -> String {
-        self.k("executor/alive")
+        self.k("executor/alive/**")
+    }
+
+    /// The key one session declares its liveliness token on: `<role>/alive/<instance>`
+    /// under one of the `*_alive` patterns above, `instance` its Zenoh session id. Each
+    /// session's token is its own key, so followers see every instance appear and go
+    /// (Zenoh merges tokens on one key: a restarted peer's new token would otherwise go
+    /// unseen while the old one lingers).
+    pub fn token(alive: &str, instance: &str) -> String {
+        format!("{}/{instance}", alive.trim_end_matches("/**"))
     }
 
     /// Every key above, for documentation and tests.

@@ -375,6 +375,14 @@ fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     all.sort();
     all.dedup();
     assert_eq!(all.len(), k.all().len(), "keys are distinct");
+    // Liveliness: followers use the pattern, each session declares its own instance key,
+    // which the pattern matches.
+    use protocol::keys::Keys;
+    assert_eq!(k.robot_alive(), "rearrange/fetch-1/robot/alive/**");
+    let t = Keys::token(&k.robot_alive(), "a1b2");
+    assert_eq!(t, "rearrange/fetch-1/robot/alive/a1b2");
+    let pattern = zenoh::key_expr::KeyExpr::try_from(k.robot_alive()).unwrap();
+    assert!(pattern.intersects(&zenoh::key_expr::KeyExpr::try_from(t).unwrap()));
     assert!(protocol::keys::Keys::new("a/b").is_err());
     assert!(protocol::keys::Keys::new("").is_err());
     assert!(protocol::keys::Keys::new("x*").is_err());

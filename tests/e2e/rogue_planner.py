@@ -61,7 +61,7 @@ def main() -> None:
         print(f"rogue planner: answered {req['request_id']} ({a.mode})", flush=True)
 
     _q = s.declare_queryable(keys.plan_request, on_query)
-    _t = s.liveliness().declare_token(keys.planner_alive)
+    _t = s.liveliness().declare_token(P.Keys.token(keys.planner_alive, s))
     while not stop.wait(0.05):
         pass  # wakes the main thread, which alone runs Python's signal handlers
     sys.exit(0)
