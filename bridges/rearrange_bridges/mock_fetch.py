@@ -6,8 +6,11 @@
 * ``robot/action/cancel`` (queryable), ``robot/observe`` (queryable, noisy positions),
   ``sim/ground_truth`` (queryable, tests only), ``robot/alive`` (liveliness token).
 
-Navigation drives around the table's edge at ``speed`` m/s; arm phases take ``arm_s`` each;
-all durations are multiplied by ``time_scale`` so tests run fast. A goal that outlives its
+Motions take as long as a Fetch's (``motion``): navigation drives around the table's edge
+with the base's speed profile (at most ``speed`` m/s, 0.35 m/s^2) and turns in place; each
+arm phase is timed from its joint waypoints by the protocol's timing rule at the URDF
+velocity limits (velocity scale ``arm_scale``), the gripper at its finger speed. All
+durations are multiplied by ``time_scale`` so tests and the demo run fast. A goal that outlives its
 ``deadline_s`` is stopped and reported as ``timeout``; a cancelled goal stops within one
 ``POLL_S`` slice and publishes ``cancelled`` (well within the protocol's
 ``CANCEL_RESULT_WITHIN_S``). A crash fault closes the Zenoh session in the middle of a goal
@@ -33,6 +36,7 @@ from typing import Any
 
 import zenoh
 
+from . import motion as M
 from . import protocol as P
 from .faults import Faults
 from .world import World, dist
@@ -52,7 +56,7 @@ def log(msg: str) -> None:
 
 class MockFetch:
     def __init__(self, world: World, keys: P.Keys, connect: list[str], faults: Faults | None = None,
-                 time_scale: float = 1.0, speed: float = 1.0, arm_s: float = 0.5,
+                 time_scale: float = 1.0, speed: float = M.BASE_SPEED, arm_scale: float = 1.0,
                  deadman_s: float = 1.0):
         self.world = world
         self.keys = keys
@@ -60,7 +64,10 @@ class MockFetch:
         self.faults = faults or Faults()
         self.time_scale = time_scale
         self.speed = speed
-        self.arm_s = arm_s
+        self.arm_scale = arm_scale
+        # The arm's joint state (it starts tucked) and the finger gap, for timing motions.
+        self.arm_q: list[float] = list(M.TUCK)
+        self.gripper_width = 0.10
         self.deadman_s = deadman_s
         self.lock = threading.RLock()
         # What the dead-man knows of the executor: its token (None: never seen) and the
@@ -279,6 +286,9 @@ class MockFetch:
             problem = f"deadline_s must be positive, got {g['deadline_s']}"
         elif cmd["kind"] != "navigate":
             problem = P.arm_problem(cmd["arm"])
+            unknown = [j for j in cmd["arm"]["joints"] if j not in M.JOINT_VELOCITY]
+            if problem is None and unknown:
+                problem = f"joints {unknown} are not a Fetch's"
         reason: str | None
         with self.lock:
             if problem is not None:
@@ -450,9 +460,11 @@ class MockFetch:
         if blocked:
             return failed("navigation_failed", "the stand is blocked (injected)")
         length = self.world.table.walk(here, (pose["x"], pose["y"])) + 0.2
+        turn = math.remainder(pose["yaw"] - self.world.robot["yaw"], math.tau)
+        took = M.base_time(length, turn, speed=self.speed)
         steps = 4
         for k in range(steps):
-            if (early := self._sleep(length / self.speed / steps, gid)) is not None:
+            if (early := self._sleep(took / steps, gid)) is not None:
                 return early
             if fails and k == 1:
                 return failed("navigation_failed", "the path is blocked")
@@ -466,12 +478,25 @@ class MockFetch:
                 self.world.base_error = (rho * math.cos(phi), rho * math.sin(phi))
         return {"status": "succeeded"}
 
-    def _arm(self, gid: int, phases: list[str]) -> P.Outcome | None:
-        """Runs arm phases; the outcome that ended them early, or None."""
+    def _arm(self, gid: int, cmd: dict, phases: list[str]) -> P.Outcome | None:
+        """Runs arm phases of ``cmd``'s motion, each as long as a Fetch takes (module docs);
+        the outcome that ended them early, or None. ``close``/``open`` move the gripper to
+        the motion's gripper goal; ``lift``/``retreat`` run the ``retreat`` waypoints."""
+        arm = cmd["arm"]
         for k, ph in enumerate(phases):
             self._feedback(gid, ph, k / len(phases))
-            if (early := self._sleep(self.arm_s, gid)) is not None:
-                return early
+            if ph in ("close", "open"):
+                to = float(arm["gripper"]["position"])
+                if (early := self._sleep(M.gripper_time(self.gripper_width, to), gid)):
+                    return early
+                self.gripper_width = to
+                continue
+            wps = arm["retreat" if ph == "lift" else ph]
+            times = M.segment_times(self.arm_q, wps, arm["joints"], self.arm_scale)
+            for q, t in zip(wps, times, strict=True):
+                if (early := self._sleep(t, gid)) is not None:
+                    return early
+                self.arm_q = list(q)
         return None
 
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
@@ -481,7 +506,7 @@ class MockFetch:
                 return failed("bad_command", f"already holding {self.world.holding}")
             if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
-        if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
+        if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
             if self.faults.grasp_misses(obj):
@@ -500,7 +525,7 @@ class MockFetch:
             self.world.holding = obj
         # The object is held once the fingers close: the lift runs to its end, and the goal
         # succeeds, whatever arrives meanwhile.
-        self._arm(gid, ["close", "lift"])
+        self._arm(gid, cmd, ["close", "lift"])
         return {"status": "succeeded"}
 
     def _place(self, gid: int, cmd: dict) -> P.Outcome:
@@ -516,7 +541,7 @@ class MockFetch:
                 return failed("nothing_held", "the object fell during transport (injected)")
             if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
-        if (early := self._arm(gid, ["pregrasp", "descend"])) is not None:
+        if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
             if self.faults.blocks(obj):
@@ -529,7 +554,7 @@ class MockFetch:
                 return failed("placement_blocked", f"{p} overlaps another object")
             self.world.objects[obj] = lands
             self.world.holding = None
-        self._arm(gid, ["open", "retreat"])
+        self._arm(gid, cmd, ["open", "retreat"])
         return {"status": "succeeded"}
 
 

@@ -10,6 +10,7 @@ import zenoh
 from rearrange_bridges import protocol as P
 from rearrange_bridges.faults import Faults
 from rearrange_bridges.mock_fetch import MockFetch
+from rearrange_bridges.motion import JOINT_VELOCITY
 from rearrange_bridges.world import Table, World
 
 T = 10.0
@@ -78,7 +79,7 @@ def goal(gid, cmd, deadline_s=60.0):
 
 def arm():
     q = [0.0] * 8
-    return {"joints": [f"j{i}" for i in range(8)], "pregrasp": [q], "descend": [q, q],
+    return {"joints": list(JOINT_VELOCITY), "pregrasp": [q], "descend": [q, q],
             "gripper": {"position": 0.0, "max_effort": 60.0}, "retreat": [q, q]}
 
 
@@ -135,6 +136,10 @@ def test_stale_duplicate_busy_and_malformed_goals_are_refused(rig):
     empty["arm"]["descend"] = []
     r = ask(router, KEYS.action_goal, goal(9, empty))
     assert not r["accepted"] and "`descend` has no waypoints" in r["reason"], r
+    other_robot = pick("a", [0.3, 0.2])
+    other_robot["arm"]["joints"] = [f"j{i}" for i in range(8)]
+    r = ask(router, KEYS.action_goal, goal(9, other_robot))
+    assert not r["accepted"] and "not a Fetch's" in r["reason"], r
     elsewhere = {**goal(9, nav(0.3, -0.35)), "header": P.header("odom")}
     r = ask(router, KEYS.action_goal, elsewhere)
     assert not r["accepted"] and "frame `odom`" in r["reason"], r
