@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import signal
+import sys
 import threading
 from collections.abc import Callable
 
@@ -50,6 +51,8 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--scene", required=True,
                    help="JSON: table, radius, objects, robot, optional holding")
     m.add_argument("--scenario", help="fault scenario JSON")
+    m.add_argument("--state", help="state file: the world is written there at every change and "
+                   "read back by a mock started again after a crash")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
     m.add_argument("--time-scale", type=float, default=1.0,
@@ -87,8 +90,13 @@ def main(argv: list[str] | None = None) -> None:
                       objects={k: list(v) for k, v in scene["objects"].items()},
                       robot=dict(scene["robot"]), seed=a.seed, noise=a.noise,
                       holding=scene.get("holding"))
+        if a.state and os.path.exists(a.state):
+            # Killed and started again: the world as the last run left it.
+            world.restore(json.load(open(a.state)))
+            print(f"mock-fetch: restored the world from {a.state}", file=sys.stderr, flush=True)
         faults = F.Faults(F.load(a.scenario) if a.scenario else [])
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
+                         state_file=a.state,
                          deadman_s=a.deadman_s)
         mock.start()
         wait_for(stop)

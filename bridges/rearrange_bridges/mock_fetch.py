@@ -26,7 +26,9 @@ that never saw an executor (a test driving it directly) has no dead-man to trip.
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import queue
 import sys
 import threading
@@ -57,7 +59,7 @@ def log(msg: str) -> None:
 class MockFetch:
     def __init__(self, world: World, keys: P.Keys, connect: list[str], faults: Faults | None = None,
                  time_scale: float = 1.0, speed: float = M.BASE_SPEED, arm_scale: float = 1.0,
-                 deadman_s: float = 1.0):
+                 deadman_s: float = 1.0, state_file: str | None = None):
         self.world = world
         self.keys = keys
         self.connect = connect
@@ -65,6 +67,9 @@ class MockFetch:
         self.time_scale = time_scale
         self.speed = speed
         self.arm_scale = arm_scale
+        # The world is written here at every change, so a mock killed and started again
+        # has the same world (``__main__`` restores it).
+        self.state_file = state_file
         # The arm's joint state (it starts tucked) and the finger gap, for timing motions.
         self.arm_q: list[float] = list(M.TUCK)
         self.gripper_width = 0.10
@@ -381,6 +386,18 @@ class MockFetch:
 
     # -- executing goals ---------------------------------------------------------------------
 
+    def _save(self) -> None:
+        """Writes the world to the state file (if any), atomically: a kill leaves the old
+        file or the new one, never half of one. Called with the lock held."""
+        if self.state_file is None:
+            return
+        tmp = f"{self.state_file}.tmp"
+        with open(tmp, "w") as f:
+            json.dump(self.world.state(), f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.state_file)
+
     def _publish(self, pub, msg: Mapping[str, Any]) -> None:
         try:
             pub.put(P.encode(msg))
@@ -438,6 +455,7 @@ class MockFetch:
                     if f["object"] in self.world.objects:
                         self.world.objects[f["object"]] = list(to)
                         log(f"a person moved {f['object']} to {to}")
+                        self._save()
                 crash = self.faults.crash_at(n)
             if crash is not None:
                 self._feedback(gid, "starting", 0.0)
@@ -476,6 +494,7 @@ class MockFetch:
                 rho, phi = m * math.sqrt(self.world.rng.random()), self.world.rng.uniform(
                     -math.pi, math.pi)
                 self.world.base_error = (rho * math.cos(phi), rho * math.sin(phi))
+            self._save()
         return {"status": "succeeded"}
 
     def _arm(self, gid: int, cmd: dict, phases: list[str]) -> P.Outcome | None:
@@ -523,6 +542,7 @@ class MockFetch:
                 return failed("grasp_missed", f"no {obj} at {p}")
             del self.world.objects[obj]
             self.world.holding = obj
+            self._save()
         # The object is held once the fingers close: the lift runs to its end, and the goal
         # succeeds, whatever arrives meanwhile.
         self._arm(gid, cmd, ["close", "lift"])
@@ -537,6 +557,7 @@ class MockFetch:
                 spot = self.world.random_free_spot()
                 self.world.objects[obj] = spot
                 self.world.holding = None
+                self._save()
                 log(f"{obj} fell during transport, landed at {spot}")
                 return failed("nothing_held", "the object fell during transport (injected)")
             if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
@@ -554,6 +575,7 @@ class MockFetch:
                 return failed("placement_blocked", f"{p} overlaps another object")
             self.world.objects[obj] = lands
             self.world.holding = None
+            self._save()
         self._arm(gid, cmd, ["open", "retreat"])
         return {"status": "succeeded"}
 

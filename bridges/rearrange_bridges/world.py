@@ -178,6 +178,28 @@ class World:
                     return name
         return None
 
+    def state(self) -> dict:
+        """What a restarted mock needs to have the same world (``restore``)."""
+        return {"objects": {n: list(p) for n, p in self.objects.items()},
+                "holding": self.holding, "robot": dict(self.robot),
+                "base_error": list(self.base_error)}
+
+    def restore(self, state: dict) -> None:
+        """The world of ``state`` (a mock's state file), checked as a scene is."""
+        objects = {str(n): [float(p[0]), float(p[1])] for n, p in state["objects"].items()}
+        holding = state.get("holding")
+        if holding is not None and (not isinstance(holding, str) or holding in objects):
+            raise ValueError(f"state file: bad holding {holding!r}")
+        for name, p in objects.items():
+            if not self.on_table(p):
+                raise ValueError(f"state file: {name} at {p} is not on the table")
+        r = state["robot"]
+        self.objects = objects
+        self.holding = holding
+        self.robot = {"x": float(r["x"]), "y": float(r["y"]), "yaw": float(r["yaw"])}
+        e = state.get("base_error", [0.0, 0.0])
+        self.base_error = (float(e[0]), float(e[1]))
+
     def truth(self) -> list[ObservedObject]:
         return [{"name": n, "position": list(p)} for n, p in sorted(self.objects.items())]
 

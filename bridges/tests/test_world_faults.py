@@ -176,3 +176,21 @@ def test_a_finger_comes_down_on_a_neighbour_on_the_finger_line_only():
     # Without ignoring the target, a finger 1.5 cm off its centre lands on it.
     assert w.finger_hits([0.6, 0.415], math.pi / 2 + math.pi / 2, ignore="b") == "a"
     assert w.finger_hits([0.6, 0.4], math.pi / 2, ignore="b") is None
+
+
+def test_the_world_round_trips_through_its_state_and_bad_states_are_refused():
+    t = Table()
+    w = World(table=t, radius=0.04, objects={"a": [0.3, 0.3], "b": [0.6, 0.4]},
+              robot={"x": 0.6, "y": -0.35, "yaw": 1.57})
+    w.holding = None
+    del w.objects["a"]
+    w.holding = "a"
+    w.base_error = (0.001, -0.002)
+    fresh = World(table=t, radius=0.04, objects={"a": [0.3, 0.3], "b": [0.6, 0.4]},
+                  robot={"x": 0, "y": 0, "yaw": 0})
+    fresh.restore(w.state())
+    assert fresh.state() == w.state()
+    with pytest.raises(ValueError, match="holding"):
+        fresh.restore({**w.state(), "holding": "b"})
+    with pytest.raises(ValueError, match="not on the table"):
+        fresh.restore({**w.state(), "objects": {"b": [5.0, 5.0]}})

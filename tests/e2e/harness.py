@@ -164,7 +164,7 @@ max_replans = {self.max_replans}
                     "--robot-id", self.robot_id, "--connect", self.endpoint,
                     "--seed", str(self.seed), "--noise", str(self.noise),
                     "--time-scale", str(self.time_scale), "--deadman-s", str(self.deadman_s),
-                    "--speed", str(self.speed)]
+                    "--speed", str(self.speed), "--state", str(self.tmp / "mock-state.json")]
             if self.scenario:
                 f = self.scenario if isinstance(self.scenario, Path) else (
                     SCENARIOS / f"{self.scenario}.json")

@@ -6,8 +6,10 @@ append to it)."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
-from harness import Stack, assert_conserved, events
+from harness import Stack, assert_conserved, events, positions
 from test_e2e import check_success
 
 # Where the executor dies: the goal kind and feedback phase seen in its status.
@@ -67,3 +69,24 @@ def test_a_killed_executor_that_finished_resumes_nothing(tmp_path):
         t2 = s.task()
         s.submit(t2)
         assert s.wait_done(t2["task_id"], 60)["state"] == "succeeded"
+
+
+def test_a_killed_mock_comes_back_with_the_same_world_and_the_task_finishes(tmp_path):
+    with Stack(tmp_path, n=8, seed=23, router=True, time_scale=0.2) as s:
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["done"] >= 2 and
+                      (st.get("progress") or {}).get("phase") == "lift", 120,
+                      "a lift after two placements")
+        s.kill("bridge")
+        # The world as the dead mock last wrote it: the object it had just lifted is held.
+        state = json.loads((tmp_path / "mock-state.json").read_text())
+        assert state["holding"] is not None
+        s.restart("bridge")
+        back = s.truth()
+        assert positions(back) == state["objects"] and back["holding"] == state["holding"]
+        final = s.wait_done(task["task_id"], 120)
+        check_success(s, final, s.truth())
+        ev = events(s.entries())
+        assert any(e["step"] == "wait_for_robot" for e in ev), "the executor waited for it"
+        assert "restored the world" in (tmp_path / "bridge.log").read_text()

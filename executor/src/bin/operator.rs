@@ -9,10 +9,18 @@
 //! world frame (`map`); the operator stamps it with the message header. `follow` prints
 //! every event, and the bridge's progress on the goal in flight as it changes phase.
 //!
+//! While following, the executor is watched: its liveliness token (every instance) and its
+//! heartbeats. When it has been gone (no token, or no heartbeat for a second) for
+//! `--lost-after` seconds, `follow` says so and exits 3; an executor that comes back sooner
+//! (restarted, resuming its task) is followed on.
+//!
 //! Exit codes: 0 accepted (with `--follow` / `follow`: the task succeeded); 1 refused, or the
-//! task ended failed or aborted; 2 usage error or no executor reachable.
+//! task ended failed or aborted; 2 usage error or no executor reachable; 3 the executor was
+//! lost while following.
 
 use clap::{Parser, Subcommand};
+use executor::zenoh_io::heartbeat::LastBeat;
+use executor::zenoh_io::presence::Presence;
 use protocol::keys::Keys;
 use protocol::operator::ObjectGoal;
 use protocol::operator::{Event, OpCommand, OperatorCommand, OperatorReply, State, Status, Task};
@@ -38,6 +46,9 @@ struct Cli {
     /// Seconds to wait for the executor to be reachable.
     #[arg(long, default_value_t = 10.0)]
     wait: f64,
+    /// While following: seconds the executor may be gone (a restart) before giving up.
+    #[arg(long, default_value_t = 10.0)]
+    lost_after: f64,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -169,8 +180,42 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
     if !follow {
         return Ok(());
     }
+    let (presence, _alive) =
+        Presence::follow(&session, &keys.executor_alive()).map_err(|e| fail(2, e))?;
+    let (beat, _beats) =
+        LastBeat::follow(&session, &keys.executor_heartbeat()).map_err(|e| fail(2, e))?;
+    let lost_after = Duration::from_secs_f64(cli.lost_after.max(0.0));
+    let mut gone_since: Option<Instant> = None;
     let mut shown_phase: Option<(u64, String)> = None;
     loop {
+        let gone = if !presence.is_up() {
+            Some("its liveliness token is gone")
+        } else if beat.stopped(Duration::from_secs(1)) {
+            Some("its heartbeats stopped")
+        } else {
+            None
+        };
+        match (gone, gone_since) {
+            (Some(why), None) => {
+                eprintln!("operator: the executor is not there: {why}; waiting for it");
+                gone_since = Some(Instant::now());
+            }
+            (Some(why), Some(t)) if t.elapsed() >= lost_after => {
+                return Err(fail(
+                    3,
+                    format!(
+                        "lost the executor: {why} for {:.1} s (crashed, hung, or the network \
+                         is cut); the task may still be in its journal",
+                        t.elapsed().as_secs_f64()
+                    ),
+                ));
+            }
+            (None, Some(_)) => {
+                eprintln!("operator: the executor is back");
+                gone_since = None;
+            }
+            _ => {}
+        }
         while let Ok(Some(s)) = event_sub.try_recv() {
             if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
                 let obj = e.object.as_deref().unwrap_or("-");
