@@ -51,6 +51,9 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--scene", required=True,
                    help="JSON: table, radius, objects, robot, optional holding")
     m.add_argument("--scenario", help="fault scenario JSON")
+    m.add_argument("--random-faults", type=float, default=0.0, metavar="RATE",
+                   help="also inject random faults of every per-event kind, each decision "
+                   "point with this probability (seeded by --seed)")
     m.add_argument("--state", help="state file: the world is written there at every change and "
                    "read back by a mock started again after a crash")
     m.add_argument("--seed", type=int, default=0)
@@ -94,7 +97,8 @@ def main(argv: list[str] | None = None) -> None:
             # Killed and started again: the world as the last run left it.
             world.restore(json.load(open(a.state)))
             print(f"mock-fetch: restored the world from {a.state}", file=sys.stderr, flush=True)
-        faults = F.Faults(F.load(a.scenario) if a.scenario else [])
+        faults = F.Faults(F.load(a.scenario) if a.scenario else [],
+                          random_rate=a.random_faults, seed=a.seed)
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
                          state_file=a.state,
                          deadman_s=a.deadman_s)

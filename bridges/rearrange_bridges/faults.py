@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import json
 import math
+import random
 from pathlib import Path
 
 SPEC = {
@@ -90,10 +91,25 @@ def load(path: str | Path) -> list[dict]:
     return parse(json.loads(Path(path).read_text()))
 
 
-class Faults:
-    """Decides, command by command, which faults fire."""
+#: The kinds random faults are drawn from (``Faults(random_rate=...)``): every kind that is
+#: one event at one decision point. The structural kinds (a grasp that needs a turn or an
+#: offset, a blocked stand, a bias, a localisation error) are scenario-only.
+RANDOM_KINDS = ("grasp_miss", "drop", "move", "block_place", "nav_fail", "crash",
+                "perception_dropout", "missed_detection", "false_detection", "arm_unreachable")
 
-    def __init__(self, faults: list[dict] | None = None):
+
+class Faults:
+    """Decides, command by command, which faults fire: those of a scenario, and with
+    ``random_rate`` > 0 also random ones, each decision point of each random kind firing with
+    that probability from a generator seeded with ``seed`` (the soak)."""
+
+    def __init__(self, faults: list[dict] | None = None, random_rate: float = 0.0,
+                 seed: int = 0):
+        if not 0.0 <= random_rate <= 1.0:
+            raise ScenarioError(f"random fault rate must be in [0, 1], got {random_rate}")
+        self.rate = random_rate
+        self.rng = random.Random(seed)
+        self.ghosts = 0
         self.pending = [dict(f) for f in (faults or [])]
         self.fired: list[str] = []
         self.picks: dict[str, int] = {}
@@ -102,6 +118,13 @@ class Faults:
         self.first_aim: dict[str, tuple[float, float]] = {}
         self.persistent: dict[str, dict] = {}
         self.bias_by: dict[str | None, tuple[float, float]] = {}
+
+    def _random(self, kind: str) -> bool:
+        """A random fault of ``kind`` at this decision point (recorded when it fires)."""
+        if self.rate > 0 and self.rng.random() < self.rate:
+            self.fired.append(kind)
+            return True
+        return False
 
     def _take(self, pred) -> dict | None:
         for f in self.pending:
@@ -117,10 +140,14 @@ class Faults:
 
     def crash_at(self, command_no: int) -> float | None:
         f = self._take(lambda f: f["kind"] == "crash" and command_no >= f["at_command"])
+        if f is None and self._random("crash"):
+            return 0.5
         return None if f is None else float(f.get("down_s", 1.0))
 
-    def moves_due(self, command_no: int) -> list[dict]:
+    def moves_due(self, command_no: int, names=()) -> list[dict]:
         due: list[dict] = []
+        if names and self._random("move"):
+            due.append({"kind": "move", "object": self.rng.choice(sorted(names))})
         while True:
             f = self._take(lambda f: f["kind"] == "move" and command_no >= f["after_commands"])
             if f is None:
@@ -129,7 +156,7 @@ class Faults:
 
     def nav_fails(self, command_no: int) -> bool:
         return self._take(lambda f: f["kind"] == "nav_fail" and command_no >= f["at_command"]) \
-            is not None
+            is not None or self._random("nav_fail")
 
     def stand_blocked(self, command_no: int, goal: tuple[float, float]) -> bool:
         """True when this navigation fails because its goal is the blocked stand. The stand
@@ -152,7 +179,7 @@ class Faults:
         k = self.picks[obj]
         return self._take(
             lambda f: f["kind"] == "grasp_miss" and f["object"] == obj and f["attempt"] == k
-        ) is not None
+        ) is not None or self._random("grasp_miss")
 
     def needs_turn(self, obj: str, yaw: float) -> bool:
         """True when this pick misses because the fingers are not turned from the first
@@ -167,15 +194,17 @@ class Faults:
         return False
 
     def drops(self, obj: str) -> bool:
-        return self._take(lambda f: f["kind"] == "drop" and f["object"] == obj) is not None
+        return self._take(lambda f: f["kind"] == "drop" and f["object"] == obj) is not None \
+            or self._random("drop")
 
     def blocks(self, obj: str) -> bool:
-        return self._take(lambda f: f["kind"] == "block_place" and f["object"] == obj) is not None
+        return self._take(lambda f: f["kind"] == "block_place" and f["object"] == obj) \
+            is not None or self._random("block_place")
 
     def dropout(self, observation_no: int) -> bool:
         return self._take(
             lambda f: f["kind"] == "perception_dropout" and observation_no >= f["at_observation"]
-        ) is not None
+        ) is not None or self._random("perception_dropout")
 
     def needs_offset(self, obj: str, aim: tuple[float, float]) -> bool:
         """True when this pick misses because it is aimed where the first one was (within
@@ -196,12 +225,18 @@ class Faults:
             if self._take(lambda f, n=name: f["kind"] == "missed_detection"
                           and f["object"] == n and observation_no >= f["at_observation"]):
                 out.add(name)
+        if names and self._random("missed_detection"):
+            out.add(self.rng.choice(sorted(names)))
         return out
 
     def ghost(self, observation_no: int) -> dict | None:
         """A false detection due in this observation (its ``name`` and ``position``)."""
-        return self._take(lambda f: f["kind"] == "false_detection"
-                          and observation_no >= f["at_observation"])
+        f = self._take(lambda f: f["kind"] == "false_detection"
+                       and observation_no >= f["at_observation"])
+        if f is None and self._random("false_detection"):
+            self.ghosts += 1
+            f = {"kind": "false_detection", "name": f"ghost-{self.ghosts}"}
+        return f
 
     def _persistent(self, kind: str) -> dict | None:
         """A fault that holds for good: taken (recorded) at its first use, then kept."""
@@ -224,4 +259,5 @@ class Faults:
 
     def arm_unreachable(self, command_no: int) -> bool:
         return self._take(lambda f: f["kind"] == "arm_unreachable"
-                          and command_no >= f["at_command"]) is not None
+                          and command_no >= f["at_command"]) is not None \
+            or self._random("arm_unreachable")

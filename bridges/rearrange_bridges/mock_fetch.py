@@ -450,7 +450,7 @@ class MockFetch:
                 self.commands += 1
                 n = self.commands
                 self.commands_log.append(cmd)
-                for f in self.faults.moves_due(n):
+                for f in self.faults.moves_due(n, self.world.objects.keys()):
                     to = f.get("to") or self.world.random_free_spot()
                     if f["object"] in self.world.objects:
                         self.world.objects[f["object"]] = list(to)

@@ -194,3 +194,29 @@ def test_the_world_round_trips_through_its_state_and_bad_states_are_refused():
         fresh.restore({**w.state(), "holding": "b"})
     with pytest.raises(ValueError, match="not on the table"):
         fresh.restore({**w.state(), "objects": {"b": [5.0, 5.0]}})
+
+
+def test_random_faults_are_seeded_recorded_and_of_the_random_kinds():
+    def run(seed):
+        f = F.Faults(random_rate=0.3, seed=seed)
+        for k in range(200):
+            f.grasp_misses("a")
+            f.nav_fails(k)
+            f.drops("a")
+            f.blocks("a")
+            f.dropout(k)
+            f.missed(k, ["a", "b"])
+            f.ghost(k)
+            f.moves_due(k, ["a", "b"])
+            f.arm_unreachable(k)
+            f.crash_at(k)
+        return f.fired
+
+    a = run(1)
+    assert a == run(1), "same seed, same faults"
+    assert a != run(2)
+    assert set(a) == set(F.RANDOM_KINDS), "every random kind fires"
+    assert 0.2 * 2000 < len(a) < 0.4 * 2000
+    assert F.Faults().fired == [] and not F.Faults().nav_fails(5)
+    with pytest.raises(F.ScenarioError):
+        F.Faults(random_rate=1.5)

@@ -49,7 +49,7 @@ class Stack:
                  objects: dict | None = None, echo: bool = False, router: bool = False,
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
                  planner: str | None = "serve", robot: dict | None = None,
-                 holding: str | None = None):
+                 holding: str | None = None, random_faults: float = 0.0):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -71,6 +71,7 @@ class Stack:
         # "serve" (planner serve), "rogue:<mode>" (tests/e2e/rogue_planner.py) or None.
         self.planner = planner
         self.robot = robot or START_POSE
+        self.random_faults = random_faults
         self.holding = holding
         self.log = tmp / "executor.jsonl"
         self.procs: dict[str, subprocess.Popen] = {}
@@ -164,7 +165,8 @@ max_replans = {self.max_replans}
                     "--robot-id", self.robot_id, "--connect", self.endpoint,
                     "--seed", str(self.seed), "--noise", str(self.noise),
                     "--time-scale", str(self.time_scale), "--deadman-s", str(self.deadman_s),
-                    "--speed", str(self.speed), "--state", str(self.tmp / "mock-state.json")]
+                    "--speed", str(self.speed), "--state", str(self.tmp / "mock-state.json"),
+                    "--random-faults", str(self.random_faults)]
             if self.scenario:
                 f = self.scenario if isinstance(self.scenario, Path) else (
                     SCENARIOS / f"{self.scenario}.json")

@@ -1,0 +1,128 @@
+"""The soak: many tasks back to back on one stack (standalone router, executor, planner
+service, mock Fetch) with random faults of every per-event kind in the mock and, between
+and during tasks, kill -9 of the executor, the mock, the planner service or the router
+(restarted after an outage). After every task it checks the ground truth: every object
+exactly once (none lost, none duplicated), and at its goal when the task says succeeded.
+
+    python tests/e2e/soak.py --tasks 100 --seed 1 --out soak.json
+
+(``scripts/soak.sh`` runs it with the figures RELIABILITY.md reports.) Everything random
+comes from ``--seed`` (the mock's faults, the goals, which process dies when); the seed is
+printed with the figures. Not part of the test suite: it takes tens of minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import sys
+import tempfile
+import time
+from collections import Counter
+from pathlib import Path
+
+from harness import TABLE, Stack, positions, wait_until
+from rearrange_bridges.world import dist, generate
+
+VICTIMS = ("executor", "bridge", "planner", "router")
+
+
+def back_up(s: Stack) -> None:
+    for key in (s.keys.executor_alive, s.keys.robot_alive, s.keys.planner_alive):
+        wait_until(lambda k=key: s._alive(k), 60, f"liveliness of {key}")
+
+
+def objects_of(truth: dict) -> Counter:
+    c = Counter(o["name"] for o in truth["objects"])
+    if truth["holding"]:
+        c[truth["holding"]] += 1
+    return c
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tasks", type=int, default=100)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--objects", type=int, default=6)
+    ap.add_argument("--fault-rate", type=float, default=0.02,
+                    help="per decision point, for each random fault kind in the mock")
+    ap.add_argument("--kill-p", type=float, default=0.15,
+                    help="chance per task of a kill -9 of one process during it")
+    ap.add_argument("--time-scale", type=float, default=0.02)
+    ap.add_argument("--out", type=Path, default=Path("soak.json"))
+    a = ap.parse_args()
+    rng = random.Random(a.seed)
+    names = [f"o{i}" for i in range(a.objects)]
+    faults: Counter = Counter()
+    kills: Counter = Counter()
+    ended: Counter = Counter()
+    failures: list[dict] = []
+    lost = duplicated = wrong = recovered = 0
+    seen_faults = 0
+    t0 = time.monotonic()
+    with tempfile.TemporaryDirectory() as d, \
+            Stack(Path(d), n=a.objects, seed=a.seed, router=True, time_scale=a.time_scale,
+                  random_faults=a.fault_rate) as s:
+        for k in range(a.tasks):
+            goals = generate(a.objects, a.seed * 1000 + k, TABLE, 0.04)[1]
+            task = {"task_id": f"soak-{k}",
+                    "goals": [{"name": n, "position": list(p)} for n, p in sorted(goals.items())]}
+            s.submit(task)
+            if rng.random() < a.kill_p:
+                victim = rng.choice(VICTIMS)
+                time.sleep(rng.uniform(0.2, 2.0))  # when it dies: part of the fault
+                s.kill(victim)
+                time.sleep(rng.uniform(0.3, 1.5))  # the outage
+                s.restart(victim)
+                if victim == "router":
+                    back_up(s)
+                kills[victim] += 1
+            try:
+                final = s.wait_done(task["task_id"], 300)
+            except TimeoutError:
+                final = {"state": "timeout", "message": "no end within 300 s"}
+                s.command("abort")
+                s.wait_done(task["task_id"], 120)
+            ended[final["state"]] += 1
+            recovered += final.get("faults_recovered", 0)
+            truth = s.truth()
+            fired = truth["faults"]
+            # A restarted mock starts its record again.
+            new = fired if len(fired) < seen_faults else fired[seen_faults:]
+            faults.update(new)
+            seen_faults = len(fired)
+            have = objects_of(truth)
+            lost += sum(1 for n in names if have[n] == 0)
+            duplicated += sum(c - 1 for c in have.values() if c > 1)
+            extra = sorted(set(have) - set(names))
+            assert not extra, f"task {k}: objects nobody put there: {extra}"
+            if final["state"] == "succeeded":
+                pos = positions(truth)
+                off = [n for n, g in goals.items() if n not in pos or dist(pos[n], g) > 1e-6]
+                if off or truth["holding"]:
+                    wrong += 1
+                    failures.append({"task": k, "state": "succeeded but not at goal",
+                                     "objects": off})
+            else:
+                failures.append({"task": k, "state": final["state"],
+                                 "why": final.get("message", "")})
+            print(f"task {k:3d}: {final['state']:<9} faults so far {sum(faults.values()):4d}, "
+                  f"kills {sum(kills.values()):3d}, lost {lost}, duplicated {duplicated}",
+                  flush=True)
+    report = {
+        "seed": a.seed, "tasks": a.tasks, "objects": a.objects, "fault_rate": a.fault_rate,
+        "kill_p": a.kill_p, "minutes": round((time.monotonic() - t0) / 60, 1),
+        "ended": dict(ended), "faults_injected": dict(sorted(faults.items())),
+        "kills": dict(sorted(kills.items())), "faults_recovered": recovered,
+        "failures": failures,
+        "objects_lost": lost, "objects_duplicated": duplicated,
+        "succeeded_not_at_goal": wrong,
+    }
+    a.out.write_text(json.dumps(report, indent=1) + "\n")
+    print(json.dumps(report, indent=1))
+    return 0 if lost == duplicated == wrong == 0 else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
