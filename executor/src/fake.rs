@@ -83,6 +83,13 @@ impl FakeWorld {
     }
 }
 
+impl FakeWorld {
+    /// Observations answered so far.
+    pub fn observations(&self) -> u64 {
+        self.seq
+    }
+}
+
 /// The fake robot: shares its world with the test.
 #[derive(Clone, Debug)]
 pub struct FakeRobot {

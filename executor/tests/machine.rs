@@ -1251,3 +1251,23 @@ fn a_journaled_task_is_resumed_with_the_held_object_placed_where_planned() {
     assert_eq!(again.unfinished, None);
     assert!(again.warnings.is_empty());
 }
+
+#[test]
+fn success_is_judged_on_a_sighting_not_on_the_filters_memory() {
+    // A nominal run, to learn when it ends: its commands and observations.
+    let r = run(Faults::default());
+    all_at_goal(&r);
+    let (cmds, looks) = (r.world.commands.len(), r.world.observations());
+    // Now a person moves `b` (already at its goal) as the last command starts, and the last
+    // two looks miss `b`: the filter would keep it at its goal. The executor looks until it
+    // sees `b`, finds it moved, and puts it back.
+    let f = Faults {
+        moves: vec![(cmds, "b".into(), [1.05, 0.7])],
+        missed_detections: (looks - 1..=looks).map(|k| (k, "b".to_string())).collect(),
+        ..Faults::default()
+    };
+    let r = run(f);
+    all_at_goal(&r);
+    assert!(r.world.fired.contains(&"moved".to_string()));
+    assert!(r.status.replans >= 1, "the move was seen and undone");
+}

@@ -44,7 +44,7 @@ def wait_until(pred, timeout: float, what: str, step: float = 0.02):
 
 class Stack:
     def __init__(self, tmp: Path, n: int = 10, seed: int = 1, scenario: str | Path | None = None,
-                 time_scale: float = 0.02, noise: float = 0.001, planner_timeout: float = 0.3,
+                 time_scale: float = 0.01, noise: float = 0.001, planner_timeout: float = 0.3,
                  planner_iterations: int | None = None, replay_log: Path | None = None,
                  objects: dict | None = None, echo: bool = False, router: bool = False,
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,

@@ -60,6 +60,7 @@ def main() -> int:
     failures: list[dict] = []
     lost = duplicated = wrong = recovered = 0
     seen_faults = 0
+    order: list[str] = []
     t0 = time.monotonic()
     with tempfile.TemporaryDirectory() as d, \
             Stack(Path(d), n=a.objects, seed=a.seed, router=True, time_scale=a.time_scale,
@@ -70,7 +71,10 @@ def main() -> int:
                     "goals": [{"name": n, "position": list(p)} for n, p in sorted(goals.items())]}
             s.submit(task)
             if rng.random() < a.kill_p:
-                victim = rng.choice(VICTIMS)
+                # In turn, from a seeded shuffle, so every process is killed about as often.
+                if not order:
+                    order = rng.sample(VICTIMS, len(VICTIMS))
+                victim = order.pop()
                 time.sleep(rng.uniform(0.2, 2.0))  # when it dies: part of the fault
                 s.kill(victim)
                 time.sleep(rng.uniform(0.3, 1.5))  # the outage

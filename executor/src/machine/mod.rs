@@ -146,6 +146,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     checkpoint: Option<(State, usize, usize, u32, u32)>,
     /// The objects on the table in the last filtered observation: what a grasp must clear.
     seen: Vec<protocol::robot::ObservedObject>,
+    /// The objects the filter held over (not really seen) in the last observation.
+    held_over: Vec<String>,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -185,6 +187,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             placed: BTreeMap::new(),
             tracker: Tracker::default(),
             seen: Vec::new(),
+            held_over: Vec::new(),
             journal: None,
             checkpoint: None,
         }
@@ -564,8 +567,19 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if obs.holding.is_some() {
             obs = self.settle(&obs)?;
         }
+        let mut missing = self.world.not_at_goal(&obs, task);
+        if missing.is_empty()
+            && self
+                .held_over
+                .iter()
+                .any(|n| task.goals.iter().any(|g| &g.name == n))
+        {
+            // Done only on a sighting: an object the filter kept at its last position may
+            // have been moved while unseen.
+            obs = self.observe_task(task)?;
+            missing = self.world.not_at_goal(&obs, task);
+        }
         *last_obs = Some(obs.clone());
-        let missing = self.world.not_at_goal(&obs, task);
         if missing.is_empty() {
             return Ok(());
         }
@@ -674,9 +688,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         Ok((snapped, b))
     }
 
-    /// After a plan completes: observe once; done if every object is at goal, else replan.
+    /// After a plan completes: observe, every task object really seen; done if every object
+    /// is at goal, else replan.
     fn round_after_plan(&mut self, task: &Task, last_obs: &mut Option<Observation>) -> Step<()> {
-        let obs = self.observe()?;
+        let obs = self.observe_task(task)?;
         *last_obs = Some(obs.clone());
         let missing = self.world.not_at_goal(&obs, task);
         if missing.is_empty() && obs.holding.is_none() {

@@ -11,7 +11,7 @@ use crate::perception::Note;
 use crate::world::dist;
 use protocol::Pose2;
 use protocol::VERSION;
-use protocol::operator::{EventData, EventPhase, EventStep, State};
+use protocol::operator::{EventData, EventPhase, EventStep, State, Task};
 use protocol::planning::{PlanErrorKind, PlanResult};
 use protocol::robot::{Failure, Observation};
 use std::time::Duration;
@@ -101,6 +101,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.observe_until(looks, |f| !f.held_over(name))
     }
 
+    /// Observes until every object `task` names is really seen, not only held over (at most
+    /// `perception.missing_in_a_row` looks: then the filter has dropped the unseen ones).
+    /// What a task's success is judged on.
+    pub(super) fn observe_task(&mut self, task: &Task) -> Step<Observation> {
+        let looks = self.cfg().perception.missing_in_a_row;
+        self.observe_until(looks, |f| task.goals.iter().all(|g| !f.held_over(&g.name)))
+    }
+
     /// Filtered observations until `settled` holds of one, or `looks` have been taken.
     fn observe_until(
         &mut self,
@@ -112,6 +120,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let raw = self.look()?;
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
+            self.held_over = f
+                .notes
+                .iter()
+                .filter_map(|n| match n {
+                    Note::HeldOver { name, .. } => Some(name.clone()),
+                    _ => None,
+                })
+                .collect();
             if settled(&f) || look >= looks.max(1) {
                 return Ok(self.snapped(f.obs));
             }
