@@ -9,4 +9,5 @@ cargo build -q --workspace --bins
 bash scripts/setup-python.sh
 mkdir -p out
 cd tests/e2e
-exec ../../.venv/bin/python soak.py --tasks "${TASKS:-100}" --seed "${SEED:-1}" --out ../../out/soak.json "$@"
+exec ../../.venv/bin/python soak.py --tasks "${TASKS:-100}" --seed "${SEED:-1}" \
+  --out ../../out/soak.json --dir ../../out/soak-run "$@"

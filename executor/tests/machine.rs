@@ -1271,3 +1271,16 @@ fn success_is_judged_on_a_sighting_not_on_the_filters_memory() {
     assert!(r.world.fired.contains(&"moved".to_string()));
     assert!(r.status.replans >= 1, "the move was seen and undone");
 }
+
+#[test]
+fn a_put_down_goes_to_the_goal_when_it_is_free() {
+    // `c`'s place (its goal) is blocked once, a transient obstruction: the settle's put-down
+    // tries `c`'s own goal first, which is free now, so `c` ends there without another pick.
+    let mut f = Faults::default();
+    f.blocked_places.insert("c".into(), 1);
+    let r = run(f);
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["blocked"]);
+    assert_eq!(count(&r.world, "place c"), 2, "{:?}", r.world.commands);
+    assert_eq!(count(&r.world, "pick c"), 1, "{:?}", r.world.commands);
+}

@@ -16,8 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import random
+import shutil
 import sys
-import tempfile
 import time
 from collections import Counter
 from pathlib import Path
@@ -26,6 +26,8 @@ from harness import TABLE, Stack, positions, wait_until
 from rearrange_bridges.world import dist, generate
 
 VICTIMS = ("executor", "bridge", "planner", "router")
+AT_GOAL = 0.01  # the executor's tolerances.at_goal (default)
+NOISE = 0.001  # the mock's perception noise (sigma, the harness's default)
 
 
 def back_up(s: Stack) -> None:
@@ -51,6 +53,9 @@ def main() -> int:
                     help="chance per task of a kill -9 of one process during it")
     ap.add_argument("--time-scale", type=float, default=0.02)
     ap.add_argument("--out", type=Path, default=Path("soak.json"))
+    ap.add_argument("--dir", type=Path, default=Path("soak-run"),
+                    help="the run's files (logs, journal, wire log), emptied first and kept "
+                    "for a post-mortem")
     a = ap.parse_args()
     rng = random.Random(a.seed)
     names = [f"o{i}" for i in range(a.objects)]
@@ -58,17 +63,18 @@ def main() -> int:
     kills: Counter = Counter()
     ended: Counter = Counter()
     failures: list[dict] = []
-    lost = duplicated = wrong = recovered = 0
+    lost = duplicated = wrong = recovered = inexact = 0
     seen_faults = 0
     order: list[str] = []
     t0 = time.monotonic()
-    with tempfile.TemporaryDirectory() as d, \
-            Stack(Path(d), n=a.objects, seed=a.seed, router=True, time_scale=a.time_scale,
-                  random_faults=a.fault_rate) as s:
+    shutil.rmtree(a.dir, ignore_errors=True)
+    with Stack(a.dir, n=a.objects, seed=a.seed, router=True, time_scale=a.time_scale,
+               random_faults=a.fault_rate) as s:
         for k in range(a.tasks):
             goals = generate(a.objects, a.seed * 1000 + k, TABLE, 0.04)[1]
             task = {"task_id": f"soak-{k}",
                     "goals": [{"name": n, "position": list(p)} for n, p in sorted(goals.items())]}
+            before = positions(s.truth())
             s.submit(task)
             if rng.random() < a.kill_p:
                 # In turn, from a seeded shuffle, so every process is killed about as often.
@@ -103,11 +109,19 @@ def main() -> int:
             assert not extra, f"task {k}: objects nobody put there: {extra}"
             if final["state"] == "succeeded":
                 pos = positions(truth)
-                off = [n for n, g in goals.items() if n not in pos or dist(pos[n], g) > 1e-6]
+                # At goal as the executor judges it: within tolerances.at_goal (1 cm) as
+                # seen, so within 1 cm + 3 sigma of perception noise in truth. Objects the
+                # executor placed are exact; one left (or dropped, or moved by a person)
+                # within the tolerance is counted apart.
+                d = {n: dist(pos[n], g) if n in pos else float("inf") for n, g in goals.items()}
+                off = [{"object": n, "at": pos.get(n), "goal": goals[n], "start": before.get(n)}
+                       for n in goals if d[n] > AT_GOAL + 3 * NOISE]
+                inexact += sum(1 for n in goals if 1e-6 < d[n] <= AT_GOAL + 3 * NOISE)
                 if off or truth["holding"]:
                     wrong += 1
                     failures.append({"task": k, "state": "succeeded but not at goal",
-                                     "objects": off})
+                                     "objects": off, "holding": truth["holding"],
+                                     "faults": new})
             else:
                 failures.append({"task": k, "state": final["state"],
                                  "why": final.get("message", "")})
@@ -122,6 +136,7 @@ def main() -> int:
         "failures": failures,
         "objects_lost": lost, "objects_duplicated": duplicated,
         "succeeded_not_at_goal": wrong,
+        "at_goal_within_tolerance_not_exact": inexact,
     }
     a.out.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps(report, indent=1))

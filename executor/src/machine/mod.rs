@@ -148,6 +148,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     seen: Vec<protocol::robot::ObservedObject>,
     /// The objects the filter held over (not really seen) in the last observation.
     held_over: Vec<String>,
+    /// The task's goals, by object.
+    goals: BTreeMap<String, [f64; 2]>,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -188,6 +190,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tracker: Tracker::default(),
             seen: Vec::new(),
             held_over: Vec::new(),
+            goals: BTreeMap::new(),
             journal: None,
             checkpoint: None,
         }
@@ -408,6 +411,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             ..Status::idle()
         };
         self.checkpoint = None;
+        self.goals = task
+            .goals
+            .iter()
+            .map(|g| (g.name.clone(), g.position))
+            .collect();
         self.journal(Record::TaskStarted {
             task: task.clone(),
             resumes: resumed.map_or(0, |r| r.resumes + 1),

@@ -673,12 +673,20 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// Puts the held object down at a free spot reachable from where the base stands,
     /// trying at most `retries.put_down` spots; when none is reachable from there, drives to
     /// the nearest free spot's stand and puts it down there. Returns the observation after.
+    /// The object's own goal, when free, is the first spot; other spots near it (within
+    /// twice `tolerances.at_goal`) are not used: seen through perception noise, an object
+    /// there would count as at its goal one look and not the next.
     pub(super) fn put_down(&mut self, obs: &Observation) -> Step<Observation> {
         let Some(held) = obs.holding.clone() else {
             return Ok(obs.clone());
         };
         let base = obs.robot;
-        let spots = self.world.free_spots(obs, &base, None);
+        let goal = self.goals.get(&held).copied();
+        let near = 2.0 * self.cfg().tolerances.at_goal;
+        let mut spots = self.world.free_spots(obs, &base, goal);
+        if let Some(g) = goal {
+            spots.retain(|&p| p == g || dist(p, g) > near);
+        }
         self.event(
             EventStep::PutDown,
             EventPhase::Started,
