@@ -810,19 +810,28 @@ fn run_with_gap(gap: f64) -> Run {
     run_on(w, &task)
 }
 
-/// Runs `task` on the fake world `w` with the default config and planner.
-fn run_on(w: FakeWorld, task: &Task) -> Run {
+type FakeExecutor = Executor<FakeRobot, FakePlanner>;
+
+/// An executor with `cfg` and the default planner on the fake world `w`; the world it
+/// shares with the test and its event record.
+fn executor_on(cfg: Config, w: FakeWorld) -> (FakeExecutor, Arc<Mutex<FakeWorld>>, Record) {
     let (tx, rx) = channel();
     let robot = FakeRobot::new(w, Some(tx));
     let shared = robot.world.clone();
     let rec = Record::default();
-    let mut ex = Executor::new(
-        config(),
+    let ex = Executor::new(
+        cfg,
         robot,
         FakePlanner::default(),
         rx,
         Box::new(rec.clone()),
     );
+    (ex, shared, rec)
+}
+
+/// Runs `task` on the fake world `w` with the default config and planner.
+fn run_on(w: FakeWorld, task: &Task) -> Run {
+    let (mut ex, shared, rec) = executor_on(config(), w);
     let status = ex.run_task(task);
     let world = shared.lock().unwrap().clone();
     Run { status, world, rec }
@@ -1103,16 +1112,7 @@ fn a_grasp_no_yaw_clears_is_refused_without_touching_the_robot() {
     let (w, task) = ringed(8, 0.105, 0.0);
     let mut cfg = config();
     cfg.retries.max_replans = 1;
-    let (tx, rx) = channel();
-    let robot = FakeRobot::new(w, Some(tx));
-    let shared = robot.world.clone();
-    let mut ex = Executor::new(
-        cfg,
-        robot,
-        FakePlanner::default(),
-        rx,
-        Box::new(Record::default()),
-    );
+    let (mut ex, shared, _) = executor_on(cfg, w);
     let s = ex.run_task(&task);
     let world = shared.lock().unwrap().clone();
     assert_eq!(s.state, State::Failed, "{s:?}");
@@ -1201,18 +1201,8 @@ fn a_journaled_task_is_resumed_with_the_held_object_placed_where_planned() {
         .clone()
         .expect("the journal has an unfinished task");
     assert_eq!(r.in_flight.as_deref(), Some("place a"));
-    let (tx, rx) = channel();
-    let robot = FakeRobot::new(w, Some(tx));
-    let shared = robot.world.clone();
-    let rec = Record::default();
-    let mut ex = Executor::new(
-        config(),
-        robot,
-        FakePlanner::default(),
-        rx,
-        Box::new(rec.clone()),
-    )
-    .with_journal(opened.journal);
+    let (ex, shared, rec) = executor_on(config(), w);
+    let mut ex = ex.with_journal(opened.journal);
     let accepted = executor::machine::commands::accept_task(ex.world(), r.task.clone()).unwrap();
     let status = ex.resume(&accepted, &r);
     let world = shared.lock().unwrap().clone();

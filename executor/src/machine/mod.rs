@@ -808,12 +808,6 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    /// Drives to a stand from which the arm reaches `p` and resolves the manipulation there.
-    /// The plan's stand point if it gave one; else the approach candidates in order
-    /// (`World::approach_candidates`: the approach pose, beside it on the same edge, the
-    /// next edge), moving on when the navigation fails after its retries or the arm cannot
-    /// reach from where the base arrived. `here`: where the base already stands (no drive
-    /// when that is the first candidate and reaches).
     /// Stands to work on `p` ([`Executor::stand_to_work`]) and does `act` there; when the
     /// robot answers `act` with `unreachable` (its arm cannot reach from where the base
     /// truly is, whatever the IK said), moves on to the next approach pose and acts again,
@@ -856,6 +850,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
+    /// Drives to a stand from which the arm reaches `p` and resolves the manipulation there.
+    /// The plan's stand point if it gave one; else the approach candidates in order
+    /// (`World::approach_candidates`: the approach pose, beside it on the same edge, the
+    /// next edge), moving on when the navigation fails after its retries or the arm cannot
+    /// reach from where the base arrived. `here`: where the base already stands (no drive
+    /// when that is the first candidate and reaches).
     fn stand_to_work(
         &mut self,
         name: &str,
