@@ -506,7 +506,7 @@ class MockFetch:
             self._feedback(gid, ph, k / len(phases))
             if ph in ("close", "open"):
                 to = float(arm["gripper"]["position"])
-                if (early := self._sleep(M.gripper_time(self.gripper_width, to), gid)):
+                if (early := self._sleep(M.gripper_time(self.gripper_width, to), gid)) is not None:
                     return early
                 self.gripper_width = to
                 continue
