@@ -49,7 +49,8 @@ class Stack:
                  objects: dict | None = None, echo: bool = False, router: bool = False,
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
                  planner: str | None = "serve", robot: dict | None = None,
-                 holding: str | None = None, random_faults: float = 0.0):
+                 holding: str | None = None, random_faults: float = 0.0,
+                 env: dict[str, str] | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -74,6 +75,8 @@ class Stack:
         self.random_faults = random_faults
         self.holding = holding
         self.log = tmp / "executor.jsonl"
+        # The environment every process is started with (the ROS tests add their master's).
+        self.env = env
         self.procs: dict[str, subprocess.Popen] = {}
         self.args: dict[str, list[str]] = {}
         self.history: list[dict] = []
@@ -85,7 +88,8 @@ class Stack:
     def _spawn(self, name: str, args: list[str]):
         # Appended: a restarted process keeps its predecessor's output beside its own.
         out = open(self.tmp / f"{name}.log", "a")
-        self.procs[name] = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT)
+        self.procs[name] = subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT,
+                                            env=self.env)
         self.args[name] = args
 
     def _token(self, name: str) -> str | None:
@@ -152,6 +156,21 @@ max_replans = {self.max_replans}
             self._spawn("planner", [sys.executable, str(Path(__file__).parent / "rogue_planner.py"),
                                     "--mode", self.planner.split(":", 1)[1], "--robot-id",
                                     self.robot_id, "--connect", self.endpoint])
+        self.start_bridge()
+        # A callback into an unbounded queue: a bounded channel nobody drains would fill and
+        # hold up everything this session receives.
+        self._statuses: deque[bytes] = deque()
+        self.status_sub = self.session.declare_subscriber(
+            self.keys.status, handler=lambda s: self._statuses.append(bytes(s.payload.to_bytes())))
+        keys = [self.keys.executor_alive, self.keys.robot_alive]
+        if self.planner is not None:
+            keys.append(self.keys.planner_alive)
+        for key in keys:
+            wait_until(lambda k=key: self._alive(k), 30, f"liveliness of {key}")
+        return self
+
+    def start_bridge(self) -> None:
+        """Starts the robot bridge: the replay bridge, or the mock Fetch on the scene."""
         if self.replay_log is not None:
             self._spawn("bridge", [sys.executable, "-m", "rearrange_bridges", "replay",
                                    "--log", str(self.replay_log), "--robot-id", self.robot_id,
@@ -172,17 +191,6 @@ max_replans = {self.max_replans}
                     SCENARIOS / f"{self.scenario}.json")
                 args += ["--scenario", str(f)]
             self._spawn("bridge", args)
-        # A callback into an unbounded queue: a bounded channel nobody drains would fill and
-        # hold up everything this session receives.
-        self._statuses: deque[bytes] = deque()
-        self.status_sub = self.session.declare_subscriber(
-            self.keys.status, handler=lambda s: self._statuses.append(bytes(s.payload.to_bytes())))
-        keys = [self.keys.executor_alive, self.keys.robot_alive]
-        if self.planner is not None:
-            keys.append(self.keys.planner_alive)
-        for key in keys:
-            wait_until(lambda k=key: self._alive(k), 30, f"liveliness of {key}")
-        return self
 
     def _alive(self, key: str) -> bool:
         return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
