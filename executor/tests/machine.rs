@@ -605,6 +605,42 @@ fn stop_holds_still_with_the_object_and_resume_replans() {
     assert!(st.iter().any(|s| s.state == State::Stopped));
 }
 
+/// A goal that fails `emergency_stop` (the robot's run-stop is pressed) is not retried or
+/// replanned around: the executor holds still, state `stopped` "by the robot's run-stop",
+/// sends nothing, and `resume` re-observes and finishes the task.
+#[test]
+fn the_run_stop_holds_the_task_until_resume() {
+    use protocol::robot::Failure;
+    let f = Faults {
+        place_failures: vec![Failure::EmergencyStop],
+        ..Faults::default()
+    };
+    let r = run_full(f, FakePlanner::default(), true, Some(Control::Resume), None);
+    all_at_goal(&r);
+    let st = r.rec.statuses.lock().unwrap();
+    let stopped = st
+        .iter()
+        .find(|s| s.state == State::Stopped)
+        .expect("the task held in `stopped`");
+    assert!(stopped.message.contains("run-stop"), "{}", stopped.message);
+    let ev = r.rec.events.lock().unwrap();
+    let held = ev
+        .iter()
+        .position(|e| e.step.name() == "stop" && e.phase == EventPhase::Started)
+        .expect("a stop event");
+    let resumed = ev
+        .iter()
+        .position(|e| e.step.name() == "resume" && e.phase == EventPhase::Started)
+        .expect("a resume event");
+    assert!(
+        ev[held + 1..resumed]
+            .iter()
+            .all(|e| e.phase != EventPhase::Started),
+        "nothing started while the run-stop held the task: {:?}",
+        &ev[held..=resumed]
+    );
+}
+
 /// `abort` from `stopped` puts down what is held and ends the task.
 #[test]
 fn abort_from_stopped_puts_the_object_down() {

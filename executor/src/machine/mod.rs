@@ -134,6 +134,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     replan_requested: bool,
     abort_requested: bool,
     stop_requested: bool,
+    /// The robot reported its run-stop pressed: hold still (state `stopped`) until `resume`.
+    run_stop: bool,
     /// What the gripper holds by this executor's account, and its planned place.
     carry: Option<Carry>,
     /// Where this executor put objects down (commanded poses).
@@ -185,6 +187,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             replan_requested: false,
             abort_requested: false,
             stop_requested: false,
+            run_stop: false,
             carry: None,
             placed: BTreeMap::new(),
             tracker: Tracker::default(),
@@ -274,7 +277,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             inbox: &self.inbox,
             progress: &sink,
         };
-        let r = f(&mut self.robot, &ctx);
+        let r = match f(&mut self.robot, &ctx) {
+            // The run-stop is not a fault to recover from but a person's hand: the step is
+            // interrupted like an operator `stop`, and nothing moves until `resume`.
+            Err(e) if e.failure() == Some(protocol::robot::Failure::EmergencyStop) => {
+                self.run_stop = true;
+                Err(RobotError::Preempted(format!("the robot's run-stop: {e}")))
+            }
+            r => r,
+        };
         let m = self.status.metrics.get_or_insert_with(Metrics::default);
         m.goals_sent += 1;
         if r.is_err() {
@@ -421,6 +432,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             resumes: resumed.map_or(0, |r| r.resumes + 1),
         });
         self.task_t0 = Instant::now();
+        self.run_stop = false;
         self.pause_requested = false;
         self.replan_requested = false;
         self.abort_requested = false;
@@ -974,8 +986,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// Holds still after a `pause` or a `stop` (`state` `paused` or `stopped`, with `held`
     /// in the gripper, if any) until `resume`, then observes and replans (the world may have
     /// changed); `abort` ends the task instead. Further pauses, stops and replans change
-    /// nothing while held.
-    fn hold(&mut self, state: State, held: Option<&str>) -> Step<()> {
+    /// nothing while held. `cause` says who stopped it (the operator, the run-stop).
+    fn hold(&mut self, state: State, held: Option<&str>, cause: &str) -> Step<()> {
         let (step, by) = if state == State::Stopped {
             self.stop_requested = false;
             (EventStep::Stop, "stopped")
@@ -985,8 +997,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         let before = self.status.state;
         let what = match held {
-            Some(h) => format!("{by} by the operator, holding `{h}`"),
-            None => format!("{by} by the operator"),
+            Some(h) => format!("{by} by {cause}, holding `{h}`"),
+            None => format!("{by} by {cause}"),
         };
         self.event(step, EventPhase::Started, held, what.clone());
         self.set_state(state, what);
@@ -1036,11 +1048,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if self.abort_requested {
             return Err(Interrupt::Abort);
         }
+        if self.run_stop {
+            self.run_stop = false;
+            self.hold(State::Stopped, held, "the robot's run-stop")?;
+        }
         if self.stop_requested {
-            self.hold(State::Stopped, held)?;
+            self.hold(State::Stopped, held, "the operator")?;
         }
         if self.pause_requested {
-            self.hold(State::Paused, held)?;
+            self.hold(State::Paused, held, "the operator")?;
         }
         if self.replan_requested && held.is_none() {
             self.replan_requested = false;
