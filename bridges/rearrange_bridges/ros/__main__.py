@@ -1,0 +1,94 @@
+"""``python -m rearrange_bridges.ros bridge|sim|record ...`` (on the system python3 with
+rospy, e.g. ``.venv-ros``): the Fetch bridge, the ROS-side Fetch simulator, and a recorder
+of the action goals and results into a rosbag. Each runs until SIGTERM / Ctrl-C; a bad
+config, scene or fault file exits 2 with a message naming what is wrong."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+import threading
+
+from ..__main__ import _exit_promptly, wait_for
+from ..world import Table, World
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="rearrange_bridges.ros")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    b = sub.add_parser("bridge", help="the Fetch bridge (protocol v2 over Zenoh <-> ROS 1)")
+    b.add_argument("--config", required=True, help="the bridge's TOML config")
+    b.add_argument("--connect", action="append", default=[],
+                   help="zenoh endpoint (overrides the config's connect)")
+    s = sub.add_parser("sim", help="a simulated Fetch on the ROS side (tests, demo)")
+    s.add_argument("--scene", required=True, help="JSON: table, radius, objects, robot")
+    s.add_argument("--faults", help="JSON list of faults (ros/sim.py FAULT_KINDS)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--noise", type=float, default=0.001)
+    s.add_argument("--time-scale", type=float, default=0.05)
+    s.add_argument("--truth", help="also write the ground truth (JSON) to this file")
+    r = sub.add_parser("record", help="record action goals and results into a rosbag")
+    r.add_argument("--bag", required=True)
+    a = ap.parse_args(argv)
+    stop = threading.Event()
+
+    def on_signal(*_: object) -> None:
+        if stop.is_set():
+            os._exit(0)
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGINT, on_signal)
+    if a.cmd == "bridge":
+        from .bridge import RosFetch
+        from .config import ConfigError, load
+
+        try:
+            cfg = load(a.config)
+        except ConfigError as e:
+            print(f"ros-fetch: {e}", file=sys.stderr)
+            sys.exit(2)
+        if a.connect:
+            cfg.connect = a.connect
+        bridge = RosFetch(cfg)
+        bridge.start()
+        wait_for(stop)
+        _exit_promptly(bridge.shutdown)
+    elif a.cmd == "sim":
+        import rospy
+
+        from .sim import FetchSim
+
+        try:
+            scene = json.load(open(a.scene))
+            faults = json.load(open(a.faults)) if a.faults else []
+            world = World(table=Table(**scene["table"]), radius=scene["radius"],
+                          objects={k: list(v) for k, v in scene["objects"].items()},
+                          robot=dict(scene["robot"]), seed=a.seed, noise=a.noise,
+                          holding=scene.get("holding"))
+            rospy.init_node("fetch_sim", disable_signals=True)
+            sim = FetchSim(world, faults, time_scale=a.time_scale, truth_file=a.truth)
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            print(f"fetch-sim: {e}", file=sys.stderr)
+            sys.exit(2)
+        sim.start()
+        wait_for(stop)
+        sim.stop.set()
+        _exit_promptly(lambda: rospy.signal_shutdown("stopped"))
+    else:
+        import rospy
+
+        from .record import Recorder
+
+        rospy.init_node("rearrange_recorder", disable_signals=True)
+        rec = Recorder(a.bag)
+        rec.start()
+        wait_for(stop)
+        _exit_promptly(rec.close)
+
+
+if __name__ == "__main__":
+    main()

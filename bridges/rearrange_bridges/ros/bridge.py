@@ -1,0 +1,436 @@
+"""The ROS 1 Fetch bridge: the robot side of protocol v2 (``robot_server``) driving a Fetch's
+own interfaces through rospy. It runs on the robot (or beside it, on its ROS network).
+
+* **navigate**: the arm goes to the tuck pose (gripper empty) or the carry pose (holding)
+  first, unless it is there already; then a ``move_base`` goal in ``map``. SUCCEEDED is
+  success, ABORTED ``navigation_failed``, REJECTED ``controller_failed``, PREEMPTED by our
+  cancel ``cancelled``.
+* **pick / place**: the executor's joint waypoints as ``control_msgs/FollowJointTrajectory``
+  goals, one per phase (pre-grasp, descent, retreat), each point's ``time_from_start`` timed
+  from the current joint state by the protocol's timing rule at ``arm.velocity_scale`` of the
+  URDF velocity limits (``motion.segment_times``); the gripper by ``GripperCommand`` with the
+  motion's position and max effort. A grasp is judged from the finger joints in
+  ``/joint_states``: fingers that closed below ``gripper.missed_below`` held nothing
+  (``grasp_missed``; the arm retreats and opens). A controller that aborts or rejects is
+  ``controller_failed`` with its error string. Once the fingers hold an object the retreat
+  runs to its end and the goal succeeds whatever cancel arrives (the protocol's cancel rule).
+* **observe**: the head is pointed at ``perception.look_at`` (``PointHead``), the robot pose
+  is TF ``map -> base_link``, each configured object's pose the TF of its detection frame
+  (``[objects]``), and a frame older than ``perception.stale_after_s`` is not seen. No base
+  pose from TF: the query goes unanswered (the executor times out and says so).
+* **cancel / dead-man**: the actionlib goal in flight is cancelled and its terminal state
+  waited for (``timeouts.cancel_s``); the result is ``cancelled``.
+* **emergency stop**: a Fetch publishes its run-stop in ``/robot_state``
+  (``fetch_driver_msgs/RobotState``, whose md5 differs between driver releases), so the topic
+  is read as ``rospy.AnyMsg`` and decoded with the definition its connection header carries,
+  as rostopic does; ``topics.runstop_field`` names the boolean. While it is pressed, the goal
+  in flight is cancelled and fails ``emergency_stop``, new goals fail the same way, and the
+  robot status says ``emergency_stop: true``.
+* **liveliness**: the token is declared only while the master answers and every action server
+  is connected (checked every ``READY_EVERY_S`` on a thread of its own).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+import xmlrpc.client
+from typing import Any
+
+import actionlib
+import genpy.dynamic
+import rosgraph
+import rospy
+import tf2_ros
+from actionlib_msgs.msg import GoalStatus
+from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectoryPoint
+
+from .. import motion as M
+from .. import protocol as P
+from ..robot_server import RobotServer, failed
+from . import msgs
+from .config import Config
+
+VERSION = "0.1.0"
+READY_EVERY_S = 0.5
+TERMINAL = {GoalStatus.PREEMPTED, GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.REJECTED,
+            GoalStatus.RECALLED, GoalStatus.LOST}
+STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
+
+
+class _Timeout(xmlrpc.client.Transport):
+    """An XML-RPC transport with a timeout, so a master that is gone cannot hang the check."""
+
+    def make_connection(self, host):
+        c = super().make_connection(host)
+        c.timeout = 0.5
+        return c
+
+
+class RosFetch(RobotServer):
+    name = "ros-fetch"
+    version = VERSION
+
+    def __init__(self, cfg: Config):
+        super().__init__(P.Keys(cfg.robot_id), cfg.connect, deadman_s=cfg.deadman_s)
+        self.cfg = cfg
+        rospy.init_node(cfg.node_name, disable_signals=True)
+        a = cfg.actions
+        self.clients = {
+            "move_base": actionlib.SimpleActionClient(a.move_base, MoveBaseAction),
+            "arm": actionlib.SimpleActionClient(a.arm, msgs.FollowJointTrajectoryAction),
+            "gripper": actionlib.SimpleActionClient(a.gripper, msgs.GripperCommandAction),
+            "head": actionlib.SimpleActionClient(a.head, msgs.PointHeadAction),
+        }
+        self.tf = tf2_ros.Buffer(cache_time=rospy.Duration(10))
+        self.tf_listener = tf2_ros.TransformListener(self.tf)
+        self.joints: dict[str, float] = {}
+        self.joints_at = 0.0
+        self.runstop: bool | None = None
+        self.runstop_at = 0.0  # monotonic time of the last robot state read
+        self._decoders: dict[str, Any] = {}
+        self.held: str | None = None
+        self.active: actionlib.SimpleActionClient | None = None
+        self._ready_why: str | None = "not checked yet"
+        self.master = xmlrpc.client.ServerProxy(rosgraph.get_master_uri(), transport=_Timeout())
+        self.last_pose: P.Pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
+        rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
+        rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
+                         queue_size=10)
+
+    # -- readiness -------------------------------------------------------------------------
+
+    def start(self) -> None:
+        self._check_ready()
+        threading.Thread(target=self._ready_loop, daemon=True).start()
+        super().start()
+
+    def _ready_loop(self) -> None:
+        while not self.closed.wait(READY_EVERY_S):
+            self._check_ready()
+
+    def _check_ready(self) -> None:
+        why = None
+        try:
+            answer: Any = self.master.getPid("/" + self.cfg.node_name)
+            if answer[0] != 1:
+                why = f"the ROS master says {answer[1]}"
+        except Exception as e:
+            why = f"the ROS master does not answer ({e})"
+        if why is None:
+            down = [n for n, c in self.clients.items()
+                    if not c.wait_for_server(rospy.Duration(0.05))]
+            if down:
+                why = f"action servers not up: {', '.join(down)}"
+        if why != self._ready_why:
+            self.log(f"readiness: {why or 'master and every action server up'}")
+        self._ready_why = why
+
+    def ready(self) -> str | None:
+        return self._ready_why
+
+    # -- what the robot reports ---------------------------------------------------------------
+
+    def _on_joints(self, m: Any) -> None:
+        with self.lock:
+            for n, q in zip(m.name, m.position, strict=False):
+                self.joints[n] = q
+            self.joints_at = time.monotonic()
+
+    def _on_robot_state(self, raw: Any) -> None:
+        """Decodes the driver's robot state with the definition it was sent with."""
+        try:
+            m = decode_with_definition(raw._connection_header, raw._buff, self._decoders)
+            v = bool(getattr(m, self.cfg.topics.runstop_field))
+        except Exception as e:
+            self.log(f"cannot read the run-stop from {self.cfg.topics.robot_state}: {e}")
+            return
+        with self.lock:
+            if v != self.runstop:
+                self.log(f"run-stop {'pressed' if v else 'released'}")
+            self.runstop = v
+            self.runstop_at = time.monotonic()
+            gid = self.running_goal
+            if v and gid is not None and self.cancel_goal != gid and self.active is not None:
+                self.active.cancel_goal()
+
+    def emergency_stop(self) -> bool:
+        return bool(self.runstop)
+
+    def holding(self) -> str | None:
+        return self.held
+
+    def pose(self) -> P.Pose:
+        try:
+            t = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, rospy.Time(0))
+        except Exception:
+            return self.last_pose  # feedback and results still carry a pose
+        self.last_pose = _pose2(t)
+        return self.last_pose
+
+    def check_goal(self, g: P.ActionGoal) -> str | None:
+        cmd = g["command"]
+        mine = self.cfg.arm.joints
+        if cmd["kind"] != "navigate" and sorted(cmd["arm"]["joints"]) != sorted(mine):
+            return f"joints {cmd['arm']['joints']} are not the arm controller's {mine}"
+        return None
+
+    def on_cancel(self, gid: int) -> None:
+        if self.active is not None:
+            self.active.cancel_goal()
+
+    # -- observing ---------------------------------------------------------------------------
+
+    def observation(self) -> tuple[P.Pose, list[P.ObservedObject]] | None:
+        self._look_at_table()
+        now = rospy.Time.now()
+        try:
+            # As of now, not the latest transform: just after a move the latest may still be
+            # the old pose, and every grasp would then be solved from where the base was.
+            base = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, now,
+                                            rospy.Duration(0.5))
+        except Exception as e:
+            self.log(f"no robot pose from TF: {e}")
+            return None
+        seen: list[P.ObservedObject] = []
+        for name, frame in sorted(self.cfg.objects.items()):
+            if name == self.held:
+                continue
+            try:
+                t = self.tf.lookup_transform(self.cfg.frames.map, frame, rospy.Time(0))
+            except Exception:
+                continue  # never detected
+            age = (now - t.header.stamp).to_sec()
+            if age > self.cfg.perception.stale_after_s:
+                continue
+            tr = t.transform.translation
+            seen.append({"name": name, "position": [tr.x, tr.y]})
+        return _pose2(base), seen
+
+    def _look_at_table(self) -> None:
+        g = msgs.PointHeadGoal()
+        g.target.header.frame_id = self.cfg.frames.head_target
+        g.target.point.x, g.target.point.y, g.target.point.z = self.cfg.perception.look_at
+        g.pointing_frame = "head_camera_rgb_optical_frame"
+        g.pointing_axis.z = 1.0
+        g.min_duration = rospy.Duration(0.2)
+        c = self.clients["head"]
+        c.send_goal(g)
+        if not c.wait_for_result(rospy.Duration(self.cfg.timeouts.head_s)):
+            c.cancel_goal()
+            self.log("the head did not point in time; observing anyway")
+
+    # -- running goals -----------------------------------------------------------------------
+
+    def run(self, gid: int, cmd: dict) -> P.Outcome | None:
+        if self.emergency_stop():
+            return failed("emergency_stop", "the robot's run-stop is pressed")
+        if cmd["kind"] == "navigate":
+            return self._navigate(gid, cmd)
+        if cmd["kind"] == "pick":
+            return self._pick(gid, cmd)
+        return self._place(gid, cmd)
+
+    def _send(self, gid: int, which: str, goal: Any, what: str, cancellable: bool = True,
+              ok: frozenset[int] = frozenset({GoalStatus.SUCCEEDED})) -> P.Outcome | None:
+        """Sends ``goal`` to the ``which`` action server and waits for its end; None when it
+        ended in one of the ``ok`` states, else the outcome that ends the protocol goal."""
+        c = self.clients[which]
+        with self.lock:
+            if cancellable and (early := self.cancelled(gid)) is not None:
+                return early
+            if self.runstop:
+                return failed("emergency_stop", "the robot's run-stop is pressed")
+            self.active = c if cancellable else None
+        c.send_goal(goal)
+        cancel_sent: float | None = None
+        why: P.Outcome | None = None
+        while not c.wait_for_result(rospy.Duration(0.01)):
+            with self.lock:
+                if self.runstop and why is None:
+                    why = failed("emergency_stop", f"the run-stop was pressed during {what}")
+                elif cancellable and why is None:
+                    why = self.cancelled(gid)
+            if why is not None and cancel_sent is None:
+                c.cancel_goal()
+                cancel_sent = time.monotonic()
+            limit = self.cfg.timeouts.cancel_s
+            if cancel_sent is not None and time.monotonic() - cancel_sent > limit:
+                self.log(f"{which} did not end within {limit} s of a cancel")
+                break
+        with self.lock:
+            self.active = None
+            if why is None and cancellable:
+                # The cancel (from on_cancel) may have ended the goal before this loop saw it.
+                why = self.cancelled(gid)
+        state = c.get_state()
+        self.log(f"{what}: {which} {STATE_NAMES.get(state, state)}")
+        if state in ok and why is None:
+            return None
+        # A controller aborted by the run-stop may say so before the driver's next robot
+        # state does: read one more before judging why it ended.
+        self._fresh_robot_state(time.monotonic())
+        if self.runstop:
+            return failed("emergency_stop", f"the run-stop is pressed ({what})")
+        if why is not None:
+            return why
+        text = c.get_goal_status_text()
+        result = c.get_result()
+        detail = getattr(result, "error_string", "") or text
+        if which == "move_base" and state == GoalStatus.ABORTED:
+            return failed("navigation_failed", f"move_base aborted: {detail}")
+        if state in (GoalStatus.PREEMPTED, GoalStatus.RECALLED):
+            return failed("controller_failed", f"{which} preempted by another client")
+        return failed("controller_failed", f"{which} {STATE_NAMES.get(state, state)} "
+                      f"{what}: {detail}")
+
+    def _fresh_robot_state(self, after: float, within: float = 0.5) -> None:
+        """Waits (bounded) for a robot state read after ``after``."""
+        deadline = time.monotonic() + within
+        while time.monotonic() < deadline:
+            with self.lock:
+                if self.runstop_at > after:
+                    return
+            time.sleep(0.005)
+
+    def _current(self, joints: list[str]) -> list[float]:
+        with self.lock:
+            return [self.joints.get(j, q) for j, q in zip(joints, self.cfg.arm.tuck, strict=True)]
+
+    def _trajectory(self, joints: list[str], waypoints: list[list[float]]) -> Any:
+        times = M.segment_times(self._current(joints), waypoints, joints,
+                                self.cfg.arm.velocity_scale)
+        g = msgs.FollowJointTrajectoryGoal()
+        g.trajectory.joint_names = list(joints)
+        t = 0.0
+        for q, dt in zip(waypoints, times, strict=True):
+            t += dt
+            g.trajectory.points.append(JointTrajectoryPoint(
+                positions=list(q), time_from_start=rospy.Duration(t)))
+        return g
+
+    def _arm(self, gid: int, joints: list[str], wps: list[list[float]], what: str,
+             cancellable: bool = True) -> P.Outcome | None:
+        return self._send(gid, "arm", self._trajectory(joints, wps), what, cancellable)
+
+    def _gripper(self, gid: int, position: float, effort: float, what: str,
+                 cancellable: bool = True) -> P.Outcome | None:
+        g = msgs.GripperCommandGoal()
+        g.command.position, g.command.max_effort = position, effort
+        # A gripper stalled on an object may end ABORTED (it never reached the commanded gap);
+        # whether it holds anything is judged from the finger joints, not from the state.
+        return self._send(gid, "gripper", g, what, cancellable,
+                          ok=frozenset({GoalStatus.SUCCEEDED, GoalStatus.ABORTED}))
+
+    def _gap(self) -> float:
+        with self.lock:
+            return sum(self.joints.get(j, 0.0) for j in self.cfg.gripper.finger_joints)
+
+    def _fresh_joints(self, after: float) -> None:
+        """Waits (bounded) for the second joint state received after ``after`` (the first
+        may have been on its way already)."""
+        deadline = time.monotonic() + 1.0
+        seen = 0
+        last = after
+        while time.monotonic() < deadline and seen < 2:
+            with self.lock:
+                if self.joints_at > last:
+                    seen += 1
+                    last = self.joints_at
+            time.sleep(0.002)
+
+    def _navigate(self, gid: int, cmd: dict) -> P.Outcome:
+        arm = self.cfg.arm
+        rest = arm.carry if self.held is not None else arm.tuck
+        here = self._current(arm.joints)
+        if max(abs(a - b) for a, b in zip(here, rest, strict=True)) > arm.at_pose_tolerance:
+            self.feedback(gid, "stowing", 0.0)
+            if (early := self._arm(gid, arm.joints, [rest], "stowing the arm")) is not None:
+                return early
+        pose = cmd["pose"]
+        g = MoveBaseGoal()
+        g.target_pose.header.frame_id = self.cfg.frames.map
+        g.target_pose.header.stamp = rospy.Time.now()
+        g.target_pose.pose.position.x, g.target_pose.pose.position.y = pose["x"], pose["y"]
+        g.target_pose.pose.orientation.z = math.sin(pose["yaw"] / 2)
+        g.target_pose.pose.orientation.w = math.cos(pose["yaw"] / 2)
+        self.feedback(gid, "navigating", 0.0)
+        return self._send(gid, "move_base", g, "navigating") or {"status": "succeeded"}
+
+    def _approach(self, gid: int, cmd: dict) -> P.Outcome | None:
+        arm = cmd["arm"]
+        for phase in ("pregrasp", "descend"):
+            self.feedback(gid, phase, 0.0)
+            if (early := self._arm(gid, arm["joints"], arm[phase], phase)) is not None:
+                return early
+        return None
+
+    def _pick(self, gid: int, cmd: dict) -> P.Outcome:
+        obj, arm = cmd["object"], cmd["arm"]
+        if self.held is not None:
+            return failed("bad_command", f"already holding {self.held}")
+        g = self.cfg.gripper
+        if self._gap() < g.open_position - 0.01:
+            self.feedback(gid, "open", 0.0)
+            if (early := self._gripper(gid, g.open_position, arm["gripper"]["max_effort"],
+                                       "opening before the grasp")) is not None:
+                return early
+        if (early := self._approach(gid, cmd)) is not None:
+            return early
+        self.feedback(gid, "close", 0.5)
+        if (early := self._gripper(gid, arm["gripper"]["position"], arm["gripper"]["max_effort"],
+                                   "closing")) is not None:
+            return early
+        # The fingers as they are now the gripper says it is done, not as they were before.
+        self._fresh_joints(time.monotonic())
+        gap = self._gap()
+        if gap < g.missed_below:
+            self.log(f"grasp of {obj} missed: the fingers closed to {gap:.4f} m")
+            self._arm(gid, arm["joints"], arm["retreat"], "retreating after a miss")
+            self._gripper(gid, g.open_position, arm["gripper"]["max_effort"],
+                          "opening after a miss")
+            return failed("grasp_missed", f"the fingers closed to {gap:.4f} m on nothing")
+        with self.lock:
+            self.held = obj
+        # Held: the lift runs to its end and the goal succeeds, whatever arrives meanwhile.
+        self.feedback(gid, "lift", 0.75)
+        if (early := self._arm(gid, arm["joints"], arm["retreat"], "lifting",
+                               cancellable=False)) is not None and early["status"] == "failed":
+            return early
+        return {"status": "succeeded"}
+
+    def _place(self, gid: int, cmd: dict) -> P.Outcome:
+        obj, arm = cmd["object"], cmd["arm"]
+        if self.held != obj:
+            return failed("nothing_held", f"the gripper holds {self.held}, not {obj}")
+        if (early := self._approach(gid, cmd)) is not None:
+            return early
+        self.feedback(gid, "open", 0.5)
+        if (early := self._gripper(gid, arm["gripper"]["position"], arm["gripper"]["max_effort"],
+                                   "releasing")) is not None:
+            return early
+        with self.lock:
+            self.held = None
+        self.feedback(gid, "retreat", 0.75)
+        self._arm(gid, arm["joints"], arm["retreat"], "retreating", cancellable=False)
+        return {"status": "succeeded"}
+
+
+def decode_with_definition(header: dict, buff: bytes, cache: dict[str, Any]) -> Any:
+    """A message received as ``rospy.AnyMsg``, decoded with the type and definition its
+    connection header carries (classes cached by md5)."""
+    cls = cache.get(header["md5sum"])
+    if cls is None:
+        t = header["type"]
+        cls = genpy.dynamic.generate_dynamic(t, header["message_definition"])[t]
+        cache[header["md5sum"]] = cls
+    return cls().deserialize(buff)
+
+
+def _pose2(t: Any) -> P.Pose:
+    tr, q = t.transform.translation, t.transform.rotation
+    yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+    return {"x": tr.x, "y": tr.y, "yaw": yaw}

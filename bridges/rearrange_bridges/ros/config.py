@@ -1,0 +1,196 @@
+"""The ROS bridge's configuration: one TOML file, typed, unknown keys refused.
+
+Every table and key is a field of a dataclass below with its default (a Fetch's names and
+sensible timings), so a file names only what differs on a given robot. A file that is not
+TOML, has a key the bridge does not know, or a value of the wrong type or range is refused
+with a message naming the key (``ConfigError``), before the bridge touches the robot.
+
+Example (``bridges/config/fetch-ros.toml`` is the shipped one)::
+
+    robot_id = "fetch"
+    connect = ["tcp/192.168.1.10:7447"]
+
+    [objects]                    # object name -> TF frame of its detection
+    o0 = "tag_0"
+    o1 = "tag_1"
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+import types
+from dataclasses import dataclass, field
+from typing import Any, Union, get_args, get_origin, get_type_hints
+
+from .. import motion as M
+
+
+class ConfigError(ValueError):
+    pass
+
+
+@dataclass
+class Frames:
+    map: str = "map"
+    base: str = "base_link"
+    #: The frame the head is pointed in (the table is given in ``map``).
+    head_target: str = "map"
+
+
+@dataclass
+class Actions:
+    move_base: str = "move_base"
+    arm: str = "arm_with_torso_controller/follow_joint_trajectory"
+    gripper: str = "gripper_controller/gripper_action"
+    head: str = "head_controller/point_head"
+
+
+@dataclass
+class Topics:
+    joint_states: str = "/joint_states"
+    robot_state: str = "/robot_state"
+    #: The boolean field of the robot state message that is true while the run-stop is in.
+    runstop_field: str = "runstopped"
+
+
+@dataclass
+class Arm:
+    joints: list[str] = field(default_factory=lambda: list(M.JOINT_VELOCITY))
+    #: Fraction of each joint's URDF velocity limit the trajectories are timed at.
+    velocity_scale: float = 0.5
+    tuck: list[float] = field(default_factory=lambda: list(M.TUCK))
+    #: Where the arm is carried with an object in the gripper while the base moves.
+    carry: list[float] = field(
+        default_factory=lambda: [0.30, 1.32, 0.70, 0.0, -2.0, 0.0, -0.57, 0.0])
+    #: A joint counts as there within this (rad or m) when deciding whether to tuck.
+    at_pose_tolerance: float = 0.02
+
+
+@dataclass
+class Gripper:
+    open_position: float = 0.10
+    finger_joints: list[str] = field(
+        default_factory=lambda: ["l_gripper_finger_joint", "r_gripper_finger_joint"])
+    #: A grasp is missed when the finger gap (sum of both finger joints) closes below this.
+    missed_below: float = 0.01
+
+
+@dataclass
+class Perception:
+    #: A detection (TF frame) older than this is not seen.
+    stale_after_s: float = 1.0
+    #: The point the head looks at before an observation (the table centre), in head_target.
+    look_at: list[float] = field(default_factory=lambda: [0.6, 0.4, 0.72])
+
+
+@dataclass
+class Timeouts:
+    #: The head gets this long to point before an observation goes ahead anyway.
+    head_s: float = 5.0
+    #: After a cancel, the controller's terminal state is waited for this long.
+    cancel_s: float = 2.0
+
+
+@dataclass
+class Config:
+    robot_id: str = "fetch"
+    connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    node_name: str = "rearrange_bridge"
+    deadman_s: float = 1.0
+    frames: Frames = field(default_factory=Frames)
+    actions: Actions = field(default_factory=Actions)
+    topics: Topics = field(default_factory=Topics)
+    arm: Arm = field(default_factory=Arm)
+    gripper: Gripper = field(default_factory=Gripper)
+    perception: Perception = field(default_factory=Perception)
+    timeouts: Timeouts = field(default_factory=Timeouts)
+    #: Object name -> the TF frame its detection is broadcast on.
+    objects: dict[str, str] = field(default_factory=dict)
+
+    def check(self) -> None:
+        def positive(key: str, v: float) -> None:
+            if not v > 0:
+                raise ConfigError(f"{key} must be positive, got {v}")
+
+        positive("deadman_s", self.deadman_s)
+        if not 0 < self.arm.velocity_scale <= 1:
+            raise ConfigError(
+                f"arm.velocity_scale must be in (0, 1], got {self.arm.velocity_scale}")
+        unknown = [j for j in self.arm.joints if j not in M.JOINT_VELOCITY]
+        if unknown:
+            raise ConfigError(f"arm.joints: no velocity limit for {unknown}")
+        for name in ("tuck", "carry"):
+            q = getattr(self.arm, name)
+            if len(q) != len(self.arm.joints):
+                raise ConfigError(f"arm.{name} has {len(q)} positions for "
+                                  f"{len(self.arm.joints)} joints")
+        if len(self.perception.look_at) != 3:
+            raise ConfigError("perception.look_at must be [x, y, z]")
+        positive("perception.stale_after_s", self.perception.stale_after_s)
+        for k in ("head_s", "cancel_s"):
+            positive(f"timeouts.{k}", getattr(self.timeouts, k))
+        if not self.objects:
+            raise ConfigError("[objects] names no object: the bridge would see nothing")
+
+
+def _convert(where: str, t: Any, v: Any) -> Any:
+    origin = get_origin(t)
+    if dataclasses.is_dataclass(t):
+        if not isinstance(v, dict):
+            raise ConfigError(f"{where} must be a table")
+        return _build(where, t, v)
+    if origin is list:
+        (item,) = get_args(t)
+        if not isinstance(v, list):
+            raise ConfigError(f"{where} must be a list")
+        return [_convert(f"{where}[{i}]", item, x) for i, x in enumerate(v)]
+    if origin is dict:
+        kt, vt = get_args(t)
+        if not isinstance(v, dict):
+            raise ConfigError(f"{where} must be a table")
+        return {_convert(f"{where} key", kt, k): _convert(f"{where}.{k}", vt, x)
+                for k, x in v.items()}
+    if origin in (Union, types.UnionType):
+        raise ConfigError(f"{where}: unions are not configurable")  # none in the schema
+    if t is float:
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise ConfigError(f"{where} must be a number, got {v!r}")
+        return float(v)
+    if t is bool or t is int or t is str:
+        if type(v) is not t:
+            raise ConfigError(f"{where} must be a {t.__name__}, got {v!r}")
+        return v
+    raise ConfigError(f"{where}: unsupported type {t}")
+
+
+def _build(where: str, cls: Any, table: dict) -> Any:
+    hints = get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(table) - names)
+    if unknown:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(f"unknown key {prefix}{unknown[0]} (known: {', '.join(sorted(names))})")
+    kwargs = {k: _convert(f"{where}.{k}" if where else k, hints[k], v) for k, v in table.items()}
+    return cls(**kwargs)
+
+
+def parse(text: str) -> Config:
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"not TOML: {e}") from None
+    c: Config = _build("", Config, table)
+    c.check()
+    return c
+
+
+def load(path: str) -> Config:
+    try:
+        text = open(path).read()
+    except OSError as e:
+        raise ConfigError(f"cannot read {path}: {e}") from None
+    try:
+        return parse(text)
+    except ConfigError as e:
+        raise ConfigError(f"{path}: {e}") from None

@@ -1,0 +1,115 @@
+"""Forward kinematics of a serial chain read from a URDF, in plain Python.
+
+The ROS-side simulator uses it to decide where the gripper really is for the joint positions
+the arm controller was sent, independently of the executor's Rust IK
+(``robot_description``): a wrong IK, joint order or frame shows up as a gripper that is not
+over the object, hence a missed grasp. Only what a Fetch's chain needs: fixed, revolute,
+continuous and prismatic joints, origins with ``xyz`` and ``rpy``, unit axes.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+Mat = list[list[float]]
+
+#: The robot description the whole project uses.
+FETCH_URDF = Path(__file__).resolve().parents[3] / "robot_description" / "urdf" / "fetch.urdf"
+
+
+def _mul(a: Mat, b: Mat) -> Mat:
+    return [[sum(a[i][k] * b[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
+
+
+def _origin(xyz: Sequence[float], rpy: Sequence[float]) -> Mat:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    # URDF: R = Rz(yaw) Ry(pitch) Rx(roll).
+    return [
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr, xyz[0]],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr, xyz[1]],
+        [-sp, cp * sr, cp * cr, xyz[2]],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+
+
+def _rotation(axis: Sequence[float], q: float) -> Mat:
+    x, y, z = axis
+    c, s, t = math.cos(q), math.sin(q), 1 - math.cos(q)
+    return [
+        [t * x * x + c, t * x * y - s * z, t * x * z + s * y, 0.0],
+        [t * x * y + s * z, t * y * y + c, t * y * z - s * x, 0.0],
+        [t * x * z - s * y, t * y * z + s * x, t * z * z + c, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+
+
+def _translation(axis: Sequence[float], d: float) -> Mat:
+    return [[1.0, 0.0, 0.0, axis[0] * d], [0.0, 1.0, 0.0, axis[1] * d],
+            [0.0, 0.0, 1.0, axis[2] * d], [0.0, 0.0, 0.0, 1.0]]
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    kind: str
+    parent: str
+    child: str
+    origin: Mat
+    axis: tuple[float, float, float]
+
+
+class Chain:
+    """The joints from ``base`` to ``tip`` of a URDF."""
+
+    def __init__(self, urdf_text: str, base: str = "base_link", tip: str = "gripper_link"):
+        root = ET.fromstring(urdf_text)
+        by_child: dict[str, Joint] = {}
+        for j in root.iter("joint"):
+            o = j.find("origin")
+            xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
+            rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
+            a = j.find("axis")
+            axis = [float(v) for v in (a.get("xyz", "1 0 0") if a is not None else "1 0 0").split()]
+            parent, child = j.find("parent"), j.find("child")
+            if parent is None or child is None:
+                raise ValueError(f"joint {j.get('name')} has no parent or child")
+            n = math.sqrt(sum(v * v for v in axis)) or 1.0
+            by_child[child.get("link", "")] = Joint(
+                j.get("name", ""), j.get("type", ""), parent.get("link", ""),
+                child.get("link", ""), _origin(xyz, rpy),
+                (axis[0] / n, axis[1] / n, axis[2] / n))
+        joints = []
+        link = tip
+        while link != base:
+            if link not in by_child:
+                raise ValueError(f"no joint chain from {base} to {tip} (stuck at {link})")
+            joints.append(by_child[link])
+            link = by_child[link].parent
+        self.joints = list(reversed(joints))
+        self.movable = [j.name for j in self.joints if j.kind != "fixed"]
+
+    @classmethod
+    def fetch(cls) -> Chain:
+        return cls(FETCH_URDF.read_text())
+
+    def tip(self, q: Mapping[str, float]) -> Mat:
+        """The tip's pose in the base frame for joint positions ``q`` (missing: 0)."""
+        t = _origin((0, 0, 0), (0, 0, 0))
+        for j in self.joints:
+            t = _mul(t, j.origin)
+            v = q.get(j.name, 0.0)
+            if j.kind in ("revolute", "continuous"):
+                t = _mul(t, _rotation(j.axis, v))
+            elif j.kind == "prismatic":
+                t = _mul(t, _translation(j.axis, v))
+        return t
+
+    def tip_position(self, q: Mapping[str, float]) -> tuple[float, float, float]:
+        t = self.tip(q)
+        return t[0][3], t[1][3], t[2][3]

@@ -1,0 +1,403 @@
+"""A Fetch on the ROS side, for tests and the ROS demo: rospy nodes, not our protocol.
+
+It offers what a real Fetch offers at the same names (``config.Actions``, ``config.Topics``):
+``move_base`` (``MoveBaseAction``), ``arm_with_torso_controller/follow_joint_trajectory``,
+``gripper_controller/gripper_action``, ``head_controller/point_head``, ``/joint_states``,
+``/robot_state`` (a ``fetch_driver_msgs/RobotState`` with ``runstopped``), and TF:
+``map -> odom -> base_link`` and one frame per object detection (``tag_<name>`` from
+``map``), rebroadcast at ``TF_HZ`` with fresh stamps while the object is in view.
+
+The world is the mock's (``world.World``: table, disks, base, held object). Whether a grasp
+holds is decided from the joints the arm was *sent*: when the gripper closes, the forward
+kinematics of ``robot_description/urdf/fetch.urdf`` (``fk``) at the arm's joint state, moved
+by the base pose, must put ``gripper_link`` within ``GRASP_XY`` of an object's axis and within
+``GRASP_Z`` of its top; otherwise the fingers close on nothing. Opening puts the held object
+down where the gripper is. A wrong IK, joint order or frame is therefore a missed grasp here,
+as it would be on the robot.
+
+Faults (a JSON list, ``FAULT_KINDS``): ``move_base_aborts`` (the ``nth`` navigation goal is
+aborted), ``gripper_misses`` (the fingers close on nothing at the ``nth`` close), ``object_moved``
+(at the ``nth`` navigation goal an object's frame jumps to ``to``), ``out_of_view`` (from the
+``nth`` navigation goal, an object's frame is not broadcast for ``for_s`` s, so it goes
+stale), ``runstop`` (pressed during the ``nth`` arm goal, released ``release_after_s`` s
+later; while pressed every goal in flight aborts and new ones abort at once) and
+``controller_rejects`` (the ``nth`` arm goal is rejected). ``/sim/ground_truth``
+(``std_msgs/String``, JSON, latched) is the truth the tests judge by.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import actionlib
+import rospy
+import tf2_ros
+from geometry_msgs.msg import TransformStamped
+from move_base_msgs.msg import MoveBaseAction, MoveBaseResult
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from .. import motion as M
+from ..world import World, dist
+from . import msgs
+from .fk import Chain
+
+TF_HZ = 20.0
+JOINT_STATE_HZ = 50.0
+#: How close the gripper frame must come to an object's top for the fingers to hold it (m).
+GRASP_XY = 0.015
+GRASP_Z = 0.02
+FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
+HEAD_JOINTS = ["head_pan_joint", "head_tilt_joint"]
+FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_view", "runstop",
+               "controller_rejects"}
+#: Every fault names the goal it comes at; these kinds also need these fields.
+FAULT_FIELDS = {"object_moved": ("object", "to"), "out_of_view": ("object", "for_s"),
+                "runstop": ("release_after_s",)}
+
+
+def log(msg: str) -> None:
+    rospy.loginfo(f"fetch-sim: {msg}")
+
+
+def check_faults(faults: Any) -> list[dict]:
+    """The fault list, refused with a message naming what is wrong."""
+    if not isinstance(faults, list):
+        raise ValueError("faults must be a JSON list")
+    for i, f in enumerate(faults):
+        if not isinstance(f, dict) or f.get("kind") not in FAULT_KINDS:
+            raise ValueError(f"fault {i}: kind must be one of {sorted(FAULT_KINDS)}")
+        if not isinstance(f.get("nth"), int) or f["nth"] < 1:
+            raise ValueError(f"fault {i}: nth must be a positive integer")
+        for k in FAULT_FIELDS.get(f["kind"], ()):
+            if k not in f:
+                raise ValueError(f"fault {i} ({f['kind']}): {k} is missing")
+    return faults
+
+
+def yaw_of(q: Any) -> float:
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+class FetchSim:
+    def __init__(self, world: World, faults: list[dict], time_scale: float = 0.05,
+                 object_height: float = 0.06, chain: Chain | None = None,
+                 truth_file: str | None = None):
+        self.world = world
+        # The truth is also written here (atomically) at every change, for tests that are
+        # not ROS nodes themselves (rospy allows one master per process).
+        self.truth_file = truth_file
+        self.faults = check_faults(faults)
+        self.fired: list[str] = []
+        self.time_scale = time_scale
+        self.object_height = object_height
+        self.chain = chain or Chain.fetch()
+        self.lock = threading.RLock()
+        self.q = dict(zip(M.JOINT_VELOCITY, M.TUCK, strict=True))
+        self.fingers = 0.05  # each finger's opening (m)
+        self.head = [0.0, 0.0]
+        self.counts = {"navigate": 0, "arm": 0, "close": 0}
+        self.hidden: dict[str, float] = {}  # object -> wall time it comes back into view
+        self.runstop_until: float | None = None
+        self.stop = threading.Event()
+
+    # -- faults -------------------------------------------------------------------------
+
+    def _due(self, kind: str, counter: str) -> list[dict]:
+        n = self.counts[counter]
+        due = [f for f in self.faults if f["kind"] == kind and f["nth"] == n]
+        for f in due:
+            self.fired.append(kind)
+            log(f"fault {kind} at {counter} {n}: {f}")
+        return due
+
+    def runstopped(self) -> bool:
+        with self.lock:
+            if self.runstop_until is not None and time.monotonic() >= self.runstop_until:
+                self.runstop_until = None
+                log("run-stop released")
+                self._publish_truth()
+            return self.runstop_until is not None
+
+    # -- start -------------------------------------------------------------------------
+
+    def start(self) -> None:
+        self.truth_pub = rospy.Publisher("/sim/ground_truth", String, queue_size=1, latch=True)
+        self.joint_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
+        self.state_pub = rospy.Publisher("/robot_state", msgs.RobotState, queue_size=10)
+        self.tf = tf2_ros.TransformBroadcaster()
+        self.nav = actionlib.SimpleActionServer("move_base", MoveBaseAction, self._navigate,
+                                                auto_start=False)
+        self.arm = actionlib.ActionServer("arm_with_torso_controller/follow_joint_trajectory",
+                                          msgs.FollowJointTrajectoryAction, self._arm_goal,
+                                          self._arm_cancel, auto_start=False)
+        self.gripper = actionlib.SimpleActionServer("gripper_controller/gripper_action",
+                                                    msgs.GripperCommandAction, self._grip,
+                                                    auto_start=False)
+        self.head_server = actionlib.SimpleActionServer("head_controller/point_head",
+                                                        msgs.PointHeadAction, self._point_head,
+                                                        auto_start=False)
+        self.arm_cancels: set[str] = set()
+        for s in (self.nav, self.arm, self.gripper, self.head_server):
+            s.start()
+        self._publish_truth()
+        for loop in (self._tf_loop, self._joint_loop, self._state_loop):
+            threading.Thread(target=loop, daemon=True).start()
+        log("up")
+
+    def _every(self, hz: float, body: Callable[[], None]) -> None:
+        period = 1.0 / hz
+        while not self.stop.is_set() and not rospy.is_shutdown():
+            body()
+            self.stop.wait(period)
+
+    def _tf_loop(self) -> None:
+        self._every(TF_HZ, self._broadcast)
+
+    def _joint_loop(self) -> None:
+        self._every(JOINT_STATE_HZ, self._joint_state)
+
+    def _state_loop(self) -> None:
+        self._every(10.0, self._robot_state)
+
+    def _transform(self, parent: str, child: str, x: float, y: float, z: float,
+                   yaw: float, stamp: Any) -> TransformStamped:
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.header.frame_id = parent
+        t.child_frame_id = child
+        t.transform.translation.x, t.transform.translation.y = x, y
+        t.transform.translation.z = z
+        t.transform.rotation.z, t.transform.rotation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        return t
+
+    def _broadcast(self) -> None:
+        now = rospy.Time.now()
+        with self.lock:
+            r = dict(self.world.robot)
+            wall = time.monotonic()
+            for name, until in list(self.hidden.items()):
+                if wall >= until:
+                    del self.hidden[name]
+                    log(f"{name} back in view")
+            seen = self.world.observed(hide=set(self.hidden))
+        ts = [self._transform("map", "odom", 0.0, 0.0, 0.0, 0.0, now),
+              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now)]
+        top = self.world.table.height + self.object_height
+        for o in seen:
+            x, y = o["position"]
+            ts.append(self._transform("map", f"tag_{o['name']}", x, y, top, 0.0, now))
+        self.tf.sendTransform(ts)
+
+    def _joint_state(self) -> None:
+        m = JointState()
+        m.header.stamp = rospy.Time.now()
+        with self.lock:
+            m.name = [*self.q, *FINGER_JOINTS, *HEAD_JOINTS]
+            m.position = [*self.q.values(), self.fingers, self.fingers, *self.head]
+        self.joint_pub.publish(m)
+
+    def _robot_state(self) -> None:
+        m = msgs.RobotState()
+        m.header.stamp = rospy.Time.now()
+        m.ready = True
+        m.runstopped = self.runstopped()
+        self.state_pub.publish(m)
+
+    def _publish_truth(self) -> None:
+        with self.lock:
+            r = self.world.robot
+            msg = {"robot": {"x": r["x"], "y": r["y"], "yaw": r["yaw"]},
+                   "objects": self.world.truth(), "holding": self.world.holding,
+                   "faults": list(self.fired), "runstopped": self.runstop_until is not None,
+                   "q": list(self.q.values()), "fingers": self.fingers}
+            text = json.dumps(msg)
+            if self.truth_file is not None:
+                tmp = f"{self.truth_file}.tmp"
+                with open(tmp, "w") as f:
+                    f.write(text)
+                os.replace(tmp, self.truth_file)
+        self.truth_pub.publish(String(text))
+
+    # -- waiting ---------------------------------------------------------------------------
+
+    def _wait(self, seconds: float, stopped: Callable[[], bool]) -> bool:
+        """Waits scaled ``seconds``; False as soon as ``stopped()`` or the run-stop."""
+        until = time.monotonic() + seconds * self.time_scale
+        while time.monotonic() < until:
+            if stopped() or self.runstopped():
+                return False
+            time.sleep(0.005)
+        return not (stopped() or self.runstopped())
+
+    # -- move_base ---------------------------------------------------------------------------
+
+    def _navigate(self, goal: Any) -> None:
+        p = goal.target_pose.pose
+        with self.lock:
+            self.counts["navigate"] += 1
+            aborts = self._due("move_base_aborts", "navigate")
+            for f in self._due("object_moved", "navigate"):
+                if f["object"] in self.world.objects:
+                    self.world.objects[f["object"]] = list(f["to"])
+            for f in self._due("out_of_view", "navigate"):
+                self.hidden[f["object"]] = time.monotonic() + f["for_s"]
+            here = (self.world.robot["x"], self.world.robot["y"])
+            turn = math.remainder(yaw_of(p.orientation) - self.world.robot["yaw"], math.tau)
+        self._publish_truth()
+        if goal.target_pose.header.frame_id != "map":
+            self.nav.set_aborted(MoveBaseResult(), f"goal in {goal.target_pose.header.frame_id}")
+            return
+        took = M.base_time(self.world.table.walk(here, (p.position.x, p.position.y)) + 0.2, turn)
+        if not self._wait(took / 2, self.nav.is_preempt_requested):
+            return self._nav_stopped()
+        if aborts:
+            self.nav.set_aborted(MoveBaseResult(), "the path is blocked (injected)")
+            return
+        if not self._wait(took / 2, self.nav.is_preempt_requested):
+            return self._nav_stopped()
+        with self.lock:
+            self.world.robot = {"x": p.position.x, "y": p.position.y, "yaw": yaw_of(p.orientation)}
+        self._broadcast()  # the new pose on TF before the goal ends, as a localiser would
+        self._publish_truth()
+        self.nav.set_succeeded(MoveBaseResult())
+
+    def _nav_stopped(self) -> None:
+        if self.nav.is_preempt_requested():
+            self.nav.set_preempted(MoveBaseResult(), "cancelled")
+        else:
+            self.nav.set_aborted(MoveBaseResult(), "run-stop pressed")
+
+    # -- the arm ---------------------------------------------------------------------------
+
+    def _arm_goal(self, gh: Any) -> None:
+        goal = gh.get_goal()
+        names = list(goal.trajectory.joint_names)
+        with self.lock:
+            self.counts["arm"] += 1
+            rejects = self._due("controller_rejects", "arm")
+            for f in self._due("runstop", "arm"):
+                self.runstop_until = time.monotonic() + f["release_after_s"]
+                log("run-stop pressed")
+        result = msgs.FollowJointTrajectoryResult()
+        if rejects:
+            result.error_code = result.INVALID_GOAL
+            result.error_string = "rejected (injected)"
+            gh.set_rejected(result, "rejected (injected)")
+            return
+        if sorted(names) != sorted(self.q) or not goal.trajectory.points:
+            result.error_code = result.INVALID_JOINTS
+            result.error_string = f"joints {names} are not this controller's"
+            gh.set_rejected(result, result.error_string)
+            return
+        gh.set_accepted()
+        threading.Thread(target=self._follow, args=(gh, goal, names), daemon=True).start()
+
+    def _arm_cancel(self, gh: Any) -> None:
+        with self.lock:
+            self.arm_cancels.add(gh.get_goal_id().id)
+
+    def _follow(self, gh: Any, goal: Any, names: list[str]) -> None:
+        gid = gh.get_goal_id().id
+        result = msgs.FollowJointTrajectoryResult()
+
+        def cancelled() -> bool:
+            with self.lock:
+                return gid in self.arm_cancels
+
+        t_prev = 0.0
+        for pt in goal.trajectory.points:
+            t = pt.time_from_start.to_sec()
+            with self.lock:
+                start = [self.q[n] for n in names]
+            steps = max(1, int((t - t_prev) * self.time_scale / 0.01))
+            for k in range(1, steps + 1):
+                if not self._wait((t - t_prev) / steps, cancelled):
+                    if cancelled():
+                        gh.set_canceled(result, "cancelled")
+                    else:
+                        result.error_code = result.PATH_TOLERANCE_VIOLATED
+                        result.error_string = "run-stop pressed: the arm's breakers are off"
+                        gh.set_aborted(result, result.error_string)
+                    return
+                with self.lock:
+                    for n, a, b in zip(names, start, pt.positions, strict=True):
+                        self.q[n] = a + (b - a) * k / steps
+            t_prev = t
+        result.error_code = result.SUCCESSFUL
+        gh.set_succeeded(result, "done")
+        self._publish_truth()
+
+    # -- the gripper and the head -----------------------------------------------------------
+
+    def _gripper_in_world(self) -> tuple[float, float, float]:
+        x, y, z = self.chain.tip_position(self.q)
+        r = self.world.robot
+        c, s = math.cos(r["yaw"]), math.sin(r["yaw"])
+        return r["x"] + c * x - s * y, r["y"] + s * x + c * y, z
+
+    def _grip(self, goal: Any) -> None:
+        target = goal.command.position
+        result = msgs.GripperCommandResult()
+        with self.lock:
+            closing = target < 2 * self.fingers
+            gx, gy, gz = self._gripper_in_world()
+            top = self.world.table.height + self.object_height
+            misses: list[dict] = []
+            if closing:
+                self.counts["close"] += 1
+                misses = self._due("gripper_misses", "close")
+        took = M.gripper_time(2 * self.fingers, target)
+        if not self._wait(took, self.gripper.is_preempt_requested):
+            if self.gripper.is_preempt_requested():
+                self.gripper.set_preempted(result, "cancelled")
+            else:
+                self.gripper.set_aborted(result, "run-stop pressed")
+            return
+        with self.lock:
+            if closing and self.world.holding is None:
+                held = None
+                if not misses and abs(gz - top) <= GRASP_Z:
+                    for name, at in self.world.objects.items():
+                        if dist(at, (gx, gy)) <= GRASP_XY:
+                            held = name
+                if held is not None:
+                    del self.world.objects[held]
+                    self.world.holding = held
+                    self.fingers = self.world.radius
+                    result.stalled, result.reached_goal = True, False
+                else:
+                    self.fingers = max(target, 0.0) / 2
+                    result.stalled, result.reached_goal = False, True
+                    log(f"closed on nothing at ({gx:.3f}, {gy:.3f}, {gz:.3f})")
+            elif not closing:
+                if self.world.holding is not None:
+                    self.world.objects[self.world.holding] = [gx, gy]
+                    log(f"released {self.world.holding} at ({gx:.3f}, {gy:.3f}, {gz:.3f})")
+                    self.world.holding = None
+                self.fingers = target / 2
+                result.stalled, result.reached_goal = False, True
+            result.position = 2 * self.fingers
+            result.effort = goal.command.max_effort if result.stalled else 0.0
+        self._publish_truth()
+        self.gripper.set_succeeded(result)
+
+    def _point_head(self, goal: Any) -> None:
+        p = goal.target.point
+        with self.lock:
+            r = self.world.robot
+            dx, dy = p.x - r["x"], p.y - r["y"]
+            pan = math.remainder(math.atan2(dy, dx) - r["yaw"], math.tau)
+            tilt = math.atan2(1.1 - p.z, math.hypot(dx, dy))
+        if not self._wait(0.3, self.head_server.is_preempt_requested):
+            self.head_server.set_preempted(msgs.PointHeadResult())
+            return
+        with self.lock:
+            self.head = [max(-1.57, min(1.57, pan)), max(-0.76, min(1.45, tilt))]
+        self.head_server.set_succeeded(msgs.PointHeadResult())

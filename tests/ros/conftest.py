@@ -1,0 +1,152 @@
+"""The stack over real ROS 1 middleware: a ``rosmaster`` per test on a port chosen at run
+time, ``ROS_HOME`` in the test's temp dir, the ROS-side Fetch simulator, the recorder, the
+ROS bridge, and the real executor and planner service (``tests/e2e/harness.Stack``).
+
+The test process itself is not a ROS node (rospy allows one master per process, and every
+test has its own): it reads the simulator's ground truth from the file the simulator keeps,
+the master's state over XML-RPC, and the bag with the rosbag API. Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import subprocess
+import sys
+import time
+import xmlrpc.client
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
+
+from harness import RADIUS, TABLE, Stack, wait_until  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Master:
+    """A rosmaster of the test's own."""
+
+    def __init__(self, tmp: Path):
+        self.home = tmp / "ros"
+        self.home.mkdir(parents=True, exist_ok=True)
+        for _ in range(5):  # a port taken between choosing and binding: choose again
+            self.port = free_port()
+            self.uri = f"http://127.0.0.1:{self.port}"
+            self.env = {**os.environ, "ROS_MASTER_URI": self.uri, "ROS_HOSTNAME": "127.0.0.1",
+                        "ROS_HOME": str(self.home), "ROS_LOG_DIR": str(self.home / "log"),
+                        "PYTHONUNBUFFERED": "1"}
+            log = open(tmp / "rosmaster.log", "a")
+            self.proc = subprocess.Popen(["rosmaster", "--core", "-p", str(self.port)],
+                                         env=self.env, stdout=log, stderr=subprocess.STDOUT)
+            try:
+                wait_until(self._up, 20, f"rosmaster on {self.port}", step=0.05)
+                return
+            except TimeoutError:
+                self.proc.kill()
+                self.proc.wait(timeout=5)
+        raise RuntimeError("no rosmaster came up")
+
+    def _up(self) -> bool:
+        if self.proc.poll() is not None:
+            raise TimeoutError("rosmaster exited")
+        try:
+            return xmlrpc.client.ServerProxy(self.uri).getPid("/test")[0] == 1
+        except OSError:
+            return False
+
+    def state(self) -> tuple[list, list, list]:
+        """(publishers, subscribers, services), each [topic, [node, ...]]."""
+        return xmlrpc.client.ServerProxy(self.uri).getSystemState("/test")[2]
+
+    def subscribed(self, node: str, topics: list[str]) -> bool:
+        subs = {t: nodes for t, nodes in self.state()[1]}
+        return all(node in subs.get(t, []) for t in topics)
+
+    def stop(self) -> None:
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+class RosStack(Stack):
+    """``Stack`` with the ROS bridge in place of the mock, behind the simulator."""
+
+    def __init__(self, tmp: Path, master: Master, faults: list | None = None,
+                 sim_time_scale: float = 0.02, record: bool = True, **kw):
+        super().__init__(tmp, env=master.env, **kw)
+        self.master = master
+        self.faults = faults or []
+        self.sim_time_scale = sim_time_scale
+        self.record = record
+        self.truth_file = tmp / "truth.json"
+        self.bag = tmp / "run.bag"
+
+    def bridge_config(self) -> str:
+        objects = "\n".join(f'{n} = "tag_{n}"' for n in sorted(self.start_objects))
+        return f"""robot_id = "{self.robot_id}"
+connect = ["{self.endpoint}"]
+deadman_s = {self.deadman_s}
+
+[perception]
+stale_after_s = 0.5
+look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.height}]
+
+[objects]
+{objects}
+"""
+
+    def start_bridge(self) -> None:
+        py = sys.executable
+        scene = self.tmp / "scene.json"
+        scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
+                                     "objects": self.start_objects, "robot": self.robot}))
+        faults = self.tmp / "faults.json"
+        faults.write_text(json.dumps(self.faults))
+        if self.record:
+            self._spawn("recorder", [py, "-m", "rearrange_bridges.ros", "record",
+                                     "--bag", str(self.bag)])
+        self._spawn("sim", [py, "-m", "rearrange_bridges.ros", "sim", "--scene", str(scene),
+                            "--faults", str(faults), "--seed", str(self.seed),
+                            "--noise", str(self.noise), "--time-scale", str(self.sim_time_scale),
+                            "--truth", str(self.truth_file)])
+        if self.record:
+            from rearrange_bridges.ros.record import TOPICS
+
+            wait_until(lambda: self.master.subscribed("/rearrange_recorder", list(TOPICS)), 30,
+                       "the recorder's subscriptions")
+        cfg = self.tmp / "bridge.toml"
+        cfg.write_text(self.bridge_config())
+        self._spawn("bridge", [py, "-m", "rearrange_bridges.ros", "bridge", "--config", str(cfg)])
+
+    def truth(self) -> dict:
+        wait_until(self.truth_file.exists, 10, "the simulator's truth file")
+        return json.loads(self.truth_file.read_text())
+
+    def stop(self) -> None:
+        super().stop()
+
+
+@pytest.fixture
+def master(tmp_path):
+    m = Master(tmp_path)
+    yield m
+    m.stop()
+
+
+def wait_for(pred, timeout: float, what: str):
+    return wait_until(pred, timeout, what)
+
+
+__all__ = ["Master", "RosStack", "time", "wait_for"]

@@ -1,0 +1,218 @@
+"""End to end over ROS 1: rosmaster, the simulated Fetch, the ROS bridge, the executor and the
+planner service. Every object is judged at its goal from the simulator's ground truth."""
+
+from __future__ import annotations
+
+from actionlib_msgs.msg import GoalStatus
+from conftest import RosStack
+from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
+from rearrange_bridges import protocol as P
+
+
+def at_goals(truth: dict, goals: dict, tol: float = 0.012) -> list[str]:
+    """Objects more than ``tol`` from their goal (the executor's 1 cm plus the noise)."""
+    pos = positions(truth)
+    return [n for n, g in goals.items() if n not in pos or dist(pos[n], g) > tol]
+
+
+def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path, master):
+    with RosStack(tmp_path, master, n=10, seed=3) as st:
+        t = st.task()
+        st.submit(t)
+        final = st.wait_done(t["task_id"], timeout=240)
+        truth = st.truth()
+    assert final["state"] == "succeeded", final
+    assert_conserved(truth, st.goals)
+    assert truth["holding"] is None
+    assert at_goals(truth, st.goals) == [], truth
+    picks = [e for e in events(st.entries())
+             if e["step"] == "pick" and e["phase"] == {"phase": "succeeded"}]
+    assert len(picks) >= 10
+    # The bag's move_base, arm and gripper goals are, in order, the executor's goals.
+    expected = expected_ros_goals(st.entries())
+    recorded = bag_goals(st.bag)
+    assert len(recorded) == len(expected), (len(recorded), len(expected))
+    for i, (r, e) in enumerate(zip(recorded, expected, strict=True)):
+        assert r[0] == e[0] and close(r[1], e[1]), (i, r, e)
+
+
+def close(a, b, tol: float = 1e-9) -> bool:
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(close(x, y, tol) for x, y in zip(a, b, strict=True))
+    return abs(a - b) <= tol
+
+
+def expected_ros_goals(entries: list[dict]) -> list[tuple[str, object]]:
+    """What the bridge must send the robot for each goal the executor sent it: navigate is a
+    move_base goal at the pose; pick and place are the pre-grasp, descent, gripper, retreat."""
+    out: list[tuple[str, object]] = []
+    for e in entries:
+        if not (e["dir"] == "out" and e["key"].endswith("robot/action/goal")):
+            continue
+        c = e["msg"]["command"]
+        if c["kind"] == "navigate":
+            out.append(("move_base", [c["pose"]["x"], c["pose"]["y"]]))
+        else:
+            a = c["arm"]
+            out += [("arm", a["pregrasp"]), ("arm", a["descend"]),
+                    ("gripper", a["gripper"]["position"]), ("arm", a["retreat"])]
+    return out
+
+
+def bag_goals(bag_path) -> list[tuple[str, object]]:
+    """The goals in the bag, in order, without the bridge's own arm stows (tuck or carry)."""
+    import rosbag
+    from rearrange_bridges.ros.config import Arm
+
+    stows = [Arm().tuck, Arm().carry]
+    out: list[tuple[str, object]] = []
+    with rosbag.Bag(str(bag_path)) as bag:
+        for topic, m, _ in bag.read_messages():
+            if topic == "/move_base/goal":
+                p = m.goal.target_pose.pose.position
+                out.append(("move_base", [p.x, p.y]))
+            elif topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal"):
+                pts = [list(pt.positions) for pt in m.goal.trajectory.points]
+                if len(pts) == 1 and any(close(pts[0], q) for q in stows):
+                    continue
+                out.append(("arm", pts))
+            elif topic.startswith("/gripper_controller/") and topic.endswith("/goal"):
+                out.append(("gripper", m.goal.command.position))
+    return out
+
+
+def free_spot(n: int, seed: int, clearance: float = 0.12) -> list[float]:
+    """A table point at least ``clearance`` from every start and goal of the harness's scene
+    (the moved-object fault must not land on anything)."""
+    start, goal = generate(n, seed, TABLE, RADIUS)
+    taken = [*start.values(), *goal.values()]
+    for i in range(1, 12):
+        for j in range(1, 8):
+            p = [TABLE.x0 + TABLE.width * i / 12, TABLE.y0 + TABLE.depth * j / 8]
+            if all(dist(p, q) >= clearance for q in taken):
+                return p
+    raise AssertionError("no free spot on the table")
+
+
+def run_ok(st, timeout: float = 240) -> tuple[dict, dict]:
+    t = st.task()
+    st.submit(t)
+    final = st.wait_done(t["task_id"], timeout=timeout)
+    truth = st.truth()
+    assert final["state"] == "succeeded", final
+    assert_conserved(truth, st.goals)
+    assert at_goals(truth, st.goals) == [], truth
+    return final, truth
+
+
+def failures(st, step: str) -> list[str]:
+    return [e["phase"].get("reason") for e in events(st.entries())
+            if e["step"] == step and e["phase"]["phase"] == "failed"]
+
+
+def test_move_base_aborting_is_recovered_from_another_stand(tmp_path, master):
+    with RosStack(tmp_path, master, n=6, seed=4,
+                  faults=[{"kind": "move_base_aborts", "nth": 2}]) as st:
+        _, truth = run_ok(st)
+    assert truth["faults"] == ["move_base_aborts"]
+    assert "navigation_failed" in failures(st, "navigate")
+
+
+def test_a_gripper_closing_on_nothing_is_a_missed_grasp_retried(tmp_path, master):
+    with RosStack(tmp_path, master, n=6, seed=4,
+                  faults=[{"kind": "gripper_misses", "nth": 1}]) as st:
+        _, truth = run_ok(st)
+    assert truth["faults"] == ["gripper_misses"]
+    assert failures(st, "pick")[:1] == ["grasp_missed"]
+
+
+def test_a_controller_rejecting_a_goal_is_a_controller_failure_replanned(tmp_path, master):
+    with RosStack(tmp_path, master, n=6, seed=4,
+                  faults=[{"kind": "controller_rejects", "nth": 3}]) as st:
+        final, truth = run_ok(st)
+    assert truth["faults"] == ["controller_rejects"]
+    assert "controller_failed" in failures(st, "pick") + failures(st, "place")
+
+
+def test_an_object_moved_while_unseen_is_replanned_around(tmp_path, master):
+    to, name = free_spot(6, 4), "o5"
+    with RosStack(tmp_path, master, n=6, seed=4,
+                  faults=[{"kind": "object_moved", "nth": 2, "object": name, "to": to}]) as st:
+        final, truth = run_ok(st)
+    assert truth["faults"] == ["object_moved"]
+    # The executor saw it where it jumped to, and planned from there.
+    seen = [o["position"] for e in st.entries() if e["key"].endswith("robot/observe")
+            and e["dir"] == "in" for o in e["msg"]["objects"] if o["name"] == name]
+    assert any(dist(p, to) < 0.01 for p in seen), (to, seen[:5])
+    assert final["replans"] >= 1
+
+
+def test_an_object_out_of_view_goes_stale_and_is_not_reported(tmp_path, master):
+    name = "o0"
+    with RosStack(tmp_path, master, n=6, seed=4,
+                  faults=[{"kind": "out_of_view", "nth": 1, "object": name,
+                           "for_s": 1.5}]) as st:
+        run_ok(st)
+    looks = [e["msg"] for e in st.entries() if e["key"].endswith("robot/observe")
+             and e["dir"] == "in"]
+    missing = [m for m in looks if name not in {o["name"] for o in m["objects"]}
+               and m["holding"] != name]
+    assert missing, "a stale detection frame was reported as seen"
+
+
+def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, master):
+    import rosbag
+
+    # Slow enough that a navigation is still under way when the abort arrives.
+    with RosStack(tmp_path, master, n=4, seed=4, sim_time_scale=0.5) as st:
+        t = st.task()
+        st.submit(t)
+        wait_until(lambda: any(e["dir"] == "out" and e["key"].endswith("robot/action/goal")
+                               for e in st.entries()), 30, "the first goal")
+        assert st.command("abort")["accepted"]
+        final = st.wait_done(t["task_id"], timeout=60)
+    assert final["state"] == "aborted", final
+    cancelled = [e["msg"]["goal_id"] for e in st.entries()
+                 if e["dir"] == "in" and e["key"].endswith("robot/action/result")
+                 and e["msg"]["outcome"]["status"] == "cancelled"]
+    assert cancelled, "the goal in flight ended cancelled"
+    with rosbag.Bag(str(st.bag)) as bag:
+        nav = [(m.status.status, m.status.goal_id.id) for topic, m, _ in bag.read_messages()
+               if topic == "/move_base/result"]
+        asked = [m.id for topic, m, _ in bag.read_messages() if topic == "/move_base/cancel"]
+    assert asked, "no cancel reached move_base"
+    assert (GoalStatus.PREEMPTED, asked[0]) in nav, nav
+
+
+def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_path, master):
+    import json as _json
+
+    with RosStack(tmp_path, master, n=4, seed=4,
+                  faults=[{"kind": "runstop", "nth": 2, "release_after_s": 2.0}]) as st:
+        t = st.task()
+        st.submit(t)
+        held = st.wait_status(lambda s: s["state"] == "stopped", 60, "the run-stop to hold")
+        assert "run-stop" in held["message"], held
+
+        def robot_status() -> dict:
+            return st._ask(st.keys.robot_status, {"v": P.VERSION, "request_id": "t"})
+
+        assert robot_status()["emergency_stop"] is True
+        wait_until(lambda: robot_status()["emergency_stop"] is False, 30, "the release")
+        # Held still the whole time: no goal went out between the failure and now.
+        n_goals = sum(1 for e in st.entries() if e["dir"] == "out"
+                      and e["key"].endswith("robot/action/goal"))
+        entries = st.entries()
+        stop_at = next(i for i, e in enumerate(entries) if e["dir"] == "in"
+                       and e["key"].endswith("robot/action/result")
+                       and e["msg"]["outcome"].get("reason") == "emergency_stop")
+        assert not [e for e in entries[stop_at:] if e["dir"] == "out"
+                    and e["key"].endswith("robot/action/goal")], "a goal went out while stopped"
+        assert st.command("resume")["accepted"]
+        final = st.wait_done(t["task_id"], timeout=120)
+        truth = st.truth()
+    assert final["state"] == "succeeded", final
+    assert at_goals(truth, st.goals) == [], _json.dumps(truth)
+    assert truth["faults"] == ["runstop"]
+    assert n_goals < sum(1 for e in st.entries() if e["dir"] == "out"
+                         and e["key"].endswith("robot/action/goal"))

@@ -1,0 +1,117 @@
+"""The ROS bridge's parts without a running stack: the generated control_msgs classes against
+the published md5 sums, the config's refusals, the forward kinematics against the Fetch's
+published figures, and the run-stop decoded from a definition the bridge has never seen."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import genpy.dynamic
+import pytest
+import rospy
+from rearrange_bridges.ros import config as C
+from rearrange_bridges.ros import msgs
+from rearrange_bridges.ros.fk import Chain
+
+# The published sums of control_msgs 1.5 (Noetic), written out here rather than read from
+# msgs.PUBLISHED_MD5, so a change there cannot make this test agree with itself.
+PUBLISHED = {
+    "control_msgs/GripperCommandGoal": "86fd82f4ddc48a4cb6856cfa69217e43",
+    "control_msgs/FollowJointTrajectoryResult": "493383b18409bfb604b4e26c676401d2",
+    "control_msgs/FollowJointTrajectoryGoal": "69636787b6ecbde4d61d711979bc7ecb",
+    "control_msgs/FollowJointTrajectoryActionGoal": "cff5c1d533bf2f82dd0138d57f4304bb",
+    "control_msgs/FollowJointTrajectoryActionResult": "c4fb3b000dc9da4fd99699380efcc5d9",
+    "control_msgs/FollowJointTrajectoryFeedback": "10817c60c2486ef6b33e97dcd87f4474",
+    "control_msgs/FollowJointTrajectoryActionFeedback": "d8920dc4eae9fc107e00999cce4be641",
+    "control_msgs/GripperCommandActionGoal": "aa581f648a35ed681db2ec0bf7a82bea",
+    "control_msgs/GripperCommandResult": "e4cbff56d3562bcf113da5a5adeef91f",
+    "control_msgs/GripperCommandFeedback": "e4cbff56d3562bcf113da5a5adeef91f",
+    "control_msgs/PointHeadGoal": "8b92b1cd5e06c8a94c917dc3209a4c1d",
+    "control_msgs/PointHeadActionGoal": "b53a8323d0ba7b310ba17a2d3a82a6b8",
+    "control_msgs/PointHeadFeedback": "cce80d27fd763682da8805a73316cab4",
+    "control_msgs/PointHeadResult": "d41d8cd98f00b204e9800998ecf8427e",
+}
+
+
+@pytest.mark.parametrize("name", sorted(PUBLISHED))
+def test_each_generated_control_msgs_class_has_the_published_md5(name):
+    assert msgs.cls(name)._md5sum == PUBLISHED[name]
+
+
+def test_a_trajectory_goal_survives_serialisation():
+    from trajectory_msgs.msg import JointTrajectoryPoint
+
+    g = msgs.FollowJointTrajectoryGoal()
+    g.trajectory.joint_names = ["torso_lift_joint", "shoulder_pan_joint"]
+    g.trajectory.points.append(JointTrajectoryPoint(positions=[0.1, -0.5],
+                                                    time_from_start=rospy.Duration(1.25)))
+    buf = io.BytesIO()
+    g.serialize(buf)
+    back = msgs.FollowJointTrajectoryGoal().deserialize(buf.getvalue())
+    assert back.trajectory.joint_names == g.trajectory.joint_names
+    assert list(back.trajectory.points[0].positions) == [0.1, -0.5]
+    assert back.trajectory.points[0].time_from_start.to_sec() == 1.25
+
+
+def test_forward_kinematics_matches_the_published_zero_pose():
+    # fetch-robot.md: gripper_link at (1.128, 0, 0.786) with the torso down, z 1.172 raised.
+    c = Chain.fetch()
+    x, y, z = c.tip_position({})
+    assert (round(x, 3), round(y, 3), round(z, 3)) == (1.128, 0.0, 0.786)
+    assert round(c.tip_position({"torso_lift_joint": 0.38615})[2], 3) == 1.172
+    # Shoulder pan by +90 degrees swings the arm to the robot's left (+y).
+    x, y, _ = c.tip_position({"shoulder_pan_joint": math.pi / 2})
+    assert abs(x - (-0.0869 + 0.1195)) < 1e-9 and y > 1.0
+
+
+MINIMAL = 'objects = { o0 = "tag_0" }\n'
+
+
+def test_the_config_defaults_are_a_fetchs_names():
+    c = C.parse(MINIMAL)
+    assert c.actions.arm == "arm_with_torso_controller/follow_joint_trajectory"
+    assert c.actions.gripper == "gripper_controller/gripper_action"
+    assert c.objects == {"o0": "tag_0"}
+
+
+@pytest.mark.parametrize("text, says", [
+    ("objects = { o0 = 'tag_0' }\nspeed = 1\n", "unknown key speed"),
+    ("objects = { o0 = 'tag_0' }\n[arm]\nvelocity = 1\n", "unknown key arm.velocity"),
+    ("objects = { o0 = 'tag_0' }\n[arm]\nvelocity_scale = 2.0\n", "velocity_scale"),
+    ("objects = { o0 = 'tag_0' }\n[arm]\ntuck = [0.0]\n", "arm.tuck has 1 positions"),
+    ("objects = { o0 = 'tag_0' }\ndeadman_s = 'soon'\n", "deadman_s must be a number"),
+    ("objects = { o0 = 1 }\n", "objects.o0 must be a str"),
+    ("", "names no object"),
+    ("objects = [", "not TOML"),
+    ("objects = { o0 = 'tag_0' }\n[arm]\njoints = ['elbow', 'knee']\n", "no velocity limit"),
+])
+def test_a_bad_config_is_refused_naming_the_key(text, says):
+    with pytest.raises(C.ConfigError, match=says):
+        C.parse(text)
+
+
+def test_the_shipped_config_loads():
+    from pathlib import Path
+
+    c = C.load(str(Path(__file__).resolve().parents[2] / "bridges" / "config" / "fetch-ros.toml"))
+    assert c.objects
+
+
+def test_the_run_stop_is_read_from_a_definition_the_bridge_never_saw():
+    """A driver release with more fields (and so another md5): decoded from the definition
+    the connection header carries, as the bridge does (``RosFetch._on_robot_state``)."""
+    from rearrange_bridges.ros.bridge import decode_with_definition
+
+    text = "Header header\nbool ready\nstring[] boards\nbool runstopped\nfloat32 voltage\n" + \
+        "=" * 80 + "\nMSG: std_msgs/Header\nuint32 seq\ntime stamp\nstring frame_id\n"
+    cls = genpy.dynamic.generate_dynamic("fetch_driver_msgs/RobotState", text)[
+        "fetch_driver_msgs/RobotState"]
+    assert cls._md5sum != msgs.RobotState._md5sum
+    m = cls(ready=True, boards=["mainboard"], runstopped=True, voltage=24.5)
+    buf = io.BytesIO()
+    m.serialize(buf)
+    header = {"type": cls._type, "md5sum": cls._md5sum, "message_definition": text}
+    cache: dict = {}
+    assert decode_with_definition(header, buf.getvalue(), cache).runstopped is True
+    assert cls._md5sum in cache
