@@ -3,14 +3,27 @@
 # starts the executor (Zenoh router on a private socket), the planner service and the mock
 # Fetch, runs a 12-object mobile task with injected faults (a missed grasp, a drop in
 # transport, an object moved by a person), shows progress live, and writes out/replay.html.
+#
+# `bash scripts/demo.sh --ros` runs the same task through ROS 1 instead: a rosmaster on a
+# free port, the ROS-side Fetch simulator (move_base, the arm, gripper and head controllers,
+# TF, /joint_states, /robot_state) with its own faults (tests/scenarios/ros-demo.json), and
+# the ROS bridge between it and the executor; the output goes to out/ros/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$(pwd)"
+MODE=mock
+case "${1:-}" in
+  "") ;;
+  --ros) MODE=ros ;;
+  *) echo "usage: bash scripts/demo.sh [--ros]" >&2; exit 2 ;;
+esac
 OUT="$ROOT/out"
+[ "$MODE" = ros ] && OUT="$ROOT/out/ros"
 mkdir -p "$OUT"
 echo "== building"
 cargo build -q --bins
 bash scripts/setup-python.sh
+[ "$MODE" = ros ] && bash scripts/setup-ros.sh
 PY="$ROOT/.venv/bin/python"
 BIN="$ROOT/target/debug"
 EP="unixsock-stream/$OUT/demo.sock"
@@ -49,17 +62,52 @@ cleanup() { for p in "${PIDS[@]}"; do kill "$p" 2>/dev/null || true; done; wait 
 trap cleanup EXIT
 "$BIN/executor" --config "$OUT/executor.toml" > "$OUT/executor.log" 2>&1 & PIDS+=($!)
 "$BIN/planner" serve --robot-id fetch --connect "$EP" > "$OUT/planner.log" 2>&1 & PIDS+=($!)
-"$PY" -m rearrange_bridges mock --scene "$OUT/scene.json" --scenario tests/scenarios/demo.json \
-  --seed 12 --time-scale 0.1 --connect "$EP" > "$OUT/bridge.log" 2>&1 & PIDS+=($!)
+if [ "$MODE" = mock ]; then
+  "$PY" -m rearrange_bridges mock --scene "$OUT/scene.json" --scenario tests/scenarios/demo.json \
+    --seed 12 --time-scale 0.1 --connect "$EP" > "$OUT/bridge.log" 2>&1 & PIDS+=($!)
+  ROBOT="mock Fetch"
+else
+  RPY="$ROOT/.venv-ros/bin/python"
+  PORT=$("$RPY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+  export ROS_MASTER_URI="http://127.0.0.1:$PORT" ROS_HOSTNAME=127.0.0.1 ROS_HOME="$OUT/ros-home"
+  rosmaster --core -p "$PORT" > "$OUT/rosmaster.log" 2>&1 & PIDS+=($!)
+  "$RPY" - <<'PYEOF'
+import os, time, xmlrpc.client
+deadline = time.monotonic() + 30
+while True:
+    try:
+        if xmlrpc.client.ServerProxy(os.environ["ROS_MASTER_URI"]).getPid("/demo")[0] == 1:
+            break
+    except OSError:
+        pass
+    if time.monotonic() > deadline:
+        raise SystemExit("demo: rosmaster did not come up in 30 s")
+    time.sleep(0.05)
+PYEOF
+  "$RPY" - "$OUT" "$EP" <<'PYEOF'
+import json, sys
+out, ep = sys.argv[1], sys.argv[2]
+names = sorted(json.load(open(f"{out}/scene.json"))["objects"])
+objects = "\n".join(f'{n} = "tag_{n}"' for n in names)
+open(f"{out}/bridge.toml", "w").write(
+    f'robot_id = "fetch"\nconnect = ["{ep}"]\n\n[objects]\n{objects}\n')
+PYEOF
+  rm -f "$OUT/truth.json"
+  "$RPY" -m rearrange_bridges.ros sim --scene "$OUT/scene.json" --faults tests/scenarios/ros-demo.json \
+    --seed 12 --time-scale 0.1 --truth "$OUT/truth.json" > "$OUT/sim.log" 2>&1 & PIDS+=($!)
+  "$RPY" -m rearrange_bridges.ros bridge --config "$OUT/bridge.toml" > "$OUT/bridge.log" 2>&1 & PIDS+=($!)
+  ROBOT="ROS Fetch simulator and ROS bridge (master $ROS_MASTER_URI)"
+fi
 "$PY" -m rearrange_bridges wait --connect "$EP" --for executor,planner,robot --timeout 60
-echo "== executor, planner service and mock Fetch are up; submitting the task"
+echo "== executor, planner service and $ROBOT are up; submitting the task"
 
 set +e
 "$BIN/operator" --connect "$EP" submit "$OUT/task.json" --follow | tee "$OUT/operator.log"
 set -e
-"$PY" -m rearrange_bridges truth --connect "$EP" > "$OUT/truth.json"
+# The mock answers the ground truth over Zenoh; the ROS simulator keeps it in truth.json.
+[ "$MODE" = mock ] && "$PY" -m rearrange_bridges truth --connect "$EP" > "$OUT/truth.json"
 "$PY" -m rearrange_bridges.report "$OUT/executor.jsonl" --goals "$OUT/task.json" -o "$OUT/replay.html"
-echo "== wrote out/replay.html (open it in a browser), logs in out/"
+echo "== wrote ${OUT#"$ROOT"/}/replay.html (open it in a browser), logs in ${OUT#"$ROOT"/}/"
 "$PY" - "$OUT" <<'PYEOF'
 import json, math, sys
 out = sys.argv[1]

@@ -115,3 +115,28 @@ def test_the_run_stop_is_read_from_a_definition_the_bridge_never_saw():
     cache: dict = {}
     assert decode_with_definition(header, buf.getvalue(), cache).runstopped is True
     assert cls._md5sum in cache
+
+
+@pytest.mark.parametrize("faults, says", [
+    ({"faults": "soon"}, "JSON list"),
+    ([{"kind": "gremlins", "nth": 1}], "kind must be one of"),
+    ([{"kind": "runstop", "nth": 0, "release_after_s": 1}], "nth must be a positive"),
+    ([{"kind": "object_moved", "nth": 1, "object": "o1"}], "to is missing"),
+])
+def test_a_bad_fault_file_is_refused_naming_what_is_wrong(faults, says):
+    from rearrange_bridges.ros.sim import check_faults
+
+    with pytest.raises(ValueError, match=says):
+        check_faults(faults)
+
+
+def test_the_bridge_refuses_a_bad_config_before_touching_ros(tmp_path):
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "bridge.toml"
+    cfg.write_text('objects = { o0 = "tag_0" }\n[arm]\nvelocity_scale = 0\n')
+    p = subprocess.run([sys.executable, "-m", "rearrange_bridges.ros", "bridge", "--config",
+                        str(cfg)], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    assert "arm.velocity_scale must be in (0, 1]" in p.stderr and str(cfg) in p.stderr

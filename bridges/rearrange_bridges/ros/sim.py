@@ -67,9 +67,12 @@ def log(msg: str) -> None:
 
 
 def check_faults(faults: Any) -> list[dict]:
-    """The fault list, refused with a message naming what is wrong."""
+    """The fault list (bare, or a scenario ``{"name", "description", "faults"}`` as the
+    mock's), refused with a message naming what is wrong."""
+    if isinstance(faults, dict) and "faults" in faults:
+        faults = faults["faults"]
     if not isinstance(faults, list):
-        raise ValueError("faults must be a JSON list")
+        raise ValueError("faults must be a JSON list or a scenario with a faults list")
     for i, f in enumerate(faults):
         if not isinstance(f, dict) or f.get("kind") not in FAULT_KINDS:
             raise ValueError(f"fault {i}: kind must be one of {sorted(FAULT_KINDS)}")
@@ -93,7 +96,7 @@ class FetchSim:
         # The truth is also written here (atomically) at every change, for tests that are
         # not ROS nodes themselves (rospy allows one master per process).
         self.truth_file = truth_file
-        self.faults = check_faults(faults)
+        self.faults: list[dict] = check_faults(faults)
         self.fired: list[str] = []
         self.time_scale = time_scale
         self.object_height = object_height
