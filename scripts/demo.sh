@@ -6,7 +6,7 @@
 #
 # `bash scripts/demo.sh --ros` runs the same task through ROS 1 instead: a rosmaster on a
 # free port, the ROS-side Fetch simulator (move_base, the arm, gripper and head controllers,
-# TF, /joint_states, /robot_state) with its own faults (tests/scenarios/ros-demo.json), and
+# TF, /joint_states, /robot_state) with its own faults (tests/ros/scenarios/demo.json), and
 # the ROS bridge between it and the executor; the output goes to out/ros/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -93,7 +93,7 @@ open(f"{out}/bridge.toml", "w").write(
     f'robot_id = "fetch"\nconnect = ["{ep}"]\n\n[objects]\n{objects}\n')
 PYEOF
   rm -f "$OUT/truth.json"
-  "$RPY" -m rearrange_bridges.ros sim --scene "$OUT/scene.json" --faults tests/scenarios/ros-demo.json \
+  "$RPY" -m rearrange_bridges.ros sim --scene "$OUT/scene.json" --faults tests/ros/scenarios/demo.json \
     --seed 12 --time-scale 0.1 --truth "$OUT/truth.json" > "$OUT/sim.log" 2>&1 & PIDS+=($!)
   "$RPY" -m rearrange_bridges.ros bridge --config "$OUT/bridge.toml" > "$OUT/bridge.log" 2>&1 & PIDS+=($!)
   ROBOT="ROS Fetch simulator and ROS bridge (master $ROS_MASTER_URI)"

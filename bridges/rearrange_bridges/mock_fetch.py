@@ -60,6 +60,12 @@ class MockFetch(RobotServer):
     def crash(self, down_s: float) -> None:
         self.log(f"crash: down for {down_s} s")
         self._close()
+        # The goal in flight dies with the process: the mock that comes back is idle (before
+        # its token is seen, so a goal sent at once is not refused as busy).
+        with self.lock:
+            self.running_goal = None
+            self.running_task = None
+            self.cancel_goal = None
         time.sleep(down_s)
         self._open()
 

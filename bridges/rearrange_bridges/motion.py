@@ -16,7 +16,7 @@ The real bridge uses the arm rule for ``time_from_start``; the mock sleeps these
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 #: URDF velocity limits of the Fetch's torso and arm joints (m/s or rad/s).
 JOINT_VELOCITY = {
@@ -41,13 +41,15 @@ BASE_TURN = 1.5  # rad/s
 
 
 def segment_times(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
-                  joints: Sequence[str], scale: float = 1.0) -> list[float]:
-    """The duration of each segment of one phase, by the timing rule. Unknown joint names
+                  joints: Sequence[str], scale: float = 1.0,
+                  limits: Mapping[str, float] = JOINT_VELOCITY) -> list[float]:
+    """The duration of each segment of one phase, by the timing rule, at ``limits`` (the
+    Fetch's by default; the ROS bridge passes the ones its URDF gives). Unknown joint names
     are refused (a motion for another robot)."""
     if not 0 < scale <= 1:
         raise ValueError(f"velocity scale must be in (0, 1], got {scale}")
     try:
-        v = [JOINT_VELOCITY[j] for j in joints]
+        v = [limits[j] for j in joints]
     except KeyError as e:
         raise ValueError(f"no velocity limit for joint {e.args[0]!r}") from None
     out = []

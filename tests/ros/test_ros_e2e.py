@@ -216,3 +216,35 @@ def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_pat
     assert truth["faults"] == ["runstop"]
     assert n_goals < sum(1 for e in st.entries() if e["dir"] == "out"
                          and e["key"].endswith("robot/action/goal"))
+
+
+def test_the_bridge_is_alive_only_while_its_action_servers_are(tmp_path, master):
+    with RosStack(tmp_path, master, n=3, seed=4, record=False) as st:
+        st.kill("sim")  # kill -9: the action servers go without a word
+        wait_until(lambda: not st._alive(st.keys.robot_alive), 20,
+                   "the bridge's token to go with its action servers")
+        st.restart("sim")
+        wait_until(lambda: st._alive(st.keys.robot_alive), 30, "the token back")
+        run_ok(st, timeout=120)
+
+
+def test_the_dead_man_cancels_move_base_when_the_executor_dies(tmp_path, master):
+    import rosbag
+
+    with RosStack(tmp_path, master, n=4, seed=4, sim_time_scale=0.5, router=True) as st:
+        t = st.task()
+        st.submit(t)
+        wait_until(lambda: any(e["dir"] == "out" and e["key"].endswith("robot/action/goal")
+                               for e in st.entries()), 30, "the first goal")
+        st.kill("executor")
+        wait_until(lambda: "dead-man" in (tmp_path / "bridge.log").read_text(), 20,
+                   "the bridge's dead-man")
+        # The recorder keeps writing until the stack stops; give move_base's result the
+        # time a cancel takes to come back.
+        wait_until(lambda: "move_base PREEMPTED" in (tmp_path / "bridge.log").read_text(), 20,
+                   "move_base to end preempted")
+    with rosbag.Bag(str(st.bag)) as bag:
+        asked = [m.id for topic, m, _ in bag.read_messages() if topic == "/move_base/cancel"]
+        ended = [(m.status.status, m.status.goal_id.id) for topic, m, _ in bag.read_messages()
+                 if topic == "/move_base/result"]
+    assert asked and (GoalStatus.PREEMPTED, asked[0]) in ended, (asked, ended)

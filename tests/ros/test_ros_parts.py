@@ -140,3 +140,13 @@ def test_the_bridge_refuses_a_bad_config_before_touching_ros(tmp_path):
                         str(cfg)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
     assert "arm.velocity_scale must be in (0, 1]" in p.stderr and str(cfg) in p.stderr
+
+
+def test_the_timing_rules_velocities_are_the_urdfs():
+    from rearrange_bridges import motion as M
+
+    limits = Chain.fetch().velocity_limits()
+    assert {j: limits[j] for j in M.JOINT_VELOCITY} == M.JOINT_VELOCITY
+    # A trajectory segment timed at half the URDF limit of its slowest joint.
+    t = M.segment_times([0.0] * 8, [[0.1] + [0.0] * 7], list(M.JOINT_VELOCITY), 0.5, limits)
+    assert t == [pytest.approx(0.1 / (0.5 * limits["torso_lift_joint"]))]

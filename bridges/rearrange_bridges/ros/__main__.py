@@ -53,7 +53,11 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(2)
         if a.connect:
             cfg.connect = a.connect
-        bridge = RosFetch(cfg)
+        try:
+            bridge = RosFetch(cfg)
+        except (ConfigError, OSError, ValueError) as e:
+            print(f"ros-fetch: {a.config}: {e}", file=sys.stderr)
+            sys.exit(2)
         bridge.start()
         wait_for(stop)
         _exit_promptly(bridge.shutdown)

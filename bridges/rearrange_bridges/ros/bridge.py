@@ -52,7 +52,8 @@ from .. import motion as M
 from .. import protocol as P
 from ..robot_server import RobotServer, failed
 from . import msgs
-from .config import Config
+from .config import Config, ConfigError
+from .fk import Chain
 
 VERSION = "0.1.0"
 READY_EVERY_S = 0.5
@@ -77,6 +78,13 @@ class RosFetch(RobotServer):
     def __init__(self, cfg: Config):
         super().__init__(P.Keys(cfg.robot_id), cfg.connect, deadman_s=cfg.deadman_s)
         self.cfg = cfg
+        # Trajectories are timed at the velocity limits of the robot's own description.
+        chain = Chain(open(cfg.arm.urdf).read()) if cfg.arm.urdf else Chain.fetch()
+        limits = chain.velocity_limits()
+        missing = [j for j in cfg.arm.joints if j not in limits]
+        if missing:
+            raise ConfigError(f"arm.joints {missing} are not in the URDF's chain")
+        self.limits = {j: limits[j] for j in cfg.arm.joints}
         rospy.init_node(cfg.node_name, disable_signals=True)
         a = cfg.actions
         self.clients = {
@@ -302,7 +310,7 @@ class RosFetch(RobotServer):
 
     def _trajectory(self, joints: list[str], waypoints: list[list[float]]) -> Any:
         times = M.segment_times(self._current(joints), waypoints, joints,
-                                self.cfg.arm.velocity_scale)
+                                self.cfg.arm.velocity_scale, self.limits)
         g = msgs.FollowJointTrajectoryGoal()
         g.trajectory.joint_names = list(joints)
         t = 0.0

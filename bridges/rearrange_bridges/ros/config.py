@@ -57,6 +57,9 @@ class Topics:
 @dataclass
 class Arm:
     joints: list[str] = field(default_factory=lambda: list(M.JOINT_VELOCITY))
+    #: The robot description the trajectories are timed from (its joint velocity limits);
+    #: "" = the project's Fetch URDF (robot_description/urdf/fetch.urdf).
+    urdf: str = ""
     #: Fraction of each joint's URDF velocity limit the trajectories are timed at.
     velocity_scale: float = 0.5
     tuck: list[float] = field(default_factory=lambda: list(M.TUCK))

@@ -62,13 +62,18 @@ class Joint:
     child: str
     origin: Mat
     axis: tuple[float, float, float]
+    #: The URDF velocity limit (m/s or rad/s); None for a fixed joint or none given.
+    velocity: float | None = None
 
 
 class Chain:
     """The joints from ``base`` to ``tip`` of a URDF."""
 
     def __init__(self, urdf_text: str, base: str = "base_link", tip: str = "gripper_link"):
-        root = ET.fromstring(urdf_text)
+        try:
+            root = ET.fromstring(urdf_text)
+        except ET.ParseError as e:
+            raise ValueError(f"the URDF is not XML: {e}") from None
         by_child: dict[str, Joint] = {}
         for j in root.iter("joint"):
             o = j.find("origin")
@@ -80,10 +85,12 @@ class Chain:
             if parent is None or child is None:
                 raise ValueError(f"joint {j.get('name')} has no parent or child")
             n = math.sqrt(sum(v * v for v in axis)) or 1.0
+            lim = j.find("limit")
+            vel = lim.get("velocity") if lim is not None else None
             by_child[child.get("link", "")] = Joint(
                 j.get("name", ""), j.get("type", ""), parent.get("link", ""),
                 child.get("link", ""), _origin(xyz, rpy),
-                (axis[0] / n, axis[1] / n, axis[2] / n))
+                (axis[0] / n, axis[1] / n, axis[2] / n), None if vel is None else float(vel))
         joints = []
         link = tip
         while link != base:
@@ -93,6 +100,17 @@ class Chain:
             link = by_child[link].parent
         self.joints = list(reversed(joints))
         self.movable = [j.name for j in self.joints if j.kind != "fixed"]
+
+    def velocity_limits(self) -> dict[str, float]:
+        """Each moving joint's URDF velocity limit; a moving joint without one is refused."""
+        out = {}
+        for j in self.joints:
+            if j.kind == "fixed":
+                continue
+            if j.velocity is None or not j.velocity > 0:
+                raise ValueError(f"joint {j.name} has no positive velocity limit")
+            out[j.name] = j.velocity
+        return out
 
     @classmethod
     def fetch(cls) -> Chain:
