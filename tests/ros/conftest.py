@@ -98,6 +98,7 @@ class RosStack(Stack):
         return f"""robot_id = "{self.robot_id}"
 connect = ["{self.endpoint}"]
 deadman_s = {self.deadman_s}
+state_file = "{self.tmp / 'bridge-state.json'}"
 
 [perception]
 stale_after_s = 0.5

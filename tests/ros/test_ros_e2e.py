@@ -248,3 +248,25 @@ def test_the_dead_man_cancels_move_base_when_the_executor_dies(tmp_path, master)
         ended = [(m.status.status, m.status.goal_id.id) for topic, m, _ in bag.read_messages()
                  if topic == "/move_base/result"]
     assert asked and (GoalStatus.PREEMPTED, asked[0]) in ended, (asked, ended)
+
+
+def test_a_bridge_killed_while_holding_comes_back_knowing_what_it_holds(tmp_path, master):
+    with RosStack(tmp_path, master, n=3, seed=4, sim_time_scale=0.3, router=True) as st:
+        t = st.task()
+        st.submit(t)
+
+        def holding_and_moving():
+            goals = [e["msg"]["command"]["kind"] for e in st.entries()
+                     if e["dir"] == "out" and e["key"].endswith("robot/action/goal")]
+            return goals and goals[-1] == "navigate" and st.truth()["holding"] is not None
+
+        wait_until(holding_and_moving, 60, "an object carried")
+        held = st.truth()["holding"]
+        st.kill("bridge")
+        st.restart("bridge")
+        final = st.wait_done(t["task_id"], timeout=180)
+        truth = st.truth()
+    assert final["state"] == "succeeded", final
+    assert_conserved(truth, st.goals)
+    assert at_goals(truth, st.goals) == [], (held, truth)
+    assert "restored from" in (tmp_path / "bridge.log").read_text()

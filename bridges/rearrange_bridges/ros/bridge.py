@@ -32,7 +32,9 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import threading
 import time
 import xmlrpc.client
@@ -100,9 +102,14 @@ class RosFetch(RobotServer):
         self.runstop: bool | None = None
         self.runstop_at = 0.0  # monotonic time of the last robot state read
         self._decoders: dict[str, Any] = {}
-        self.held: str | None = None
+        # What the gripper holds, kept in the state file (if any) at every change, so a bridge
+        # restarted with an object in the gripper still knows which one (the executor trusts
+        # the bridge's `holding`); checked against the fingers once they are seen.
+        self.held: str | None = self._load_held()
+        self.held_checked = self.held is None
         self.active: actionlib.SimpleActionClient | None = None
         self._ready_why: str | None = "not checked yet"
+        self.swept = False
         self.master = xmlrpc.client.ServerProxy(rosgraph.get_master_uri(), transport=_Timeout())
         self.last_pose: P.Pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
@@ -135,6 +142,13 @@ class RosFetch(RobotServer):
                 why = f"action servers not up: {', '.join(down)}"
         if why != self._ready_why:
             self.log(f"readiness: {why or 'master and every action server up'}")
+        if why is None and not self.swept:
+            # A bridge killed mid-goal leaves its goal running on the robot (nobody cancels
+            # it): the first time the servers are up, every goal still on them is cancelled.
+            for c in self.clients.values():
+                c.cancel_all_goals()
+            self.swept = True
+            self.log("cancelled any goal a previous bridge left on the action servers")
         self._ready_why = why
 
     def ready(self) -> str | None:
@@ -147,6 +161,42 @@ class RosFetch(RobotServer):
             for n, q in zip(m.name, m.position, strict=False):
                 self.joints[n] = q
             self.joints_at = time.monotonic()
+            if not self.held_checked and all(j in self.joints
+                                             for j in self.cfg.gripper.finger_joints):
+                self.held_checked = True
+                gap = self._gap()
+                g = self.cfg.gripper
+                if gap < g.missed_below or gap > g.open_position - 0.005:
+                    self.log(f"the state file says {self.held} is held, but the fingers are at "
+                             f"{gap:.3f} m: holding nothing")
+                    self._set_held(None)
+
+    def _load_held(self) -> str | None:
+        path = self.cfg.state_file
+        if not path or not os.path.exists(path):
+            return None
+        try:
+            state = json.load(open(path))
+            held = state["holding"]
+            if held is not None and held not in self.cfg.objects:
+                raise ValueError(f"{held!r} is not a configured object")
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            self.log(f"ignoring the state file {path}: {e}")
+            return None
+        self.log(f"restored from {path}: holding {held}")
+        return held
+
+    def _set_held(self, obj: str | None) -> None:
+        with self.lock:
+            self.held = obj
+            path = self.cfg.state_file
+            if path:
+                tmp = f"{path}.tmp"
+                with open(tmp, "w") as f:
+                    json.dump({"holding": obj}, f)
+                    f.flush()
+                    os.fsync(f.fileno())
+                os.replace(tmp, path)
 
     def _on_robot_state(self, raw: Any) -> None:
         """Decodes the driver's robot state with the definition it was sent with."""
@@ -402,7 +452,7 @@ class RosFetch(RobotServer):
                           "opening after a miss")
             return failed("grasp_missed", f"the fingers closed to {gap:.4f} m on nothing")
         with self.lock:
-            self.held = obj
+            self._set_held(obj)
         # Held: the lift runs to its end and the goal succeeds, whatever arrives meanwhile.
         self.feedback(gid, "lift", 0.75)
         if (early := self._arm(gid, arm["joints"], arm["retreat"], "lifting",
@@ -421,7 +471,7 @@ class RosFetch(RobotServer):
                                    "releasing")) is not None:
             return early
         with self.lock:
-            self.held = None
+            self._set_held(None)
         self.feedback(gid, "retreat", 0.75)
         self._arm(gid, arm["joints"], arm["retreat"], "retreating", cancellable=False)
         return {"status": "succeeded"}

@@ -101,6 +101,8 @@ class Config:
     connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
     node_name: str = "rearrange_bridge"
     deadman_s: float = 1.0
+    #: Where the bridge keeps what the gripper holds across its own restarts ("" = nowhere).
+    state_file: str = ""
     frames: Frames = field(default_factory=Frames)
     actions: Actions = field(default_factory=Actions)
     topics: Topics = field(default_factory=Topics)
