@@ -98,6 +98,11 @@ class RobotServer:
     def pose(self) -> P.Pose:
         raise NotImplementedError
 
+    def settled_pose(self) -> P.Pose:
+        """The pose a result reports, where the robot is once the goal has ended (the
+        executor solves the next grasp from it); may wait briefly, never under the lock."""
+        return self.pose()
+
     def holding(self) -> str | None:
         raise NotImplementedError
 
@@ -413,11 +418,12 @@ class RobotServer:
         self.publish(self.pub_feedback, msg)
 
     def _result(self, gid: int, outcome: P.Outcome) -> None:
+        robot = self.settled_pose()
         with self.lock:
             self.seq += 1
             msg: P.ActionResult = {"v": P.VERSION, "seq": self.seq, "goal_id": gid,
                                    "header": P.header(), "outcome": outcome,
-                                   "robot": self.pose(), "holding": self.holding()}
+                                   "robot": robot, "holding": self.holding()}
             self.running_goal = None
             self.running_task = None
             self.cancel_goal = None

@@ -135,8 +135,6 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
         wait_until(self.truth_file.exists, 10, "the simulator's truth file")
         return json.loads(self.truth_file.read_text())
 
-    def stop(self) -> None:
-        super().stop()
 
 
 @pytest.fixture

@@ -34,6 +34,37 @@ def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path,
     assert len(recorded) == len(expected), (len(recorded), len(expected))
     for i, (r, e) in enumerate(zip(recorded, expected, strict=True)):
         assert r[0] == e[0] and close(r[1], e[1]), (i, r, e)
+    # Before each move the arm was stowed: tucked when empty, in the carry pose when holding;
+    # and the head was pointed at the table before each look.
+    stows = bag_stows(st.bag)
+    assert stows.count("tuck") >= 1 and stows.count("carry") >= 10, stows
+    looks = [e for e in st.entries() if e["key"].endswith("robot/observe") and e["dir"] == "in"]
+    heads = bag_head_targets(st.bag)
+    centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2, TABLE.height]
+    assert len(heads) >= len(looks) and all(close(h, centre, 1e-9) for h in heads), heads[:3]
+
+
+def bag_stows(bag_path) -> list[str]:
+    """The bridge's own arm goals, in order: "tuck" or "carry"."""
+    import rosbag
+    from rearrange_bridges.ros.config import Arm
+
+    named = {"tuck": Arm().tuck, "carry": Arm().carry}
+    out = []
+    with rosbag.Bag(str(bag_path)) as bag:
+        for _, m, _ in bag.read_messages(topics=["/arm_with_torso_controller/"
+                                                 "follow_joint_trajectory/goal"]):
+            pts = [list(pt.positions) for pt in m.goal.trajectory.points]
+            out += [n for n, q in named.items() if len(pts) == 1 and close(pts[0], q)]
+    return out
+
+
+def bag_head_targets(bag_path) -> list[list[float]]:
+    import rosbag
+
+    with rosbag.Bag(str(bag_path)) as bag:
+        return [[m.goal.target.point.x, m.goal.target.point.y, m.goal.target.point.z]
+                for _, m, _ in bag.read_messages(topics=["/head_controller/point_head/goal"])]
 
 
 def close(a, b, tol: float = 1e-9) -> bool:
@@ -179,7 +210,8 @@ def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, mas
     with rosbag.Bag(str(st.bag)) as bag:
         nav = [(m.status.status, m.status.goal_id.id) for topic, m, _ in bag.read_messages()
                if topic == "/move_base/result"]
-        asked = [m.id for topic, m, _ in bag.read_messages() if topic == "/move_base/cancel"]
+        asked = [m.id for topic, m, _ in bag.read_messages()
+                 if topic == "/move_base/cancel" and m.id]  # "" = the start-up sweep
     assert asked, "no cancel reached move_base"
     assert (GoalStatus.PREEMPTED, asked[0]) in nav, nav
 
@@ -226,6 +258,9 @@ def test_the_bridge_is_alive_only_while_its_action_servers_are(tmp_path, master)
         st.restart("sim")
         wait_until(lambda: st._alive(st.keys.robot_alive), 30, "the token back")
         run_ok(st, timeout=120)
+        master.proc.kill()  # the ROS master gone: nothing new can connect, the token goes
+        wait_until(lambda: not st._alive(st.keys.robot_alive), 20,
+                   "the bridge's token to go with the master")
 
 
 def test_the_dead_man_cancels_move_base_when_the_executor_dies(tmp_path, master):
@@ -244,7 +279,8 @@ def test_the_dead_man_cancels_move_base_when_the_executor_dies(tmp_path, master)
         wait_until(lambda: "move_base PREEMPTED" in (tmp_path / "bridge.log").read_text(), 20,
                    "move_base to end preempted")
     with rosbag.Bag(str(st.bag)) as bag:
-        asked = [m.id for topic, m, _ in bag.read_messages() if topic == "/move_base/cancel"]
+        asked = [m.id for topic, m, _ in bag.read_messages()
+                 if topic == "/move_base/cancel" and m.id]  # "" = the start-up sweep
         ended = [(m.status.status, m.status.goal_id.id) for topic, m, _ in bag.read_messages()
                  if topic == "/move_base/result"]
     assert asked and (GoalStatus.PREEMPTED, asked[0]) in ended, (asked, ended)

@@ -222,9 +222,24 @@ class RosFetch(RobotServer):
         return self.held
 
     def pose(self) -> P.Pose:
+        """The latest base pose TF has (feedback), or the last one known."""
+        return self._base_pose(rospy.Time(0), None)
+
+    def settled_pose(self) -> P.Pose:
+        # As of now: the latest transform just after a move may still be the old pose, and
+        # the executor solves the next grasp from the pose a result reports.
+        return self._base_pose(rospy.Time.now(), rospy.Duration(0.5))
+
+    def _base_pose(self, at: Any, wait: Any) -> P.Pose:
         try:
-            t = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, rospy.Time(0))
-        except Exception:
+            if wait is None:
+                t = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, at)
+            else:
+                t = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, at,
+                                             wait)
+        except Exception as e:
+            if wait is not None:
+                self.log(f"no base pose from TF as of now ({e}); reporting the last known")
             return self.last_pose  # feedback and results still carry a pose
         self.last_pose = _pose2(t)
         return self.last_pose
