@@ -71,12 +71,18 @@ def main(argv: list[str] | None = None) -> None:
     t = sub.add_parser("truth", help="print the mock's ground truth as JSON")
     for p in (m, r, w, t):
         p.add_argument("--robot-id", default="fetch")
-        p.add_argument("--connect", action="append", default=[])
+        p.add_argument("--connect", action="append", default=[],
+                       help=f"router endpoint (default {P.DEFAULT_ENDPOINT}, or the zenoh "
+                       "config file's)")
+        p.add_argument("--zenoh-config", help="a standard zenoh JSON5 config file (TLS, "
+                       "authentication, ...) under --connect")
     a = ap.parse_args(argv)
     keys = P.Keys(a.robot_id)
-    connect = a.connect or ["tcp/127.0.0.1:7447"]
+    # Not named: the defaults', or the zenoh config file's.
+    connect: list[str] | None = a.connect or None
+    zfile: str | None = a.zenoh_config
     if a.cmd in ("wait", "truth"):
-        tool(a, keys, connect)
+        tool(a, keys, connect, zfile)
         return
     stop = threading.Event()
 
@@ -100,13 +106,14 @@ def main(argv: list[str] | None = None) -> None:
         faults = F.Faults(F.load(a.scenario) if a.scenario else [],
                           random_rate=a.random_faults, seed=a.seed)
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
+                         zenoh_file=zfile,
                          state_file=a.state,
                          deadman_s=a.deadman_s)
         mock.start()
         wait_for(stop)
         _exit_promptly(mock.shutdown)
     else:
-        replay = ReplayBridge(a.log, keys, connect)
+        replay = ReplayBridge(a.log, keys, connect, zfile)
         worker = threading.Thread(target=replay.run, daemon=True)
         worker.start()
         wait_for(stop)
@@ -120,13 +127,13 @@ def main(argv: list[str] | None = None) -> None:
         _exit_promptly(close_replay)
 
 
-def tool(a, keys: P.Keys, connect: list[str]) -> None:
+def tool(a, keys: P.Keys, connect: list[str] | None, zfile: str | None) -> None:
     import sys
     import time
 
     import zenoh
 
-    s = zenoh.open(P.zenoh_config(connect=connect))
+    s = zenoh.open(P.zenoh_config(connect=connect, file=zfile))
     try:
         if a.cmd == "wait":
             deadline = time.monotonic() + a.timeout

@@ -38,10 +38,11 @@ class MockFetch(RobotServer):
     name = "mock-fetch"
     version = VERSION
 
-    def __init__(self, world: World, keys: P.Keys, connect: list[str], faults: Faults | None = None,
-                 time_scale: float = 1.0, speed: float = M.BASE_SPEED, arm_scale: float = 1.0,
-                 deadman_s: float = 1.0, state_file: str | None = None):
-        super().__init__(keys, connect, deadman_s=deadman_s)
+    def __init__(self, world: World, keys: P.Keys, connect: list[str] | None,
+                 faults: Faults | None = None, time_scale: float = 1.0,
+                 speed: float = M.BASE_SPEED, arm_scale: float = 1.0, deadman_s: float = 1.0,
+                 state_file: str | None = None, zenoh_file: str | None = None):
+        super().__init__(keys, connect, deadman_s=deadman_s, zenoh_file=zenoh_file)
         self.world = world
         self.faults = faults or Faults()
         self.time_scale = time_scale

@@ -578,11 +578,21 @@ def check(kind: str, msg: Any) -> dict[str, Any]:
     return msg
 
 
+#: The largest payload any message may have (``protocol::codec::MAX_MESSAGE_BYTES``).
+MAX_MESSAGE_BYTES = 1 << 20
+
+
 def decode(kind: str, data: bytes) -> dict[str, Any]:
+    """Decodes and checks one message; anything wrong is a ProtocolError naming it."""
+    if len(data) > MAX_MESSAGE_BYTES:
+        raise ProtocolError(
+            f"{kind} message of {len(data)} bytes is over the {MAX_MESSAGE_BYTES}-byte limit")
     try:
         msg = json.loads(data)
     except (ValueError, UnicodeDecodeError) as e:
         raise ProtocolError(f"{kind}: malformed JSON: {e}") from e
+    except RecursionError:
+        raise ProtocolError(f"{kind}: malformed JSON: nested too deeply") from None
     return check(kind, msg)
 
 
@@ -673,19 +683,69 @@ def reliable_publisher(session: Any, key: str) -> Any:
     )
 
 
+#: Where the executor's router listens by default (``protocol::session::DEFAULT_ENDPOINT``).
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+
+
+def _leaves(prefix: str, v: Any, out: list[tuple[str, Any]]) -> None:
+    if isinstance(v, dict) and v:
+        for k, x in v.items():
+            _leaves(f"{prefix}/{k}" if prefix else k, x, out)
+    else:
+        out.append((prefix, v))
+
+
+def zenoh_file_leaves(path: str) -> list[tuple[str, Any]]:
+    """The fields a standard zenoh JSON5 file sets, as (``a/b/c``, value); errors name it."""
+    import json5
+
+    try:
+        v = json5.loads(open(path).read())
+    except OSError as e:
+        raise ValueError(f"zenoh config {path}: {e}") from None
+    except ValueError as e:
+        raise ValueError(f"{path}: not a zenoh JSON5 file: {e}") from None
+    if not isinstance(v, dict):
+        raise ValueError(f"{path}: a zenoh config is a JSON5 object")
+    out: list[tuple[str, Any]] = []
+    _leaves("", v, out)
+    return out
+
+
 def zenoh_config(connect: list[str] | None = None, listen: list[str] | None = None,
-                 mode: str = "client"):
-    """A zenoh config with scouting off and explicit endpoints, like the Rust side's."""
+                 mode: str = "client", file: str | None = None):
+    """A zenoh config by the one precedence (``protocol::session::ZenohConfig``), lowest
+    first: the defaults (scouting off, a 10 s connect timeout with fast retries, ``mode``, a
+    client connecting to ``DEFAULT_ENDPOINT``), then every field of the zenoh JSON5 ``file``
+    (TLS, authentication, access control...), then the endpoints named here (``connect``,
+    ``listen``: None = not named)."""
     import zenoh
 
     c = zenoh.Config()
-    c.insert_json5("mode", json.dumps(mode))
-    c.insert_json5("connect/endpoints", json.dumps(connect or []))
-    c.insert_json5("listen/endpoints", json.dumps(listen or []))
-    c.insert_json5("scouting/multicast/enabled", "false")
-    c.insert_json5("scouting/gossip/enabled", "false")
-    c.insert_json5("connect/timeout_ms", "10000")
-    c.insert_json5(
-        "connect/retry", "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}"
-    )
+
+    def put(key: str, value: Any, origin: str) -> None:
+        try:
+            c.insert_json5(key, json.dumps(value))
+        except Exception as e:
+            raise ValueError(f"{origin}: cannot set `{key}` to {value!r}: {e}") from None
+
+    defaults: list[tuple[str, Any]] = [
+        ("mode", mode),
+        ("connect/endpoints", [DEFAULT_ENDPOINT] if mode == "client" else []),
+        ("listen/endpoints", []),
+        ("scouting/multicast/enabled", False),
+        ("scouting/gossip/enabled", False),
+        ("connect/timeout_ms", 10000),
+        ("connect/retry", {"period_init_ms": 100, "period_max_ms": 1000,
+                           "period_increase_factor": 2}),
+    ]
+    for k, v in defaults:
+        put(k, v, "defaults")
+    if file is not None:
+        for k, v in zenoh_file_leaves(file):
+            put(k, v, file)
+    if connect is not None:
+        put("connect/endpoints", connect, "connect")
+    if listen is not None:
+        put("listen/endpoints", listen, "listen")
     return c

@@ -52,16 +52,18 @@ def commands(path: str | Path) -> list[dict]:
 
 
 class ReplayBridge:
-    def __init__(self, log_path: str | Path, keys: P.Keys, connect: list[str]):
+    def __init__(self, log_path: str | Path, keys: P.Keys, connect: list[str] | None,
+                 zenoh_file: str | None = None):
         self.pairs, self.observations = load(log_path)
         self.keys = keys
         self.connect = connect
+        self.zenoh_file = zenoh_file
         self.seq = 0
         self.mismatches: list[str] = []
         self.stop = threading.Event()
 
     def run(self) -> None:
-        s = zenoh.open(P.zenoh_config(connect=self.connect))
+        s = zenoh.open(P.zenoh_config(connect=self.connect, file=self.zenoh_file))
         pub = P.reliable_publisher(s, self.keys.action_result)
         qg = s.declare_queryable(self.keys.action_goal)
         qo = s.declare_queryable(self.keys.observe)

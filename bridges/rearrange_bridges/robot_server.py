@@ -55,12 +55,12 @@ class RobotServer:
     name = "robot-bridge"
     version = "0.0.0"
 
-    def __init__(self, keys: P.Keys, connect: list[str], deadman_s: float = 1.0,
-                 zenoh_config: Callable[[], Any] | None = None):
+    def __init__(self, keys: P.Keys, connect: list[str] | None, deadman_s: float = 1.0,
+                 zenoh_file: str | None = None):
         self.keys = keys
-        self.connect = connect
+        self.connect = connect  # None: the defaults' or the zenoh config file's
+        self.zenoh_file = zenoh_file
         self.deadman_s = deadman_s
-        self._zenoh_config = zenoh_config or (lambda: P.zenoh_config(connect=self.connect))
         self.lock = threading.RLock()
         # What the dead-man knows of the executor: its tokens (alive: None = never seen) and
         # the monotonic time of its last heartbeat (None: never seen).
@@ -137,7 +137,7 @@ class RobotServer:
             self.executor_alive = None
             self.executor_tokens = set()
             self.executor_beat = None
-        s = zenoh.open(self._zenoh_config())
+        s = zenoh.open(P.zenoh_config(connect=self.connect, file=self.zenoh_file))
         self.session = s
         self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
         self.pub_result = P.reliable_publisher(s, self.keys.action_result)
@@ -165,7 +165,8 @@ class RobotServer:
         self.server.start()
         self.beat = threading.Thread(target=self._beat, daemon=True)
         self.beat.start()
-        self.log(f"up on {self.connect}")
+        where = self.connect or (self.zenoh_file and f"the endpoints of {self.zenoh_file}")
+        self.log(f"up on {where or P.DEFAULT_ENDPOINT}")
 
     def _update_token(self) -> None:
         """Declares the liveliness token while the robot is ready, undeclares it while not."""

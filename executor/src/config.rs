@@ -160,7 +160,7 @@ pub struct Timeouts {
 #[serde(deny_unknown_fields, default)]
 pub struct PlannerConfig {
     pub algorithm: String,
-    /// Planning budget per request (s).
+    /// Planning budget per request (s), at most `protocol::limits::MAX_PLAN_TIMEOUT_S`.
     pub timeout_s: f64,
     /// Iteration cap per request; with it (and a generous timeout) plans are reproducible,
     /// which replay tests need.
@@ -380,10 +380,24 @@ impl Config {
                 )));
             }
         }
-        if !["peer", "client", "router"].contains(&self.zenoh.mode.as_str()) {
+        use protocol::limits::{MAX_PLAN_ITERATIONS, MAX_PLAN_TIMEOUT_S};
+        if self.planner.timeout_s > MAX_PLAN_TIMEOUT_S {
             return Err(ConfigError::Invalid(format!(
-                "zenoh.mode must be peer, client or router, got `{}`",
-                self.zenoh.mode
+                "planner.timeout_s must be at most {MAX_PLAN_TIMEOUT_S} s (what the planner \
+                 service accepts), got {}",
+                self.planner.timeout_s
+            )));
+        }
+        if let Some(n) = self.planner.iterations.filter(|&n| n > MAX_PLAN_ITERATIONS) {
+            return Err(ConfigError::Invalid(format!(
+                "planner.iterations must be at most {MAX_PLAN_ITERATIONS}, got {n}"
+            )));
+        }
+        if let Some(mode) = &self.zenoh.mode
+            && !["peer", "client", "router"].contains(&mode.as_str())
+        {
+            return Err(ConfigError::Invalid(format!(
+                "zenoh.mode must be peer, client or router, got `{mode}`"
             )));
         }
         for (name, v) in [

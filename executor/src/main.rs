@@ -40,13 +40,19 @@ struct Cli {
     /// Exit after this many tasks (default: run until killed).
     #[arg(long)]
     tasks: Option<u64>,
+    /// A standard zenoh JSON5 config file under the `[zenoh]` table (its `config_file`).
+    #[arg(long)]
+    zenoh_config: Option<String>,
 }
 
 fn run(cli: Cli) -> Result<(), String> {
-    let cfg = match &cli.config {
+    let mut cfg = match &cli.config {
         Some(p) => Config::from_file(p).map_err(|e| e.to_string())?,
         None => Config::default(),
     };
+    if let Some(f) = &cli.zenoh_config {
+        cfg.zenoh.config_file = Some(f.clone());
+    }
     let keys = Keys::new(&cfg.robot_id).map_err(|e| e.to_string())?;
     let log = Arc::new(if cfg.log.is_empty() {
         WireLog::disabled()
@@ -76,10 +82,16 @@ fn run(cli: Cli) -> Result<(), String> {
         ))
         .wait()
         .map_err(|e| e.to_string())?;
+    let listening = session
+        .info()
+        .locators()
+        .wait()
+        .iter()
+        .map(|l| l.to_string())
+        .collect::<Vec<_>>();
     eprintln!(
-        "executor: ready as {} on {:?}",
-        keys.robot_id(),
-        cfg.zenoh.listen
+        "executor: ready as {} listening on {listening:?}",
+        keys.robot_id()
     );
     let mut ex =
         Executor::new(cfg, robot, planner, ctl_rx, Box::new(reporter)).with_gate(gate.clone());

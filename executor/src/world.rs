@@ -87,6 +87,14 @@ impl World {
         if task.goals.is_empty() {
             return Err(format!("task {} has no goals", task.task_id));
         }
+        if task.goals.len() > protocol::limits::MAX_OBJECTS {
+            return Err(format!(
+                "task {} has {} goals; at most {} objects a task",
+                task.task_id,
+                task.goals.len(),
+                protocol::limits::MAX_OBJECTS
+            ));
+        }
         task.header
             .expect("the task's goals", protocol::MAP_FRAME)
             .map_err(|e| e.to_string())?;

@@ -1,7 +1,7 @@
 //! The committed configuration files load, yield a valid Zenoh configuration, and the loader
 //! refuses unknown keys and bad values by name.
 
-use executor::config::Config;
+use executor::config::{Config, ZenohConfig};
 use std::path::PathBuf;
 
 fn dir() -> PathBuf {
@@ -23,7 +23,51 @@ fn committed_configs_load_and_build_zenoh_configs() {
     let mut lo = Config::from_file(&dir().join("loopback.toml")).unwrap();
     lo.log.clear();
     lo.journal = None;
+    // Its [zenoh] table names what the defaults would be (a default names nothing).
+    assert_eq!(lo.zenoh, ZenohConfig::router_defaults());
+    lo.zenoh = ZenohConfig::default();
     assert_eq!(lo, Config::default());
+}
+
+/// The zenoh JSON5 file is under the `[zenoh]` table: a key the table names wins, a key it
+/// does not name is the file's, and the rest of the file stays (protocol::session's order).
+#[test]
+fn the_zenoh_file_is_under_the_keys_the_table_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("z.json5");
+    std::fs::write(
+        &file,
+        r#"{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7501"] },
+             scouting: { gossip: { enabled: true } }, transport: { unicast: { max_links: 3 } } }"#,
+    )
+    .unwrap();
+    let get = |toml: &str, key: &str| {
+        let c = Config::from_toml(toml, "t.toml").unwrap();
+        executor::zenoh_io::zenoh_config(&c.zenoh)
+            .unwrap()
+            .get_json(key)
+            .unwrap()
+    };
+    let only_file = format!("[zenoh]\nconfig_file = {:?}\n", file.display().to_string());
+    assert_eq!(
+        get(&only_file, "mode"),
+        "\"client\"",
+        "the file's, over the default"
+    );
+    assert!(get(&only_file, "connect/endpoints").contains("7501"));
+    assert_eq!(get(&only_file, "scouting/gossip/enabled"), "true");
+    let named = format!("{only_file}mode = \"peer\"\ngossip_scouting = false\n");
+    assert_eq!(
+        get(&named, "mode"),
+        "\"peer\"",
+        "the table's, over the file"
+    );
+    assert_eq!(get(&named, "scouting/gossip/enabled"), "false");
+    assert!(
+        get(&named, "connect/endpoints").contains("7501"),
+        "not named: the file's"
+    );
+    assert_eq!(get(&named, "transport/unicast/max_links"), "3");
 }
 
 #[test]

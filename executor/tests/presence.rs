@@ -23,10 +23,7 @@ fn until(what: &str, f: impl Fn() -> bool) {
 fn a_new_token_before_the_old_ones_delete_keeps_the_peer_up_and_counts_once() {
     let dir = tempfile::tempdir().unwrap();
     let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
-    let router = session(&ZenohConfig {
-        listen: vec![endpoint.clone()],
-        ..ZenohConfig::default()
-    });
+    let router = session(&ZenohConfig::router(std::slice::from_ref(&endpoint)));
     let client = || session(&ZenohConfig::client(std::slice::from_ref(&endpoint)));
     let keys = protocol::keys::Keys::new("presence-test").unwrap();
     let key = keys.robot_alive();

@@ -23,15 +23,9 @@ const T: Duration = Duration::from_secs(20);
 
 /// The fake bridge's session: a router on the test's private endpoint.
 fn bridge_session(endpoint: &str) -> zenoh::Session {
-    zenoh::open(
-        zenoh_config(&ZenohConfig {
-            listen: vec![endpoint.to_string()],
-            ..ZenohConfig::default()
-        })
-        .unwrap(),
-    )
-    .wait()
-    .unwrap()
+    zenoh::open(zenoh_config(&ZenohConfig::router(&[endpoint.to_string()])).unwrap())
+        .wait()
+        .unwrap()
 }
 
 /// A scripted bridge on the test's socket: its endpoint, keys for `robot_id`, its router

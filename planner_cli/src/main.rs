@@ -118,6 +118,9 @@ enum Cmd {
         connect: Vec<String>,
         #[arg(long)]
         listen: Vec<String>,
+        /// A standard zenoh JSON5 config file (TLS, authentication, ...) under the endpoints.
+        #[arg(long)]
+        zenoh_config: Option<String>,
     },
     /// Build an instance from two published TRLB arrangement files.
     ImportTrlb {
@@ -322,7 +325,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             robot_id,
             connect,
             listen,
-        } => planner_service::serve(&robot_id, &connect, &listen).map_err(invalid),
+            zenoh_config,
+        } => planner_service::serve(&robot_id, &connect, &listen, zenoh_config.as_deref())
+            .map_err(invalid),
         Cmd::ImportTrlb {
             start,
             goal,

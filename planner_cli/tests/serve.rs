@@ -29,10 +29,7 @@ async fn setup(name: &str) -> (Session, Keys, Service, std::path::PathBuf) {
     let sock = dir.join("z.sock");
     let _ = std::fs::remove_file(&sock);
     let endpoint = format!("unixsock-stream/{}", sock.display());
-    let z = ZenohConfig {
-        listen: vec![endpoint.clone()],
-        ..ZenohConfig::default()
-    };
+    let z = ZenohConfig::router(std::slice::from_ref(&endpoint));
     let session = timeout(T, zenoh::open(protocol::session::zenoh_config(&z).unwrap()))
         .await
         .expect("open in time")

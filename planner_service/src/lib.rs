@@ -33,8 +33,9 @@ use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
-/// The longest budget a request may ask for (s); longer ones are cut to this.
-pub const MAX_TIMEOUT_S: f64 = 3600.0;
+/// The longest budget a request may ask for (s); longer ones are refused.
+pub use protocol::limits::MAX_PLAN_TIMEOUT_S as MAX_TIMEOUT_S;
+use protocol::limits::{MAX_OBJECTS, MAX_PLAN_ITERATIONS};
 
 /// The wire kind of a planner refusal.
 pub fn error_kind(e: &RequestError) -> PlanErrorKind {
@@ -77,7 +78,25 @@ pub fn answer(
             ),
         );
     }
-    let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s.min(MAX_TIMEOUT_S)));
+    let refuse = |why: String| PlanReply::error(&req.request_id, PlanErrorKind::BadRequest, why);
+    if req.timeout_s > MAX_TIMEOUT_S {
+        return refuse(format!(
+            "timeout_s {} is over the {MAX_TIMEOUT_S} s a request may ask for",
+            req.timeout_s
+        ));
+    }
+    if let Some(n) = req.iterations.filter(|&n| n > MAX_PLAN_ITERATIONS) {
+        return refuse(format!(
+            "iterations {n} is over the {MAX_PLAN_ITERATIONS} a request may ask for"
+        ));
+    }
+    if req.problem.start.len() > MAX_OBJECTS || req.problem.goal.len() > MAX_OBJECTS {
+        return refuse(format!(
+            "the problem has {} objects; at most {MAX_OBJECTS} a request",
+            req.problem.start.len().max(req.problem.goal.len())
+        ));
+    }
+    let mut budget = Budget::timeout(Duration::from_secs_f64(req.timeout_s));
     budget.max_iterations = req.iterations;
     if let Some(c) = &cancel {
         budget = budget.with_cancel(c.clone());
@@ -161,18 +180,31 @@ pub fn answer(
 type InFlight = Arc<Mutex<Option<(String, Arc<AtomicBool>)>>>;
 
 /// Serves plan requests until the session ends (module docs).
-pub fn serve(robot_id: &str, connect: &[String], listen: &[String]) -> Result<(), String> {
+/// `zenoh_file` is a standard zenoh JSON5 file under the endpoints given (the precedence of
+/// `protocol::session::ZenohConfig`).
+pub fn serve(
+    robot_id: &str,
+    connect: &[String],
+    listen: &[String],
+    zenoh_file: Option<&str>,
+) -> Result<(), String> {
     let keys = Keys::new(robot_id).map_err(|e| e.to_string())?;
-    let mut z = if connect.is_empty() {
+    // Defaults: a client of the executor's router; with --listen and no --connect, a peer.
+    let defaults = if connect.is_empty() && !listen.is_empty() {
         ZenohConfig {
-            mode: "peer".into(),
+            mode: Some("peer".into()),
             ..ZenohConfig::client(&[])
         }
     } else {
-        ZenohConfig::client(connect)
+        ZenohConfig::client(&[protocol::session::DEFAULT_ENDPOINT.to_string()])
     };
-    z.listen = listen.to_vec();
-    let session = protocol::session::open(&z)?;
+    let named = ZenohConfig {
+        connect: (!connect.is_empty()).then(|| connect.to_vec()),
+        listen: (!listen.is_empty()).then(|| listen.to_vec()),
+        config_file: zenoh_file.map(String::from),
+        ..ZenohConfig::default()
+    };
+    let session = protocol::session::open_config(protocol::session::layered(&defaults, &named)?)?;
     let err = |e: zenoh::Error| e.to_string();
     let updates = session
         .declare_publisher(keys.plan_updates())

@@ -112,3 +112,39 @@ fn a_cancelled_request_answers_cancelled_or_its_warm_start() {
     assert_eq!(plan.actions, warm.actions);
     validate(&p, &plan).unwrap();
 }
+
+/// The limits of `protocol::limits` are refused as bad requests naming the limit, before any
+/// planning: budgets over the cap, and more objects than a task may have.
+#[test]
+fn requests_over_the_limits_are_refused_naming_them() {
+    use protocol::limits::{MAX_OBJECTS, MAX_PLAN_ITERATIONS, MAX_PLAN_TIMEOUT_S};
+    let refused = |req: &PlanRequest| match answer(req, None, &mut |_| {}).result {
+        PlanResult::Error {
+            kind: PlanErrorKind::BadRequest,
+            message,
+        } => message,
+        other => panic!("not refused: {other:?}"),
+    };
+    let p = problem(3);
+    let mut req = request(&p, "trlb", None);
+    req.timeout_s = MAX_PLAN_TIMEOUT_S + 1.0;
+    assert!(refused(&req).contains("timeout_s"), "{}", refused(&req));
+    req.timeout_s = 5.0;
+    req.iterations = Some(MAX_PLAN_ITERATIONS + 1);
+    assert!(refused(&req).contains("iterations"));
+    req.iterations = None;
+    let many = MAX_OBJECTS + 1;
+    req.problem.start = (0..many)
+        .map(|i| planner::Point {
+            x: i as f64,
+            y: 0.0,
+        })
+        .collect();
+    req.problem.goal = req.problem.start.clone();
+    let m = refused(&req);
+    assert!(m.contains(&format!("{many} objects")), "{m}");
+    // At the limits themselves, a request is planned.
+    let mut ok = request(&p, "trlb", Some(MAX_PLAN_ITERATIONS));
+    ok.timeout_s = MAX_PLAN_TIMEOUT_S;
+    validate(&p, &solved(&ok)).unwrap();
+}

@@ -1,14 +1,26 @@
-//! The one codec: JSON (sent with zenoh's `APPLICATION_JSON` encoding), with the version
-//! checked on every decode.
+//! The one codec: JSON (sent with zenoh's `APPLICATION_JSON` encoding), with the size and
+//! the version checked on every decode. serde_json refuses nesting deeper than 128, so no
+//! payload can exhaust the stack.
 
 use crate::VERSION;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use thiserror::Error;
 
+/// The largest payload any message may have (bytes): a plan for the largest task allowed
+/// (`limits::MAX_OBJECTS`) is a few tens of kilobytes, so this refuses only what no peer
+/// of this protocol sends, before any parsing.
+pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
 /// Why bytes did not decode into a message.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum CodecError {
+    #[error("{what} message of {size} bytes is over the {max}-byte limit")]
+    TooLarge {
+        what: &'static str,
+        size: usize,
+        max: usize,
+    },
     #[error("malformed {what} message: {reason}")]
     Malformed { what: &'static str, reason: String },
     #[error("{what} message has protocol version {found}, this build speaks {VERSION}")]
@@ -23,6 +35,13 @@ pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
 /// Decodes a message of kind `what`, refusing other protocol versions first so a version
 /// mismatch is reported as such, not as a missing field.
 pub fn decode<T: DeserializeOwned>(what: &'static str, bytes: &[u8]) -> Result<T, CodecError> {
+    if bytes.len() > MAX_MESSAGE_BYTES {
+        return Err(CodecError::TooLarge {
+            what,
+            size: bytes.len(),
+            max: MAX_MESSAGE_BYTES,
+        });
+    }
     let v: serde_json::Value =
         serde_json::from_slice(bytes).map_err(|e| CodecError::Malformed {
             what,

@@ -14,6 +14,7 @@
 
 pub mod codec;
 pub mod keys;
+pub mod limits;
 pub mod operator;
 pub mod planning;
 pub mod robot;

@@ -1,88 +1,168 @@
 //! Opening a Zenoh session the way every process of this project does: scouting as
 //! configured (off by default: explicit endpoints only), waiting for a router that is not up
-//! yet, reconnecting quickly after a restart.
+//! yet, reconnecting quickly after a restart, and a standard zenoh JSON5 file underneath the
+//! process's own settings (TLS, authentication, access control are zenoh's; the precedence
+//! is written once, on [`ZenohConfig`], and `bridges/rearrange_bridges/protocol.py` follows
+//! it).
 
 use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+use std::path::Path;
 use zenoh::{Session, Wait};
 
-/// The Zenoh session. The default is the executor's: a router on loopback that the planner
-/// service, the robot bridge and the operator connect to as clients ([`ZenohConfig::client`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// A process's own Zenoh settings: each field is `None` unless named (in the executor's
+/// `[zenoh]` table, or by a command-line flag), so it overrides only what it names.
+///
+/// **Precedence**, lowest first, for every process of this project (Rust and Python):
+/// 1. the defaults: this project's (multicast and gossip scouting off, a 10 s connect timeout
+///    with fast retries) and the role's (the executor: a router listening on
+///    [`DEFAULT_ENDPOINT`]; the planner service, operator and bridges: a client of it);
+/// 2. every field the standard zenoh JSON5 file sets (`config_file`, `--zenoh-config`): TLS,
+///    authentication, access control, timeouts, scouting are zenoh's own settings;
+/// 3. the fields named here (the `[zenoh]` table's keys, command-line endpoints).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ZenohConfig {
     /// `peer`, `client` or `router`.
-    pub mode: String,
-    pub listen: Vec<String>,
-    pub connect: Vec<String>,
-    pub multicast_scouting: bool,
-    pub gossip_scouting: bool,
-}
-
-impl Default for ZenohConfig {
-    fn default() -> Self {
-        Self {
-            mode: "router".into(),
-            listen: vec![DEFAULT_ENDPOINT.into()],
-            connect: vec![],
-            multicast_scouting: false,
-            gossip_scouting: false,
-        }
-    }
+    pub mode: Option<String>,
+    pub listen: Option<Vec<String>>,
+    pub connect: Option<Vec<String>>,
+    pub multicast_scouting: Option<bool>,
+    pub gossip_scouting: Option<bool>,
+    /// A standard zenoh JSON5 config file, the base the fields above override.
+    pub config_file: Option<String>,
 }
 
 /// Where the executor listens by default.
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
 
 impl ZenohConfig {
-    /// A client of the router at `endpoints`, scouting off.
+    /// The executor's defaults: a router on [`DEFAULT_ENDPOINT`].
+    pub fn router_defaults() -> Self {
+        Self {
+            mode: Some("router".into()),
+            listen: Some(vec![DEFAULT_ENDPOINT.into()]),
+            connect: Some(vec![]),
+            multicast_scouting: Some(false),
+            gossip_scouting: Some(false),
+            config_file: None,
+        }
+    }
+
+    /// A client of the router at `endpoints`, scouting off, every field named.
     pub fn client(endpoints: &[String]) -> Self {
         Self {
-            mode: "client".into(),
-            listen: vec![],
-            connect: endpoints.to_vec(),
-            multicast_scouting: false,
-            gossip_scouting: false,
+            mode: Some("client".into()),
+            listen: Some(vec![]),
+            connect: Some(endpoints.to_vec()),
+            multicast_scouting: Some(false),
+            gossip_scouting: Some(false),
+            config_file: None,
         }
+    }
+
+    /// A router listening on `endpoints`, scouting off, every field named.
+    pub fn router(endpoints: &[String]) -> Self {
+        Self {
+            listen: Some(endpoints.to_vec()),
+            ..Self::router_defaults()
+        }
+    }
+
+    /// The named fields as zenoh config leaves (`a/b`, value).
+    fn leaves(&self) -> Vec<(String, Value)> {
+        let mut out = Vec::new();
+        let mut put = |k: &str, v: Option<Value>| {
+            if let Some(v) = v {
+                out.push((k.to_string(), v));
+            }
+        };
+        put("mode", self.mode.as_ref().map(|m| json!(m)));
+        put("listen/endpoints", self.listen.as_ref().map(|l| json!(l)));
+        put("connect/endpoints", self.connect.as_ref().map(|c| json!(c)));
+        put(
+            "scouting/multicast/enabled",
+            self.multicast_scouting.map(|b| json!(b)),
+        );
+        put(
+            "scouting/gossip/enabled",
+            self.gossip_scouting.map(|b| json!(b)),
+        );
+        out
     }
 }
 
-/// Builds a zenoh config from ours (scouting as configured, normally off).
-pub fn zenoh_config(z: &ZenohConfig) -> Result<zenoh::Config, String> {
+/// Every leaf of a JSON object as (`a/b/c`, value); arrays are leaves (zenoh sets them
+/// whole, like `listen/endpoints`).
+fn leaves(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
+    match v {
+        Value::Object(m) if !m.is_empty() => {
+            for (k, x) in m {
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}/{k}")
+                };
+                leaves(&p, x, out);
+            }
+        }
+        _ => out.push((prefix.to_string(), v.clone())),
+    }
+}
+
+/// The leaves of a zenoh JSON5 file's text; errors name the file.
+pub fn file_leaves(path: &Path, text: &str) -> Result<Vec<(String, Value)>, String> {
+    let origin = path.display();
+    let v: Value =
+        json5::from_str(text).map_err(|e| format!("{origin}: not a zenoh JSON5 file: {e}"))?;
+    if !v.is_object() {
+        return Err(format!("{origin}: a zenoh config is a JSON5 object"));
+    }
+    let mut out = Vec::new();
+    leaves("", &v, &mut out);
+    Ok(out)
+}
+
+/// Builds the zenoh config from the layers in their precedence (see [`ZenohConfig`]):
+/// `defaults` (every field), then the file `named.config_file` if any, then `named`'s
+/// fields. Errors name the layer and the key.
+pub fn layered(defaults: &ZenohConfig, named: &ZenohConfig) -> Result<zenoh::Config, String> {
     let mut c = zenoh::Config::default();
-    let j = |v: &dyn erased::Json| v.json();
-    let set = |c: &mut zenoh::Config, k: &str, v: String| {
-        c.insert_json5(k, &v)
-            .map_err(|e| format!("zenoh config {k} = {v}: {e}"))
+    let set = |c: &mut zenoh::Config, k: &str, v: &Value, origin: &str| {
+        c.insert_json5(k, &v.to_string())
+            .map_err(|e| format!("{origin}: cannot set `{k}` to {v}: {e}"))
     };
-    set(&mut c, "mode", j(&z.mode))?;
-    set(&mut c, "listen/endpoints", j(&z.listen))?;
-    set(&mut c, "connect/endpoints", j(&z.connect))?;
-    set(
-        &mut c,
-        "scouting/multicast/enabled",
-        j(&z.multicast_scouting),
-    )?;
-    set(&mut c, "scouting/gossip/enabled", j(&z.gossip_scouting))?;
     // Wait for a router that is not up yet rather than failing at once, and reconnect fast
     // after a restart.
-    set(&mut c, "connect/timeout_ms", "10000".into())?;
-    set(
-        &mut c,
-        "connect/retry",
-        "{period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2}".into(),
-    )?;
+    let project = [
+        ("connect/timeout_ms", json!(10000)),
+        (
+            "connect/retry",
+            json!({"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}),
+        ),
+    ];
+    for (k, v) in &project {
+        set(&mut c, k, v, "defaults")?;
+    }
+    for (k, v) in &defaults.leaves() {
+        set(&mut c, k, v, "defaults")?;
+    }
+    if let Some(path) = &named.config_file {
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("zenoh config {path}: {e}"))?;
+        for (k, v) in &file_leaves(Path::new(path), &text)? {
+            set(&mut c, k, v, path)?;
+        }
+    }
+    for (k, v) in &named.leaves() {
+        set(&mut c, k, v, "the process's own zenoh settings")?;
+    }
     Ok(c)
 }
 
-mod erased {
-    pub trait Json {
-        fn json(&self) -> String;
-    }
-    impl<T: serde::Serialize> Json for T {
-        fn json(&self) -> String {
-            serde_json::to_string(self).expect("config values serialise")
-        }
-    }
+/// The executor's zenoh config: [`ZenohConfig::router_defaults`] under the file and `z`.
+pub fn zenoh_config(z: &ZenohConfig) -> Result<zenoh::Config, String> {
+    layered(&ZenohConfig::router_defaults(), z)
 }
 
 /// A publisher for messages that must not be lost: robot results, the executor's status and
@@ -103,9 +183,112 @@ pub fn reliable_publisher(
         .map_err(|e| e.to_string())
 }
 
+/// Opens the executor's session (see [`zenoh_config`]).
 pub fn open(z: &ZenohConfig) -> Result<Session, String> {
-    let c = zenoh_config(z)?;
+    open_config(zenoh_config(z)?)
+}
+
+/// Opens a session from a built config.
+pub fn open_config(c: zenoh::Config) -> Result<Session, String> {
     zenoh::open(c)
         .wait()
         .map_err(|e| format!("cannot open the zenoh session: {e}"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn get(c: &zenoh::Config, k: &str) -> String {
+        c.get_json(k).unwrap()
+    }
+
+    fn file(dir: &std::path::Path, text: &str) -> String {
+        let p = dir.join("z.json5");
+        std::fs::write(&p, text).unwrap();
+        p.display().to_string()
+    }
+
+    /// Defaults, then the file, then the named fields: each layer wins over the one below
+    /// only for what it sets.
+    #[test]
+    fn defaults_then_file_then_named() {
+        let dir = std::env::temp_dir().join(format!("zcfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = file(
+            &dir,
+            r#"{
+            // zenoh's own JSON5, comments and all
+            scouting: { gossip: { enabled: true } },
+            listen: { endpoints: ["tcp/127.0.0.1:7500"] },
+            transport: { unicast: { max_links: 2 } },
+        }"#,
+        );
+        let c = zenoh_config(&ZenohConfig::default()).unwrap();
+        assert_eq!(get(&c, "mode"), "\"router\"");
+        assert_eq!(get(&c, "scouting/multicast/enabled"), "false");
+        assert!(get(&c, "listen/endpoints").contains("127.0.0.1:7447"));
+        let only_file = ZenohConfig {
+            config_file: Some(f.clone()),
+            ..ZenohConfig::default()
+        };
+        let c = zenoh_config(&only_file).unwrap();
+        assert_eq!(
+            get(&c, "scouting/gossip/enabled"),
+            "true",
+            "the file sets it"
+        );
+        assert_eq!(
+            get(&c, "scouting/multicast/enabled"),
+            "false",
+            "the default stays"
+        );
+        assert_eq!(get(&c, "transport/unicast/max_links"), "2");
+        assert!(
+            get(&c, "listen/endpoints").contains("7500"),
+            "the file's endpoint"
+        );
+        let named = ZenohConfig {
+            listen: Some(vec!["tcp/127.0.0.1:7600".into()]),
+            gossip_scouting: Some(false),
+            ..only_file
+        };
+        let c = zenoh_config(&named).unwrap();
+        let l = get(&c, "listen/endpoints");
+        assert!(
+            l.contains("7600") && !l.contains("7500"),
+            "the named field wins: {l}"
+        );
+        assert_eq!(get(&c, "scouting/gossip/enabled"), "false");
+        assert_eq!(
+            get(&c, "transport/unicast/max_links"),
+            "2",
+            "the rest of the file stays"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_bad_file_is_refused_by_name() {
+        let dir = std::env::temp_dir().join(format!("zcfg-bad-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (text, says) in [
+            ("{ nope", "not a zenoh JSON5 file"),
+            ("[1, 2]", "a zenoh config is a JSON5 object"),
+            ("{ no_such_key: 1 }", "no_such_key"),
+        ] {
+            let z = ZenohConfig {
+                config_file: Some(file(&dir, text)),
+                ..ZenohConfig::default()
+            };
+            let e = zenoh_config(&z).unwrap_err();
+            assert!(e.contains("z.json5") && e.contains(says), "{e}");
+        }
+        let z = ZenohConfig {
+            config_file: Some(dir.join("absent.json5").display().to_string()),
+            ..ZenohConfig::default()
+        };
+        assert!(zenoh_config(&z).unwrap_err().contains("absent.json5"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -6,7 +6,7 @@
 //! zenoh's own settings, documented by zenoh; then the command line (`--listen` replaces
 //! `listen/endpoints`). The mode is always `router`: a file that asks for another is refused.
 
-use serde_json::Value;
+use protocol::session::ZenohConfig;
 use std::path::Path;
 
 /// The key of the router's liveliness token. Routers serve every robot, so the key is not
@@ -22,69 +22,31 @@ pub fn check_id(id: &str) -> Result<(), String> {
         .map_err(|e| format!("router id: {e}"))
 }
 
-/// Every leaf of a JSON object as (`a/b/c`, value); arrays are leaves (zenoh sets them
-/// whole, like `listen/endpoints`).
-fn leaves(prefix: &str, v: &Value, out: &mut Vec<(String, Value)>) {
-    match v {
-        Value::Object(m) if !m.is_empty() => {
-            for (k, x) in m {
-                let p = if prefix.is_empty() {
-                    k.clone()
-                } else {
-                    format!("{prefix}/{k}")
-                };
-                leaves(&p, x, out);
-            }
-        }
-        _ => out.push((prefix.to_string(), v.clone())),
-    }
-}
-
-/// The zenoh config: defaults, then `file` (JSON5 text, if any), then `listen` (if not
-/// empty). Errors name the file's offending key.
-pub fn config(file: Option<(&Path, &str)>, listen: &[String]) -> Result<zenoh::Config, String> {
-    let mut c = zenoh::Config::default();
-    let set = |c: &mut zenoh::Config, k: &str, v: &Value, origin: &str| {
-        c.insert_json5(k, &v.to_string())
-            .map_err(|e| format!("{origin}: cannot set `{k}` to {v}: {e}"))
-    };
-    let defaults = serde_json::json!({
-        "mode": "router",
-        "listen": {"endpoints": [protocol::session::DEFAULT_ENDPOINT]},
-        "scouting": {"multicast": {"enabled": false}, "gossip": {"enabled": false}},
-    });
-    let mut all = Vec::new();
-    leaves("", &defaults, &mut all);
-    for (k, v) in &all {
-        set(&mut c, k, v, "defaults")?;
-    }
-    if let Some((path, text)) = file {
-        let origin = path.display().to_string();
-        let v: Value =
-            json5::from_str(text).map_err(|e| format!("{origin}: not a zenoh JSON5 file: {e}"))?;
-        if !v.is_object() {
-            return Err(format!("{origin}: a zenoh config is a JSON5 object"));
-        }
-        if let Some(mode) = v.get("mode").filter(|m| m.as_str() != Some("router")) {
+/// The zenoh config: the router's defaults (router mode, scouting off, listening on
+/// [`protocol::session::DEFAULT_ENDPOINT`]), then `file` (a zenoh JSON5 file, if any), then
+/// `listen` (if not empty), by the one precedence of `protocol::session`. The mode is always
+/// `router`: a file that asks for another is refused.
+pub fn config(file: Option<&Path>, listen: &[String]) -> Result<zenoh::Config, String> {
+    if let Some(path) = file {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let fields = protocol::session::file_leaves(path, &text)?;
+        if let Some((_, mode)) = fields
+            .iter()
+            .find(|(k, v)| k == "mode" && v.as_str() != Some("router"))
+        {
             return Err(format!(
-                "{origin}: mode is {mode}; this process is a router (remove `mode`)"
+                "{}: mode is {mode}; this process is a router (remove `mode`)",
+                path.display()
             ));
         }
-        let mut fields = Vec::new();
-        leaves("", &v, &mut fields);
-        for (k, v) in &fields {
-            set(&mut c, k, v, &origin)?;
-        }
     }
-    if !listen.is_empty() {
-        set(
-            &mut c,
-            "listen/endpoints",
-            &Value::from(listen.to_vec()),
-            "--listen",
-        )?;
-    }
-    Ok(c)
+    let named = ZenohConfig {
+        mode: Some("router".into()),
+        listen: (!listen.is_empty()).then(|| listen.to_vec()),
+        config_file: file.map(|p| p.display().to_string()),
+        ..ZenohConfig::default()
+    };
+    protocol::session::layered(&ZenohConfig::router_defaults(), &named)
 }
 
 #[cfg(test)]
@@ -95,18 +57,29 @@ mod tests {
         c.get_json(k).unwrap()
     }
 
+    fn write(name: &str, text: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("router-cfg-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
     #[test]
     fn defaults_then_file_then_flags() {
         let c = config(None, &[]).unwrap();
         assert_eq!(get(&c, "mode"), "\"router\"");
         assert_eq!(get(&c, "scouting/multicast/enabled"), "false");
         assert!(get(&c, "listen/endpoints").contains("127.0.0.1:7447"));
-        let file = r#"{
+        let file = write(
+            "z.json5",
+            r#"{
             // zenoh's own JSON5, comments and all
             scouting: { gossip: { enabled: true } },
             listen: { endpoints: ["tcp/127.0.0.1:7500"] },
-        }"#;
-        let c = config(Some((Path::new("z.json5"), file)), &[]).unwrap();
+        }"#,
+        );
+        let c = config(Some(&file), &[]).unwrap();
         assert_eq!(
             get(&c, "scouting/gossip/enabled"),
             "true",
@@ -118,11 +91,7 @@ mod tests {
             "the default stays"
         );
         assert!(get(&c, "listen/endpoints").contains("7500"));
-        let c = config(
-            Some((Path::new("z.json5"), file)),
-            &["tcp/127.0.0.1:7600".into()],
-        )
-        .unwrap();
+        let c = config(Some(&file), &["tcp/127.0.0.1:7600".into()]).unwrap();
         let l = get(&c, "listen/endpoints");
         assert!(
             l.contains("7600") && !l.contains("7500"),
@@ -132,11 +101,11 @@ mod tests {
 
     #[test]
     fn bad_files_are_refused_by_name() {
-        let e = config(Some((Path::new("z.json5"), "{ mode: 'client' }")), &[]).unwrap_err();
-        assert!(e.contains("z.json5") && e.contains("router"), "{e}");
-        let e = config(Some((Path::new("z.json5"), "{ nope")), &[]).unwrap_err();
+        let e = config(Some(&write("m.json5", "{ mode: 'client' }")), &[]).unwrap_err();
+        assert!(e.contains("m.json5") && e.contains("router"), "{e}");
+        let e = config(Some(&write("n.json5", "{ nope")), &[]).unwrap_err();
         assert!(e.contains("not a zenoh JSON5 file"), "{e}");
-        let e = config(Some((Path::new("z.json5"), "{ no_such_key: 1 }")), &[]).unwrap_err();
+        let e = config(Some(&write("k.json5", "{ no_such_key: 1 }")), &[]).unwrap_err();
         assert!(e.contains("no_such_key"), "{e}");
         assert!(check_id("a/b").is_err());
         assert_eq!(alive_key("r1"), "rearrange-router/r1/alive");

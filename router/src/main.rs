@@ -19,7 +19,7 @@ use zenoh::Wait;
 )]
 struct Cli {
     /// A zenoh JSON5 config file (TLS, access control, timeouts, scouting).
-    #[arg(long)]
+    #[arg(long, visible_alias = "zenoh-config")]
     config: Option<PathBuf>,
     /// Endpoint(s) to listen on; replaces the file's `listen/endpoints`.
     #[arg(long)]
@@ -31,12 +31,7 @@ struct Cli {
 
 fn run(cli: Cli) -> Result<(), String> {
     router::check_id(&cli.id)?;
-    let text = match &cli.config {
-        Some(p) => Some(std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?),
-        None => None,
-    };
-    let file = cli.config.as_deref().zip(text.as_deref());
-    let config = router::config(file, &cli.listen)?;
+    let config = router::config(cli.config.as_deref(), &cli.listen)?;
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| format!("cannot start the router: {e}"))?;

@@ -9,6 +9,7 @@ import random
 import re
 import subprocess
 import time
+import uuid
 
 import pytest
 from harness import (
@@ -441,3 +442,22 @@ def test_the_fingers_turn_to_clear_a_neighbour_the_mock_would_hit(tmp_path):
                                for e in refused), refused
         hits = [e for e in ev if e["phase"] == {"phase": "failed", "reason": "collision"}]
         assert hits == [], "no grasp came down on a neighbour"
+
+
+def test_a_flood_of_operator_commands_is_rate_limited_and_named(tmp_path):
+    """200 commands at once: the burst is answered, the rest refused `rate limited`, and
+    the executor answers normally once the flood is over."""
+    def status_command() -> bytes:
+        return P.encode({"v": P.VERSION, "command_id": uuid.uuid4().hex,
+                         "command": {"kind": "status"}})
+
+    with Stack(tmp_path, n=2, seed=1) as s:
+        pending = [s.session.get(s.keys.operator_command, payload=status_command(), timeout=10)
+                   for _ in range(200)]
+        replies = [json.loads(bytes(r.ok.payload.to_bytes()))
+                   for h in pending for r in h if r.ok is not None]
+        assert len(replies) == 200
+        refused = [r for r in replies if not r["accepted"]]
+        assert len(replies) - len(refused) >= 40, "the burst is answered"
+        assert refused and all("rate limited" in r["reason"] for r in refused), refused[:1]
+        assert wait_until(lambda: s.command("status")["accepted"], 10, "an accepted command")

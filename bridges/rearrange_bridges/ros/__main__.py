@@ -23,6 +23,7 @@ def main(argv: list[str] | None = None) -> None:
     b.add_argument("--config", required=True, help="the bridge's TOML config")
     b.add_argument("--connect", action="append", default=[],
                    help="zenoh endpoint (overrides the config's connect)")
+    b.add_argument("--zenoh-config", help="a zenoh JSON5 file (overrides the config's)")
     s = sub.add_parser("sim", help="a simulated Fetch on the ROS side (tests, demo)")
     s.add_argument("--scene", required=True, help="JSON: table, radius, objects, robot")
     s.add_argument("--faults", help="JSON list of faults (ros/sim.py FAULT_KINDS)")
@@ -53,6 +54,8 @@ def main(argv: list[str] | None = None) -> None:
             sys.exit(2)
         if a.connect:
             cfg.connect = a.connect
+        if a.zenoh_config:
+            cfg.zenoh_config = a.zenoh_config
         try:
             bridge = RosFetch(cfg)
         except (ConfigError, OSError, ValueError) as e:

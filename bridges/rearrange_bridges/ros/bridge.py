@@ -78,7 +78,8 @@ class RosFetch(RobotServer):
     version = VERSION
 
     def __init__(self, cfg: Config):
-        super().__init__(P.Keys(cfg.robot_id), cfg.connect, deadman_s=cfg.deadman_s)
+        super().__init__(P.Keys(cfg.robot_id), cfg.connect, deadman_s=cfg.deadman_s,
+                         zenoh_file=cfg.zenoh_config or None)
         self.cfg = cfg
         # Trajectories are timed at the velocity limits of the robot's own description.
         chain = Chain(open(cfg.arm.urdf).read()) if cfg.arm.urdf else Chain.fetch()

@@ -99,6 +99,8 @@ class Timeouts:
 class Config:
     robot_id: str = "fetch"
     connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
+    #: A standard zenoh JSON5 config file (TLS, authentication, ...) under `connect`.
+    zenoh_config: str = ""
     node_name: str = "rearrange_bridge"
     deadman_s: float = 1.0
     #: Where the bridge keeps what the gripper holds across its own restarts ("" = nowhere).

@@ -41,8 +41,12 @@ use zenoh::bytes::Encoding;
 struct Cli {
     #[arg(long, default_value = "fetch")]
     robot_id: String,
-    #[arg(long, default_value = DEFAULT_ENDPOINT)]
+    /// Router endpoint(s) (default tcp/127.0.0.1:7447, or the zenoh config file's).
+    #[arg(long)]
     connect: Vec<String>,
+    /// A standard zenoh JSON5 config file (TLS, authentication, ...) under --connect.
+    #[arg(long)]
+    zenoh_config: Option<String>,
     /// Seconds to wait for the executor to be reachable.
     #[arg(long, default_value_t = 10.0)]
     wait: f64,
@@ -88,8 +92,15 @@ fn fail(code: u8, msg: impl std::fmt::Display) -> (u8, String) {
 
 fn run(cli: Cli) -> Result<(), (u8, String)> {
     let keys = Keys::new(&cli.robot_id).map_err(|e| fail(2, e))?;
-    let session =
-        protocol::session::open(&ZenohConfig::client(&cli.connect)).map_err(|e| fail(2, e))?;
+    let named = ZenohConfig {
+        connect: (!cli.connect.is_empty()).then(|| cli.connect.clone()),
+        config_file: cli.zenoh_config.clone(),
+        ..ZenohConfig::default()
+    };
+    let defaults = ZenohConfig::client(&[DEFAULT_ENDPOINT.to_string()]);
+    let session = protocol::session::layered(&defaults, &named)
+        .and_then(protocol::session::open_config)
+        .map_err(|e| fail(2, e))?;
     // Readiness by liveliness, not by sleeping.
     let deadline = Instant::now() + Duration::from_secs_f64(cli.wait);
     loop {
