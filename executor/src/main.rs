@@ -82,13 +82,7 @@ fn run(cli: Cli) -> Result<(), String> {
         ))
         .wait()
         .map_err(|e| e.to_string())?;
-    let listening = session
-        .info()
-        .locators()
-        .wait()
-        .iter()
-        .map(|l| l.to_string())
-        .collect::<Vec<_>>();
+    let listening = protocol::session::locators(&session);
     eprintln!(
         "executor: ready as {} listening on {listening:?}",
         keys.robot_id()

@@ -188,6 +188,17 @@ pub fn open(z: &ZenohConfig) -> Result<Session, String> {
     open_config(zenoh_config(z)?)
 }
 
+/// Where `session` listens, as text (for the ready line every process prints).
+pub fn locators(session: &Session) -> Vec<String> {
+    session
+        .info()
+        .locators()
+        .wait()
+        .iter()
+        .map(|l| l.to_string())
+        .collect()
+}
+
 /// Opens a session from a built config.
 pub fn open_config(c: zenoh::Config) -> Result<Session, String> {
     zenoh::open(c)

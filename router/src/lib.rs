@@ -79,17 +79,8 @@ mod tests {
             listen: { endpoints: ["tcp/127.0.0.1:7500"] },
         }"#,
         );
+        // The layering itself is protocol::session's (tested there); here, the router's part.
         let c = config(Some(&file), &[]).unwrap();
-        assert_eq!(
-            get(&c, "scouting/gossip/enabled"),
-            "true",
-            "the file sets it"
-        );
-        assert_eq!(
-            get(&c, "scouting/multicast/enabled"),
-            "false",
-            "the default stays"
-        );
         assert!(get(&c, "listen/endpoints").contains("7500"));
         let c = config(Some(&file), &["tcp/127.0.0.1:7600".into()]).unwrap();
         let l = get(&c, "listen/endpoints");

@@ -40,13 +40,7 @@ fn run(cli: Cli) -> Result<(), String> {
         .declare_token(router::alive_key(&cli.id))
         .wait()
         .map_err(|e| e.to_string())?;
-    let listening = session
-        .info()
-        .locators()
-        .wait()
-        .iter()
-        .map(|l| l.to_string())
-        .collect::<Vec<_>>();
+    let listening = protocol::session::locators(&session);
     eprintln!("router: {} up on {listening:?}", cli.id);
     let rt = tokio::runtime::Builder::new_current_thread()
         .enable_all()
