@@ -4,20 +4,15 @@
 //! off, readiness by liveliness and matching status, every wait bounded.
 
 use protocol::session::{ZenohConfig, open};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::sample::SampleKind;
 
 const T: Duration = Duration::from_secs(20);
 
-struct Router(Child);
-impl Drop for Router {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+mod common;
+use common::Router;
 
 fn start(endpoint: &str) -> Router {
     Router(

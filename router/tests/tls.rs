@@ -6,19 +6,14 @@
 
 use protocol::session::{ZenohConfig, layered, open_config};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 
 const T: Duration = Duration::from_secs(20);
 
-struct Router(Child);
-impl Drop for Router {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
+mod common;
+use common::Router;
 
 fn certs(dir: &Path) {
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/make-certs.sh");
