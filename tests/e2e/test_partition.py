@@ -16,7 +16,14 @@ import time
 from harness import BIN, Stack, events, wait_until
 from test_e2e import check_success
 
-OUTAGE_S = 2.0
+# Long enough that the executor must notice, wherever in its cycle the cut falls: every
+# exchange it may have in flight when the link goes times out within the outage (a plan
+# request at the harness's planner timeout 0.3 s + `timeouts.plan_reply_margin_s` 3.0 s; a
+# goal ack at `accept_s` 2.0 s sent up to `heartbeat_miss_s` 1.0 s into the cut, while the
+# bridge still looks alive), and every later step checks the bridge first. A 2 s cut could
+# fall inside one exchange whose reply then came in time (CI saw the task succeed with no
+# wait). The zenoh lease (10 s) is longer, so the links stay open throughout.
+OUTAGE_S = 4.0
 
 
 def back_up(s: Stack) -> None:
