@@ -56,6 +56,8 @@ def main(argv: list[str] | None = None) -> None:
                    "point with this probability (seeded by --seed)")
     m.add_argument("--state", help="state file: the world is written there at every change and "
                    "read back by a mock started again after a crash")
+    m.add_argument("--truth", help="truth file: the ground truth (as sim/ground_truth answers) "
+                   "is written there at every change")
     m.add_argument("--seed", type=int, default=0)
     m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
     m.add_argument("--time-scale", type=float, default=1.0,
@@ -107,7 +109,7 @@ def main(argv: list[str] | None = None) -> None:
                           random_rate=a.random_faults, seed=a.seed)
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
                          zenoh_file=zfile,
-                         state_file=a.state,
+                         state_file=a.state, truth_file=a.truth,
                          deadman_s=a.deadman_s)
         mock.start()
         wait_for(stop)

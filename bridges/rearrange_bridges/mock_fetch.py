@@ -19,14 +19,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 
 from . import motion as M
 from . import protocol as P
 from .faults import Faults
 from .robot_server import POLL_S, RobotServer, failed
-from .world import World, dist
+from .world import World, dist, write_atomically
 
 #: The mock's version, reported in its robot status.
 VERSION = "0.2.0"
@@ -41,7 +40,8 @@ class MockFetch(RobotServer):
     def __init__(self, world: World, keys: P.Keys, connect: list[str] | None,
                  faults: Faults | None = None, time_scale: float = 1.0,
                  speed: float = M.BASE_SPEED, arm_scale: float = 1.0, deadman_s: float = 1.0,
-                 state_file: str | None = None, zenoh_file: str | None = None):
+                 state_file: str | None = None, zenoh_file: str | None = None,
+                 truth_file: str | None = None):
         super().__init__(keys, connect, deadman_s=deadman_s, zenoh_file=zenoh_file)
         self.world = world
         self.faults = faults or Faults()
@@ -51,6 +51,12 @@ class MockFetch(RobotServer):
         # The world is written here at every change, so a mock killed and started again
         # has the same world (``__main__`` restores it).
         self.state_file = state_file
+        # The ground truth is also written here at every change, for tests whose access
+        # control does not let them query ``sim/ground_truth`` (config/secure/).
+        self.truth_file = truth_file
+        if truth_file is not None:
+            with self.lock:
+                self._save()
         # The arm's joint state (it starts tucked) and the finger gap, for timing motions.
         self.arm_q: list[float] = list(M.TUCK)
         self.gripper_width = 0.10
@@ -111,29 +117,30 @@ class MockFetch(RobotServer):
     def _on_truth(self, query) -> None:
         P.decode("ground_truth_request", P.payload(query))
         with self.lock:
-            r = self.world.robot
-            e = self.world.base_error
-            msg: P.GroundTruth = {
-                "v": P.VERSION, "header": P.header(),
-                "robot": {"x": r["x"] + e[0], "y": r["y"] + e[1], "yaw": r["yaw"]},
-                "objects": self.world.truth(), "holding": self.world.holding,
-                "faults": list(self.faults.fired),
-            }
+            msg = self._truth()
         self.reply(query, msg)
+
+    def _truth(self) -> P.GroundTruth:
+        """The ground truth (called with the lock held)."""
+        r = self.world.robot
+        e = self.world.base_error
+        return {
+            "v": P.VERSION, "header": P.header(),
+            "robot": {"x": r["x"] + e[0], "y": r["y"] + e[1], "yaw": r["yaw"]},
+            "objects": self.world.truth(), "holding": self.world.holding,
+            "faults": list(self.faults.fired),
+        }
 
     # -- executing goals ---------------------------------------------------------------------
 
     def _save(self) -> None:
-        """Writes the world to the state file (if any), atomically: a kill leaves the old
-        file or the new one, never half of one. Called with the lock held."""
-        if self.state_file is None:
-            return
-        tmp = f"{self.state_file}.tmp"
-        with open(tmp, "w") as f:
-            json.dump(self.world.state(), f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.state_file)
+        """Writes the world to the state file and the ground truth to the truth file (if
+        any), atomically: a kill leaves the old file or the new one, never half of one.
+        Called with the lock held."""
+        if self.state_file is not None:
+            write_atomically(self.state_file, json.dumps(self.world.state()))
+        if self.truth_file is not None:
+            write_atomically(self.truth_file, json.dumps(self._truth()))
 
     def _sleep(self, seconds: float, gid: int) -> P.Outcome | None:
         """Sleeps scaled time in slices of ``POLL_S``; the outcome that ends the goal early

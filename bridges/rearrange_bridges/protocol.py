@@ -660,6 +660,7 @@ class Keys:
     robot_alive = property(lambda s: s._k("robot/alive/**"))
     ground_truth = property(lambda s: s._k("sim/ground_truth"))
     operator_command = property(lambda s: s._k("executor/command"))
+    status_view = property(lambda s: s._k("executor/view"))  # read-only: status only
     status = property(lambda s: s._k("executor/status"))
     events = property(lambda s: s._k("executor/events"))
     executor_alive = property(lambda s: s._k("executor/alive/**"))

@@ -9,6 +9,7 @@ landings.
 from __future__ import annotations
 
 import math
+import os
 import random
 from dataclasses import dataclass, field
 
@@ -21,6 +22,17 @@ Edge = str  # "bottom" | "right" | "top" | "left"
 FINGER_THICKNESS = 0.015
 FINGER_WIDTH = 0.025
 FINGER_OPENING = 0.10
+
+
+def write_atomically(path: str, text: str) -> None:
+    """Writes ``text`` to ``path`` so that a reader, or a kill, sees the old file or the new
+    one, never half of one (a temporary beside it, synced, then renamed over)."""
+    tmp = f"{path}.tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def closest_edge(

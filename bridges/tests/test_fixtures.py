@@ -212,6 +212,8 @@ def test_keys_match_the_rust_module():
 
     assert P.Keys.token(k.robot_alive, Session) == "rearrange/fetch-1/robot/alive/a1b2"
     assert k.robot_status == "rearrange/fetch-1/robot/status"
+    assert k.operator_command == "rearrange/fetch-1/executor/command"
+    assert k.status_view == "rearrange/fetch-1/executor/view"
     with pytest.raises(ValueError):
         P.Keys("a/b")
 

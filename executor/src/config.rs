@@ -324,7 +324,16 @@ impl Config {
     pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| ConfigError::Io(path.display().to_string(), e.to_string()))?;
-        Self::from_toml(&text, &path.display().to_string())
+        let mut c = Self::from_toml(&text, &path.display().to_string())?;
+        // A relative zenoh file is the config's neighbour, wherever the executor is started
+        // (executor/config/robot-zenohd.toml names the secure profile's file in the repo).
+        if let Some(f) = c.zenoh.config_file.as_mut()
+            && Path::new(f.as_str()).is_relative()
+            && let Some(dir) = path.parent()
+        {
+            *f = dir.join(&*f).display().to_string();
+        }
+        Ok(c)
     }
 
     /// Checks values serde cannot.

@@ -97,6 +97,13 @@ impl Keys {
     pub fn operator_command(&self) -> String {
         self.k("executor/command")
     }
+    /// Queryable (executor), read-only: `OperatorCommand` -> `OperatorReply`, answering
+    /// `status` and refusing every other command. Its own key so that the router's access
+    /// control can let viewers read the status without letting them command
+    /// (`config/secure/`).
+    pub fn status_view(&self) -> String {
+        self.k("executor/view")
+    }
     /// Publication (executor): `Status`.
     pub fn status(&self) -> String {
         self.k("executor/status")
@@ -137,6 +144,7 @@ impl Keys {
             self.robot_alive(),
             self.ground_truth(),
             self.operator_command(),
+            self.status_view(),
             self.status(),
             self.events(),
             self.executor_alive(),

@@ -29,7 +29,8 @@ pub struct ZenohConfig {
     pub connect: Option<Vec<String>>,
     pub multicast_scouting: Option<bool>,
     pub gossip_scouting: Option<bool>,
-    /// A standard zenoh JSON5 config file, the base the fields above override.
+    /// A standard zenoh JSON5 config file, the base the fields above override. In the
+    /// executor's TOML a relative path is relative to that TOML file's directory.
     pub config_file: Option<String>,
 }
 

@@ -333,6 +333,8 @@ fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     // which the pattern matches.
     use protocol::keys::Keys;
     assert_eq!(k.robot_alive(), "rearrange/fetch-1/robot/alive/**");
+    assert_eq!(k.operator_command(), "rearrange/fetch-1/executor/command");
+    assert_eq!(k.status_view(), "rearrange/fetch-1/executor/view");
     let t = Keys::token(&k.robot_alive(), "a1b2");
     assert_eq!(t, "rearrange/fetch-1/robot/alive/a1b2");
     let pattern = zenoh::key_expr::KeyExpr::try_from(k.robot_alive()).unwrap();

@@ -6,6 +6,8 @@
 //! zenoh's own settings, documented by zenoh; then the command line (`--listen` replaces
 //! `listen/endpoints`). The mode is always `router`: a file that asks for another is refused.
 
+pub mod denials;
+
 use protocol::session::ZenohConfig;
 use std::path::Path;
 

@@ -2,7 +2,7 @@
 //! `zenohd`, which cannot be installed here. Router mode, configured from a zenoh JSON5 file
 //! and listen flags (precedence in the library docs), with a liveliness token of its own
 //! (`rearrange-router/<id>/alive`) so peers and tests see it come and go. Runs until
-//! SIGTERM or Ctrl-C.
+//! SIGTERM or Ctrl-C. Access-control denials are printed on stderr (`router::denials`).
 //!
 //! `router [--config zenoh.json5] [--listen tcp/0.0.0.0:7447 ...] [--id router]`
 
@@ -32,6 +32,7 @@ struct Cli {
 fn run(cli: Cli) -> Result<(), String> {
     router::check_id(&cli.id)?;
     let config = router::config(cli.config.as_deref(), &cli.listen)?;
+    router::denials::install()?;
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| format!("cannot start the router: {e}"))?;

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import threading
 import time
 from collections.abc import Callable
@@ -44,7 +43,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from .. import motion as M
-from ..world import World, dist
+from ..world import World, dist, write_atomically
 from . import msgs
 from .fk import Chain
 
@@ -222,10 +221,7 @@ class FetchSim:
                    "q": list(self.q.values()), "fingers": self.fingers}
             text = json.dumps(msg)
             if self.truth_file is not None:
-                tmp = f"{self.truth_file}.tmp"
-                with open(tmp, "w") as f:
-                    f.write(text)
-                os.replace(tmp, self.truth_file)
+                write_atomically(self.truth_file, text)
         self.truth_pub.publish(String(text))
 
     # -- waiting ---------------------------------------------------------------------------

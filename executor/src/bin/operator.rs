@@ -14,6 +14,11 @@
 //! `--lost-after` seconds, `follow` says so and exits 3; an executor that comes back sooner
 //! (restarted, resuming its task) is followed on.
 //!
+//! `status` reads through the executor's read-only key (`executor/view`), so viewers whose
+//! access control allows only reading can use it, and `follow`; every other command goes to
+//! `executor/command`. A command the router's access control denies is dropped without an
+//! answer: the operator says, after its timeout, that access may be denied.
+//!
 //! Exit codes: 0 accepted (with `--follow` / `follow`: the task succeeded); 1 refused, or the
 //! task ended failed or aborted; 2 usage error or no executor reachable; 3 the executor was
 //! lost while following.
@@ -31,6 +36,9 @@ use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
 use zenoh::bytes::Encoding;
+
+/// How long a command waits for the executor's answer (it answers at once).
+const ANSWER_WITHIN: Duration = Duration::from_secs(5);
 
 #[derive(Parser, Debug)]
 #[command(
@@ -162,19 +170,41 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             command_id: format!("op-{}-{}", std::process::id(), now_ms()),
             command,
         };
+        // `status` reads through the read-only key, which viewers may query too.
+        let key = match cmd.command {
+            OpCommand::Status => keys.status_view(),
+            _ => keys.operator_command(),
+        };
         let replies = session
-            .get(keys.operator_command())
+            .get(&key)
             .payload(encode(&cmd))
             .encoding(Encoding::APPLICATION_JSON)
-            .timeout(Duration::from_secs(5))
+            .timeout(ANSWER_WITHIN)
             .wait()
             .map_err(|e| fail(2, e))?;
-        let reply = replies
-            .recv_timeout(Duration::from_secs(6))
-            .ok()
-            .flatten()
-            .ok_or_else(|| fail(2, "the executor did not answer"))?;
-        let sample = reply.result().map_err(|e| fail(2, format!("{e:?}")))?;
+        // The first sample answers; error replies (zenoh's own timeout) are not answers.
+        let until = Instant::now() + ANSWER_WITHIN + Duration::from_secs(1);
+        let mut answer = None;
+        while let Ok(Some(r)) =
+            replies.recv_timeout(until.saturating_duration_since(Instant::now()))
+        {
+            if let Ok(sample) = r.result() {
+                answer = Some(sample.clone());
+                break;
+            }
+        }
+        let sample = answer.ok_or_else(|| {
+            fail(
+                2,
+                format!(
+                    "the executor did not answer `{key}` within {} s although it is \
+                         alive: access may be denied (a router's access control drops a \
+                         query its identity may not send, without an answer), or the \
+                         executor is overloaded",
+                    ANSWER_WITHIN.as_secs()
+                ),
+            )
+        })?;
         let r: OperatorReply =
             decode("operator reply", &sample.payload().to_bytes()).map_err(|e| fail(2, e))?;
         println!("{}", serde_json::to_string(&r).unwrap_or_default());
