@@ -8,6 +8,9 @@
 # free port, the ROS-side Fetch simulator (move_base, the arm, gripper and head controllers,
 # TF, /joint_states, /robot_state) with its own faults (tests/ros/scenarios/demo.json), and
 # the ROS bridge between it and the executor; the output goes to out/ros/.
+#
+# The demo runs open: a unix socket private to this machine, no TLS, no access control. A
+# deployment runs under the secure profile instead (config/secure/, docs/SECURITY.md).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$(pwd)"
@@ -20,7 +23,7 @@ esac
 OUT="$ROOT/out"
 [ "$MODE" = ros ] && OUT="$ROOT/out/ros"
 mkdir -p "$OUT"
-echo "== building"
+echo "== building (the demo runs open on a private socket; deployments: config/secure/)"
 cargo build -q --bins
 bash scripts/setup-python.sh
 [ "$MODE" = ros ] && bash scripts/setup-ros.sh

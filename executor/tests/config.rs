@@ -109,3 +109,35 @@ fn unknown_keys_and_bad_values_are_refused_by_name() {
         Config::default()
     );
 }
+
+/// The robot's config uses the secure profile: its relative `config_file` is found beside
+/// the TOML (wherever the executor starts), and brings mutual TLS with the executor's
+/// certificate.
+#[test]
+fn the_robot_config_runs_under_the_secure_profile() {
+    let c = Config::from_file(&dir().join("robot-zenohd.toml")).unwrap();
+    let file = PathBuf::from(c.zenoh.config_file.clone().unwrap());
+    assert!(
+        file.is_absolute() || file.starts_with(dir()),
+        "{}",
+        file.display()
+    );
+    assert_eq!(
+        std::fs::canonicalize(&file).unwrap(),
+        std::fs::canonicalize(dir().join("../../config/secure/executor.json5")).unwrap()
+    );
+    let z = executor::zenoh_io::zenoh_config(&c.zenoh).unwrap();
+    assert_eq!(
+        z.get_json("transport/link/tls/enable_mtls").unwrap(),
+        "true"
+    );
+    assert_eq!(
+        z.get_json("transport/link/tls/connect_certificate")
+            .unwrap(),
+        "\"/etc/rearrange/certs/executor.crt\""
+    );
+    assert_eq!(
+        z.get_json("connect/endpoints").unwrap(),
+        r#"["tls/localhost:7447"]"#
+    );
+}

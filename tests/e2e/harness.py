@@ -5,6 +5,13 @@ Readiness is by liveliness tokens; every wait has a deadline. The executor runs 
 router (the default) or, with ``router=True``, the standalone ``router`` binary does, so the
 executor can be killed or frozen while the network stays; everyone else, this harness
 included, connects to it as a client.
+
+With ``secure=True`` the stack runs under the shipped secure profile (``config/secure/``):
+certificates made for the test by ``scripts/make-certs.sh``, the profile's files as shipped
+but for the certificate directory (``secure_profile``), the standalone router on a TLS port
+chosen at run time, every process with its role's file, this harness as an operator. The
+profile lets no one query ``sim/ground_truth``, so the truth is read from the mock's truth
+file.
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import socket
 import subprocess
 import sys
 import threading
@@ -27,6 +35,9 @@ from rearrange_bridges.world import Table, dist, generate
 ROOT = Path(__file__).resolve().parents[2]
 BIN = Path(os.environ.get("REARRANGE_BIN_DIR", ROOT / "target" / "debug"))
 SCENARIOS = ROOT / "tests" / "scenarios"
+PROFILE = ROOT / "config" / "secure"
+#: Where the shipped profile expects the certificates.
+PROFILE_CERTS = "/etc/rearrange/certs"
 TABLE = Table()
 RADIUS = 0.04
 START_POSE = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
@@ -42,6 +53,30 @@ def wait_until(pred, timeout: float, what: str, step: float = 0.02):
     raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
 
 
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def make_certs(dest: Path) -> Path:
+    """The test CA and every role's certificate (``scripts/make-certs.sh``) in ``dest``."""
+    subprocess.run(["bash", str(ROOT / "scripts" / "make-certs.sh"), str(dest)], check=True,
+                   stdout=subprocess.DEVNULL, timeout=60)
+    return dest
+
+
+def secure_profile(dest: Path, certs: Path) -> Path:
+    """The shipped secure profile's files in ``dest``, as shipped but for where the
+    certificates are (``certs`` instead of ``PROFILE_CERTS``)."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for f in sorted(PROFILE.glob("*.json5")):
+        text = f.read_text()
+        assert PROFILE_CERTS in text, f"{f} names no certificate"
+        (dest / f.name).write_text(text.replace(PROFILE_CERTS, str(certs)))
+    return dest
+
+
 class Stack:
     def __init__(self, tmp: Path, n: int = 10, seed: int = 1, scenario: str | Path | None = None,
                  time_scale: float = 0.01, noise: float = 0.001, planner_timeout: float = 0.3,
@@ -50,12 +85,19 @@ class Stack:
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
                  planner: str | None = "serve", robot: dict | None = None,
                  holding: str | None = None, random_faults: float = 0.0,
-                 env: dict[str, str] | None = None):
+                 env: dict[str, str] | None = None, secure: bool = False):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
         self.keys = P.Keys(self.robot_id)
         self.endpoint = f"unixsock-stream/{tmp / 'z.sock'}"
+        self.secure = secure
+        if secure:
+            router = True
+            self.endpoint = f"tls/localhost:{free_port()}"
+            self.certs = make_certs(tmp / "certs")
+            self.profile = secure_profile(tmp / "profile", self.certs)
+            self.truth_file = tmp / "truth.json"
         self.n, self.seed = n, seed
         start, goal = generate(n, seed, TABLE, RADIUS)
         self.start_objects = objects if objects is not None else start
@@ -114,10 +156,20 @@ class Stack:
         if (key := self._token(name)) is not None:
             wait_until(lambda: self._alive(key), 30, f"liveliness of {key}")
 
+    def role(self, name: str) -> list[str]:
+        """The zenoh arguments of a process of role ``name``: the endpoint, and under the
+        secure profile the role's file."""
+        args = ["--connect", self.endpoint]
+        if self.secure:
+            args += ["--zenoh-config", str(self.profile / f"{name}.json5")]
+        return args
+
     def config(self) -> str:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
         zenoh = (f'mode = "client"\nconnect = ["{self.endpoint}"]\nlisten = []' if self.router
                  else f'mode = "router"\nlisten = ["{self.endpoint}"]')
+        if self.secure:
+            zenoh += f'\nconfig_file = "{self.profile / "executor.json5"}"'
         return f"""robot_id = "{self.robot_id}"
 log = "{self.log}"
 journal = "{self.tmp / 'journal.jsonl'}"
@@ -145,13 +197,17 @@ max_replans = {self.max_replans}
         cfg = self.tmp / "executor.toml"
         cfg.write_text(self.config())
         if self.router:
+            secure = (["--zenoh-config", str(self.profile / "router.json5")] if self.secure
+                      else [])
             self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint,
-                                   "--id", self.robot_id])
+                                   "--id", self.robot_id, *secure])
         self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
-        self.session = zenoh.open(P.zenoh_config(connect=[self.endpoint]))
+        self.session = zenoh.open(P.zenoh_config(
+            connect=[self.endpoint],
+            file=str(self.profile / "operator.json5") if self.secure else None))
         if self.planner == "serve":
             self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id",
-                                    self.robot_id, "--connect", self.endpoint])
+                                    self.robot_id, *self.role("planner")])
         elif self.planner is not None and self.planner.startswith("rogue:"):
             self._spawn("planner", [sys.executable, str(Path(__file__).parent / "rogue_planner.py"),
                                     "--mode", self.planner.split(":", 1)[1], "--robot-id",
@@ -181,11 +237,13 @@ max_replans = {self.max_replans}
                 "table": TABLE.__dict__, "radius": RADIUS, "objects": self.start_objects,
                 "robot": self.robot, "holding": self.holding}))
             args = [sys.executable, "-m", "rearrange_bridges", "mock", "--scene", str(scene),
-                    "--robot-id", self.robot_id, "--connect", self.endpoint,
+                    "--robot-id", self.robot_id, *self.role("robot"),
                     "--seed", str(self.seed), "--noise", str(self.noise),
                     "--time-scale", str(self.time_scale), "--deadman-s", str(self.deadman_s),
                     "--speed", str(self.speed), "--state", str(self.tmp / "mock-state.json"),
                     "--random-faults", str(self.random_faults)]
+            if self.secure:
+                args += ["--truth", str(self.truth_file)]
             if self.scenario:
                 f = self.scenario if isinstance(self.scenario, Path) else (
                     SCENARIOS / f"{self.scenario}.json")
@@ -282,6 +340,9 @@ max_replans = {self.max_replans}
         return final
 
     def truth(self) -> dict:
+        if self.secure:
+            wait_until(self.truth_file.exists, 10, "the mock's truth file")
+            return json.loads(self.truth_file.read_text())
         return self._ask(self.keys.ground_truth, {"v": P.VERSION})
 
     def entries(self) -> list[dict]:

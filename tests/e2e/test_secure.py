@@ -1,0 +1,234 @@
+"""The stack under the shipped secure profile (``config/secure/``, docs/SECURITY.md): mutual
+TLS with a CA made for the test, every process with its role's certificate, the router's
+deny-by-default access control. The whole task runs; nobody without a certificate of the
+CA gets in; a viewer reads but cannot command; a session with a valid certificate but
+another role cannot serve the robot's or the planner's keys, nor pass for the robot by its
+liveliness. Zenoh drops what the access control denies without an answer: the router's log
+names each denial, and the executor's wire log shows what reached it.
+
+Private TLS port per test, chosen at run time; every wait bounded."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import threading
+from pathlib import Path
+
+import zenoh
+from harness import BIN, Stack, make_certs
+from rearrange_bridges import protocol as P
+from test_e2e import check_success
+
+
+def operator(s: Stack, role: str, *args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    """The operator CLI as ``role`` (its certificate from the profile)."""
+    return subprocess.run(
+        [str(BIN / "operator"), "--robot-id", s.robot_id, "--connect", s.endpoint,
+         "--zenoh-config", str(s.profile / f"{role}.json5"), "--wait", "10", *args],
+        capture_output=True, text=True, timeout=timeout)
+
+
+def router_log(s: Stack) -> str:
+    return (s.tmp / "router.log").read_text()
+
+
+def commands_received(s: Stack) -> list[dict]:
+    """Every operator command that reached the executor (its wire log), on either key."""
+    keys = (s.keys.operator_command, s.keys.status_view)
+    return [e.get("msg") for e in s.entries() if e.get("dir") == "in" and e.get("key") in keys]
+
+
+def test_the_whole_task_runs_and_a_viewer_follows_it(tmp_path):
+    with Stack(tmp_path, n=6, seed=41, secure=True, time_scale=0.05) as s:
+        follow = subprocess.Popen(
+            [str(BIN / "operator"), "--robot-id", s.robot_id, "--connect", s.endpoint,
+             "--zenoh-config", str(s.profile / "viewer.json5"), "follow"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        task = s.task()
+        s.submit(task)
+        final = s.wait_done(task["task_id"], 120)
+        check_success(s, final, s.truth())
+        out, err = follow.communicate(timeout=30)
+        assert follow.returncode == 0, (out, err)
+        assert '"state":"succeeded"' in out and "event" in out, out
+        status = operator(s, "viewer", "status")
+        assert status.returncode == 0, status.stderr
+        assert json.loads(status.stdout)["status"]["state"] == "succeeded"
+
+
+def client_file(path: Path, ca: Path, cert: Path | None, key: Path | None) -> str:
+    """A client's zenoh file: trusting ``ca``, presenting ``cert`` with ``key`` if given."""
+    tls = {"root_ca_certificate": str(ca), "enable_mtls": True}
+    if cert is not None and key is not None:
+        tls |= {"connect_certificate": str(cert), "connect_private_key": str(key)}
+    path.write_text(json.dumps({"connect": {"timeout_ms": 3000},
+                                "transport": {"link": {"tls": tls}}}))
+    return str(path)
+
+
+def opens(endpoint: str, file: str) -> bool:
+    try:
+        zenoh.open(P.zenoh_config(connect=[endpoint], file=file)).close()
+        return True
+    except Exception:  # noqa: BLE001 - zenoh raises its own ZError
+        return False
+
+
+def test_nobody_without_a_certificate_of_the_ca_connects(tmp_path):
+    with Stack(tmp_path / "stack", n=2, seed=42, secure=True) as s:
+        certs, other = s.certs, make_certs(tmp_path / "other-ca")
+        ca = certs / "ca.crt"
+        ok = client_file(tmp_path / "ok.json5", ca, certs / "viewer.crt", certs / "viewer.key")
+        assert opens(s.endpoint, ok), "the viewer's own certificate is refused"
+        cases = {
+            "no certificate": client_file(tmp_path / "none.json5", ca, None, None),
+            "a certificate of another CA": client_file(
+                tmp_path / "other.json5", ca, other / "operator.crt", other / "operator.key"),
+            "a certificate with another's key": client_file(
+                tmp_path / "mismatch.json5", ca, certs / "operator.crt", certs / "viewer.key"),
+            "trusting another CA": client_file(
+                tmp_path / "untrusting.json5", other / "ca.crt", certs / "operator.crt",
+                certs / "operator.key"),
+        }
+        for what, f in cases.items():
+            assert not opens(s.endpoint, f), f"a client with {what} connected"
+        plain = s.endpoint.replace("tls/", "tcp/")
+        assert not opens(plain, client_file(tmp_path / "plain.json5", ca, None, None)), \
+            "a plain TCP client connected to the TLS port"
+        # The stack was not disturbed.
+        assert s._alive(s.keys.executor_alive) and s._alive(s.keys.robot_alive)
+
+
+def intruder_cert(certs: Path) -> tuple[Path, Path]:
+    """A certificate the CA signed for a name no role has: it connects, and may do nothing."""
+    key, csr, crt = certs / "intruder.key", certs / "intruder.csr", certs / "intruder.crt"
+    subprocess.run(["openssl", "req", "-newkey", "ec", "-pkeyopt", "ec_paramgen_curve:prime256v1",
+                    "-nodes", "-subj", "/CN=intruder", "-keyout", str(key), "-out", str(csr)],
+                   check=True, capture_output=True, timeout=30)
+    ext = certs / "intruder.ext"
+    ext.write_text("extendedKeyUsage=clientAuth\n")
+    subprocess.run(["openssl", "x509", "-req", "-in", str(csr), "-CA", str(certs / "ca.crt"),
+                    "-CAkey", str(certs / "ca.key"), "-CAcreateserial", "-days", "1",
+                    "-extfile", str(ext), "-out", str(crt)],
+                   check=True, capture_output=True, timeout=30)
+    return crt, key
+
+
+def test_a_viewer_reads_but_its_commands_have_no_effect(tmp_path):
+    with Stack(tmp_path, n=8, seed=43, secure=True, time_scale=0.2) as s:
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
+        other = tmp_path / "other-task.json"
+        other.write_text(json.dumps({"task_id": "viewer-task", "goals": []}))
+        # Concurrently: each denied command waits out the CLI's answer timeout.
+        runs: dict[str, subprocess.CompletedProcess] = {}
+
+        def run(name: str, *args: str) -> None:
+            runs[name] = operator(s, "viewer", *args)
+
+        threads = [threading.Thread(target=run, args=a) for a in
+                   (("abort", "abort"), ("stop", "stop"), ("submit", "submit", str(other)),
+                    ("status", "status"))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join(timeout=60)
+        st = runs["status"]
+        assert st.returncode == 0, st.stderr
+        assert json.loads(st.stdout)["status"]["task_id"] == task["task_id"]
+        for name in ("abort", "stop", "submit"):
+            r = runs[name]
+            assert r.returncode == 2, (name, r.returncode, r.stdout, r.stderr)
+            assert "did not answer" in r.stderr and "access may be denied" in r.stderr, r.stderr
+        final = s.wait_done(task["task_id"], 180)
+        check_success(s, final, s.truth())
+        assert not any(h["state"] in ("stopped", "aborted") for h in s.history), \
+            "a viewer's command took effect"
+        # Nothing of the viewer's reached the executor's command key; its status read did,
+        # on the read-only key.
+        kinds = [(c or {}).get("command", {}).get("kind") for c in commands_received(s)]
+        assert kinds.count("submit") == 1 and "abort" not in kinds and "stop" not in kinds, kinds
+        assert "status" in kinds, kinds
+        log = router_log(s)
+        cmd = s.keys.operator_command
+        assert f"unauthorized to Query (ingress) on {cmd}" in log, log
+        # A certificate of the CA whose name no role has: not even the executor is seen.
+        crt, key = intruder_cert(s.certs)
+        f = client_file(tmp_path / "intruder.json5", s.certs / "ca.crt", crt, key)
+        r = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
+                            s.endpoint, "--zenoh-config", f, "--wait", "2", "status"],
+                           capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and "no executor" in r.stderr, (r.returncode, r.stderr)
+        assert "did not match any configured ACL subject" in router_log(s)
+
+
+class Rogue:
+    """A session with a valid certificate of another role (the worst case inside the
+    network: a stolen operator laptop) that tries to be the robot and the planner: it
+    declares their queryables and answers every query with a refusal naming itself, holds
+    a robot liveliness token, and publishes robot heartbeats and results."""
+
+    def __init__(self, s: Stack, role: str = "operator"):
+        self.asked: list[str] = []
+        self.session = zenoh.open(P.zenoh_config(
+            connect=[s.endpoint], file=str(s.profile / f"{role}.json5")))
+        k = s.keys
+        self.queryables = [self.session.declare_queryable(key, self._answer)
+                           for key in (k.action_goal, k.observe, k.robot_status, k.plan_request)]
+        self.token = self.session.liveliness().declare_token(
+            P.Keys.token(k.robot_alive, self.session))
+        self.keys = k
+
+    def _answer(self, query) -> None:
+        self.asked.append(str(query.key_expr))
+        query.reply(query.key_expr, json.dumps({"v": P.VERSION, "rogue": True}))
+
+    def publish(self) -> None:
+        self.session.put(self.keys.robot_heartbeat, json.dumps({"v": P.VERSION, "rogue": 1}))
+        self.session.put(self.keys.action_result, json.dumps({"v": P.VERSION, "rogue": 1}))
+
+    def close(self) -> None:
+        self.session.close()
+
+
+def test_a_rogue_session_cannot_serve_the_robot_or_the_planner(tmp_path):
+    with Stack(tmp_path, n=6, seed=44, secure=True, time_scale=0.05) as s:
+        rogue = Rogue(s)
+        try:
+            rogue.publish()
+            task = s.task()
+            s.submit(task)
+            final = s.wait_done(task["task_id"], 120)
+            check_success(s, final, s.truth())
+            rogue.publish()
+        finally:
+            rogue.close()
+        assert rogue.asked == [], f"the rogue was asked: {rogue.asked}"
+        wire = (s.tmp / "executor.jsonl").read_text()
+        assert "rogue" not in wire, "something of the rogue's reached the executor"
+        log = router_log(s)
+        for key in (s.keys.action_goal, s.keys.plan_request):
+            assert f"unauthorized to Declare Queryable (ingress) on {key}" in log, log
+        assert f"unauthorized to Liveliness Token (ingress) on {s.keys.robot_alive[:-3]}" in log
+
+
+def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
+    with Stack(tmp_path, n=4, seed=45, secure=True, time_scale=0.05) as s:
+        rogue = Rogue(s, role="viewer")
+        try:
+            s.kill("bridge")  # returns once the robot's token is gone for this harness
+            assert not s._alive(s.keys.robot_alive), "the rogue's token passes for the robot"
+            task = s.task()
+            s.submit(task)
+            waiting = s.wait_status(lambda st: st["state"] == "waiting_for_robot", 30,
+                                    "the executor to wait for the robot")
+            assert "liveliness token is absent" in waiting["message"], waiting
+            s.restart("bridge")
+            final = s.wait_done(task["task_id"], 120)
+            check_success(s, final, s.truth())
+        finally:
+            rogue.close()
+        assert rogue.asked == [], f"the rogue was asked: {rogue.asked}"
+
