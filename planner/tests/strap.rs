@@ -305,7 +305,10 @@ fn separated_like(p: &Problem) -> bool {
 fn ablations_still_give_valid_plans() {
     for robot in BOTH {
         let p = generated(8, 0.35, robot, 9);
-        let budget = Budget::unlimited().with_iterations(3_000);
+        // Pure A* (no goal attempting) needs 2970 expansions here (stationary) and 4151
+        // (mobile, with rule 2's draws around moved objects only; it was under 3000 with the
+        // old draws' random stream).
+        let budget = Budget::unlimited().with_iterations(10_000);
         let pure = solved(
             &p,
             &strap(
@@ -380,5 +383,124 @@ fn pure_search_with_no_time_reports_no_plan_clearly() {
             }
         ),
         "{out:?}"
+    );
+}
+
+/// Two objects swapping places on a table with room for no third disk: no plan exists, and
+/// TRLB's attempts never end by themselves. With an iteration-only budget STRAP must still
+/// return (its first goal attempt had no cap: it never did). The thread and the bounded wait
+/// only detect a hang; the assertion is that an answer comes, and that it is no plan.
+#[test]
+fn an_iteration_budget_ends_the_first_goal_attempt_on_an_unsolvable_instance() {
+    use planner::problem::{Instance, Robot};
+    for robot in BOTH {
+        let (a, b) = (Point::new(1.1, 1.25), Point::new(3.4, 1.25));
+        let p = Problem::new(Instance {
+            table: Table {
+                width: 4.5,
+                height: 2.5,
+            },
+            radius: 1.0,
+            manipulation_cost: 1.0,
+            robot: Robot {
+                model: robot,
+                start: Point::new(2.25, 0.0),
+            },
+            start: vec![a, b],
+            goal: vec![b, a],
+        })
+        .unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let out = strap(StrapConfig::default(), 1)
+                .solve(&p, &Budget::unlimited().with_iterations(200));
+            let _ = tx.send(out);
+        });
+        let out = rx
+            .recv_timeout(Duration::from_secs(120))
+            .unwrap_or_else(|_| panic!("{robot:?}: STRAP did not return within 120 s"));
+        assert!(
+            out.plan().is_none(),
+            "{robot:?}: a plan for an unsolvable swap: {out:?}"
+        );
+    }
+}
+
+/// Rule 2 draws only where a child can be: around the ancestor poses of objects that have
+/// moved since, as many draws as the old sampler spent there (`samples * moved / (n - 1)`,
+/// rounded up). Fifty objects on a grid far apart, object 0 in a buffer: every draw must
+/// give a child, within 2R of a moved object's old pose (before, the draws went around any
+/// of the 49 others and the count of children was whatever luck gave); with no object
+/// moved, no rule-2 child at all.
+#[test]
+fn rule_two_draws_around_the_objects_moved_since() {
+    let r = 10.0;
+    let n = 50;
+    let grid: Vec<Point> = (0..n)
+        .map(|i| Point::new(60.0 + 90.0 * (i % 10) as f64, 60.0 + 90.0 * (i / 10) as f64))
+        .collect();
+    let mut start = grid.clone();
+    start[0] = Point::new(60.0, 560.0);
+    // Every goal sits on another object's pose, and object 0's on one that has not moved:
+    // nothing moves straight to its goal.
+    let goal: Vec<Point> = (0..n).map(|i| grid[(i + 2) % n]).collect();
+    let scene = Scene::new(
+        Table {
+            width: 1000.0,
+            height: 620.0,
+        },
+        r,
+    );
+    let ancestor = start.clone();
+    let samples = 50;
+    let rules = Rules {
+        no_repeat: false,
+        buffer_to_buffer: true,
+    };
+    let children = |arr: &[Point], rng: &mut Rng| -> Vec<Action> {
+        successors(
+            &scene,
+            StateView {
+                arr,
+                last_moved: None,
+            },
+            &goal,
+            |k| (k == 0).then_some(ancestor.as_slice()),
+            samples,
+            rules,
+            rng,
+        )
+        .into_iter()
+        .filter(|a| a.object == 0)
+        .collect()
+    };
+    for (moved, far) in [
+        (vec![1], vec![Point::new(960.0, 560.0)]),
+        (
+            vec![1, 7],
+            vec![Point::new(960.0, 560.0), Point::new(870.0, 560.0)],
+        ),
+    ] {
+        let mut arr = start.clone();
+        for (&j, &p) in moved.iter().zip(&far) {
+            arr[j] = p;
+        }
+        let draws = (samples * moved.len()).div_ceil(n - 1);
+        for seed in 0..20 {
+            let got = children(&arr, &mut Rng::seed_from_u64(seed));
+            assert_eq!(got.len(), draws, "seed {seed}, moved {moved:?}: {got:?}");
+            for a in &got {
+                assert!(
+                    moved.iter().any(|&j| a.place.dist(ancestor[j]) < 2.0 * r),
+                    "{a:?} not around a moved object's old pose"
+                );
+                assert!(scene.clear_among(a.place, (1..n).map(|j| arr[j])));
+            }
+        }
+    }
+    let still = children(&start, &mut Rng::seed_from_u64(0));
+    assert!(
+        still.is_empty(),
+        "rule-2 children with nothing moved: {still:?}"
     );
 }

@@ -57,8 +57,9 @@ pub struct StrapConfig {
     /// Buffer samples per blocked object and expansion; `0` means "the number of objects",
     /// the paper's choice.
     pub buffer_samples: usize,
-    /// Tree attempts per goal attempt (the first one, from the start state, is unlimited
-    /// within the budget so that it equals a plain TRLB run with the same seed).
+    /// Tree attempts per goal attempt (the first one, from the start state, gets the
+    /// budget's own iterations so that it equals a plain TRLB run with the same seed and
+    /// budget).
     pub attempt_iterations: u64,
     /// Candidate poses per to-buffer action and refinement pass (of the returned plan).
     pub refine_samples: usize,
@@ -115,8 +116,9 @@ pub struct StateView<'a> {
 /// `ancestor_of(k)` returns, for an object `k` that sits in a buffer, the arrangement of the
 /// state in which `k` was last moved (the state that move created; the other objects are
 /// where they were when `k` was picked). Buffer poses are kept `2R + margin` clear of every
-/// other object; for rule 2 they are drawn within `2R` of a random other object of that
-/// ancestor arrangement, which samples exactly the region the rule allows.
+/// other object; for rule 2 they are drawn within `2R` of the ancestor pose of a random
+/// object that has moved since, which samples exactly the region the rule allows (around an
+/// object that has not moved, the region is empty: it is where that object still is).
 pub fn successors<'a>(
     scene: &Scene,
     state: StateView<'_>,
@@ -147,15 +149,33 @@ pub fn successors<'a>(
         } else {
             None
         };
-        for _ in 0..samples {
+        // Rule 2's region: within 2R of an object of the ancestor arrangement, yet clear of
+        // the current one, so only around objects that have moved since (around one that
+        // has not, every point is refused by the clearance check below).
+        let moved: Vec<usize> = match anc {
+            Some(a) => (0..n)
+                .filter(|&j| j != k && !a[j].same_place(arr[j]))
+                .collect(),
+            None => Vec::new(),
+        };
+        if anc.is_some() && moved.is_empty() {
+            continue;
+        }
+        // As many draws as the old sampler (around any of the n - 1 others) spent around
+        // moved objects, so the children expected are the same and no draw is wasted; `n`
+        // draws all in the region multiplied the branching (an exactness search of six
+        // objects went from under a second to over two minutes).
+        let draws = if anc.is_some() {
+            (samples * moved.len()).div_ceil(n - 1)
+        } else {
+            samples
+        };
+        for _ in 0..draws {
             let p = match anc {
                 None => scene.sample(rng),
                 Some(a) => {
-                    // A point within 2R of some other object of the ancestor arrangement.
-                    let mut j = rng.below(n - 1);
-                    if j >= k {
-                        j += 1;
-                    }
+                    // A point within 2R of a moved object's pose in the ancestor arrangement.
+                    let j = moved[rng.below(moved.len())];
                     let ang = rng.range(0.0, std::f64::consts::TAU);
                     let rad = 2.0 * scene.radius * rng.f64().sqrt();
                     let q = Point::new(a[j].x + rad * ang.cos(), a[j].y + rad * ang.sin());
@@ -415,13 +435,19 @@ impl<'p, 'i> Search<'p, 'i> {
 
     /// Goal attempting from closed state `id` (robot at `robot`, path cost `g`): TRLB to
     /// the goal; path + attempt is offered as a complete plan. The first attempt, from the
-    /// start, is exactly a plain TRLB run with this seed; later ones are travel-aware and
-    /// capped at `attempt_iterations` tree attempts.
+    /// start, is exactly a plain TRLB run with this seed and budget; later ones are
+    /// travel-aware and capped at `attempt_iterations` tree attempts.
     fn attempt_goal(&mut self, id: usize, robot: Point, g: f64, budget: &Budget) {
         self.c.goal_attempts += 1;
         let first = id == 0;
         let (mut arng, sub) = if first {
-            (Rng::seed_from_u64(self.seed), budget.sub(None))
+            // Capped by the budget's own iterations, as a plain TRLB run with this budget
+            // is: uncapped, an iteration-only budget on an instance TRLB cannot solve never
+            // ended (nothing else interrupts the attempt).
+            (
+                Rng::seed_from_u64(self.seed),
+                budget.sub(budget.max_iterations),
+            )
         } else {
             (
                 self.attempt_rng.fork(),

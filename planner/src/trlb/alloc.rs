@@ -24,7 +24,9 @@ struct Buffer {
     until_step: usize,
     /// Fixed poses collected during the lifetime so far (other buffers excluded).
     fixed: Vec<Point>,
-    pose: Point,
+    /// `None` while a new buffer is being served for the first time: it constrains no other
+    /// buffer yet, so the repairs may move others to make room for it.
+    pose: Option<Point>,
 }
 
 struct Alloc<'a> {
@@ -44,19 +46,21 @@ impl Alloc<'_> {
         let me = &self.buffers[b];
         self.scene.clear_among(p, me.fixed.iter().copied())
             && self.buffers.iter().enumerate().all(|(o, other)| {
-                o == b || other.until_step <= me.from_step || self.scene.well_clear(p, other.pose)
+                o == b
+                    || other.until_step <= me.from_step
+                    || other.pose.is_none_or(|q| self.scene.well_clear(p, q))
             })
     }
 
     /// Tries to give buffer `b` a valid pose (keeping the current one if it is valid).
     fn serve(&mut self, b: usize, rng: &mut Rng) -> bool {
-        if self.valid_for(b, self.buffers[b].pose) {
+        if self.buffers[b].pose.is_some_and(|p| self.valid_for(b, p)) {
             return true;
         }
         for _ in 0..self.cfg.samples_per_round {
             let p = self.scene.sample(rng);
             if self.valid_for(b, p) {
-                self.buffers[b].pose = p;
+                self.buffers[b].pose = Some(p);
                 return true;
             }
         }
@@ -76,7 +80,7 @@ impl Alloc<'_> {
         if found.is_empty() {
             return false;
         }
-        self.buffers[b].pose = found[rng.below(found.len())];
+        self.buffers[b].pose = Some(found[rng.below(found.len())]);
         true
     }
 
@@ -100,8 +104,8 @@ impl Alloc<'_> {
             let keep = self.buffers[v].pose;
             for _ in 0..self.cfg.samples_per_round {
                 let p = self.scene.sample(rng);
-                if p.dist2(keep) > 0.0 && self.valid_for(v, p) {
-                    self.buffers[v].pose = p;
+                if keep.is_none_or(|k| p.dist2(k) > 0.0) && self.valid_for(v, p) {
+                    self.buffers[v].pose = Some(p);
                     break;
                 }
             }
@@ -148,7 +152,7 @@ pub fn allocate(
             for b in 0..al.buffers.len() {
                 if al.live(b) {
                     al.buffers[b].fixed.push(g);
-                    if !scene.well_clear(al.buffers[b].pose, g) {
+                    if al.buffers[b].pose.is_none_or(|p| !scene.well_clear(p, g)) {
                         hit.push(b);
                     }
                 }
@@ -169,7 +173,7 @@ pub fn allocate(
                 from_step: i,
                 until_step: usize::MAX,
                 fixed,
-                pose: Point::new(f64::NAN, f64::NAN),
+                pose: None,
             });
             if !al.serve_with_repairs(b, rng) {
                 al.buffers.pop();
@@ -180,20 +184,77 @@ pub fn allocate(
             buffer_of_step[i] = b;
         }
     }
-    // Emit actions with the final buffer poses (repairs may have moved earlier ones).
+    // Emit actions with the final buffer poses (repairs may have moved earlier ones; every
+    // buffer of the prefix was served, so has one).
     let mut cur = from.to_vec();
     let mut actions = Vec::with_capacity(cut);
     for (i, s) in steps[..cut].iter().enumerate() {
         let place = if s.to_goal {
             target[s.object]
         } else {
-            al.buffers[buffer_of_step[i]].pose
+            match al.buffers[buffer_of_step[i]].pose {
+                Some(p) => p,
+                None => break,
+            }
         };
         actions.push(Action::new(s.object, cur[s.object], place));
         cur[s.object] = place;
     }
     Ok(Attempt {
+        complete: actions.len() == steps.len(),
         actions,
-        complete: cut == steps.len(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::Table;
+
+    /// A new buffer that fits only once another live buffer moves: a strip of table one
+    /// disk deep, the old buffer in the middle, the new one kept out of both ends by poses
+    /// it must clear. Before the fix the new buffer's unset pose (NaN) made every move of
+    /// the old one invalid, so no repair could ever succeed.
+    #[test]
+    fn a_repair_moves_another_buffer_to_make_room_for_a_new_one() {
+        let scene = Scene::new(
+            Table {
+                width: 6.2,
+                height: 2.01,
+            },
+            1.0,
+        );
+        let cfg = TrlbConfig::default();
+        let mut al = Alloc {
+            scene: &scene,
+            cfg: &cfg,
+            buffers: vec![
+                Buffer {
+                    from_step: 0,
+                    until_step: usize::MAX,
+                    fixed: vec![],
+                    pose: Some(Point::new(3.1, 1.005)),
+                },
+                Buffer {
+                    from_step: 1,
+                    until_step: usize::MAX,
+                    fixed: vec![Point::new(0.0, 1.005), Point::new(6.2, 1.005)],
+                    pose: None,
+                },
+            ],
+        };
+        for seed in 0..20 {
+            let mut rng = Rng::seed_from_u64(seed);
+            let (old, new) = (al.buffers[0].pose, al.buffers[1].pose);
+            assert!(
+                al.serve_with_repairs(1, &mut rng),
+                "seed {seed}: not served"
+            );
+            let (a, b) = (al.buffers[0].pose.unwrap(), al.buffers[1].pose.unwrap());
+            assert!(scene.well_clear(a, b), "seed {seed}: {a:?} {b:?}");
+            assert!(al.valid_for(1, b) && al.valid_for(0, a));
+            al.buffers[0].pose = old;
+            al.buffers[1].pose = new;
+        }
+    }
 }
