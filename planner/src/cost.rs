@@ -145,6 +145,46 @@ impl CostModel {
     }
 }
 
+impl CostModel {
+    /// A tighter lower bound than [`CostModel::heuristic`] for a stationary robot: Eq. A.2
+    /// with the approach, plus `2R` for each of the other `l - 1` objects not at goal.
+    ///
+    /// The argument. Any valid plan from here moves each of the `l` objects not at goal at
+    /// least once, so its action sequence names at least `l` distinct objects, and at least
+    /// `l - 1` times an action is followed by one of a *different* object. Between those
+    /// two the robot travels from the first one's place to the second one's pick, and at
+    /// that moment both objects rest on the table, at those two points: their disks do not
+    /// overlap, so the points are at least `2R` apart, and the end effector's travel (the
+    /// Euclidean `TC`) is at least `2R`. Eq. A.2's terms count only manipulation, carrying
+    /// and the first approach, none of these transits, so the sum stays a lower bound.
+    /// It is also consistent: a move to a goal removes `MC + TC(p, g) + 2R` while the next
+    /// approach starts from that goal, itself at least `2R` from every remaining object; a
+    /// move to a buffer keeps `l` (the triangle inequality covers the carry).
+    ///
+    /// For the mobile robot the term does not hold (two disks `2R` apart can share their
+    /// edge point, so the base need not move at all): the bound is then Eq. A.2's.
+    pub fn transit_bound(
+        &self,
+        robot: Point,
+        current: &[Point],
+        goal: &[Point],
+        radius: f64,
+    ) -> f64 {
+        let h = self.heuristic(robot, current, goal);
+        match self.travel {
+            Travel::Mobile(_) => h,
+            Travel::Stationary(_) => {
+                let l = current
+                    .iter()
+                    .zip(goal)
+                    .filter(|(p, g)| !p.same_place(**g))
+                    .count();
+                h + 2.0 * radius * l.saturating_sub(1) as f64
+            }
+        }
+    }
+}
+
 /// Eq. A.2 (with the approach term) for the children of one state, each of which moves one
 /// object: the sum term is updated in O(1) per child, and the approach term is free for a
 /// child that leaves its object in a buffer (the robot stands on an object not at goal) and

@@ -224,4 +224,16 @@ impl Problem {
     pub fn cost_model(&self) -> CostModel {
         CostModel::for_robot(self.robot.model, self.scene.table, self.manipulation_cost)
     }
+
+    /// The lower bound of [`CostModel::transit_bound`] on any plan from `robot` and
+    /// arrangement `current` (the problem's start: [`Problem::lower_bound`]).
+    pub fn transit_bound_from(&self, robot: Point, current: &[Point]) -> f64 {
+        self.cost_model()
+            .transit_bound(robot, current, &self.goal, self.scene.radius)
+    }
+
+    /// A lower bound on the cost of every valid plan of this problem.
+    pub fn lower_bound(&self) -> f64 {
+        self.transit_bound_from(self.robot.start, &self.start)
+    }
 }

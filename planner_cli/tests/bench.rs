@@ -57,6 +57,15 @@ fn runs_report_and_resume() {
         assert!(r.success, "{r:?}");
         let c = r.cost.unwrap();
         assert!(c >= r.lower_bound - 1e-6, "{} below its bound", r.id);
+        let lbt = r
+            .lower_bound_transit
+            .expect("the transit bound is reported");
+        assert!(
+            lbt >= r.lower_bound - 1e-9,
+            "{}: transit bound below Eq. A.2",
+            r.id
+        );
+        assert!(c >= lbt - 1e-6 * lbt, "{} below its transit bound", r.id);
         assert!(
             (r.trace.last().unwrap().1 - c).abs() < 1e-6 * c,
             "{}: the trace ends at the returned cost",

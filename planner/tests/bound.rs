@@ -1,0 +1,130 @@
+//! The lower bound (`Problem::lower_bound`, `CostModel::transit_bound`): never above the cost
+//! of a valid plan (the brute-force best order on buffer-free instances, and every plan the
+//! planners find), never below Eq. A.2, and consistent along every action of valid plans,
+//! for both robots. Every plan is checked with the validator.
+
+mod common;
+
+use common::*;
+use planner::algorithms::{self, AlgorithmOptions};
+use planner::{Budget, Plan, Problem, RobotModel};
+use std::time::Duration;
+
+const BOTH: [RobotModel; 2] = [RobotModel::Stationary, RobotModel::Mobile];
+
+fn old_bound(p: &Problem) -> f64 {
+    p.cost_model()
+        .heuristic(p.robot().start, p.start(), p.goal())
+}
+
+#[test]
+fn the_bound_is_at_most_the_best_order_on_buffer_free_instances() {
+    let mut ratios = Vec::new();
+    for robot in BOTH {
+        for n in 3..=7 {
+            for seed in 0..3 {
+                let p = separated(n, robot, 200 + 10 * n as u64 + seed);
+                let opt = best_buffer_free(&p).expect("every order is feasible");
+                let (lb, old) = (p.lower_bound(), old_bound(&p));
+                assert!(
+                    lb <= opt * (1.0 + 1e-9),
+                    "{robot} n={n}: bound {lb} above {opt}"
+                );
+                assert!(lb >= old - 1e-9, "{robot} n={n}: below Eq. A.2");
+                if robot == RobotModel::Stationary {
+                    assert!(lb > old, "stationary n={n}: the transit term adds nothing");
+                }
+                ratios.push((robot, n, opt / old, opt / lb));
+            }
+        }
+    }
+    for (robot, n, o, t) in ratios {
+        eprintln!("{robot} n={n}: best order / Eq. A.2 {o:.3}, / transit bound {t:.3}");
+    }
+}
+
+fn plans(p: &Problem) -> Vec<Plan> {
+    ["trlb", "strap", "mcts", "itrlb"]
+        .into_iter()
+        .map(|name| {
+            let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(3)).unwrap();
+            let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(300);
+            let plan = planner
+                .solve(p, &budget)
+                .into_plan()
+                .unwrap_or_else(|| panic!("{name} found no plan"));
+            assert_valid(p, &plan);
+            plan
+        })
+        .collect()
+}
+
+fn scenes() -> Vec<Problem> {
+    let mut v = Vec::new();
+    for robot in BOTH {
+        for (n, d) in [(6, 0.2), (10, 0.3), (12, 0.4)] {
+            v.push(generated(n, d, robot, 300 + n as u64));
+        }
+        v.push(trlb_pair(10, 1, robot));
+    }
+    v
+}
+
+#[test]
+fn the_bound_is_at_most_every_plan_the_planners_find() {
+    for p in scenes() {
+        let lb = p.lower_bound();
+        for plan in plans(&p) {
+            assert!(
+                plan.cost >= lb - 1e-9 * lb,
+                "{} on n={}: cost {} below the bound {lb}",
+                plan.algorithm,
+                p.len(),
+                plan.cost
+            );
+        }
+    }
+}
+
+/// Along every action of a valid plan, from every state it passes through:
+/// `h(s) <= cost(a) + h(s')`, for the transit bound and for Eq. A.2.
+#[test]
+fn the_bounds_are_consistent_along_every_action_of_valid_plans() {
+    let mut checked = 0;
+    for p in scenes() {
+        let cm = p.cost_model();
+        for plan in plans(&p) {
+            let mut arr = p.start().to_vec();
+            let mut robot = p.robot().start;
+            for a in &plan.actions {
+                let h = p.transit_bound_from(robot, &arr);
+                let h_old = cm.heuristic(robot, &arr, p.goal());
+                let c = cm.action_cost(robot, a.pick, a.place);
+                arr[a.object] = a.place;
+                robot = a.place;
+                let (h2, h2_old) = (
+                    p.transit_bound_from(robot, &arr),
+                    cm.heuristic(robot, &arr, p.goal()),
+                );
+                let tol = 1e-9 * h.max(1.0);
+                assert!(
+                    h <= c + h2 + tol,
+                    "{}: transit bound {h} > {c} + {h2}",
+                    plan.algorithm
+                );
+                assert!(
+                    h_old <= c + h2_old + tol,
+                    "{}: Eq. A.2 {h_old} > {c} + {h2_old}",
+                    plan.algorithm
+                );
+                checked += 1;
+            }
+            assert_eq!(
+                p.transit_bound_from(robot, &arr),
+                0.0,
+                "at goal, nothing remains"
+            );
+        }
+    }
+    assert!(checked > 100, "only {checked} actions checked");
+}
