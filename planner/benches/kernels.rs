@@ -88,7 +88,7 @@ fn kernels(c: &mut Criterion) {
                 last_moved: None,
             };
             let acts = successors(&scene, state, goal, |_| None, n, rules, &mut rng);
-            let child_h = ChildHeuristic::new(cm, start, goal);
+            let child_h = ChildHeuristic::new(cm, start, goal, cm.transit_per_object(scene.radius));
             let hs: f64 = acts.iter().map(|a| child_h.child(a.object, a.place)).sum();
             black_box((acts.len(), hs))
         })

@@ -170,17 +170,21 @@ impl CostModel {
         goal: &[Point],
         radius: f64,
     ) -> f64 {
-        let h = self.heuristic(robot, current, goal);
+        let l = current
+            .iter()
+            .zip(goal)
+            .filter(|(p, g)| !p.same_place(**g))
+            .count();
+        self.heuristic(robot, current, goal)
+            + self.transit_per_object(radius) * l.saturating_sub(1) as f64
+    }
+
+    /// The transit [`CostModel::transit_bound`] charges for each object not at goal after
+    /// the first: `2R` for the stationary robot, nothing for the mobile one.
+    pub fn transit_per_object(&self, radius: f64) -> f64 {
         match self.travel {
-            Travel::Mobile(_) => h,
-            Travel::Stationary(_) => {
-                let l = current
-                    .iter()
-                    .zip(goal)
-                    .filter(|(p, g)| !p.same_place(**g))
-                    .count();
-                h + 2.0 * radius * l.saturating_sub(1) as f64
-            }
+            Travel::Stationary(_) => 2.0 * radius,
+            Travel::Mobile(_) => 0.0,
         }
     }
 }
@@ -190,8 +194,9 @@ impl CostModel {
 /// child that leaves its object in a buffer (the robot stands on an object not at goal) and
 /// one O(n) pass for a child that places at a goal. A* generates about `n` buffer children
 /// per blocked object and at most `n` goal children, so a state's children cost O(n^2)
-/// instead of O(n) each. Gives exactly [`CostModel::heuristic`] of the child (up to
-/// floating-point rounding of the updated sum).
+/// instead of O(n) each. Gives exactly [`CostModel::transit_bound`] of the child (up to
+/// floating-point rounding of the updated sum), with `transit` =
+/// [`CostModel::transit_per_object`] (0: Eq. A.2 itself).
 #[derive(Clone, Debug)]
 pub struct ChildHeuristic<'a> {
     cm: CostModel,
@@ -200,6 +205,7 @@ pub struct ChildHeuristic<'a> {
     /// `TC(p_i, g_i)` summed over the objects not at goal, and their number.
     sum: f64,
     open: usize,
+    transit: f64,
 }
 
 fn at_goal(p: Point, g: Point) -> bool {
@@ -207,7 +213,7 @@ fn at_goal(p: Point, g: Point) -> bool {
 }
 
 impl<'a> ChildHeuristic<'a> {
-    pub fn new(cm: CostModel, arr: &'a [Point], goal: &'a [Point]) -> Self {
+    pub fn new(cm: CostModel, arr: &'a [Point], goal: &'a [Point], transit: f64) -> Self {
         let (mut sum, mut open) = (0.0, 0);
         for (p, g) in arr.iter().zip(goal) {
             if !at_goal(*p, *g) {
@@ -221,6 +227,7 @@ impl<'a> ChildHeuristic<'a> {
             goal,
             sum,
             open,
+            transit,
         }
     }
 
@@ -245,7 +252,10 @@ impl<'a> ChildHeuristic<'a> {
         if open == 0 {
             0.0
         } else {
-            cm.manipulation_cost * open as f64 + sum.max(0.0) + approach
+            cm.manipulation_cost * open as f64
+                + sum.max(0.0)
+                + approach
+                + self.transit * (open - 1) as f64
         }
     }
 }

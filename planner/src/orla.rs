@@ -19,7 +19,8 @@
 //!   travel; then the segment is locally optimised (the refinement pass of
 //!   [`crate::search::refine`]). The state is re-queued with its true cost, or dropped when
 //!   some buffer has no pose.
-//! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`).
+//! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`),
+//!   plus the stationary robot's transit term (`CostModel::transit_bound`).
 //!   Duplicates and the closed set: an in-buffer state is keyed by its status *and its
 //!   deterministic anchor* and judged on its estimate (so that an allocation failure on one
 //!   path does not lose the status altogether; what that costs and gains is measured in
@@ -194,12 +195,16 @@ impl Ctx<'_> {
                 Status::AtGoal => {}
             }
         }
+        // The stationary transit term of `CostModel::transit_bound`: each further object
+        // costs at least 2R of true travel (the lazy costs only undercharge, so `f` stays
+        // below the true cost of every completion).
+        let transit = self.cm.transit_per_object(self.scene.radius) * (open.max(1) - 1) as f64;
         if open == 0 {
             0.0
         } else if any_buffer {
-            sum
+            sum + transit
         } else {
-            sum + approach
+            sum + approach + transit
         }
     }
 

@@ -78,11 +78,7 @@ fn every_planner_returns_valid_plans() {
                 improvements.windows(2).all(|w| w[1] < w[0]),
                 "{name} on {label}: improvements must strictly decrease: {improvements:?}"
             );
-            let lb = problem.cost_model().heuristic(
-                problem.robot().start,
-                problem.start(),
-                problem.goal(),
-            );
+            let lb = problem.lower_bound();
             assert!(
                 cost >= lb - 1e-6,
                 "{name} on {label}: cost {cost} below lower bound {lb}"

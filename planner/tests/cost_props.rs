@@ -25,8 +25,8 @@ fn models() -> [CostModel; 2] {
 }
 
 proptest! {
-    /// STRAP's per-child heuristic is Eq. A.2 of the child, for moves to goals and to
-    /// buffers alike, with some objects already at goal.
+    /// STRAP's per-child heuristic is the child's bound (Eq. A.2, and the transit bound),
+    /// for moves to goals and to buffers alike, with some objects already at goal.
     #[test]
     fn child_heuristic_equals_the_full_one(
         arr in prop::collection::vec(pt(), 1..12),
@@ -42,10 +42,15 @@ proptest! {
         let k = k_raw % n;
         let place = if to_goal { goal[k] } else { place };
         for m in models() {
-            let fast = ChildHeuristic::new(m, &arr, &goal).child(k, place);
             let mut child = arr.clone();
             child[k] = place;
+            // Eq. A.2 itself (no transit), and the transit bound at a radius of 20.
+            let fast = ChildHeuristic::new(m, &arr, &goal, 0.0).child(k, place);
             let full = m.heuristic(place, &child, &goal);
+            prop_assert!((fast - full).abs() <= 1e-6 * full.max(1.0), "{fast} vs {full}");
+            let fast = ChildHeuristic::new(m, &arr, &goal, m.transit_per_object(20.0))
+                .child(k, place);
+            let full = m.transit_bound(place, &child, &goal, 20.0);
             prop_assert!((fast - full).abs() <= 1e-6 * full.max(1.0), "{fast} vs {full}");
         }
     }

@@ -2,8 +2,10 @@
 //! goal attempting after every expansion, best-plan pruning and plan refinement.
 //!
 //! * **State**: the arrangement and the robot pose (where the last place left the robot).
-//!   `g` is Eq. A.1 along the path, `h` is [`CostModel::heuristic`](crate::cost::CostModel::heuristic) (Eq. A.2 plus the robot's
-//!   approach to the nearest object not at goal), which is consistent, so a popped state's
+//!   `g` is Eq. A.1 along the path, `h` is
+//!   [`CostModel::transit_bound`](crate::cost::CostModel::transit_bound) (Eq. A.2 plus the
+//!   robot's approach to the nearest object not at goal, plus `2R` for each further object
+//!   for the stationary robot), which is consistent, so a popped state's
 //!   `g` is optimal within the graph the search has generated.
 //! * **Open list**: ordered by [`crate::search::best_first`] (`f = g + h`, ties to the
 //!   larger `g`, then to the earlier generated state), so the order never depends on
@@ -27,7 +29,7 @@
 //!   pruning bound.
 //!
 //! Children's `h` comes from [`ChildHeuristic`] (O(1) per buffer child, O(n) per goal
-//! child, checked against the full Eq. A.2 in debug builds).
+//! child, checked against the full bound in debug builds).
 //!
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
@@ -517,7 +519,8 @@ impl<'p, 'i> Search<'p, 'i> {
         let bound = self.incumbent.bound();
         let cm = self.cm;
         let parent_arr = self.closed[id].arr.clone();
-        let child_h = ChildHeuristic::new(cm, &parent_arr, goal);
+        let transit = cm.transit_per_object(self.scene.radius);
+        let child_h = ChildHeuristic::new(cm, &parent_arr, goal, transit);
         for a in succ {
             self.c.generated += 1;
             let cg = g + cm.action_cost(robot, a.pick, a.place);
@@ -526,10 +529,10 @@ impl<'p, 'i> Search<'p, 'i> {
                 {
                     let mut child = parent_arr.clone();
                     child[a.object] = a.place;
-                    let full = cm.heuristic(a.place, &child, goal);
+                    let full = cm.transit_bound(a.place, &child, goal, self.scene.radius);
                     (full - ch).abs() <= 1e-6 * full.max(1.0)
                 },
-                "incremental h disagrees with Eq. A.2"
+                "incremental h disagrees with the transit bound"
             );
             let f = cg + ch;
             if f >= bound {
