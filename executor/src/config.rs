@@ -104,6 +104,10 @@ pub struct Tolerances {
     /// observations are taken as perception noise and pushed apart; a deeper overlap fails
     /// the task.
     pub overlap_noise: f64,
+    /// Where an object moved out of a grasp's way goes: at least this far from the object
+    /// being picked and from that object's goal (m; the open fingers reach about 0.07 m
+    /// from its centre, the moved disk is 0.04 m).
+    pub make_room: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -233,6 +237,7 @@ impl Default for Tolerances {
                 yaw: 0.02,
             },
             overlap_noise: 0.01,
+            make_room: 0.2,
         }
     }
 }
@@ -360,6 +365,7 @@ impl Config {
             ),
             ("tolerances.same_pose.yaw", self.tolerances.same_pose.yaw),
             ("tolerances.overlap_noise", self.tolerances.overlap_noise),
+            ("tolerances.make_room", self.tolerances.make_room),
             ("retries.approach_shift", self.retries.approach_shift),
             ("timeouts.observe_s", self.timeouts.observe_s),
             ("timeouts.accept_s", self.timeouts.accept_s),

@@ -42,6 +42,9 @@ pub struct Faults {
     pub place_failures: Vec<Failure>,
     /// Objects whose picks miss until one is aimed at least 4 mm from where the first was.
     pub grasp_needs_offset: Vec<String>,
+    /// Objects whose picks miss until the fingers come at least 45 degrees turned from the
+    /// first pick's yaw (the mock's `grasp_needs_turn`).
+    pub grasp_needs_turn: Vec<String>,
     /// (observation number from 1, object): the object is missing from that observation.
     pub missed_detections: Vec<(u64, String)>,
     /// (observation number from 1, name, position): a detection of nothing real.
@@ -62,6 +65,8 @@ pub struct FakeWorld {
     pub fired: Vec<String>,
     /// Where the first pick of each object was aimed.
     first_pick: BTreeMap<String, [f64; 2]>,
+    /// The yaw of each object's first pick (for `grasp_needs_turn`).
+    first_yaw: BTreeMap<String, f64>,
     gone_polls: u32,
     seq: u64,
 }
@@ -77,6 +82,7 @@ impl FakeWorld {
             commands: vec![],
             fired: vec![],
             first_pick: BTreeMap::new(),
+            first_yaw: BTreeMap::new(),
             gone_polls: 0,
             seq: 0,
         }
@@ -219,6 +225,19 @@ impl Manipulate for FakeRobot {
             }
             w.faults.grasp_needs_offset.retain(|n| n != &m.object);
             w.fired.push("grasp_needs_offset".into());
+        }
+        if w.faults.grasp_needs_turn.contains(&m.object) {
+            let first = *w.first_yaw.entry(m.object.clone()).or_insert(m.yaw);
+            // The fingers' line is the same every half turn.
+            let d = rearrange_types::wrap_angle(2.0 * (m.yaw - first)).abs() / 2.0;
+            if d < std::f64::consts::FRAC_PI_4 - 1e-9 {
+                return Err(failed(
+                    Failure::GraspMissed,
+                    "the fingers slid off at this yaw",
+                ));
+            }
+            w.faults.grasp_needs_turn.retain(|n| n != &m.object);
+            w.fired.push("grasp_needs_turn".into());
         }
         match w.objects.get(&m.object) {
             Some(p) if crate::world::dist(*p, m.position) < 0.01 => {

@@ -303,7 +303,8 @@ impl World {
     /// yaw of `robot_description::table::GRASP_YAWS`, from the `turn`-th on, that the arm
     /// reaches and the open fingers and descending gripper clear by
     /// `objects.finger_clearance`. For a pick the object itself only has to fit between the
-    /// fingers; for a place it is in the gripper, not on the table.
+    /// fingers; for a place it is in the gripper, not on the table. Also returns the objects
+    /// that refused yaws would have touched.
     pub fn manipulation(
         &self,
         base: &Pose2,
@@ -312,7 +313,7 @@ impl World {
         turn: usize,
         seen: &[ObservedObject],
         picking: bool,
-    ) -> Result<(Manipulation, YawChoice), TableError> {
+    ) -> Result<(Manipulation, YawChoice, Vec<String>), TableError> {
         let objects: Vec<(&str, Xy)> = seen
             .iter()
             .filter(|o| picking || o.name != object)
@@ -327,10 +328,21 @@ impl World {
             target: picking.then_some(object),
         };
         let sweep = self.cfg.objects.pregrasp_height;
+        // The objects a refused yaw would have touched, for the recovery that moves one.
+        let hit = std::cell::RefCell::new(Vec::<String>::new());
         let clear = |t: &GraspTarget| match &self.gripper {
-            Ok(g) => g
-                .contact(&t.pose(), sweep, &around)
-                .map_or(Ok(()), |c| Err(c.to_string())),
+            Ok(g) => match g.contact(&t.pose(), sweep, &around) {
+                None => Ok(()),
+                Some(c) => {
+                    if let robot_description::clearance::Obstacle::Object(n) = &c.obstacle {
+                        let mut h = hit.borrow_mut();
+                        if !h.contains(n) {
+                            h.push(n.clone());
+                        }
+                    }
+                    Err(c.to_string())
+                }
+            },
             Err(e) => Err(format!("no gripper model: {e}")),
         };
         let (g, choice) = self.cfg.table.overhand_grasp_clear(
@@ -363,7 +375,7 @@ impl World {
             pregrasp: arr(&g.pregrasp),
             descent: d.iter().map(arr).collect(),
         };
-        Ok((m, choice))
+        Ok((m, choice, hit.into_inner()))
     }
 
     /// Where retry `attempt` (1 = the first retry) aims a grasp at an object seen at `p`

@@ -1310,3 +1310,57 @@ fn a_put_down_goes_to_the_goal_when_it_is_free() {
     assert_eq!(count(&r.world, "place c"), 2, "{:?}", r.world.commands);
     assert_eq!(count(&r.world, "pick c"), 1, "{:?}", r.world.commands);
 }
+
+/// `a` can only be grasped with the fingers turned from its first pick's yaw, and task
+/// object `n` stands 9 cm behind it, where the turned fingers would go: every turned grasp
+/// is refused for clearance, so every retry comes at the same yaw and misses. The executor
+/// moves `n` out of the way once (a free spot 0.2 m from `a` and from `a`'s goal), picks `a`
+/// with the fingers turned, and the next plan takes `n` back to its goal. Without the
+/// recovery the same grasp came back after every replan until they ran out.
+#[test]
+fn a_task_object_in_the_way_of_a_turned_grasp_is_moved_once() {
+    let objs = [("a", [0.6, 0.3]), ("n", [0.6, 0.39])];
+    let task = Task {
+        task_id: "t-room".into(),
+        header: protocol::Header::map(),
+        goals: vec![
+            ObjectGoal {
+                name: "a".into(),
+                position: [1.0, 0.6],
+            },
+            ObjectGoal {
+                name: "n".into(),
+                position: [0.6, 0.39],
+            },
+        ],
+    };
+    let mut w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    w.faults.grasp_needs_turn = vec!["a".into()];
+    let mut cfg = config();
+    cfg.retries.max_replans = 3;
+    let (mut ex, shared, rec) = executor_on(cfg, w);
+    let status = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    assert_eq!(status.state, State::Succeeded, "{status:?}");
+    assert_eq!(world.fired, ["grasp_needs_turn"]);
+    for g in &task.goals {
+        assert!(
+            dist(world.objects[&g.name], g.position) < 1e-9,
+            "{}",
+            g.name
+        );
+    }
+    assert_eq!(counted(&status, "grasp.made_room"), 1, "{status:?}");
+    let ev = rec.events.lock().unwrap().clone();
+    assert!(
+        ev.iter()
+            .any(|e| e.detail.contains("making room: moving `n`")),
+        "no room made"
+    );
+    // `n` went somewhere 0.2 m clear of `a`'s pick and goal, and back.
+    assert_eq!(count(&world, "pick n"), 2, "{:?}", world.commands);
+}

@@ -68,6 +68,13 @@ enum Interrupt {
     Preempted,
     /// The base could not get to a stand after its retries: try the next stand, or replan.
     Unreached(String),
+    /// A pick failed because the grasp it needs is blocked by task object `blocker`: the
+    /// action moves it out of the way and picks again (`Executor::make_room`); elsewhere
+    /// it is a replan.
+    MakeRoom {
+        blocker: String,
+        why: String,
+    },
 }
 
 /// The object in the gripper and where the plan puts it (`None` once a place there
@@ -152,6 +159,10 @@ pub struct Executor<R: Robot, P: PlanService> {
     held_over: Vec<String>,
     /// The task's goals, by object.
     goals: BTreeMap<String, [f64; 2]>,
+    /// Task objects the grasps of the current pick refused yaws for (steps::resolve).
+    pick_blockers: Vec<String>,
+    /// Objects room was made for in this task (once each: `Executor::make_room`).
+    made_room_for: Vec<String>,
 }
 
 impl<R: Robot, P: PlanService> std::fmt::Debug for Executor<R, P> {
@@ -194,6 +205,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             seen: Vec::new(),
             held_over: Vec::new(),
             goals: BTreeMap::new(),
+            pick_blockers: Vec::new(),
+            made_room_for: Vec::new(),
             journal: None,
             checkpoint: None,
         }
@@ -422,6 +435,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             ..Status::idle()
         };
         self.checkpoint = None;
+        self.made_room_for.clear();
         self.goals = task
             .goals
             .iter()
@@ -502,7 +516,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         last_obs,
                     );
                 }
-                Err(Interrupt::Replan(why) | Interrupt::Unreached(why)) => {
+                Err(
+                    Interrupt::Replan(why)
+                    | Interrupt::Unreached(why)
+                    | Interrupt::MakeRoom { why, .. },
+                ) => {
                     rounds += 1;
                     self.status.replans += 1;
                     if rounds > self.cfg().retries.max_replans {
@@ -777,9 +795,24 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (pick, pick_from): ([f64; 2], Option<protocol::Pose2>),
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
-        let at = self.work_at(name, pick, pick_from, None, None, |ex, at, m| {
+        let pick_here = |ex: &mut Self, at: &protocol::Pose2, m: &Manipulation| {
             ex.preemptible(None, |ex| ex.pick(at, m))
-        })?;
+        };
+        let at = match self.work_at(name, pick, pick_from, None, None, pick_here) {
+            Err(Interrupt::MakeRoom { blocker, .. }) => {
+                self.make_room(name, &blocker)?;
+                // From wherever moving it left the base: a fresh stand and grasp.
+                let now = self.observe()?;
+                let p = now
+                    .objects
+                    .iter()
+                    .find(|o| o.name == name)
+                    .map(|o| o.position)
+                    .ok_or_else(|| Interrupt::Replan(format!("`{name}` is not seen")))?;
+                self.work_at(name, p, None, None, None, pick_here)?
+            }
+            r => r?,
+        };
         self.set_carry(Some(Carry {
             name: name.to_string(),
             place: Some(place),

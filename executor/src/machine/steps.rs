@@ -164,7 +164,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             EventStep::Place
         };
         match r {
-            Ok((m, choice)) => {
+            Ok((m, choice, hit)) => {
+                if picking {
+                    for n in hit {
+                        if n != object && !self.pick_blockers.contains(&n) {
+                            self.pick_blockers.push(n);
+                        }
+                    }
+                }
                 for why in &choice.refused {
                     self.count("grasp.clearance_refused");
                     self.event(step, Reason::Clearance.failed(), Some(object), why.clone());
@@ -511,6 +518,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// `retries.grasp` attempts.
     pub(super) fn pick(&mut self, at: &Pose2, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
+        self.pick_blockers.clear();
         let current = std::cell::RefCell::new(m.clone());
         let r = self.retry(
             tries,
@@ -578,9 +586,64 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Retried::Stopped(i) => Err(i),
             Retried::Exhausted => {
                 self.status.faults_recovered += 1;
-                Err(Interrupt::Replan(format!("could not pick `{}`", m.object)))
+                // The turned grasps the misses called for were refused because a task
+                // object stands in the fingers' way: move it once (`make_room`), then pick
+                // again. Another plan alone would come back to the same grasp.
+                let blocker = self
+                    .pick_blockers
+                    .iter()
+                    .find(|n| self.goals.contains_key(*n))
+                    .cloned();
+                match blocker {
+                    Some(y) if !self.made_room_for.contains(&m.object) => {
+                        self.made_room_for.push(m.object.clone());
+                        Err(Interrupt::MakeRoom {
+                            blocker: y,
+                            why: format!("could not pick `{}`", m.object),
+                        })
+                    }
+                    _ => Err(Interrupt::Replan(format!("could not pick `{}`", m.object))),
+                }
             }
         }
+    }
+
+    /// Moves task object `blocker` out of the way of the fingers at `object`: to the free
+    /// spot nearest the base that keeps `tolerances.make_room` from `object` and from its
+    /// goal, picked and placed like any action; the next plan brings it to its own goal.
+    pub(super) fn make_room(&mut self, object: &str, blocker: &str) -> Step<()> {
+        let obs = self.observe()?;
+        let at = |name: &str| {
+            obs.objects
+                .iter()
+                .find(|o| o.name == name)
+                .map(|o| o.position)
+        };
+        let (Some(x), Some(y)) = (at(object), at(blocker)) else {
+            return Err(Interrupt::Replan(format!(
+                "`{object}` or `{blocker}` is not seen: no room made"
+            )));
+        };
+        let keep = self.cfg().tolerances.make_room;
+        let goal = self.goals.get(object).copied();
+        let spot = self
+            .world
+            .free_spots(&obs, &obs.robot, None)
+            .into_iter()
+            .find(|&p| dist(p, x) >= keep && goal.is_none_or(|g| dist(p, g) >= keep));
+        let Some(spot) = spot else {
+            return Err(Interrupt::Replan(format!(
+                "no free spot {keep} m from `{object}` to move `{blocker}` to"
+            )));
+        };
+        self.count("grasp.made_room");
+        self.event(
+            EventStep::Pick,
+            EventPhase::Started,
+            Some(object),
+            format!("making room: moving `{blocker}` out of the fingers' way, to {spot:?}"),
+        );
+        self.execute_action(blocker, (y, None), (spot, None))
     }
 
     /// The grasp for retry `attempt + 1` after a miss: look at the object again (it may
