@@ -304,7 +304,7 @@ impl World {
     /// reaches and the open fingers and descending gripper clear by
     /// `objects.finger_clearance`. For a pick the object itself only has to fit between the
     /// fingers; for a place it is in the gripper, not on the table. Also returns the objects
-    /// that refused yaws would have touched.
+    /// that refused yaws would have touched (once per refusal).
     pub fn manipulation(
         &self,
         base: &Pose2,
@@ -335,10 +335,7 @@ impl World {
                 None => Ok(()),
                 Some(c) => {
                     if let robot_description::clearance::Obstacle::Object(n) = &c.obstacle {
-                        let mut h = hit.borrow_mut();
-                        if !h.contains(n) {
-                            h.push(n.clone());
-                        }
+                        hit.borrow_mut().push(n.clone());
                     }
                     Err(c.to_string())
                 }

@@ -800,15 +800,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         let at = match self.work_at(name, pick, pick_from, None, None, pick_here) {
             Err(Interrupt::MakeRoom { blocker, .. }) => {
-                self.make_room(name, &blocker)?;
+                let p = self.make_room(name, &blocker)?;
                 // From wherever moving it left the base: a fresh stand and grasp.
-                let now = self.observe()?;
-                let p = now
-                    .objects
-                    .iter()
-                    .find(|o| o.name == name)
-                    .map(|o| o.position)
-                    .ok_or_else(|| Interrupt::Replan(format!("`{name}` is not seen")))?;
                 self.work_at(name, p, None, None, None, pick_here)?
             }
             r => r?,

@@ -611,7 +611,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// Moves task object `blocker` out of the way of the fingers at `object`: to the free
     /// spot nearest the base that keeps `tolerances.make_room` from `object` and from its
     /// goal, picked and placed like any action; the next plan brings it to its own goal.
-    pub(super) fn make_room(&mut self, object: &str, blocker: &str) -> Step<()> {
+    /// Returns where `object` is seen once the room is made (the placement's confirming
+    /// look, which `seen` keeps).
+    pub(super) fn make_room(&mut self, object: &str, blocker: &str) -> Step<[f64; 2]> {
         let obs = self.observe()?;
         let at = |name: &str| {
             obs.objects
@@ -643,7 +645,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Some(object),
             format!("making room: moving `{blocker}` out of the fingers' way, to {spot:?}"),
         );
-        self.execute_action(blocker, (y, None), (spot, None))
+        self.execute_action(blocker, (y, None), (spot, None))?;
+        self.seen
+            .iter()
+            .find(|o| o.name == object)
+            .map(|o| o.position)
+            .ok_or_else(|| Interrupt::Replan(format!("`{object}` is not seen after making room")))
     }
 
     /// The grasp for retry `attempt + 1` after a miss: look at the object again (it may
