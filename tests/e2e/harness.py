@@ -97,7 +97,9 @@ class Stack:
             self.endpoint = f"tls/localhost:{free_port()}"
             self.certs = make_certs(tmp / "certs")
             self.profile = secure_profile(tmp / "profile", self.certs)
-            self.truth_file = tmp / "truth.json"
+        # Where the robot side writes the ground truth, when the tests cannot query it
+        # (the secure profile; the ROS simulator): set, `truth` reads it.
+        self.truth_file: Path | None = tmp / "truth.json" if secure else None
         self.n, self.seed = n, seed
         start, goal = generate(n, seed, TABLE, RADIUS)
         self.start_objects = objects if objects is not None else start
@@ -242,7 +244,7 @@ max_replans = {self.max_replans}
                     "--time-scale", str(self.time_scale), "--deadman-s", str(self.deadman_s),
                     "--speed", str(self.speed), "--state", str(self.tmp / "mock-state.json"),
                     "--random-faults", str(self.random_faults)]
-            if self.secure:
+            if self.truth_file is not None:
                 args += ["--truth", str(self.truth_file)]
             if self.scenario:
                 f = self.scenario if isinstance(self.scenario, Path) else (
@@ -340,9 +342,9 @@ max_replans = {self.max_replans}
         return final
 
     def truth(self) -> dict:
-        if self.secure:
-            wait_until(self.truth_file.exists, 10, "the mock's truth file")
-            return json.loads(self.truth_file.read_text())
+        if (f := self.truth_file) is not None:
+            wait_until(f.exists, 10, f"the truth file {f}")
+            return json.loads(f.read_text())
         return self._ask(self.keys.ground_truth, {"v": P.VERSION})
 
     def entries(self) -> list[dict]:

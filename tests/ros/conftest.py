@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import subprocess
 import sys
 import time
@@ -22,15 +21,9 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
 
-from harness import RADIUS, TABLE, Stack, wait_until  # noqa: E402
+from harness import RADIUS, TABLE, Stack, free_port, wait_until  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 class Master:
@@ -131,9 +124,6 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
         cfg.write_text(self.bridge_config())
         self._spawn("bridge", [py, "-m", "rearrange_bridges.ros", "bridge", "--config", str(cfg)])
 
-    def truth(self) -> dict:
-        wait_until(self.truth_file.exists, 10, "the simulator's truth file")
-        return json.loads(self.truth_file.read_text())
 
 
 
