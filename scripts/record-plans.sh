@@ -22,7 +22,7 @@ trap 'rm -rf "$work"' EXIT
 # algorithm and its iteration cap (TRLB: tree attempts; STRAP, ORLA*: expansions; MCTS:
 # iterations; iterative TRLB: TRLB runs).
 runs=(
-  "trlb 50" "strap 60" "itrlb 8" "mcts 60" "orla 3000" "orla-ga 200"
+  "trlb 50" "strap 60" "itrlb 8" "mcts 60" "orla 10000" "orla-ga 200"
 )
 out="$work/plans.jsonl"
 : >"$out"

@@ -15,11 +15,11 @@ pub const NAMES: &[&str] = &["trlb", "strap", "itrlb", "mcts", "orla", "orla-ga"
 pub const CONTRACT: &[&str] = NAMES;
 
 /// Planners that return only when their search reaches the goal, with no fast completion
-/// to fall back on: ORLA* without goal attempting. The contract holds them to solving the
-/// small scenes (n = 6); on larger ones their small-budget outcome may be "no plan within
-/// the budget" (ORLA* needs 10^5 expansions at n = 12), and where the one-buffer-per-object
-/// model has no plan (dense D = 0.4 scenes whose solutions move an object buffer to buffer)
-/// it reports its search space exhausted. Every other planner must solve every scene.
+/// to fall back on: ORLA* without goal attempting. The contract gives them a larger
+/// iteration budget and holds them to solving every scene up to n = 10 and the ring; on
+/// larger ones their outcome may be "no plan within the budget" (ORLA* needs over 10^5
+/// expansions at n = 12), and where the one-buffer-visit-per-object model has no plan it
+/// reports its search space exhausted. Every other planner must solve every scene.
 pub const EXACT: &[&str] = &["orla"];
 
 /// Options shared by the command line and the benchmark harness.

@@ -21,11 +21,22 @@
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`),
 //!   plus the stationary robot's transit term (`CostModel::transit_bound`).
-//!   Duplicates and the closed set: an in-buffer state is keyed by its status *and its
-//!   deterministic anchor* and judged on its estimate (so that an allocation failure on one
-//!   path does not lose the status altogether; what that costs and gains is measured in
-//!   BENCHMARKS.md, "ORLA*"); a deterministic state is keyed by status and judged on its
-//!   true cost.
+//!   This `h` is admissible but not consistent: a start-to-buffer move drops the object's
+//!   carry term while its lazy cost is less than that term, so a state can be expanded
+//!   before its cheapest path is found. Such a path is kept and the state expanded again
+//!   (reopening; `reopened` in the stats counts those expansions).
+//! * **Duplicates**: a deterministic state is keyed by its status and judged on true cost
+//!   (a path whose estimate is no lower than the known true cost is dropped: true costs
+//!   never undercut estimates). An in-buffer state is keyed by its status *and its
+//!   deterministic anchor*, and judged on its estimate and on the most buffers its path
+//!   held at once since the anchor (`peak`): a path is dropped only when another to the
+//!   state has no higher estimate and no higher peak. Estimates favour paths with more
+//!   buffers (the lazy cost of a buffer visit is small), and without the peak the kept
+//!   path to a status could be one whose buffers do not fit where another path's would
+//!   (a ring of eight whose only room is one buffer at its centre had no plan). When the
+//!   search would otherwise end without a plan, the dominated paths (kept aside,
+//!   `shelved`) are queued (`released` in the stats), since neither estimates nor peaks say
+//!   where buffers must fit.
 //!   The open list is ordered by [`crate::search::best_first`] (ties in `f` to the larger
 //!   `g`, then to the earlier state).
 //! * **Goal attempting** (off by default, the paper's Fig. 8 variant): TRLB from every
@@ -35,7 +46,7 @@
 //! joint optimiser) with 96 candidates each, then the cheapest point of a lattice with
 //! spacing R / 3 when no candidate is clear (dense tables), the whole segment retried once
 //! with 384; an allocated state keeps its allocation (no re-allocation when it is reached
-//! again by a cheaper estimate); one iteration of the budget is one pop of the open list.
+//! again by a cheaper estimate); one iteration of the budget is one expansion.
 //! The status model allows one buffer visit per object, so scenes whose every solution
 //! moves an object from buffer to buffer (some dense D = 0.4 scenes) have no ORLA* plan:
 //! the search then reports its space exhausted.
@@ -105,6 +116,9 @@ struct Node {
     robot: Point,
     /// For non-root nodes: the index of the previous deterministic ancestor.
     anchor: Option<usize>,
+    /// The most buffers in use at once since the anchor (0 for deterministic nodes): paths
+    /// to one status that needed more buffers at once are harder to allocate.
+    peak: usize,
     /// For allocated deterministic nodes: the concrete actions from the root.
     actions: Option<Vec<Action>>,
 }
@@ -360,11 +374,40 @@ struct Counters {
     allocations: u64,
     failed_allocations: u64,
     goal_attempts: u64,
+    /// Expansions of a state already expanded on a costlier path (reopenings).
+    reopened: u64,
+    /// Dominated paths queued when the open list ran dry.
+    released: u64,
 }
 
-/// The key of an in-buffer state's anchor in the closed set; deterministic states use
-/// [`DETERMINISTIC`] (they are keyed by status alone).
+/// The anchor part of a deterministic state's key (they are keyed by status alone).
 const DETERMINISTIC: usize = usize::MAX;
+
+/// A state as duplicates are judged: (anchor, status); the anchor is [`DETERMINISTIC`]
+/// for deterministic states.
+type Key = (usize, Vec<Status>);
+
+/// The paths kept to one in-buffer state: none of them reached it with both no more
+/// buffers at once (`peak`) and no higher estimated `g` than another.
+#[derive(Default)]
+struct Front(Vec<(usize, f64, usize)>);
+
+impl Front {
+    /// Whether a path with this peak and g is no better than one kept.
+    fn dominates(&self, peak: usize, g: f64) -> bool {
+        self.0.iter().any(|&(p, h, _)| p <= peak && h <= g)
+    }
+
+    /// Keeps node `id`'s path, dropping the paths it dominates.
+    fn insert(&mut self, peak: usize, g: f64, id: usize) {
+        self.0.retain(|&(p, h, _)| !(peak <= p && g <= h));
+        self.0.push((peak, g, id));
+    }
+
+    fn holds(&self, id: usize) -> bool {
+        self.0.iter().any(|e| e.2 == id)
+    }
+}
 
 /// One ORLA* search.
 struct Search<'a, 'i> {
@@ -374,16 +417,23 @@ struct Search<'a, 'i> {
     nodes: Vec<Node>,
     open: BinaryHeap<Open>,
     seq: u64,
-    /// Lowest estimated g per (anchor, in-buffer status): duplicates are judged on
-    /// estimates, as lazily as the method is.
-    best_g: HashMap<(usize, Vec<Status>), f64>,
-    /// Lowest true g per allocated deterministic status.
-    best_true: HashMap<Vec<Status>, f64>,
-    /// Expanded states: deterministic ones by status, in-buffer ones by (anchor, status),
-    /// matching how duplicates are judged.
-    closed: HashSet<(usize, Vec<Status>)>,
+    /// The kept paths per (anchor, in-buffer status): duplicates are judged on estimates,
+    /// as lazily as the method is, and on how many buffers they held at once.
+    fronts: HashMap<Key, Front>,
+    /// Lowest true g per deterministic status, and the node that has it.
+    best_true: HashMap<Vec<Status>, (f64, usize)>,
+    /// Dominated in-buffer paths, by state: queued if the open list runs dry.
+    shelved: HashMap<Key, Vec<usize>>,
+    /// States expanded at least once (for the `reopened` count).
+    expanded: HashSet<Key>,
     incumbent: Incumbent<'i>,
     c: Counters,
+    /// Every in-buffer child generated, kept or not: (state, peak, g, f), for the test of
+    /// how duplicates are judged.
+    #[cfg(test)]
+    generated: Vec<(Key, usize, f64, f64)>,
+    #[cfg(test)]
+    expanded_nodes: Vec<usize>,
 }
 
 impl<'a, 'i> Search<'a, 'i> {
@@ -421,21 +471,27 @@ impl<'a, 'i> Search<'a, 'i> {
             ctx,
             rng: Rng::seed_from_u64(orla.seed),
             nodes: vec![Node {
-                status: status0,
+                status: status0.clone(),
                 parent: None,
                 moved: None,
                 g: 0.0,
                 robot: robot0,
                 anchor: None,
+                peak: 0,
                 actions: Some(Vec::new()),
             }],
             open,
             seq: 0,
-            best_g: HashMap::new(),
-            best_true: HashMap::new(),
-            closed: HashSet::new(),
+            fronts: HashMap::new(),
+            shelved: HashMap::new(),
+            best_true: HashMap::from([(status0, (0.0, 0))]),
+            expanded: HashSet::new(),
             incumbent: Incumbent::new(on_improve),
             c: Counters::default(),
+            #[cfg(test)]
+            generated: Vec::new(),
+            #[cfg(test)]
+            expanded_nodes: Vec::new(),
         }
     }
 
@@ -446,6 +502,17 @@ impl<'a, 'i> Search<'a, 'i> {
             arr[a.object] = a.place;
         }
         arr
+    }
+
+    /// The state of node `id` as duplicates are judged.
+    fn key(&self, id: usize) -> Key {
+        let node = &self.nodes[id];
+        let anchor = if node.deterministic() {
+            DETERMINISTIC
+        } else {
+            node.anchor.unwrap_or(id)
+        };
+        (anchor, node.status.clone())
     }
 
     fn push(&mut self, f: f64, g: f64, node: usize) {
@@ -496,11 +563,30 @@ impl<'a, 'i> Search<'a, 'i> {
         node.actions = Some(all);
         let st = node.status.clone();
         // Compare true costs with true costs: estimates are lower.
-        if self.best_true.get(&st).is_none_or(|&b| g < b - 1e-9) {
-            self.best_true.insert(st.clone(), g);
+        if self.best_true.get(&st).is_none_or(|&(b, _)| g < b - 1e-9) {
+            self.best_true.insert(st.clone(), (g, id));
             let f = g + self.ctx.h(&st, robot);
             self.push(f, g, id);
         }
+    }
+
+    /// When the open list runs dry: queues every path kept aside as dominated, in the
+    /// order they were made; `false` when there were none. Paths are judged on estimates
+    /// and buffer counts, which say nothing of where the buffers must fit, so when every
+    /// kept path's allocation failed a dominated one may be the path whose buffers fit.
+    fn release(&mut self) -> bool {
+        let mut ids: Vec<usize> = self.shelved.drain().flat_map(|(_, v)| v).collect();
+        ids.sort_unstable();
+        for &s in &ids {
+            let node = &self.nodes[s];
+            let (peak, g) = (node.peak, node.g);
+            let f = g + self.ctx.h(&node.status, node.robot);
+            let key = self.key(s);
+            self.fronts.entry(key).or_default().insert(peak, g, s);
+            push_open(&mut self.open, &mut self.seq, f, g, s);
+        }
+        self.c.released += ids.len() as u64;
+        !ids.is_empty()
     }
 
     /// TRLB from an allocated deterministic node; an improving plan prunes the open list.
@@ -577,32 +663,54 @@ impl<'a, 'i> Search<'a, 'i> {
             let mut st = status.clone();
             st[k] = to;
             let cg = g + cost;
-            let child_det = !st.contains(&Status::InBuffer);
+            let buffers = st.iter().filter(|&&s| s == Status::InBuffer).count();
+            let child_det = buffers == 0;
             // A deterministic child of a deterministic state has an exact cost; one
             // reached through buffers has an estimate that only allocation can judge.
             let exact = child_det && det;
-            let key_anchor = if child_det { DETERMINISTIC } else { anchor };
-            if self.closed.contains(&(key_anchor, st.clone())) {
-                continue;
-            }
-            let dominated = if !child_det {
-                self.best_g
-                    .get(&(anchor, st.clone()))
-                    .is_some_and(|&b| b <= cg)
+            let peak = if det {
+                buffers
             } else {
-                exact && self.best_true.get(&st).is_some_and(|&b| b <= cg)
+                buffers.max(self.nodes[id].peak)
             };
-            if dominated {
+            let nid = self.nodes.len();
+            // Dominated: an in-buffer state by a kept path with no higher estimate and no
+            // more buffers at once; a deterministic one by a known true cost no higher than
+            // this path's estimate (which true costs never undercut). A cheaper path to a
+            // state already expanded is kept and expanded again: `h` is not consistent
+            // (module docs).
+            let dominated = if child_det {
+                self.best_true.get(&st).is_some_and(|&(b, _)| b <= cg)
+            } else {
+                self.fronts
+                    .get(&(anchor, st.clone()))
+                    .is_some_and(|f| f.dominates(peak, cg))
+            };
+            #[cfg(test)]
+            if !child_det {
+                let f = cg + ctx.h(&st, next_robot);
+                self.generated.push(((anchor, st.clone()), peak, cg, f));
+            }
+            if dominated && child_det {
                 continue;
             }
             let f = cg + ctx.h(&st, next_robot);
             if f >= self.incumbent.bound() {
                 continue;
             }
-            if !child_det {
-                self.best_g.insert((anchor, st.clone()), cg);
+            if dominated {
+                // Kept aside: the path that dominates it may yet find no buffer poses.
+                self.shelved
+                    .entry((anchor, st.clone()))
+                    .or_default()
+                    .push(nid);
+            } else if !child_det {
+                self.fronts
+                    .entry((anchor, st.clone()))
+                    .or_default()
+                    .insert(peak, cg, nid);
             } else if exact {
-                self.best_true.insert(st.clone(), cg);
+                self.best_true.insert(st.clone(), (cg, nid));
             }
             // start -> goal from an allocated deterministic state: the cost is exact and
             // the child needs no allocation.
@@ -614,9 +722,10 @@ impl<'a, 'i> Search<'a, 'i> {
             } else {
                 None
             };
-            let nid = self.nodes.len();
-            // Not `self.push`: `ctx` borrows `self` here.
-            push_open(&mut self.open, &mut self.seq, f, cg, nid);
+            if !dominated {
+                // Not `self.push`: `ctx` borrows `self` here.
+                push_open(&mut self.open, &mut self.seq, f, cg, nid);
+            }
             self.nodes.push(Node {
                 status: st,
                 parent: Some(id),
@@ -628,6 +737,7 @@ impl<'a, 'i> Search<'a, 'i> {
                 g: cg,
                 robot: next_robot,
                 anchor: Some(anchor),
+                peak: if child_det { 0 } else { peak },
                 actions,
             });
         }
@@ -639,7 +749,12 @@ impl<'a, 'i> Search<'a, 'i> {
             if let Some(r) = budget.spent(self.c.expansions) {
                 return Some(r);
             }
-            let o = self.open.pop()?;
+            let Some(o) = self.open.pop() else {
+                if self.release() {
+                    continue;
+                }
+                return None;
+            };
             if o.f >= self.incumbent.bound() {
                 continue;
             }
@@ -652,17 +767,22 @@ impl<'a, 'i> Search<'a, 'i> {
                 self.allocate(id);
                 continue;
             }
-            let key_anchor = if det {
-                DETERMINISTIC
+            // A path no longer kept (a better one to its state was found since it was
+            // queued) is not expanded.
+            let key = self.key(id);
+            let current = if det {
+                self.best_true.get(&key.1).is_some_and(|b| b.1 == id)
             } else {
-                self.nodes[id].anchor.unwrap_or(id)
+                self.fronts.get(&key).is_some_and(|f| f.holds(id))
             };
-            if !self
-                .closed
-                .insert((key_anchor, self.nodes[id].status.clone()))
-            {
+            if !current {
                 continue;
             }
+            if !self.expanded.insert(key) {
+                self.c.reopened += 1;
+            }
+            #[cfg(test)]
+            self.expanded_nodes.push(id);
             self.c.expansions += 1;
             if self.nodes[id].status.iter().all(|&s| s == Status::AtGoal) {
                 let acts = self.nodes[id].actions.clone().unwrap_or_default();
@@ -684,6 +804,8 @@ impl<'a, 'i> Search<'a, 'i> {
         stats.insert("allocations".into(), c.allocations.into());
         stats.insert("failed_allocations".into(), c.failed_allocations.into());
         stats.insert("goal_attempts".into(), c.goal_attempts.into());
+        stats.insert("reopened".into(), c.reopened.into());
+        stats.insert("released".into(), c.released.into());
         self.incumbent.finish(
             self.orla.name(),
             self.orla.seed,
@@ -719,5 +841,73 @@ impl Planner for Orla {
         let mut s = Search::new(self, problem, on_improve);
         let stopped_by = s.run(budget);
         s.finish(stopped_by)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::RobotModel;
+    use crate::instances::{GenSpec, generate};
+    use crate::scene::Table;
+
+    /// `h` is not consistent (a start-to-buffer move drops the object's carry term while
+    /// costing less than it), so a state can be expanded before its cheapest path is
+    /// found. Such a path must not be thrown away: every in-buffer path generated with `f`
+    /// below the plan's cost is matched by an expansion of its state with no higher `g`
+    /// and no more buffers at once (what A* with reopening guarantees).
+    #[test]
+    fn no_cheaper_path_to_an_expanded_state_is_thrown_away() {
+        let (mut reopened, mut checked) = (0, 0);
+        for robot in [RobotModel::Stationary, RobotModel::Mobile] {
+            for seed in 0..6 {
+                let problem = generate(&GenSpec {
+                    objects: 6,
+                    density: 0.35,
+                    table: Table {
+                        width: 1000.0,
+                        height: 1000.0,
+                    },
+                    robot,
+                    robot_start: None,
+                    manipulation_cost: 1.0,
+                    seed,
+                })
+                .unwrap();
+                let orla = Orla::default();
+                let mut ignore = |_: &Improvement<'_>| {};
+                let mut s = Search::new(&orla, &problem, &mut ignore);
+                let stop = s.run(&Budget::unlimited().with_iterations(50_000));
+                assert_eq!(stop, None, "{robot} seed {seed}: budget too small");
+                let Some(cost) = s.incumbent.cost() else {
+                    continue; // exhausted: no plan to measure paths against
+                };
+                let mut expanded: HashMap<Key, Vec<(usize, f64)>> = HashMap::new();
+                for &id in &s.expanded_nodes {
+                    let n = &s.nodes[id];
+                    expanded.entry(s.key(id)).or_default().push((n.peak, n.g));
+                }
+                for (key, peak, g, f) in &s.generated {
+                    if *f >= cost - 1e-9 {
+                        continue;
+                    }
+                    checked += 1;
+                    assert!(
+                        expanded
+                            .get(key)
+                            .is_some_and(|e| e.iter().any(|&(p, h)| p <= *peak && h <= g + 1e-9)),
+                        "{robot} seed {seed}: a path with g {g}, peak {peak}, f {f} < {cost} \
+                         to {key:?} was never expanded, nor one dominating it"
+                    );
+                }
+                reopened += s.c.reopened;
+            }
+        }
+        // Not vacuous: the instances do reach expanded states again more cheaply.
+        assert!(
+            reopened > 0 && checked > 0,
+            "reopened {reopened}, checked {checked}"
+        );
+        eprintln!("reopened {reopened}, checked {checked}");
     }
 }

@@ -26,8 +26,25 @@ fn scenes() -> Vec<(String, planner::Problem)> {
         }
         v.push((format!("trlb n=10 pair 0 {robot}"), trlb_pair(10, 0, robot)));
         v.push((format!("trlb n=20 pair 3 {robot}"), trlb_pair(20, 3, robot)));
+        v.push((format!("ring n=8 {robot}"), ring(8, robot)));
     }
     v
+}
+
+/// The scenes an exact planner must solve within its budget (anytime planners must solve
+/// every scene): up to n = 10, and the ring (which needs a buffer where there is room for
+/// only one).
+fn must_solve(label: &str, n: usize) -> bool {
+    n <= 10 || label.starts_with("ring")
+}
+
+/// The budget: anytime planners get 2000 iterations; the exact one (ORLA*, an iteration an
+/// expansion) 100 000, which its n <= 10 scenes and the rings fit in (about 300 - 900 at
+/// n = 6, 3500 - 5000 on the rings, 33 000 - 41 000 on the published n = 10 pairs, seed 7),
+/// and its n = 12 and 20 scenes do not. The deadline only guards against a hang.
+fn budget(exact: bool) -> Budget {
+    let iterations = if exact { 100_000 } else { 2_000 };
+    Budget::timeout(Duration::from_secs(120)).with_iterations(iterations)
 }
 
 #[test]
@@ -39,16 +56,16 @@ fn every_planner_returns_valid_plans() {
         for (label, problem) in &scenes {
             let (label, problem, n) = (label.as_str(), problem, problem.len());
             let planner = algorithms::by_name(name, &AlgorithmOptions::seeded(7)).unwrap();
-            let budget = Budget::timeout(Duration::from_secs(5)).with_iterations(2_000);
+            let budget = budget(exact);
             let mut improvements = Vec::new();
             let out = planner.solve_with(problem, &budget, &mut |imp| improvements.push(imp.cost));
             let plan = match out {
                 Outcome::Solved(plan) => plan,
-                // An exact planner may run out of budget on the larger scenes, and reports
-                // an exhausted search where its action model has no plan; both are
+                // An exact planner may run out of its iterations on the larger scenes, and
+                // report an exhausted search where its action model has no plan; both are
                 // checked to be what they claim, never counted as solved.
-                Outcome::TimedOut { stopped_by } if exact && n > 6 => {
-                    assert_ne!(stopped_by, StopReason::Cancelled, "{name} on {label}");
+                Outcome::TimedOut { stopped_by } if exact && !must_solve(label, n) => {
+                    assert_eq!(stopped_by, StopReason::Iterations, "{name} on {label}");
                     assert!(
                         improvements.is_empty(),
                         "{name} on {label}: improved, no plan"
@@ -56,7 +73,9 @@ fn every_planner_returns_valid_plans() {
                     unsolved += 1;
                     continue;
                 }
-                Outcome::Infeasible { reason } if exact && reason.contains("exhausted") => {
+                Outcome::Infeasible { reason }
+                    if exact && !must_solve(label, n) && reason.contains("exhausted") =>
+                {
                     assert!(
                         improvements.is_empty(),
                         "{name} on {label}: improved, no plan"
@@ -84,10 +103,14 @@ fn every_planner_returns_valid_plans() {
                 "{name} on {label}: cost {cost} below lower bound {lb}"
             );
         }
-        // Not vacuous: the arms above let an exact planner off only on n > 6 or where it
-        // exhausted its model; it must still have solved the rest.
+        // The arms above let an exact planner off only on the larger scenes; it must still
+        // have solved all the others.
+        let required = scenes
+            .iter()
+            .filter(|(l, p)| must_solve(l, p.len()))
+            .count();
         assert!(
-            unsolved < scenes.len(),
+            unsolved <= scenes.len() - required,
             "{name} solved only {} of {} scenes",
             scenes.len() - unsolved,
             scenes.len()

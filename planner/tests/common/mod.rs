@@ -73,13 +73,45 @@ pub fn separated(n: usize, robot: RobotModel, seed: u64) -> Problem {
 }
 
 pub fn problem(robot: RobotModel, r: f64, start: Vec<Point>, goal: Vec<Point>) -> Problem {
+    problem_on(TABLE, robot, r, start, goal)
+}
+
+/// `n` disks of radius 80 on a circle centred on a 600 x 600 table, neighbours 1% more than
+/// a diameter apart; each object's goal is the next one's start. Every goal is taken, so
+/// one object must go to a buffer, and one suffices (then each goal is freed in turn); the
+/// only room for it is the circle's centre.
+pub fn ring(n: usize, robot: RobotModel) -> Problem {
+    let r = 80.0;
+    let step = std::f64::consts::TAU / n as f64;
+    let circle = 1.01 * r / (step / 2.0).sin();
+    let start: Vec<Point> = (0..n)
+        .map(|i| {
+            let a = step * i as f64;
+            Point::new(300.0 + circle * a.cos(), 300.0 + circle * a.sin())
+        })
+        .collect();
+    let goal = (0..n).map(|i| start[(i + 1) % n]).collect();
+    let table = Table {
+        width: 600.0,
+        height: 600.0,
+    };
+    problem_on(table, robot, r, start, goal)
+}
+
+pub fn problem_on(
+    table: Table,
+    robot: RobotModel,
+    r: f64,
+    start: Vec<Point>,
+    goal: Vec<Point>,
+) -> Problem {
     Problem::new(Instance {
-        table: TABLE,
+        table,
         radius: r,
         manipulation_cost: 1.0,
         robot: Robot {
             model: robot,
-            start: Point::new(500.0, 0.0),
+            start: Point::new(table.width / 2.0, 0.0),
         },
         start,
         goal,
