@@ -179,6 +179,18 @@ impl CostModel {
             + self.transit_per_object(radius) * l.saturating_sub(1) as f64
     }
 
+    /// What each cycle of a [`crate::deps::CyclePacking`] adds to
+    /// [`CostModel::transit_bound`] ([`crate::Problem::lower_bound_from`]): the extra action
+    /// its first-moved object needs, `MC`, and the transit before that action,
+    /// [`CostModel::transit_per_object`]. With `c` packed cycles a plan makes at least
+    /// `l + c` actions, and the argument of [`CostModel::transit_bound`] then finds at least
+    /// `l + c - 1` transits between different objects: an optimal plan never moves one
+    /// object twice in a row (one direct move costs no more, by the triangle inequality, and
+    /// keeps the plan valid), and every plan costs at least an optimal one.
+    pub fn cycle_charge(&self, radius: f64) -> f64 {
+        self.manipulation_cost + self.transit_per_object(radius)
+    }
+
     /// The transit [`CostModel::transit_bound`] charges for each object not at goal after
     /// the first: `2R` for the stationary robot, nothing for the mobile one.
     pub fn transit_per_object(&self, radius: f64) -> f64 {

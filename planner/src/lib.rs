@@ -21,6 +21,7 @@
 pub mod algorithms;
 pub mod budget;
 pub mod cost;
+pub mod deps;
 pub mod geometry;
 pub mod incumbent;
 pub mod instances;

@@ -20,11 +20,15 @@
 //!   [`crate::search::refine`]). The state is re-queued with its true cost, or dropped when
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`),
-//!   plus the stationary robot's transit term (`CostModel::transit_bound`).
+//!   plus the stationary robot's transit term (`CostModel::transit_bound`), plus the cycle
+//!   term of `Problem::lower_bound_from` over the cycles among known poses. Unlike STRAP,
+//!   no pathmax: the search reopens states, which is what makes an inconsistent `h` safe,
+//!   and pathmax's ties between parent and children (broken to the larger `g`) doubled the
+//!   reopenings (15,057 expansions against 8,161 on the behaviour set's stationary n = 8).
 //!   This `h` is admissible but not consistent: a start-to-buffer move drops the object's
-//!   carry term while its lazy cost is less than that term, so a state can be expanded
-//!   before its cheapest path is found. Such a path is kept and the state expanded again
-//!   (reopening; `reopened` in the stats counts those expansions).
+//!   carry term while its lazy cost is less than that term (and may break a cycle), so a
+//!   state can be expanded before its cheapest path is found. Such a path is kept and the
+//!   state expanded again (reopening; `reopened` in the stats counts those expansions).
 //! * **Duplicates**: a deterministic state is keyed by its status and judged on true cost
 //!   (a path whose estimate is no lower than the known true cost is dropped: true costs
 //!   never undercut estimates). An in-buffer state is keyed by its status *and its
@@ -53,6 +57,7 @@
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
+use crate::deps::CyclePacking;
 use crate::geometry::Point;
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats};
@@ -188,7 +193,23 @@ impl Ctx<'_> {
         self.scene.free_among(self.goal[k], others)
     }
 
+    /// The packed cycles of the dependency graph among the known poses (a buffered object
+    /// is taken to be at its goal, so it is no vertex and blocks no one: goals are disjoint).
+    fn cycles(&self, status: &[Status]) -> CyclePacking {
+        let known: Vec<Point> = (0..status.len())
+            .map(|j| self.pose(status, j).unwrap_or(self.goal[j]))
+            .collect();
+        CyclePacking::of(self.scene, &known, self.goal)
+    }
+
     fn h(&self, status: &[Status], robot: Point) -> f64 {
+        self.h_with(status, robot, self.cycles(status).count)
+    }
+
+    /// `h` with `cycles` packed cycles among the known poses (`Problem::lower_bound_from`'s
+    /// cycle term: each needs an extra action; the argument holds with buffers unknown,
+    /// since the cycles are among known poses).
+    fn h_with(&self, status: &[Status], robot: Point, cycles: usize) -> f64 {
         let mc = self.cm.manipulation_cost;
         let mut sum = 0.0;
         let mut approach = f64::INFINITY;
@@ -212,7 +233,8 @@ impl Ctx<'_> {
         // The stationary transit term of `CostModel::transit_bound`: each further object
         // costs at least 2R of true travel (the lazy costs only undercharge, so `f` stays
         // below the true cost of every completion).
-        let transit = self.cm.transit_per_object(self.scene.radius) * (open.max(1) - 1) as f64;
+        let transit = self.cm.transit_per_object(self.scene.radius) * (open.max(1) - 1) as f64
+            + self.cm.cycle_charge(self.scene.radius) * cycles as f64;
         if open == 0 {
             0.0
         } else if any_buffer {
@@ -637,6 +659,10 @@ impl<'a, 'i> Search<'a, 'i> {
         );
         let ctx = &self.ctx;
         let mc = ctx.cm.manipulation_cost;
+        // A child keeps the parent's packed cycles but the one holding the object it
+        // moves. No pathmax: the search reopens states anyway, and raising children to
+        // their parent's `f` made ties that cost more reopenings than it saved (module docs).
+        let packing = ctx.cycles(&status);
         for k in 0..status.len() {
             if status[k] == Status::AtGoal || last == Some(k) {
                 continue;
@@ -686,15 +712,14 @@ impl<'a, 'i> Search<'a, 'i> {
                     .get(&(anchor, st.clone()))
                     .is_some_and(|f| f.dominates(peak, cg))
             };
+            let f = cg + ctx.h_with(&st, next_robot, packing.after_moving(k));
             #[cfg(test)]
             if !child_det {
-                let f = cg + ctx.h(&st, next_robot);
                 self.generated.push(((anchor, st.clone()), peak, cg, f));
             }
             if dominated && child_det {
                 continue;
             }
-            let f = cg + ctx.h(&st, next_robot);
             if f >= self.incumbent.bound() {
                 continue;
             }

@@ -5,6 +5,7 @@
 //! arrangements on the table and collision-free, one goal per object.
 
 use crate::cost::CostModel;
+use crate::deps::CyclePacking;
 use crate::geometry::Point;
 use crate::scene::{Scene, Table};
 use thiserror::Error;
@@ -232,8 +233,21 @@ impl Problem {
             .transit_bound(robot, current, &self.goal, self.scene.radius)
     }
 
-    /// A lower bound on the cost of every valid plan of this problem.
+    /// A lower bound on the cost of every valid plan from `robot` and `current`:
+    /// [`Problem::transit_bound_from`] plus [`CostModel::cycle_charge`] for each cycle of
+    /// the dependency graph's [`CyclePacking`] (the argument is there). Admissible, but not
+    /// consistent: a move into a buffer can break a cycle and so drop `MC + 2R` while the
+    /// move's cost covers only `MC` of it beyond what the transit bound already takes, so a
+    /// search applies it with pathmax (a child's `f` is at least its parent's).
+    pub fn lower_bound_from(&self, robot: Point, current: &[Point]) -> f64 {
+        let cycles = CyclePacking::of(&self.scene, current, &self.goal).count;
+        self.transit_bound_from(robot, current)
+            + cycles as f64 * self.cost_model().cycle_charge(self.scene.radius)
+    }
+
+    /// A lower bound on the cost of every valid plan of this problem
+    /// ([`Problem::lower_bound_from`] the start).
     pub fn lower_bound(&self) -> f64 {
-        self.transit_bound_from(self.robot.start, &self.start)
+        self.lower_bound_from(self.robot.start, &self.start)
     }
 }

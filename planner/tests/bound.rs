@@ -1,13 +1,14 @@
 //! The lower bound (`Problem::lower_bound`, `CostModel::transit_bound`): never above the cost
 //! of a valid plan (the brute-force best order on buffer-free instances, and every plan the
-//! planners find), never below Eq. A.2, and consistent along every action of valid plans,
-//! for both robots. Every plan is checked with the validator.
+//! planners find), never below Eq. A.2; the transit bound consistent along every action of
+//! valid plans, the cycle term admissible from every state they pass through, for both
+//! robots. Every plan is checked with the validator.
 
 mod common;
 
 use common::*;
 use planner::algorithms::{self, AlgorithmOptions};
-use planner::{Budget, Plan, Problem, RobotModel};
+use planner::{Budget, Plan, Point, Problem, RobotModel};
 use std::time::Duration;
 
 const BOTH: [RobotModel; 2] = [RobotModel::Stationary, RobotModel::Mobile];
@@ -66,6 +67,7 @@ fn scenes() -> Vec<Problem> {
             v.push(generated(n, d, robot, 300 + n as u64));
         }
         v.push(trlb_pair(10, 1, robot));
+        v.push(ring(8, robot));
     }
     v
 }
@@ -127,4 +129,71 @@ fn the_bounds_are_consistent_along_every_action_of_valid_plans() {
         }
     }
     assert!(checked > 100, "only {checked} actions checked");
+}
+
+/// From every state a valid plan passes through, the full bound (with the cycle term) is
+/// at most what the rest of the plan costs; and the cycle term does count cycles there.
+#[test]
+fn the_cycle_bound_is_at_most_the_rest_of_every_valid_plan() {
+    let (mut checked, mut with_cycles) = (0, 0);
+    for p in scenes() {
+        let cm = p.cost_model();
+        for plan in plans(&p) {
+            let mut arr = p.start().to_vec();
+            let mut robot = p.robot().start;
+            let mut rest = plan.cost;
+            for a in &plan.actions {
+                let h = p.lower_bound_from(robot, &arr);
+                assert!(
+                    h <= rest + 1e-9 * rest.max(1.0),
+                    "{} on n={}: bound {h} above the rest of the plan, {rest}",
+                    plan.algorithm,
+                    p.len()
+                );
+                if h > p.transit_bound_from(robot, &arr) + 1e-9 {
+                    with_cycles += 1;
+                }
+                rest -= cm.action_cost(robot, a.pick, a.place);
+                arr[a.object] = a.place;
+                robot = a.place;
+                checked += 1;
+            }
+            assert!(
+                rest.abs() < 1e-6 * plan.cost,
+                "the actions' costs sum to the plan's"
+            );
+        }
+    }
+    assert!(
+        checked > 100 && with_cycles > 10,
+        "{checked} states checked, {with_cycles} with a cycle counted"
+    );
+}
+
+/// A swap and the ring: one cycle each, so every plan has an action more than it has
+/// objects, and the bound says so (`MC`, and `2R` of transit for the stationary robot).
+#[test]
+fn a_cycle_adds_an_action_to_the_bound() {
+    for robot in BOTH {
+        let (a, b) = (Point::new(300.0, 500.0), Point::new(420.0, 500.0));
+        let swap = problem(robot, 50.0, vec![a, b], vec![b, a]);
+        for p in [swap, ring(8, robot)] {
+            let transit = p.transit_bound_from(p.robot().start, p.start());
+            let charge = p.cost_model().manipulation_cost
+                + match robot {
+                    RobotModel::Stationary => 2.0 * p.scene().radius,
+                    RobotModel::Mobile => 0.0,
+                };
+            let lb = p.lower_bound();
+            assert!(
+                (lb - transit - charge).abs() < 1e-9 * lb,
+                "{robot} n={}: bound {lb}, transit bound {transit}, one cycle {charge}",
+                p.len()
+            );
+            for plan in plans(&p) {
+                assert!(plan.actions.len() > p.len(), "{}", plan.algorithm);
+                assert!(plan.cost >= lb - 1e-9 * lb, "{}", plan.algorithm);
+            }
+        }
+    }
 }

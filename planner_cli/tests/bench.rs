@@ -66,6 +66,13 @@ fn runs_report_and_resume() {
             r.id
         );
         assert!(c >= lbt - 1e-6 * lbt, "{} below its transit bound", r.id);
+        let lbc = r.lower_bound_cycles.expect("the cycle bound is reported");
+        assert!(
+            lbc >= lbt - 1e-9,
+            "{}: cycle bound below the transit bound",
+            r.id
+        );
+        assert!(c >= lbc - 1e-6 * lbc, "{} below its cycle bound", r.id);
         assert!(
             (r.trace.last().unwrap().1 - c).abs() < 1e-6 * c,
             "{}: the trace ends at the returned cost",

@@ -3,15 +3,19 @@
 //!
 //! * **State**: the arrangement and the robot pose (where the last place left the robot).
 //!   `g` is Eq. A.1 along the path, `h` is
-//!   [`CostModel::transit_bound`](crate::cost::CostModel::transit_bound) (Eq. A.2 plus the
+//!   [`Problem::lower_bound_from`](crate::Problem::lower_bound_from): Eq. A.2 plus the
 //!   robot's approach to the nearest object not at goal, plus `2R` for each further object
-//!   for the stationary robot), which is consistent, so a popped state's
-//!   `g` is optimal within the graph the search has generated.
+//!   (stationary robot; `CostModel::transit_bound`), plus `MC` (and `2R`, stationary) for
+//!   each cycle of a packing of the dependency graph. The last term is admissible but not
+//!   consistent (a move into a buffer may break a cycle), so a child's `f` is pathmaxed to
+//!   at least its parent's: `f` never falls along a path.
 //! * **Open list**: ordered by [`crate::search::best_first`] (`f = g + h`, ties to the
 //!   larger `g`, then to the earlier generated state), so the order never depends on
-//!   hashing. A state generated again keeps its lower-`g` (same `h`, so lower-`f`) version;
-//!   stale heap entries are skipped when popped. Closed states are never reopened (sound
-//!   for a consistent heuristic).
+//!   hashing. A state generated again keeps its lower-`g` version; stale heap entries are
+//!   skipped when popped. Closed states are never reopened: exact with the transit bound
+//!   alone (consistent); with the cycle term a state may be closed before its cheapest
+//!   path arrives, which costs optimality of the A* part only, not soundness of pruning
+//!   (`f` never exceeds the cost of a completion) nor goal attempting.
 //! * **Successors** ([`successors`]): each object not at goal, except the one moved to reach
 //!   this state (rule 1), goes to its goal if free, else to sampled buffers; an object
 //!   already in a buffer only samples poses where it would have collided with the
@@ -29,13 +33,15 @@
 //!   pruning bound.
 //!
 //! Children's `h` comes from [`ChildHeuristic`] (O(1) per buffer child, O(n) per goal
-//! child, checked against the full bound in debug builds).
+//! child, checked against the full transit bound in debug builds) and the parent's cycle
+//! packing (O(n^2) once per expansion, O(1) per child).
 //!
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::{ChildHeuristic, CostModel};
+use crate::deps::CyclePacking;
 use crate::geometry::{Point, all_at_goal};
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats};
@@ -241,6 +247,8 @@ struct Pending {
     arr: Vec<Point>,
     robot: Point,
     g: f64,
+    /// `g` plus the bound, pathmaxed (the children's `f` starts from it).
+    f: f64,
     action: Option<Action>,
     arr_hash: u128,
 }
@@ -356,6 +364,7 @@ impl<'p, 'i> Search<'p, 'i> {
             arr: start,
             robot: self.problem.robot().start,
             g: 0.0,
+            f: self.problem.lower_bound(),
             action: None,
             arr_hash,
         }
@@ -381,6 +390,7 @@ impl<'p, 'i> Search<'p, 'i> {
                 arr,
                 robot: o.action.place,
                 g: o.g,
+                f: o.f,
                 action: Some(o.action),
                 arr_hash: o.arr_hash,
             });
@@ -497,7 +507,7 @@ impl<'p, 'i> Search<'p, 'i> {
 
     /// Generates the children of closed state `id` and pushes those that neither the
     /// bound nor a cheaper copy rule out.
-    fn expand(&mut self, id: usize, robot: Point, g: f64, arr_hash: u128) {
+    fn expand(&mut self, id: usize, robot: Point, g: f64, parent_f: f64, arr_hash: u128) {
         let goal = self.problem.goal();
         let last_moved = self.closed[id].action.map(|a| a.object);
         let moved_in = self.moved_in(id);
@@ -521,6 +531,10 @@ impl<'p, 'i> Search<'p, 'i> {
         let parent_arr = self.closed[id].arr.clone();
         let transit = cm.transit_per_object(self.scene.radius);
         let child_h = ChildHeuristic::new(cm, &parent_arr, goal, transit);
+        // The cycle term of `Problem::lower_bound_from`: a child keeps the parent's packed
+        // cycles but the one holding the object it moved.
+        let cycles = CyclePacking::of(&self.scene, &parent_arr, goal);
+        let charge = cm.cycle_charge(self.scene.radius);
         for a in succ {
             self.c.generated += 1;
             let cg = g + cm.action_cost(robot, a.pick, a.place);
@@ -534,7 +548,9 @@ impl<'p, 'i> Search<'p, 'i> {
                 },
                 "incremental h disagrees with the transit bound"
             );
-            let f = cg + ch;
+            // Pathmax: the cycle term is not consistent, and a child's completions are its
+            // parent's, so the parent's `f` bounds them too.
+            let f = (cg + ch + cycles.after_moving(a.object) as f64 * charge).max(parent_f);
             if f >= bound {
                 self.c.pruned += 1;
                 continue;
@@ -598,7 +614,7 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             // An empty open list ends the search with no limit hit.
             let p = next.take().or_else(|| self.pop())?;
-            let (robot, g, arr_hash) = (p.robot, p.g, p.arr_hash);
+            let (robot, g, f, arr_hash) = (p.robot, p.g, p.f, p.arr_hash);
             let id = self.close(p);
             if all_at_goal(&self.closed[id].arr, self.problem.goal()) {
                 // A popped goal state ends A*.
@@ -609,7 +625,7 @@ impl<'p, 'i> Search<'p, 'i> {
             if self.cfg.goal_attempting {
                 self.attempt_goal(id, robot, g, budget);
             }
-            self.expand(id, robot, g, arr_hash);
+            self.expand(id, robot, g, f, arr_hash);
         }
     }
 

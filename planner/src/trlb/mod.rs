@@ -17,11 +17,11 @@
 //! what STRAP's goal attempting needs.
 
 pub mod alloc;
-pub mod deps;
 pub mod rbm;
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
+use crate::deps::DepGraph;
 use crate::geometry::{Point, arrangement_key};
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats, reverse_actions};
@@ -83,7 +83,7 @@ pub fn attempt(
     budget: &Budget,
     travel: Option<TravelAware<'_>>,
 ) -> Result<Attempt, StopReason> {
-    let graph = deps::DepGraph::build(scene, from, target);
+    let graph = DepGraph::build(scene, from, target);
     let guide = travel.map(|t| rbm::Guide {
         cost: t.cost,
         robot: t.robot,

@@ -2,9 +2,9 @@
 //! objects reach their targets that keeps the number of objects parked in buffers at any
 //! moment low, and the to-buffer / to-goal steps it implies.
 
-use super::deps::DepGraph;
 use crate::budget::{Budget, StopReason};
 use crate::cost::CostModel;
+use crate::deps::DepGraph;
 use crate::geometry::Point;
 use crate::rng::Rng;
 use std::collections::HashSet;

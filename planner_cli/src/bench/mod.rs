@@ -120,10 +120,14 @@ pub struct RunResult {
     /// Eq. A.2 with the approach (`CostModel::heuristic`) at the start: the bound of the
     /// first round, kept for comparison with its results.
     pub lower_bound: f64,
-    /// `Problem::lower_bound` at the start (Eq. A.2 plus the stationary transit term);
+    /// `Problem::transit_bound_from` the start (Eq. A.2 plus the stationary transit term);
     /// absent in results recorded before it existed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lower_bound_transit: Option<f64>,
+    /// `Problem::lower_bound` (the transit bound plus the cycle term), the bound the
+    /// planners search with; absent in results recorded before it existed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lower_bound_cycles: Option<f64>,
     pub time_to_first_s: Option<f64>,
     pub time_best_s: Option<f64>,
     pub total_s: f64,
@@ -273,6 +277,7 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
         buffer_moves: None,
         lower_bound: 0.0,
         lower_bound_transit: None,
+        lower_bound_cycles: None,
         time_to_first_s: None,
         time_best_s: None,
         total_s: 0.0,
@@ -290,7 +295,9 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
         problem
             .cost_model()
             .heuristic(problem.robot().start, problem.start(), problem.goal());
-    res.lower_bound_transit = Some(problem.lower_bound());
+    res.lower_bound_transit =
+        Some(problem.transit_bound_from(problem.robot().start, problem.start()));
+    res.lower_bound_cycles = Some(problem.lower_bound());
     let planner = match options(&r.algorithm, r.seed) {
         Ok(p) => p,
         Err(e) => {

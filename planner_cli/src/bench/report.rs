@@ -152,7 +152,7 @@ fn against_n(results: &[RunResult]) -> Result<(String, Plots), String> {
             .push(r);
     }
     let mut md = String::from(
-        "| algorithm | robot | n | budget s | runs | success | mean cost | mean cost / LB | mean cost / LB transit | mean actions | mean buffer moves | mean time to first s | mean time to best s | max time to best s | mean states |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| algorithm | robot | n | budget s | runs | success | mean cost | mean cost / LB | mean cost / LB transit | mean cost / LB cycles | mean actions | mean buffer moves | mean time to first s | mean time to best s | max time to best s | mean states |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     // metric -> (algorithm, group) -> points
     let mut series: BTreeMap<&str, BTreeMap<(String, String), Vec<Point>>> = BTreeMap::new();
@@ -168,6 +168,9 @@ fn against_n(results: &[RunResult]) -> Result<(String, Plots), String> {
         let ratio_t = mean(&col(&|r| {
             r.cost.zip(r.lower_bound_transit).map(|(c, lb)| c / lb)
         }));
+        let ratio_c = mean(&col(&|r| {
+            r.cost.zip(r.lower_bound_cycles).map(|(c, lb)| c / lb)
+        }));
         let acts = mean(&col(&|r| r.actions.map(|a| a as f64)));
         let bufs = mean(&col(&|r| r.buffer_moves.map(|a| a as f64)));
         let first = mean(&col(&|r| r.time_to_first_s));
@@ -176,7 +179,7 @@ fn against_n(results: &[RunResult]) -> Result<(String, Plots), String> {
         let max_t = best_t.iter().copied().fold(f64::NAN, f64::max);
         let states = mean(&col(&|r| r.states_stored.map(|s| s as f64)));
         md.push_str(&format!(
-            "| {alg} | {robot} | {n} | {budget} | {} | {:.0}% | {cost:.1} | {ratio:.3} | {ratio_t:.3} | {acts:.1} | {bufs:.1} | {first:.5} | {time:.4} | {max_t:.4} | {states:.0} |\n",
+            "| {alg} | {robot} | {n} | {budget} | {} | {:.0}% | {cost:.1} | {ratio:.3} | {ratio_t:.3} | {ratio_c:.3} | {acts:.1} | {bufs:.1} | {first:.5} | {time:.4} | {max_t:.4} | {states:.0} |\n",
             rs.len(),
             100.0 * succ
         ));
