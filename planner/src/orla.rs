@@ -21,14 +21,14 @@
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`),
 //!   plus the stationary robot's transit term (`CostModel::transit_bound`), plus the cycle
-//!   term of `Problem::lower_bound_from` over the cycles among known poses. Unlike STRAP,
-//!   no pathmax: the search reopens states, which is what makes an inconsistent `h` safe,
-//!   and pathmax's ties between parent and children (broken to the larger `g`) doubled the
-//!   reopenings (15,057 expansions against 8,161 on the behaviour set's stationary n = 8).
+//!   term of `Problem::lower_bound_from` over the cycles among known poses.
 //!   This `h` is admissible but not consistent: a start-to-buffer move drops the object's
 //!   carry term while its lazy cost is less than that term (and may break a cycle), so a
 //!   state can be expanded before its cheapest path is found. Such a path is kept and the
 //!   state expanded again (reopening; `reopened` in the stats counts those expansions).
+//!   Unlike STRAP, no pathmax: reopening is what makes an inconsistent `h` safe here, and
+//!   pathmax's ties between parent and children (broken to the larger `g`) doubled the
+//!   reopenings (15,057 expansions against 8,161 on the behaviour set's stationary n = 8).
 //! * **Duplicates**: a deterministic state is keyed by its status and judged on true cost
 //!   (a path whose estimate is no lower than the known true cost is dropped: true costs
 //!   never undercut estimates). An in-buffer state is keyed by its status *and its
@@ -426,6 +426,11 @@ impl Front {
         self.0.push((peak, g, id));
     }
 
+    /// Keeps node `id`'s path beside those that dominate it (a released path).
+    fn keep(&mut self, peak: usize, g: f64, id: usize) {
+        self.0.push((peak, g, id));
+    }
+
     fn holds(&self, id: usize) -> bool {
         self.0.iter().any(|e| e.2 == id)
     }
@@ -592,8 +597,8 @@ impl<'a, 'i> Search<'a, 'i> {
         }
     }
 
-    /// When the open list runs dry: queues every path kept aside as dominated, in the
-    /// order they were made; `false` when there were none. Paths are judged on estimates
+    /// When the open list runs dry without a plan: queues every path kept aside as
+    /// dominated, in the order they were made; `false` when there were none. Paths are judged on estimates
     /// and buffer counts, which say nothing of where the buffers must fit, so when every
     /// kept path's allocation failed a dominated one may be the path whose buffers fit.
     fn release(&mut self) -> bool {
@@ -604,7 +609,7 @@ impl<'a, 'i> Search<'a, 'i> {
             let (peak, g) = (node.peak, node.g);
             let f = g + self.ctx.h(&node.status, node.robot);
             let key = self.key(s);
-            self.fronts.entry(key).or_default().insert(peak, g, s);
+            self.fronts.entry(key).or_default().keep(peak, g, s);
             push_open(&mut self.open, &mut self.seq, f, g, s);
         }
         self.c.released += ids.len() as u64;
@@ -775,7 +780,9 @@ impl<'a, 'i> Search<'a, 'i> {
                 return Some(r);
             }
             let Some(o) = self.open.pop() else {
-                if self.release() {
+                // Kept-aside paths are a way to some plan, not to a better one: with a plan
+                // in hand (goal attempting) the search ends as A* does.
+                if self.incumbent.cost().is_none() && self.release() {
                     continue;
                 }
                 return None;
