@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs the committed benchmark configs and writes their reports: the numbers in
 # BENCHMARKS.md. Usage: scripts/bench.sh [CONFIG_NAME ...] (default: all but quick, in the
-# order below; about 45 minutes on 2 cores). Results append to benchmarks/results/NAME.jsonl,
+# order below; about 50 minutes on 2 cores). Results append to benchmarks/results/NAME.jsonl,
 # so an interrupted run resumes; delete that file to start a config afresh.
 set -euo pipefail
 cd "$(dirname "$0")/.."

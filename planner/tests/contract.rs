@@ -39,9 +39,10 @@ fn must_solve(label: &str, n: usize) -> bool {
 }
 
 /// The budget: anytime planners get 2000 iterations; the exact one (ORLA*, an iteration an
-/// expansion) 100 000, which its n <= 10 scenes and the rings fit in (about 300 - 900 at
+/// expansion) 100 000, which its n <= 10 scenes and the rings fit in (about 300 - 1400 at
 /// n = 6, 3500 - 5000 on the rings, 33 000 - 41 000 on the published n = 10 pairs, seed 7),
-/// and its n = 12 and 20 scenes do not. The deadline only guards against a hang.
+/// and its n = 12 scenes (1.7 - 6.1 * 10^5, release build, seed 7) and the n = 20 pair do
+/// not. The deadline only guards against a hang.
 fn budget(exact: bool) -> Budget {
     let iterations = if exact { 100_000 } else { 2_000 };
     Budget::timeout(Duration::from_secs(120)).with_iterations(iterations)
