@@ -57,6 +57,95 @@ impl EdgeWalk {
     }
 }
 
+impl EdgeWalk {
+    /// The perimeter balance bound: a lower bound on the walking of every plan from `robot`
+    /// and `current` that is not the carrying of an object not at goal.
+    ///
+    /// The argument. Lift the base's walk onto the real line (each leg the shorter way, so
+    /// its length is its cost) and count, at each perimeter point `x`, the legs crossing it
+    /// counter-clockwise minus clockwise. For the whole walk that is `R(x) = M + [x in the
+    /// counter-clockwise arc from the start to the final stop]`, `M` its winding number. For
+    /// an object `k` not at goal, its carries form one walk from its edge point `a_k` to
+    /// its goal's `b_k` (it rests between them where the last carry left it), so they count
+    /// `c_k(x) = m_k + [x in the counter-clockwise arc a_k -> b_k]` for some integer `m_k`.
+    /// Every other leg (the approach, the transits, any carry of an object already at goal)
+    /// then counts `R(x) - sum_k c_k(x)` in all, so together they cover `x` at least
+    /// `|R(x) - sum_k c_k(x)|` times, and their length is at least its integral over the
+    /// perimeter. The integers `M` and `m_k` enter only as one constant, so the bound
+    /// minimises over that constant (a weighted median of the count) and over the final stop,
+    /// which is the goal of the last object moved: some object's goal. The carries
+    /// themselves are not counted here (Eq. A.2 counts them), so the two add up; the approach
+    /// term of Eq. A.2 bounds the same legs and the larger of the two is kept.
+    ///
+    /// O(n log n) to sort the arcs, then O(n) per candidate final stop: O(n^2) in all.
+    pub fn balance_bound(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
+        let perimeter = self.table.perimeter();
+        // The arcs' net count as +1/-1 steps at their ends (an arc through 0 also steps
+        // at 0 and `perimeter`): the count on each piece between sorted positions.
+        let mut steps: Vec<(f64, i64)> = Vec::new();
+        let arc_steps = |from: f64, to: f64, sign: i64, out: &mut Vec<(f64, i64)>| {
+            out.push((from, sign));
+            out.push((to, -sign));
+            if to < from {
+                out.push((0.0, sign));
+                out.push((perimeter, -sign));
+            }
+        };
+        let mut open = 0;
+        for (p, g) in current.iter().zip(goal) {
+            if !p.same_place(*g) {
+                open += 1;
+                arc_steps(self.arc(*p), self.arc(*g), -1, &mut steps);
+            }
+        }
+        if open == 0 {
+            return 0.0;
+        }
+        steps.push((0.0, 0));
+        steps.push((perimeter, 0));
+        let s0 = self.arc(robot);
+        let mut best = f64::INFINITY;
+        let mut stops: Vec<f64> = goal.iter().map(|g| self.arc(*g)).collect();
+        stops.sort_by(f64::total_cmp);
+        stops.dedup();
+        let mut all = Vec::with_capacity(steps.len() + 4);
+        for &sf in &stops {
+            all.clear();
+            all.extend_from_slice(&steps);
+            if sf != s0 {
+                arc_steps(s0, sf, 1, &mut all);
+            }
+            all.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // The count on each piece, weighted by the piece's length.
+            let mut pieces: Vec<(i64, f64)> = Vec::with_capacity(all.len());
+            let mut count = 0i64;
+            for w in all.windows(2) {
+                count += w[0].1;
+                let len = w[1].0 - w[0].0;
+                if len > 0.0 {
+                    pieces.push((count, len));
+                }
+            }
+            pieces.sort_by_key(|&(c, _)| c);
+            // min over the constant K of sum len * |count + K|: K = -(weighted median).
+            let mut acc = 0.0;
+            let median = pieces
+                .iter()
+                .find(|&&(_, len)| {
+                    acc += len;
+                    acc >= perimeter / 2.0
+                })
+                .map_or(0, |&(c, _)| c);
+            let walk: f64 = pieces
+                .iter()
+                .map(|&(c, len)| len * (c - median).abs() as f64)
+                .sum();
+            best = best.min(walk);
+        }
+        best
+    }
+}
+
 impl TravelCost for EdgeWalk {
     fn travel(&self, a: Point, b: Point) -> f64 {
         self.table.edge_walk(a, b)
@@ -177,6 +266,25 @@ impl CostModel {
             .count();
         self.heuristic(robot, current, goal)
             + self.transit_per_object(radius) * l.saturating_sub(1) as f64
+    }
+
+    /// What the perimeter balance bound ([`EdgeWalk::balance_bound`]) adds to
+    /// [`CostModel::transit_bound`], which already charges the approach for the same legs:
+    /// the excess of the balance over the approach, mobile robot only (0 stationary).
+    pub fn balance_excess(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
+        let Travel::Mobile(walk) = self.travel else {
+            return 0.0;
+        };
+        let approach = current
+            .iter()
+            .zip(goal)
+            .filter(|(p, g)| !p.same_place(**g))
+            .map(|(p, _)| self.tc(robot, *p))
+            .fold(f64::INFINITY, f64::min);
+        if approach.is_infinite() {
+            return 0.0;
+        }
+        (walk.balance_bound(robot, current, goal) - approach).max(0.0)
     }
 
     /// What each cycle of a [`crate::deps::CyclePacking`] adds to

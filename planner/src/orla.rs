@@ -21,7 +21,9 @@
 //!   some buffer has no pose.
 //! * **Heuristic**: Eq. A.2 over the known poses (a buffered object contributes only `MC`),
 //!   plus the stationary robot's transit term (`CostModel::transit_bound`), plus the cycle
-//!   term of `Problem::lower_bound_from` over the cycles among known poses.
+//!   term of `Problem::lower_bound_from` over the cycles among known poses, and in
+//!   deterministic states (every pose known) the mobile robot's perimeter balance term
+//!   (`CostModel::balance_excess`).
 //!   This `h` is admissible but not consistent: a start-to-buffer move drops the object's
 //!   carry term while its lazy cost is less than that term (and may break a cycle), so a
 //!   state can be expanded before its cheapest path is found. Such a path is kept and the
@@ -240,7 +242,12 @@ impl Ctx<'_> {
         } else if any_buffer {
             sum + transit
         } else {
-            sum + approach + transit
+            // Every pose is known: the mobile balance term applies too (it needs every
+            // object's edge point).
+            let arr: Vec<Point> = (0..status.len())
+                .map(|j| self.pose(status, j).unwrap_or(self.goal[j]))
+                .collect();
+            sum + approach + transit + self.cm.balance_excess(robot, &arr, self.goal)
         }
     }
 

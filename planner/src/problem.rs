@@ -239,8 +239,24 @@ impl Problem {
     /// consistent: a move into a buffer can break a cycle and so drop `MC + 2R` while the
     /// move's cost covers only `MC` of it beyond what the transit bound already takes, so a
     /// search applies it with pathmax (a child's `f` is at least its parent's).
+    ///
+    /// For the mobile robot it also adds [`CostModel::balance_excess`], the perimeter balance
+    /// bound's excess over the approach (the walking back that carries in one direction
+    /// force); it is not consistent either.
     pub fn lower_bound_from(&self, robot: Point, current: &[Point]) -> f64 {
         let cycles = CyclePacking::of(&self.scene, current, &self.goal).count;
+        self.lower_bound_with(robot, current, cycles)
+    }
+
+    /// [`Problem::lower_bound_from`] with the packing's cycle count already known.
+    pub fn lower_bound_with(&self, robot: Point, current: &[Point], cycles: usize) -> f64 {
+        self.cycle_bound_with(robot, current, cycles)
+            + self.cost_model().balance_excess(robot, current, &self.goal)
+    }
+
+    /// The bound without the mobile balance term: the transit bound plus the cycle term
+    /// (what STRAP's children get incrementally).
+    pub fn cycle_bound_with(&self, robot: Point, current: &[Point], cycles: usize) -> f64 {
         self.transit_bound_from(robot, current)
             + cycles as f64 * self.cost_model().cycle_charge(self.scene.radius)
     }

@@ -40,7 +40,7 @@ fn the_bound_is_at_most_the_best_order_on_buffer_free_instances() {
         }
     }
     for (robot, n, o, t) in ratios {
-        eprintln!("{robot} n={n}: best order / Eq. A.2 {o:.3}, / transit bound {t:.3}");
+        eprintln!("{robot} n={n}: best order / Eq. A.2 {o:.3}, / the bound {t:.3}");
     }
 }
 
@@ -196,4 +196,42 @@ fn a_cycle_adds_an_action_to_the_bound() {
             }
         }
     }
+}
+
+/// Objects near the bottom edge whose goals are up the right edge: every carry walks the
+/// base counter-clockwise, so between carries it must walk back (or all the way round).
+/// Eq. A.2 and the transit bound charge none of that walk for the mobile robot; the
+/// perimeter balance bound charges most of it, and stays below the best order.
+#[test]
+fn the_mobile_bound_charges_the_walk_back_of_one_way_carries() {
+    let start: Vec<Point> = (0..4)
+        .map(|i| Point::new(150.0 + 120.0 * i as f64, 60.0))
+        .collect();
+    let goal: Vec<Point> = (0..4)
+        .map(|i| Point::new(940.0, 350.0 + 120.0 * i as f64))
+        .collect();
+    let p = problem(RobotModel::Mobile, 50.0, start, goal);
+    let opt = best_buffer_free(&p).expect("no goal overlaps a start");
+    let (lb, transit) = (
+        p.lower_bound(),
+        p.transit_bound_from(p.robot().start, p.start()),
+    );
+    // Each of the three walks back is about 1000 long (arc 1350-1710 back to 150-510).
+    assert!(
+        lb >= transit + 2500.0,
+        "bound {lb} adds too little to the transit bound {transit} (best order {opt})"
+    );
+    assert!(
+        lb <= opt * (1.0 + 1e-9),
+        "bound {lb} above the best order {opt}"
+    );
+    for plan in plans(&p) {
+        assert!(
+            plan.cost >= lb - 1e-9 * lb,
+            "{}: {} below {lb}",
+            plan.algorithm,
+            plan.cost
+        );
+    }
+    eprintln!("best order {opt:.1}, bound {lb:.1}, transit bound {transit:.1}");
 }

@@ -9,6 +9,9 @@
 //!   each cycle of a packing of the dependency graph. The last term is admissible but not
 //!   consistent (a move into a buffer may break a cycle), so a child's `f` is pathmaxed to
 //!   at least its parent's: `f` never falls along a path.
+//!   For the mobile robot the perimeter balance term of the bound is too dear per child
+//!   (O(n^2)); it is computed once per expansion and prunes the expansion against the
+//!   incumbent.
 //! * **Open list**: ordered by [`crate::search::best_first`] (`f = g + h`, ties to the
 //!   larger `g`, then to the earlier generated state), so the order never depends on
 //!   hashing. A state generated again keeps its lower-`g` version; stale heap entries are
@@ -359,12 +362,16 @@ impl<'p, 'i> Search<'p, 'i> {
             .iter()
             .enumerate()
             .fold(0u128, |h, (i, p)| h ^ zob(i, *p));
+        let robot = self.problem.robot().start;
+        let cycles = CyclePacking::of(&self.scene, &start, self.problem.goal()).count;
+        // The bound the children get (no balance term), so pathmax starts level.
+        let f = self.problem.cycle_bound_with(robot, &start, cycles);
         Pending {
             parent: None,
             arr: start,
-            robot: self.problem.robot().start,
+            robot,
             g: 0.0,
-            f: self.problem.lower_bound(),
+            f,
             action: None,
             arr_hash,
         }
@@ -509,6 +516,25 @@ impl<'p, 'i> Search<'p, 'i> {
     /// bound nor a cheaper copy rule out.
     fn expand(&mut self, id: usize, robot: Point, g: f64, parent_f: f64, arr_hash: u128) {
         let goal = self.problem.goal();
+        let bound = self.incumbent.bound();
+        let cm = self.cm;
+        let parent_arr = self.closed[id].arr.clone();
+        // The cycle term of `Problem::lower_bound_from`: a child keeps the parent's packed
+        // cycles but the one holding the object it moved.
+        let cycles = CyclePacking::of(&self.scene, &parent_arr, goal);
+        let charge = cm.cycle_charge(self.scene.radius);
+        // The parent's full bound, with the mobile balance term the children's incremental
+        // `h` leaves out (O(n^2), once per expansion), prunes the whole expansion when the
+        // incumbent is no worse. Not pathmaxed into the children: they would all tie at it
+        // and be taken costliest first (mobile n = 20-50 plans got 12-17% dearer).
+        if g + self
+            .problem
+            .lower_bound_with(robot, &parent_arr, cycles.count)
+            >= bound
+        {
+            self.c.pruned += 1;
+            return;
+        }
         let last_moved = self.closed[id].action.map(|a| a.object);
         let moved_in = self.moved_in(id);
         let succ = {
@@ -526,15 +552,8 @@ impl<'p, 'i> Search<'p, 'i> {
                 &mut self.rng,
             )
         };
-        let bound = self.incumbent.bound();
-        let cm = self.cm;
-        let parent_arr = self.closed[id].arr.clone();
         let transit = cm.transit_per_object(self.scene.radius);
         let child_h = ChildHeuristic::new(cm, &parent_arr, goal, transit);
-        // The cycle term of `Problem::lower_bound_from`: a child keeps the parent's packed
-        // cycles but the one holding the object it moved.
-        let cycles = CyclePacking::of(&self.scene, &parent_arr, goal);
-        let charge = cm.cycle_charge(self.scene.radius);
         for a in succ {
             self.c.generated += 1;
             let cg = g + cm.action_cost(robot, a.pick, a.place);
