@@ -77,7 +77,9 @@ impl EdgeWalk {
     /// themselves are not counted here (Eq. A.2 counts them), so the two add up; the approach
     /// term of Eq. A.2 bounds the same legs and the larger of the two is kept.
     ///
-    /// O(n log n) to sort the arcs, then O(n) per candidate final stop: O(n^2) in all.
+    /// O(n log n) per candidate final stop (its arc sorted in with the objects'), so
+    /// O(n^2 log n) in all; the searches call it once per expansion (STRAP) or per
+    /// deterministic child (ORLA*, n <= 14 in practice).
     pub fn balance_bound(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
         let perimeter = self.table.perimeter();
         // The arcs' net count as +1/-1 steps at their ends (an arc through 0 also steps
