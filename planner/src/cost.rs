@@ -93,14 +93,12 @@ impl EdgeWalk {
                 out.push((perimeter, -sign));
             }
         };
-        let mut open = 0;
         for (p, g) in current.iter().zip(goal) {
             if !p.same_place(*g) {
-                open += 1;
                 arc_steps(self.arc(*p), self.arc(*g), -1, &mut steps);
             }
         }
-        if open == 0 {
+        if steps.is_empty() {
             return 0.0;
         }
         steps.push((0.0, 0));
@@ -220,19 +218,27 @@ impl CostModel {
     pub fn heuristic(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
         let mut sum = 0.0;
         let mut l = 0usize;
-        let mut approach = f64::INFINITY;
         for (p, g) in current.iter().zip(goal) {
             if !p.same_place(*g) {
                 l += 1;
                 sum += self.tc(*p, *g);
-                approach = approach.min(self.tc(robot, *p));
             }
         }
-        if l == 0 {
-            0.0
-        } else {
-            self.manipulation_cost * l as f64 + sum + approach
+        match self.approach(robot, current, goal) {
+            Some(approach) => self.manipulation_cost * l as f64 + sum + approach,
+            None => 0.0,
         }
+    }
+
+    /// The travel from `robot` to the nearest object not at goal; `None` when every object
+    /// is at its goal.
+    pub fn approach(&self, robot: Point, current: &[Point], goal: &[Point]) -> Option<f64> {
+        current
+            .iter()
+            .zip(goal)
+            .filter(|(p, g)| !p.same_place(**g))
+            .map(|(p, _)| self.tc(robot, *p))
+            .reduce(f64::min)
     }
 }
 
@@ -277,15 +283,9 @@ impl CostModel {
         let Travel::Mobile(walk) = self.travel else {
             return 0.0;
         };
-        let approach = current
-            .iter()
-            .zip(goal)
-            .filter(|(p, g)| !p.same_place(**g))
-            .map(|(p, _)| self.tc(robot, *p))
-            .fold(f64::INFINITY, f64::min);
-        if approach.is_infinite() {
+        let Some(approach) = self.approach(robot, current, goal) else {
             return 0.0;
-        }
+        };
         (walk.balance_bound(robot, current, goal) - approach).max(0.0)
     }
 

@@ -198,10 +198,15 @@ impl Ctx<'_> {
     /// The packed cycles of the dependency graph among the known poses (a buffered object
     /// is taken to be at its goal, so it is no vertex and blocks no one: goals are disjoint).
     fn cycles(&self, status: &[Status]) -> CyclePacking {
-        let known: Vec<Point> = (0..status.len())
+        CyclePacking::of(self.scene, &self.known_poses(status), self.goal)
+    }
+
+    /// Every object's pose, a buffered one taken to be at its goal (for the bound's terms,
+    /// which then see it neither as a vertex nor as a blocker).
+    fn known_poses(&self, status: &[Status]) -> Vec<Point> {
+        (0..status.len())
             .map(|j| self.pose(status, j).unwrap_or(self.goal[j]))
-            .collect();
-        CyclePacking::of(self.scene, &known, self.goal)
+            .collect()
     }
 
     fn h(&self, status: &[Status], robot: Point) -> f64 {
@@ -244,10 +249,11 @@ impl Ctx<'_> {
         } else {
             // Every pose is known: the mobile balance term applies too (it needs every
             // object's edge point).
-            let arr: Vec<Point> = (0..status.len())
-                .map(|j| self.pose(status, j).unwrap_or(self.goal[j]))
-                .collect();
-            sum + approach + transit + self.cm.balance_excess(robot, &arr, self.goal)
+            sum + approach
+                + transit
+                + self
+                    .cm
+                    .balance_excess(robot, &self.known_poses(status), self.goal)
         }
     }
 
@@ -724,13 +730,13 @@ impl<'a, 'i> Search<'a, 'i> {
                     .get(&(anchor, st.clone()))
                     .is_some_and(|f| f.dominates(peak, cg))
             };
+            if dominated && child_det {
+                continue;
+            }
             let f = cg + ctx.h_with(&st, next_robot, packing.after_moving(k));
             #[cfg(test)]
             if !child_det {
                 self.generated.push(((anchor, st.clone()), peak, cg, f));
-            }
-            if dominated && child_det {
-                continue;
             }
             if f >= self.incumbent.bound() {
                 continue;
