@@ -185,9 +185,15 @@ fn a_cycle_adds_an_action_to_the_bound() {
                     RobotModel::Mobile => 0.0,
                 };
             let lb = p.lower_bound();
+            // The mobile balance term is the other part of the bound; only the cycle's share
+            // is checked here (it is 0 on these instances today, which this does not rely on).
+            let balance = p
+                .cost_model()
+                .balance_excess(p.robot().start, p.start(), p.goal());
             assert!(
-                (lb - transit - charge).abs() < 1e-9 * lb,
-                "{robot} n={}: bound {lb}, transit bound {transit}, one cycle {charge}",
+                (lb - transit - balance - charge).abs() < 1e-9 * lb,
+                "{robot} n={}: bound {lb}, transit bound {transit}, balance {balance}, \
+                 one cycle {charge}",
                 p.len()
             );
             for plan in plans(&p) {
