@@ -74,19 +74,7 @@ else
   PORT=$("$RPY" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
   export ROS_MASTER_URI="http://127.0.0.1:$PORT" ROS_HOSTNAME=127.0.0.1 ROS_HOME="$OUT/ros-home"
   rosmaster --core -p "$PORT" > "$OUT/rosmaster.log" 2>&1 & PIDS+=($!)
-  "$RPY" - <<'PYEOF'
-import os, time, xmlrpc.client
-deadline = time.monotonic() + 30
-while True:
-    try:
-        if xmlrpc.client.ServerProxy(os.environ["ROS_MASTER_URI"]).getPid("/demo")[0] == 1:
-            break
-    except OSError:
-        pass
-    if time.monotonic() > deadline:
-        raise SystemExit("demo: rosmaster did not come up in 30 s")
-    time.sleep(0.05)
-PYEOF
+  "$RPY" -m rearrange_bridges.ros wait-master --timeout 30
   "$RPY" - "$OUT" "$EP" <<'PYEOF'
 import json, sys
 out, ep = sys.argv[1], sys.argv[2]

@@ -14,10 +14,10 @@ import os
 import subprocess
 import sys
 import time
-import xmlrpc.client
 from pathlib import Path
 
 import pytest
+from rearrange_bridges.ros.master import master_down, proxy
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
 
@@ -52,14 +52,12 @@ class Master:
     def _up(self) -> bool:
         if self.proc.poll() is not None:
             raise TimeoutError("rosmaster exited")
-        try:
-            return xmlrpc.client.ServerProxy(self.uri).getPid("/test")[0] == 1
-        except OSError:
-            return False
+        return master_down(proxy(self.uri), "/test") is None
 
     def state(self) -> tuple[list, list, list]:
         """(publishers, subscribers, services), each [topic, [node, ...]]."""
-        return xmlrpc.client.ServerProxy(self.uri).getSystemState("/test")[2]
+        # A loaded machine may take a while to answer; the callers' waits are bounded too.
+        return proxy(self.uri, timeout_s=10.0).getSystemState("/test")[2]
 
     def subscribed(self, node: str, topics: list[str]) -> bool:
         subs = {t: nodes for t, nodes in self.state()[1]}

@@ -6,13 +6,18 @@ from __future__ import annotations
 
 import io
 import math
+import threading
+import xmlrpc.server
 
 import genpy.dynamic
+import geometry_msgs.msg
 import pytest
 import rospy
+from harness import free_port
 from rearrange_bridges.ros import config as C
 from rearrange_bridges.ros import msgs
-from rearrange_bridges.ros.fk import Chain
+from rearrange_bridges.ros.fk import Chain, yaw_of, yaw_quaternion
+from rearrange_bridges.ros.master import master_down, proxy, wait_for_master
 
 # The published sums of control_msgs 1.5 (Noetic), written out here rather than read from
 # msgs.PUBLISHED_MD5, so a change there cannot make this test agree with itself.
@@ -63,6 +68,54 @@ def test_forward_kinematics_matches_the_published_zero_pose():
     # Shoulder pan by +90 degrees swings the arm to the robot's left (+y).
     x, y, _ = c.tip_position({"shoulder_pan_joint": math.pi / 2})
     assert abs(x - (-0.0869 + 0.1195)) < 1e-9 and y > 1.0
+
+
+def test_yaw_and_quaternion_convert_both_ways():
+    # A quarter turn about z is (0, 0, sin 45, cos 45); a half turn (0, 0, 1, 0).
+    z, w = yaw_quaternion(math.pi / 2)
+    assert abs(z - math.sqrt(0.5)) < 1e-12 and abs(w - math.sqrt(0.5)) < 1e-12
+    assert yaw_quaternion(math.pi) == pytest.approx((1.0, 0.0), abs=1e-12)
+    q = geometry_msgs.msg.Quaternion(x=0.0, y=0.0, z=-math.sqrt(0.5), w=math.sqrt(0.5))
+    assert yaw_of(q) == pytest.approx(-math.pi / 2)
+    for yaw in (-3.0, -1.0, 0.0, 0.5, 2.5):
+        q.z, q.w = yaw_quaternion(yaw)
+        assert yaw_of(q) == pytest.approx(yaw)
+    # The sign of a quaternion does not change its rotation.
+    q.z, q.w = (-c for c in yaw_quaternion(1.0))
+    assert yaw_of(q) == pytest.approx(1.0)
+
+
+class _FakeMaster:
+    """An XML-RPC server answering ``getPid`` with whatever the test sets."""
+
+    def __init__(self, answer):
+        self.answer = answer
+        self.server = xmlrpc.server.SimpleXMLRPCServer(("127.0.0.1", 0), logRequests=False,
+                                                       allow_none=True)
+        self.server.register_function(lambda caller: self.answer, "getPid")
+        self.uri = f"http://127.0.0.1:{self.server.server_address[1]}"
+        threading.Thread(target=self.server.serve_forever, daemon=True).start()
+
+    def close(self):
+        self.server.shutdown()
+        self.server.server_close()
+
+
+def test_the_master_check_says_why_a_master_is_not_up():
+    fake = _FakeMaster([1, "", 4242])
+    try:
+        assert master_down(proxy(fake.uri), "/t") is None
+        wait_for_master(fake.uri, "/t", 5)
+        fake.answer = [-1, "no such node", 0]
+        assert master_down(proxy(fake.uri), "/t") == "the ROS master says no such node"
+        fake.answer = "hello"
+        assert "answered getPid with 'hello'" in master_down(proxy(fake.uri), "/t")
+        with pytest.raises(TimeoutError, match="no ROS master after 0.2 s"):
+            wait_for_master(fake.uri, "/t", 0.2)
+    finally:
+        fake.close()
+    port = free_port()
+    assert "does not answer" in master_down(proxy(f"http://127.0.0.1:{port}"), "/t")
 
 
 MINIMAL = 'objects = { o0 = "tag_0" }\n'

@@ -1,7 +1,8 @@
-"""``python -m rearrange_bridges.ros bridge|sim|record ...`` (on the system python3 with
-rospy, e.g. ``.venv-ros``): the Fetch bridge, the ROS-side Fetch simulator, and a recorder
-of the action goals and results into a rosbag. Each runs until SIGTERM / Ctrl-C; a bad
-config, scene or fault file exits 2 with a message naming what is wrong."""
+"""``python -m rearrange_bridges.ros bridge|sim|record|wait-master ...`` (on the system
+python3 with rospy, e.g. ``.venv-ros``): the Fetch bridge, the ROS-side Fetch simulator, a
+recorder of the action goals and results into a rosbag, and a bounded wait for the master of
+``ROS_MASTER_URI`` (for scripts that start their own). The first three run until SIGTERM /
+Ctrl-C; a bad config, scene or fault file exits 2 with a message naming what is wrong."""
 
 from __future__ import annotations
 
@@ -33,7 +34,19 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--truth", help="also write the ground truth (JSON) to this file")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
     r.add_argument("--bag", required=True)
+    w = sub.add_parser("wait-master", help="wait until the ROS master answers (exit 1 if not)")
+    w.add_argument("--timeout", type=float, default=30.0, help="seconds (default 30)")
     a = ap.parse_args(argv)
+    if a.cmd == "wait-master":
+        from .master import wait_for_master
+
+        uri = os.environ.get("ROS_MASTER_URI", "http://127.0.0.1:11311")
+        try:
+            wait_for_master(uri, "/wait_master", a.timeout)
+        except TimeoutError as e:
+            print(f"wait-master: {e}", file=sys.stderr)
+            sys.exit(1)
+        return
     stop = threading.Event()
 
     def on_signal(*_: object) -> None:

@@ -33,11 +33,9 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
 from __future__ import annotations
 
 import json
-import math
 import os
 import threading
 import time
-import xmlrpc.client
 from typing import Any
 
 import actionlib
@@ -53,24 +51,15 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from .. import motion as M
 from .. import protocol as P
 from ..robot_server import RobotServer, failed
-from . import msgs
+from . import master, msgs
 from .config import Config, ConfigError
-from .fk import Chain
+from .fk import Chain, yaw_of, yaw_quaternion
 
 VERSION = "0.1.0"
 READY_EVERY_S = 0.5
 TERMINAL = {GoalStatus.PREEMPTED, GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.REJECTED,
             GoalStatus.RECALLED, GoalStatus.LOST}
 STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
-
-
-class _Timeout(xmlrpc.client.Transport):
-    """An XML-RPC transport with a timeout, so a master that is gone cannot hang the check."""
-
-    def make_connection(self, host):
-        c = super().make_connection(host)
-        c.timeout = 0.5
-        return c
 
 
 class RosFetch(RobotServer):
@@ -111,7 +100,7 @@ class RosFetch(RobotServer):
         self.active: actionlib.SimpleActionClient | None = None
         self._ready_why: str | None = "not checked yet"
         self.swept = False
-        self.master = xmlrpc.client.ServerProxy(rosgraph.get_master_uri(), transport=_Timeout())
+        self.master = master.proxy(rosgraph.get_master_uri())
         self.last_pose: P.Pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
@@ -129,13 +118,7 @@ class RosFetch(RobotServer):
             self._check_ready()
 
     def _check_ready(self) -> None:
-        why = None
-        try:
-            answer: Any = self.master.getPid("/" + self.cfg.node_name)
-            if answer[0] != 1:
-                why = f"the ROS master says {answer[1]}"
-        except Exception as e:
-            why = f"the ROS master does not answer ({e})"
+        why = master.master_down(self.master, "/" + self.cfg.node_name)
         if why is None:
             down = [n for n, c in self.clients.items()
                     if not c.wait_for_server(rospy.Duration(0.05))]
@@ -429,8 +412,8 @@ class RosFetch(RobotServer):
         g.target_pose.header.frame_id = self.cfg.frames.map
         g.target_pose.header.stamp = rospy.Time.now()
         g.target_pose.pose.position.x, g.target_pose.pose.position.y = pose["x"], pose["y"]
-        g.target_pose.pose.orientation.z = math.sin(pose["yaw"] / 2)
-        g.target_pose.pose.orientation.w = math.cos(pose["yaw"] / 2)
+        o = g.target_pose.pose.orientation
+        o.z, o.w = yaw_quaternion(pose["yaw"])
         self.feedback(gid, "navigating", 0.0)
         return self._send(gid, "move_base", g, "navigating") or {"status": "succeeded"}
 
@@ -506,5 +489,4 @@ def decode_with_definition(header: dict, buff: bytes, cache: dict[str, Any]) -> 
 
 def _pose2(t: Any) -> P.Pose:
     tr, q = t.transform.translation, t.transform.rotation
-    yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-    return {"x": tr.x, "y": tr.y, "yaw": yaw}
+    return {"x": tr.x, "y": tr.y, "yaw": yaw_of(q)}

@@ -14,11 +14,24 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 Mat = list[list[float]]
 
 #: The robot description the whole project uses.
 FETCH_URDF = Path(__file__).resolve().parents[3] / "robot_description" / "urdf" / "fetch.urdf"
+
+
+def yaw_of(q: Any) -> float:
+    """The heading of a rotation given as a quaternion (anything with ``x, y, z, w``): its
+    rotation about z, the only one a base pose or a planar frame has."""
+    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+
+
+def yaw_quaternion(yaw: float) -> tuple[float, float]:
+    """The ``(z, w)`` of the quaternion turning by ``yaw`` about z (its ``x`` and ``y`` are 0),
+    the inverse of :func:`yaw_of`."""
+    return math.sin(yaw / 2), math.cos(yaw / 2)
 
 
 def _mul(a: Mat, b: Mat) -> Mat:

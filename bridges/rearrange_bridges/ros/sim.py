@@ -45,7 +45,7 @@ from std_msgs.msg import String
 from .. import motion as M
 from ..world import World, dist, write_atomically
 from . import msgs
-from .fk import Chain
+from .fk import Chain, yaw_of, yaw_quaternion
 
 TF_HZ = 20.0
 JOINT_STATE_HZ = 50.0
@@ -81,10 +81,6 @@ def check_faults(faults: Any) -> list[dict]:
             if k not in f:
                 raise ValueError(f"fault {i} ({f['kind']}): {k} is missing")
     return faults
-
-
-def yaw_of(q: Any) -> float:
-    return math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
 
 
 class FetchSim:
@@ -176,7 +172,7 @@ class FetchSim:
         t.child_frame_id = child
         t.transform.translation.x, t.transform.translation.y = x, y
         t.transform.translation.z = z
-        t.transform.rotation.z, t.transform.rotation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        t.transform.rotation.z, t.transform.rotation.w = yaw_quaternion(yaw)
         return t
 
     def _broadcast(self) -> None:
