@@ -1,6 +1,7 @@
 """The ROS bridge's parts without a running stack: the generated control_msgs classes against
 the published md5 sums, the config's refusals, the forward kinematics against the Fetch's
-published figures, and the run-stop decoded from a definition the bridge has never seen."""
+published figures, yaw and quaternions, the ROS master check against a fake master, and the
+run-stop decoded from a definition the bridge has never seen."""
 
 from __future__ import annotations
 
@@ -103,13 +104,15 @@ class _FakeMaster:
 
 def test_the_master_check_says_why_a_master_is_not_up():
     fake = _FakeMaster([1, "", 4242])
+    # A long call timeout: what is tested is the reading of the answer, not the timeout.
+    p = proxy(fake.uri, timeout_s=10.0)
     try:
-        assert master_down(proxy(fake.uri), "/t") is None
+        assert master_down(p, "/t") is None
         wait_for_master(fake.uri, "/t", 5)
         fake.answer = [-1, "no such node", 0]
-        assert master_down(proxy(fake.uri), "/t") == "the ROS master says no such node"
+        assert master_down(p, "/t") == "the ROS master says no such node"
         fake.answer = "hello"
-        assert "answered getPid with 'hello'" in master_down(proxy(fake.uri), "/t")
+        assert "answered getPid with 'hello'" in master_down(p, "/t")
         with pytest.raises(TimeoutError, match="no ROS master after 0.2 s"):
             wait_for_master(fake.uri, "/t", 0.2)
     finally:
