@@ -149,9 +149,24 @@ fn relative_report_reads_traces_at_the_reference_time() {
     assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 4);
     let rs = bench::read_results(&results).unwrap();
     assert!(rs.iter().all(|r| r.success), "{rs:?}");
+    let orla: Vec<_> = rs.iter().filter(|r| r.algorithm == "orla").collect();
+    let strap: Vec<_> = rs.iter().filter(|r| r.algorithm == "strap").collect();
+    let t_ref = orla.iter().map(|r| r.time_best_s.unwrap()).sum::<f64>() / 2.0;
+    // Factor 1 reads the traces wherever ORLA*'s mean time falls, which on a loaded machine
+    // may be before STRAP's first plan; a second factor, taken from the runs, falls after
+    // every STRAP run's first plan, so at least one row is a mean over both instances.
+    let first = strap
+        .iter()
+        .map(|r| r.time_to_first_s.unwrap())
+        .fold(0.0, f64::max);
+    let covering = 1.5 * first / t_ref;
+    assert!(
+        covering * t_ref <= 0.5,
+        "STRAP's first plan came after the budget: {first} s"
+    );
     let opts = ReportOptions {
         reference: "orla".into(),
-        factors: vec![1.0, 1e6],
+        factors: vec![1.0, covering, 1e6],
     };
     let files = bench::report(&rs, &tmp.join("report"), &opts).unwrap();
     let names = file_names(&files);
@@ -165,45 +180,39 @@ fn relative_report_reads_traces_at_the_reference_time() {
         .skip(2)
         .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
         .collect();
-    // A factor of 10^6 is past the 0.5 s budget: not evaluated, so one row (factor 1).
-    assert_eq!(rows.len(), 1, "{table}");
-    let row = &rows[0];
-    assert_eq!(
-        (row[0], row[1], row[3], row[4]),
-        ("stationary", "5", "strap", "1")
-    );
-    let orla: Vec<_> = rs.iter().filter(|r| r.algorithm == "orla").collect();
-    let t_ref = orla.iter().map(|r| r.time_best_s.unwrap()).sum::<f64>() / 2.0;
-    let reported: f64 = row[2].parse().unwrap();
-    assert!((reported - t_ref).abs() < 1e-5, "{reported} vs {t_ref}");
-    // The mean ratio, recomputed from the traces by hand.
-    let mut ratios = Vec::new();
-    for o in &orla {
-        let s = rs
-            .iter()
-            .find(|r| r.algorithm == "strap" && r.instance == o.instance)
-            .unwrap();
-        let at = if t_ref >= s.total_s {
-            s.cost
-        } else {
-            s.trace
-                .iter()
-                .take_while(|p| p.0 <= t_ref)
-                .last()
-                .map(|p| p.1)
-        };
-        if let Some(c) = at {
-            ratios.push(c / o.cost.unwrap());
+    // A factor of 10^6 is past the 0.5 s budget: not evaluated, so two rows.
+    assert_eq!(rows.len(), 2, "{table}");
+    for (row, f) in rows.iter().zip([1.0, covering]) {
+        assert_eq!((row[0], row[1], row[3]), ("stationary", "5", "strap"));
+        assert_eq!(row[4].parse::<f64>().unwrap(), f, "{table}");
+        let reported: f64 = row[2].parse().unwrap();
+        assert!((reported - t_ref).abs() < 1e-5, "{reported} vs {t_ref}");
+        // The mean ratio at f T, recomputed from the traces by hand.
+        let t = f * t_ref;
+        let mut ratios = Vec::new();
+        for o in &orla {
+            let s = strap.iter().find(|r| r.instance == o.instance).unwrap();
+            let at = if t >= s.total_s {
+                s.cost
+            } else {
+                s.trace.iter().take_while(|p| p.0 <= t).last().map(|p| p.1)
+            };
+            if let Some(c) = at {
+                ratios.push(c / o.cost.unwrap());
+            }
         }
+        assert_eq!(row[6], format!("{}/2", ratios.len()), "{table}");
+        if f == covering {
+            assert_eq!(ratios.len(), 2, "{table}");
+        }
+        let m = ratios.iter().sum::<f64>() / ratios.len() as f64;
+        let expected = if ratios.is_empty() {
+            "-".to_string()
+        } else {
+            format!("{m:.3}")
+        };
+        assert_eq!(row[7], expected, "{table}");
     }
-    assert_eq!(row[6], format!("{}/2", ratios.len()));
-    // STRAP's first plan (one TRLB run) comes long before ORLA* finishes.
-    assert!(
-        !ratios.is_empty(),
-        "STRAP had no plan by ORLA*'s mean time: {table}"
-    );
-    let m = ratios.iter().sum::<f64>() / ratios.len() as f64;
-    assert_eq!(row[7], format!("{m:.3}"));
 }
 
 #[test]
