@@ -77,9 +77,11 @@ impl EdgeWalk {
     /// themselves are not counted here (Eq. A.2 counts them), so the two add up; the approach
     /// term of Eq. A.2 bounds the same legs and the larger of the two is kept.
     ///
-    /// O(n log n) per candidate final stop (its arc sorted in with the objects'), so
-    /// O(n^2 log n) in all; the searches call it once per expansion (STRAP) or per
-    /// deterministic child (ORLA*, n <= 14 in practice).
+    /// The objects' arc ends are sorted once; each candidate final stop merges its own arc
+    /// in and ranks the pieces by count with a counting sort (counts lie within `-l-1 ..=
+    /// l+1` for `l` objects not at goal), so O(n) per candidate and O(n^2) in all (plus the
+    /// one sort); the searches call it once per expansion (STRAP) or per deterministic child
+    /// (ORLA*, n <= 14 in practice).
     pub fn balance_bound(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
         let perimeter = self.table.perimeter();
         // The arcs' net count as +1/-1 steps at their ends (an arc through 0 also steps
@@ -103,21 +105,26 @@ impl EdgeWalk {
         }
         steps.push((0.0, 0));
         steps.push((perimeter, 0));
+        steps.sort_by(|a, b| a.0.total_cmp(&b.0));
         let s0 = self.arc(robot);
         let mut best = f64::INFINITY;
         let mut stops: Vec<f64> = goal.iter().map(|g| self.arc(*g)).collect();
         stops.sort_by(f64::total_cmp);
         stops.dedup();
-        let mut all = Vec::with_capacity(steps.len() + 4);
+        let mut mine: Vec<(f64, i64)> = Vec::with_capacity(4);
+        let mut all: Vec<(f64, i64)> = Vec::with_capacity(steps.len() + 4);
+        let mut pieces: Vec<(i64, f64)> = Vec::with_capacity(steps.len() + 4);
+        let mut ranked: Vec<(i64, f64)> = Vec::with_capacity(steps.len() + 4);
+        let mut at: Vec<usize> = Vec::new();
         for &sf in &stops {
-            all.clear();
-            all.extend_from_slice(&steps);
+            mine.clear();
             if sf != s0 {
-                arc_steps(s0, sf, 1, &mut all);
+                arc_steps(s0, sf, 1, &mut mine);
+                mine.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
-            all.sort_by(|a, b| a.0.total_cmp(&b.0));
+            merge_by_position(&steps, &mine, &mut all);
             // The count on each piece, weighted by the piece's length.
-            let mut pieces: Vec<(i64, f64)> = Vec::with_capacity(all.len());
+            pieces.clear();
             let mut count = 0i64;
             for w in all.windows(2) {
                 count += w[0].1;
@@ -126,17 +133,34 @@ impl EdgeWalk {
                     pieces.push((count, len));
                 }
             }
-            pieces.sort_by_key(|&(c, _)| c);
+            // Rank by count, stably (pieces of one count in perimeter order).
+            let lo = pieces.iter().map(|p| p.0).min().unwrap_or(0);
+            let hi = pieces.iter().map(|p| p.0).max().unwrap_or(0);
+            at.clear();
+            at.resize((hi - lo + 2) as usize, 0);
+            for p in &pieces {
+                at[(p.0 - lo + 1) as usize] += 1;
+            }
+            for i in 1..at.len() {
+                at[i] += at[i - 1];
+            }
+            ranked.clear();
+            ranked.resize(pieces.len(), (0, 0.0));
+            for &p in &pieces {
+                let slot = &mut at[(p.0 - lo) as usize];
+                ranked[*slot] = p;
+                *slot += 1;
+            }
             // min over the constant K of sum len * |count + K|: K = -(weighted median).
             let mut acc = 0.0;
-            let median = pieces
+            let median = ranked
                 .iter()
                 .find(|&&(_, len)| {
                     acc += len;
                     acc >= perimeter / 2.0
                 })
                 .map_or(0, |&(c, _)| c);
-            let walk: f64 = pieces
+            let walk: f64 = ranked
                 .iter()
                 .map(|&(c, len)| len * (c - median).abs() as f64)
                 .sum();
@@ -144,6 +168,24 @@ impl EdgeWalk {
         }
         best
     }
+}
+
+/// `a` and `b`, each sorted by position, merged into `out` sorted by position (ties: `a`
+/// first, which no count on a piece of positive length depends on).
+fn merge_by_position(a: &[(f64, i64)], b: &[(f64, i64)], out: &mut Vec<(f64, i64)>) {
+    out.clear();
+    let (mut i, mut j) = (0, 0);
+    while i < a.len() && j < b.len() {
+        if b[j].0 < a[i].0 {
+            out.push(b[j]);
+            j += 1;
+        } else {
+            out.push(a[i]);
+            i += 1;
+        }
+    }
+    out.extend_from_slice(&a[i..]);
+    out.extend_from_slice(&b[j..]);
 }
 
 impl TravelCost for EdgeWalk {
@@ -378,6 +420,83 @@ impl<'a> ChildHeuristic<'a> {
                 + sum.max(0.0)
                 + approach
                 + self.transit * (open - 1) as f64
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// `x` on the counter-clockwise arc from `from` to `to` (half-open; empty if equal).
+    fn on_arc(x: f64, from: f64, to: f64) -> bool {
+        if from <= to {
+            from <= x && x < to
+        } else {
+            x >= from || x < to
+        }
+    }
+
+    /// The balance bound from its definition: at the middle of every piece between all arc
+    /// ends, the robot's arc minus the objects' arcs, read off directly; the integral of
+    /// its magnitude shifted by every constant in a range wide enough, minimised with the
+    /// final stop over every object's goal.
+    fn balance_by_brute_force(
+        w: &EdgeWalk,
+        robot: Point,
+        current: &[Point],
+        goal: &[Point],
+    ) -> f64 {
+        let per = w.table.perimeter();
+        let arcs: Vec<(f64, f64)> = current
+            .iter()
+            .zip(goal)
+            .filter(|(p, g)| !p.same_place(**g))
+            .map(|(p, g)| (w.arc(*p), w.arc(*g)))
+            .collect();
+        if arcs.is_empty() {
+            return 0.0;
+        }
+        let s0 = w.arc(robot);
+        let l = arcs.len() as i64;
+        let mut best = f64::INFINITY;
+        for g in goal {
+            let sf = w.arc(*g);
+            let mut xs: Vec<f64> = arcs.iter().flat_map(|&(a, b)| [a, b]).collect();
+            xs.extend([0.0, per, s0, sf]);
+            xs.sort_by(f64::total_cmp);
+            for k in -(l + 2)..=(l + 2) {
+                let mut total = 0.0;
+                for p in xs.windows(2) {
+                    let x = (p[0] + p[1]) / 2.0;
+                    let r = i64::from(on_arc(x, s0, sf));
+                    let c = arcs.iter().filter(|&&(a, b)| on_arc(x, a, b)).count() as i64;
+                    total += (p[1] - p[0]) * (r - c + k).abs() as f64;
+                }
+                best = best.min(total);
+            }
+        }
+        best
+    }
+
+    fn pt() -> impl Strategy<Value = Point> {
+        (0.0..300.0f64, 0.0..200.0f64).prop_map(|(x, y)| Point::new(x, y))
+    }
+
+    proptest! {
+        #[test]
+        fn balance_bound_is_its_definition(
+            robot in pt(),
+            moves in prop::collection::vec((pt(), pt(), any::<bool>()), 1..9),
+        ) {
+            let w = EdgeWalk { table: Table { width: 300.0, height: 200.0 } };
+            // Some objects already at goal.
+            let current: Vec<Point> = moves.iter().map(|m| m.0).collect();
+            let goal: Vec<Point> = moves.iter().map(|m| if m.2 { m.0 } else { m.1 }).collect();
+            let fast = w.balance_bound(robot, &current, &goal);
+            let slow = balance_by_brute_force(&w, robot, &current, &goal);
+            prop_assert!((fast - slow).abs() <= 1e-9 * (1.0 + slow), "{fast} against {slow}");
         }
     }
 }
