@@ -1,7 +1,9 @@
 //! Micro-benchmarks of the hot kernels, on the published n = 50 pair 0 (D = 0.2, mobile):
 //! a collision check against an arrangement, sampling one buffer pose, one TRLB goal
-//! attempt, and one STRAP expansion (successor generation with its buffer samples, plus the
-//! heuristic of every child, which is what the search does per expanded state).
+//! attempt, one STRAP expansion (successor generation with its buffer samples, plus the
+//! heuristic of every child, which is what the search does per expanded state), and the
+//! full lower bound (with the cycle packing and the perimeter balance term, which STRAP
+//! computes once per expansion once it has a plan and ORLA* per deterministic child).
 //!
 //! `cargo bench -p planner --bench kernels`; under `cargo test` each runs once, as a check.
 
@@ -92,6 +94,10 @@ fn kernels(c: &mut Criterion) {
             let hs: f64 = acts.iter().map(|a| child_h.child(a.object, a.place)).sum();
             black_box((acts.len(), hs))
         })
+    });
+
+    c.bench_function("lower bound (cycles, perimeter balance), n = 50", |b| {
+        b.iter(|| black_box(p.lower_bound_from(p.robot().start, black_box(start))))
     });
 }
 
