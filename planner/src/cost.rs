@@ -77,115 +77,147 @@ impl EdgeWalk {
     /// themselves are not counted here (Eq. A.2 counts them), so the two add up; the approach
     /// term of Eq. A.2 bounds the same legs and the larger of the two is kept.
     ///
-    /// The objects' arc ends are sorted once; each candidate final stop merges its own arc
-    /// in and ranks the pieces by count with a counting sort (counts lie within `-l-1 ..=
-    /// l+1` for `l` objects not at goal), so O(n) per candidate and O(n^2) in all (plus the
-    /// one sort); the searches call it once per expansion (STRAP) or per deterministic child
-    /// (ORLA*, n <= 14 in practice).
+    /// Computed in one sweep: the perimeter is cut at every arc end, start and candidate
+    /// final stop into pieces with the objects' count on each; the candidates are taken
+    /// counter-clockwise from the start, so the robot's arc only grows, each piece joining
+    /// it once (its count up by one). Two Fenwick trees over the counts (which lie within
+    /// `-l ..= 1` for `l` objects not at goal) hold the length and the length-weighted count
+    /// at each count, so every candidate's weighted median and integral take O(log l):
+    /// O((n + l) log (n + l)) in all, `n` for the candidates, which are every object's goal.
+    /// The searches call it once per expansion (STRAP, with an incumbent) or per
+    /// deterministic child (ORLA*).
     pub fn balance_bound(&self, robot: Point, current: &[Point], goal: &[Point]) -> f64 {
         let perimeter = self.table.perimeter();
-        // The arcs' net count as +1/-1 steps at their ends (an arc through 0 also steps
-        // at 0 and `perimeter`): the count on each piece between sorted positions.
+        // A position on the perimeter, in [0, perimeter).
+        let wrap = |x: f64| if x >= perimeter { x - perimeter } else { x };
+        // The objects' arcs as -1/+1 steps at their ends (an arc through 0 also steps at 0).
         let mut steps: Vec<(f64, i64)> = Vec::new();
-        let arc_steps = |from: f64, to: f64, sign: i64, out: &mut Vec<(f64, i64)>| {
-            out.push((from, sign));
-            out.push((to, -sign));
-            if to < from {
-                out.push((0.0, sign));
-                out.push((perimeter, -sign));
-            }
-        };
+        let mut l = 0i64;
         for (p, g) in current.iter().zip(goal) {
             if !p.same_place(*g) {
-                arc_steps(self.arc(*p), self.arc(*g), -1, &mut steps);
+                l += 1;
+                let (from, to) = (wrap(self.arc(*p)), wrap(self.arc(*g)));
+                steps.push((from, -1));
+                steps.push((to, 1));
+                if to < from {
+                    steps.push((0.0, -1));
+                }
             }
         }
         if steps.is_empty() {
             return 0.0;
         }
-        steps.push((0.0, 0));
-        steps.push((perimeter, 0));
+        let s0 = wrap(self.arc(robot));
+        let stops: Vec<f64> = goal.iter().map(|g| wrap(self.arc(*g))).collect();
+        // The cuts, and the objects' count on each piece [cuts[i], cuts[i + 1]) (the last
+        // piece ends at `perimeter`).
+        let mut cuts: Vec<f64> = steps.iter().map(|s| s.0).collect();
+        cuts.extend_from_slice(&stops);
+        cuts.push(s0);
+        cuts.push(0.0);
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
         steps.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let s0 = self.arc(robot);
+        let m = cuts.len();
+        let mut count = Vec::with_capacity(m);
+        let mut len = Vec::with_capacity(m);
+        let (mut c, mut k) = (0i64, 0);
+        for i in 0..m {
+            while k < steps.len() && steps[k].0 <= cuts[i] {
+                c += steps[k].1;
+                k += 1;
+            }
+            count.push(c);
+            len.push(if i + 1 < m { cuts[i + 1] } else { perimeter } - cuts[i]);
+        }
+        let index = |x: f64| cuts.partition_point(|&y| y < x);
+        // Counts -l ..= 1 as buckets 0 ..= l + 1.
+        let mut by_len = Fenwick::new((l + 2) as usize);
+        let mut by_moment = Fenwick::new((l + 2) as usize);
+        let bucket = |c: i64| (c + l) as usize;
+        for i in 0..m {
+            by_len.add(bucket(count[i]), len[i]);
+            by_moment.add(bucket(count[i]), len[i] * count[i] as f64);
+        }
+        // Candidates by their counter-clockwise distance (in pieces) from the start.
+        let i0 = index(s0);
+        let mut ahead: Vec<usize> = stops.iter().map(|&x| (index(x) + m - i0) % m).collect();
+        ahead.sort_unstable();
+        ahead.dedup();
         let mut best = f64::INFINITY;
-        let mut stops: Vec<f64> = goal.iter().map(|g| self.arc(*g)).collect();
-        stops.sort_by(f64::total_cmp);
-        stops.dedup();
-        let mut mine: Vec<(f64, i64)> = Vec::with_capacity(4);
-        let mut all: Vec<(f64, i64)> = Vec::with_capacity(steps.len() + 4);
-        let mut pieces: Vec<(i64, f64)> = Vec::with_capacity(steps.len() + 4);
-        let mut ranked: Vec<(i64, f64)> = Vec::with_capacity(steps.len() + 4);
-        let mut at: Vec<usize> = Vec::new();
-        for &sf in &stops {
-            mine.clear();
-            if sf != s0 {
-                arc_steps(s0, sf, 1, &mut mine);
-                mine.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut covered = 0;
+        for &t in &ahead {
+            while covered < t {
+                let i = (i0 + covered) % m;
+                by_len.add(bucket(count[i]), -len[i]);
+                by_moment.add(bucket(count[i]), -len[i] * count[i] as f64);
+                count[i] += 1;
+                by_len.add(bucket(count[i]), len[i]);
+                by_moment.add(bucket(count[i]), len[i] * count[i] as f64);
+                covered += 1;
             }
-            merge_by_position(&steps, &mine, &mut all);
-            // The count on each piece, weighted by the piece's length.
-            pieces.clear();
-            let mut count = 0i64;
-            for w in all.windows(2) {
-                count += w[0].1;
-                let len = w[1].0 - w[0].0;
-                if len > 0.0 {
-                    pieces.push((count, len));
-                }
-            }
-            // Rank by count, stably (pieces of one count in perimeter order).
-            let lo = pieces.iter().map(|p| p.0).min().unwrap_or(0);
-            let hi = pieces.iter().map(|p| p.0).max().unwrap_or(0);
-            at.clear();
-            at.resize((hi - lo + 2) as usize, 0);
-            for p in &pieces {
-                at[(p.0 - lo + 1) as usize] += 1;
-            }
-            for i in 1..at.len() {
-                at[i] += at[i - 1];
-            }
-            ranked.clear();
-            ranked.resize(pieces.len(), (0, 0.0));
-            for &p in &pieces {
-                let slot = &mut at[(p.0 - lo) as usize];
-                ranked[*slot] = p;
-                *slot += 1;
-            }
-            // min over the constant K of sum len * |count + K|: K = -(weighted median).
-            let mut acc = 0.0;
-            let median = ranked
-                .iter()
-                .find(|&&(_, len)| {
-                    acc += len;
-                    acc >= perimeter / 2.0
-                })
-                .map_or(0, |&(c, _)| c);
-            let walk: f64 = ranked
-                .iter()
-                .map(|&(c, len)| len * (c - median).abs() as f64)
-                .sum();
-            best = best.min(walk);
+            // min over the constant K of the integral of |count + K|: K = -(weighted median).
+            let b = by_len.first_reaching(perimeter / 2.0);
+            let median = b as i64 - l;
+            let (below_len, below_moment) = (by_len.prefix(b), by_moment.prefix(b));
+            let (all_len, all_moment) = (
+                by_len.prefix(l as usize + 1),
+                by_moment.prefix(l as usize + 1),
+            );
+            let walk = (median as f64 * below_len - below_moment)
+                + ((all_moment - below_moment) - median as f64 * (all_len - below_len));
+            best = best.min(walk.max(0.0));
         }
         best
     }
 }
 
-/// `a` and `b`, each sorted by position, merged into `out` sorted by position (ties: `a`
-/// first, which no count on a piece of positive length depends on).
-fn merge_by_position(a: &[(f64, i64)], b: &[(f64, i64)], out: &mut Vec<(f64, i64)>) {
-    out.clear();
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() && j < b.len() {
-        if b[j].0 < a[i].0 {
-            out.push(b[j]);
-            j += 1;
-        } else {
-            out.push(a[i]);
-            i += 1;
+/// A Fenwick (binary indexed) tree of sums over buckets `0..size`.
+struct Fenwick {
+    tree: Vec<f64>,
+}
+
+impl Fenwick {
+    fn new(size: usize) -> Self {
+        Self {
+            tree: vec![0.0; size + 1],
         }
     }
-    out.extend_from_slice(&a[i..]);
-    out.extend_from_slice(&b[j..]);
+
+    fn add(&mut self, bucket: usize, v: f64) {
+        let mut i = bucket + 1;
+        while i < self.tree.len() {
+            self.tree[i] += v;
+            i += i & i.wrapping_neg();
+        }
+    }
+
+    /// The sum over buckets `0..=bucket`.
+    fn prefix(&self, bucket: usize) -> f64 {
+        let mut i = (bucket + 1).min(self.tree.len() - 1);
+        let mut s = 0.0;
+        while i > 0 {
+            s += self.tree[i];
+            i -= i & i.wrapping_neg();
+        }
+        s
+    }
+
+    /// The first bucket whose prefix sum reaches `target` (the last bucket if none does:
+    /// rounding can leave the total a hair below it). Values must be non-negative.
+    fn first_reaching(&self, target: f64) -> usize {
+        let n = self.tree.len() - 1;
+        let (mut pos, mut acc) = (0, 0.0);
+        let mut step = n.next_power_of_two();
+        while step > 0 {
+            if pos + step <= n && acc + self.tree[pos + step] < target {
+                pos += step;
+                acc += self.tree[pos];
+            }
+            step /= 2;
+        }
+        pos.min(n - 1)
+    }
 }
 
 impl TravelCost for EdgeWalk {

@@ -524,7 +524,7 @@ impl<'p, 'i> Search<'p, 'i> {
         let cycles = CyclePacking::of(&self.scene, &parent_arr, goal);
         let charge = cm.cycle_charge(self.scene.radius);
         // The parent's full bound, with the mobile balance term the children's incremental
-        // `h` leaves out (O(n^2), once per expansion), prunes the whole expansion when
+        // `h` leaves out (O(n log n), once per expansion), prunes the whole expansion when
         // the incumbent is no worse. Not pathmaxed into the children: they would all tie at
         // it and be taken costliest first (mobile n = 20-50 plans got 12-17% dearer).
         // Without an incumbent nothing is pruned, so the term is not computed (without goal
