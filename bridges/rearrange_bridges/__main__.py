@@ -1,50 +1,29 @@
 """``python -m rearrange_bridges mock|replay ...``: run a bridge until SIGTERM / Ctrl-C.
 
-Shutdown is prompt whatever state the Zenoh session is in: the first signal cancels the
-goal in flight and closes the session in the background, and the process exits within
-``EXIT_WITHIN_S`` even if closing hangs (a router that is gone); a second signal exits at
-once."""
+Shutdown is prompt whatever state the Zenoh session is in (``lifecycle``): the first signal
+cancels the goal in flight and closes the session in the background, and the process exits
+within ``lifecycle.EXIT_WITHIN_S`` even if closing hangs (a router that is gone); a second
+signal exits at once."""
 
 from __future__ import annotations
 
 import argparse
 import json
 import os
-import signal
 import sys
 import threading
-from collections.abc import Callable
 
 from . import faults as F
+from . import lifecycle
 from . import protocol as P
 from .mock_fetch import MockFetch
 from .replay import ReplayBridge
 from .world import Table, World
 
-#: The process exits this long after the first SIGTERM / Ctrl-C at the latest (s).
-EXIT_WITHIN_S = 1.5
-
-
-def wait_for(stop: threading.Event) -> None:
-    """Waits for ``stop`` in short slices. Python runs signal handlers in the main thread
-    only, when it wakes; a signal delivered to another thread (zenoh's) does not interrupt a
-    wait without a timeout, so one long ``stop.wait()`` could sleep through SIGTERM (the
-    demo's hang)."""
-    while not stop.wait(0.05):
-        pass
-
-
-def _exit_promptly(close: Callable[[], None]) -> None:
-    """Runs ``close`` in the background and exits when it is done or after EXIT_WITHIN_S."""
-    t = threading.Thread(target=close, daemon=True)
-    t.start()
-    t.join(timeout=EXIT_WITHIN_S)
-    if t.is_alive():
-        print("rearrange_bridges: closing took too long; exiting", flush=True)
-    os._exit(0)
-
 
 def main(argv: list[str] | None = None) -> None:
+    # First, before any thread exists: every thread started from here on inherits it.
+    lifecycle.hold_stop_signals()
     ap = argparse.ArgumentParser(prog="rearrange_bridges")
     sub = ap.add_subparsers(dest="cmd", required=True)
     m = sub.add_parser("mock", help="the mock Fetch")
@@ -84,17 +63,9 @@ def main(argv: list[str] | None = None) -> None:
     connect: list[str] | None = a.connect or None
     zfile: str | None = a.zenoh_config
     if a.cmd in ("wait", "truth"):
+        lifecycle.release_stop_signals()  # short and bounded: Ctrl-C as usual
         tool(a, keys, connect, zfile)
         return
-    stop = threading.Event()
-
-    def on_signal(*_: object) -> None:
-        if stop.is_set():
-            os._exit(0)  # a second signal: no more waiting
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
     if a.cmd == "mock":
         scene = json.load(open(a.scene))
         world = World(table=Table(**scene["table"]), radius=scene["radius"],
@@ -112,21 +83,19 @@ def main(argv: list[str] | None = None) -> None:
                          state_file=a.state, truth_file=a.truth,
                          deadman_s=a.deadman_s)
         mock.start()
-        wait_for(stop)
-        _exit_promptly(mock.shutdown)
+        lifecycle.serve_until_stopped(mock.shutdown, "mock-fetch")
     else:
         replay = ReplayBridge(a.log, keys, connect, zfile)
         worker = threading.Thread(target=replay.run, daemon=True)
         worker.start()
-        wait_for(stop)
 
         def close_replay() -> None:
             replay.stop.set()
-            worker.join(timeout=EXIT_WITHIN_S)
+            worker.join(timeout=lifecycle.EXIT_WITHIN_S)
             for line in replay.mismatches:
                 print(f"replay mismatch: {line}", flush=True)
 
-        _exit_promptly(close_replay)
+        lifecycle.serve_until_stopped(close_replay, "replay")
 
 
 def tool(a, keys: P.Keys, connect: list[str] | None, zfile: str | None) -> None:

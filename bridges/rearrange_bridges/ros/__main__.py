@@ -9,15 +9,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
-import threading
 
-from ..__main__ import _exit_promptly, wait_for
+from .. import lifecycle
 from ..world import Table, World
 
 
 def main(argv: list[str] | None = None) -> None:
+    # First, before any thread exists (rospy's and zenoh's inherit it): see lifecycle.
+    lifecycle.hold_stop_signals()
     ap = argparse.ArgumentParser(prog="rearrange_bridges.ros")
     sub = ap.add_subparsers(dest="cmd", required=True)
     b = sub.add_parser("bridge", help="the Fetch bridge (protocol v2 over Zenoh <-> ROS 1)")
@@ -38,6 +38,7 @@ def main(argv: list[str] | None = None) -> None:
     w.add_argument("--timeout", type=float, default=30.0, help="seconds (default 30)")
     a = ap.parse_args(argv)
     if a.cmd == "wait-master":
+        lifecycle.release_stop_signals()  # short and bounded: Ctrl-C as usual
         from .master import wait_for_master
 
         uri = os.environ.get("ROS_MASTER_URI", "http://127.0.0.1:11311")
@@ -47,15 +48,6 @@ def main(argv: list[str] | None = None) -> None:
             print(f"wait-master: {e}", file=sys.stderr)
             sys.exit(1)
         return
-    stop = threading.Event()
-
-    def on_signal(*_: object) -> None:
-        if stop.is_set():
-            os._exit(0)
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_signal)
-    signal.signal(signal.SIGINT, on_signal)
     if a.cmd == "bridge":
         from .bridge import RosFetch
         from .config import ConfigError, load
@@ -75,8 +67,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"ros-fetch: {a.config}: {e}", file=sys.stderr)
             sys.exit(2)
         bridge.start()
-        wait_for(stop)
-        _exit_promptly(bridge.shutdown)
+        lifecycle.serve_until_stopped(bridge.shutdown, "ros-fetch")
     elif a.cmd == "sim":
         import rospy
 
@@ -95,19 +86,22 @@ def main(argv: list[str] | None = None) -> None:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)
         sim.start()
-        wait_for(stop)
-        sim.stop.set()
-        _exit_promptly(lambda: rospy.signal_shutdown("stopped"))
+
+        def close_sim() -> None:
+            sim.stop.set()
+            rospy.signal_shutdown("stopped")
+
+        lifecycle.serve_until_stopped(close_sim, "fetch-sim")
     else:
         import rospy
 
-        from .record import Recorder
+        from .record import DRAIN_S, Recorder
 
         rospy.init_node("rearrange_recorder", disable_signals=True)
         rec = Recorder(a.bag)
         rec.start()
-        wait_for(stop)
-        _exit_promptly(rec.close)
+        # Time for the drain (record.DRAIN_S) and the bag's close.
+        lifecycle.serve_until_stopped(rec.close, "recorder", exit_within_s=DRAIN_S + 2.0)
 
 
 if __name__ == "__main__":
