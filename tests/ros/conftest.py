@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from rearrange_bridges.ros.master import master_down, proxy
+from rearrange_bridges.ros.master import master_down, proxy, unconnected
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "e2e"))
 
@@ -83,6 +83,29 @@ class RosStack(Stack):
         self.record = record
         self.truth_file = tmp / "truth.json"
         self.bag = tmp / "run.bag"
+
+    def start(self) -> RosStack:
+        super().start()
+        if self.record:
+            # The bridge's action clients are up (its token says so): the bag holds every goal
+            # from here on only once the recorder is connected to each of their publishers.
+            from rearrange_bridges.ros.record import TOPICS
+
+            missing: list[str] = ["not asked yet"]
+
+            def connected() -> bool:
+                try:
+                    missing[:] = unconnected(self.master.uri, "/rearrange_recorder",
+                                             list(TOPICS), timeout_s=10.0)
+                except OSError as e:  # a node busy starting up: ask again
+                    missing[:] = [f"no answer: {e}"]
+                return not missing
+
+            try:
+                wait_until(connected, 30, "the recorder's connections to every publisher")
+            except TimeoutError as e:
+                raise TimeoutError(f"{e}; still unconnected: {missing}") from None
+        return self
 
     def bridge_config(self) -> str:
         objects = "\n".join(f'{n} = "tag_{n}"' for n in sorted(self.start_objects))

@@ -206,3 +206,64 @@ def test_the_timing_rules_velocities_are_the_urdfs():
     # A trajectory segment timed at half the URDF limit of its slowest joint.
     t = M.segment_times([0.0] * 8, [[0.1] + [0.0] * 7], list(M.JOINT_VELOCITY), 0.5, limits)
     assert t == [pytest.approx(0.1 / (0.5 * limits["torso_lift_joint"]))]
+
+
+@pytest.mark.parametrize("round_", range(3))
+@pytest.mark.parametrize("order", ["publisher_first", "recorder_first"])
+def test_the_bag_holds_every_message_sent_between_readiness_and_stop(tmp_path, master, round_,
+                                                                     order):
+    """The race behind a head goal or a cancel missing from the bag: messages published before
+    the recorder had connected to their publisher, or still in its socket when it was stopped.
+    Here a node publishes the moment the recorder is reported connected and is stopped the
+    moment it has sent, with the recorder (SIGTERM to both, the recorder first or last): the
+    bag must hold every message, in order. Three rounds of the same race each way."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import rosbag
+    from harness import wait_until
+    from rearrange_bridges.ros.master import unconnected
+    from rearrange_bridges.ros.record import TOPICS
+
+    bag = tmp_path / "run.bag"
+    py = sys.executable
+    rec = subprocess.Popen([py, "-m", "rearrange_bridges.ros", "record", "--bag", str(bag)],
+                           env=master.env, stderr=open(tmp_path / "recorder.log", "w"))
+    talker = subprocess.Popen([py, str(Path(__file__).with_name("talker.py"))], env=master.env,
+                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                              stderr=open(tmp_path / "talker.log", "w"))
+    try:
+        assert talker.stdout is not None and talker.stdin is not None
+        assert talker.stdout.readline().strip() == "up"
+        missing: list[str] = []
+
+        def connected() -> bool:
+            missing[:] = unconnected(master.uri, "/rearrange_recorder", list(TOPICS),
+                                     timeout_s=10.0)
+            # ...and the talker's two publishers are among those it found.
+            pubs = {t: nodes for t, nodes in master.state()[0]}
+            return not missing and all("/talker" in pubs.get(t, []) for t in
+                                       ("/move_base/cancel", "/head_controller/point_head/goal"))
+
+        wait_until(connected, 30, "the recorder connected to the talker")
+        n = 40
+        talker.stdin.write(f"{n}\n")
+        talker.stdin.flush()
+        assert talker.stdout.readline().strip() == f"sent {n}"
+        first, then = (talker, rec) if order == "publisher_first" else (rec, talker)
+        first.terminate()
+        then.terminate()
+        talker.wait(timeout=10)
+        rec.wait(timeout=15)
+    finally:
+        for p in (talker, rec):
+            if p.poll() is None:
+                p.kill()
+    with rosbag.Bag(str(bag)) as b:
+        cancels = [m.id for _, m, _ in b.read_messages(topics=["/move_base/cancel"]) if m.id]
+        heads = [m.goal_id.id for _, m, _ in b.read_messages(
+            topics=["/head_controller/point_head/goal"])]
+    want = [f"0-{i}" for i in range(n)]
+    assert cancels == want, (len(cancels), cancels[:3], cancels[-3:])
+    assert heads == want, (len(heads), heads[:3], heads[-3:])

@@ -1,10 +1,21 @@
 """Records the Fetch's action traffic into a rosbag (python3-rosbag), as ``rosbag record``
 would: the goal, cancel and result topics of ``move_base``, the arm, the gripper and the head,
-with their own message types, so the bag reads back anywhere. ``TOPICS`` names them."""
+with their own message types, so the bag reads back anywhere. ``TOPICS`` names them.
+
+ROS 1 delivers a message only to subscribers already connected to its publisher, and a
+subscriber connects to a new publisher some time after the master has told it of one: a
+reader that needs the whole record waits until :func:`.master.unconnected` finds every
+publisher of ``TOPICS`` connected to the recorder before the traffic starts. At the other end
+a message is in the recorder's socket before its callback has written it, so
+:meth:`Recorder.close` first waits (bounded) for its publishers to hang up: when every
+connection has ended, everything they sent has been written. Stop the publishers first and
+the recorder last, and the bag holds every message sent in between.
+"""
 
 from __future__ import annotations
 
 import threading
+import time
 from typing import Any
 
 import rosbag
@@ -27,6 +38,9 @@ TOPICS: dict[str, Any] = {
     f"/{_A.head}/goal": msgs.cls("control_msgs/PointHeadActionGoal"),
 }
 
+#: How long :meth:`Recorder.close` waits for the publishers to hang up (s).
+DRAIN_S = 3.0
+
 
 class Recorder:
     def __init__(self, path: str):
@@ -45,7 +59,13 @@ class Recorder:
             if self.open:
                 self.bag.write(topic, msg, rospy.Time.now())
 
-    def close(self) -> None:
+    def close(self, drain_s: float = DRAIN_S) -> None:
+        """Waits up to ``drain_s`` for every publisher to hang up (module docs), then closes
+        the bag."""
+        deadline = time.monotonic() + drain_s
+        while (any(s.get_num_connections() for s in self.subs)
+               and time.monotonic() < deadline):
+            time.sleep(0.01)
         for s in self.subs:
             s.unregister()
         with self.lock:
