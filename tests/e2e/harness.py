@@ -19,6 +19,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import random
 import socket
 import subprocess
 import sys
@@ -53,10 +54,36 @@ def wait_until(pred, timeout: float, what: str, step: float = 0.02):
     raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
 
 
+#: Listening ports are chosen below Linux's ephemeral range (32768-60999 by default), so no
+#: outgoing connection's local port can take one between choosing and binding, and in a slice
+#: of it per pytest-xdist worker, so two workers never choose the same.
+PORTS = range(20000, 32000)
+_PORT_SLICE = 1500
+
+
+def close_session(session, timeout: float = 3.0) -> None:
+    """Closes a zenoh session, waiting ``timeout`` at most: a session whose router is gone may
+    take long to close, and the test must not wait for it (the thread is a daemon)."""
+    t = threading.Thread(target=session.close, name="zenoh-close", daemon=True)
+    t.start()
+    t.join(timeout=timeout)
+
+
 def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+    """A TCP port on 127.0.0.1 nobody listens on now, from this worker's slice of ``PORTS``."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    k = int(worker[2:]) if worker[2:].isdigit() else 0
+    lo = PORTS.start + (k * _PORT_SLICE) % (len(PORTS) - _PORT_SLICE)
+    rng = random.Random()
+    for _ in range(200):
+        port = rng.randrange(lo, lo + _PORT_SLICE)
+        with socket.socket() as s:
+            try:
+                s.bind(("127.0.0.1", port))
+            except OSError:
+                continue
+            return port
+    raise RuntimeError(f"no free port in {lo}-{lo + _PORT_SLICE}")
 
 
 def make_certs(dest: Path) -> Path:
@@ -255,23 +282,32 @@ max_replans = {self.max_replans}
     def _alive(self, key: str) -> bool:
         return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
 
+    #: Processes stopped after all the others, in this order: the recorder once everything
+    #: it records has hung up (so its bag holds all they sent), the router last, so the
+    #: others leave a network that is still there.
+    STOP_LAST = ("recorder", "router")
+
     def stop(self) -> None:
-        # The router last, so the others leave a network that is still there.
-        procs = sorted(self.procs.items(), key=lambda kv: kv[0] == "router")
-        for _, p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for name, p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                raise AssertionError(f"{name} did not exit within 10 s of SIGTERM") from None
+        def rank(name: str) -> int:
+            return self.STOP_LAST.index(name) + 1 if name in self.STOP_LAST else 0
+
+        late: list[str] = []
+        for r in sorted({rank(n) for n in self.procs}):
+            group = [(n, p) for n, p in self.procs.items() if rank(n) == r]
+            for _, p in group:
+                if p.poll() is None:
+                    p.terminate()
+            for name, p in group:
+                try:
+                    p.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    p.wait(timeout=10)
+                    late.append(name)
         if self.session is not None:
-            # Bounded: a session whose router is gone may take long to close.
-            t = threading.Thread(target=self.session.close, daemon=True)
-            t.start()
-            t.join(timeout=3)
+            close_session(self.session)
+        if late:
+            raise AssertionError(f"{', '.join(late)} did not exit within 10 s of SIGTERM")
 
     def __enter__(self):
         return self.start()

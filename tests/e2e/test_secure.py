@@ -16,7 +16,7 @@ import threading
 from pathlib import Path
 
 import zenoh
-from harness import BIN, Stack, make_certs
+from harness import BIN, Stack, close_session, make_certs
 from rearrange_bridges import protocol as P
 from test_e2e import check_success
 
@@ -69,7 +69,7 @@ def client_file(path: Path, ca: Path, cert: Path | None, key: Path | None) -> st
 
 def opens(endpoint: str, file: str) -> bool:
     try:
-        zenoh.open(P.zenoh_config(connect=[endpoint], file=file)).close()
+        close_session(zenoh.open(P.zenoh_config(connect=[endpoint], file=file)))
         return True
     except Exception:  # noqa: BLE001 - zenoh raises its own ZError
         return False
@@ -128,7 +128,7 @@ def test_a_viewer_reads_but_its_commands_have_no_effect(tmp_path):
         def run(name: str, *args: str) -> None:
             runs[name] = operator(s, "viewer", *args)
 
-        threads = [threading.Thread(target=run, args=a) for a in
+        threads = [threading.Thread(target=run, args=a, daemon=True) for a in
                    (("abort", "abort"), ("stop", "stop"), ("submit", "submit", str(other)),
                     ("status", "status"))]
         for t in threads:
@@ -190,7 +190,7 @@ class Rogue:
         self.session.put(self.keys.action_result, json.dumps({"v": P.VERSION, "rogue": 1}))
 
     def close(self) -> None:
-        self.session.close()
+        close_session(self.session)
 
 
 def test_a_rogue_session_cannot_serve_the_robot_or_the_planner(tmp_path):
