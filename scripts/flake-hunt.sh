@@ -5,7 +5,7 @@
 # Each run keeps its tests' temp dirs (every process's log, the executor's event log, the
 # bag) under out/flake-hunt/run-K/<suite>/, and its JUnit reports beside them. Exits non-zero
 # if any test failed in any run. Expects scripts/test.sh's set-up (.venv, .venv-ros, ROS 1);
-# builds the binaries itself.
+# builds the binaries as test.sh does (the test build, which makes them).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$(pwd)"
@@ -14,7 +14,10 @@ WORKERS="${REARRANGE_E2E_WORKERS:-4}"
 OUT="$ROOT/out/flake-hunt"
 rm -rf "$OUT"
 mkdir -p "$OUT"
-cargo build -q --workspace --bins
+export REARRANGE_BIN_DIR="${CARGO_TARGET_DIR:-$ROOT/target}/debug"
+cargo test -q --workspace --all-targets --no-run --message-format=json-render-diagnostics \
+  > "$OUT/cargo-build.jsonl"
+python3 scripts/e2e-binaries.py "$OUT/cargo-build.jsonl" "$REARRANGE_BIN_DIR"
 suite() {
   local py="$1" dir="$2" name="$3" k="$4" t0
   t0=$SECONDS
