@@ -10,11 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
-import sys
-import threading
 
 import zenoh
+from rearrange_bridges import lifecycle
 from rearrange_bridges import protocol as P
 
 
@@ -44,6 +42,7 @@ def answer(req: dict, mode: str) -> list[bytes]:
 
 
 def main() -> None:
+    lifecycle.hold_stop_signals()  # before zenoh starts a thread: see rearrange_bridges.lifecycle
     ap = argparse.ArgumentParser()
     ap.add_argument("--mode", required=True)
     ap.add_argument("--robot-id", required=True)
@@ -51,9 +50,6 @@ def main() -> None:
     a = ap.parse_args()
     keys = P.Keys(a.robot_id)
     s = zenoh.open(P.zenoh_config(connect=[a.connect]))
-    stop = threading.Event()
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-
     def on_query(q) -> None:
         req = json.loads(P.payload(q))
         for r in answer(req, a.mode):
@@ -62,9 +58,7 @@ def main() -> None:
 
     _q = s.declare_queryable(keys.plan_request, on_query)
     _t = s.liveliness().declare_token(P.Keys.token(keys.planner_alive, s))
-    while not stop.wait(0.05):
-        pass  # wakes the main thread, which alone runs Python's signal handlers
-    sys.exit(0)
+    lifecycle.serve_until_stopped(s.close, "rogue planner")
 
 
 if __name__ == "__main__":
