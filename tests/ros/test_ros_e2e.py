@@ -3,6 +3,9 @@ planner service. Every object is judged at its goal from the simulator's ground 
 
 from __future__ import annotations
 
+import json
+
+import pytest
 from actionlib_msgs.msg import GoalStatus
 from conftest import RosStack
 from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
@@ -191,6 +194,11 @@ def test_an_object_out_of_view_goes_stale_and_is_not_reported(tmp_path, master):
     assert missing, "a stale detection frame was reported as seen"
 
 
+def move_base_has_a_goal(st) -> bool:
+    """The simulator's move_base has taken a goal (its ground truth counts them)."""
+    return st.truth().get("goals", {}).get("navigate", 0) >= 1
+
+
 def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, master):
     import rosbag
 
@@ -198,8 +206,10 @@ def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, mas
     with RosStack(tmp_path, master, n=4, seed=4, sim_time_scale=0.5) as st:
         t = st.task()
         st.submit(t)
-        wait_until(lambda: any(e["dir"] == "out" and e["key"].endswith("robot/action/goal")
-                               for e in st.entries()), 30, "the first goal")
+        # The drive itself, not just the protocol goal: an abort that reaches the bridge
+        # before it has given move_base the goal ends it with no move_base goal to cancel
+        # (right, and the race that made this test flaky).
+        wait_until(lambda: move_base_has_a_goal(st), 30, "move_base to have the first goal")
         assert st.command("abort")["accepted"]
         final = st.wait_done(t["task_id"], timeout=60)
     assert final["state"] == "aborted", final
@@ -216,15 +226,29 @@ def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, mas
     assert (GoalStatus.PREEMPTED, asked[0]) in nav, nav
 
 
-def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_path, master):
+@pytest.mark.parametrize("kind, says", [("runstop", "run-stop is pressed"),
+                                        ("software_runstop", "software run-stop is on")])
+def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_path, master,
+                                                                        kind, says):
+    """Both run-stops (the hardware one, and the software one that only disables breakers),
+    pressed during an arm goal: the controller's preemption reaches the bridge before the robot
+    state that says why (the simulator's order), and is still an emergency stop, never a
+    controller failure; the task holds, and release plus resume finishes it."""
     import json as _json
 
     with RosStack(tmp_path, master, n=4, seed=4,
-                  faults=[{"kind": "runstop", "nth": 2, "release_after_s": 2.0}]) as st:
+                  faults=[{"kind": kind, "nth": 2, "release_after_s": 2.0}]) as st:
         t = st.task()
         st.submit(t)
         held = st.wait_status(lambda s: s["state"] == "stopped", 60, "the run-stop to hold")
         assert "run-stop" in held["message"], held
+        # What the bridge answered: an emergency stop naming which run-stop, and no
+        # controller failure (the controller's preemption came first).
+        outcomes = [e["msg"]["outcome"] for e in st.entries()
+                    if e["dir"] == "in" and e["key"].endswith("robot/action/result")]
+        assert not [o for o in outcomes if o.get("reason") == "controller_failed"], outcomes
+        stops = [o["message"] for o in outcomes if o.get("reason") == "emergency_stop"]
+        assert stops and says in stops[0], outcomes
 
         def robot_status() -> dict:
             return st._ask(st.keys.robot_status, {"v": P.VERSION, "request_id": "t"})
@@ -245,7 +269,7 @@ def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_pat
         truth = st.truth()
     assert final["state"] == "succeeded", final
     assert at_goals(truth, st.goals) == [], _json.dumps(truth)
-    assert truth["faults"] == ["runstop"]
+    assert truth["faults"] == [kind]
     assert n_goals < sum(1 for e in st.entries() if e["dir"] == "out"
                          and e["key"].endswith("robot/action/goal"))
 
@@ -269,8 +293,7 @@ def test_the_dead_man_cancels_move_base_when_the_executor_dies(tmp_path, master)
     with RosStack(tmp_path, master, n=4, seed=4, sim_time_scale=0.5, router=True) as st:
         t = st.task()
         st.submit(t)
-        wait_until(lambda: any(e["dir"] == "out" and e["key"].endswith("robot/action/goal")
-                               for e in st.entries()), 30, "the first goal")
+        wait_until(lambda: move_base_has_a_goal(st), 30, "move_base to have the first goal")
         st.kill("executor")
         wait_until(lambda: "dead-man" in (tmp_path / "bridge.log").read_text(), 20,
                    "the bridge's dead-man")
@@ -306,3 +329,46 @@ def test_a_bridge_killed_while_holding_comes_back_knowing_what_it_holds(tmp_path
     assert_conserved(truth, st.goals)
     assert at_goals(truth, st.goals) == [], (held, truth)
     assert "restored from" in (tmp_path / "bridge.log").read_text()
+
+
+def test_the_bridges_start_up_leaves_other_clients_goals_alone(tmp_path, master):
+    """The start-up sweep cancels what a previous bridge left, not a goal another client
+    (a teleop) has on ``move_base`` when the bridge comes up: that one runs to its end."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    class Foreign(RosStack):
+        def start_bridge(self) -> None:
+            # The simulator first, then the other client's goal, then the bridge.
+            py = sys.executable
+            scene = self.tmp / "scene.json"
+            scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
+                                         "objects": self.start_objects, "robot": self.robot}))
+            (self.tmp / "faults.json").write_text("[]")
+            self._spawn("sim", [py, "-m", "rearrange_bridges.ros", "sim", "--scene", str(scene),
+                                "--faults", str(self.tmp / "faults.json"), "--seed", "4",
+                                # Slow: the teleop's drive outlasts the bridge's start-up.
+                                "--time-scale", "3.0", "--truth", str(self.truth_file)])
+            self.teleop = subprocess.Popen(
+                [py, str(Path(__file__).with_name("foreign_client.py")), "1.5", "0.9"],
+                env=self.env, stdout=subprocess.PIPE, text=True,
+                stderr=open(self.tmp / "teleop.log", "w"))
+            assert self.teleop.stdout is not None
+            assert self.teleop.stdout.readline().strip() == "sent"
+            cfg = self.tmp / "bridge.toml"
+            cfg.write_text(self.bridge_config())
+            self._spawn("bridge", [py, "-m", "rearrange_bridges.ros", "bridge", "--config",
+                                   str(cfg)])
+
+    with Foreign(tmp_path, master, n=3, seed=4, record=False, planner=None) as st:
+        wait_until(lambda: "goal(s) a previous bridge left" in (tmp_path / "bridge.log")
+                   .read_text(), 30, "the bridge's start-up sweep")
+        assert "cancelled 0 goal(s)" in (tmp_path / "bridge.log").read_text()
+        assert st.teleop.poll() is None, "the teleop's goal ended before the sweep: no test"
+        try:
+            out, _ = st.teleop.communicate(timeout=60)
+        finally:
+            if st.teleop.poll() is None:
+                st.teleop.kill()
+    assert out.strip() == "SUCCEEDED", out

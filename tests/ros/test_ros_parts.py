@@ -267,3 +267,43 @@ def test_the_bag_holds_every_message_sent_between_readiness_and_stop(tmp_path, m
     want = [f"0-{i}" for i in range(n)]
     assert cancels == want, (len(cancels), cancels[:3], cancels[-3:])
     assert heads == want, (len(heads), heads[:3], heads[-3:])
+
+
+def test_the_run_stop_is_either_kind_and_names_it():
+    from rearrange_bridges.ros import runstop as R
+
+    on, off = msgs.BreakerState.STATE_ENABLED, msgs.BreakerState.STATE_DISABLED
+    m = msgs.RobotState(breakers=[msgs.BreakerState(name="arm_breaker", state=off),
+                                  msgs.BreakerState(name="/base_breaker", state=2),
+                                  msgs.BreakerState(name="gripper_breaker", state=on),
+                                  msgs.BreakerState(name="charger_breaker", state=off)])
+    watched = ["/arm_breaker", "base_breaker", "gripper_breaker"]
+    assert R.breakers_off(m, watched) == ["arm_breaker", "base_breaker"]
+    assert R.breakers_off(msgs.RobotState(), watched) == []
+    assert R.breakers_off(m, []) == []
+    assert R.why_stopped(None, [], None) is None
+    assert R.why_stopped(False, [], False) is None
+    assert "run-stop is pressed" in R.why_stopped(True, [], False)
+    assert R.why_stopped(False, ["arm_breaker"], True) == \
+        "the software run-stop is on (breakers off: arm_breaker)"
+    assert "breakers off: arm_breaker" in R.why_stopped(False, ["arm_breaker"], None)
+
+
+def test_the_settling_wait_follows_the_measured_rate_within_bounds():
+    from rearrange_bridges.ros.runstop import STATES_TO_SETTLE, StateRate
+
+    r = StateRate()
+    assert r.settle_s() == 0.0  # no robot state ever: nothing to wait for
+    r.tick(10.0)
+    assert r.settle_s() == StateRate.MAX_S  # one state, no rate yet: the bound
+    for k in range(1, 50):
+        r.tick(10.0 + 0.1 * k)  # 10 Hz
+    assert abs(r.settle_s() - (STATES_TO_SETTLE + 1) * 0.1) < 1e-6
+    fast = StateRate()
+    for k in range(50):
+        fast.tick(0.001 * k)  # 1 kHz: at least MIN_S
+    assert fast.settle_s() == StateRate.MIN_S
+    slow = StateRate()
+    for k in range(50):
+        slow.tick(5.0 * k)  # a driver at 0.2 Hz: at most MAX_S
+    assert slow.settle_s() == StateRate.MAX_S

@@ -23,9 +23,13 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
 * **emergency stop**: a Fetch publishes its run-stop in ``/robot_state``
   (``fetch_driver_msgs/RobotState``, whose md5 differs between driver releases), so the topic
   is read as ``rospy.AnyMsg`` and decoded with the definition its connection header carries,
-  as rostopic does; ``topics.runstop_field`` names the boolean. While it is pressed, the goal
-  in flight is cancelled and fails ``emergency_stop``, new goals fail the same way, and the
-  robot status says ``emergency_stop: true``.
+  as rostopic does; ``topics.runstop_field`` names the boolean. The software run-stop leaves
+  that false and disables breakers instead (``topics.breakers``, read from the same message,
+  and ``topics.software_runstop``): either stops the robot (``runstop``). While stopped, the
+  goal in flight is cancelled and fails ``emergency_stop``, new goals fail the same way, and
+  the robot status says ``emergency_stop: true``. A controller goal that ends badly is
+  classified only after the robot states that follow it (``runstop.StateRate``): the
+  controller manager's preemption can arrive before the state that says the robot stopped.
 * **liveliness**: the token is declared only while the master answers and every action server
   is connected (checked every ``READY_EVERY_S`` on a thread of its own).
 """
@@ -43,7 +47,7 @@ import genpy.dynamic
 import rosgraph
 import rospy
 import tf2_ros
-from actionlib_msgs.msg import GoalStatus
+from actionlib_msgs.msg import GoalID, GoalStatus
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectoryPoint
@@ -51,7 +55,7 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from .. import motion as M
 from .. import protocol as P
 from ..robot_server import RobotServer, failed
-from . import master, msgs
+from . import master, msgs, runstop
 from .config import Config, ConfigError
 from .fk import Chain, yaw_of, yaw_quaternion
 
@@ -59,6 +63,8 @@ VERSION = "0.1.0"
 READY_EVERY_S = 0.5
 TERMINAL = {GoalStatus.PREEMPTED, GoalStatus.SUCCEEDED, GoalStatus.ABORTED, GoalStatus.REJECTED,
             GoalStatus.RECALLED, GoalStatus.LOST}
+#: States in which a goal is still the server's to end.
+LIVE = {GoalStatus.PENDING, GoalStatus.ACTIVE, GoalStatus.PREEMPTING, GoalStatus.RECALLING}
 STATE_NAMES = {v: k for k, v in vars(GoalStatus).items() if k.isupper() and isinstance(v, int)}
 
 
@@ -89,8 +95,14 @@ class RosFetch(RobotServer):
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         self.joints: dict[str, float] = {}
         self.joints_at = 0.0
-        self.runstop: bool | None = None
-        self.runstop_at = 0.0  # monotonic time of the last robot state read
+        # The run-stop as the robot states say it: the hardware flag, the watched breakers
+        # not enabled, the software run-stop's own topic; and how often states come.
+        self.hw_runstop: bool | None = None
+        self.breakers_off: list[str] = []
+        self.sw_runstop: bool | None = None
+        self.state_rate = runstop.StateRate()
+        self.states_seen = 0  # robot states read so far
+        self._said_stop: str | None = None  # the stop last logged
         self._decoders: dict[str, Any] = {}
         # What the gripper holds, kept in the state file (if any) at every change, so a bridge
         # restarted with an object in the gripper still knows which one (the executor trusts
@@ -100,11 +112,18 @@ class RosFetch(RobotServer):
         self.active: actionlib.SimpleActionClient | None = None
         self._ready_why: str | None = "not checked yet"
         self.swept = False
+        # ROS time this bridge started at: a goal of its node name stamped before is not its.
+        self.started_at = rospy.Time.now().to_sec()
         self.master = master.proxy(rosgraph.get_master_uri())
         self.last_pose: P.Pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
                          queue_size=10)
+        if cfg.topics.software_runstop:
+            from std_msgs.msg import Bool
+
+            rospy.Subscriber(cfg.topics.software_runstop, Bool, self._on_software_runstop,
+                             queue_size=10)
 
     # -- readiness -------------------------------------------------------------------------
 
@@ -127,13 +146,29 @@ class RosFetch(RobotServer):
         if why != self._ready_why:
             self.log(f"readiness: {why or 'master and every action server up'}")
         if why is None and not self.swept:
-            # A bridge killed mid-goal leaves its goal running on the robot (nobody cancels
-            # it): the first time the servers are up, every goal still on them is cancelled.
-            for c in self.clients.values():
-                c.cancel_all_goals()
-            self.swept = True
-            self.log("cancelled any goal a previous bridge left on the action servers")
+            self._sweep()
         self._ready_why = why
+
+    def _sweep(self) -> None:
+        """A bridge killed mid-goal leaves its goal running on the robot (nobody cancels it):
+        the first time the servers are up, the goals still live on them that a bridge of this
+        node name sent before this one started are cancelled, by id. Goals of other clients
+        (teleop, MoveIt, a person's script) are theirs: left alone. actionlib names a goal
+        ``<node>-<count>-<stamp>`` (``GoalIDGenerator``), and each server's status lists the
+        goals it tracks."""
+        mine = rospy.get_name() + "-"
+        cancelled = []
+        for which, c in self.clients.items():
+            st = c.action_client.last_status_msg
+            for g in (st.status_list if st is not None else []):
+                gid = g.goal_id
+                if (gid.id.startswith(mine) and g.status in LIVE
+                        and gid.stamp.to_sec() < self.started_at):
+                    c.action_client.pub_cancel.publish(GoalID(id=gid.id, stamp=rospy.Time(0)))
+                    cancelled.append(f"{which} {gid.id}")
+        self.swept = True
+        self.log(f"cancelled {len(cancelled)} goal(s) a previous bridge left on the action "
+                 f"servers{': ' + ', '.join(cancelled) if cancelled else ''}")
 
     def ready(self) -> str | None:
         return self._ready_why
@@ -186,21 +221,39 @@ class RosFetch(RobotServer):
         """Decodes the driver's robot state with the definition it was sent with."""
         try:
             m = decode_with_definition(raw._connection_header, raw._buff, self._decoders)
-            v = bool(getattr(m, self.cfg.topics.runstop_field))
+            hw = bool(getattr(m, self.cfg.topics.runstop_field))
+            off = runstop.breakers_off(m, self.cfg.topics.breakers)
         except Exception as e:
             self.log(f"cannot read the run-stop from {self.cfg.topics.robot_state}: {e}")
             return
         with self.lock:
-            if v != self.runstop:
-                self.log(f"run-stop {'pressed' if v else 'released'}")
-            self.runstop = v
-            self.runstop_at = time.monotonic()
+            self.state_rate.tick(time.monotonic())
+            self.states_seen += 1
+            self.hw_runstop, self.breakers_off = hw, off
+        self._stop_changed()
+
+    def _on_software_runstop(self, m: Any) -> None:
+        with self.lock:
+            self.sw_runstop = bool(m.data)
+        self._stop_changed()
+
+    def _stopped(self) -> str | None:
+        """Why the robot is stopped now (``runstop.why_stopped``), or None."""
+        with self.lock:
+            return runstop.why_stopped(self.hw_runstop, self.breakers_off, self.sw_runstop)
+
+    def _stop_changed(self) -> None:
+        with self.lock:
+            why = self._stopped()
+            if why != self._said_stop:
+                self.log(f"stopped: {why}" if why else "run-stop released")
+                self._said_stop = why
             gid = self.running_goal
-            if v and gid is not None and self.cancel_goal != gid and self.active is not None:
+            if why and gid is not None and self.cancel_goal != gid and self.active is not None:
                 self.active.cancel_goal()
 
     def emergency_stop(self) -> bool:
-        return bool(self.runstop)
+        return self._stopped() is not None
 
     def holding(self) -> str | None:
         return self.held
@@ -283,8 +336,8 @@ class RosFetch(RobotServer):
     # -- running goals -----------------------------------------------------------------------
 
     def run(self, gid: int, cmd: dict) -> P.Outcome | None:
-        if self.emergency_stop():
-            return failed("emergency_stop", "the robot's run-stop is pressed")
+        if (why := self._stopped()) is not None:
+            return failed("emergency_stop", why)
         if cmd["kind"] == "navigate":
             return self._navigate(gid, cmd)
         if cmd["kind"] == "pick":
@@ -299,16 +352,16 @@ class RosFetch(RobotServer):
         with self.lock:
             if cancellable and (early := self.cancelled(gid)) is not None:
                 return early
-            if self.runstop:
-                return failed("emergency_stop", "the robot's run-stop is pressed")
+            if (stop := self._stopped()) is not None:
+                return failed("emergency_stop", stop)
             self.active = c if cancellable else None
         c.send_goal(goal)
         cancel_sent: float | None = None
         why: P.Outcome | None = None
         while not c.wait_for_result(rospy.Duration(0.01)):
             with self.lock:
-                if self.runstop and why is None:
-                    why = failed("emergency_stop", f"the run-stop was pressed during {what}")
+                if why is None and (stop := self._stopped()) is not None:
+                    why = failed("emergency_stop", f"{stop} (during {what})")
                 elif cancellable and why is None:
                     why = self.cancelled(gid)
             if why is not None and cancel_sent is None:
@@ -327,11 +380,11 @@ class RosFetch(RobotServer):
         self.log(f"{what}: {which} {STATE_NAMES.get(state, state)}")
         if state in ok and why is None:
             return None
-        # A controller aborted by the run-stop may say so before the driver's next robot
-        # state does: read one more before judging why it ended.
-        self._fresh_robot_state(time.monotonic())
-        if self.runstop:
-            return failed("emergency_stop", f"the run-stop is pressed ({what})")
+        # A controller stopped by a run-stop may end before the driver's robot state says
+        # so (runstop module docs): the states that follow decide.
+        self._settle_robot_state()
+        if (stop := self._stopped()) is not None:
+            return failed("emergency_stop", f"{stop} ({what})")
         if why is not None:
             return why
         text = c.get_goal_status_text()
@@ -344,12 +397,17 @@ class RosFetch(RobotServer):
         return failed("controller_failed", f"{which} {STATE_NAMES.get(state, state)} "
                       f"{what}: {detail}")
 
-    def _fresh_robot_state(self, after: float, within: float = 0.5) -> None:
-        """Waits (bounded) for a robot state read after ``after``."""
-        deadline = time.monotonic() + within
+    def _settle_robot_state(self) -> None:
+        """Waits for ``runstop.STATES_TO_SETTLE`` robot states more, or the measured rate's
+        bound (``runstop.StateRate.settle_s``; none when the robot publishes none), or until
+        a run-stop is seen."""
+        with self.lock:
+            want = self.states_seen + runstop.STATES_TO_SETTLE
+            bound = self.state_rate.settle_s()
+        deadline = time.monotonic() + bound
         while time.monotonic() < deadline:
             with self.lock:
-                if self.runstop_at > after:
+                if self.states_seen >= want or self._stopped() is not None:
                     return
             time.sleep(0.005)
 

@@ -52,6 +52,14 @@ class Topics:
     robot_state: str = "/robot_state"
     #: The boolean field of the robot state message that is true while the run-stop is in.
     runstop_field: str = "runstopped"
+    #: The breakers a software run-stop disables (``fetch_bringup``'s software_runstop.py:
+    #: arm, base, gripper), by name in the robot state's ``breakers``; one of them not enabled
+    #: stops the robot. [] = breakers not watched.
+    breakers: list[str] = field(
+        default_factory=lambda: ["arm_breaker", "base_breaker", "gripper_breaker"])
+    #: The software run-stop node's ``std_msgs/Bool`` (true while it holds the breakers off);
+    #: "" = not subscribed.
+    software_runstop: str = "/software_runstop_enabled"
 
 
 @dataclass

@@ -84,11 +84,28 @@ PH_FEEDBACK = "float64 pointing_angle_error\n"
 #: A Fetch driver's robot state, as far as the run-stop: the real message has more fields
 #: and its md5 differs between driver releases, which is why the bridge reads it as
 #: ``rospy.AnyMsg`` and decodes it with the definition its connection header carries.
+#: The simulator's robot state: the released message's first fields and its breakers
+#: (``fetch_driver_msgs/RobotState``: header, ready, faulted, runstopped, boards, motors,
+#: joints, breakers, charger), without the boards, motors, joints and charger the bridge does
+#: not read. The bridge decodes whatever definition the connection header carries.
 ROBOT_STATE = """Header header
 bool ready
 bool faulted
 bool runstopped
-bool charging
+power_msgs/BreakerState[] breakers
+"""
+
+#: ``power_msgs/BreakerState``, as released.
+BREAKER_STATE = """uint8 STATE_DISABLED = 0
+uint8 STATE_ENABLED = 1
+uint8 STATE_ERROR = 2
+string name
+uint8 state
+float32 current
+float32 temperature
+float32 min_rated_current
+float32 max_rated_current
+float32 max_rated_temperature
 """
 
 #: The sums the released classes carry (control_msgs 1.5, Noetic).
@@ -165,8 +182,9 @@ def _generate() -> dict[str, Any]:
            (GC_RESULT, []), (GC_FEEDBACK, []))
     action("PointHead", (PH_GOAL, [_dep(PointStamped), _dep(Vector3)]), (PH_RESULT, []),
            (PH_FEEDBACK, []))
+    breaker = _block("power_msgs/BreakerState", BREAKER_STATE)
     out.update(genpy.dynamic.generate_dynamic("fetch_driver_msgs/RobotState",
-                                              _full(ROBOT_STATE, [header])))
+                                              _full(ROBOT_STATE, [header, breaker])))
     return out
 
 
@@ -188,3 +206,4 @@ PointHeadAction = cls("control_msgs/PointHeadAction")
 PointHeadGoal = cls("control_msgs/PointHeadGoal")
 PointHeadResult = cls("control_msgs/PointHeadResult")
 RobotState = cls("fetch_driver_msgs/RobotState")
+BreakerState = cls("power_msgs/BreakerState")

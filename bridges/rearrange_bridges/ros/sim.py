@@ -19,10 +19,20 @@ Faults (a JSON list, ``FAULT_KINDS``): ``move_base_aborts`` (the ``nth`` navigat
 aborted), ``gripper_misses`` (the fingers close on nothing at the ``nth`` close), ``object_moved``
 (at the ``nth`` navigation goal an object's frame jumps to ``to``), ``out_of_view`` (from the
 ``nth`` navigation goal, an object's frame is not broadcast for ``for_s`` s, so it goes
-stale), ``runstop`` (pressed during the ``nth`` arm goal, released ``release_after_s`` s
-later; while pressed every goal in flight aborts and new ones abort at once) and
-``controller_rejects`` (the ``nth`` arm goal is rejected). ``/sim/ground_truth``
+stale), ``runstop`` (the hardware run-stop, pressed during the ``nth`` arm goal and released
+``release_after_s`` s later), ``software_runstop`` (the same moment and length, by the software
+run-stop) and ``controller_rejects`` (the ``nth`` arm goal is rejected). ``/sim/ground_truth``
 (``std_msgs/String``, JSON, latched) is the truth the tests judge by.
+
+The run-stop, as the real stack behaves (``fetch_driver_msgs/RobotState``, ``fetch_bringup``
+``software_runstop.py``, ``joint_trajectory_controller``): the breakers go at the press, so
+the controller manager stops the arm controller, whose active goal ends at once, preempted
+with "Controller manager forced preemption."; the robot state that says why comes
+``STATE_LAG_S`` later (the abort reaches the bridge first). While stopped the arm controller
+rejects new goals ("Can't accept new action goals. Controller is not running."), the gripper
+aborts, and ``move_base`` keeps its goal while the base cannot move. The hardware run-stop
+sets ``runstopped``; the software one leaves it false, reports the arm, base and gripper
+breakers disabled in ``breakers`` and publishes ``/software_runstop_enabled`` true.
 """
 
 from __future__ import annotations
@@ -40,7 +50,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped
 from move_base_msgs.msg import MoveBaseAction, MoveBaseResult
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Bool, String
 
 from .. import motion as M
 from ..world import World, dist, write_atomically
@@ -55,10 +65,19 @@ GRASP_Z = 0.02
 FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
 HEAD_JOINTS = ["head_pan_joint", "head_tilt_joint"]
 FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_view", "runstop",
-               "controller_rejects"}
+               "software_runstop", "controller_rejects"}
 #: Every fault names the goal it comes at; these kinds also need these fields.
 FAULT_FIELDS = {"object_moved": ("object", "to"), "out_of_view": ("object", "for_s"),
-                "runstop": ("release_after_s",)}
+                "runstop": ("release_after_s",), "software_runstop": ("release_after_s",)}
+#: How often /robot_state and /software_runstop_enabled are published (Hz).
+STATE_HZ = 10.0
+#: How long after a run-stop's press (or release) the robot state says so (s): one period,
+#: so the arm goal's end always comes first.
+STATE_LAG_S = 1.0 / STATE_HZ
+#: The breakers the software run-stop disables, as the robot state names them.
+BREAKERS = ["arm_breaker", "base_breaker", "gripper_breaker"]
+PREEMPTED_BY_MANAGER = "Controller manager forced preemption."
+NOT_RUNNING = "Can't accept new action goals. Controller is not running."
 
 
 def log(msg: str) -> None:
@@ -102,7 +121,11 @@ class FetchSim:
         self.head = [0.0, 0.0]
         self.counts = {"navigate": 0, "arm": 0, "close": 0}
         self.hidden: dict[str, float] = {}  # object -> wall time it comes back into view
-        self.runstop_until: float | None = None
+        # The run-stop in force: its kind ("hardware" or "software"), when it was pressed and
+        # when it is released (monotonic); None when none is.
+        self.stopped_by: tuple[str, float, float] | None = None
+        # What the robot state reports, STATE_LAG_S behind: (since, kind or None).
+        self.reported: list[tuple[float, str | None]] = [(0.0, None)]
         self.stop = threading.Event()
 
     # -- faults -------------------------------------------------------------------------
@@ -116,12 +139,32 @@ class FetchSim:
         return due
 
     def runstopped(self) -> bool:
+        """Whether a run-stop (either kind) holds the breakers off now."""
         with self.lock:
-            if self.runstop_until is not None and time.monotonic() >= self.runstop_until:
-                self.runstop_until = None
-                log("run-stop released")
+            if self.stopped_by is not None and time.monotonic() >= self.stopped_by[2]:
+                log(f"{self.stopped_by[0]} run-stop released")
+                self.stopped_by = None
+                self.reported.append((time.monotonic() + STATE_LAG_S, None))
                 self._publish_truth()
-            return self.runstop_until is not None
+            return self.stopped_by is not None
+
+    def _press(self, kind: str, release_after_s: float) -> None:
+        """A run-stop of ``kind`` pressed now (called with the lock held)."""
+        now = time.monotonic()
+        self.stopped_by = (kind, now, now + release_after_s)
+        self.reported.append((now + STATE_LAG_S, kind))
+        log(f"{kind} run-stop pressed")
+
+    def _reported(self) -> str | None:
+        """The run-stop kind the robot state says now (``STATE_LAG_S`` behind)."""
+        self.runstopped()  # a release that is due
+        now = time.monotonic()
+        with self.lock:
+            kind = None
+            for since, k in self.reported:
+                if since <= now:
+                    kind = k
+            return kind
 
     # -- start -------------------------------------------------------------------------
 
@@ -129,6 +172,7 @@ class FetchSim:
         self.truth_pub = rospy.Publisher("/sim/ground_truth", String, queue_size=1, latch=True)
         self.joint_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
         self.state_pub = rospy.Publisher("/robot_state", msgs.RobotState, queue_size=10)
+        self.sw_pub = rospy.Publisher("/software_runstop_enabled", Bool, queue_size=1)
         self.tf = tf2_ros.TransformBroadcaster()
         self.nav = actionlib.SimpleActionServer("move_base", MoveBaseAction, self._navigate,
                                                 auto_start=False)
@@ -162,7 +206,7 @@ class FetchSim:
         self._every(JOINT_STATE_HZ, self._joint_state)
 
     def _state_loop(self) -> None:
-        self._every(10.0, self._robot_state)
+        self._every(STATE_HZ, self._robot_state)
 
     def _transform(self, parent: str, child: str, x: float, y: float, z: float,
                    yaw: float, stamp: Any) -> TransformStamped:
@@ -202,18 +246,26 @@ class FetchSim:
         self.joint_pub.publish(m)
 
     def _robot_state(self) -> None:
+        kind = self._reported()
         m = msgs.RobotState()
         m.header.stamp = rospy.Time.now()
         m.ready = True
-        m.runstopped = self.runstopped()
+        m.runstopped = kind == "hardware"
+        off = kind == "software"
+        m.breakers = [msgs.BreakerState(
+            name=b, state=msgs.BreakerState.STATE_DISABLED if off else
+            msgs.BreakerState.STATE_ENABLED) for b in BREAKERS]
         self.state_pub.publish(m)
+        self.sw_pub.publish(Bool(off))
 
     def _publish_truth(self) -> None:
         with self.lock:
             r = self.world.robot
             msg = {"robot": {"x": r["x"], "y": r["y"], "yaw": r["yaw"]},
                    "objects": self.world.truth(), "holding": self.world.holding,
-                   "faults": list(self.fired), "runstopped": self.runstop_until is not None,
+                   "faults": list(self.fired), "runstopped": self.stopped_by is not None,
+                   # Goals each server has taken so far: what the robot was asked to do.
+                   "goals": dict(self.counts),
                    "q": list(self.q.values()), "fingers": self.fingers}
             text = json.dumps(msg)
             if self.truth_file is not None:
@@ -230,6 +282,21 @@ class FetchSim:
                 return False
             time.sleep(0.005)
         return not (stopped() or self.runstopped())
+
+    def _drive(self, seconds: float, stopped: Callable[[], bool]) -> bool:
+        """Drives for scaled ``seconds`` of motion; while a run-stop holds the base the goal
+        stays active and the clock of the motion stands still. False once ``stopped()``."""
+        left = seconds * self.time_scale
+        last = time.monotonic()
+        while left > 0:
+            if stopped():
+                return False
+            time.sleep(0.005)
+            now = time.monotonic()
+            if not self.runstopped():
+                left -= now - last
+            last = now
+        return not stopped()
 
     # -- move_base ---------------------------------------------------------------------------
 
@@ -250,12 +317,12 @@ class FetchSim:
             self.nav.set_aborted(MoveBaseResult(), f"goal in {goal.target_pose.header.frame_id}")
             return
         took = M.base_time(self.world.table.walk(here, (p.position.x, p.position.y)) + 0.2, turn)
-        if not self._wait(took / 2, self.nav.is_preempt_requested):
+        if not self._drive(took / 2, self.nav.is_preempt_requested):
             return self._nav_stopped()
         if aborts:
             self.nav.set_aborted(MoveBaseResult(), "the path is blocked (injected)")
             return
-        if not self._wait(took / 2, self.nav.is_preempt_requested):
+        if not self._drive(took / 2, self.nav.is_preempt_requested):
             return self._nav_stopped()
         with self.lock:
             self.world.robot = {"x": p.position.x, "y": p.position.y, "yaw": yaw_of(p.orientation)}
@@ -264,10 +331,7 @@ class FetchSim:
         self.nav.set_succeeded(MoveBaseResult())
 
     def _nav_stopped(self) -> None:
-        if self.nav.is_preempt_requested():
-            self.nav.set_preempted(MoveBaseResult(), "cancelled")
-        else:
-            self.nav.set_aborted(MoveBaseResult(), "run-stop pressed")
+        self.nav.set_preempted(MoveBaseResult(), "cancelled")
 
     # -- the arm ---------------------------------------------------------------------------
 
@@ -278,9 +342,16 @@ class FetchSim:
             self.counts["arm"] += 1
             rejects = self._due("controller_rejects", "arm")
             for f in self._due("runstop", "arm"):
-                self.runstop_until = time.monotonic() + f["release_after_s"]
-                log("run-stop pressed")
+                self._press("hardware", f["release_after_s"])
+            for f in self._due("software_runstop", "arm"):
+                self._press("software", f["release_after_s"])
+            pressed = any(f["kind"] in ("runstop", "software_runstop") and
+                          f["nth"] == self.counts["arm"] for f in self.faults)
         result = msgs.FollowJointTrajectoryResult()
+        if self.runstopped() and not pressed:
+            # The controller manager stopped the controller with the breakers.
+            gh.set_rejected(result, NOT_RUNNING)
+            return
         if rejects:
             result.error_code = result.INVALID_GOAL
             result.error_string = "rejected (injected)"
@@ -314,12 +385,10 @@ class FetchSim:
             steps = max(1, int((t - t_prev) * self.time_scale / 0.01))
             for k in range(1, steps + 1):
                 if not self._wait((t - t_prev) / steps, cancelled):
-                    if cancelled():
-                        gh.set_canceled(result, "cancelled")
-                    else:
-                        result.error_code = result.PATH_TOLERANCE_VIOLATED
-                        result.error_string = "run-stop pressed: the arm's breakers are off"
-                        gh.set_aborted(result, result.error_string)
+                    # A cancel, or the controller stopped under it by the controller manager
+                    # (joint_trajectory_controller's preemptActiveGoal): preempted either way.
+                    gh.set_canceled(result, "cancelled" if cancelled() else
+                                    PREEMPTED_BY_MANAGER)
                     return
                 with self.lock:
                     for n, a, b in zip(names, start, pt.positions, strict=True):
