@@ -141,9 +141,14 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
 
             wait_until(lambda: self.master.subscribed("/rearrange_recorder", list(TOPICS)), 30,
                        "the recorder's subscriptions")
+        self.before_bridge()
         cfg = self.tmp / "bridge.toml"
         cfg.write_text(self.bridge_config())
         self._spawn("bridge", [py, "-m", "rearrange_bridges.ros", "bridge", "--config", str(cfg)])
+
+    def before_bridge(self) -> None:
+        """Runs once the simulator (and the recorder) are started, before the bridge is: a
+        test's hook for what must be on the robot before the bridge comes up."""
 
 
 

@@ -3,8 +3,6 @@ planner service. Every object is judged at its goal from the simulator's ground 
 
 from __future__ import annotations
 
-import json
-
 import pytest
 from actionlib_msgs.msg import GoalStatus
 from conftest import RosStack
@@ -339,29 +337,17 @@ def test_the_bridges_start_up_leaves_other_clients_goals_alone(tmp_path, master)
     from pathlib import Path
 
     class Foreign(RosStack):
-        def start_bridge(self) -> None:
-            # The simulator first, then the other client's goal, then the bridge.
-            py = sys.executable
-            scene = self.tmp / "scene.json"
-            scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
-                                         "objects": self.start_objects, "robot": self.robot}))
-            (self.tmp / "faults.json").write_text("[]")
-            self._spawn("sim", [py, "-m", "rearrange_bridges.ros", "sim", "--scene", str(scene),
-                                "--faults", str(self.tmp / "faults.json"), "--seed", "4",
-                                # Slow: the teleop's drive outlasts the bridge's start-up.
-                                "--time-scale", "3.0", "--truth", str(self.truth_file)])
+        def before_bridge(self) -> None:
             self.teleop = subprocess.Popen(
-                [py, str(Path(__file__).with_name("foreign_client.py")), "1.5", "0.9"],
+                [sys.executable, str(Path(__file__).with_name("foreign_client.py")), "1.5", "0.9"],
                 env=self.env, stdout=subprocess.PIPE, text=True,
                 stderr=open(self.tmp / "teleop.log", "w"))
             assert self.teleop.stdout is not None
             assert self.teleop.stdout.readline().strip() == "sent"
-            cfg = self.tmp / "bridge.toml"
-            cfg.write_text(self.bridge_config())
-            self._spawn("bridge", [py, "-m", "rearrange_bridges.ros", "bridge", "--config",
-                                   str(cfg)])
 
-    with Foreign(tmp_path, master, n=3, seed=4, record=False, planner=None) as st:
+    # Slow (sim time scale 3): the teleop's drive outlasts the bridge's start-up.
+    with Foreign(tmp_path, master, n=3, seed=4, record=False, planner=None,
+                 sim_time_scale=3.0) as st:
         wait_until(lambda: "goal(s) a previous bridge left" in (tmp_path / "bridge.log")
                    .read_text(), 30, "the bridge's start-up sweep")
         assert "cancelled 0 goal(s)" in (tmp_path / "bridge.log").read_text()
