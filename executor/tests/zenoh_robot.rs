@@ -653,3 +653,142 @@ fn preempt_scenario(sock: std::path::PathBuf) {
 async fn an_operator_command_cancels_the_goal_in_flight() {
     within_a_minute("preempt", preempt_scenario).await;
 }
+
+/// A blip: the bridge's token goes mid-goal and comes back with the goal still running on
+/// the bridge (a link that dropped and reconnected, not a restart). The goal given up on is
+/// ended before the next is sent: a bridge refuses every goal as busy while one runs, and
+/// before this every later goal of the task was refused (seen in the secure e2e tests under
+/// load: all four approach poses refused, the task failed).
+fn orphan_scenario(sock: std::path::PathBuf) {
+    use protocol::robot::{
+        CancelAck, CancelRequest, GoalInFlight, GoalState, RobotStatus, RobotStatusRequest,
+    };
+    let (endpoint, keys, router, token) = bridge(&sock, "zr-orphan");
+    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
+    let cancels = router
+        .declare_queryable(keys.action_cancel())
+        .wait()
+        .unwrap();
+    let status = router
+        .declare_queryable(keys.robot_status())
+        .wait()
+        .unwrap();
+    let results = router
+        .declare_publisher(keys.action_result())
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+        .unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-orphan", |c| {
+        c.timeouts.action_s = 10.0;
+        c.timeouts.accept_s = 5.0;
+    });
+    use executor::capabilities::Robot;
+    assert!(robot.wait_available(T), "bridge liveliness seen");
+    until("result subscriber matched", || {
+        results.matching_status().wait().unwrap().matching()
+    });
+    let target = Pose2::new(0.4, -0.35, 1.0);
+    let (refused, cancelled, _back) = std::thread::scope(|sc| {
+        let h = sc.spawn(|| {
+            let a = accept_goal(&goals).goal_id;
+            std::thread::sleep(Duration::from_millis(200));
+            token.undeclare().wait().unwrap();
+            std::thread::sleep(Duration::from_millis(300));
+            let back = router
+                .liveliness()
+                .declare_token(Keys::token(&keys.robot_alive(), &router.zid().to_string()))
+                .wait()
+                .unwrap();
+            // The bridge as it is: goal `a` runs until cancelled; a goal meanwhile is busy.
+            let (mut running, mut refused, mut cancelled) = (true, 0, false);
+            let t0 = std::time::Instant::now();
+            loop {
+                assert!(t0.elapsed() < T, "the bridge's script timed out");
+                if let Ok(Some(q)) = status.try_recv() {
+                    let r: RobotStatusRequest =
+                        decode("status", &q.payload().unwrap().to_bytes()).unwrap();
+                    let goal = running.then(|| GoalInFlight {
+                        goal_id: a,
+                        task_id: "t".into(),
+                        kind: "navigate".into(),
+                        state: GoalState::Running,
+                    });
+                    let s = RobotStatus {
+                        v: VERSION,
+                        request_id: r.request_id,
+                        bridge: "test-bridge 1".into(),
+                        goal,
+                        holding: None,
+                        emergency_stop: false,
+                        last_result: None,
+                    };
+                    q.reply(q.key_expr().clone(), encode(&s)).wait().unwrap();
+                }
+                if let Ok(Some(q)) = cancels.try_recv() {
+                    let c: CancelRequest =
+                        decode("cancel", &q.payload().unwrap().to_bytes()).unwrap();
+                    let ok = running && c.goal_id == a;
+                    let ack = CancelAck {
+                        v: VERSION,
+                        goal_id: c.goal_id,
+                        cancelled: ok,
+                    };
+                    q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+                    drop(q);
+                    if ok {
+                        running = false;
+                        cancelled = true;
+                        let mut r: ActionResult = decode("r", &result(a, 10, target)).unwrap();
+                        r.outcome = Outcome::Cancelled;
+                        results.put(encode(&r)).wait().unwrap();
+                    }
+                }
+                if let Ok(Some(q)) = goals.try_recv() {
+                    let g: ActionGoal = decode("goal", &q.payload().unwrap().to_bytes()).unwrap();
+                    let ack = GoalAck {
+                        v: VERSION,
+                        goal_id: g.goal_id,
+                        accepted: !running,
+                        reason: running.then(|| format!("busy with goal {a}")),
+                    };
+                    q.reply(q.key_expr().clone(), encode(&ack)).wait().unwrap();
+                    drop(q);
+                    if running {
+                        refused += 1;
+                    } else {
+                        results.put(result(g.goal_id, 11, target)).wait().unwrap();
+                        // The token stays until the executor has read the result.
+                        return (refused, cancelled, back);
+                    }
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        });
+        let (_tx, rx) = std::sync::mpsc::channel();
+        let inbox = executor::control::Inbox::new(rx);
+        let ctx = executor::capabilities::CommandContext {
+            task_id: "t",
+            inbox: &inbox,
+            progress: &executor::capabilities::NoProgress,
+        };
+        let e = robot.navigate(&ctx, &target).unwrap_err();
+        assert!(matches!(e, RobotError::Unavailable(_)), "{e}");
+        until("the bridge's token back", || robot.wait_available(T));
+        let after = robot.navigate(&ctx, &target);
+        let seen = h.join().unwrap();
+        assert_eq!(after.unwrap(), target, "the next goal ran");
+        seen
+    });
+    assert!(
+        cancelled,
+        "the orphaned goal was cancelled before the next was sent"
+    );
+    assert_eq!(refused, 0, "no goal was sent while the orphan still ran");
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_goal_orphaned_by_a_liveliness_blip_is_ended_before_the_next() {
+    within_a_minute("orphan", orphan_scenario).await;
+}

@@ -56,6 +56,10 @@ pub struct ZenohRobot {
     observe_n: u64,
     /// The goal the bridge is running for us, for a shutdown to cancel.
     in_flight: Arc<std::sync::Mutex<Option<u64>>>,
+    /// A goal given up on while the bridge seemed gone (its token or heartbeats lost in
+    /// flight): the bridge may still be running it, and refuses every new goal as busy until
+    /// it ends, so the next goal first ends it (`settle_orphan`).
+    orphan: Option<u64>,
 }
 
 /// Cancels the goal in flight from another thread (a signal handler's): the shutdown path,
@@ -131,6 +135,7 @@ impl ZenohRobot {
             observe_timeout: Duration::from_secs_f64(cfg.timeouts.observe_s),
             observe_n: 0,
             in_flight: Arc::new(std::sync::Mutex::new(None)),
+            orphan: None,
         })
     }
 
@@ -206,6 +211,7 @@ impl ZenohRobot {
             )));
         }
         self.check_generation();
+        self.settle_orphan()?;
         self.next_goal += 1;
         let goal_id = self.next_goal;
         let kind = command.name();
@@ -264,6 +270,7 @@ impl ZenohRobot {
             if let Err(e) = self.check_alive() {
                 return Err(match e {
                     RobotError::Unavailable(why) => {
+                        self.orphan = Some(goal_id);
                         RobotError::Unavailable(format!("{why} during goal {goal_id}"))
                     }
                     e => e,
@@ -396,6 +403,25 @@ impl ZenohRobot {
                 "{c:?}: goal {goal_id} cancelled; no result followed within {CANCEL_RESULT_WITHIN_S} s"
             ))),
         }
+    }
+
+    /// A goal orphaned by a bridge that seemed gone mid-goal (`orphan`): if the bridge that
+    /// is back still runs it (a blip of the link, not a restart), cancel it and wait for its
+    /// end, so the next goal is not refused as busy; a restarted bridge has no such goal.
+    /// Its result, if one comes, is only logged: the machine replanned from a fresh look.
+    fn settle_orphan(&mut self) -> Result<(), RobotError> {
+        let Some(orphan) = self.orphan else {
+            return Ok(());
+        };
+        let running = self.status()?.goal.map(|g| g.goal_id);
+        if running == Some(orphan) {
+            eprintln!(
+                "executor: goal {orphan} is still running after the bridge came back; cancelling it"
+            );
+            let _ = self.cancel_and_wait(orphan)?;
+        }
+        self.orphan = None;
+        Ok(())
     }
 
     /// The goal outlived its deadline: cancel it and take its terminal result.
