@@ -225,7 +225,8 @@ def test_abort_reaches_move_base_as_a_cancel_and_it_ends_preempted(tmp_path, mas
 
 
 @pytest.mark.parametrize("kind, says", [("runstop", "run-stop is pressed"),
-                                        ("software_runstop", "software run-stop is on")])
+                                        # Its topic or its breakers, whichever came first.
+                                        ("software_runstop", "software run-stop")])
 def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_path, master,
                                                                         kind, says):
     """Both run-stops (the hardware one, and the software one that only disables breakers),
