@@ -120,6 +120,23 @@ fn answer_cancel(cancels: &Queries, cancelled: bool) -> protocol::robot::CancelR
     c
 }
 
+/// The scripted bridge's answer to a status query: its goal in flight and its last result.
+fn status_reply(
+    request_id: String,
+    goal: Option<protocol::robot::GoalInFlight>,
+    last_result: Option<ActionResult>,
+) -> protocol::robot::RobotStatus {
+    protocol::robot::RobotStatus {
+        v: VERSION,
+        request_id,
+        bridge: "test-bridge 1".into(),
+        goal,
+        holding: None,
+        emergency_stop: false,
+        last_result,
+    }
+}
+
 fn result(goal_id: u64, seq: u64, pose: Pose2) -> Vec<u8> {
     encode(&ActionResult {
         v: VERSION,
@@ -255,26 +272,24 @@ async fn results_are_filtered_and_liveliness_loss_fails_fast() {
 /// last result, and the adapter hands both back unchanged (a reply for another request is
 /// refused).
 fn status_scenario(sock: std::path::PathBuf) {
-    use protocol::robot::{GoalInFlight, GoalState, RobotStatus, RobotStatusRequest};
+    use protocol::robot::{GoalInFlight, GoalState, RobotStatusRequest};
     let (endpoint, keys, router, _token) = bridge(&sock, "zr-status");
     let status = router
         .declare_queryable(keys.robot_status())
         .wait()
         .unwrap();
     let pose = Pose2::new(1.0, -0.4, 0.5);
-    let answer = move |request_id: String| RobotStatus {
-        v: VERSION,
-        request_id,
-        bridge: "test-bridge 1".into(),
-        goal: Some(GoalInFlight {
-            goal_id: 44,
-            task_id: "t".into(),
-            kind: "pick".into(),
-            state: GoalState::Running,
-        }),
-        holding: None,
-        emergency_stop: false,
-        last_result: Some(decode("result", &result(43, 9, pose)).unwrap()),
+    let answer = move |request_id: String| {
+        status_reply(
+            request_id,
+            Some(GoalInFlight {
+                goal_id: 44,
+                task_id: "t".into(),
+                kind: "pick".into(),
+                state: GoalState::Running,
+            }),
+            Some(decode("result", &result(43, 9, pose)).unwrap()),
+        )
     };
     let (client, mut robot) = robot_client(&endpoint, "zr-status", |c| {
         c.timeouts.accept_s = 5.0;
@@ -406,7 +421,7 @@ impl executor::capabilities::ProgressSink for Recorder {
 /// goal outlives its deadline, so the adapter cancels it, and when no result is published
 /// after the cancel it takes the result the bridge's status query still holds.
 fn deadline_scenario(sock: std::path::PathBuf) {
-    use protocol::robot::{ActionFeedback, Failure, RobotStatus};
+    use protocol::robot::{ActionFeedback, Failure};
     let (endpoint, keys, router, _token) = bridge(&sock, "zr-deadline");
     let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
     let cancels = router
@@ -463,15 +478,7 @@ fn deadline_scenario(sock: std::path::PathBuf) {
                 reason: Failure::Timeout,
                 message: "stopped at its deadline".into(),
             };
-            let st = RobotStatus {
-                v: VERSION,
-                request_id: req.request_id,
-                bridge: "test".into(),
-                goal: None,
-                holding: None,
-                emergency_stop: false,
-                last_result: Some(last),
-            };
+            let st = status_reply(req.request_id, None, Some(last));
             q.reply(q.key_expr().clone(), encode(&st)).wait().unwrap();
         });
         let (_tx, rx) = std::sync::mpsc::channel();
@@ -660,9 +667,7 @@ async fn an_operator_command_cancels_the_goal_in_flight() {
 /// before this every later goal of the task was refused (seen in the secure e2e tests under
 /// load: all four approach poses refused, the task failed).
 fn orphan_scenario(sock: std::path::PathBuf) {
-    use protocol::robot::{
-        CancelAck, CancelRequest, GoalInFlight, GoalState, RobotStatus, RobotStatusRequest,
-    };
+    use protocol::robot::{CancelAck, CancelRequest, GoalInFlight, GoalState, RobotStatusRequest};
     let (endpoint, keys, router, token) = bridge(&sock, "zr-orphan");
     let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
     let cancels = router
@@ -713,15 +718,7 @@ fn orphan_scenario(sock: std::path::PathBuf) {
                         kind: "navigate".into(),
                         state: GoalState::Running,
                     });
-                    let s = RobotStatus {
-                        v: VERSION,
-                        request_id: r.request_id,
-                        bridge: "test-bridge 1".into(),
-                        goal,
-                        holding: None,
-                        emergency_stop: false,
-                        last_result: None,
-                    };
+                    let s = status_reply(r.request_id, goal, None);
                     q.reply(q.key_expr().clone(), encode(&s)).wait().unwrap();
                 }
                 if let Ok(Some(q)) = cancels.try_recv() {

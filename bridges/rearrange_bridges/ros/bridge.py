@@ -50,6 +50,7 @@ import tf2_ros
 from actionlib_msgs.msg import GoalID, GoalStatus
 from move_base_msgs.msg import MoveBaseAction, MoveBaseGoal
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from .. import motion as M
@@ -101,7 +102,6 @@ class RosFetch(RobotServer):
         self.breakers_off: list[str] = []
         self.sw_runstop: bool | None = None
         self.state_rate = runstop.StateRate()
-        self.states_seen = 0  # robot states read so far
         self._said_stop: str | None = None  # the stop last logged
         self._decoders: dict[str, Any] = {}
         # What the gripper holds, kept in the state file (if any) at every change, so a bridge
@@ -120,8 +120,6 @@ class RosFetch(RobotServer):
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
                          queue_size=10)
         if cfg.topics.software_runstop:
-            from std_msgs.msg import Bool
-
             rospy.Subscriber(cfg.topics.software_runstop, Bool, self._on_software_runstop,
                              queue_size=10)
 
@@ -228,7 +226,6 @@ class RosFetch(RobotServer):
             return
         with self.lock:
             self.state_rate.tick(time.monotonic())
-            self.states_seen += 1
             self.hw_runstop, self.breakers_off = hw, off
         self._stop_changed()
 
@@ -402,12 +399,12 @@ class RosFetch(RobotServer):
         bound (``runstop.StateRate.settle_s``; none when the robot publishes none), or until
         a run-stop is seen."""
         with self.lock:
-            want = self.states_seen + runstop.STATES_TO_SETTLE
+            want = self.state_rate.count + runstop.STATES_TO_SETTLE
             bound = self.state_rate.settle_s()
         deadline = time.monotonic() + bound
         while time.monotonic() < deadline:
             with self.lock:
-                if self.states_seen >= want or self._stopped() is not None:
+                if self.state_rate.count >= want or self._stopped() is not None:
                     return
             time.sleep(0.005)
 

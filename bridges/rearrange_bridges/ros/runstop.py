@@ -68,7 +68,7 @@ class StateRate:
     def __init__(self) -> None:
         self.period: float | None = None
         self.last: float | None = None
-        self.count = 0
+        self.count = 0  # states seen so far
 
     def tick(self, now: float) -> None:
         if self.last is not None and now > self.last:
