@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# The whole test suite: formatting and lints (Rust and Python, with mypy over the bridges),
+# The whole test suite: formatting and lints (Rust and Python, with mypy over the bridges;
+# clippy runs inside the test build, below),
 # every Rust test, the bridges' pytest, the end-to-end tests that run the real binaries
 # against the mock Fetch, and the same stack over ROS 1 (a rosmaster per test, the ROS-side
 # Fetch simulator, the ROS bridge). Installs the Python side into .venv and .venv-ros first.
@@ -66,14 +67,24 @@ cargo_test() {
 stage setup-python bash scripts/setup-python.sh
 stage setup-ros bash scripts/setup-ros.sh
 stage fmt cargo fmt --all -- --check
-stage clippy cargo clippy --workspace --all-targets -- -D warnings
 stage ruff .venv/bin/ruff check --config bridges/pyproject.toml bridges tests scripts
 stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange_bridges
 # The end-to-end suites run the debug binaries that cargo builds for the integration tests
 # (CARGO_BIN_EXE_*, uplifted to target/debug/). A separate `cargo build --bins` would build
 # every dependency again, without the dev-dependencies' features, for nothing; instead the
 # build's own account must name each binary the suites need (scripts/e2e-binaries.py).
-stage cargo-build-tests build_tests
+#
+# Clippy lints the workspace inside that one build: cargo clippy is clippy-driver as the
+# rustc of the workspace's own crates (RUSTC_WORKSPACE_WRAPPER, its lint flags in
+# CLIPPY_ARGS), and a build with it lints every target it compiles, as
+# `cargo clippy --workspace --all-targets -- -D warnings` does, while the dependencies are
+# compiled once, by rustc, for the tests (a separate `cargo clippy` builds every dependency a
+# second time, in check mode, for nothing the tests can use). The test run keeps the same
+# wrapper, or cargo would see other flags and build the workspace again.
+DRIVER="$(command -v clippy-driver)" || { echo "test.sh: clippy-driver is missing" >&2; exit 1; }
+export RUSTC_WORKSPACE_WRAPPER="$DRIVER"
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+stage cargo-build-tests+clippy build_tests
 stage cargo-test cargo_test
 
 stage pytest-bridges pytest_suite "$ROOT/.venv/bin/python" bridges bridges tests
