@@ -79,7 +79,8 @@ else
 import json, sys
 out, ep = sys.argv[1], sys.argv[2]
 names = sorted(json.load(open(f"{out}/scene.json"))["objects"])
-objects = "\n".join(f'{n} = "tag_{n}"' for n in names)
+# Tag ids as the simulator gives them when the scene names none: by sorted name.
+objects = "\n".join(f"{n} = {i}" for i, n in enumerate(names))
 open(f"{out}/bridge.toml", "w").write(
     f'robot_id = "fetch"\nconnect = ["{ep}"]\n\n[objects]\n{objects}\n')
 PYEOF

@@ -24,7 +24,7 @@ import time
 from . import motion as M
 from . import protocol as P
 from .faults import Faults
-from .robot_server import POLL_S, RobotServer, failed
+from .robot_server import POLL_S, RobotServer, Scene, failed
 from .world import World, dist, write_atomically
 
 #: The mock's version, reported in its robot status.
@@ -96,7 +96,9 @@ class MockFetch(RobotServer):
     def extra_queryables(self):
         return {"truth": (self.keys.ground_truth, self._on_truth)}
 
-    def observation(self) -> tuple[P.Pose, list[P.ObservedObject]] | None:
+    def observation(self, ask: P.ObserveRequest) -> Scene | None:
+        # The mock sees the whole table whatever the request points at (no camera model
+        # yet): it does not say why an expected object is unseen.
         with self.lock:
             self.observations += 1
             if self.faults.dropout(self.observations):
@@ -112,7 +114,7 @@ class MockFetch(RobotServer):
                 objects.append({"name": g.get("name", "ghost"), "position": list(at)})
                 self.log(f"observation {n} sees {g.get('name', 'ghost')} at {at}, "
                          "which is not there")
-            return self.pose(), objects
+            return self.pose(), objects, None
 
     def _on_truth(self, query) -> None:
         P.decode("ground_truth_request", P.payload(query))

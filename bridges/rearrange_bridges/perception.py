@@ -24,10 +24,14 @@ the base's yaw plus the head's pan, and the head's tilt (positive looks down, as
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+import random
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 Vec3 = tuple[float, float, float]
+#: Why a believed object is in no image (the protocol's ``UnseenWhy``).
+Unseen = Literal["out_of_view", "hidden", "not_there"]
 
 
 @dataclass(frozen=True)
@@ -46,21 +50,34 @@ class CameraModel:
 
 @dataclass(frozen=True)
 class CameraPose:
-    """Where the camera is and where it looks (``map``)."""
+    """Where the camera is (``map``) and its axes there: ``forward`` (the optical axis),
+    ``left`` and ``up``, unit vectors."""
 
     position: Vec3
-    #: Heading of the optical axis (base yaw + head pan) and its tilt below the horizon (rad).
-    heading: float
-    tilt: float
+    forward: Vec3
+    left: Vec3
+    up: Vec3
+
+    @classmethod
+    def looking(cls, position: Vec3, heading: float, tilt: float) -> CameraPose:
+        """A camera at ``position`` whose axis has ``heading`` (base yaw + head pan) and
+        ``tilt`` below the horizon (rad), upright (no roll)."""
+        ch, sh = math.cos(heading), math.sin(heading)
+        ct, st = math.cos(tilt), math.sin(tilt)
+        return cls(position, (ct * ch, ct * sh, -st), (-sh, ch, 0.0), (st * ch, st * sh, ct))
+
+    @classmethod
+    def of_optical_frame(cls, m: Sequence[Sequence[float]]) -> CameraPose:
+        """The camera whose optical frame (ROS's convention: z along the axis, x right, y
+        down, as ``head_camera_rgb_optical_frame``) is the 4x4 homogeneous matrix ``m`` in
+        ``map``."""
+        col = [(m[0][j], m[1][j], m[2][j]) for j in range(4)]
+        neg = [(-c[0], -c[1], -c[2]) for c in col]
+        return cls(col[3], col[2], neg[0], neg[1])
 
     def axes(self) -> tuple[Vec3, Vec3, Vec3]:
         """Forward (the optical axis), left and up, as unit vectors in ``map``."""
-        ch, sh = math.cos(self.heading), math.sin(self.heading)
-        ct, st = math.cos(self.tilt), math.sin(self.tilt)
-        forward = (ct * ch, ct * sh, -st)
-        left = (-sh, ch, 0.0)
-        up = (st * ch, st * sh, ct)
-        return forward, left, up
+        return self.forward, self.left, self.up
 
 
 def head_camera(base_x: float, base_y: float, base_yaw: float, pan: float, tilt: float,
@@ -68,7 +85,7 @@ def head_camera(base_x: float, base_y: float, base_yaw: float, pan: float, tilt:
     """The head camera of a base at ``(base_x, base_y, base_yaw)`` with the head at
     ``pan``, ``tilt``: above the base centre at ``height_m`` (the head's offset from the
     centre, a few centimetres, is neglected)."""
-    return CameraPose((base_x, base_y, height_m), base_yaw + pan, tilt)
+    return CameraPose.looking((base_x, base_y, height_m), base_yaw + pan, tilt)
 
 
 def in_camera(pose: CameraPose, p: Vec3) -> Vec3:
@@ -192,6 +209,111 @@ def look(cam: CameraModel, pose: CameraPose, tags: dict[str, Vec3], bodies: Iter
                     break
         out.append(Seen(name, why, rng))
     return out
+
+
+@dataclass(frozen=True)
+class Behaviour:
+    """Which of the camera's limits a simulator applies, each switchable (all on is the
+    robot): a simulator with one off is kinder than the robot in that one respect.
+
+    ``latency_s`` is how late a detection arrives after its capture (uniform in the range,
+    in the robot's seconds: a simulator running faster than real time scales it as it scales
+    every other duration); ``blind_while_head_moves``: images taken while the head turns are
+    blurred, and their detection arrays come back empty."""
+
+    frustum: bool = True
+    occlusion: bool = True
+    arm: bool = True
+    noise: bool = True
+    blind_while_head_moves: bool = True
+    latency_s: tuple[float, float] = (0.1, 0.3)
+
+    @classmethod
+    def parse(cls, table: dict) -> Behaviour:
+        """From a JSON object of some of the fields (unknown keys and wrong types refused,
+        naming the key); ``{"omniscient": true}`` turns every limit off."""
+        if not isinstance(table, dict):
+            raise ValueError("perception must be a JSON object")
+        t = dict(table)
+        if t.pop("omniscient", False) is True:
+            if t:
+                raise ValueError(f"perception: omniscient takes no other key, got {sorted(t)}")
+            return cls(False, False, False, False, False, (0.0, 0.0))
+        names = {f for f in cls.__dataclass_fields__}
+        unknown = sorted(set(t) - names)
+        if unknown:
+            raise ValueError(f"perception: unknown key {unknown[0]} (known: "
+                             f"{', '.join(sorted(names | {'omniscient'}))})")
+        for k, v in t.items():
+            if k == "latency_s":
+                if (not isinstance(v, list) or len(v) != 2
+                        or not all(isinstance(x, int | float) and not isinstance(x, bool)
+                                   for x in v) or not 0 <= v[0] <= v[1]):
+                    raise ValueError("perception.latency_s must be [low, high], 0 <= low <= high")
+                t[k] = (float(v[0]), float(v[1]))
+            elif not isinstance(v, bool):
+                raise ValueError(f"perception.{k} must be true or false, got {v!r}")
+        return cls(**t)
+
+
+@dataclass(frozen=True)
+class Detection:
+    name: str
+    #: Where the tag is seen (``map``), with the camera's error.
+    position: Vec3
+    range_m: float
+
+
+def detect(cam: CameraModel, behaviour: Behaviour, pose: CameraPose, tags: dict[str, Vec3],
+           bodies: Iterable[Cylinder], arm: Sequence[Vec3], rng: random.Random,
+           arm_radius_m: float = 0.06) -> tuple[list[Detection], list[Seen]]:
+    """One image's detections under ``behaviour``, and why each tag was or was not seen.
+    The error of a seen tag is mostly along the ray (a depth camera's): ``cam.sigma(range)``
+    along it, ``cam.sigma0_m`` across it."""
+    seen = look(cam if behaviour.frustum else _UNBOUNDED, pose, tags,
+                bodies if behaviour.occlusion else (), arm if behaviour.arm else (),
+                arm_radius_m)
+    out = []
+    for s in seen:
+        if s.why is not None:
+            continue
+        p: Sequence[float] = tags[s.name]
+        if behaviour.noise and s.range_m > 0:
+            ray = [c / s.range_m for c in _sub(p, pose.position)]
+            along = rng.gauss(0.0, cam.sigma(s.range_m))
+            across = [rng.gauss(0.0, cam.sigma0_m) for _ in range(3)]
+            # The across-ray part: a random vector with its component along the ray removed.
+            dot = _dot(across, ray)
+            p = [pi + along * ri + ai - dot * ri
+                 for pi, ri, ai in zip(p, ray, across, strict=True)]
+        out.append(Detection(s.name, (p[0], p[1], p[2]), s.range_m))
+    return out, seen
+
+
+def why_unseen(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3]]],
+               name: str, at: Sequence[float], others: Mapping[str, Sequence[float]],
+               table_z: float, height: float, radius: float) -> Unseen:
+    """Why ``name``, believed at ``at`` (x, y on a table at ``table_z``), is in none of the
+    images taken from ``views`` (each the camera's pose and the arm's polyline then), the
+    ``others`` standing where they are (upright cylinders of ``radius`` and ``height``):
+    ``not_there`` if one image had its tag's place in view and unobstructed, else
+    ``hidden`` if one had it in view behind the arm or another object, else
+    ``out_of_view``."""
+    top = table_z + height
+    bodies = [Cylinder(n, p[0], p[1], radius, table_z, top)
+              for n, p in others.items() if n != name]
+    why: Unseen = "out_of_view"
+    for pose, arm in views:
+        s = look(cam, pose, {name: (at[0], at[1], top)}, bodies, arm)[0]
+        if s.why is None:
+            return "not_there"
+        if s.why.startswith("hidden"):
+            why = "hidden"
+    return why
+
+
+#: A camera that sees everything in front of it (``Behaviour.frustum`` off).
+_UNBOUNDED = CameraModel(hfov_deg=360.0, vfov_deg=360.0, near_m=-math.inf, far_m=math.inf)
 
 
 def _sub(a: Sequence[float], b: Sequence[float]) -> Vec3:

@@ -190,14 +190,26 @@ class RobotStatus(TypedDict):
     last_result: ActionResult | None
 
 
-class ObserveRequest(TypedDict):
-    v: int
-    request_id: str
-
-
 class ObservedObject(TypedDict):
     name: str
     position: Xy
+
+
+class ObserveRequest(TypedDict):
+    v: int
+    request_id: str
+    #: Table points to point the camera at, one image each, merged; absent: the default view.
+    look_at: NotRequired[list[Xy]]
+    #: Where the executor believes objects are: each one not seen is said why (``unseen``).
+    expect: NotRequired[list[ObservedObject]]
+
+
+UnseenWhy = Literal["out_of_view", "hidden", "not_there"]
+
+
+class Unseen(TypedDict):
+    name: str
+    why: UnseenWhy
 
 
 class Observation(TypedDict):
@@ -208,6 +220,8 @@ class Observation(TypedDict):
     robot: Pose
     objects: list[ObservedObject]
     holding: str | None
+    #: Absent: the bridge does not model its camera (every miss counts as one in view).
+    unseen: NotRequired[list[Unseen]]
 
 
 class GroundTruthRequest(TypedDict):

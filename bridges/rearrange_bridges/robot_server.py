@@ -29,7 +29,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Mapping
-from typing import Any
+from typing import Any, cast
 
 import zenoh
 
@@ -44,6 +44,11 @@ POLL_S = 0.02
 
 def failed(reason: P.Failure, message: str) -> P.Failed:
     return {"status": "failed", "reason": reason, "message": message}
+
+
+#: What one look answers: the robot pose, the objects seen, and why each expected object was
+#: not seen (None: not modelled).
+Scene = tuple[P.Pose, list[P.ObservedObject], list[P.Unseen] | None]
 
 
 class RobotServer:
@@ -91,8 +96,10 @@ class RobotServer:
         no result may go out (the mock's crash fault)."""
         raise NotImplementedError
 
-    def observation(self) -> tuple[P.Pose, list[P.ObservedObject]] | None:
-        """The robot pose and the objects seen now; None to leave the query unanswered."""
+    def observation(self, ask: P.ObserveRequest) -> Scene | None:
+        """The robot pose, the objects seen now, and why each object of ``ask["expect"]``
+        that is not among them was not seen (None: this bridge does not model its camera);
+        None to leave the query unanswered."""
         raise NotImplementedError
 
     def pose(self) -> P.Pose:
@@ -388,11 +395,12 @@ class RobotServer:
         self.reply(query, msg)
 
     def _on_observe(self, query) -> None:
-        r = P.decode("observe_request", P.payload(query))
-        seen = self.observation()
+        # Checked against ObserveRequest's fields and types by decode.
+        r = cast(P.ObserveRequest, P.decode("observe_request", P.payload(query)))
+        seen = self.observation(r)
         if seen is None:
             return  # no reply: the asker times out
-        robot, objects = seen
+        robot, objects, unseen = seen
         with self.lock:
             self.seq += 1
             msg: P.Observation = {
@@ -400,6 +408,8 @@ class RobotServer:
                 "header": P.header(), "robot": robot,
                 "objects": objects, "holding": self.holding(),
             }
+            if unseen is not None:
+                msg["unseen"] = unseen
         self.reply(query, msg)
 
     # -- running goals ---------------------------------------------------------------------

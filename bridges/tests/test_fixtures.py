@@ -23,6 +23,7 @@ KIND = {
     "action_feedback": "action_feedback", "action_result_succeeded": "action_result",
     "action_result_failed": "action_result", "observe_request": "observe_request",
     "observation": "observation", "ground_truth_request": "ground_truth_request",
+    "observe_request_looking": "observe_request", "observation_unseen": "observation",
     "robot_status_request": "robot_status_request", "robot_status": "robot_status",
     "heartbeat": "heartbeat",
     "ground_truth": "ground_truth", "operator_submit": "operator_command",
@@ -112,6 +113,8 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
         (("robot",), POSE), (("holding",), None),
     ],
     "observe_request": [(("request_id",), "obs-4")],
+    "observe_request_looking": [(("look_at",), [[1.2, 0.3], [1.6, 0.5]]),
+                                (("expect", 0), {"name": "cup", "position": [1.6, 0.1]})],
     "robot_status_request": [(("request_id",), "status-1")],
     "heartbeat": [(("seq",), 17), (("sender",), "executor"), (("period_s",), 0.2)],
     "robot_status": [
@@ -121,6 +124,9 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
     ],
     "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25),
                     (("header",), map_at(12.5))],
+    "observation_unseen": [(("objects",), OBJECTS[1:]),
+                           (("unseen",), [{"name": "cup", "why": "out_of_view"},
+                                          {"name": "plate", "why": "not_there"}])],
     "ground_truth_request": [(("v",), 2)],
     "ground_truth": [(("objects", 1, "name"), "bowl"), (("faults",), ["grasp_miss"]),
                      (("header",), map_at(13.0))],
@@ -139,8 +145,10 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
 }
 
 #: v1 fixture -> its message kind (as it was in v1), for the refusal test.
-V1_KIND = {k: v for k, v in KIND.items() if k not in {"plan_cancel", "plan_cancel_ack",
-                                                      "operator_stop"}}
+#: Fixtures of messages (or forms) version 1 did not have.
+NEW_IN_V2 = {"plan_cancel", "plan_cancel_ack", "operator_stop", "observe_request_looking",
+             "observation_unseen"}
+V1_KIND = {k: v for k, v in KIND.items() if k not in NEW_IN_V2}
 
 
 def _at(msg: object, path: tuple) -> object:

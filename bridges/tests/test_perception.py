@@ -17,7 +17,7 @@ from rearrange_bridges.perception import (
 )
 
 CAM = CameraModel()
-LEVEL = CameraPose((0.0, 0.0, 1.1), heading=0.0, tilt=0.0)
+LEVEL = CameraPose.looking((0.0, 0.0, 1.1), heading=0.0, tilt=0.0)
 
 
 @pytest.mark.parametrize("p, why", [
@@ -36,7 +36,7 @@ def test_the_frustum_is_the_field_of_view_between_near_and_far(p, why):
 
 
 def test_tilt_looks_down_and_heading_turns_the_axis():
-    down = CameraPose((0.0, 0.0, 1.1), heading=0.0, tilt=math.radians(45))
+    down = CameraPose.looking((0.0, 0.0, 1.1), heading=0.0, tilt=math.radians(45))
     z, x, y = in_camera(down, (1.0, 0.0, 0.1))  # 1 m ahead, 1 m below: on the axis
     assert z == pytest.approx(math.sqrt(2)) and x == pytest.approx(0) and y == pytest.approx(0)
     assert in_frustum(CAM, down, (1.0, 0.0, 0.1)) is None
@@ -103,3 +103,70 @@ def test_a_look_says_which_tags_are_seen_and_why_the_others_are_not():
 def test_noise_grows_with_range():
     assert CAM.sigma(0.5) < CAM.sigma(1.0) < CAM.sigma(2.0)
     assert CAM.sigma(2.0) == pytest.approx(CAM.sigma0_m + CAM.sigma_k_per_m * 4.0)
+
+
+def test_the_behaviour_switches_parse_and_refuse_what_is_wrong():
+    from rearrange_bridges.perception import Behaviour
+
+    assert Behaviour.parse({}) == Behaviour()
+    b = Behaviour.parse({"frustum": False, "latency_s": [0.0, 0.05]})
+    assert not b.frustum and b.occlusion and b.latency_s == (0.0, 0.05)
+    off = Behaviour.parse({"omniscient": True})
+    assert not (off.frustum or off.occlusion or off.arm or off.noise
+                or off.blind_while_head_moves) and off.latency_s == (0.0, 0.0)
+    for bad, says in [({"frustrum": True}, "unknown key frustrum"),
+                      ({"noise": 1}, "noise must be true or false"),
+                      ({"latency_s": [0.3, 0.1]}, "latency_s"),
+                      ({"omniscient": True, "noise": True}, "omniscient takes no other key")]:
+        with pytest.raises(ValueError, match=says):
+            Behaviour.parse(bad)
+
+
+def test_detect_applies_only_the_limits_switched_on():
+    import random
+
+    from rearrange_bridges.perception import Behaviour, detect
+
+    cam = head_camera(0.0, 0.0, 0.0, pan=0.0, tilt=math.radians(30))
+    top = 0.8
+    tags = {"near": (1.2, 0.0, top), "aside": (1.2, 1.5, top), "far": (3.0, 0.0, top)}
+    bodies = [Cylinder("box", 1.2, 0.0, 0.05, 0.7, 0.95)]
+    rng = random.Random(3)
+    exact = Behaviour(noise=False)
+    seen, why = detect(CAM, exact, cam, tags, bodies, (), rng)
+    assert seen == [] and {s.name: s.why for s in why}["near"] == "hidden by box"
+    seen, _ = detect(CAM, Behaviour(occlusion=False, noise=False), cam, tags, bodies, (), rng)
+    assert [d.name for d in seen] == ["near"] and seen[0].position == tags["near"]
+    seen, _ = detect(CAM, Behaviour(frustum=False, occlusion=False, noise=False), cam, tags,
+                     bodies, (), rng)
+    assert sorted(d.name for d in seen) == ["aside", "far", "near"]
+    # Noise: mostly along the ray, sigma(range) there and sigma0 across.
+    errs = []
+    for _ in range(2000):
+        (d,), _ = detect(CAM, Behaviour(occlusion=False), cam, {"near": tags["near"]}, (), (),
+                         rng)
+        errs.append(tuple(a - b for a, b in zip(d.position, tags["near"], strict=True)))
+    rng_m = math.dist(cam.position, tags["near"])
+    ray = tuple((t - c) / rng_m for t, c in zip(tags["near"], cam.position, strict=True))
+    along = [sum(e * r for e, r in zip(err, ray, strict=True)) for err in errs]
+    sd = math.sqrt(sum(a * a for a in along) / len(along))
+    assert sd == pytest.approx(CAM.sigma(rng_m), rel=0.1)
+
+
+def test_why_unseen_tells_out_of_view_from_hidden_from_not_there():
+    from rearrange_bridges.perception import why_unseen
+
+    cam = head_camera(0.0, 0.0, 0.0, pan=0.0, tilt=math.radians(30))
+    views = [(cam, [])]
+    z, h, r = 0.72, 0.08, 0.04
+    # In view, nothing in the way: it would have been seen.
+    assert why_unseen(CAM, views, "a", (1.2, 0.0), {}, z, h, r) == "not_there"
+    # Beside the view.
+    assert why_unseen(CAM, views, "a", (1.2, 1.5), {}, z, h, r) == "out_of_view"
+    # Objects of one height never hide each other's tags on top: a neighbour is no excuse.
+    assert why_unseen(CAM, views, "a", (1.2, 0.0), {"n": (1.1, 0.0)}, z, h, r) == "not_there"
+    # Behind the arm held across the ray.
+    armed = [(cam, [(0.9, -0.5, 0.9), (0.9, 0.5, 0.9)])]
+    assert why_unseen(CAM, armed, "a", (1.2, 0.0), {}, z, h, r) == "hidden"
+    # One clear image of its place among several decides.
+    assert why_unseen(CAM, [*armed, *views], "a", (1.2, 0.0), {}, z, h, r) == "not_there"

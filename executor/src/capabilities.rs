@@ -4,8 +4,8 @@
 
 use crate::control::Inbox;
 use protocol::operator::GoalProgress;
-use protocol::robot::{ArmMotion, Failure, GripperGoal, Observation};
-use protocol::{JointVector, Pose2};
+use protocol::robot::{ArmMotion, Failure, GripperGoal, Observation, ObservedObject};
+use protocol::{JointVector, Pose2, Xy};
 use std::time::Duration;
 use thiserror::Error;
 
@@ -121,9 +121,20 @@ pub trait Manipulate {
     fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError>;
 }
 
+/// What one look is asked to cover (`protocol::robot::ObserveRequest`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Look {
+    /// Table points (world frame) to point the camera at, one image each; empty: the
+    /// bridge's default view.
+    pub look_at: Vec<Xy>,
+    /// Where objects are believed to be: a bridge that models its camera says of each one it
+    /// does not see why (`Observation::unseen`).
+    pub expect: Vec<ObservedObject>,
+}
+
 /// Perception.
 pub trait Observe {
-    fn observe(&mut self) -> Result<Observation, RobotError>;
+    fn observe(&mut self, look: &Look) -> Result<Observation, RobotError>;
 }
 
 /// The whole robot, plus knowing whether its bridge is there.

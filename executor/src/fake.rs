@@ -3,7 +3,7 @@
 //! the fake planner calls the planner library directly.
 
 use crate::capabilities::{
-    CommandContext, Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService,
+    CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService,
     PlanServiceError, Robot, RobotError,
 };
 use crate::control::Control;
@@ -11,7 +11,7 @@ use protocol::Pose2;
 use protocol::VERSION;
 use protocol::operator::GoalProgress;
 use protocol::planning::PlanResult;
-use protocol::robot::{Failure, Observation, ObservedObject};
+use protocol::robot::{Failure, Observation, ObservedObject, Unseen, UnseenWhy};
 use std::collections::BTreeMap;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
@@ -49,7 +49,15 @@ pub struct Faults {
     pub missed_detections: Vec<(u64, String)>,
     /// (observation number from 1, name, position): a detection of nothing real.
     pub false_detections: Vec<(u64, String, [f64; 2])>,
+    /// (observation number from 1, object): the object is outside that observation's view,
+    /// unless one of its `look_at` points is within `LOOK_REACH` of it; an expected object
+    /// out of view is said to be (`Observation::unseen`), as a bridge modelling its camera
+    /// does. With any of these set, every observation says why expected objects are unseen.
+    pub out_of_view: Vec<(u64, String)>,
 }
+
+/// A fake look pointed within this of an object sees it (m).
+pub const LOOK_REACH: f64 = 0.1;
 
 /// The fake robot's state.
 #[derive(Clone, Debug)]
@@ -69,6 +77,8 @@ pub struct FakeWorld {
     first_yaw: BTreeMap<String, f64>,
     gone_polls: u32,
     seq: u64,
+    /// Every look asked of the robot, in order.
+    pub looks: Vec<Look>,
 }
 
 impl FakeWorld {
@@ -85,6 +95,7 @@ impl FakeWorld {
             first_yaw: BTreeMap::new(),
             gone_polls: 0,
             seq: 0,
+            looks: vec![],
         }
     }
 }
@@ -291,8 +302,9 @@ impl Manipulate for FakeRobot {
 }
 
 impl Observe for FakeRobot {
-    fn observe(&mut self) -> Result<Observation, RobotError> {
+    fn observe(&mut self, look: &Look) -> Result<Observation, RobotError> {
         let mut w = self.world.lock().unwrap();
+        w.looks.push(look.clone());
         if w.gone_polls > 0 {
             return Err(RobotError::Unavailable("liveliness lost".into()));
         }
@@ -320,6 +332,23 @@ impl Observe for FakeRobot {
                 position: m.2,
             })
             .collect();
+        let hidden: Vec<String> = w
+            .faults
+            .out_of_view
+            .iter()
+            .filter(|m| m.0 == k)
+            .filter(|m| {
+                let at = w.objects.get(&m.1).copied();
+                !look
+                    .look_at
+                    .iter()
+                    .any(|p| at.is_some_and(|a| crate::world::dist(a, *p) <= LOOK_REACH))
+            })
+            .map(|m| m.1.clone())
+            .collect();
+        let models_view = !w.faults.out_of_view.is_empty();
+        w.fired
+            .extend(hidden.iter().map(|_| "out_of_view".to_string()));
         w.fired
             .extend(missed.iter().map(|_| "missed_detection".to_string()));
         w.fired
@@ -327,13 +356,28 @@ impl Observe for FakeRobot {
         let mut objects: Vec<ObservedObject> = w
             .objects
             .iter()
-            .filter(|(n, _)| !missed.contains(n))
+            .filter(|(n, _)| !missed.contains(n) && !hidden.contains(n))
             .map(|(n, p)| ObservedObject {
                 name: n.clone(),
                 position: *p,
             })
             .collect();
         objects.extend(ghosts);
+        let unseen = models_view.then(|| {
+            look.expect
+                .iter()
+                .filter(|e| !objects.iter().any(|o| o.name == e.name))
+                .filter(|e| w.holding.as_deref() != Some(e.name.as_str()))
+                .map(|e| Unseen {
+                    name: e.name.clone(),
+                    why: if hidden.contains(&e.name) {
+                        UnseenWhy::OutOfView
+                    } else {
+                        UnseenWhy::NotThere
+                    },
+                })
+                .collect()
+        });
         Ok(Observation {
             v: VERSION,
             request_id: format!("obs-{}", w.seq),
@@ -345,6 +389,7 @@ impl Observe for FakeRobot {
             robot: w.robot,
             objects,
             holding: w.holding.clone(),
+            unseen,
         })
     }
 }

@@ -12,6 +12,11 @@
 //! * an object it does not know is ignored until it has been seen in
 //!   `perception.confirm_after` observations in a row; then it is known, and the planner
 //!   treats it as an obstacle (a non-task object keeps its pose as goal, `World::problem`);
+//! * a known object the bridge says was out of its camera's view or hidden behind something
+//!   (`Observation::unseen`, from a bridge that models its camera) is neither seen nor
+//!   missed: it keeps its position and its run of misses, and is looked for. Only a miss
+//!   where the object's place was in view and unobstructed (`not_there`), or any miss from a
+//!   bridge that does not say, counts towards gone;
 //! * the object in the gripper has no track (it is not on the table); the executor tells
 //!   the filter where it put an object down ([`Tracker::placed`]), so a missed detection
 //!   right after a place is held at the place, not at the pick.
@@ -20,7 +25,7 @@
 //! machine turns its [`Note`]s into events and decides when to look again.
 
 use protocol::Xy;
-use protocol::robot::{Observation, ObservedObject};
+use protocol::robot::{Observation, ObservedObject, UnseenWhy};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -55,6 +60,9 @@ pub enum Note {
     HeldOver { name: String, in_a_row: u32 },
     /// A known object missing `in_a_row` times: dropped, taken as gone.
     Gone { name: String, in_a_row: u32 },
+    /// A known object the bridge could not see (out of view, or hidden): kept at its last
+    /// position, its misses not counted.
+    Unseen { name: String, why: UnseenWhy },
     /// An unknown object seen `seen` times in a row: ignored for now.
     Ignored { name: String, seen: u32 },
     /// An unknown object seen often enough: known from now on.
@@ -94,9 +102,21 @@ impl Filtered {
 
     /// `name` is in the output only because it was seen before (not in this observation).
     pub fn held_over(&self, name: &str) -> bool {
+        self.notes.iter().any(|n| {
+            matches!(n, Note::HeldOver { name: m, .. } | Note::Unseen { name: m, .. }
+                if m == name)
+        })
+    }
+
+    /// The objects in the output only because they were seen before.
+    pub fn held_over_names(&self) -> Vec<String> {
         self.notes
             .iter()
-            .any(|n| matches!(n, Note::HeldOver { name: m, .. } if m == name))
+            .filter_map(|n| match n {
+                Note::HeldOver { name, .. } | Note::Unseen { name, .. } => Some(name.clone()),
+                _ => None,
+            })
+            .collect()
     }
 }
 
@@ -109,6 +129,28 @@ impl Tracker {
             known: BTreeMap::new(),
             candidates: BTreeMap::new(),
         }
+    }
+
+    /// Where the filter believes each known object is (sorted by name): what a look is
+    /// asked to account for.
+    pub fn believed(&self) -> Vec<ObservedObject> {
+        self.known
+            .iter()
+            .map(|(name, t)| ObservedObject {
+                name: name.clone(),
+                position: t.position,
+            })
+            .collect()
+    }
+
+    /// The objects the task names that the filter has no position for (never seen, or
+    /// taken as gone), sorted: what a search looks for.
+    pub fn unlocated(&self) -> Vec<String> {
+        self.expected
+            .iter()
+            .filter(|n| !self.known.contains_key(*n))
+            .cloned()
+            .collect()
     }
 
     /// The executor put `name` down at `at`: that is its position until seen otherwise.
@@ -167,9 +209,25 @@ impl Tracker {
         // A candidate not seen this time starts again from nothing: "in a row".
         self.candidates = candidates;
         let limit = self.cfg.missing_in_a_row.max(1);
+        let unseen: BTreeMap<&str, UnseenWhy> = raw
+            .unseen
+            .iter()
+            .flatten()
+            .map(|u| (u.name.as_str(), u.why))
+            .collect();
         let mut gone = Vec::new();
         for (name, t) in &mut self.known {
             if seen.contains_key(name.as_str()) {
+                continue;
+            }
+            if let Some(&why @ (UnseenWhy::OutOfView | UnseenWhy::Hidden)) =
+                unseen.get(name.as_str())
+            {
+                out.insert(name.clone(), t.position);
+                notes.push(Note::Unseen {
+                    name: name.clone(),
+                    why,
+                });
                 continue;
             }
             t.missed += 1;
@@ -219,6 +277,7 @@ mod tests {
                 })
                 .collect(),
             holding: holding.map(String::from),
+            unseen: None,
         }
     }
 
@@ -246,6 +305,66 @@ mod tests {
             name: "b".into(),
             in_a_row: 3
         }));
+    }
+
+    fn said(o: Observation, unseen: &[(&str, UnseenWhy)]) -> Observation {
+        Observation {
+            unseen: Some(
+                unseen
+                    .iter()
+                    .map(|(n, why)| protocol::robot::Unseen {
+                        name: n.to_string(),
+                        why: *why,
+                    })
+                    .collect(),
+            ),
+            ..o
+        }
+    }
+
+    #[test]
+    fn out_of_view_or_hidden_is_no_miss_and_not_there_is_one() {
+        let mut t = tracker();
+        t.update(&obs(&[("a", [0.1, 0.1]), ("b", [0.5, 0.5])], None));
+        for why in [UnseenWhy::OutOfView, UnseenWhy::Hidden].repeat(3) {
+            let f = t.update(&said(obs(&[("a", [0.1, 0.1])], None), &[("b", why)]));
+            assert_eq!(names(&f), ["a", "b"], "{why:?}: kept");
+            assert_eq!(f.obs.objects[1].position, [0.5, 0.5]);
+            assert!(f.held_over("b"));
+            assert_eq!(
+                f.notes,
+                [Note::Unseen {
+                    name: "b".into(),
+                    why
+                }]
+            );
+        }
+        // Six looks without it in view counted nothing: three where it should have been
+        // seen make it gone.
+        for k in 1..=3 {
+            let f = t.update(&said(
+                obs(&[("a", [0.1, 0.1])], None),
+                &[("b", UnseenWhy::NotThere)],
+            ));
+            assert_eq!(names(&f).len(), if k < 3 { 2 } else { 1 }, "miss {k}");
+        }
+        assert_eq!(t.unlocated(), ["b"], "a task object gone is looked for");
+        assert_eq!(t.believed().len(), 1);
+    }
+
+    #[test]
+    fn a_task_object_never_seen_is_unlocated_and_a_seen_one_believed_where_seen() {
+        let mut t = tracker();
+        assert_eq!(t.unlocated(), ["a", "b"]);
+        t.update(&obs(&[("a", [0.1, 0.1])], None));
+        assert_eq!(t.unlocated(), ["b"]);
+        assert_eq!(
+            t.believed(),
+            [ObservedObject {
+                name: "a".into(),
+                position: [0.1, 0.1]
+            }]
+        );
     }
 
     #[test]

@@ -284,6 +284,55 @@ impl World {
         Ok(c)
     }
 
+    /// Points over the whole table top (world frame) for a camera to look at, one image
+    /// each: the centres of a grid of cells at most [`SCAN_CELL_M`] on a side, row by row,
+    /// each row the other way (the head sweeps rather than jumps back).
+    pub fn scan_points(&self) -> Vec<Xy> {
+        let t = &self.cfg.table;
+        let nx = (t.width / SCAN_CELL_M).ceil().max(1.0) as usize;
+        let ny = (t.depth / SCAN_CELL_M).ceil().max(1.0) as usize;
+        let mut out = Vec::with_capacity(nx * ny);
+        for j in 0..ny {
+            for k in 0..nx {
+                let i = if j % 2 == 0 { k } else { nx - 1 - k };
+                let p = [
+                    (i as f64 + 0.5) * t.width / nx as f64,
+                    (j as f64 + 0.5) * t.depth / ny as f64,
+                ];
+                out.push(t.to_world(p));
+            }
+        }
+        out
+    }
+
+    /// Where to look for an object from, other than `here`: the stand facing the middle of
+    /// each side of the table, nearest to `here` first (by straight distance; ties in the
+    /// sides' order), the side `here` faces left out.
+    pub fn search_stands(&self, here: &Pose2) -> Vec<Pose2> {
+        let t = &self.cfg.table;
+        let mids = [
+            [t.width / 2.0, 0.0],
+            [t.width, t.depth / 2.0],
+            [t.width / 2.0, t.depth],
+            [0.0, t.depth / 2.0],
+        ];
+        let mut stands: Vec<Pose2> = mids
+            .iter()
+            .filter_map(|m| t.approach_pose(t.to_world(*m), &self.cfg.approach).ok())
+            .collect();
+        let d = |p: &Pose2| (p.x - here.x).hypot(p.y - here.y);
+        // The side `here` works from is the one already scanned.
+        if let Some((i, _)) = stands
+            .iter()
+            .enumerate()
+            .min_by(|a, b| d(a.1).total_cmp(&d(b.1)))
+        {
+            stands.remove(i);
+        }
+        stands.sort_by(|a, b| d(a).total_cmp(&d(b)));
+        stands
+    }
+
     /// A plan's stand point (table frame, planner units) as a world pose; `None` if it is
     /// not finite.
     pub fn stand_point(&self, p: Pose2) -> Option<Pose2> {
@@ -429,6 +478,10 @@ impl World {
         out
     }
 }
+
+/// The largest side of a [`World::scan_points`] cell (m): about what the Fetch's head
+/// camera covers of a table top at arm's length.
+pub const SCAN_CELL_M: f64 = 0.4;
 
 pub fn dist(a: Xy, b: Xy) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])

@@ -1364,3 +1364,104 @@ fn a_task_object_in_the_way_of_a_turned_grasp_is_moved_once() {
     // `n` went somewhere 0.2 m clear of `a`'s pick and goal, and back.
     assert_eq!(count(&world, "pick n"), 2, "{:?}", world.commands);
 }
+
+/// Out of view for every look not pointed at it, from the first look to the last.
+fn out_of_view(name: &str) -> Vec<(u64, String)> {
+    (1..=500).map(|k| (k, name.to_string())).collect()
+}
+
+/// A bridge that models its camera says a believed object was out of view: it keeps its
+/// believed position (never counted gone), the next look points at it, and the task goes
+/// on without a replan.
+#[test]
+fn an_object_out_of_view_is_looked_at_not_taken_as_gone() {
+    let e0 = [1.0, 0.6];
+    let faults = Faults {
+        out_of_view: (2..=500).map(|k| (k, "e".to_string())).collect(),
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), faults);
+    all_at_goal(&r);
+    assert_eq!(counted(&r.status, "perception.gone"), 0, "{:?}", r.status);
+    assert!(
+        counted(&r.status, "perception.unseen") >= 1,
+        "{:?}",
+        r.status
+    );
+    assert_eq!(r.status.replans, 0, "out of view is not a move");
+    // A look after the first pointed at where e was believed, and every look from the
+    // second on told the bridge where e was believed to be.
+    assert!(
+        r.world.looks[1..]
+            .iter()
+            .any(|l| l.look_at.iter().any(|p| dist(*p, e0) < 1e-9)),
+        "{:?}",
+        r.world.looks
+    );
+    assert!(
+        r.world.looks[1..]
+            .iter()
+            .any(|l| l.expect.iter().any(|o| o.name == "e"))
+    );
+    assert!(r.world.fired.iter().any(|f| f == "out_of_view"));
+}
+
+/// The same look without the bridge saying why (a bridge that does not model its camera):
+/// the misses count, and e is taken as gone, as before.
+#[test]
+fn a_miss_the_bridge_does_not_explain_still_counts() {
+    let faults = Faults {
+        missed_detections: (2..5).map(|k| (k, "e".to_string())).collect(),
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), faults);
+    all_at_goal(&r);
+    assert_eq!(counted(&r.status, "perception.unseen"), 0);
+    assert!(counted(&r.status, "perception.gone") >= 1, "{:?}", r.status);
+}
+
+/// A task object no look has seen is looked for over the whole table from where the robot
+/// stands (it lies under one of the scan points) before anything is planned.
+#[test]
+fn a_task_object_never_seen_is_found_by_scanning_the_table() {
+    let faults = Faults {
+        out_of_view: out_of_view("e"),
+        ..Faults::default()
+    };
+    let r = run_perceiving(config(), faults);
+    all_at_goal(&r);
+    let scan = &r.world.looks[1].look_at;
+    assert!(scan.len() >= 6, "the second look scans the table: {scan:?}");
+    assert!(scan.iter().any(|p| dist(*p, [1.0, 0.6]) < 1e-9), "{scan:?}");
+    assert_eq!(
+        counted(&r.status, "perception.search"),
+        0,
+        "found from here"
+    );
+}
+
+/// A task object under none of the scan points from any side is not on the table: the
+/// robot looks from every other side first, and the task fails naming what was searched.
+#[test]
+fn a_task_object_found_from_no_side_fails_naming_what_was_searched() {
+    let (mut objs, task) = scene();
+    // Away from every scan point (cell centres 0.2/0.6/1.0 x 0.2/0.6).
+    objs.retain(|o| o.0 != "e");
+    objs.push(("e", [1.15, 0.75]));
+    let mut w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    w.faults.out_of_view = out_of_view("e");
+    let r = run_on(w, &task);
+    assert_eq!(r.status.state, State::Failed, "{:?}", r.status);
+    let msg = r.status.message.clone();
+    assert!(
+        msg.contains("e not on the table") && msg.contains("from 4 stands"),
+        "{msg}"
+    );
+    assert_eq!(counted(&r.status, "perception.search"), 3, "{:?}", r.status);
+    assert_eq!(count(&r.world, "navigate"), 3, "{:?}", r.world.commands);
+    assert!(r.world.commands.iter().all(|c| !c.starts_with("pick")));
+}

@@ -4,7 +4,7 @@
 //! the status query; feedback reaches the progress sink; a bridge of protocol v1 is refused
 //! at its first message. Scouting off, every wait bounded, readiness by liveliness.
 
-use executor::capabilities::{Navigate, Observe, RobotError};
+use executor::capabilities::{Look, Navigate, Observe, RobotError};
 use executor::config::Config;
 use executor::wirelog::WireLog;
 use executor::zenoh_io::robot::ZenohRobot;
@@ -222,6 +222,7 @@ fn scenario(sock: std::path::PathBuf) {
                 robot: target,
                 objects: vec![],
                 holding: None,
+                unseen: None,
             };
             q.reply(q.key_expr().clone(), encode(&o)).wait().unwrap();
             drop(q);
@@ -251,7 +252,7 @@ fn scenario(sock: std::path::PathBuf) {
         );
         let second = robot.navigate(&ctx, &target).unwrap();
         assert_eq!(second, target);
-        let e = robot.observe().unwrap_err();
+        let e = robot.observe(&Look::default()).unwrap_err();
         assert!(e.to_string().contains("instead of"), "{e}");
         // Unavailable (not Timeout): the lost token ended the wait, not the 10 s limit.
         let e = robot.navigate(&ctx, &target).unwrap_err();
@@ -384,7 +385,7 @@ fn heartbeat_scenario(sock: std::path::PathBuf) {
         // The token stays; the missing heartbeats alone make the bridge unavailable.
         let t0 = std::time::Instant::now();
         let e = loop {
-            match robot.observe() {
+            match robot.observe(&Look::default()) {
                 Err(e @ RobotError::Unavailable(_)) => break e,
                 _ => {
                     assert!(t0.elapsed() < T, "the stopped heartbeats were noticed");
@@ -571,7 +572,7 @@ fn old_bridge_scenario(sock: std::path::PathBuf) {
         until("the v2 heartbeat was seen", || {
             robot.heartbeat_age().is_some()
         });
-        let e = robot.observe().unwrap_err();
+        let e = robot.observe(&Look::default()).unwrap_err();
         assert!(matches!(e, RobotError::Incompatible(_)), "{e}");
         assert!(
             e.to_string().contains("version 1, this build speaks 2"),

@@ -294,11 +294,16 @@ fn main() {
             }),
         }),
     );
+    write("observe_request", encode(&ObserveRequest::new("obs-4")));
     write(
-        "observe_request",
+        "observe_request_looking",
         encode(&ObserveRequest {
-            v: VERSION,
-            request_id: "obs-4".into(),
+            look_at: vec![[1.2, 0.3], [1.6, 0.5]],
+            expect: vec![ObservedObject {
+                name: "cup".into(),
+                position: [1.6, 0.1],
+            }],
+            ..ObserveRequest::new("obs-5")
         }),
     );
     let objects = vec![
@@ -321,6 +326,29 @@ fn main() {
             robot: pose,
             objects: objects.clone(),
             holding: None,
+            unseen: None,
+        }),
+    );
+    write(
+        "observation_unseen",
+        encode(&Observation {
+            v: VERSION,
+            request_id: "obs-5".into(),
+            seq: 44,
+            header: map(13.0),
+            robot: pose,
+            objects: objects[1..].to_vec(),
+            holding: None,
+            unseen: Some(vec![
+                Unseen {
+                    name: "cup".into(),
+                    why: UnseenWhy::OutOfView,
+                },
+                Unseen {
+                    name: "plate".into(),
+                    why: UnseenWhy::NotThere,
+                },
+            ]),
         }),
     );
     write(

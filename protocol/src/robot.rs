@@ -346,6 +346,46 @@ pub enum GoalState {
 pub struct ObserveRequest {
     pub v: u32,
     pub request_id: String,
+    /// Points on the table (world frame) to point the camera at, one image each, in order;
+    /// the observation merges them. Empty: the bridge's own default view.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub look_at: Vec<Xy>,
+    /// Where the executor believes objects are: a bridge that models its camera says of
+    /// each one it does not see why ([`Observation::unseen`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub expect: Vec<ObservedObject>,
+}
+
+impl ObserveRequest {
+    /// A request for the bridge's default view, nothing expected.
+    pub fn new(request_id: impl Into<String>) -> Self {
+        Self {
+            v: crate::VERSION,
+            request_id: request_id.into(),
+            look_at: Vec::new(),
+            expect: Vec::new(),
+        }
+    }
+}
+
+/// Why an expected object is not in an observation (a bridge that models its camera).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum UnseenWhy {
+    /// Where it was expected was outside every image's field of view or range.
+    OutOfView,
+    /// Where it was expected was in view, but the arm or another object was in the way.
+    Hidden,
+    /// Where it was expected was in view and unobstructed, and it was not there.
+    NotThere,
+}
+
+/// An expected object an observation does not list, and why.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Unseen {
+    pub name: String,
+    pub why: UnseenWhy,
 }
 
 /// Reply on `robot/observe`: what perception sees now.
@@ -362,6 +402,10 @@ pub struct Observation {
     /// Objects on the table (world frame); a held object is not listed here.
     pub objects: Vec<ObservedObject>,
     pub holding: Option<String>,
+    /// Each object of the request's `expect` that `objects` does not list, and why. Absent:
+    /// the bridge does not say (every miss is taken as one at an object in view).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub unseen: Option<Vec<Unseen>>,
 }
 
 /// One object seen on the table.

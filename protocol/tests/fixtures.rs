@@ -137,6 +137,13 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
     );
     let o: ObserveRequest = round_trip("observe_request");
     assert_eq!(o.request_id, "obs-4");
+    assert!(o.look_at.is_empty() && o.expect.is_empty());
+    let o: ObserveRequest = round_trip("observe_request_looking");
+    assert_eq!(o.look_at, vec![[1.2, 0.3], [1.6, 0.5]]);
+    assert_eq!(
+        (o.expect[0].name.as_str(), o.expect[0].position),
+        ("cup", [1.6, 0.1])
+    );
     let s: RobotStatusRequest = round_trip("robot_status_request");
     assert_eq!(s.request_id, "status-1");
     let s: RobotStatus = round_trip("robot_status");
@@ -150,6 +157,20 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
     let o: Observation = round_trip("observation");
     assert_eq!((o.header, o.objects.len()), (map(12.5), 2));
     assert_eq!(o.objects[1].position, [1.8, 0.5]);
+    assert_eq!(o.unseen, None);
+    let o: Observation = round_trip("observation_unseen");
+    assert_eq!(o.objects.len(), 1);
+    let unseen = o.unseen.expect("the fixture says why");
+    assert_eq!(
+        unseen
+            .iter()
+            .map(|u| (u.name.as_str(), u.why))
+            .collect::<Vec<_>>(),
+        vec![
+            ("cup", UnseenWhy::OutOfView),
+            ("plate", UnseenWhy::NotThere)
+        ]
+    );
     let _: GroundTruthRequest = round_trip("ground_truth_request");
     let g: GroundTruth = round_trip("ground_truth");
     assert_eq!(g.faults, vec!["grasp_miss".to_string()]);
@@ -204,10 +225,12 @@ const COVERED: &[&str] = &[
     "action_result_succeeded",
     "action_result_failed",
     "observe_request",
+    "observe_request_looking",
     "robot_status_request",
     "robot_status",
     "heartbeat",
     "observation",
+    "observation_unseen",
     "ground_truth_request",
     "ground_truth",
     "operator_submit",

@@ -117,6 +117,11 @@
       <geometry><box size="0.12 0.28 0.1"/></geometry>
     </collision>
   </link>
+  <!-- The head camera's RGB frame and its optical frame (z along the axis, x right, y down),
+       as fetch_description's robot has them: image data and detections are in the optical
+       frame. -->
+  <link name="head_camera_rgb_frame"/>
+  <link name="head_camera_rgb_optical_frame"/>
   <link name="head_camera_link">
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -337,6 +342,16 @@
     <origin xyz="0.055 0 0.0225" rpy="0 0 0"/>
     <parent link="head_tilt_link"/>
     <child link="head_camera_link"/>
+  </joint>
+  <joint name="head_camera_rgb_joint" type="fixed">
+    <origin xyz="0 0.02 0" rpy="0 0 0"/>
+    <parent link="head_camera_link"/>
+    <child link="head_camera_rgb_frame"/>
+  </joint>
+  <joint name="head_camera_rgb_optical_joint" type="fixed">
+    <origin xyz="0 0 0" rpy="-1.57079632679 0 -1.57079632679"/>
+    <parent link="head_camera_rgb_frame"/>
+    <child link="head_camera_rgb_optical_frame"/>
   </joint>
   <joint name="shoulder_pan_joint" type="revolute">
     <origin xyz="0.1195 0 0.3486" rpy="0 0 0"/>

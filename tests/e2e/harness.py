@@ -133,6 +133,8 @@ class Stack:
         self.goals = goal
         self.scenario = scenario
         self.time_scale, self.noise = time_scale, noise
+        #: The executor's bound on one look (timeouts.observe_s).
+        self.observe_s = 0.5
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
         self.replay_log = replay_log
         self.echo = echo
@@ -212,7 +214,7 @@ timeout_s = {self.planner_timeout}
 seed = 7
 {it}
 [timeouts]
-observe_s = 0.5
+observe_s = {self.observe_s}
 accept_s = 2.0
 action_s = 20.0
 robot_lost_s = 20.0

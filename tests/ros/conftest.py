@@ -75,9 +75,17 @@ class RosStack(Stack):
     """``Stack`` with the ROS bridge in place of the mock, behind the simulator."""
 
     def __init__(self, tmp: Path, master: Master, faults: list | None = None,
-                 sim_time_scale: float = 0.02, record: bool = True, **kw):
+                 sim_time_scale: float = 0.02, record: bool = True,
+                 perception: dict | None = None, **kw):
         super().__init__(tmp, env=master.env, **kw)
         self.master = master
+        #: The simulator's camera limits (perception.Behaviour): all on unless a test says.
+        self.perception = perception or {}
+        #: A look on the ROS bridge clears the arm from the camera's view and waits for an
+        #: image taken after the head came to rest: seconds of the robot's time.
+        self.observe_s = 10.0
+        #: Each object's tag id, as the detector's tags.yaml would give it.
+        self.tags = {n: i for i, n in enumerate(sorted(self.start_objects))}
         self.faults = faults or []
         self.sim_time_scale = sim_time_scale
         self.record = record
@@ -108,14 +116,13 @@ class RosStack(Stack):
         return self
 
     def bridge_config(self) -> str:
-        objects = "\n".join(f'{n} = "tag_{n}"' for n in sorted(self.start_objects))
+        objects = "\n".join(f"{n} = {i}" for n, i in sorted(self.tags.items()))
         return f"""robot_id = "{self.robot_id}"
 connect = ["{self.endpoint}"]
 deadman_s = {self.deadman_s}
 state_file = "{self.tmp / 'bridge-state.json'}"
 
 [perception]
-stale_after_s = 0.5
 look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.height}]
 
 [objects]
@@ -126,7 +133,8 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
         py = sys.executable
         scene = self.tmp / "scene.json"
         scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
-                                     "objects": self.start_objects, "robot": self.robot}))
+                                     "objects": self.start_objects, "robot": self.robot,
+                                     "tags": self.tags}))
         faults = self.tmp / "faults.json"
         faults.write_text(json.dumps(self.faults))
         if self.record:
@@ -134,7 +142,8 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
                                      "--bag", str(self.bag)])
         self._spawn("sim", [py, "-m", "rearrange_bridges.ros", "sim", "--scene", str(scene),
                             "--faults", str(faults), "--seed", str(self.seed),
-                            "--noise", str(self.noise), "--time-scale", str(self.sim_time_scale),
+                            "--perception", json.dumps(self.perception),
+                            "--time-scale", str(self.sim_time_scale),
                             "--truth", str(self.truth_file)])
         if self.record:
             from rearrange_bridges.ros.record import TOPICS

@@ -36,13 +36,20 @@ def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path,
     for i, (r, e) in enumerate(zip(recorded, expected, strict=True)):
         assert r[0] == e[0] and close(r[1], e[1]), (i, r, e)
     # Before each move the arm was stowed: tucked when empty, in the carry pose when holding;
-    # and the head was pointed at the table before each look.
+    # and for each look the head was pointed at each point the executor asked for, in order
+    # (at the table's height; the table centre when it asked for none).
     stows = bag_stows(st.bag)
     assert stows.count("tuck") >= 1 and stows.count("carry") >= 10, stows
-    looks = [e for e in st.entries() if e["key"].endswith("robot/observe") and e["dir"] == "in"]
+    asks = [e["msg"] for e in st.entries()
+            if e["key"].endswith("robot/observe") and e["dir"] == "out"]
+    centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2]
+    wanted = [[*p, TABLE.height] for a in asks for p in (a.get("look_at") or [centre])]
     heads = bag_head_targets(st.bag)
-    centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2, TABLE.height]
-    assert len(heads) >= len(looks) and all(close(h, centre, 1e-9) for h in heads), heads[:3]
+    assert len(heads) == len(wanted) and all(
+        close(h, w, 1e-9) for h, w in zip(heads, wanted, strict=True)), (heads, wanted)
+    # The simulator saw with its camera's limits: the executor had to point it elsewhere
+    # than the centre at least once.
+    assert any(a.get("look_at") for a in asks), asks
 
 
 def bag_stows(bag_path) -> list[str]:
@@ -76,7 +83,14 @@ def close(a, b, tol: float = 1e-9) -> bool:
 
 def expected_ros_goals(entries: list[dict]) -> list[tuple[str, object]]:
     """What the bridge must send the robot for each goal the executor sent it: navigate is a
-    move_base goal at the pose; pick and place are the pre-grasp, descent, gripper, retreat."""
+    move_base goal at the pose; pick and place are the pre-grasp, descent, gripper, retreat;
+    a pick that closed on nothing (its result ``grasp_missed``: the camera's error put the
+    grasp off the object) opens the gripper again after the retreat."""
+    from rearrange_bridges.ros.config import Gripper
+
+    missed = {e["msg"]["goal_id"] for e in entries
+              if e["dir"] == "in" and e["key"].endswith("robot/action/result")
+              and e["msg"]["outcome"].get("reason") == "grasp_missed"}
     out: list[tuple[str, object]] = []
     for e in entries:
         if not (e["dir"] == "out" and e["key"].endswith("robot/action/goal")):
@@ -88,6 +102,8 @@ def expected_ros_goals(entries: list[dict]) -> list[tuple[str, object]]:
             a = c["arm"]
             out += [("arm", a["pregrasp"]), ("arm", a["descend"]),
                     ("gripper", a["gripper"]["position"]), ("arm", a["retreat"])]
+            if e["msg"]["goal_id"] in missed:
+                out.append(("gripper", Gripper().open_position))
     return out
 
 

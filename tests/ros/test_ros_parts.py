@@ -37,6 +37,8 @@ PUBLISHED = {
     "control_msgs/PointHeadActionGoal": "b53a8323d0ba7b310ba17a2d3a82a6b8",
     "control_msgs/PointHeadFeedback": "cce80d27fd763682da8805a73316cab4",
     "control_msgs/PointHeadResult": "d41d8cd98f00b204e9800998ecf8427e",
+    # apriltag_ros 3.2.1, as its generated rosserial and roslisp classes carry it.
+    "apriltag_ros/AprilTagDetectionArray": "2b6c03434883a5c9897c13b5594dbd91",
 }
 
 
@@ -121,26 +123,32 @@ def test_the_master_check_says_why_a_master_is_not_up():
     assert "does not answer" in master_down(proxy(f"http://127.0.0.1:{port}"), "/t")
 
 
-MINIMAL = 'objects = { o0 = "tag_0" }\n'
+MINIMAL = 'objects = { o0 = 0 }\n'
 
 
 def test_the_config_defaults_are_a_fetchs_names():
     c = C.parse(MINIMAL)
     assert c.actions.arm == "arm_with_torso_controller/follow_joint_trajectory"
     assert c.actions.gripper == "gripper_controller/gripper_action"
-    assert c.objects == {"o0": "tag_0"}
+    assert c.objects == {"o0": 0}
 
 
 @pytest.mark.parametrize("text, says", [
-    ("objects = { o0 = 'tag_0' }\nspeed = 1\n", "unknown key speed"),
-    ("objects = { o0 = 'tag_0' }\n[arm]\nvelocity = 1\n", "unknown key arm.velocity"),
-    ("objects = { o0 = 'tag_0' }\n[arm]\nvelocity_scale = 2.0\n", "velocity_scale"),
-    ("objects = { o0 = 'tag_0' }\n[arm]\ntuck = [0.0]\n", "arm.tuck has 1 positions"),
-    ("objects = { o0 = 'tag_0' }\ndeadman_s = 'soon'\n", "deadman_s must be a number"),
-    ("objects = { o0 = 1 }\n", "objects.o0 must be a str"),
+    ("objects = { o0 = 0 }\nspeed = 1\n", "unknown key speed"),
+    ("objects = { o0 = 0 }\n[arm]\nvelocity = 1\n", "unknown key arm.velocity"),
+    ("objects = { o0 = 0 }\n[arm]\nvelocity_scale = 2.0\n", "velocity_scale"),
+    ("objects = { o0 = 0 }\n[arm]\ntuck = [0.0]\n", "arm.tuck has 1 positions"),
+    ("objects = { o0 = 0 }\ndeadman_s = 'soon'\n", "deadman_s must be a number"),
+    ("objects = { o0 = 'tag_0' }\n", "objects.o0 must be a int"),
+    ("objects = { o0 = 3, o1 = 3 }\n", "objects.o1: tag 3 is already o0's"),
+    ("objects = { o0 = -1 }\n", "objects.o0: a tag id is not negative"),
+    ("objects = { o0 = 0 }\n[arm]\nobserve = [0.1]\n", "arm.observe has 1 positions"),
+    # The TF-frame detections of earlier releases are gone: said, not ignored.
+    ("objects = { o0 = 0 }\n[perception]\nstale_after_s = 1.0\n",
+     "unknown key perception.stale_after_s"),
     ("", "names no object"),
     ("objects = [", "not TOML"),
-    ("objects = { o0 = 'tag_0' }\n[arm]\njoints = ['elbow', 'knee']\n", "no velocity limit"),
+    ("objects = { o0 = 0 }\n[arm]\njoints = ['elbow', 'knee']\n", "no velocity limit"),
 ])
 def test_a_bad_config_is_refused_naming_the_key(text, says):
     with pytest.raises(C.ConfigError, match=says):
@@ -191,7 +199,7 @@ def test_the_bridge_refuses_a_bad_config_before_touching_ros(tmp_path):
     import sys
 
     cfg = tmp_path / "bridge.toml"
-    cfg.write_text('objects = { o0 = "tag_0" }\n[arm]\nvelocity_scale = 0\n')
+    cfg.write_text('objects = { o0 = 0 }\n[arm]\nvelocity_scale = 0\n')
     p = subprocess.run([sys.executable, "-m", "rearrange_bridges.ros", "bridge", "--config",
                         str(cfg)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
@@ -307,3 +315,80 @@ def test_the_settling_wait_follows_the_measured_rate_within_bounds():
     for k in range(50):
         slow.tick(5.0 * k)  # a driver at 0.2 Hz: at most MAX_S
     assert slow.settle_s() == StateRate.MAX_S
+
+
+def _sim(objects: dict, q: list[float] | None = None):
+    """A simulator (no master needed) with the head pointed at the table centre from the
+    middle of the front edge."""
+    from rearrange_bridges import motion as M
+    from rearrange_bridges.perception import Behaviour
+    from rearrange_bridges.ros.sim import FetchSim
+    from rearrange_bridges.world import Table, World
+
+    robot = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
+    w = World(table=Table(), radius=0.04, objects=objects, robot=robot)
+    sim = FetchSim(w, [], perception=Behaviour(noise=False))
+    sim.head = [0.0, math.atan2(1.1 - 0.72, 0.75)]
+    if q is not None:
+        sim.q = dict(zip(M.JOINT_VELOCITY, q, strict=True))
+    return sim
+
+
+def _why(sim) -> dict:
+    import random
+
+    from rearrange_bridges import perception as V
+    from rearrange_bridges.ros.sim import ARM_RADIUS
+
+    pose, tags, bodies, arm, _ = sim._view()
+    _, seen = V.detect(sim.camera_model, sim.perception, pose, tags, bodies, arm,
+                       random.Random(0), ARM_RADIUS)
+    return {s.name: s.why for s in seen}
+
+
+#: An arm stretched out over the table in front of the base, the gripper 0.6 m up.
+REACHING = [0.3, 0.0, 0.6, 0.0, -0.6, 0.0, 1.2, 0.0]
+
+
+def test_the_simulated_camera_sees_past_a_tucked_arm_not_past_one_over_the_table():
+    objects = {"ahead": [0.6, 0.5], "left": [0.3, 0.6], "corner": [0.05, 0.05]}
+    tucked = _why(_sim(objects))
+    assert tucked["ahead"] is None and tucked["left"] is None
+    assert tucked["corner"] == "outside the horizontal field of view"
+    reaching = _why(_sim(objects, REACHING))
+    assert reaching["ahead"] == "hidden by the arm", reaching
+    assert reaching["left"] is None
+
+
+def test_the_camera_frame_is_the_urdfs_optical_frame_looking_where_the_head_points():
+    """The optical frame's z axis is the camera's axis: with the head pointed at a point, that
+    point lies near the axis (the head's pan and tilt are solved from the base centre, the
+    camera sits a few centimetres off it)."""
+    from rearrange_bridges import perception as V
+
+    sim = _sim({})
+    pose, _, _, _, optical = sim._view()
+    z, x, y = V.in_camera(pose, (0.6, 0.4, 0.72))
+    assert z > 0.5 and abs(math.degrees(math.atan2(x, z))) < 3
+    assert abs(math.degrees(math.atan2(y, z))) < 6
+    # The optical frame's own z axis (its third column) is the camera's forward axis.
+    assert [optical[i][2] for i in range(3)] == pytest.approx(list(pose.forward))
+
+
+def test_the_shipped_detector_config_matches_the_bridges_objects():
+    from pathlib import Path
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[2] / "bridges" / "config"
+    cfg = C.load(str(root / "fetch-ros.toml"))
+    settings = yaml.safe_load((root / "apriltag" / "settings.yaml").read_text())
+    tags = yaml.safe_load((root / "apriltag" / "tags.yaml").read_text())["standalone_tags"]
+    assert settings["tag_family"] == "tag36h11" and settings["publish_tf"] is True
+    assert {t["id"] for t in tags} == set(cfg.objects.values())
+    by_id = {t["id"]: t for t in tags}
+    for name, tag in cfg.objects.items():
+        assert by_id[tag]["name"] == f"tag_{name}"
+    from rearrange_bridges.ros.sim import TAG_SIZE
+
+    assert {t["size"] for t in tags} == {TAG_SIZE}

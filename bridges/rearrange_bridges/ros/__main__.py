@@ -12,6 +12,7 @@ import os
 import sys
 
 from .. import lifecycle
+from ..perception import Behaviour
 from ..world import Table, World
 
 
@@ -29,7 +30,9 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--scene", required=True, help="JSON: table, radius, objects, robot")
     s.add_argument("--faults", help="JSON list of faults (ros/sim.py FAULT_KINDS)")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--noise", type=float, default=0.001)
+    s.add_argument("--perception", default="{}",
+                   help='JSON: which camera limits to model (perception.Behaviour; all on by '
+                        'default), e.g. {"frustum": false} or {"omniscient": true}')
     s.add_argument("--time-scale", type=float, default=0.05)
     s.add_argument("--truth", help="also write the ground truth (JSON) to this file")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
@@ -78,10 +81,16 @@ def main(argv: list[str] | None = None) -> None:
             faults = json.load(open(a.faults)) if a.faults else []
             world = World(table=Table(**scene["table"]), radius=scene["radius"],
                           objects={k: list(v) for k, v in scene["objects"].items()},
-                          robot=dict(scene["robot"]), seed=a.seed, noise=a.noise,
+                          robot=dict(scene["robot"]), seed=a.seed,
                           holding=scene.get("holding"))
+            behaviour = Behaviour.parse(json.loads(a.perception))
+            tags = scene.get("tags")
+            if tags is not None and not (isinstance(tags, dict) and all(
+                    isinstance(v, int) and not isinstance(v, bool) for v in tags.values())):
+                raise ValueError("scene tags must map object names to integer tag ids")
             rospy.init_node("fetch_sim", disable_signals=True)
-            sim = FetchSim(world, faults, time_scale=a.time_scale, truth_file=a.truth)
+            sim = FetchSim(world, faults, time_scale=a.time_scale, truth_file=a.truth,
+                           perception=behaviour, tags=tags)
         except (OSError, ValueError, KeyError, TypeError) as e:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)

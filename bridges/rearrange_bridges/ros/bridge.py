@@ -14,10 +14,16 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
   (``grasp_missed``; the arm retreats and opens). A controller that aborts or rejects is
   ``controller_failed`` with its error string. Once the fingers hold an object the retreat
   runs to its end and the goal succeeds whatever cancel arrives (the protocol's cancel rule).
-* **observe**: the head is pointed at ``perception.look_at`` (``PointHead``), the robot pose
-  is TF ``map -> base_link``, each configured object's pose the TF of its detection frame
-  (``[objects]``), and a frame older than ``perception.stale_after_s`` is not seen. No base
-  pose from TF: the query goes unanswered (the executor times out and says so).
+* **observe**: the arm leaves the head camera's view first (``arm.observe``, the tuck pose,
+  or the carry pose holding an object; not while a goal runs), the head is pointed at
+  ``perception.look_at`` (``PointHead``), and the look is the first image captured after
+  both came to rest: the tag detector's array (``perception.detections``, apriltag_ros's
+  ``AprilTagDetectionArray``) whose stamp is at or after the second joint state following
+  the head's result, both on the robot's clock. Each detection is named by its tag id
+  (``[objects]``) and put in ``map`` through TF at the image's capture time, and the robot
+  pose is TF ``map -> base_link`` at that time too. No such image within
+  ``timeouts.capture_s``, or no TF at its time: the query goes unanswered (the executor
+  times out and says so).
 * **cancel / dead-man**: the actionlib goal in flight is cancelled and its terminal state
   waited for (``timeouts.cancel_s``); the result is ``cancelled``.
 * **emergency stop**: a Fetch publishes its run-stop in ``/robot_state``
@@ -40,6 +46,7 @@ import json
 import os
 import threading
 import time
+from collections import deque
 from typing import Any
 
 import actionlib
@@ -54,11 +61,12 @@ from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectoryPoint
 
 from .. import motion as M
+from .. import perception as V
 from .. import protocol as P
-from ..robot_server import RobotServer, failed
+from ..robot_server import RobotServer, Scene, failed
 from . import master, msgs, runstop
 from .config import Config, ConfigError
-from .fk import Chain, yaw_of, yaw_quaternion
+from .fk import Chain, Mat, apply, from_quaternion, yaw_of, yaw_quaternion
 
 VERSION = "0.1.0"
 READY_EVERY_S = 0.5
@@ -79,6 +87,10 @@ class RosFetch(RobotServer):
         self.cfg = cfg
         # Trajectories are timed at the velocity limits of the robot's own description.
         chain = Chain(open(cfg.arm.urdf).read()) if cfg.arm.urdf else Chain.fetch()
+        self.chain = chain
+        c = cfg.perception.camera
+        self.camera_model = V.CameraModel(hfov_deg=c.hfov_deg, vfov_deg=c.vfov_deg,
+                                          near_m=c.near_m, far_m=c.far_m)
         limits = chain.velocity_limits()
         missing = [j for j in cfg.arm.joints if j not in limits]
         if missing:
@@ -96,6 +108,10 @@ class RosFetch(RobotServer):
         self.tf_listener = tf2_ros.TransformListener(self.tf)
         self.joints: dict[str, float] = {}
         self.joints_at = 0.0
+        self.joints_stamp: Any = None
+        # The detector's latest arrays (one per image), and tag ids already said unknown.
+        self.images: deque[Any] = deque(maxlen=64)
+        self._unknown_tags: set[tuple[int, ...]] = set()
         # The run-stop as the robot states say it: the hardware flag, the watched breakers
         # not enabled, the software run-stop's own topic; and how often states come.
         self.hw_runstop: bool | None = None
@@ -119,6 +135,8 @@ class RosFetch(RobotServer):
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
                          queue_size=10)
+        rospy.Subscriber(cfg.perception.detections, msgs.AprilTagDetectionArray,
+                         self._on_detections, queue_size=10)
         if cfg.topics.software_runstop:
             rospy.Subscriber(cfg.topics.software_runstop, Bool, self._on_software_runstop,
                              queue_size=10)
@@ -178,6 +196,7 @@ class RosFetch(RobotServer):
             for n, q in zip(m.name, m.position, strict=False):
                 self.joints[n] = q
             self.joints_at = time.monotonic()
+            self.joints_stamp = m.header.stamp
             if not self.held_checked and all(j in self.joints
                                              for j in self.cfg.gripper.finger_joints):
                 self.held_checked = True
@@ -291,36 +310,136 @@ class RosFetch(RobotServer):
 
     # -- observing ---------------------------------------------------------------------------
 
-    def observation(self) -> tuple[P.Pose, list[P.ObservedObject]] | None:
-        self._look_at_table()
-        now = rospy.Time.now()
-        try:
-            # As of now, not the latest transform: just after a move the latest may still be
-            # the old pose, and every grasp would then be solved from where the base was.
-            base = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, now,
-                                            rospy.Duration(0.5))
-        except Exception as e:
-            self.log(f"no robot pose from TF: {e}")
+    def observation(self, ask: P.ObserveRequest) -> Scene | None:
+        """One look, as a robot with a body takes it: the arm out of the camera's view (when
+        no goal is running), then for each point of ``ask["look_at"]`` (or the configured
+        one) the head pointed at it and the first image captured after the head and the arm
+        came to rest: the tag detector's array (``perception.detections``) whose stamp is at
+        or after the second joint state following the head's result, both on the robot's
+        clock. Each detection is put in ``map`` through TF at its image's capture time (a
+        later image's sighting wins), the robot pose is the last image's, and each expected
+        object not seen is said why (``perception.why_unseen``)."""
+        self._clear_view()
+        per = self.cfg.perception
+        z = per.look_at[2]
+        cx, cy, _ = per.look_at
+        points = [(x, y, z) for x, y in ask.get("look_at", [])] or [(cx, cy, z)]
+        seen: dict[str, list[float]] = {}
+        views: list[tuple[V.CameraPose, list[V.Vec3]]] = []
+        base: Any = None
+        for point in points:
+            image = self._image_at(point)
+            if image is None:
+                continue
+            stamp = image.header.stamp
+            f = self.cfg.frames
+            try:
+                base = self.tf.lookup_transform(f.map, f.base, stamp, rospy.Duration(0.5))
+                cam = self.tf.lookup_transform(f.map, image.header.frame_id, stamp,
+                                               rospy.Duration(0.5))
+            except Exception as e:
+                self.log(f"no robot pose from TF at the image's capture: {e}")
+                continue
+            camera = _matrix(cam)
+            views.append((V.CameraPose.of_optical_frame(camera), self._arm_in_map(base)))
+            for name, xy in self._named(image, camera).items():
+                seen[name] = xy
+        if base is None:
+            return None  # no image: unanswered, the executor times out and says so
+        objects: list[P.ObservedObject] = [{"name": n, "position": p}
+                                           for n, p in sorted(seen.items())]
+        unseen: list[P.Unseen] = []
+        expected = {o["name"]: o["position"] for o in ask.get("expect", [])}
+        for name, at in sorted(expected.items()):
+            if name in seen or name == self.held:
+                continue
+            others = {**expected, **seen}
+            unseen.append({"name": name, "why": V.why_unseen(
+                self.camera_model, views, name, at, others, table_z=z,
+                height=per.object_height, radius=per.object_radius)})
+        return _pose2(base), objects, unseen
+
+    def _image_at(self, point: tuple[float, float, float]) -> Any:
+        """The head pointed at ``point``, the first detection array captured once it is at
+        rest, or None (said why)."""
+        self._point_head(point)
+        # The second joint state after the head's result was sent after the head stopped:
+        # its stamp (the robot's clock) is a time at which it was at rest.
+        rest = self._fresh_joints(time.monotonic())
+        if rest is None:
+            self.log("no joint state after pointing the head: cannot tell when it stopped")
             return None
-        seen: list[P.ObservedObject] = []
-        for name, frame in sorted(self.cfg.objects.items()):
+        image = self._image_after(rest, self.cfg.timeouts.capture_s)
+        if image is None:
+            self.log(f"no image captured after the head came to rest within "
+                     f"{self.cfg.timeouts.capture_s} s on {self.cfg.perception.detections}")
+        return image
+
+    def _named(self, image: Any, camera: Mat) -> dict[str, list[float]]:
+        """The image's detections of configured objects (not the held one), in ``map``."""
+        by_id = {tag: name for name, tag in self.cfg.objects.items()}
+        out = {}
+        for d in image.detections:
+            name = by_id.get(d.id[0]) if len(d.id) == 1 else None
+            if name is None:
+                if tuple(d.id) not in self._unknown_tags:
+                    self._unknown_tags.add(tuple(d.id))
+                    self.log(f"tag {list(d.id)} is no configured object's: ignored")
+                continue
             if name == self.held:
                 continue
-            try:
-                t = self.tf.lookup_transform(self.cfg.frames.map, frame, rospy.Time(0))
-            except Exception:
-                continue  # never detected
-            age = (now - t.header.stamp).to_sec()
-            if age > self.cfg.perception.stale_after_s:
-                continue
-            tr = t.transform.translation
-            seen.append({"name": name, "position": [tr.x, tr.y]})
-        return _pose2(base), seen
+            p = d.pose.pose.pose.position
+            x, y, _ = apply(camera, (p.x, p.y, p.z))
+            out[name] = [x, y]
+        return out
 
-    def _look_at_table(self) -> None:
+    def _arm_in_map(self, base: Any) -> list[V.Vec3]:
+        """The arm's polyline (shoulder to gripper) in ``map`` for the latest joints."""
+        with self.lock:
+            q = dict(self.joints)
+        m = _matrix(base)
+        pts = self.chain.points(q)
+        first = next(i for i, j in enumerate(self.chain.joints) if j.name == "shoulder_pan_joint")
+        return [apply(m, p) for p in pts[first + 1:]]
+
+    def _on_detections(self, m: Any) -> None:
+        with self.lock:
+            self.images.append(m)
+
+    def _image_after(self, stamp: Any, within_s: float) -> Any:
+        """The first detection array captured at or after ``stamp``, waited for
+        ``within_s`` at most."""
+        deadline = time.monotonic() + within_s
+        while True:
+            with self.lock:
+                for m in self.images:
+                    if m.header.stamp >= stamp:
+                        return m
+            if time.monotonic() >= deadline:
+                return None
+            time.sleep(0.005)
+
+    def _clear_view(self) -> None:
+        """The arm to where the camera sees past it (``arm.observe`` or the tuck pose, the
+        carry pose holding an object), unless it is there or a goal is running (the goal's
+        own motion is not the look's to change)."""
+        with self.lock:
+            if self.running_goal is not None:
+                return
+        arm = self.cfg.arm
+        rest = arm.carry if self.held is not None else (arm.observe or arm.tuck)
+        here = self._current(arm.joints)
+        if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= arm.at_pose_tolerance:
+            return
+        out = self._arm(-1, arm.joints, [rest], "clearing the camera's view", cancellable=False)
+        if out is not None:
+            self.log(f"the arm did not clear the camera's view ({out.get('reason', out)}); "
+                     "looking past it")
+
+    def _point_head(self, point: tuple[float, float, float]) -> None:
         g = msgs.PointHeadGoal()
         g.target.header.frame_id = self.cfg.frames.head_target
-        g.target.point.x, g.target.point.y, g.target.point.z = self.cfg.perception.look_at
+        g.target.point.x, g.target.point.y, g.target.point.z = point
         g.pointing_frame = "head_camera_rgb_optical_frame"
         g.pointing_axis.z = 1.0
         g.min_duration = rospy.Duration(0.2)
@@ -441,18 +560,21 @@ class RosFetch(RobotServer):
         with self.lock:
             return sum(self.joints.get(j, 0.0) for j in self.cfg.gripper.finger_joints)
 
-    def _fresh_joints(self, after: float) -> None:
+    def _fresh_joints(self, after: float) -> Any:
         """Waits (bounded) for the second joint state received after ``after`` (the first
-        may have been on its way already)."""
+        may have been on its way already); its stamp, or None if none came."""
         deadline = time.monotonic() + 1.0
         seen = 0
         last = after
+        stamp = None
         while time.monotonic() < deadline and seen < 2:
             with self.lock:
                 if self.joints_at > last:
                     seen += 1
                     last = self.joints_at
+                    stamp = self.joints_stamp
             time.sleep(0.002)
+        return stamp if seen >= 2 else None
 
     def _navigate(self, gid: int, cmd: dict) -> P.Outcome:
         arm = self.cfg.arm
@@ -540,6 +662,12 @@ def decode_with_definition(header: dict, buff: bytes, cache: dict[str, Any]) -> 
         cls = genpy.dynamic.generate_dynamic(t, header["message_definition"])[t]
         cache[header["md5sum"]] = cls
     return cls().deserialize(buff)
+
+
+def _matrix(t: Any) -> Mat:
+    """A ``TransformStamped`` as a 4x4 matrix."""
+    tr, q = t.transform.translation, t.transform.rotation
+    return from_quaternion((tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w))
 
 
 def _pose2(t: Any) -> P.Pose:

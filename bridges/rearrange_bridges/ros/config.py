@@ -10,9 +10,9 @@ Example (``bridges/config/fetch-ros.toml`` is the shipped one)::
     robot_id = "fetch"
     connect = ["tcp/192.168.1.10:7447"]
 
-    [objects]                    # object name -> TF frame of its detection
-    o0 = "tag_0"
-    o1 = "tag_1"
+    [objects]                    # object name -> its AprilTag's id
+    o0 = 0
+    o1 = 1
 """
 
 from __future__ import annotations
@@ -74,6 +74,9 @@ class Arm:
     #: Where the arm is carried with an object in the gripper while the base moves.
     carry: list[float] = field(
         default_factory=lambda: [0.30, 1.32, 0.70, 0.0, -2.0, 0.0, -0.57, 0.0])
+    #: Where the arm goes, empty-handed, before a look, out of the head camera's view
+    #: ([] = the tuck pose); with an object in the gripper it goes to ``carry``.
+    observe: list[float] = field(default_factory=list)
     #: A joint counts as there within this (rad or m) when deciding whether to tuck.
     at_pose_tolerance: float = 0.02
 
@@ -88,17 +91,38 @@ class Gripper:
 
 
 @dataclass
+class Camera:
+    """The head camera's view (``perception.CameraModel``; a Fetch's figures by default):
+    what the bridge judges an expected object's place visible by."""
+
+    hfov_deg: float = 58.0
+    vfov_deg: float = 45.0
+    near_m: float = 0.3
+    far_m: float = 2.5
+
+
+@dataclass
 class Perception:
-    #: A detection (TF frame) older than this is not seen.
-    stale_after_s: float = 1.0
-    #: The point the head looks at before an observation (the table centre), in head_target.
+    #: The tag detector's ``apriltag_ros/AprilTagDetectionArray`` topic: one array per image,
+    #: stamped at its capture, poses in the camera's optical frame.
+    detections: str = "/tag_detections"
+    #: The point the head looks at when the executor names none (the table centre, at the
+    #: table's height: the executor's points are put at this height), in head_target.
     look_at: list[float] = field(default_factory=lambda: [0.6, 0.4, 0.72])
+    #: The objects' size: a tag lies on top, ``object_height`` above the table; both decide
+    #: whether an expected object's tag was in view or hidden behind another object.
+    object_height: float = 0.06
+    object_radius: float = 0.04
+    camera: Camera = field(default_factory=Camera)
 
 
 @dataclass
 class Timeouts:
     #: The head gets this long to point before an observation goes ahead anyway.
     head_s: float = 5.0
+    #: Once the arm and the head are at rest, an image captured after that is waited for
+    #: this long (the detector's latency and one frame; past it the look is not answered).
+    capture_s: float = 1.0
     #: After a cancel, the controller's terminal state is waited for this long.
     cancel_s: float = 2.0
 
@@ -120,8 +144,8 @@ class Config:
     gripper: Gripper = field(default_factory=Gripper)
     perception: Perception = field(default_factory=Perception)
     timeouts: Timeouts = field(default_factory=Timeouts)
-    #: Object name -> the TF frame its detection is broadcast on.
-    objects: dict[str, str] = field(default_factory=dict)
+    #: Object name -> the id of the AprilTag on it (the detector's ``tags.yaml``).
+    objects: dict[str, int] = field(default_factory=dict)
 
     def check(self) -> None:
         def positive(key: str, v: float) -> None:
@@ -135,18 +159,36 @@ class Config:
         unknown = [j for j in self.arm.joints if j not in M.JOINT_VELOCITY]
         if unknown:
             raise ConfigError(f"arm.joints: no velocity limit for {unknown}")
-        for name in ("tuck", "carry"):
+        for name in ("tuck", "carry", "observe"):
             q = getattr(self.arm, name)
+            if name == "observe" and not q:
+                continue
             if len(q) != len(self.arm.joints):
                 raise ConfigError(f"arm.{name} has {len(q)} positions for "
                                   f"{len(self.arm.joints)} joints")
         if len(self.perception.look_at) != 3:
             raise ConfigError("perception.look_at must be [x, y, z]")
-        positive("perception.stale_after_s", self.perception.stale_after_s)
-        for k in ("head_s", "cancel_s"):
+        for k in ("object_height", "object_radius"):
+            positive(f"perception.{k}", getattr(self.perception, k))
+        cam = self.perception.camera
+        for k in ("hfov_deg", "vfov_deg"):
+            if not 0 < getattr(cam, k) < 180:
+                raise ConfigError(f"perception.camera.{k} must be in (0, 180), got "
+                                  f"{getattr(cam, k)}")
+        if not 0 <= cam.near_m < cam.far_m:
+            raise ConfigError("perception.camera: 0 <= near_m < far_m must hold, got "
+                              f"{cam.near_m}, {cam.far_m}")
+        for k in ("head_s", "cancel_s", "capture_s"):
             positive(f"timeouts.{k}", getattr(self.timeouts, k))
         if not self.objects:
             raise ConfigError("[objects] names no object: the bridge would see nothing")
+        by_id: dict[int, str] = {}
+        for name, tag in sorted(self.objects.items()):
+            if tag < 0:
+                raise ConfigError(f"objects.{name}: a tag id is not negative, got {tag}")
+            if tag in by_id:
+                raise ConfigError(f"objects.{name}: tag {tag} is already {by_id[tag]}'s")
+            by_id[tag] = name
 
 
 def _convert(where: str, t: Any, v: Any) -> Any:

@@ -22,6 +22,61 @@ Mat = list[list[float]]
 FETCH_URDF = Path(__file__).resolve().parents[3] / "robot_description" / "urdf" / "fetch.urdf"
 
 
+def planar(x: float, y: float, yaw: float) -> Mat:
+    """The pose ``(x, y, yaw)`` on the floor as a 4x4 matrix."""
+    return _origin((x, y, 0.0), (0.0, 0.0, yaw))
+
+
+def compose(a: Mat, b: Mat) -> Mat:
+    """``a`` then ``b``: the pose ``b`` (given in frame ``a``) in ``a``'s parent."""
+    return _mul(a, b)
+
+
+def quaternion(m: Mat) -> tuple[float, float, float, float]:
+    """The rotation of ``m`` as a unit quaternion ``(x, y, z, w)``."""
+    r = m
+    tr = r[0][0] + r[1][1] + r[2][2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        return ((r[2][1] - r[1][2]) / s, (r[0][2] - r[2][0]) / s, (r[1][0] - r[0][1]) / s,
+                0.25 * s)
+    if r[0][0] > r[1][1] and r[0][0] > r[2][2]:
+        s = math.sqrt(1.0 + r[0][0] - r[1][1] - r[2][2]) * 2
+        return (0.25 * s, (r[0][1] + r[1][0]) / s, (r[0][2] + r[2][0]) / s,
+                (r[2][1] - r[1][2]) / s)
+    if r[1][1] > r[2][2]:
+        s = math.sqrt(1.0 + r[1][1] - r[0][0] - r[2][2]) * 2
+        return ((r[0][1] + r[1][0]) / s, 0.25 * s, (r[1][2] + r[2][1]) / s,
+                (r[0][2] - r[2][0]) / s)
+    s = math.sqrt(1.0 + r[2][2] - r[0][0] - r[1][1]) * 2
+    return ((r[0][2] + r[2][0]) / s, (r[1][2] + r[2][1]) / s, 0.25 * s, (r[1][0] - r[0][1]) / s)
+
+
+def from_quaternion(t: Sequence[float], q: Sequence[float]) -> Mat:
+    """The pose of translation ``t`` and unit quaternion ``q = (x, y, z, w)`` as a 4x4."""
+    x, y, z, w = q
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w), t[0]],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w), t[1]],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y), t[2]],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
+
+
+def inverse(m: Mat) -> Mat:
+    """The inverse of a rigid transform."""
+    rt = [[m[j][i] for j in range(3)] for i in range(3)]
+    t = [-sum(rt[i][k] * m[k][3] for k in range(3)) for i in range(3)]
+    return [[*rt[0], t[0]], [*rt[1], t[1]], [*rt[2], t[2]], [0.0, 0.0, 0.0, 1.0]]
+
+
+def apply(m: Mat, p: Sequence[float]) -> tuple[float, float, float]:
+    """The point ``p`` (in ``m``'s child frame) in its parent frame."""
+    return (m[0][0] * p[0] + m[0][1] * p[1] + m[0][2] * p[2] + m[0][3],
+            m[1][0] * p[0] + m[1][1] * p[1] + m[1][2] * p[2] + m[1][3],
+            m[2][0] * p[0] + m[2][1] * p[1] + m[2][2] * p[2] + m[2][3])
+
+
 def yaw_of(q: Any) -> float:
     """The heading of a rotation given as a quaternion (anything with ``x, y, z, w``): its
     rotation about z, the only one a base pose or a planar frame has."""
@@ -126,12 +181,15 @@ class Chain:
         return out
 
     @classmethod
-    def fetch(cls) -> Chain:
-        return cls(FETCH_URDF.read_text())
+    def fetch(cls, tip: str = "gripper_link") -> Chain:
+        """The project's Fetch, from ``base_link`` to ``tip``."""
+        return cls(FETCH_URDF.read_text(), tip=tip)
 
-    def tip(self, q: Mapping[str, float]) -> Mat:
-        """The tip's pose in the base frame for joint positions ``q`` (missing: 0)."""
+    def frames(self, q: Mapping[str, float]) -> list[Mat]:
+        """Each joint's child frame in the base frame for joint positions ``q`` (missing:
+        0), from the base's first joint to the tip."""
         t = _origin((0, 0, 0), (0, 0, 0))
+        out = []
         for j in self.joints:
             t = _mul(t, j.origin)
             v = q.get(j.name, 0.0)
@@ -139,7 +197,17 @@ class Chain:
                 t = _mul(t, _rotation(j.axis, v))
             elif j.kind == "prismatic":
                 t = _mul(t, _translation(j.axis, v))
-        return t
+            out.append(t)
+        return out
+
+    def tip(self, q: Mapping[str, float]) -> Mat:
+        """The tip's pose in the base frame for joint positions ``q`` (missing: 0)."""
+        return self.frames(q)[-1]
+
+    def points(self, q: Mapping[str, float]) -> list[tuple[float, float, float]]:
+        """The origins of the chain's frames (base frame), the base's own first: the
+        polyline a capsule model of the links is drawn around."""
+        return [(0.0, 0.0, 0.0), *((m[0][3], m[1][3], m[2][3]) for m in self.frames(q))]
 
     def tip_position(self, q: Mapping[str, float]) -> tuple[float, float, float]:
         t = self.tip(q)

@@ -20,7 +20,7 @@ from typing import Any
 
 import genpy.dynamic
 from actionlib_msgs.msg import GoalID, GoalStatus
-from geometry_msgs.msg import PointStamped, Vector3
+from geometry_msgs.msg import PointStamped, PoseWithCovarianceStamped, Vector3
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -108,7 +108,19 @@ float32 max_rated_current
 float32 max_rated_temperature
 """
 
-#: The sums the released classes carry (control_msgs 1.5, Noetic).
+#: ``apriltag_ros`` 3.2.1 (Noetic): what its ``continuous_detector`` publishes on
+#: ``tag_detections`` for every image, an empty array included, stamped with the image's
+#: capture time, each pose in the camera's optical frame.
+APRILTAG_DETECTION = """int32[] id
+float64[] size
+geometry_msgs/PoseWithCovarianceStamped pose
+"""
+
+APRILTAG_DETECTION_ARRAY = """std_msgs/Header header
+AprilTagDetection[] detections
+"""
+
+#: The sums the released classes carry (control_msgs 1.5, Noetic; apriltag_ros 3.2.1).
 PUBLISHED_MD5 = {
     "control_msgs/FollowJointTrajectoryGoal": "69636787b6ecbde4d61d711979bc7ecb",
     "control_msgs/FollowJointTrajectoryActionGoal": "cff5c1d533bf2f82dd0138d57f4304bb",
@@ -127,6 +139,7 @@ PUBLISHED_MD5 = {
     "control_msgs/FollowJointTrajectoryAction": "bc4f9b743838566551c0390c65f1a248",
     "control_msgs/GripperCommandAction": "950b2a6ebe831f5d4f4ceaba3d8be01e",
     "control_msgs/PointHeadAction": "7252920f1243de1b741f14f214125371",
+    "apriltag_ros/AprilTagDetectionArray": "2b6c03434883a5c9897c13b5594dbd91",
 }
 
 
@@ -185,6 +198,11 @@ def _generate() -> dict[str, Any]:
     breaker = _block("power_msgs/BreakerState", BREAKER_STATE)
     out.update(genpy.dynamic.generate_dynamic("fetch_driver_msgs/RobotState",
                                               _full(ROBOT_STATE, [header, breaker])))
+    detection = _block("apriltag_ros/AprilTagDetection", APRILTAG_DETECTION)
+    pose = _dep(PoseWithCovarianceStamped)
+    out.update(genpy.dynamic.generate_dynamic(
+        "apriltag_ros/AprilTagDetectionArray",
+        _full(APRILTAG_DETECTION_ARRAY, [header, detection, pose])))
     return out
 
 
@@ -207,3 +225,5 @@ PointHeadGoal = cls("control_msgs/PointHeadGoal")
 PointHeadResult = cls("control_msgs/PointHeadResult")
 RobotState = cls("fetch_driver_msgs/RobotState")
 BreakerState = cls("power_msgs/BreakerState")
+AprilTagDetection = cls("apriltag_ros/AprilTagDetection")
+AprilTagDetectionArray = cls("apriltag_ros/AprilTagDetectionArray")

@@ -3,9 +3,18 @@
 It offers what a real Fetch offers at the same names (``config.Actions``, ``config.Topics``):
 ``move_base`` (``MoveBaseAction``), ``arm_with_torso_controller/follow_joint_trajectory``,
 ``gripper_controller/gripper_action``, ``head_controller/point_head``, ``/joint_states``,
-``/robot_state`` (a ``fetch_driver_msgs/RobotState`` with ``runstopped``), and TF:
-``map -> odom -> base_link`` and one frame per object detection (``tag_<name>`` from
-``map``), rebroadcast at ``TF_HZ`` with fresh stamps while the object is in view.
+``/robot_state`` (a ``fetch_driver_msgs/RobotState`` with ``runstopped``), TF
+``map -> odom -> base_link -> head_camera_rgb_optical_frame`` at ``TF_HZ``, and the head
+camera's tag detector as apriltag_ros runs it: ``/tag_detections``
+(``apriltag_ros/AprilTagDetectionArray``), one array per image at ``CAMERA_HZ``, stamped at
+the image's capture and published ``latency_s`` later, each pose in the optical frame, with
+the tag's frame ``tag_<name>`` under the optical frame at the same stamp.
+
+What an image sees is the shared camera model's (``perception``: the Fetch head camera's
+frustum for the head's actual pose, found by forward kinematics of the URDF through the
+torso and head joints; occlusion by the arm's links and by other objects; an error growing
+with range) under ``perception.Behaviour``, each limit switchable (all on by default); while
+the head is moving, images are blurred and their arrays empty.
 
 The world is the mock's (``world.World``: table, disks, base, held object). Whether a grasp
 holds is decided from the joints the arm was *sent*: when the gripper closes, the forward
@@ -17,10 +26,10 @@ as it would be on the robot.
 
 Faults (a JSON list, ``FAULT_KINDS``): ``move_base_aborts`` (the ``nth`` navigation goal is
 aborted), ``gripper_misses`` (the fingers close on nothing at the ``nth`` close), ``object_moved``
-(at the ``nth`` navigation goal an object's frame jumps to ``to``), ``out_of_view`` (from the
-``nth`` navigation goal, an object's frame is not broadcast for ``for_s`` s, so it goes
-stale), ``runstop`` (the hardware run-stop, pressed during the ``nth`` arm goal and released
-``release_after_s`` s later), ``software_runstop`` (the same moment and length, by the software
+(at the ``nth`` navigation goal an object jumps to ``to``), ``out_of_view`` (from the ``nth``
+navigation goal, an object is detected in no image for ``for_s`` s), ``runstop`` (the
+hardware run-stop, pressed during the ``nth`` arm goal and released ``release_after_s`` s
+later), ``software_runstop`` (the same moment and length, by the software
 run-stop) and ``controller_rejects`` (the ``nth`` arm goal is rejected). ``/sim/ground_truth``
 (``std_msgs/String``, JSON, latched) is the truth the tests judge by.
 
@@ -39,8 +48,10 @@ from __future__ import annotations
 
 import json
 import math
+import random
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -53,12 +64,32 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
 from .. import motion as M
+from .. import perception as V
 from ..world import World, dist, write_atomically
 from . import msgs
-from .fk import Chain, yaw_of, yaw_quaternion
+from .fk import (
+    Chain,
+    Mat,
+    apply,
+    compose,
+    from_quaternion,
+    inverse,
+    planar,
+    quaternion,
+    yaw_of,
+    yaw_quaternion,
+)
 
 TF_HZ = 20.0
 JOINT_STATE_HZ = 50.0
+#: The head camera's frame rate (fetch-robot.md: VGA RGB-D at 15 Hz): one detection array
+#: per image.
+CAMERA_HZ = 15.0
+OPTICAL_FRAME = "head_camera_rgb_optical_frame"
+#: The printed tags' side (m), as the detector configuration gives it.
+TAG_SIZE = 0.04
+#: The arm's links as capsules of this radius around the chain from the shoulder on (m).
+ARM_RADIUS = 0.06
 #: How close the gripper frame must come to an object's top for the fingers to hold it (m).
 GRASP_XY = 0.015
 GRASP_Z = 0.02
@@ -105,8 +136,19 @@ def check_faults(faults: Any) -> list[dict]:
 class FetchSim:
     def __init__(self, world: World, faults: list[dict], time_scale: float = 0.05,
                  object_height: float = 0.06, chain: Chain | None = None,
-                 truth_file: str | None = None):
+                 truth_file: str | None = None, perception: V.Behaviour | None = None,
+                 tags: dict[str, int] | None = None, camera: V.CameraModel | None = None):
         self.world = world
+        #: What the head camera sees and how late (``perception.Behaviour``, all on by
+        #: default), and each object's tag id (default: its index among the sorted names).
+        self.perception = perception or V.Behaviour()
+        self.camera_model = camera or V.CameraModel()
+        self.tags = tags if tags is not None else {
+            n: i for i, n in enumerate(sorted(world.objects))}
+        missing = sorted(set(world.objects) - set(self.tags))
+        if missing:
+            raise ValueError(f"no tag id for {missing}")
+        self.rng = random.Random(f"camera-{world.seed}")
         # The truth is also written here (atomically) at every change, for tests that are
         # not ROS nodes themselves (rospy allows one master per process).
         self.truth_file = truth_file
@@ -115,7 +157,11 @@ class FetchSim:
         self.time_scale = time_scale
         self.object_height = object_height
         self.chain = chain or Chain.fetch()
+        self.camera_chain = Chain.fetch(tip=OPTICAL_FRAME)
         self.lock = threading.RLock()
+        # Detection arrays captured and not yet published: (due, stamp, detections), in order.
+        self.pending: deque[tuple[float, Any, list[tuple[V.Detection, Mat]]]] = deque()
+        self.head_moving = False
         self.q = dict(zip(M.JOINT_VELOCITY, M.TUCK, strict=True))
         self.fingers = 0.05  # each finger's opening (m)
         self.head = [0.0, 0.0]
@@ -173,6 +219,8 @@ class FetchSim:
         self.joint_pub = rospy.Publisher("/joint_states", JointState, queue_size=10)
         self.state_pub = rospy.Publisher("/robot_state", msgs.RobotState, queue_size=10)
         self.sw_pub = rospy.Publisher("/software_runstop_enabled", Bool, queue_size=1)
+        self.tag_pub = rospy.Publisher("/tag_detections", msgs.AprilTagDetectionArray,
+                                       queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster()
         self.nav = actionlib.SimpleActionServer("move_base", MoveBaseAction, self._navigate,
                                                 auto_start=False)
@@ -189,7 +237,8 @@ class FetchSim:
         for s in (self.nav, self.arm, self.gripper, self.head_server):
             s.start()
         self._publish_truth()
-        for loop in (self._tf_loop, self._joint_loop, self._state_loop):
+        for loop in (self._tf_loop, self._joint_loop, self._state_loop, self._camera_loop,
+                     self._detections_loop):
             threading.Thread(target=loop, daemon=True).start()
         log("up")
 
@@ -208,6 +257,9 @@ class FetchSim:
     def _state_loop(self) -> None:
         self._every(STATE_HZ, self._robot_state)
 
+    def _camera_loop(self) -> None:
+        self._every(CAMERA_HZ, self._capture)
+
     def _transform(self, parent: str, child: str, x: float, y: float, z: float,
                    yaw: float, stamp: Any) -> TransformStamped:
         t = TransformStamped()
@@ -219,23 +271,117 @@ class FetchSim:
         t.transform.rotation.z, t.transform.rotation.w = yaw_quaternion(yaw)
         return t
 
+    def _stamped(self, parent: str, child: str, m: Mat, stamp: Any) -> TransformStamped:
+        t = TransformStamped()
+        t.header.stamp = stamp
+        t.header.frame_id = parent
+        t.child_frame_id = child
+        t.transform.translation.x, t.transform.translation.y = m[0][3], m[1][3]
+        t.transform.translation.z = m[2][3]
+        r = t.transform.rotation
+        r.x, r.y, r.z, r.w = quaternion(m)
+        return t
+
+    def _head_q(self) -> dict[str, float]:
+        """The joints the camera hangs from (the torso's and the head's), lock held."""
+        return {**self.q, HEAD_JOINTS[0]: self.head[0], HEAD_JOINTS[1]: self.head[1]}
+
     def _broadcast(self) -> None:
+        """The robot's frames, as its localiser and robot_state_publisher would:
+        ``map -> odom -> base_link`` and ``base_link -> `` the camera's optical frame."""
         now = rospy.Time.now()
         with self.lock:
             r = dict(self.world.robot)
+            camera = self.camera_chain.tip(self._head_q())
+        ts = [self._transform("map", "odom", 0.0, 0.0, 0.0, 0.0, now),
+              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now),
+              self._stamped("base_link", OPTICAL_FRAME, camera, now)]
+        self.tf.sendTransform(ts)
+
+    # -- the head camera and its tag detector ----------------------------------------------
+
+    def _view(self) -> tuple[V.CameraPose, dict[str, V.Vec3], list[V.Cylinder], list[V.Vec3],
+                             Mat]:
+        """What one image sees, lock held: the camera's pose, each visible tag's point on top
+        of its object, the objects' bodies (and the held one's), the arm's polyline, all in
+        ``map``, and the optical frame's pose there."""
+        r = self.world.robot
+        base = planar(r["x"], r["y"], r["yaw"])
+        optical = compose(base, self.camera_chain.tip(self._head_q()))
+        pose = V.CameraPose.of_optical_frame(optical)
+        z0 = self.world.table.height
+        top = z0 + self.object_height
+        rad = self.world.radius
+        tags = {n: (p[0], p[1], top) for n, p in self.world.objects.items()
+                if n not in self.hidden}
+        bodies = [V.Cylinder(n, p[0], p[1], rad, z0, top) for n, p in self.world.objects.items()]
+        # The arm from the shoulder to the gripper (the torso below the camera cannot hide
+        # the table from it).
+        pts = self.chain.points(self.q)
+        first = next(i for i, j in enumerate(self.chain.joints) if j.name == "shoulder_pan_joint")
+        arm = [apply(base, p) for p in pts[first + 1:]]
+        if self.world.holding is not None:
+            gx, gy, gz = arm[-1]
+            bodies.append(V.Cylinder(self.world.holding, gx, gy, rad, gz - self.object_height,
+                                     gz))
+        return pose, tags, bodies, arm, optical
+
+    def _capture(self) -> None:
+        """One image: its detections (none while the head moves, if blurred images are
+        modelled), to be published ``latency_s`` later, stamped now (the capture)."""
+        stamp = rospy.Time.now()
+        b = self.perception
+        with self.lock:
             wall = time.monotonic()
             for name, until in list(self.hidden.items()):
                 if wall >= until:
                     del self.hidden[name]
                     log(f"{name} back in view")
-            seen = self.world.observed(hide=set(self.hidden))
-        ts = [self._transform("map", "odom", 0.0, 0.0, 0.0, 0.0, now),
-              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now)]
-        top = self.world.table.height + self.object_height
-        for o in seen:
-            x, y = o["position"]
-            ts.append(self._transform("map", f"tag_{o['name']}", x, y, top, 0.0, now))
-        self.tf.sendTransform(ts)
+            dets: list[tuple[V.Detection, Mat]] = []
+            if not (self.head_moving and b.blind_while_head_moves):
+                pose, tags, bodies, arm, optical = self._view()
+                seen, _ = V.detect(self.camera_model, b, pose, tags, bodies, arm, self.rng,
+                                   ARM_RADIUS)
+                dets = [(d, optical) for d in seen]
+            lo, hi = b.latency_s
+            due = wall + self.rng.uniform(lo, hi) * self.time_scale
+            # A detector works through its images in order.
+            if self.pending and due < self.pending[-1][0]:
+                due = self.pending[-1][0]
+            self.pending.append((due, stamp, dets))
+
+    def _detections_loop(self) -> None:
+        while not self.stop.is_set() and not rospy.is_shutdown():
+            with self.lock:
+                ready = []
+                while self.pending and self.pending[0][0] <= time.monotonic():
+                    ready.append(self.pending.popleft())
+            for _, stamp, dets in ready:
+                self._publish_detections(stamp, dets)
+            self.stop.wait(0.002)
+
+    def _publish_detections(self, stamp: Any, dets: list[tuple[V.Detection, Mat]]) -> None:
+        """As apriltag_ros's continuous detector: one array per image, each pose in the
+        optical frame, and (``publish_tf``) each tag's frame ``tag_<name>`` under it."""
+        m = msgs.AprilTagDetectionArray()
+        m.header.stamp, m.header.frame_id = stamp, OPTICAL_FRAME
+        ts = []
+        for d, optical in dets:
+            # The tag lies flat on its object, facing up (its frame is map-aligned).
+            flat = from_quaternion(d.position, (0.0, 0.0, 0.0, 1.0))
+            in_cam = compose(inverse(optical), flat)
+            det = msgs.AprilTagDetection()
+            det.id, det.size = [self.tags[d.name]], [TAG_SIZE]
+            det.pose.header = m.header
+            p = det.pose.pose.pose
+            p.position.x, p.position.y, p.position.z = in_cam[0][3], in_cam[1][3], in_cam[2][3]
+            o = p.orientation
+            o.x, o.y, o.z, o.w = quaternion(in_cam)
+            m.detections.append(det)
+            ts.append(self._stamped(OPTICAL_FRAME, f"tag_{d.name}", in_cam, stamp))
+        self.tag_pub.publish(m)
+        if ts:
+            self.tf.sendTransform(ts)
 
     def _joint_state(self) -> None:
         m = JointState()
@@ -459,9 +605,15 @@ class FetchSim:
             dx, dy = p.x - r["x"], p.y - r["y"]
             pan = math.remainder(math.atan2(dy, dx) - r["yaw"], math.tau)
             tilt = math.atan2(1.1 - p.z, math.hypot(dx, dy))
-        if not self._wait(0.3, self.head_server.is_preempt_requested):
-            self.head_server.set_preempted(msgs.PointHeadResult())
-            return
         with self.lock:
-            self.head = [max(-1.57, min(1.57, pan)), max(-0.76, min(1.45, tilt))]
+            self.head_moving = True
+        try:
+            if not self._wait(0.3, self.head_server.is_preempt_requested):
+                self.head_server.set_preempted(msgs.PointHeadResult())
+                return
+            with self.lock:
+                self.head = [max(-1.57, min(1.57, pan)), max(-0.76, min(1.45, tilt))]
+        finally:
+            with self.lock:
+                self.head_moving = False
         self.head_server.set_succeeded(msgs.PointHeadResult())

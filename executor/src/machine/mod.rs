@@ -29,7 +29,7 @@ pub mod events;
 mod steps;
 
 use crate::capabilities::{
-    CommandContext, Manipulation, PlanService, ProgressSink, Robot, RobotError,
+    CommandContext, Look, Manipulation, PlanService, ProgressSink, Robot, RobotError,
 };
 use crate::config::Config;
 pub use crate::control::Control;
@@ -157,6 +157,9 @@ pub struct Executor<R: Robot, P: PlanService> {
     seen: Vec<protocol::robot::ObservedObject>,
     /// The objects the filter held over (not really seen) in the last observation.
     held_over: Vec<String>,
+    /// The last look came from a bridge that models its camera (it says why expected
+    /// objects are unseen): only then can looking elsewhere find more.
+    camera_modelled: bool,
     /// The task's goals, by object.
     goals: BTreeMap<String, [f64; 2]>,
     /// Task objects the grasps of the current pick refused yaws for (steps::resolve).
@@ -204,6 +207,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tracker: Tracker::default(),
             seen: Vec::new(),
             held_over: Vec::new(),
+            camera_modelled: false,
             goals: BTreeMap::new(),
             pick_blockers: Vec::new(),
             made_room_for: Vec::new(),
@@ -556,7 +560,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         obs: Option<Observation>,
     ) -> Status {
         let msg = msg.into();
-        let obs = obs.or_else(|| self.robot.observe().ok());
+        let obs = obs.or_else(|| self.robot.observe(&Look::default()).ok());
         self.status.not_at_goal = match &obs {
             Some(o) => self
                 .world
@@ -604,6 +608,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut obs = self.observe()?;
         if obs.holding.is_some() {
             obs = self.settle(&obs)?;
+        }
+        if self.camera_modelled && !self.tracker.unlocated().is_empty() {
+            obs = self.search(obs)?;
         }
         let mut missing = self.world.not_at_goal(&obs, task);
         if missing.is_empty()
@@ -796,6 +803,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
         let pick_here = |ex: &mut Self, at: &protocol::Pose2, m: &Manipulation| {
+            ex.confirm_believed(name, pick)?;
             ex.preemptible(None, |ex| ex.pick(at, m))
         };
         let at = match self.work_at(name, pick, pick_from, None, None, pick_here) {

@@ -4,16 +4,16 @@
 
 use super::{Carry, Executor, Interrupt, Step};
 use crate::capabilities::{
-    Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
+    Look, Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
 };
 use crate::machine::events::Reason;
 use crate::perception::Note;
 use crate::world::dist;
-use protocol::Pose2;
 use protocol::VERSION;
 use protocol::operator::{EventData, EventPhase, EventStep, State, Task};
 use protocol::planning::{PlanErrorKind, PlanResult};
-use protocol::robot::{Failure, Observation};
+use protocol::robot::{Failure, Observation, UnseenWhy};
+use protocol::{Pose2, Xy};
 use std::time::Duration;
 
 /// What a failed attempt means to [`Executor::retry`].
@@ -91,14 +91,49 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// in all), so persistence is decided before anything is planned from the scene.
     pub(super) fn observe(&mut self) -> Step<Observation> {
         let looks = self.cfg().perception.confirm_after;
-        self.observe_until(looks, |f| !f.pending())
+        self.observe_until(looks, Vec::new(), |f| !f.pending())
     }
 
     /// Observes until `name` is really seen, not only held over by the filter (at most
     /// `perception.missing_in_a_row` looks: then the filter has dropped it).
     pub(super) fn observe_seeing(&mut self, name: &str) -> Step<Observation> {
         let looks = self.cfg().perception.missing_in_a_row;
-        self.observe_until(looks, |f| !f.held_over(name))
+        // Pointed at where it is believed to be (a placement is confirmed by looking at it).
+        let at: Vec<Xy> = self
+            .tracker
+            .believed()
+            .into_iter()
+            .filter(|o| o.name == name)
+            .map(|o| o.position)
+            .collect();
+        self.observe_until(looks, at, |f| !f.held_over(name))
+    }
+
+    /// Before the robot acts on `name`, believed at `p` but not seen in the last look (held
+    /// over by the filter), it is looked at from where the base now stands: seen away from
+    /// `p`, or gone, the plan's belief no longer holds (a replan); still not seen (out of
+    /// view even so), the action goes ahead on the belief.
+    pub(super) fn confirm_believed(&mut self, name: &str, p: Xy) -> Step<()> {
+        if !self.held_over.iter().any(|n| n == name) {
+            return Ok(());
+        }
+        self.count("perception.looked_again");
+        let obs = self.observe_seeing(name)?;
+        let seen = !self.held_over.iter().any(|n| n == name);
+        match obs.objects.iter().find(|o| o.name == name) {
+            Some(o) if seen && dist(o.position, p) > self.cfg().tolerances.belief => {
+                Err(Interrupt::Replan(format!(
+                    "`{name}` seen at ({:.3}, {:.3}), not at ({:.3}, {:.3}) where it was \
+                     believed",
+                    o.position[0], o.position[1], p[0], p[1]
+                )))
+            }
+            Some(_) => Ok(()),
+            None => Err(Interrupt::Replan(format!(
+                "`{name}` is gone from ({:.3}, {:.3}), where it was believed",
+                p[0], p[1]
+            ))),
+        }
     }
 
     /// Observes until every object `task` names is really seen, not only held over (at most
@@ -106,33 +141,107 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// What a task's success is judged on.
     pub(super) fn observe_task(&mut self, task: &Task) -> Step<Observation> {
         let looks = self.cfg().perception.missing_in_a_row;
-        self.observe_until(looks, |f| task.goals.iter().all(|g| !f.held_over(&g.name)))
+        self.observe_until(looks, Vec::new(), |f| {
+            task.goals.iter().all(|g| !f.held_over(&g.name))
+        })
     }
 
-    /// Filtered observations until `settled` holds of one, or `looks` have been taken.
+    /// Filtered observations until `settled` holds of one and (from a bridge that models its
+    /// camera) every object the task names has a position, or `looks` have been taken. The
+    /// first look points the camera at `first` (empty: the bridge's default view); each next
+    /// one at where the objects still in question are believed to be, and over the whole
+    /// table (`World::scan_points`) while one the task names has no position at all. Every
+    /// look gives the bridge the believed positions, so that one modelling its camera can say
+    /// which were out of view.
     fn observe_until(
         &mut self,
         looks: u32,
+        first: Vec<Xy>,
         settled: impl Fn(&crate::perception::Filtered) -> bool,
     ) -> Step<Observation> {
+        let mut ask = Look {
+            look_at: first,
+            expect: self.tracker.believed(),
+        };
         let mut look = 1;
         loop {
-            let raw = self.look()?;
+            let raw = self.look(&ask)?;
+            self.camera_modelled = raw.unseen.is_some();
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
-            self.held_over = f
-                .notes
-                .iter()
-                .filter_map(|n| match n {
-                    Note::HeldOver { name, .. } => Some(name.clone()),
-                    _ => None,
-                })
-                .collect();
-            if settled(&f) || look >= looks.max(1) {
+            self.held_over = f.held_over_names();
+            // A bridge that does not model its camera sees the whole table in every look:
+            // looking elsewhere finds nothing more.
+            let unlocated = if self.camera_modelled {
+                self.tracker.unlocated()
+            } else {
+                Vec::new()
+            };
+            if (settled(&f) && unlocated.is_empty()) || look >= looks.max(1) {
                 return Ok(self.snapped(f.obs));
             }
+            let mut at: Vec<Xy> = f
+                .obs
+                .objects
+                .iter()
+                .filter(|o| f.held_over(&o.name))
+                .map(|o| o.position)
+                .collect();
+            if !unlocated.is_empty() {
+                at.extend(self.world.scan_points());
+            }
+            ask = Look {
+                look_at: at,
+                expect: self.tracker.believed(),
+            };
             look += 1;
         }
+    }
+
+    /// Looks for the objects the task names that have no position, from the other sides of
+    /// the table (`World::search_stands`, nearest first), scanning the table from each,
+    /// until every one is found. None found from anywhere fails the task, naming what was
+    /// searched. Holding an object, the search carries it.
+    pub(super) fn search(&mut self, obs: Observation) -> Step<Observation> {
+        let mut obs = obs;
+        let mut searched = vec![format!("({:.2}, {:.2})", obs.robot.x, obs.robot.y)];
+        let looks = self.cfg().perception.missing_in_a_row;
+        let stands = self.world.search_stands(&obs.robot);
+        for stand in stands {
+            let missing = self.tracker.unlocated();
+            if missing.is_empty() {
+                return Ok(obs);
+            }
+            self.count("perception.search");
+            self.event(
+                EventStep::Observe,
+                Reason::ObjectMissed.failed(),
+                None,
+                format!(
+                    "{} not found from {}: looking from ({:.2}, {:.2})",
+                    missing.join(", "),
+                    searched.join(", "),
+                    stand.x,
+                    stand.y
+                ),
+            );
+            let held = obs.holding.clone();
+            self.navigate(&stand, held.as_deref())?;
+            obs = self.observe_until(looks, self.world.scan_points(), |f| !f.pending())?;
+            searched.push(format!("({:.2}, {:.2})", stand.x, stand.y));
+        }
+        let missing = self.tracker.unlocated();
+        if missing.is_empty() {
+            return Ok(obs);
+        }
+        Err(Interrupt::Fail(format!(
+            "{} not on the table: the whole table was scanned with the head camera from \
+             {} stands ({}) without finding {}",
+            missing.join(", "),
+            searched.len(),
+            searched.join(", "),
+            if missing.len() == 1 { "it" } else { "them" }
+        )))
     }
 
     /// The filtered observation snapped to where this executor put objects, kept as what
@@ -208,6 +317,19 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     format!("not seen {in_a_row} times in a row; taken as gone"),
                     "perception.gone",
                 ),
+                Note::Unseen { name, why } => (
+                    name,
+                    Reason::ObjectMissed.failed(),
+                    format!(
+                        "not seen: {}; kept at its last position and looked for",
+                        match why {
+                            UnseenWhy::OutOfView => "its place was out of the camera's view",
+                            UnseenWhy::Hidden => "its place was hidden from the camera",
+                            UnseenWhy::NotThere => "not there",
+                        }
+                    ),
+                    "perception.unseen",
+                ),
                 Note::Ignored { name, seen } => (
                     name,
                     Reason::UnknownObject.failed(),
@@ -237,14 +359,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     /// One raw observation, retried with backoff.
-    fn look(&mut self) -> Step<Observation> {
+    fn look(&mut self, ask: &Look) -> Step<Observation> {
         let tries = self.cfg().retries.observe;
         let backoff = self.cfg().retries.observe_backoff_s;
         let mut last = String::new();
         let r = self.retry(
             tries,
             true,
-            |ex, _| ex.robot.observe(),
+            |ex, _| ex.robot.observe(ask),
             |ex, attempt, e| match e {
                 e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
                     Next::Stop(ex.robot_gone(e))
@@ -856,7 +978,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     pub(super) fn put_down_if_holding(&mut self) -> Result<Observation, ()> {
-        let obs = self.robot.observe().map_err(|_| ())?;
+        let obs = self.robot.observe(&Look::default()).map_err(|_| ())?;
         if obs.holding.is_none() {
             return Ok(obs);
         }

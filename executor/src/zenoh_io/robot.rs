@@ -11,7 +11,7 @@ use super::heartbeat::LastBeat;
 use super::presence::Presence;
 use super::{QueryError, query};
 use crate::capabilities::{
-    CommandContext, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
+    CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
 };
 use crate::config::Config;
 use crate::config::GripperConfig;
@@ -534,7 +534,7 @@ impl Manipulate for ZenohRobot {
 }
 
 impl Observe for ZenohRobot {
-    fn observe(&mut self) -> Result<Observation, RobotError> {
+    fn observe(&mut self, look: &Look) -> Result<Observation, RobotError> {
         self.check_alive()?;
         self.observe_n += 1;
         let request_id = format!("obs-{}-{}", self.next_goal, self.observe_n);
@@ -544,8 +544,9 @@ impl Observe for ZenohRobot {
             &self.keys.observe(),
             "observation",
             encode(&ObserveRequest {
-                v: VERSION,
-                request_id: request_id.clone(),
+                look_at: look.look_at.clone(),
+                expect: look.expect.clone(),
+                ..ObserveRequest::new(request_id.clone())
             }),
             self.observe_timeout,
         )
