@@ -15,6 +15,8 @@ OUT="$ROOT/out/flake-hunt"
 rm -rf "$OUT"
 mkdir -p "$OUT"
 export REARRANGE_BIN_DIR="${CARGO_TARGET_DIR:-$ROOT/target}/debug"
+# The same build as test.sh's (its clippy wrapper included), so one follows the other free.
+source scripts/clippy-build-env.sh
 cargo test -q --workspace --all-targets --no-run --message-format=json-render-diagnostics \
   > "$OUT/cargo-build.jsonl"
 python3 scripts/e2e-binaries.py "$OUT/cargo-build.jsonl" "$REARRANGE_BIN_DIR"

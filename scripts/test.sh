@@ -74,16 +74,9 @@ stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange
 # every dependency again, without the dev-dependencies' features, for nothing; instead the
 # build's own account must name each binary the suites need (scripts/e2e-binaries.py).
 #
-# Clippy lints the workspace inside that one build: cargo clippy is clippy-driver as the
-# rustc of the workspace's own crates (RUSTC_WORKSPACE_WRAPPER, its lint flags in
-# CLIPPY_ARGS), and a build with it lints every target it compiles, as
-# `cargo clippy --workspace --all-targets -- -D warnings` does, while the dependencies are
-# compiled once, by rustc, for the tests (a separate `cargo clippy` builds every dependency a
-# second time, in check mode, for nothing the tests can use). The test run keeps the same
-# wrapper, or cargo would see other flags and build the workspace again.
-DRIVER="$(command -v clippy-driver)" || { echo "test.sh: clippy-driver is missing" >&2; exit 1; }
-export RUSTC_WORKSPACE_WRAPPER="$DRIVER"
-export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+# Clippy lints the workspace inside that one build (scripts/clippy-build-env.sh says how);
+# the test run keeps the same wrapper, or cargo would see other flags and build again.
+source scripts/clippy-build-env.sh
 stage cargo-build-tests+clippy build_tests
 stage cargo-test cargo_test
 
