@@ -188,6 +188,8 @@ class RobotStatus(TypedDict):
     holding: str | None
     emergency_stop: bool
     last_result: ActionResult | None
+    #: The robot's clock minus the bridge's (s), where the bridge measures it.
+    clock_offset_s: NotRequired[float]
 
 
 class ObservedObject(TypedDict):

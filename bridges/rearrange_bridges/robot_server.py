@@ -105,6 +105,10 @@ class RobotServer:
     def pose(self) -> P.Pose:
         raise NotImplementedError
 
+    def clock_offset(self) -> float | None:
+        """The robot's clock minus this computer's (s), if the bridge measures it."""
+        return None
+
     def settled_pose(self) -> P.Pose:
         """The pose a result reports, where the robot is once the goal has ended (the
         executor solves the next grasp from it); may wait briefly, never under the lock."""
@@ -392,6 +396,8 @@ class RobotServer:
                 "holding": self.holding(), "emergency_stop": self.emergency_stop(),
                 "last_result": self.last_result,
             }
+            if (off := self.clock_offset()) is not None:
+                msg["clock_offset_s"] = off
         self.reply(query, msg)
 
     def _on_observe(self, query) -> None:

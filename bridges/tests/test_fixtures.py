@@ -121,6 +121,7 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
         (("goal",), {"goal_id": 13, "task_id": "task-1", "kind": "place", "state": "cancelling"}),
         (("bridge",), "mock-fetch 0.1.0"), (("emergency_stop",), False), (("holding",), "cup"),
         (("last_result", "outcome"), {"status": "succeeded"}), (("last_result", "seq"), 41),
+        (("clock_offset_s",), -0.012),
     ],
     "observation": [(("objects",), OBJECTS), (("robot", "yaw"), 1.25),
                     (("header",), map_at(12.5))],

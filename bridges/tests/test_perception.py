@@ -170,3 +170,25 @@ def test_why_unseen_tells_out_of_view_from_hidden_from_not_there():
     assert why_unseen(CAM, armed, "a", (1.2, 0.0), {}, z, h, r) == "hidden"
     # One clear image of its place among several decides.
     assert why_unseen(CAM, [*armed, *views], "a", (1.2, 0.0), {}, z, h, r) == "not_there"
+
+
+def test_the_clock_offset_is_the_largest_stamp_lead_and_refused_beyond_its_bound():
+    from rearrange_bridges.ros.clock import ClockOffset
+
+    c = ClockOffset(window=4)
+    assert c.offset() is None and c.beyond(0.5) is None
+    # The robot 0.4 s ahead; each message 5-40 ms on its way.
+    for t, lat in [(10.0, 0.02), (10.1, 0.005), (10.2, 0.04)]:
+        c.add(t + 0.4, t + lat)
+    assert c.offset() == pytest.approx(0.395)
+    assert c.beyond(0.5) is None
+    behind = ClockOffset()
+    for t in (1.0, 2.0):
+        behind.add(t - 2.0, t + 0.01)
+    assert behind.offset() == pytest.approx(-2.01)
+    why = behind.beyond(0.5)
+    assert why is not None and "2.01 s behind" in why and "0.5 s" in why
+    # The window forgets: an old outlier goes once four newer messages came.
+    for t in (3.0, 4.0, 5.0, 6.0):
+        c.add(t, t)
+    assert c.offset() == pytest.approx(0.0)

@@ -134,6 +134,7 @@ fn status_reply(
         holding: None,
         emergency_stop: false,
         last_result,
+        clock_offset_s: None,
     }
 }
 

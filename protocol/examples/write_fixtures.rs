@@ -292,6 +292,7 @@ fn main() {
                 robot: pose,
                 holding: Some("cup".into()),
             }),
+            clock_offset_s: Some(-0.012),
         }),
     );
     write("observe_request", encode(&ObserveRequest::new("obs-4")));

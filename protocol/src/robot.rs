@@ -319,6 +319,10 @@ pub struct RobotStatus {
     pub emergency_stop: bool,
     /// The result of the last goal that ended, as it was published.
     pub last_result: Option<ActionResult>,
+    /// The robot's clock minus the bridge's (s), where the bridge measures it (from the
+    /// robot's message stamps); a bridge serves only within its bound.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clock_offset_s: Option<f64>,
 }
 
 /// A goal the bridge is running.

@@ -152,6 +152,7 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         Some((13, GoalState::Cancelling))
     );
     assert_eq!(s.last_result.map(|r| r.seq), Some(41));
+    assert_eq!(s.clock_offset_s, Some(-0.012));
     let h: protocol::Heartbeat = round_trip("heartbeat");
     assert_eq!((h.seq, h.period_s), (17, 0.2));
     let o: Observation = round_trip("observation");

@@ -135,6 +135,9 @@ class Stack:
         self.time_scale, self.noise = time_scale, noise
         #: The executor's bound on one look (timeouts.observe_s).
         self.observe_s = 0.5
+        #: `start` returns once the robot bridge is alive too (a test of a bridge that must
+        #: not come up says otherwise).
+        self.wait_for_robot = True
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
         self.replay_log = replay_log
         self.echo = echo
@@ -249,7 +252,9 @@ max_replans = {self.max_replans}
         self._statuses: deque[bytes] = deque()
         self.status_sub = self.session.declare_subscriber(
             self.keys.status, handler=lambda s: self._statuses.append(bytes(s.payload.to_bytes())))
-        keys = [self.keys.executor_alive, self.keys.robot_alive]
+        keys = [self.keys.executor_alive]
+        if self.wait_for_robot:
+            keys.append(self.keys.robot_alive)
         if self.planner is not None:
             keys.append(self.keys.planner_alive)
         for key in keys:

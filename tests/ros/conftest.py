@@ -76,11 +76,13 @@ class RosStack(Stack):
 
     def __init__(self, tmp: Path, master: Master, faults: list | None = None,
                  sim_time_scale: float = 0.02, record: bool = True,
-                 perception: dict | None = None, **kw):
+                 perception: dict | None = None, clock_offset_s: float = 0.0, **kw):
         super().__init__(tmp, env=master.env, **kw)
         self.master = master
         #: The simulator's camera limits (perception.Behaviour): all on unless a test says.
         self.perception = perception or {}
+        #: The simulated robot's clock minus this machine's (s).
+        self.clock_offset_s = clock_offset_s
         #: A look on the ROS bridge clears the arm from the camera's view and waits for an
         #: image taken after the head came to rest: seconds of the robot's time.
         self.observe_s = 10.0
@@ -143,6 +145,7 @@ look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.he
         self._spawn("sim", [py, "-m", "rearrange_bridges.ros", "sim", "--scene", str(scene),
                             "--faults", str(faults), "--seed", str(self.seed),
                             "--perception", json.dumps(self.perception),
+                            "--clock-offset", str(self.clock_offset_s),
                             "--time-scale", str(self.sim_time_scale),
                             "--truth", str(self.truth_file)])
         if self.record:

@@ -3,6 +3,8 @@ planner service. Every object is judged at its goal from the simulator's ground 
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from actionlib_msgs.msg import GoalStatus
 from conftest import RosStack
@@ -375,3 +377,70 @@ def test_the_bridges_start_up_leaves_other_clients_goals_alone(tmp_path, master)
             if st.teleop.poll() is None:
                 st.teleop.kill()
     assert out.strip() == "SUCCEEDED", out
+
+
+@pytest.mark.parametrize("offset", [0.4, -0.4])
+def test_a_task_finishes_with_the_robots_clock_off_by(tmp_path, master, offset):
+    """The robot's stamps 0.4 s ahead of or behind the bridge's clock: every pose is read at
+    its data's stamp, so grasps close on their objects (the old reading "at now" put them
+    27-29 cm off with the robot 0.4 s ahead), and the robot status says the offset."""
+    with RosStack(tmp_path, master, n=6, seed=8, clock_offset_s=offset) as st:
+        status = P.check("robot_status", st._ask(st.keys.robot_status,
+                                                 {"v": P.VERSION, "request_id": "clock"}))
+        final, truth = run_ok(st)
+    assert status["clock_offset_s"] == pytest.approx(offset, abs=0.05), status
+    assert "grasp_missed" not in failures(st, "pick") or final["replans"] <= 2, final
+
+
+def test_a_robot_clock_beyond_the_bound_is_refused_naming_the_offset(tmp_path, master):
+    """2 s apart (the bound is 0.5 s): the bridge does not come up for the executor, and
+    says why; nothing reaches the robot."""
+    st = RosStack(tmp_path, master, n=3, seed=8, clock_offset_s=2.0)
+    st.wait_for_robot = False
+    with st:
+        log = tmp_path / "bridge.log"
+        said = "readiness: the robot's clock is 2.0"
+        wait_until(lambda: said in log.read_text(), 30, "the bridge to say why it waits")
+        text = log.read_text()
+        assert "s ahead of this computer's" in text and "clock.max_offset_s" in text, text
+        assert not st._alive(st.keys.robot_alive), "a bridge off by 2 s is serving"
+        task = st.task()
+        st.submit(task)
+        waiting = st.wait_status(lambda s: s["state"] == "waiting_for_robot", 30,
+                                 "the executor to wait for the robot")
+        assert "liveliness token is absent" in waiting["message"], waiting
+        truth = json.loads((tmp_path / "truth.json").read_text())
+        assert truth["goals"] == {"navigate": 0, "arm": 0, "close": 0}, truth
+
+
+def test_the_arm_controller_runs_one_goal_and_aborts_wrong_joints_as_a_fetch_does(tmp_path,
+                                                                                  master):
+    """robot_controllers' FollowJointTrajectoryController (a SimpleActionServer): a goal
+    whose joints are not the controller's is accepted and ABORTED with INVALID_JOINTS (never
+    REJECTED); a new goal preempts the one running."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    scene = tmp_path / "scene.json"
+    scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
+                                 "objects": {"o0": [0.6, 0.4]},
+                                 "robot": {"x": 0.6, "y": -0.35, "yaw": 1.5708}}))
+    sim = subprocess.Popen([sys.executable, "-m", "rearrange_bridges.ros", "sim", "--scene",
+                            str(scene), "--time-scale", "0.05"], env=master.env,
+                           stdout=open(tmp_path / "sim.log", "w"), stderr=subprocess.STDOUT)
+    try:
+        r = subprocess.run([sys.executable, str(Path(__file__).with_name("arm_client.py"))],
+                           env=master.env, capture_output=True, text=True, timeout=120)
+    finally:
+        sim.terminate()
+        sim.wait(timeout=20)
+    lines = {ln.split(" ", 1)[0]: ln.split(" ", 3)[1:] for ln in r.stdout.splitlines()}
+    assert r.returncode == 0, (r.stdout, r.stderr)
+    assert lines["wrong_names"] == ["ABORTED", "-2",
+                                    "Trajectory goal does not match controlled joints"], lines
+    assert lines["too_few"] == ["ABORTED", "-2",
+                                "Trajectory goal size does not match controlled joints size."]
+    assert lines["preempt-first"][0] == "PREEMPTED", lines
+    assert lines["preempt-first"][2] == "Trajectory preempted", lines
+    assert lines["preempt-second"] == ["SUCCEEDED", "0", "Trajectory succeeded."], lines

@@ -392,3 +392,23 @@ def test_the_shipped_detector_config_matches_the_bridges_objects():
     from rearrange_bridges.ros.sim import TAG_SIZE
 
     assert {t["size"] for t in tags} == {TAG_SIZE}
+
+
+def test_move_base_stops_inside_its_tolerance_never_nearer_the_table():
+    """fetch_navigation's xy_goal_tolerance 0.1 m and yaw_goal_tolerance 0.1 rad: the base
+    stops anywhere inside them, along the edge either way, across it only outward."""
+    sim = _sim({})
+    goal = (0.6, -0.35, math.pi / 2)  # the middle of the front edge, facing the table
+    offs = []
+    for _ in range(400):
+        a = sim._arrival((1.8, -0.35), *goal)
+        d = math.hypot(a["x"] - goal[0], a["y"] - goal[1])
+        assert d <= 0.1 + 1e-9 and abs(math.remainder(a["yaw"] - goal[2], math.tau)) <= 0.1
+        assert a["y"] <= goal[1] + 1e-12, "nearer the table than the goal"
+        offs.append(a["x"] - goal[0])
+    assert min(offs) < -0.05 and max(offs) > 0.05, "either way along the edge"
+    # Already within tolerance: a turn in place.
+    a = sim._arrival((0.65, -0.35), *goal)
+    assert (a["x"], a["y"]) == (0.65, -0.35)
+    sim.arrival = (0.0, 0.0)
+    assert sim._arrival((1.8, -0.35), *goal) == {"x": 0.6, "y": -0.35, "yaw": goal[2]}

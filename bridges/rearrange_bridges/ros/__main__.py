@@ -35,6 +35,11 @@ def main(argv: list[str] | None = None) -> None:
                         'default), e.g. {"frustum": false} or {"omniscient": true}')
     s.add_argument("--time-scale", type=float, default=0.05)
     s.add_argument("--truth", help="also write the ground truth (JSON) to this file")
+    s.add_argument("--arrival", type=float, nargs=2, metavar=("XY_M", "YAW_RAD"),
+                   default=None, help="move_base's goal tolerance: the base stops anywhere "
+                   "inside it (default the Fetch's 0.1 m, 0.1 rad; 0 0 arrives on the goal)")
+    s.add_argument("--clock-offset", type=float, default=0.0,
+                   help="the robot's clock minus the host's (s): every stamp it publishes")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
     r.add_argument("--bag", required=True)
     w = sub.add_parser("wait-master", help="wait until the ROS master answers (exit 1 if not)")
@@ -74,7 +79,7 @@ def main(argv: list[str] | None = None) -> None:
     elif a.cmd == "sim":
         import rospy
 
-        from .sim import FetchSim
+        from .sim import XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE, FetchSim
 
         try:
             scene = json.load(open(a.scene))
@@ -90,7 +95,9 @@ def main(argv: list[str] | None = None) -> None:
                 raise ValueError("scene tags must map object names to integer tag ids")
             rospy.init_node("fetch_sim", disable_signals=True)
             sim = FetchSim(world, faults, time_scale=a.time_scale, truth_file=a.truth,
-                           perception=behaviour, tags=tags)
+                           perception=behaviour, tags=tags, clock_offset_s=a.clock_offset,
+                           arrival=((a.arrival[0], a.arrival[1]) if a.arrival else
+                                    (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)))
         except (OSError, ValueError, KeyError, TypeError) as e:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)

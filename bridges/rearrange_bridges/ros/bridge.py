@@ -36,8 +36,13 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
   the robot status says ``emergency_stop: true``. A controller goal that ends badly is
   classified only after the robot states that follow it (``runstop.StateRate``): the
   controller manager's preemption can arrive before the state that says the robot stopped.
-* **liveliness**: the token is declared only while the master answers and every action server
-  is connected (checked every ``READY_EVERY_S`` on a thread of its own).
+* **liveliness**: the token is declared only while the master answers, every action server
+  is connected, and the robot's clock (measured from the joint states' stamps,
+  ``clock.ClockOffset``) is within ``clock.max_offset_s`` of this computer's (checked every
+  ``READY_EVERY_S`` on a thread of its own).
+* **time**: every pose is read at the stamp of the data it goes with, on the robot's clock
+  (an image's capture, the second joint state after a goal's end); the measured offset is
+  in the robot status (``clock_offset_s``).
 """
 
 from __future__ import annotations
@@ -65,6 +70,7 @@ from .. import perception as V
 from .. import protocol as P
 from ..robot_server import RobotServer, Scene, failed
 from . import master, msgs, runstop
+from .clock import ClockOffset
 from .config import Config, ConfigError
 from .fk import Chain, Mat, apply, from_quaternion, yaw_of, yaw_quaternion
 
@@ -109,6 +115,8 @@ class RosFetch(RobotServer):
         self.joints: dict[str, float] = {}
         self.joints_at = 0.0
         self.joints_stamp: Any = None
+        # The robot's clock minus this computer's, from the joint states' stamps.
+        self.clock = ClockOffset()
         # The detector's latest arrays (one per image), and tag ids already said unknown.
         self.images: deque[Any] = deque(maxlen=64)
         self._unknown_tags: set[tuple[int, ...]] = set()
@@ -159,6 +167,14 @@ class RosFetch(RobotServer):
                     if not c.wait_for_server(rospy.Duration(0.05))]
             if down:
                 why = f"action servers not up: {', '.join(down)}"
+        if why is None:
+            # Serving only once the robot's clock is measured, and within the bound.
+            with self.lock:
+                if self.clock.offset() is None:
+                    why = (f"no {self.cfg.topics.joint_states} yet: the robot's clock is not "
+                           "measured")
+                else:
+                    why = self.clock.beyond(self.cfg.clock.max_offset_s)
         if why != self._ready_why:
             self.log(f"readiness: {why or 'master and every action server up'}")
         if why is None and not self.swept:
@@ -197,6 +213,7 @@ class RosFetch(RobotServer):
                 self.joints[n] = q
             self.joints_at = time.monotonic()
             self.joints_stamp = m.header.stamp
+            self.clock.add(m.header.stamp.to_sec(), rospy.get_time())
             if not self.held_checked and all(j in self.joints
                                              for j in self.cfg.gripper.finger_joints):
                 self.held_checked = True
@@ -271,6 +288,10 @@ class RosFetch(RobotServer):
     def emergency_stop(self) -> bool:
         return self._stopped() is not None
 
+    def clock_offset(self) -> float | None:
+        with self.lock:
+            return self.clock.offset()
+
     def holding(self) -> str | None:
         return self.held
 
@@ -279,9 +300,12 @@ class RosFetch(RobotServer):
         return self._base_pose(rospy.Time(0), None)
 
     def settled_pose(self) -> P.Pose:
-        # As of now: the latest transform just after a move may still be the old pose, and
-        # the executor solves the next grasp from the pose a result reports.
-        return self._base_pose(rospy.Time.now(), rospy.Duration(0.5))
+        # As of a moment after the goal ended, on the robot's clock (the stamp of the second
+        # joint state since): the latest transform just after a move may still be the old
+        # pose, the executor solves the next grasp from the pose a result reports, and this
+        # computer's "now" is the robot's past or future by the clocks' offset.
+        at = self._fresh_joints(time.monotonic())
+        return self._base_pose(at if at is not None else rospy.Time(0), rospy.Duration(0.5))
 
     def _base_pose(self, at: Any, wait: Any) -> P.Pose:
         try:
@@ -292,7 +316,8 @@ class RosFetch(RobotServer):
                                              wait)
         except Exception as e:
             if wait is not None:
-                self.log(f"no base pose from TF as of now ({e}); reporting the last known")
+                self.log(f"no base pose from TF at {at.to_sec():.3f} on the robot's clock ({e}); "
+                         "reporting the last known")
             return self.last_pose  # feedback and results still carry a pose
         self.last_pose = _pose2(t)
         return self.last_pose
@@ -587,7 +612,9 @@ class RosFetch(RobotServer):
         pose = cmd["pose"]
         g = MoveBaseGoal()
         g.target_pose.header.frame_id = self.cfg.frames.map
-        g.target_pose.header.stamp = rospy.Time.now()
+        # The robot's clock (its last joint state's stamp), not this computer's.
+        with self.lock:
+            g.target_pose.header.stamp = self.joints_stamp or rospy.Time(0)
         g.target_pose.pose.position.x, g.target_pose.pose.position.y = pose["x"], pose["y"]
         o = g.target_pose.pose.orientation
         o.z, o.w = yaw_quaternion(pose["yaw"])

@@ -128,6 +128,13 @@ class Timeouts:
 
 
 @dataclass
+class Clock:
+    #: The robot's clock may be this far from this computer's, either way (s); beyond it
+    #: the bridge does not serve (its liveliness is withdrawn, the reason logged).
+    max_offset_s: float = 0.5
+
+
+@dataclass
 class Config:
     robot_id: str = "fetch"
     connect: list[str] = field(default_factory=lambda: ["tcp/127.0.0.1:7447"])
@@ -144,6 +151,7 @@ class Config:
     gripper: Gripper = field(default_factory=Gripper)
     perception: Perception = field(default_factory=Perception)
     timeouts: Timeouts = field(default_factory=Timeouts)
+    clock: Clock = field(default_factory=Clock)
     #: Object name -> the id of the AprilTag on it (the detector's ``tags.yaml``).
     objects: dict[str, int] = field(default_factory=dict)
 
@@ -178,6 +186,7 @@ class Config:
         if not 0 <= cam.near_m < cam.far_m:
             raise ConfigError("perception.camera: 0 <= near_m < far_m must hold, got "
                               f"{cam.near_m}, {cam.far_m}")
+        positive("clock.max_offset_s", self.clock.max_offset_s)
         for k in ("head_s", "cancel_s", "capture_s"):
             positive(f"timeouts.{k}", getattr(self.timeouts, k))
         if not self.objects:

@@ -4,7 +4,8 @@ It offers what a real Fetch offers at the same names (``config.Actions``, ``conf
 ``move_base`` (``MoveBaseAction``), ``arm_with_torso_controller/follow_joint_trajectory``,
 ``gripper_controller/gripper_action``, ``head_controller/point_head``, ``/joint_states``,
 ``/robot_state`` (a ``fetch_driver_msgs/RobotState`` with ``runstopped``), TF
-``map -> odom -> base_link -> head_camera_rgb_optical_frame`` at ``TF_HZ``, and the head
+``map -> odom -> base_link`` at ``TF_HZ`` and ``base_link -> head_camera_rgb_optical_frame``
+with every joint state (as robot_state_publisher does, at its stamp), and the head
 camera's tag detector as apriltag_ros runs it: ``/tag_detections``
 (``apriltag_ros/AprilTagDetectionArray``), one array per image at ``CAMERA_HZ``, stamped at
 the image's capture and published ``latency_s`` later, each pose in the optical frame, with
@@ -65,7 +66,7 @@ from std_msgs.msg import Bool, String
 
 from .. import motion as M
 from .. import perception as V
-from ..world import World, dist, write_atomically
+from ..world import World, closest_edge, dist, write_atomically
 from . import msgs
 from .fk import (
     Chain,
@@ -100,6 +101,13 @@ FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_vie
 #: Every fault names the goal it comes at; these kinds also need these fields.
 FAULT_FIELDS = {"object_moved": ("object", "to"), "out_of_view": ("object", "for_s"),
                 "runstop": ("release_after_s",), "software_runstop": ("release_after_s",)}
+#: Kinds that may come at a ``rate`` (each goal, with that probability, seeded) instead of
+#: at the ``nth`` goal.
+RATE_KINDS = {"move_base_aborts"}
+#: move_base's goal tolerance (fetch_navigation's move_base.yaml: xy_goal_tolerance,
+#: yaw_goal_tolerance): it declares success anywhere inside it.
+XY_GOAL_TOLERANCE = 0.1
+YAW_GOAL_TOLERANCE = 0.1
 #: How often /robot_state and /software_runstop_enabled are published (Hz).
 STATE_HZ = 10.0
 #: How long after a run-stop's press (or release) the robot state says so (s): one period,
@@ -125,7 +133,11 @@ def check_faults(faults: Any) -> list[dict]:
     for i, f in enumerate(faults):
         if not isinstance(f, dict) or f.get("kind") not in FAULT_KINDS:
             raise ValueError(f"fault {i}: kind must be one of {sorted(FAULT_KINDS)}")
-        if not isinstance(f.get("nth"), int) or f["nth"] < 1:
+        if f["kind"] in RATE_KINDS and "rate" in f:
+            r = f["rate"]
+            if isinstance(r, bool) or not isinstance(r, int | float) or not 0 < r <= 1:
+                raise ValueError(f"fault {i} ({f['kind']}): rate must be in (0, 1]")
+        elif not isinstance(f.get("nth"), int) or f["nth"] < 1:
             raise ValueError(f"fault {i}: nth must be a positive integer")
         for k in FAULT_FIELDS.get(f["kind"], ()):
             if k not in f:
@@ -137,8 +149,16 @@ class FetchSim:
     def __init__(self, world: World, faults: list[dict], time_scale: float = 0.05,
                  object_height: float = 0.06, chain: Chain | None = None,
                  truth_file: str | None = None, perception: V.Behaviour | None = None,
-                 tags: dict[str, int] | None = None, camera: V.CameraModel | None = None):
+                 tags: dict[str, int] | None = None, camera: V.CameraModel | None = None,
+                 clock_offset_s: float = 0.0,
+                 arrival: tuple[float, float] = (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)):
         self.world = world
+        #: move_base's goal tolerance (xy m, yaw rad): where in it the base stops is drawn
+        #: (seeded); (0, 0) arrives on the goal.
+        self.arrival = arrival
+        #: The robot's clock minus the ROS clock of whoever runs beside it (s): every stamp
+        #: the simulated robot publishes is on its own clock.
+        self.clock_offset = rospy.Duration.from_sec(clock_offset_s)
         #: What the head camera sees and how late (``perception.Behaviour``, all on by
         #: default), and each object's tag id (default: its index among the sorted names).
         self.perception = perception or V.Behaviour()
@@ -178,7 +198,8 @@ class FetchSim:
 
     def _due(self, kind: str, counter: str) -> list[dict]:
         n = self.counts[counter]
-        due = [f for f in self.faults if f["kind"] == kind and f["nth"] == n]
+        due = [f for f in self.faults if f["kind"] == kind and (
+            f.get("nth") == n if "rate" not in f else self.rng.random() < f["rate"])]
         for f in due:
             self.fired.append(kind)
             log(f"fault {kind} at {counter} {n}: {f}")
@@ -234,6 +255,9 @@ class FetchSim:
                                                         msgs.PointHeadAction, self._point_head,
                                                         auto_start=False)
         self.arm_cancels: set[str] = set()
+        # The goal the arm controller is following, and those a newer goal preempted.
+        self.arm_active: str | None = None
+        self.arm_preempted: set[str] = set()
         for s in (self.nav, self.arm, self.gripper, self.head_server):
             s.start()
         self._publish_truth()
@@ -241,6 +265,10 @@ class FetchSim:
                      self._detections_loop):
             threading.Thread(target=loop, daemon=True).start()
         log("up")
+
+    def _now(self) -> Any:
+        """Now on the robot's clock."""
+        return rospy.Time.now() + self.clock_offset
 
     def _every(self, hz: float, body: Callable[[], None]) -> None:
         period = 1.0 / hz
@@ -287,15 +315,13 @@ class FetchSim:
         return {**self.q, HEAD_JOINTS[0]: self.head[0], HEAD_JOINTS[1]: self.head[1]}
 
     def _broadcast(self) -> None:
-        """The robot's frames, as its localiser and robot_state_publisher would:
-        ``map -> odom -> base_link`` and ``base_link -> `` the camera's optical frame."""
-        now = rospy.Time.now()
+        """The base's frames, as its localiser and base driver would:
+        ``map -> odom -> base_link``."""
+        now = self._now()
         with self.lock:
             r = dict(self.world.robot)
-            camera = self.camera_chain.tip(self._head_q())
         ts = [self._transform("map", "odom", 0.0, 0.0, 0.0, 0.0, now),
-              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now),
-              self._stamped("base_link", OPTICAL_FRAME, camera, now)]
+              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now)]
         self.tf.sendTransform(ts)
 
     # -- the head camera and its tag detector ----------------------------------------------
@@ -329,7 +355,7 @@ class FetchSim:
     def _capture(self) -> None:
         """One image: its detections (none while the head moves, if blurred images are
         modelled), to be published ``latency_s`` later, stamped now (the capture)."""
-        stamp = rospy.Time.now()
+        stamp = self._now()
         b = self.perception
         with self.lock:
             wall = time.monotonic()
@@ -384,17 +410,23 @@ class FetchSim:
             self.tf.sendTransform(ts)
 
     def _joint_state(self) -> None:
+        """The joint states, and the frames they move as robot_state_publisher publishes
+        them: from the same joint values, at the same stamp (so TF at a joint state's stamp
+        is the robot as that state says, the camera's frame included)."""
         m = JointState()
-        m.header.stamp = rospy.Time.now()
+        m.header.stamp = self._now()
         with self.lock:
             m.name = [*self.q, *FINGER_JOINTS, *HEAD_JOINTS]
             m.position = [*self.q.values(), self.fingers, self.fingers, *self.head]
+            camera = self.camera_chain.tip(self._head_q())
+        self.tf.sendTransform([self._stamped("base_link", OPTICAL_FRAME, camera,
+                                             m.header.stamp)])
         self.joint_pub.publish(m)
 
     def _robot_state(self) -> None:
         kind = self._reported()
         m = msgs.RobotState()
-        m.header.stamp = rospy.Time.now()
+        m.header.stamp = self._now()
         m.ready = True
         m.runstopped = kind == "hardware"
         off = kind == "software"
@@ -471,10 +503,34 @@ class FetchSim:
         if not self._drive(took / 2, self.nav.is_preempt_requested):
             return self._nav_stopped()
         with self.lock:
-            self.world.robot = {"x": p.position.x, "y": p.position.y, "yaw": yaw_of(p.orientation)}
+            self.world.robot = self._arrival(here, p.position.x, p.position.y,
+                                             yaw_of(p.orientation))
         self._broadcast()  # the new pose on TF before the goal ends, as a localiser would
         self._publish_truth()
         self.nav.set_succeeded(MoveBaseResult())
+
+    def _arrival(self, here: tuple[float, float], x: float, y: float,
+                 yaw: float) -> dict[str, float]:
+        """Where move_base stops for a goal at ``(x, y, yaw)``: anywhere inside its goal
+        tolerance (``arrival``), not on the goal. Along the table's edge the error is either
+        way; across it, only away from the table (the local planner keeps the inflated
+        costmap's distance from it). A goal already within tolerance is a turn in place."""
+        xy, yaw_tol = self.arrival
+        if dist(here, (x, y)) <= xy:
+            x, y = here
+        elif xy > 0:
+            t = self.world.table
+            edge, _, _ = closest_edge(t.width, t.depth, t.to_table((x, y)))
+            tx, ty = {"bottom": (1, 0), "top": (1, 0), "left": (0, 1), "right": (0, 1)}[edge]
+            nx, ny = {"bottom": (0, -1), "top": (0, 1), "left": (-1, 0), "right": (1, 0)}[edge]
+            along = self.rng.uniform(-xy, xy)
+            out = self.rng.uniform(0.0, xy / 3)
+            k = min(1.0, xy / max(math.hypot(along, out), 1e-12))
+            c, s_ = math.cos(t.yaw), math.sin(t.yaw)
+            dx, dy = k * (along * tx + out * nx), k * (along * ty + out * ny)
+            x, y = x + c * dx - s_ * dy, y + s_ * dx + c * dy
+        yaw = math.remainder(yaw + self.rng.uniform(-yaw_tol, yaw_tol), math.tau)
+        return {"x": x, "y": y, "yaw": yaw}
 
     def _nav_stopped(self) -> None:
         self.nav.set_preempted(MoveBaseResult(), "cancelled")
@@ -503,12 +559,27 @@ class FetchSim:
             result.error_string = "rejected (injected)"
             gh.set_rejected(result, "rejected (injected)")
             return
-        if sorted(names) != sorted(self.q) or not goal.trajectory.points:
-            result.error_code = result.INVALID_JOINTS
-            result.error_string = f"joints {names} are not this controller's"
-            gh.set_rejected(result, result.error_string)
-            return
         gh.set_accepted()
+        # robot_controllers' FollowJointTrajectoryController: accepted first, then ABORTED
+        # with INVALID_JOINTS when the goal's joints are not the controller's (never REJECTED).
+        bad = None
+        if len(names) != len(self.q):
+            bad = "Trajectory goal size does not match controlled joints size."
+        elif sorted(names) != sorted(self.q):
+            bad = "Trajectory goal does not match controlled joints"
+        if bad is not None:
+            result.error_code = result.INVALID_JOINTS
+            result.error_string = bad
+            gh.set_aborted(result, bad)
+            return
+        if not goal.trajectory.points:
+            gh.set_succeeded(result, "stopped")  # an empty trajectory stops the controller
+            return
+        with self.lock:
+            # One goal at a time: a new one preempts the active one (a SimpleActionServer).
+            if self.arm_active is not None:
+                self.arm_preempted.add(self.arm_active)
+            self.arm_active = gh.get_goal_id().id
         threading.Thread(target=self._follow, args=(gh, goal, names), daemon=True).start()
 
     def _arm_cancel(self, gh: Any) -> None:
@@ -521,7 +592,7 @@ class FetchSim:
 
         def cancelled() -> bool:
             with self.lock:
-                return gid in self.arm_cancels
+                return gid in self.arm_cancels or gid in self.arm_preempted
 
         t_prev = 0.0
         for pt in goal.trajectory.points:
@@ -531,18 +602,25 @@ class FetchSim:
             steps = max(1, int((t - t_prev) * self.time_scale / 0.01))
             for k in range(1, steps + 1):
                 if not self._wait((t - t_prev) / steps, cancelled):
-                    # A cancel, or the controller stopped under it by the controller manager
-                    # (joint_trajectory_controller's preemptActiveGoal): preempted either way.
-                    gh.set_canceled(result, "cancelled" if cancelled() else
+                    # A cancel, a newer goal, or the controller stopped under it by the
+                    # controller manager: preempted either way.
+                    gh.set_canceled(result, "Trajectory preempted" if cancelled() else
                                     PREEMPTED_BY_MANAGER)
+                    self._arm_ended(gid)
                     return
                 with self.lock:
                     for n, a, b in zip(names, start, pt.positions, strict=True):
                         self.q[n] = a + (b - a) * k / steps
             t_prev = t
         result.error_code = result.SUCCESSFUL
-        gh.set_succeeded(result, "done")
+        gh.set_succeeded(result, "Trajectory succeeded.")
+        self._arm_ended(gid)
         self._publish_truth()
+
+    def _arm_ended(self, gid: str) -> None:
+        with self.lock:
+            if self.arm_active == gid:
+                self.arm_active = None
 
     # -- the gripper and the head -----------------------------------------------------------
 
