@@ -28,7 +28,7 @@ cargo build -q --bins
 bash scripts/setup-python.sh
 [ "$MODE" = ros ] && bash scripts/setup-ros.sh
 PY="$ROOT/.venv/bin/python"
-BIN="$ROOT/target/debug"
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/debug"
 EP="unixsock-stream/$OUT/demo.sock"
 # A fresh scene each run: last run's log and journal (the log appends, the journal would
 # resume an interrupted demo task) go.
