@@ -18,8 +18,10 @@ def at_goals(truth: dict, goals: dict, tol: float = 0.012) -> list[str]:
     return [n for n, g in goals.items() if n not in pos or dist(pos[n], g) > tol]
 
 
-def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path, master):
-    with RosStack(tmp_path, master, n=10, seed=3) as st:
+def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path, master):
+    """Every limit of the simulated robot on (the camera's frustum, occlusion and error, the
+    detector's latency, move_base's tolerance): twelve objects, each at its goal."""
+    with RosStack(tmp_path, master, n=12, seed=3) as st:
         t = st.task()
         st.submit(t)
         final = st.wait_done(t["task_id"], timeout=240)
@@ -30,7 +32,7 @@ def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path,
     assert at_goals(truth, st.goals) == [], truth
     picks = [e for e in events(st.entries())
              if e["step"] == "pick" and e["phase"] == {"phase": "succeeded"}]
-    assert len(picks) >= 10
+    assert len(picks) >= 12
     # The bag's move_base, arm and gripper goals are, in order, the executor's goals.
     expected = expected_ros_goals(st.entries())
     recorded = bag_goals(st.bag)
@@ -41,7 +43,7 @@ def test_a_ten_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path,
     # and for each look the head was pointed at each point the executor asked for, in order
     # (at the table's height; the table centre when it asked for none).
     stows = bag_stows(st.bag)
-    assert stows.count("tuck") >= 1 and stows.count("carry") >= 10, stows
+    assert stows.count("tuck") >= 1 and stows.count("carry") >= 12, stows
     asks = [e["msg"] for e in st.entries()
             if e["key"].endswith("robot/observe") and e["dir"] == "out"]
     centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2]
@@ -165,6 +167,16 @@ def test_move_base_aborting_is_recovered_from_another_stand(tmp_path, master):
                   faults=[{"kind": "move_base_aborts", "nth": 2}]) as st:
         _, truth = run_ok(st)
     assert truth["faults"] == ["move_base_aborts"]
+    assert "navigation_failed" in failures(st, "navigate")
+
+
+def test_move_base_aborting_three_goals_in_ten_is_recovered(tmp_path, master):
+    """Each navigation goal aborted with probability 0.3 (seeded): retried, or worked around
+    from another stand, and the task finishes."""
+    with RosStack(tmp_path, master, n=6, seed=5,
+                  faults=[{"kind": "move_base_aborts", "rate": 0.3}]) as st:
+        _, truth = run_ok(st)
+    assert "move_base_aborts" in truth["faults"], truth["faults"]
     assert "navigation_failed" in failures(st, "navigate")
 
 

@@ -168,7 +168,10 @@ class FetchSim:
         missing = sorted(set(world.objects) - set(self.tags))
         if missing:
             raise ValueError(f"no tag id for {missing}")
+        # One generator per source, each seeded from the scene's seed: the camera's draws
+        # depend on how many images were taken (timing), navigation's only on the goals.
         self.rng = random.Random(f"camera-{world.seed}")
+        self.nav_rng = random.Random(f"navigation-{world.seed}")
         # The truth is also written here (atomically) at every change, for tests that are
         # not ROS nodes themselves (rospy allows one master per process).
         self.truth_file = truth_file
@@ -199,7 +202,7 @@ class FetchSim:
     def _due(self, kind: str, counter: str) -> list[dict]:
         n = self.counts[counter]
         due = [f for f in self.faults if f["kind"] == kind and (
-            f.get("nth") == n if "rate" not in f else self.rng.random() < f["rate"])]
+            f.get("nth") == n if "rate" not in f else self.nav_rng.random() < f["rate"])]
         for f in due:
             self.fired.append(kind)
             log(f"fault {kind} at {counter} {n}: {f}")
@@ -523,13 +526,13 @@ class FetchSim:
             edge, _, _ = closest_edge(t.width, t.depth, t.to_table((x, y)))
             tx, ty = {"bottom": (1, 0), "top": (1, 0), "left": (0, 1), "right": (0, 1)}[edge]
             nx, ny = {"bottom": (0, -1), "top": (0, 1), "left": (-1, 0), "right": (1, 0)}[edge]
-            along = self.rng.uniform(-xy, xy)
-            out = self.rng.uniform(0.0, xy / 3)
+            along = self.nav_rng.uniform(-xy, xy)
+            out = self.nav_rng.uniform(0.0, xy / 3)
             k = min(1.0, xy / max(math.hypot(along, out), 1e-12))
             c, s_ = math.cos(t.yaw), math.sin(t.yaw)
             dx, dy = k * (along * tx + out * nx), k * (along * ty + out * ny)
             x, y = x + c * dx - s_ * dy, y + s_ * dx + c * dy
-        yaw = math.remainder(yaw + self.rng.uniform(-yaw_tol, yaw_tol), math.tau)
+        yaw = math.remainder(yaw + self.nav_rng.uniform(-yaw_tol, yaw_tol), math.tau)
         return {"x": x, "y": y, "yaw": yaw}
 
     def _nav_stopped(self) -> None:
