@@ -324,6 +324,16 @@ max_replans = {self.max_replans}
 
     # -- talking ---------------------------------------------------------------------------
 
+    def submit_to_no_robot(self) -> dict:
+        """Submits a task while no robot bridge is alive and returns it once the executor
+        waits for the robot, saying the robot's liveliness token is absent."""
+        task = self.task()
+        self.submit(task)
+        waiting = self.wait_status(lambda st: st["state"] == "waiting_for_robot", 30,
+                                   "the executor to wait for the robot")
+        assert "liveliness token is absent" in waiting["message"], waiting
+        return task
+
     def _ask(self, key: str, msg: dict, timeout: float = 10.0) -> dict:
         for r in self.session.get(key, payload=P.encode(msg), timeout=timeout):
             if r.ok is not None:

@@ -220,11 +220,7 @@ def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
         try:
             s.kill("bridge")  # returns once the robot's token is gone for this harness
             assert not s._alive(s.keys.robot_alive), "the rogue's token passes for the robot"
-            task = s.task()
-            s.submit(task)
-            waiting = s.wait_status(lambda st: st["state"] == "waiting_for_robot", 30,
-                                    "the executor to wait for the robot")
-            assert "liveliness token is absent" in waiting["message"], waiting
+            task = s.submit_to_no_robot()
             s.restart("bridge")
             final = s.wait_done(task["task_id"], 120)
             check_success(s, final, s.truth())

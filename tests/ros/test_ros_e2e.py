@@ -180,6 +180,27 @@ def test_move_base_aborting_three_goals_in_ten_is_recovered(tmp_path, master):
     assert "navigation_failed" in failures(st, "navigate")
 
 
+def test_arm_goals_ending_outside_their_tolerance_are_retried_from_where_the_arm_is(
+        tmp_path, master):
+    """Each arm goal, with probability 0.2 (seeded), ends outside its goal tolerance and is
+    ABORTED with GOAL_TOLERANCE_VIOLATED after robot_controllers' 0.6 s: the bridge sends it
+    again from the arm's actual joints, and the task finishes."""
+    with RosStack(tmp_path, master, n=6, seed=6,
+                  faults=[{"kind": "tolerance_aborts", "rate": 0.2}]) as st:
+        _, truth = run_ok(st)
+    assert "tolerance_aborts" in truth["faults"], truth["faults"]
+    log = (tmp_path / "bridge.log").read_text()
+    assert "the arm ended outside its goal tolerance; again from where it is" in log
+    # Every goal named the tolerance it was held to.
+    import rosbag
+
+    with rosbag.Bag(str(st.bag)) as bag:
+        tols = [[t.position for t in m.goal.goal_tolerance] for topic, m, _ in
+                bag.read_messages() if topic.startswith("/arm_with_torso_controller/")
+                and topic.endswith("/goal")]
+    assert tols and all(t == [0.02] * 8 for t in tols), tols[:3]
+
+
 def test_a_gripper_closing_on_nothing_is_a_missed_grasp_retried(tmp_path, master):
     with RosStack(tmp_path, master, n=6, seed=4,
                   faults=[{"kind": "gripper_misses", "nth": 1}]) as st:
@@ -416,11 +437,7 @@ def test_a_robot_clock_beyond_the_bound_is_refused_naming_the_offset(tmp_path, m
         text = log.read_text()
         assert "s ahead of this computer's" in text and "clock.max_offset_s" in text, text
         assert not st._alive(st.keys.robot_alive), "a bridge off by 2 s is serving"
-        task = st.task()
-        st.submit(task)
-        waiting = st.wait_status(lambda s: s["state"] == "waiting_for_robot", 30,
-                                 "the executor to wait for the robot")
-        assert "liveliness token is absent" in waiting["message"], waiting
+        st.submit_to_no_robot()
         truth = json.loads((tmp_path / "truth.json").read_text())
         assert truth["goals"] == {"navigate": 0, "arm": 0, "close": 0}, truth
 

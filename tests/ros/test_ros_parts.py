@@ -143,6 +143,9 @@ def test_the_config_defaults_are_a_fetchs_names():
     ("objects = { o0 = 3, o1 = 3 }\n", "objects.o1: tag 3 is already o0's"),
     ("objects = { o0 = -1 }\n", "objects.o0: a tag id is not negative"),
     ("objects = { o0 = 0 }\n[arm]\nobserve = [0.1]\n", "arm.observe has 1 positions"),
+    ("objects = { o0 = 0 }\n[arm]\ngoal_tolerance = 0\n", "arm.goal_tolerance must be positive"),
+    ("objects = { o0 = 0 }\n[arm]\ntolerance_retries = -1\n", "tolerance_retries must be >= 0"),
+    ("objects = { o0 = 0 }\n[clock]\nmax_offset_s = 0\n", "clock.max_offset_s must be positive"),
     # The TF-frame detections of earlier releases are gone: said, not ignored.
     ("objects = { o0 = 0 }\n[perception]\nstale_after_s = 1.0\n",
      "unknown key perception.stale_after_s"),

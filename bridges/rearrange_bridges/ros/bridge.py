@@ -561,6 +561,10 @@ class RosFetch(RobotServer):
                                 self.cfg.arm.velocity_scale, self.limits)
         g = msgs.FollowJointTrajectoryGoal()
         g.trajectory.joint_names = list(joints)
+        # Explicit, so the controller's default is not what decides (robot_controllers: 0.02
+        # per joint when a goal gives none).
+        g.goal_tolerance = [msgs.JointTolerance(name=j, position=self.cfg.arm.goal_tolerance)
+                            for j in joints]
         t = 0.0
         for q, dt in zip(waypoints, times, strict=True):
             t += dt
@@ -570,7 +574,20 @@ class RosFetch(RobotServer):
 
     def _arm(self, gid: int, joints: list[str], wps: list[list[float]], what: str,
              cancellable: bool = True) -> P.Outcome | None:
-        return self._send(gid, "arm", self._trajectory(joints, wps), what, cancellable)
+        """The waypoints as one arm goal; a goal that ends outside its goal tolerance
+        (GOAL_TOLERANCE_VIOLATED) is sent again, timed from where the arm is now, up to
+        ``arm.tolerance_retries`` times."""
+        out = None
+        for attempt in range(1 + self.cfg.arm.tolerance_retries):
+            out = self._send(gid, "arm", self._trajectory(joints, wps), what, cancellable)
+            r = self.clients["arm"].get_result()
+            if not (out is not None and out.get("reason") == "controller_failed"
+                    and r is not None and r.error_code == r.GOAL_TOLERANCE_VIOLATED):
+                return out
+            self.log(f"{what}: the arm ended outside its goal tolerance; again from where it "
+                     f"is (retry {attempt + 1} of {self.cfg.arm.tolerance_retries})")
+            self._fresh_joints(time.monotonic())
+        return out
 
     def _gripper(self, gid: int, position: float, effort: float, what: str,
                  cancellable: bool = True) -> P.Outcome | None:

@@ -79,6 +79,11 @@ class Arm:
     observe: list[float] = field(default_factory=list)
     #: A joint counts as there within this (rad or m) when deciding whether to tuck.
     at_pose_tolerance: float = 0.02
+    #: Every arm goal's goal tolerance per joint (rad or m), given to the controller.
+    goal_tolerance: float = 0.02
+    #: An arm goal that ends outside it (GOAL_TOLERANCE_VIOLATED) is sent again this many
+    #: times, timed from where the arm then is.
+    tolerance_retries: int = 1
 
 
 @dataclass
@@ -187,6 +192,10 @@ class Config:
             raise ConfigError("perception.camera: 0 <= near_m < far_m must hold, got "
                               f"{cam.near_m}, {cam.far_m}")
         positive("clock.max_offset_s", self.clock.max_offset_s)
+        positive("arm.goal_tolerance", self.arm.goal_tolerance)
+        if self.arm.tolerance_retries < 0:
+            raise ConfigError(f"arm.tolerance_retries must be >= 0, got "
+                              f"{self.arm.tolerance_retries}")
         for k in ("head_s", "cancel_s", "capture_s"):
             positive(f"timeouts.{k}", getattr(self.timeouts, k))
         if not self.objects:

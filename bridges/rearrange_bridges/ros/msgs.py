@@ -217,6 +217,7 @@ def cls(name: str) -> Any:
 FollowJointTrajectoryAction = cls("control_msgs/FollowJointTrajectoryAction")
 FollowJointTrajectoryGoal = cls("control_msgs/FollowJointTrajectoryGoal")
 FollowJointTrajectoryResult = cls("control_msgs/FollowJointTrajectoryResult")
+JointTolerance = cls("control_msgs/JointTolerance")
 GripperCommandAction = cls("control_msgs/GripperCommandAction")
 GripperCommandGoal = cls("control_msgs/GripperCommandGoal")
 GripperCommandResult = cls("control_msgs/GripperCommandResult")

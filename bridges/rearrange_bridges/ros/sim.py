@@ -31,7 +31,10 @@ aborted), ``gripper_misses`` (the fingers close on nothing at the ``nth`` close)
 navigation goal, an object is detected in no image for ``for_s`` s), ``runstop`` (the
 hardware run-stop, pressed during the ``nth`` arm goal and released ``release_after_s`` s
 later), ``software_runstop`` (the same moment and length, by the software
-run-stop) and ``controller_rejects`` (the ``nth`` arm goal is rejected). ``/sim/ground_truth``
+run-stop), ``controller_rejects`` (the ``nth`` arm goal is rejected) and ``tolerance_aborts``
+(the arm ends outside its goal tolerance and the goal is ABORTED with GOAL_TOLERANCE_VIOLATED).
+``move_base_aborts`` and ``tolerance_aborts`` may give a ``rate`` (each goal, with that
+probability, seeded) instead of ``nth``. ``/sim/ground_truth``
 (``std_msgs/String``, JSON, latched) is the truth the tests judge by.
 
 The run-stop, as the real stack behaves (``fetch_driver_msgs/RobotState``, ``fetch_bringup``
@@ -97,13 +100,17 @@ GRASP_Z = 0.02
 FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
 HEAD_JOINTS = ["head_pan_joint", "head_tilt_joint"]
 FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_view", "runstop",
-               "software_runstop", "controller_rejects"}
+               "software_runstop", "controller_rejects", "tolerance_aborts"}
 #: Every fault names the goal it comes at; these kinds also need these fields.
 FAULT_FIELDS = {"object_moved": ("object", "to"), "out_of_view": ("object", "for_s"),
                 "runstop": ("release_after_s",), "software_runstop": ("release_after_s",)}
 #: Kinds that may come at a ``rate`` (each goal, with that probability, seeded) instead of
 #: at the ``nth`` goal.
-RATE_KINDS = {"move_base_aborts"}
+RATE_KINDS = {"move_base_aborts", "tolerance_aborts"}
+#: robot_controllers' goal tolerance per joint when a goal gives none, and how long after the
+#: trajectory's end it waits for the arm to come within it (follow_joint_trajectory.cpp).
+DEFAULT_GOAL_TOLERANCE = 0.02
+TOLERANCE_WAIT_S = 0.6
 #: move_base's goal tolerance (fetch_navigation's move_base.yaml: xy_goal_tolerance,
 #: yaw_goal_tolerance): it declares success anywhere inside it.
 XY_GOAL_TOLERANCE = 0.1
@@ -172,6 +179,7 @@ class FetchSim:
         # depend on how many images were taken (timing), navigation's only on the goals.
         self.rng = random.Random(f"camera-{world.seed}")
         self.nav_rng = random.Random(f"navigation-{world.seed}")
+        self.arm_rng = random.Random(f"arm-{world.seed}")
         # The truth is also written here (atomically) at every change, for tests that are
         # not ROS nodes themselves (rospy allows one master per process).
         self.truth_file = truth_file
@@ -202,7 +210,8 @@ class FetchSim:
     def _due(self, kind: str, counter: str) -> list[dict]:
         n = self.counts[counter]
         due = [f for f in self.faults if f["kind"] == kind and (
-            f.get("nth") == n if "rate" not in f else self.nav_rng.random() < f["rate"])]
+            f.get("nth") == n if "rate" not in f else
+            (self.nav_rng if counter == "navigate" else self.arm_rng).random() < f["rate"])]
         for f in due:
             self.fired.append(kind)
             log(f"fault {kind} at {counter} {n}: {f}")
@@ -546,6 +555,7 @@ class FetchSim:
         with self.lock:
             self.counts["arm"] += 1
             rejects = self._due("controller_rejects", "arm")
+            misses = bool(self._due("tolerance_aborts", "arm"))
             for f in self._due("runstop", "arm"):
                 self._press("hardware", f["release_after_s"])
             for f in self._due("software_runstop", "arm"):
@@ -583,13 +593,17 @@ class FetchSim:
             if self.arm_active is not None:
                 self.arm_preempted.add(self.arm_active)
             self.arm_active = gh.get_goal_id().id
-        threading.Thread(target=self._follow, args=(gh, goal, names), daemon=True).start()
+        threading.Thread(target=self._follow, args=(gh, goal, names, misses),
+                         daemon=True).start()
 
     def _arm_cancel(self, gh: Any) -> None:
         with self.lock:
             self.arm_cancels.add(gh.get_goal_id().id)
 
-    def _follow(self, gh: Any, goal: Any, names: list[str]) -> None:
+    def _follow(self, gh: Any, goal: Any, names: list[str], misses: bool = False) -> None:
+        """Follows the trajectory; ``misses``: the arm ends outside its goal tolerance on
+        one joint (half as much again off), and the goal is ABORTED with
+        GOAL_TOLERANCE_VIOLATED after ``TOLERANCE_WAIT_S``, as robot_controllers does."""
         gid = gh.get_goal_id().id
         result = msgs.FollowJointTrajectoryResult()
 
@@ -615,6 +629,18 @@ class FetchSim:
                     for n, a, b in zip(names, start, pt.positions, strict=True):
                         self.q[n] = a + (b - a) * k / steps
             t_prev = t
+        if misses:
+            tol = {t.name: t.position for t in goal.goal_tolerance if t.position > 0}
+            with self.lock:
+                j = self.arm_rng.choice(names)
+                self.q[j] += 1.5 * tol.get(j, DEFAULT_GOAL_TOLERANCE)
+            self._wait(TOLERANCE_WAIT_S, lambda: False)
+            result.error_code = result.GOAL_TOLERANCE_VIOLATED
+            gh.set_aborted(result, "Trajectory not executed within time limits.")
+            log(f"arm goal ended outside its tolerance on {j} (injected)")
+            self._arm_ended(gid)
+            self._publish_truth()
+            return
         result.error_code = result.SUCCESSFUL
         gh.set_succeeded(result, "Trajectory succeeded.")
         self._arm_ended(gid)
