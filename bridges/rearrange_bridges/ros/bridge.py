@@ -346,8 +346,7 @@ class RosFetch(RobotServer):
         object not seen is said why (``perception.why_unseen``)."""
         self._clear_view()
         per = self.cfg.perception
-        z = per.look_at[2]
-        cx, cy, _ = per.look_at
+        cx, cy, z = per.look_at
         points = [(x, y, z) for x, y in ask.get("look_at", [])] or [(cx, cy, z)]
         seen: dict[str, list[float]] = {}
         views: list[tuple[V.CameraPose, list[V.Vec3]]] = []
@@ -375,10 +374,11 @@ class RosFetch(RobotServer):
                                            for n, p in sorted(seen.items())]
         unseen: list[P.Unseen] = []
         expected = {o["name"]: o["position"] for o in ask.get("expect", [])}
+        # Where each object stands, as best known: seen now, else believed.
+        others = {**expected, **seen}
         for name, at in sorted(expected.items()):
             if name in seen or name == self.held:
                 continue
-            others = {**expected, **seen}
             unseen.append({"name": name, "why": V.why_unseen(
                 self.camera_model, views, name, at, others, table_z=z,
                 height=per.object_height, radius=per.object_radius)})
@@ -422,10 +422,7 @@ class RosFetch(RobotServer):
         """The arm's polyline (shoulder to gripper) in ``map`` for the latest joints."""
         with self.lock:
             q = dict(self.joints)
-        m = _matrix(base)
-        pts = self.chain.points(q)
-        first = next(i for i, j in enumerate(self.chain.joints) if j.name == "shoulder_pan_joint")
-        return [apply(m, p) for p in pts[first + 1:]]
+        return self.chain.links_from("shoulder_pan_joint", q, _matrix(base))
 
     def _on_detections(self, m: Any) -> None:
         with self.lock:

@@ -204,6 +204,13 @@ class Chain:
         """The tip's pose in the base frame for joint positions ``q`` (missing: 0)."""
         return self.frames(q)[-1]
 
+    def links_from(self, joint: str, q: Mapping[str, float],
+                   base: Mat) -> list[tuple[float, float, float]]:
+        """The origins of the frames from ``joint``'s child on (the polyline of the links
+        after it), for joint positions ``q``, in the frame ``base`` gives the chain's base."""
+        first = next(i for i, j in enumerate(self.joints) if j.name == joint)
+        return [apply(base, p) for p in self.points(q)[first + 1:]]
+
     def points(self, q: Mapping[str, float]) -> list[tuple[float, float, float]]:
         """The origins of the chain's frames (base frame), the base's own first: the
         polyline a capsule model of the links is drawn around."""

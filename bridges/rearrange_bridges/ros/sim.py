@@ -74,7 +74,6 @@ from . import msgs
 from .fk import (
     Chain,
     Mat,
-    apply,
     compose,
     from_quaternion,
     inverse,
@@ -355,9 +354,7 @@ class FetchSim:
         bodies = [V.Cylinder(n, p[0], p[1], rad, z0, top) for n, p in self.world.objects.items()]
         # The arm from the shoulder to the gripper (the torso below the camera cannot hide
         # the table from it).
-        pts = self.chain.points(self.q)
-        first = next(i for i, j in enumerate(self.chain.joints) if j.name == "shoulder_pan_joint")
-        arm = [apply(base, p) for p in pts[first + 1:]]
+        arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
         if self.world.holding is not None:
             gx, gy, gz = arm[-1]
             bodies.append(V.Cylinder(self.world.holding, gx, gy, rad, gz - self.object_height,
