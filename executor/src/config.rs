@@ -33,6 +33,7 @@ pub struct Config {
     pub objects: ObjectConfig,
     pub gripper: GripperConfig,
     pub approach: Approach,
+    pub noise: Noise,
     pub tolerances: Tolerances,
     pub retries: Retries,
     pub timeouts: Timeouts,
@@ -88,15 +89,67 @@ impl Default for GripperConfig {
     }
 }
 
+/// The robot's own errors (1 sigma), from which the tolerances that judge its work come
+/// (`Config::placement_tolerance` and the two after it; `docs/DEPLOYMENT.md` says how to
+/// measure them on a robot). The defaults are a Fetch localised by AMCL in a mapped room and
+/// seeing AprilTags with its head camera, as the ROS-side simulator models them.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Noise {
+    /// The base pose estimate against the truth after a drive, per axis (m).
+    pub localisation: f64,
+    /// The same in heading (rad).
+    pub localisation_yaw: f64,
+    /// A detection's position at the range the robot works at (m).
+    pub perception: f64,
+    /// How far from the base the arm works (m): a heading error moves what is placed there
+    /// by this times the error.
+    pub working_range: f64,
+}
+
+impl Default for Noise {
+    fn default() -> Self {
+        Self {
+            localisation: 0.005,
+            localisation_yaw: 0.005,
+            perception: 0.003,
+            working_range: 0.8,
+        }
+    }
+}
+
+/// How many sigmas a tolerance allows: 3 (a 2-D error beyond 3 sigma is about one in a
+/// hundred; the tolerances judge differences of two sightings, hence the sqrt(2)s).
+const SIGMAS: f64 = 3.0;
+
+impl Noise {
+    /// A placement seen from the stand it was made from: the base has not moved since the
+    /// object was seen and aimed at, so only the two sightings' perception error is in it.
+    pub fn placement(&self) -> f64 {
+        SIGMAS * std::f64::consts::SQRT_2 * self.perception
+    }
+
+    /// An object seen from any stand against where it was put from another: both stands'
+    /// localisation error (position, and heading at the working range) and both sightings'.
+    pub fn between_stands(&self) -> f64 {
+        let heading = self.localisation_yaw * self.working_range;
+        SIGMAS
+            * (2.0 * (self.localisation.powi(2) + heading.powi(2) + self.perception.powi(2))).sqrt()
+    }
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Tolerances {
-    /// A placed object must be observed this close to its target (m).
-    pub placement: f64,
+    /// A placed object must be observed this close to its target (m). Absent: from `noise`
+    /// (`Noise::placement`).
+    pub placement: Option<f64>,
     /// An object further than this from where the plan expects it has been moved (m).
-    pub belief: f64,
-    /// An object this close to its goal counts as at goal (m).
-    pub at_goal: f64,
+    /// Absent: from `noise` (`Noise::between_stands`).
+    pub belief: Option<f64>,
+    /// An object this close to its goal counts as at goal (m). Absent: from `noise`
+    /// (`Noise::between_stands`).
+    pub at_goal: Option<f64>,
     /// Two base poses closer than this (position m, yaw rad, yaw modulo 2 pi) are the same
     /// stand: the base does not drive between a pick and a place from the same stand.
     pub same_pose: PoseTolerance,
@@ -144,7 +197,8 @@ pub struct Retries {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timeouts {
-    /// Perception query (s).
+    /// One look (s): on a Fetch, the arm clearing the camera's view, the head turning to
+    /// each point looked at and an image's detections each time.
     pub observe_s: f64,
     /// Goal acceptance query (s).
     pub accept_s: f64,
@@ -200,6 +254,7 @@ impl Default for Config {
             objects: ObjectConfig::default(),
             gripper: GripperConfig::default(),
             approach: Approach::default(),
+            noise: Noise::default(),
             tolerances: Tolerances::default(),
             retries: Retries::default(),
             timeouts: Timeouts::default(),
@@ -229,9 +284,9 @@ impl Default for ObjectConfig {
 impl Default for Tolerances {
     fn default() -> Self {
         Self {
-            placement: 0.01,
-            belief: 0.02,
-            at_goal: 0.01,
+            placement: None,
+            belief: None,
+            at_goal: None,
             same_pose: PoseTolerance {
                 position: 0.01,
                 yaw: 0.02,
@@ -264,7 +319,7 @@ impl Default for Retries {
 impl Default for Timeouts {
     fn default() -> Self {
         Self {
-            observe_s: 2.0,
+            observe_s: 10.0,
             accept_s: 2.0,
             action_s: 60.0,
             plan_reply_margin_s: 3.0,
@@ -297,6 +352,28 @@ impl Default for PlannerConfig {
 }
 
 impl Config {
+    /// How close to its target a placed object must be seen (m): `tolerances.placement`,
+    /// else from `noise`.
+    pub fn placement_tolerance(&self) -> f64 {
+        self.tolerances
+            .placement
+            .unwrap_or_else(|| self.noise.placement())
+    }
+
+    /// How far from where it is believed an object must be seen to have been moved (m).
+    pub fn belief_tolerance(&self) -> f64 {
+        self.tolerances
+            .belief
+            .unwrap_or_else(|| self.noise.between_stands())
+    }
+
+    /// How close to its goal an object counts as at goal (m).
+    pub fn at_goal_tolerance(&self) -> f64 {
+        self.tolerances
+            .at_goal
+            .unwrap_or_else(|| self.noise.between_stands())
+    }
+
     /// Where the journal is (`journal`'s rule), or `None` for no journal.
     pub fn journal_path(&self) -> Option<std::path::PathBuf> {
         match self.journal.as_deref() {
@@ -348,6 +425,17 @@ impl Config {
         self.table
             .check()
             .map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        for (name, v) in [
+            ("noise.localisation", self.noise.localisation),
+            ("noise.localisation_yaw", self.noise.localisation_yaw),
+            ("noise.perception", self.noise.perception),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ConfigError::Invalid(format!(
+                    "{name} must be a number >= 0, got {v}"
+                )));
+            }
+        }
         let positive = [
             ("metres_per_unit", self.metres_per_unit),
             ("objects.radius", self.objects.radius),
@@ -356,9 +444,10 @@ impl Config {
             ("objects.descent_step", self.objects.descent_step),
             ("gripper.open_width", self.gripper.open_width),
             ("gripper.max_effort", self.gripper.max_effort),
-            ("tolerances.placement", self.tolerances.placement),
-            ("tolerances.belief", self.tolerances.belief),
-            ("tolerances.at_goal", self.tolerances.at_goal),
+            ("tolerances.placement", self.placement_tolerance()),
+            ("tolerances.belief", self.belief_tolerance()),
+            ("tolerances.at_goal", self.at_goal_tolerance()),
+            ("noise.working_range", self.noise.working_range),
             (
                 "tolerances.same_pose.position",
                 self.tolerances.same_pose.position,
@@ -427,6 +516,10 @@ impl Config {
                 self.perception.missing_in_a_row,
             ),
             ("perception.confirm_after", self.perception.confirm_after),
+            (
+                "perception.placement_looks",
+                self.perception.placement_looks,
+            ),
         ] {
             if v == 0 {
                 return Err(ConfigError::Invalid(format!("{name} must be at least 1")));

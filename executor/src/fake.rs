@@ -54,6 +54,10 @@ pub struct Faults {
     /// out of view is said to be (`Observation::unseen`), as a bridge modelling its camera
     /// does. With any of these set, every observation says why expected objects are unseen.
     pub out_of_view: Vec<(u64, String)>,
+    /// Object -> offsets: once the object is placed (the first time), the looks that see it
+    /// next see it off by these, one look each, in order (a noisy camera, or a placement
+    /// truly off when they agree).
+    pub sighted_off_after_place: BTreeMap<String, Vec<[f64; 2]>>,
 }
 
 /// A fake look pointed within this of an object sees it (m).
@@ -79,6 +83,8 @@ pub struct FakeWorld {
     seq: u64,
     /// Every look asked of the robot, in order.
     pub looks: Vec<Look>,
+    /// Offsets still to come for objects placed (`Faults::sighted_off_after_place`).
+    sighting_offsets: BTreeMap<String, Vec<[f64; 2]>>,
 }
 
 impl FakeWorld {
@@ -96,6 +102,7 @@ impl FakeWorld {
             gone_polls: 0,
             seq: 0,
             looks: vec![],
+            sighting_offsets: BTreeMap::new(),
         }
     }
 }
@@ -297,6 +304,9 @@ impl Manipulate for FakeRobot {
         }
         w.holding = None;
         w.objects.insert(m.object.clone(), m.position);
+        if let Some(offsets) = w.faults.sighted_off_after_place.remove(&m.object) {
+            w.sighting_offsets.insert(m.object.clone(), offsets);
+        }
         Ok(())
     }
 }
@@ -362,6 +372,15 @@ impl Observe for FakeRobot {
                 position: *p,
             })
             .collect();
+        for o in &mut objects {
+            if let Some(offsets) = w.sighting_offsets.get_mut(&o.name)
+                && !offsets.is_empty()
+            {
+                let d = offsets.remove(0);
+                o.position = [o.position[0] + d[0], o.position[1] + d[1]];
+                w.fired.push(format!("sighted_off {}", o.name));
+            }
+        }
         objects.extend(ghosts);
         let unseen = models_view.then(|| {
             look.expect

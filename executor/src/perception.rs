@@ -40,6 +40,9 @@ pub struct PerceptionConfig {
     /// many observations in a row; before that it is ignored. 1 = believe every
     /// observation.
     pub confirm_after: u32,
+    /// A placement is judged by the mean of up to this many sightings from the stand it was
+    /// made from (more are taken only while the mean is off).
+    pub placement_looks: u32,
 }
 
 impl Default for PerceptionConfig {
@@ -49,6 +52,7 @@ impl Default for PerceptionConfig {
         Self {
             missing_in_a_row: 3,
             confirm_after: 2,
+            placement_looks: 3,
         }
     }
 }
@@ -434,6 +438,7 @@ mod tests {
         let cfg = PerceptionConfig {
             missing_in_a_row: 1,
             confirm_after: 1,
+            ..PerceptionConfig::default()
         };
         let mut t = Tracker::new(cfg, ["a".into()]);
         t.update(&obs(&[("a", [0.1, 0.1])], None));

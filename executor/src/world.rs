@@ -144,7 +144,7 @@ impl World {
                 obs.objects
                     .iter()
                     .find(|o| o.name == g.name)
-                    .is_none_or(|o| dist(o.position, g.position) > self.cfg.tolerances.at_goal)
+                    .is_none_or(|o| dist(o.position, g.position) > self.cfg.at_goal_tolerance())
             })
             .map(|g| g.name.clone())
             .collect()
@@ -237,7 +237,7 @@ impl World {
         for o in &objs {
             let s = self.to_planner(o.position);
             let g = match task.goals.iter().find(|g| g.name == o.name) {
-                Some(g) if dist(o.position, g.position) > self.cfg.tolerances.at_goal => {
+                Some(g) if dist(o.position, g.position) > self.cfg.at_goal_tolerance() => {
                     self.to_planner(g.position)
                 }
                 _ => s,

@@ -110,6 +110,32 @@ fn unknown_keys_and_bad_values_are_refused_by_name() {
     );
 }
 
+/// The tolerances that judge the robot's work come from its noise, worked out by hand here:
+/// a placement seen from its own stand is two sightings' perception error, 3 sqrt2 x 3 mm;
+/// an object seen from any stand adds both stands' localisation, 5 mm per axis and 5 mrad at
+/// 0.8 m: 3 sqrt(2 (25 + 16 + 9)) mm = 30 mm. A tolerance given wins; bad noise is refused.
+#[test]
+fn tolerances_come_from_the_robots_noise_unless_given() {
+    let c = Config::default();
+    assert!((c.placement_tolerance() - 0.012_727_9).abs() < 1e-6);
+    assert!((c.at_goal_tolerance() - 0.030).abs() < 1e-9);
+    assert!((c.belief_tolerance() - 0.030).abs() < 1e-9);
+    let loose = Config::from_toml("[noise]\nlocalisation = 0.02\n", "t.toml").unwrap();
+    assert!(
+        loose.at_goal_tolerance() > 0.08,
+        "{}",
+        loose.at_goal_tolerance()
+    );
+    assert_eq!(loose.placement_tolerance(), c.placement_tolerance());
+    let given = Config::from_toml("[tolerances]\nat_goal = 0.01\n", "t.toml").unwrap();
+    assert_eq!(given.at_goal_tolerance(), 0.01);
+    assert_eq!(given.belief_tolerance(), c.belief_tolerance());
+    let e = Config::from_toml("[noise]\nperception = -0.001\n", "t.toml").unwrap_err();
+    assert!(e.to_string().contains("noise.perception"), "{e}");
+    let e = Config::from_toml("[noise]\nperception = 0.0\n", "t.toml").unwrap_err();
+    assert!(e.to_string().contains("tolerances.placement"), "{e}");
+}
+
 /// The robot's config uses the secure profile: its relative `config_file` is found beside
 /// the TOML (wherever the executor starts), and brings mutual TLS with the executor's
 /// certificate.

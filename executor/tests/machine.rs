@@ -1278,6 +1278,65 @@ fn a_journaled_task_is_resumed_with_the_held_object_placed_where_planned() {
     assert!(again.warnings.is_empty());
 }
 
+/// A placement is judged by looking at it, not by one noisy look: the first sighting of
+/// `a` after it is placed is 2 cm off (beyond the 1.27 cm the default noise allows), the next
+/// is exact, and their mean (1 cm) confirms it. Sightings that agree on 3 cm off do not.
+#[test]
+fn one_noisy_look_does_not_fail_a_placement_looks_that_agree_do() {
+    let cfg = config();
+    let tol = cfg.placement_tolerance();
+    assert!((0.012..0.013).contains(&tol), "{tol}");
+    let noisy = |offsets: Vec<[f64; 2]>| Faults {
+        sighted_off_after_place: [("a".to_string(), offsets)].into_iter().collect(),
+        ..Faults::default()
+    };
+    let r = run_configured(
+        cfg.clone(),
+        noisy(vec![[0.02, 0.0]]),
+        FakePlanner::default(),
+        false,
+        None,
+        None,
+    );
+    all_at_goal(&r);
+    assert_eq!(r.world.fired, ["sighted_off a"]);
+    assert_eq!(counted(&r.status, "perception.placement_looked_again"), 1);
+    assert_eq!(r.status.replans, 0, "{:?}", r.status);
+    let not_confirmed = EventPhase::Failed {
+        reason: "placement_not_confirmed".into(),
+    };
+    let ev = r.rec.events.lock().unwrap().clone();
+    assert!(at(&ev, "place", &not_confirmed, Some("a")).is_empty());
+
+    // Judged by that one look, the same placement is not confirmed.
+    let mut one = cfg.clone();
+    one.perception.placement_looks = 1;
+    let r = run_configured(
+        one,
+        noisy(vec![[0.02, 0.0]]),
+        FakePlanner::default(),
+        false,
+        None,
+        None,
+    );
+    let ev = r.rec.events.lock().unwrap().clone();
+    assert_eq!(at(&ev, "place", &not_confirmed, Some("a")).len(), 1);
+
+    // Three looks that agree on 3 cm off: the placement is off, and replanned.
+    let r = run_configured(
+        cfg,
+        noisy(vec![[0.03, 0.0]; 3]),
+        FakePlanner::default(),
+        false,
+        None,
+        None,
+    );
+    let ev = r.rec.events.lock().unwrap().clone();
+    assert_eq!(at(&ev, "place", &not_confirmed, Some("a")).len(), 1);
+    assert_eq!(counted(&r.status, "perception.placement_looked_again"), 2);
+    assert!(r.status.replans >= 1, "{:?}", r.status);
+}
+
 #[test]
 fn success_is_judged_on_a_sighting_not_on_the_filters_memory() {
     // A nominal run, to learn when it ends: its commands and observations.

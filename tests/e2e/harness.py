@@ -133,8 +133,10 @@ class Stack:
         self.goals = goal
         self.scenario = scenario
         self.time_scale, self.noise = time_scale, noise
-        #: The executor's bound on one look (timeouts.observe_s).
-        self.observe_s = 0.5
+        #: The executor's bound on one look (timeouts.observe_s): a Fetch's 10 s (the arm
+        #: out of the camera's view, the head to each point), scaled as the mock scales its
+        #: motions, at least 0.5 s.
+        self.observe_s = max(0.5, 10.0 * time_scale)
         #: `start` returns once the robot bridge is alive too (a test of a bridge that must
         #: not come up says otherwise).
         self.wait_for_robot = True

@@ -44,7 +44,7 @@ use protocol::operator::{
     State, Status, Task,
 };
 use protocol::robot::Observation;
-use protocol::{Header, MAP_FRAME, VERSION};
+use protocol::{Header, MAP_FRAME, VERSION, Xy};
 use std::collections::BTreeMap;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -561,6 +561,18 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     ) -> Status {
         let msg = msg.into();
         let obs = obs.or_else(|| self.robot.observe(&Look::default()).ok());
+        // A last look sees only what the camera takes in: an object out of its view is
+        // reported where the filter believes it is.
+        let obs = obs.map(|mut o| {
+            for b in self.tracker.believed() {
+                if !o.objects.iter().any(|x| x.name == b.name)
+                    && o.holding.as_deref() != Some(b.name.as_str())
+                {
+                    o.objects.push(b);
+                }
+            }
+            o
+        });
         self.status.not_at_goal = match &obs {
             Some(o) => self
                 .world
@@ -761,7 +773,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 "the gripper holds an object unexpectedly".into(),
             ));
         }
-        let tol = self.cfg().tolerances.belief;
+        let tol = self.cfg().belief_tolerance();
         for (o, b) in planned.objects.iter().zip(belief) {
             match now.objects.iter().find(|x| x.name == o.name) {
                 None => {
@@ -826,20 +838,19 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             ex.preemptible(Some(name), |ex| ex.place(m))
         })?;
         self.set_carry(None);
-        // Confirm the placement by observation: a sighting, not the filter's memory.
-        let obs = self.observe_seeing(name)?;
-        match obs.objects.iter().find(|o| o.name == name) {
-            Some(o) if dist(o.position, place) <= self.cfg().tolerances.placement => {
+        // Confirm the placement by observation: sightings, not the filter's memory.
+        match self.sighted_placement(name, place)? {
+            Some(seen) if dist(seen, place) <= self.cfg().placement_tolerance() => {
                 self.placed.insert(name.to_string(), place);
                 Ok(())
             }
-            Some(o) => {
+            Some(seen) => {
                 self.status.faults_recovered += 1;
                 self.event(
                     EventStep::Place,
                     Reason::PlacementNotConfirmed.failed(),
                     Some(name),
-                    format!("placed at {place:?}, seen at {:?}", o.position),
+                    format!("placed at {place:?}, seen at {seen:?}"),
                 );
                 Err(Interrupt::Replan(format!(
                     "`{name}` is not where it was placed"
@@ -852,6 +863,32 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 )))
             }
         }
+    }
+
+    /// Where `name`, just placed at `place`, is seen from the stand it was placed from: one
+    /// look, and while the mean of the sightings so far is beyond
+    /// [`Config::placement_tolerance`], more looks, up to `perception.placement_looks` in
+    /// all. One noisy look does not fail a placement; an object truly off stays off in the
+    /// mean. `None` when no look saw it.
+    fn sighted_placement(&mut self, name: &str, place: Xy) -> Step<Option<Xy>> {
+        let tol = self.cfg().placement_tolerance();
+        let mut sightings: Vec<Xy> = Vec::new();
+        for k in 0..self.cfg().perception.placement_looks {
+            if k > 0 {
+                self.count("perception.placement_looked_again");
+            }
+            let obs = self.observe_seeing(name)?;
+            let seen = !self.held_over.iter().any(|n| n == name);
+            if let Some(o) = obs.objects.iter().find(|o| o.name == name && seen) {
+                sightings.push(o.position);
+            }
+            if let Some(m) = mean(&sightings)
+                && dist(m, place) <= tol
+            {
+                return Ok(Some(m));
+            }
+        }
+        Ok(mean(&sightings))
     }
 
     /// Stands to work on `p` ([`Executor::stand_to_work`]) and does `act` there; when the
@@ -1186,4 +1223,16 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             limit.as_secs_f64()
         ))
     }
+}
+
+/// The mean of some points, `None` of none.
+fn mean(points: &[Xy]) -> Option<Xy> {
+    if points.is_empty() {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (x, y) = points
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0], y + p[1]));
+    Some([x / n, y / n])
 }

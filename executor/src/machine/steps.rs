@@ -72,7 +72,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// it is taken to be exactly there; one seen further away has been moved and is taken as
     /// seen.
     fn snap(&mut self, mut o: Observation) -> Observation {
-        let tol = self.cfg().tolerances.belief;
+        let tol = self.cfg().belief_tolerance();
         for x in &mut o.objects {
             match self.placed.get(&x.name) {
                 Some(p) if dist(*p, x.position) <= tol => x.position = *p,
@@ -121,7 +121,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let obs = self.observe_seeing(name)?;
         let seen = !self.held_over.iter().any(|n| n == name);
         match obs.objects.iter().find(|o| o.name == name) {
-            Some(o) if seen && dist(o.position, p) > self.cfg().tolerances.belief => {
+            Some(o) if seen && dist(o.position, p) > self.cfg().belief_tolerance() => {
                 Err(Interrupt::Replan(format!(
                     "`{name}` seen at ({:.3}, {:.3}), not at ({:.3}, {:.3}) where it was \
                      believed",
@@ -791,7 +791,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 m.object
             )));
         };
-        if dist(o.position, m.position) > self.cfg().tolerances.belief {
+        if dist(o.position, m.position) > self.cfg().belief_tolerance() {
             return Err(Interrupt::Replan(format!(
                 "`{}` moved to {:?} in the missed grasp",
                 m.object, o.position
@@ -874,7 +874,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         let base = obs.robot;
         let goal = self.goals.get(&held).copied();
-        let near = 2.0 * self.cfg().tolerances.at_goal;
+        let near = 2.0 * self.cfg().at_goal_tolerance();
         let mut spots = self.world.free_spots(obs, &base, goal);
         if let Some(g) = goal {
             spots.retain(|&p| p == g || dist(p, g) > near);
