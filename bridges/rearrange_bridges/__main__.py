@@ -8,6 +8,7 @@ signal exits at once."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -16,7 +17,9 @@ import threading
 from . import faults as F
 from . import lifecycle
 from . import protocol as P
+from .body import XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE
 from .mock_fetch import MockFetch
+from .perception import Behaviour, CameraModel
 from .replay import ReplayBridge
 from .world import Table, World
 
@@ -38,7 +41,15 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--truth", help="truth file: the ground truth (as sim/ground_truth answers) "
                    "is written there at every change")
     m.add_argument("--seed", type=int, default=0)
-    m.add_argument("--noise", type=float, default=0.001, help="perception noise sigma (m)")
+    m.add_argument("--noise", type=float, default=0.001,
+                   help="the camera's error at zero range (sigma, m; it grows with range as "
+                   "perception.CameraModel says); 0 = no error")
+    m.add_argument("--perception", default="{}",
+                   help='JSON: which camera limits to model (perception.Behaviour; all on by '
+                   'default, {"omniscient": true} for none)')
+    m.add_argument("--arrival", type=float, nargs=2, metavar=("XY_M", "YAW_RAD"),
+                   help="move_base's goal tolerance the base stops anywhere inside (default "
+                   "a Fetch's 0.1 m, 0.1 rad; 0 0 arrives on the goal)")
     m.add_argument("--time-scale", type=float, default=1.0,
                    help="multiplies every motion's duration (0.02 in tests)")
     m.add_argument("--speed", type=float, default=1.0, help="base speed along the edge (m/s)")
@@ -70,7 +81,7 @@ def main(argv: list[str] | None = None) -> None:
         scene = json.load(open(a.scene))
         world = World(table=Table(**scene["table"]), radius=scene["radius"],
                       objects={k: list(v) for k, v in scene["objects"].items()},
-                      robot=dict(scene["robot"]), seed=a.seed, noise=a.noise,
+                      robot=dict(scene["robot"]), seed=a.seed,
                       holding=scene.get("holding"))
         if a.state and os.path.exists(a.state):
             # Killed and started again: the world as the last run left it.
@@ -78,10 +89,21 @@ def main(argv: list[str] | None = None) -> None:
             print(f"mock-fetch: restored the world from {a.state}", file=sys.stderr, flush=True)
         faults = F.Faults(F.load(a.scenario) if a.scenario else [],
                           random_rate=a.random_faults, seed=a.seed)
+        try:
+            behaviour = Behaviour.parse(json.loads(a.perception))
+        except (ValueError, json.JSONDecodeError) as e:
+            sys.exit(f"mock-fetch: --perception: {e}")
+        if a.noise < 0:
+            sys.exit(f"mock-fetch: --noise must be >= 0, got {a.noise}")
+        if a.noise == 0:
+            behaviour = dataclasses.replace(behaviour, noise=False)
+        camera = CameraModel(sigma0_m=a.noise)
         mock = MockFetch(world, keys, connect, faults, time_scale=a.time_scale, speed=a.speed,
                          zenoh_file=zfile,
                          state_file=a.state, truth_file=a.truth,
-                         deadman_s=a.deadman_s)
+                         deadman_s=a.deadman_s, perception=behaviour, camera=camera,
+                         arrival=((a.arrival[0], a.arrival[1]) if a.arrival else
+                                  (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)))
         mock.start()
         lifecycle.serve_until_stopped(mock.shutdown, "mock-fetch")
     else:

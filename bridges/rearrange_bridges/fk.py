@@ -19,7 +19,7 @@ from typing import Any
 Mat = list[list[float]]
 
 #: The robot description the whole project uses.
-FETCH_URDF = Path(__file__).resolve().parents[3] / "robot_description" / "urdf" / "fetch.urdf"
+FETCH_URDF = Path(__file__).resolve().parents[2] / "robot_description" / "urdf" / "fetch.urdf"
 
 
 def planar(x: float, y: float, yaw: float) -> Mat:

@@ -13,15 +13,28 @@ durations are multiplied by ``time_scale`` so tests and the demo run fast. A goa
 (the token disappears, the goal never ends), waits, and opens a new session: the world,
 including the object in the gripper, survives. Every pose goes out in the ``map`` frame,
 stamped on the mock's monotonic clock.
+
+It has the ROS-side simulator's body (``body``, ``perception``), so a test that stands in
+for the hardware sees what the hardware would: a look sees only what the head camera sees
+for the head's and the arm's actual joints (the frustum, the arm's links and the objects in
+the way, an error growing with range; each switchable with ``perception``), and says why
+each expected object was not seen; before a look, with no goal running, the arm is taken
+out of the camera's view as the ROS bridge takes it (tucked, or in the carry pose holding
+an object), and the head is pointed at each ``look_at`` point in turn; ``move_base`` stops
+anywhere inside its goal tolerance (``arrival``), not on the goal.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import random
 import time
+from typing import cast
 
+from . import body as B
 from . import motion as M
+from . import perception as V
 from . import protocol as P
 from .faults import Faults
 from .robot_server import POLL_S, RobotServer, Scene, failed
@@ -41,9 +54,22 @@ class MockFetch(RobotServer):
                  faults: Faults | None = None, time_scale: float = 1.0,
                  speed: float = M.BASE_SPEED, arm_scale: float = 1.0, deadman_s: float = 1.0,
                  state_file: str | None = None, zenoh_file: str | None = None,
-                 truth_file: str | None = None):
+                 truth_file: str | None = None, perception: V.Behaviour | None = None,
+                 camera: V.CameraModel | None = None, object_height: float = 0.06,
+                 arrival: tuple[float, float] = (B.XY_GOAL_TOLERANCE, B.YAW_GOAL_TOLERANCE)):
         super().__init__(keys, connect, deadman_s=deadman_s, zenoh_file=zenoh_file)
         self.world = world
+        #: What the head camera sees (all the robot's limits by default), its error model,
+        #: and the objects' height (their tags are on top).
+        self.perception = perception or V.Behaviour()
+        self.camera = camera or V.CameraModel()
+        self.object_height = object_height
+        self.body = B.Body()
+        #: move_base's goal tolerance (xy m, yaw rad): where in it the base stops is drawn
+        #: from a generator of navigation's own (seeded), so the same seed gives the same
+        #: arrivals whatever the camera drew.
+        self.arrival = arrival
+        self.nav_rng = random.Random(f"navigation-{world.seed}")
         self.faults = faults or Faults()
         self.time_scale = time_scale
         self.speed = speed
@@ -57,8 +83,10 @@ class MockFetch(RobotServer):
         if truth_file is not None:
             with self.lock:
                 self._save()
-        # The arm's joint state (it starts tucked) and the finger gap, for timing motions.
-        self.arm_q: list[float] = list(M.TUCK)
+        # The torso's and arm's joints (they start tucked), the head's (pan, tilt) and the
+        # finger gap: for timing motions and for what the camera sees past.
+        self.q: dict[str, float] = dict(zip(M.JOINT_VELOCITY, M.TUCK, strict=True))
+        self.head = [0.0, 0.0]
         self.gripper_width = 0.10
         self.commands = 0
         self.observations = 0
@@ -97,16 +125,48 @@ class MockFetch(RobotServer):
         return {"truth": (self.keys.ground_truth, self._on_truth)}
 
     def observation(self, ask: P.ObserveRequest) -> Scene | None:
-        # The mock sees the whole table whatever the request points at (no camera model
-        # yet): it does not say why an expected object is unseen.
+        """One look, as the ROS bridge takes it on a Fetch: the arm out of the camera's view
+        (when no goal is running), then for each ``look_at`` point (else the table's centre)
+        the head pointed at it and one image taken; a later image's sighting wins. The
+        faults (dropouts, misses, biases, ghosts) act on what the camera saw."""
         with self.lock:
             self.observations += 1
             if self.faults.dropout(self.observations):
                 self.log(f"perception dropout on observation {self.observations}")
                 return None  # no reply: the asker times out
             n = self.observations
+            busy = self.running_goal is not None
+        if not busy:
+            self._clear_view()
+        t = self.world.table
+        z = t.height
+        centre = t.to_world((t.width / 2, t.depth / 2))
+        points = [(x, y, z) for x, y in ask.get("look_at", [])] or [(centre[0], centre[1], z)]
+        seen: dict[str, list[float]] = {}
+        views: list[tuple[V.CameraPose, list[V.Vec3]]] = []
+        for point in points:
+            with self.lock:
+                aim = B.aim_head(self.world.robot, point)
+            if aim != self.head:
+                time.sleep(B.POINT_HEAD_S * self.time_scale)
+                self.head = aim
+            with self.lock:
+                v = self.body.view(self.world, self.q, self.head, self.object_height)
+                dets, _ = V.detect(self.camera, self.perception, v.camera, v.tags, v.bodies,
+                                   v.arm, self.world.rng, B.ARM_RADIUS)
+            views.append((v.camera, v.arm))
+            seen.update({d.name: [d.position[0], d.position[1]] for d in dets})
+        with self.lock:
             missed = self.faults.missed(n, self.world.objects.keys())
-            objects = self.world.observed(hide=missed, bias=self.faults.biases())
+            biases = self.faults.biases()
+            e = self.world.base_error
+            objects: list[P.ObservedObject] = []
+            for name, (x, y) in sorted(seen.items()):
+                if name in missed:
+                    continue
+                b = biases.get(name, biases.get(None, (0.0, 0.0)))
+                # Seen from where the base believes it stands (off by its localisation error).
+                objects.append({"name": name, "position": [x + b[0] - e[0], y + b[1] - e[1]]})
             if missed:
                 self.log(f"observation {n} misses {sorted(missed)}")
             if (g := self.faults.ghost(n)) is not None:
@@ -114,7 +174,27 @@ class MockFetch(RobotServer):
                 objects.append({"name": g.get("name", "ghost"), "position": list(at)})
                 self.log(f"observation {n} sees {g.get('name', 'ghost')} at {at}, "
                          "which is not there")
-            return self.pose(), objects, None
+            # Why each expected object is unseen, judged as the bridge judges it: from the
+            # images' views, the object where it is believed (in the true frame).
+            expected = {o["name"]: self.world.true_point(o["position"])
+                        for o in ask.get("expect", [])}
+            reported = {o["name"]: self.world.true_point(o["position"]) for o in objects}
+            unseen = V.unseen_of(self.camera, views, expected, reported, self.world.holding,
+                                 table_z=z, height=self.object_height, radius=self.world.radius)
+            return self.pose(), objects, cast(list[P.Unseen], unseen)
+
+    def _clear_view(self) -> None:
+        """The arm to where the camera sees past it (the carry pose holding an object, else
+        tucked), in the time a Fetch takes, unless it is there."""
+        rest = M.CARRY if self.world.holding is not None else M.TUCK
+        joints = list(M.JOINT_VELOCITY)
+        here = [self.q[j] for j in joints]
+        if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= 0.02:
+            return
+        took = M.segment_times(here, [rest], joints, self.arm_scale)[0]
+        time.sleep(took * self.time_scale)
+        with self.lock:
+            self.q.update(zip(joints, rest, strict=True))
 
     def _on_truth(self, query) -> None:
         P.decode("ground_truth_request", P.payload(query))
@@ -193,7 +273,8 @@ class MockFetch(RobotServer):
                 return failed("navigation_failed", "the path is blocked")
             self.feedback(gid, "navigating", (k + 1) / steps)
         with self.lock:
-            self.world.robot = {"x": pose["x"], "y": pose["y"], "yaw": pose["yaw"]}
+            self.world.robot = B.arrival(self.world, here, pose["x"], pose["y"], pose["yaw"],
+                                         self.arrival, self.nav_rng)
             if (m := self.faults.localisation_error()) > 0:
                 # Uniform in the disk of radius m: the base is off, and does not know it.
                 rho, phi = m * math.sqrt(self.world.rng.random()), self.world.rng.uniform(
@@ -216,11 +297,13 @@ class MockFetch(RobotServer):
                 self.gripper_width = to
                 continue
             wps = arm["retreat" if ph == "lift" else ph]
-            times = M.segment_times(self.arm_q, wps, arm["joints"], self.arm_scale)
+            joints = arm["joints"]
+            times = M.segment_times([self.q[j] for j in joints], wps, joints, self.arm_scale)
             for q, t in zip(wps, times, strict=True):
                 if (early := self._sleep(t, gid)) is not None:
                     return early
-                self.arm_q = list(q)
+                with self.lock:
+                    self.q.update(zip(joints, q, strict=True))
         return None
 
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:

@@ -32,6 +32,9 @@ JOINT_VELOCITY = {
 
 #: The Fetch's tuck pose for [torso, 7 arm joints]: where the arm starts and rests.
 TUCK = [0.05, 1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0]
+#: Where the arm is carried with an object in the gripper: out of the head camera's view
+#: of the table, the object held high and close.
+CARRY = [0.30, 1.32, 0.70, 0.0, -2.0, 0.0, -0.57, 0.0]
 
 MIN_SEGMENT_S = 0.1
 FINGER_VELOCITY = 0.05  # m/s per finger

@@ -312,6 +312,19 @@ def why_unseen(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3
     return why
 
 
+def unseen_of(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3]]],
+              expected: Mapping[str, Sequence[float]], seen: Mapping[str, Sequence[float]],
+              held: str | None, table_z: float, height: float,
+              radius: float) -> list[dict[str, str]]:
+    """The protocol's ``unseen`` list of one observation: each ``expected`` object (name ->
+    where it is believed) that is neither ``seen`` nor ``held``, with why
+    (:func:`why_unseen`), the others standing where they were seen, else where believed."""
+    others = {**expected, **seen}
+    return [{"name": name, "why": why_unseen(cam, views, name, at, others, table_z, height,
+                                              radius)}
+            for name, at in sorted(expected.items()) if name not in seen and name != held]
+
+
 #: A camera that sees everything in front of it (``Behaviour.frustum`` off).
 _UNBOUNDED = CameraModel(hfov_deg=360.0, vfov_deg=360.0, near_m=-math.inf, far_m=math.inf)
 

@@ -79,6 +79,29 @@ class Table:
         edge point of world point ``p``, by the closest-edge rule (:func:`closest_edge`)."""
         return closest_edge(self.width, self.depth, self.to_table(p))[2]
 
+    def partway(self, a: tuple[float, float], b: tuple[float, float],
+                fraction: float) -> dict[str, float]:
+        """The base pose ``fraction`` of the walk (:meth:`walk`) from stand ``a`` towards
+        stand ``b``, the shorter way round: as far from the table as ``a`` is, facing it."""
+        w, h = self.width, self.depth
+        per = 2 * (w + h)
+        ta = self.to_table(a)
+        _, edge_pt, arc_a = closest_edge(w, h, ta)
+        standoff = dist(ta, edge_pt)
+        d = math.remainder(self.perimeter_arc(b) - arc_a, per)
+        s = (arc_a + fraction * d) % per
+        if s < w:
+            pt, n = (s, 0.0), (0.0, -1.0)
+        elif s < w + h:
+            pt, n = (w, s - w), (1.0, 0.0)
+        elif s < 2 * w + h:
+            pt, n = (w - (s - w - h), h), (0.0, 1.0)
+        else:
+            pt, n = (0.0, h - (s - 2 * w - h)), (-1.0, 0.0)
+        x, y = self.to_world((pt[0] + standoff * n[0], pt[1] + standoff * n[1]))
+        return {"x": x, "y": y, "yaw": math.remainder(math.atan2(-n[1], -n[0]) + self.yaw,
+                                                     math.tau)}
+
     def walk(self, a: tuple[float, float], b: tuple[float, float]) -> float:
         """Distance the base drives around the table between two stand-off points."""
         per = 2 * (self.width + self.depth)
@@ -93,7 +116,6 @@ class World:
     objects: dict[str, list[float]]
     robot: dict[str, float]
     seed: int = 0
-    noise: float = 0.001
     holding: str | None = None
     #: Where the base truly is minus where it reports being (localisation error, m).
     base_error: tuple[float, float] = (0.0, 0.0)
@@ -135,28 +157,6 @@ class World:
             if self.free(p, clearance=c):
                 return p
         raise RuntimeError("no free spot on the table")
-
-    def observed(self, hide: set[str] | None = None,
-                 bias: dict[str | None, tuple[float, float]] | None = None
-                 ) -> list[ObservedObject]:
-        """Objects on the table with Gaussian position noise (sigma = ``noise``), as the
-        robot sees them: from where it believes it stands (off by ``base_error``), off by
-        ``bias`` (by name; ``None`` for every object), without the ``hide`` ones."""
-        out: list[ObservedObject] = []
-        biases = bias or {}
-        for name in sorted(self.objects):
-            if hide and name in hide:
-                continue
-            b = biases.get(name, biases.get(None, (0.0, 0.0)))
-            x, y = self.objects[name]
-            x += b[0] - self.base_error[0]
-            y += b[1] - self.base_error[1]
-            n = self.noise
-            out.append({
-                "name": name,
-                "position": [x + self.rng.gauss(0, n), y + self.rng.gauss(0, n)] if n else [x, y],
-            })
-        return out
 
     def reachable(self, p) -> bool:
         """A coarse reach test from the current base pose: in front, within arm's length."""

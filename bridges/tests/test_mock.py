@@ -27,7 +27,7 @@ def rig(tmp_path):
     def make(faults=None, objects=None, time_scale=0.01):
         w = World(table=Table(), radius=0.04,
                   objects=objects or {"a": [0.3, 0.2], "b": [0.9, 0.2]},
-                  robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963}, seed=1, noise=0.0)
+                  robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963}, seed=1)
         m = MockFetch(w, KEYS, [ep], Faults(faults or []), time_scale=time_scale)
         m.start()
         deadline = time.monotonic() + T
@@ -293,3 +293,54 @@ def test_the_dead_man_counts_executor_token_instances():
     assert m.executor_lost(time.monotonic()) is None, "the new instance is still up"
     m._on_executor_token(Sample(new, zenoh.SampleKind.DELETE))
     assert m.executor_lost(time.monotonic()) == "the executor's liveliness token is gone"
+
+
+def test_a_look_sees_what_the_head_camera_sees_and_says_why_not(rig):
+    """The mock has the robot's camera (``body``, ``perception``): from the middle of the
+    front edge, looking at the table's centre, an object in the near corner is outside the
+    field of view and said so; pointed at, it is seen."""
+    router, results, make = rig
+    objects = {"a": [0.45, 0.4], "b": [0.75, 0.4], "corner": [0.06, 0.06]}
+    m = make(objects=objects)
+    expect = [{"name": n, "position": p} for n, p in objects.items()]
+    o = P.check("observation", ask(router, KEYS.observe,
+                                   {"v": P.VERSION, "request_id": "x", "expect": expect}))
+    assert sorted(x["name"] for x in o["objects"]) == ["a", "b"]
+    assert o["unseen"] == [{"name": "corner", "why": "out_of_view"}]
+    for x in o["objects"]:
+        assert abs(x["position"][0] - objects[x["name"]][0]) < 0.01
+    o = P.check("observation", ask(router, KEYS.observe, {
+        "v": P.VERSION, "request_id": "y", "expect": expect, "look_at": [[0.06, 0.06]]}))
+    assert "corner" in [x["name"] for x in o["objects"]], o
+    assert m.head[0] > 0.5, "the head turned towards the corner (to the base's left)"
+
+
+def test_before_a_look_the_arm_leaves_the_cameras_view(rig):
+    """After a pick the arm ends over the table (the goal's retreat); a look with no goal
+    running first takes it to the carry pose (an object held), as the ROS bridge does."""
+    from rearrange_bridges.motion import CARRY
+
+    router, results, make = rig
+    m = make(objects={"a": [0.3, 0.2], "b": [0.6, 0.5]})
+    assert ask(router, KEYS.action_goal, goal(1, pick("a", [0.3, 0.2])))["accepted"]
+    assert result_for(results, 1)["outcome"]["status"] == "succeeded"
+    assert list(m.q.values()) == [0.0] * 8
+    o = P.check("observation", ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x"}))
+    assert list(m.q.values()) == CARRY
+    assert [x["name"] for x in o["objects"]] == ["b"] and o["holding"] == "a"
+
+
+def test_the_base_stops_inside_move_bases_tolerance_not_on_the_goal(rig):
+    router, results, make = rig
+    make()
+    ends = []
+    for gid, x in enumerate([0.3, 0.9, 0.3, 0.9], start=1):
+        assert ask(router, KEYS.action_goal, goal(gid, nav(x, -0.35)))["accepted"]
+        r = result_for(results, gid)
+        assert r["outcome"]["status"] == "succeeded"
+        p = truth(router)["robot"]
+        d = ((p["x"] - x) ** 2 + (p["y"] + 0.35) ** 2) ** 0.5
+        assert d <= 0.1 + 1e-9 and abs(p["yaw"] - 1.5707963) <= 0.1 + 1e-9, p
+        assert p["y"] <= -0.35 + 1e-12, "never nearer the table than the goal"
+        ends.append(d)
+    assert max(ends) > 1e-3, ends

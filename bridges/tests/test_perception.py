@@ -192,3 +192,30 @@ def test_the_clock_offset_is_the_largest_stamp_lead_and_refused_beyond_its_bound
     for t in (3.0, 4.0, 5.0, 6.0):
         c.add(t, t)
     assert c.offset() == pytest.approx(0.0)
+
+
+def test_a_detections_error_is_seeded_and_grows_with_range():
+    """Same seed, same detections; the error's spread follows ``CameraModel.sigma``: about
+    1 mm + 2 mm/m^2 x r^2 along the ray, 1 mm across it."""
+    import random
+
+    from rearrange_bridges.perception import Behaviour, detect
+
+    near, far = (0.6, 0.0, 1.1), (2.2, 0.0, 1.1)
+    tags = {"near": near, "far": far}
+
+    def errors(seed: int) -> dict[str, list[float]]:
+        rng = random.Random(seed)
+        out: dict[str, list[float]] = {"near": [], "far": []}
+        for _ in range(400):
+            dets, _ = detect(CAM, Behaviour(), LEVEL, tags, [], [], rng)
+            for d in dets:
+                out[d.name].append(d.position[0] - tags[d.name][0])
+        return out
+
+    a, b = errors(5), errors(5)
+    assert a == b
+    spread = {n: (sum(e * e for e in v) / len(v)) ** 0.5 for n, v in a.items()}
+    assert spread["near"] == pytest.approx(CAM.sigma(0.6), rel=0.2)
+    assert spread["far"] == pytest.approx(CAM.sigma(2.2), rel=0.2)
+    assert spread["far"] > 3 * spread["near"]

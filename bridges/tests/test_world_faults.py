@@ -32,18 +32,6 @@ def test_world_refuses_overlaps_and_off_table_objects():
               robot={"x": 0, "y": 0, "yaw": 0})
 
 
-def test_noise_is_seeded_and_small():
-    objs, _ = generate(5, 1, TABLE)
-    w1 = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0},
-               seed=3, noise=0.001)
-    w2 = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0},
-               seed=3, noise=0.001)
-    o1, o2 = w1.observed(), w2.observed()
-    assert o1 == o2
-    for o in o1:
-        assert dist(o["position"], objs[o["name"]]) < 0.006
-
-
 def test_free_spots_are_free_and_walks_go_round_the_edge():
     objs, _ = generate(10, 2, TABLE)
     w = World(table=TABLE, radius=0.04, objects=dict(objs), robot={"x": 0, "y": 0, "yaw": 0})
@@ -153,22 +141,18 @@ def test_bias_and_localisation_error_hold_for_good_and_fire_once():
     assert none.biases() == {} and none.localisation_error() == 0.0
 
 
-def test_the_world_is_seen_from_where_the_base_believes_it_stands():
+def test_aiming_at_what_the_base_believes_reaches_the_true_object():
     w = World(table=TABLE, radius=0.04, objects={"a": [1.0, 0.3]},
-              robot={"x": 0, "y": 0, "yaw": 0}, noise=0.0)
+              robot={"x": 0, "y": 0, "yaw": 0})
     w.base_error = (0.003, -0.002)
-    (o,) = w.observed(bias={None: (0.001, 0.0), "b": (0.5, 0.5)})
-    assert o["position"] == pytest.approx([1.0 - 0.003 + 0.001, 0.3 + 0.002])
-    # Aiming at what it sees (without the bias) reaches the true object.
     seen = [1.0 - 0.003, 0.3 + 0.002]
     assert w.true_point(seen) == pytest.approx([1.0, 0.3])
-    assert w.observed(hide={"a"}) == []
 
 
 def test_a_finger_comes_down_on_a_neighbour_on_the_finger_line_only():
     t = Table()
     w = World(table=t, radius=0.04, objects={"a": [0.6, 0.4], "b": [0.6, 0.49]},
-              robot={"x": 0, "y": 0, "yaw": 0}, noise=0.0)
+              robot={"x": 0, "y": 0, "yaw": 0})
     # yaw 0: the fingers open along y, where b stands 9 cm away.
     assert w.finger_hits([0.6, 0.4], 0.0, ignore="a") == "b"
     assert w.finger_hits([0.6, 0.4], math.pi, ignore="a") == "b", "the same line"
@@ -220,3 +204,20 @@ def test_random_faults_are_seeded_recorded_and_of_the_random_kinds():
     assert F.Faults().fired == [] and not F.Faults().nav_fails(5)
     with pytest.raises(F.ScenarioError):
         F.Faults(random_rate=1.5)
+
+
+def test_partway_along_a_walk_keeps_the_stand_off_and_faces_the_table():
+    t = Table()
+    a, b = (0.3, -0.35), (1.55, 0.4)  # the front edge to the right edge, round the corner
+    assert t.partway(a, b, 0.0) == pytest.approx({"x": 0.3, "y": -0.35, "yaw": math.pi / 2})
+    mid = t.partway(a, b, 0.5)
+    # Walk: 0.9 along the front, 0.4 up the right side: half is 0.65 along the front.
+    assert t.walk(a, b) == pytest.approx(1.3)
+    assert mid == pytest.approx({"x": 0.95, "y": -0.35, "yaw": math.pi / 2})
+    end = t.partway(a, b, 1.0)
+    assert (end["x"], end["y"]) == pytest.approx((1.55, 0.4))
+    assert abs(math.remainder(end["yaw"] - math.pi, math.tau)) < 1e-9, "facing the table"
+    # The shorter way round (0.5 m, not 3.5): 0.1 m left to the corner, 0.15 m up the left
+    # side, facing the table.
+    left = t.partway((0.1, -0.35), (-0.35, 0.4), 0.5)
+    assert left == pytest.approx({"x": -0.35, "y": 0.15, "yaw": 0.0})

@@ -26,7 +26,7 @@ from harness import TABLE, Stack, positions, wait_until
 from rearrange_bridges.world import dist, generate
 
 VICTIMS = ("executor", "bridge", "planner", "router")
-AT_GOAL = 0.01  # the executor's tolerances.at_goal (default)
+AT_GOAL = 0.030  # the executor's tolerances.at_goal (derived from its [noise] defaults)
 NOISE = 0.001  # the mock's perception noise (sigma, the harness's default)
 
 
@@ -109,8 +109,8 @@ def main() -> int:
             assert not extra, f"task {k}: objects nobody put there: {extra}"
             if final["state"] == "succeeded":
                 pos = positions(truth)
-                # At goal as the executor judges it: within tolerances.at_goal (1 cm) as
-                # seen, so within 1 cm + 3 sigma of perception noise in truth. Objects the
+                # At goal as the executor judges it: within tolerances.at_goal (3 cm) as
+                # seen, so within 3 cm + 3 sigma of perception noise in truth. Objects the
                 # executor placed are exact; one left (or dropped, or moved by a person)
                 # within the tolerance is counted apart.
                 d = {n: dist(pos[n], g) if n in pos else float("inf") for n, g in goals.items()}

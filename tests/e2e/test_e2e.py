@@ -359,8 +359,9 @@ def test_localisation_error_lands_objects_within_it(tmp_path):
     max_m = F.load(SCENARIOS / "localisation_error.json")[0]["max_m"]
     with Stack(tmp_path, n=8, seed=6, scenario="localisation_error") as s:
         final, truth = run_task(s)
-        # Objects land where the true base aims; the executor stops when, seen from its last
-        # stand, every object is within tolerances.at_goal (0.01) of its goal.
+        # Objects land where the true base aims, off by the base's error (at most max_m) each
+        # time; none of this scene's starts is within tolerances.at_goal of its goal, so
+        # every one was placed, and none was seen far enough off to be placed again.
         check_success(s, final, truth, tol=0.01 + 2 * max_m)
         assert truth["faults"] == ["localisation_error"]
         pos = positions(truth)

@@ -11,11 +11,20 @@ from conftest import RosStack
 from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
 from rearrange_bridges import protocol as P
 
+#: How close to its goal the executor holds an object to be (its tolerances.at_goal, from
+#: its [noise] defaults: a Fetch localised by AMCL and seeing tags, as this simulator
+#: models one): the simulator's truth is judged by it. An object is placed where the robot
+#: believes the goal is, so it lands off by the base estimate's error then (about 1 cm);
+#: seen from any other stand within this, it is not moved again.
+AT_GOAL = 0.030
 
-def at_goals(truth: dict, goals: dict, tol: float = 0.012) -> list[str]:
-    """Objects more than ``tol`` from their goal (the executor's 1 cm plus the noise)."""
+
+def at_goals(truth: dict, goals: dict, tol: float = AT_GOAL) -> list[str]:
+    """Objects more than ``tol`` from their goal in the simulator's truth."""
     pos = positions(truth)
-    return [n for n, g in goals.items() if n not in pos or dist(pos[n], g) > tol]
+    off = {n: dist(pos[n], g) for n, g in goals.items() if n in pos}
+    print(f"at_goals: worst {max(off.values(), default=0.0):.4f} m of {tol} m")
+    return [n for n, g in goals.items() if n not in pos or off[n] > tol]
 
 
 def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_path, master):
@@ -30,6 +39,9 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
+    # The robot believed itself where AMCL put it, not where it was.
+    est, real = truth["estimate"], truth["robot"]
+    assert 0 < dist([est["x"], est["y"]], [real["x"], real["y"]]) < 0.05, truth
     picks = [e for e in events(st.entries())
              if e["step"] == "pick" and e["phase"] == {"phase": "succeeded"}]
     assert len(picks) >= 12

@@ -15,9 +15,9 @@ import geometry_msgs.msg
 import pytest
 import rospy
 from harness import free_port
+from rearrange_bridges.fk import Chain, yaw_of, yaw_quaternion
 from rearrange_bridges.ros import config as C
 from rearrange_bridges.ros import msgs
-from rearrange_bridges.ros.fk import Chain, yaw_of, yaw_quaternion
 from rearrange_bridges.ros.master import master_down, proxy, wait_for_master
 
 # The published sums of control_msgs 1.5 (Noetic), written out here rather than read from
@@ -320,64 +320,6 @@ def test_the_settling_wait_follows_the_measured_rate_within_bounds():
     assert slow.settle_s() == StateRate.MAX_S
 
 
-def _sim(objects: dict, q: list[float] | None = None):
-    """A simulator (no master needed) with the head pointed at the table centre from the
-    middle of the front edge."""
-    from rearrange_bridges import motion as M
-    from rearrange_bridges.perception import Behaviour
-    from rearrange_bridges.ros.sim import FetchSim
-    from rearrange_bridges.world import Table, World
-
-    robot = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
-    w = World(table=Table(), radius=0.04, objects=objects, robot=robot)
-    sim = FetchSim(w, [], perception=Behaviour(noise=False))
-    sim.head = [0.0, math.atan2(1.1 - 0.72, 0.75)]
-    if q is not None:
-        sim.q = dict(zip(M.JOINT_VELOCITY, q, strict=True))
-    return sim
-
-
-def _why(sim) -> dict:
-    import random
-
-    from rearrange_bridges import perception as V
-    from rearrange_bridges.ros.sim import ARM_RADIUS
-
-    pose, tags, bodies, arm, _ = sim._view()
-    _, seen = V.detect(sim.camera_model, sim.perception, pose, tags, bodies, arm,
-                       random.Random(0), ARM_RADIUS)
-    return {s.name: s.why for s in seen}
-
-
-#: An arm stretched out over the table in front of the base, the gripper 0.6 m up.
-REACHING = [0.3, 0.0, 0.6, 0.0, -0.6, 0.0, 1.2, 0.0]
-
-
-def test_the_simulated_camera_sees_past_a_tucked_arm_not_past_one_over_the_table():
-    objects = {"ahead": [0.6, 0.5], "left": [0.3, 0.6], "corner": [0.05, 0.05]}
-    tucked = _why(_sim(objects))
-    assert tucked["ahead"] is None and tucked["left"] is None
-    assert tucked["corner"] == "outside the horizontal field of view"
-    reaching = _why(_sim(objects, REACHING))
-    assert reaching["ahead"] == "hidden by the arm", reaching
-    assert reaching["left"] is None
-
-
-def test_the_camera_frame_is_the_urdfs_optical_frame_looking_where_the_head_points():
-    """The optical frame's z axis is the camera's axis: with the head pointed at a point, that
-    point lies near the axis (the head's pan and tilt are solved from the base centre, the
-    camera sits a few centimetres off it)."""
-    from rearrange_bridges import perception as V
-
-    sim = _sim({})
-    pose, _, _, _, optical = sim._view()
-    z, x, y = V.in_camera(pose, (0.6, 0.4, 0.72))
-    assert z > 0.5 and abs(math.degrees(math.atan2(x, z))) < 3
-    assert abs(math.degrees(math.atan2(y, z))) < 6
-    # The optical frame's own z axis (its third column) is the camera's forward axis.
-    assert [optical[i][2] for i in range(3)] == pytest.approx(list(pose.forward))
-
-
 def test_the_shipped_detector_config_matches_the_bridges_objects():
     from pathlib import Path
 
@@ -395,23 +337,3 @@ def test_the_shipped_detector_config_matches_the_bridges_objects():
     from rearrange_bridges.ros.sim import TAG_SIZE
 
     assert {t["size"] for t in tags} == {TAG_SIZE}
-
-
-def test_move_base_stops_inside_its_tolerance_never_nearer_the_table():
-    """fetch_navigation's xy_goal_tolerance 0.1 m and yaw_goal_tolerance 0.1 rad: the base
-    stops anywhere inside them, along the edge either way, across it only outward."""
-    sim = _sim({})
-    goal = (0.6, -0.35, math.pi / 2)  # the middle of the front edge, facing the table
-    offs = []
-    for _ in range(400):
-        a = sim._arrival((1.8, -0.35), *goal)
-        d = math.hypot(a["x"] - goal[0], a["y"] - goal[1])
-        assert d <= 0.1 + 1e-9 and abs(math.remainder(a["yaw"] - goal[2], math.tau)) <= 0.1
-        assert a["y"] <= goal[1] + 1e-12, "nearer the table than the goal"
-        offs.append(a["x"] - goal[0])
-    assert min(offs) < -0.05 and max(offs) > 0.05, "either way along the edge"
-    # Already within tolerance: a turn in place.
-    a = sim._arrival((0.65, -0.35), *goal)
-    assert (a["x"], a["y"]) == (0.65, -0.35)
-    sim.arrival = (0.0, 0.0)
-    assert sim._arrival((1.8, -0.35), *goal) == {"x": 0.6, "y": -0.35, "yaw": goal[2]}

@@ -12,8 +12,22 @@ import os
 import sys
 
 from .. import lifecycle
+from ..body import Localiser
 from ..perception import Behaviour
 from ..world import Table, World
+
+
+def localiser(sigmas: list[float] | None) -> Localiser:
+    """AMCL's error as ``--localisation`` gives it; ``0 0`` is an exact estimate (no drift
+    either)."""
+    if sigmas is None:
+        return Localiser()
+    xy, yaw = sigmas
+    if xy < 0 or yaw < 0:
+        raise ValueError(f"--localisation must be >= 0, got {xy} {yaw}")
+    if xy == 0 and yaw == 0:
+        return Localiser(0.0, 0.0, 0.0, 0.0, 0.0)
+    return Localiser(sigma_xy=xy, sigma_yaw=yaw)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -38,6 +52,10 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--arrival", type=float, nargs=2, metavar=("XY_M", "YAW_RAD"),
                    default=None, help="move_base's goal tolerance: the base stops anywhere "
                    "inside it (default the Fetch's 0.1 m, 0.1 rad; 0 0 arrives on the goal)")
+    s.add_argument("--localisation", type=float, nargs=2, metavar=("SIGMA_XY_M", "SIGMA_YAW_RAD"),
+                   default=None, help="AMCL's error after an update, 1 sigma per axis and in "
+                   "yaw (default body.Localiser's 0.005 m, 0.005 rad; 0 0 with no odometry "
+                   "drift: the estimate is the truth)")
     s.add_argument("--clock-offset", type=float, default=0.0,
                    help="the robot's clock minus the host's (s): every stamp it publishes")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
@@ -97,7 +115,8 @@ def main(argv: list[str] | None = None) -> None:
             sim = FetchSim(world, faults, time_scale=a.time_scale, truth_file=a.truth,
                            perception=behaviour, tags=tags, clock_offset_s=a.clock_offset,
                            arrival=((a.arrival[0], a.arrival[1]) if a.arrival else
-                                    (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)))
+                                    (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)),
+                           localiser=localiser(a.localisation))
         except (OSError, ValueError, KeyError, TypeError) as e:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)

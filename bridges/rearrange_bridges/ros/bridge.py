@@ -52,7 +52,7 @@ import os
 import threading
 import time
 from collections import deque
-from typing import Any
+from typing import Any, cast
 
 import actionlib
 import genpy.dynamic
@@ -68,11 +68,11 @@ from trajectory_msgs.msg import JointTrajectoryPoint
 from .. import motion as M
 from .. import perception as V
 from .. import protocol as P
+from ..fk import Chain, Mat, apply, from_quaternion, yaw_of, yaw_quaternion
 from ..robot_server import RobotServer, Scene, failed
 from . import master, msgs, runstop
 from .clock import ClockOffset
 from .config import Config, ConfigError
-from .fk import Chain, Mat, apply, from_quaternion, yaw_of, yaw_quaternion
 
 VERSION = "0.1.0"
 READY_EVERY_S = 0.5
@@ -372,17 +372,10 @@ class RosFetch(RobotServer):
             return None  # no image: unanswered, the executor times out and says so
         objects: list[P.ObservedObject] = [{"name": n, "position": p}
                                            for n, p in sorted(seen.items())]
-        unseen: list[P.Unseen] = []
         expected = {o["name"]: o["position"] for o in ask.get("expect", [])}
-        # Where each object stands, as best known: seen now, else believed.
-        others = {**expected, **seen}
-        for name, at in sorted(expected.items()):
-            if name in seen or name == self.held:
-                continue
-            unseen.append({"name": name, "why": V.why_unseen(
-                self.camera_model, views, name, at, others, table_z=z,
-                height=per.object_height, radius=per.object_radius)})
-        return _pose2(base), objects, unseen
+        unseen = V.unseen_of(self.camera_model, views, expected, seen, self.held, table_z=z,
+                             height=per.object_height, radius=per.object_radius)
+        return _pose2(base), objects, cast(list[P.Unseen], unseen)
 
     def _image_at(self, point: tuple[float, float, float]) -> Any:
         """The head pointed at ``point``, the first detection array captured once it is at

@@ -72,8 +72,7 @@ class Arm:
     velocity_scale: float = 0.5
     tuck: list[float] = field(default_factory=lambda: list(M.TUCK))
     #: Where the arm is carried with an object in the gripper while the base moves.
-    carry: list[float] = field(
-        default_factory=lambda: [0.30, 1.32, 0.70, 0.0, -2.0, 0.0, -0.57, 0.0])
+    carry: list[float] = field(default_factory=lambda: list(M.CARRY))
     #: Where the arm goes, empty-handed, before a look, out of the head camera's view
     #: ([] = the tuck pose); with an object in the gripper it goes to ``carry``.
     observe: list[float] = field(default_factory=list)

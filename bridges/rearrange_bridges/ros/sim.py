@@ -67,37 +67,35 @@ from move_base_msgs.msg import MoveBaseAction, MoveBaseResult
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool, String
 
+from .. import body as B
 from .. import motion as M
 from .. import perception as V
-from ..world import World, closest_edge, dist, write_atomically
-from . import msgs
-from .fk import (
+from ..fk import (
     Chain,
     Mat,
     compose,
     from_quaternion,
     inverse,
-    planar,
     quaternion,
     yaw_of,
     yaw_quaternion,
 )
+from ..world import World, dist, write_atomically
+from . import msgs
 
 TF_HZ = 20.0
 JOINT_STATE_HZ = 50.0
 #: The head camera's frame rate (fetch-robot.md: VGA RGB-D at 15 Hz): one detection array
 #: per image.
 CAMERA_HZ = 15.0
-OPTICAL_FRAME = "head_camera_rgb_optical_frame"
+OPTICAL_FRAME = B.OPTICAL_FRAME
 #: The printed tags' side (m), as the detector configuration gives it.
 TAG_SIZE = 0.04
-#: The arm's links as capsules of this radius around the chain from the shoulder on (m).
-ARM_RADIUS = 0.06
 #: How close the gripper frame must come to an object's top for the fingers to hold it (m).
 GRASP_XY = 0.015
 GRASP_Z = 0.02
 FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
-HEAD_JOINTS = ["head_pan_joint", "head_tilt_joint"]
+HEAD_JOINTS = list(B.HEAD_JOINTS)
 FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_view", "runstop",
                "software_runstop", "controller_rejects", "tolerance_aborts"}
 #: Every fault names the goal it comes at; these kinds also need these fields.
@@ -110,10 +108,13 @@ RATE_KINDS = {"move_base_aborts", "tolerance_aborts"}
 #: trajectory's end it waits for the arm to come within it (follow_joint_trajectory.cpp).
 DEFAULT_GOAL_TOLERANCE = 0.02
 TOLERANCE_WAIT_S = 0.6
-#: move_base's goal tolerance (fetch_navigation's move_base.yaml: xy_goal_tolerance,
-#: yaw_goal_tolerance): it declares success anywhere inside it.
-XY_GOAL_TOLERANCE = 0.1
-YAW_GOAL_TOLERANCE = 0.1
+XY_GOAL_TOLERANCE = B.XY_GOAL_TOLERANCE
+YAW_GOAL_TOLERANCE = B.YAW_GOAL_TOLERANCE
+#: A blocked move_base goal: the local planner's patience before the recovery behaviours
+#: (fetch_navigation's move_base.yaml: controller_patience), and the recovery behaviours'
+#: full turns in place (move_base's defaults: two rotate_recovery), after which it aborts.
+CONTROLLER_PATIENCE_S = 15.0
+RECOVERY_TURNS = 2
 #: How often /robot_state and /software_runstop_enabled are published (Hz).
 STATE_HZ = 10.0
 #: How long after a run-stop's press (or release) the robot state says so (s): one period,
@@ -157,8 +158,12 @@ class FetchSim:
                  truth_file: str | None = None, perception: V.Behaviour | None = None,
                  tags: dict[str, int] | None = None, camera: V.CameraModel | None = None,
                  clock_offset_s: float = 0.0,
-                 arrival: tuple[float, float] = (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)):
+                 arrival: tuple[float, float] = (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE),
+                 localiser: B.Localiser | None = None):
         self.world = world
+        #: Where the robot believes its base is (odometry and AMCL's jumps): what TF says.
+        self.localiser = localiser or B.Localiser()
+        self.localiser.start(world.robot)
         #: move_base's goal tolerance (xy m, yaw rad): where in it the base stops is drawn
         #: (seeded); (0, 0) arrives on the goal.
         self.arrival = arrival
@@ -179,6 +184,7 @@ class FetchSim:
         self.rng = random.Random(f"camera-{world.seed}")
         self.nav_rng = random.Random(f"navigation-{world.seed}")
         self.arm_rng = random.Random(f"arm-{world.seed}")
+        self.loc_rng = random.Random(f"localisation-{world.seed}")
         # The truth is also written here (atomically) at every change, for tests that are
         # not ROS nodes themselves (rospy allows one master per process).
         self.truth_file = truth_file
@@ -186,8 +192,8 @@ class FetchSim:
         self.fired: list[str] = []
         self.time_scale = time_scale
         self.object_height = object_height
-        self.chain = chain or Chain.fetch()
-        self.camera_chain = Chain.fetch(tip=OPTICAL_FRAME)
+        self.body = B.Body(chain)
+        self.chain = self.body.chain
         self.lock = threading.RLock()
         # Detection arrays captured and not yet published: (due, stamp, detections), in order.
         self.pending: deque[tuple[float, Any, list[tuple[V.Detection, Mat]]]] = deque()
@@ -321,45 +327,19 @@ class FetchSim:
         r.x, r.y, r.z, r.w = quaternion(m)
         return t
 
-    def _head_q(self) -> dict[str, float]:
-        """The joints the camera hangs from (the torso's and the head's), lock held."""
-        return {**self.q, HEAD_JOINTS[0]: self.head[0], HEAD_JOINTS[1]: self.head[1]}
-
     def _broadcast(self) -> None:
-        """The base's frames, as its localiser and base driver would:
-        ``map -> odom -> base_link``."""
+        """The base's frames, as AMCL and the base driver publish them: ``map -> odom``
+        (corrected in jumps) and ``odom -> base_link`` (wheel odometry, drifting)."""
         now = self._now()
         with self.lock:
-            r = dict(self.world.robot)
-        ts = [self._transform("map", "odom", 0.0, 0.0, 0.0, 0.0, now),
-              self._transform("odom", "base_link", r["x"], r["y"], 0.0, r["yaw"], now)]
+            mo = self.localiser.map_odom
+            ob = self.localiser.odom
+        assert ob is not None
+        ts = [self._transform("map", "odom", mo[0], mo[1], 0.0, mo[2], now),
+              self._transform("odom", "base_link", ob[0], ob[1], 0.0, ob[2], now)]
         self.tf.sendTransform(ts)
 
     # -- the head camera and its tag detector ----------------------------------------------
-
-    def _view(self) -> tuple[V.CameraPose, dict[str, V.Vec3], list[V.Cylinder], list[V.Vec3],
-                             Mat]:
-        """What one image sees, lock held: the camera's pose, each visible tag's point on top
-        of its object, the objects' bodies (and the held one's), the arm's polyline, all in
-        ``map``, and the optical frame's pose there."""
-        r = self.world.robot
-        base = planar(r["x"], r["y"], r["yaw"])
-        optical = compose(base, self.camera_chain.tip(self._head_q()))
-        pose = V.CameraPose.of_optical_frame(optical)
-        z0 = self.world.table.height
-        top = z0 + self.object_height
-        rad = self.world.radius
-        tags = {n: (p[0], p[1], top) for n, p in self.world.objects.items()
-                if n not in self.hidden}
-        bodies = [V.Cylinder(n, p[0], p[1], rad, z0, top) for n, p in self.world.objects.items()]
-        # The arm from the shoulder to the gripper (the torso below the camera cannot hide
-        # the table from it).
-        arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
-        if self.world.holding is not None:
-            gx, gy, gz = arm[-1]
-            bodies.append(V.Cylinder(self.world.holding, gx, gy, rad, gz - self.object_height,
-                                     gz))
-        return pose, tags, bodies, arm, optical
 
     def _capture(self) -> None:
         """One image: its detections (none while the head moves, if blurred images are
@@ -374,10 +354,11 @@ class FetchSim:
                     log(f"{name} back in view")
             dets: list[tuple[V.Detection, Mat]] = []
             if not (self.head_moving and b.blind_while_head_moves):
-                pose, tags, bodies, arm, optical = self._view()
-                seen, _ = V.detect(self.camera_model, b, pose, tags, bodies, arm, self.rng,
-                                   ARM_RADIUS)
-                dets = [(d, optical) for d in seen]
+                v = self.body.view(self.world, self.q, self.head, self.object_height,
+                                   self.hidden)
+                seen, _ = V.detect(self.camera_model, b, v.camera, v.tags, v.bodies, v.arm,
+                                   self.rng, B.ARM_RADIUS)
+                dets = [(d, v.optical) for d in seen]
             lo, hi = b.latency_s
             due = wall + self.rng.uniform(lo, hi) * self.time_scale
             # A detector works through its images in order.
@@ -427,7 +408,7 @@ class FetchSim:
         with self.lock:
             m.name = [*self.q, *FINGER_JOINTS, *HEAD_JOINTS]
             m.position = [*self.q.values(), self.fingers, self.fingers, *self.head]
-            camera = self.camera_chain.tip(self._head_q())
+            camera = self.body.camera_in_base(self.q, self.head)
         self.tf.sendTransform([self._stamped("base_link", OPTICAL_FRAME, camera,
                                              m.header.stamp)])
         self.joint_pub.publish(m)
@@ -448,7 +429,10 @@ class FetchSim:
     def _publish_truth(self) -> None:
         with self.lock:
             r = self.world.robot
+            e = self.localiser.estimate()
             msg = {"robot": {"x": r["x"], "y": r["y"], "yaw": r["yaw"]},
+                   # Where the robot believes it is (map -> base_link on TF).
+                   "estimate": {"x": e[0], "y": e[1], "yaw": e[2]},
                    "objects": self.world.truth(), "holding": self.world.holding,
                    "faults": list(self.fired), "runstopped": self.stopped_by is not None,
                    # Goals each server has taken so far: what the robot was asked to do.
@@ -503,43 +487,42 @@ class FetchSim:
         if goal.target_pose.header.frame_id != "map":
             self.nav.set_aborted(MoveBaseResult(), f"goal in {goal.target_pose.header.frame_id}")
             return
-        took = M.base_time(self.world.table.walk(here, (p.position.x, p.position.y)) + 0.2, turn)
-        if not self._drive(took / 2, self.nav.is_preempt_requested):
-            return self._nav_stopped()
+        walk = self.world.table.walk(here, (p.position.x, p.position.y))
+        took = M.base_time(walk + 0.2, turn)
         if aborts:
+            # Blocked partway: the base stops there, the local planner gives up after its
+            # patience, the recovery behaviours turn the base round in place twice, and
+            # move_base aborts with the base where it stopped.
+            frac = self.nav_rng.uniform(0.2, 0.8)
+            if not self._drive(took * frac, self.nav.is_preempt_requested):
+                return self._nav_stopped()
+            with self.lock:
+                old = dict(self.world.robot)
+                self.world.robot = self.world.table.partway(here, (p.position.x, p.position.y),
+                                                            frac)
+                self.localiser.moved(old, self.world.robot, walk * frac, self.loc_rng)
+            self._broadcast()
+            self._publish_truth()
+            spin = RECOVERY_TURNS * math.tau
+            if not self._drive(CONTROLLER_PATIENCE_S + spin / M.BASE_TURN,
+                               self.nav.is_preempt_requested):
+                return self._nav_stopped()
+            with self.lock:
+                stood = dict(self.world.robot)
+                self.localiser.moved(stood, stood, 0.0, self.loc_rng, turned_rad=spin)
+            self._broadcast()
             self.nav.set_aborted(MoveBaseResult(), "the path is blocked (injected)")
             return
-        if not self._drive(took / 2, self.nav.is_preempt_requested):
+        if not self._drive(took, self.nav.is_preempt_requested):
             return self._nav_stopped()
         with self.lock:
-            self.world.robot = self._arrival(here, p.position.x, p.position.y,
-                                             yaw_of(p.orientation))
+            old = dict(self.world.robot)
+            self.world.robot = B.arrival(self.world, here, p.position.x, p.position.y,
+                                         yaw_of(p.orientation), self.arrival, self.nav_rng)
+            self.localiser.moved(old, self.world.robot, walk, self.loc_rng)
         self._broadcast()  # the new pose on TF before the goal ends, as a localiser would
         self._publish_truth()
         self.nav.set_succeeded(MoveBaseResult())
-
-    def _arrival(self, here: tuple[float, float], x: float, y: float,
-                 yaw: float) -> dict[str, float]:
-        """Where move_base stops for a goal at ``(x, y, yaw)``: anywhere inside its goal
-        tolerance (``arrival``), not on the goal. Along the table's edge the error is either
-        way; across it, only away from the table (the local planner keeps the inflated
-        costmap's distance from it). A goal already within tolerance is a turn in place."""
-        xy, yaw_tol = self.arrival
-        if dist(here, (x, y)) <= xy:
-            x, y = here
-        elif xy > 0:
-            t = self.world.table
-            edge, _, _ = closest_edge(t.width, t.depth, t.to_table((x, y)))
-            tx, ty = {"bottom": (1, 0), "top": (1, 0), "left": (0, 1), "right": (0, 1)}[edge]
-            nx, ny = {"bottom": (0, -1), "top": (0, 1), "left": (-1, 0), "right": (1, 0)}[edge]
-            along = self.nav_rng.uniform(-xy, xy)
-            out = self.nav_rng.uniform(0.0, xy / 3)
-            k = min(1.0, xy / max(math.hypot(along, out), 1e-12))
-            c, s_ = math.cos(t.yaw), math.sin(t.yaw)
-            dx, dy = k * (along * tx + out * nx), k * (along * ty + out * ny)
-            x, y = x + c * dx - s_ * dy, y + s_ * dx + c * dy
-        yaw = math.remainder(yaw + self.nav_rng.uniform(-yaw_tol, yaw_tol), math.tau)
-        return {"x": x, "y": y, "yaw": yaw}
 
     def _nav_stopped(self) -> None:
         self.nav.set_preempted(MoveBaseResult(), "cancelled")
@@ -705,18 +688,14 @@ class FetchSim:
     def _point_head(self, goal: Any) -> None:
         p = goal.target.point
         with self.lock:
-            r = self.world.robot
-            dx, dy = p.x - r["x"], p.y - r["y"]
-            pan = math.remainder(math.atan2(dy, dx) - r["yaw"], math.tau)
-            tilt = math.atan2(1.1 - p.z, math.hypot(dx, dy))
-        with self.lock:
+            aim = B.aim_head(self.world.robot, (p.x, p.y, p.z))
             self.head_moving = True
         try:
-            if not self._wait(0.3, self.head_server.is_preempt_requested):
+            if not self._wait(B.POINT_HEAD_S, self.head_server.is_preempt_requested):
                 self.head_server.set_preempted(msgs.PointHeadResult())
                 return
             with self.lock:
-                self.head = [max(-1.57, min(1.57, pan)), max(-0.76, min(1.45, tilt))]
+                self.head = aim
         finally:
             with self.lock:
                 self.head_moving = False
