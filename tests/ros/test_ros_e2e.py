@@ -39,6 +39,11 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
+    # Every grasp ended as robot_controllers' gripper ends one on an object: stalled, not at
+    # the commanded gap, and at the effort asked for.
+    grasps = bag_gripper_results(st.bag)
+    held = [r for r in grasps if r.stalled]
+    assert len(held) >= 12 and all(not r.reached_goal and r.effort == 60.0 for r in held), grasps
     # The robot believed itself where AMCL put it, not where it was.
     est, real = truth["estimate"], truth["robot"]
     assert 0 < dist([est["x"], est["y"]], [real["x"], real["y"]]) < 0.05, truth
@@ -121,6 +126,15 @@ def expected_ros_goals(entries: list[dict]) -> list[tuple[str, object]]:
             if e["msg"]["goal_id"] in missed:
                 out.append(("gripper", Gripper().open_position))
     return out
+
+
+def bag_gripper_results(bag_path) -> list:
+    """The gripper controller's results in the bag, in order."""
+    import rosbag
+
+    with rosbag.Bag(str(bag_path)) as bag:
+        return [m.result for topic, m, _ in bag.read_messages()
+                if topic.startswith("/gripper_controller/") and topic.endswith("/result")]
 
 
 def bag_goals(bag_path) -> list[tuple[str, object]]:

@@ -115,6 +115,8 @@ class RosFetch(RobotServer):
         self.joints: dict[str, float] = {}
         self.joints_at = 0.0
         self.joints_stamp: Any = None
+        # When a joint state last carried the finger joints (they may come on their own).
+        self.fingers_at = 0.0
         # The robot's clock minus this computer's, from the joint states' stamps.
         self.clock = ClockOffset()
         # The detector's latest arrays (one per image), and tag ids already said unknown.
@@ -211,8 +213,15 @@ class RosFetch(RobotServer):
         with self.lock:
             for n, q in zip(m.name, m.position, strict=False):
                 self.joints[n] = q
-            self.joints_at = time.monotonic()
-            self.joints_stamp = m.header.stamp
+            # Arm and head states apart from finger-only ones: a stamp at which the head was
+            # at rest must come from a message that says where the head is.
+            now = time.monotonic()
+            fingers = self.cfg.gripper.finger_joints
+            if any(n not in fingers for n in m.name):
+                self.joints_at = now
+                self.joints_stamp = m.header.stamp
+            if any(n in fingers for n in m.name):
+                self.fingers_at = now
             self.clock.add(m.header.stamp.to_sec(), rospy.get_time())
             if not self.held_checked and all(j in self.joints
                                              for j in self.cfg.gripper.finger_joints):
@@ -592,6 +601,19 @@ class RosFetch(RobotServer):
         with self.lock:
             return sum(self.joints.get(j, 0.0) for j in self.cfg.gripper.finger_joints)
 
+    def _fresh_fingers(self, after: float) -> bool:
+        """Waits (bounded) for the second joint state carrying the finger joints received
+        after ``after``; whether it came."""
+        deadline = time.monotonic() + 1.0
+        seen, last = 0, after
+        while time.monotonic() < deadline and seen < 2:
+            with self.lock:
+                if self.fingers_at > last:
+                    seen += 1
+                    last = self.fingers_at
+            time.sleep(0.002)
+        return seen >= 2
+
     def _fresh_joints(self, after: float) -> Any:
         """Waits (bounded) for the second joint state received after ``after`` (the first
         may have been on its way already); its stamp, or None if none came."""
@@ -652,8 +674,10 @@ class RosFetch(RobotServer):
         if (early := self._gripper(gid, arm["gripper"]["position"], arm["gripper"]["max_effort"],
                                    "closing")) is not None:
             return early
-        # The fingers as they are now the gripper says it is done, not as they were before.
-        self._fresh_joints(time.monotonic())
+        # The fingers as they are now the gripper says it is done, not as they were before:
+        # a joint state that carries them (they may come in messages of their own).
+        if not self._fresh_fingers(time.monotonic()):
+            self.log("no finger joint state after closing: judging the grasp by the last one")
         gap = self._gap()
         if gap < g.missed_below:
             self.log(f"grasp of {obj} missed: the fingers closed to {gap:.4f} m")

@@ -95,6 +95,16 @@ TAG_SIZE = 0.04
 GRASP_XY = 0.015
 GRASP_Z = 0.02
 FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
+#: The gripper controller (robot_controllers' ParallelGripperController): a goal whose gap
+#: the fingers come within GRIPPER_REACHED of succeeds with reached_goal; fingers that have
+#: moved less than GRIPPER_STILL for GRIPPER_STALL_S (an object between them) succeed with
+#: stalled; the effort is the goal's, or GRIPPER_MAX_EFFORT when it is <= 0 or above it;
+#: the gap is clamped to [0, GRIPPER_MAX_POSITION].
+GRIPPER_REACHED = 0.002
+GRIPPER_STILL = 0.005
+GRIPPER_STALL_S = 2.0
+GRIPPER_MAX_EFFORT = 100.0
+GRIPPER_MAX_POSITION = 0.1
 HEAD_JOINTS = list(B.HEAD_JOINTS)
 FAULT_KINDS = {"move_base_aborts", "gripper_misses", "object_moved", "out_of_view", "runstop",
                "software_runstop", "controller_rejects", "tolerance_aborts"}
@@ -406,12 +416,20 @@ class FetchSim:
         m = JointState()
         m.header.stamp = self._now()
         with self.lock:
-            m.name = [*self.q, *FINGER_JOINTS, *HEAD_JOINTS]
-            m.position = [*self.q.values(), self.fingers, self.fingers, *self.head]
+            m.name = [*self.q, *HEAD_JOINTS]
+            m.position = [*self.q.values(), *self.head]
             camera = self.body.camera_in_base(self.q, self.head)
+            fingers = self.fingers
         self.tf.sendTransform([self._stamped("base_link", OPTICAL_FRAME, camera,
                                              m.header.stamp)])
         self.joint_pub.publish(m)
+        # The gripper's fingers come in messages of their own (its controller publishes
+        # them apart from the arm's), after the arm's.
+        f = JointState()
+        f.header.stamp = self._now()
+        f.name = list(FINGER_JOINTS)
+        f.position = [fingers, fingers]
+        self.joint_pub.publish(f)
 
     def _robot_state(self) -> None:
         kind = self._reported()
@@ -640,7 +658,10 @@ class FetchSim:
         return r["x"] + c * x - s * y, r["y"] + s * x + c * y, z
 
     def _grip(self, goal: Any) -> None:
-        target = goal.command.position
+        target = min(max(goal.command.position, 0.0), GRIPPER_MAX_POSITION)
+        effort = goal.command.max_effort
+        if effort <= 0.0 or effort > GRIPPER_MAX_EFFORT:
+            effort = GRIPPER_MAX_EFFORT
         result = msgs.GripperCommandResult()
         with self.lock:
             closing = target < 2 * self.fingers
@@ -681,8 +702,16 @@ class FetchSim:
                 self.fingers = target / 2
                 result.stalled, result.reached_goal = False, True
             result.position = 2 * self.fingers
-            result.effort = goal.command.max_effort if result.stalled else 0.0
+            result.effort = effort if result.stalled else 0.0
         self._publish_truth()
+        if result.stalled and not self._wait(GRIPPER_STALL_S,
+                                             self.gripper.is_preempt_requested):
+            # Stopped before the stall was declared: the fingers hold what they hold.
+            if self.gripper.is_preempt_requested():
+                self.gripper.set_preempted(result, "cancelled")
+            else:
+                self.gripper.set_aborted(result, "run-stop pressed")
+            return
         self.gripper.set_succeeded(result)
 
     def _point_head(self, goal: Any) -> None:
