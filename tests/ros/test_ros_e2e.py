@@ -39,6 +39,15 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
+    # Every arm goal carried velocities (the controller follows cubics, not linear steps)
+    # and ended at rest.
+    import rosbag
+
+    with rosbag.Bag(str(st.bag)) as bag:
+        arm = [m.goal.trajectory for topic, m, _ in bag.read_messages()
+               if topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal")]
+    assert arm and all(len(p.velocities) == 8 for tr in arm for p in tr.points)
+    assert all(list(tr.points[-1].velocities) == [0.0] * 8 for tr in arm)
     # Every grasp ended as robot_controllers' gripper ends one on an object: stalled, not at
     # the commanded gap, and at the effort asked for.
     grasps = bag_gripper_results(st.bag)

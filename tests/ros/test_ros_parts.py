@@ -137,6 +137,8 @@ def test_the_config_defaults_are_a_fetchs_names():
     ("objects = { o0 = 0 }\nspeed = 1\n", "unknown key speed"),
     ("objects = { o0 = 0 }\n[arm]\nvelocity = 1\n", "unknown key arm.velocity"),
     ("objects = { o0 = 0 }\n[arm]\nvelocity_scale = 2.0\n", "velocity_scale"),
+    # 0.7 of the shoulder lift's URDF 1.454 rad/s is past MoveIt's 1.0.
+    ("objects = { o0 = 0 }\n[arm]\nvelocity_scale = 0.7\n", "faster than the Fetch's MoveIt"),
     ("objects = { o0 = 0 }\n[arm]\ntuck = [0.0]\n", "arm.tuck has 1 positions"),
     ("objects = { o0 = 0 }\ndeadman_s = 'soon'\n", "deadman_s must be a number"),
     ("objects = { o0 = 'tag_0' }\n", "objects.o0 must be a int"),
@@ -206,7 +208,7 @@ def test_the_bridge_refuses_a_bad_config_before_touching_ros(tmp_path):
     p = subprocess.run([sys.executable, "-m", "rearrange_bridges.ros", "bridge", "--config",
                         str(cfg)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2
-    assert "arm.velocity_scale must be in (0, 1]" in p.stderr and str(cfg) in p.stderr
+    assert "arm.velocity_scale must be in (0, 0.688]" in p.stderr and str(cfg) in p.stderr
 
 
 def test_the_timing_rules_velocities_are_the_urdfs():

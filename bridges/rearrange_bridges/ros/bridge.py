@@ -6,9 +6,11 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
   success, ABORTED ``navigation_failed``, REJECTED ``controller_failed``, PREEMPTED by our
   cancel ``cancelled``.
 * **pick / place**: the executor's joint waypoints as ``control_msgs/FollowJointTrajectory``
-  goals, one per phase (pre-grasp, descent, retreat), each point's ``time_from_start`` timed
-  from the current joint state by the protocol's timing rule at ``arm.velocity_scale`` of the
-  URDF velocity limits (``motion.segment_times``); the gripper by ``GripperCommand`` with the
+  goals, one per phase (pre-grasp, descent, retreat), each point with velocities from a
+  timing law that starts from the protocol's timing rule at ``arm.velocity_scale`` of the
+  URDF velocity limits and keeps the cubics the controller follows within that scale of the
+  Fetch's MoveIt velocity and acceleration limits (``motion.timed_trajectory``), from rest
+  at the current joint state to rest at the last point; the gripper by ``GripperCommand`` with the
   motion's position and max effort. A grasp is judged from the finger joints in
   ``/joint_states``: fingers that closed below ``gripper.missed_below`` held nothing
   (``grasp_missed``; the arm retreats and opens). A controller that aborts or rejects is
@@ -556,19 +558,18 @@ class RosFetch(RobotServer):
             return [self.joints.get(j, q) for j, q in zip(joints, self.cfg.arm.tuck, strict=True)]
 
     def _trajectory(self, joints: list[str], waypoints: list[list[float]]) -> Any:
-        times = M.segment_times(self._current(joints), waypoints, joints,
-                                self.cfg.arm.velocity_scale, self.limits)
+        timed = M.timed_trajectory(self._current(joints), waypoints, joints,
+                                   self.cfg.arm.velocity_scale, self.limits)
         g = msgs.FollowJointTrajectoryGoal()
         g.trajectory.joint_names = list(joints)
         # Explicit, so the controller's default is not what decides (robot_controllers: 0.02
         # per joint when a goal gives none).
         g.goal_tolerance = [msgs.JointTolerance(name=j, position=self.cfg.arm.goal_tolerance)
                             for j in joints]
-        t = 0.0
-        for q, dt in zip(waypoints, times, strict=True):
-            t += dt
+        for p in timed:
             g.trajectory.points.append(JointTrajectoryPoint(
-                positions=list(q), time_from_start=rospy.Duration(t)))
+                positions=p.positions, velocities=p.velocities,
+                time_from_start=rospy.Duration(p.t)))
         return g
 
     def _arm(self, gid: int, joints: list[str], wps: list[list[float]], what: str,

@@ -165,12 +165,18 @@ class Config:
                 raise ConfigError(f"{key} must be positive, got {v}")
 
         positive("deadman_s", self.deadman_s)
-        if not 0 < self.arm.velocity_scale <= 1:
-            raise ConfigError(
-                f"arm.velocity_scale must be in (0, 1], got {self.arm.velocity_scale}")
-        unknown = [j for j in self.arm.joints if j not in M.JOINT_VELOCITY]
+        unknown = [j for j in self.arm.joints
+                   if j not in M.JOINT_VELOCITY or j not in M.MOVEIT_VELOCITY]
         if unknown:
             raise ConfigError(f"arm.joints: no velocity limit for {unknown}")
+        # At the timing rule's scale of the URDF's velocities, the joint nearest its MoveIt
+        # limit must stay within it (the shoulder lift: 1.0 of 1.454 rad/s).
+        top = M.max_velocity_scale({j: M.JOINT_VELOCITY[j] for j in self.arm.joints})
+        if not 0 < self.arm.velocity_scale <= top:
+            raise ConfigError(
+                f"arm.velocity_scale must be in (0, {top:.3f}] (above it the timing rule "
+                f"moves a joint faster than the Fetch's MoveIt limits), got "
+                f"{self.arm.velocity_scale}")
         for name in ("tuck", "carry", "observe"):
             q = getattr(self.arm, name)
             if name == "observe" and not q:

@@ -610,11 +610,16 @@ class FetchSim:
                 return gid in self.arm_cancels or gid in self.arm_preempted
 
         t_prev = 0.0
+        v_prev = [0.0] * len(names)
         for pt in goal.trajectory.points:
             t = pt.time_from_start.to_sec()
+            span = t - t_prev
             with self.lock:
                 start = [self.q[n] for n in names]
-            steps = max(1, int((t - t_prev) * self.time_scale / 0.01))
+            # robot_controllers' spline sampler: positions only are linear; with velocities
+            # a cubic (Hermite) between the two points.
+            v_next = list(pt.velocities) if len(pt.velocities) == len(names) else None
+            steps = max(1, int(span * self.time_scale / 0.01))
             for k in range(1, steps + 1):
                 if not self._wait((t - t_prev) / steps, cancelled):
                     # A cancel, a newer goal, or the controller stopped under it by the
@@ -623,10 +628,18 @@ class FetchSim:
                                     PREEMPTED_BY_MANAGER)
                     self._arm_ended(gid)
                     return
+                u = k / steps
                 with self.lock:
-                    for n, a, b in zip(names, start, pt.positions, strict=True):
-                        self.q[n] = a + (b - a) * k / steps
+                    for i, (n, a, b) in enumerate(zip(names, start, pt.positions, strict=True)):
+                        if v_next is None:
+                            self.q[n] = a + (b - a) * u
+                        else:
+                            self.q[n] = ((2 * u**3 - 3 * u**2 + 1) * a
+                                         + (u**3 - 2 * u**2 + u) * span * v_prev[i]
+                                         + (-2 * u**3 + 3 * u**2) * b
+                                         + (u**3 - u**2) * span * v_next[i])
             t_prev = t
+            v_prev = v_next if v_next is not None else [0.0] * len(names)
         if misses:
             tol = {t.name: t.position for t in goal.goal_tolerance if t.position > 0}
             with self.lock:
