@@ -16,12 +16,12 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from . import perception as V
 from .fk import Chain, Mat, compose, planar
-from .world import World, closest_edge, dist
+from .world import Table, World, closest_edge, dist
 
 OPTICAL_FRAME = "head_camera_rgb_optical_frame"
 HEAD_JOINTS = ("head_pan_joint", "head_tilt_joint")
@@ -197,3 +197,109 @@ class Localiser:
         believed = (b[0] + err[0], b[1] + err[1], math.remainder(b[2] + err[2], math.tau))
         self.map_odom = compose2(believed, inverse2(self.odom))
         return True
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """Where the arm must not go while it stows, or leaves a stow pose for a motion over the
+    table: the table (``map``) from its top down to the floor, grown by ``margin_m`` (the
+    links' thickness and the base pose estimate's error). The Fetch's own tuck
+    (``fetch_teleop/scripts/tuck_arm.py``) plans around a keep-out box for the same
+    reason."""
+
+    table: Table
+    margin_m: float = 0.06
+
+    def hit(self, points: list[tuple[float, float, float]]) -> tuple[float, float, float] | None:
+        """The first point of the polyline ``points`` (``map``, sampled every 2 cm along it)
+        inside the keep-out, or None."""
+        m, t = self.margin_m, self.table
+        for a, b in zip(points, points[1:], strict=False):
+            n = max(1, int(math.dist(a, b) / 0.02))
+            for k in range(n + 1):
+                u = k / n
+                p = (a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u,
+                     a[2] + (b[2] - a[2]) * u)
+                x, y = t.to_table((p[0], p[1]))
+                if -m <= x <= t.width + m and -m <= y <= t.depth + m and p[2] <= t.height + m:
+                    return p
+        return None
+
+
+#: The joint groups a stow may move one after another (torso, pan, lift, the rest), in the
+#: Fetch's arm order.
+STOW_GROUPS = (("torso_lift_joint",), ("shoulder_pan_joint",), ("shoulder_lift_joint",),
+               ("upperarm_roll_joint", "elbow_flex_joint", "forearm_roll_joint",
+                "wrist_flex_joint", "wrist_roll_joint"))
+
+
+def clear_path(chain: Chain, joints: list[str], here: list[float], rest: list[float],
+               keep_out: KeepOut, base: Mat, samples: int = 40,
+               via: Sequence[Sequence[float]] = ()) -> list[list[float]] | None:
+    """Waypoints from ``here`` to ``rest`` whose straight joint-space legs keep every link
+    out of ``keep_out`` (each leg sampled ``samples`` times), for a base at ``base`` (its
+    pose in ``map``): the direct move when it is
+    clear, else the joint groups (``STOW_GROUPS``) moved one after another in the first
+    order that is clear; else by way of the first pose of ``via`` (such as the carry pose,
+    the arm high and folded) that both halves reach so. None when none does. Used for the
+    stows (to the tuck or carry pose) and for the way out of them to a motion's first
+    waypoint over the table."""
+    import itertools
+
+    def clear(a: list[float], b: list[float]) -> bool:
+        for k in range(samples + 1):
+            u = k / samples
+            q = dict(zip(joints, [x + (y - x) * u for x, y in zip(a, b, strict=True)],
+                         strict=True))
+            if keep_out.hit(chain.links_from("shoulder_pan_joint", q, base)) is not None:
+                return False
+        return True
+
+    if clear(here, rest):
+        return [list(rest)]
+    index = {j: i for i, j in enumerate(joints)}
+    groups = [g for g in STOW_GROUPS if all(j in index for j in g)]
+    for order in itertools.permutations(groups):
+        path, at = [], list(here)
+        for g in order:
+            nxt = list(at)
+            for j in g:
+                nxt[index[j]] = rest[index[j]]
+            if nxt != at:
+                if not clear(at, nxt):
+                    break
+                path.append(nxt)
+                at = nxt
+        else:
+            if at == list(rest):
+                return path
+    for v in via:
+        first = clear_path(chain, joints, here, list(v), keep_out, base, samples)
+        second = first and clear_path(chain, joints, list(v), rest, keep_out, base, samples)
+        if first and second:
+            return [*first, *second]
+    return None
+
+
+#: The table's top slab (m): what a link passing through it would hit.
+TABLE_TOP_THICKNESS = 0.03
+#: The arm's links as capsules of this radius for contact with the table (m).
+LINK_RADIUS = 0.04
+
+
+def table_hit(world: World, points: list[tuple[float, float, float]]
+              ) -> tuple[float, float, float] | None:
+    """The first point of the arm's polyline ``points`` (``map``, sampled every 2 cm) whose
+    link capsule (``LINK_RADIUS``) touches the table's top slab, or None."""
+    t = world.table
+    r = LINK_RADIUS
+    for a, b in zip(points, points[1:], strict=False):
+        n = max(1, int(math.dist(a, b) / 0.02))
+        for k in range(n + 1):
+            u = k / n
+            p = (a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u, a[2] + (b[2] - a[2]) * u)
+            x, y = t.to_table((p[0], p[1]))
+            if (-r <= x <= t.width + r and -r <= y <= t.depth + r
+                    and t.height - TABLE_TOP_THICKNESS - r <= p[2] <= t.height + r):
+                return p
+    return None

@@ -142,3 +142,61 @@ def test_the_localiser_jumps_map_to_odom_only_when_amcl_updates():
     exact.start(a)
     exact.moved(a, {"x": 1.5, "y": 0.4, "yaw": math.pi}, 1.4, rng)
     assert exact.estimate() == pytest.approx((1.5, 0.4, math.pi))
+
+
+def _sweep_hits(world, base, legs, start, samples=200):
+    """Where the simulator's table contact (``table_hit``) fires along straight joint-space
+    legs from ``start``, sampled finely: independent of the keep-out's own check."""
+    from rearrange_bridges.fk import Chain
+
+    chain = Chain.fetch()
+    joints = list(M.JOINT_VELOCITY)
+    hits, at = [], list(start)
+    for leg in legs:
+        for k in range(samples + 1):
+            q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
+                                                                          strict=True)],
+                         strict=True))
+            h = B.table_hit(world, chain.links_from("shoulder_pan_joint", q, base))
+            if h is not None:
+                hits.append(h)
+                break
+        at = list(leg)
+    return hits
+
+
+def test_the_way_out_of_the_tuck_keeps_clear_of_the_table():
+    """From the tuck at the table's right edge, facing it, to a pre-grasp over it (a case a
+    run logged): the straight joint move sweeps the forearm through the table's edge; the
+    legs clear_path gives (by way of the carry pose) do not touch it."""
+    from rearrange_bridges.fk import Chain, planar
+
+    world = World(table=Table(), radius=0.04, objects={}, robot={"x": 1.56, "y": 0.284,
+                                                                 "yaw": -3.097})
+    base = planar(1.56, 0.284, -3.097)
+    pregrasp = [0.0, 0.423, -0.711, -2.192, 1.432, -2.33, -2.126, 1.941]
+    assert _sweep_hits(world, base, [pregrasp], M.TUCK), "the straight move touches the table"
+    keep = B.KeepOut(world.table)
+    joints = list(M.JOINT_VELOCITY)
+    assert B.clear_path(Chain.fetch(), joints, list(M.TUCK), pregrasp, keep, base) is None
+    legs = B.clear_path(Chain.fetch(), joints, list(M.TUCK), pregrasp, keep, base,
+                        via=[M.CARRY])
+    assert legs is not None and legs[-1] == pregrasp and len(legs) > 1
+    assert _sweep_hits(world, base, legs, M.TUCK) == []
+
+
+def test_a_clear_straight_move_stays_one_leg_and_a_stow_from_over_the_table_gets_legs():
+    from rearrange_bridges.fk import Chain, planar
+
+    chain, joints = Chain.fetch(), list(M.JOINT_VELOCITY)
+    keep = B.KeepOut(Table())
+    front = planar(0.6, -0.35, math.pi / 2)
+    assert B.clear_path(chain, joints, list(M.TUCK), list(M.CARRY), keep, front) == [M.CARRY]
+    # After a place at the front edge the arm is over the table (a run's retreat pose):
+    # whatever legs it takes to the tuck, none touches the table.
+    over = [0.39, 0.19, -0.89, 0.02, 1.83, -0.02, 0.63, 0.03]
+    legs = B.clear_path(chain, joints, over, list(M.TUCK), keep, front, via=[M.CARRY])
+    assert legs is not None and legs[-1] == M.TUCK
+    world = World(table=Table(), radius=0.04, objects={}, robot={"x": 0.6, "y": -0.35,
+                                                                 "yaw": math.pi / 2})
+    assert _sweep_hits(world, front, legs, over) == []

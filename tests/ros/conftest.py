@@ -127,6 +127,12 @@ state_file = "{self.tmp / 'bridge-state.json'}"
 [perception]
 look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.height}]
 
+[table]
+width = {TABLE.width}
+depth = {TABLE.depth}
+height = {TABLE.height}
+corner = {{ x = {TABLE.x0}, y = {TABLE.y0}, yaw = {TABLE.yaw} }}
+
 [objects]
 {objects}
 """

@@ -9,6 +9,7 @@ import pytest
 from actionlib_msgs.msg import GoalStatus
 from conftest import RosStack
 from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
+from rearrange_bridges import motion as M
 from rearrange_bridges import protocol as P
 
 #: How close to its goal the executor holds an object to be (its tolerances.at_goal, from
@@ -39,13 +40,14 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
+    # The arm never touched the table (the stows kept clear of it), and some stow needed
+    # legs to do so.
+    assert truth["collisions"] == [], truth["collisions"]
+    assert any(len(tr.points) > 1 and close(list(tr.points[-1].positions), q)
+               for tr in arm_goals(st.bag) for q in (M.TUCK, M.CARRY))
     # Every arm goal carried velocities (the controller follows cubics, not linear steps)
     # and ended at rest.
-    import rosbag
-
-    with rosbag.Bag(str(st.bag)) as bag:
-        arm = [m.goal.trajectory for topic, m, _ in bag.read_messages()
-               if topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal")]
+    arm = arm_goals(st.bag)
     assert arm and all(len(p.velocities) == 8 for tr in arm for p in tr.points)
     assert all(list(tr.points[-1].velocities) == [0.0] * 8 for tr in arm)
     # Every grasp ended as robot_controllers' gripper ends one on an object: stalled, not at
@@ -64,7 +66,13 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     recorded = bag_goals(st.bag)
     assert len(recorded) == len(expected), (len(recorded), len(expected))
     for i, (r, e) in enumerate(zip(recorded, expected, strict=True)):
-        assert r[0] == e[0] and close(r[1], e[1]), (i, r, e)
+        got = r[1]
+        if r[0] == "arm" and len(r[1]) > len(e[1]):
+            # The way out of a stow pose: legs before the pre-grasp (body.clear_path: each
+            # moves one of the four joint groups, to the carry pose and on at most).
+            legs, got = r[1][:-len(e[1])], r[1][-len(e[1]):]
+            assert len(legs) <= 7, (i, legs)
+        assert r[0] == e[0] and close(got, e[1]), (i, r, e)
     # Before each move the arm was stowed: tucked when empty, in the carry pose when holding;
     # and for each look the head was pointed at each point the executor asked for, in order
     # (at the table's height; the table centre when it asked for none).
@@ -92,8 +100,10 @@ def bag_stows(bag_path) -> list[str]:
     with rosbag.Bag(str(bag_path)) as bag:
         for _, m, _ in bag.read_messages(topics=["/arm_with_torso_controller/"
                                                  "follow_joint_trajectory/goal"]):
+            # A stow ends at its pose (its legs, when it needs some to keep clear of the
+            # table, come before); no executor motion ends exactly there.
             pts = [list(pt.positions) for pt in m.goal.trajectory.points]
-            out += [n for n, q in named.items() if len(pts) == 1 and close(pts[0], q)]
+            out += [n for n, q in named.items() if close(pts[-1], q)]
     return out
 
 
@@ -137,6 +147,15 @@ def expected_ros_goals(entries: list[dict]) -> list[tuple[str, object]]:
     return out
 
 
+def arm_goals(bag_path) -> list:
+    """The arm controller's goals' trajectories in the bag, in order."""
+    import rosbag
+
+    with rosbag.Bag(str(bag_path)) as bag:
+        return [m.goal.trajectory for topic, m, _ in bag.read_messages()
+                if topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal")]
+
+
 def bag_gripper_results(bag_path) -> list:
     """The gripper controller's results in the bag, in order."""
     import rosbag
@@ -160,7 +179,7 @@ def bag_goals(bag_path) -> list[tuple[str, object]]:
                 out.append(("move_base", [p.x, p.y]))
             elif topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal"):
                 pts = [list(pt.positions) for pt in m.goal.trajectory.points]
-                if len(pts) == 1 and any(close(pts[0], q) for q in stows):
+                if any(close(pts[-1], q) for q in stows):
                     continue
                 out.append(("arm", pts))
             elif topic.startswith("/gripper_controller/") and topic.endswith("/goal"):
@@ -189,6 +208,7 @@ def run_ok(st, timeout: float = 240) -> tuple[dict, dict]:
     assert final["state"] == "succeeded", final
     assert_conserved(truth, st.goals)
     assert at_goals(truth, st.goals) == [], truth
+    assert truth["collisions"] == [], "the arm touched the table"
     return final, truth
 
 

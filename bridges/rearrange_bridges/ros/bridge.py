@@ -67,10 +67,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from trajectory_msgs.msg import JointTrajectoryPoint
 
+from .. import body as B
 from .. import motion as M
 from .. import perception as V
 from .. import protocol as P
-from ..fk import Chain, Mat, apply, from_quaternion, yaw_of, yaw_quaternion
+from ..fk import Chain, Mat, apply, from_quaternion, planar, yaw_of, yaw_quaternion
 from ..robot_server import RobotServer, Scene, failed
 from . import master, msgs, runstop
 from .clock import ClockOffset
@@ -457,10 +458,36 @@ class RosFetch(RobotServer):
         here = self._current(arm.joints)
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= arm.at_pose_tolerance:
             return
-        out = self._arm(-1, arm.joints, [rest], "clearing the camera's view", cancellable=False)
+        out = self._arm(-1, arm.joints, self._stow_path(here, rest),
+                        "clearing the camera's view", cancellable=False)
         if out is not None:
             self.log(f"the arm did not clear the camera's view ({out.get('reason', out)}); "
                      "looking past it")
+
+    def _stow_path(self, here: list[float], rest: list[float],
+                   joints: list[str] | None = None) -> list[list[float]]:
+        """Waypoints from ``here`` to ``rest`` (a stow pose, or a motion's first waypoint)
+        that keep the arm out of the table in front of the base (``body.clear_path``); the
+        straight move, said so, when none does (the arm is in the keep-out already)."""
+        arm = self.cfg.arm
+        keep = B.KeepOut(self.cfg.table.geometry(), margin_m=arm.keep_out_margin_m)
+        p = self.pose()
+        js = joints or arm.joints
+        # By way of the carry pose (the arm high and folded) when no direct order is clear.
+        carry = [dict(zip(arm.joints, arm.carry, strict=True))[j] for j in js]
+        path = B.clear_path(self.chain, js, here, rest, keep,
+                            planar(p["x"], p["y"], p["yaw"]), via=[carry])
+        if path is None:
+            start = keep.hit(self.chain.links_from(
+                "shoulder_pan_joint", dict(zip(joints or arm.joints, here, strict=True)),
+                planar(p["x"], p["y"], p["yaw"])))
+            self.log("no path keeps the arm clear of the table from "
+                     f"{[round(v, 3) for v in here]} to {[round(v, 3) for v in rest]} with the "
+                     f"base at ({p['x']:.3f}, {p['y']:.3f}, {p['yaw']:.3f})"
+                     + (f" (the arm is in the keep-out at {start})" if start else "")
+                     + "; moving straight")
+            return [rest]
+        return path
 
     def _point_head(self, point: tuple[float, float, float]) -> None:
         g = msgs.PointHeadGoal()
@@ -637,7 +664,8 @@ class RosFetch(RobotServer):
         here = self._current(arm.joints)
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) > arm.at_pose_tolerance:
             self.feedback(gid, "stowing", 0.0)
-            if (early := self._arm(gid, arm.joints, [rest], "stowing the arm")) is not None:
+            if (early := self._arm(gid, arm.joints, self._stow_path(here, rest),
+                                   "stowing the arm")) is not None:
                 return early
         pose = cmd["pose"]
         g = MoveBaseGoal()
@@ -653,9 +681,16 @@ class RosFetch(RobotServer):
 
     def _approach(self, gid: int, cmd: dict) -> P.Outcome | None:
         arm = cmd["arm"]
+        joints = arm["joints"]
         for phase in ("pregrasp", "descend"):
             self.feedback(gid, phase, 0.0)
-            if (early := self._arm(gid, arm["joints"], arm[phase], phase)) is not None:
+            wps = arm[phase]
+            if phase == "pregrasp" and wps:
+                # Out of the stow pose over the table's edge: the legs that keep clear of
+                # it come first (the executor's straight move would sweep the forearm
+                # through it).
+                wps = [*self._stow_path(self._current(joints), wps[0], joints)[:-1], *wps]
+            if (early := self._arm(gid, joints, wps, phase)) is not None:
                 return early
         return None
 

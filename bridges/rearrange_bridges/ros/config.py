@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any, Union, get_args, get_origin, get_type_hints
 
 from .. import motion as M
+from ..world import Table
 
 
 class ConfigError(ValueError):
@@ -78,6 +79,10 @@ class Arm:
     observe: list[float] = field(default_factory=list)
     #: A joint counts as there within this (rad or m) when deciding whether to tuck.
     at_pose_tolerance: float = 0.02
+    #: While the arm stows, and on its way out of a stow pose to a motion over the table, it
+    #: keeps out of the table (``[table]``, from its top down) grown by this margin (the
+    #: links' thickness and the base estimate's error); body.clear_path finds the legs.
+    keep_out_margin_m: float = 0.06
     #: Every arm goal's goal tolerance per joint (rad or m), given to the controller.
     goal_tolerance: float = 0.02
     #: An arm goal that ends outside it (GOAL_TOLERANCE_VIOLATED) is sent again this many
@@ -132,6 +137,29 @@ class Timeouts:
 
 
 @dataclass
+class Corner:
+    x: float = 0.0
+    y: float = 0.0
+    yaw: float = 0.0
+
+
+@dataclass
+class TableConfig:
+    """The table in ``map``, as the executor's ``[table]`` gives it: what the arm keeps out
+    of while it stows."""
+
+    width: float = 1.2
+    depth: float = 0.8
+    height: float = 0.72
+    corner: Corner = field(default_factory=Corner)
+
+    def geometry(self) -> Table:
+        c = self.corner
+        return Table(x0=c.x, y0=c.y, yaw=c.yaw, width=self.width, depth=self.depth,
+                     height=self.height)
+
+
+@dataclass
 class Clock:
     #: The robot's clock may be this far from this computer's, either way (s); beyond it
     #: the bridge does not serve (its liveliness is withdrawn, the reason logged).
@@ -156,6 +184,7 @@ class Config:
     perception: Perception = field(default_factory=Perception)
     timeouts: Timeouts = field(default_factory=Timeouts)
     clock: Clock = field(default_factory=Clock)
+    table: TableConfig = field(default_factory=TableConfig)
     #: Object name -> the id of the AprilTag on it (the detector's ``tags.yaml``).
     objects: dict[str, int] = field(default_factory=dict)
 
@@ -198,6 +227,11 @@ class Config:
                               f"{cam.near_m}, {cam.far_m}")
         positive("clock.max_offset_s", self.clock.max_offset_s)
         positive("arm.goal_tolerance", self.arm.goal_tolerance)
+        for k in ("width", "depth", "height"):
+            positive(f"table.{k}", getattr(self.table, k))
+        if not self.arm.keep_out_margin_m >= 0:
+            raise ConfigError(
+                f"arm.keep_out_margin_m must be >= 0, got {self.arm.keep_out_margin_m}")
         if self.arm.tolerance_retries < 0:
             raise ConfigError(f"arm.tolerance_retries must be >= 0, got "
                               f"{self.arm.tolerance_retries}")

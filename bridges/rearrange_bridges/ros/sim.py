@@ -76,6 +76,7 @@ from ..fk import (
     compose,
     from_quaternion,
     inverse,
+    planar,
     quaternion,
     yaw_of,
     yaw_quaternion,
@@ -212,6 +213,9 @@ class FetchSim:
         self.fingers = 0.05  # each finger's opening (m)
         self.head = [0.0, 0.0]
         self.counts = {"navigate": 0, "arm": 0, "close": 0}
+        # Where the arm touched the table (the truth's "collisions"), once per goal.
+        self.collisions: list[dict] = []
+        self.collided_goals: set[str] = set()
         self.hidden: dict[str, float] = {}  # object -> wall time it comes back into view
         # The run-stop in force: its kind ("hardware" or "software"), when it was pressed and
         # when it is released (monotonic); None when none is.
@@ -453,6 +457,7 @@ class FetchSim:
                    "estimate": {"x": e[0], "y": e[1], "yaw": e[2]},
                    "objects": self.world.truth(), "holding": self.world.holding,
                    "faults": list(self.fired), "runstopped": self.stopped_by is not None,
+                   "collisions": list(self.collisions),
                    # Goals each server has taken so far: what the robot was asked to do.
                    "goals": dict(self.counts),
                    "q": list(self.q.values()), "fingers": self.fingers}
@@ -630,6 +635,7 @@ class FetchSim:
                     return
                 u = k / steps
                 with self.lock:
+                    self._touches_table(gid)
                     for i, (n, a, b) in enumerate(zip(names, start, pt.positions, strict=True)):
                         if v_next is None:
                             self.q[n] = a + (b - a) * u
@@ -656,6 +662,22 @@ class FetchSim:
         gh.set_succeeded(result, "Trajectory succeeded.")
         self._arm_ended(gid)
         self._publish_truth()
+
+    def _touches_table(self, gid: str) -> None:
+        """Whether the arm as it is now touches the table's top (lock held): recorded once
+        per goal in the truth's ``collisions`` (a real arm would have hit the table)."""
+        if gid in self.collided_goals:
+            return
+        r = self.world.robot
+        base = planar(r["x"], r["y"], r["yaw"])
+        arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
+        hit = B.table_hit(self.world, arm)
+        if hit is not None:
+            self.collided_goals.add(gid)
+            self.collisions.append({"arm_goal": self.counts["arm"],
+                                    "at": [round(c, 3) for c in hit],
+                                    "q": [round(v, 3) for v in self.q.values()]})
+            log(f"the arm touched the table at {hit} (arm goal {self.counts['arm']})")
 
     def _arm_ended(self, gid: str) -> None:
         with self.lock:
