@@ -21,7 +21,7 @@ from .body import XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE
 from .mock_fetch import MockFetch
 from .perception import Behaviour, CameraModel
 from .replay import ReplayBridge
-from .world import Table, World
+from .world import Table, World, scene_heights
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -82,7 +82,7 @@ def main(argv: list[str] | None = None) -> None:
         world = World(table=Table(**scene["table"]), radius=scene["radius"],
                       objects={k: list(v) for k, v in scene["objects"].items()},
                       robot=dict(scene["robot"]), seed=a.seed,
-                      holding=scene.get("holding"))
+                      holding=scene.get("holding"), heights=scene_heights(scene))
         if a.state and os.path.exists(a.state):
             # Killed and started again: the world as the last run left it.
             world.restore(json.load(open(a.state)))

@@ -80,23 +80,28 @@ class Body:
 
     def view(self, world: World, q: Mapping[str, float], head: list[float],
              object_height: float, hidden: Iterable[str] = ()) -> View:
-        """One image's view of ``world`` with the arm at ``q`` and the head at ``head``;
-        objects in ``hidden`` carry no visible tag (a fault) but still hide others."""
+        """One image's view of ``world`` with the arm at ``q`` and the head at ``head``, each
+        object ``object_height`` tall unless the world gives it a height of its own; objects
+        in ``hidden`` carry no visible tag (a fault) but still hide others."""
         r = world.robot
         base = planar(r["x"], r["y"], r["yaw"])
         optical = compose(base, self.camera_in_base(q, head))
         z0 = world.table.height
-        top = z0 + object_height
         rad = world.radius
         gone = set(hidden)
-        tags = {n: (p[0], p[1], top) for n, p in world.objects.items() if n not in gone}
-        bodies = [V.Cylinder(n, p[0], p[1], rad, z0, top) for n, p in world.objects.items()]
+
+        def top(n: str) -> float:
+            return z0 + world.height_of(n, object_height)
+
+        tags = {n: (p[0], p[1], top(n)) for n, p in world.objects.items() if n not in gone}
+        bodies = [V.Cylinder(n, p[0], p[1], rad, z0, top(n)) for n, p in world.objects.items()]
         # The arm from the shoulder to the gripper (the torso below the camera cannot hide
         # the table from it).
         arm = self.chain.links_from("shoulder_pan_joint", q, base)
         if world.holding is not None:
             gx, gy, gz = arm[-1]
-            bodies.append(V.Cylinder(world.holding, gx, gy, rad, gz - object_height, gz))
+            h = world.height_of(world.holding, object_height)
+            bodies.append(V.Cylinder(world.holding, gx, gy, rad, gz - h, gz))
         return View(V.CameraPose.of_optical_frame(optical), tags, bodies, arm, optical)
 
 

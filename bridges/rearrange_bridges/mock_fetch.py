@@ -180,7 +180,8 @@ class MockFetch(RobotServer):
                         for o in ask.get("expect", [])}
             reported = {o["name"]: self.world.true_point(o["position"]) for o in objects}
             unseen = V.unseen_of(self.camera, views, expected, reported, self.world.holding,
-                                 table_z=z, height=self.object_height, radius=self.world.radius)
+                                 table_z=z, height=self.object_height, radius=self.world.radius,
+                                 heights=self.world.heights)
             return self.pose(), objects, cast(list[P.Unseen], unseen)
 
     def _clear_view(self) -> None:

@@ -292,15 +292,18 @@ def detect(cam: CameraModel, behaviour: Behaviour, pose: CameraPose, tags: dict[
 
 def why_unseen(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3]]],
                name: str, at: Sequence[float], others: Mapping[str, Sequence[float]],
-               table_z: float, height: float, radius: float) -> Unseen:
+               table_z: float, height: float, radius: float,
+               heights: Mapping[str, float] | None = None) -> Unseen:
     """Why ``name``, believed at ``at`` (x, y on a table at ``table_z``), is in none of the
     images taken from ``views`` (each the camera's pose and the arm's polyline then), the
-    ``others`` standing where they are (upright cylinders of ``radius`` and ``height``):
+    ``others`` standing where they are (upright cylinders of ``radius`` and ``height``, or
+    the height ``heights`` gives by name):
     ``not_there`` if one image had its tag's place in view and unobstructed, else
     ``hidden`` if one had it in view behind the arm or another object, else
     ``out_of_view``."""
-    top = table_z + height
-    bodies = [Cylinder(n, p[0], p[1], radius, table_z, top)
+    hs = heights or {}
+    top = table_z + hs.get(name, height)
+    bodies = [Cylinder(n, p[0], p[1], radius, table_z, table_z + hs.get(n, height))
               for n, p in others.items() if n != name]
     why: Unseen = "out_of_view"
     for pose, arm in views:
@@ -315,13 +318,14 @@ def why_unseen(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3
 def unseen_of(cam: CameraModel, views: Sequence[tuple[CameraPose, Sequence[Vec3]]],
               expected: Mapping[str, Sequence[float]], seen: Mapping[str, Sequence[float]],
               held: str | None, table_z: float, height: float,
-              radius: float) -> list[dict[str, str]]:
+              radius: float, heights: Mapping[str, float] | None = None
+              ) -> list[dict[str, str]]:
     """The protocol's ``unseen`` list of one observation: each ``expected`` object (name ->
     where it is believed) that is neither ``seen`` nor ``held``, with why
     (:func:`why_unseen`), the others standing where they were seen, else where believed."""
     others = {**expected, **seen}
     return [{"name": name, "why": why_unseen(cam, views, name, at, others, table_z, height,
-                                              radius)}
+                                              radius, heights)}
             for name, at in sorted(expected.items()) if name not in seen and name != held]
 
 

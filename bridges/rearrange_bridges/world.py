@@ -119,6 +119,8 @@ class World:
     holding: str | None = None
     #: Where the base truly is minus where it reports being (localisation error, m).
     base_error: tuple[float, float] = (0.0, 0.0)
+    #: Object name -> its height (m), for objects not of the scene's one height.
+    heights: dict[str, float] = field(default_factory=dict)
     rng: random.Random = field(init=False)
 
     def __post_init__(self):
@@ -131,6 +133,9 @@ class World:
             for b in names[i + 1:]:
                 if dist(self.objects[a], self.objects[b]) < 2 * self.radius:
                     raise ValueError(f"objects {a} and {b} overlap")
+
+    def height_of(self, name: str, default: float) -> float:
+        return self.heights.get(name, default)
 
     def on_table(self, p, margin: float | None = None) -> bool:
         m = self.radius if margin is None else margin
@@ -238,3 +243,23 @@ def generate(n: int, seed: int, table: Table, radius: float = 0.04) -> tuple[dic
     start, goal = arrangement(), arrangement()
     names = [f"o{i}" for i in range(n)]
     return dict(zip(names, start, strict=True)), dict(zip(names, goal, strict=True))
+
+
+def scene_heights(scene: dict) -> dict[str, float]:
+    """A scene's optional ``heights`` (object name -> height, m, for objects not of the one
+    height), checked: unknown objects and heights that are not positive numbers are
+    refused, naming them."""
+    hs = scene.get("heights", {})
+    if not isinstance(hs, dict):
+        raise ValueError("scene heights must map object names to heights (m)")
+    objects = set(scene.get("objects", {})) | ({scene["holding"]} if scene.get("holding")
+                                                else set())
+    out = {}
+    for name, h in hs.items():
+        if name not in objects:
+            raise ValueError(f"scene heights: {name} is no object of the scene")
+        if isinstance(h, bool) or not isinstance(h, int | float) or not h > 0:
+            raise ValueError(f"scene heights: {name}'s height must be a positive number, "
+                             f"got {h!r}")
+        out[name] = float(h)
+    return out

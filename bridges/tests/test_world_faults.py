@@ -221,3 +221,15 @@ def test_partway_along_a_walk_keeps_the_stand_off_and_faces_the_table():
     # side, facing the table.
     left = t.partway((0.1, -0.35), (-0.35, 0.4), 0.5)
     assert left == pytest.approx({"x": -0.35, "y": 0.15, "yaw": 0.0})
+
+
+def test_scene_heights_are_checked_by_name():
+    from rearrange_bridges.world import scene_heights
+
+    scene = {"objects": {"a": [0.3, 0.3], "b": [0.6, 0.3]}}
+    assert scene_heights({**scene, "heights": {"b": 0.3}}) == {"b": 0.3}
+    assert scene_heights(scene) == {}
+    with pytest.raises(ValueError, match="ghost is no object"):
+        scene_heights({**scene, "heights": {"ghost": 0.3}})
+    with pytest.raises(ValueError, match="a's height must be a positive number"):
+        scene_heights({**scene, "heights": {"a": 0}})

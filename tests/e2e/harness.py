@@ -131,6 +131,8 @@ class Stack:
         start, goal = generate(n, seed, TABLE, RADIUS)
         self.start_objects = objects if objects is not None else start
         self.goals = goal
+        #: Object name -> height (m), for objects not of the one height (0.06 m).
+        self.heights: dict[str, float] = {}
         self.scenario = scenario
         self.time_scale, self.noise = time_scale, noise
         #: The executor's bound on one look (timeouts.observe_s): a Fetch's 10 s (the arm
@@ -273,7 +275,7 @@ max_replans = {self.max_replans}
             scene = self.tmp / "scene.json"
             scene.write_text(json.dumps({
                 "table": TABLE.__dict__, "radius": RADIUS, "objects": self.start_objects,
-                "robot": self.robot, "holding": self.holding}))
+                "robot": self.robot, "holding": self.holding, "heights": self.heights}))
             args = [sys.executable, "-m", "rearrange_bridges", "mock", "--scene", str(scene),
                     "--robot-id", self.robot_id, *self.role("robot"),
                     "--seed", str(self.seed), "--noise", str(self.noise),

@@ -119,6 +119,7 @@ class RosStack(Stack):
 
     def bridge_config(self) -> str:
         objects = "\n".join(f"{n} = {i}" for n, i in sorted(self.tags.items()))
+        heights = "\n".join(f"{n} = {h}" for n, h in sorted(self.heights.items()))
         return f"""robot_id = "{self.robot_id}"
 connect = ["{self.endpoint}"]
 deadman_s = {self.deadman_s}
@@ -133,6 +134,9 @@ depth = {TABLE.depth}
 height = {TABLE.height}
 corner = {{ x = {TABLE.x0}, y = {TABLE.y0}, yaw = {TABLE.yaw} }}
 
+[perception.object_heights]
+{heights}
+
 [objects]
 {objects}
 """
@@ -142,7 +146,7 @@ corner = {{ x = {TABLE.x0}, y = {TABLE.y0}, yaw = {TABLE.yaw} }}
         scene = self.tmp / "scene.json"
         scene.write_text(json.dumps({"table": TABLE.__dict__, "radius": RADIUS,
                                      "objects": self.start_objects, "robot": self.robot,
-                                     "tags": self.tags}))
+                                     "tags": self.tags, "heights": self.heights}))
         faults = self.tmp / "faults.json"
         faults.write_text(json.dumps(self.faults))
         if self.record:

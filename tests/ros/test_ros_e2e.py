@@ -206,7 +206,7 @@ def run_ok(st, timeout: float = 240) -> tuple[dict, dict]:
     final = st.wait_done(t["task_id"], timeout=timeout)
     truth = st.truth()
     assert final["state"] == "succeeded", final
-    assert_conserved(truth, st.goals)
+    assert_conserved(truth, st.start_objects)
     assert at_goals(truth, st.goals) == [], truth
     assert truth["collisions"] == [], "the arm touched the table"
     return final, truth
@@ -528,3 +528,32 @@ def test_the_arm_controller_runs_one_goal_and_aborts_wrong_joints_as_a_fetch_doe
     assert lines["preempt-first"][0] == "PREEMPTED", lines
     assert lines["preempt-first"][2] == "Trajectory preempted", lines
     assert lines["preempt-second"] == ["SUCCEEDED", "0", "Trajectory succeeded."], lines
+
+
+@pytest.mark.parametrize("bottle_m", [0.30, 0.06])
+def test_a_task_object_hidden_behind_a_taller_one_is_found_from_another_view(
+        tmp_path, master, bottle_m):
+    """A bottle (0.30 m tall, not in the task) stands between the robot's first stand and
+    o0, so no head angle from there sees o0's tag: the executor, with no position for o0,
+    scans the table, then looks from the other sides of the table, finds o0 from one of
+    them, and finishes the task. As short as the others (0.06 m), it hides nothing: o0 is
+    seen in the first look and nobody searches."""
+    objects = {"o0": [0.6, 0.62], "o1": [1.0, 0.2], "bottle": [0.6, 0.30]}
+    st = RosStack(tmp_path, master, n=2, seed=5, objects=objects)
+    st.heights = {"bottle": bottle_m}
+    st.goals = {"o0": [0.25, 0.2], "o1": [0.95, 0.6]}
+    with st:
+        final, truth = run_ok(st)
+        entries = st.entries()
+    assert positions(truth)["bottle"] == objects["bottle"], "the bottle was left where it was"
+    searched = final["metrics"]["counts"].get("perception.search", 0)
+    looks = [e["msg"] for e in entries
+             if e["key"].endswith("robot/observe") and e["dir"] == "in"]
+    first = next(i for i, o in enumerate(looks) if any(x["name"] == "o0" for x in o["objects"]))
+    if bottle_m == 0.06:
+        assert first == 0 and searched == 0, (first, final["metrics"])
+        return
+    assert searched >= 1 and first >= 1, (first, final["metrics"])
+    start = st.robot
+    seen_from = looks[first]["robot"]
+    assert dist([seen_from["x"], seen_from["y"]], [start["x"], start["y"]]) > 0.3, seen_from

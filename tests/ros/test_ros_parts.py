@@ -137,6 +137,9 @@ def test_the_config_defaults_are_a_fetchs_names():
     ("objects = { o0 = 0 }\nspeed = 1\n", "unknown key speed"),
     ("objects = { o0 = 0 }\n[arm]\nvelocity = 1\n", "unknown key arm.velocity"),
     ("objects = { o0 = 0 }\n[arm]\nvelocity_scale = 2.0\n", "velocity_scale"),
+    ("objects = { o0 = 0 }\n[perception.object_heights]\no9 = 0.3\n",
+     "perception.object_heights.o9: no such object"),
+    ("objects = { o0 = 0 }\n[table]\nwidth = 0\n", "table.width must be positive"),
     # 0.7 of the shoulder lift's URDF 1.454 rad/s is past MoveIt's 1.0.
     ("objects = { o0 = 0 }\n[arm]\nvelocity_scale = 0.7\n", "faster than the Fetch's MoveIt"),
     ("objects = { o0 = 0 }\n[arm]\ntuck = [0.0]\n", "arm.tuck has 1 positions"),

@@ -14,7 +14,7 @@ import sys
 from .. import lifecycle
 from ..body import Localiser
 from ..perception import Behaviour
-from ..world import Table, World
+from ..world import Table, World, scene_heights
 
 
 def localiser(sigmas: list[float] | None) -> Localiser:
@@ -105,7 +105,8 @@ def main(argv: list[str] | None = None) -> None:
             world = World(table=Table(**scene["table"]), radius=scene["radius"],
                           objects={k: list(v) for k, v in scene["objects"].items()},
                           robot=dict(scene["robot"]), seed=a.seed,
-                          holding=scene.get("holding"))
+                          holding=scene.get("holding"),
+                          heights=scene_heights(scene))
             behaviour = Behaviour.parse(json.loads(a.perception))
             tags = scene.get("tags")
             if tags is not None and not (isinstance(tags, dict) and all(

@@ -386,7 +386,8 @@ class RosFetch(RobotServer):
                                            for n, p in sorted(seen.items())]
         expected = {o["name"]: o["position"] for o in ask.get("expect", [])}
         unseen = V.unseen_of(self.camera_model, views, expected, seen, self.held, table_z=z,
-                             height=per.object_height, radius=per.object_radius)
+                             height=per.object_height, radius=per.object_radius,
+                             heights=per.object_heights)
         return _pose2(base), objects, cast(list[P.Unseen], unseen)
 
     def _image_at(self, point: tuple[float, float, float]) -> Any:

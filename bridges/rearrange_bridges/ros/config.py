@@ -122,6 +122,9 @@ class Perception:
     #: whether an expected object's tag was in view or hidden behind another object.
     object_height: float = 0.06
     object_radius: float = 0.04
+    #: Object name -> its height (m), for objects taller or shorter than ``object_height``
+    #: (a bottle among cups hides what stands behind it).
+    object_heights: dict[str, float] = field(default_factory=dict)
     camera: Camera = field(default_factory=Camera)
 
 
@@ -215,6 +218,11 @@ class Config:
                                   f"{len(self.arm.joints)} joints")
         if len(self.perception.look_at) != 3:
             raise ConfigError("perception.look_at must be [x, y, z]")
+        for name, h in self.perception.object_heights.items():
+            positive(f"perception.object_heights.{name}", h)
+            if name not in self.objects:
+                raise ConfigError(f"perception.object_heights.{name}: no such object in "
+                                  "[objects]")
         for k in ("object_height", "object_radius"):
             positive(f"perception.{k}", getattr(self.perception, k))
         cam = self.perception.camera

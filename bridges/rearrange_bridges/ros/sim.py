@@ -701,7 +701,6 @@ class FetchSim:
         with self.lock:
             closing = target < 2 * self.fingers
             gx, gy, gz = self._gripper_in_world()
-            top = self.world.table.height + self.object_height
             misses: list[dict] = []
             if closing:
                 self.counts["close"] += 1
@@ -716,9 +715,11 @@ class FetchSim:
         with self.lock:
             if closing and self.world.holding is None:
                 held = None
-                if not misses and abs(gz - top) <= GRASP_Z:
+                if not misses:
                     for name, at in self.world.objects.items():
-                        if dist(at, (gx, gy)) <= GRASP_XY:
+                        top = self.world.table.height + self.world.height_of(
+                            name, self.object_height)
+                        if dist(at, (gx, gy)) <= GRASP_XY and abs(gz - top) <= GRASP_Z:
                             held = name
                 if held is not None:
                     del self.world.objects[held]
