@@ -139,6 +139,8 @@ class Stack:
         #: out of the camera's view, the head to each point), scaled as the mock scales its
         #: motions, at least 0.5 s.
         self.observe_s = max(0.5, 10.0 * time_scale)
+        #: The executor's bound on one robot goal (timeouts.action_s).
+        self.action_s = 20.0
         #: `start` returns once the robot bridge is alive too (a test of a bridge that must
         #: not come up says otherwise).
         self.wait_for_robot = True
@@ -223,7 +225,7 @@ seed = 7
 [timeouts]
 observe_s = {self.observe_s}
 accept_s = 2.0
-action_s = 20.0
+action_s = {self.action_s}
 robot_lost_s = 20.0
 
 [retries]

@@ -86,6 +86,9 @@ class RosStack(Stack):
         #: A look on the ROS bridge clears the arm from the camera's view and waits for an
         #: image taken after the head came to rest: seconds of the robot's time.
         self.observe_s = 10.0
+        #: A goal at the robot's own speed: a pick (the arm out of its stow pose, the
+        #: descent, a stalled close, the lift) takes seconds of it; the deployment's 60 s.
+        self.action_s = max(20.0, 60.0 * sim_time_scale)
         #: Each object's tag id, as the detector's tags.yaml would give it.
         self.tags = {n: i for i, n in enumerate(sorted(self.start_objects))}
         self.faults = faults or []

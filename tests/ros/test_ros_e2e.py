@@ -557,3 +557,10 @@ def test_a_task_object_hidden_behind_a_taller_one_is_found_from_another_view(
     start = st.robot
     seen_from = looks[first]["robot"]
     assert dist([seen_from["x"], seen_from["y"]], [start["x"], start["y"]]) > 0.3, seen_from
+
+
+def test_a_task_at_the_robots_own_speed(tmp_path, master):
+    """The simulator at time scale 1 (every motion, latency and stall as long as a Fetch's):
+    one object moved across the table with every behaviour on, as on the robot."""
+    with RosStack(tmp_path, master, n=1, seed=2, sim_time_scale=1.0) as st:
+        run_ok(st, timeout=400)
