@@ -67,6 +67,8 @@ pub enum Note {
     /// A known object the bridge could not see (out of view, or hidden): kept at its last
     /// position, its misses not counted.
     Unseen { name: String, why: UnseenWhy },
+    /// A known object not seen, believed where another object is seen now: dropped.
+    Displaced { name: String, by: String },
     /// An unknown object seen `seen` times in a row: ignored for now.
     Ignored { name: String, seen: u32 },
     /// An unknown object seen often enough: known from now on.
@@ -89,6 +91,9 @@ pub struct Tracker {
     known: BTreeMap<String, Track>,
     /// Unknown objects seen in the last observation: their position and run of sightings.
     candidates: BTreeMap<String, (Xy, u32)>,
+    /// Two objects' centres closer than this overlap (2R): a belief of one where another is
+    /// seen now is wrong. 0 = not checked.
+    footprint: f64,
 }
 
 /// A filtered observation and what the filter did.
@@ -132,7 +137,16 @@ impl Tracker {
             expected: expected.into_iter().collect(),
             known: BTreeMap::new(),
             candidates: BTreeMap::new(),
+            footprint: 0.0,
         }
+    }
+
+    /// Objects are disks of this radius (m): an object believed where another is seen now
+    /// (their centres closer than twice it, less `slack` for perception noise) is not
+    /// there; it is dropped from the belief (`Note::Displaced`).
+    pub fn with_radius(mut self, radius: f64, slack: f64) -> Self {
+        self.footprint = (2.0 * radius - slack).max(0.0);
+        self
     }
 
     /// Where the filter believes each known object is (sorted by name): what a look is
@@ -222,6 +236,20 @@ impl Tracker {
         let mut gone = Vec::new();
         for (name, t) in &mut self.known {
             if seen.contains_key(name.as_str()) {
+                continue;
+            }
+            // Another object seen where this one is believed: two disks cannot overlap, so
+            // the belief is wrong (a detector that names by tracking renamed it, or it was
+            // moved away and something put in its place).
+            if let Some((&by, _)) = seen
+                .iter()
+                .find(|(_, p)| crate::world::dist(**p, t.position) < self.footprint)
+            {
+                gone.push(name.clone());
+                notes.push(Note::Displaced {
+                    name: name.clone(),
+                    by: by.to_string(),
+                });
                 continue;
             }
             if let Some(&why @ (UnseenWhy::OutOfView | UnseenWhy::Hidden)) =
@@ -431,6 +459,32 @@ mod tests {
         let f = t.update(&obs(&[("b", [0.5, 0.5])], None));
         assert_eq!(f.obs.objects[0].position, [0.7, 0.7]);
         assert!(f.held_over("a"));
+    }
+
+    /// A detector that names by tracking can rename an object: `x`, believed at a place
+    /// where `a` is seen now, is not there (two disks cannot overlap); far from it, `x` is
+    /// only held over.
+    #[test]
+    fn a_belief_where_another_object_is_seen_is_dropped() {
+        let mut t = tracker().with_radius(0.04, 0.01);
+        let confirm = |t: &mut Tracker| {
+            for _ in 0..2 {
+                t.update(&obs(&[("b", [0.5, 0.5]), ("x", [0.1, 0.1])], None));
+            }
+        };
+        confirm(&mut t);
+        let f = t.update(&obs(&[("a", [0.105, 0.1]), ("b", [0.5, 0.5])], None));
+        assert_eq!(names(&f), ["a", "b"]);
+        assert!(
+            f.notes
+                .iter()
+                .any(|n| matches!(n, Note::Displaced { name, by } if name == "x" && by == "a"))
+        );
+        assert!(t.believed().iter().all(|o| o.name != "x"));
+        let mut t = tracker().with_radius(0.04, 0.01);
+        confirm(&mut t);
+        let f = t.update(&obs(&[("a", [0.3, 0.1]), ("b", [0.5, 0.5])], None));
+        assert_eq!(names(&f), ["a", "b", "x"]);
     }
 
     #[test]

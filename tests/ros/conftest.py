@@ -96,6 +96,9 @@ class RosStack(Stack):
         self.record = record
         self.truth_file = tmp / "truth.json"
         self.bag = tmp / "run.bag"
+        #: The head camera's detector: "tags" (named by tag id) or "unnamed" (boxes, named
+        #: by the bridge's tracking from where each object stands at start).
+        self.detector = "tags"
 
     def start(self) -> RosStack:
         super().start()
@@ -123,6 +126,12 @@ class RosStack(Stack):
     def bridge_config(self) -> str:
         objects = "\n".join(f"{n} = {i}" for n, i in sorted(self.tags.items()))
         heights = "\n".join(f"{n} = {h}" for n, h in sorted(self.heights.items()))
+        unnamed = ""
+        if self.detector == "unnamed":
+            initial = ", ".join(f"{n} = [{p[0]}, {p[1]}]"
+                                for n, p in sorted(self.start_objects.items()))
+            unnamed = (f'detector = "unnamed"\ndetections = "/detections"\n'
+                       f"initial = {{ {initial} }}")
         return f"""robot_id = "{self.robot_id}"
 connect = ["{self.endpoint}"]
 deadman_s = {self.deadman_s}
@@ -130,6 +139,7 @@ state_file = "{self.tmp / 'bridge-state.json'}"
 
 [perception]
 look_at = [{TABLE.x0 + TABLE.width / 2}, {TABLE.y0 + TABLE.depth / 2}, {TABLE.height}]
+{unnamed}
 
 [table]
 width = {TABLE.width}
@@ -159,6 +169,7 @@ corner = {{ x = {TABLE.x0}, y = {TABLE.y0}, yaw = {TABLE.yaw} }}
                             "--faults", str(faults), "--seed", str(self.seed),
                             "--perception", json.dumps(self.perception),
                             "--clock-offset", str(self.clock_offset_s),
+                            "--detector", self.detector,
                             "--time-scale", str(self.sim_time_scale),
                             "--truth", str(self.truth_file)])
         if self.record:

@@ -564,3 +564,30 @@ def test_a_task_at_the_robots_own_speed(tmp_path, master):
     one object moved across the table with every behaviour on, as on the robot."""
     with RosStack(tmp_path, master, n=1, seed=2, sim_time_scale=1.0) as st:
         run_ok(st, timeout=400)
+
+
+@pytest.mark.parametrize("moved", [False, True])
+def test_a_detector_of_unnamed_objects_is_named_by_tracking(tmp_path, master, moved):
+    """The head camera's detector reports boxes, not names (vision_msgs/Detection3DArray):
+    the bridge names them by tracking from where each object stood at start, and moves the
+    tracks with its own picks and places; the task finishes. With an object moved by a
+    person while the robot drives, the one box no track claims, where the one missing
+    object's place was in view, is that object."""
+    faults = [{"kind": "object_moved", "nth": 2, "object": "o3", "to": free_spot(6, 8)}] \
+        if moved else []
+    st = RosStack(tmp_path, master, n=6, seed=8, faults=faults)
+    st.detector = "unnamed"
+    with st:
+        final, truth = run_ok(st)
+        entries = st.entries()
+    looks = [e["msg"]["objects"] for e in entries
+             if e["key"].endswith("robot/observe") and e["dir"] == "in"]
+    names = {o["name"] for objs in looks for o in objs}
+    assert {f"o{i}" for i in range(6)} <= names, names
+    if moved:
+        assert "object_moved" in truth["faults"], truth["faults"]
+        to = faults[0]["to"]
+        # Named o3 at its new place (by elimination: at once, or after it was first seen
+        # there as a new object, as the looks' order decides).
+        near = [o["name"] for objs in looks for o in objs if dist(o["position"], to) < 0.03]
+        assert "o3" in near, near

@@ -39,6 +39,8 @@ PUBLISHED = {
     "control_msgs/PointHeadResult": "d41d8cd98f00b204e9800998ecf8427e",
     # apriltag_ros 3.2.1, as its generated rosserial and roslisp classes carry it.
     "apriltag_ros/AprilTagDetectionArray": "2b6c03434883a5c9897c13b5594dbd91",
+    # vision_msgs (Noetic), as iviz's generated messages carry it.
+    "vision_msgs/Detection3DArray": "05c51d9aea1fb4cfdc8effb94f197b6f",
 }
 
 
@@ -342,3 +344,15 @@ def test_the_shipped_detector_config_matches_the_bridges_objects():
     from rearrange_bridges.ros.sim import TAG_SIZE
 
     assert {t["size"] for t in tags} == {TAG_SIZE}
+
+
+def test_the_unnamed_detector_config_is_checked():
+    base = "objects = {}\n[perception]\ndetector = \"unnamed\"\n"
+    with pytest.raises(C.ConfigError, match="needs \\[perception.initial\\]"):
+        C.parse(base)
+    c = C.parse(base + "initial = { a = [0.3, 0.2] }\n")
+    assert c.names() == {"a"}
+    with pytest.raises(C.ConfigError, match="must be \\[x, y\\]"):
+        C.parse(base + "initial = { a = [0.3] }\n")
+    with pytest.raises(C.ConfigError, match="detector must be"):
+        C.parse("objects = { o0 = 0 }\n[perception]\ndetector = \"sonar\"\n")

@@ -56,6 +56,9 @@ def main(argv: list[str] | None = None) -> None:
                    default=None, help="AMCL's error after an update, 1 sigma per axis and in "
                    "yaw (default body.Localiser's 0.005 m, 0.005 rad; 0 0 with no odometry "
                    "drift: the estimate is the truth)")
+    s.add_argument("--detector", choices=["tags", "unnamed"], default="tags",
+                   help="what the head camera's detector publishes: apriltag_ros's named tags "
+                   "on /tag_detections, or unnamed objects' boxes on /detections")
     s.add_argument("--clock-offset", type=float, default=0.0,
                    help="the robot's clock minus the host's (s): every stamp it publishes")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
@@ -117,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
                            perception=behaviour, tags=tags, clock_offset_s=a.clock_offset,
                            arrival=((a.arrival[0], a.arrival[1]) if a.arrival else
                                     (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)),
-                           localiser=localiser(a.localisation))
+                           localiser=localiser(a.localisation), detector=a.detector)
         except (OSError, ValueError, KeyError, TypeError) as e:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)

@@ -50,6 +50,7 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
 from __future__ import annotations
 
 import json
+import math
 import os
 import threading
 import time
@@ -73,6 +74,7 @@ from .. import perception as V
 from .. import protocol as P
 from ..fk import Chain, Mat, apply, from_quaternion, planar, yaw_of, yaw_quaternion
 from ..robot_server import RobotServer, Scene, failed
+from ..tracking import IdentityTracker
 from . import master, msgs, runstop
 from .clock import ClockOffset
 from .config import Config, ConfigError
@@ -148,8 +150,19 @@ class RosFetch(RobotServer):
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
                          queue_size=10)
-        rospy.Subscriber(cfg.perception.detections, msgs.AprilTagDetectionArray,
-                         self._on_detections, queue_size=10)
+        per = cfg.perception
+        #: With a detector of unnamed objects, names come from tracking.
+        self.tracker = (IdentityTracker(per.initial, per.gate_m, per.first_gate_m)
+                        if per.detector == "unnamed" else None)
+        if self.tracker is not None and self.held is not None:
+            self.tracker.picked(self.held)
+        if self.tracker is None:
+            rospy.Subscriber(per.detections, msgs.AprilTagDetectionArray,
+                             self._on_detections, queue_size=10)
+        else:
+            # vision_msgs' Noetic release (its md5 checked in the tests).
+            rospy.Subscriber(per.detections, msgs.Detection3DArray, self._on_detections,
+                             queue_size=10)
         if cfg.topics.software_runstop:
             rospy.Subscriber(cfg.topics.software_runstop, Bool, self._on_software_runstop,
                              queue_size=10)
@@ -378,7 +391,7 @@ class RosFetch(RobotServer):
                 continue
             camera = _matrix(cam)
             views.append((V.CameraPose.of_optical_frame(camera), self._arm_in_map(base)))
-            for name, xy in self._named(image, camera).items():
+            for name, xy in self._named(image, camera, views[-1]).items():
                 seen[name] = xy
         if base is None:
             return None  # no image: unanswered, the executor times out and says so
@@ -406,8 +419,13 @@ class RosFetch(RobotServer):
                      f"{self.cfg.timeouts.capture_s} s on {self.cfg.perception.detections}")
         return image
 
-    def _named(self, image: Any, camera: Mat) -> dict[str, list[float]]:
-        """The image's detections of configured objects (not the held one), in ``map``."""
+    def _named(self, image: Any, camera: Mat,
+               view: tuple[V.CameraPose, list[V.Vec3]]) -> dict[str, list[float]]:
+        """The image's detections of configured objects (not the held one), in ``map``;
+        with an unnamed detector, named by the tracker (``view``: what this image had in
+        view, for naming a moved object by elimination)."""
+        if self.tracker is not None:
+            return self._tracked(image, camera, view)
         by_id = {tag: name for name, tag in self.cfg.objects.items()}
         out = {}
         for d in image.detections:
@@ -423,6 +441,40 @@ class RosFetch(RobotServer):
             x, y, _ = apply(camera, (p.x, p.y, p.z))
             out[name] = [x, y]
         return out
+
+    def _tracked(self, image: Any, camera: Mat,
+                 view: tuple[V.CameraPose, list[V.Vec3]]) -> dict[str, list[float]]:
+        """An unnamed detector's boxes (``vision_msgs/Detection3D``: the box centre, in the
+        image's frame) in ``map``, named by tracking."""
+        assert self.tracker is not None
+        per = self.cfg.perception
+        pose, arm = view
+        z = per.look_at[2]
+        # The other objects where they are tracked, as the bodies that may hide a place.
+        bodies = [V.Cylinder(n, p[0], p[1], per.object_radius, z,
+                             z + per.object_heights.get(n, per.object_height))
+                  for n, p in self.tracker.tracks.items() if n != self.held]
+
+        # Certain only well inside the frustum: near its edges the base estimate's error
+        # (a few millimetres, a few milliradians) decides whether the camera truly saw.
+        cam = self.camera_model
+        inner = V.CameraModel(hfov_deg=cam.hfov_deg - 8.0, vfov_deg=cam.vfov_deg - 8.0,
+                              near_m=cam.near_m + 0.05, far_m=cam.far_m - 0.2)
+
+        def in_view(p: tuple[float, float]) -> bool:
+            """The place is well inside the frustum and nothing (the arm, another object)
+            hides it."""
+            mine = [b for b in bodies if math.dist((b.x, b.y), p) > 1e-9]
+            return V.look(inner, pose, {"place": (p[0], p[1], z + per.object_height)},
+                          mine, arm)[0].why is None
+
+        points = []
+        for d in image.detections:
+            c = d.bbox.center.position
+            x, y, _ = apply(camera, (c.x, c.y, c.z))
+            points.append((x, y))
+        named = self.tracker.name(points, in_view)
+        return {n: [p[0], p[1]] for n, p in named.items() if n != self.held}
 
     def _arm_in_map(self, base: Any) -> list[V.Vec3]:
         """The arm's polyline (shoulder to gripper) in ``map`` for the latest joints."""
@@ -724,6 +776,8 @@ class RosFetch(RobotServer):
             return failed("grasp_missed", f"the fingers closed to {gap:.4f} m on nothing")
         with self.lock:
             self._set_held(obj)
+            if self.tracker is not None:
+                self.tracker.picked(obj)
         # Held: the lift runs to its end and the goal succeeds, whatever arrives meanwhile.
         self.feedback(gid, "lift", 0.75)
         if (early := self._arm(gid, arm["joints"], arm["retreat"], "lifting",
@@ -743,6 +797,9 @@ class RosFetch(RobotServer):
             return early
         with self.lock:
             self._set_held(None)
+            if self.tracker is not None:
+                # Where the executor aimed the place: the object's track from now on.
+                self.tracker.placed(obj, cmd["position"])
         self.feedback(gid, "retreat", 0.75)
         self._arm(gid, arm["joints"], arm["retreat"], "retreating", cancellable=False)
         return {"status": "succeeded"}

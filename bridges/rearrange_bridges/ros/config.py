@@ -126,6 +126,17 @@ class Perception:
     #: (a bottle among cups hides what stands behind it).
     object_heights: dict[str, float] = field(default_factory=dict)
     camera: Camera = field(default_factory=Camera)
+    #: "tags": an AprilTag detector names what it sees (``[objects]`` maps names to tag
+    #: ids); "unnamed": a detector of objects (``vision_msgs/Detection3DArray`` on
+    #: ``detections``: boxes, no identity), named by tracking (``tracking``), starting from
+    #: where ``[perception.initial]`` says each object stands.
+    detector: str = "tags"
+    #: Object name -> [x, y] in map where it stands when the bridge starts (detector
+    #: "unnamed"), matched within ``first_gate_m``; after that within ``gate_m`` of where
+    #: it was last seen or put.
+    initial: dict[str, list[float]] = field(default_factory=dict)
+    gate_m: float = 0.04
+    first_gate_m: float = 0.10
 
 
 @dataclass
@@ -191,6 +202,13 @@ class Config:
     #: Object name -> the id of the AprilTag on it (the detector's ``tags.yaml``).
     objects: dict[str, int] = field(default_factory=dict)
 
+    def names(self) -> set[str]:
+        """The objects the bridge can name: the tags' (``[objects]``), or with an unnamed
+        detector the tracked ones (``[perception.initial]``)."""
+        if self.perception.detector == "unnamed":
+            return set(self.perception.initial)
+        return set(self.objects)
+
     def check(self) -> None:
         def positive(key: str, v: float) -> None:
             if not v > 0:
@@ -218,6 +236,20 @@ class Config:
                                   f"{len(self.arm.joints)} joints")
         if len(self.perception.look_at) != 3:
             raise ConfigError("perception.look_at must be [x, y, z]")
+        per = self.perception
+        if per.detector not in ("tags", "unnamed"):
+            raise ConfigError(f"perception.detector must be \"tags\" or \"unnamed\", got "
+                              f"{per.detector!r}")
+        if per.detector == "unnamed":
+            if not per.initial:
+                raise ConfigError("perception.detector = \"unnamed\" needs "
+                                  "[perception.initial]: where each object stands at start")
+            for name, p in per.initial.items():
+                if len(p) != 2:
+                    raise ConfigError(f"perception.initial.{name} must be [x, y]")
+            if not 0 < per.gate_m <= per.first_gate_m:
+                raise ConfigError(f"perception gates must be 0 < gate_m ({per.gate_m}) <= "
+                                  f"first_gate_m ({per.first_gate_m})")
         for name, h in self.perception.object_heights.items():
             positive(f"perception.object_heights.{name}", h)
             if name not in self.objects:
@@ -245,7 +277,7 @@ class Config:
                               f"{self.arm.tolerance_retries}")
         for k in ("head_s", "cancel_s", "capture_s"):
             positive(f"timeouts.{k}", getattr(self.timeouts, k))
-        if not self.objects:
+        if self.perception.detector == "tags" and not self.objects:
             raise ConfigError("[objects] names no object: the bridge would see nothing")
         by_id: dict[int, str] = {}
         for name, tag in sorted(self.objects.items()):

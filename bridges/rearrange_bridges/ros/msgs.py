@@ -120,7 +120,29 @@ APRILTAG_DETECTION_ARRAY = """std_msgs/Header header
 AprilTagDetection[] detections
 """
 
-#: The sums the released classes carry (control_msgs 1.5, Noetic; apriltag_ros 3.2.1).
+#: ``vision_msgs`` 0.0.x (Noetic): what a detector of unnamed objects publishes (a
+#: point-cloud segmenter, a learned 3-D detector): each detection's box, no identity.
+VISION_DETECTION3D_ARRAY = """std_msgs/Header header
+Detection3D[] detections
+"""
+
+VISION_DETECTION3D = """std_msgs/Header header
+ObjectHypothesisWithPose[] results
+BoundingBox3D bbox
+sensor_msgs/PointCloud2 source_cloud
+"""
+
+VISION_HYPOTHESIS = """int64 id
+float64 score
+geometry_msgs/PoseWithCovariance pose
+"""
+
+VISION_BOX = """geometry_msgs/Pose center
+geometry_msgs/Vector3 size
+"""
+
+#: The sums the released classes carry (control_msgs 1.5, Noetic; apriltag_ros 3.2.1;
+#: vision_msgs' Detection3DArray as iviz's generated Noetic messages give it).
 PUBLISHED_MD5 = {
     "control_msgs/FollowJointTrajectoryGoal": "69636787b6ecbde4d61d711979bc7ecb",
     "control_msgs/FollowJointTrajectoryActionGoal": "cff5c1d533bf2f82dd0138d57f4304bb",
@@ -140,6 +162,7 @@ PUBLISHED_MD5 = {
     "control_msgs/GripperCommandAction": "950b2a6ebe831f5d4f4ceaba3d8be01e",
     "control_msgs/PointHeadAction": "7252920f1243de1b741f14f214125371",
     "apriltag_ros/AprilTagDetectionArray": "2b6c03434883a5c9897c13b5594dbd91",
+    "vision_msgs/Detection3DArray": "05c51d9aea1fb4cfdc8effb94f197b6f",
 }
 
 
@@ -203,6 +226,16 @@ def _generate() -> dict[str, Any]:
     out.update(genpy.dynamic.generate_dynamic(
         "apriltag_ros/AprilTagDetectionArray",
         _full(APRILTAG_DETECTION_ARRAY, [header, detection, pose])))
+    from geometry_msgs.msg import Pose, PoseWithCovariance
+    from sensor_msgs.msg import PointCloud2
+
+    d3 = _block("vision_msgs/Detection3D", VISION_DETECTION3D)
+    hyp = _block("vision_msgs/ObjectHypothesisWithPose", VISION_HYPOTHESIS)
+    box = _block("vision_msgs/BoundingBox3D", VISION_BOX)
+    out.update(genpy.dynamic.generate_dynamic(
+        "vision_msgs/Detection3DArray",
+        _full(VISION_DETECTION3D_ARRAY, [header, d3, hyp, _dep(PoseWithCovariance), box,
+                                         _dep(Pose), _dep(Vector3), _dep(PointCloud2)])))
     return out
 
 
@@ -228,3 +261,5 @@ RobotState = cls("fetch_driver_msgs/RobotState")
 BreakerState = cls("power_msgs/BreakerState")
 AprilTagDetection = cls("apriltag_ros/AprilTagDetection")
 AprilTagDetectionArray = cls("apriltag_ros/AprilTagDetectionArray")
+Detection3DArray = cls("vision_msgs/Detection3DArray")
+Detection3D = cls("vision_msgs/Detection3D")

@@ -170,8 +170,14 @@ class FetchSim:
                  tags: dict[str, int] | None = None, camera: V.CameraModel | None = None,
                  clock_offset_s: float = 0.0,
                  arrival: tuple[float, float] = (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE),
-                 localiser: B.Localiser | None = None):
+                 localiser: B.Localiser | None = None, detector: str = "tags"):
         self.world = world
+        #: "tags": apriltag_ros's detections on /tag_detections (named by tag id);
+        #: "unnamed": a detector of objects' vision_msgs/Detection3DArray on /detections
+        #: (each object's box in the optical frame, no identity).
+        if detector not in ("tags", "unnamed"):
+            raise ValueError(f"detector must be tags or unnamed, got {detector!r}")
+        self.detector = detector
         #: Where the robot believes its base is (odometry and AMCL's jumps): what TF says.
         self.localiser = localiser or B.Localiser()
         self.localiser.start(world.robot)
@@ -273,6 +279,7 @@ class FetchSim:
         self.sw_pub = rospy.Publisher("/software_runstop_enabled", Bool, queue_size=1)
         self.tag_pub = rospy.Publisher("/tag_detections", msgs.AprilTagDetectionArray,
                                        queue_size=10)
+        self.box_pub = rospy.Publisher("/detections", msgs.Detection3DArray, queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster()
         self.nav = actionlib.SimpleActionServer("move_base", MoveBaseAction, self._navigate,
                                                 auto_start=False)
@@ -390,9 +397,32 @@ class FetchSim:
                 self._publish_detections(stamp, dets)
             self.stop.wait(0.002)
 
+    def _publish_boxes(self, stamp: Any, dets: list[tuple[V.Detection, Mat]]) -> None:
+        """As a detector of objects: one Detection3DArray per image, each object's box
+        (centre and size, in the optical frame) and nothing that says which object it is."""
+        m = msgs.Detection3DArray()
+        m.header.stamp, m.header.frame_id = stamp, OPTICAL_FRAME
+        for d, optical in dets:
+            h = self.world.height_of(d.name, self.object_height)
+            centre = from_quaternion((d.position[0], d.position[1], d.position[2] - h / 2),
+                                     (0.0, 0.0, 0.0, 1.0))
+            in_cam = compose(inverse(optical), centre)
+            box = msgs.Detection3D()
+            box.header = m.header
+            c = box.bbox.center
+            c.position.x, c.position.y, c.position.z = in_cam[0][3], in_cam[1][3], in_cam[2][3]
+            c.orientation.x, c.orientation.y, c.orientation.z, c.orientation.w = \
+                quaternion(in_cam)
+            box.bbox.size.x = box.bbox.size.y = 2 * self.world.radius
+            box.bbox.size.z = h
+            m.detections.append(box)
+        self.box_pub.publish(m)
+
     def _publish_detections(self, stamp: Any, dets: list[tuple[V.Detection, Mat]]) -> None:
         """As apriltag_ros's continuous detector: one array per image, each pose in the
         optical frame, and (``publish_tf``) each tag's frame ``tag_<name>`` under it."""
+        if self.detector == "unnamed":
+            return self._publish_boxes(stamp, dets)
         m = msgs.AprilTagDetectionArray()
         m.header.stamp, m.header.frame_id = stamp, OPTICAL_FRAME
         ts = []

@@ -461,6 +461,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.tracker = Tracker::new(
             self.cfg().perception.clone(),
             task.goals.iter().map(|g| g.name.clone()),
+        )
+        .with_radius(
+            self.cfg().objects.radius,
+            self.cfg().tolerances.overlap_noise,
         );
         // Drain commands meant for an earlier task.
         while self.inbox.try_take().is_some() {}

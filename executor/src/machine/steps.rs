@@ -330,6 +330,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     ),
                     "perception.unseen",
                 ),
+                Note::Displaced { name, by } => (
+                    name,
+                    Reason::ObjectMissed.failed(),
+                    format!("not seen, and `{by}` is seen where it was believed: not there"),
+                    "perception.displaced",
+                ),
                 Note::Ignored { name, seen } => (
                     name,
                     Reason::UnknownObject.failed(),
