@@ -292,8 +292,9 @@ max_replans = {self.max_replans}
                 args += ["--scenario", str(f)]
             self._spawn("bridge", args)
 
-    def _alive(self, key: str) -> bool:
-        return any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
+    def _alive(self, key: str, timeout: float = 0.5) -> bool:
+        return any(r.ok is not None
+                   for r in self.session.liveliness().get(key, timeout=timeout))
 
     #: Processes stopped after all the others, in this order: the recorder once everything
     #: it records has hung up (so its bag holds all they sent), the router last, so the

@@ -96,8 +96,9 @@ def test_nobody_without_a_certificate_of_the_ca_connects(tmp_path):
         plain = s.endpoint.replace("tls/", "tcp/")
         assert not opens(plain, client_file(tmp_path / "plain.json5", ca, None, None)), \
             "a plain TCP client connected to the TLS port"
-        # The stack was not disturbed.
-        assert s._alive(s.keys.executor_alive) and s._alive(s.keys.robot_alive)
+        # The stack was not disturbed. One query each, given the time a loaded machine
+        # takes to answer over TLS (0.5 s was not always enough with four tests at once).
+        assert s._alive(s.keys.executor_alive, 5.0) and s._alive(s.keys.robot_alive, 5.0)
 
 
 def intruder_cert(certs: Path) -> tuple[Path, Path]:

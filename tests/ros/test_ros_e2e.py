@@ -486,11 +486,18 @@ def test_a_robot_clock_beyond_the_bound_is_refused_naming_the_offset(tmp_path, m
     st = RosStack(tmp_path, master, n=3, seed=8, clock_offset_s=2.0)
     st.wait_for_robot = False
     with st:
+        import re
+
         log = tmp_path / "bridge.log"
-        said = "readiness: the robot's clock is 2.0"
-        wait_until(lambda: said in log.read_text(), 30, "the bridge to say why it waits")
+        said = re.compile(r"readiness: the robot's clock is (\d+\.\d+) s ahead of this "
+                          r"computer's")
+        m = wait_until(lambda: said.search(log.read_text()), 30,
+                       "the bridge to say why it waits")
         text = log.read_text()
-        assert "s ahead of this computer's" in text and "clock.max_offset_s" in text, text
+        # Measured from the stamps: the offset less the smallest latency seen (never more,
+        # and under 0.1 s less on a loaded machine).
+        assert 1.9 <= float(m.group(1)) <= 2.0, m.group(0)
+        assert "clock.max_offset_s" in text, text
         assert not st._alive(st.keys.robot_alive), "a bridge off by 2 s is serving"
         st.submit_to_no_robot()
         truth = json.loads((tmp_path / "truth.json").read_text())
