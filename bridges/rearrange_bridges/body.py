@@ -219,15 +219,10 @@ class KeepOut:
         """The first point of the polyline ``points`` (``map``, sampled every 2 cm along it)
         inside the keep-out, or None."""
         m, t = self.margin_m, self.table
-        for a, b in zip(points, points[1:], strict=False):
-            n = max(1, int(math.dist(a, b) / 0.02))
-            for k in range(n + 1):
-                u = k / n
-                p = (a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u,
-                     a[2] + (b[2] - a[2]) * u)
-                x, y = t.to_table((p[0], p[1]))
-                if -m <= x <= t.width + m and -m <= y <= t.depth + m and p[2] <= t.height + m:
-                    return p
+        for p in along(points):
+            x, y = t.to_table((p[0], p[1]))
+            if -m <= x <= t.width + m and -m <= y <= t.depth + m and p[2] <= t.height + m:
+                return p
         return None
 
 
@@ -298,13 +293,20 @@ def table_hit(world: World, points: list[tuple[float, float, float]]
     link capsule (``LINK_RADIUS``) touches the table's top slab, or None."""
     t = world.table
     r = LINK_RADIUS
+    for p in along(points):
+        x, y = t.to_table((p[0], p[1]))
+        if (-r <= x <= t.width + r and -r <= y <= t.depth + r
+                and t.height - TABLE_TOP_THICKNESS - r <= p[2] <= t.height + r):
+            return p
+    return None
+
+
+def along(points: Sequence[tuple[float, float, float]],
+          step: float = 0.02) -> Iterable[tuple[float, float, float]]:
+    """Points along the polyline ``points``, at most ``step`` apart, its corners included."""
     for a, b in zip(points, points[1:], strict=False):
-        n = max(1, int(math.dist(a, b) / 0.02))
+        n = max(1, int(math.dist(a, b) / step))
         for k in range(n + 1):
             u = k / n
-            p = (a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u, a[2] + (b[2] - a[2]) * u)
-            x, y = t.to_table((p[0], p[1]))
-            if (-r <= x <= t.width + r and -r <= y <= t.depth + r
-                    and t.height - TABLE_TOP_THICKNESS - r <= p[2] <= t.height + r):
-                return p
-    return None
+            yield (a[0] + (b[0] - a[0]) * u, a[1] + (b[1] - a[1]) * u,
+                   a[2] + (b[2] - a[2]) * u)

@@ -1290,14 +1290,17 @@ fn one_noisy_look_does_not_fail_a_placement_looks_that_agree_do() {
         sighted_off_after_place: [("a".to_string(), offsets)].into_iter().collect(),
         ..Faults::default()
     };
-    let r = run_configured(
-        cfg.clone(),
-        noisy(vec![[0.02, 0.0]]),
-        FakePlanner::default(),
-        false,
-        None,
-        None,
-    );
+    let run = |cfg: Config, offsets| {
+        run_configured(
+            cfg,
+            noisy(offsets),
+            FakePlanner::default(),
+            false,
+            None,
+            None,
+        )
+    };
+    let r = run(cfg.clone(), vec![[0.02, 0.0]]);
     all_at_goal(&r);
     assert_eq!(r.world.fired, ["sighted_off a"]);
     assert_eq!(counted(&r.status, "perception.placement_looked_again"), 1);
@@ -1311,26 +1314,12 @@ fn one_noisy_look_does_not_fail_a_placement_looks_that_agree_do() {
     // Judged by that one look, the same placement is not confirmed.
     let mut one = cfg.clone();
     one.perception.placement_looks = 1;
-    let r = run_configured(
-        one,
-        noisy(vec![[0.02, 0.0]]),
-        FakePlanner::default(),
-        false,
-        None,
-        None,
-    );
+    let r = run(one, vec![[0.02, 0.0]]);
     let ev = r.rec.events.lock().unwrap().clone();
     assert_eq!(at(&ev, "place", &not_confirmed, Some("a")).len(), 1);
 
     // Three looks that agree on 3 cm off: the placement is off, and replanned.
-    let r = run_configured(
-        cfg,
-        noisy(vec![[0.03, 0.0]; 3]),
-        FakePlanner::default(),
-        false,
-        None,
-        None,
-    );
+    let r = run(cfg, vec![[0.03, 0.0]; 3]);
     let ev = r.rec.events.lock().unwrap().clone();
     assert_eq!(at(&ev, "place", &not_confirmed, Some("a")).len(), 1);
     assert_eq!(counted(&r.status, "perception.placement_looked_again"), 2);
