@@ -106,10 +106,14 @@ out = sys.argv[1]
 truth = json.load(open(f"{out}/truth.json"))
 goals = {g["name"]: g["position"] for g in json.load(open(f"{out}/task.json"))["goals"]}
 pos = {o["name"]: o["position"] for o in truth["objects"]}
-k = sum(1 for n, g in goals.items() if n in pos and math.dist(pos[n], g) <= 0.01)
+# Judged in the simulator's truth by the executor's at-goal tolerance (3 cm: derived from
+# its [noise] defaults, a Fetch with AMCL and tags, docs/DEPLOYMENT.md "Tolerances").
+off = {n: math.dist(pos[n], g) for n, g in goals.items() if n in pos}
+k = sum(1 for d in off.values() if d <= 0.03)
+worst = max(off.values(), default=0.0)
 status = [json.loads(l) for l in open(f"{out}/operator.log") if l.startswith("{")][-1]
-print(f"objects at goal: {k}/{len(goals)}, replans: {status['replans']}, "
-      f"faults recovered: {status['faults_recovered']}")
+print(f"objects at goal: {k}/{len(goals)} (within 3 cm in truth; worst {1000 * worst:.0f} mm), "
+      f"replans: {status['replans']}, faults recovered: {status['faults_recovered']}")
 counts = (status.get("metrics") or {}).get("counts", {})
 print("rules fired: " + (", ".join(f"{r} {n}" for r, n in sorted(counts.items())) or "none"))
 PYEOF
