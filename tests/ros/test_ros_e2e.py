@@ -9,6 +9,7 @@ import pytest
 from actionlib_msgs.msg import GoalStatus
 from conftest import RosStack
 from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
+from rearrange_bridges import body as B
 from rearrange_bridges import motion as M
 from rearrange_bridges import protocol as P
 
@@ -69,9 +70,9 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
         got = r[1]
         if r[0] == "arm" and len(r[1]) > len(e[1]):
             # The way out of a stow pose: legs before the pre-grasp (body.clear_path: each
-            # moves one of the four joint groups, to the carry pose and on at most).
+            # moves one joint group, to the carry pose and on at most).
             legs, got = r[1][:-len(e[1])], r[1][-len(e[1]):]
-            assert len(legs) <= 7, (i, legs)
+            assert len(legs) <= 2 * len(B.STOW_GROUPS) - 1, (i, legs)
         assert r[0] == e[0] and close(got, e[1]), (i, r, e)
     # Before each move the arm was stowed: tucked when empty, in the carry pose when holding;
     # and for each look the head was pointed at each point the executor asked for, in order

@@ -59,6 +59,12 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--detector", choices=["tags", "unnamed"], default="tags",
                    help="what the head camera's detector publishes: apriltag_ros's named tags "
                    "on /tag_detections, or unnamed objects' boxes on /detections")
+    s.add_argument("--gripper-stall-s", type=float, default=None,
+                   help="how long closed fingers stand still before the gripper declares a "
+                   "stall (robot_controllers' 2 s; 0 = at once)")
+    s.add_argument("--fingers-with-arm", action="store_true",
+                   help="the finger joints in the arm's /joint_states messages, not in "
+                   "messages of their own")
     s.add_argument("--clock-offset", type=float, default=0.0,
                    help="the robot's clock minus the host's (s): every stamp it publishes")
     r = sub.add_parser("record", help="record action goals and results into a rosbag")
@@ -100,7 +106,7 @@ def main(argv: list[str] | None = None) -> None:
     elif a.cmd == "sim":
         import rospy
 
-        from .sim import XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE, FetchSim
+        from .sim import GRIPPER_STALL_S, XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE, FetchSim
 
         try:
             scene = json.load(open(a.scene))
@@ -120,7 +126,10 @@ def main(argv: list[str] | None = None) -> None:
                            perception=behaviour, tags=tags, clock_offset_s=a.clock_offset,
                            arrival=((a.arrival[0], a.arrival[1]) if a.arrival else
                                     (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE)),
-                           localiser=localiser(a.localisation), detector=a.detector)
+                           localiser=localiser(a.localisation), detector=a.detector,
+                           gripper_stall_s=(GRIPPER_STALL_S if a.gripper_stall_s is None
+                                            else a.gripper_stall_s),
+                           fingers_apart=not a.fingers_with_arm)
         except (OSError, ValueError, KeyError, TypeError) as e:
             print(f"fetch-sim: {e}", file=sys.stderr)
             sys.exit(2)

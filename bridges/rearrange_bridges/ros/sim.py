@@ -33,6 +33,8 @@ hardware run-stop, pressed during the ``nth`` arm goal and released ``release_af
 later), ``software_runstop`` (the same moment and length, by the software
 run-stop), ``controller_rejects`` (the ``nth`` arm goal is rejected) and ``tolerance_aborts``
 (the arm ends outside its goal tolerance and the goal is ABORTED with GOAL_TOLERANCE_VIOLATED).
+``move_base_aborts`` leaves the base partway along its path after move_base's patience and
+recovery turns, or with ``"partway": false`` aborts at once where it stood.
 ``move_base_aborts`` and ``tolerance_aborts`` may give a ``rate`` (each goal, with that
 probability, seeded) instead of ``nth``. ``/sim/ground_truth``
 (``std_msgs/String``, JSON, latched) is the truth the tests judge by.
@@ -157,6 +159,9 @@ def check_faults(faults: Any) -> list[dict]:
                 raise ValueError(f"fault {i} ({f['kind']}): rate must be in (0, 1]")
         elif not isinstance(f.get("nth"), int) or f["nth"] < 1:
             raise ValueError(f"fault {i}: nth must be a positive integer")
+        if "partway" in f and (f["kind"] != "move_base_aborts"
+                               or not isinstance(f["partway"], bool)):
+            raise ValueError(f"fault {i}: partway (true or false) is move_base_aborts' only")
         for k in FAULT_FIELDS.get(f["kind"], ()):
             if k not in f:
                 raise ValueError(f"fault {i} ({f['kind']}): {k} is missing")
@@ -170,8 +175,14 @@ class FetchSim:
                  tags: dict[str, int] | None = None, camera: V.CameraModel | None = None,
                  clock_offset_s: float = 0.0,
                  arrival: tuple[float, float] = (XY_GOAL_TOLERANCE, YAW_GOAL_TOLERANCE),
-                 localiser: B.Localiser | None = None, detector: str = "tags"):
+                 localiser: B.Localiser | None = None, detector: str = "tags",
+                 gripper_stall_s: float = GRIPPER_STALL_S, fingers_apart: bool = True):
         self.world = world
+        #: How long fingers closed on an object stand still before the gripper controller
+        #: declares the stall (0: at once), and whether the fingers come on /joint_states in
+        #: messages of their own (False: in the arm's).
+        self.gripper_stall_s = gripper_stall_s
+        self.fingers_apart = fingers_apart
         #: "tags": apriltag_ros's detections on /tag_detections (named by tag id);
         #: "unnamed": a detector of objects' vision_msgs/Detection3DArray on /detections
         #: (each object's box in the optical frame, no identity).
@@ -454,9 +465,14 @@ class FetchSim:
             m.position = [*self.q.values(), *self.head]
             camera = self.body.camera_in_base(self.q, self.head)
             fingers = self.fingers
+        if not self.fingers_apart:
+            m.name += FINGER_JOINTS
+            m.position += [fingers, fingers]
         self.tf.sendTransform([self._stamped("base_link", OPTICAL_FRAME, camera,
                                              m.header.stamp)])
         self.joint_pub.publish(m)
+        if not self.fingers_apart:
+            return
         # The gripper's fingers come in messages of their own (its controller publishes
         # them apart from the arm's), after the arm's.
         f = JointState()
@@ -542,6 +558,10 @@ class FetchSim:
             return
         walk = self.world.table.walk(here, (p.position.x, p.position.y))
         took = M.base_time(walk + 0.2, turn)
+        if aborts and not all(f.get("partway", True) for f in aborts):
+            # Aborted where it stood, at once (the fault's "partway": false).
+            self.nav.set_aborted(MoveBaseResult(), "the path is blocked (injected)")
+            return
         if aborts:
             # Blocked partway: the base stops there, the local planner gives up after its
             # patience, the recovery behaviours turn the base round in place twice, and
@@ -770,7 +790,7 @@ class FetchSim:
             result.position = 2 * self.fingers
             result.effort = effort if result.stalled else 0.0
         self._publish_truth()
-        if result.stalled and not self._wait(GRIPPER_STALL_S,
+        if result.stalled and not self._wait(self.gripper_stall_s,
                                              self.gripper.is_preempt_requested):
             # Stopped before the stall was declared: the fingers hold what they hold.
             if self.gripper.is_preempt_requested():
