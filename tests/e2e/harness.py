@@ -241,6 +241,10 @@ max_replans = {self.max_replans}
                       else [])
             self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint,
                                    "--id", self.robot_id, *secure])
+            # Clients only once it listens: a TLS client whose first connect raced the
+            # router's start once never came up at all (the executor, silent for 30 s).
+            log = self.tmp / "router.log"
+            wait_until(lambda: " up on " in log.read_text(), 30, "the router to listen")
         self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
         self.session = zenoh.open(P.zenoh_config(
             connect=[self.endpoint],
