@@ -75,6 +75,11 @@ pub enum Note {
     Confirmed { name: String },
 }
 
+/// The distance between two points on the table (m).
+pub fn dist(a: Xy, b: Xy) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
 /// One object's track.
 #[derive(Clone, Debug)]
 struct Track {
@@ -243,7 +248,7 @@ impl Tracker {
             // moved away and something put in its place).
             if let Some((&by, _)) = seen
                 .iter()
-                .find(|(_, p)| crate::world::dist(**p, t.position) < self.footprint)
+                .find(|(_, p)| dist(**p, t.position) < self.footprint)
             {
                 gone.push(name.clone());
                 notes.push(Note::Displaced {

@@ -483,6 +483,5 @@ impl World {
 /// camera covers of a table top at arm's length.
 pub const SCAN_CELL_M: f64 = 0.4;
 
-pub fn dist(a: Xy, b: Xy) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
-}
+/// Written once, in the perception filter, the module at the bottom of the executor.
+pub use crate::perception::dist;
