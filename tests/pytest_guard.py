@@ -16,6 +16,12 @@ Loaded by every suite of ``scripts/test.sh`` (``-p pytest_guard``, with ``tests/
   session or a thread that cannot finish (a router gone, a callback mid-flight) could make
   that wait forever after every test had passed or failed (seen once). Under pytest-xdist
   this is the controller only; a worker that does not exit is terminated by xdist.
+* **Signals as a terminal gives them.** A run started in the background by a
+  non-interactive shell (``nohup scripts/flake-hunt.sh &``, a CI step) inherits SIGINT and
+  SIGQUIT ignored, and every process a test starts would inherit that too: a test that
+  interrupts a process with SIGINT then waits for an exit that never comes (seen in a flake
+  hunt). Their default dispositions are restored first, so the processes under test see the
+  signals an operator's terminal would send them.
 """
 
 from __future__ import annotations
@@ -72,6 +78,10 @@ def reap(test: str | None) -> list[str]:
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    for sig in (signal.SIGINT, signal.SIGQUIT):
+        if signal.getsignal(sig) == signal.SIG_IGN:
+            signal.signal(sig, signal.default_int_handler if sig == signal.SIGINT
+                          else signal.SIG_DFL)
     subprocess.Popen.__init__ = _tracking_init  # type: ignore[method-assign]
 
 
