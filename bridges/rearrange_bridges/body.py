@@ -14,13 +14,15 @@ the camera then sees of that view is ``perception``'s.
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import random
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from . import perception as V
-from .fk import Chain, Mat, compose, planar
+from .fk import Chain, Cylinder, Mat, apply, compose, inverse, planar
 from .world import Table, World, closest_edge, dist
 
 OPTICAL_FRAME = "head_camera_rgb_optical_frame"
@@ -207,77 +209,267 @@ class Localiser:
 @dataclass(frozen=True)
 class KeepOut:
     """Where the arm must not go while it stows, or leaves a stow pose for a motion over the
-    table: the table (``map``) from its top down to the floor, grown by ``margin_m`` (the
-    links' thickness and the base pose estimate's error). The Fetch's own tuck
-    (``fetch_teleop/scripts/tuck_arm.py``) plans around a keep-out box for the same
-    reason."""
+    table: the table (``map``) from its top down to the floor, and the robot's own base
+    (``body``, in ``base_link``: the URDF's collision cylinder), each grown by ``margin_m``
+    (the links' thickness, and for the table the base pose estimate's error). The Fetch's
+    own tuck (``fetch_teleop/scripts/tuck_arm.py``) plans with MoveIt, which keeps the arm
+    out of the robot's body, around a keep-out box for the same reason."""
 
     table: Table
     margin_m: float = 0.06
+    body: Cylinder | None = None
 
-    def hit(self, points: list[tuple[float, float, float]]) -> tuple[float, float, float] | None:
-        """The first point of the polyline ``points`` (``map``, sampled every 2 cm along it)
-        inside the keep-out, or None."""
+    def hit(self, points: list[tuple[float, float, float]],
+            base: Mat | None = None) -> tuple[float, float, float] | None:
+        """Where the polyline ``points`` (``map``) first enters the keep-out, or None; the
+        robot's base is kept out of when ``body`` and the base's pose ``base`` are both
+        given. Exact for each straight piece (no sampling along it)."""
         m, t = self.margin_m, self.table
-        for p in along(points):
-            x, y = t.to_table((p[0], p[1]))
-            if -m <= x <= t.width + m and -m <= y <= t.depth + m and p[2] <= t.height + m:
-                return p
+        lo = (-m, -m, -math.inf)
+        hi = (t.width + m, t.depth + m, t.height + m)
+        into = inverse(base) if base is not None and self.body is not None else None
+        pts = points if len(points) > 1 else [*points, *points]
+        for p, q in zip(pts, pts[1:], strict=False):
+            a, b = (*t.to_table((p[0], p[1])), p[2]), (*t.to_table((q[0], q[1])), q[2])
+            u = _enters_box(a, b, lo, hi)
+            if u is None and into is not None and self.body is not None:
+                u = _enters_cylinder(apply(into, p), apply(into, q),
+                                     self.body.radius + m, self.body.top + m)
+            if u is not None:
+                return (p[0] + (q[0] - p[0]) * u, p[1] + (q[1] - p[1]) * u,
+                        p[2] + (q[2] - p[2]) * u)
         return None
 
 
-#: The joint groups a stow may move one after another (torso, pan, lift, the rest), in the
-#: Fetch's arm order.
-STOW_GROUPS = (("torso_lift_joint",), ("shoulder_pan_joint",), ("shoulder_lift_joint",),
-               ("upperarm_roll_joint", "elbow_flex_joint", "forearm_roll_joint",
-                "wrist_flex_joint", "wrist_roll_joint"))
+def _enters_box(a: Sequence[float], b: Sequence[float], lo: Sequence[float],
+                hi: Sequence[float]) -> float | None:
+    """The first fraction along the segment ``a`` to ``b`` inside the box ``lo``-``hi``
+    (axis-aligned; infinite bounds allowed), or None (slab clipping)."""
+    u0, u1 = 0.0, 1.0
+    for k in range(3):
+        d = b[k] - a[k]
+        if d == 0:
+            if not lo[k] <= a[k] <= hi[k]:
+                return None
+            continue
+        e0, e1 = (lo[k] - a[k]) / d, (hi[k] - a[k]) / d
+        if e0 > e1:
+            e0, e1 = e1, e0
+        u0, u1 = max(u0, e0), min(u1, e1)
+        if u0 > u1:
+            return None
+    return u0
+
+
+def _enters_cylinder(a: Sequence[float], b: Sequence[float], radius: float,
+                     top: float) -> float | None:
+    """The first fraction along the segment ``a`` to ``b`` (the cylinder's frame) inside
+    the upright cylinder of ``radius`` about the z axis from the floor to ``top``, or
+    None."""
+    u0, u1 = 0.0, 1.0
+    dz = b[2] - a[2]
+    if dz == 0:
+        if a[2] > top:
+            return None
+    elif dz > 0:
+        u1 = min(u1, (top - a[2]) / dz)
+    else:
+        u0 = max(u0, (top - a[2]) / dz)
+    if u0 > u1:
+        return None
+    # |A + u D|^2 <= r^2 in the plane: a quadratic in u, inside between its roots.
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    qa, qb, qc = dx * dx + dy * dy, 2 * (a[0] * dx + a[1] * dy), a[0] ** 2 + a[1] ** 2 - radius ** 2
+    if qa == 0:
+        return u0 if qc <= 0 else None
+    disc = qb * qb - 4 * qa * qc
+    if disc < 0:
+        return None
+    r = math.sqrt(disc)
+    v0, v1 = max(u0, (-qb - r) / (2 * qa)), min(u1, (-qb + r) / (2 * qa))
+    return v0 if v0 <= v1 else None
+
+
+#: The joint groups a stow moves in stages, in the arm's order (torso; shoulder pan;
+#: shoulder lift; upper arm roll, elbow and forearm roll; every other joint, the wrist),
+#: with how many stages each may take: a group goes from where it is to where the stow
+#: wants it in that many equal steps, each in a leg of its own or together with other
+#: groups' steps. The torso (the slowest joint) and the lift take two, so that the arm can
+#: rise or fold while the torso sinks, rather than after it.
+STOW_GROUPS: tuple[tuple[tuple[str, ...], int], ...] = (
+    (("torso_lift_joint",), 2),
+    (("shoulder_pan_joint",), 1),
+    (("shoulder_lift_joint",), 2),
+    (("upperarm_roll_joint", "elbow_flex_joint", "forearm_roll_joint"), 2),
+    ((), 1),
+)
+#: How many legs one staged search may check before it gives up (and ``clear_path`` tries
+#: its ``via`` poses): a bound on the search's time that does not depend on the machine.
+STAGED_CHECKS = 1000
+
+
+def stow_max_legs(via: int = 0) -> int:
+    """The most legs ``clear_path`` gives for a move, by way of ``via`` intermediate poses:
+    each group's stages one leg apiece, per half."""
+    return (via + 1) * sum(n for _, n in STOW_GROUPS)
+
+
+def joint_distance(a: Sequence[float], b: Sequence[float]) -> float:
+    """The largest joint change from ``a`` to ``b``: a cost that never gains from splitting
+    a straight move, as ``clear_path`` needs."""
+    return max((abs(x - y) for x, y in zip(a, b, strict=True)), default=0.0)
+
+
+#: Paths found before, by their ends: ``clear_path``'s ``found`` (the caller keeps one).
+Found = dict[tuple[tuple[float, ...], tuple[float, ...]], list[list[float]]]
 
 
 def clear_path(chain: Chain, joints: list[str], here: list[float], rest: list[float],
                keep_out: KeepOut, base: Mat, samples: int = 40,
-               via: Sequence[Sequence[float]] = ()) -> list[list[float]] | None:
+               via: Sequence[Sequence[float]] = (),
+               cost: Callable[[Sequence[float], Sequence[float]], float] = joint_distance,
+               found: Found | None = None) -> list[list[float]] | None:
     """Waypoints from ``here`` to ``rest`` whose straight joint-space legs keep every link
     out of ``keep_out`` (each leg sampled ``samples`` times), for a base at ``base`` (its
-    pose in ``map``): the direct move when it is
-    clear, else the joint groups (``STOW_GROUPS``) moved one after another in the first
-    order that is clear; else by way of the first pose of ``via`` (such as the carry pose,
-    the arm high and folded) that both halves reach so. None when none does. Used for the
-    stows (to the tuck or carry pose) and for the way out of them to a motion's first
-    waypoint over the table."""
-    import itertools
+    pose in ``map``): the direct move when it is clear; else a path found before between
+    the same ends (``found``) if every leg of it is clear here too; else the cheapest staged
+    path (``staged_path``: the joint groups of ``STOW_GROUPS`` moved in stages, several at
+    once where that is clear, within ``STAGED_CHECKS`` legs checked); else by way of the
+    first pose of ``via`` (such as the carry pose, the arm high and folded) that both halves
+    reach so. None when none does. ``cost`` is a leg's cost (the bridge's: its time by the
+    timing law). Used for the stows (to the tuck or carry pose) and for the way out of them
+    to a motion's first waypoint over the table; between the fixed poses (tuck and carry)
+    ``found`` spares the search each time."""
 
-    def clear(a: list[float], b: list[float]) -> bool:
-        for k in range(samples + 1):
+    order = _coarse_to_fine(samples)
+
+    def clear(a: Sequence[float], b: Sequence[float]) -> bool:
+        # Coarse to fine: a leg that enters the keep-out is usually told by its first few
+        # samples, and most legs a search looks at do.
+        for k in order:
             u = k / samples
             q = dict(zip(joints, [x + (y - x) * u for x, y in zip(a, b, strict=True)],
                          strict=True))
-            if keep_out.hit(chain.links_from("shoulder_pan_joint", q, base)) is not None:
+            if keep_out.hit(chain.links_from("shoulder_pan_joint", q, base), base) is not None:
                 return False
         return True
 
     if clear(here, rest):
         return [list(rest)]
+    key = (tuple(here), tuple(rest))
+    if found is not None and key in found:
+        legs = [list(here), *found[key]]
+        if all(clear(a, b) for a, b in zip(legs, legs[1:], strict=False)):
+            return [list(q) for q in found[key]]
+    path = staged_path(joints, here, rest, clear, cost, STAGED_CHECKS)
+    if path is None:
+        for v in via:
+            first = clear_path(chain, joints, here, list(v), keep_out, base, samples,
+                               cost=cost, found=found)
+            second = first and clear_path(chain, joints, list(v), rest, keep_out, base,
+                                          samples, cost=cost, found=found)
+            if first and second:
+                path = [*first, *second]
+                break
+    if path is not None and found is not None:
+        found[key] = [list(q) for q in path]
+    return path
+
+
+def stow_vias(joints: Sequence[str], tuck: Sequence[float], carry: Sequence[float],
+              order: Sequence[str] | None = None) -> list[list[float]]:
+    """The poses a stow goes by when no staged path is clear (``clear_path``'s ``via``), in
+    ``order``'s joints (default ``joints``): the tuck raised (its joints with the carry
+    pose's torso and shoulder lift: the arm up out of the base's reach, the forearm still
+    folded), then the carry pose itself (the arm high and folded)."""
+    up = dict(zip(joints, carry, strict=True))
+    raised = dict(zip(joints, tuck, strict=True))
+    raised.update((j, up[j]) for j in ("torso_lift_joint", "shoulder_lift_joint") if j in up)
+    js = list(order or joints)
+    return [[raised[j] for j in js], [up[j] for j in js]]
+
+
+def _coarse_to_fine(n: int) -> list[int]:
+    """``0..n`` ordered ends first, then by halving the gaps (van der Corput order)."""
+    out, seen, step = [0, n], {0, n}, n
+    while step > 1:
+        step = (step + 1) // 2
+        for k in range(step, n, step):
+            if k not in seen:
+                seen.add(k)
+                out.append(k)
+    return [*out, *(k for k in range(n + 1) if k not in seen)]
+
+
+def staged_path(joints: Sequence[str], here: Sequence[float], rest: Sequence[float],
+                clear: Callable[[Sequence[float], Sequence[float]], bool],
+                cost: Callable[[Sequence[float], Sequence[float]], float] = joint_distance,
+                checks: int | None = None) -> list[list[float]] | None:
+    """The cheapest path from ``here`` to ``rest`` among those that move the joint groups
+    of ``STOW_GROUPS`` in their stages, each leg advancing any set of groups by any number
+    of their stages and every leg ``clear``; its waypoints (``rest`` last), or None.
+
+    A lazy A* over the groups' stage counts: a leg is checked (``clear``, the dear part)
+    only when the node it leads to is taken off the queue, so the legs checked are those of
+    the paths cheaper than the answer. Contract: ``cost`` is nonnegative and never less for
+    a straight move than for the same move split in two (true of a rest-to-rest timing law,
+    and of ``joint_distance``), so the heuristic ``cost(node, rest)`` never overestimates
+    and the first path to reach ``rest`` is the cheapest. Ties go to the node queued first;
+    successors are queued in lexicographic order of their stage counts. With ``checks``,
+    the search gives up (None) once it has checked that many legs."""
     index = {j: i for i, j in enumerate(joints)}
-    groups = [g for g in STOW_GROUPS if all(j in index for j in g)]
-    for order in itertools.permutations(groups):
-        path, at = [], list(here)
-        for g in order:
-            nxt = list(at)
-            for j in g:
-                nxt[index[j]] = rest[index[j]]
-            if nxt != at:
-                if not clear(at, nxt):
-                    break
-                path.append(nxt)
-                at = nxt
-        else:
-            if at == list(rest):
-                return path
-    for v in via:
-        first = clear_path(chain, joints, here, list(v), keep_out, base, samples)
-        second = first and clear_path(chain, joints, list(v), rest, keep_out, base, samples)
-        if first and second:
-            return [*first, *second]
+    named = {j for g, _ in STOW_GROUPS for j in g}
+    groups: list[tuple[list[int], int]] = []
+    for names, n in STOW_GROUPS:
+        ks = [index[j] for j in names if j in index] if names else \
+            [i for j, i in index.items() if j not in named]
+        if any(here[k] != rest[k] for k in ks):
+            groups.append((ks, n))
+    if not groups:
+        return [list(rest)]
+    goal = tuple(n for _, n in groups)
+
+    def pose(stage: tuple[int, ...]) -> list[float]:
+        q = list(here)
+        for (ks, n), s in zip(groups, stage, strict=True):
+            for k in ks:
+                q[k] = here[k] + (rest[k] - here[k]) * s / n if s < n else rest[k]
+        return q
+
+    start = tuple(0 for _ in groups)
+    came: dict[tuple[int, ...], tuple[int, ...] | None] = {}
+    tie = itertools.count()
+    todo: list[tuple[float, int, float, tuple[int, ...], tuple[int, ...] | None]] = [
+        (cost(here, rest), next(tie), 0.0, start, None)]
+    while todo:
+        _, _, g, node, parent = heapq.heappop(todo)
+        if node in came:
+            continue
+        if parent is not None:
+            if checks is not None:
+                if checks <= 0:
+                    return None
+                checks -= 1
+            if not clear(pose(parent), pose(node)):
+                continue
+        came[node] = parent
+        if node == goal:
+            path: list[list[float]] = []
+            at: tuple[int, ...] | None = node
+            while at is not None and at != start:
+                path.append(pose(at))
+                at = came[at]
+            path.reverse()
+            path[-1] = list(rest)
+            return path
+        here_q = pose(node)
+        for nxt in itertools.product(*(range(s, n + 1) for s, (_, n) in zip(node, groups,
+                                                                             strict=True))):
+            if nxt == node or nxt in came:
+                continue
+            q = pose(nxt)
+            g2 = g + cost(here_q, q)
+            heapq.heappush(todo, (g2 + cost(q, rest), next(tie), g2, nxt, node))
     return None
 
 
@@ -297,6 +489,18 @@ def table_hit(world: World, points: list[tuple[float, float, float]]
         x, y = t.to_table((p[0], p[1]))
         if (-r <= x <= t.width + r and -r <= y <= t.depth + r
                 and t.height - TABLE_TOP_THICKNESS - r <= p[2] <= t.height + r):
+            return p
+    return None
+
+
+def base_hit(body: Cylinder, base: Mat, points: list[tuple[float, float, float]]
+             ) -> tuple[float, float, float] | None:
+    """The first point of the arm's polyline ``points`` (``map``, sampled every 2 cm) whose
+    link capsule (``LINK_RADIUS``) touches the robot's own base ``body`` (its collision
+    cylinder in ``base_link``) for a base at ``base``, or None."""
+    into = inverse(base)
+    for p in along(points):
+        if p[2] <= body.top + LINK_RADIUS and body.distance(apply(into, p)) <= LINK_RADIUS:
             return p
     return None
 

@@ -89,8 +89,44 @@ def yaw_quaternion(yaw: float) -> tuple[float, float]:
     return math.sin(yaw / 2), math.cos(yaw / 2)
 
 
+def _collision_cylinder(root: ET.Element, link: str) -> Cylinder | None:
+    """``link``'s first collision geometry when it is a cylinder upright in the link's frame
+    (an origin without rotation), else None."""
+    for ln in root.iter("link"):
+        if ln.get("name") != link:
+            continue
+        c = ln.find("collision")
+        cyl = c.find("geometry/cylinder") if c is not None else None
+        if c is None or cyl is None:
+            return None
+        o = c.find("origin")
+        xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
+        rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
+        if any(abs(v) > 1e-9 for v in (*rpy, xyz[0], xyz[1])):
+            return None
+        try:
+            r, h = float(cyl.get("radius", "")), float(cyl.get("length", ""))
+        except ValueError:
+            raise ValueError(f"link {link}'s collision cylinder has no radius or length") \
+                from None
+        return Cylinder(r, xyz[2] - h / 2, xyz[2] + h / 2)
+    return None
+
+
 def _mul(a: Mat, b: Mat) -> Mat:
-    return [[sum(a[i][k] * b[k][j] for k in range(4)) for j in range(4)] for i in range(4)]
+    # Both are rigid (or affine) transforms, last row 0 0 0 1: written out, since forward
+    # kinematics is most of what the simulators' contact checks and the stow search cost.
+    (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23) = a[0], a[1], a[2]
+    (b00, b01, b02, b03), (b10, b11, b12, b13), (b20, b21, b22, b23) = b[0], b[1], b[2]
+    return [
+        [a00 * b00 + a01 * b10 + a02 * b20, a00 * b01 + a01 * b11 + a02 * b21,
+         a00 * b02 + a01 * b12 + a02 * b22, a00 * b03 + a01 * b13 + a02 * b23 + a03],
+        [a10 * b00 + a11 * b10 + a12 * b20, a10 * b01 + a11 * b11 + a12 * b21,
+         a10 * b02 + a11 * b12 + a12 * b22, a10 * b03 + a11 * b13 + a12 * b23 + a13],
+        [a20 * b00 + a21 * b10 + a22 * b20, a20 * b01 + a21 * b11 + a22 * b21,
+         a20 * b02 + a21 * b12 + a22 * b22, a20 * b03 + a21 * b13 + a22 * b23 + a23],
+        [0.0, 0.0, 0.0, 1.0],
+    ]
 
 
 def _origin(xyz: Sequence[float], rpy: Sequence[float]) -> Mat:
@@ -120,6 +156,25 @@ def _rotation(axis: Sequence[float], q: float) -> Mat:
 def _translation(axis: Sequence[float], d: float) -> Mat:
     return [[1.0, 0.0, 0.0, axis[0] * d], [0.0, 1.0, 0.0, axis[1] * d],
             [0.0, 0.0, 1.0, axis[2] * d], [0.0, 0.0, 0.0, 1.0]]
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An upright cylinder in a link's frame: what the URDF's collision geometry gives a
+    round body, such as a Fetch's base (radius 0.3 m, from the floor to 0.36 m)."""
+
+    radius: float
+    bottom: float
+    top: float
+
+    def distance(self, p: Sequence[float]) -> float:
+        """How far the point ``p`` (the link's frame) is outside the cylinder; <= 0 inside
+        (minus its depth)."""
+        out_r, out_z = math.hypot(p[0], p[1]) - self.radius, max(self.bottom - p[2],
+                                                                  p[2] - self.top)
+        if out_r > 0 or out_z > 0:
+            return math.hypot(max(out_r, 0.0), max(out_z, 0.0))
+        return max(out_r, out_z)
 
 
 @dataclass(frozen=True)
@@ -168,6 +223,9 @@ class Chain:
             link = by_child[link].parent
         self.joints = list(reversed(joints))
         self.movable = [j.name for j in self.joints if j.kind != "fixed"]
+        #: The base link's body as its collision geometry gives it, when that is an upright
+        #: cylinder (the Fetch's is); None otherwise.
+        self.base_body = _collision_cylinder(root, base)
 
     def velocity_limits(self) -> dict[str, float]:
         """Each moving joint's URDF velocity limit; a moving joint without one is refused."""

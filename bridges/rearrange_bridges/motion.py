@@ -16,7 +16,7 @@ The real bridge uses the arm rule for ``time_from_start``; the mock sleeps these
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 #: URDF velocity limits of the Fetch's torso and arm joints (m/s or rad/s).
@@ -115,27 +115,102 @@ def max_velocity_scale(timing: Mapping[str, float] = JOINT_VELOCITY,
 
 @dataclass(frozen=True)
 class TimedPoint:
-    """One waypoint of a trajectory the controller interpolates as a cubic: time from the
-    start (s), positions and velocities."""
+    """One waypoint of a trajectory the controller interpolates as a quintic: time from the
+    start (s), positions, velocities and accelerations."""
 
     t: float
     positions: list[float]
     velocities: list[float]
+    accelerations: list[float]
 
 
-def cubic_peaks(d: float, v0: float, v1: float, t: float) -> tuple[float, float]:
-    """The largest |velocity| and |acceleration| of the cubic that covers ``d`` in ``t``
-    from velocity ``v0`` to ``v1``: the acceleration is linear in time (largest at an end),
-    the velocity quadratic (largest at an end or at its vertex)."""
-    a0 = (6 * d - t * (4 * v0 + 2 * v1)) / (t * t)
-    a1 = (-6 * d + t * (2 * v0 + 4 * v1)) / (t * t)
-    jerk = (a1 - a0) / t
-    vmax = max(abs(v0), abs(v1))
-    if jerk != 0:
-        tv = -a0 / jerk
-        if 0 < tv < t:
-            vmax = max(vmax, abs(v0 + a0 * tv + 0.5 * jerk * tv * tv))
-    return vmax, max(abs(a0), abs(a1))
+def quintic(d: float, v0: float, v1: float, a0: float, a1: float,
+            t: float) -> tuple[float, float, float, float, float, float]:
+    """The coefficients ``c0..c5`` of the quintic that covers ``d`` in ``t`` from velocity
+    ``v0`` and acceleration ``a0`` to ``v1`` and ``a1`` (position ``sum c_i tau^i``, from
+    0): the spline robot_controllers' sampler follows between two points that carry
+    accelerations (``trajectory_spline_sampler.h``, ``QuinticSpline``)."""
+    t2, t3, t4, t5 = t * t, t ** 3, t ** 4, t ** 5
+    return (0.0, v0, 0.5 * a0,
+            (20 * d - 3 * a0 * t2 + a1 * t2 - 12 * v0 * t - 8 * v1 * t) / (2 * t3),
+            (-30 * d + 3 * a0 * t2 - 2 * a1 * t2 + 16 * v0 * t + 14 * v1 * t) / (2 * t4),
+            (12 * d - a0 * t2 + a1 * t2 - 6 * v0 * t - 6 * v1 * t) / (2 * t5))
+
+
+def _roots_in(f: Callable[[float], float], cuts: list[float]) -> list[float]:
+    """The roots of ``f`` on the pieces between consecutive ``cuts``, on each of which it is
+    monotone (bisection, to float precision)."""
+    out = []
+    for lo, hi in zip(cuts, cuts[1:], strict=False):
+        flo, fhi = f(lo), f(hi)
+        if flo == 0:
+            out.append(lo)
+        if flo * fhi >= 0:
+            continue
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            if (f(mid) < 0) == (flo < 0):
+                lo, flo = mid, f(mid)
+            else:
+                hi = mid
+        out.append(0.5 * (lo + hi))
+    return out
+
+
+def quintic_peaks(d: float, v0: float, v1: float, a0: float, a1: float,
+                  t: float) -> tuple[float, float]:
+    """The largest |velocity| and |acceleration| of that quintic (``quintic``) over the
+    segment, exactly: the acceleration peaks at an end or where the jerk (a quadratic) is
+    zero; the velocity at an end or where the acceleration is zero, found on the pieces
+    between the jerk's zeros, where the acceleration is monotone."""
+    c = quintic(d, v0, v1, a0, a1, t)
+
+    def vel(x: float) -> float:
+        return c[1] + 2 * c[2] * x + 3 * c[3] * x * x + 4 * c[4] * x ** 3 + 5 * c[5] * x ** 4
+
+    def acc(x: float) -> float:
+        return 2 * c[2] + 6 * c[3] * x + 12 * c[4] * x * x + 20 * c[5] * x ** 3
+
+    # Jerk 6 c3 + 24 c4 x + 60 c5 x^2: its zeros inside the segment.
+    qa, qb, qc = 60 * c[5], 24 * c[4], 6 * c[3]
+    zeros: list[float] = []
+    if abs(qa) > 1e-12:
+        disc = qb * qb - 4 * qa * qc
+        if disc >= 0:
+            r = math.sqrt(disc)
+            zeros = [(-qb - r) / (2 * qa), (-qb + r) / (2 * qa)]
+    elif abs(qb) > 1e-12:
+        zeros = [-qc / qb]
+    cuts = [0.0, *sorted(z for z in zeros if 0 < z < t), t]
+    amax = max(abs(acc(x)) for x in cuts)
+    vmax = max(abs(vel(x)) for x in [0.0, t, *_roots_in(acc, cuts)])
+    return vmax, amax
+
+
+#: A quintic from rest to rest (accelerations 0 at both ends) covering ``d`` in ``t`` peaks
+#: at these multiples of ``d / t`` in velocity and of ``d / t**2`` in acceleration.
+REST_TO_REST_VELOCITY = 1.875
+REST_TO_REST_ACCELERATION = 10 / math.sqrt(3)
+
+
+def rest_to_rest_time(a: Sequence[float], b: Sequence[float], joints: Sequence[str],
+                      scale: float, timing: Mapping[str, float] = JOINT_VELOCITY,
+                      velocity: Mapping[str, float] = MOVEIT_VELOCITY,
+                      acceleration: Mapping[str, float] = MOVEIT_ACCELERATION) -> float:
+    """How long ``timed_trajectory`` takes from rest at ``a`` to rest at ``b`` (one
+    segment), in closed form: the timing rule's time, or the quintic's time at the
+    slowest joint's velocity or acceleration limit if longer. A straight move never takes
+    longer than the same move split in two, as ``body.clear_path`` needs of a cost."""
+    t = segment_times(a, [b], joints, scale, timing)[0]
+    try:
+        need = max(max(REST_TO_REST_VELOCITY * abs(y - x) / (scale * velocity[j]),
+                       math.sqrt(REST_TO_REST_ACCELERATION * abs(y - x)
+                                 / (scale * acceleration[j])))
+                   for x, y, j in zip(a, b, joints, strict=True))
+    except KeyError as e:
+        raise ValueError(f"no MoveIt limit for joint {e.args[0]!r}") from None
+    # (timed_trajectory lengthens a segment by 0.1 % beyond the limit it meets.)
+    return max(t, need * 1.001) if need > t * (1 + 1e-9) else t
 
 
 def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
@@ -144,13 +219,14 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
                      velocity: Mapping[str, float] = MOVEIT_VELOCITY,
                      acceleration: Mapping[str, float] = MOVEIT_ACCELERATION
                      ) -> list[TimedPoint]:
-    """The waypoints as a trajectory with velocities, from rest at ``q0`` to rest at the
-    last, that the controller follows as cubics within ``scale`` of the MoveIt limits
-    (``velocity``, ``acceleration``). Each segment starts at the protocol's timing rule
-    (``segment_times`` at ``timing``); the velocity at an interior waypoint is the mean of
-    its two segments' where they agree in sign, else 0 (no overshoot); a segment whose cubic
-    would exceed a limit is lengthened until none does. The result is never faster than
-    the timing rule."""
+    """The waypoints as a trajectory with velocities and accelerations, from rest at ``q0``
+    to rest at the last, that the controller follows as quintics (continuous acceleration)
+    within ``scale`` of the MoveIt limits (``velocity``, ``acceleration``). Each segment
+    starts at the protocol's timing rule (``segment_times`` at ``timing``); the velocity at
+    an interior waypoint is the mean of its two segments' where they agree in sign, else 0
+    (no overshoot), and its acceleration the change of velocity across it where it keeps
+    moving, else 0; a segment whose quintic would exceed a limit (``quintic_peaks``) is
+    lengthened until none does. The result is never faster than the timing rule."""
     base = segment_times(q0, waypoints, joints, scale, timing)
     try:
         vlim = [scale * velocity[j] for j in joints]
@@ -173,14 +249,25 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
         out.append([0.0] * len(joints))
         return out
 
+    def accelerations(vs: list[list[float]]) -> list[list[float]]:
+        out = [[0.0] * len(joints)]
+        for k in range(1, n):
+            span = times[k - 1] + times[k]
+            out.append([(vs[k + 1][j] - vs[k - 1][j]) / span if vs[k][j] != 0 else 0.0
+                        for j in range(len(joints))])
+        out.append([0.0] * len(joints))
+        return out
+
     for _ in range(100):
         vs = velocities()
+        accs = accelerations(vs)
         stretched = False
         for k in range(n):
             worst = 1.0
             for j in range(len(joints)):
                 d = pts[k + 1][j] - pts[k][j]
-                vp, ap = cubic_peaks(d, vs[k][j], vs[k + 1][j], times[k])
+                vp, ap = quintic_peaks(d, vs[k][j], vs[k + 1][j], accs[k][j], accs[k + 1][j],
+                                       times[k])
                 worst = max(worst, vp / vlim[j], math.sqrt(ap / alim[j]))
             if worst > 1.0 + 1e-9:
                 times[k] *= worst * 1.001
@@ -192,5 +279,5 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
     out, t = [], 0.0
     for k in range(n):
         t += times[k]
-        out.append(TimedPoint(t, pts[k + 1], vs[k + 1]))
+        out.append(TimedPoint(t, pts[k + 1], vs[k + 1], accs[k + 1]))
     return out

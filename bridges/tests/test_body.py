@@ -165,10 +165,10 @@ def _sweep_hits(world, base, legs, start, samples=200):
     return hits
 
 
-def test_the_way_out_of_the_tuck_keeps_clear_of_the_table():
+def test_the_way_out_of_the_tuck_keeps_clear_of_the_table(monkeypatch):
     """From the tuck at the table's right edge, facing it, to a pre-grasp over it (a case a
     run logged): the straight joint move sweeps the forearm through the table's edge; the
-    legs clear_path gives (by way of the carry pose) do not touch it."""
+    legs clear_path gives, staged or by way of the carry pose, do not touch it."""
     from rearrange_bridges.fk import Chain, planar
 
     world = World(table=Table(), radius=0.04, objects={}, robot={"x": 1.56, "y": 0.284,
@@ -178,10 +178,15 @@ def test_the_way_out_of_the_tuck_keeps_clear_of_the_table():
     assert _sweep_hits(world, base, [pregrasp], M.TUCK), "the straight move touches the table"
     keep = B.KeepOut(world.table)
     joints = list(M.JOINT_VELOCITY)
-    assert B.clear_path(Chain.fetch(), joints, list(M.TUCK), pregrasp, keep, base) is None
+    # Staged: the shoulder lifted first, then the rest.
+    legs = B.clear_path(Chain.fetch(), joints, list(M.TUCK), pregrasp, keep, base)
+    assert legs is not None and legs[-1] == pregrasp and len(legs) > 1
+    assert _sweep_hits(world, base, legs, M.TUCK) == []
+    # With no staged path allowed, by way of the carry pose.
+    monkeypatch.setattr(B, "STAGED_CHECKS", 0)
     legs = B.clear_path(Chain.fetch(), joints, list(M.TUCK), pregrasp, keep, base,
                         via=[M.CARRY])
-    assert legs is not None and legs[-1] == pregrasp and len(legs) > 1
+    assert legs is not None and legs[-1] == pregrasp and M.CARRY in legs
     assert _sweep_hits(world, base, legs, M.TUCK) == []
 
 
@@ -200,3 +205,174 @@ def test_a_clear_straight_move_stays_one_leg_and_a_stow_from_over_the_table_gets
     world = World(table=Table(), radius=0.04, objects={}, robot={"x": 0.6, "y": -0.35,
                                                                  "yaw": math.pi / 2})
     assert _sweep_hits(world, front, legs, over) == []
+
+
+def _base_hits(legs, start, samples=200):
+    """Where the simulator's own-base contact (``base_hit``, the links' capsules against
+    the URDF's base cylinder) fires along straight joint-space legs from ``start``, sampled
+    finely: independent of the keep-out's own check and margin."""
+    from rearrange_bridges.fk import Chain, planar
+
+    chain = Chain.fetch()
+    assert chain.base_body is not None
+    base, joints = planar(0.0, 0.0, 0.0), list(M.JOINT_VELOCITY)
+    hits, at = [], list(start)
+    for leg in legs:
+        for k in range(samples + 1):
+            q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
+                                                                          strict=True)],
+                         strict=True))
+            h = B.base_hit(chain.base_body, base, chain.links_from("shoulder_pan_joint", q,
+                                                                    base))
+            if h is not None:
+                hits.append(h)
+                break
+        at = list(leg)
+    return hits
+
+
+def test_the_base_body_is_the_urdfs_collision_cylinder():
+    from rearrange_bridges.fk import Chain, Cylinder
+
+    body = Chain.fetch().base_body
+    assert body == Cylinder(0.3, 0.0, 0.36)
+    assert body.distance((0.0, 0.0, 0.46)) == pytest.approx(0.1)
+    assert body.distance((0.4, 0.0, 0.1)) == pytest.approx(0.1)
+    assert body.distance((0.0, 0.25, 0.2)) == pytest.approx(-0.05)
+    assert body.distance((0.6, 0.0, 0.76)) == pytest.approx(0.5)
+
+
+def test_the_stow_after_a_place_keeps_out_of_the_robots_own_base():
+    """From a run's retreat pose after a place (the arm over the table, turned to the left)
+    the straight joint move to the tuck drives the wrist ~10 cm into the top of the base;
+    the path clear_path gives, timed by the bridge's law, touches neither the base nor the
+    table and is not much slower than the straight move."""
+    from rearrange_bridges.fk import Chain, planar
+
+    chain, joints = Chain.fetch(), list(M.JOINT_VELOCITY)
+    retreat = [0.386, 0.805, -0.465, 1.827, -2.219, -1.821, 1.102, -1.379]
+    assert _base_hits([M.TUCK], retreat), "the straight stow touches the base"
+    # The table is far away: only the base is in the way.
+    keep = B.KeepOut(Table(x0=50.0, y0=50.0), body=chain.base_body)
+    base = planar(0.0, 0.0, 0.0)
+
+    def took(a, b):
+        return M.timed_trajectory(a, [b], joints, 0.5)[-1].t
+
+    legs = B.clear_path(chain, joints, retreat, list(M.TUCK), keep, base, cost=took)
+    assert legs is not None and legs[-1] == M.TUCK and 1 < len(legs) <= B.stow_max_legs()
+    assert _base_hits(legs, retreat) == []
+    straight = took(retreat, M.TUCK)
+    staged = M.timed_trajectory(retreat, legs, joints, 0.5)[-1].t
+    assert straight < staged < 1.5 * straight, (straight, staged)
+    # Without the base in the keep-out the straight move is taken, as before.
+    assert B.clear_path(chain, joints, retreat, list(M.TUCK), B.KeepOut(Table(x0=50.0,
+                                                                                y0=50.0)),
+                        base) == [M.TUCK]
+
+
+def test_the_staged_path_is_the_cheapest_of_its_kind_against_an_exhaustive_search():
+    """For random sets of forbidden legs (seeded; the straight move always among them, as
+    clear_path asks only then), staged_path's answer costs what the cheapest clear path of
+    stages costs by an exhaustive dynamic programme over every leg of the stage lattice,
+    and is None exactly when there is none."""
+    import itertools
+
+    joints = ["torso_lift_joint", "shoulder_pan_joint", "shoulder_lift_joint", "elbow_flex_joint"]
+    here, rest = [0.4, 0.0, -0.5, 1.0], [0.05, 1.3, 1.4, -1.0]
+    # The groups these joints fall in (STOW_GROUPS' order) and their stages.
+    index = {j: i for i, j in enumerate(joints)}
+    named = {j for g, _ in B.STOW_GROUPS for j in g}
+    groups = []
+    for names, n in B.STOW_GROUPS:
+        ks = [index[j] for j in names if j in index] if names else \
+            [i for j, i in index.items() if j not in named]
+        if ks:
+            groups.append((ks, n))
+    goal = tuple(n for _, n in groups)
+
+    def pose(node):
+        q = list(here)
+        for (ks, n), s in zip(groups, node, strict=True):
+            for k in ks:
+                q[k] = here[k] + (rest[k] - here[k]) * s / n if s < n else rest[k]
+        return q
+
+    nodes = sorted(itertools.product(*(range(n + 1) for n in goal)), key=sum)
+    straight = (tuple(here), tuple(rest))
+    results = []
+    for seed in range(40):
+        rng = random.Random(seed)
+        verdict: dict = {}
+
+        def clear(a, b, verdict=verdict, rng=rng):
+            key = (tuple(a), tuple(b))
+            if key not in verdict:
+                verdict[key] = key != straight and rng.random() >= 0.9
+            return verdict[key]
+
+        got = B.staged_path(joints, here, rest, clear)
+        # Every node's cheapest cost from the start, over every clear leg (a DAG: a leg
+        # only raises stage counts).
+        best = {nodes[0]: 0.0}
+        for node in nodes[1:]:
+            for prev in nodes:
+                if prev in best and prev != node and all(
+                        p <= c for p, c in zip(prev, node, strict=True)) \
+                        and clear(pose(prev), pose(node)):
+                    c = best[prev] + B.joint_distance(pose(prev), pose(node))
+                    best[node] = min(best.get(node, math.inf), c)
+        results.append(got is not None)
+        if goal not in best:
+            assert got is None, seed
+            continue
+        assert got is not None and got[-1] == rest, seed
+        legs = [here, *got]
+        assert all(clear(a, b) for a, b in zip(legs, legs[1:], strict=False)), seed
+        cost = sum(B.joint_distance(a, b) for a, b in zip(legs, legs[1:], strict=False))
+        assert cost == pytest.approx(best[goal]), (seed, cost, best[goal])
+    assert any(results) and not all(results), results
+
+
+def test_the_keep_outs_segment_test_agrees_with_dense_sampling():
+    """Seeded segments about the table and the base: KeepOut.hit (exact per segment) finds
+    an entry whenever some densely sampled point of the segment is inside, no later than
+    the first such point, and every entry it gives is inside (to rounding)."""
+    from rearrange_bridges.fk import Chain, apply, inverse, planar
+
+    body = Chain.fetch().base_body
+    m = 0.05
+    table = Table(x0=0.3, y0=-0.4, yaw=0.3)
+    base = planar(-0.2, 0.1, 0.7)
+    into = inverse(base)
+
+    def in_table(p, eps=0.0):
+        x, y = table.to_table((p[0], p[1]))
+        return (-m - eps <= x <= table.width + m + eps and -m - eps <= y <= table.depth + m + eps
+                and p[2] <= table.height + m + eps)
+
+    def in_base(p, eps=0.0):
+        q = apply(into, p)
+        return math.hypot(q[0], q[1]) <= body.radius + m + eps and q[2] <= body.top + m + eps
+
+    rng = random.Random(11)
+    entered = {"table": 0, "base": 0}
+    for _ in range(400):
+        a = (rng.uniform(-1, 1.5), rng.uniform(-1, 1), rng.uniform(0.1, 1.2))
+        b = (rng.uniform(-1, 1.5), rng.uniform(-1, 1), rng.uniform(0.1, 1.2))
+        n = 1000
+        samples = [tuple(a[k] + (b[k] - a[k]) * i / n for k in range(3)) for i in range(n + 1)]
+        for name, keep, inside in (
+                ("table", B.KeepOut(table, margin_m=m), in_table),
+                ("base", B.KeepOut(Table(x0=50.0, y0=50.0), margin_m=m, body=body), in_base)):
+            got = keep.hit([a, b], base)
+            first = next((i for i, p in enumerate(samples) if inside(p)), None)
+            if got is not None:
+                assert inside(got, 1e-9), (name, a, b, got)
+            if first is None:
+                continue
+            entered[name] += 1
+            assert got is not None, (name, a, b)
+            u = math.dist(a, got) / math.dist(a, b)
+            assert u <= first / n + 1e-9, (name, a, b, got, first)
+    assert min(entered.values()) > 30, entered

@@ -1,6 +1,7 @@
 """The Fetch timing figures: the arm rule, the gripper and the base profile."""
 
 import math
+import random
 
 import pytest
 from rearrange_bridges import motion as M
@@ -32,18 +33,25 @@ def test_the_gripper_and_the_base_follow_the_published_figures():
 
 
 def _sampled_peaks(q0, traj, n=400):
-    """The largest |velocity| and |acceleration| per joint of the cubics ``traj`` describes
-    (from rest at ``q0``), by differencing dense samples: independent of ``cubic_peaks``."""
-    prev_t, prev_q, prev_v = 0.0, list(q0), [0.0] * len(q0)
+    """The largest |velocity| and |acceleration| per joint of the quintics ``traj``
+    describes (from rest at ``q0``), written in the quintic Hermite basis and differenced
+    over dense samples: independent of ``quintic`` and ``quintic_peaks``."""
+    prev_t, prev_q = 0.0, list(q0)
+    prev_v, prev_a = [0.0] * len(q0), [0.0] * len(q0)
     vmax, amax = [0.0] * len(q0), [0.0] * len(q0)
     for p in traj:
         span = p.t - prev_t
         for j in range(len(q0)):
-            a, b, va, vb = prev_q[j], p.positions[j], prev_v[j], p.velocities[j]
+            a, b = prev_q[j], p.positions[j]
+            va, vb, aa, ab = prev_v[j], p.velocities[j], prev_a[j], p.accelerations[j]
 
-            def q(u, a=a, b=b, va=va, vb=vb, span=span):
-                return ((2 * u**3 - 3 * u**2 + 1) * a + (u**3 - 2 * u**2 + u) * span * va
-                        + (-2 * u**3 + 3 * u**2) * b + (u**3 - u**2) * span * vb)
+            def q(u, a=a, b=b, va=va, vb=vb, aa=aa, ab=ab, span=span):
+                return ((1 - 10 * u**3 + 15 * u**4 - 6 * u**5) * a
+                        + (u - 6 * u**3 + 8 * u**4 - 3 * u**5) * span * va
+                        + (u**2 - 3 * u**3 + 3 * u**4 - u**5) / 2 * span**2 * aa
+                        + (u**3 - 2 * u**4 + u**5) / 2 * span**2 * ab
+                        + (-4 * u**3 + 7 * u**4 - 3 * u**5) * span * vb
+                        + (10 * u**3 - 15 * u**4 + 6 * u**5) * b)
 
             h = 1.0 / n
             for k in range(1, n):
@@ -52,8 +60,28 @@ def _sampled_peaks(q0, traj, n=400):
                 acc = (q(u + h) - 2 * q(u) + q(u - h)) / (h * span) ** 2
                 vmax[j] = max(vmax[j], abs(v))
                 amax[j] = max(amax[j], abs(acc))
-        prev_t, prev_q, prev_v = p.t, p.positions, p.velocities
+        prev_t, prev_q, prev_v, prev_a = p.t, p.positions, p.velocities, p.accelerations
     return vmax, amax
+
+
+def test_the_quintics_peaks_are_exact():
+    """``quintic_peaks`` against dense sampling of the same segments (seeded): never below
+    the sampled peak, and within sampling error of it."""
+    rng = random.Random(7)
+    for _ in range(200):
+        d, t = rng.uniform(-2, 2), rng.uniform(0.2, 3)
+        v0, v1, a0, a1 = (rng.uniform(-1, 1) for _ in range(4))
+        c = M.quintic(d, v0, v1, a0, a1, t)
+        xs = [t * k / 4000 for k in range(4001)]
+        vs = [abs(sum(i * c[i] * x ** (i - 1) for i in range(1, 6))) for x in xs]
+        acs = [abs(sum(i * (i - 1) * c[i] * x ** (i - 2) for i in range(2, 6))) for x in xs]
+        vp, ap = M.quintic_peaks(d, v0, v1, a0, a1, t)
+        assert max(vs) - 1e-9 <= vp <= max(vs) * (1 + 1e-4) + 1e-9, (d, v0, v1, a0, a1, t)
+        assert max(acs) - 1e-9 <= ap <= max(acs) * (1 + 1e-4) + 1e-9, (d, v0, v1, a0, a1, t)
+        # The ends are what the segment was asked for.
+        assert c[0] == 0 and sum(c[i] * t**i for i in range(6)) == pytest.approx(d)
+        assert vs[0] == pytest.approx(abs(v0)) and vs[-1] == pytest.approx(abs(v1))
+        assert acs[0] == pytest.approx(abs(a0)) and acs[-1] == pytest.approx(abs(a1))
 
 
 @pytest.mark.parametrize("scale", [0.3, 0.5, M.max_velocity_scale()])
@@ -66,17 +94,34 @@ def test_the_timing_law_keeps_within_moveits_limits_from_rest_to_rest(scale):
     traj = M.timed_trajectory(q0, wps, J, scale)
     assert [p.positions for p in traj] == wps
     assert traj[-1].velocities == [0.0] * 8, "ends at rest"
+    assert traj[-1].accelerations == [0.0] * 8 and all(len(p.accelerations) == 8
+                                                       for p in traj)
     rule = M.segment_times(q0, wps, J, scale)
-    times = [b.t - a.t for a, b in zip([M.TimedPoint(0.0, q0, [0.0] * 8), *traj], traj,
+    times = [b.t - a.t for a, b in zip([M.TimedPoint(0.0, q0, [0.0] * 8, [0.0] * 8), *traj], traj,
                                        strict=False)]
     assert all(t >= r - 1e-9 for t, r in zip(times, rule, strict=True)), "never faster"
     vmax, amax = _sampled_peaks(q0, traj)
     for j, name in enumerate(J):
         assert vmax[j] <= scale * M.MOVEIT_VELOCITY[name] * 1.01, (name, vmax[j])
         assert amax[j] <= scale * M.MOVEIT_ACCELERATION[name] * 1.02, (name, amax[j])
-    # Interior waypoints of the descent keep moving (the velocity is not dropped to 0).
+    # Interior waypoints of the descent keep moving (the velocity is not dropped to 0), and
+    # some change speed through them (an acceleration that is not 0).
     assert any(abs(v) > 0 for p in traj[1:-1] for v in p.velocities)
+    assert any(abs(a) > 0 for p in traj[1:-1] for a in p.accelerations)
 
 
 def test_the_largest_velocity_scale_is_the_shoulder_lifts():
     assert M.max_velocity_scale() == pytest.approx(1.0 / 1.454)
+
+
+def test_the_rest_to_rest_time_is_the_timing_laws_for_one_segment():
+    """Seeded moves, short (acceleration-bound), long (velocity-bound) and tiny (the rule's
+    minimum): the closed form is what timed_trajectory gives."""
+    rng = random.Random(3)
+    for _ in range(100):
+        size = rng.choice([0.01, 0.2, 2.0])
+        a = [rng.uniform(-1, 1) for _ in J]
+        b = [x + rng.uniform(-size, size) for x in a]
+        for scale in (0.3, 0.5):
+            want = M.timed_trajectory(a, [b], J, scale)[-1].t
+            assert M.rest_to_rest_time(a, b, J, scale) == pytest.approx(want, rel=1e-6)

@@ -46,11 +46,14 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert truth["collisions"] == [], truth["collisions"]
     assert any(len(tr.points) > 1 and close(list(tr.points[-1].positions), q)
                for tr in arm_goals(st.bag) for q in (M.TUCK, M.CARRY))
-    # Every arm goal carried velocities (the controller follows cubics, not linear steps)
-    # and ended at rest.
+    # Every arm goal carried velocities and accelerations (the controller follows quintics,
+    # not linear steps or cubics with acceleration steps) and ended at rest.
     arm = arm_goals(st.bag)
-    assert arm and all(len(p.velocities) == 8 for tr in arm for p in tr.points)
-    assert all(list(tr.points[-1].velocities) == [0.0] * 8 for tr in arm)
+    assert arm and all(len(p.velocities) == 8 and len(p.accelerations) == 8
+                       for tr in arm for p in tr.points)
+    assert all(list(tr.points[-1].velocities) == [0.0] * 8
+               and list(tr.points[-1].accelerations) == [0.0] * 8 for tr in arm)
+    assert any(a != 0 for tr in arm for p in tr.points[:-1] for a in p.accelerations)
     # Every grasp ended as robot_controllers' gripper ends one on an object: stalled, not at
     # the commanded gap, and at the effort asked for.
     grasps = bag_gripper_results(st.bag)
@@ -69,10 +72,10 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     for i, (r, e) in enumerate(zip(recorded, expected, strict=True)):
         got = r[1]
         if r[0] == "arm" and len(r[1]) > len(e[1]):
-            # The way out of a stow pose: legs before the pre-grasp (body.clear_path: each
-            # moves one joint group, to the carry pose and on at most).
+            # The way out of a stow pose: legs before the pre-grasp (body.clear_path: the
+            # joint groups' stages, to the carry pose and on at most).
             legs, got = r[1][:-len(e[1])], r[1][-len(e[1]):]
-            assert len(legs) <= 2 * len(B.STOW_GROUPS) - 1, (i, legs)
+            assert len(legs) < B.stow_max_legs(via=1), (i, legs)
         assert r[0] == e[0] and close(got, e[1]), (i, r, e)
     # Before each move the arm was stowed: tucked when empty, in the carry pose when holding;
     # and for each look the head was pointed at each point the executor asked for, in order

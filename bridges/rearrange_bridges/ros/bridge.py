@@ -6,9 +6,10 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
   success, ABORTED ``navigation_failed``, REJECTED ``controller_failed``, PREEMPTED by our
   cancel ``cancelled``.
 * **pick / place**: the executor's joint waypoints as ``control_msgs/FollowJointTrajectory``
-  goals, one per phase (pre-grasp, descent, retreat), each point with velocities from a
-  timing law that starts from the protocol's timing rule at ``arm.velocity_scale`` of the
-  URDF velocity limits and keeps the cubics the controller follows within that scale of the
+  goals, one per phase (pre-grasp, descent, retreat), each point with velocities and
+  accelerations from a timing law that starts from the protocol's timing rule at
+  ``arm.velocity_scale`` of the URDF velocity limits and keeps the quintics the controller
+  follows within that scale of the
   Fetch's MoveIt velocity and acceleration limits (``motion.timed_trajectory``), from rest
   at the current joint state to rest at the last point; the gripper by ``GripperCommand`` with the
   motion's position and max effort. A grasp is judged from the finger joints in
@@ -55,6 +56,7 @@ import os
 import threading
 import time
 from collections import deque
+from collections.abc import Sequence
 from typing import Any, cast
 
 import actionlib
@@ -99,6 +101,8 @@ class RosFetch(RobotServer):
         # Trajectories are timed at the velocity limits of the robot's own description.
         chain = Chain(open(cfg.arm.urdf).read()) if cfg.arm.urdf else Chain.fetch()
         self.chain = chain
+        #: The stow paths found so far, by their ends (``body.clear_path``'s ``found``).
+        self.stow_paths: B.Found = {}
         c = cfg.perception.camera
         self.camera_model = V.CameraModel(hfov_deg=c.hfov_deg, vfov_deg=c.vfov_deg,
                                           near_m=c.near_m, far_m=c.far_m)
@@ -520,21 +524,27 @@ class RosFetch(RobotServer):
     def _stow_path(self, here: list[float], rest: list[float],
                    joints: list[str] | None = None) -> list[list[float]]:
         """Waypoints from ``here`` to ``rest`` (a stow pose, or a motion's first waypoint)
-        that keep the arm out of the table in front of the base (``body.clear_path``); the
+        that keep the arm out of the table in front of the base and out of the base itself
+        (``body.clear_path``), the quickest of those it tries; the
         straight move, said so, when none does (the arm is in the keep-out already)."""
         arm = self.cfg.arm
-        keep = B.KeepOut(self.cfg.table.geometry(), margin_m=arm.keep_out_margin_m)
+        keep = B.KeepOut(self.cfg.table.geometry(), margin_m=arm.keep_out_margin_m,
+                         body=self.chain.base_body)
         p = self.pose()
+        at = planar(p["x"], p["y"], p["yaw"])
         js = joints or arm.joints
-        # By way of the carry pose (the arm high and folded) when no direct order is clear.
-        carry = [dict(zip(arm.joints, arm.carry, strict=True))[j] for j in js]
-        path = B.clear_path(self.chain, js, here, rest, keep,
-                            planar(p["x"], p["y"], p["yaw"]), via=[carry])
+
+        def took(a: Sequence[float], b: Sequence[float]) -> float:
+            # A leg's cost is its time, from rest to rest, by the law the goal is timed by.
+            return M.rest_to_rest_time(a, b, js, arm.velocity_scale, self.limits)
+
+        path = B.clear_path(self.chain, js, here, rest, keep, at,
+                            via=B.stow_vias(arm.joints, arm.tuck, arm.carry, js), cost=took,
+                            found=self.stow_paths)
         if path is None:
             start = keep.hit(self.chain.links_from(
-                "shoulder_pan_joint", dict(zip(joints or arm.joints, here, strict=True)),
-                planar(p["x"], p["y"], p["yaw"])))
-            self.log("no path keeps the arm clear of the table from "
+                "shoulder_pan_joint", dict(zip(js, here, strict=True)), at), at)
+            self.log("no path keeps the arm clear of the table and the base from "
                      f"{[round(v, 3) for v in here]} to {[round(v, 3) for v in rest]} with the "
                      f"base at ({p['x']:.3f}, {p['y']:.3f}, {p['yaw']:.3f})"
                      + (f" (the arm is in the keep-out at {start})" if start else "")
@@ -648,7 +658,7 @@ class RosFetch(RobotServer):
                             for j in joints]
         for p in timed:
             g.trajectory.points.append(JointTrajectoryPoint(
-                positions=p.positions, velocities=p.velocities,
+                positions=p.positions, velocities=p.velocities, accelerations=p.accelerations,
                 time_from_start=rospy.Duration(p.t)))
         return g
 

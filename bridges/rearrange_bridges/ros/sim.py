@@ -666,14 +666,21 @@ class FetchSim:
 
         t_prev = 0.0
         v_prev = [0.0] * len(names)
+        a_prev = [0.0] * len(names)
         for pt in goal.trajectory.points:
             t = pt.time_from_start.to_sec()
             span = t - t_prev
             with self.lock:
                 start = [self.q[n] for n in names]
             # robot_controllers' spline sampler: positions only are linear; with velocities
-            # a cubic (Hermite) between the two points.
+            # a cubic (Hermite) between the two points; with accelerations too, a quintic
+            # (its QuinticSpline, motion.quintic).
             v_next = list(pt.velocities) if len(pt.velocities) == len(names) else None
+            a_next = (list(pt.accelerations) if v_next is not None
+                      and len(pt.accelerations) == len(names) else None)
+            quintics = [M.quintic(b - a, v_prev[i], v_next[i], a_prev[i], a_next[i], span)
+                        for i, (a, b) in enumerate(zip(start, pt.positions, strict=True))
+                        ] if a_next is not None and v_next is not None and span > 0 else None
             steps = max(1, int(span * self.time_scale / 0.01))
             for k in range(1, steps + 1):
                 if not self._wait((t - t_prev) / steps, cancelled):
@@ -685,9 +692,12 @@ class FetchSim:
                     return
                 u = k / steps
                 with self.lock:
-                    self._touches_table(gid)
+                    self._touches(gid)
                     for i, (n, a, b) in enumerate(zip(names, start, pt.positions, strict=True)):
-                        if v_next is None:
+                        if quintics is not None:
+                            x = u * span
+                            self.q[n] = a + sum(c * x**e for e, c in enumerate(quintics[i]))
+                        elif v_next is None:
                             self.q[n] = a + (b - a) * u
                         else:
                             self.q[n] = ((2 * u**3 - 3 * u**2 + 1) * a
@@ -696,6 +706,7 @@ class FetchSim:
                                          + (u**3 - u**2) * span * v_next[i])
             t_prev = t
             v_prev = v_next if v_next is not None else [0.0] * len(names)
+            a_prev = a_next if a_next is not None else [0.0] * len(names)
         if misses:
             tol = {t.name: t.position for t in goal.goal_tolerance if t.position > 0}
             with self.lock:
@@ -713,21 +724,25 @@ class FetchSim:
         self._arm_ended(gid)
         self._publish_truth()
 
-    def _touches_table(self, gid: str) -> None:
-        """Whether the arm as it is now touches the table's top (lock held): recorded once
-        per goal in the truth's ``collisions`` (a real arm would have hit the table)."""
+    def _touches(self, gid: str) -> None:
+        """Whether the arm as it is now touches the table's top or the robot's own base
+        (lock held): recorded once per goal in the truth's ``collisions`` (a real arm would
+        have hit it)."""
         if gid in self.collided_goals:
             return
         r = self.world.robot
         base = planar(r["x"], r["y"], r["yaw"])
         arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
-        hit = B.table_hit(self.world, arm)
-        if hit is not None:
-            self.collided_goals.add(gid)
-            self.collisions.append({"arm_goal": self.counts["arm"],
-                                    "at": [round(c, 3) for c in hit],
-                                    "q": [round(v, 3) for v in self.q.values()]})
-            log(f"the arm touched the table at {hit} (arm goal {self.counts['arm']})")
+        body = self.chain.base_body
+        for what, hit in (("table", B.table_hit(self.world, arm)),
+                          ("base", B.base_hit(body, base, arm) if body else None)):
+            if hit is not None:
+                self.collided_goals.add(gid)
+                self.collisions.append({"arm_goal": self.counts["arm"], "with": what,
+                                        "at": [round(c, 3) for c in hit],
+                                        "q": [round(v, 3) for v in self.q.values()]})
+                log(f"the arm touched the {what} at {hit} (arm goal {self.counts['arm']})")
+                return
 
     def _arm_ended(self, gid: str) -> None:
         with self.lock:
