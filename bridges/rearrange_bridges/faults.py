@@ -20,7 +20,8 @@ kind                   fields
 ``grasp_needs_offset`` ``object`` (its picks miss until one is aimed at least 4 mm from where
                        the first pick was aimed)
 ``missed_detection``   ``object``, ``at_observation``, ``times`` (the object is missing from
-                       that many observations in a row from then on)
+                       that many of the observations from then on that would have seen it,
+                       in a row: a look with it out of view is no miss)
 ``false_detection``    ``at_observation``, ``times``, optional ``name`` (default ``ghost``),
                        ``position`` [x, y] (default a random free spot): a detection of
                        nothing, in that many observations in a row
@@ -219,7 +220,8 @@ class Faults:
         return False
 
     def missed(self, observation_no: int, names) -> set[str]:
-        """Objects missing from this observation."""
+        """Objects missing from this observation, of ``names``: the ones it would have seen
+        (a fault waits for a look that would see its object)."""
         out = set()
         for name in sorted(names):
             if self._take(lambda f, n=name: f["kind"] == "missed_detection"

@@ -157,7 +157,9 @@ class MockFetch(RobotServer):
             views.append((v.camera, v.arm))
             seen.update({d.name: [d.position[0], d.position[1]] for d in dets})
         with self.lock:
-            missed = self.faults.missed(n, self.world.objects.keys())
+            # A detector misses what it would have seen: an object out of this look's view
+            # is unseen anyway, and leaves the fault for a look that sees it.
+            missed = self.faults.missed(n, seen.keys())
             biases = self.faults.biases()
             e = self.world.base_error
             objects: list[P.ObservedObject] = []

@@ -58,6 +58,12 @@ pub struct Faults {
     /// next see it off by these, one look each, in order (a noisy camera, or a placement
     /// truly off when they agree).
     pub sighted_off_after_place: BTreeMap<String, Vec<[f64; 2]>>,
+    /// The base pose estimate's error after each navigation, in turn (cycled): from the
+    /// k-th navigation on, the robot believes itself the k-th of these off where it truly
+    /// stands, as AMCL's estimate is after a drive (a translation here): it reports every
+    /// sighting shifted by it, and its arm lands that much short of every position it is
+    /// sent to. A grasp aimed at a sighting from the same stand lands on the object.
+    pub localisation_error: Vec<[f64; 2]>,
 }
 
 /// A fake look pointed within this of an object sees it (m).
@@ -85,6 +91,10 @@ pub struct FakeWorld {
     pub looks: Vec<Look>,
     /// Offsets still to come for objects placed (`Faults::sighted_off_after_place`).
     sighting_offsets: BTreeMap<String, Vec<[f64; 2]>>,
+    /// Navigations so far, and the pose estimate's error now
+    /// (`Faults::localisation_error`).
+    navigations: usize,
+    estimate_error: [f64; 2],
 }
 
 impl FakeWorld {
@@ -103,6 +113,8 @@ impl FakeWorld {
             seq: 0,
             looks: vec![],
             sighting_offsets: BTreeMap::new(),
+            navigations: 0,
+            estimate_error: [0.0, 0.0],
         }
     }
 }
@@ -111,6 +123,11 @@ impl FakeWorld {
     /// Observations answered so far.
     pub fn observations(&self) -> u64 {
         self.seq
+    }
+
+    /// Where the arm truly goes for a commanded position `p` (the estimate's error short).
+    fn truly(&self, p: [f64; 2]) -> [f64; 2] {
+        [p[0] - self.estimate_error[0], p[1] - self.estimate_error[1]]
     }
 }
 
@@ -211,6 +228,11 @@ impl Navigate for FakeRobot {
             w.fired.push("nav_failure".into());
             return Err(failed(Failure::NavigationFailed, "path blocked"));
         }
+        w.navigations += 1;
+        if !w.faults.localisation_error.is_empty() {
+            let errors = &w.faults.localisation_error;
+            w.estimate_error = errors[(w.navigations - 1) % errors.len()];
+        }
         w.robot = *goal;
         Ok(*goal)
     }
@@ -257,8 +279,9 @@ impl Manipulate for FakeRobot {
             w.faults.grasp_needs_turn.retain(|n| n != &m.object);
             w.fired.push("grasp_needs_turn".into());
         }
+        let aim = w.truly(m.position);
         match w.objects.get(&m.object) {
-            Some(p) if crate::world::dist(*p, m.position) < 0.01 => {
+            Some(p) if crate::world::dist(*p, aim) < 0.01 => {
                 w.objects.remove(&m.object);
                 w.holding = Some(m.object.clone());
                 Ok(())
@@ -296,14 +319,15 @@ impl Manipulate for FakeRobot {
             return Err(failed(Failure::PlacementBlocked, "something is in the way"));
         }
         let r = w.radius;
+        let at = w.truly(m.position);
         if w.objects
             .values()
-            .any(|p| crate::world::dist(*p, m.position) < 2.0 * r - 1e-6)
+            .any(|p| crate::world::dist(*p, at) < 2.0 * r - 1e-6)
         {
             return Err(failed(Failure::PlacementBlocked, "overlaps another object"));
         }
         w.holding = None;
-        w.objects.insert(m.object.clone(), m.position);
+        w.objects.insert(m.object.clone(), at);
         if let Some(offsets) = w.faults.sighted_off_after_place.remove(&m.object) {
             w.sighting_offsets.insert(m.object.clone(), offsets);
         }
@@ -372,7 +396,9 @@ impl Observe for FakeRobot {
                 position: *p,
             })
             .collect();
+        let e = w.estimate_error;
         for o in &mut objects {
+            o.position = [o.position[0] + e[0], o.position[1] + e[1]];
             if let Some(offsets) = w.sighting_offsets.get_mut(&o.name)
                 && !offsets.is_empty()
             {

@@ -1513,3 +1513,38 @@ fn a_task_object_found_from_no_side_fails_naming_what_was_searched() {
     assert_eq!(count(&r.world, "navigate"), 3, "{:?}", r.world.commands);
     assert!(r.world.commands.iter().all(|c| !c.starts_with("pick")));
 }
+
+/// A grasp aims where the object is seen from the stand it is picked from. The base's pose
+/// estimate is 6 mm off one way after one drive and 6 mm the other way after the next (AMCL
+/// after a drive), so an object placed from one stand and picked again from another (the
+/// swap of `a` and `b` goes through a buffer) is, by the second stand's estimate, 12 mm from
+/// where the executor placed it: beyond the fake's 1 cm grasp. Aimed at the placement (what
+/// the scene snaps to, for planning), every grasp misses; aimed at the sighting, the first
+/// lands.
+#[test]
+fn a_grasp_aims_at_the_sighting_from_its_own_stand_not_at_the_placement() {
+    let faults = Faults {
+        localisation_error: vec![[0.006, 0.0], [-0.006, 0.0]],
+        ..Faults::default()
+    };
+    let r = run_with(faults, FakePlanner::default(), false, None);
+    assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
+    conserved(&r.world);
+    let (_, task) = scene();
+    for g in &task.goals {
+        // Where it truly is: placed by an estimate 6 mm off.
+        let p = r.world.objects[&g.name];
+        assert!(dist(p, g.position) < 0.0061, "{} at {p:?}, goal {:?}", g.name, g.position);
+    }
+    assert!(counted(&r.status, "grasp.aimed_at_sighting") >= 1, "{:?}", r.status);
+    assert_eq!(r.status.replans, 0, "{:?}", r.status);
+    let missed = EventPhase::Failed {
+        reason: "grasp_missed".into(),
+    };
+    let ev = r.rec.events.lock().unwrap().clone();
+    let misses: Vec<_> = ev
+        .iter()
+        .filter(|e| e.step == protocol::operator::EventStep::Pick && e.phase == missed)
+        .collect();
+    assert!(misses.is_empty(), "{misses:?}");
+}

@@ -157,6 +157,10 @@ pub struct Executor<R: Robot, P: PlanService> {
     seen: Vec<protocol::robot::ObservedObject>,
     /// The objects the filter held over (not really seen) in the last observation.
     held_over: Vec<String>,
+    /// Where each object was last really seen, as seen (not snapped to where it was
+    /// placed), and where the base stood for that look: what a grasp from that stand aims
+    /// at (`Executor::aimed`). Cleared for an object when the robot moves it.
+    sightings: BTreeMap<String, (protocol::Pose2, [f64; 2])>,
     /// The last look came from a bridge that models its camera (it says why expected
     /// objects are unseen): only then can looking elsewhere find more.
     camera_modelled: bool,
@@ -207,6 +211,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tracker: Tracker::default(),
             seen: Vec::new(),
             held_over: Vec::new(),
+            sightings: BTreeMap::new(),
             camera_modelled: false,
             goals: BTreeMap::new(),
             pick_blockers: Vec::new(),
@@ -440,6 +445,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         self.checkpoint = None;
         self.made_room_for.clear();
+        self.sightings.clear();
         self.goals = task
             .goals
             .iter()
@@ -819,8 +825,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         (place, place_from): ([f64; 2], Option<protocol::Pose2>),
     ) -> Step<()> {
         let pick_here = |ex: &mut Self, at: &protocol::Pose2, m: &Manipulation| {
-            ex.confirm_believed(name, pick)?;
-            ex.preemptible(None, |ex| ex.pick(at, m))
+            ex.look_before_pick(name, pick, at)?;
+            let m = ex.aimed(at, m);
+            ex.preemptible(None, |ex| ex.pick(at, &m))
         };
         let at = match self.work_at(name, pick, pick_from, None, None, pick_here) {
             Err(Interrupt::MakeRoom { blocker, .. }) => {

@@ -109,24 +109,42 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.observe_until(looks, at, |f| !f.held_over(name))
     }
 
-    /// Before the robot acts on `name`, believed at `p` but not seen in the last look (held
-    /// over by the filter), it is looked at from where the base now stands: seen away from
-    /// `p`, or gone, the plan's belief no longer holds (a replan); still not seen (out of
-    /// view even so), the action goes ahead on the belief.
-    pub(super) fn confirm_believed(&mut self, name: &str, p: Xy) -> Step<()> {
-        if !self.held_over.iter().any(|n| n == name) {
+    /// Before the robot picks `name` (planned at `p`) from the base at `at`, it looks at it
+    /// from there, unless a look from this very stand saw it: a sighting from another stand
+    /// was placed on the map by another pose estimate (AMCL's corrections leave them
+    /// centimetres apart), and an object held over by the filter is only believed. Seen away
+    /// from `p` (beyond `tolerances.belief`), or gone, the plan's belief no longer holds (a
+    /// replan); still not seen (out of view even so), the pick goes ahead on the belief.
+    /// The pick then aims at this stand's sighting (`Executor::aimed`).
+    pub(super) fn look_before_pick(&mut self, name: &str, p: Xy, at: &Pose2) -> Step<()> {
+        let held = self.held_over.iter().any(|n| n == name);
+        let same = self.cfg().tolerances.same_pose;
+        if !held
+            && self
+                .sightings
+                .get(name)
+                .is_some_and(|(from, _)| same.same(from, at))
+        {
             return Ok(());
         }
-        self.count("perception.looked_again");
+        self.count(if held {
+            "perception.looked_again"
+        } else {
+            "perception.looked_before_pick"
+        });
         let obs = self.observe_seeing(name)?;
         let seen = !self.held_over.iter().any(|n| n == name);
         match obs.objects.iter().find(|o| o.name == name) {
-            Some(o) if seen && dist(o.position, p) > self.cfg().belief_tolerance() => {
-                Err(Interrupt::Replan(format!(
-                    "`{name}` seen at ({:.3}, {:.3}), not at ({:.3}, {:.3}) where it was \
-                     believed",
-                    o.position[0], o.position[1], p[0], p[1]
-                )))
+            Some(_) if seen => {
+                let o = self.sightings.get(name).map_or(p, |s| s.1);
+                if dist(o, p) > self.cfg().belief_tolerance() {
+                    return Err(Interrupt::Replan(format!(
+                        "`{name}` seen at ({:.3}, {:.3}), not at ({:.3}, {:.3}) where it was \
+                         believed",
+                        o[0], o[1], p[0], p[1]
+                    )));
+                }
+                Ok(())
             }
             Some(_) => Ok(()),
             None => Err(Interrupt::Replan(format!(
@@ -170,6 +188,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let f = self.tracker.update(&raw);
             self.note(&f.notes);
             self.held_over = f.held_over_names();
+            for o in f.obs.objects.iter().filter(|o| !f.held_over(&o.name)) {
+                self.sightings
+                    .insert(o.name.clone(), (raw.robot, o.position));
+            }
             // A bridge that does not model its camera sees the whole table in every look:
             // looking elsewhere finds nothing more.
             let unlocated = if self.camera_modelled {
@@ -644,6 +666,33 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// Picks with `m` from the base at `at`; a missed grasp is retried from a fresh look at
     /// the object, with the fingers turned and the aim stepped (`Executor::regrasp`), up to
     /// `retries.grasp` attempts.
+    /// The pick `m` from the base at `at`, aimed at where the object was last seen from
+    /// this very stand when it was (within `tolerances.belief` of `m`'s position; further,
+    /// `m` stands and the look before the pick decides). A sighting and a grasp from one
+    /// stand share the base pose estimate, so its error cancels out of the grasp; the
+    /// plan's position (or where this executor placed the object, `snap`) may come from
+    /// another stand's estimate, centimetres off this one's after AMCL's corrections.
+    pub(super) fn aimed(&mut self, at: &Pose2, m: &Manipulation) -> Manipulation {
+        let same = self.cfg().tolerances.same_pose;
+        let Some(&(_, p)) = self
+            .sightings
+            .get(&m.object)
+            .filter(|(from, p)| same.same(from, at) && *p != m.position)
+        else {
+            return m.clone();
+        };
+        if dist(p, m.position) > self.cfg().belief_tolerance() {
+            return m.clone();
+        }
+        match self.resolve(at, &m.object, p, 0, true) {
+            Ok(aimed) => {
+                self.count("grasp.aimed_at_sighting");
+                aimed
+            }
+            Err(_) => m.clone(),
+        }
+    }
+
     pub(super) fn pick(&mut self, at: &Pose2, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
         self.pick_blockers.clear();
@@ -797,13 +846,19 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 m.object
             )));
         };
-        if dist(o.position, m.position) > self.cfg().belief_tolerance() {
+        // Aimed at the object as this look saw it, not where it was placed (`snap`): the
+        // look and the grasp share this stand's pose estimate.
+        let seen = match self.sightings.get(&m.object) {
+            Some((from, p)) if self.cfg().tolerances.same_pose.same(from, at) => *p,
+            _ => o.position,
+        };
+        if dist(seen, m.position) > self.cfg().belief_tolerance() {
             return Err(Interrupt::Replan(format!(
                 "`{}` moved to {:?} in the missed grasp",
-                m.object, o.position
+                m.object, seen
             )));
         }
-        let target = self.world.grasp_target(at, o.position, attempt);
+        let target = self.world.grasp_target(at, seen, attempt);
         self.count("grasp.retry_turned_and_offset");
         self.resolve(at, &m.object, target, attempt as usize, true)
             .map_err(|e| Interrupt::Replan(format!("no turned grasp of `{}`: {e}", m.object)))
@@ -829,6 +884,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     "released",
                 );
                 self.tracker.placed(&m.object, m.position);
+                self.sightings.remove(&m.object);
                 Ok(())
             }
             Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
