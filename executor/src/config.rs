@@ -197,8 +197,9 @@ pub struct Retries {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Timeouts {
-    /// One look (s): on a Fetch, the arm clearing the camera's view, the head turning to
-    /// each point looked at and an image's detections each time.
+    /// One look (s): on a Fetch, the arm clearing the camera's view (up to ~20 s from over
+    /// the table at `velocity_scale` 0.5, by a path that keeps clear of the table and the
+    /// base), the head turning to each point looked at and an image's detections each time.
     pub observe_s: f64,
     /// Goal acceptance query (s).
     pub accept_s: f64,
@@ -319,7 +320,7 @@ impl Default for Retries {
 impl Default for Timeouts {
     fn default() -> Self {
         Self {
-            observe_s: 10.0,
+            observe_s: 30.0,
             accept_s: 2.0,
             action_s: 60.0,
             plan_reply_margin_s: 3.0,

@@ -135,10 +135,10 @@ class Stack:
         self.heights: dict[str, float] = {}
         self.scenario = scenario
         self.time_scale, self.noise = time_scale, noise
-        #: The executor's bound on one look (timeouts.observe_s): a Fetch's 10 s (the arm
+        #: The executor's bound on one look (timeouts.observe_s): a Fetch's 30 s (the arm
         #: out of the camera's view, the head to each point), scaled as the mock scales its
         #: motions, at least 0.5 s.
-        self.observe_s = max(0.5, 10.0 * time_scale)
+        self.observe_s = max(0.5, 30.0 * time_scale)
         #: The executor's bound on one robot goal (timeouts.action_s).
         self.action_s = 20.0
         #: `start` returns once the robot bridge is alive too (a test of a bridge that must

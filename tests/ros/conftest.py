@@ -83,9 +83,10 @@ class RosStack(Stack):
         self.perception = perception or {}
         #: The simulated robot's clock minus this machine's (s).
         self.clock_offset_s = clock_offset_s
-        #: A look on the ROS bridge clears the arm from the camera's view and waits for an
-        #: image taken after the head came to rest: seconds of the robot's time.
-        self.observe_s = 10.0
+        #: A look on the ROS bridge clears the arm from the camera's view (a stow of up to
+        #: ~20 s at the robot's own speed) and waits for an image taken after the head came
+        #: to rest: the executor's default, 30 s.
+        self.observe_s = 30.0
         #: A goal at the robot's own speed: a pick (the arm out of its stow pose, the
         #: descent, a stalled close, the lift) takes seconds of it; the deployment's 60 s.
         self.action_s = max(20.0, 60.0 * sim_time_scale)
