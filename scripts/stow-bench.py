@@ -9,7 +9,8 @@ out of the stow before it (the tuck or the carry pose to the pre-grasp). Each is
 ``body.clear_path`` exactly as the bridge does (its keep-out, via poses and timing law at
 ``velocity_scale`` 0.5), once with an empty path cache and once with the one the whole run
 filled. Printed: how many straight moves would touch the table or the robot's base (by the
-simulator's own contact check, sampled finely), how many planned paths do (expected 0), how
+simulator's own contact check, sampled finely; the table first, then the base, then the
+torso), how many planned paths do (expected 0), how
 long planning took, and the motion time of the paths against the straight moves'.
 """
 
@@ -46,6 +47,8 @@ def touches(chain: Chain, world: World, base, start, legs, samples: int = 200) -
                 return "table"
             if chain.base_body and B.base_hit(chain.base_body, base, arm) is not None:
                 return "base"
+            if B.torso_hit(chain, q, base) is not None:
+                return "torso"
         at = list(leg)
     return None
 
@@ -56,7 +59,7 @@ def main() -> None:
     data = json.loads(fixture.read_text())
     chain, joints = Chain.fetch(), list(data["joints"])
     table = Table()
-    keep = B.KeepOut(table, margin_m=0.06, body=chain.base_body)
+    keep = B.KeepOut.of(chain, table)
     vias = B.stow_vias(joints, M.TUCK, M.CARRY)
 
     def took(a, b):
@@ -86,11 +89,13 @@ def main() -> None:
                 "straight_touches": touches(chain, world, base, here, [rest]),
                 "path_touches": touches(chain, world, base, here, path) if path else None,
                 "straight_s": M.timed_trajectory(here, [rest], joints, SCALE)[-1].t,
-                "path_s": M.timed_trajectory(here, path, joints, SCALE)[-1].t if path else None,
+                # Passed at rest at every corner, as the bridge sends a stow path.
+                "path_s": M.timed_trajectory(here, path, joints, SCALE,
+                                             stops=len(path))[-1].t if path else None,
             })
     fresh = [r for r in rows if r["cache"] == "fresh"]
     print(f"{len(fresh)} moves from {fixture.name} (velocity scale {SCALE})")
-    for what in ("table", "base"):
+    for what in ("table", "base", "torso"):
         print(f"  straight moves touching the {what}: "
               f"{sum(r['straight_touches'] == what for r in fresh)}")
     print(f"  paths found: {sum(r['found'] for r in fresh)}; touching anything: "

@@ -22,7 +22,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 from . import perception as V
-from .fk import Chain, Cylinder, Mat, apply, compose, inverse, planar
+from .fk import Box, Chain, Cylinder, Mat, apply, compose, inverse, planar
 from .world import Table, World, closest_edge, dist
 
 OPTICAL_FRAME = "head_camera_rgb_optical_frame"
@@ -206,18 +206,58 @@ class Localiser:
         return True
 
 
+#: The arm's links are the chain's from this joint on; the torso is this joint's link; the
+#: links from the elbow on are kept clear of it (the shoulder's stand on it).
+ARM_FROM = "shoulder_pan_joint"
+TORSO = "torso_lift_joint"
+CLEAR_OF_TORSO_FROM = "elbow_flex_joint"
+
+
 @dataclass(frozen=True)
 class KeepOut:
     """Where the arm must not go while it stows, or leaves a stow pose for a motion over the
-    table: the table (``map``) from its top down to the floor, and the robot's own base
-    (``body``, in ``base_link``: the URDF's collision cylinder), each grown by ``margin_m``
-    (the links' thickness, and for the table the base pose estimate's error). The Fetch's
-    own tuck (``fetch_teleop/scripts/tuck_arm.py``) plans with MoveIt, which keeps the arm
-    out of the robot's body, around a keep-out box for the same reason."""
+    table: the table (``map``) from its top down to the floor, grown by ``margin_m`` (the
+    links' thickness and the base pose estimate's error); and the robot's own body, grown by
+    ``self_margin_m`` (the links' thickness; its pose is exact): the base (``body``, in
+    ``base_link``: the URDF's collision cylinder) and the torso (``torso``, the URDF's
+    collision box in its own moving frame). The Fetch's own tuck
+    (``fetch_teleop/scripts/tuck_arm.py``) plans with MoveIt, which keeps the arm out of the
+    robot's body, around a keep-out box for the same reason."""
 
     table: Table
     margin_m: float = 0.06
     body: Cylinder | None = None
+    torso: Box | None = None
+    self_margin_m: float = 0.05
+
+    @classmethod
+    def of(cls, chain: Chain, table: Table, margin_m: float = 0.06) -> KeepOut:
+        """The keep-out of ``table`` and of the robot ``chain`` describes (its base and its
+        torso, where its URDF gives them shapes)."""
+        return cls(table, margin_m, chain.base_body, chain.boxes.get(TORSO))
+
+    def arm_hit(self, chain: Chain, q: Mapping[str, float],
+                base: Mat) -> tuple[float, float, float] | None:
+        """Where the arm at joints ``q``, its base at ``base`` (``map``), first enters the
+        keep-out, or None: its links from ``ARM_FROM`` on against the table and the base,
+        from ``CLEAR_OF_TORSO_FROM`` on against the torso."""
+        frames = chain.frames(q)
+        names = [j.name for j in chain.joints]
+        pts = [(0.0, 0.0, 0.0), *((m[0][3], m[1][3], m[2][3]) for m in frames)]
+        first = names.index(ARM_FROM) + 1
+        hit = self.hit([apply(base, p) for p in pts[first:]], base)
+        if hit is not None or self.torso is None or TORSO not in names:
+            return hit
+        into = inverse(frames[names.index(TORSO)])
+        m = self.self_margin_m
+        lo = tuple(v - m for v in self.torso.lo)
+        hi = tuple(v + m for v in self.torso.hi)
+        arm = pts[names.index(CLEAR_OF_TORSO_FROM) + 1:]
+        for p, r in zip(arm, arm[1:], strict=False):
+            u = _enters_box(apply(into, p), apply(into, r), lo, hi)
+            if u is not None:
+                return apply(base, tuple(p[k] + (r[k] - p[k]) * u for k in range(3)))
+        return None
 
     def hit(self, points: list[tuple[float, float, float]],
             base: Mat | None = None) -> tuple[float, float, float] | None:
@@ -234,7 +274,8 @@ class KeepOut:
             u = _enters_box(a, b, lo, hi)
             if u is None and into is not None and self.body is not None:
                 u = _enters_cylinder(apply(into, p), apply(into, q),
-                                     self.body.radius + m, self.body.top + m)
+                                     self.body.radius + self.self_margin_m,
+                                     self.body.top + self.self_margin_m)
             if u is not None:
                 return (p[0] + (q[0] - p[0]) * u, p[1] + (q[1] - p[1]) * u,
                         p[2] + (q[2] - p[2]) * u)
@@ -350,7 +391,7 @@ def clear_path(chain: Chain, joints: list[str], here: list[float], rest: list[fl
             u = k / samples
             q = dict(zip(joints, [x + (y - x) * u for x, y in zip(a, b, strict=True)],
                          strict=True))
-            if keep_out.hit(chain.links_from("shoulder_pan_joint", q, base), base) is not None:
+            if keep_out.arm_hit(chain, q, base) is not None:
                 return False
         return True
 
@@ -502,6 +543,26 @@ def base_hit(body: Cylinder, base: Mat, points: list[tuple[float, float, float]]
     for p in along(points):
         if p[2] <= body.top + LINK_RADIUS and body.distance(apply(into, p)) <= LINK_RADIUS:
             return p
+    return None
+
+
+def torso_hit(chain: Chain, q: Mapping[str, float],
+              base: Mat) -> tuple[float, float, float] | None:
+    """The first point of the arm's polyline from ``CLEAR_OF_TORSO_FROM`` on (``map``,
+    sampled every 2 cm) whose link capsule (``LINK_RADIUS``) touches the torso's collision
+    box, for joints ``q`` and a base at ``base``, or None (no box in the URDF: None)."""
+    box = chain.boxes.get(TORSO)
+    if box is None:
+        return None
+    frames = chain.frames(q)
+    names = [j.name for j in chain.joints]
+    into = inverse(frames[names.index(TORSO)])
+    pts = [(m[0][3], m[1][3], m[2][3]) for m in frames[names.index(CLEAR_OF_TORSO_FROM):]]
+    for p in along(pts):
+        t = apply(into, p)
+        out = [max(box.lo[k] - t[k], 0.0, t[k] - box.hi[k]) for k in range(3)]
+        if math.hypot(*out) <= LINK_RADIUS:
+            return apply(base, p)
     return None
 
 

@@ -89,6 +89,32 @@ def yaw_quaternion(yaw: float) -> tuple[float, float]:
     return math.sin(yaw / 2), math.cos(yaw / 2)
 
 
+def _collision_box(root: ET.Element, link: str) -> Box | None:
+    """``link``'s first collision geometry when it is a box along the link's axes (an
+    origin without rotation), else None."""
+    for ln in root.iter("link"):
+        if ln.get("name") != link:
+            continue
+        c = ln.find("collision")
+        box = c.find("geometry/box") if c is not None else None
+        if c is None or box is None:
+            return None
+        o = c.find("origin")
+        xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
+        rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
+        if any(abs(v) > 1e-9 for v in rpy):
+            return None
+        try:
+            size = [float(v) for v in box.get("size", "").split()]
+        except ValueError:
+            size = []
+        if len(size) != 3:
+            raise ValueError(f"link {link}'s collision box has no size of three numbers")
+        return Box((xyz[0] - size[0] / 2, xyz[1] - size[1] / 2, xyz[2] - size[2] / 2),
+                   (xyz[0] + size[0] / 2, xyz[1] + size[1] / 2, xyz[2] + size[2] / 2))
+    return None
+
+
 def _collision_cylinder(root: ET.Element, link: str) -> Cylinder | None:
     """``link``'s first collision geometry when it is a cylinder upright in the link's frame
     (an origin without rotation), else None."""
@@ -178,6 +204,15 @@ class Cylinder:
 
 
 @dataclass(frozen=True)
+class Box:
+    """A box in a link's frame, its faces along the frame's axes: what the URDF's collision
+    geometry gives a link such as a Fetch's torso (0.26 x 0.32 x 0.7 m)."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class Joint:
     name: str
     kind: str
@@ -226,6 +261,11 @@ class Chain:
         #: The base link's body as its collision geometry gives it, when that is an upright
         #: cylinder (the Fetch's is); None otherwise.
         self.base_body = _collision_cylinder(root, base)
+        #: Each link of the chain whose collision geometry is a box along its axes (the
+        #: Fetch's torso), by the joint whose child it is.
+        self.boxes: dict[str, Box] = {
+            j.name: b for j in self.joints
+            if (b := _collision_box(root, j.child)) is not None}
 
     def velocity_limits(self) -> dict[str, float]:
         """Each moving joint's URDF velocity limit; a moving joint without one is refused."""

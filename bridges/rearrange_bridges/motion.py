@@ -217,8 +217,8 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
                      joints: Sequence[str], scale: float,
                      timing: Mapping[str, float] = JOINT_VELOCITY,
                      velocity: Mapping[str, float] = MOVEIT_VELOCITY,
-                     acceleration: Mapping[str, float] = MOVEIT_ACCELERATION
-                     ) -> list[TimedPoint]:
+                     acceleration: Mapping[str, float] = MOVEIT_ACCELERATION,
+                     stops: int = 0) -> list[TimedPoint]:
     """The waypoints as a trajectory with velocities and accelerations, from rest at ``q0``
     to rest at the last, that the controller follows as quintics (continuous acceleration)
     within ``scale`` of the MoveIt limits (``velocity``, ``acceleration``). Each segment
@@ -226,7 +226,12 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
     an interior waypoint is the mean of its two segments' where they agree in sign, else 0
     (no overshoot), and its acceleration the change of velocity across it where it keeps
     moving, else 0; a segment whose quintic would exceed a limit (``quintic_peaks``) is
-    lengthened until none does. The result is never faster than the timing rule."""
+    lengthened until none does. The result is never faster than the timing rule.
+
+    The first ``stops`` waypoints are passed at rest (velocity and acceleration 0): a
+    quintic from rest to rest moves every joint on one profile, so the arm keeps to the
+    straight joint-space line between them, as a path checked leg by leg for clearance
+    (``body.clear_path``) needs; through a moving waypoint it would cut the corner."""
     base = segment_times(q0, waypoints, joints, scale, timing)
     try:
         vlim = [scale * velocity[j] for j in joints]
@@ -244,7 +249,7 @@ def timed_trajectory(q0: Sequence[float], waypoints: Sequence[Sequence[float]],
             for j in range(len(joints)):
                 a = (pts[k][j] - pts[k - 1][j]) / times[k - 1]
                 b = (pts[k + 1][j] - pts[k][j]) / times[k]
-                v.append((a + b) / 2 if a * b > 0 else 0.0)
+                v.append((a + b) / 2 if a * b > 0 and k > stops else 0.0)
             out.append(v)
         out.append([0.0] * len(joints))
         return out

@@ -376,3 +376,44 @@ def test_the_keep_outs_segment_test_agrees_with_dense_sampling():
             u = math.dist(a, got) / math.dist(a, b)
             assert u <= first / n + 1e-9, (name, a, b, got, first)
     assert min(entered.values()) > 30, entered
+
+
+def test_the_way_out_of_the_tuck_keeps_clear_of_the_robots_torso():
+    """From the tuck to a run's first pre-grasp (the arm straight out over the table): the
+    straight joint move swings the forearm through the torso's front (the simulator's
+    torso contact, the URDF's collision box), the path clear_path gives touches neither it
+    nor anything else."""
+    from rearrange_bridges.fk import Box, Chain, planar
+
+    chain, joints = Chain.fetch(), list(M.JOINT_VELOCITY)
+    assert chain.boxes["torso_lift_joint"] == Box((-0.18, -0.16, -0.3),
+                                                  (0.08, 0.16, pytest.approx(0.4)))
+    pose = (-0.3837, 0.4017, -0.0855)
+    base = planar(*pose)
+    pregrasp = [0.3861, 0.0125, -0.8268, 0.0015, 1.6992, -0.0016, 0.6984, 0.0022]
+
+    def torso_hits(start, legs, samples=200):
+        at, hits = list(start), []
+        for leg in legs:
+            for k in range(samples + 1):
+                q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
+                                                                              strict=True)],
+                             strict=True))
+                if B.torso_hit(chain, q, base) is not None:
+                    hits.append(k)
+                    break
+            at = list(leg)
+        return hits
+
+    assert torso_hits(M.TUCK, [pregrasp]), "the straight move touches the torso"
+    keep = B.KeepOut.of(chain, Table())
+    assert keep.torso is not None and keep.body is not None
+    legs = B.clear_path(chain, joints, list(M.TUCK), pregrasp, keep, base,
+                        via=B.stow_vias(joints, M.TUCK, M.CARRY))
+    assert legs is not None and legs[-1] == pregrasp and len(legs) > 1
+    assert torso_hits(M.TUCK, legs) == []
+    world = World(table=Table(), radius=0.04, objects={},
+                  robot=dict(zip(("x", "y", "yaw"), pose, strict=True)))
+    assert _sweep_hits(world, base, legs, M.TUCK) == []
+    # The tuck itself is clear of the torso by more than the links' thickness.
+    assert B.torso_hit(chain, dict(zip(joints, M.TUCK, strict=True)), base) is None

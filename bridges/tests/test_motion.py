@@ -125,3 +125,47 @@ def test_the_rest_to_rest_time_is_the_timing_laws_for_one_segment():
         for scale in (0.3, 0.5):
             want = M.timed_trajectory(a, [b], J, scale)[-1].t
             assert M.rest_to_rest_time(a, b, J, scale) == pytest.approx(want, rel=1e-6)
+
+
+def _off_the_legs(q0, traj, n=200):
+    """How far (largest joint-space distance) the quintics ``traj`` describes stray from
+    the straight legs between their waypoints, sampled in the quintic Hermite basis."""
+    worst = 0.0
+    prev_t, prev_q = 0.0, list(q0)
+    prev_v, prev_a = [0.0] * len(q0), [0.0] * len(q0)
+    for p in traj:
+        span = p.t - prev_t
+        d = [b - a for a, b in zip(prev_q, p.positions, strict=True)]
+        dd = sum(x * x for x in d) or 1.0
+        for k in range(1, n):
+            u = k / n
+            q = [((1 - 10 * u**3 + 15 * u**4 - 6 * u**5) * a
+                  + (u - 6 * u**3 + 8 * u**4 - 3 * u**5) * span * va
+                  + (u**2 - 3 * u**3 + 3 * u**4 - u**5) / 2 * span**2 * aa
+                  + (u**3 - 2 * u**4 + u**5) / 2 * span**2 * ab
+                  + (-4 * u**3 + 7 * u**4 - 3 * u**5) * span * vb
+                  + (10 * u**3 - 15 * u**4 + 6 * u**5) * b)
+                 for a, b, va, vb, aa, ab in zip(prev_q, p.positions, prev_v, p.velocities,
+                                                 prev_a, p.accelerations, strict=True)]
+            # Distance from the leg's line through prev_q along d.
+            r = [x - a for x, a in zip(q, prev_q, strict=True)]
+            s = sum(x * y for x, y in zip(r, d, strict=True)) / dd
+            worst = max(worst, math.dist(r, [s * x for x in d]))
+        prev_t, prev_q, prev_v, prev_a = p.t, p.positions, p.velocities, p.accelerations
+    return worst
+
+
+def test_waypoints_passed_at_rest_keep_the_arm_on_the_straight_legs():
+    """A stow path's corners (the torso down, then the arm folded: legs that agree in the
+    torso's sign): passed moving, the quintics cut the corner; passed at rest (``stops``),
+    every joint follows one profile and the arm stays on the legs a clearance check saw."""
+    q0 = [0.386, 0.8, -0.46, 1.8, -2.2, -1.8, 1.1, -1.4]
+    corner = [0.2, 0.8, -0.46, 1.8, -2.2, -1.8, 1.1, -1.4]
+    wps = [corner, list(M.TUCK)]
+    moving = M.timed_trajectory(q0, wps, J, 0.5)
+    assert any(v != 0 for v in moving[0].velocities)
+    assert _off_the_legs(q0, moving) > 0.01
+    still = M.timed_trajectory(q0, wps, J, 0.5, stops=2)
+    assert still[0].velocities == [0.0] * 8 and still[0].accelerations == [0.0] * 8
+    assert _off_the_legs(q0, still) < 1e-9
+    assert [p.positions for p in still] == wps

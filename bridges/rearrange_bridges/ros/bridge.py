@@ -515,8 +515,9 @@ class RosFetch(RobotServer):
         here = self._current(arm.joints)
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= arm.at_pose_tolerance:
             return
-        out = self._arm(-1, arm.joints, self._stow_path(here, rest),
-                        "clearing the camera's view", cancellable=False)
+        path = self._stow_path(here, rest)
+        out = self._arm(-1, arm.joints, path, "clearing the camera's view", cancellable=False,
+                        stops=len(path))
         if out is not None:
             self.log(f"the arm did not clear the camera's view ({out.get('reason', out)}); "
                      "looking past it")
@@ -528,8 +529,7 @@ class RosFetch(RobotServer):
         (``body.clear_path``), the quickest of those it tries; the
         straight move, said so, when none does (the arm is in the keep-out already)."""
         arm = self.cfg.arm
-        keep = B.KeepOut(self.cfg.table.geometry(), margin_m=arm.keep_out_margin_m,
-                         body=self.chain.base_body)
+        keep = B.KeepOut.of(self.chain, self.cfg.table.geometry(), arm.keep_out_margin_m)
         p = self.pose()
         at = planar(p["x"], p["y"], p["yaw"])
         js = joints or arm.joints
@@ -542,9 +542,8 @@ class RosFetch(RobotServer):
                             via=B.stow_vias(arm.joints, arm.tuck, arm.carry, js), cost=took,
                             found=self.stow_paths)
         if path is None:
-            start = keep.hit(self.chain.links_from(
-                "shoulder_pan_joint", dict(zip(js, here, strict=True)), at), at)
-            self.log("no path keeps the arm clear of the table and the base from "
+            start = keep.arm_hit(self.chain, dict(zip(js, here, strict=True)), at)
+            self.log("no path keeps the arm clear of the table and the robot's body from "
                      f"{[round(v, 3) for v in here]} to {[round(v, 3) for v in rest]} with the "
                      f"base at ({p['x']:.3f}, {p['y']:.3f}, {p['yaw']:.3f})"
                      + (f" (the arm is in the keep-out at {start})" if start else "")
@@ -647,9 +646,10 @@ class RosFetch(RobotServer):
         with self.lock:
             return [self.joints.get(j, q) for j, q in zip(joints, self.cfg.arm.tuck, strict=True)]
 
-    def _trajectory(self, joints: list[str], waypoints: list[list[float]]) -> Any:
+    def _trajectory(self, joints: list[str], waypoints: list[list[float]],
+                    stops: int = 0) -> Any:
         timed = M.timed_trajectory(self._current(joints), waypoints, joints,
-                                   self.cfg.arm.velocity_scale, self.limits)
+                                   self.cfg.arm.velocity_scale, self.limits, stops=stops)
         g = msgs.FollowJointTrajectoryGoal()
         g.trajectory.joint_names = list(joints)
         # Explicit, so the controller's default is not what decides (robot_controllers: 0.02
@@ -663,13 +663,15 @@ class RosFetch(RobotServer):
         return g
 
     def _arm(self, gid: int, joints: list[str], wps: list[list[float]], what: str,
-             cancellable: bool = True) -> P.Outcome | None:
-        """The waypoints as one arm goal; a goal that ends outside its goal tolerance
-        (GOAL_TOLERANCE_VIOLATED) is sent again, timed from where the arm is now, up to
-        ``arm.tolerance_retries`` times."""
+             cancellable: bool = True, stops: int = 0) -> P.Outcome | None:
+        """The waypoints as one arm goal, the first ``stops`` passed at rest (the legs of
+        a stow path, which keep clear only along their straight lines); a goal that ends
+        outside its goal tolerance (GOAL_TOLERANCE_VIOLATED) is sent again, timed from
+        where the arm is now, up to ``arm.tolerance_retries`` times."""
         out = None
         for attempt in range(1 + self.cfg.arm.tolerance_retries):
-            out = self._send(gid, "arm", self._trajectory(joints, wps), what, cancellable)
+            out = self._send(gid, "arm", self._trajectory(joints, wps, stops), what,
+                             cancellable)
             r = self.clients["arm"].get_result()
             if not (out is not None and out.get("reason") == "controller_failed"
                     and r is not None and r.error_code == r.GOAL_TOLERANCE_VIOLATED):
@@ -727,8 +729,9 @@ class RosFetch(RobotServer):
         here = self._current(arm.joints)
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) > arm.at_pose_tolerance:
             self.feedback(gid, "stowing", 0.0)
-            if (early := self._arm(gid, arm.joints, self._stow_path(here, rest),
-                                   "stowing the arm")) is not None:
+            path = self._stow_path(here, rest)
+            if (early := self._arm(gid, arm.joints, path, "stowing the arm",
+                                   stops=len(path))) is not None:
                 return early
         pose = cmd["pose"]
         g = MoveBaseGoal()
@@ -747,13 +750,14 @@ class RosFetch(RobotServer):
         joints = arm["joints"]
         for phase in ("pregrasp", "descend"):
             self.feedback(gid, phase, 0.0)
-            wps = arm[phase]
+            wps, stops = arm[phase], 0
             if phase == "pregrasp" and wps:
                 # Out of the stow pose over the table's edge: the legs that keep clear of
-                # it come first (the executor's straight move would sweep the forearm
-                # through it).
-                wps = [*self._stow_path(self._current(joints), wps[0], joints)[:-1], *wps]
-            if (early := self._arm(gid, joints, wps, phase)) is not None:
+                # it and of the robot come first, each passed at rest (the executor's
+                # straight move would sweep the forearm through the table's edge).
+                legs = self._stow_path(self._current(joints), wps[0], joints)
+                wps, stops = [*legs[:-1], *wps], len(legs)
+            if (early := self._arm(gid, joints, wps, phase, stops=stops)) is not None:
                 return early
         return None
 

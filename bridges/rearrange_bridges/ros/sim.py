@@ -725,9 +725,9 @@ class FetchSim:
         self._publish_truth()
 
     def _touches(self, gid: str) -> None:
-        """Whether the arm as it is now touches the table's top or the robot's own base
-        (lock held): recorded once per goal in the truth's ``collisions`` (a real arm would
-        have hit it)."""
+        """Whether the arm as it is now touches the table's top or the robot's own base or
+        torso (lock held): recorded once per goal in the truth's ``collisions`` (a real arm
+        would have hit it)."""
         if gid in self.collided_goals:
             return
         r = self.world.robot
@@ -735,7 +735,8 @@ class FetchSim:
         arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
         body = self.chain.base_body
         for what, hit in (("table", B.table_hit(self.world, arm)),
-                          ("base", B.base_hit(body, base, arm) if body else None)):
+                          ("base", B.base_hit(body, base, arm) if body else None),
+                          ("torso", B.torso_hit(self.chain, self.q, base))):
             if hit is not None:
                 self.collided_goals.add(gid)
                 self.collisions.append({"arm_goal": self.counts["arm"], "with": what,
