@@ -41,6 +41,35 @@ impl RobotError {
             _ => None,
         }
     }
+
+    /// How recovery takes this error, decided here and nowhere else (docs/PROTOCOL.md,
+    /// "Semantics the executor guarantees").
+    pub fn recovery(&self) -> Recovery {
+        match self {
+            RobotError::Unavailable(why) => Recovery::Gone(why.clone()),
+            RobotError::Incompatible(why) => Recovery::Incompatible(why.clone()),
+            RobotError::Preempted(why) => Recovery::Preempted(why.clone()),
+            RobotError::Failed { .. } | RobotError::Rejected(_) | RobotError::Timeout(_) => {
+                Recovery::StepRule(self.failure())
+            }
+        }
+    }
+}
+
+/// What a robot error means for the task, whatever step it ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Recovery {
+    /// The bridge is gone (liveliness lost, no answer): wait for it, then replan from a
+    /// fresh look.
+    Gone(String),
+    /// The bridge speaks another protocol version: nothing it says can be trusted and no
+    /// retry changes that; the task fails.
+    Incompatible(String),
+    /// An operator command (or the run-stop) cancelled the goal: act on the command.
+    Preempted(String),
+    /// The robot tried and failed (its typed failure, for recovery), refused, or did not
+    /// answer in time: the step's own rule decides (retry, another stand, replan).
+    StepRule(Option<Failure>),
 }
 
 /// A pick or place, already resolved to world coordinates and IK answers.
@@ -169,4 +198,55 @@ pub use protocol::planning::PlanRequest;
 /// Something that plans.
 pub trait PlanService {
     fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError>;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every kind of robot error, and what recovery must make of it (PROTOCOL.md,
+    /// "Semantics the executor guarantees"): the bridge gone is waited for; another protocol
+    /// fails the task; a preemption is the operator's; the rest is the step's to decide,
+    /// with the failure recovery matches on (an unknown one as a controller failure).
+    #[test]
+    fn each_robot_error_has_one_recovery() {
+        let failed = |reason: Failure| RobotError::Failed {
+            reason,
+            message: "m".into(),
+        };
+        let cases = [
+            (
+                RobotError::Unavailable("gone".into()),
+                Recovery::Gone("gone".into()),
+            ),
+            (
+                RobotError::Incompatible("v1".into()),
+                Recovery::Incompatible("v1".into()),
+            ),
+            (
+                RobotError::Preempted("pause".into()),
+                Recovery::Preempted("pause".into()),
+            ),
+            (
+                RobotError::Rejected("busy".into()),
+                Recovery::StepRule(None),
+            ),
+            (RobotError::Timeout("slow".into()), Recovery::StepRule(None)),
+            (
+                failed(Failure::GraspMissed),
+                Recovery::StepRule(Some(Failure::GraspMissed)),
+            ),
+            (
+                failed(Failure::Unreachable),
+                Recovery::StepRule(Some(Failure::Unreachable)),
+            ),
+            (
+                failed(Failure::Unknown("new_kind".into())),
+                Recovery::StepRule(Some(Failure::ControllerFailed)),
+            ),
+        ];
+        for (e, want) in cases {
+            assert_eq!(e.recovery(), want, "{e:?}");
+        }
+    }
 }

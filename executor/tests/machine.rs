@@ -1534,9 +1534,18 @@ fn a_grasp_aims_at_the_sighting_from_its_own_stand_not_at_the_placement() {
     for g in &task.goals {
         // Where it truly is: placed by an estimate 6 mm off.
         let p = r.world.objects[&g.name];
-        assert!(dist(p, g.position) < 0.0061, "{} at {p:?}, goal {:?}", g.name, g.position);
+        assert!(
+            dist(p, g.position) < 0.0061,
+            "{} at {p:?}, goal {:?}",
+            g.name,
+            g.position
+        );
     }
-    assert!(counted(&r.status, "grasp.aimed_at_sighting") >= 1, "{:?}", r.status);
+    assert!(
+        counted(&r.status, "grasp.aimed_at_sighting") >= 1,
+        "{:?}",
+        r.status
+    );
     assert_eq!(r.status.replans, 0, "{:?}", r.status);
     let missed = EventPhase::Failed {
         reason: "grasp_missed".into(),

@@ -37,7 +37,7 @@ use crate::control::Inbox;
 use crate::journal::{Journal, Record, Resumable};
 use crate::perception::Tracker;
 use crate::world::{self, World, dist};
-use commands::{AcceptedTask, Gate, accept_task};
+use commands::{AcceptedTask, Act, Gate, Pending, accept_task};
 use events::Reason;
 use protocol::operator::{
     CurrentAction, Event, EventData, EventPhase, EventStep, GoalProgress, Metrics, NotAtGoal,
@@ -137,12 +137,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     event_seq: u64,
     plan_id: u64,
     t0: Instant,
-    pause_requested: bool,
-    replan_requested: bool,
-    abort_requested: bool,
-    stop_requested: bool,
-    /// The robot reported its run-stop pressed: hold still (state `stopped`) until `resume`.
-    run_stop: bool,
+    /// Operator commands taken and not acted on yet, and the robot's run-stop.
+    pending: Pending,
     /// What the gripper holds by this executor's account, and its planned place.
     carry: Option<Carry>,
     /// Where this executor put objects down (commanded poses).
@@ -201,11 +197,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             event_seq: 0,
             plan_id: 0,
             t0: Instant::now(),
-            pause_requested: false,
-            replan_requested: false,
-            abort_requested: false,
-            stop_requested: false,
-            run_stop: false,
+            pending: Pending::default(),
             carry: None,
             placed: BTreeMap::new(),
             tracker: Tracker::default(),
@@ -303,7 +295,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             // The run-stop is not a fault to recover from but a person's hand: the step is
             // interrupted like an operator `stop`, and nothing moves until `resume`.
             Err(e) if e.failure() == Some(protocol::robot::Failure::EmergencyStop) => {
-                self.run_stop = true;
+                self.pending.run_stop();
                 Err(RobotError::Preempted(format!("the robot's run-stop: {e}")))
             }
             r => r,
@@ -456,11 +448,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             resumes: resumed.map_or(0, |r| r.resumes + 1),
         });
         self.task_t0 = Instant::now();
-        self.run_stop = false;
-        self.pause_requested = false;
-        self.replan_requested = false;
-        self.abort_requested = false;
-        self.stop_requested = false;
+        self.pending = Pending::default();
         self.set_carry(
             resumed.and_then(|r| r.carry.clone().map(|(name, place)| Carry { name, place })),
         );
@@ -1071,10 +1059,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// nothing while held. `cause` says who stopped it (the operator, the run-stop).
     fn hold(&mut self, state: State, held: Option<&str>, cause: &str) -> Step<()> {
         let (step, by) = if state == State::Stopped {
-            self.stop_requested = false;
             (EventStep::Stop, "stopped")
         } else {
-            self.pause_requested = false;
             (EventStep::Pause, "paused")
         };
         let before = self.status.state;
@@ -1090,7 +1076,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Ok(Control::Abort) | Err(RecvTimeoutError::Disconnected) => {
                     return Err(Interrupt::Abort);
                 }
-                Ok(Control::Replan) => self.replan_requested = true,
+                Ok(Control::Replan) => self.pending.take(Control::Replan),
                 Ok(Control::Pause | Control::Stop) | Err(RecvTimeoutError::Timeout) => {}
             }
         }
@@ -1127,24 +1113,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// finish placing it (the replan follows at the next checkpoint). `Ok` means carry on.
     fn act_on_commands(&mut self, held: Option<&str>) -> Step<()> {
         self.drain();
-        if self.abort_requested {
-            return Err(Interrupt::Abort);
+        match self.pending.first(held.is_some()) {
+            Some(Act::Abort) => Err(Interrupt::Abort),
+            Some(Act::HoldForRunStop) => self.hold(State::Stopped, held, "the robot's run-stop"),
+            Some(Act::HoldForStop) => self.hold(State::Stopped, held, "the operator"),
+            Some(Act::HoldForPause) => self.hold(State::Paused, held, "the operator"),
+            Some(Act::Replan) => Err(Interrupt::Replan("the operator asked for a replan".into())),
+            None => Ok(()),
         }
-        if self.run_stop {
-            self.run_stop = false;
-            self.hold(State::Stopped, held, "the robot's run-stop")?;
-        }
-        if self.stop_requested {
-            self.hold(State::Stopped, held, "the operator")?;
-        }
-        if self.pause_requested {
-            self.hold(State::Paused, held, "the operator")?;
-        }
-        if self.replan_requested && held.is_none() {
-            self.replan_requested = false;
-            return Err(Interrupt::Replan("the operator asked for a replan".into()));
-        }
-        Ok(())
     }
 
     /// The gripper holds an object at the start of a round (a replan, pause or stop caught
@@ -1184,13 +1160,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
 
     fn drain(&mut self) {
         while let Some(c) = self.inbox.try_take() {
-            match c {
-                Control::Abort => self.abort_requested = true,
-                Control::Pause => self.pause_requested = true,
-                Control::Resume => self.pause_requested = false,
-                Control::Replan => self.replan_requested = true,
-                Control::Stop => self.stop_requested = true,
-            }
+            self.pending.take(c);
         }
     }
 
@@ -1208,7 +1178,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let t = Instant::now();
         while t.elapsed() < limit {
             self.drain();
-            if self.abort_requested {
+            if self.pending.aborting() {
                 return Interrupt::Abort;
             }
             if self.robot.wait_available(Duration::from_millis(200)) {

@@ -4,7 +4,7 @@
 
 use super::{Carry, Executor, Interrupt, Step};
 use crate::capabilities::{
-    Look, Manipulation, PlanRequest, PlanService, PlanServiceError, Robot, RobotError,
+    Look, Manipulation, PlanRequest, PlanService, PlanServiceError, Recovery, Robot, RobotError,
 };
 use crate::machine::events::Reason;
 use crate::perception::Note;
@@ -395,20 +395,19 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             tries,
             true,
             |ex, _| ex.robot.observe(ask),
-            |ex, attempt, e| match e {
-                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
-                    Next::Stop(ex.robot_gone(e))
+            |ex, attempt, e| {
+                // A look is not preempted: anything but a bridge gone is tried again.
+                if let Some(i) = ex.gone(&e) {
+                    return Next::Stop(i);
                 }
-                e => {
-                    last = e.to_string();
-                    ex.event(
-                        EventStep::Observe,
-                        Reason::Perception.failed(),
-                        None,
-                        format!("attempt {attempt}: {e}"),
-                    );
-                    Next::Retry(Duration::from_secs_f64(backoff * attempt as f64))
-                }
+                last = e.to_string();
+                ex.event(
+                    EventStep::Observe,
+                    Reason::Perception.failed(),
+                    None,
+                    format!("attempt {attempt}: {e}"),
+                );
+                Next::Retry(Duration::from_secs_f64(backoff * attempt as f64))
             },
         );
         match r {
@@ -632,23 +631,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 );
                 Ok(p)
             },
-            |ex, attempt, e| match e {
-                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
-                    Next::Stop(ex.robot_gone(e))
+            |ex, attempt, e| {
+                if let Some(i) = ex.stops(&e, Some((EventStep::Navigate, object))) {
+                    return Next::Stop(i);
                 }
-                RobotError::Preempted(why) => {
-                    ex.event(EventStep::Navigate, Reason::Preempted.failed(), object, why);
-                    Next::Stop(Interrupt::Preempted)
-                }
-                e => {
-                    ex.event(
-                        EventStep::Navigate,
-                        Reason::of(&e).failed(),
-                        object,
-                        format!("attempt {attempt}: {e}"),
-                    );
-                    Next::Retry(Duration::ZERO)
-                }
+                ex.event(
+                    EventStep::Navigate,
+                    Reason::of(&e).failed(),
+                    object,
+                    format!("attempt {attempt}: {e}"),
+                );
+                Next::Retry(Duration::ZERO)
             },
         );
         match r {
@@ -723,38 +716,31 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 );
                 Ok(())
             },
-            |ex, attempt, e| match e {
-                e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_)) => {
-                    Next::Stop(ex.robot_gone(e))
+            |ex, attempt, e| {
+                if let Some(i) = ex.stops(&e, Some((EventStep::Pick, Some(&m.object)))) {
+                    return Next::Stop(i);
                 }
-                RobotError::Preempted(why) => {
-                    let object = Some(m.object.as_str());
-                    ex.event(EventStep::Pick, Reason::Preempted.failed(), object, why);
-                    Next::Stop(Interrupt::Preempted)
-                }
-                e => {
-                    ex.event(
-                        EventStep::Pick,
-                        Reason::of(&e).failed(),
-                        Some(&m.object),
-                        format!("attempt {attempt} of {tries}: {e}"),
-                    );
-                    if e.failure() == Some(Failure::GraspMissed) {
-                        match ex.regrasp(at, m, attempt) {
-                            Ok(next) => {
-                                *current.borrow_mut() = next;
-                                Next::Retry(Duration::ZERO)
-                            }
-                            Err(i) => Next::Stop(i),
+                ex.event(
+                    EventStep::Pick,
+                    Reason::of(&e).failed(),
+                    Some(&m.object),
+                    format!("attempt {attempt} of {tries}: {e}"),
+                );
+                match e.failure() {
+                    Some(Failure::GraspMissed) => match ex.regrasp(at, m, attempt) {
+                        Ok(next) => {
+                            *current.borrow_mut() = next;
+                            Next::Retry(Duration::ZERO)
                         }
-                    } else if e.failure() == Some(Failure::Unreachable) {
+                        Err(i) => Next::Stop(i),
+                    },
+                    Some(Failure::Unreachable) => {
                         // The arm says no from where the base is: another stand may do.
                         ex.status.faults_recovered += 1;
                         Next::Stop(Interrupt::Unreached(format!("the arm cannot reach: {e}")))
-                    } else {
-                        // Only a missed grasp is worth the same motion again.
-                        Next::GiveUp
                     }
+                    // Only a missed grasp is worth the same motion again.
+                    _ => Next::GiveUp,
                 }
             },
         );
@@ -887,15 +873,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 self.sightings.remove(&m.object);
                 Ok(())
             }
-            Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
-                Err(self.robot_gone(e))
-            }
-            Err(RobotError::Preempted(why)) => {
-                let object = Some(m.object.as_str());
-                self.event(EventStep::Place, Reason::Preempted.failed(), object, why);
-                Err(Interrupt::Preempted)
-            }
             Err(e) => {
+                if let Some(i) = self.stops(&e, Some((EventStep::Place, Some(&m.object)))) {
+                    return Err(i);
+                }
                 self.event(
                     EventStep::Place,
                     Reason::of(&e).failed(),
@@ -1000,43 +981,58 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 );
                 self.set_carry(None);
                 self.tracker.placed(held, p);
-                self.observe().map(Some)
-            }
-            Err(e @ (RobotError::Unavailable(_) | RobotError::Incompatible(_))) => {
-                Err(self.robot_gone(e))
-            }
-            Err(RobotError::Preempted(_)) => Err(Interrupt::Preempted),
-            Err(e) if e.failure() == Some(Failure::NothingHeld) => {
-                self.event(
-                    EventStep::PutDown,
-                    Reason::Robot(Failure::NothingHeld).failed(),
-                    Some(held),
-                    e.to_string(),
-                );
+                self.sightings.remove(held);
                 self.observe().map(Some)
             }
             Err(e) => {
+                // A put-down is not reported as preempted: the round that follows is.
+                if let Some(i) = self.stops(&e, None) {
+                    return Err(i);
+                }
                 self.event(
                     EventStep::PutDown,
                     Reason::of(&e).failed(),
                     Some(held),
                     e.to_string(),
                 );
-                Ok(None)
+                if e.failure() == Some(Failure::NothingHeld) {
+                    self.observe().map(Some)
+                } else {
+                    Ok(None)
+                }
             }
         }
     }
 
-    /// A bridge that is gone is waited for; one that speaks another protocol version fails
-    /// the task at once (waiting or retrying will not change what it speaks).
-    fn robot_gone(&mut self, e: RobotError) -> Interrupt {
-        match e {
-            RobotError::Incompatible(why) => {
-                Interrupt::Fail(format!("robot bridge refused: {why}"))
+    /// The interrupt a robot error is when the bridge is gone or cannot be trusted
+    /// (`Recovery::Gone`: waited for, then a replan; `Recovery::Incompatible`: the task fails
+    /// at once, since waiting or retrying will not change what it speaks), else None.
+    fn gone(&mut self, e: &RobotError) -> Option<Interrupt> {
+        match e.recovery() {
+            Recovery::Gone(why) => Some(self.robot_lost(&why)),
+            Recovery::Incompatible(why) => {
+                Some(Interrupt::Fail(format!("robot bridge refused: {why}")))
             }
-            RobotError::Unavailable(why) => self.robot_lost(&why),
-            e => Interrupt::Fail(e.to_string()),
+            Recovery::Preempted(_) | Recovery::StepRule(_) => None,
         }
+    }
+
+    /// The interrupt a robot error is whatever step it ended ([`Executor::gone`], and
+    /// `Recovery::Preempted`: the operator's command is acted on, the preemption reported
+    /// as the failure of `preempted`'s step and object when given), or None when the step's
+    /// own rule decides (`Recovery::StepRule`).
+    fn stops(
+        &mut self,
+        e: &RobotError,
+        preempted: Option<(EventStep, Option<&str>)>,
+    ) -> Option<Interrupt> {
+        if let Recovery::Preempted(why) = e.recovery() {
+            if let Some((step, object)) = preempted {
+                self.event(step, Reason::Preempted.failed(), object, why);
+            }
+            return Some(Interrupt::Preempted);
+        }
+        self.gone(e)
     }
 
     pub(super) fn put_down_if_holding(&mut self) -> Result<Observation, ()> {
