@@ -74,14 +74,7 @@ fn run(cli: Cli) -> Result<(), String> {
     // Our heartbeat runs on its own thread, so it stops only when the process does.
     let _heartbeat =
         zenoh_io::heartbeat::Beat::start(&session, keys.executor_heartbeat(), "executor")?;
-    let _token = session
-        .liveliness()
-        .declare_token(Keys::token(
-            &keys.executor_alive(),
-            &session.zid().to_string(),
-        ))
-        .wait()
-        .map_err(|e| e.to_string())?;
+    let _token = protocol::session::declare_alive(&session, &keys.executor_alive())?;
     let listening = protocol::session::locators(&session);
     eprintln!(
         "executor: ready as {} listening on {listening:?}",
@@ -141,22 +134,12 @@ const EXIT_WITHIN: std::time::Duration = std::time::Duration::from_millis(1500);
 fn on_signal_cancel_and_exit(
     cancel: executor::zenoh_io::robot::CancelHandle,
 ) -> Result<(), String> {
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| e.to_string())?;
     std::thread::spawn(move || {
-        rt.block_on(async {
-            let Ok(mut term) =
-                tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-            else {
-                return;
-            };
-            tokio::select! {
-                _ = term.recv() => {}
-                _ = tokio::signal::ctrl_c() => {}
-            }
-        });
+        if let Err(e) = protocol::session::wait_for_termination() {
+            // No signal can reach this process as meant: say so, and serve on (a kill ends it).
+            eprintln!("executor: cannot wait for SIGTERM: {e}");
+            return;
+        }
         // The cancel gets most of the time; exit regardless of its answer.
         let t = std::thread::spawn(move || cancel.cancel(EXIT_WITHIN / 2));
         let deadline = std::time::Instant::now() + EXIT_WITHIN;

@@ -254,14 +254,7 @@ pub fn serve(
         })
         .wait()
         .map_err(err)?;
-    let _token = session
-        .liveliness()
-        .declare_token(Keys::token(
-            &keys.planner_alive(),
-            &session.zid().to_string(),
-        ))
-        .wait()
-        .map_err(err)?;
+    let _token = protocol::session::declare_alive(&session, &keys.planner_alive())?;
     eprintln!("planner: serving {} ", keys.plan_request());
     let mut seq = 0u64;
     let mut remembered = ReplyCache::default();

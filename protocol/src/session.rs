@@ -200,6 +200,38 @@ pub fn locators(session: &Session) -> Vec<String> {
         .collect()
 }
 
+/// Declares `session`'s liveliness token under `alive` (an `.../alive/**` key of
+/// [`crate::keys::Keys`]), named by the session's own id so that two instances never share
+/// one: what every long-lived process of the stack does once it serves.
+pub fn declare_alive(
+    session: &Session,
+    alive: &str,
+) -> Result<zenoh::liveliness::LivelinessToken, String> {
+    session
+        .liveliness()
+        .declare_token(crate::keys::Keys::token(alive, &session.zid().to_string()))
+        .wait()
+        .map_err(|e| format!("cannot declare the liveliness token under {alive}: {e}"))
+}
+
+/// Blocks until the process gets SIGTERM or Ctrl-C (SIGINT): how every process of the stack
+/// is told to end. A runtime of its own, so the caller may be any thread.
+pub fn wait_for_termination() -> Result<(), String> {
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .map_err(|e| e.to_string())?;
+    rt.block_on(async {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+            .map_err(|e| e.to_string())?;
+        tokio::select! {
+            _ = term.recv() => {}
+            _ = tokio::signal::ctrl_c() => {}
+        }
+        Ok(())
+    })
+}
+
 /// Opens a session from a built config.
 pub fn open_config(c: zenoh::Config) -> Result<Session, String> {
     zenoh::open(c)

@@ -43,19 +43,7 @@ fn run(cli: Cli) -> Result<(), String> {
         .map_err(|e| e.to_string())?;
     let listening = protocol::session::locators(&session);
     eprintln!("router: {} up on {listening:?}", cli.id);
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .map_err(|e| e.to_string())?;
-    rt.block_on(async {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-            .map_err(|e| e.to_string())?;
-        tokio::select! {
-            _ = term.recv() => {}
-            _ = tokio::signal::ctrl_c() => {}
-        }
-        Ok::<(), String>(())
-    })?;
+    protocol::session::wait_for_termination()?;
     eprintln!("router: {} shutting down", cli.id);
     session.close().wait().map_err(|e| e.to_string())
 }

@@ -141,7 +141,10 @@ pub struct Executor<R: Robot, P: PlanService> {
     pending: Pending,
     /// What the gripper holds by this executor's account, and its planned place.
     carry: Option<Carry>,
-    /// Where this executor put objects down (commanded poses).
+    /// Where this executor put objects down (commanded poses). Kept across tasks, as meant:
+    /// an object still within `tolerances.belief` of where an earlier task put it is
+    /// planned from that place (`snap`), one seen further off drops out of this; a grasp
+    /// aims at its sighting either way (`sightings`).
     placed: BTreeMap<String, [f64; 2]>,
     /// The flicker filter over this task's observations.
     tracker: Tracker,

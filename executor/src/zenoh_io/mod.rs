@@ -42,6 +42,49 @@ impl std::fmt::Display for QueryError {
     }
 }
 
+/// A reply that names the request it answers.
+pub(crate) trait Answers {
+    fn answers(&self) -> &str;
+}
+
+impl Answers for protocol::planning::PlanReply {
+    fn answers(&self) -> &str {
+        &self.request_id
+    }
+}
+
+impl Answers for protocol::robot::Observation {
+    fn answers(&self) -> &str {
+        &self.request_id
+    }
+}
+
+impl Answers for protocol::robot::RobotStatus {
+    fn answers(&self) -> &str {
+        &self.request_id
+    }
+}
+
+/// [`query`] for the reply to `request_id`: a reply to another request is refused here,
+/// with one error wherever it happens (`QueryError::Failed`, naming both ids).
+pub(crate) fn query_answer<T: serde::de::DeserializeOwned + Answers>(
+    session: &Session,
+    log: &WireLog,
+    key: &str,
+    what: &'static str,
+    payload: Vec<u8>,
+    timeout: Duration,
+    request_id: &str,
+) -> Result<Option<T>, QueryError> {
+    match query::<T>(session, log, key, what, payload, timeout)? {
+        Some(r) if r.answers() != request_id => Err(QueryError::Failed(format!(
+            "{what} for {} instead of {request_id}",
+            r.answers()
+        ))),
+        r => Ok(r),
+    }
+}
+
 /// Sends a query and decodes the first good reply; `Ok(None)` when nobody answered.
 pub(crate) fn query<T: serde::de::DeserializeOwned>(
     session: &Session,

@@ -1,6 +1,6 @@
 //! The planner service over Zenoh.
 
-use super::{QueryError, query};
+use super::{QueryError, query_answer};
 use crate::capabilities::{PlanRequest, PlanService, PlanServiceError};
 use crate::config::Config;
 use crate::wirelog::WireLog;
@@ -34,13 +34,14 @@ impl ZenohPlanner {
 impl PlanService for ZenohPlanner {
     fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
         let timeout = Duration::from_secs_f64(req.timeout_s) + self.margin;
-        let reply: Option<PlanReply> = query(
+        let reply: Option<PlanReply> = query_answer(
             &self.session,
             &self.log,
             &self.keys.plan_request(),
             "plan reply",
             encode(req),
             timeout,
+            &req.request_id,
         )
         .map_err(|e| match e {
             // Another protocol version will not change on a retry.
@@ -53,9 +54,6 @@ impl PlanService for ZenohPlanner {
         match reply {
             None => Err(PlanServiceError::Unavailable(
                 "no planner service answered".into(),
-            )),
-            Some(r) if r.request_id != req.request_id => Err(PlanServiceError::Unavailable(
-                format!("reply for {} instead of {}", r.request_id, req.request_id),
             )),
             Some(r) => match r.result {
                 PlanResult::Solved { plan } => Ok(plan),

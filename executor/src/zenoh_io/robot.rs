@@ -9,7 +9,7 @@
 
 use super::heartbeat::LastBeat;
 use super::presence::Presence;
-use super::{QueryError, query};
+use super::{QueryError, query, query_answer};
 use crate::capabilities::{
     CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
 };
@@ -538,7 +538,7 @@ impl Observe for ZenohRobot {
         self.check_alive()?;
         self.observe_n += 1;
         let request_id = format!("obs-{}-{}", self.next_goal, self.observe_n);
-        let o: Option<Observation> = query(
+        let o: Option<Observation> = query_answer(
             &self.session,
             &self.log,
             &self.keys.observe(),
@@ -549,14 +549,11 @@ impl Observe for ZenohRobot {
                 ..ObserveRequest::new(request_id.clone())
             }),
             self.observe_timeout,
+            &request_id,
         )
         .map_err(|e| refused(e, RobotError::Timeout))?;
         match o {
             None => Err(RobotError::Timeout("perception did not answer".into())),
-            Some(o) if o.request_id != request_id => Err(RobotError::Timeout(format!(
-                "observation for {} instead of {request_id}",
-                o.request_id
-            ))),
             Some(o) => {
                 o.header
                     .expect("observation", MAP_FRAME)
@@ -573,7 +570,7 @@ impl ZenohRobot {
     pub fn status(&mut self) -> Result<RobotStatus, RobotError> {
         self.observe_n += 1;
         let request_id = format!("status-{}-{}", self.next_goal, self.observe_n);
-        let s: Option<RobotStatus> = query(
+        let s: Option<RobotStatus> = query_answer(
             &self.session,
             &self.log,
             &self.keys.robot_status(),
@@ -583,18 +580,10 @@ impl ZenohRobot {
                 request_id: request_id.clone(),
             }),
             self.accept,
+            &request_id,
         )
         .map_err(|e| refused(e, RobotError::Rejected))?;
-        match s {
-            None => Err(RobotError::Unavailable(
-                "no bridge answered the status query".into(),
-            )),
-            Some(s) if s.request_id != request_id => Err(RobotError::Rejected(format!(
-                "status for {} instead of {request_id}",
-                s.request_id
-            ))),
-            Some(s) => Ok(s),
-        }
+        s.ok_or_else(|| RobotError::Unavailable("no bridge answered the status query".into()))
     }
 }
 
