@@ -89,54 +89,54 @@ def yaw_quaternion(yaw: float) -> tuple[float, float]:
     return math.sin(yaw / 2), math.cos(yaw / 2)
 
 
-def _collision_box(root: ET.Element, link: str) -> Box | None:
-    """``link``'s first collision geometry when it is a box along the link's axes (an
-    origin without rotation), else None."""
+def _collision(root: ET.Element, link: str,
+               shape: str) -> tuple[ET.Element, list[float]] | None:
+    """``link``'s first collision geometry when it is a ``shape`` (``box``, ``cylinder``)
+    placed without rotation: the shape's element and its origin's ``xyz``; else None."""
     for ln in root.iter("link"):
         if ln.get("name") != link:
             continue
         c = ln.find("collision")
-        box = c.find("geometry/box") if c is not None else None
-        if c is None or box is None:
+        el = c.find(f"geometry/{shape}") if c is not None else None
+        if c is None or el is None:
             return None
         o = c.find("origin")
         xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
         rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
-        if any(abs(v) > 1e-9 for v in rpy):
-            return None
-        try:
-            size = [float(v) for v in box.get("size", "").split()]
-        except ValueError:
-            size = []
-        if len(size) != 3:
-            raise ValueError(f"link {link}'s collision box has no size of three numbers")
-        return Box((xyz[0] - size[0] / 2, xyz[1] - size[1] / 2, xyz[2] - size[2] / 2),
-                   (xyz[0] + size[0] / 2, xyz[1] + size[1] / 2, xyz[2] + size[2] / 2))
+        return None if any(abs(v) > 1e-9 for v in rpy) else (el, xyz)
     return None
+
+
+def _collision_box(root: ET.Element, link: str) -> Box | None:
+    """``link``'s collision box, when its first collision geometry is one along the link's
+    axes, else None."""
+    found = _collision(root, link, "box")
+    if found is None:
+        return None
+    box, xyz = found
+    try:
+        size = [float(v) for v in box.get("size", "").split()]
+    except ValueError:
+        size = []
+    if len(size) != 3:
+        raise ValueError(f"link {link}'s collision box has no size of three numbers")
+    return Box((xyz[0] - size[0] / 2, xyz[1] - size[1] / 2, xyz[2] - size[2] / 2),
+               (xyz[0] + size[0] / 2, xyz[1] + size[1] / 2, xyz[2] + size[2] / 2))
 
 
 def _collision_cylinder(root: ET.Element, link: str) -> Cylinder | None:
-    """``link``'s first collision geometry when it is a cylinder upright in the link's frame
-    (an origin without rotation), else None."""
-    for ln in root.iter("link"):
-        if ln.get("name") != link:
-            continue
-        c = ln.find("collision")
-        cyl = c.find("geometry/cylinder") if c is not None else None
-        if c is None or cyl is None:
-            return None
-        o = c.find("origin")
-        xyz = [float(v) for v in (o.get("xyz", "0 0 0") if o is not None else "0 0 0").split()]
-        rpy = [float(v) for v in (o.get("rpy", "0 0 0") if o is not None else "0 0 0").split()]
-        if any(abs(v) > 1e-9 for v in (*rpy, xyz[0], xyz[1])):
-            return None
-        try:
-            r, h = float(cyl.get("radius", "")), float(cyl.get("length", ""))
-        except ValueError:
-            raise ValueError(f"link {link}'s collision cylinder has no radius or length") \
-                from None
-        return Cylinder(r, xyz[2] - h / 2, xyz[2] + h / 2)
-    return None
+    """``link``'s collision cylinder, when its first collision geometry is one upright on
+    the link's z axis, else None."""
+    found = _collision(root, link, "cylinder")
+    if found is None or abs(found[1][0]) > 1e-9 or abs(found[1][1]) > 1e-9:
+        return None
+    cyl, xyz = found
+    try:
+        r, h = float(cyl.get("radius", "")), float(cyl.get("length", ""))
+    except ValueError:
+        raise ValueError(f"link {link}'s collision cylinder has no radius or length") \
+            from None
+    return Cylinder(r, xyz[2] - h / 2, xyz[2] + h / 2)
 
 
 def _mul(a: Mat, b: Mat) -> Mat:

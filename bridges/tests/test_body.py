@@ -144,12 +144,10 @@ def test_the_localiser_jumps_map_to_odom_only_when_amcl_updates():
     assert exact.estimate() == pytest.approx((1.5, 0.4, math.pi))
 
 
-def _sweep_hits(world, base, legs, start, samples=200):
-    """Where the simulator's table contact (``table_hit``) fires along straight joint-space
-    legs from ``start``, sampled finely: independent of the keep-out's own check."""
-    from rearrange_bridges.fk import Chain
-
-    chain = Chain.fetch()
+def _first_contacts(start, legs, touch, samples=200):
+    """The first contact ``touch(q)`` reports (a point, or None) along each straight
+    joint-space leg from ``start``, sampled finely: independent of the keep-out's own check
+    and margin."""
     joints = list(M.JOINT_VELOCITY)
     hits, at = [], list(start)
     for leg in legs:
@@ -157,12 +155,21 @@ def _sweep_hits(world, base, legs, start, samples=200):
             q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
                                                                           strict=True)],
                          strict=True))
-            h = B.table_hit(world, chain.links_from("shoulder_pan_joint", q, base))
+            h = touch(q)
             if h is not None:
                 hits.append(h)
                 break
         at = list(leg)
     return hits
+
+
+def _sweep_hits(world, base, legs, start):
+    """Where the simulator's table contact (``table_hit``) fires along the legs."""
+    from rearrange_bridges.fk import Chain
+
+    chain = Chain.fetch()
+    return _first_contacts(start, legs, lambda q: B.table_hit(
+        world, chain.links_from("shoulder_pan_joint", q, base)))
 
 
 def test_the_way_out_of_the_tuck_keeps_clear_of_the_table(monkeypatch):
@@ -207,28 +214,16 @@ def test_a_clear_straight_move_stays_one_leg_and_a_stow_from_over_the_table_gets
     assert _sweep_hits(world, front, legs, over) == []
 
 
-def _base_hits(legs, start, samples=200):
+def _base_hits(legs, start):
     """Where the simulator's own-base contact (``base_hit``, the links' capsules against
-    the URDF's base cylinder) fires along straight joint-space legs from ``start``, sampled
-    finely: independent of the keep-out's own check and margin."""
+    the URDF's base cylinder) fires along the legs, the base at the origin."""
     from rearrange_bridges.fk import Chain, planar
 
     chain = Chain.fetch()
     assert chain.base_body is not None
-    base, joints = planar(0.0, 0.0, 0.0), list(M.JOINT_VELOCITY)
-    hits, at = [], list(start)
-    for leg in legs:
-        for k in range(samples + 1):
-            q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
-                                                                          strict=True)],
-                         strict=True))
-            h = B.base_hit(chain.base_body, base, chain.links_from("shoulder_pan_joint", q,
-                                                                    base))
-            if h is not None:
-                hits.append(h)
-                break
-        at = list(leg)
-    return hits
+    base = planar(0.0, 0.0, 0.0)
+    return _first_contacts(start, legs, lambda q: B.base_hit(
+        chain.base_body, base, chain.links_from("shoulder_pan_joint", q, base)))
 
 
 def test_the_base_body_is_the_urdfs_collision_cylinder():
@@ -392,18 +387,8 @@ def test_the_way_out_of_the_tuck_keeps_clear_of_the_robots_torso():
     base = planar(*pose)
     pregrasp = [0.3861, 0.0125, -0.8268, 0.0015, 1.6992, -0.0016, 0.6984, 0.0022]
 
-    def torso_hits(start, legs, samples=200):
-        at, hits = list(start), []
-        for leg in legs:
-            for k in range(samples + 1):
-                q = dict(zip(joints, [a + (b - a) * k / samples for a, b in zip(at, leg,
-                                                                              strict=True)],
-                             strict=True))
-                if B.torso_hit(chain, q, base) is not None:
-                    hits.append(k)
-                    break
-            at = list(leg)
-        return hits
+    def torso_hits(start, legs):
+        return _first_contacts(start, legs, lambda q: B.torso_hit(chain, q, base))
 
     assert torso_hits(M.TUCK, [pregrasp]), "the straight move touches the torso"
     keep = B.KeepOut.of(chain, Table())

@@ -47,23 +47,22 @@ pub(crate) trait Answers {
     fn answers(&self) -> &str;
 }
 
-impl Answers for protocol::planning::PlanReply {
-    fn answers(&self) -> &str {
-        &self.request_id
-    }
+/// The replies that name their request in a `request_id` field.
+macro_rules! answers_by_request_id {
+    ($($t:ty),*) => {$(
+        impl Answers for $t {
+            fn answers(&self) -> &str {
+                &self.request_id
+            }
+        }
+    )*};
 }
 
-impl Answers for protocol::robot::Observation {
-    fn answers(&self) -> &str {
-        &self.request_id
-    }
-}
-
-impl Answers for protocol::robot::RobotStatus {
-    fn answers(&self) -> &str {
-        &self.request_id
-    }
-}
+answers_by_request_id!(
+    protocol::planning::PlanReply,
+    protocol::robot::Observation,
+    protocol::robot::RobotStatus
+);
 
 /// [`query`] for the reply to `request_id`: a reply to another request is refused here,
 /// with one error wherever it happens (`QueryError::Failed`, naming both ids).
