@@ -60,16 +60,38 @@ fn a_valid_warm_start_is_never_beaten_by_a_worse_answer() {
     let cost = validate(&p, &with).expect("a valid answer");
     assert!(cost <= good_cost + 1e-9, "{cost} > warm start {good_cost}");
     assert!(cost <= validate(&p, &alone).unwrap() + 1e-9);
+    // The case this test is about: the search alone does worse than the warm start.
+    assert!(
+        alone.cost > good_cost + 1e-9,
+        "precondition: one TRLB iteration ({}) is worse than the warm start ({good_cost})",
+        alone.cost
+    );
+    assert_eq!(
+        with.actions, good.actions,
+        "the cheaper warm start is returned"
+    );
     let note = with.stats["warm_start"].as_str().unwrap().to_string();
-    if alone.cost > good_cost + 1e-9 {
-        assert_eq!(
-            with.actions, good.actions,
-            "the cheaper warm start is returned"
-        );
-        assert!(note.starts_with("returned:"), "{note}");
-    } else {
-        assert!(note.starts_with("not better"), "{note}");
-    }
+    assert!(note.starts_with("returned:"), "{note}");
+}
+
+/// A valid warm start worse than what the search finds is not returned; the statistic
+/// says it was not better.
+#[test]
+fn a_worse_warm_start_gives_way_to_a_better_answer() {
+    let p = problem(3);
+    let worse = solved(&request(&p, "trlb", Some(1)));
+    let worse_cost = validate(&p, &worse).unwrap();
+    let mut req = request(&p, "strap", Some(4000));
+    req.warm_start = Some(worse.clone());
+    let with = solved(&req);
+    let cost = validate(&p, &with).expect("a valid answer");
+    assert!(
+        cost < worse_cost - 1e-9,
+        "precondition: STRAP ({cost}) beats one TRLB iteration ({worse_cost})"
+    );
+    assert_ne!(with.actions, worse.actions);
+    let note = with.stats["warm_start"].as_str().unwrap().to_string();
+    assert!(note.starts_with("not better"), "{note}");
 }
 
 /// An invalid warm start (an object that does not exist) is ignored, with the reason.
