@@ -136,18 +136,12 @@ fn main() {
     let q = [0.2, 0.1, -0.4, 0.0, 1.0, 0.0, 0.9, 0.0];
     let q2 = [0.2, 0.1, -0.3, 0.0, 1.1, 0.0, 0.8, 0.0];
     let q3 = [0.2, 0.1, -0.2, 0.0, 1.2, 0.0, 0.7, 0.0];
-    let joints: Vec<String> = [
-        "torso_lift_joint",
-        "shoulder_pan_joint",
-        "shoulder_lift_joint",
-        "upperarm_roll_joint",
-        "elbow_flex_joint",
-        "forearm_roll_joint",
-        "wrist_flex_joint",
-        "wrist_roll_joint",
-    ]
-    .map(String::from)
-    .into();
+    // The Fetch's joints in the order every arm motion names them: the torso, then the arm
+    // (the robot description's, written there once).
+    let chain = robot_description::ChainConfig::fetch();
+    let joints: Vec<String> = std::iter::once(chain.torso_joint)
+        .chain(chain.arm_joints)
+        .collect();
     let arm = |position: f64, max_effort: f64| ArmMotion {
         joints: joints.clone(),
         pregrasp: vec![q],
