@@ -412,7 +412,12 @@ max_replans = {self.max_replans}
         return self._ask(self.keys.ground_truth, {"v": P.VERSION})
 
     def entries(self) -> list[dict]:
-        return [json.loads(line) for line in self.log.read_text().splitlines() if line.strip()]
+        """The executor's wire log so far. The executor may be writing its last line as the
+        file is read (seen once: a line cut off mid-string): only whole lines, those ended
+        by a newline, are taken."""
+        text = self.log.read_text()
+        whole = text[:text.rfind("\n") + 1]
+        return [json.loads(line) for line in whole.splitlines() if line.strip()]
 
 
 def positions(truth: dict) -> dict:

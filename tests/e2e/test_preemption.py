@@ -193,6 +193,10 @@ def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
         t = task(s)
         s.submit(t)
         wait_event(s, "navigate", "started")
+        # The executor logs the step before it sends the goal: frozen in between, there is
+        # no goal to cancel (seen once). The bridge running it is the moment to freeze.
+        wait_until(lambda: bridge_status(s)["goal"] is not None, 10,
+                   "the bridge to run the navigation")
         os.kill(executor_pid(s), signal.SIGSTOP)
         try:
             t0 = time.monotonic()
