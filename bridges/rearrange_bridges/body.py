@@ -242,17 +242,14 @@ class KeepOut:
         keep-out, or None: its links from ``ARM_FROM`` on against the table and the base,
         from ``CLEAR_OF_TORSO_FROM`` on against the torso."""
         frames = chain.frames(q)
-        names = [j.name for j in chain.joints]
-        pts = [(0.0, 0.0, 0.0), *((m[0][3], m[1][3], m[2][3]) for m in frames)]
-        first = names.index(ARM_FROM) + 1
-        hit = self.hit([apply(base, p) for p in pts[first:]], base)
-        if hit is not None or self.torso is None or TORSO not in names:
+        hit = self.hit(chain.links_of(frames, ARM_FROM, base), base)
+        if hit is not None or self.torso is None or TORSO not in chain.index:
             return hit
-        into = inverse(frames[names.index(TORSO)])
+        into = inverse(frames[chain.index[TORSO]])
         m = self.self_margin_m
         lo = tuple(v - m for v in self.torso.lo)
         hi = tuple(v + m for v in self.torso.hi)
-        arm = pts[names.index(CLEAR_OF_TORSO_FROM) + 1:]
+        arm = [(f[0][3], f[1][3], f[2][3]) for f in frames[chain.index[CLEAR_OF_TORSO_FROM]:]]
         for p, r in zip(arm, arm[1:], strict=False):
             u = _enters_box(apply(into, p), apply(into, r), lo, hi)
             if u is not None:
@@ -361,8 +358,10 @@ def joint_distance(a: Sequence[float], b: Sequence[float]) -> float:
     return max((abs(x - y) for x, y in zip(a, b, strict=True)), default=0.0)
 
 
-#: Paths found before, by their ends: ``clear_path``'s ``found`` (the caller keeps one).
+#: Paths found before, by their ends: ``clear_path``'s ``found`` (the caller keeps one; it
+#: holds the ``FOUND_KEPT`` latest).
 Found = dict[tuple[tuple[float, ...], tuple[float, ...]], list[list[float]]]
+FOUND_KEPT = 64
 
 
 def clear_path(chain: Chain, joints: list[str], here: list[float], rest: list[float],
@@ -414,6 +413,10 @@ def clear_path(chain: Chain, joints: list[str], here: list[float], rest: list[fl
                 break
     if path is not None and found is not None:
         found[key] = [list(q) for q in path]
+        # Only moves between fixed poses come again; the rest would pile up over a long
+        # run: the oldest go first.
+        while len(found) > FOUND_KEPT:
+            del found[next(iter(found))]
     return path
 
 
@@ -546,18 +549,18 @@ def base_hit(body: Cylinder, base: Mat, points: list[tuple[float, float, float]]
     return None
 
 
-def torso_hit(chain: Chain, q: Mapping[str, float],
-              base: Mat) -> tuple[float, float, float] | None:
+def torso_hit(chain: Chain, q: Mapping[str, float], base: Mat,
+              frames: Sequence[Mat] | None = None) -> tuple[float, float, float] | None:
     """The first point of the arm's polyline from ``CLEAR_OF_TORSO_FROM`` on (``map``,
     sampled every 2 cm) whose link capsule (``LINK_RADIUS``) touches the torso's collision
-    box, for joints ``q`` and a base at ``base``, or None (no box in the URDF: None)."""
+    box, for joints ``q`` (or their ``frames``, when already computed) and a base at
+    ``base``, or None (no box in the URDF: None)."""
     box = chain.boxes.get(TORSO)
     if box is None:
         return None
-    frames = chain.frames(q)
-    names = [j.name for j in chain.joints]
-    into = inverse(frames[names.index(TORSO)])
-    pts = [(m[0][3], m[1][3], m[2][3]) for m in frames[names.index(CLEAR_OF_TORSO_FROM):]]
+    frames = frames if frames is not None else chain.frames(q)
+    into = inverse(frames[chain.index[TORSO]])
+    pts = [(m[0][3], m[1][3], m[2][3]) for m in frames[chain.index[CLEAR_OF_TORSO_FROM]:]]
     for p in along(pts):
         t = apply(into, p)
         out = [max(box.lo[k] - t[k], 0.0, t[k] - box.hi[k]) for k in range(3)]

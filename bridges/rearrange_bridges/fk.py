@@ -258,6 +258,8 @@ class Chain:
             link = by_child[link].parent
         self.joints = list(reversed(joints))
         self.movable = [j.name for j in self.joints if j.kind != "fixed"]
+        #: Each joint's place in ``joints`` (and of its child frame in ``frames``).
+        self.index = {j.name: i for i, j in enumerate(self.joints)}
         #: The base link's body as its collision geometry gives it, when that is an upright
         #: cylinder (the Fetch's is); None otherwise.
         self.base_body = _collision_cylinder(root, base)
@@ -306,8 +308,12 @@ class Chain:
                    base: Mat) -> list[tuple[float, float, float]]:
         """The origins of the frames from ``joint``'s child on (the polyline of the links
         after it), for joint positions ``q``, in the frame ``base`` gives the chain's base."""
-        first = next(i for i, j in enumerate(self.joints) if j.name == joint)
-        return [apply(base, p) for p in self.points(q)[first + 1:]]
+        return self.links_of(self.frames(q), joint, base)
+
+    def links_of(self, frames: Sequence[Mat], joint: str,
+                 base: Mat) -> list[tuple[float, float, float]]:
+        """``links_from`` for frames already computed (``frames(q)``)."""
+        return [apply(base, (m[0][3], m[1][3], m[2][3])) for m in frames[self.index[joint]:]]
 
     def points(self, q: Mapping[str, float]) -> list[tuple[float, float, float]]:
         """The origins of the chain's frames (base frame), the base's own first: the

@@ -402,3 +402,24 @@ def test_the_way_out_of_the_tuck_keeps_clear_of_the_robots_torso():
     assert _sweep_hits(world, base, legs, M.TUCK) == []
     # The tuck itself is clear of the torso by more than the links' thickness.
     assert B.torso_hit(chain, dict(zip(joints, M.TUCK, strict=True)), base) is None
+
+
+def test_the_path_cache_keeps_only_the_latest_paths(monkeypatch):
+    """clear_path's cache of found paths is bounded: past FOUND_KEPT entries the oldest go,
+    and a path still kept is reused (its legs revalidated) rather than searched again."""
+    from rearrange_bridges.fk import Chain, planar
+
+    chain, joints = Chain.fetch(), list(M.JOINT_VELOCITY)
+    keep = B.KeepOut(Table(x0=50.0, y0=50.0), body=chain.base_body)
+    base = planar(0.0, 0.0, 0.0)
+    retreat = [0.386, 0.805, -0.465, 1.827, -2.219, -1.821, 1.102, -1.379]
+    monkeypatch.setattr(B, "FOUND_KEPT", 2)
+    found: B.Found = {}
+    starts = [[*retreat[:1], retreat[1] + 0.01 * k, *retreat[2:]] for k in range(3)]
+    for s in starts:
+        assert B.clear_path(chain, joints, s, list(M.TUCK), keep, base, found=found)
+    assert list(found) == [(tuple(s), tuple(M.TUCK)) for s in starts[1:]]
+    searched = []
+    monkeypatch.setattr(B, "staged_path", lambda *a, **k: searched.append(a) or None)
+    again = B.clear_path(chain, joints, starts[2], list(M.TUCK), keep, base, found=found)
+    assert again == found[(tuple(starts[2]), tuple(M.TUCK))] and searched == []

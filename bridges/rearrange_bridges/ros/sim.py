@@ -732,11 +732,13 @@ class FetchSim:
             return
         r = self.world.robot
         base = planar(r["x"], r["y"], r["yaw"])
-        arm = self.chain.links_from("shoulder_pan_joint", self.q, base)
+        # One forward kinematics for the three checks: this runs at every 10 ms step.
+        frames = self.chain.frames(self.q)
+        arm = self.chain.links_of(frames, B.ARM_FROM, base)
         body = self.chain.base_body
         for what, hit in (("table", B.table_hit(self.world, arm)),
                           ("base", B.base_hit(body, base, arm) if body else None),
-                          ("torso", B.torso_hit(self.chain, self.q, base))):
+                          ("torso", B.torso_hit(self.chain, self.q, base, frames))):
             if hit is not None:
                 self.collided_goals.add(gid)
                 self.collisions.append({"arm_goal": self.counts["arm"], "with": what,

@@ -109,6 +109,17 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.observe_until(looks, at, |f| !f.held_over(name))
     }
 
+    /// Where `name` was last really seen from the stand `at` (a look whose base pose is
+    /// within `tolerances.same_pose` of it), as seen, not snapped: what a grasp from `at`
+    /// aims at.
+    fn sighted_from(&self, name: &str, at: &Pose2) -> Option<Xy> {
+        let same = self.cfg().tolerances.same_pose;
+        self.sightings
+            .get(name)
+            .filter(|(from, _)| same.same(from, at))
+            .map(|s| s.1)
+    }
+
     /// Before the robot picks `name` (planned at `p`) from the base at `at`, it looks at it
     /// from there, unless a look from this very stand saw it: a sighting from another stand
     /// was placed on the map by another pose estimate (AMCL's corrections leave them
@@ -118,13 +129,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// The pick then aims at this stand's sighting (`Executor::aimed`).
     pub(super) fn look_before_pick(&mut self, name: &str, p: Xy, at: &Pose2) -> Step<()> {
         let held = self.held_over.iter().any(|n| n == name);
-        let same = self.cfg().tolerances.same_pose;
-        if !held
-            && self
-                .sightings
-                .get(name)
-                .is_some_and(|(from, _)| same.same(from, at))
-        {
+        if !held && self.sighted_from(name, at).is_some() {
             return Ok(());
         }
         self.count(if held {
@@ -136,7 +141,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let seen = !self.held_over.iter().any(|n| n == name);
         match obs.objects.iter().find(|o| o.name == name) {
             Some(_) if seen => {
-                let o = self.sightings.get(name).map_or(p, |s| s.1);
+                let o = self.sighted_from(name, at).unwrap_or(p);
                 if dist(o, p) > self.cfg().belief_tolerance() {
                     return Err(Interrupt::Replan(format!(
                         "`{name}` seen at ({:.3}, {:.3}), not at ({:.3}, {:.3}) where it was \
@@ -656,9 +661,6 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
-    /// Picks with `m` from the base at `at`; a missed grasp is retried from a fresh look at
-    /// the object, with the fingers turned and the aim stepped (`Executor::regrasp`), up to
-    /// `retries.grasp` attempts.
     /// The pick `m` from the base at `at`, aimed at where the object was last seen from
     /// this very stand when it was (within `tolerances.belief` of `m`'s position; further,
     /// `m` stands and the look before the pick decides). A sighting and a grasp from one
@@ -666,15 +668,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// plan's position (or where this executor placed the object, `snap`) may come from
     /// another stand's estimate, centimetres off this one's after AMCL's corrections.
     pub(super) fn aimed(&mut self, at: &Pose2, m: &Manipulation) -> Manipulation {
-        let same = self.cfg().tolerances.same_pose;
-        let Some(&(_, p)) = self
-            .sightings
-            .get(&m.object)
-            .filter(|(from, p)| same.same(from, at) && *p != m.position)
-        else {
+        let Some(p) = self.sighted_from(&m.object, at) else {
             return m.clone();
         };
-        if dist(p, m.position) > self.cfg().belief_tolerance() {
+        if p == m.position || dist(p, m.position) > self.cfg().belief_tolerance() {
             return m.clone();
         }
         match self.resolve(at, &m.object, p, 0, true) {
@@ -686,6 +683,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
     }
 
+    /// Picks with `m` from the base at `at`; a missed grasp is retried from a fresh look at
+    /// the object, with the fingers turned and the aim stepped (`Executor::regrasp`), up to
+    /// `retries.grasp` attempts.
     pub(super) fn pick(&mut self, at: &Pose2, m: &Manipulation) -> Step<()> {
         let tries = self.cfg().retries.grasp;
         self.pick_blockers.clear();
@@ -834,10 +834,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         };
         // Aimed at the object as this look saw it, not where it was placed (`snap`): the
         // look and the grasp share this stand's pose estimate.
-        let seen = match self.sightings.get(&m.object) {
-            Some((from, p)) if self.cfg().tolerances.same_pose.same(from, at) => *p,
-            _ => o.position,
-        };
+        let seen = self.sighted_from(&m.object, at).unwrap_or(o.position);
         if dist(seen, m.position) > self.cfg().belief_tolerance() {
             return Err(Interrupt::Replan(format!(
                 "`{}` moved to {:?} in the missed grasp",

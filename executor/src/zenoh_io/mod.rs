@@ -64,18 +64,15 @@ answers_by_request_id!(
     protocol::robot::RobotStatus
 );
 
-/// [`query`] for the reply to `request_id`: a reply to another request is refused here,
-/// with one error wherever it happens (`QueryError::Failed`, naming both ids).
-pub(crate) fn query_answer<T: serde::de::DeserializeOwned + Answers>(
-    session: &Session,
-    log: &WireLog,
-    key: &str,
-    what: &'static str,
-    payload: Vec<u8>,
-    timeout: Duration,
+/// A [`query`]'s reply held to the request it was for: a reply to another request is
+/// refused here, with one error wherever it happens (`QueryError::Failed`, naming both
+/// ids).
+pub(crate) fn answering<T: Answers>(
+    reply: Option<T>,
+    what: &str,
     request_id: &str,
 ) -> Result<Option<T>, QueryError> {
-    match query::<T>(session, log, key, what, payload, timeout)? {
+    match reply {
         Some(r) if r.answers() != request_id => Err(QueryError::Failed(format!(
             "{what} for {} instead of {request_id}",
             r.answers()

@@ -1,6 +1,6 @@
 //! The planner service over Zenoh.
 
-use super::{QueryError, query_answer};
+use super::{QueryError, answering, query};
 use crate::capabilities::{PlanRequest, PlanService, PlanServiceError};
 use crate::config::Config;
 use crate::wirelog::WireLog;
@@ -34,15 +34,15 @@ impl ZenohPlanner {
 impl PlanService for ZenohPlanner {
     fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
         let timeout = Duration::from_secs_f64(req.timeout_s) + self.margin;
-        let reply: Option<PlanReply> = query_answer(
+        let reply: Option<PlanReply> = query(
             &self.session,
             &self.log,
             &self.keys.plan_request(),
             "plan reply",
             encode(req),
             timeout,
-            &req.request_id,
         )
+        .and_then(|r| answering(r, "plan reply", &req.request_id))
         .map_err(|e| match e {
             // Another protocol version will not change on a retry.
             QueryError::Incompatible(message) => PlanServiceError::Refused {

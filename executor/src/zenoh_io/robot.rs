@@ -9,7 +9,7 @@
 
 use super::heartbeat::LastBeat;
 use super::presence::Presence;
-use super::{QueryError, query, query_answer};
+use super::{QueryError, answering, query};
 use crate::capabilities::{
     CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
 };
@@ -538,7 +538,7 @@ impl Observe for ZenohRobot {
         self.check_alive()?;
         self.observe_n += 1;
         let request_id = format!("obs-{}-{}", self.next_goal, self.observe_n);
-        let o: Option<Observation> = query_answer(
+        let o: Option<Observation> = query(
             &self.session,
             &self.log,
             &self.keys.observe(),
@@ -549,8 +549,8 @@ impl Observe for ZenohRobot {
                 ..ObserveRequest::new(request_id.clone())
             }),
             self.observe_timeout,
-            &request_id,
         )
+        .and_then(|r| answering(r, "observation", &request_id))
         .map_err(|e| refused(e, RobotError::Timeout))?;
         match o {
             None => Err(RobotError::Timeout("perception did not answer".into())),
@@ -570,7 +570,7 @@ impl ZenohRobot {
     pub fn status(&mut self) -> Result<RobotStatus, RobotError> {
         self.observe_n += 1;
         let request_id = format!("status-{}-{}", self.next_goal, self.observe_n);
-        let s: Option<RobotStatus> = query_answer(
+        let s: Option<RobotStatus> = query(
             &self.session,
             &self.log,
             &self.keys.robot_status(),
@@ -580,8 +580,8 @@ impl ZenohRobot {
                 request_id: request_id.clone(),
             }),
             self.accept,
-            &request_id,
         )
+        .and_then(|r| answering(r, "robot status", &request_id))
         .map_err(|e| refused(e, RobotError::Rejected))?;
         s.ok_or_else(|| RobotError::Unavailable("no bridge answered the status query".into()))
     }
