@@ -49,6 +49,20 @@ def wait_event(s: Stack, step: str, phase: str, timeout: float = 30, after: int 
     return wait_until(find, timeout, f"{step} {phase}") - 1
 
 
+def bridge_status(s: Stack) -> dict:
+    return P.check("robot_status", s._ask(s.keys.robot_status,
+                                          {"v": P.VERSION, "request_id": "dm"}))
+
+
+def wait_running(s: Stack, kind: str, timeout: float = 10) -> dict:
+    """The bridge is running a `kind` goal. The executor logs a step's start before it sends
+    the goal, so a command sent on the event alone can arrive before the goal exists; the
+    machine then holds without a goal to cancel (seen in CI). A test that asserts a cancel
+    sends its command once the bridge runs the goal."""
+    return wait_until(lambda: (g := bridge_status(s)["goal"]) is not None
+                      and g["kind"] == kind and g, timeout, f"the bridge to run a {kind}")
+
+
 def goal_commands(s: Stack) -> dict[int, dict]:
     return {e["msg"]["goal_id"]: e["msg"]["command"] for e in s.entries()
             if e["dir"] == "out" and e["key"].endswith("robot/action/goal")}
@@ -79,6 +93,7 @@ def test_abort_during_a_navigation_stops_the_base_where_it_was(tmp_path):
         t = task(s)
         s.submit(t)
         wait_event(s, "navigate", "started")
+        wait_running(s, "navigate")
         before = s.truth()
         s.command("abort")
         final = s.wait_done(t["task_id"], timeout=15)
@@ -99,6 +114,7 @@ def test_pause_during_a_pick_holds_nothing_and_resume_finishes(tmp_path):
         t = task(s)
         s.submit(t)
         wait_event(s, "pick", "started")
+        wait_running(s, "pick")
         s.command("pause")
         s.wait_status(lambda st: st["state"] == "paused", 10, "paused")
         truth = s.truth()
@@ -181,11 +197,6 @@ def bridge_watches_executor(s: Stack) -> None:
                "the bridge to see the executor's heartbeats")
 
 
-def bridge_status(s: Stack) -> dict:
-    return P.check("robot_status", s._ask(s.keys.robot_status,
-                                          {"v": P.VERSION, "request_id": "dm"}))
-
-
 def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
     # The base at 0.2 m/s: the first navigation takes seconds, longer than the dead-man.
     with slow_stack(tmp_path, router=True, speed=0.2) as s:
@@ -193,10 +204,8 @@ def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
         t = task(s)
         s.submit(t)
         wait_event(s, "navigate", "started")
-        # The executor logs the step before it sends the goal: frozen in between, there is
-        # no goal to cancel (seen once). The bridge running it is the moment to freeze.
-        wait_until(lambda: bridge_status(s)["goal"] is not None, 10,
-                   "the bridge to run the navigation")
+        # Frozen between the step's event and its goal, there is no goal to cancel.
+        wait_running(s, "navigate")
         os.kill(executor_pid(s), signal.SIGSTOP)
         try:
             t0 = time.monotonic()
@@ -220,6 +229,7 @@ def test_dead_man_a_killed_executor_stops_the_robot_at_once(tmp_path):
         t = task(s)
         s.submit(t)
         wait_event(s, "navigate", "started")
+        wait_running(s, "navigate")
         s.procs["executor"].kill()
         s.procs["executor"].wait(timeout=5)
         st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
@@ -306,6 +316,7 @@ def test_each_command_during_each_motion(tmp_path, command, motion):
         t = task(s)
         s.submit(t)
         wait_event(s, motion, "started")
+        wait_running(s, motion)
         before = s.truth()
         assert s.command(command)["accepted"]
         if command == "abort":
