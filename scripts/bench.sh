@@ -15,12 +15,12 @@ mkdir -p benchmarks/results benchmarks/report
 for name in "${names[@]}"; do
     echo "== $name"
     start=$(date +%s)
-    ./target/release/planner bench "planner_cli/configs/$name.json" \
+    "${CARGO_TARGET_DIR:-target}"/release/planner bench "planner_cli/configs/$name.json" \
         -o "benchmarks/results/$name.jsonl"
     # STRAP against TRLB is read relative to TRLB; every other config relative to ORLA*.
     reference=orla
     [ "$name" = strap-vs-trlb ] && reference=trlb
-    ./target/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name" \
+    "${CARGO_TARGET_DIR:-target}"/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name" \
         --reference "$reference"
     echo "== $name: $(( $(date +%s) - start )) s"
 done

@@ -15,7 +15,7 @@ cd "$(dirname "$0")/.."
 mode=${1:-check}
 file=${2:-benchmarks/behaviour/plans.jsonl}
 cargo build --release -q --bin planner
-bin=target/release/planner
+bin=${CARGO_TARGET_DIR:-target}/release/planner
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 

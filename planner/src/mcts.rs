@@ -160,14 +160,8 @@ struct Rollout {
 }
 
 impl Tree {
-    fn path(&self, mut i: usize) -> Vec<Action> {
-        let mut v = Vec::new();
-        while let (Some(a), Some(p)) = (self.nodes[i].action, self.nodes[i].parent) {
-            v.push(a);
-            i = p;
-        }
-        v.reverse();
-        v
+    fn path(&self, i: usize) -> Vec<Action> {
+        crate::search::path_to(i, |j| Some((self.nodes[j].parent?, self.nodes[j].action?)))
     }
 
     /// Selection: from the root, the child with the best PUCT score (ties to the first

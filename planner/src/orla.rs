@@ -66,9 +66,9 @@ use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::search::{best_first_ord, refine};
+use crate::search::{OpenList, ancestors, refine};
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::{HashMap, HashSet};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrlaConfig {
@@ -134,33 +134,6 @@ impl Node {
     fn deterministic(&self) -> bool {
         !self.status.contains(&Status::InBuffer)
     }
-}
-
-#[derive(Clone, Copy, Debug)]
-struct Open {
-    f: f64,
-    g: f64,
-    seq: u64,
-    node: usize,
-}
-
-impl Open {
-    fn key(&self) -> (f64, f64, u64) {
-        (self.f, self.g, self.seq)
-    }
-}
-
-best_first_ord!(Open);
-
-/// Queues `node` with a fresh sequence number (the last tie-break of the order).
-fn push_open(open: &mut BinaryHeap<Open>, seq: &mut u64, f: f64, g: f64, node: usize) {
-    *seq += 1;
-    open.push(Open {
-        f,
-        g,
-        seq: *seq,
-        node,
-    });
 }
 
 /// An action whose buffer poses may still be open (`None`) during allocation.
@@ -455,8 +428,8 @@ struct Search<'a, 'i> {
     ctx: Ctx<'a>,
     rng: Rng,
     nodes: Vec<Node>,
-    open: BinaryHeap<Open>,
-    seq: u64,
+    /// Node indices.
+    open: OpenList<usize>,
     /// The kept paths per (anchor, in-buffer status): duplicates are judged on estimates,
     /// as lazily as the method is, and on how many buffers they held at once.
     fronts: HashMap<Key, Front>,
@@ -499,13 +472,8 @@ impl<'a, 'i> Search<'a, 'i> {
                 }
             })
             .collect();
-        let mut open = BinaryHeap::new();
-        open.push(Open {
-            f: ctx.h(&status0, robot0),
-            g: 0.0,
-            seq: 0,
-            node: 0,
-        });
+        let mut open = OpenList::default();
+        open.push(ctx.h(&status0, robot0), 0.0, 0);
         Self {
             orla,
             ctx,
@@ -521,7 +489,6 @@ impl<'a, 'i> Search<'a, 'i> {
                 actions: Some(Vec::new()),
             }],
             open,
-            seq: 0,
             fronts: HashMap::new(),
             shelved: HashMap::new(),
             best_true: HashMap::from([(status0, (0.0, 0))]),
@@ -556,7 +523,7 @@ impl<'a, 'i> Search<'a, 'i> {
     }
 
     fn push(&mut self, f: f64, g: f64, node: usize) {
-        push_open(&mut self.open, &mut self.seq, f, g, node);
+        self.open.push(f, g, node);
     }
 
     /// Lazy allocation of the buffers in the segment since `id`'s anchor; the node is
@@ -566,15 +533,11 @@ impl<'a, 'i> Search<'a, 'i> {
         let Some(anchor) = self.nodes[id].anchor else {
             return; // only the root has no anchor, and it is allocated
         };
-        let mut moves = Vec::new();
-        let mut j = id;
-        while j != anchor {
-            let (Some(m), Some(p)) = (self.nodes[j].moved, self.nodes[j].parent) else {
-                return; // a non-root node always has both
-            };
-            moves.push(m);
-            j = p;
-        }
+        let mut moves: Vec<Move> =
+            ancestors(id, |j| Some((self.nodes[j].parent?, self.nodes[j].moved?)))
+                .take_while(|&(j, _)| j != anchor)
+                .map(|(_, m)| m)
+                .collect();
         moves.reverse();
         let Some(base) = self.nodes[anchor].actions.clone() else {
             return; // anchors are allocated before their descendants are popped
@@ -623,7 +586,7 @@ impl<'a, 'i> Search<'a, 'i> {
             let f = g + self.ctx.h(&node.status, node.robot);
             let key = self.key(s);
             self.fronts.entry(key).or_default().keep(peak, g, s);
-            push_open(&mut self.open, &mut self.seq, f, g, s);
+            self.open.push(f, g, s);
         }
         self.c.released += ids.len() as u64;
         !ids.is_empty()
@@ -656,7 +619,7 @@ impl<'a, 'i> Search<'a, 'i> {
             full.extend(rest);
             if self.incumbent.offer(cost, full) {
                 let bound = self.incumbent.bound();
-                self.open.retain(|e| e.f < bound);
+                self.open.prune(|e| e.f < bound);
             }
         }
     }
@@ -767,7 +730,7 @@ impl<'a, 'i> Search<'a, 'i> {
             };
             if !dominated {
                 // Not `self.push`: `ctx` borrows `self` here.
-                push_open(&mut self.open, &mut self.seq, f, cg, nid);
+                self.open.push(f, cg, nid);
             }
             self.nodes.push(Node {
                 status: st,
@@ -803,7 +766,7 @@ impl<'a, 'i> Search<'a, 'i> {
             if o.f >= self.incumbent.bound() {
                 continue;
             }
-            let id = o.node;
+            let id = o.item;
             if (o.g - self.nodes[id].g).abs() > 1e-9 {
                 continue; // stale entry
             }

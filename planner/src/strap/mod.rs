@@ -51,9 +51,9 @@ use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::search::{best_first_ord, refine};
+use crate::search::{Entry, OpenList, ancestors, path_to, refine};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
-use std::collections::{BinaryHeap, HashMap};
+use std::collections::HashMap;
 use std::time::Duration;
 
 /// STRAP's options; the defaults are the full algorithm.
@@ -225,24 +225,13 @@ fn robot_hash(p: Point) -> u128 {
     zob(usize::MAX, p)
 }
 
-/// A state waiting in the open list.
+/// A state waiting in the open list (with its `f` and `g`, [`OpenList`]'s entries).
 #[derive(Clone, Copy, Debug)]
 struct Open {
-    f: f64,
-    g: f64,
-    seq: u64,
     parent: usize,
     action: Action,
     arr_hash: u128,
 }
-
-impl Open {
-    fn key(&self) -> (f64, f64, u64) {
-        (self.f, self.g, self.seq)
-    }
-}
-
-best_first_ord!(Open);
 
 /// The state about to be expanded (the start state, or one popped from the open list).
 struct Pending {
@@ -299,8 +288,7 @@ struct Search<'p, 'i> {
     closed: Vec<Closed>,
     closed_index: HashMap<u128, usize>,
     best_g: HashMap<u128, f64>,
-    open: BinaryHeap<Open>,
-    seq: u64,
+    open: OpenList<Open>,
     incumbent: Incumbent<'i>,
     c: Counters,
 }
@@ -330,8 +318,7 @@ impl<'p, 'i> Search<'p, 'i> {
             closed: Vec::new(),
             closed_index: HashMap::new(),
             best_g: HashMap::new(),
-            open: BinaryHeap::new(),
-            seq: 0,
+            open: OpenList::default(),
             incumbent: Incumbent::new(on_improve),
             c: Counters::default(),
         }
@@ -345,14 +332,14 @@ impl<'p, 'i> Search<'p, 'i> {
         }
     }
 
-    fn path(&self, mut i: usize) -> Vec<Action> {
-        let mut v = Vec::new();
-        while let (Some(a), Some(p)) = (self.closed[i].action, self.closed[i].parent) {
-            v.push(a);
-            i = p;
-        }
-        v.reverse();
-        v
+    /// The tree's parent pointer and action of closed state `i` (`None` at the root).
+    fn link(&self, i: usize) -> Option<(usize, Action)> {
+        let c = &self.closed[i];
+        Some((c.parent?, c.action?))
+    }
+
+    fn path(&self, i: usize) -> Vec<Action> {
+        path_to(i, |j| self.link(j))
     }
 
     /// The start state, expanded first, outside the heap.
@@ -381,13 +368,12 @@ impl<'p, 'i> Search<'p, 'i> {
     /// a cheaper copy) and entries the incumbent's bound prunes are skipped. `None` when
     /// the open list is empty.
     fn pop(&mut self) -> Option<Pending> {
-        while let Some(o) = self.open.pop() {
+        while let Some(Entry { f, g, item: o, .. }) = self.open.pop() {
             let h = self.state_hash(o.arr_hash, o.action.place);
-            if self.closed_index.contains_key(&h) || self.best_g.get(&h).is_some_and(|&bg| bg < o.g)
-            {
+            if self.closed_index.contains_key(&h) || self.best_g.get(&h).is_some_and(|&bg| bg < g) {
                 continue;
             }
-            if o.f >= self.incumbent.bound() {
+            if f >= self.incumbent.bound() {
                 continue;
             }
             let mut arr = self.closed[o.parent].arr.clone();
@@ -396,8 +382,8 @@ impl<'p, 'i> Search<'p, 'i> {
                 parent: Some(o.parent),
                 arr,
                 robot: o.action.place,
-                g: o.g,
-                f: o.f,
+                g,
+                f,
                 action: Some(o.action),
                 arr_hash: o.arr_hash,
             });
@@ -443,13 +429,9 @@ impl<'p, 'i> Search<'p, 'i> {
         }
         self.incumbent.offer(cost, actions);
         let bound = self.incumbent.bound();
-        let (keep, gone): (Vec<Open>, Vec<Open>) = std::mem::take(&mut self.open)
-            .into_vec()
-            .into_iter()
-            .partition(|o| o.f < bound);
+        let gone = self.open.prune(|e| e.f < bound);
         self.c.pruned += gone.len() as u64;
         self.forget(&gone);
-        self.open = keep.into();
     }
 
     /// Goal attempting from closed state `id` (robot at `robot`, path cost `g`): TRLB to
@@ -497,9 +479,8 @@ impl<'p, 'i> Search<'p, 'i> {
     fn moved_in(&self, id: usize) -> Vec<Option<usize>> {
         let n = self.problem.len();
         let mut moved_in: Vec<Option<usize>> = vec![None; n];
-        let mut i = id;
         let mut remaining = n;
-        while let (Some(a), Some(p)) = (self.closed[i].action, self.closed[i].parent) {
+        for (i, a) in ancestors(id, |j| self.link(j)) {
             if moved_in[a.object].is_none() {
                 moved_in[a.object] = Some(i);
                 remaining -= 1;
@@ -507,7 +488,6 @@ impl<'p, 'i> Search<'p, 'i> {
                     break;
                 }
             }
-            i = p;
         }
         moved_in
     }
@@ -587,15 +567,15 @@ impl<'p, 'i> Search<'p, 'i> {
                 continue;
             }
             self.best_g.insert(sh, cg);
-            self.seq += 1;
-            self.open.push(Open {
+            self.open.push(
                 f,
-                g: cg,
-                seq: self.seq,
-                parent: id,
-                action: a,
-                arr_hash: ah,
-            });
+                cg,
+                Open {
+                    parent: id,
+                    action: a,
+                    arr_hash: ah,
+                },
+            );
         }
         self.c.max_open = self.c.max_open.max(self.open.len());
         if self.open.len() > self.cfg.max_open {
@@ -606,22 +586,17 @@ impl<'p, 'i> Search<'p, 'i> {
     /// Memory valve: keeps the better half of the open list (O(n) selection plus an O(n)
     /// heap rebuild, so a full list costs about as much as one pass over it).
     fn drop_worst_half(&mut self) {
-        let mut v = std::mem::take(&mut self.open).into_vec();
-        let keep = v.len() / 2;
-        // Descending by Ord puts the best entries first.
-        v.select_nth_unstable_by(keep, |a, b| b.cmp(a));
-        let gone = v.split_off(keep);
+        let gone = self.open.keep_best(self.open.len() / 2);
         self.c.open_dropped += gone.len() as u64;
         self.forget(&gone);
-        self.open = v.into();
     }
 
     /// Removes dropped open entries from the duplicate table, so memory stays bounded by
     /// the open and closed lists rather than by everything ever generated.
-    fn forget(&mut self, gone: &[Open]) {
-        for o in gone {
-            let h = self.state_hash(o.arr_hash, o.action.place);
-            if self.best_g.get(&h) == Some(&o.g) {
+    fn forget(&mut self, gone: &[Entry<Open>]) {
+        for e in gone {
+            let h = self.state_hash(e.item.arr_hash, e.item.action.place);
+            if self.best_g.get(&h) == Some(&e.g) {
                 self.best_g.remove(&h);
             }
         }
