@@ -37,7 +37,7 @@ from . import motion as M
 from . import perception as V
 from . import protocol as P
 from .faults import Faults
-from .robot_server import POLL_S, RobotServer, Scene, failed
+from .robot_server import POLL_S, RobotServer, Scene, failed, hand_refuses
 from .world import World, dist, write_atomically
 
 #: The mock's version, reported in its robot status.
@@ -312,8 +312,8 @@ class MockFetch(RobotServer):
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
-            if self.world.holding is not None:
-                return failed("bad_command", f"already holding {self.world.holding}")
+            if (refused := hand_refuses(cmd, self.world.holding)) is not None:
+                return refused
             if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
                 return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
         if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
@@ -342,8 +342,8 @@ class MockFetch(RobotServer):
     def _place(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
-            if self.world.holding != obj:
-                return failed("nothing_held", f"the gripper holds {self.world.holding}, not {obj}")
+            if (refused := hand_refuses(cmd, self.world.holding)) is not None:
+                return refused
             if self.faults.drops(obj):
                 spot = self.world.random_free_spot()
                 self.world.objects[obj] = spot

@@ -46,6 +46,17 @@ def failed(reason: P.Failure, message: str) -> P.Failed:
     return {"status": "failed", "reason": reason, "message": message}
 
 
+def hand_refuses(cmd: dict, holding: str | None) -> P.Failed | None:
+    """The protocol's precondition on the gripper, the same for every robot: a pick needs
+    an empty hand (else ``bad_command``), a place the very object it names
+    (else ``nothing_held``). None when the command may go ahead."""
+    if cmd["kind"] == "pick" and holding is not None:
+        return failed("bad_command", f"already holding {holding}")
+    if cmd["kind"] == "place" and holding != cmd["object"]:
+        return failed("nothing_held", f"the gripper holds {holding}, not {cmd['object']}")
+    return None
+
+
 #: What one look answers: the robot pose, the objects seen, and why each expected object was
 #: not seen (None: not modelled).
 Scene = tuple[P.Pose, list[P.ObservedObject], list[P.Unseen] | None]

@@ -344,3 +344,18 @@ def test_the_base_stops_inside_move_bases_tolerance_not_on_the_goal(rig):
         assert p["y"] <= -0.35 + 1e-12, "never nearer the table than the goal"
         ends.append(d)
     assert max(ends) > 1e-3, ends
+
+
+def test_the_hand_precondition_is_the_protocols():
+    from rearrange_bridges.robot_server import hand_refuses
+
+    pick, place = {"kind": "pick", "object": "a"}, {"kind": "place", "object": "a"}
+    assert hand_refuses(pick, None) is None
+    assert hand_refuses(place, "a") is None
+    assert hand_refuses({"kind": "navigate"}, "b") is None
+    refused = hand_refuses(pick, "b")
+    assert refused is not None and refused["reason"] == "bad_command" and "b" in refused["message"]
+    for holding in (None, "b"):
+        refused = hand_refuses(place, holding)
+        assert refused is not None and refused["reason"] == "nothing_held"
+        assert f"holds {holding}, not a" in refused["message"]

@@ -75,7 +75,7 @@ from .. import motion as M
 from .. import perception as V
 from .. import protocol as P
 from ..fk import Chain, Mat, apply, from_quaternion, planar, yaw_of, yaw_quaternion
-from ..robot_server import RobotServer, Scene, failed
+from ..robot_server import RobotServer, Scene, failed, hand_refuses
 from ..tracking import IdentityTracker
 from . import master, msgs, runstop
 from .clock import ClockOffset
@@ -763,8 +763,8 @@ class RosFetch(RobotServer):
 
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, arm = cmd["object"], cmd["arm"]
-        if self.held is not None:
-            return failed("bad_command", f"already holding {self.held}")
+        if (refused := hand_refuses(cmd, self.held)) is not None:
+            return refused
         g = self.cfg.gripper
         if self._gap() < g.open_position - 0.01:
             self.feedback(gid, "open", 0.0)
@@ -801,8 +801,8 @@ class RosFetch(RobotServer):
 
     def _place(self, gid: int, cmd: dict) -> P.Outcome:
         obj, arm = cmd["object"], cmd["arm"]
-        if self.held != obj:
-            return failed("nothing_held", f"the gripper holds {self.held}, not {obj}")
+        if (refused := hand_refuses(cmd, self.held)) is not None:
+            return refused
         if (early := self._approach(gid, cmd)) is not None:
             return early
         self.feedback(gid, "open", 0.5)
