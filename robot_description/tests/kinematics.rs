@@ -1,4 +1,5 @@
-//! FK against the published figures, IK against FK, the reach map against the IK.
+//! FK against the published figures, IK against FK, the reach map against the IK and its far
+//! edge against the published arm lengths.
 
 use robot_description::kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso, ready_pose};
 use robot_description::{Chain, ReachMap};
@@ -208,4 +209,34 @@ fn same_seed_same_answer() {
         .ik(&t, Torso::Free, &Joints::zeros(), &IkOptions::default())
         .unwrap();
     assert_eq!(a, b);
+}
+
+/// The far edge of the reach map against the arm's published lengths, not against the IK
+/// that built it (`fetch-robot.md`, the joint table): with the gripper pointing straight
+/// down, the wrist-flex joint stands 0.1385 + 0.16645 m above the grasp; the shoulder-lift
+/// joint is 0.117 m out from the pan axis, at 0.3774 + 0.3486 + 0.06 m plus the torso; the
+/// upper arm (0.219 + 0.133 m) and forearm (0.197 + 0.1245 m) stretched out in line reach
+/// farthest. So the farthest radius at grasp height `z` is
+/// `0.117 + sqrt(L^2 - dz^2)`, `L = 0.6735`, on every bearing the pan reaches.
+#[test]
+fn reach_map_far_edge_matches_the_published_arm_lengths() {
+    const WRIST_ABOVE_TIP: f64 = 0.1385 + 0.16645;
+    const SHOULDER_OUT: f64 = 0.117;
+    const SHOULDER_UP: f64 = 0.3774 + 0.3486 + 0.06;
+    const ARM: f64 = 0.219 + 0.133 + 0.197 + 0.1245;
+    let c = chain();
+    for (torso, z) in [(0.0, 0.80), (0.38, 0.80), (0.2, 0.70), (0.38, 1.0)] {
+        let m = map(&c, torso, z);
+        let dz = z + WRIST_ABOVE_TIP - (SHOULDER_UP + torso);
+        let far = SHOULDER_OUT + (ARM * ARM - dz * dz).sqrt();
+        for (&th, &r) in m.bearings.iter().zip(&m.r_max) {
+            // Beyond `far` only by what the IK accepts as reached (1 mm); short of it by at
+            // most the bisection's 1 mm and the IK's convergence at the stretched-out
+            // singularity (measured: 0.2-0.4 mm).
+            assert!(
+                (far - 2e-3..=far + MM).contains(&r),
+                "torso {torso} z {z} bearing {th:.1}: map {r:.4} m, the lengths give {far:.4} m"
+            );
+        }
+    }
 }
