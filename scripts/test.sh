@@ -59,6 +59,16 @@ build_tests() {
   python3 scripts/e2e-binaries.py "$REPORTS/cargo-build.jsonl" "$REARRANGE_BIN_DIR"
 }
 
+# The message types build without zenoh (feature `session` off); the workspace build above
+# turns it on for every crate, so this is the one place the other way is compiled.
+protocol_without_session() {
+  cargo check -p protocol --lib --quiet
+  if cargo tree -p protocol -e normal --prefix none | grep -E '^(zenoh|tokio) '; then
+    echo "protocol pulls in zenoh or tokio without the session feature" >&2
+    return 1
+  fi
+}
+
 cargo_test() {
   # pipefail: cargo's status, not tee's.
   cargo test --workspace --all-targets 2>&1 | tee "$REPORTS/cargo-test.log"
@@ -79,6 +89,7 @@ stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange
 source scripts/clippy-build-env.sh
 stage cargo-build-tests+clippy build_tests
 stage cargo-test cargo_test
+stage protocol-without-session protocol_without_session
 
 stage pytest-bridges pytest_suite "$ROOT/.venv/bin/python" bridges bridges tests
 stage pytest-e2e pytest_suite "$ROOT/.venv/bin/python" tests/e2e e2e -n "$WORKERS" .

@@ -1,6 +1,6 @@
 //! The wire protocol between the planner service, the executor, the robot bridge and the
 //! operator. A thin crate: serde messages over the value types of [`rearrange_types`]
-//! (re-exported here), zenoh only for the session setup. The pieces: key expressions ([`keys`]), messages per direction ([`planning`], [`robot`],
+//! (re-exported here), zenoh only for the session setup ([`session`], feature `session`). The pieces: key expressions ([`keys`]), messages per direction ([`planning`], [`robot`],
 //! [`operator`]), and the one codec ([`codec`]). `docs/PROTOCOL.md` is the prose version;
 //! `protocol/fixtures/` holds one JSON file per message that the Rust tests here and the
 //! Python bridge tests both round-trip.
@@ -18,6 +18,7 @@ pub mod limits;
 pub mod operator;
 pub mod planning;
 pub mod robot;
+#[cfg(feature = "session")]
 pub mod session;
 
 pub use codec::{CodecError, decode, encode};
