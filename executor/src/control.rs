@@ -1,9 +1,9 @@
 //! Operator commands as the state machine sees them, and the inbox they wait in.
 //!
-//! The [`Inbox`] is shared: the state machine takes commands from it between steps, and a
-//! robot adapter is handed it with every command ([`crate::capabilities::CommandContext`]),
-//! so it can see a command arrive while a motion is in flight and cancel that motion
-//! ([`Inbox::preempting`]); the machine then takes the command and acts on it.
+//! The machine takes commands from the [`Inbox`] between steps, and looks into it while a
+//! goal runs ([`crate::machine::goals::drive`]): a command that preempts
+//! ([`Inbox::preempting`]) cancels the goal in flight, and the machine then takes it and acts
+//! on it.
 
 use std::collections::VecDeque;
 use std::sync::Mutex;

@@ -3,19 +3,18 @@
 //! the fake planner calls the planner library directly.
 
 use crate::capabilities::{
-    CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, PlanRequest, PlanService,
-    PlanServiceError, Robot, RobotError,
+    GoalEvent, GoalHandle, Look, Manipulate, Manipulation, Navigate, Observe, PlanRequest,
+    PlanService, PlanServiceError, Robot, RobotError,
 };
 use crate::control::Control;
 use protocol::Pose2;
 use protocol::VERSION;
 use protocol::operator::GoalProgress;
-use protocol::planning::PlanResult;
 use protocol::robot::{Failure, Observation, ObservedObject, Unseen, UnseenWhy};
 use std::collections::BTreeMap;
 use std::sync::mpsc::Sender;
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 /// Faults the fake robot injects, each consumed when it fires.
 #[derive(Clone, Debug, Default)]
@@ -193,13 +192,70 @@ impl FakeRobot {
     }
 }
 
-/// The fake's motions take no time, so an operator command that arrived with a command
-/// (a fault above) cancels it before it does anything: the base stays, the gripper is as
-/// it was.
-fn preempted(ctx: &CommandContext<'_>) -> Result<(), RobotError> {
-    match ctx.inbox.preempting() {
-        Some(c) => Err(RobotError::Preempted(format!("{c:?}"))),
-        None => Ok(()),
+/// A goal of the fake robot. Its motion takes no time but happens at the first wait, so a
+/// cancel that comes before it (an operator command a fault sent with the command) stops it
+/// before it does anything: the base stays, the gripper is as it was. A navigation reports
+/// one feedback first.
+pub struct FakeGoal<T> {
+    world: Arc<Mutex<FakeWorld>>,
+    goal_id: u64,
+    feedback: Option<GoalProgress>,
+    motion: Option<Motion<T>>,
+    cancelled: bool,
+}
+
+/// What a fake goal does to the world when it runs.
+type Motion<T> = Box<dyn FnOnce(&mut FakeWorld) -> Result<T, RobotError>>;
+
+impl<T> std::fmt::Debug for FakeGoal<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FakeGoal")
+            .field("goal_id", &self.goal_id)
+            .field("cancelled", &self.cancelled)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T> GoalHandle<T> for FakeGoal<T> {
+    fn goal_id(&self) -> u64 {
+        self.goal_id
+    }
+
+    fn deadline(&self) -> Instant {
+        Instant::now() + Duration::from_secs(3600)
+    }
+
+    fn wait(&mut self, _until: Instant) -> Option<GoalEvent<T>> {
+        let motion = self.motion.take()?;
+        if self.cancelled {
+            return Some(GoalEvent::Ended(Err(RobotError::Cancelled(format!(
+                "goal {} cancelled",
+                self.goal_id
+            )))));
+        }
+        if let Some(p) = self.feedback.take() {
+            self.motion = Some(motion);
+            return Some(GoalEvent::Progress(p));
+        }
+        let mut w = self.world.lock().unwrap();
+        Some(GoalEvent::Ended(motion(&mut w)))
+    }
+
+    fn cancel(&mut self) {
+        self.cancelled = true;
+    }
+}
+
+impl FakeRobot {
+    /// A goal of this robot that runs `motion` when waited on.
+    fn goal<T>(&self, feedback: Option<GoalProgress>, motion: Motion<T>) -> FakeGoal<T> {
+        FakeGoal {
+            world: self.world.clone(),
+            goal_id: self.world.lock().unwrap().commands.len() as u64,
+            feedback,
+            motion: Some(motion),
+            cancelled: false,
+        }
     }
 }
 
@@ -211,128 +267,141 @@ fn failed(reason: Failure, message: &str) -> RobotError {
 }
 
 impl Navigate for FakeRobot {
-    fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
+    type Goal<'a> = FakeGoal<Pose2>;
+
+    fn navigate(&mut self, _task_id: &str, goal: &Pose2) -> Result<FakeGoal<Pose2>, RobotError> {
         self.command(format!("navigate {:.3} {:.3}", goal.x, goal.y))?;
-        preempted(ctx)?;
         let n = self.world.lock().unwrap().commands.len() as u64;
-        ctx.progress.progress(GoalProgress {
+        let goal = *goal;
+        let feedback = GoalProgress {
             goal_id: n,
             kind: "navigate".into(),
             phase: "navigating".into(),
             fraction: 0.5,
-            robot: *goal,
-        });
-        let mut w = self.world.lock().unwrap();
-        if w.faults.nav_failures > 0 {
-            w.faults.nav_failures -= 1;
-            w.fired.push("nav_failure".into());
-            return Err(failed(Failure::NavigationFailed, "path blocked"));
-        }
-        w.navigations += 1;
-        if !w.faults.localisation_error.is_empty() {
-            let errors = &w.faults.localisation_error;
-            w.estimate_error = errors[(w.navigations - 1) % errors.len()];
-        }
-        w.robot = *goal;
-        Ok(*goal)
+            robot: goal,
+        };
+        Ok(self.goal(Some(feedback), Box::new(move |w| drive_to(w, goal))))
     }
 }
 
+fn drive_to(w: &mut FakeWorld, goal: Pose2) -> Result<Pose2, RobotError> {
+    if w.faults.nav_failures > 0 {
+        w.faults.nav_failures -= 1;
+        w.fired.push("nav_failure".into());
+        return Err(failed(Failure::NavigationFailed, "path blocked"));
+    }
+    w.navigations += 1;
+    if !w.faults.localisation_error.is_empty() {
+        let errors = &w.faults.localisation_error;
+        w.estimate_error = errors[(w.navigations - 1) % errors.len()];
+    }
+    w.robot = goal;
+    Ok(goal)
+}
+
 impl Manipulate for FakeRobot {
-    fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
+    type Goal<'a> = FakeGoal<()>;
+
+    fn pick(&mut self, _task_id: &str, m: &Manipulation) -> Result<FakeGoal<()>, RobotError> {
         self.command(format!("pick {}", m.object))?;
-        preempted(ctx)?;
-        let mut w = self.world.lock().unwrap();
-        if w.holding.is_some() {
-            return Err(failed(Failure::BadCommand, "already holding"));
-        }
-        if !w.faults.pick_failures.is_empty() {
-            let reason = w.faults.pick_failures.remove(0);
-            w.fired.push(format!("pick_failure {}", reason.name()));
-            return Err(failed(reason, "the arm controller reported a failure"));
-        }
-        if let Some(k) = w.faults.grasp_misses.get_mut(&m.object)
-            && *k > 0
-        {
-            *k -= 1;
-            w.fired.push("grasp_miss".into());
-            return Err(failed(Failure::GraspMissed, "gripper closed on nothing"));
-        }
-        if w.faults.grasp_needs_offset.contains(&m.object) {
-            let first = *w.first_pick.entry(m.object.clone()).or_insert(m.position);
-            if crate::world::dist(first, m.position) < 0.004 {
-                return Err(failed(Failure::GraspMissed, "fingers on the rim (offset)"));
-            }
-            w.faults.grasp_needs_offset.retain(|n| n != &m.object);
-            w.fired.push("grasp_needs_offset".into());
-        }
-        if w.faults.grasp_needs_turn.contains(&m.object) {
-            let first = *w.first_yaw.entry(m.object.clone()).or_insert(m.yaw);
-            // The fingers' line is the same every half turn.
-            let d = rearrange_types::wrap_angle(2.0 * (m.yaw - first)).abs() / 2.0;
-            if d < std::f64::consts::FRAC_PI_4 - 1e-9 {
-                return Err(failed(
-                    Failure::GraspMissed,
-                    "the fingers slid off at this yaw",
-                ));
-            }
-            w.faults.grasp_needs_turn.retain(|n| n != &m.object);
-            w.fired.push("grasp_needs_turn".into());
-        }
-        let aim = w.truly(m.position);
-        match w.objects.get(&m.object) {
-            Some(p) if crate::world::dist(*p, aim) < 0.01 => {
-                w.objects.remove(&m.object);
-                w.holding = Some(m.object.clone());
-                Ok(())
-            }
-            _ => Err(failed(Failure::GraspMissed, "nothing at the grasp point")),
-        }
+        let m = m.clone();
+        Ok(self.goal(None, Box::new(move |w| pick_up(w, &m))))
     }
 
-    fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
+    fn place(&mut self, _task_id: &str, m: &Manipulation) -> Result<FakeGoal<()>, RobotError> {
         self.command(format!("place {}", m.object))?;
-        preempted(ctx)?;
-        let mut w = self.world.lock().unwrap();
-        if w.holding.as_deref() != Some(m.object.as_str()) {
-            return Err(failed(Failure::NothingHeld, "gripper is empty"));
-        }
-        if !w.faults.place_failures.is_empty() {
-            let reason = w.faults.place_failures.remove(0);
-            w.fired.push(format!("place_failure {}", reason.name()));
-            return Err(failed(reason, "the arm controller reported a failure"));
-        }
-        if let Some((name, at)) = w.faults.drop.clone()
-            && name == m.object
-        {
-            w.faults.drop = None;
-            w.holding = None;
-            w.objects.insert(name, at);
-            w.fired.push("drop".into());
-            return Err(failed(Failure::NothingHeld, "object fell during transport"));
-        }
-        if let Some(k) = w.faults.blocked_places.get_mut(&m.object)
-            && *k > 0
-        {
-            *k -= 1;
-            w.fired.push("blocked".into());
-            return Err(failed(Failure::PlacementBlocked, "something is in the way"));
-        }
-        let r = w.radius;
-        let at = w.truly(m.position);
-        if w.objects
-            .values()
-            .any(|p| crate::world::dist(*p, at) < 2.0 * r - 1e-6)
-        {
-            return Err(failed(Failure::PlacementBlocked, "overlaps another object"));
-        }
-        w.holding = None;
-        w.objects.insert(m.object.clone(), at);
-        if let Some(offsets) = w.faults.sighted_off_after_place.remove(&m.object) {
-            w.sighting_offsets.insert(m.object.clone(), offsets);
-        }
-        Ok(())
+        let m = m.clone();
+        Ok(self.goal(None, Box::new(move |w| put_down(w, &m))))
     }
+}
+
+fn pick_up(w: &mut FakeWorld, m: &Manipulation) -> Result<(), RobotError> {
+    if w.holding.is_some() {
+        return Err(failed(Failure::BadCommand, "already holding"));
+    }
+    if !w.faults.pick_failures.is_empty() {
+        let reason = w.faults.pick_failures.remove(0);
+        w.fired.push(format!("pick_failure {}", reason.name()));
+        return Err(failed(reason, "the arm controller reported a failure"));
+    }
+    if let Some(k) = w.faults.grasp_misses.get_mut(&m.object)
+        && *k > 0
+    {
+        *k -= 1;
+        w.fired.push("grasp_miss".into());
+        return Err(failed(Failure::GraspMissed, "gripper closed on nothing"));
+    }
+    if w.faults.grasp_needs_offset.contains(&m.object) {
+        let first = *w.first_pick.entry(m.object.clone()).or_insert(m.position);
+        if crate::world::dist(first, m.position) < 0.004 {
+            return Err(failed(Failure::GraspMissed, "fingers on the rim (offset)"));
+        }
+        w.faults.grasp_needs_offset.retain(|n| n != &m.object);
+        w.fired.push("grasp_needs_offset".into());
+    }
+    if w.faults.grasp_needs_turn.contains(&m.object) {
+        let first = *w.first_yaw.entry(m.object.clone()).or_insert(m.yaw);
+        // The fingers' line is the same every half turn.
+        let d = rearrange_types::wrap_angle(2.0 * (m.yaw - first)).abs() / 2.0;
+        if d < std::f64::consts::FRAC_PI_4 - 1e-9 {
+            return Err(failed(
+                Failure::GraspMissed,
+                "the fingers slid off at this yaw",
+            ));
+        }
+        w.faults.grasp_needs_turn.retain(|n| n != &m.object);
+        w.fired.push("grasp_needs_turn".into());
+    }
+    let aim = w.truly(m.position);
+    match w.objects.get(&m.object) {
+        Some(p) if crate::world::dist(*p, aim) < 0.01 => {
+            w.objects.remove(&m.object);
+            w.holding = Some(m.object.clone());
+            Ok(())
+        }
+        _ => Err(failed(Failure::GraspMissed, "nothing at the grasp point")),
+    }
+}
+
+fn put_down(w: &mut FakeWorld, m: &Manipulation) -> Result<(), RobotError> {
+    if w.holding.as_deref() != Some(m.object.as_str()) {
+        return Err(failed(Failure::NothingHeld, "gripper is empty"));
+    }
+    if !w.faults.place_failures.is_empty() {
+        let reason = w.faults.place_failures.remove(0);
+        w.fired.push(format!("place_failure {}", reason.name()));
+        return Err(failed(reason, "the arm controller reported a failure"));
+    }
+    if let Some((name, at)) = w.faults.drop.clone()
+        && name == m.object
+    {
+        w.faults.drop = None;
+        w.holding = None;
+        w.objects.insert(name, at);
+        w.fired.push("drop".into());
+        return Err(failed(Failure::NothingHeld, "object fell during transport"));
+    }
+    if let Some(k) = w.faults.blocked_places.get_mut(&m.object)
+        && *k > 0
+    {
+        *k -= 1;
+        w.fired.push("blocked".into());
+        return Err(failed(Failure::PlacementBlocked, "something is in the way"));
+    }
+    let r = w.radius;
+    let at = w.truly(m.position);
+    if w.objects
+        .values()
+        .any(|p| crate::world::dist(*p, at) < 2.0 * r - 1e-6)
+    {
+        return Err(failed(Failure::PlacementBlocked, "overlaps another object"));
+    }
+    w.holding = None;
+    w.objects.insert(m.object.clone(), at);
+    if let Some(offsets) = w.faults.sighted_off_after_place.remove(&m.object) {
+        w.sighting_offsets.insert(m.object.clone(), offsets);
+    }
+    Ok(())
 }
 
 impl Observe for FakeRobot {
@@ -512,8 +581,5 @@ impl PlanService for FakePlanner {
 
 /// Solves a plan request with the planner library, exactly as `planner serve` does.
 pub fn solve_request(req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
-    match planner_service::answer(req, None, &mut |_| {}).result {
-        PlanResult::Solved { plan } => Ok(plan),
-        PlanResult::Error { kind, message } => Err(PlanServiceError::Refused { kind, message }),
-    }
+    crate::in_process::InProcessPlanner.plan(req)
 }

@@ -106,6 +106,18 @@ fn run_configured(
     on_stop: Option<Control>,
     task: Option<Task>,
 ) -> Run {
+    run_planned(cfg, faults, planner, None, (auto_resume, on_stop), task)
+}
+
+/// As [`run_configured`], the fallback ladder planning with `fallback` if given.
+fn run_planned(
+    cfg: Config,
+    faults: Faults,
+    planner: FakePlanner,
+    fallback: Option<FakePlanner>,
+    (auto_resume, on_stop): (bool, Option<Control>),
+    task: Option<Task>,
+) -> Run {
     let (objs, default_task) = scene();
     let task = task.unwrap_or(default_task);
     let (tx, rx) = channel();
@@ -123,6 +135,9 @@ fn run_configured(
         ..Record::default()
     };
     let mut ex = Executor::new(cfg, robot, planner, rx, Box::new(rec.clone()));
+    if let Some(f) = fallback {
+        ex = ex.with_fallback(Box::new(f));
+    }
     let status = ex.run_task(&task);
     let world = shared.lock().unwrap().clone();
     Run { status, world, rec }
@@ -370,6 +385,54 @@ fn planner_outages_are_waited_for_then_the_fallback_plans() {
     );
     assert_eq!(r.world.commands.len(), 0);
     assert_eq!(r.status.not_at_goal.len(), 5);
+}
+
+/// The fallback ladder plans through the planner-service trait, like the service: a rung
+/// whose planner does not answer is passed over (its failure an event) for the next.
+#[test]
+fn a_fallback_rung_that_does_not_answer_gives_way_to_the_next() {
+    let down = || FakePlanner {
+        unavailable_for: 100,
+        ..FakePlanner::default()
+    };
+    let first_rung_down = FakePlanner {
+        unavailable_for: 1,
+        ..FakePlanner::default()
+    };
+    let r = run_planned(
+        config(),
+        Faults::default(),
+        down(),
+        Some(first_rung_down),
+        (true, None),
+        None,
+    );
+    all_at_goal(&r);
+    assert_eq!(r.status.planner.as_deref(), Some("fallback strap"));
+    let ev = r.rec.events.lock().unwrap();
+    assert!(
+        ev.iter().any(|e| e.step.name() == "plan"
+            && matches!(e.phase, EventPhase::Failed { .. })
+            && e.detail.starts_with("fallback trlb: no reply")),
+        "the first rung's failure is an event"
+    );
+    drop(ev);
+    // Every rung down: the task fails, naming the last.
+    let r = run_planned(
+        config(),
+        Faults::default(),
+        down(),
+        Some(down()),
+        (true, None),
+        None,
+    );
+    assert_eq!(r.status.state, State::Failed);
+    assert!(
+        r.status.message.contains("fallback strap: no reply"),
+        "{}",
+        r.status.message
+    );
+    assert_eq!(r.world.commands.len(), 0);
 }
 
 /// A planner service that answers bad plans: each is refused by the validator (the

@@ -1,4 +1,5 @@
-//! The executor's Zenoh robot client against a scripted bridge on a private unix socket:
+//! The executor's Zenoh robot client, driven as the machine drives it (`run_goal`), against
+//! a scripted bridge on a private unix socket:
 //! stale, malformed and duplicate results are ignored; a lost liveliness token fails the
 //! pending goal at once; a goal past its deadline is cancelled and its result fetched from
 //! the status query; feedback reaches the progress sink; a bridge of protocol v1 is refused
@@ -6,6 +7,8 @@
 
 use executor::capabilities::{Look, Navigate, Observe, RobotError};
 use executor::config::Config;
+use executor::control::Inbox;
+use executor::machine::goals::{NoProgress, ProgressSink, run_goal};
 use executor::wirelog::WireLog;
 use executor::zenoh_io::robot::ZenohRobot;
 use executor::zenoh_io::zenoh_config;
@@ -20,6 +23,17 @@ use zenoh::Wait;
 use zenoh::bytes::Encoding;
 
 const T: Duration = Duration::from_secs(20);
+
+/// One navigation run as the machine runs it: sent unless a command already waits, then
+/// waited on, its feedback shown, cancelled for a preempting command or its deadline.
+fn go(
+    robot: &mut ZenohRobot,
+    inbox: &Inbox,
+    sink: &dyn ProgressSink,
+    to: &Pose2,
+) -> Result<Pose2, RobotError> {
+    run_goal(inbox, sink, || robot.navigate("t", to).map(Box::new))
+}
 
 /// The fake bridge's session: a router on the test's private endpoint.
 fn bridge_session(endpoint: &str) -> zenoh::Session {
@@ -241,22 +255,18 @@ fn scenario(sock: std::path::PathBuf) {
         });
         let (_tx, rx) = std::sync::mpsc::channel();
         let inbox = executor::control::Inbox::new(rx);
-        let ctx = executor::capabilities::CommandContext {
-            task_id: "t",
-            inbox: &inbox,
-            progress: &executor::capabilities::NoProgress,
-        };
-        let first = robot.navigate(&ctx, &target).unwrap();
+        let sink: &dyn ProgressSink = &NoProgress;
+        let first = go(&mut robot, &inbox, sink, &target).unwrap();
         assert_eq!(
             first, target,
             "the stale, malformed and duplicate results were ignored"
         );
-        let second = robot.navigate(&ctx, &target).unwrap();
+        let second = go(&mut robot, &inbox, sink, &target).unwrap();
         assert_eq!(second, target);
         let e = robot.observe(&Look::default()).unwrap_err();
         assert!(e.to_string().contains("instead of"), "{e}");
         // Unavailable (not Timeout): the lost token ended the wait, not the 10 s limit.
-        let e = robot.navigate(&ctx, &target).unwrap_err();
+        let e = go(&mut robot, &inbox, sink, &target).unwrap_err();
         assert!(matches!(e, RobotError::Unavailable(_)), "{e}");
         h.join()
     });
@@ -413,14 +423,14 @@ async fn a_bridge_whose_heartbeats_stop_is_taken_as_gone() {
 #[derive(Default)]
 struct Recorder(std::sync::Mutex<Vec<protocol::operator::GoalProgress>>);
 
-impl executor::capabilities::ProgressSink for Recorder {
+impl ProgressSink for Recorder {
     fn progress(&self, p: protocol::operator::GoalProgress) {
         self.0.lock().unwrap().push(p);
     }
 }
 
 /// The goal carries its deadline and frame; feedback is handed to the progress sink; the
-/// goal outlives its deadline, so the adapter cancels it, and when no result is published
+/// goal outlives its deadline, so the driver cancels it, and when no result is published
 /// after the cancel it takes the result the bridge's status query still holds.
 fn deadline_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{ActionFeedback, Failure};
@@ -485,12 +495,8 @@ fn deadline_scenario(sock: std::path::PathBuf) {
         });
         let (_tx, rx) = std::sync::mpsc::channel();
         let inbox = executor::control::Inbox::new(rx);
-        let ctx = executor::capabilities::CommandContext {
-            task_id: "t",
-            inbox: &inbox,
-            progress: &rec,
-        };
-        let e = robot.navigate(&ctx, &pose).unwrap_err();
+        let sink: &dyn ProgressSink = &rec;
+        let e = go(&mut robot, &inbox, sink, &pose).unwrap_err();
         assert_eq!(
             e.failure(),
             Some(Failure::Timeout),
@@ -536,14 +542,10 @@ fn old_bridge_scenario(sock: std::path::PathBuf) {
     beats.put(v1_beat.to_vec()).wait().unwrap();
     let (_tx, rx) = std::sync::mpsc::channel();
     let inbox = executor::control::Inbox::new(rx);
-    let ctx = executor::capabilities::CommandContext {
-        task_id: "t",
-        inbox: &inbox,
-        progress: &executor::capabilities::NoProgress,
-    };
+    let sink: &dyn ProgressSink = &NoProgress;
     let t0 = std::time::Instant::now();
     let e = loop {
-        match robot.navigate(&ctx, &Pose2::new(0.0, 0.0, 0.0)) {
+        match go(&mut robot, &inbox, sink, &Pose2::new(0.0, 0.0, 0.0)) {
             Err(e @ RobotError::Incompatible(_)) => break e,
             other => {
                 assert!(t0.elapsed() < T, "the v1 heartbeat was noticed: {other:?}");
@@ -628,12 +630,8 @@ fn preempt_scenario(sock: std::path::PathBuf) {
                 results.put(encode(&r)).wait().unwrap();
             }
         });
-        let ctx = executor::capabilities::CommandContext {
-            task_id: "t",
-            inbox: &inbox,
-            progress: &executor::capabilities::NoProgress,
-        };
-        let e = robot.navigate(&ctx, &pose).unwrap_err();
+        let sink: &dyn ProgressSink = &NoProgress;
+        let e = go(&mut robot, &inbox, sink, &pose).unwrap_err();
         assert!(matches!(e, RobotError::Preempted(_)), "{e}");
         assert_eq!(
             inbox.try_take(),
@@ -644,14 +642,10 @@ fn preempt_scenario(sock: std::path::PathBuf) {
         let (tx2, rx2) = std::sync::mpsc::channel();
         let waiting = Inbox::new(rx2);
         tx2.send(Control::Pause).unwrap();
-        let ctx2 = executor::capabilities::CommandContext {
-            inbox: &waiting,
-            ..ctx
-        };
-        let e = robot.navigate(&ctx2, &pose).unwrap_err();
+        let e = go(&mut robot, &waiting, sink, &pose).unwrap_err();
         assert!(e.to_string().contains("before the goal was sent"), "{e}");
         // ...and a goal that succeeded before its cancel keeps its success.
-        assert_eq!(robot.navigate(&ctx, &pose).unwrap(), pose);
+        assert_eq!(go(&mut robot, &inbox, sink, &pose).unwrap(), pose);
         bridge.join().unwrap();
     });
     client.close().wait().unwrap();
@@ -765,15 +759,11 @@ fn orphan_scenario(sock: std::path::PathBuf) {
         });
         let (_tx, rx) = std::sync::mpsc::channel();
         let inbox = executor::control::Inbox::new(rx);
-        let ctx = executor::capabilities::CommandContext {
-            task_id: "t",
-            inbox: &inbox,
-            progress: &executor::capabilities::NoProgress,
-        };
-        let e = robot.navigate(&ctx, &target).unwrap_err();
+        let sink: &dyn ProgressSink = &NoProgress;
+        let e = go(&mut robot, &inbox, sink, &target).unwrap_err();
         assert!(matches!(e, RobotError::Unavailable(_)), "{e}");
         until("the bridge's token back", || robot.wait_available(T));
-        let after = robot.navigate(&ctx, &target);
+        let after = go(&mut robot, &inbox, sink, &target);
         let seen = h.join().unwrap();
         assert_eq!(after.unwrap(), target, "the next goal ran");
         seen

@@ -57,7 +57,7 @@ impl Reason {
             RobotError::Rejected(_) => Self::Rejected,
             RobotError::Timeout(_) => Self::Timeout,
             RobotError::Incompatible(_) => Self::Incompatible,
-            RobotError::Preempted(_) => Self::Preempted,
+            RobotError::Preempted(_) | RobotError::Cancelled(_) => Self::Preempted,
         }
     }
 

@@ -26,11 +26,10 @@
 
 pub mod commands;
 pub mod events;
+pub mod goals;
 mod steps;
 
-use crate::capabilities::{
-    CommandContext, Look, Manipulation, PlanService, ProgressSink, Robot, RobotError,
-};
+use crate::capabilities::{GoalHandle, Look, Manipulation, PlanService, Robot, RobotError};
 use crate::config::Config;
 pub use crate::control::Control;
 use crate::control::Inbox;
@@ -39,6 +38,7 @@ use crate::perception::Tracker;
 use crate::world::{self, World, dist};
 use commands::{AcceptedTask, Act, Gate, Pending, accept_task};
 use events::Reason;
+use goals::ProgressSink;
 use protocol::operator::{
     CurrentAction, Event, EventData, EventPhase, EventStep, GoalProgress, Metrics, NotAtGoal,
     State, Status, Task,
@@ -87,6 +87,14 @@ struct Carry {
 
 type Step<T> = Result<T, Interrupt>;
 
+/// A goal the robot took, as the machine holds it while it runs.
+type Started<'r, T> = Result<Box<dyn GoalHandle<T> + 'r>, RobotError>;
+
+/// A robot adapter's goal handle as the machine holds it.
+fn started<'r, T, G: GoalHandle<T> + 'r>(g: Result<G, RobotError>) -> Started<'r, T> {
+    g.map(|g| Box::new(g) as Box<dyn GoalHandle<T> + 'r>)
+}
+
 /// Status publication: numbers each status and tells the gate and the reporter.
 struct Outbox<'a> {
     out: &'a Mutex<Box<dyn Reporter>>,
@@ -124,6 +132,9 @@ pub struct Executor<R: Robot, P: PlanService> {
     world: World,
     robot: R,
     planner: P,
+    /// What the fallback ladder (`planner.fallback`) plans with: the planner library in
+    /// process unless told otherwise ([`Executor::with_fallback`]).
+    fallback: Box<dyn PlanService + Send>,
     inbox: Inbox,
     /// Where accepted commands come from; told of every status and of the task's end.
     gate: Option<Gate>,
@@ -191,6 +202,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             world: World::new(cfg),
             robot,
             planner,
+            fallback: Box::new(crate::in_process::InProcessPlanner),
             inbox: Inbox::new(ctl),
             gate: None,
             out: Mutex::new(out),
@@ -214,6 +226,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             journal: None,
             checkpoint: None,
         }
+    }
+
+    /// Plans the fallback ladder's stages with `fallback` instead of the planner library in
+    /// process.
+    pub fn with_fallback(mut self, fallback: Box<dyn PlanService + Send>) -> Self {
+        self.fallback = fallback;
+        self
     }
 
     /// Journals every transition to `journal` (see [`crate::journal`]).
@@ -268,13 +287,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.status.seq = s.seq;
     }
 
-    /// Runs one robot command (`kind` on `object`) with its context, counting it in the
-    /// task's metrics and journaling it before it is sent and when it ends.
+    /// Runs one robot command (`kind` on `object`) to its end ([`goals::run_goal`]):
+    /// `start` sends it for the task, the machine waits on its handle, shows its feedback
+    /// and cancels it for an operator command or its deadline. Counted in the task's
+    /// metrics and journaled before it is sent and when it ends.
     fn command<T>(
         &mut self,
         kind: &str,
         object: Option<&str>,
-        f: impl FnOnce(&mut R, &CommandContext<'_>) -> Result<T, RobotError>,
+        start: impl for<'r> FnOnce(&'r mut R, &str) -> Started<'r, T>,
     ) -> Result<T, RobotError> {
         self.journal(Record::Command {
             kind: kind.into(),
@@ -289,12 +310,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             },
             status: &self.status,
         };
-        let ctx = CommandContext {
-            task_id: &task_id,
-            inbox: &self.inbox,
-            progress: &sink,
-        };
-        let r = match f(&mut self.robot, &ctx) {
+        let robot = &mut self.robot;
+        let r = match goals::run_goal(&self.inbox, &sink, || start(robot, &task_id)) {
             // The run-stop is not a fault to recover from but a person's hand: the step is
             // interrupted like an operator `stop`, and nothing moves until `resume`.
             Err(e) if e.failure() == Some(protocol::robot::Failure::EmergencyStop) => {

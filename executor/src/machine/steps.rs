@@ -2,7 +2,7 @@
 //! place and put down, each an event pair and a typed outcome; retried through one helper
 //! ([`Executor::retry`]) whose counts come from the config.
 
-use super::{Carry, Executor, Interrupt, Step};
+use super::{Carry, Executor, Interrupt, Step, started};
 use crate::capabilities::{
     Look, Manipulation, PlanRequest, PlanService, PlanServiceError, Recovery, Robot, RobotError,
 };
@@ -11,7 +11,7 @@ use crate::perception::Note;
 use crate::world::dist;
 use protocol::VERSION;
 use protocol::operator::{EventData, EventPhase, EventStep, State, Task};
-use protocol::planning::{PlanErrorKind, PlanResult};
+use protocol::planning::PlanErrorKind;
 use protocol::robot::{Failure, Observation, UnseenWhy};
 use protocol::{Pose2, Xy};
 use std::time::Duration;
@@ -483,8 +483,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 None,
                 format!("fallback {} ({} s): {last}", r.algorithm, r.timeout_s),
             );
-            match planner_service::answer(&r, None, &mut |_| {}).result {
-                PlanResult::Solved { plan } => match check_plan(instance, &plan) {
+            match self.fallback.plan(&r) {
+                Ok(plan) => match check_plan(instance, &plan) {
                     Ok(()) => {
                         let source = format!("fallback {}", r.algorithm);
                         return Ok(self.planned(&req, plan, source));
@@ -493,7 +493,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         last = format!("fallback {} gave an invalid plan: {why}", r.algorithm)
                     }
                 },
-                PlanResult::Error { kind, message } => {
+                Err(PlanServiceError::Refused { kind, message }) => {
                     self.event(
                         EventStep::Plan,
                         Reason::PlannerRefused(kind).failed(),
@@ -501,6 +501,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         format!("fallback {}: {message}", r.algorithm),
                     );
                     last = format!("fallback {}: {message}", r.algorithm);
+                }
+                Err(PlanServiceError::Unavailable(why)) => {
+                    self.event(
+                        EventStep::Plan,
+                        Reason::PlannerUnavailable.failed(),
+                        None,
+                        format!("fallback {}: {why}", r.algorithm),
+                    );
+                    last = format!("fallback {}: {why}", r.algorithm);
                 }
             }
         }
@@ -623,7 +632,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         ..EventData::default()
                     },
                 );
-                let p = ex.command("navigate", object, |r, ctx| r.navigate(ctx, goal))?;
+                let p = ex.command("navigate", object, |r, task| {
+                    started(r.navigate(task, goal))
+                })?;
                 ex.event_with(
                     EventStep::Navigate,
                     EventPhase::Succeeded,
@@ -707,7 +718,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         ..EventData::default()
                     },
                 );
-                ex.command("pick", Some(&m.object), |r, ctx| r.pick(ctx, m))?;
+                ex.command("pick", Some(&m.object), |r, task| started(r.pick(task, m)))?;
                 ex.event(
                     EventStep::Pick,
                     EventPhase::Succeeded,
@@ -858,7 +869,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 ..EventData::default()
             },
         );
-        match self.command("place", Some(&m.object), |r, ctx| r.place(ctx, m)) {
+        match self.command("place", Some(&m.object), |r, task| {
+            started(r.place(task, m))
+        }) {
             Ok(()) => {
                 self.event(
                     EventStep::Place,
@@ -968,7 +981,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         p: [f64; 2],
         m: &Manipulation,
     ) -> Step<Option<Observation>> {
-        match self.command("place", Some(&m.object), |r, ctx| r.place(ctx, m)) {
+        match self.command("place", Some(&m.object), |r, task| {
+            started(r.place(task, m))
+        }) {
             Ok(()) => {
                 self.event(
                     EventStep::PutDown,

@@ -4,18 +4,18 @@
 //! accepts the goal, then feedback and a result by publication, matched on `goal_id`;
 //! results for other goals (stale) and repeated `seq`s (duplicates) are logged and ignored.
 //! Bridge liveliness is followed by a liveliness subscriber: when the token goes, a pending
-//! goal fails with `Unavailable` at once instead of waiting for its timeout. The task id of
-//! each goal comes with the command ([`CommandContext`]).
+//! goal fails with `Unavailable` at once instead of waiting for its timeout. A goal is a
+//! [`ZenohGoal`] handle: the machine waits on it and decides when to cancel it; the handle
+//! carries the cancel and brings back the end, within the cancel rule's window.
 
 use super::heartbeat::LastBeat;
 use super::presence::Presence;
 use super::{QueryError, answering, query};
 use crate::capabilities::{
-    CommandContext, Look, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
+    GoalEvent, GoalHandle, Look, Manipulate, Manipulation, Navigate, Observe, Robot, RobotError,
 };
 use crate::config::Config;
 use crate::config::GripperConfig;
-use crate::control::Control;
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
 use protocol::operator::GoalProgress;
@@ -188,37 +188,19 @@ impl ZenohRobot {
         }
     }
 
-    fn run(
-        &mut self,
-        ctx: &CommandContext<'_>,
-        command: Command,
-    ) -> Result<ActionResult, RobotError> {
-        let r = self.run_goal(ctx, command);
-        self.set_in_flight(None);
-        r
-    }
-
-    fn run_goal(
-        &mut self,
-        ctx: &CommandContext<'_>,
-        command: Command,
-    ) -> Result<ActionResult, RobotError> {
+    /// Sends `command` for task `task_id` and returns once the bridge has accepted it:
+    /// the goal's id and deadline (the bridge's own deadline and the time its result needs
+    /// to travel). A goal orphaned earlier is ended first (`settle_orphan`).
+    fn send(&mut self, task_id: &str, command: Command) -> Result<(u64, Instant), RobotError> {
         self.check_alive()?;
-        if let Some(c) = ctx.inbox.preempting() {
-            // Nothing sent yet: the command is the machine's to act on.
-            return Err(RobotError::Preempted(format!(
-                "{c:?} before the goal was sent"
-            )));
-        }
         self.check_generation();
         self.settle_orphan()?;
         self.next_goal += 1;
         let goal_id = self.next_goal;
-        let kind = command.name();
         let goal = ActionGoal {
             v: VERSION,
             goal_id,
-            task_id: ctx.task_id.to_string(),
+            task_id: task_id.to_string(),
             header: Header::map(),
             deadline_s: self.action.as_secs_f64(),
             command,
@@ -263,30 +245,28 @@ impl ZenohRobot {
         }
         self.set_in_flight(Some(goal_id));
         // The bridge ends the goal by its deadline (with `timeout` if it must); allow the
-        // result time to travel before cancelling it ourselves.
-        let deadline = Instant::now() + self.action + RESULT_TRAVEL;
-        let mut shown = Shown::default();
-        loop {
-            if let Err(e) = self.check_alive() {
-                return Err(match e {
-                    RobotError::Unavailable(why) => {
-                        self.orphan = Some(goal_id);
-                        RobotError::Unavailable(format!("{why} during goal {goal_id}"))
-                    }
-                    e => e,
-                });
-            }
-            if Instant::now() >= deadline {
-                return self.cancel_and_settle(goal_id);
-            }
-            if let Some(c) = ctx.inbox.preempting() {
-                return self.preempt(goal_id, c);
-            }
-            self.forward_feedback(ctx, goal_id, kind, &mut shown);
-            if let Some(r) = self.next_result(goal_id, POLL)? {
-                return Ok(r);
-            }
-        }
+        // result time to travel before the goal counts as overdue.
+        Ok((goal_id, Instant::now() + self.action + RESULT_TRAVEL))
+    }
+
+    /// Sends `command` and wraps it in its handle; `output` makes a result the goal's output.
+    fn start<T>(
+        &mut self,
+        task_id: &str,
+        command: Command,
+        output: impl Fn(&ActionResult) -> Result<T, RobotError> + 'static,
+    ) -> Result<ZenohGoal<'_, T>, RobotError> {
+        let kind = command.name();
+        let (goal_id, deadline) = self.send(task_id, command)?;
+        Ok(ZenohGoal {
+            robot: self,
+            goal_id,
+            kind,
+            deadline,
+            cancelled: None,
+            ended: false,
+            output: Box::new(output),
+        })
     }
 
     /// The next fresh result for `goal_id` within `wait`, if one comes. Results for other
@@ -335,40 +315,27 @@ impl ZenohRobot {
         }
     }
 
-    /// Passes the bridge's feedback on `goal_id` to the command's progress sink: each new
-    /// phase at once, progress within a phase at most every [`FEEDBACK_SHOWN_EVERY`].
-    fn forward_feedback(
-        &mut self,
-        ctx: &CommandContext<'_>,
-        goal_id: u64,
-        kind: &str,
-        shown: &mut Shown,
-    ) {
+    /// The next feedback on `goal_id` that has come, if any (others are logged and skipped).
+    fn next_feedback(&mut self, goal_id: u64, kind: &str) -> Option<GoalProgress> {
         while let Ok(Some(s)) = self.feedback.try_recv() {
             let bytes = s.payload().to_bytes();
             self.log
                 .record(Dir::In, &self.keys.action_feedback(), &bytes);
-            let f = match decode::<ActionFeedback>("action feedback", &bytes) {
-                Ok(f) if f.goal_id == goal_id && f.header.frame_id == MAP_FRAME => f,
-                Ok(_) => continue,
-                Err(e) => {
-                    eprintln!("executor: ignoring malformed feedback: {e}");
-                    continue;
+            match decode::<ActionFeedback>("action feedback", &bytes) {
+                Ok(f) if f.goal_id == goal_id && f.header.frame_id == MAP_FRAME => {
+                    return Some(GoalProgress {
+                        goal_id,
+                        kind: kind.into(),
+                        phase: f.phase,
+                        fraction: f.progress,
+                        robot: f.robot,
+                    });
                 }
-            };
-            let new_phase = shown.phase.as_deref() != Some(f.phase.as_str());
-            if new_phase || shown.at.is_none_or(|t| t.elapsed() >= FEEDBACK_SHOWN_EVERY) {
-                shown.phase = Some(f.phase.clone());
-                shown.at = Some(Instant::now());
-                ctx.progress.progress(GoalProgress {
-                    goal_id,
-                    kind: kind.into(),
-                    phase: f.phase,
-                    fraction: f.progress,
-                    robot: f.robot,
-                });
+                Ok(_) => {}
+                Err(e) => eprintln!("executor: ignoring malformed feedback: {e}"),
             }
         }
+        None
     }
 
     /// Cancels `goal_id` and waits, as the cancel rule allows, for its terminal result; if
@@ -382,27 +349,18 @@ impl ZenohRobot {
             got = self.next_result(goal_id, POLL)?;
         }
         if got.is_none() {
-            got = self
-                .status()
-                .ok()
-                .and_then(|s| s.last_result)
-                .filter(|r| r.goal_id == goal_id);
+            got = self.last_result_of(goal_id);
         }
         Ok(got)
     }
 
-    /// An operator command arrived during the goal: cancel it, so the base stops (or the
-    /// arm at its next safe point). A goal that ended on its own first keeps its outcome.
-    fn preempt(&mut self, goal_id: u64, c: Control) -> Result<ActionResult, RobotError> {
-        match self.cancel_and_wait(goal_id)? {
-            Some(r) if r.outcome != Outcome::Cancelled => Ok(r),
-            Some(_) => Err(RobotError::Preempted(format!(
-                "{c:?}: goal {goal_id} cancelled"
-            ))),
-            None => Err(RobotError::Preempted(format!(
-                "{c:?}: goal {goal_id} cancelled; no result followed within {CANCEL_RESULT_WITHIN_S} s"
-            ))),
-        }
+    /// The bridge's last result, if its status query answers and it is `goal_id`'s: for a
+    /// result whose publication was lost.
+    fn last_result_of(&mut self, goal_id: u64) -> Option<ActionResult> {
+        self.status()
+            .ok()
+            .and_then(|s| s.last_result)
+            .filter(|r| r.goal_id == goal_id)
     }
 
     /// A goal orphaned by a bridge that seemed gone mid-goal (`orphan`): if the bridge that
@@ -424,39 +382,141 @@ impl ZenohRobot {
         Ok(())
     }
 
-    /// The goal outlived its deadline: cancel it and take its terminal result.
-    fn cancel_and_settle(&mut self, goal_id: u64) -> Result<ActionResult, RobotError> {
-        let overdue = format!(
-            "goal {goal_id} gave no result within its {} s deadline",
-            self.action.as_secs_f64()
-        );
-        match self.cancel_and_wait(goal_id)? {
-            Some(r) if r.outcome != Outcome::Cancelled => Ok(r),
-            Some(_) => Err(RobotError::Timeout(format!("{overdue}; cancelled"))),
-            None => Err(RobotError::Timeout(format!(
-                "{overdue}; cancelled, and no result followed within {CANCEL_RESULT_WITHIN_S} s"
-            ))),
-        }
-    }
-
     fn cancel(&self, goal_id: u64) {
         self.cancel_handle().cancel_goal(goal_id, self.accept);
     }
 }
 
-/// How often a running goal looks at the inbox and for its result: bounds the latency from
-/// an operator command to the cancel.
+/// How long one wait for a result blocks at most, so liveliness and feedback are looked
+/// at between.
 const POLL: Duration = Duration::from_millis(10);
 /// Time allowed for a result to arrive after the goal's deadline.
 const RESULT_TRAVEL: Duration = Duration::from_secs(1);
-/// Progress within one phase is shown at most this often.
-const FEEDBACK_SHOWN_EVERY: Duration = Duration::from_millis(250);
 
-/// What feedback was last shown.
-#[derive(Default)]
-struct Shown {
-    phase: Option<String>,
-    at: Option<Instant>,
+/// A goal the bridge has accepted ([`GoalHandle`]). Dropped before its end, the goal is
+/// left to [`ZenohRobot::settle_orphan`], which ends it before the next one.
+pub struct ZenohGoal<'r, T> {
+    robot: &'r mut ZenohRobot,
+    goal_id: u64,
+    kind: &'static str,
+    deadline: Instant,
+    /// When the cancel was acknowledged (or given up on): the cancel window runs from here.
+    cancelled: Option<Instant>,
+    ended: bool,
+    output: Output<T>,
+}
+
+/// From a goal's result to its output.
+type Output<T> = Box<dyn Fn(&ActionResult) -> Result<T, RobotError>>;
+
+impl<T> std::fmt::Debug for ZenohGoal<'_, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ZenohGoal")
+            .field("goal_id", &self.goal_id)
+            .field("kind", &self.kind)
+            .field("cancelled", &self.cancelled)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<T> ZenohGoal<'_, T> {
+    fn end(&mut self, r: Result<T, RobotError>) -> Option<GoalEvent<T>> {
+        self.ended = true;
+        Some(GoalEvent::Ended(r))
+    }
+
+    /// The goal's output from its result; a cancelled end of a goal we cancelled is
+    /// [`RobotError::Cancelled`] (one the bridge cancelled on its own is a refusal).
+    fn output_of(&self, r: &ActionResult) -> Result<T, RobotError> {
+        match (&r.outcome, self.cancelled) {
+            (Outcome::Cancelled, Some(_)) => Err(RobotError::Cancelled(format!(
+                "goal {} cancelled",
+                self.goal_id
+            ))),
+            _ => (self.output)(r),
+        }
+    }
+
+    /// The cancel window has passed with no result published: the bridge's status may
+    /// have it (the publication may have been lost).
+    fn end_from_status(&mut self) -> Option<GoalEvent<T>> {
+        let id = self.goal_id;
+        let r = match self.robot.last_result_of(id) {
+            Some(r) => self.output_of(&r),
+            None => Err(RobotError::Cancelled(format!(
+                "goal {id} cancelled; no result followed within {CANCEL_RESULT_WITHIN_S} s"
+            ))),
+        };
+        self.end(r)
+    }
+}
+
+impl<T> GoalHandle<T> for ZenohGoal<'_, T> {
+    fn goal_id(&self) -> u64 {
+        self.goal_id
+    }
+
+    fn deadline(&self) -> Instant {
+        self.deadline
+    }
+
+    fn wait(&mut self, until: Instant) -> Option<GoalEvent<T>> {
+        if self.ended {
+            return None;
+        }
+        let window = self
+            .cancelled
+            .map(|t| t + Duration::from_secs_f64(CANCEL_RESULT_WITHIN_S));
+        loop {
+            if let Err(e) = self.robot.check_alive() {
+                let e = match e {
+                    RobotError::Unavailable(why) => {
+                        self.robot.orphan = Some(self.goal_id);
+                        RobotError::Unavailable(format!("{why} during goal {}", self.goal_id))
+                    }
+                    e => e,
+                };
+                return self.end(Err(e));
+            }
+            if let Some(p) = self.robot.next_feedback(self.goal_id, self.kind) {
+                return Some(GoalEvent::Progress(p));
+            }
+            let now = Instant::now();
+            if window.is_some_and(|w| now >= w) {
+                return self.end_from_status();
+            }
+            if now >= until {
+                return None;
+            }
+            let step = POLL
+                .min(until - now)
+                .min(window.map_or(POLL, |w| w.saturating_duration_since(now)));
+            match self.robot.next_result(self.goal_id, step) {
+                Err(e) => return self.end(Err(e)),
+                Ok(Some(r)) => {
+                    let r = self.output_of(&r);
+                    return self.end(r);
+                }
+                Ok(None) => {}
+            }
+        }
+    }
+
+    fn cancel(&mut self) {
+        if self.cancelled.is_none() && !self.ended {
+            self.robot.cancel(self.goal_id);
+            self.cancelled = Some(Instant::now());
+        }
+    }
+}
+
+impl<T> Drop for ZenohGoal<'_, T> {
+    fn drop(&mut self) {
+        self.robot.set_in_flight(None);
+        if !self.ended {
+            self.robot.orphan = Some(self.goal_id);
+        }
+    }
 }
 
 /// A query error as a robot error: another protocol version is [`RobotError::Incompatible`],
@@ -480,9 +540,12 @@ fn outcome(r: &ActionResult) -> Result<(), RobotError> {
 }
 
 impl Navigate for ZenohRobot {
-    fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError> {
-        let r = self.run(ctx, Command::Navigate { pose: *goal })?;
-        outcome(&r).map(|()| r.robot)
+    type Goal<'a> = ZenohGoal<'a, Pose2>;
+
+    fn navigate(&mut self, task_id: &str, goal: &Pose2) -> Result<Self::Goal<'_>, RobotError> {
+        self.start(task_id, Command::Navigate { pose: *goal }, |r| {
+            outcome(r).map(|()| r.robot)
+        })
     }
 }
 
@@ -515,21 +578,24 @@ impl ZenohRobot {
 }
 
 impl Manipulate for ZenohRobot {
-    fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(ctx, self.arm_command(true, m))?;
-        outcome(&r)?;
-        if r.holding.as_deref() != Some(m.object.as_str()) {
-            return Err(RobotError::Failed {
-                reason: protocol::robot::Failure::GraspMissed,
-                message: format!("pick reported success but holds {:?}", r.holding),
-            });
-        }
-        Ok(())
+    type Goal<'a> = ZenohGoal<'a, ()>;
+
+    fn pick(&mut self, task_id: &str, m: &Manipulation) -> Result<Self::Goal<'_>, RobotError> {
+        let object = m.object.clone();
+        self.start(task_id, self.arm_command(true, m), move |r| {
+            outcome(r)?;
+            if r.holding.as_deref() != Some(object.as_str()) {
+                return Err(RobotError::Failed {
+                    reason: protocol::robot::Failure::GraspMissed,
+                    message: format!("pick reported success but holds {:?}", r.holding),
+                });
+            }
+            Ok(())
+        })
     }
 
-    fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError> {
-        let r = self.run(ctx, self.arm_command(false, m))?;
-        outcome(&r)
+    fn place(&mut self, task_id: &str, m: &Manipulation) -> Result<Self::Goal<'_>, RobotError> {
+        self.start(task_id, self.arm_command(false, m), outcome)
     }
 }
 

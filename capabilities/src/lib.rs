@@ -1,12 +1,20 @@
 //! What the executor needs from the world, as small traits with typed errors the recovery
-//! logic matches on. Implementations: Zenoh ([`crate::zenoh_io`]) for the real robot and the
-//! mock bridges; in-process fakes (`executor::fake`, feature `test-support`) for tests.
+//! logic matches on, and no zenoh: the robot ([`Navigate`], [`Manipulate`], [`Observe`],
+//! [`Robot`]) and the planner ([`PlanService`]). Implementations: the executor's Zenoh
+//! adapters for the real robot, the mock bridges and the planner service; its in-process
+//! fakes (`executor::fake`) for tests; its fallback ladder for planning in process.
+//!
+//! A motion is a goal the robot runs while the caller goes on: `navigate`, `pick` and
+//! `place` send it and return a [`GoalHandle`] at once. The caller waits on the handle with
+//! a deadline of its own choosing, takes the goal's feedback from it, and decides when to
+//! [`GoalHandle::cancel`] it (an operator command, the goal's own deadline); the adapter
+//! only carries the cancel to the robot and brings back how the goal ended. So the machine
+//! can plan and look while the robot moves, and no adapter polls for operator commands.
 
-use crate::control::Inbox;
 use protocol::operator::GoalProgress;
 use protocol::robot::{ArmMotion, Failure, GripperGoal, Observation, ObservedObject};
-use protocol::{JointVector, Pose2, Xy};
-use std::time::Duration;
+use protocol::{JointVector, Plan, Pose2, Xy};
+use std::time::Instant;
 use thiserror::Error;
 
 /// Why a robot capability call did not succeed.
@@ -28,6 +36,10 @@ pub enum RobotError {
     /// the machine takes the command from the inbox and acts on it.
     #[error("cancelled for an operator command: {0}")]
     Preempted(String),
+    /// The goal ended cancelled, as its caller asked ([`GoalHandle::cancel`]); the caller,
+    /// who knows why it cancelled, says what that means (a preemption, a timeout).
+    #[error("cancelled: {0}")]
+    Cancelled(String),
     /// The bridge speaks another protocol version: nothing it says can be trusted, and a
     /// retry will not change it.
     #[error("robot bridge refused: {0}")]
@@ -48,7 +60,9 @@ impl RobotError {
         match self {
             RobotError::Unavailable(why) => Recovery::Gone(why.clone()),
             RobotError::Incompatible(why) => Recovery::Incompatible(why.clone()),
-            RobotError::Preempted(why) => Recovery::Preempted(why.clone()),
+            RobotError::Preempted(why) | RobotError::Cancelled(why) => {
+                Recovery::Preempted(why.clone())
+            }
             RobotError::Failed { .. } | RobotError::Rejected(_) | RobotError::Timeout(_) => {
                 Recovery::StepRule(self.failure())
             }
@@ -104,50 +118,54 @@ impl Manipulation {
     }
 }
 
-/// Where an adapter reports the bridge's feedback on the goal in flight (the executor
-/// shows it in its status).
-pub trait ProgressSink {
-    fn progress(&self, p: GoalProgress);
+/// What waiting on a goal brought.
+#[derive(Clone, Debug, PartialEq)]
+pub enum GoalEvent<T> {
+    /// The robot's feedback on the goal.
+    Progress(GoalProgress),
+    /// The goal ended: its output, or why it did not succeed ([`RobotError::Cancelled`]
+    /// when it ended cancelled).
+    Ended(Result<T, RobotError>),
 }
 
-/// A sink that drops progress (for callers with nobody to tell).
-#[derive(Clone, Copy, Debug, Default)]
-pub struct NoProgress;
-
-impl ProgressSink for NoProgress {
-    fn progress(&self, _: GoalProgress) {}
-}
-
-/// What travels with every robot command: the task it serves, the operator's inbox (so an
-/// adapter can see a command arrive while the motion is in flight) and where its feedback
-/// goes.
-#[derive(Clone, Copy)]
-pub struct CommandContext<'a> {
-    pub task_id: &'a str,
-    pub inbox: &'a Inbox,
-    pub progress: &'a dyn ProgressSink,
-}
-
-impl std::fmt::Debug for CommandContext<'_> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CommandContext")
-            .field("task_id", &self.task_id)
-            .finish_non_exhaustive()
-    }
+/// One goal the robot runs: what `navigate`, `pick` and `place` return once the robot has
+/// taken it. The goal runs while its caller does other work; the caller ends up waiting
+/// for its end (a handle dropped before its end leaves the goal to the adapter, which ends
+/// it before the next one).
+pub trait GoalHandle<T> {
+    /// The robot's id of this goal.
+    fn goal_id(&self) -> u64;
+    /// When the robot should have ended the goal by, its own deadline included, with time
+    /// for the result to travel: after it, the caller cancels.
+    fn deadline(&self) -> Instant;
+    /// Waits until the goal has news or `until` passes (`None`). After [`Self::cancel`],
+    /// the end comes within the protocol's cancel window (`CANCEL_RESULT_WITHIN_S`) plus
+    /// one status query, `Cancelled` or the goal's own end if it came first.
+    fn wait(&mut self, until: Instant) -> Option<GoalEvent<T>>;
+    /// Asks the robot to stop the goal at its next safe point (the cancel is advisory:
+    /// the end still comes from [`Self::wait`]). Once is enough; again is harmless.
+    fn cancel(&mut self);
 }
 
 /// Drive the base.
 pub trait Navigate {
-    /// Returns the pose the base reached.
-    fn navigate(&mut self, ctx: &CommandContext<'_>, goal: &Pose2) -> Result<Pose2, RobotError>;
+    /// The goal's output is the pose the base reached.
+    type Goal<'a>: GoalHandle<Pose2>
+    where
+        Self: 'a;
+    /// Sends the goal (for task `task_id`); `Err` when the robot did not take it.
+    fn navigate(&mut self, task_id: &str, goal: &Pose2) -> Result<Self::Goal<'_>, RobotError>;
 }
 
 /// Arm and gripper.
 pub trait Manipulate {
+    type Goal<'a>: GoalHandle<()>
+    where
+        Self: 'a;
     /// Overhand pick; success means the object is in the gripper.
-    fn pick(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError>;
+    fn pick(&mut self, task_id: &str, m: &Manipulation) -> Result<Self::Goal<'_>, RobotError>;
     /// Overhand place of the held object; success means the gripper opened at the target.
-    fn place(&mut self, ctx: &CommandContext<'_>, m: &Manipulation) -> Result<(), RobotError>;
+    fn place(&mut self, task_id: &str, m: &Manipulation) -> Result<Self::Goal<'_>, RobotError>;
 }
 
 /// What one look is asked to cover (`protocol::robot::ObserveRequest`).
@@ -169,7 +187,7 @@ pub trait Observe {
 /// The whole robot, plus knowing whether its bridge is there.
 pub trait Robot: Navigate + Manipulate + Observe {
     /// Blocks until the bridge is available or `timeout` passes; true when available.
-    fn wait_available(&mut self, timeout: Duration) -> bool;
+    fn wait_available(&mut self, timeout: std::time::Duration) -> bool;
 
     /// Stops a goal the bridge is still running that no executor is watching (one a dead
     /// executor sent): cancels it and waits for its end as the cancel rule allows. What was
@@ -195,9 +213,10 @@ pub enum PlanServiceError {
 
 pub use protocol::planning::PlanRequest;
 
-/// Something that plans.
+/// Something that plans: the planner service over the wire, or the planner library in
+/// process (the executor's fallback ladder).
 pub trait PlanService {
-    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError>;
+    fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanServiceError>;
 }
 
 #[cfg(test)]
@@ -226,6 +245,10 @@ mod tests {
             (
                 RobotError::Preempted("pause".into()),
                 Recovery::Preempted("pause".into()),
+            ),
+            (
+                RobotError::Cancelled("asked".into()),
+                Recovery::Preempted("asked".into()),
             ),
             (
                 RobotError::Rejected("busy".into()),
