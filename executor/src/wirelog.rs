@@ -105,6 +105,16 @@ impl Sink {
     }
 }
 
+/// The query client and servers write to the wire log through this (`protocol::query`).
+impl protocol::query::Tap for WireLog {
+    fn incoming(&self, key: &str, bytes: &[u8]) {
+        self.record(Dir::In, key, bytes);
+    }
+    fn outgoing(&self, key: &str, bytes: &[u8]) {
+        self.record(Dir::Out, key, bytes);
+    }
+}
+
 impl WireLog {
     pub fn disabled() -> Self {
         Self {

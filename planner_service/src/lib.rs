@@ -8,9 +8,10 @@
 //! * [`serve`]: a queryable on `rearrange/<robot>/planner/request` answers each request;
 //!   every improvement and the final plan are also published on `planner/plans`; a
 //!   liveliness token on `planner/alive` says the service is up. Requests are served one at
-//!   a time in arrival order. A request that does not decode gets a `bad_request` error and
-//!   the service keeps serving; a repeated `request_id` gets its first answer again without
-//!   planning twice (the last [`ReplyCache::CAPACITY`] answers are kept). A queryable on
+//!   a time in arrival order, by the one query server (`protocol::query::QueryServer`): a
+//!   request that is too large or does not decode gets a `bad_request` error and the service
+//!   keeps serving; a repeated `request_id` gets its first answer again without planning
+//!   twice (the last `ReplyCache::CAPACITY` answers are kept). A queryable on
 //!   `planner/cancel` stops the request being planned: it is answered at once with its best
 //!   plan so far, or `cancelled`.
 //!
@@ -25,8 +26,9 @@ use protocol::keys::Keys;
 use protocol::planning::{
     PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate,
 };
+use protocol::query::QueryServer;
 use protocol::session::ZenohConfig;
-use protocol::{Header, ReplyCache, VERSION, decode, encode};
+use protocol::{Header, VERSION, decode, encode};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -257,66 +259,35 @@ pub fn serve(
     let _token = protocol::session::declare_alive(&session, &keys.planner_alive())?;
     eprintln!("planner: serving {} ", keys.plan_request());
     let mut seq = 0u64;
-    let mut remembered = ReplyCache::default();
-    while let Ok(query) = queries.recv() {
-        let bytes = query
-            .payload()
-            .map(|p| p.to_bytes().into_owned())
-            .unwrap_or_default();
-        let reply = match decode::<PlanRequest>("plan request", &bytes) {
-            Err(e) => {
-                // Name the request when its id is readable, so the asker can match it.
-                let id = serde_json::from_slice::<serde_json::Value>(&bytes)
-                    .ok()
-                    .and_then(|v| v.get("request_id")?.as_str().map(String::from))
-                    .unwrap_or_default();
-                eprintln!("planner: refusing a request: {e}");
-                encode(&PlanReply::error(
-                    &id,
-                    PlanErrorKind::BadRequest,
-                    e.to_string(),
-                ))
-            }
-            Ok(req) => {
-                if let Some(r) = remembered.get(&req.request_id) {
-                    eprintln!(
-                        "planner: repeated request {}; answering again",
-                        req.request_id
-                    );
-                    r.to_vec()
-                } else {
-                    let flag = Arc::new(AtomicBool::new(false));
-                    *current.lock().unwrap_or_else(|p| p.into_inner()) =
-                        Some((req.request_id.clone(), flag.clone()));
-                    let reply = answer(&req, Some(flag), &mut |mut u| {
-                        seq += 1;
-                        u.seq = seq;
-                        if let Err(e) = updates.put(encode(&u)).wait() {
-                            eprintln!("planner: cannot publish an update: {e}");
-                        }
-                    });
-                    current.lock().unwrap_or_else(|p| p.into_inner()).take();
-                    if let PlanResult::Solved { plan } = &reply.result {
-                        eprintln!(
-                            "planner: {} -> {} actions, cost {:.1}",
-                            req.request_id,
-                            plan.actions.len(),
-                            plan.cost
-                        );
-                    }
-                    let r = encode(&reply);
-                    remembered.put(req.request_id.clone(), r.clone());
-                    r
+    let refuse = |id: &str, why: String| {
+        eprintln!("planner: refusing a request: {why}");
+        encode(&PlanReply::error(id, PlanErrorKind::BadRequest, why))
+    };
+    QueryServer::new(keys.plan_request(), "plan request").serve(
+        &queries,
+        &refuse,
+        |req: PlanRequest| {
+            let flag = Arc::new(AtomicBool::new(false));
+            *current.lock().unwrap_or_else(|p| p.into_inner()) =
+                Some((req.request_id.clone(), flag.clone()));
+            let reply = answer(&req, Some(flag), &mut |mut u| {
+                seq += 1;
+                u.seq = seq;
+                if let Err(e) = updates.put(encode(&u)).wait() {
+                    eprintln!("planner: cannot publish an update: {e}");
                 }
+            });
+            current.lock().unwrap_or_else(|p| p.into_inner()).take();
+            if let PlanResult::Solved { plan } = &reply.result {
+                eprintln!(
+                    "planner: {} -> {} actions, cost {:.1}",
+                    req.request_id,
+                    plan.actions.len(),
+                    plan.cost
+                );
             }
-        };
-        if let Err(e) = query
-            .reply(query.key_expr().clone(), reply)
-            .encoding(Encoding::APPLICATION_JSON)
-            .wait()
-        {
-            eprintln!("planner: cannot reply: {e}");
-        }
-    }
+            encode(&reply)
+        },
+    );
     session.close().wait().map_err(err)
 }

@@ -17,6 +17,8 @@ pub mod keys;
 pub mod limits;
 pub mod operator;
 pub mod planning;
+#[cfg(feature = "session")]
+pub mod query;
 pub mod robot;
 #[cfg(feature = "session")]
 pub mod session;

@@ -29,13 +29,13 @@ use executor::zenoh_io::presence::Presence;
 use protocol::keys::Keys;
 use protocol::operator::ObjectGoal;
 use protocol::operator::{Event, OpCommand, OperatorCommand, OperatorReply, State, Status, Task};
+use protocol::query::{QueryError, answering};
 use protocol::session::{DEFAULT_ENDPOINT, ZenohConfig};
 use protocol::{Header, VERSION, decode, encode};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 use zenoh::Wait;
-use zenoh::bytes::Encoding;
 
 /// How long a command waits for the executor's answer (it answers at once).
 const ANSWER_WITHIN: Duration = Duration::from_secs(5);
@@ -175,38 +175,34 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             OpCommand::Status => keys.status_view(),
             _ => keys.operator_command(),
         };
-        let replies = session
-            .get(&key)
-            .payload(encode(&cmd))
-            .encoding(Encoding::APPLICATION_JSON)
-            .timeout(ANSWER_WITHIN)
-            .wait()
-            .map_err(|e| fail(2, e))?;
-        // The first sample answers; error replies (zenoh's own timeout) are not answers.
-        let until = Instant::now() + ANSWER_WITHIN + Duration::from_secs(1);
-        let mut answer = None;
-        while let Ok(Some(r)) =
-            replies.recv_timeout(until.saturating_duration_since(Instant::now()))
-        {
-            if let Ok(sample) = r.result() {
-                answer = Some(sample.clone());
-                break;
-            }
-        }
-        let sample = answer.ok_or_else(|| {
-            fail(
-                2,
-                format!(
-                    "the executor did not answer `{key}` within {} s although it is \
+        let asked = protocol::query::ask::<OperatorReply>(
+            &session,
+            &key,
+            "operator reply",
+            encode(&cmd),
+            ANSWER_WITHIN,
+            None,
+        )
+        .and_then(|r| answering(r, "operator reply", &cmd.command_id));
+        let r = match asked {
+            Ok(Some(r)) => r,
+            // No sample (an error reply, such as zenoh's own timeout, is not an answer).
+            Ok(None) | Err(QueryError::Failed(_)) => {
+                return Err(fail(
+                    2,
+                    format!(
+                        "the executor did not answer `{key}` within {} s although it is \
                          alive: access may be denied (a router's access control drops a \
                          query its identity may not send, without an answer), or the \
                          executor is overloaded",
-                    ANSWER_WITHIN.as_secs()
-                ),
-            )
-        })?;
-        let r: OperatorReply =
-            decode("operator reply", &sample.payload().to_bytes()).map_err(|e| fail(2, e))?;
+                        ANSWER_WITHIN.as_secs()
+                    ),
+                ));
+            }
+            Err(e @ (QueryError::Incompatible(_) | QueryError::Malformed(_))) => {
+                return Err(fail(2, e));
+            }
+        };
         println!("{}", serde_json::to_string(&r).unwrap_or_default());
         if !r.accepted {
             return Err(fail(

@@ -49,7 +49,9 @@ impl PlanService for ZenohPlanner {
                 kind: protocol::planning::PlanErrorKind::BadRequest,
                 message,
             },
-            QueryError::Failed(why) => PlanServiceError::Unavailable(why),
+            QueryError::Failed(why) | QueryError::Malformed(why) => {
+                PlanServiceError::Unavailable(why)
+            }
         })?;
         match reply {
             None => Err(PlanServiceError::Unavailable(

@@ -524,7 +524,7 @@ impl<T> Drop for ZenohGoal<'_, T> {
 fn refused(e: QueryError, other: fn(String) -> RobotError) -> RobotError {
     match e {
         QueryError::Incompatible(m) => RobotError::Incompatible(m),
-        QueryError::Failed(m) => other(m),
+        QueryError::Failed(m) | QueryError::Malformed(m) => other(m),
     }
 }
 

@@ -1,0 +1,382 @@
+//! The one query client ([`ask`], with the reply-id check [`answering`]) and the one query
+//! server ([`QueryServer`]) of this project.
+//!
+//! **The client** sends a request and takes the first reply sample that comes within the
+//! timeout, decoded: a reply in another protocol version is [`QueryError::Incompatible`],
+//! one that does not decode [`QueryError::Malformed`], an error reply with no sample after
+//! it [`QueryError::Failed`], and no reply at all `Ok(None)`. [`answering`] then holds the
+//! reply to the request it was sent for, with one error for one mismatch.
+//!
+//! **The server** treats a query in this order:
+//!
+//! 1. **size** ([`MAX_MESSAGE_BYTES`]) and **rate** (an optional [`RateLimit`]) first, on
+//!    the raw bytes: what is refused here is neither written to the wire log nor parsed, so
+//!    a flood costs as little as it can;
+//! 2. the **wire log** ([`Tap`]) of what came in;
+//! 3. **decode** (version first, then the message);
+//! 4. the **reply cache**: a repeated request id gets its first answer again, and the
+//!    request is not carried out twice ([`ReplyCache`]);
+//! 5. the **answer**, then the wire log of what went out, then the reply.
+//!
+//! Refusals (too large, too many, undecodable) are replies too, made by the caller's
+//! `refuse` from the request id when it can be read, so the asker can match them.
+
+use crate::codec::MAX_MESSAGE_BYTES;
+use crate::limits::RateLimit;
+use crate::{CodecError, ReplyCache, decode};
+use serde::de::DeserializeOwned;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use zenoh::bytes::Encoding;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::query::{Query, Queryable};
+use zenoh::{Session, Wait};
+
+/// Where the client and the servers write what came in and what went out (the executor's
+/// wire log).
+pub trait Tap: Send + Sync {
+    fn incoming(&self, key: &str, bytes: &[u8]);
+    fn outgoing(&self, key: &str, bytes: &[u8]);
+}
+
+/// Why a query got no usable reply.
+#[derive(Debug, Clone, PartialEq)]
+pub enum QueryError {
+    /// The peer speaks another protocol version (the codec's message names both).
+    Incompatible(String),
+    /// A reply came and did not decode, or answers another request ([`answering`]).
+    Malformed(String),
+    /// The query failed, or only an error reply came.
+    Failed(String),
+}
+
+impl std::fmt::Display for QueryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Incompatible(m) | Self::Malformed(m) | Self::Failed(m) => f.write_str(m),
+        }
+    }
+}
+
+/// Sends `payload` on `key` and decodes the first reply sample as `what` (module docs);
+/// `Ok(None)` when nobody answered within `timeout`.
+pub fn ask<T: DeserializeOwned>(
+    session: &Session,
+    key: &str,
+    what: &'static str,
+    payload: Vec<u8>,
+    timeout: Duration,
+    tap: Option<&dyn Tap>,
+) -> Result<Option<T>, QueryError> {
+    if let Some(t) = tap {
+        t.outgoing(key, &payload);
+    }
+    let replies = session
+        .get(key)
+        .payload(payload)
+        .encoding(Encoding::APPLICATION_JSON)
+        .timeout(timeout)
+        .wait()
+        .map_err(|e| QueryError::Failed(e.to_string()))?;
+    let deadline = Instant::now() + timeout + Duration::from_millis(200);
+    let mut error = None;
+    while let Ok(Some(reply)) =
+        replies.recv_timeout(deadline.saturating_duration_since(Instant::now()))
+    {
+        match reply.result() {
+            Ok(sample) => {
+                let bytes = sample.payload().to_bytes();
+                if let Some(t) = tap {
+                    t.incoming(key, &bytes);
+                }
+                return decode::<T>(what, &bytes).map(Some).map_err(|e| match e {
+                    CodecError::Version { .. } => QueryError::Incompatible(e.to_string()),
+                    e => QueryError::Malformed(e.to_string()),
+                });
+            }
+            Err(e) => {
+                let bytes = e.payload().to_bytes();
+                if let Some(t) = tap {
+                    t.incoming(key, &bytes);
+                }
+                error = Some(String::from_utf8_lossy(&bytes).into_owned());
+            }
+        }
+    }
+    error.map_or(Ok(None), |e| Err(QueryError::Failed(e)))
+}
+
+/// A reply that names the request it answers.
+pub trait Answers {
+    fn answers(&self) -> &str;
+}
+
+/// The replies that name their request in a `request_id` field.
+macro_rules! answers_by_request_id {
+    ($($t:ty),*) => {$(
+        impl Answers for $t {
+            fn answers(&self) -> &str {
+                &self.request_id
+            }
+        }
+    )*};
+}
+
+answers_by_request_id!(
+    crate::planning::PlanReply,
+    crate::robot::Observation,
+    crate::robot::RobotStatus
+);
+
+impl Answers for crate::operator::OperatorReply {
+    fn answers(&self) -> &str {
+        &self.command_id
+    }
+}
+
+/// An [`ask`]'s reply held to the request it was for: a reply to another request is
+/// refused, with one error wherever it happens ([`QueryError::Malformed`], naming both
+/// ids).
+pub fn answering<T: Answers>(
+    reply: Option<T>,
+    what: &str,
+    request_id: &str,
+) -> Result<Option<T>, QueryError> {
+    match reply {
+        Some(r) if r.answers() != request_id => Err(QueryError::Malformed(format!(
+            "{what} for {} instead of {request_id}",
+            r.answers()
+        ))),
+        r => Ok(r),
+    }
+}
+
+/// A request a [`QueryServer`] answers: known by its id when repeated.
+pub trait Request: DeserializeOwned {
+    fn id(&self) -> &str;
+}
+
+impl Request for crate::operator::OperatorCommand {
+    fn id(&self) -> &str {
+        &self.command_id
+    }
+}
+
+impl Request for crate::planning::PlanRequest {
+    fn id(&self) -> &str {
+        &self.request_id
+    }
+}
+
+/// The server of one key (module docs).
+pub struct QueryServer {
+    key: String,
+    what: &'static str,
+    limit: Option<RateLimit>,
+    tap: Option<Arc<dyn Tap>>,
+    answered: ReplyCache,
+}
+
+impl std::fmt::Debug for QueryServer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QueryServer")
+            .field("key", &self.key)
+            .field("what", &self.what)
+            .finish_non_exhaustive()
+    }
+}
+
+impl QueryServer {
+    /// A server of `key`, whose requests are `what` messages (named in refusals).
+    pub fn new(key: impl Into<String>, what: &'static str) -> Self {
+        Self {
+            key: key.into(),
+            what,
+            limit: None,
+            tap: None,
+            answered: ReplyCache::default(),
+        }
+    }
+
+    /// Refuses queries beyond `limit`, before they are logged or parsed.
+    pub fn with_limit(mut self, limit: RateLimit) -> Self {
+        self.limit = Some(limit);
+        self
+    }
+
+    /// Writes what came in and what went out to `tap`.
+    pub fn with_tap(mut self, tap: Arc<dyn Tap>) -> Self {
+        self.tap = Some(tap);
+        self
+    }
+
+    pub fn key(&self) -> &str {
+        &self.key
+    }
+
+    /// The reply to one query's payload. `refuse(id, why)` makes the reply to a refused
+    /// request (`id` empty when unreadable); `answer` the reply to a fresh one.
+    pub fn reply_to<Req: Request>(
+        &mut self,
+        bytes: &[u8],
+        refuse: &dyn Fn(&str, String) -> Vec<u8>,
+        answer: impl FnOnce(Req) -> Vec<u8>,
+    ) -> Vec<u8> {
+        if bytes.len() > MAX_MESSAGE_BYTES {
+            return refuse(
+                "",
+                format!(
+                    "{} message of {} bytes is over the {MAX_MESSAGE_BYTES}-byte limit",
+                    self.what,
+                    bytes.len()
+                ),
+            );
+        }
+        if let Some(limit) = &mut self.limit
+            && !limit.take(Instant::now())
+        {
+            return refuse("", limit.refusal());
+        }
+        if let Some(t) = &self.tap {
+            t.incoming(&self.key, bytes);
+        }
+        let reply = match decode::<Req>(self.what, bytes) {
+            Err(e) => refuse(&readable_id(bytes), e.to_string()),
+            Ok(req) => match self.answered.get(req.id()) {
+                Some(prev) => {
+                    eprintln!(
+                        "{}: repeated request id {}; answering again",
+                        self.key,
+                        req.id()
+                    );
+                    prev.to_vec()
+                }
+                None => {
+                    let id = req.id().to_string();
+                    let r = answer(req);
+                    self.answered.put(id, r.clone());
+                    r
+                }
+            },
+        };
+        if let Some(t) = &self.tap {
+            t.outgoing(&self.key, &reply);
+        }
+        reply
+    }
+
+    /// Serves `queryable` until it closes, each query answered by [`Self::reply_to`].
+    pub fn serve<Req: Request>(
+        mut self,
+        queryable: &Queryable<FifoChannelHandler<Query>>,
+        refuse: &dyn Fn(&str, String) -> Vec<u8>,
+        mut answer: impl FnMut(Req) -> Vec<u8>,
+    ) {
+        while let Ok(query) = queryable.recv() {
+            let bytes = query
+                .payload()
+                .map(|p| p.to_bytes().into_owned())
+                .unwrap_or_default();
+            let reply = self.reply_to(&bytes, refuse, &mut answer);
+            if let Err(e) = query
+                .reply(query.key_expr().clone(), reply)
+                .encoding(Encoding::APPLICATION_JSON)
+                .wait()
+            {
+                eprintln!("{}: cannot reply: {e}", self.key);
+            }
+        }
+    }
+}
+
+/// The `request_id` (or `command_id`) of a request that did not decode, when its JSON
+/// names one, so that a refusal can say which request it refuses.
+fn readable_id(bytes: &[u8]) -> String {
+    serde_json::from_slice::<serde_json::Value>(bytes)
+        .ok()
+        .and_then(|v| {
+            v.get("request_id")
+                .or_else(|| v.get("command_id"))?
+                .as_str()
+                .map(String::from)
+        })
+        .unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Mutex;
+
+    #[derive(serde::Deserialize)]
+    struct Ask {
+        v: u32,
+        request_id: String,
+        n: u32,
+    }
+    impl Request for Ask {
+        fn id(&self) -> &str {
+            &self.request_id
+        }
+    }
+
+    #[derive(Default)]
+    struct Seen(Mutex<Vec<(bool, usize)>>);
+    impl Tap for Seen {
+        fn incoming(&self, _: &str, b: &[u8]) {
+            self.0.lock().unwrap().push((true, b.len()));
+        }
+        fn outgoing(&self, _: &str, b: &[u8]) {
+            self.0.lock().unwrap().push((false, b.len()));
+        }
+    }
+
+    fn refuse(id: &str, why: String) -> Vec<u8> {
+        format!("refused {id}: {why}").into_bytes()
+    }
+
+    fn ask(id: &str, n: u32) -> Vec<u8> {
+        format!(r#"{{"v":{},"request_id":"{id}","n":{n}}}"#, crate::VERSION).into_bytes()
+    }
+
+    #[test]
+    fn repeated_ids_are_answered_once_and_everything_is_tapped() {
+        let seen = Arc::new(Seen::default());
+        let mut s = QueryServer::new("k", "ask").with_tap(seen.clone());
+        let calls = std::cell::Cell::new(0);
+        let answer = |a: Ask| {
+            calls.set(calls.get() + 1);
+            assert_eq!(a.v, crate::VERSION);
+            format!("{} x{}", a.request_id, a.n).into_bytes()
+        };
+        assert_eq!(s.reply_to(&ask("a", 2), &refuse, answer), b"a x2");
+        assert_eq!(s.reply_to(&ask("a", 9), &refuse, answer), b"a x2");
+        assert_eq!(s.reply_to(&ask("b", 3), &refuse, answer), b"b x3");
+        assert_eq!(calls.get(), 2, "the repeated id was not answered again");
+        let bad = br#"{"v":2,"request_id":"c","n":"x"}"#;
+        let r = String::from_utf8(s.reply_to(bad, &refuse, answer)).unwrap();
+        assert!(r.starts_with("refused c: malformed ask message"), "{r}");
+        assert_eq!(seen.0.lock().unwrap().len(), 8, "in and out for each");
+    }
+
+    #[test]
+    fn too_large_and_too_many_are_refused_before_the_log() {
+        let seen = Arc::new(Seen::default());
+        let mut s = QueryServer::new("k", "ask")
+            .with_tap(seen.clone())
+            .with_limit(RateLimit::new(0.001, 1.0));
+        let huge = vec![b' '; MAX_MESSAGE_BYTES + 1];
+        let never = |_: Ask| -> Vec<u8> { panic!("not answered") };
+        let r = String::from_utf8(s.reply_to(&huge, &refuse, never)).unwrap();
+        assert!(r.contains("over the 1048576-byte limit"), "{r}");
+        assert!(seen.0.lock().unwrap().is_empty(), "nothing of it logged");
+        // One token in the bucket: the first passes, the second is refused unlogged.
+        assert_eq!(
+            s.reply_to(&ask("a", 1), &refuse, |_: Ask| b"ok".to_vec()),
+            b"ok"
+        );
+        let r = String::from_utf8(s.reply_to(&ask("b", 1), &refuse, never)).unwrap();
+        assert!(r.starts_with("refused :"), "{r}");
+        assert_eq!(seen.0.lock().unwrap().len(), 2);
+    }
+}
