@@ -12,7 +12,6 @@ import dataclasses
 import json
 import os
 import sys
-import threading
 
 from . import faults as F
 from . import lifecycle
@@ -108,12 +107,10 @@ def main(argv: list[str] | None = None) -> None:
         lifecycle.serve_until_stopped(mock.shutdown, "mock-fetch")
     else:
         replay = ReplayBridge(a.log, keys, connect, zfile)
-        worker = threading.Thread(target=replay.run, daemon=True)
-        worker.start()
+        replay.start()
 
         def close_replay() -> None:
-            replay.stop.set()
-            worker.join(timeout=lifecycle.EXIT_WITHIN_S)
+            replay.shutdown()
             for line in replay.mismatches:
                 print(f"replay mismatch: {line}", flush=True)
 

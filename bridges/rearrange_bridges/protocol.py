@@ -3,10 +3,11 @@
 
 
 import json
-import re
 import types
 from collections.abc import Mapping
 from typing import Any, Literal, NotRequired, TypedDict, Union, get_args, get_origin, get_type_hints
+
+from .keys import Keys as Keys  # re-exported: generated from protocol/src/keys.rs
 
 #: The protocol major version (docs/PROTOCOL.md, "Version policy").
 VERSION = 2
@@ -643,48 +644,6 @@ def arm_problem(arm: ArmMotion) -> str | None:
 
 def encode(msg: Mapping[str, Any]) -> bytes:
     return json.dumps(msg, separators=(",", ":")).encode()
-
-
-_ID = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-class Keys:
-    """Every key expression, prefixed by the robot id (as ``protocol::keys::Keys``)."""
-
-    def __init__(self, robot: str):
-        if not _ID.match(robot):
-            raise ValueError(f"robot id {robot!r} must be ASCII letters, digits, - or _")
-        self.robot = robot
-
-    def _k(self, tail: str) -> str:
-        return f"rearrange/{self.robot}/{tail}"
-
-    plan_request = property(lambda s: s._k("planner/request"))
-    plan_updates = property(lambda s: s._k("planner/plans"))
-    plan_cancel = property(lambda s: s._k("planner/cancel"))
-    # Liveliness: followers subscribe or query these patterns; a session declares its token
-    # at ``token(pattern, session)`` (one key per session, as ``protocol::keys::Keys::token``).
-    planner_alive = property(lambda s: s._k("planner/alive/**"))
-    action_goal = property(lambda s: s._k("robot/action/goal"))
-    action_cancel = property(lambda s: s._k("robot/action/cancel"))
-    action_feedback = property(lambda s: s._k("robot/action/feedback"))
-    action_result = property(lambda s: s._k("robot/action/result"))
-    observe = property(lambda s: s._k("robot/observe"))
-    robot_status = property(lambda s: s._k("robot/status"))
-    robot_heartbeat = property(lambda s: s._k("robot/heartbeat"))
-    executor_heartbeat = property(lambda s: s._k("executor/heartbeat"))
-    robot_alive = property(lambda s: s._k("robot/alive/**"))
-    ground_truth = property(lambda s: s._k("sim/ground_truth"))
-    operator_command = property(lambda s: s._k("executor/command"))
-    status_view = property(lambda s: s._k("executor/view"))  # read-only: status only
-    status = property(lambda s: s._k("executor/status"))
-    events = property(lambda s: s._k("executor/events"))
-    executor_alive = property(lambda s: s._k("executor/alive/**"))
-
-    @staticmethod
-    def token(alive: str, session: Any) -> str:
-        """The key ``session`` declares its liveliness token on, under pattern ``alive``."""
-        return f"{alive.removesuffix('/**')}/{session.info.zid()}"
 
 
 def reliable_publisher(session: Any, key: str) -> Any:

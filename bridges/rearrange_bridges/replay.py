@@ -1,24 +1,24 @@
 """The replay bridge: answers the executor from a recorded executor event log.
 
 The log (JSON lines ``{"t", "dir", "key", "msg"}``, written by the executor) holds every
-goal it sent with the bridge's ack and result, and every observation it received. Replaying
-serves them back in order, with the new run's ``goal_id`` and ``request_id`` put in, so an
-executor that behaves the same issues the same command sequence; a replay test compares the
-two logs' commands.
+goal it sent with the bridge's result, and every observation it received. Replaying serves
+them back in order, with the new run's ``goal_id`` and ``request_id`` put in, so an executor
+that behaves the same issues the same command sequence; a replay test compares the two
+logs' commands. It is a :class:`~rearrange_bridges.robot_server.RobotServer` like every
+bridge: goal acceptance, cancel, status, heartbeat, dead-man and liveliness are the
+server's; only the robot is the recording (a goal ends at once with its recorded outcome,
+the robot where the recording had it). A goal the recording does not have is refused
+(``log exhausted``); one that differs from the recorded one is answered as recorded and
+listed in :attr:`ReplayBridge.mismatches`.
 """
 
 from __future__ import annotations
 
 import json
-import threading
-import time
 from pathlib import Path
 
-import zenoh
-
 from . import protocol as P
-
-JSON = zenoh.Encoding.APPLICATION_JSON
+from .robot_server import RobotServer, Scene
 
 
 def load(path: str | Path) -> tuple[list[tuple[dict, dict]], list[dict]]:
@@ -51,52 +51,42 @@ def commands(path: str | Path) -> list[dict]:
     ]
 
 
-class ReplayBridge:
+class ReplayBridge(RobotServer):
+    name = "replay-bridge"
+
     def __init__(self, log_path: str | Path, keys: P.Keys, connect: list[str] | None,
                  zenoh_file: str | None = None):
+        super().__init__(keys, connect, zenoh_file=zenoh_file)
         self.pairs, self.observations = load(log_path)
-        self.keys = keys
-        self.connect = connect
-        self.zenoh_file = zenoh_file
-        self.seq = 0
         self.mismatches: list[str] = []
-        self.stop = threading.Event()
+        self._pose: P.Pose = (self.observations[0]["robot"] if self.observations
+                              else {"x": 0.0, "y": 0.0, "yaw": 0.0})
+        self._holding: str | None = None
 
-    def run(self) -> None:
-        s = zenoh.open(P.zenoh_config(connect=self.connect, file=self.zenoh_file))
-        pub = P.reliable_publisher(s, self.keys.action_result)
-        qg = s.declare_queryable(self.keys.action_goal)
-        qo = s.declare_queryable(self.keys.observe)
-        token = s.liveliness().declare_token(P.Keys.token(self.keys.robot_alive, s))
-        pairs, obs = list(self.pairs), list(self.observations)
-        while not self.stop.is_set():
-            q = qg.try_recv()
-            if q is not None:
-                g = P.decode("action_goal", P.payload(q))
-                if not pairs:
-                    q.reply(q.key_expr, P.encode({"v": P.VERSION, "goal_id": g["goal_id"],
-                                                  "accepted": False, "reason": "log exhausted"}),
-                            encoding=JSON)
-                    q.drop()
-                    continue
-                rec, res = pairs.pop(0)
-                if rec["command"] != g["command"]:
-                    self.mismatches.append(f"{g['command']} != recorded {rec['command']}")
-                yes = {"v": P.VERSION, "goal_id": g["goal_id"], "accepted": True}
-                q.reply(q.key_expr, P.encode(yes), encoding=JSON)
-                q.drop()
-                self.seq += 1
-                pub.put(P.encode({**res, "goal_id": g["goal_id"], "seq": self.seq}))
-                continue
-            q = qo.try_recv()
-            if q is not None:
-                r = P.decode("observe_request", P.payload(q))
-                if obs:
-                    self.seq += 1
-                    m = {**obs.pop(0), "request_id": r["request_id"], "seq": self.seq}
-                    q.reply(q.key_expr, P.encode(m), encoding=JSON)
-                q.drop()
-                continue
-            time.sleep(0.002)
-        token.undeclare()
-        s.close()
+    def check_goal(self, g: P.ActionGoal) -> str | None:
+        with self.lock:
+            return None if self.pairs else "log exhausted"
+
+    def run(self, gid: int, cmd: dict) -> P.Outcome | None:
+        with self.lock:
+            rec, res = self.pairs.pop(0)
+            if rec["command"] != cmd:
+                self.mismatches.append(f"{cmd} != recorded {rec['command']}")
+            self._pose, self._holding = res["robot"], res.get("holding")
+        return res["outcome"]
+
+    def observation(self, ask: P.ObserveRequest) -> Scene | None:
+        with self.lock:
+            if not self.observations:
+                return None  # no reply: the executor times out, as with no camera
+            o = self.observations.pop(0)
+            self._pose, self._holding = o["robot"], o.get("holding")
+        return o["robot"], o["objects"], o.get("unseen")
+
+    def pose(self) -> P.Pose:
+        with self.lock:
+            return self._pose
+
+    def holding(self) -> str | None:
+        with self.lock:
+            return self._holding

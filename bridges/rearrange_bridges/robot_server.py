@@ -85,6 +85,9 @@ class RobotServer:
         self.executor_beat: float | None = None
         self.deadman_trips = 0
         self.goals: queue.Queue = queue.Queue()
+        #: This session's (queryable name, query), as zenoh's callbacks hand them over; None
+        #: ends its server. A queue per session, so a late server cannot take another's end.
+        self.queries: queue.Queue = queue.Queue()
         self.running_goal: int | None = None
         self.last_goal = 0
         self.cancel_goal: int | None = None
@@ -174,7 +177,11 @@ class RobotServer:
         for name, (key, handler) in self.extra_queryables().items():
             keys[name] = key
             self.handlers[name] = handler
-        self.queryables = {name: s.declare_queryable(key) for name, key in keys.items()}
+        # Each query is handed by zenoh's callback to the one serving thread, in arrival
+        # order: handlers may block (a look waits for the camera) without holding up zenoh.
+        self.queries = queue.Queue()
+        self.queryables = {name: s.declare_queryable(key, self._queue_for(name, self.queries))
+                           for name, key in keys.items()}
         # The dead-man's followers before the token: a bridge that is seen is watching.
         self.sub_executor = s.liveliness().declare_subscriber(
             self.keys.executor_alive, history=True, handler=self._on_executor_token)
@@ -183,7 +190,7 @@ class RobotServer:
         self._update_token()
         self.pub_heartbeat = s.declare_publisher(self.keys.robot_heartbeat, encoding=JSON)
         self.stop_server.clear()
-        self.server = threading.Thread(target=self._serve, daemon=True)
+        self.server = threading.Thread(target=self._serve, args=(self.queries,), daemon=True)
         self.server.start()
         self.beat = threading.Thread(target=self._beat, daemon=True)
         self.beat.start()
@@ -211,6 +218,7 @@ class RobotServer:
 
     def _close(self) -> None:
         self.stop_server.set()
+        self.queries.put(None)
         if self.server:
             self.server.join(timeout=5)
         if self.beat:
@@ -310,26 +318,22 @@ class RobotServer:
 
     # -- serving queries ---------------------------------------------------------------------
 
-    def _serve(self) -> None:
-        qs = self.queryables
-        while not self.stop_server.is_set():
-            idle = True
-            for name, q in qs.items():
-                try:
-                    query = q.try_recv()
-                except Exception:
-                    return
-                if query is None:
-                    continue
-                idle = False
-                try:
-                    self.handlers[name](query)
-                except Exception as e:  # a bad query must not kill the bridge
-                    self.log(f"{name} query failed: {e}")
-                finally:
-                    query.drop()
-            if idle:
-                time.sleep(0.002)
+    @staticmethod
+    def _queue_for(name: str, queries: queue.Queue) -> Callable[[Any], None]:
+        def on_query(query) -> None:
+            queries.put((name, query))
+        return on_query
+
+    def _serve(self, queries: queue.Queue) -> None:
+        """Answers the queries in arrival order; a blocking receive, ended by ``None``."""
+        while (item := queries.get()) is not None:
+            name, query = item
+            try:
+                self.handlers[name](query)
+            except Exception as e:  # a bad query must not kill the bridge
+                self.log(f"{name} query failed: {e}")
+            finally:
+                query.drop()
 
     def reply(self, query, msg: Mapping[str, Any]) -> None:
         query.reply(query.key_expr, P.encode(msg), encoding=JSON)

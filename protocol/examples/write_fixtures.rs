@@ -13,7 +13,13 @@ use rearrange_types::Pose2;
 use rearrange_types::{Action, Instance, Plan, Point, Robot, RobotModel, Stats, Table};
 use std::path::PathBuf;
 
+/// Where the generated Python keys go, from this crate's directory.
+const PYTHON_KEYS: &str = "../bridges/rearrange_bridges/keys.py";
+
 fn main() {
+    // The Python bridges' keys, generated from the one declaration.
+    let keys_py = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(PYTHON_KEYS);
+    std::fs::write(&keys_py, protocol::keys::python_keys()).unwrap();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/v{VERSION}"));
     // Stamps fixed, so the files do not change from one run to the next.
     let map = |stamp: f64| Header {

@@ -342,6 +342,40 @@ fn frames_are_checked_and_arm_motions_refuse_what_cannot_run() {
     assert!(bad.check().unwrap_err().contains("7 joint names"));
 }
 
+/// Both languages' keys come from one declaration: the Python bridges' `Keys` is the file
+/// `python_keys` generates, byte for byte (regenerate with the fixture writer).
+#[test]
+fn the_python_keys_are_the_declaration() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../bridges/rearrange_bridges/keys.py");
+    let have = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        have == protocol::keys::python_keys(),
+        "{} is not what protocol/src/keys.rs declares: run \
+         `cargo run -p protocol --example write_fixtures`",
+        path.display()
+    );
+    // The declaration names real message kinds: every query's request and reply, and every
+    // topic's message, is a type the codec round-trips in the fixtures above.
+    let names: Vec<&str> = protocol::keys::endpoints()
+        .iter()
+        .flat_map(|e| match e.carries {
+            protocol::keys::Carries::Query { request, reply } => vec![request, reply],
+            protocol::keys::Carries::Topic { message } => vec![message],
+            protocol::keys::Carries::Token => vec![],
+        })
+        .collect();
+    assert!(
+        names.contains(&"PlanRequest") && names.contains(&"GoalAck"),
+        "{names:?}"
+    );
+    assert!(
+        names
+            .iter()
+            .all(|n| n.chars().next().is_some_and(char::is_uppercase))
+    );
+}
+
 #[test]
 fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     let k = protocol::keys::Keys::new("fetch-1").unwrap();
