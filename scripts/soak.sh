@@ -6,6 +6,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build -q --workspace --bins
+# The binaries just built, wherever cargo put them.
+export REARRANGE_BIN_DIR="${REARRANGE_BIN_DIR:-${CARGO_TARGET_DIR:-$PWD/target}/debug}"
 bash scripts/setup-python.sh
 mkdir -p out
 cd tests/e2e
