@@ -106,6 +106,20 @@ pub fn ask<T: DeserializeOwned>(
     error.map_or(Ok(None), |e| Err(QueryError::Failed(e)))
 }
 
+/// Asks the typed key `q` with `req` ([`ask`]): the request and the reply are the ones the
+/// key is declared with (`protocol::keys`), so asking a key with the wrong message does
+/// not compile. `what` names the reply in errors.
+pub fn call<Req: serde::Serialize, Rep: DeserializeOwned>(
+    session: &Session,
+    q: &crate::keys::Query<Req, Rep>,
+    what: &'static str,
+    req: &Req,
+    timeout: Duration,
+    tap: Option<&dyn Tap>,
+) -> Result<Option<Rep>, QueryError> {
+    ask(session, q.key(), what, crate::encode(req), timeout, tap)
+}
+
 /// A reply that names the request it answers.
 pub trait Answers {
     fn answers(&self) -> &str;

@@ -400,6 +400,22 @@ fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     assert!(protocol::keys::Keys::new("a/b").is_err());
     assert!(protocol::keys::Keys::new("").is_err());
     assert!(protocol::keys::Keys::new("x*").is_err());
+    // The typed endpoints are the same keys, carrying what the declaration says.
+    let typed = k.typed();
+    assert_eq!(typed.plan_request().key(), k.plan_request());
+    assert_eq!(typed.plan_request().reply_name(), "PlanReply");
+    assert_eq!(typed.status_view().key(), k.status_view());
+    assert_eq!(typed.status().key(), k.status());
+    assert_eq!(typed.robot_alive().key(), k.robot_alive());
+    let declared: Vec<String> = protocol::keys::endpoints()
+        .iter()
+        .map(|e| format!("rearrange/fetch-1/{}", e.tail))
+        .collect();
+    assert_eq!(
+        declared,
+        k.all(),
+        "the table and the methods are one declaration"
+    );
 }
 
 #[test]

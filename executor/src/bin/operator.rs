@@ -28,10 +28,10 @@ use executor::zenoh_io::heartbeat::LastBeat;
 use executor::zenoh_io::presence::Presence;
 use protocol::keys::Keys;
 use protocol::operator::ObjectGoal;
-use protocol::operator::{Event, OpCommand, OperatorCommand, OperatorReply, State, Status, Task};
+use protocol::operator::{Event, OpCommand, OperatorCommand, State, Status, Task};
 use protocol::query::{QueryError, answering};
 use protocol::session::{DEFAULT_ENDPOINT, ZenohConfig};
-use protocol::{Header, VERSION, decode, encode};
+use protocol::{Header, VERSION, decode};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -171,19 +171,15 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             command,
         };
         // `status` reads through the read-only key, which viewers may query too.
-        let key = match cmd.command {
-            OpCommand::Status => keys.status_view(),
-            _ => keys.operator_command(),
+        let typed = keys.typed();
+        let door = match cmd.command {
+            OpCommand::Status => typed.status_view(),
+            _ => typed.operator_command(),
         };
-        let asked = protocol::query::ask::<OperatorReply>(
-            &session,
-            &key,
-            "operator reply",
-            encode(&cmd),
-            ANSWER_WITHIN,
-            None,
-        )
-        .and_then(|r| answering(r, "operator reply", &cmd.command_id));
+        let key = door.key().to_string();
+        let asked =
+            protocol::query::call(&session, &door, "operator reply", &cmd, ANSWER_WITHIN, None)
+                .and_then(|r| answering(r, "operator reply", &cmd.command_id));
         let r = match asked {
             Ok(Some(r)) => r,
             // No sample (an error reply, such as zenoh's own timeout, is not an answer).

@@ -25,15 +25,15 @@ pub use protocol::session::{open, zenoh_config};
 
 pub(crate) use protocol::query::{QueryError, answering};
 
-/// Sends a query and decodes the first good reply, through the wire log
-/// ([`protocol::query::ask`]); `Ok(None)` when nobody answered.
-pub(crate) fn query<T: serde::de::DeserializeOwned>(
+/// Asks the typed key `q` with `req` through the wire log ([`protocol::query::call`]);
+/// `Ok(None)` when nobody answered.
+pub(crate) fn query<Req: serde::Serialize, Rep: serde::de::DeserializeOwned>(
     session: &Session,
     log: &WireLog,
-    key: &str,
+    q: &protocol::keys::Query<Req, Rep>,
     what: &'static str,
-    payload: Vec<u8>,
+    req: &Req,
     timeout: Duration,
-) -> Result<Option<T>, QueryError> {
-    protocol::query::ask(session, key, what, payload, timeout, Some(log))
+) -> Result<Option<Rep>, QueryError> {
+    protocol::query::call(session, q, what, req, timeout, Some(log))
 }

@@ -4,7 +4,6 @@ use super::{QueryError, answering, query};
 use crate::capabilities::{PlanRequest, PlanService, PlanServiceError};
 use crate::config::Config;
 use crate::wirelog::WireLog;
-use protocol::encode;
 use protocol::keys::Keys;
 use protocol::planning::{PlanReply, PlanResult};
 use std::sync::Arc;
@@ -37,9 +36,9 @@ impl PlanService for ZenohPlanner {
         let reply: Option<PlanReply> = query(
             &self.session,
             &self.log,
-            &self.keys.plan_request(),
+            &self.keys.typed().plan_request(),
             "plan reply",
-            encode(req),
+            req,
             timeout,
         )
         .and_then(|r| answering(r, "plan reply", &req.request_id))

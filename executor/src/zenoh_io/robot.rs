@@ -25,7 +25,6 @@ use protocol::robot::{
 };
 use protocol::{
     CANCEL_RESULT_WITHIN_S, Header, MAP_FRAME, Pose2, SeqFilter, SeqVerdict, VERSION, decode,
-    encode,
 };
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -67,7 +66,7 @@ pub struct ZenohRobot {
 #[derive(Clone, Debug)]
 pub struct CancelHandle {
     session: Session,
-    key: String,
+    key: protocol::keys::Query<CancelRequest, protocol::robot::CancelAck>,
     log: Arc<WireLog>,
     in_flight: Arc<std::sync::Mutex<Option<u64>>>,
 }
@@ -84,15 +83,15 @@ impl CancelHandle {
     /// The one way a cancel is sent (and logged): for `goal_id`, waiting at most `timeout`
     /// for the ack, which the cancel rule makes advisory (the terminal result decides).
     fn cancel_goal(&self, goal_id: u64, timeout: Duration) {
-        let _ = query::<protocol::robot::CancelAck>(
+        let _ = query(
             &self.session,
             &self.log,
             &self.key,
             "cancel ack",
-            encode(&CancelRequest {
+            &CancelRequest {
                 v: VERSION,
                 goal_id,
-            }),
+            },
             timeout,
         );
     }
@@ -143,7 +142,7 @@ impl ZenohRobot {
     pub fn cancel_handle(&self) -> CancelHandle {
         CancelHandle {
             session: self.session.clone(),
-            key: self.keys.action_cancel(),
+            key: self.keys.typed().action_cancel(),
             log: self.log.clone(),
             in_flight: self.in_flight.clone(),
         }
@@ -220,9 +219,9 @@ impl ZenohRobot {
         let ack: Option<GoalAck> = query(
             &self.session,
             &self.log,
-            &self.keys.action_goal(),
+            &self.keys.typed().action_goal(),
             "goal ack",
-            encode(&goal),
+            &goal,
             self.accept,
         )
         .map_err(|e| refused(e, RobotError::Rejected))?;
@@ -607,13 +606,13 @@ impl Observe for ZenohRobot {
         let o: Option<Observation> = query(
             &self.session,
             &self.log,
-            &self.keys.observe(),
+            &self.keys.typed().observe(),
             "observation",
-            encode(&ObserveRequest {
+            &ObserveRequest {
                 look_at: look.look_at.clone(),
                 expect: look.expect.clone(),
                 ..ObserveRequest::new(request_id.clone())
-            }),
+            },
             self.observe_timeout,
         )
         .and_then(|r| answering(r, "observation", &request_id))
@@ -639,12 +638,12 @@ impl ZenohRobot {
         let s: Option<RobotStatus> = query(
             &self.session,
             &self.log,
-            &self.keys.robot_status(),
+            &self.keys.typed().robot_status(),
             "robot status",
-            encode(&RobotStatusRequest {
+            &RobotStatusRequest {
                 v: VERSION,
                 request_id: request_id.clone(),
-            }),
+            },
             self.accept,
         )
         .and_then(|r| answering(r, "robot status", &request_id))
