@@ -78,7 +78,7 @@ stage setup-python bash scripts/setup-python.sh
 stage setup-ros bash scripts/setup-ros.sh
 stage fmt cargo fmt --all -- --check
 stage ruff .venv/bin/ruff check --config bridges/pyproject.toml bridges tests scripts
-stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange_bridges
+stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange_bridges scripts/gen-python-messages.py
 # The end-to-end suites run the debug binaries that cargo builds for the integration tests
 # (CARGO_BIN_EXE_*, uplifted to target/debug/). A separate `cargo build --bins` would build
 # every dependency again, without the dev-dependencies' features, for nothing; instead the

@@ -106,7 +106,7 @@ class MockFetch(RobotServer):
 
     # -- the robot, for the server ------------------------------------------------------------
 
-    def pose(self) -> P.Pose:
+    def pose(self) -> P.Pose2:
         r = self.world.robot
         return {"x": r["x"], "y": r["y"], "yaw": r["yaw"]}
 

@@ -59,7 +59,7 @@ class ReplayBridge(RobotServer):
         super().__init__(keys, connect, zenoh_file=zenoh_file)
         self.pairs, self.observations = load(log_path)
         self.mismatches: list[str] = []
-        self._pose: P.Pose = (self.observations[0]["robot"] if self.observations
+        self._pose: P.Pose2 = (self.observations[0]["robot"] if self.observations
                               else {"x": 0.0, "y": 0.0, "yaw": 0.0})
         self._holding: str | None = None
 
@@ -83,7 +83,7 @@ class ReplayBridge(RobotServer):
             self._pose, self._holding = o["robot"], o.get("holding")
         return o["robot"], o["objects"], o.get("unseen")
 
-    def pose(self) -> P.Pose:
+    def pose(self) -> P.Pose2:
         with self.lock:
             return self._pose
 

@@ -42,11 +42,11 @@ JSON = zenoh.Encoding.APPLICATION_JSON
 POLL_S = 0.02
 
 
-def failed(reason: P.Failure, message: str) -> P.Failed:
+def failed(reason: P.Failure, message: str) -> P.FailedOutcome:
     return {"status": "failed", "reason": reason, "message": message}
 
 
-def hand_refuses(cmd: dict, holding: str | None) -> P.Failed | None:
+def hand_refuses(cmd: dict, holding: str | None) -> P.FailedOutcome | None:
     """The protocol's precondition on the gripper, the same for every robot: a pick needs
     an empty hand (else ``bad_command``), a place the very object it names
     (else ``nothing_held``). None when the command may go ahead."""
@@ -59,7 +59,7 @@ def hand_refuses(cmd: dict, holding: str | None) -> P.Failed | None:
 
 #: What one look answers: the robot pose, the objects seen, and why each expected object was
 #: not seen (None: not modelled).
-Scene = tuple[P.Pose, list[P.ObservedObject], list[P.Unseen] | None]
+Scene = tuple[P.Pose2, list[P.ObservedObject], list[P.Unseen] | None]
 
 
 class RobotServer:
@@ -92,7 +92,7 @@ class RobotServer:
         self.last_goal = 0
         self.cancel_goal: int | None = None
         self.deadline: float = float("inf")  # monotonic time the running goal must end by
-        self.running_task: tuple[str, P.CommandKind] | None = None  # (task id, kind)
+        self.running_task: tuple[str, str] | None = None  # (task id, kind)
         self.last_result: P.ActionResult | None = None
         self.seq = 0
         self.session: zenoh.Session | None = None
@@ -116,14 +116,14 @@ class RobotServer:
         None to leave the query unanswered."""
         raise NotImplementedError
 
-    def pose(self) -> P.Pose:
+    def pose(self) -> P.Pose2:
         raise NotImplementedError
 
     def clock_offset(self) -> float | None:
         """The robot's clock minus this computer's (s), if the bridge measures it."""
         return None
 
-    def settled_pose(self) -> P.Pose:
+    def settled_pose(self) -> P.Pose2:
         """The pose a result reports, where the robot is once the goal has ended (the
         executor solves the next grasp from it); may wait briefly, never under the lock."""
         return self.pose()

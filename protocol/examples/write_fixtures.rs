@@ -3,6 +3,10 @@
 //! and checked by the Rust and Python tests). Older versions' directories are kept as they
 //! were written, for the tests that refuse them.
 //!
+//! It also writes the two files generated from the Rust declarations: the Python keys and the
+//! messages' JSON Schema (`protocol/schema/messages.json`; then run
+//! `python3 scripts/gen-python-messages.py` for the Python message types).
+//!
 //! `cargo run -p protocol --example write_fixtures`
 
 use protocol::operator::*;
@@ -15,11 +19,16 @@ use std::path::PathBuf;
 
 /// Where the generated Python keys go, from this crate's directory.
 const PYTHON_KEYS: &str = "../bridges/rearrange_bridges/keys.py";
+/// Where the messages' JSON Schema goes, from this crate's directory.
+const SCHEMA: &str = "schema/messages.json";
 
 fn main() {
     // The Python bridges' keys, generated from the one declaration.
     let keys_py = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(PYTHON_KEYS);
     std::fs::write(&keys_py, protocol::keys::python_keys()).unwrap();
+    let schema = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(SCHEMA);
+    std::fs::create_dir_all(schema.parent().unwrap()).unwrap();
+    std::fs::write(&schema, protocol::schema::document_text()).unwrap();
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/v{VERSION}"));
     // Stamps fixed, so the files do not change from one run to the next.
     let map = |stamp: f64| Header {

@@ -171,6 +171,20 @@ macro_rules! endpoints {
             )*
         }
 
+        /// The JSON Schema of every message type a key carries, by type name, in
+        /// declaration order (repeats included; [`crate::schema`] keeps the first).
+        #[cfg(feature = "schema")]
+        pub(crate) fn message_schemas(
+            g: &mut schemars::SchemaGenerator,
+        ) -> Vec<(String, schemars::Schema)> {
+            vec![$( $( $(
+                (
+                    <$t as schemars::JsonSchema>::schema_name().into_owned(),
+                    g.subschema_for::<$t>(),
+                ),
+            )* )? )*]
+        }
+
         /// Every key as declared, in declaration order.
         pub fn endpoints() -> Vec<Endpoint> {
             vec![$(Endpoint {

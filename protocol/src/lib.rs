@@ -20,6 +20,8 @@ pub mod planning;
 #[cfg(feature = "session")]
 pub mod query;
 pub mod robot;
+#[cfg(feature = "schema")]
+pub mod schema;
 #[cfg(feature = "session")]
 pub mod session;
 
@@ -44,6 +46,7 @@ pub const CANCEL_RESULT_WITHIN_S: f64 = 2.0;
 
 /// Where the poses and positions of a message are, and when they were true.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Header {
     /// [`MAP_FRAME`] or [`TABLE_FRAME`].
@@ -111,6 +114,7 @@ pub const HEARTBEAT_PERIOD_S: f64 = 0.2;
 
 /// Publication on `executor/heartbeat` and `robot/heartbeat`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Heartbeat {
     pub v: u32,

@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 
 /// Query payload on `executor/command`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OperatorCommand {
     pub v: u32,
@@ -18,6 +19,7 @@ pub struct OperatorCommand {
 
 /// What the operator asks.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum OpCommand {
     /// Start a task (refused while another runs).
@@ -56,6 +58,7 @@ impl OpCommand {
 /// A rearrangement task: where named objects must end up, in the world frame. Objects on
 /// the table that the task does not name stay where they are.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Task {
     pub task_id: String,
@@ -65,6 +68,7 @@ pub struct Task {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ObjectGoal {
     pub name: String,
@@ -73,6 +77,7 @@ pub struct ObjectGoal {
 
 /// Reply to an `OperatorCommand`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct OperatorReply {
     pub v: u32,
@@ -85,6 +90,7 @@ pub struct OperatorReply {
 
 /// Executor state.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum State {
     Idle,
@@ -112,6 +118,7 @@ impl State {
 
 /// Publication on `executor/status` (and in every `OperatorReply`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Status {
     pub v: u32,
@@ -144,6 +151,7 @@ pub struct Status {
 
 /// The bridge's latest feedback on the goal in flight.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GoalProgress {
     pub goal_id: u64,
@@ -159,6 +167,7 @@ pub struct GoalProgress {
 
 /// Counts and measures of the task so far.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Metrics {
     /// Seconds since the task started.
@@ -199,6 +208,7 @@ impl Status {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CurrentAction {
     pub plan_id: u64,
@@ -209,6 +219,7 @@ pub struct CurrentAction {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct NotAtGoal {
     pub name: String,
@@ -219,6 +230,7 @@ pub struct NotAtGoal {
 
 /// Publication on `executor/events`: one per step start and end.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Event {
     pub v: u32,
@@ -242,6 +254,7 @@ pub struct Event {
 
 /// Typed facts of an [`Event`] beside its human text.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct EventData {
     /// The robot goal the event is about.
@@ -271,6 +284,7 @@ impl EventData {
 
 /// The step an event is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum EventStep {
     Task,
@@ -315,6 +329,7 @@ impl std::fmt::Display for EventStep {
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "phase", rename_all = "snake_case", deny_unknown_fields)]
 pub enum EventPhase {
     Started,

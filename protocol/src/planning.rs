@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 
 /// Query payload on `planner/request` (executor -> planner service).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanRequest {
     pub v: u32,
@@ -34,6 +35,7 @@ pub struct PlanRequest {
 
 /// Query payload on `planner/cancel`: stop planning request `request_id`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanCancel {
     pub v: u32,
@@ -44,6 +46,7 @@ pub struct PlanCancel {
 /// (already answered, or never seen). A cancelled request is still answered on
 /// `planner/request`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanCancelAck {
     pub v: u32,
@@ -53,6 +56,7 @@ pub struct PlanCancelAck {
 
 /// Why the planner service produced no plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum PlanErrorKind {
     /// The request itself did not decode (malformed JSON, wrong version, bad fields).
@@ -85,6 +89,7 @@ impl PlanErrorKind {
 
 /// Reply payload on `planner/request`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanReply {
     pub v: u32,
@@ -97,6 +102,7 @@ pub struct PlanReply {
 
 /// A plan or a typed error.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "status", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PlanResult {
     Solved {
@@ -110,6 +116,7 @@ pub enum PlanResult {
 
 /// Publication on `planner/plans`: each anytime improvement and each final plan.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PlanUpdate {
     pub v: u32,

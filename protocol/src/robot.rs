@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 /// Query payload on `robot/action/goal` (executor -> bridge).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ActionGoal {
     pub v: u32,
@@ -34,6 +35,7 @@ pub struct ActionGoal {
 
 /// What the robot is asked to do.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Command {
     /// Drive the base to `pose` (the bridge's navigation goes around the table).
@@ -62,6 +64,7 @@ pub enum Command {
 /// `retreat` (the lift or retreat, ending back above). Each waypoint is a joint vector in
 /// `joints` order (torso first, then the seven arm joints); no phase is empty.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ArmMotion {
     /// The URDF joint names, in waypoint order.
@@ -75,6 +78,7 @@ pub struct ArmMotion {
 /// A gripper command, as `control_msgs/GripperCommand`: the finger gap to reach (m) and
 /// the most force to use getting there (N).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GripperGoal {
     pub position: f64,
@@ -123,6 +127,7 @@ impl Command {
 
 /// Reply to an `ActionGoal`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GoalAck {
     pub v: u32,
@@ -134,6 +139,7 @@ pub struct GoalAck {
 
 /// Query payload on `robot/action/cancel`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CancelRequest {
     pub v: u32,
@@ -142,6 +148,7 @@ pub struct CancelRequest {
 
 /// Reply to a `CancelRequest`; `cancelled` is false when the goal was not running.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct CancelAck {
     pub v: u32,
@@ -151,6 +158,7 @@ pub struct CancelAck {
 
 /// Publication on `robot/action/feedback` while a goal runs.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ActionFeedback {
     pub v: u32,
@@ -167,6 +175,7 @@ pub struct ActionFeedback {
 
 /// Publication on `robot/action/result`: the end of a goal.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ActionResult {
     pub v: u32,
@@ -183,6 +192,7 @@ pub struct ActionResult {
 
 /// How a goal ended.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(tag = "status", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Outcome {
     Succeeded,
@@ -295,8 +305,27 @@ impl<'de> Deserialize<'de> for Failure {
     }
 }
 
+/// On the wire a string: one of the known names, or any other (kept as
+/// [`Failure::Unknown`]). The schema says both, so a generated receiver also keeps an unknown
+/// reason, and a generated sender can be held to the known ones.
+#[cfg(feature = "schema")]
+impl schemars::JsonSchema for Failure {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Failure".into()
+    }
+
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let known: Vec<&str> = Self::KNOWN.iter().map(Failure::name).collect();
+        schemars::json_schema!({
+            "description": "Why a goal failed: a known reason, or one this build does not know (kept as sent).",
+            "anyOf": [{ "enum": known }, { "type": "string" }],
+        })
+    }
+}
+
 /// Query payload on `robot/status` (anyone -> bridge).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RobotStatusRequest {
     pub v: u32,
@@ -306,6 +335,7 @@ pub struct RobotStatusRequest {
 /// Reply on `robot/status`: what the bridge is doing. A restarted executor finds an orphaned
 /// goal here, and a result whose publication it missed (`last_result`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct RobotStatus {
     pub v: u32,
@@ -327,6 +357,7 @@ pub struct RobotStatus {
 
 /// A goal the bridge is running.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GoalInFlight {
     pub goal_id: u64,
@@ -337,6 +368,7 @@ pub struct GoalInFlight {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum GoalState {
     Running,
@@ -346,6 +378,7 @@ pub enum GoalState {
 
 /// Query payload on `robot/observe`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ObserveRequest {
     pub v: u32,
@@ -374,6 +407,7 @@ impl ObserveRequest {
 
 /// Why an expected object is not in an observation (a bridge that models its camera).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum UnseenWhy {
     /// Where it was expected was outside every image's field of view or range.
@@ -386,6 +420,7 @@ pub enum UnseenWhy {
 
 /// An expected object an observation does not list, and why.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Unseen {
     pub name: String,
@@ -394,6 +429,7 @@ pub struct Unseen {
 
 /// Reply on `robot/observe`: what perception sees now.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Observation {
     pub v: u32,
@@ -414,6 +450,7 @@ pub struct Observation {
 
 /// One object seen on the table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct ObservedObject {
     pub name: String,
@@ -422,6 +459,7 @@ pub struct ObservedObject {
 
 /// Query payload on `sim/ground_truth` (mock bridges only).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GroundTruthRequest {
     pub v: u32,
@@ -429,6 +467,7 @@ pub struct GroundTruthRequest {
 
 /// The simulator's true state (tests only).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct GroundTruth {
     pub v: u32,

@@ -376,6 +376,33 @@ fn the_python_keys_are_the_declaration() {
     );
 }
 
+/// The Python message types are generated from the messages' JSON Schema, which is the Rust
+/// types' own: the checked-in schema is what the types export, byte for byte (regenerate with
+/// the fixture writer, then `python3 scripts/gen-python-messages.py`; the bridges' tests
+/// check `messages.py` against the schema).
+#[test]
+fn the_checked_in_schema_is_the_rust_types() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("schema/messages.json");
+    let have = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(
+        have == protocol::schema::document_text(),
+        "{} is not what the Rust types export: run \
+         `cargo run -p protocol --example write_fixtures`",
+        path.display()
+    );
+    // The kinds are named as the codec and the Python `decode` name them.
+    let doc = protocol::schema::document();
+    for kind in [
+        "action_goal",
+        "plan_request",
+        "operator_command",
+        "status",
+        "event",
+    ] {
+        assert!(doc["kinds"].get(kind).is_some(), "{kind}");
+    }
+}
+
 #[test]
 fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     let k = protocol::keys::Keys::new("fetch-1").unwrap();

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// How the robot moves, which decides the travel cost.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum RobotModel {
     /// A fixed arm: travel is the end effector's Euclidean path.
@@ -39,6 +40,7 @@ impl std::fmt::Display for RobotModel {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Robot {
     pub model: RobotModel,
     /// Where the end effector (stationary) or the base's reference point (mobile) starts.
@@ -52,6 +54,7 @@ fn default_mc() -> f64 {
 /// The instance file as it is on disk. Extra fields are allowed (and ignored) so files can
 /// carry provenance such as a generator seed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Instance {
     pub table: Table,
     pub radius: f64,

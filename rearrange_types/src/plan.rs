@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 /// executor then drives there instead of to its own approach pose. The planners here leave
 /// both out (their cost models place the base by the closest-edge rule).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Action {
     pub object: usize,
@@ -58,6 +59,7 @@ pub type Stats = BTreeMap<String, serde_json::Value>;
 
 /// A plan as written to disk.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Plan {
     pub algorithm: String,
     /// Eq. A.1 under the problem's cost model.

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 /// A point (or disk centre) on the table, in planner units (the table's own units).
 #[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(from = "[f64; 2]", into = "[f64; 2]")]
 pub struct Point {
     pub x: f64,

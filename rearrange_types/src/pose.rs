@@ -5,6 +5,7 @@ use std::f64::consts::PI;
 
 /// A base pose on the floor: position (m) and heading (rad) in the world frame.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct Pose2 {
     pub x: f64,
@@ -48,6 +49,7 @@ pub fn wrap_angle(a: f64) -> f64 {
 /// headings closer than `yaw` (rad), the headings compared modulo 2 pi (so -pi and pi are
 /// the same heading).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(deny_unknown_fields)]
 pub struct PoseTolerance {
     pub position: f64,

@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 /// A rectangular table `[0, width] x [0, height]` (in whatever unit its user works in).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct Table {
     pub width: f64,
     pub height: f64,
@@ -23,6 +24,7 @@ pub struct Table {
 
 /// The four table edges, in the rule's tie order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Edge {
     Bottom,
@@ -48,6 +50,7 @@ impl Edge {
 
 /// Where a point meets the table's boundary under the closest-edge rule.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
 pub struct EdgePoint {
     pub edge: Edge,
     /// The point on that edge.

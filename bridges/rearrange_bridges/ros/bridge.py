@@ -150,7 +150,7 @@ class RosFetch(RobotServer):
         # ROS time this bridge started at: a goal of its node name stamped before is not its.
         self.started_at = rospy.Time.now().to_sec()
         self.master = master.proxy(rosgraph.get_master_uri())
-        self.last_pose: P.Pose = {"x": 0.0, "y": 0.0, "yaw": 0.0}
+        self.last_pose: P.Pose2 = {"x": 0.0, "y": 0.0, "yaw": 0.0}
         rospy.Subscriber(cfg.topics.joint_states, JointState, self._on_joints, queue_size=10)
         rospy.Subscriber(cfg.topics.robot_state, rospy.AnyMsg, self._on_robot_state,
                          queue_size=10)
@@ -324,11 +324,11 @@ class RosFetch(RobotServer):
     def holding(self) -> str | None:
         return self.held
 
-    def pose(self) -> P.Pose:
+    def pose(self) -> P.Pose2:
         """The latest base pose TF has (feedback), or the last one known."""
         return self._base_pose(rospy.Time(0), None)
 
-    def settled_pose(self) -> P.Pose:
+    def settled_pose(self) -> P.Pose2:
         # As of a moment after the goal ended, on the robot's clock (the stamp of the second
         # joint state since): the latest transform just after a move may still be the old
         # pose, the executor solves the next grasp from the pose a result reports, and this
@@ -336,7 +336,7 @@ class RosFetch(RobotServer):
         at = self._fresh_joints(time.monotonic())
         return self._base_pose(at if at is not None else rospy.Time(0), rospy.Duration(0.5))
 
-    def _base_pose(self, at: Any, wait: Any) -> P.Pose:
+    def _base_pose(self, at: Any, wait: Any) -> P.Pose2:
         try:
             if wait is None:
                 t = self.tf.lookup_transform(self.cfg.frames.map, self.cfg.frames.base, at)
@@ -836,6 +836,6 @@ def _matrix(t: Any) -> Mat:
     return from_quaternion((tr.x, tr.y, tr.z), (q.x, q.y, q.z, q.w))
 
 
-def _pose2(t: Any) -> P.Pose:
+def _pose2(t: Any) -> P.Pose2:
     tr, q = t.transform.translation, t.transform.rotation
     return {"x": tr.x, "y": tr.y, "yaw": yaw_of(q)}
