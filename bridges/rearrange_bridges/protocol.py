@@ -189,7 +189,7 @@ def encode(msg: Mapping[str, Any]) -> bytes:
 
 def reliable_publisher(session: Any, key: str) -> Any:
     """A publisher for messages that must not be lost (robot results): blocking congestion
-    control, marked reliable, like ``protocol::session::reliable_publisher``. Progress
+    control, marked reliable, like ``protocol::pubsub::Delivery::Reliable``. Progress
     (feedback) keeps zenoh's drop-on-congestion default."""
     import zenoh
 

@@ -73,8 +73,8 @@ fn run(cli: Cli) -> Result<(), String> {
     let _server = serve_operator(&session, &keys, log.clone(), gate.clone())?;
     // Our heartbeat runs on its own thread, so it stops only when the process does.
     let _heartbeat =
-        zenoh_io::heartbeat::Beat::start(&session, keys.executor_heartbeat(), "executor")?;
-    let _token = protocol::session::declare_alive(&session, &keys.executor_alive())?;
+        zenoh_io::heartbeat::Beat::start(&session, &keys.typed().executor_heartbeat(), "executor")?;
+    let _token = protocol::session::declare_alive(&session, &keys.typed().executor_alive())?;
     let listening = protocol::session::locators(&session);
     eprintln!(
         "executor: ready as {} listening on {listening:?}",

@@ -28,7 +28,7 @@ fn a_new_token_before_the_old_ones_delete_keeps_the_peer_up_and_counts_once() {
     let keys = protocol::keys::Keys::new("presence-test").unwrap();
     let key = keys.robot_alive();
     let watcher = client();
-    let (p, _sub) = Presence::follow(&watcher, &key).unwrap();
+    let (p, _sub) = Presence::follow(&watcher, &keys.typed().robot_alive()).unwrap();
     assert!(!p.is_up());
 
     let old = client();

@@ -121,6 +121,9 @@ enum Cmd {
         /// A standard zenoh JSON5 config file (TLS, authentication, ...) under the endpoints.
         #[arg(long)]
         zenoh_config: Option<String>,
+        /// Requests planned at once, each on its own thread (default: one per core).
+        #[arg(long)]
+        workers: Option<usize>,
     },
     /// Build an instance from two published TRLB arrangement files.
     ImportTrlb {
@@ -326,8 +329,15 @@ fn run(cli: Cli) -> Result<(), Failure> {
             connect,
             listen,
             zenoh_config,
-        } => planner_service::serve(&robot_id, &connect, &listen, zenoh_config.as_deref())
-            .map_err(invalid),
+            workers,
+        } => planner_service::serve(
+            &robot_id,
+            &connect,
+            &listen,
+            zenoh_config.as_deref(),
+            workers.unwrap_or_else(planner_service::default_workers),
+        )
+        .map_err(invalid),
         Cmd::ImportTrlb {
             start,
             goal,

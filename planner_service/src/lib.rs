@@ -7,13 +7,16 @@
 //! * [`error_kind`]: the one mapping from the planner library's refusals to wire kinds.
 //! * [`serve`]: a queryable on `rearrange/<robot>/planner/request` answers each request;
 //!   every improvement and the final plan are also published on `planner/plans`; a
-//!   liveliness token on `planner/alive` says the service is up. Requests are served one at
-//!   a time in arrival order, by the one query server (`protocol::query::QueryServer`): a
+//!   liveliness token on `planner/alive` says the service is up. Requests are admitted in
+//!   arrival order by the one query server (`protocol::query::QueryServer`) and planned on
+//!   its pool, `workers` at once (one per core by default; more wait in arrival order): a
 //!   request that is too large or does not decode gets a `bad_request` error and the service
 //!   keeps serving; a repeated `request_id` gets its first answer again without planning
-//!   twice (the last `ReplyCache::CAPACITY` answers are kept). A queryable on
-//!   `planner/cancel` stops the request being planned: it is answered at once with its best
-//!   plan so far, or `cancelled`.
+//!   twice (the last `ReplyCache::CAPACITY` answers are kept), and one that comes while its
+//!   first is being planned waits for that answer instead of starting a second search. A
+//!   queryable on `planner/cancel` stops the request it names: a running one is answered at
+//!   once with its best plan so far, or `cancelled`; one still waiting for a worker starts
+//!   cancelled (the ack says `cancelled: false`, as it was not running).
 //!
 //! A warm start (a plan the request carries) is checked with the planner's validator
 //! against the request's problem: when valid, the answer is never costlier than it (the
@@ -178,8 +181,59 @@ pub fn answer(
     }
 }
 
-/// The request being planned, with its cancel flag.
-type InFlight = Arc<Mutex<Option<(String, Arc<AtomicBool>)>>>;
+/// The requests being planned, by id, with their cancel flags; and the ids cancelled before
+/// they started (a request queued behind busy workers), so they start cancelled.
+#[derive(Debug, Default)]
+struct InFlight {
+    running: std::collections::HashMap<String, Arc<AtomicBool>>,
+    cancelled_early: std::collections::VecDeque<String>,
+}
+
+impl InFlight {
+    /// How many early cancels are remembered (a cancel for an id never sent costs nothing).
+    const EARLY: usize = 64;
+
+    /// The cancel flag of a request starting now.
+    fn start(&mut self, id: &str) -> Arc<AtomicBool> {
+        let early = self.cancelled_early.iter().position(|x| x == id);
+        let flag = Arc::new(AtomicBool::new(early.is_some()));
+        if let Some(i) = early {
+            self.cancelled_early.remove(i);
+        }
+        self.running.insert(id.to_string(), flag.clone());
+        flag
+    }
+
+    fn end(&mut self, id: &str) {
+        self.running.remove(id);
+    }
+
+    /// Cancels `id`: true when it is being planned now.
+    fn cancel(&mut self, id: &str) -> bool {
+        match self.running.get(id) {
+            Some(flag) => {
+                flag.store(true, Ordering::Relaxed);
+                true
+            }
+            None => {
+                self.cancelled_early.push_back(id.to_string());
+                if self.cancelled_early.len() > Self::EARLY {
+                    self.cancelled_early.pop_front();
+                }
+                false
+            }
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// How many requests a service plans at once by default: one per core.
+pub fn default_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
 
 /// Serves plan requests until the session ends (module docs).
 /// `zenoh_file` is a standard zenoh JSON5 file under the endpoints given (the precedence of
@@ -189,7 +243,11 @@ pub fn serve(
     connect: &[String],
     listen: &[String],
     zenoh_file: Option<&str>,
+    workers: usize,
 ) -> Result<(), String> {
+    if workers == 0 {
+        return Err("--workers must be at least 1".into());
+    }
     let keys = Keys::new(robot_id).map_err(|e| e.to_string())?;
     // Defaults: a client of the executor's router; with --listen and no --connect, a peer.
     let defaults = if connect.is_empty() && !listen.is_empty() {
@@ -208,18 +266,18 @@ pub fn serve(
     };
     let session = protocol::session::open_config(protocol::session::layered(&defaults, &named)?)?;
     let err = |e: zenoh::Error| e.to_string();
-    let updates = session
-        .declare_publisher(keys.plan_updates())
-        .encoding(Encoding::APPLICATION_JSON)
-        .wait()
-        .map_err(err)?;
+    // Anytime improvements: a newer one replaces one dropped on congestion.
+    let updates = protocol::pubsub::publisher(
+        &session,
+        &keys.typed().plan_updates(),
+        protocol::pubsub::Delivery::Latest,
+    )?;
     let queries = session
         .declare_queryable(keys.plan_request())
         .wait()
         .map_err(err)?;
-    // The request being planned, and its cancel flag.
-    let current: InFlight = Arc::new(Mutex::new(None));
-    let cur2 = current.clone();
+    let in_flight: Arc<Mutex<InFlight>> = Arc::default();
+    let cancels = in_flight.clone();
     let _cancels = session
         .declare_queryable(keys.plan_cancel())
         .callback(move |q| {
@@ -233,14 +291,7 @@ pub fn serve(
                     return;
                 }
                 Ok(c) => {
-                    let g = cur2.lock().unwrap_or_else(|p| p.into_inner());
-                    let hit = match &*g {
-                        Some((id, flag)) if *id == c.request_id => {
-                            flag.store(true, Ordering::Relaxed);
-                            true
-                        }
-                        _ => false,
-                    };
+                    let hit = lock(&cancels).cancel(&c.request_id);
                     eprintln!("planner: cancel {} ({hit})", c.request_id);
                     PlanCancelAck {
                         v: VERSION,
@@ -256,28 +307,33 @@ pub fn serve(
         })
         .wait()
         .map_err(err)?;
-    let _token = protocol::session::declare_alive(&session, &keys.planner_alive())?;
-    eprintln!("planner: serving {} ", keys.plan_request());
-    let mut seq = 0u64;
+    let _token = protocol::session::declare_alive(&session, &keys.typed().planner_alive())?;
+    eprintln!(
+        "planner: serving {} with {workers} worker(s)",
+        keys.plan_request()
+    );
+    let seq = std::sync::atomic::AtomicU64::new(0);
+    let updates_order = Mutex::new(());
     let refuse = |id: &str, why: String| {
         eprintln!("planner: refusing a request: {why}");
         encode(&PlanReply::error(id, PlanErrorKind::BadRequest, why))
     };
-    QueryServer::new(keys.plan_request(), "plan request").serve(
+    QueryServer::new(keys.plan_request(), "plan request").serve_pool(
         &queries,
         &refuse,
+        workers,
         |req: PlanRequest| {
-            let flag = Arc::new(AtomicBool::new(false));
-            *current.lock().unwrap_or_else(|p| p.into_inner()) =
-                Some((req.request_id.clone(), flag.clone()));
+            let flag = lock(&in_flight).start(&req.request_id);
             let reply = answer(&req, Some(flag), &mut |mut u| {
-                seq += 1;
-                u.seq = seq;
-                if let Err(e) = updates.put(encode(&u)).wait() {
+                // One sequence over every request's updates: receivers filter by sender.
+                // The update is numbered and sent under the lock so numbers go out in order.
+                let _order = lock(&updates_order);
+                u.seq = seq.fetch_add(1, Ordering::Relaxed) + 1;
+                if let (_, Err(e)) = updates.put(&u) {
                     eprintln!("planner: cannot publish an update: {e}");
                 }
             });
-            current.lock().unwrap_or_else(|p| p.into_inner()).take();
+            lock(&in_flight).end(&req.request_id);
             if let PlanResult::Solved { plan } = &reply.result {
                 eprintln!(
                     "planner: {} -> {} actions, cost {:.1}",

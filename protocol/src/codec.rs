@@ -5,6 +5,7 @@
 use crate::VERSION;
 use serde::Serialize;
 use serde::de::DeserializeOwned;
+use std::borrow::Cow;
 use thiserror::Error;
 
 /// The largest payload any message may have (bytes): a plan for the largest task allowed
@@ -17,14 +18,17 @@ pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
 pub enum CodecError {
     #[error("{what} message of {size} bytes is over the {max}-byte limit")]
     TooLarge {
-        what: &'static str,
+        what: Cow<'static, str>,
         size: usize,
         max: usize,
     },
     #[error("malformed {what} message: {reason}")]
-    Malformed { what: &'static str, reason: String },
+    Malformed {
+        what: Cow<'static, str>,
+        reason: String,
+    },
     #[error("{what} message has protocol version {found}, this build speaks {VERSION}")]
-    Version { what: &'static str, found: u64 },
+    Version { what: Cow<'static, str>, found: u64 },
 }
 
 /// Encodes a message as JSON bytes.
@@ -34,7 +38,12 @@ pub fn encode<T: Serialize>(msg: &T) -> Vec<u8> {
 
 /// Decodes a message of kind `what`, refusing other protocol versions first so a version
 /// mismatch is reported as such, not as a missing field.
-pub fn decode<T: DeserializeOwned>(what: &'static str, bytes: &[u8]) -> Result<T, CodecError> {
+/// `what` names the message in errors (a literal, or a name made at run time).
+pub fn decode<T: DeserializeOwned>(
+    what: impl Into<Cow<'static, str>>,
+    bytes: &[u8],
+) -> Result<T, CodecError> {
+    let what = what.into();
     if bytes.len() > MAX_MESSAGE_BYTES {
         return Err(CodecError::TooLarge {
             what,
@@ -42,11 +51,15 @@ pub fn decode<T: DeserializeOwned>(what: &'static str, bytes: &[u8]) -> Result<T
             max: MAX_MESSAGE_BYTES,
         });
     }
-    let v: serde_json::Value =
-        serde_json::from_slice(bytes).map_err(|e| CodecError::Malformed {
-            what,
-            reason: e.to_string(),
-        })?;
+    let v: serde_json::Value = match serde_json::from_slice(bytes) {
+        Ok(v) => v,
+        Err(e) => {
+            return Err(CodecError::Malformed {
+                what,
+                reason: e.to_string(),
+            });
+        }
+    };
     match v.get("v").and_then(serde_json::Value::as_u64) {
         Some(x) if x == VERSION as u64 => {}
         Some(found) => return Err(CodecError::Version { what, found }),

@@ -47,34 +47,33 @@ fn short<T>() -> &'static str {
     n.rsplit("::").next().unwrap_or(n)
 }
 
-/// A queryable key, typed by the request it takes and the reply it gives: asking it with
-/// anything else does not compile (`protocol::query::call`).
+/// A key typed by what it carries, `C`: [`Query`], [`Topic`] or [`Token`]. Sending or
+/// receiving anything else on it does not compile (`protocol::query::call`,
+/// `protocol::session::publisher`, `protocol::session::subscribe`).
 #[derive(Debug)]
-pub struct Query<Req, Rep> {
+pub struct Typed<C> {
     key: String,
-    _carries: std::marker::PhantomData<fn(Req) -> Rep>,
+    _carries: std::marker::PhantomData<C>,
 }
 
-/// A publication key, typed by its message.
-#[derive(Debug)]
-pub struct Topic<M> {
-    key: String,
-    _carries: std::marker::PhantomData<fn(M)>,
-}
+/// A queryable key: the request it takes, the reply it gives.
+pub type Query<Req, Rep> = Typed<fn(Req) -> Rep>;
+/// A publication key: its one message type.
+pub type Topic<M> = Typed<fn(M)>;
+/// A liveliness-token pattern (`.../alive/**`): each session declares its own key under it.
+pub type Token = Typed<Alive>;
 
-/// A liveliness-token pattern.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct Token {
-    key: String,
-}
+/// What a [`Token`] carries: presence, no message.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Alive;
 
-impl<Req, Rep> Clone for Query<Req, Rep> {
+impl<C> Clone for Typed<C> {
     fn clone(&self) -> Self {
         Self::new(self.key.clone())
     }
 }
 
-impl<Req, Rep> Query<Req, Rep> {
+impl<C> Typed<C> {
     fn new(key: String) -> Self {
         Self {
             key,
@@ -84,6 +83,9 @@ impl<Req, Rep> Query<Req, Rep> {
     pub fn key(&self) -> &str {
         &self.key
     }
+}
+
+impl<Req, Rep> Query<Req, Rep> {
     /// The reply's message name (as the codec names it in errors).
     pub fn reply_name(&self) -> &'static str {
         short::<Rep>()
@@ -91,29 +93,29 @@ impl<Req, Rep> Query<Req, Rep> {
 }
 
 impl<M> Topic<M> {
-    fn new(key: String) -> Self {
-        Self {
-            key,
-            _carries: std::marker::PhantomData,
-        }
-    }
-    pub fn key(&self) -> &str {
-        &self.key
+    /// The message's name in words (`ActionResult` -> `action result`), as the codec's errors
+    /// name what did not decode.
+    pub fn message_name(&self) -> String {
+        in_words(short::<M>(), ' ')
     }
 }
 
-impl Token {
-    fn new(key: String) -> Self {
-        Self { key }
+/// A message type's name in lower-case words joined by `sep`: `ActionResult` -> `action
+/// result` (`' '`, as errors name it) or `action_result` (`'_'`, its kind in the schema).
+pub fn in_words(type_name: &str, sep: char) -> String {
+    let mut s = String::new();
+    for (i, c) in type_name.chars().enumerate() {
+        if c.is_ascii_uppercase() && i > 0 {
+            s.push(sep);
+        }
+        s.push(c.to_ascii_lowercase());
     }
-    pub fn key(&self) -> &str {
-        &self.key
-    }
+    s
 }
 
 /// The keys as typed endpoints ([`Keys::typed`]).
 #[derive(Clone, Copy, Debug)]
-pub struct Typed<'k>(&'k Keys);
+pub struct TypedKeys<'k>(&'k Keys);
 
 macro_rules! endpoint_type {
     (query($req:ty, $rep:ty)) => { Query<$req, $rep> };
@@ -157,12 +159,12 @@ macro_rules! endpoints {
 
             /// The same keys as typed endpoints: `keys.typed().plan_request()` is a
             /// `Query<PlanRequest, PlanReply>`.
-            pub fn typed(&self) -> Typed<'_> {
-                Typed(self)
+            pub fn typed(&self) -> TypedKeys<'_> {
+                TypedKeys(self)
             }
         }
 
-        impl Typed<'_> {
+        impl TypedKeys<'_> {
             $(
                 $(#[$m])*
                 pub fn $name(&self) -> endpoint_type!($kind $( ( $($t),* ) )?) {

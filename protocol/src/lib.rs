@@ -18,6 +18,8 @@ pub mod limits;
 pub mod operator;
 pub mod planning;
 #[cfg(feature = "session")]
+pub mod pubsub;
+#[cfg(feature = "session")]
 pub mod query;
 pub mod robot;
 #[cfg(feature = "schema")]

@@ -25,7 +25,7 @@ use crate::codec::MAX_MESSAGE_BYTES;
 use crate::limits::RateLimit;
 use crate::{CodecError, ReplyCache, decode};
 use serde::de::DeserializeOwned;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use zenoh::bytes::Encoding;
 use zenoh::handlers::FifoChannelHandler;
@@ -182,13 +182,19 @@ impl Request for crate::planning::PlanRequest {
     }
 }
 
+impl Request for crate::planning::PlanCancel {
+    fn id(&self) -> &str {
+        &self.request_id
+    }
+}
+
 /// The server of one key (module docs).
 pub struct QueryServer {
     key: String,
     what: &'static str,
-    limit: Option<RateLimit>,
+    limit: Option<Mutex<RateLimit>>,
     tap: Option<Arc<dyn Tap>>,
-    answered: ReplyCache,
+    answered: Mutex<ReplyCache>,
 }
 
 impl std::fmt::Debug for QueryServer {
@@ -208,13 +214,13 @@ impl QueryServer {
             what,
             limit: None,
             tap: None,
-            answered: ReplyCache::default(),
+            answered: Mutex::default(),
         }
     }
 
     /// Refuses queries beyond `limit`, before they are logged or parsed.
     pub fn with_limit(mut self, limit: RateLimit) -> Self {
-        self.limit = Some(limit);
+        self.limit = Some(Mutex::new(limit));
         self
     }
 
@@ -228,6 +234,61 @@ impl QueryServer {
         &self.key
     }
 
+    /// Steps 1-4 of the module docs for one query's payload: a reply made already (a
+    /// refusal, or the first answer to a repeated id), or a fresh request to answer.
+    fn admit<Req: Request>(
+        &self,
+        bytes: &[u8],
+        refuse: &dyn Fn(&str, String) -> Vec<u8>,
+    ) -> Admitted<Req> {
+        if bytes.len() > MAX_MESSAGE_BYTES {
+            return Admitted::Unlogged(refuse(
+                "",
+                format!(
+                    "{} message of {} bytes is over the {MAX_MESSAGE_BYTES}-byte limit",
+                    self.what,
+                    bytes.len()
+                ),
+            ));
+        }
+        if let Some(limit) = &self.limit {
+            let mut limit = lock(limit);
+            if !limit.take(Instant::now()) {
+                return Admitted::Unlogged(refuse("", limit.refusal()));
+            }
+        }
+        if let Some(t) = &self.tap {
+            t.incoming(&self.key, bytes);
+        }
+        match decode::<Req>(self.what, bytes) {
+            Err(e) => Admitted::Reply(refuse(&readable_id(bytes), e.to_string())),
+            Ok(req) => match lock(&self.answered).get(req.id()) {
+                Some(prev) => {
+                    eprintln!(
+                        "{}: repeated request id {}; answering again",
+                        self.key,
+                        req.id()
+                    );
+                    Admitted::Reply(prev.to_vec())
+                }
+                None => Admitted::Fresh(req),
+            },
+        }
+    }
+
+    /// Step 5: keeps `reply` as the answer to `id` (a repeat gets it again).
+    fn answered(&self, id: String, reply: &[u8]) {
+        lock(&self.answered).put(id, reply.to_vec());
+    }
+
+    /// Logs `reply` going out, then sends it.
+    fn send(&self, query: &Query, reply: Vec<u8>) {
+        if let Some(t) = &self.tap {
+            t.outgoing(&self.key, &reply);
+        }
+        self.send_raw(query, reply);
+    }
+
     /// The reply to one query's payload. `refuse(id, why)` makes the reply to a refused
     /// request (`id` empty when unreadable); `answer` the reply to a fresh one.
     pub fn reply_to<Req: Request>(
@@ -236,42 +297,15 @@ impl QueryServer {
         refuse: &dyn Fn(&str, String) -> Vec<u8>,
         answer: impl FnOnce(Req) -> Vec<u8>,
     ) -> Vec<u8> {
-        if bytes.len() > MAX_MESSAGE_BYTES {
-            return refuse(
-                "",
-                format!(
-                    "{} message of {} bytes is over the {MAX_MESSAGE_BYTES}-byte limit",
-                    self.what,
-                    bytes.len()
-                ),
-            );
-        }
-        if let Some(limit) = &mut self.limit
-            && !limit.take(Instant::now())
-        {
-            return refuse("", limit.refusal());
-        }
-        if let Some(t) = &self.tap {
-            t.incoming(&self.key, bytes);
-        }
-        let reply = match decode::<Req>(self.what, bytes) {
-            Err(e) => refuse(&readable_id(bytes), e.to_string()),
-            Ok(req) => match self.answered.get(req.id()) {
-                Some(prev) => {
-                    eprintln!(
-                        "{}: repeated request id {}; answering again",
-                        self.key,
-                        req.id()
-                    );
-                    prev.to_vec()
-                }
-                None => {
-                    let id = req.id().to_string();
-                    let r = answer(req);
-                    self.answered.put(id, r.clone());
-                    r
-                }
-            },
+        let reply = match self.admit::<Req>(bytes, refuse) {
+            Admitted::Unlogged(r) => return r,
+            Admitted::Reply(r) => r,
+            Admitted::Fresh(req) => {
+                let id = req.id().to_string();
+                let r = answer(req);
+                self.answered(id, &r);
+                r
+            }
         };
         if let Some(t) = &self.tap {
             t.outgoing(&self.key, &reply);
@@ -279,7 +313,8 @@ impl QueryServer {
         reply
     }
 
-    /// Serves `queryable` until it closes, each query answered by [`Self::reply_to`].
+    /// Serves `queryable` until it closes, each query answered in turn by
+    /// [`Self::reply_to`].
     pub fn serve<Req: Request>(
         mut self,
         queryable: &Queryable<FifoChannelHandler<Query>>,
@@ -287,20 +322,112 @@ impl QueryServer {
         mut answer: impl FnMut(Req) -> Vec<u8>,
     ) {
         while let Ok(query) = queryable.recv() {
-            let bytes = query
-                .payload()
-                .map(|p| p.to_bytes().into_owned())
-                .unwrap_or_default();
-            let reply = self.reply_to(&bytes, refuse, &mut answer);
-            if let Err(e) = query
-                .reply(query.key_expr().clone(), reply)
-                .encoding(Encoding::APPLICATION_JSON)
-                .wait()
-            {
-                eprintln!("{}: cannot reply: {e}", self.key);
-            }
+            let reply = self.reply_to(&payload(&query), refuse, &mut answer);
+            self.send_raw(&query, reply);
         }
     }
+
+    fn send_raw(&self, query: &Query, reply: Vec<u8>) {
+        if let Err(e) = query
+            .reply(query.key_expr().clone(), reply)
+            .encoding(Encoding::APPLICATION_JSON)
+            .wait()
+        {
+            eprintln!("{}: cannot reply: {e}", self.key);
+        }
+    }
+
+    /// Serves `queryable` until it closes with `workers` requests answered at once, each on
+    /// a worker thread. Admission (steps 1-4) stays on the receiving thread, in arrival
+    /// order; a request whose id is being answered already is not started again: its query
+    /// waits for that answer, and every query of the id gets it.
+    pub fn serve_pool<Req: Request + Send>(
+        self,
+        queryable: &Queryable<FifoChannelHandler<Query>>,
+        refuse: &dyn Fn(&str, String) -> Vec<u8>,
+        workers: usize,
+        answer: impl Fn(Req) -> Vec<u8> + Sync,
+    ) {
+        type Waiting = std::collections::HashMap<String, Vec<Query>>;
+        let running: Mutex<Waiting> = Mutex::default();
+        let (jobs, queue) = std::sync::mpsc::channel::<(Req, Query)>();
+        let queue = Mutex::new(queue);
+        std::thread::scope(|s| {
+            for _ in 0..workers.max(1) {
+                s.spawn(|| {
+                    loop {
+                        // One worker waits on the queue at a time; the lock is released
+                        // before the request is answered.
+                        let job = lock(&queue).recv();
+                        let Ok((req, query)) = job else { return };
+                        let id = req.id().to_string();
+                        let reply = answer(req);
+                        // Cached and no longer running in one step (the receiving thread
+                        // looks at both under the same lock), so a repeat is never planned
+                        // again in between.
+                        let waiting = {
+                            let mut run = lock(&running);
+                            self.answered(id.clone(), &reply);
+                            run.remove(&id).unwrap_or_default()
+                        };
+                        for q in std::iter::once(&query).chain(&waiting) {
+                            self.send(q, reply.clone());
+                        }
+                    }
+                });
+            }
+            while let Ok(query) = queryable.recv() {
+                match self.admit::<Req>(&payload(&query), refuse) {
+                    Admitted::Unlogged(r) => self.send_raw(&query, r),
+                    Admitted::Reply(r) => self.send(&query, r),
+                    Admitted::Fresh(req) => {
+                        let mut run = lock(&running);
+                        // Answered since `admit` looked (a worker finished in between).
+                        if let Some(prev) = lock(&self.answered).get(req.id()) {
+                            let prev = prev.to_vec();
+                            drop(run);
+                            self.send(&query, prev);
+                            continue;
+                        }
+                        if let Some(waiting) = run.get_mut(req.id()) {
+                            eprintln!(
+                                "{}: request id {} is being answered; this query waits for it",
+                                self.key,
+                                req.id()
+                            );
+                            waiting.push(query);
+                            continue;
+                        }
+                        run.insert(req.id().to_string(), Vec::new());
+                        drop(run);
+                        if jobs.send((req, query)).is_err() {
+                            return;
+                        }
+                    }
+                }
+            }
+            drop(jobs);
+        });
+    }
+}
+
+/// What [`QueryServer::admit`] made of a query.
+enum Admitted<Req> {
+    /// Refused before the wire log (too large, too many): its refusal is not logged either.
+    Unlogged(Vec<u8>),
+    Reply(Vec<u8>),
+    Fresh(Req),
+}
+
+fn payload(query: &Query) -> Vec<u8> {
+    query
+        .payload()
+        .map(|p| p.to_bytes().into_owned())
+        .unwrap_or_default()
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 /// The `request_id` (or `command_id`) of a request that did not decode, when its JSON

@@ -19,18 +19,7 @@ use serde_json::{Map, Value, json};
 
 /// A message type's kind: its name in snake_case (`ActionGoal` -> `action_goal`).
 pub fn kind_of(type_name: &str) -> String {
-    let mut s = String::new();
-    for (i, c) in type_name.chars().enumerate() {
-        if c.is_ascii_uppercase() {
-            if i > 0 {
-                s.push('_');
-            }
-            s.push(c.to_ascii_lowercase());
-        } else {
-            s.push(c);
-        }
-    }
-    s
+    crate::keys::in_words(type_name, '_')
 }
 
 /// The schema document (module docs).

@@ -166,24 +166,6 @@ pub fn zenoh_config(z: &ZenohConfig) -> Result<zenoh::Config, String> {
     layered(&ZenohConfig::router_defaults(), z)
 }
 
-/// A publisher for messages that must not be lost: robot results, the executor's status and
-/// events. Zenoh's default for publications is to drop on congestion; these block instead
-/// (and are marked reliable), so a slow link delays them rather than losing them. Progress
-/// (feedback, anytime plan updates) keeps the default: a newer one replaces a dropped one.
-pub fn reliable_publisher(
-    session: &Session,
-    key: String,
-) -> Result<zenoh::pubsub::Publisher<'static>, String> {
-    use zenoh::qos::{CongestionControl, Reliability};
-    session
-        .declare_publisher(key)
-        .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-        .congestion_control(CongestionControl::Block)
-        .reliability(Reliability::Reliable)
-        .wait()
-        .map_err(|e| e.to_string())
-}
-
 /// Opens the executor's session (see [`zenoh_config`]).
 pub fn open(z: &ZenohConfig) -> Result<Session, String> {
     open_config(zenoh_config(z)?)
@@ -200,13 +182,14 @@ pub fn locators(session: &Session) -> Vec<String> {
         .collect()
 }
 
-/// Declares `session`'s liveliness token under `alive` (an `.../alive/**` key of
+/// Declares `session`'s liveliness token under `alive` (an `.../alive/**` pattern of
 /// [`crate::keys::Keys`]), named by the session's own id so that two instances never share
 /// one: what every long-lived process of the stack does once it serves.
 pub fn declare_alive(
     session: &Session,
-    alive: &str,
+    alive: &crate::keys::Token,
 ) -> Result<zenoh::liveliness::LivelinessToken, String> {
+    let alive = alive.key();
     session
         .liveliness()
         .declare_token(crate::keys::Keys::token(alive, &session.zid().to_string()))

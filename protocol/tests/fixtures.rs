@@ -267,7 +267,7 @@ fn version_1_messages_are_refused_naming_both_versions() {
         assert_eq!(
             e,
             CodecError::Version {
-                what: "fixture",
+                what: "fixture".into(),
                 found: 1
             },
             "{name}"
@@ -290,7 +290,7 @@ fn bad_bytes_versions_and_fields_are_refused() {
     assert_eq!(
         e,
         CodecError::Version {
-            what: "plan request",
+            what: "plan request".into(),
             found: 3
         }
     );

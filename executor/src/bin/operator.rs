@@ -28,10 +28,11 @@ use executor::zenoh_io::heartbeat::LastBeat;
 use executor::zenoh_io::presence::Presence;
 use protocol::keys::Keys;
 use protocol::operator::ObjectGoal;
-use protocol::operator::{Event, OpCommand, OperatorCommand, State, Status, Task};
+use protocol::operator::{Event, OpCommand, OperatorCommand, State, Task};
+use protocol::pubsub::subscribe;
 use protocol::query::{QueryError, answering};
 use protocol::session::{DEFAULT_ENDPOINT, ZenohConfig};
-use protocol::{Header, VERSION, decode};
+use protocol::{Header, VERSION};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
@@ -155,14 +156,8 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
         Cmd::Follow => (None, true),
     };
     // Subscribe before sending so no event of the task is missed.
-    let status_sub = session
-        .declare_subscriber(keys.status())
-        .wait()
-        .map_err(|e| fail(2, e))?;
-    let event_sub = session
-        .declare_subscriber(keys.events())
-        .wait()
-        .map_err(|e| fail(2, e))?;
+    let status_sub = subscribe(&session, &keys.typed().status()).map_err(|e| fail(2, e))?;
+    let event_sub = subscribe(&session, &keys.typed().events()).map_err(|e| fail(2, e))?;
     let mut task_id = None;
     if let Some(command) = command {
         let cmd = OperatorCommand {
@@ -214,9 +209,9 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
         return Ok(());
     }
     let (presence, _alive) =
-        Presence::follow(&session, &keys.executor_alive()).map_err(|e| fail(2, e))?;
+        Presence::follow(&session, &keys.typed().executor_alive()).map_err(|e| fail(2, e))?;
     let (beat, _beats) =
-        LastBeat::follow(&session, &keys.executor_heartbeat()).map_err(|e| fail(2, e))?;
+        LastBeat::follow(&session, &keys.typed().executor_heartbeat()).map_err(|e| fail(2, e))?;
     let lost_after = Duration::from_secs_f64(cli.lost_after.max(0.0));
     let mut gone_since: Option<Instant> = None;
     let mut shown_phase: Option<(u64, String)> = None;
@@ -249,8 +244,8 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             }
             _ => {}
         }
-        while let Ok(Some(s)) = event_sub.try_recv() {
-            if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
+        while let Some(got) = event_sub.try_next() {
+            if let Ok(e) = got.message {
                 let obj = e.object.as_deref().unwrap_or("-");
                 println!(
                     "event {:8.2}s {:<14} {:<10} {obj:<8} {}",
@@ -261,8 +256,8 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
                 );
             }
         }
-        if let Ok(Some(s)) = status_sub.recv_timeout(Duration::from_millis(50))
-            && let Ok(st) = decode::<Status>("status", &s.payload().to_bytes())
+        if let Some(got) = status_sub.next_within(Duration::from_millis(50))
+            && let Ok(st) = got.message
         {
             let mine = task_id.is_none() || st.task_id == task_id;
             if let Some(p) = st.progress.as_ref().filter(|_| mine) {
@@ -281,8 +276,8 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             if mine && st.state.is_terminal() {
                 // Print the remaining events first.
                 std::thread::sleep(Duration::from_millis(100));
-                while let Ok(Some(s)) = event_sub.try_recv() {
-                    if let Ok(e) = decode::<Event>("event", &s.payload().to_bytes()) {
+                while let Some(got) = event_sub.try_next() {
+                    if let Ok(e) = got.message {
                         println!(
                             "event {:8.2}s {:<14} {:<10} {}",
                             e.t,

@@ -2,7 +2,9 @@
 //! their own (so a hung state machine does not stop them, but a hung or frozen process
 //! does), and a follower of a peer's, which says when the last one arrived.
 
-use protocol::{HEARTBEAT_PERIOD_S, Heartbeat, VERSION, encode};
+use protocol::keys::Topic;
+use protocol::pubsub::Delivery;
+use protocol::{HEARTBEAT_PERIOD_S, Heartbeat, VERSION};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -17,13 +19,13 @@ pub struct Beat {
 }
 
 impl Beat {
-    /// Publishes a heartbeat on `key` as `sender` every [`HEARTBEAT_PERIOD_S`].
-    pub fn start(session: &Session, key: String, sender: &str) -> Result<Self, String> {
-        let publisher = session
-            .declare_publisher(key)
-            .encoding(zenoh::bytes::Encoding::APPLICATION_JSON)
-            .wait()
-            .map_err(|e| e.to_string())?;
+    /// Publishes a heartbeat on `topic` as `sender` every [`HEARTBEAT_PERIOD_S`].
+    pub fn start(
+        session: &Session,
+        topic: &Topic<Heartbeat>,
+        sender: &str,
+    ) -> Result<Self, String> {
+        let publisher = protocol::pubsub::publisher(session, topic, Delivery::Latest)?;
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let sender = sender.to_string();
@@ -39,7 +41,7 @@ impl Beat {
                     period_s: HEARTBEAT_PERIOD_S,
                 };
                 // A lost heartbeat is replaced by the next one.
-                let _ = publisher.put(encode(&hb)).wait();
+                let _ = publisher.put(&hb);
                 std::thread::sleep(period);
             }
         });
@@ -69,19 +71,20 @@ pub struct LastBeat {
 }
 
 impl LastBeat {
-    /// Follows the heartbeats on `key`.
+    /// Follows the heartbeats on `topic`.
     pub fn follow(
         session: &Session,
-        key: &str,
+        topic: &Topic<Heartbeat>,
     ) -> Result<(Self, zenoh::pubsub::Subscriber<()>), String> {
         let at = Arc::new(Mutex::new(None));
         let incompatible = Arc::new(Mutex::new(None));
         let (a2, i2) = (at.clone(), incompatible.clone());
-        let key_name = key.to_string();
+        let key_name = topic.key().to_string();
+        let name = topic.message_name();
         let sub = session
-            .declare_subscriber(key)
+            .declare_subscriber(topic.key())
             .callback(move |s: Sample| {
-                match protocol::decode::<Heartbeat>("heartbeat", &s.payload().to_bytes()) {
+                match protocol::decode::<Heartbeat>(name.clone(), &s.payload().to_bytes()) {
                     Ok(_) => {
                         i2.lock().unwrap_or_else(|p| p.into_inner()).take();
                         *a2.lock().unwrap_or_else(|p| p.into_inner()) = Some(Instant::now());

@@ -29,16 +29,16 @@ pub struct Presence {
 }
 
 impl Presence {
-    /// Subscribes (with history) to `key`'s token.
+    /// Subscribes (with history) to the tokens under `alive`.
     pub fn follow(
         session: &Session,
-        key: &str,
+        alive: &protocol::keys::Token,
     ) -> Result<(Self, zenoh::pubsub::Subscriber<()>), String> {
         let state = Arc::new((Mutex::new(Count::default()), Condvar::new()));
         let s2 = state.clone();
         let sub = session
             .liveliness()
-            .declare_subscriber(key)
+            .declare_subscriber(alive.key())
             .history(true)
             .callback(move |sample: Sample| {
                 let (m, cv) = &*s2;

@@ -2,19 +2,17 @@
 
 use crate::machine::Reporter;
 use crate::wirelog::{Dir, WireLog};
-use protocol::encode;
 use protocol::keys::Keys;
 use protocol::operator::{Event, Status};
-use protocol::session::reliable_publisher;
+use protocol::pubsub::{Delivery, Publisher, publisher};
 use std::sync::Arc;
-use zenoh::{Session, Wait};
+use zenoh::Session;
 
 /// Publishes status and events and logs them.
 #[derive(Debug)]
 pub struct ZenohReporter {
-    status_pub: zenoh::pubsub::Publisher<'static>,
-    events_pub: zenoh::pubsub::Publisher<'static>,
-    keys: Keys,
+    status_pub: Publisher<Status>,
+    events_pub: Publisher<Event>,
     log: Arc<WireLog>,
     echo: bool,
 }
@@ -27,9 +25,8 @@ impl ZenohReporter {
         echo: bool,
     ) -> Result<Self, String> {
         Ok(Self {
-            status_pub: reliable_publisher(session, keys.status())?,
-            events_pub: reliable_publisher(session, keys.events())?,
-            keys: keys.clone(),
+            status_pub: publisher(session, &keys.typed().status(), Delivery::Reliable)?,
+            events_pub: publisher(session, &keys.typed().events(), Delivery::Reliable)?,
             log,
             echo,
         })
@@ -38,9 +35,9 @@ impl ZenohReporter {
 
 impl Reporter for ZenohReporter {
     fn status(&mut self, s: &Status) {
-        let b = encode(s);
-        self.log.record(Dir::Out, &self.keys.status(), &b);
-        if let Err(e) = self.status_pub.put(b).wait() {
+        let (b, sent) = self.status_pub.put(s);
+        self.log.record(Dir::Out, self.status_pub.key(), &b);
+        if let Err(e) = sent {
             eprintln!("executor: cannot publish status: {e}");
         }
     }
@@ -50,9 +47,9 @@ impl Reporter for ZenohReporter {
             let obj = e.object.as_deref().unwrap_or("");
             eprintln!("[{:7.2}] {} {:?} {obj} {}", e.t, e.step, e.phase, e.detail);
         }
-        let b = encode(e);
-        self.log.record(Dir::Out, &self.keys.events(), &b);
-        if let Err(err) = self.events_pub.put(b).wait() {
+        let (b, sent) = self.events_pub.put(e);
+        self.log.record(Dir::Out, self.events_pub.key(), &b);
+        if let Err(err) = sent {
             eprintln!("executor: cannot publish an event: {err}");
         }
     }

@@ -19,18 +19,15 @@ use crate::config::GripperConfig;
 use crate::wirelog::{Dir, WireLog};
 use protocol::keys::Keys;
 use protocol::operator::GoalProgress;
+use protocol::pubsub::{Subscription, subscribe};
 use protocol::robot::{
     ActionFeedback, ActionGoal, ActionResult, CancelRequest, Command, GoalAck, GripperGoal,
     Observation, ObserveRequest, Outcome, RobotStatus, RobotStatusRequest,
 };
-use protocol::{
-    CANCEL_RESULT_WITHIN_S, Header, MAP_FRAME, Pose2, SeqFilter, SeqVerdict, VERSION, decode,
-};
+use protocol::{CANCEL_RESULT_WITHIN_S, Header, MAP_FRAME, Pose2, SeqFilter, SeqVerdict, VERSION};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use zenoh::handlers::FifoChannelHandler;
-use zenoh::sample::Sample;
-use zenoh::{Session, Wait};
+use zenoh::Session;
 
 /// The robot over Zenoh.
 #[derive(Debug)]
@@ -43,8 +40,8 @@ pub struct ZenohRobot {
     heartbeat: LastBeat,
     _heartbeat_sub: zenoh::pubsub::Subscriber<()>,
     heartbeat_miss: Duration,
-    results: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
-    feedback: zenoh::pubsub::Subscriber<FifoChannelHandler<Sample>>,
+    results: Subscription<ActionResult>,
+    feedback: Subscription<ActionFeedback>,
     gripper: GripperConfig,
     next_goal: u64,
     seq: SeqFilter,
@@ -100,16 +97,10 @@ impl CancelHandle {
 impl ZenohRobot {
     pub fn new(session: &Session, cfg: &Config, log: Arc<WireLog>) -> Result<Self, String> {
         let keys = Keys::new(&cfg.robot_id).map_err(|e| e.to_string())?;
-        let (presence, sub) = Presence::follow(session, &keys.robot_alive())?;
-        let (heartbeat, hb_sub) = LastBeat::follow(session, &keys.robot_heartbeat())?;
-        let results = session
-            .declare_subscriber(keys.action_result())
-            .wait()
-            .map_err(|e| e.to_string())?;
-        let feedback = session
-            .declare_subscriber(keys.action_feedback())
-            .wait()
-            .map_err(|e| e.to_string())?;
+        let (presence, sub) = Presence::follow(session, &keys.typed().robot_alive())?;
+        let (heartbeat, hb_sub) = LastBeat::follow(session, &keys.typed().robot_heartbeat())?;
+        let results = subscribe(session, &keys.typed().action_result())?;
+        let feedback = subscribe(session, &keys.typed().action_feedback())?;
         // Goal ids only grow, across executor restarts too: start from the clock.
         let next_goal = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
@@ -205,16 +196,11 @@ impl ZenohRobot {
             command,
         };
         // Drop results and feedback that arrived while idle (late ones of earlier goals).
-        while let Ok(Some(s)) = self.results.try_recv() {
-            self.log
-                .record(Dir::In, &self.keys.action_result(), &s.payload().to_bytes());
+        while let Some(r) = self.results.try_next() {
+            self.log.record(Dir::In, self.results.key(), &r.bytes);
         }
-        while let Ok(Some(s)) = self.feedback.try_recv() {
-            self.log.record(
-                Dir::In,
-                &self.keys.action_feedback(),
-                &s.payload().to_bytes(),
-            );
+        while let Some(f) = self.feedback.try_next() {
+            self.log.record(Dir::In, self.feedback.key(), &f.bytes);
         }
         let ack: Option<GoalAck> = query(
             &self.session,
@@ -276,12 +262,11 @@ impl ZenohRobot {
         goal_id: u64,
         wait: Duration,
     ) -> Result<Option<ActionResult>, RobotError> {
-        let Ok(Some(s)) = self.results.recv_timeout(wait) else {
+        let Some(got) = self.results.next_within(wait) else {
             return Ok(None);
         };
-        let bytes = s.payload().to_bytes();
-        self.log.record(Dir::In, &self.keys.action_result(), &bytes);
-        let r: ActionResult = match decode("action result", &bytes) {
+        self.log.record(Dir::In, self.results.key(), &got.bytes);
+        let r: ActionResult = match got.message {
             Ok(r) => r,
             Err(e @ protocol::CodecError::Version { .. }) => {
                 return Err(RobotError::Incompatible(e.to_string()));
@@ -316,11 +301,9 @@ impl ZenohRobot {
 
     /// The next feedback on `goal_id` that has come, if any (others are logged and skipped).
     fn next_feedback(&mut self, goal_id: u64, kind: &str) -> Option<GoalProgress> {
-        while let Ok(Some(s)) = self.feedback.try_recv() {
-            let bytes = s.payload().to_bytes();
-            self.log
-                .record(Dir::In, &self.keys.action_feedback(), &bytes);
-            match decode::<ActionFeedback>("action feedback", &bytes) {
+        while let Some(got) = self.feedback.try_next() {
+            self.log.record(Dir::In, self.feedback.key(), &got.bytes);
+            match got.message {
                 Ok(f) if f.goal_id == goal_id && f.header.frame_id == MAP_FRAME => {
                     return Some(GoalProgress {
                         goal_id,

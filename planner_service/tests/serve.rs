@@ -1,0 +1,196 @@
+//! The service over Zenoh (`serve`): requests planned at once on its workers, a cancel of a
+//! request still queued behind busy workers honoured when it starts. Every plan is checked
+//! with the validator. Readiness by liveliness; every wait bounded.
+
+use planner::validate::validate;
+use planner::{Problem, RobotModel};
+use protocol::keys::Keys;
+use protocol::planning::{
+    PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult,
+};
+use protocol::pubsub::subscribe;
+use protocol::query::call;
+use protocol::session::{ZenohConfig, layered, open_config};
+use protocol::{Header, VERSION};
+use std::time::{Duration, Instant};
+use zenoh::Wait;
+
+fn problem(seed: u64) -> Problem {
+    planner::instances::generate(&planner::instances::GenSpec {
+        objects: 10,
+        density: 0.3,
+        table: planner::scene::Table {
+            width: 1000.0,
+            height: 1000.0,
+        },
+        robot: RobotModel::Mobile,
+        robot_start: None,
+        manipulation_cost: 1.0,
+        seed,
+    })
+    .expect("generate")
+}
+
+fn request(id: &str, p: &Problem, timeout_s: f64) -> PlanRequest {
+    PlanRequest {
+        v: VERSION,
+        request_id: id.into(),
+        header: Header::table(),
+        problem: p.to_instance(),
+        // MCTS searches until its budget ends: two requests overlap only if run together.
+        algorithm: "mcts".into(),
+        timeout_s,
+        iterations: None,
+        seed: 1,
+        warm_start: None,
+    }
+}
+
+/// A router on a private socket, `planner serve` with `workers` connected to it, and a
+/// client session once the service's token is up.
+fn service(robot: &str, workers: usize) -> (zenoh::Session, zenoh::Session, tempfile::TempDir) {
+    let dir = tempfile::tempdir().unwrap();
+    let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
+    let router = open_config(
+        layered(
+            &ZenohConfig::router(std::slice::from_ref(&endpoint)),
+            &ZenohConfig::default(),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let (r, e) = (robot.to_string(), endpoint.clone());
+    std::thread::spawn(move || planner_service::serve(&r, &[e], &[], None, workers));
+    let client = open_config(
+        layered(
+            &ZenohConfig::client(std::slice::from_ref(&endpoint)),
+            &ZenohConfig::default(),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    let alive = Keys::new(robot).unwrap().planner_alive();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let replies = client
+            .liveliness()
+            .get(&alive)
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .unwrap();
+        if replies
+            .recv_timeout(Duration::from_millis(700))
+            .ok()
+            .flatten()
+            .is_some()
+        {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the planner service never came up"
+        );
+    }
+    (router, client, dir)
+}
+
+fn plan(
+    client: &zenoh::Session,
+    keys: &Keys,
+    req: PlanRequest,
+) -> std::thread::JoinHandle<PlanReply> {
+    let (client, q) = (client.clone(), keys.typed().plan_request());
+    std::thread::spawn(move || {
+        let wait = Duration::from_secs_f64(req.timeout_s + 20.0);
+        call(&client, &q, "plan reply", &req, wait, None)
+            .unwrap()
+            .expect("no plan reply")
+    })
+}
+
+#[test]
+fn two_workers_plan_two_requests_at_once() {
+    let (_router, client, _dir) = service("serve-two", 2);
+    let keys = Keys::new("serve-two").unwrap();
+    let updates = subscribe(&client, &keys.typed().plan_updates()).unwrap();
+    let (pa, pb) = (problem(1), problem(2));
+    let a = plan(&client, &keys, request("a", &pa, 1.5));
+    let b = plan(&client, &keys, request("b", &pb, 1.5));
+    for (h, p) in [(a, &pa), (b, &pb)] {
+        match h.join().unwrap().result {
+            PlanResult::Solved { plan } => {
+                validate(p, &plan).expect("a valid plan");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    // The updates of both, in publication order: each request's first came before the
+    // other's final one, so the two searches ran at the same time.
+    let mut order = Vec::new();
+    while let Some(u) = updates.next_within(Duration::from_secs(2)) {
+        let u = u.message.unwrap();
+        order.push((u.seq, u.request_id, u.is_final));
+        if order.iter().filter(|x| x.2).count() == 2 {
+            break;
+        }
+    }
+    order.sort_by_key(|x| x.0);
+    let first = |id: &str| order.iter().find(|x| x.1 == id).map(|x| x.0);
+    let last = |id: &str| order.iter().find(|x| x.1 == id && x.2).map(|x| x.0);
+    let (fa, fb, la, lb) = (first("a"), first("b"), last("a"), last("b"));
+    assert!(la.is_some() && lb.is_some(), "{order:?}");
+    assert!(
+        fa < lb && fb < la,
+        "the two searches did not overlap: {order:?}"
+    );
+}
+
+#[test]
+fn a_request_cancelled_while_queued_starts_cancelled() {
+    let (_router, client, _dir) = service("serve-queue", 1);
+    let keys = Keys::new("serve-queue").unwrap();
+    let updates = subscribe(&client, &keys.typed().plan_updates()).unwrap();
+    let (pa, pb) = (problem(3), problem(4));
+    let a = plan(&client, &keys, request("a", &pa, 30.0));
+    // `a` runs (its first improvement is out) before `b` is sent, so `b` queues behind it.
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let u = updates.next_within(Duration::from_secs(1));
+        if u.is_some_and(|u| u.message.is_ok_and(|m| m.request_id == "a")) {
+            break;
+        }
+        assert!(Instant::now() < deadline, "request a never started");
+    }
+    let b = plan(&client, &keys, request("b", &pb, 30.0));
+    let cancel = |id: &str| -> PlanCancelAck {
+        let req = PlanCancel {
+            v: VERSION,
+            request_id: id.into(),
+        };
+        call(
+            &client,
+            &keys.typed().plan_cancel(),
+            "cancel ack",
+            &req,
+            Duration::from_secs(10),
+            None,
+        )
+        .unwrap()
+        .expect("no cancel ack")
+    };
+    // `b` is not running yet: the service says so, and remembers the cancel.
+    assert!(!cancel("b").cancelled);
+    assert!(cancel("a").cancelled);
+    match a.join().unwrap().result {
+        PlanResult::Solved { plan } => {
+            validate(&pa, &plan).expect("a valid plan");
+        }
+        other => panic!("a: {other:?}"),
+    }
+    // `b` started with its cancel set: the search stops before its first iteration, with
+    // no plan, instead of spending its 30 s budget.
+    match b.join().unwrap().result {
+        PlanResult::Error { kind, .. } => assert_eq!(kind, PlanErrorKind::Cancelled),
+        other => panic!("b: {other:?}"),
+    }
+}
