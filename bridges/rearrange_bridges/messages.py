@@ -434,8 +434,16 @@ class Metrics(TypedDict):
     #: How often each recovery and perception rule fired in this task, by rule name (`grasp.turned`,
     #: `perception.held_over`, ...; docs/PROTOCOL.md lists them).
     counts: NotRequired[dict[str, int]]
+    #: Eq. A.1 over the pick-and-place actions the robot carried out in this task (planner units),
+    #: each from where the one before it ended (a round's first from where the robot stood when it
+    #: was planned).
+    executed_cost: NotRequired[float | None]
+    #: The cost of the task's first plan (planner units).
+    first_plan_cost: NotRequired[float | None]
     #: The cost of the plan in use (planner units), if any.
     plan_cost: NotRequired[float | None]
+    #: Seconds the robot stood waiting for a plan in this task.
+    plan_wait_s: NotRequired[float | None]
 
 
 class GoalProgress(TypedDict):

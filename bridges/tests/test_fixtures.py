@@ -57,6 +57,7 @@ STATUS = {
     "progress": {"goal_id": 12, "kind": "pick", "phase": "descend", "fraction": 0.25,
                  "robot": POSE},
     "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5,
+                "first_plan_cost": 3010.0, "executed_cost": 1450.25, "plan_wait_s": 0.125,
                 "counts": {"grasp.retry_turned_and_offset": 1}},
     "planner": "fallback trlb",
 }

@@ -216,7 +216,40 @@ pub use protocol::planning::PlanRequest;
 /// Something that plans: the planner service over the wire, or the planner library in
 /// process (the executor's fallback ladder).
 pub trait PlanService {
+    /// Plans `req` and waits for the answer.
     fn plan(&mut self, req: &PlanRequest) -> Result<Plan, PlanServiceError>;
+
+    /// Starts planning `req` and returns at once: the caller goes on (the robot moves) and
+    /// takes the answer from the [`PendingPlan`] later. A service that cannot plan in the
+    /// background plans now and hands the answer back ready (the default).
+    fn start(&mut self, req: &PlanRequest) -> Box<dyn PendingPlan> {
+        Box::new(Ready(Some(self.plan(req))))
+    }
+}
+
+/// A plan request under way ([`PlanService::start`]). Dropping it before its answer was
+/// taken cancels the request: a plan nobody will use is not planned on.
+pub trait PendingPlan: std::fmt::Debug {
+    /// The answer, waiting until `until` at most; `None` while it may still come.
+    fn answer_by(&mut self, until: Instant) -> Option<Result<Plan, PlanServiceError>>;
+    /// Asks the planner to stop now: the answer then comes at once, the best plan found so
+    /// far or an error.
+    fn cancel(&mut self);
+}
+
+/// An answer made already.
+#[derive(Debug)]
+pub struct Ready(pub Option<Result<Plan, PlanServiceError>>);
+
+impl PendingPlan for Ready {
+    fn answer_by(&mut self, _: Instant) -> Option<Result<Plan, PlanServiceError>> {
+        Some(self.0.take().unwrap_or_else(|| {
+            Err(PlanServiceError::Unavailable(
+                "the answer was taken already".into(),
+            ))
+        }))
+    }
+    fn cancel(&mut self) {}
 }
 
 #[cfg(test)]

@@ -38,6 +38,7 @@ pub struct Config {
     pub retries: Retries,
     pub timeouts: Timeouts,
     pub planner: PlannerConfig,
+    pub planning: PlanningConfig,
     pub perception: PerceptionConfig,
     /// JSON-lines log of every message in and out, appended to; empty = no log.
     pub log: String,
@@ -260,6 +261,7 @@ impl Default for Config {
             retries: Retries::default(),
             timeouts: Timeouts::default(),
             planner: PlannerConfig::default(),
+            planning: PlanningConfig::default(),
             perception: PerceptionConfig::default(),
             log: String::new(),
             log_max_bytes: 64 << 20,
@@ -326,6 +328,42 @@ impl Default for Timeouts {
             plan_reply_margin_s: 3.0,
             robot_lost_s: 30.0,
             heartbeat_miss_s: 1.0,
+        }
+    }
+}
+
+/// When the robot moves relative to planning (`[planning]`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlanningConfig {
+    pub mode: PlanningMode,
+    /// `anytime`: the budget of the first plan of a round (s); the robot starts on it and
+    /// the rest is improved while it moves. A first plan that does not come within it is
+    /// asked for again with the whole `planner.timeout_s`.
+    pub first_plan_s: f64,
+    /// `anytime`: how long to wait, once an action has ended, for the plan asked for while
+    /// it ran, after asking the planner to stop (s). Past it the robot goes on with the rest
+    /// of the plan it has.
+    pub lookahead_wait_s: f64,
+}
+
+/// How planning and motion interleave.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanningMode {
+    /// The first action starts as soon as a plan validates; while each action runs, the
+    /// rest of the plan is replanned from the arrangement the action is expected to leave.
+    Anytime,
+    /// Each round waits for the plan of the whole budget before the robot moves.
+    Wait,
+}
+
+impl Default for PlanningConfig {
+    fn default() -> Self {
+        Self {
+            mode: PlanningMode::Anytime,
+            first_plan_s: 0.05,
+            lookahead_wait_s: 0.5,
         }
     }
 }
@@ -463,6 +501,8 @@ impl Config {
             ("timeouts.robot_lost_s", self.timeouts.robot_lost_s),
             ("timeouts.heartbeat_miss_s", self.timeouts.heartbeat_miss_s),
             ("planner.timeout_s", self.planner.timeout_s),
+            ("planning.first_plan_s", self.planning.first_plan_s),
+            ("planning.lookahead_wait_s", self.planning.lookahead_wait_s),
         ];
         for (i, f) in self.planner.fallback.iter().enumerate() {
             if !(f.timeout_s.is_finite() && f.timeout_s > 0.0) {

@@ -1,8 +1,9 @@
 //! The state machine against the in-process fakes: the nominal run, every failure path and
 //! every operator command, without Zenoh. Each test checks the fake's ground truth.
 
-use executor::config::Config;
-use executor::fake::{FakePlanner, FakeRobot, FakeWorld, Faults};
+use executor::capabilities::{PlanRequest, PlanService, PlanServiceError};
+use executor::config::{Config, PlanningMode};
+use executor::fake::{FakePlanner, FakeRobot, FakeWorld, Faults, solve_request};
 use executor::machine::{Control, Executor, Reporter};
 use executor::world::dist;
 use protocol::operator::{Event, EventPhase, ObjectGoal, State, Status, Task};
@@ -110,10 +111,10 @@ fn run_configured(
 }
 
 /// As [`run_configured`], the fallback ladder planning with `fallback` if given.
-fn run_planned(
+fn run_planned<P: PlanService>(
     cfg: Config,
     faults: Faults,
-    planner: FakePlanner,
+    planner: P,
     fallback: Option<FakePlanner>,
     (auto_resume, on_stop): (bool, Option<Control>),
     task: Option<Task>,
@@ -1619,4 +1620,124 @@ fn a_grasp_aims_at_the_sighting_from_its_own_stand_not_at_the_placement() {
         .filter(|e| e.step == protocol::operator::EventStep::Pick && e.phase == missed)
         .collect();
     assert!(misses.is_empty(), "{misses:?}");
+}
+
+/// A planner that answers a round's plan with TRLB and every look-ahead with STRAP (both
+/// seeded, STRAP bounded by iterations: the same plans every run), and keeps every request.
+#[derive(Clone, Default)]
+struct TwoPlanners {
+    requests: Arc<Mutex<Vec<PlanRequest>>>,
+}
+
+impl PlanService for TwoPlanners {
+    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+        self.requests.lock().unwrap().push(req.clone());
+        let ahead = req.request_id.contains("-ahead-");
+        solve_request(&PlanRequest {
+            algorithm: if ahead { "strap" } else { "trlb" }.into(),
+            iterations: ahead.then_some(3000),
+            timeout_s: 30.0,
+            ..req.clone()
+        })
+    }
+}
+
+fn anytime_config() -> Config {
+    let mut c = config();
+    // Iterations set: every answer waited for, so the run is the same every time.
+    c.planner.iterations = Some(3000);
+    c
+}
+
+/// While each action runs, the rest is planned from the arrangement it is expected to
+/// leave, warm-started with the rest of the current plan (valid there: the service's
+/// validator would otherwise ignore it), and replaces the rest only when cheaper.
+#[test]
+fn anytime_replans_the_rest_while_each_action_runs() {
+    let planner = TwoPlanners::default();
+    let requests = planner.requests.clone();
+    let r = run_planned(
+        anytime_config(),
+        Faults::default(),
+        planner,
+        None,
+        (true, None),
+        None,
+    );
+    all_at_goal(&r);
+    let reqs = requests.lock().unwrap();
+    let ahead: Vec<_> = reqs
+        .iter()
+        .filter(|q| q.request_id.contains("-ahead-"))
+        .collect();
+    assert!(!ahead.is_empty(), "no look-ahead was asked for");
+    for q in &ahead {
+        let problem = planner::Problem::new(q.problem.clone()).expect("a valid problem");
+        let warm = q.warm_start.as_ref().expect("a warm start");
+        let cost = planner::validate::validate(&problem, warm)
+            .unwrap_or_else(|v| panic!("{}: the rest is not valid from there: {v}", q.request_id));
+        assert!(
+            (cost - warm.cost).abs() < 1e-6,
+            "{}: {cost} vs {}",
+            q.request_id,
+            warm.cost
+        );
+    }
+    let ev = r.rec.events.lock().unwrap();
+    let switched: Vec<_> = ev
+        .iter()
+        .filter(|e| e.detail.contains("the rest replaced"))
+        .collect();
+    let m = r.status.metrics.as_ref().expect("metrics");
+    let counts = |k: &str| m.counts.get(k).copied().unwrap_or(0);
+    assert_eq!(counts("plan.switched") as usize, switched.len());
+    assert_eq!(
+        counts("plan.switched") + counts("plan.kept"),
+        ahead.len() as u64
+    );
+    // On this scene STRAP betters TRLB's rest at least once (seeded: the same every run).
+    assert!(!switched.is_empty(), "no cheaper rest was ever found");
+    let (first, executed) = (m.first_plan_cost.unwrap(), m.executed_cost.unwrap());
+    assert!(
+        executed < first - 1e-6,
+        "executed {executed} vs first plan {first}"
+    );
+    assert!(m.plan_wait_s.is_some());
+}
+
+/// `wait` keeps the old behaviour: one request per round, the whole budget, no look-ahead.
+#[test]
+fn wait_mode_asks_once_per_round_with_the_whole_budget() {
+    let planner = TwoPlanners::default();
+    let requests = planner.requests.clone();
+    let mut cfg = config();
+    cfg.planning.mode = PlanningMode::Wait;
+    let r = run_planned(cfg, Faults::default(), planner, None, (true, None), None);
+    all_at_goal(&r);
+    let reqs = requests.lock().unwrap();
+    assert!(!reqs.is_empty());
+    assert!(reqs.iter().all(|q| !q.request_id.contains("-ahead-")));
+    assert!(reqs.iter().all(|q| q.timeout_s == 0.2), "the whole budget");
+    let m = r.status.metrics.as_ref().unwrap();
+    assert_eq!(m.counts.get("plan.switched"), None);
+}
+
+/// Anytime with no iteration cap: a round's first plan is asked for with
+/// `planning.first_plan_s`, the look-aheads with at most the planner's budget.
+#[test]
+fn anytime_asks_for_the_first_plan_with_the_short_budget() {
+    let planner = TwoPlanners::default();
+    let requests = planner.requests.clone();
+    let r = run_planned(
+        config(),
+        Faults::default(),
+        planner,
+        None,
+        (true, None),
+        None,
+    );
+    all_at_goal(&r);
+    let reqs = requests.lock().unwrap();
+    assert_eq!(reqs[0].timeout_s, 0.05, "{:?}", reqs[0].request_id);
+    assert!(reqs.iter().all(|q| q.timeout_s <= 0.2));
 }

@@ -178,6 +178,17 @@ pub struct Metrics {
     /// The cost of the plan in use (planner units), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_cost: Option<f64>,
+    /// The cost of the task's first plan (planner units).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub first_plan_cost: Option<f64>,
+    /// Eq. A.1 over the pick-and-place actions the robot carried out in this task (planner
+    /// units), each from where the one before it ended (a round's first from where the
+    /// robot stood when it was planned).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub executed_cost: Option<f64>,
+    /// Seconds the robot stood waiting for a plan in this task.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan_wait_s: Option<f64>,
     /// How often each recovery and perception rule fired in this task, by rule name
     /// (`grasp.turned`, `perception.held_over`, ...; docs/PROTOCOL.md lists them).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]

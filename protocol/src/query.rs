@@ -68,6 +68,36 @@ pub fn ask<T: DeserializeOwned>(
     timeout: Duration,
     tap: Option<&dyn Tap>,
 ) -> Result<Option<T>, QueryError> {
+    let mut asking = send(session, key, what, payload, timeout, tap)?;
+    let until = asking.deadline;
+    match asking.reply_by(until, tap) {
+        Some(r) => r,
+        None => Ok(None),
+    }
+}
+
+/// A query sent whose reply is taken later ([`send`], [`Asking::reply_by`]): how a caller
+/// goes on (drives the robot) while a peer answers (plans).
+#[derive(Debug)]
+pub struct Asking<T> {
+    replies: FifoChannelHandler<zenoh::query::Reply>,
+    key: String,
+    what: &'static str,
+    /// When the query's own timeout has passed (and a little more for the reply to travel).
+    pub deadline: Instant,
+    error: Option<String>,
+    _reply: std::marker::PhantomData<fn() -> T>,
+}
+
+/// Sends `payload` on `key` and returns at once; the reply is taken from the [`Asking`].
+pub fn send<T>(
+    session: &Session,
+    key: &str,
+    what: &'static str,
+    payload: Vec<u8>,
+    timeout: Duration,
+    tap: Option<&dyn Tap>,
+) -> Result<Asking<T>, QueryError> {
     if let Some(t) = tap {
         t.outgoing(key, &payload);
     }
@@ -78,32 +108,64 @@ pub fn ask<T: DeserializeOwned>(
         .timeout(timeout)
         .wait()
         .map_err(|e| QueryError::Failed(e.to_string()))?;
-    let deadline = Instant::now() + timeout + Duration::from_millis(200);
-    let mut error = None;
-    while let Ok(Some(reply)) =
-        replies.recv_timeout(deadline.saturating_duration_since(Instant::now()))
-    {
-        match reply.result() {
-            Ok(sample) => {
-                let bytes = sample.payload().to_bytes();
-                if let Some(t) = tap {
-                    t.incoming(key, &bytes);
+    Ok(Asking {
+        replies,
+        key: key.to_string(),
+        what,
+        deadline: Instant::now() + timeout + Duration::from_millis(200),
+        error: None,
+        _reply: std::marker::PhantomData,
+    })
+}
+
+impl<T: DeserializeOwned> Asking<T> {
+    /// The reply, waiting until `until` at most: `None` while it may still come, else what
+    /// [`ask`] would have returned (the first reply sample decoded; the last error reply
+    /// when only errors came; `Ok(None)` when nobody answered).
+    pub fn reply_by(
+        &mut self,
+        until: Instant,
+        tap: Option<&dyn Tap>,
+    ) -> Option<Result<Option<T>, QueryError>> {
+        loop {
+            let wait = until.min(self.deadline);
+            match self.replies.recv_deadline(wait) {
+                Ok(Some(reply)) => match reply.result() {
+                    Ok(sample) => {
+                        let bytes = sample.payload().to_bytes();
+                        if let Some(t) = tap {
+                            t.incoming(&self.key, &bytes);
+                        }
+                        return Some(decode::<T>(self.what, &bytes).map(Some).map_err(
+                            |e| match e {
+                                CodecError::Version { .. } => {
+                                    QueryError::Incompatible(e.to_string())
+                                }
+                                e => QueryError::Malformed(e.to_string()),
+                            },
+                        ));
+                    }
+                    Err(e) => {
+                        let bytes = e.payload().to_bytes();
+                        if let Some(t) = tap {
+                            t.incoming(&self.key, &bytes);
+                        }
+                        self.error = Some(String::from_utf8_lossy(&bytes).into_owned());
+                    }
+                },
+                // Timed out: final once the query's own deadline has passed.
+                Ok(None) if Instant::now() < self.deadline => return None,
+                // The query ended (every replier done) or its deadline passed.
+                Ok(None) | Err(_) => {
+                    return Some(
+                        self.error
+                            .take()
+                            .map_or(Ok(None), |e| Err(QueryError::Failed(e))),
+                    );
                 }
-                return decode::<T>(what, &bytes).map(Some).map_err(|e| match e {
-                    CodecError::Version { .. } => QueryError::Incompatible(e.to_string()),
-                    e => QueryError::Malformed(e.to_string()),
-                });
-            }
-            Err(e) => {
-                let bytes = e.payload().to_bytes();
-                if let Some(t) = tap {
-                    t.incoming(key, &bytes);
-                }
-                error = Some(String::from_utf8_lossy(&bytes).into_owned());
             }
         }
     }
-    error.map_or(Ok(None), |e| Err(QueryError::Failed(e)))
 }
 
 /// Asks the typed key `q` with `req` ([`ask`]): the request and the reply are the ones the
@@ -118,6 +180,18 @@ pub fn call<Req: serde::Serialize, Rep: DeserializeOwned>(
     tap: Option<&dyn Tap>,
 ) -> Result<Option<Rep>, QueryError> {
     ask(session, q.key(), what, crate::encode(req), timeout, tap)
+}
+
+/// Sends `req` on the typed key `q` and returns at once ([`send`]).
+pub fn call_later<Req: serde::Serialize, Rep>(
+    session: &Session,
+    q: &crate::keys::Query<Req, Rep>,
+    what: &'static str,
+    req: &Req,
+    timeout: Duration,
+    tap: Option<&dyn Tap>,
+) -> Result<Asking<Rep>, QueryError> {
+    send(session, q.key(), what, crate::encode(req), timeout, tap)
 }
 
 /// A reply that names the request it answers.

@@ -202,6 +202,10 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (4, 1, Some(2904.5))
     );
     assert_eq!(m.counts.get("grasp.retry_turned_and_offset"), Some(&1));
+    assert_eq!(
+        (m.first_plan_cost, m.executed_cost, m.plan_wait_s),
+        (Some(3010.0), Some(1450.25), Some(0.125))
+    );
     let e: Event = round_trip("event");
     assert_eq!((e.step, e.t), (EventStep::Pick, 4.25));
     assert_eq!((e.data.goal_id, e.data.attempt), (Some(12), Some(1)));

@@ -354,4 +354,52 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
         Ok(mean(&sightings))
     }
+
+    /// The scene could not be made a planner problem (`why`): look again up to
+    /// `retries.unplannable` times; if it persists, push shallow overlaps apart as
+    /// perception noise (a logged warning) rather than fail the task.
+    pub(super) fn plannable(
+        &mut self,
+        task: &Task,
+        why: String,
+    ) -> Step<(Observation, world::Built)> {
+        let mut why = why;
+        let mut obs = None;
+        for attempt in 1..=self.cfg().retries.unplannable {
+            self.event(
+                EventStep::Observe,
+                Reason::Unplannable.failed(),
+                None,
+                format!("attempt {attempt}: {why}"),
+            );
+            let o = self.observe()?;
+            match self.world.problem(&o, task) {
+                Ok(b) => return Ok((o, b)),
+                Err(e) => why = e,
+            }
+            obs = Some(o);
+        }
+        let o = match obs {
+            Some(o) => o,
+            None => self.observe()?,
+        };
+        let (snapped, moved) = self
+            .world
+            .separate(&o)
+            .map_err(|e| Interrupt::Fail(format!("{why}; {e}")))?;
+        let b = self
+            .world
+            .problem(&snapped, task)
+            .map_err(|e| Interrupt::Fail(format!("{why}; pushed apart, still: {e}")))?;
+        self.event(
+            EventStep::Observe,
+            EventPhase::Succeeded,
+            None,
+            format!(
+                "warning: {} seen overlapping; pushed apart as perception noise ({why})",
+                moved.join(", ")
+            ),
+        );
+        Ok((snapped, b))
+    }
 }

@@ -27,6 +27,8 @@
 //! * `round`: one round (observe, plan, each action from a stand the base can reach);
 //! * `look`: observations through the flicker filter, and the look before a pick;
 //! * `plan`: the planner service, then the fallback ladder, every plan validated;
+//! * `anytime`: the first plan on a short budget, the rest replanned while each action
+//!   runs (`planning.mode`);
 //! * `motion`: navigate, pick, place and put down as steps, with their retries;
 //! * [`goals`]: one goal driven to its end, cancelled for a command or its deadline;
 //! * `recovery`: what a robot error means for the step (the one retry loop, and the
@@ -36,6 +38,7 @@
 //!   pending commands are acted on;
 //! * [`events`]: typed failure reasons.
 
+mod anytime;
 pub mod commands;
 pub mod events;
 pub mod goals;
@@ -164,6 +167,8 @@ pub struct Executor<R: Robot, P: PlanService> {
     status_seq: AtomicU64,
     event_seq: u64,
     plan_id: u64,
+    /// Look-ahead requests made (numbers their ids and seeds).
+    lookaheads: u64,
     t0: Instant,
     /// Where this executor put objects down (commanded poses). Kept across tasks, as meant:
     /// an object still within `tolerances.belief` of where an earlier task put it is
@@ -204,6 +209,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             status_seq: AtomicU64::new(0),
             event_seq: 0,
             plan_id: 0,
+            lookaheads: 0,
             t0: Instant::now(),
             placed: BTreeMap::new(),
             journal: None,
@@ -259,6 +265,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if self.status.task_id.is_some() {
             let m = self.status.metrics.get_or_insert_with(Metrics::default);
             m.elapsed_s = self.run.task_t0.elapsed().as_secs_f64();
+            m.first_plan_cost = self.run.first_plan_cost;
+            m.executed_cost = self.run.executed_cost;
+            m.plan_wait_s = Some(self.run.plan_wait_s);
         }
         let mut s = self.status.clone();
         Outbox {

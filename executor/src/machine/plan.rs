@@ -37,6 +37,22 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             None,
             req.request_id.clone(),
         );
+        if let Some(first) = self.first_budget() {
+            // Anytime: a plan now, improved while the robot carries it out; the whole
+            // budget only when none comes within this one.
+            let quick = PlanRequest {
+                timeout_s: first,
+                ..req.clone()
+            };
+            match self.planner.plan(&quick) {
+                Ok(plan) if check_plan(instance, &plan).is_ok() => {
+                    let source = format!("service {}", req.algorithm);
+                    return Ok(self.planned(&req, plan, source));
+                }
+                Ok(_) => eprintln!("executor: no valid first plan in {first} s; the whole budget"),
+                Err(e) => eprintln!("executor: no first plan in {first} s ({e}); the whole budget"),
+            }
+        }
         let why_not = match self.plan_from_service(&req)? {
             Ok(plan) => match check_plan(instance, &plan) {
                 Ok(()) => {
@@ -219,6 +235,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .get_or_insert_with(Default::default)
             .plan_cost = Some(plan.cost);
         self.status.planner = Some(source);
+        self.run.first_plan_cost.get_or_insert(plan.cost);
         plan
     }
 }

@@ -6,7 +6,7 @@ use super::*;
 use crate::capabilities::{Manipulation, PlanService, Robot};
 use crate::machine::events::Reason;
 use crate::world::dist;
-use protocol::operator::{EventPhase, EventStep, State, Task};
+use protocol::operator::{EventStep, State, Task};
 use protocol::robot::Observation;
 
 impl<R: Robot, P: PlanService> Executor<R, P> {
@@ -15,7 +15,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let Some((obs, built)) = self.survey(task, last_obs)? else {
             return Ok(());
         };
-        let plan = self.plan(&built.instance)?;
+        let asked = std::time::Instant::now();
+        let plan = self.plan(&built.instance);
+        self.run.plan_wait_s += asked.elapsed().as_secs_f64();
+        let plan = plan?;
         self.journal(Record::Plan {
             plan_id: self.plan_id,
             source: self.status.planner.clone().unwrap_or_default(),
@@ -74,6 +77,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
 
     /// Carries out `plan` (made from `obs`, its objects named by `built`) action by action,
     /// the scene looked at before each and checked against what the plan expects by then.
+    /// In `anytime` mode the rest is replanned while each action runs and replaced when the
+    /// new plan is cheaper (`anytime`); `done` and `total` count this round's actions.
     fn execute_plan(
         &mut self,
         obs: &Observation,
@@ -92,22 +97,35 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .map(|n| obs.objects.iter().position(|o| &o.name == n))
             .collect::<Option<_>>()
             .ok_or_else(|| Interrupt::Fail("the problem names an object not observed".into()))?;
-        for (i, a) in plan.actions.iter().enumerate() {
+        let base = planner::Problem::new(built.instance.clone())
+            .map_err(|e| Interrupt::Fail(format!("the round's problem: {e}")))?;
+        // The same belief in the planner's frame (exactly the plan's points), and where the
+        // robot is by the plan: what a look-ahead plans from.
+        let mut arrangement = built.instance.start.clone();
+        let mut robot_at = built.instance.robot.start;
+        let mut actions = plan.actions.clone();
+        let mut ahead: Option<anytime::Lookahead> = None;
+        let mut i = 0;
+        while i < actions.len() {
             self.checkpoint()?;
-            let name = built.names[a.object].clone();
-            let pick = self.world.to_world(a.pick);
-            let place = self.world.to_world(a.place);
-            self.status.current_action = Some(CurrentAction {
-                plan_id: self.plan_id,
-                index: i,
-                object: name.clone(),
-                pick,
-                place,
-            });
-            self.publish();
+            self.show_action(built, &actions[i], i);
             let now = self.observe()?;
             *last_obs = Some(now.clone());
             self.check_belief(&now, obs, &belief)?;
+            if let Some(la) = ahead.take()
+                && let anytime::Switch::To(p) = self.take_look_ahead(la)
+            {
+                actions.truncate(i);
+                actions.extend(p.actions.iter().copied());
+                self.switched(built, &actions[i..], p.cost, i);
+                if i == actions.len() {
+                    // The arrangement left is the goal already: nothing more to do.
+                    break;
+                }
+            }
+            let a = actions[i];
+            let name = built.names[a.object].clone();
+            let (pick, place) = (self.world.to_world(a.pick), self.world.to_world(a.place));
             let stand = |from: Option<protocol::Pose2>| -> Step<Option<protocol::Pose2>> {
                 from.map(|p| {
                     self.world.stand_point(p).ok_or_else(|| {
@@ -117,61 +135,35 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 .transpose()
             };
             let (pick_from, place_from) = (stand(a.pick_from)?, stand(a.place_from)?);
+            let mut after = arrangement.clone();
+            after[a.object] = a.place;
+            ahead = self.look_ahead(&base, after.clone(), a.place, &actions[i + 1..]);
+            let started = std::time::Instant::now();
             self.execute_action(&name, (pick, pick_from), (place, place_from))?;
+            self.run.last_action_s = Some(started.elapsed().as_secs_f64());
+            let cm = base.cost_model();
+            *self.run.executed_cost.get_or_insert(0.0) += cm.action_cost(robot_at, a.pick, a.place);
+            robot_at = a.place;
+            arrangement = after;
             belief[obs_index[a.object]] = place;
-            self.status.done = i + 1;
+            i += 1;
+            self.status.done = i;
             self.publish();
         }
         self.status.current_action = None;
         Ok(())
     }
 
-    /// The scene could not be made a planner problem (`why`): look again up to
-    /// `retries.unplannable` times; if it persists, push shallow overlaps apart as
-    /// perception noise (a logged warning) rather than fail the task.
-    pub(super) fn plannable(
-        &mut self,
-        task: &Task,
-        why: String,
-    ) -> Step<(Observation, world::Built)> {
-        let mut why = why;
-        let mut obs = None;
-        for attempt in 1..=self.cfg().retries.unplannable {
-            self.event(
-                EventStep::Observe,
-                Reason::Unplannable.failed(),
-                None,
-                format!("attempt {attempt}: {why}"),
-            );
-            let o = self.observe()?;
-            match self.world.problem(&o, task) {
-                Ok(b) => return Ok((o, b)),
-                Err(e) => why = e,
-            }
-            obs = Some(o);
-        }
-        let o = match obs {
-            Some(o) => o,
-            None => self.observe()?,
-        };
-        let (snapped, moved) = self
-            .world
-            .separate(&o)
-            .map_err(|e| Interrupt::Fail(format!("{why}; {e}")))?;
-        let b = self
-            .world
-            .problem(&snapped, task)
-            .map_err(|e| Interrupt::Fail(format!("{why}; pushed apart, still: {e}")))?;
-        self.event(
-            EventStep::Observe,
-            EventPhase::Succeeded,
-            None,
-            format!(
-                "warning: {} seen overlapping; pushed apart as perception noise ({why})",
-                moved.join(", ")
-            ),
-        );
-        Ok((snapped, b))
+    /// Shows action `index` of the round as the one under way.
+    pub(super) fn show_action(&mut self, built: &world::Built, a: &planner::Action, index: usize) {
+        self.status.current_action = Some(CurrentAction {
+            plan_id: self.plan_id,
+            index,
+            object: built.names[a.object].clone(),
+            pick: self.world.to_world(a.pick),
+            place: self.world.to_world(a.place),
+        });
+        self.publish();
     }
 
     /// After a plan completes: observe, every task object really seen; done if every object

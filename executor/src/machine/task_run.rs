@@ -43,6 +43,13 @@ pub(super) struct TaskRun {
     pub pick_blockers: Vec<String>,
     /// Objects room was made for in this task (once each: `Executor::make_room`).
     pub made_room_for: Vec<String>,
+    /// How long the last pick-and-place took (s): the budget of a look-ahead (`anytime`).
+    pub last_action_s: Option<f64>,
+    /// Seconds the robot stood waiting for a plan.
+    pub plan_wait_s: f64,
+    /// Eq. A.1 over the actions carried out, and the first plan's cost.
+    pub executed_cost: Option<f64>,
+    pub first_plan_cost: Option<f64>,
 }
 
 impl Default for TaskRun {
@@ -60,6 +67,10 @@ impl Default for TaskRun {
             camera_modelled: false,
             pick_blockers: Vec::new(),
             made_room_for: Vec::new(),
+            last_action_s: None,
+            plan_wait_s: 0.0,
+            executed_cost: None,
+            first_plan_cost: None,
         }
     }
 }
