@@ -146,11 +146,16 @@ class Faults:
         return None if f is None else float(f.get("down_s", 1.0))
 
     def moves_due(self, command_no: int, names=()) -> list[dict]:
+        """The moves due at this command, of objects among ``names`` (those on the table): a
+        scheduled move of an object in the gripper waits until it is back on the table, so
+        a move is recorded as fired only when it moves something."""
         due: list[dict] = []
-        if names and self._random("move"):
-            due.append({"kind": "move", "object": self.rng.choice(sorted(names))})
+        on_table = set(names)
+        if on_table and self._random("move"):
+            due.append({"kind": "move", "object": self.rng.choice(sorted(on_table))})
         while True:
-            f = self._take(lambda f: f["kind"] == "move" and command_no >= f["after_commands"])
+            f = self._take(lambda f: f["kind"] == "move" and command_no >= f["after_commands"]
+                           and f["object"] in on_table)
             if f is None:
                 return due
             due.append(f)

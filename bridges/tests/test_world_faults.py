@@ -180,6 +180,18 @@ def test_the_world_round_trips_through_its_state_and_bad_states_are_refused():
         fresh.restore({**w.state(), "objects": {"b": [5.0, 5.0]}})
 
 
+def test_a_move_of_a_held_object_waits_until_it_is_back_on_the_table():
+    # A person cannot move what the robot holds: the move is neither done nor recorded
+    # as fired until the object is on the table again.
+    f = F.Faults(F.parse({"faults": [{"kind": "move", "object": "a", "after_commands": 2}]}))
+    assert f.moves_due(1, ["a", "b"]) == []
+    assert f.moves_due(2, ["b"]) == [] and f.fired == [], "a is in the gripper"
+    assert f.moves_due(3, ["b"]) == []
+    due = f.moves_due(4, ["a", "b"])
+    assert [m["object"] for m in due] == ["a"] and f.fired == ["move"]
+    assert f.moves_due(5, ["a", "b"]) == [], "once"
+
+
 def test_random_faults_are_seeded_recorded_and_of_the_random_kinds():
     def run(seed):
         f = F.Faults(random_rate=0.3, seed=seed)
