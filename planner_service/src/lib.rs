@@ -230,6 +230,10 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
+/// The least a request that waited for a worker is planned for (s): enough for STRAP's
+/// first plan at the largest problem a request may carry.
+const MIN_LEFT_S: f64 = 0.02;
+
 /// How many requests a service plans at once by default: one per core.
 pub fn default_workers() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -274,6 +278,11 @@ pub fn serve(
     )?;
     let queries = session
         .declare_queryable(keys.plan_request())
+        // Complete: a query with zenoh's default target (best matching) goes to exactly one
+        // complete queryable, so with several services on a router each request is planned
+        // once; when that service goes, its queryable goes with it and the executor's retry
+        // reaches another. (Not complete, every service would plan every request.)
+        .complete(true)
         .wait()
         .map_err(err)?;
     let in_flight: Arc<Mutex<InFlight>> = Arc::default();
@@ -322,7 +331,14 @@ pub fn serve(
         &queries,
         &refuse,
         workers,
-        |req: PlanRequest| {
+        |mut req: PlanRequest, admitted: Instant| {
+            // The budget runs from when the request came: one that waited for a worker
+            // plans for what is left of it (at least a first plan's worth), so a loaded
+            // service answers on time rather than late.
+            let waited = admitted.elapsed().as_secs_f64();
+            if waited > 0.0 && req.timeout_s.is_finite() && req.timeout_s > 0.0 {
+                req.timeout_s = (req.timeout_s - waited).max(MIN_LEFT_S.min(req.timeout_s));
+            }
             let flag = lock(&in_flight).start(&req.request_id);
             let reply = answer(&req, Some(flag), &mut |mut u| {
                 // One sequence over every request's updates: receivers filter by sender.

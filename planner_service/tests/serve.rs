@@ -194,3 +194,62 @@ fn a_request_cancelled_while_queued_starts_cancelled() {
         other => panic!("b: {other:?}"),
     }
 }
+
+/// Two services on one router: every request is planned by exactly one of them (each
+/// request's final update is published once), and each is answered.
+#[test]
+fn with_two_services_each_request_is_planned_once() {
+    let (router, client, dir) = service("serve-pair", 2);
+    // A second service on the same router, up when two tokens are.
+    let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
+    std::thread::spawn(move || planner_service::serve("serve-pair", &[endpoint], &[], None, 2));
+    let keys = Keys::new("serve-pair").unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let replies = client
+            .liveliness()
+            .get(keys.planner_alive())
+            .timeout(Duration::from_millis(500))
+            .wait()
+            .unwrap();
+        let mut n = 0;
+        while let Ok(Some(_)) = replies.recv_timeout(Duration::from_millis(700)) {
+            n += 1;
+        }
+        if n >= 2 {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the second service never came up"
+        );
+    }
+    let updates = subscribe(&client, &keys.typed().plan_updates()).unwrap();
+    let problems: Vec<Problem> = (10..14).map(problem).collect();
+    let asked: Vec<_> = problems
+        .iter()
+        .enumerate()
+        .map(|(i, p)| plan(&client, &keys, request(&format!("r{i}"), p, 0.3)))
+        .collect();
+    for (h, p) in asked.into_iter().zip(&problems) {
+        match h.join().unwrap().result {
+            PlanResult::Solved { plan } => {
+                validate(p, &plan).expect("a valid plan");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+    let mut finals = std::collections::BTreeMap::<String, usize>::new();
+    while let Some(u) = updates.next_within(Duration::from_secs(1)) {
+        let u = u.message.unwrap();
+        if u.is_final {
+            *finals.entry(u.request_id).or_default() += 1;
+        }
+    }
+    assert_eq!(finals.len(), 4, "{finals:?}");
+    assert!(
+        finals.values().all(|&n| n == 1),
+        "a request planned twice: {finals:?}"
+    );
+    drop(router);
+}

@@ -414,17 +414,19 @@ impl QueryServer {
     /// Serves `queryable` until it closes with `workers` requests answered at once, each on
     /// a worker thread. Admission (steps 1-4) stays on the receiving thread, in arrival
     /// order; a request whose id is being answered already is not started again: its query
-    /// waits for that answer, and every query of the id gets it.
+    /// waits for that answer, and every query of the id gets it. `answer` is given the
+    /// request and when it was admitted (a request that waited for a worker has less time
+    /// left).
     pub fn serve_pool<Req: Request + Send>(
         self,
         queryable: &Queryable<FifoChannelHandler<Query>>,
         refuse: &dyn Fn(&str, String) -> Vec<u8>,
         workers: usize,
-        answer: impl Fn(Req) -> Vec<u8> + Sync,
+        answer: impl Fn(Req, Instant) -> Vec<u8> + Sync,
     ) {
         type Waiting = std::collections::HashMap<String, Vec<Query>>;
         let running: Mutex<Waiting> = Mutex::default();
-        let (jobs, queue) = std::sync::mpsc::channel::<(Req, Query)>();
+        let (jobs, queue) = std::sync::mpsc::channel::<(Req, Query, Instant)>();
         let queue = Mutex::new(queue);
         std::thread::scope(|s| {
             for _ in 0..workers.max(1) {
@@ -433,9 +435,11 @@ impl QueryServer {
                         // One worker waits on the queue at a time; the lock is released
                         // before the request is answered.
                         let job = lock(&queue).recv();
-                        let Ok((req, query)) = job else { return };
+                        let Ok((req, query, admitted)) = job else {
+                            return;
+                        };
                         let id = req.id().to_string();
-                        let reply = answer(req);
+                        let reply = answer(req, admitted);
                         // Cached and no longer running in one step (the receiving thread
                         // looks at both under the same lock), so a repeat is never planned
                         // again in between.
@@ -474,7 +478,7 @@ impl QueryServer {
                         }
                         run.insert(req.id().to_string(), Vec::new());
                         drop(run);
-                        if jobs.send((req, query)).is_err() {
+                        if jobs.send((req, query, Instant::now())).is_err() {
                             return;
                         }
                     }

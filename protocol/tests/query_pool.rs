@@ -33,7 +33,7 @@ fn pool(
         if let Some(tap) = tap {
             server = server.with_tap(tap);
         }
-        server.serve_pool(&queryable, &refuse, workers, answer);
+        server.serve_pool(&queryable, &refuse, workers, |req, _| answer(req));
     });
     let client = session(&ZenohConfig::client(std::slice::from_ref(&endpoint)));
     (router, client, key, dir)

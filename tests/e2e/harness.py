@@ -112,7 +112,8 @@ class Stack:
                  deadman_s: float = 1.0, speed: float = 1.0, max_replans: int = 20,
                  planner: str | None = "serve", robot: dict | None = None,
                  holding: str | None = None, random_faults: float = 0.0,
-                 env: dict[str, str] | None = None, secure: bool = False):
+                 env: dict[str, str] | None = None, secure: bool = False,
+                 planning_mode: str | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
@@ -145,6 +146,8 @@ class Stack:
         #: not come up says otherwise).
         self.wait_for_robot = True
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
+        #: `[planning] mode` ("anytime", "wait"); None: the executor's default.
+        self.planning_mode = planning_mode
         self.replay_log = replay_log
         self.echo = echo
         self.router = router
@@ -206,6 +209,8 @@ class Stack:
 
     def config(self) -> str:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
+        planning = ("" if self.planning_mode is None
+                    else f'[planning]\nmode = "{self.planning_mode}"\n')
         zenoh = (f'mode = "client"\nconnect = ["{self.endpoint}"]\nlisten = []' if self.router
                  else f'mode = "router"\nlisten = ["{self.endpoint}"]')
         if self.secure:
@@ -222,6 +227,7 @@ algorithm = "strap"
 timeout_s = {self.planner_timeout}
 seed = 7
 {it}
+{planning}
 [timeouts]
 observe_s = {self.observe_s}
 accept_s = 2.0
