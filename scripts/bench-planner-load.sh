@@ -1,0 +1,8 @@
+#!/usr/bin/env bash
+# Plan-reply latency of the planner service against concurrent clients and services
+# (tests/e2e/bench_planner_load.py). Reported in BENCHMARKS.md.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup-python.sh >/dev/null
+cargo build --workspace --bins
+.venv/bin/python tests/e2e/bench_planner_load.py "$@"
