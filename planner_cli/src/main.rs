@@ -109,9 +109,10 @@ enum Cmd {
     },
     /// Serve plan requests over Zenoh (see docs/PROTOCOL.md) until interrupted.
     Serve {
-        /// Robot id: keys are `rearrange/<robot-id>/planner/...`.
-        #[arg(long, default_value = "fetch")]
-        robot_id: String,
+        /// Robot id: keys are `rearrange/<robot-id>/planner/...`. Repeat it to serve a fleet
+        /// (several robots on one router) from one process.
+        #[arg(long, default_values_t = vec!["fetch".to_string()])]
+        robot_id: Vec<String>,
         /// Router endpoint(s) to connect to as a client (the executor listens on this one by
         /// default). With --listen and no --connect the service runs as a peer.
         #[arg(long)]
@@ -330,7 +331,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             listen,
             zenoh_config,
             workers,
-        } => planner_service::serve(
+        } => planner_service::serve_many(
             &robot_id,
             &connect,
             &listen,

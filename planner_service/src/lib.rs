@@ -239,6 +239,39 @@ pub fn default_workers() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
+/// Serves the plan requests of several robots (a fleet on one router) from one process: one
+/// session and pool per robot id, each as [`serve`]; returns when the first ends.
+pub fn serve_many(
+    robot_ids: &[String],
+    connect: &[String],
+    listen: &[String],
+    zenoh_file: Option<&str>,
+    workers: usize,
+) -> Result<(), String> {
+    if robot_ids.is_empty() {
+        return Err("no robot id to serve".into());
+    }
+    if let [one] = robot_ids {
+        return serve(one, connect, listen, zenoh_file, workers);
+    }
+    for id in robot_ids {
+        Keys::new(id).map_err(|e| e.to_string())?;
+    }
+    let (done, first) = std::sync::mpsc::channel();
+    for id in robot_ids {
+        let (id, connect, listen) = (id.clone(), connect.to_vec(), listen.to_vec());
+        let file = zenoh_file.map(String::from);
+        let done = done.clone();
+        std::thread::spawn(move || {
+            let r = serve(&id, &connect, &listen, file.as_deref(), workers);
+            let _ = done.send(r.map_err(|e| format!("robot {id}: {e}")));
+        });
+    }
+    first
+        .recv()
+        .unwrap_or_else(|_| Err("every service thread ended".into()))
+}
+
 /// Serves plan requests until the session ends (module docs).
 /// `zenoh_file` is a standard zenoh JSON5 file under the endpoints given (the precedence of
 /// `protocol::session::ZenohConfig`).
@@ -339,6 +372,10 @@ pub fn serve(
             if waited > 0.0 && req.timeout_s.is_finite() && req.timeout_s > 0.0 {
                 req.timeout_s = (req.timeout_s - waited).max(MIN_LEFT_S.min(req.timeout_s));
             }
+            eprintln!(
+                "planner: {robot_id} {} planning ({:.2} s)",
+                req.request_id, req.timeout_s
+            );
             let flag = lock(&in_flight).start(&req.request_id);
             let reply = answer(&req, Some(flag), &mut |mut u| {
                 // One sequence over every request's updates: receivers filter by sender.
@@ -352,7 +389,7 @@ pub fn serve(
             lock(&in_flight).end(&req.request_id);
             if let PlanResult::Solved { plan } = &reply.result {
                 eprintln!(
-                    "planner: {} -> {} actions, cost {:.1}",
+                    "planner: {robot_id} {} -> {} actions, cost {:.1}",
                     req.request_id,
                     plan.actions.len(),
                     plan.cost

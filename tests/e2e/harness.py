@@ -113,12 +113,18 @@ class Stack:
                  planner: str | None = "serve", robot: dict | None = None,
                  holding: str | None = None, random_faults: float = 0.0,
                  env: dict[str, str] | None = None, secure: bool = False,
-                 planning_mode: str | None = None):
+                 planning_mode: str | None = None, endpoint: str | None = None,
+                 algorithm: str = "strap"):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
         self.keys = P.Keys(self.robot_id)
         self.endpoint = f"unixsock-stream/{tmp / 'z.sock'}"
+        #: Whether this stack starts the router (`router`) or joins one already up
+        #: (`endpoint` given: a fleet of stacks on one router).
+        self.own_router = endpoint is None
+        if endpoint is not None:
+            self.endpoint, router = endpoint, True
         self.secure = secure
         if secure:
             router = True
@@ -148,6 +154,7 @@ class Stack:
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
         #: `[planning] mode` ("anytime", "wait"); None: the executor's default.
         self.planning_mode = planning_mode
+        self.algorithm = algorithm
         self.replay_log = replay_log
         self.echo = echo
         self.router = router
@@ -223,7 +230,7 @@ journal = "{self.tmp / 'journal.jsonl'}"
 {zenoh}
 
 [planner]
-algorithm = "strap"
+algorithm = "{self.algorithm}"
 timeout_s = {self.planner_timeout}
 seed = 7
 {it}
@@ -242,7 +249,7 @@ max_replans = {self.max_replans}
     def start(self) -> Stack:
         cfg = self.tmp / "executor.toml"
         cfg.write_text(self.config())
-        if self.router:
+        if self.router and self.own_router:
             secure = (["--zenoh-config", str(self.profile / "router.json5")] if self.secure
                       else [])
             self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint,
