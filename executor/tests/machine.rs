@@ -1740,4 +1740,46 @@ fn anytime_asks_for_the_first_plan_with_the_short_budget() {
     let reqs = requests.lock().unwrap();
     assert_eq!(reqs[0].timeout_s, 0.05, "{:?}", reqs[0].request_id);
     assert!(reqs.iter().all(|q| q.timeout_s <= 0.2));
+    // Every request has its own id: a service answers a repeated id from its cache, so a
+    // whole-budget request after a failed first one must not repeat the first's id.
+    let mut ids: Vec<&str> = reqs.iter().map(|q| q.request_id.as_str()).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), reqs.len(), "{ids:?}");
+}
+
+/// A first plan that does not come within `first_plan_s` is asked for again with the whole
+/// budget, under another request id.
+#[test]
+fn anytime_falls_back_to_the_whole_budget_when_no_first_plan_comes() {
+    #[derive(Clone, Default)]
+    struct SlowFirst(Arc<Mutex<Vec<PlanRequest>>>);
+    impl PlanService for SlowFirst {
+        fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+            self.0.lock().unwrap().push(req.clone());
+            if req.timeout_s < 0.1 {
+                return Err(PlanServiceError::Refused {
+                    kind: protocol::planning::PlanErrorKind::NoPlan,
+                    message: "no plan within the budget".into(),
+                });
+            }
+            solve_request(req)
+        }
+    }
+    let planner = SlowFirst::default();
+    let requests = planner.0.clone();
+    let r = run_planned(
+        config(),
+        Faults::default(),
+        planner,
+        None,
+        (true, None),
+        None,
+    );
+    all_at_goal(&r);
+    let reqs = requests.lock().unwrap();
+    assert!(reqs[0].request_id.ends_with("-first") && reqs[0].timeout_s == 0.05);
+    assert_eq!(reqs[1].timeout_s, 0.2, "the whole budget next");
+    assert_ne!(reqs[0].request_id, reqs[1].request_id);
+    assert_eq!(r.status.planner.as_deref(), Some("service strap"));
 }

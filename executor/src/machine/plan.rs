@@ -40,7 +40,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         if let Some(first) = self.first_budget() {
             // Anytime: a plan now, improved while the robot carries it out; the whole
             // budget only when none comes within this one.
+            // Its own request id: the service answers a repeated id from its reply cache,
+            // so the whole-budget request below must not share it.
             let quick = PlanRequest {
+                request_id: format!("{}-first", req.request_id),
                 timeout_s: first,
                 ..req.clone()
             };
