@@ -69,6 +69,12 @@ fn service(robot: &str, workers: usize) -> (zenoh::Session, zenoh::Session, temp
         .unwrap(),
     )
     .unwrap();
+    wait_for_services(&client, robot, 1);
+    (router, client, dir)
+}
+
+/// Waits (bounded) until `n` services' liveliness tokens are up for `robot`.
+fn wait_for_services(client: &zenoh::Session, robot: &str, n: usize) {
     let alive = Keys::new(robot).unwrap().planner_alive();
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
@@ -78,20 +84,18 @@ fn service(robot: &str, workers: usize) -> (zenoh::Session, zenoh::Session, temp
             .timeout(Duration::from_millis(500))
             .wait()
             .unwrap();
-        if replies
-            .recv_timeout(Duration::from_millis(700))
-            .ok()
-            .flatten()
-            .is_some()
-        {
-            break;
+        let mut up = 0;
+        while let Ok(Some(_)) = replies.recv_timeout(Duration::from_millis(700)) {
+            up += 1;
+        }
+        if up >= n {
+            return;
         }
         assert!(
             Instant::now() < deadline,
-            "the planner service never came up"
+            "{up} of {n} planner services came up for {robot}"
         );
     }
-    (router, client, dir)
 }
 
 fn plan(
@@ -203,27 +207,8 @@ fn with_two_services_each_request_is_planned_once() {
     // A second service on the same router, up when two tokens are.
     let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
     std::thread::spawn(move || planner_service::serve("serve-pair", &[endpoint], &[], None, 2));
+    wait_for_services(&client, "serve-pair", 2);
     let keys = Keys::new("serve-pair").unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        let replies = client
-            .liveliness()
-            .get(keys.planner_alive())
-            .timeout(Duration::from_millis(500))
-            .wait()
-            .unwrap();
-        let mut n = 0;
-        while let Ok(Some(_)) = replies.recv_timeout(Duration::from_millis(700)) {
-            n += 1;
-        }
-        if n >= 2 {
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "the second service never came up"
-        );
-    }
     let updates = subscribe(&client, &keys.typed().plan_updates()).unwrap();
     let problems: Vec<Problem> = (10..14).map(problem).collect();
     let asked: Vec<_> = problems

@@ -250,17 +250,18 @@ impl Request for crate::operator::OperatorCommand {
     }
 }
 
-impl Request for crate::planning::PlanRequest {
-    fn id(&self) -> &str {
-        &self.request_id
-    }
+/// The requests known by a `request_id` field.
+macro_rules! requests_by_request_id {
+    ($($t:ty),*) => {$(
+        impl Request for $t {
+            fn id(&self) -> &str {
+                &self.request_id
+            }
+        }
+    )*};
 }
 
-impl Request for crate::planning::PlanCancel {
-    fn id(&self) -> &str {
-        &self.request_id
-    }
-}
+requests_by_request_id!(crate::planning::PlanRequest, crate::planning::PlanCancel);
 
 /// The server of one key (module docs).
 pub struct QueryServer {

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -24,11 +23,10 @@ from pathlib import Path
 
 import zenoh
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bridges"))
+from harness import BIN, end_processes, wait_until  # noqa: E402
 from rearrange_bridges import protocol as P  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[2]
-BIN = Path(os.environ.get("REARRANGE_BIN_DIR", ROOT / "target" / "debug"))
 
 
 def percentile(xs: list[float], q: float) -> float:
@@ -41,15 +39,13 @@ def run(services: int, clients: int, rounds: int, budget: float, workers: int | 
     robot = "load-" + uuid.uuid4().hex[:6]
     keys = P.Keys(robot)
     endpoint = f"unixsock-stream/{tmp / (robot + '.sock')}"
+    router_log = tmp / f"{robot}-router.log"
     procs = [subprocess.Popen([str(BIN / "router"), "--listen", endpoint, "--id", robot],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+                              stdout=open(router_log, "w"), stderr=subprocess.STDOUT)]
     session = None
     try:
+        wait_until(lambda: " up on " in router_log.read_text(), 30, "the router to listen")
         deadline = time.monotonic() + 30
-        while not Path(endpoint.split("/", 1)[1]).exists():
-            if time.monotonic() > deadline:
-                raise RuntimeError("the router never listened")
-            time.sleep(0.05)
         extra = [] if workers is None else ["--workers", str(workers)]
         for _ in range(services):
             procs.append(subprocess.Popen(
@@ -99,13 +95,7 @@ def run(services: int, clients: int, rounds: int, budget: float, workers: int | 
     finally:
         if session is not None:
             session.close()
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        end_processes(procs)
 
 
 def main() -> int:

@@ -69,6 +69,19 @@ def close_session(session, timeout: float = 3.0) -> None:
     t.join(timeout=timeout)
 
 
+def end_processes(procs) -> None:
+    """SIGTERM to each process still running, then a bounded wait, SIGKILL past it."""
+    for p in procs:
+        if p.poll() is None:
+            p.terminate()
+    for p in procs:
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait(timeout=10)
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 nobody listens on now, from this worker's slice of ``PORTS``."""
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")

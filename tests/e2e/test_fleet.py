@@ -9,7 +9,15 @@ from __future__ import annotations
 import signal
 import subprocess
 
-from harness import BIN, Stack, assert_at_goals, assert_conserved, events, wait_until
+from harness import (
+    BIN,
+    Stack,
+    assert_at_goals,
+    assert_conserved,
+    end_processes,
+    events,
+    wait_until,
+)
 
 ROBOTS = 4
 
@@ -75,11 +83,4 @@ def test_four_robots_two_services_one_killed_loses_no_task(tmp_path):
     finally:
         for s in stacks:
             s.stop()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.kill()
+        end_processes(procs)

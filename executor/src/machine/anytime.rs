@@ -18,7 +18,7 @@
 //! same seed gives the same plans whatever the timing.
 
 use super::*;
-use crate::capabilities::{PendingPlan, PlanRequest, PlanService, Robot};
+use crate::capabilities::{PendingPlan, PlanService, Robot};
 use crate::config::PlanningMode;
 use planner::{Action, Plan, Point, Problem};
 use protocol::operator::{EventData, EventPhase, EventStep};
@@ -99,18 +99,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .unwrap_or(self.cfg().planner.timeout_s)
             .clamp(0.01, self.cfg().planner.timeout_s);
         self.lookaheads += 1;
-        let task_id = self.status.task_id.clone().unwrap_or_default();
-        let req = PlanRequest {
-            v: VERSION,
-            request_id: format!("{task_id}/plan-{}-ahead-{}", self.plan_id, self.lookaheads),
-            header: protocol::Header::table(),
-            problem: expected.to_instance(),
-            algorithm: self.cfg().planner.algorithm.clone(),
-            timeout_s: budget,
-            iterations: self.cfg().planner.iterations,
-            seed: self.cfg().planner.seed.wrapping_add(self.lookaheads),
-            warm_start: Some(rest.clone()),
-        };
+        let req = self.plan_request(
+            format!("-ahead-{}", self.lookaheads),
+            expected.to_instance(),
+            budget,
+            self.lookaheads,
+            Some(rest.clone()),
+        );
         let pending = self.planner.start(&req);
         Some(Lookahead {
             pending,

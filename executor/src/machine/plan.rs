@@ -19,18 +19,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     pub(super) fn plan(&mut self, instance: &planner::Instance) -> Step<planner::Plan> {
         self.plan_id += 1;
         self.set_state(State::Planning, format!("planning (plan {})", self.plan_id));
-        let task_id = self.status.task_id.clone().unwrap_or_default();
-        let req = PlanRequest {
-            v: VERSION,
-            request_id: format!("{task_id}/plan-{}", self.plan_id),
-            header: protocol::Header::table(),
-            problem: instance.clone(),
-            algorithm: self.cfg().planner.algorithm.clone(),
-            timeout_s: self.cfg().planner.timeout_s,
-            iterations: self.cfg().planner.iterations,
-            seed: self.cfg().planner.seed.wrapping_add(self.plan_id),
-            warm_start: None,
-        };
+        let req = self.plan_request(
+            String::new(),
+            instance.clone(),
+            self.cfg().planner.timeout_s,
+            self.plan_id,
+            None,
+        );
         self.event(
             EventStep::Plan,
             EventPhase::Started,
@@ -75,6 +70,31 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             Err(why) => why,
         };
         self.plan_fallback(instance, &req, why_not)
+    }
+
+    /// A request for `problem` as this executor asks the service: its id
+    /// `<task>/plan-<plan id><suffix>`, the configured algorithm and iteration cap, the seed
+    /// `planner.seed + seed_offset`.
+    pub(super) fn plan_request(
+        &self,
+        suffix: String,
+        problem: planner::Instance,
+        timeout_s: f64,
+        seed_offset: u64,
+        warm_start: Option<planner::Plan>,
+    ) -> PlanRequest {
+        let task_id = self.status.task_id.as_deref().unwrap_or_default();
+        PlanRequest {
+            v: VERSION,
+            request_id: format!("{task_id}/plan-{}{suffix}", self.plan_id),
+            header: protocol::Header::table(),
+            problem,
+            algorithm: self.cfg().planner.algorithm.clone(),
+            timeout_s,
+            iterations: self.cfg().planner.iterations,
+            seed: self.cfg().planner.seed.wrapping_add(seed_offset),
+            warm_start,
+        }
     }
 
     /// The fallback ladder (`planner.fallback`, in order) after the service gave no valid

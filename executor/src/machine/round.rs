@@ -105,6 +105,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut robot_at = built.instance.robot.start;
         let mut actions = plan.actions.clone();
         let mut ahead: Option<anytime::Lookahead> = None;
+        let cost_model = base.cost_model();
         let mut i = 0;
         while i < actions.len() {
             self.checkpoint()?;
@@ -141,8 +142,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let started = std::time::Instant::now();
             self.execute_action(&name, (pick, pick_from), (place, place_from))?;
             self.run.last_action_s = Some(started.elapsed().as_secs_f64());
-            let cm = base.cost_model();
-            *self.run.executed_cost.get_or_insert(0.0) += cm.action_cost(robot_at, a.pick, a.place);
+            *self.run.executed_cost.get_or_insert(0.0) +=
+                cost_model.action_cost(robot_at, a.pick, a.place);
             robot_at = a.place;
             arrangement = after;
             belief[obs_index[a.object]] = place;
