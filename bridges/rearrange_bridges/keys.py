@@ -30,6 +30,10 @@ class Keys:
     plan_cancel = property(lambda s: s._k("planner/cancel"))
     #: liveliness tokens, by the planner service
     planner_alive = property(lambda s: s._k("planner/alive/**"))
+    #: query PlanRequest -> PlanReply, by the planner service
+    service_plan_request = property(lambda s: s._k("planner/service/*/request"))
+    #: topic PlannerLoad, by the planner service
+    planner_load = property(lambda s: s._k("planner/load/*"))
     #: query ActionGoal -> GoalAck, by the robot bridge
     action_goal = property(lambda s: s._k("robot/action/goal"))
     #: query CancelRequest -> CancelAck, by the robot bridge

@@ -640,6 +640,30 @@ class PlanUpdate(TypedDict):
     actions: list[Action]
 
 
+class PlannerLoad(TypedDict):
+    """Publication on `planner/load/<service>`: how busy one planner service is, on every change and
+    every `LOAD_PERIOD_S`. Executors that take any service send each request to the least loaded
+    live one (`docs/PROTOCOL.md`, "Several services")."""
+
+    v: int
+    #: Per planner-service session, strictly increasing.
+    seq: int
+    #: The service's name (`planner serve --name`): its own request key is
+    #: `planner/service/<service>/request`.
+    service: str
+    #: The Zenoh session id of its liveliness token under `planner/alive`: the service is live while
+    #: that token is.
+    session: str
+    #: Searches running now, over every robot id the process serves.
+    running: int
+    #: Requests admitted and waiting for a worker.
+    waiting: int
+    #: How many searches the process runs at once without slowing each other (its cores).
+    capacity: int
+    #: The period of these publications when nothing changes (s).
+    period_s: float
+
+
 GoalState = Literal["running", "cancelling"]
 
 
@@ -701,6 +725,7 @@ KINDS: dict[str, Any] = {
     "plan_reply": PlanReply,
     "plan_request": PlanRequest,
     "plan_update": PlanUpdate,
+    "planner_load": PlannerLoad,
     "robot_status": RobotStatus,
     "robot_status_request": RobotStatusRequest,
     "status": Status,

@@ -17,6 +17,7 @@ KIND = {
     "plan_request": "plan_request", "plan_reply_solved": "plan_reply",
     "plan_reply_error": "plan_reply", "plan_update": "plan_update",
     "plan_cancel": "plan_cancel", "plan_cancel_ack": "plan_cancel_ack",
+    "planner_load": "planner_load",
     "action_goal_navigate": "action_goal", "action_goal_pick": "action_goal",
     "action_goal_place": "action_goal", "goal_ack": "goal_ack",
     "cancel_request": "cancel_request", "cancel_ack": "cancel_ack",
@@ -88,6 +89,9 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
                     (("header", "frame_id"), "table")],
     "plan_cancel": [(("request_id",), "task-1/plan-4")],
     "plan_cancel_ack": [(("request_id",), "task-1/plan-4"), (("cancelled",), True)],
+    "planner_load": [(("service",), "plan-a"), (("session",), "6f2c9d41a0b3e857"),
+                     (("running",), 2), (("waiting",), 1), (("capacity",), 2),
+                     (("seq",), 12), (("period_s",), 1.0)],
     "action_goal_navigate": [(("command",), {"kind": "navigate", "pose": POSE}),
                              (("goal_id",), 11), (("task_id",), "task-1"),
                              (("header",), map_at(7.0)), (("deadline_s",), 60.0)],
@@ -149,7 +153,7 @@ EXPECT: dict[str, list[tuple[tuple, object]]] = {
 #: v1 fixture -> its message kind (as it was in v1), for the refusal test.
 #: Fixtures of messages (or forms) version 1 did not have.
 NEW_IN_V2 = {"plan_cancel", "plan_cancel_ack", "operator_stop", "observe_request_looking",
-             "observation_unseen"}
+             "observation_unseen", "planner_load"}
 V1_KIND = {k: v for k, v in KIND.items() if k not in NEW_IN_V2}
 
 

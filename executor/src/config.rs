@@ -230,6 +230,9 @@ pub struct PlannerConfig {
     /// its retries, refused with `no_plan`/`infeasible`, or answered a plan that fails
     /// validation). Empty: no fallback.
     pub fallback: Vec<FallbackPlanner>,
+    /// The planner service to ask (`planner serve --name`), and only it. Absent: any live
+    /// service, the least loaded (`docs/PROTOCOL.md`, "Several services").
+    pub service: Option<String>,
 }
 
 /// One rung of the in-process fallback.
@@ -386,6 +389,7 @@ impl Default for PlannerConfig {
                     timeout_s: 5.0,
                 },
             ],
+            service: None,
         }
     }
 }
@@ -524,6 +528,10 @@ impl Config {
                     "{name} must be a positive number, got {v}"
                 )));
             }
+        }
+        if let Some(name) = &self.planner.service {
+            protocol::keys::Name::new(name)
+                .map_err(|e| ConfigError::Invalid(format!("planner.service: {e}")))?;
         }
         use protocol::limits::{MAX_PLAN_ITERATIONS, MAX_PLAN_TIMEOUT_S};
         if self.planner.timeout_s > MAX_PLAN_TIMEOUT_S {

@@ -98,6 +98,10 @@ fn unknown_keys_and_bad_values_are_refused_by_name() {
     assert!(e.to_string().contains("objects.radius"), "{e}");
     let e = Config::from_toml("[zenoh]\nmode = \"satellite\"\n", "t.toml").unwrap_err();
     assert!(e.to_string().contains("satellite"), "{e}");
+    let e = Config::from_toml("[planner]\nservice = \"a b\"\n", "t.toml").unwrap_err();
+    assert!(e.to_string().contains("planner.service"), "{e}");
+    let pinned = Config::from_toml("[planner]\nservice = \"plan-a\"\n", "t.toml").unwrap();
+    assert_eq!(pinned.planner.service.as_deref(), Some("plan-a"));
     let table = "[table]\nwidth = 0.0\ndepth = 0.8\nheight = 0.7\ncorner = { x = 0.0, y = 0.0, yaw = 0.0 }\n";
     let e = Config::from_toml(table, "t.toml").unwrap_err();
     assert!(e.to_string().contains("table width"), "{e}");

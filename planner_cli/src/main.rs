@@ -125,6 +125,10 @@ enum Cmd {
         /// Requests planned at once, each on its own thread (default: one per core).
         #[arg(long)]
         workers: Option<usize>,
+        /// This service's name: executors pinned to it ask `planner/service/<name>/request`,
+        /// and its load is published on `planner/load/<name>` (default: host name and pid).
+        #[arg(long)]
+        name: Option<String>,
     },
     /// Build an instance from two published TRLB arrangement files.
     ImportTrlb {
@@ -331,14 +335,21 @@ fn run(cli: Cli) -> Result<(), Failure> {
             listen,
             zenoh_config,
             workers,
-        } => planner_service::serve_many(
-            &robot_id,
-            &connect,
-            &listen,
-            zenoh_config.as_deref(),
-            workers.unwrap_or_else(planner_service::default_workers),
-        )
-        .map_err(invalid),
+            name,
+        } => {
+            let name = name.unwrap_or_else(planner_service::default_name);
+            let name =
+                planner_service::Name::new(&name).map_err(|e| invalid(format!("--name: {e}")))?;
+            planner_service::serve_many(
+                &robot_id,
+                &connect,
+                &listen,
+                zenoh_config.as_deref(),
+                workers.unwrap_or_else(planner_service::default_workers),
+                &name,
+            )
+            .map_err(invalid)
+        }
         Cmd::ImportTrlb {
             start,
             goal,

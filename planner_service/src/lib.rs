@@ -5,9 +5,12 @@
 //!   improvement passed to a callback. Pure (no I/O), so the executor's in-process planner
 //!   calls exactly what the service calls.
 //! * [`error_kind`]: the one mapping from the planner library's refusals to wire kinds.
-//! * [`serve`]: a queryable on `rearrange/<robot>/planner/request` answers each request;
-//!   every improvement and the final plan are also published on `planner/plans`; a
-//!   liveliness token on `planner/alive` says the service is up. Requests are admitted in
+//! * [`serve`]: queryables on `rearrange/<robot>/planner/request` (any service) and on the
+//!   service's own `planner/service/<name>/request` answer each request; every improvement
+//!   and the final plan are also published on `planner/plans`; a liveliness token on
+//!   `planner/alive` says the service is up, and its [`Load`] goes out on
+//!   `planner/load/<name>` (on change and every second) so executors send each request to
+//!   the least loaded service (`docs/PROTOCOL.md`, "Several services"). Requests are admitted in
 //!   arrival order by the one query server (`protocol::query::QueryServer`) and planned on
 //!   its pool, `workers` at once (one per core by default; more wait in arrival order): a
 //!   request that is too large or does not decode gets a `bad_request` error and the service
@@ -26,8 +29,11 @@
 use planner::algorithms::{self, AlgorithmOptions, RequestError};
 use planner::{Action, Budget, Plan};
 use protocol::keys::Keys;
+/// A service's name (`planner serve --name`).
+pub use protocol::keys::Name;
 use protocol::planning::{
-    PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlanUpdate,
+    LOAD_PERIOD_S, PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult,
+    PlanUpdate, PlannerLoad,
 };
 use protocol::query::QueryServer;
 use protocol::session::ZenohConfig;
@@ -239,20 +245,98 @@ pub fn default_workers() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
+/// A service's name when `--name` is not given: this machine's host name (its key-safe
+/// characters) and the process id, which tell an operator where it runs.
+pub fn default_name() -> String {
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    let host: String = host
+        .trim()
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    let host = if host.is_empty() {
+        "planner".into()
+    } else {
+        host
+    };
+    format!("{host}-{}", std::process::id())
+}
+
+/// How busy one service process is, over every robot id it serves: what its
+/// `planner/load/<name>` publications say ([`PlannerLoad`]).
+#[derive(Debug)]
+pub struct Load {
+    name: Name,
+    capacity: u32,
+    /// (searches running, requests waiting per robot id) and a change counter, under one
+    /// lock so a publication is one consistent reading.
+    now: Mutex<(u32, std::collections::HashMap<String, u32>, u64)>,
+    changed: std::sync::Condvar,
+}
+
+impl Load {
+    pub fn new(name: Name) -> Self {
+        Self {
+            name,
+            capacity: u32::try_from(default_workers()).unwrap_or(u32::MAX),
+            now: Mutex::default(),
+            changed: std::sync::Condvar::new(),
+        }
+    }
+
+    fn change(&self, f: impl FnOnce(&mut (u32, std::collections::HashMap<String, u32>, u64))) {
+        let mut now = lock(&self.now);
+        f(&mut now);
+        now.2 += 1;
+        self.changed.notify_all();
+    }
+
+    fn running(&self, delta: i32) {
+        self.change(|n| n.0 = n.0.saturating_add_signed(delta));
+    }
+
+    fn waiting(&self, robot: &str, queued: usize) {
+        let queued = u32::try_from(queued).unwrap_or(u32::MAX);
+        self.change(|n| {
+            n.1.insert(robot.to_string(), queued);
+        });
+    }
+
+    /// Waits until the load changes after `seen` (a change count) or `period` passes, and
+    /// says it as of then: (running, waiting, change count).
+    fn next(&self, seen: u64, period: Duration) -> (u32, u32, u64) {
+        let now = lock(&self.now);
+        let (now, _) = self
+            .changed
+            .wait_timeout_while(now, period, |n| n.2 == seen)
+            .unwrap_or_else(|p| p.into_inner());
+        (now.0, now.1.values().sum(), now.2)
+    }
+}
+
 /// Serves the plan requests of several robots (a fleet on one router) from one process: one
-/// session and pool per robot id, each as [`serve`]; returns when the first ends.
+/// session and pool per robot id, each as [`serve`], sharing one [`Load`]; returns when the
+/// first ends.
 pub fn serve_many(
     robot_ids: &[String],
     connect: &[String],
     listen: &[String],
     zenoh_file: Option<&str>,
     workers: usize,
+    name: &Name,
 ) -> Result<(), String> {
     if robot_ids.is_empty() {
         return Err("no robot id to serve".into());
     }
+    let load = Arc::new(Load::new(name.clone()));
     if let [one] = robot_ids {
-        return serve(one, connect, listen, zenoh_file, workers);
+        return serve(one, connect, listen, zenoh_file, workers, &load);
     }
     for id in robot_ids {
         Keys::new(id).map_err(|e| e.to_string())?;
@@ -261,9 +345,9 @@ pub fn serve_many(
     for id in robot_ids {
         let (id, connect, listen) = (id.clone(), connect.to_vec(), listen.to_vec());
         let file = zenoh_file.map(String::from);
-        let done = done.clone();
+        let (done, load) = (done.clone(), load.clone());
         std::thread::spawn(move || {
-            let r = serve(&id, &connect, &listen, file.as_deref(), workers);
+            let r = serve(&id, &connect, &listen, file.as_deref(), workers, &load);
             let _ = done.send(r.map_err(|e| format!("robot {id}: {e}")));
         });
     }
@@ -281,6 +365,7 @@ pub fn serve(
     listen: &[String],
     zenoh_file: Option<&str>,
     workers: usize,
+    load: &Arc<Load>,
 ) -> Result<(), String> {
     if workers == 0 {
         return Err("--workers must be at least 1".into());
@@ -309,15 +394,38 @@ pub fn serve(
         &keys.typed().plan_updates(),
         protocol::pubsub::Delivery::Latest,
     )?;
-    let queries = session
-        .declare_queryable(keys.plan_request())
-        // Complete: a query with zenoh's default target (best matching) goes to exactly one
-        // complete queryable, so with several services on a router each request is planned
-        // once; when that service goes, its queryable goes with it and the executor's retry
-        // reaches another. (Not complete, every service would plan every request.)
-        .complete(true)
-        .wait()
-        .map_err(err)?;
+    // Two queryables, one pool: the shared key (any service) and this service's own
+    // (`planner/service/<name>/request`: an executor pinned to it, or one that chose it as
+    // the least loaded). Both complete: a query with zenoh's default target (best matching)
+    // goes to exactly one complete queryable, so with several services on a router each
+    // request is planned once; when that service goes, its queryables go with it and the
+    // executor's retry reaches another. (Not complete, every service would plan every
+    // request sent to the shared key.)
+    let (to_pool, incoming) = std::sync::mpsc::sync_channel::<zenoh::query::Query>(QUEUE);
+    let own = keys
+        .typed()
+        .service_plan_request()
+        .one(&load.name)
+        .ok_or("the service request key has no `*` for the service's name")?;
+    let mut queryables = Vec::new();
+    for key in [keys.plan_request(), own.key().to_string()] {
+        let to_pool = to_pool.clone();
+        let queryable = session
+            .declare_queryable(key)
+            .complete(true)
+            .callback(move |q| {
+                // Never blocks zenoh's receiving thread: a full queue is a busy service.
+                if let Err(std::sync::mpsc::TrySendError::Full(q)) = to_pool.try_send(q) {
+                    let _ = q
+                        .reply_err("the planner service is busy: its queue is full")
+                        .wait();
+                }
+            })
+            .wait()
+            .map_err(err)?;
+        queryables.push(queryable);
+    }
+    drop(to_pool);
     let in_flight: Arc<Mutex<InFlight>> = Arc::default();
     let cancels = in_flight.clone();
     let _cancels = session
@@ -350,9 +458,48 @@ pub fn serve(
         .wait()
         .map_err(err)?;
     let _token = protocol::session::declare_alive(&session, &keys.typed().planner_alive())?;
+    let load_key = keys
+        .typed()
+        .planner_load()
+        .one(&load.name)
+        .ok_or("the load key has no `*` for the service's name")?;
+    let loads =
+        protocol::pubsub::publisher(&session, &load_key, protocol::pubsub::Delivery::Latest)?;
+    let publishing = Arc::new(AtomicBool::new(true));
+    let _publisher = {
+        let (load, publishing) = (load.clone(), publishing.clone());
+        let session_id = session.zid().to_string();
+        std::thread::spawn(move || {
+            let (mut seen, mut seq) = (u64::MAX, 0);
+            let period = Duration::from_secs_f64(LOAD_PERIOD_S);
+            while publishing.load(Ordering::Relaxed) {
+                let (running, waiting, count) = load.next(seen, period);
+                if !publishing.load(Ordering::Relaxed) {
+                    break;
+                }
+                seen = count;
+                seq += 1;
+                let said = PlannerLoad {
+                    v: VERSION,
+                    seq,
+                    service: load.name.to_string(),
+                    session: session_id.clone(),
+                    running,
+                    waiting,
+                    capacity: load.capacity,
+                    period_s: LOAD_PERIOD_S,
+                };
+                if let (_, Err(e)) = loads.put(&said) {
+                    eprintln!("planner: cannot publish the load: {e}");
+                }
+            }
+        })
+    };
     eprintln!(
-        "planner: serving {} with {workers} worker(s)",
-        keys.plan_request()
+        "planner: {} serving {} and {} with {workers} worker(s)",
+        load.name,
+        keys.plan_request(),
+        own.key()
     );
     let seq = std::sync::atomic::AtomicU64::new(0);
     let updates_order = Mutex::new(());
@@ -360,43 +507,59 @@ pub fn serve(
         eprintln!("planner: refusing a request: {why}");
         encode(&PlanReply::error(id, PlanErrorKind::BadRequest, why))
     };
-    QueryServer::new(keys.plan_request(), "plan request").serve_pool(
-        &queries,
-        &refuse,
-        workers,
-        |mut req: PlanRequest, admitted: Instant| {
-            // The budget runs from when the request came: one that waited for a worker
-            // plans for what is left of it (at least a first plan's worth), so a loaded
-            // service answers on time rather than late.
-            let waited = admitted.elapsed().as_secs_f64();
-            if waited > 0.0 && req.timeout_s.is_finite() && req.timeout_s > 0.0 {
-                req.timeout_s = (req.timeout_s - waited).max(MIN_LEFT_S.min(req.timeout_s));
-            }
-            eprintln!(
-                "planner: {robot_id} {} planning ({:.2} s)",
-                req.request_id, req.timeout_s
-            );
-            let flag = lock(&in_flight).start(&req.request_id);
-            let reply = answer(&req, Some(flag), &mut |mut u| {
-                // One sequence over every request's updates: receivers filter by sender.
-                // The update is numbered and sent under the lock so numbers go out in order.
-                let _order = lock(&updates_order);
-                u.seq = seq.fetch_add(1, Ordering::Relaxed) + 1;
-                if let (_, Err(e)) = updates.put(&u) {
-                    eprintln!("planner: cannot publish an update: {e}");
+    let watch = {
+        let (load, robot) = (load.clone(), robot_id.to_string());
+        Arc::new(move |queued: usize| load.waiting(&robot, queued))
+    };
+    QueryServer::new(keys.plan_request(), "plan request")
+        .with_queue_watch(watch)
+        .serve_pool(
+            incoming,
+            &refuse,
+            workers,
+            |mut req: PlanRequest, admitted: Instant| {
+                // The budget runs from when the request came: one that waited for a worker
+                // plans for what is left of it (at least a first plan's worth), so a loaded
+                // service answers on time rather than late.
+                let waited = admitted.elapsed().as_secs_f64();
+                if waited > 0.0 && req.timeout_s.is_finite() && req.timeout_s > 0.0 {
+                    req.timeout_s = (req.timeout_s - waited).max(MIN_LEFT_S.min(req.timeout_s));
                 }
-            });
-            lock(&in_flight).end(&req.request_id);
-            if let PlanResult::Solved { plan } = &reply.result {
                 eprintln!(
-                    "planner: {robot_id} {} -> {} actions, cost {:.1}",
-                    req.request_id,
-                    plan.actions.len(),
-                    plan.cost
+                    "planner: {robot_id} {} planning ({:.2} s)",
+                    req.request_id, req.timeout_s
                 );
-            }
-            encode(&reply)
-        },
-    );
+                let flag = lock(&in_flight).start(&req.request_id);
+                load.running(1);
+                let mut reply = answer(&req, Some(flag), &mut |mut u| {
+                    // One sequence over every request's updates: receivers filter by sender.
+                    // The update is numbered and sent under the lock so numbers go out in order.
+                    let _order = lock(&updates_order);
+                    u.seq = seq.fetch_add(1, Ordering::Relaxed) + 1;
+                    if let (_, Err(e)) = updates.put(&u) {
+                        eprintln!("planner: cannot publish an update: {e}");
+                    }
+                });
+                lock(&in_flight).end(&req.request_id);
+                load.running(-1);
+                if let PlanResult::Solved { plan } = &mut reply.result {
+                    // Which service planned it, for the executor's events and the operator.
+                    plan.stats
+                        .insert("service".into(), load.name.to_string().into());
+                    eprintln!(
+                        "planner: {robot_id} {} -> {} actions, cost {:.1}",
+                        req.request_id,
+                        plan.actions.len(),
+                        plan.cost
+                    );
+                }
+                encode(&reply)
+            },
+        );
+    publishing.store(false, Ordering::Relaxed);
+    drop(queryables);
     session.close().wait().map_err(err)
 }
+
+/// How many queries wait for admission before the service says it is busy.
+const QUEUE: usize = 256;

@@ -4,9 +4,9 @@
 
 use planner::validate::validate;
 use planner::{Problem, RobotModel};
-use protocol::keys::Keys;
+use protocol::keys::{Keys, Name};
 use protocol::planning::{
-    PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult,
+    PlanCancel, PlanCancelAck, PlanErrorKind, PlanReply, PlanRequest, PlanResult, PlannerLoad,
 };
 use protocol::pubsub::subscribe;
 use protocol::query::call;
@@ -59,8 +59,7 @@ fn service(robot: &str, workers: usize) -> (zenoh::Session, zenoh::Session, temp
         .unwrap(),
     )
     .unwrap();
-    let (r, e) = (robot.to_string(), endpoint.clone());
-    std::thread::spawn(move || planner_service::serve(&r, &[e], &[], None, workers));
+    start(robot, &endpoint, workers, "plan-a");
     let client = open_config(
         layered(
             &ZenohConfig::client(std::slice::from_ref(&endpoint)),
@@ -71,6 +70,13 @@ fn service(robot: &str, workers: usize) -> (zenoh::Session, zenoh::Session, temp
     .unwrap();
     wait_for_services(&client, robot, 1);
     (router, client, dir)
+}
+
+/// Starts a service named `name` for `robot`, a client of the router at `endpoint`.
+fn start(robot: &str, endpoint: &str, workers: usize, name: &str) {
+    let (r, e) = (robot.to_string(), endpoint.to_string());
+    let name = Name::new(name).unwrap();
+    std::thread::spawn(move || planner_service::serve_many(&[r], &[e], &[], None, workers, &name));
 }
 
 /// Waits (bounded) until `n` services' liveliness tokens are up for `robot`.
@@ -103,7 +109,16 @@ fn plan(
     keys: &Keys,
     req: PlanRequest,
 ) -> std::thread::JoinHandle<PlanReply> {
-    let (client, q) = (client.clone(), keys.typed().plan_request());
+    plan_on(client, keys.typed().plan_request(), req)
+}
+
+/// `req` asked on `q` (the shared key, or one service's own), answered on a thread.
+fn plan_on(
+    client: &zenoh::Session,
+    q: protocol::keys::Query<PlanRequest, PlanReply>,
+    req: PlanRequest,
+) -> std::thread::JoinHandle<PlanReply> {
+    let client = client.clone();
     std::thread::spawn(move || {
         let wait = Duration::from_secs_f64(req.timeout_s + 20.0);
         call(&client, &q, "plan reply", &req, wait, None)
@@ -206,7 +221,7 @@ fn with_two_services_each_request_is_planned_once() {
     let (router, client, dir) = service("serve-pair", 2);
     // A second service on the same router, up when two tokens are.
     let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
-    std::thread::spawn(move || planner_service::serve("serve-pair", &[endpoint], &[], None, 2));
+    start("serve-pair", &endpoint, 2, "plan-b");
     wait_for_services(&client, "serve-pair", 2);
     let keys = Keys::new("serve-pair").unwrap();
     let updates = subscribe(&client, &keys.typed().plan_updates()).unwrap();
@@ -236,5 +251,56 @@ fn with_two_services_each_request_is_planned_once() {
         finals.values().all(|&n| n == 1),
         "a request planned twice: {finals:?}"
     );
+    drop(router);
+}
+
+/// Two named services on one router: a request on one service's own key is planned by that
+/// service (its plan says so), whichever the shared key would reach; each service says its
+/// load on `planner/load/<name>`, with a search running while it plans one.
+#[test]
+fn a_request_on_a_services_own_key_is_planned_there_and_its_load_is_published() {
+    let (router, client, dir) = service("serve-own", 1);
+    let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
+    start("serve-own", &endpoint, 1, "plan-b");
+    wait_for_services(&client, "serve-own", 2);
+    let keys = Keys::new("serve-own").unwrap();
+    let loads = subscribe(&client, &keys.typed().planner_load()).unwrap();
+    let own = |name: &str| {
+        keys.typed()
+            .service_plan_request()
+            .one(&Name::new(name).unwrap())
+            .unwrap()
+    };
+    let p = problem(20);
+    for (i, name) in ["plan-a", "plan-b", "plan-b", "plan-a"].iter().enumerate() {
+        // MCTS runs its whole budget: the service is busy for 0.6 s.
+        let h = plan_on(&client, own(name), request(&format!("own-{i}"), &p, 0.6));
+        // While it plans, that service says one search runs.
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let busy: PlannerLoad = loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let l = loads
+                .next_within(left)
+                .unwrap_or_else(|| panic!("no load said {name} was busy"))
+                .message
+                .unwrap();
+            if l.service == *name && l.running == 1 {
+                break l;
+            }
+        };
+        assert!(busy.capacity >= 1 && busy.period_s > 0.0, "{busy:?}");
+        match h.join().unwrap().result {
+            PlanResult::Solved { plan } => {
+                validate(&p, &plan).expect("a valid plan");
+                assert_eq!(
+                    plan.stats.get("service").and_then(|s| s.as_str()),
+                    Some(*name),
+                    "{:?}",
+                    plan.stats
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
     drop(router);
 }

@@ -124,6 +124,19 @@ fn main() {
         }),
     );
     write(
+        "planner_load",
+        encode(&PlannerLoad {
+            v: VERSION,
+            seq: 12,
+            service: "plan-a".into(),
+            session: "6f2c9d41a0b3e857".into(),
+            running: 2,
+            waiting: 1,
+            capacity: 2,
+            period_s: LOAD_PERIOD_S,
+        }),
+    );
+    write(
         "plan_update",
         encode(&PlanUpdate {
             v: VERSION,

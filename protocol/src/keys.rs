@@ -9,7 +9,7 @@
 
 use crate::Heartbeat;
 use crate::operator::{Event, OperatorCommand, OperatorReply, Status};
-use crate::planning::{PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanUpdate};
+use crate::planning::{PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanUpdate, PlannerLoad};
 use crate::robot::{
     ActionFeedback, ActionGoal, ActionResult, CancelAck, CancelRequest, GoalAck, GroundTruth,
     GroundTruthRequest, Observation, ObserveRequest, RobotStatus, RobotStatusRequest,
@@ -83,6 +83,52 @@ impl<C> Typed<C> {
     pub fn key(&self) -> &str {
         &self.key
     }
+
+    /// The key of one member of a `*` pattern (`planner/service/*/request`): `name` in the
+    /// place of the `*` chunk. `None` when the key has no `*` chunk.
+    pub fn one(&self, name: &Name) -> Option<Self> {
+        let parts: Vec<&str> = self.key.split('/').collect();
+        let at = parts.iter().position(|p| *p == "*")?;
+        let mut parts: Vec<&str> = parts;
+        parts[at] = name.as_str();
+        Some(Self::new(parts.join("/")))
+    }
+}
+
+/// A name that can stand for one chunk of a key (a planner service's name): non-empty
+/// ASCII letters, digits, `-` or `_`, as a robot id.
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Name(String);
+
+impl Name {
+    pub fn new(name: &str) -> Result<Self, BadName> {
+        if is_chunk(name) {
+            Ok(Self(name.into()))
+        } else {
+            Err(BadName(name.into()))
+        }
+    }
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for Name {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// Why a name cannot stand for a key chunk.
+#[derive(Debug, thiserror::Error, Clone, PartialEq, Eq)]
+#[error("name `{0}` must be non-empty ASCII letters, digits, `-` or `_`")]
+pub struct BadName(pub String);
+
+/// One key chunk of the ids and names the keys are built from.
+fn is_chunk(s: &str) -> bool {
+    !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
 }
 
 impl<Req, Rep> Query<Req, Rep> {
@@ -206,6 +252,11 @@ endpoints! {
     plan_updates: "planner/plans", by "planner service", topic(PlanUpdate);
     plan_cancel: "planner/cancel", by "planner service", query(PlanCancel, PlanCancelAck);
     planner_alive: "planner/alive/**", by "planner service", token;
+    /// One service's own request key (`*` its name, [`Typed::one`]): an executor pinned to a
+    /// service, or one that chose the least loaded, asks it here.
+    service_plan_request: "planner/service/*/request", by "planner service", query(PlanRequest, PlanReply);
+    /// Each service's load (`*` its name).
+    planner_load: "planner/load/*", by "planner service", topic(PlannerLoad);
     action_goal: "robot/action/goal", by "robot bridge", query(ActionGoal, GoalAck);
     action_cancel: "robot/action/cancel", by "robot bridge", query(CancelRequest, CancelAck);
     action_feedback: "robot/action/feedback", by "robot bridge", topic(ActionFeedback);
@@ -285,11 +336,7 @@ pub struct BadRobotId(pub String);
 
 impl Keys {
     pub fn new(robot: &str) -> Result<Self, BadRobotId> {
-        let ok = !robot.is_empty()
-            && robot
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-        if !ok {
+        if !is_chunk(robot) {
             return Err(BadRobotId(robot.into()));
         }
         Ok(Self {

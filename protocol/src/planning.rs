@@ -133,6 +133,35 @@ pub struct PlanUpdate {
     pub actions: Vec<Action>,
 }
 
+/// Publication on `planner/load/<service>`: how busy one planner service is, on every
+/// change and every [`LOAD_PERIOD_S`]. Executors that take any service send each request to
+/// the least loaded live one (`docs/PROTOCOL.md`, "Several services").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlannerLoad {
+    pub v: u32,
+    /// Per planner-service session, strictly increasing.
+    pub seq: u64,
+    /// The service's name (`planner serve --name`): its own request key is
+    /// `planner/service/<service>/request`.
+    pub service: String,
+    /// The Zenoh session id of its liveliness token under `planner/alive`: the service is
+    /// live while that token is.
+    pub session: String,
+    /// Searches running now, over every robot id the process serves.
+    pub running: u32,
+    /// Requests admitted and waiting for a worker.
+    pub waiting: u32,
+    /// How many searches the process runs at once without slowing each other (its cores).
+    pub capacity: u32,
+    /// The period of these publications when nothing changes (s).
+    pub period_s: f64,
+}
+
+/// How often a planner service says its load when it does not change (s).
+pub const LOAD_PERIOD_S: f64 = 1.0;
+
 impl PlanReply {
     pub fn error(request_id: &str, kind: PlanErrorKind, message: impl Into<String>) -> Self {
         Self {

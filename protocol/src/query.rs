@@ -270,7 +270,12 @@ pub struct QueryServer {
     limit: Option<Mutex<RateLimit>>,
     tap: Option<Arc<dyn Tap>>,
     answered: Mutex<ReplyCache>,
+    queue_watch: Option<QueueWatch>,
 }
+
+/// Told how many requests wait for a worker of [`QueryServer::serve_pool`] each time that
+/// changes.
+pub type QueueWatch = Arc<dyn Fn(usize) + Send + Sync>;
 
 impl std::fmt::Debug for QueryServer {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -290,7 +295,15 @@ impl QueryServer {
             limit: None,
             tap: None,
             answered: Mutex::default(),
+            queue_watch: None,
         }
+    }
+
+    /// Tells `watch` the length of [`Self::serve_pool`]'s queue whenever it changes (a
+    /// service's load: `protocol::planning::PlannerLoad`).
+    pub fn with_queue_watch(mut self, watch: QueueWatch) -> Self {
+        self.queue_watch = Some(watch);
+        self
     }
 
     /// Refuses queries beyond `limit`, before they are logged or parsed.
@@ -412,7 +425,8 @@ impl QueryServer {
         }
     }
 
-    /// Serves `queryable` until it closes with `workers` requests answered at once, each on
+    /// Serves the queries of `incoming` (one queryable's FIFO, or several
+    /// queryables' merged) until it ends, with `workers` requests answered at once, each on
     /// a worker thread. Admission (steps 1-4) stays on the receiving thread, in arrival
     /// order; a request whose id is being answered already is not started again: its query
     /// waits for that answer, and every query of the id gets it. `answer` is given the
@@ -420,7 +434,7 @@ impl QueryServer {
     /// left).
     pub fn serve_pool<Req: Request + Send>(
         self,
-        queryable: &Queryable<FifoChannelHandler<Query>>,
+        incoming: impl IntoIterator<Item = Query>,
         refuse: &dyn Fn(&str, String) -> Vec<u8>,
         workers: usize,
         answer: impl Fn(Req, Instant) -> Vec<u8> + Sync,
@@ -429,6 +443,18 @@ impl QueryServer {
         let running: Mutex<Waiting> = Mutex::default();
         let (jobs, queue) = std::sync::mpsc::channel::<(Req, Query, Instant)>();
         let queue = Mutex::new(queue);
+        let queued = std::sync::atomic::AtomicUsize::new(0);
+        let queue_changed = |delta: isize| {
+            use std::sync::atomic::Ordering::SeqCst;
+            let n = if delta > 0 {
+                queued.fetch_add(1, SeqCst) + 1
+            } else {
+                queued.fetch_sub(1, SeqCst).saturating_sub(1)
+            };
+            if let Some(w) = &self.queue_watch {
+                w(n);
+            }
+        };
         std::thread::scope(|s| {
             for _ in 0..workers.max(1) {
                 s.spawn(|| {
@@ -439,6 +465,7 @@ impl QueryServer {
                         let Ok((req, query, admitted)) = job else {
                             return;
                         };
+                        queue_changed(-1);
                         let id = req.id().to_string();
                         let reply = answer(req, admitted);
                         // Cached and no longer running in one step (the receiving thread
@@ -455,7 +482,7 @@ impl QueryServer {
                     }
                 });
             }
-            while let Ok(query) = queryable.recv() {
+            for query in incoming {
                 match self.admit::<Req>(&payload(&query), refuse) {
                     Admitted::Unlogged(r) => self.send_raw(&query, r),
                     Admitted::Reply(r) => self.send(&query, r),
@@ -479,6 +506,7 @@ impl QueryServer {
                         }
                         run.insert(req.id().to_string(), Vec::new());
                         drop(run);
+                        queue_changed(1);
                         if jobs.send((req, query, Instant::now())).is_err() {
                             return;
                         }

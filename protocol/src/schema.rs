@@ -72,7 +72,7 @@ mod tests {
     fn every_message_kind_is_a_reference_into_defs() {
         let d = document();
         let kinds = d["kinds"].as_object().unwrap();
-        assert_eq!(kinds.len(), 22, "{:?}", kinds.keys().collect::<Vec<_>>());
+        assert_eq!(kinds.len(), 23, "{:?}", kinds.keys().collect::<Vec<_>>());
         for (kind, s) in kinds {
             let r = s["$ref"].as_str().unwrap_or_else(|| panic!("{kind}: {s}"));
             let name = r.trim_start_matches("#/$defs/");

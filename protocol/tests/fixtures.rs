@@ -6,7 +6,7 @@
 
 use protocol::operator::*;
 use protocol::planning::{
-    PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanResult, PlanUpdate,
+    PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanResult, PlanUpdate, PlannerLoad,
 };
 use protocol::robot::*;
 use protocol::{CodecError, VERSION, decode, encode};
@@ -90,6 +90,11 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
     assert_eq!(c.request_id, "task-1/plan-4");
     let c: PlanCancelAck = round_trip("plan_cancel_ack");
     assert!(c.cancelled);
+    let l: PlannerLoad = round_trip("planner_load");
+    assert_eq!(
+        (l.service.as_str(), l.running, l.waiting, l.capacity),
+        ("plan-a", 2, 1, 2)
+    );
 
     let g: ActionGoal = round_trip("action_goal_navigate");
     assert_eq!((g.goal_id, g.deadline_s, g.header), (11, 60.0, map(7.0)));
@@ -220,6 +225,7 @@ const COVERED: &[&str] = &[
     "plan_update",
     "plan_cancel",
     "plan_cancel_ack",
+    "planner_load",
     "action_goal_navigate",
     "action_goal_pick",
     "action_goal_place",
@@ -438,6 +444,25 @@ fn keys_are_prefixed_by_the_robot_and_ids_are_checked() {
     assert_eq!(typed.status_view().key(), k.status_view());
     assert_eq!(typed.status().key(), k.status());
     assert_eq!(typed.robot_alive().key(), k.robot_alive());
+    // One service's key of a `*` pattern: the name in the place of the `*`, which the
+    // pattern then matches; a key without `*` has no members.
+    use protocol::keys::Name;
+    let a = Name::new("plan-a").unwrap();
+    let one = typed.service_plan_request().one(&a).unwrap();
+    assert_eq!(
+        one.key(),
+        "rearrange/fetch-1/planner/service/plan-a/request"
+    );
+    let pattern = zenoh::key_expr::KeyExpr::try_from(k.service_plan_request()).unwrap();
+    assert!(pattern.intersects(&zenoh::key_expr::KeyExpr::try_from(one.key()).unwrap()));
+    assert_eq!(
+        typed.planner_load().one(&a).unwrap().key(),
+        "rearrange/fetch-1/planner/load/plan-a"
+    );
+    assert!(typed.plan_request().one(&a).is_none());
+    for bad in ["", "a/b", "*", "a*", "**"] {
+        assert!(Name::new(bad).is_err(), "{bad}");
+    }
     let declared: Vec<String> = protocol::keys::endpoints()
         .iter()
         .map(|e| format!("rearrange/fetch-1/{}", e.tail))

@@ -33,7 +33,12 @@ fn pool(
         if let Some(tap) = tap {
             server = server.with_tap(tap);
         }
-        server.serve_pool(&queryable, &refuse, workers, |req, _| answer(req));
+        server.serve_pool(
+            std::iter::from_fn(|| queryable.recv().ok()),
+            &refuse,
+            workers,
+            |req, _| answer(req),
+        );
     });
     let client = session(&ZenohConfig::client(std::slice::from_ref(&endpoint)));
     (router, client, key, dir)

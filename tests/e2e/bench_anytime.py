@@ -6,15 +6,19 @@ and from the round's first `plan` event to the first motion, the time the robot 
 waiting for plans, the task time, the first plan's and the executed cost (planner units).
 
     python tests/e2e/bench_anytime.py --tasks 7 --objects 10 15 20 --time-scale 0.05
+
+Every stack's logs (executor wire log, mock, planner) are kept under ``--logs`` (default
+``out/bench-anytime/``), one directory per mode and object count, so a task that failed can
+be read afterwards; ``--modes wait`` runs one mode only (the same tasks, to reproduce one).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import statistics
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -38,7 +42,10 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
         "first_plan_cost": m.get("first_plan_cost"),
         "executed_cost": m.get("executed_cost"),
         "switched": m.get("counts", {}).get("plan.switched", 0),
+        "replans": final.get("replans"),
         "state": final["state"],
+        # Why a task that failed failed (the status's message), beside its figures.
+        "message": final.get("message"),
     }
 
 
@@ -90,12 +97,18 @@ def main() -> int:
     ap.add_argument("--budget", type=float, default=1.0, help="planner.timeout_s (s)")
     ap.add_argument("--task-timeout", type=float, default=600.0)
     ap.add_argument("--out", type=Path, default=Path("out/bench-anytime.jsonl"))
+    ap.add_argument("--logs", type=Path, default=Path("out/bench-anytime"),
+                    help="where each stack's logs are kept (emptied first)")
+    ap.add_argument("--modes", nargs="+", default=["wait", "anytime"],
+                    choices=["wait", "anytime"])
     args = ap.parse_args()
     rows: list[dict] = []
-    with tempfile.TemporaryDirectory() as d:
-        for n in args.objects:
-            for mode in ("wait", "anytime"):
-                rows += run_mode(mode, n, args.tasks, args, Path(d))
+    if args.logs.exists():
+        shutil.rmtree(args.logs)
+    args.logs.mkdir(parents=True)
+    for n in args.objects:
+        for mode in args.modes:
+            rows += run_mode(mode, n, args.tasks, args, args.logs.resolve())
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("".join(json.dumps(r) + "\n" for r in rows))
     print(summary(rows))

@@ -127,10 +127,11 @@ class Stack:
                  holding: str | None = None, random_faults: float = 0.0,
                  env: dict[str, str] | None = None, secure: bool = False,
                  planning_mode: str | None = None, endpoint: str | None = None,
-                 algorithm: str = "strap"):
+                 algorithm: str = "strap", planner_service: str | None = None,
+                 robot_id: str | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
-        self.robot_id = "e2e-" + uuid.uuid4().hex[:8]
+        self.robot_id = robot_id or "e2e-" + uuid.uuid4().hex[:8]
         self.keys = P.Keys(self.robot_id)
         self.endpoint = f"unixsock-stream/{tmp / 'z.sock'}"
         #: Whether this stack starts the router (`router`) or joins one already up
@@ -168,6 +169,8 @@ class Stack:
         #: `[planning] mode` ("anytime", "wait"); None: the executor's default.
         self.planning_mode = planning_mode
         self.algorithm = algorithm
+        #: `[planner] service`: the one planner service this executor asks (None: any).
+        self.planner_service = planner_service
         self.replay_log = replay_log
         self.echo = echo
         self.router = router
@@ -229,6 +232,8 @@ class Stack:
 
     def config(self) -> str:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
+        if self.planner_service is not None:
+            it += f'service = "{self.planner_service}"\n'
         planning = ("" if self.planning_mode is None
                     else f'[planning]\nmode = "{self.planning_mode}"\n')
         zenoh = (f'mode = "client"\nconnect = ["{self.endpoint}"]\nlisten = []' if self.router

@@ -2,7 +2,9 @@
 services, each service serving every robot (`planner serve --robot-id` repeated). Every task
 ends with every object at its goal; one planner service killed with SIGKILL in the middle of
 planning a robot's request loses no task: that request ends unanswered, the executor notices
-and its retry reaches the other service. Readiness by liveliness; every wait bounded."""
+and its retry reaches the other service. An executor pinned to a service asks only it; one
+that takes any sends a request away from a busy service. Readiness by liveliness; every wait
+bounded."""
 
 from __future__ import annotations
 
@@ -23,33 +25,17 @@ ROBOTS = 4
 
 
 def test_four_robots_two_services_one_killed_loses_no_task(tmp_path):
-    endpoint = f"unixsock-stream/{tmp_path / 'fleet.sock'}"
-    router_log = open(tmp_path / "router.log", "a")
-    procs = [subprocess.Popen([str(BIN / "router"), "--listen", endpoint, "--id", "fleet"],
-                              stdout=router_log, stderr=subprocess.STDOUT)]
+    procs: list = []
     stacks: list[Stack] = []
     try:
-        wait_until(lambda: " up on " in (tmp_path / "router.log").read_text(), 30,
-                   "the router to listen")
-        for i in range(ROBOTS):
-            s = Stack(tmp_path / f"robot-{i}", n=6, seed=40 + i, planner=None,
-                      endpoint=endpoint, time_scale=0.05,
-                      planning_mode="wait" if i == 0 else None,
-                      planner_timeout=3.0 if i == 0 else 0.3,
-                      # MCTS spends its whole budget (STRAP may prove a plan optimal early).
-                      algorithm="mcts" if i == 0 else "strap")
-            stacks.append(s.start())
-        ids = [a for s in stacks for a in ("--robot-id", s.robot_id)]
-        for k in range(2):
-            out = open(tmp_path / f"planner-{k}.log", "a")
-            procs.append(subprocess.Popen(
-                [str(BIN / "planner"), "serve", *ids, "--connect", endpoint],
-                stdout=out, stderr=subprocess.STDOUT))
-        for s in stacks:
-            # Two services, each with its own token under every robot's key.
-            wait_until(lambda s=s: sum(r.ok is not None for r in s.session.liveliness().get(
-                s.keys.planner_alive, timeout=0.5)) >= 2, 30, f"two planners for {s.robot_id}")
-        logs = [tmp_path / f"planner-{k}.log" for k in range(2)]
+        _fleet(tmp_path, [
+            dict(n=6, seed=40 + i,
+                 planning_mode="wait" if i == 0 else None,
+                 planner_timeout=3.0 if i == 0 else 0.3,
+                 # MCTS spends its whole budget (STRAP may prove a plan optimal early).
+                 algorithm="mcts" if i == 0 else "strap")
+            for i in range(ROBOTS)], procs, stacks)
+        logs = [tmp_path / f"plan-{k}.log" for k in range(2)]
 
         def said(k: int, what: str) -> bool:
             return what in logs[k].read_text()
@@ -80,6 +66,74 @@ def test_four_robots_two_services_one_killed_loses_no_task(tmp_path):
                   and e["phase"] == {"phase": "failed", "reason": "planner_unavailable"}]
         assert failed, "the killed service's request was not noticed as lost"
         assert said(survivor, f"{first.robot_id} {tasks[0]['task_id']}/plan-1 ->")
+    finally:
+        for s in stacks:
+            s.stop()
+        end_processes(procs)
+
+
+def _fleet(tmp_path, robots: list[dict], procs: list, stacks: list[Stack]) -> None:
+    """A router, one stack per entry of ``robots`` (Stack's arguments) on it, and two planner
+    services named plan-0 and plan-1 serving every robot, up for each (two tokens). What it
+    starts goes into ``procs`` (router, plan-0, plan-1) and ``stacks`` as it starts, so the
+    caller stops it all whatever happens."""
+    endpoint = f"unixsock-stream/{tmp_path / 'fleet.sock'}"
+    router_log = open(tmp_path / "router.log", "a")
+    procs.append(subprocess.Popen([str(BIN / "router"), "--listen", endpoint, "--id", "fleet"],
+                                  stdout=router_log, stderr=subprocess.STDOUT))
+    wait_until(lambda: " up on " in (tmp_path / "router.log").read_text(), 30,
+               "the router to listen")
+    for i, kw in enumerate(robots):
+        stacks.append(Stack(tmp_path / f"robot-{i}", planner=None, endpoint=endpoint,
+                            time_scale=0.05, **kw).start())
+    ids = [a for s in stacks for a in ("--robot-id", s.robot_id)]
+    for k in range(2):
+        out = open(tmp_path / f"plan-{k}.log", "a")
+        procs.append(subprocess.Popen(
+            [str(BIN / "planner"), "serve", *ids, "--connect", endpoint, "--name", f"plan-{k}"],
+            stdout=out, stderr=subprocess.STDOUT))
+    for s in stacks:
+        wait_until(lambda s=s: sum(r.ok is not None for r in s.session.liveliness().get(
+            s.keys.planner_alive, timeout=0.5)) >= 2, 30, f"two planners for {s.robot_id}")
+
+
+def test_a_pinned_robot_asks_only_its_service_and_a_busy_service_is_passed_over(tmp_path):
+    """Robot fleet-p is pinned to plan-0 and plans with MCTS for 3 s a round (`wait` mode), so
+    plan-0 is busy while it plans. Robot fleet-a takes any service: idle, it prefers plan-0
+    (the executor's unit test `robot_fleet_a_prefers_plan_0_when_both_are_idle`), so each of
+    its requests planned by plan-1 went there because plan-0 said it was busy."""
+    procs: list = []
+    stacks: list[Stack] = []
+    try:
+        _fleet(tmp_path, [
+            dict(n=4, seed=50, robot_id="fleet-p", planner_service="plan-0",
+                 planning_mode="wait", planner_timeout=3.0, algorithm="mcts"),
+            dict(n=6, seed=51, robot_id="fleet-a"),
+        ], procs, stacks)
+        tasks = []
+        for s in stacks:
+            t = s.task()
+            s.submit(t)
+            tasks.append(t)
+        finals = []
+        for s, t in zip(stacks, tasks, strict=True):
+            final = s.wait_done(t["task_id"], timeout=240)
+            assert final["state"] == "succeeded", (s.robot_id, final)
+            truth = s.truth()
+            assert_conserved(truth, s.goals)
+            assert_at_goals(truth, s.goals)
+            finals.append(final)
+        logs = [(tmp_path / f"plan-{k}.log").read_text() for k in range(2)]
+
+        def planned(k: int, robot: str) -> int:
+            return sum(1 for line in logs[k].splitlines()
+                       if line.startswith(f"planner: {robot} ") and line.endswith(" s)"))
+
+        pinned, anyone = planned(0, "fleet-p"), [planned(k, "fleet-a") for k in range(2)]
+        assert pinned >= 1 and planned(1, "fleet-p") == 0, (pinned, planned(1, "fleet-p"))
+        assert anyone[1] >= 1, f"fleet-a's requests by service: {anyone}"
+        # The status names the service that made the plan in use.
+        assert finals[0]["planner"] == "service mcts on plan-0", finals[0]
     finally:
         for s in stacks:
             s.stop()

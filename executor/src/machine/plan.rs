@@ -44,7 +44,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             };
             match self.planner.plan(&quick) {
                 Ok(plan) if check_plan(instance, &plan).is_ok() => {
-                    let source = format!("service {}", req.algorithm);
+                    let source = from_service(&req, &plan);
                     return Ok(self.planned(&req, plan, source));
                 }
                 Ok(_) => eprintln!("executor: no valid first plan in {first} s; the whole budget"),
@@ -54,7 +54,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let why_not = match self.plan_from_service(&req)? {
             Ok(plan) => match check_plan(instance, &plan) {
                 Ok(()) => {
-                    let source = format!("service {}", req.algorithm);
+                    let source = from_service(&req, &plan);
                     return Ok(self.planned(&req, plan, source));
                 }
                 Err(why) => {
@@ -271,4 +271,13 @@ pub(crate) fn check_plan(instance: &planner::Instance, plan: &planner::Plan) -> 
     planner::validate::validate(&problem, plan)
         .map(|_| ())
         .map_err(|v| v.to_string())
+}
+
+/// Where a service's plan came from, as the status names it: `service strap`, and `on
+/// <name>` when the service said its name (`planner serve --name`).
+fn from_service(req: &PlanRequest, plan: &planner::Plan) -> String {
+    match plan.stats.get("service").and_then(|s| s.as_str()) {
+        Some(name) => format!("service {} on {name}", req.algorithm),
+        None => format!("service {}", req.algorithm),
+    }
 }

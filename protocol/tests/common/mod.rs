@@ -4,7 +4,9 @@
 #![allow(dead_code)] // each test crate uses part of it
 
 use protocol::operator::*;
-use protocol::planning::{PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanUpdate};
+use protocol::planning::{
+    PlanCancel, PlanCancelAck, PlanReply, PlanRequest, PlanUpdate, PlannerLoad,
+};
 use protocol::robot::*;
 use protocol::{CodecError, decode};
 use serde::de::DeserializeOwned;
@@ -25,6 +27,7 @@ pub fn decode_as(name: &str, bytes: &[u8]) -> Result<(), CodecError> {
         "plan_update" => d::<PlanUpdate>(bytes),
         "plan_cancel" => d::<PlanCancel>(bytes),
         "plan_cancel_ack" => d::<PlanCancelAck>(bytes),
+        "planner_load" => d::<PlannerLoad>(bytes),
         "action_goal_navigate" | "action_goal_pick" | "action_goal_place" => d::<ActionGoal>(bytes),
         "goal_ack" => d::<GoalAck>(bytes),
         "cancel_request" => d::<CancelRequest>(bytes),
