@@ -4,5 +4,6 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup-python.sh >/dev/null
-cargo build --workspace --bins
+# The binaries and the executor's planning clients (executor/examples/plan_clients.rs).
+cargo build --workspace --bins --example plan_clients
 .venv/bin/python tests/e2e/bench_planner_load.py "$@"

@@ -281,10 +281,13 @@ pub struct Load {
 }
 
 impl Load {
-    pub fn new(name: Name) -> Self {
+    /// The load of a process that runs up to `parallel` searches at once (its workers over
+    /// every robot id), of which its cores run at most one each without slowing.
+    pub fn new(name: Name, parallel: usize) -> Self {
+        let capacity = parallel.min(default_workers()).max(1);
         Self {
             name,
-            capacity: u32::try_from(default_workers()).unwrap_or(u32::MAX),
+            capacity: u32::try_from(capacity).unwrap_or(u32::MAX),
             now: Mutex::default(),
             changed: std::sync::Condvar::new(),
         }
@@ -334,7 +337,10 @@ pub fn serve_many(
     if robot_ids.is_empty() {
         return Err("no robot id to serve".into());
     }
-    let load = Arc::new(Load::new(name.clone()));
+    let load = Arc::new(Load::new(
+        name.clone(),
+        workers.saturating_mul(robot_ids.len()),
+    ));
     if let [one] = robot_ids {
         return serve(one, connect, listen, zenoh_file, workers, &load);
     }

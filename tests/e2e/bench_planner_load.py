@@ -6,6 +6,12 @@ mobile instance, STRAP, budget B) and time each reply from send to answer. Readi
 services' liveliness tokens; every wait bounded.
 
     python tests/e2e/bench_planner_load.py --clients 1 4 16 64 --services 1 2 3 --rounds 4
+
+Clients ``--route choose`` (the default) are the executor's own planner adapter
+(``executor/examples/plan_clients.rs``): each request goes to the least loaded live service,
+as an executor's does. ``--route shared`` are Python threads asking the shared key, where
+zenoh's best matching picks one service for all. Each row says how the replies spread over
+the services (the plan's ``stats.service``).
 """
 
 from __future__ import annotations
@@ -34,8 +40,19 @@ def percentile(xs: list[float], q: float) -> float:
     return s[min(len(s) - 1, max(0, math.ceil(q * len(s)) - 1))]
 
 
+def row(services: int, clients: int, budget: float, route: str, latencies: list[float],
+        failures: list[str], by_service: dict[str, int]) -> dict:
+    return {"services": services, "clients": clients, "budget_s": budget, "route": route,
+            "replies": len(latencies), "failures": len(failures),
+            "p50_s": percentile(latencies, 0.5) if latencies else None,
+            "p95_s": percentile(latencies, 0.95) if latencies else None,
+            "max_s": max(latencies) if latencies else None,
+            # Replies per service, busiest first.
+            "spread": sorted(by_service.values(), reverse=True)}
+
+
 def run(services: int, clients: int, rounds: int, budget: float, workers: int | None,
-        problem: dict, tmp: Path) -> dict:
+        problem: dict, tmp: Path, route: str) -> dict:
     robot = "load-" + uuid.uuid4().hex[:6]
     keys = P.Keys(robot)
     endpoint = f"unixsock-stream/{tmp / (robot + '.sock')}"
@@ -47,10 +64,11 @@ def run(services: int, clients: int, rounds: int, budget: float, workers: int | 
         wait_until(lambda: " up on " in router_log.read_text(), 30, "the router to listen")
         deadline = time.monotonic() + 30
         extra = [] if workers is None else ["--workers", str(workers)]
-        for _ in range(services):
+        for k in range(services):
             procs.append(subprocess.Popen(
                 [str(BIN / "planner"), "serve", "--robot-id", robot, "--connect", endpoint,
-                 *extra], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                 "--name", f"svc-{k}", *extra],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         session = zenoh.open(P.zenoh_config(connect=[endpoint]))
         while True:
             alive = list(session.liveliness().get(keys.planner_alive, timeout=1.0))
@@ -60,7 +78,27 @@ def run(services: int, clients: int, rounds: int, budget: float, workers: int | 
                 raise RuntimeError(f"{len(alive)} of {services} services came up")
         latencies: list[float] = []
         failures: list[str] = []
+        by_service: dict[str, int] = {}
         lock = threading.Lock()
+        if route == "choose":
+            inst = tmp / f"{robot}-problem.json"
+            inst.write_text(json.dumps(problem))
+            out = subprocess.run(
+                [str(BIN / "examples" / "plan_clients"), "--connect", endpoint,
+                 "--robot-id", robot, "--problem", str(inst), "--clients", str(clients),
+                 "--rounds", str(rounds), "--budget", str(budget), "--services",
+                 str(services)], capture_output=True, text=True,
+                timeout=rounds * (budget + 35.0) + 60)
+            if out.returncode != 0:
+                raise RuntimeError(f"plan_clients: {out.stderr.strip()}")
+            for line in out.stdout.splitlines():
+                r = json.loads(line)
+                if r["error"] is not None:
+                    failures.append(f"c{r['client']}-r{r['round']}: {r['error']}")
+                else:
+                    latencies.append(r["latency_s"])
+                    by_service[r["service"]] = by_service.get(r["service"], 0) + 1
+            return row(services, clients, budget, route, latencies, failures, by_service)
 
         def client(c: int) -> None:
             for r in range(rounds):
@@ -81,17 +119,15 @@ def run(services: int, clients: int, rounds: int, budget: float, workers: int | 
                         failures.append(f"{req['request_id']}: {got}")
                     else:
                         latencies.append(dt)
+                        svc = got["result"]["plan"]["stats"].get("service", "?")
+                        by_service[svc] = by_service.get(svc, 0) + 1
 
         threads = [threading.Thread(target=client, args=(c,)) for c in range(clients)]
         for t in threads:
             t.start()
         for t in threads:
             t.join(timeout=rounds * (budget + 35.0) + 60)
-        return {"services": services, "clients": clients, "budget_s": budget,
-                "replies": len(latencies), "failures": len(failures),
-                "p50_s": percentile(latencies, 0.5) if latencies else None,
-                "p95_s": percentile(latencies, 0.95) if latencies else None,
-                "max_s": max(latencies) if latencies else None}
+        return row(services, clients, budget, route, latencies, failures, by_service)
     finally:
         if session is not None:
             session.close()
@@ -106,6 +142,8 @@ def main() -> int:
     ap.add_argument("--budget", type=float, default=0.5, help="each request's timeout_s")
     ap.add_argument("--workers", type=int, default=None, help="per service (default: cores)")
     ap.add_argument("--objects", type=int, default=15)
+    ap.add_argument("--route", nargs="+", default=["choose"], choices=["choose", "shared"],
+                    help="how clients pick a service (module docs); several: one run each")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as d:
         inst = Path(d) / "instance.json"
@@ -114,21 +152,25 @@ def main() -> int:
                         "--output", str(inst)], check=True)
         problem = json.loads(inst.read_text())
         rows = []
-        for s in args.services:
-            for c in args.clients:
-                row = run(s, c, args.rounds, args.budget, args.workers, problem, Path(d))
-                rows.append(row)
-                print(json.dumps(row), flush=True)
-    print("| services | clients | replies | failures | p50 (s) | p95 (s) | max (s) "
-          "| p95 / budget |")
-    print("|---|---|---|---|---|---|---|---|")
+        for route in args.route:
+            for s in args.services:
+                for c in args.clients:
+                    r = run(s, c, args.rounds, args.budget, args.workers, problem, Path(d),
+                            route)
+                    rows.append(r)
+                    print(json.dumps(r), flush=True)
+    print("| route | services | clients | replies | failures | p50 (s) | p95 (s) | max (s) "
+          "| p95 / budget | replies per service |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
+        spread = " / ".join(map(str, r["spread"]))
         if r["p95_s"] is None:
-            print(f"| {r['services']} | {r['clients']} | 0 | {r['failures']} | - | - | - | - |")
+            print(f"| {r['route']} | {r['services']} | {r['clients']} | 0 | {r['failures']} "
+                  f"| - | - | - | - | - |")
             continue
-        print(f"| {r['services']} | {r['clients']} | {r['replies']} | {r['failures']} "
-              f"| {r['p50_s']:.3f} | {r['p95_s']:.3f} | {r['max_s']:.3f} "
-              f"| {r['p95_s'] / r['budget_s']:.2f} |")
+        print(f"| {r['route']} | {r['services']} | {r['clients']} | {r['replies']} "
+              f"| {r['failures']} | {r['p50_s']:.3f} | {r['p95_s']:.3f} | {r['max_s']:.3f} "
+              f"| {r['p95_s'] / r['budget_s']:.2f} | {spread} |")
     return 0
 
 

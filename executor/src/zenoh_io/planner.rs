@@ -55,10 +55,7 @@ pub fn choose(services: &Services, robot: &str, now: Instant) -> Option<String> 
     let fresh: Vec<(&String, &PlannerLoad)> = services
         .heard
         .iter()
-        .filter(|(_, h)| services.live.contains(&h.load.session))
-        .filter(|(_, h)| {
-            now.saturating_duration_since(h.at).as_secs_f64() <= 3.0 * h.load.period_s.max(0.1)
-        })
+        .filter(|(_, h)| services.live.contains(&h.load.session) && fresh(h, now))
         .map(|(name, h)| (name, &h.load))
         .collect();
     let trusted: Vec<_> = fresh
@@ -83,6 +80,11 @@ pub fn choose(services: &Services, robot: &str, now: Instant) -> Option<String> 
                 .then_with(|| a.cmp(b))
         })
         .map(|(name, _)| name.clone())
+}
+
+/// Heard within three of its periods.
+fn fresh(h: &Heard, now: Instant) -> bool {
+    now.saturating_duration_since(h.at).as_secs_f64() <= 3.0 * h.load.period_s.max(0.1)
 }
 
 /// A robot's rank of a service (higher first), stable across runs and builds (FNV-1a).
@@ -141,6 +143,15 @@ impl ZenohPlanner {
             services,
             _following: following,
         })
+    }
+
+    /// How many services [`choose`] would consider now (live, load heard lately).
+    pub fn services_heard(&self, now: Instant) -> usize {
+        let s = lock(&self.services);
+        s.heard
+            .values()
+            .filter(|h| s.live.contains(&h.load.session) && fresh(h, now))
+            .count()
     }
 
     /// The key this request goes to, and the service it names (none: the shared key).
