@@ -591,6 +591,10 @@ class Robot(TypedDict):
     model: RobotModel
     #: Where the end effector (stationary) or the base's reference point (mobile) starts.
     start: Point
+    #: A mobile base's reach (planner units): it works at any point within `reach` of where it
+    #: stands on the perimeter, and a plan says where it stands for each pick and place
+    #: (`Action::pick_from`, `place_from`). Absent: the closest-edge model.
+    reach: NotRequired[float | None]
 
 
 class Instance(TypedDict):
@@ -658,7 +662,8 @@ class PlannerLoad(TypedDict):
     running: int
     #: Requests admitted and waiting for a worker.
     waiting: int
-    #: How many searches the process runs at once without slowing each other (its cores).
+    #: How many searches the process runs at once without slowing each other: its workers over every
+    #: robot id it serves, at most its cores.
     capacity: int
     #: The period of these publications when nothing changes (s).
     period_s: float

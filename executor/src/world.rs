@@ -253,6 +253,7 @@ impl World {
             robot: Robot {
                 model: RobotModel::Mobile,
                 start: self.robot_start(&obs.robot),
+                reach: None,
             },
             start,
             goal,

@@ -137,10 +137,42 @@ pub fn solve_instance(
     let planner =
         by_name(algorithm, opts).map_err(|e| RequestError::InvalidOption(e.to_string()))?;
     match planner.solve_with(&problem, budget, on_improve) {
-        crate::Outcome::Solved(plan) => Ok(plan),
+        crate::Outcome::Solved(plan) => with_stands(&problem, plan),
         crate::Outcome::TimedOut { stopped_by } => {
             Err(RequestError::NoPlan(stopped_by.to_string()))
         }
         crate::Outcome::Infeasible { reason } => Err(RequestError::Infeasible(reason)),
     }
+}
+
+/// A plan for a robot with a reach (`robot.reach`, [`crate::stands`]): the cheapest stands
+/// for the plan's order of actions, and its cost under the reach model (never above the
+/// closest-edge cost the planners searched with: the closest edge points are stands that
+/// reach). Plans of other robots unchanged.
+pub fn with_stands(
+    problem: &crate::Problem,
+    mut plan: crate::Plan,
+) -> Result<crate::Plan, RequestError> {
+    let Some(reach) = problem.reach() else {
+        return Ok(plan);
+    };
+    let (actions, cost) = crate::stands::assign(
+        &problem.table(),
+        reach,
+        problem.manipulation_cost(),
+        problem.robot().start,
+        &plan.actions,
+    )
+    .map_err(|i| {
+        RequestError::Infeasible(format!(
+            "the {} of action {} is out of every stand's reach",
+            if i % 2 == 0 { "pick" } else { "place" },
+            i / 2
+        ))
+    })?;
+    plan.stats
+        .insert("closest_edge_cost".into(), serde_json::json!(plan.cost));
+    plan.actions = actions;
+    plan.cost = cost;
+    Ok(plan)
 }

@@ -109,6 +109,7 @@ pub fn generate(spec: &GenSpec) -> Result<Problem, InstanceError> {
         robot: Robot {
             model: spec.robot,
             start: spec.robot_start.unwrap_or(default_robot_start(spec.table)),
+            reach: None,
         },
         start,
         goal,
@@ -187,6 +188,7 @@ pub fn from_trlb(
         robot: Robot {
             model: robot,
             start: robot_start.unwrap_or(default_robot_start(table)),
+            reach: None,
         },
         start: start.point_list.clone(),
         goal: goal.point_list.clone(),

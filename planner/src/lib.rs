@@ -34,6 +34,7 @@ pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod search;
+pub mod stands;
 pub mod strap;
 pub mod trlb;
 pub mod validate;

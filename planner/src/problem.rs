@@ -50,6 +50,17 @@ pub enum ProblemError {
     RobotOffTable { pos: Point, width: f64, height: f64 },
     #[error("an instance needs at least one object")]
     Empty,
+    #[error("robot.reach is for the mobile model only (this robot is {0})")]
+    ReachNotMobile(RobotModel),
+    #[error(
+        "{which}[{index}] at {pos}: no stand on the table's perimeter is within robot.reach = {reach} of it"
+    )]
+    Unreachable {
+        which: &'static str,
+        index: usize,
+        pos: Point,
+        reach: f64,
+    },
 }
 
 /// A validated rearrangement problem.
@@ -154,6 +165,22 @@ impl Problem {
         let scene = Scene::new(inst.table, radius);
         check_arrangement(&scene, "start", &inst.start)?;
         check_arrangement(&scene, "goal", &inst.goal)?;
+        if let Some(reach) = inst.robot.reach {
+            positive("robot.reach", reach)?;
+            if inst.robot.model != RobotModel::Mobile {
+                return Err(ProblemError::ReachNotMobile(inst.robot.model));
+            }
+            for (which, arr) in [("start", &inst.start), ("goal", &inst.goal)] {
+                if let Err(index) = crate::stands::reach_sets(&inst.table, arr, reach) {
+                    return Err(ProblemError::Unreachable {
+                        which,
+                        index,
+                        pos: arr[index],
+                        reach,
+                    });
+                }
+            }
+        }
         Ok(Self {
             scene,
             manipulation_cost: mc,
@@ -208,6 +235,11 @@ impl Problem {
     }
     pub fn robot(&self) -> Robot {
         self.robot
+    }
+    /// The mobile base's reach when the instance gives one (the reach model,
+    /// [`crate::stands`]); `None`: closest-edge.
+    pub fn reach(&self) -> Option<f64> {
+        self.robot.reach
     }
     pub fn start(&self) -> &[Point] {
         &self.start

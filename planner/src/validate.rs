@@ -60,6 +60,20 @@ pub enum Violation {
     },
     #[error("reported cost {reported} differs from the recomputed cost {recomputed}")]
     CostMismatch { reported: f64, recomputed: f64 },
+    #[error("{0}")]
+    Stand(String),
+    #[error(
+        "action {index}: the {what} {point} is {dist:.6} from its stand ({sx}, {sy}), beyond robot.reach = {reach}"
+    )]
+    OutOfReach {
+        index: usize,
+        what: &'static str,
+        point: Point,
+        sx: f64,
+        sy: f64,
+        dist: f64,
+        reach: f64,
+    },
 }
 
 /// Replays `plan` from the problem's start; `Ok(recomputed cost)` when every rule holds.
@@ -131,9 +145,48 @@ pub fn validate(problem: &Problem, plan: &Plan) -> Result<f64, Violation> {
             });
         }
     }
-    let recomputed = problem
-        .cost_model()
-        .plan_cost(problem.robot().start, &plan.actions);
+    let recomputed = match problem.reach() {
+        None => problem
+            .cost_model()
+            .plan_cost(problem.robot().start, &plan.actions),
+        Some(reach) => {
+            // The reach model: every pick and place within reach of the stand the plan says
+            // it is done from, stands on the perimeter, the walk through them.
+            let tol = rearrange_types::table::slack(&scene.table);
+            for (index, a) in plan.actions.iter().enumerate() {
+                for (what, point, stand) in [
+                    ("pick", a.pick, a.pick_from),
+                    ("place", a.place, a.place_from),
+                ] {
+                    let Some(s) = stand else {
+                        return Err(Violation::Stand(format!(
+                            "action {index}: no {what}_from (the robot has a reach)"
+                        )));
+                    };
+                    let dist = point.dist(Point::new(s.x, s.y));
+                    // NaN (a non-finite stand) counts as out of reach.
+                    if dist.is_nan() || dist > reach + tol {
+                        return Err(Violation::OutOfReach {
+                            index,
+                            what,
+                            point,
+                            sx: s.x,
+                            sy: s.y,
+                            dist,
+                            reach,
+                        });
+                    }
+                }
+            }
+            crate::stands::cost_with_stands(
+                &scene.table,
+                problem.manipulation_cost(),
+                problem.robot().start,
+                &plan.actions,
+            )
+            .map_err(Violation::Stand)?
+        }
+    };
     if !plan.cost.is_finite() || (plan.cost - recomputed).abs() > 1e-6 * recomputed.abs().max(1.0) {
         return Err(Violation::CostMismatch {
             reported: plan.cost,

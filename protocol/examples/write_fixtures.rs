@@ -55,6 +55,7 @@ fn main() {
         robot: Robot {
             model: RobotModel::Mobile,
             start: Point::new(600.0, 0.0),
+            reach: None,
         },
         start: vec![Point::new(100.0, 100.0), Point::new(300.0, 500.0)],
         goal: vec![Point::new(900.0, 600.0), Point::new(100.0, 100.0)],

@@ -153,7 +153,8 @@ pub struct PlannerLoad {
     pub running: u32,
     /// Requests admitted and waiting for a worker.
     pub waiting: u32,
-    /// How many searches the process runs at once without slowing each other (its cores).
+    /// How many searches the process runs at once without slowing each other: its workers
+    /// over every robot id it serves, at most its cores.
     pub capacity: u32,
     /// The period of these publications when nothing changes (s).
     pub period_s: f64,

@@ -45,6 +45,11 @@ pub struct Robot {
     pub model: RobotModel,
     /// Where the end effector (stationary) or the base's reference point (mobile) starts.
     pub start: Point,
+    /// A mobile base's reach (planner units): it works at any point within `reach` of where
+    /// it stands on the perimeter, and a plan says where it stands for each pick and place
+    /// (`Action::pick_from`, `place_from`). Absent: the closest-edge model.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach: Option<f64>,
 }
 
 fn default_mc() -> f64 {

@@ -119,6 +119,87 @@ impl Table {
     }
 }
 
+/// A closed stretch of the perimeter, `lo <= arc <= hi`, arcs as [`EdgePoint::arc`] (in
+/// `[0, perimeter]`; a stretch across the corner `(0, 0)` is two of these).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stretch {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Stretch {
+    pub fn contains(&self, arc: f64) -> bool {
+        self.lo <= arc && arc <= self.hi
+    }
+}
+
+/// The slack (in table units, relative to the table's size) within which a point counts as
+/// on the perimeter or within reach: float noise, not tolerance.
+pub fn slack(table: &Table) -> f64 {
+    1e-9 * table.perimeter().max(1.0)
+}
+
+impl Table {
+    /// The perimeter point at `arc` (taken modulo the perimeter), counter-clockwise from the
+    /// corner `(0, 0)`.
+    pub fn at_arc(&self, arc: f64) -> Point {
+        let (w, h) = (self.width, self.height);
+        let s = arc.rem_euclid(self.perimeter());
+        if s <= w {
+            Point::new(s, 0.0)
+        } else if s <= w + h {
+            Point::new(w, s - w)
+        } else if s <= 2.0 * w + h {
+            Point::new(2.0 * w + h - s, h)
+        } else {
+            Point::new(0.0, 2.0 * (w + h) - s)
+        }
+    }
+
+    /// The arc of `p` when it lies on the perimeter (within [`slack`]), else `None`.
+    pub fn arc_on_perimeter(&self, p: Point) -> Option<f64> {
+        let e = self.closest_edge(p);
+        (e.point.dist(p) <= slack(self)).then_some(e.arc)
+    }
+
+    /// Where a base may stand to work at `p` with reach `r`: the perimeter points within `r`
+    /// of `p`, as disjoint stretches in increasing arc order (each edge meets the disk in one
+    /// segment at most; segments that meet at a corner are one stretch). Empty when no
+    /// perimeter point is within `r`.
+    pub fn reaching(&self, p: Point, r: f64) -> Vec<Stretch> {
+        let (w, h) = (self.width, self.height);
+        // Each edge as (first arc, length, the arc offset of p's foot, p's distance to the
+        // edge's line); along the edge the arc grows with `t`, the foot is at `t = foot`.
+        let edges = [
+            (0.0, w, p.x, p.y),
+            (w, h, p.y, w - p.x),
+            (w + h, w, w - p.x, h - p.y),
+            (2.0 * w + h, h, h - p.y, p.x),
+        ];
+        let mut out: Vec<Stretch> = Vec::new();
+        for (start, len, foot, off) in edges {
+            let half2 = r * r - off * off;
+            if half2 < 0.0 {
+                continue;
+            }
+            let half = half2.sqrt();
+            let (lo, hi) = ((foot - half).max(0.0), (foot + half).min(len));
+            if lo > hi {
+                continue;
+            }
+            let s = Stretch {
+                lo: start + lo,
+                hi: start + hi,
+            };
+            match out.last_mut() {
+                Some(last) if s.lo <= last.hi + slack(self) => last.hi = last.hi.max(s.hi),
+                _ => out.push(s),
+            }
+        }
+        out
+    }
+}
+
 /// The rule's answers for a fixed set of points on two tables, as pretty JSON: the fixture
 /// the Python mock's mirror of the rule is checked against (see the module docs).
 pub fn edge_rule_fixture() -> String {
@@ -241,5 +322,63 @@ mod tests {
             (Edge::Left, Point::new(0.0, 1.0), 11.0)
         );
         assert_eq!(T.edge_walk(Point::new(1.0, 0.0), Point::new(0.0, 1.0)), 2.0);
+    }
+}
+
+#[cfg(test)]
+mod reach_tests {
+    use super::*;
+
+    const T: Table = Table {
+        width: 1200.0,
+        height: 800.0,
+    };
+
+    /// Brute force: which of many evenly spaced perimeter points are within `r` of `p`.
+    fn sampled(p: Point, r: f64) -> Vec<(f64, bool)> {
+        let n = 4000;
+        (0..n)
+            .map(|i| {
+                let arc = T.perimeter() * i as f64 / n as f64;
+                (arc, T.at_arc(arc).dist(p) <= r)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn arcs_and_points_convert_both_ways() {
+        for arc in [0.0, 300.0, 1200.0, 1500.0, 2000.0, 2500.0, 3900.0] {
+            let p = T.at_arc(arc);
+            assert!((T.arc_on_perimeter(p).unwrap() - arc).abs() < 1e-9, "{arc}");
+        }
+        assert_eq!(T.at_arc(4000.0 + 10.0), Point::new(10.0, 0.0));
+        assert!(T.arc_on_perimeter(Point::new(600.0, 400.0)).is_none());
+    }
+
+    #[test]
+    fn the_stretches_reaching_a_point_are_exactly_the_perimeter_within_reach() {
+        let cases = [
+            (Point::new(600.0, 100.0), 300.0),  // one edge
+            (Point::new(100.0, 100.0), 300.0),  // a corner: bottom and left, across arc 0
+            (Point::new(1150.0, 750.0), 200.0), // the far corner
+            (Point::new(600.0, 400.0), 450.0),  // top and bottom, not the sides
+            (Point::new(600.0, 400.0), 300.0),  // nothing
+            (Point::new(600.0, 400.0), 2000.0), // everything
+        ];
+        for (p, r) in cases {
+            let st = T.reaching(p, r);
+            for w in st.windows(2) {
+                assert!(w[0].hi < w[1].lo, "{p:?} {r}: {st:?}");
+            }
+            for (arc, near) in sampled(p, r) {
+                let inside = st.iter().any(|s| s.contains(arc));
+                assert_eq!(inside, near, "{p:?} r {r}: arc {arc}, {st:?}");
+            }
+        }
+        // The corner case is two stretches meeting at arc 0 / the perimeter.
+        let corner = T.reaching(Point::new(100.0, 100.0), 300.0);
+        assert_eq!(corner.len(), 2, "{corner:?}");
+        assert_eq!(corner[0].lo, 0.0);
+        assert_eq!(corner[1].hi, T.perimeter());
     }
 }

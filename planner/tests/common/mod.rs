@@ -112,6 +112,7 @@ pub fn problem_on(
         robot: Robot {
             model: robot,
             start: Point::new(table.width / 2.0, 0.0),
+            reach: None,
         },
         start,
         goal,

@@ -1,0 +1,329 @@
+//! Where a reach-aware mobile base stands (#32's model): it stands anywhere on the table's
+//! perimeter, walks along it the shorter way round, and works at any point within its reach
+//! `r` of where it stands. The stands that reach a point are a union of perimeter stretches
+//! ([`Table::reaching`], corners included).
+//!
+//! For a fixed order of work points (each action's pick, then its place) the cheapest stands
+//! come from a dynamic programme over the perimeter, exact for that order ([`cheapest`]).
+//! Why a finite set of candidates is enough: with every other stand fixed, the walk is a
+//! sum of circular distances, piecewise linear in one stand, so its minimum over a stretch
+//! lies at a stretch end or where it meets a neighbour's stand; following such meetings
+//! back, every stand of some optimal walk is either the start or an end of some point's
+//! stretch. Over those `K` candidates (sorted by arc) each step is a circular distance
+//! transform, `g(c) = min_c' f(c') + d(c', c)`, two sweeps each way round the circle:
+//! `O(K)` per step after one sort.
+
+use crate::geometry::Point;
+use crate::plan::Action;
+use crate::scene::Table;
+use rearrange_types::Pose2;
+use rearrange_types::table::{Stretch, slack};
+
+/// A base's walk along the perimeter from arc `a` to arc `b`, the shorter way round.
+pub fn walk(table: &Table, a: f64, b: f64) -> f64 {
+    let d = (a - b).abs().rem_euclid(table.perimeter());
+    d.min(table.perimeter() - d)
+}
+
+/// The pose of a base standing at perimeter arc `arc`: its position there, facing into the
+/// table (the inward normal of its edge; at a corner, the diagonal between both edges').
+pub fn stand_pose(table: &Table, arc: f64) -> Pose2 {
+    let p = table.at_arc(arc);
+    let (w, h, tol) = (table.width, table.height, slack(table));
+    let near = |a: f64, b: f64| (a - b).abs() <= tol;
+    let (left, right, bottom, top) = (near(p.x, 0.0), near(p.x, w), near(p.y, 0.0), near(p.y, h));
+    // Inward: up from the bottom, left from the right edge, down from the top, right from
+    // the left edge; a corner sums its two.
+    let nx = f64::from(u8::from(left)) - f64::from(u8::from(right));
+    let ny = f64::from(u8::from(bottom)) - f64::from(u8::from(top));
+    Pose2::new(p.x, p.y, ny.atan2(nx))
+}
+
+/// The stands reaching each of `points` with reach `r`; `Err(i)` names the first point no
+/// stand reaches.
+pub fn reach_sets(table: &Table, points: &[Point], r: f64) -> Result<Vec<Vec<Stretch>>, usize> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let s = table.reaching(*p, r);
+            if s.is_empty() { Err(i) } else { Ok(s) }
+        })
+        .collect()
+}
+
+/// The cheapest stands for working at `points` in order, starting from arc `start`: one arc
+/// per point and the total walk. `None` when some point has no stand (empty set).
+pub fn cheapest(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec<f64>, f64)> {
+    if sets.iter().any(|s| s.is_empty()) {
+        return None;
+    }
+    let per = table.perimeter();
+    let mut cand: Vec<f64> = std::iter::once(start.rem_euclid(per))
+        .chain(sets.iter().flatten().flat_map(|s| [s.lo, s.hi]))
+        .map(|a| if a >= per { a - per } else { a })
+        .collect();
+    cand.sort_by(f64::total_cmp);
+    cand.dedup();
+    let k = cand.len();
+    let inside = |set: &[Stretch], a: f64| {
+        set.iter()
+            .any(|s| s.contains(a) || (a == 0.0 && s.contains(per)))
+    };
+    // best[c]: the cheapest walk ending at candidate c after the steps so far; from[j][c]:
+    // the candidate the step-j stand at c came from.
+    let at_start = cand.iter().position(|&a| a == start.rem_euclid(per))?;
+    let mut best = vec![f64::INFINITY; k];
+    best[at_start] = 0.0;
+    let mut from: Vec<Vec<usize>> = Vec::with_capacity(sets.len());
+    for set in sets {
+        let (g, origin) = transform(&cand, per, &best);
+        let mut next = vec![f64::INFINITY; k];
+        for c in 0..k {
+            if inside(set, cand[c]) {
+                next[c] = g[c];
+            }
+        }
+        from.push(origin);
+        best = next;
+    }
+    let (mut c, total) = best
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map(|(c, v)| (c, *v))?;
+    if !total.is_finite() {
+        return None;
+    }
+    let mut arcs = vec![0.0; sets.len()];
+    for j in (0..sets.len()).rev() {
+        arcs[j] = cand[c];
+        c = from[j][c];
+    }
+    Some((arcs, total))
+}
+
+/// `g[i] = min_k f[k] + walk(x_k, x_i)` on the circle of circumference `per` (`x` sorted),
+/// with the `k` that gives it: the cone of each finite `f[k]` carried round the circle each
+/// way, twice, so every candidate hears every other along both arcs.
+fn transform(x: &[f64], per: f64, f: &[f64]) -> (Vec<f64>, Vec<usize>) {
+    let k = x.len();
+    let mut g = f.to_vec();
+    let mut origin: Vec<usize> = (0..k).collect();
+    let gap = |a: usize, b: usize| (x[b] - x[a]).rem_euclid(per);
+    for t in 1..2 * k {
+        let (prev, i) = ((t - 1) % k, t % k);
+        let v = g[prev] + gap(prev, i);
+        if v < g[i] {
+            g[i] = v;
+            origin[i] = origin[prev];
+        }
+    }
+    for t in 1..2 * k {
+        let (prev, i) = ((2 * k - t) % k, (2 * k - t - 1) % k);
+        let v = g[prev] + gap(i, prev);
+        if v < g[i] {
+            g[i] = v;
+            origin[i] = origin[prev];
+        }
+    }
+    (g, origin)
+}
+
+/// `actions` with the cheapest stands for their order (`pick_from`, `place_from`), and the
+/// plan's cost: `mc` per action plus the walk. `Err(i)` names the first work point (the
+/// `i / 2`-th action's pick for even `i`, its place for odd) no stand reaches.
+pub fn assign(
+    table: &Table,
+    reach: f64,
+    mc: f64,
+    start: Point,
+    actions: &[Action],
+) -> Result<(Vec<Action>, f64), usize> {
+    let points: Vec<Point> = actions.iter().flat_map(|a| [a.pick, a.place]).collect();
+    let sets = reach_sets(table, &points, reach)?;
+    let start_arc = table.closest_edge(start).arc;
+    let (arcs, walked) = cheapest(table, start_arc, &sets).ok_or(0usize)?;
+    let out = actions
+        .iter()
+        .zip(arcs.chunks(2))
+        .map(|(a, s)| Action {
+            pick_from: Some(stand_pose(table, s[0])),
+            place_from: Some(stand_pose(table, s[1])),
+            ..*a
+        })
+        .collect();
+    Ok((out, mc * actions.len() as f64 + walked))
+}
+
+/// The cost of `actions` whose stands are given: `mc` per action plus the walk from
+/// `start`'s edge point through every stand in order; `Err` names the first action whose
+/// stand is missing or off the perimeter.
+pub fn cost_with_stands(
+    table: &Table,
+    mc: f64,
+    start: Point,
+    actions: &[Action],
+) -> Result<f64, String> {
+    let mut here = table.closest_edge(start).arc;
+    let mut walked = 0.0;
+    for (i, a) in actions.iter().enumerate() {
+        for (what, stand) in [("pick_from", a.pick_from), ("place_from", a.place_from)] {
+            let s = stand.ok_or_else(|| format!("action {i}: no {what}"))?;
+            let arc = table
+                .arc_on_perimeter(Point::new(s.x, s.y))
+                .ok_or_else(|| {
+                    format!(
+                        "action {i}: {what} ({}, {}) is not on the table's perimeter",
+                        s.x, s.y
+                    )
+                })?;
+            walked += walk(table, here, arc);
+            here = arc;
+        }
+    }
+    Ok(mc * actions.len() as f64 + walked)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: Table = Table {
+        width: 1200.0,
+        height: 800.0,
+    };
+
+    fn rng(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        move || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Brute force over every choice of stands from a fine grid of the perimeter (plus the
+    /// start), for two or three points: the programme is never dearer, and its stands reach.
+    #[test]
+    fn the_programme_is_no_dearer_than_any_stands_on_a_fine_grid() {
+        let grid: Vec<f64> = (0..400).map(|i| T.perimeter() * i as f64 / 400.0).collect();
+        let mut checked = 0;
+        for seed in 0..40 {
+            let mut u = rng(seed);
+            let n = 2 + (seed as usize % 2);
+            let r = 250.0 + 250.0 * u();
+            let pts: Vec<Point> = (0..n)
+                .map(|_| Point::new(40.0 + 1120.0 * u(), 40.0 + 720.0 * u()))
+                .collect();
+            let start = T.perimeter() * u();
+            let Ok(sets) = reach_sets(&T, &pts, r) else {
+                continue;
+            };
+            let (arcs, cost) = cheapest(&T, start, &sets).expect("reachable");
+            for (a, p) in arcs.iter().zip(&pts) {
+                assert!(
+                    T.at_arc(*a).dist(*p) <= r + 1e-6,
+                    "seed {seed}: stand out of reach"
+                );
+            }
+            let mut recomputed = 0.0;
+            let mut here = start;
+            for a in &arcs {
+                recomputed += walk(&T, here, *a);
+                here = *a;
+            }
+            assert!((recomputed - cost).abs() < 1e-6, "seed {seed}");
+            // Every grid combination that reaches.
+            let ok: Vec<Vec<f64>> = pts
+                .iter()
+                .map(|p| {
+                    grid.iter()
+                        .copied()
+                        .filter(|a| T.at_arc(*a).dist(*p) <= r)
+                        .collect()
+                })
+                .collect();
+            let mut brute = f64::INFINITY;
+            let mut idx = vec![0usize; n];
+            if ok.iter().any(|o| o.is_empty()) {
+                continue;
+            }
+            loop {
+                let mut c = 0.0;
+                let mut here = start;
+                for (j, i) in idx.iter().enumerate() {
+                    c += walk(&T, here, ok[j][*i]);
+                    here = ok[j][*i];
+                }
+                brute = brute.min(c);
+                let mut j = 0;
+                loop {
+                    idx[j] += 1;
+                    if idx[j] < ok[j].len() {
+                        break;
+                    }
+                    idx[j] = 0;
+                    j += 1;
+                    if j == n {
+                        break;
+                    }
+                }
+                if j == n {
+                    break;
+                }
+            }
+            assert!(cost <= brute + 1e-6, "seed {seed}: {cost} > grid {brute}");
+            // The grid's best is within one grid step per stand of the exact one.
+            assert!(
+                brute <= cost + 2.0 * n as f64 * 10.0,
+                "seed {seed}: {cost} << {brute}"
+            );
+            checked += 1;
+        }
+        assert!(checked >= 20, "only {checked} of 40 cases reachable");
+    }
+
+    #[test]
+    fn a_point_reachable_from_where_the_base_stands_costs_no_walk() {
+        let start = 600.0; // (600, 0), the bottom edge's middle
+        let pts = [Point::new(600.0, 200.0), Point::new(700.0, 150.0)];
+        let sets = reach_sets(&T, &pts, 300.0).unwrap();
+        let (arcs, cost) = cheapest(&T, start, &sets).unwrap();
+        assert_eq!(cost, 0.0);
+        assert_eq!(arcs, vec![600.0, 600.0]);
+        // Out of reach: the walk to the nearest stand that reaches.
+        let far = reach_sets(&T, &[Point::new(600.0, 400.0)], 450.0).unwrap();
+        let (_, c) = cheapest(&T, 0.0, &far).unwrap();
+        let want = 600.0 - (450f64.powi(2) - 400f64.powi(2)).sqrt();
+        assert!((c - want).abs() < 1e-6, "{c} != {want}");
+        // Nothing reaches the centre with a short arm.
+        assert_eq!(reach_sets(&T, &[Point::new(600.0, 400.0)], 300.0), Err(0));
+    }
+
+    #[test]
+    fn stand_poses_face_into_the_table_and_costs_follow_the_stands() {
+        use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+        assert!((stand_pose(&T, 300.0).yaw - FRAC_PI_2).abs() < 1e-12);
+        assert!((stand_pose(&T, 1400.0).yaw - PI).abs() < 1e-12);
+        assert!((stand_pose(&T, 0.0).yaw - FRAC_PI_4).abs() < 1e-12);
+        let acts = [Action::new(
+            0,
+            Point::new(600.0, 200.0),
+            Point::new(1000.0, 600.0),
+        )];
+        let (with, cost) = assign(&T, 300.0, 10.0, Point::new(600.0, 0.0), &acts).unwrap();
+        assert_eq!(
+            cost_with_stands(&T, 10.0, Point::new(600.0, 0.0), &with),
+            Ok(cost)
+        );
+        let mut off = with.clone();
+        off[0].place_from = Some(Pose2::new(600.0, 400.0, 0.0));
+        assert!(
+            cost_with_stands(&T, 10.0, Point::new(600.0, 0.0), &off)
+                .unwrap_err()
+                .contains("not on the table's perimeter")
+        );
+    }
+}

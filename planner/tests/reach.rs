@@ -1,0 +1,180 @@
+//! The reach-aware mobile model (#32, first part): an instance may give the mobile robot a
+//! reach; loading refuses what no stand reaches, naming it; a plan for such an instance
+//! carries the stands it works from, and the validator checks reach, that stands lie on the
+//! perimeter, and the cost (the walk through the stands). Every planner's plan gets the
+//! cheapest stands for its order, and is never dearer than the closest-edge plan. Without a
+//! reach, instances and plans are today's.
+
+use planner::algorithms::{AlgorithmOptions, solve_instance};
+use planner::instances::{GenSpec, generate};
+use planner::rearrange_types::Pose2;
+use planner::scene::Table;
+use planner::validate::{Violation, validate};
+use planner::{Budget, Instance, Point, Problem, RobotModel};
+
+fn demo_instance(n: usize, seed: u64, reach: Option<f64>) -> Instance {
+    let mut inst = generate(&GenSpec {
+        objects: n,
+        density: 0.2,
+        table: Table {
+            width: 1200.0,
+            height: 800.0,
+        },
+        robot: RobotModel::Mobile,
+        robot_start: None,
+        manipulation_cost: 100.0,
+        seed,
+    })
+    .expect("generate")
+    .to_instance();
+    inst.robot.reach = reach;
+    inst
+}
+
+#[test]
+fn loading_refuses_what_no_stand_reaches_naming_it() {
+    let mut inst = demo_instance(3, 1, Some(450.0));
+    inst.radius = 40.0;
+    inst.start = vec![
+        Point::new(100.0, 100.0),
+        Point::new(1100.0, 100.0),
+        Point::new(600.0, 700.0),
+    ];
+    // The centre is 400 from every edge: reached at 450, not at 300.
+    inst.goal = vec![
+        Point::new(300.0, 100.0),
+        Point::new(600.0, 400.0),
+        Point::new(900.0, 700.0),
+    ];
+    Problem::new(inst.clone()).expect("the centre is within 450 of the bottom edge");
+    inst.robot.reach = Some(300.0);
+    let e = Problem::new(inst.clone()).unwrap_err().to_string();
+    assert!(
+        e.contains("goal[1]") && e.contains("robot.reach = 300"),
+        "{e}"
+    );
+    inst.robot.reach = Some(-1.0);
+    let e = Problem::new(inst.clone()).unwrap_err().to_string();
+    assert!(e.contains("robot.reach"), "{e}");
+    let mut stationary = demo_instance(3, 2, Some(400.0));
+    stationary.robot.model = RobotModel::Stationary;
+    let e = Problem::new(stationary).unwrap_err().to_string();
+    assert!(e.contains("mobile model only"), "{e}");
+}
+
+#[test]
+fn without_a_reach_the_instance_is_todays_byte_for_byte() {
+    let inst = demo_instance(5, 3, None);
+    let text = serde_json::to_string(&inst).unwrap();
+    assert!(!text.contains("reach"), "{text}");
+    let robot = serde_json::to_value(inst.robot).unwrap();
+    assert_eq!(
+        robot,
+        serde_json::json!({"model": "mobile", "start": [600.0, 0.0]})
+    );
+    let back: Instance = serde_json::from_str(&text).unwrap();
+    assert_eq!(back.robot.reach, None);
+    let with = demo_instance(5, 3, Some(400.0));
+    assert!(
+        serde_json::to_string(&with)
+            .unwrap()
+            .contains("\"reach\":400.0")
+    );
+}
+
+#[test]
+fn every_planner_gets_stands_that_validate_and_cost_no_more_than_closest_edge() {
+    let mut planned = 0;
+    for seed in 0..4 {
+        // Iteration budgets (the same plans every run), each enough for its planner's first
+        // plan at n = 8.
+        for (algorithm, iterations) in [
+            ("trlb", 1_000),
+            ("strap", 2_000),
+            ("mcts", 2_000),
+            ("orla", 100_000),
+        ] {
+            let inst = demo_instance(8, 10 + seed, Some(470.0));
+            let problem = Problem::new(inst.clone()).expect("valid");
+            let budget = Budget::unlimited().with_iterations(iterations);
+            let opts = AlgorithmOptions::seeded(seed);
+            let plan = match solve_instance(inst.clone(), algorithm, &opts, &budget, &mut |_| {}) {
+                Ok(p) => p,
+                // A buffer the planner chose out of every stand's reach: named, not a panic.
+                Err(e) => {
+                    assert!(
+                        e.to_string().contains("out of every stand's reach"),
+                        "{algorithm}: {e}"
+                    );
+                    continue;
+                }
+            };
+            let cost = validate(&problem, &plan).unwrap_or_else(|v| panic!("{algorithm}: {v}"));
+            assert!((cost - plan.cost).abs() < 1e-6);
+            let closest = plan.stats["closest_edge_cost"].as_f64().unwrap();
+            assert!(
+                cost <= closest + 1e-6,
+                "{algorithm} seed {seed}: {cost} > {closest}"
+            );
+            // The same order under the closest-edge model validates at that cost.
+            let mut edge = inst.clone();
+            edge.robot.reach = None;
+            let edge_plan = planner::Plan {
+                cost: closest,
+                actions: plan
+                    .actions
+                    .iter()
+                    .map(|a| planner::Action::new(a.object, a.pick, a.place))
+                    .collect(),
+                ..plan.clone()
+            };
+            validate(&Problem::new(edge).unwrap(), &edge_plan).expect("closest-edge twin");
+            planned += 1;
+        }
+    }
+    eprintln!("{planned} of 16 plans had every buffer within reach");
+    assert!(
+        planned >= 12,
+        "{planned} of 16 plans had every buffer within reach"
+    );
+}
+
+#[test]
+fn the_validator_names_a_stand_out_of_reach_off_the_perimeter_or_missing() {
+    let inst = demo_instance(6, 20, Some(470.0));
+    let problem = Problem::new(inst.clone()).unwrap();
+    let plan = solve_instance(
+        inst,
+        "trlb",
+        &AlgorithmOptions::seeded(1),
+        &Budget::unlimited().with_iterations(1_000),
+        &mut |_| {},
+    )
+    .expect("a plan");
+    validate(&problem, &plan).expect("valid");
+    let mut missing = plan.clone();
+    missing.actions[0].pick_from = None;
+    assert!(
+        matches!(validate(&problem, &missing), Err(Violation::Stand(m)) if m.contains("no pick_from"))
+    );
+    let mut off = plan.clone();
+    let a = off.actions[0];
+    off.actions[0].place_from = Some(Pose2::new(a.place.x, a.place.y, 0.0));
+    let e = validate(&problem, &off).unwrap_err().to_string();
+    assert!(e.contains("not on the table's perimeter"), "{e}");
+    let mut far = plan.clone();
+    // The corner diagonally opposite the pick's nearest is out of a 470 reach of anything
+    // not within 470 of it.
+    let a = far.actions[0];
+    let corner = if a.pick.x < 600.0 { 1200.0 } else { 0.0 };
+    let corner_y = if a.pick.y < 400.0 { 800.0 } else { 0.0 };
+    far.actions[0].pick_from = Some(Pose2::new(corner, corner_y, 0.0));
+    let e = validate(&problem, &far).unwrap_err().to_string();
+    assert!(e.contains("beyond robot.reach"), "{e}");
+    let mut dear = plan.clone();
+    dear.cost += 1.0;
+    assert!(matches!(
+        validate(&problem, &dear),
+        Err(Violation::CostMismatch { .. })
+    ));
+}
