@@ -34,6 +34,14 @@ pub struct World {
     pub gripper: Result<Gripper, String>,
 }
 
+/// A manipulation worked out: it, the yaw rule it took, and the task objects the yaws it
+/// refused would have touched.
+pub type Resolved = (Manipulation, YawChoice, Vec<String>);
+
+/// Why no manipulation: the error, and the task objects refused yaws would have touched
+/// (boxed: the error is large).
+pub type Unresolved = Box<(TableError, Vec<String>)>;
+
 /// A problem built from an observation, with the index -> name map.
 #[derive(Clone, Debug)]
 pub struct Built {
@@ -363,7 +371,7 @@ impl World {
         turn: usize,
         seen: &[ObservedObject],
         picking: bool,
-    ) -> Result<(Manipulation, YawChoice, Vec<String>), TableError> {
+    ) -> Result<Resolved, Unresolved> {
         let objects: Vec<(&str, Xy)> = seen
             .iter()
             .filter(|o| picking || o.name != object)
@@ -392,23 +400,31 @@ impl World {
             },
             Err(e) => Err(format!("no gripper model: {e}")),
         };
-        let (g, choice) = self.cfg.table.overhand_grasp_clear(
-            &self.chain,
-            base,
-            p,
-            self.cfg.objects.height,
-            self.cfg.objects.pregrasp_height,
-            &IkOptions::default(),
-            turn,
-            &clear,
-        )?;
-        let d = self.cfg.table.descent(
-            &self.chain,
-            &g,
-            self.cfg.objects.pregrasp_height,
-            self.cfg.objects.descent_step,
-            &IkOptions::default(),
-        )?;
+        let (g, choice) = self
+            .cfg
+            .table
+            .overhand_grasp_clear(
+                &self.chain,
+                base,
+                p,
+                self.cfg.objects.height,
+                self.cfg.objects.pregrasp_height,
+                &IkOptions::default(),
+                turn,
+                &clear,
+            )
+            .map_err(|e| Box::new((e, hit.take())))?;
+        let d = self
+            .cfg
+            .table
+            .descent(
+                &self.chain,
+                &g,
+                self.cfg.objects.pregrasp_height,
+                self.cfg.objects.descent_step,
+                &IkOptions::default(),
+            )
+            .map_err(|e| Box::new((e, Vec::new())))?;
         let arr = |q: &robot_description::Joints| {
             let mut a = [0.0; 8];
             a.copy_from_slice(q.as_slice());

@@ -1477,6 +1477,63 @@ fn a_task_object_in_the_way_of_a_turned_grasp_is_moved_once() {
     assert_eq!(count(&world, "pick n"), 2, "{:?}", world.commands);
 }
 
+/// The arrangement of the anytime benchmark's one failed task (wait mode, n = 20, task 6):
+/// `a` is 0.154 m from the far edge with task objects 8.2 and 9.2 cm from it on two sides
+/// (the planner's disks may stand 2R apart), so from each of the three stands on that edge
+/// every grasp yaw would put a finger on `n1` or `n2`; the fourth stand, on the next edge,
+/// is out of the arm's reach. The object is within reach, so the task must not fail: the
+/// nearest neighbour a refused yaw touched is moved out of the way once, `a` is picked,
+/// and the next plan takes the neighbour back. (Before: "`a` cannot be reached for an
+/// overhand grasp from any of 4 approach poses", taken from the last stand alone.)
+#[test]
+fn an_object_whose_grasps_all_hit_neighbours_gets_room_made_not_a_failure() {
+    let objs = [
+        ("a", [0.692, 0.646]),
+        ("n1", [0.703, 0.565]),
+        ("n2", [0.783, 0.661]),
+    ];
+    let stay = |name: &str, p: [f64; 2]| ObjectGoal {
+        name: name.into(),
+        position: p,
+    };
+    let task = Task {
+        task_id: "t-crowded".into(),
+        header: protocol::Header::map(),
+        goals: vec![
+            stay("a", [0.3, 0.2]),
+            stay("n1", objs[1].1),
+            stay("n2", objs[2].1),
+        ],
+    };
+    let w = FakeWorld::new(
+        &objs,
+        0.04,
+        Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2),
+    );
+    let mut cfg = config();
+    cfg.retries.max_replans = 3;
+    let (mut ex, shared, rec) = executor_on(cfg, w);
+    let status = ex.run_task(&task);
+    let world = shared.lock().unwrap().clone();
+    assert_eq!(status.state, State::Succeeded, "{status:?}");
+    for g in &task.goals {
+        assert!(
+            dist(world.objects[&g.name], g.position) < 1e-9,
+            "{}",
+            g.name
+        );
+    }
+    assert!(counted(&status, "grasp.blocked") >= 1, "{status:?}");
+    assert_eq!(counted(&status, "grasp.made_room"), 1, "{status:?}");
+    let ev = rec.events.lock().unwrap().clone();
+    assert!(
+        ev.iter()
+            .any(|e| e.detail.contains("making room: moving `n1`")),
+        "the nearest neighbour (n1, 8.2 cm) was not the one moved: {:?}",
+        ev.iter().map(|e| &e.detail).collect::<Vec<_>>()
+    );
+}
+
 /// Out of view for every look not pointed at it, from the first look to the last.
 fn out_of_view(name: &str) -> Vec<(u64, String)> {
     (1..=500).map(|k| (k, name.to_string())).collect()

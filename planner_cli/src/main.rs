@@ -230,6 +230,11 @@ fn run(cli: Cli) -> Result<(), Failure> {
             budget.max_iterations = iterations;
             match planner.solve(&problem, &budget) {
                 Outcome::Solved(plan) => {
+                    // A robot with a reach: the plan's stands (none otherwise).
+                    let plan = algorithms::with_stands(&problem, plan).map_err(|e| Failure {
+                        code: 3,
+                        message: format!("no plan found: {e}"),
+                    })?;
                     write(&output, &plan.to_json())?;
                     eprintln!(
                         "{}: {} actions, cost {:.3} (seed {seed})",

@@ -129,9 +129,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 self.count(&format!("grasp.yaw.{}", choice.rule));
                 Ok(m)
             }
-            Err(e) => {
+            Err(refused) => {
+                let (e, hit) = *refused;
                 if matches!(e, robot_description::TableError::Blocked { .. }) {
                     self.count("grasp.blocked");
+                    self.run.grasp_blocked_by = hit;
                 }
                 Err(e)
             }

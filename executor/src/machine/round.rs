@@ -381,7 +381,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         );
         if blocked {
             // The hand does not fit: another stand may come at it from a side that clears,
-            // else the next plan (objects move) may.
+            // else moving a neighbour out of the way (`Executor::blocked`, once no stand
+            // is left).
             Interrupt::Replan(format!(
                 "no grasp of `{name}` clears its neighbours from any of {n} approach poses: {e}"
             ))
@@ -390,6 +391,42 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 "`{name}` cannot be reached for an overhand grasp from any of {n} approach \
                  poses: {e}"
             ))
+        }
+    }
+
+    /// No stand gave a grasp of `name` at `p` that clears its neighbours (`why`, the last
+    /// refusal). When picking, and room has not been made for it yet, the neighbour nearest
+    /// `p` that a refused yaw would have touched and that is a task object is moved out of
+    /// the way (`Interrupt::MakeRoom`): the planner's disks may stand 2R apart, closer than
+    /// the open fingers need, and another plan from the same arrangement would come back to
+    /// the same grasp. Else a replan.
+    fn blocked(&mut self, name: &str, p: [f64; 2], n: usize, why: &str) -> Interrupt {
+        let seen_at = |x: &str| {
+            self.run
+                .seen
+                .iter()
+                .find(|o| o.name == x)
+                .map(|o| o.position)
+        };
+        let blocker = self
+            .run
+            .grasp_blocked_by
+            .iter()
+            .filter(|b| *b != name && self.run.goals.contains_key(*b))
+            .filter_map(|b| seen_at(b).map(|q| (b.clone(), dist(p, q))))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(b, _)| b);
+        match blocker {
+            Some(b) if !self.run.made_room_for.iter().any(|x| x == name) => {
+                self.run.made_room_for.push(name.to_string());
+                Interrupt::MakeRoom {
+                    blocker: b,
+                    why: format!("no grasp of `{name}` clears its neighbours: {why}"),
+                }
+            }
+            _ => Interrupt::Replan(format!(
+                "no grasp of `{name}` clears its neighbours from any of {n} approach poses: {why}"
+            )),
         }
     }
 
@@ -426,6 +463,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             return Ok(hm);
         }
         let mut last = None;
+        // A stand that reached the object but whose grasps all hit neighbours: the object is
+        // within reach, so a later stand out of reach must not make the task fail.
+        let mut blocked = None;
         for (k, base) in cands.iter().enumerate().skip(skip) {
             let next = if k + 1 < n {
                 format!("; trying approach pose {} of {n}", k + 2)
@@ -440,7 +480,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         }
                         return Ok((at, m, k + 1, n));
                     }
-                    Err(e) => last = Some(self.unreachable_from(name, p, &at, &e, &next, n)),
+                    Err(e) => {
+                        if matches!(e, robot_description::TableError::Blocked { .. }) {
+                            blocked = Some(e.to_string());
+                        }
+                        last = Some(self.unreachable_from(name, p, &at, &e, &next, n));
+                    }
                 },
                 Err(Interrupt::Unreached(why)) if k + 1 < n => {
                     self.event(
@@ -458,6 +503,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 }
                 Err(i) => return Err(i),
             }
+        }
+        if let Some(why) = blocked {
+            return Err(self.blocked(name, p, n, &why));
         }
         match last {
             // Earlier stands reached by the IK were refused by the robot: what the IK says of

@@ -43,6 +43,9 @@ pub(super) struct TaskRun {
     pub pick_blockers: Vec<String>,
     /// Objects room was made for in this task (once each: `Executor::make_room`).
     pub made_room_for: Vec<String>,
+    /// The objects the refused yaws of the last grasp with no clear yaw would have touched
+    /// (`Executor::resolve`, a `Blocked` grasp): what making room may move.
+    pub grasp_blocked_by: Vec<String>,
     /// How long the last pick-and-place took (s): the budget of a look-ahead (`anytime`).
     pub last_action_s: Option<f64>,
     /// Seconds the robot stood waiting for a plan.
@@ -67,6 +70,7 @@ impl Default for TaskRun {
             camera_modelled: false,
             pick_blockers: Vec::new(),
             made_room_for: Vec::new(),
+            grasp_blocked_by: Vec::new(),
             last_action_s: None,
             plan_wait_s: 0.0,
             executed_cost: None,
