@@ -54,12 +54,7 @@ def test_four_robots_two_services_one_killed_loses_no_task(tmp_path):
         procs[1 + k].send_signal(signal.SIGKILL)
         procs[1 + k].wait(timeout=10)
         survivor = 1 - k
-        for s, t in zip(stacks, tasks, strict=True):
-            final = s.wait_done(t["task_id"], timeout=240)
-            assert final["state"] == "succeeded", (s.robot_id, final)
-            truth = s.truth()
-            assert_conserved(truth, s.goals)
-            assert_at_goals(truth, s.goals)
+        _finish(stacks, tasks)
         # Robot 0's request died with the service: the executor saw no answer, and its
         # retry was planned by the survivor.
         failed = [e for e in events(first.entries()) if e["step"] == "plan"
@@ -70,6 +65,20 @@ def test_four_robots_two_services_one_killed_loses_no_task(tmp_path):
         for s in stacks:
             s.stop()
         end_processes(procs)
+
+
+def _finish(stacks: list[Stack], tasks: list[dict]) -> list[dict]:
+    """Waits for each stack's task; each must succeed with every object at its goal in the
+    mock's truth. Returns the final statuses."""
+    finals = []
+    for s, t in zip(stacks, tasks, strict=True):
+        final = s.wait_done(t["task_id"], timeout=240)
+        assert final["state"] == "succeeded", (s.robot_id, final)
+        truth = s.truth()
+        assert_conserved(truth, s.goals)
+        assert_at_goals(truth, s.goals)
+        finals.append(final)
+    return finals
 
 
 def _fleet(tmp_path, robots: list[dict], procs: list, stacks: list[Stack]) -> None:
@@ -115,14 +124,7 @@ def test_a_pinned_robot_asks_only_its_service_and_a_busy_service_is_passed_over(
             t = s.task()
             s.submit(t)
             tasks.append(t)
-        finals = []
-        for s, t in zip(stacks, tasks, strict=True):
-            final = s.wait_done(t["task_id"], timeout=240)
-            assert final["state"] == "succeeded", (s.robot_id, final)
-            truth = s.truth()
-            assert_conserved(truth, s.goals)
-            assert_at_goals(truth, s.goals)
-            finals.append(final)
+        finals = _finish(stacks, tasks)
         logs = [(tmp_path / f"plan-{k}.log").read_text() for k in range(2)]
 
         def planned(k: int, robot: str) -> int:
