@@ -162,7 +162,7 @@ impl Problem {
         if inst.start.is_empty() {
             return Err(ProblemError::Empty);
         }
-        let scene = Scene::new(inst.table, radius);
+        let scene = Scene::new(inst.table, radius).with_reach(inst.robot.reach);
         check_arrangement(&scene, "start", &inst.start)?;
         check_arrangement(&scene, "goal", &inst.goal)?;
         if let Some(reach) = inst.robot.reach {

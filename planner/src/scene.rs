@@ -13,13 +13,16 @@ use crate::rng::Rng;
 
 pub use rearrange_types::table::Table;
 
-/// Table plus the common disk radius.
+/// Table plus the common disk radius; for a mobile base with a reach (`robot.reach`), the
+/// reach too: the poses the planners choose themselves (buffers) then lie within reach of
+/// some stand on the perimeter.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Scene {
     pub table: Table,
     pub radius: f64,
     min_sep2: f64,
     margin: f64,
+    reach: Option<f64>,
 }
 
 impl Scene {
@@ -31,7 +34,28 @@ impl Scene {
             radius,
             min_sep2: 4.0 * radius * radius,
             margin,
+            reach: None,
         }
+    }
+
+    /// The same scene for a base that works within `reach` of the perimeter (`None`: any
+    /// point).
+    pub fn with_reach(mut self, reach: Option<f64>) -> Self {
+        self.reach = reach;
+        self
+    }
+
+    /// Some stand on the perimeter is within the reach of `p` (always, without a reach).
+    /// For a point on the table its distance to the perimeter is its distance to the nearest
+    /// edge.
+    #[inline]
+    pub fn reachable(&self, p: Point) -> bool {
+        self.reach.is_none_or(|r| self.edge_distance(p) <= r)
+    }
+
+    fn edge_distance(&self, p: Point) -> f64 {
+        let (w, h) = (self.table.width, self.table.height);
+        p.x.min(w - p.x).min(p.y).min(h - p.y)
     }
 
     /// Extra clearance kept by poses the planners choose themselves.
@@ -58,10 +82,15 @@ impl Scene {
         p.x >= r && p.x <= self.table.width - r && p.y >= r && p.y <= self.table.height - r
     }
 
-    /// The disk lies on the table with the planners' margin to the edges.
+    /// The disk lies on the table with the planners' margin to the edges, and within reach
+    /// ([`Scene::reachable`]): the bar for a pose a planner chooses.
     pub fn within_margin(&self, p: Point) -> bool {
         let lo = self.radius + self.margin;
-        p.x >= lo && p.x <= self.table.width - lo && p.y >= lo && p.y <= self.table.height - lo
+        p.x >= lo
+            && p.x <= self.table.width - lo
+            && p.y >= lo
+            && p.y <= self.table.height - lo
+            && self.reachable(p)
     }
 
     /// Is `p` free of every pose in `others` (strict `2R` rule)?
@@ -89,15 +118,42 @@ impl Scene {
                     .take_while(move |x| *x <= hx)
                     .map(move |x| Point::new(x, y))
             })
+            .filter(move |p| self.reachable(*p))
     }
 
-    /// A uniform pose whose disk lies on the table with the margin to the edges.
+    /// A uniform pose whose disk lies on the table with the margin to the edges and, with a
+    /// reach, within it (uniform over that band: rejection, and after 32 draws outside it the
+    /// last draw moved towards its nearest edge to the band's inner border). Without a reach
+    /// it draws exactly two numbers, as it always has, so seeded plans stay the same.
     pub fn sample(&self, rng: &mut Rng) -> Point {
         let lo = self.radius + self.margin;
-        Point::new(
-            rng.range(lo, self.table.width - lo),
-            rng.range(lo, self.table.height - lo),
-        )
+        let (w, h) = (self.table.width, self.table.height);
+        let mut draw = || Point::new(rng.range(lo, w - lo), rng.range(lo, h - lo));
+        let Some(r) = self.reach else {
+            return draw();
+        };
+        let mut p = draw();
+        for _ in 1..32 {
+            if self.reachable(p) {
+                return p;
+            }
+            p = draw();
+        }
+        if self.reachable(p) {
+            return p;
+        }
+        // Onto the band: the nearest edge's coordinate set to `r` from that edge.
+        let d = self.edge_distance(p);
+        let r = r.max(lo);
+        if d == p.x {
+            Point::new(r, p.y)
+        } else if d == w - p.x {
+            Point::new(w - r, p.y)
+        } else if d == p.y {
+            Point::new(p.x, r)
+        } else {
+            Point::new(p.x, h - r)
+        }
     }
 }
 
@@ -122,6 +178,33 @@ mod tests {
         let mut r = Rng::seed_from_u64(3);
         for _ in 0..1000 {
             assert!(s.on_table(s.sample(&mut r)));
+        }
+    }
+
+    #[test]
+    fn with_a_reach_chosen_poses_stay_within_it() {
+        let t = Table {
+            width: 1200.0,
+            height: 800.0,
+        };
+        let s = Scene::new(t, 40.0).with_reach(Some(250.0));
+        let mut r = Rng::seed_from_u64(5);
+        for _ in 0..2000 {
+            let p = s.sample(&mut r);
+            assert!(s.within_margin(p), "{p:?}");
+        }
+        assert!(!s.within_margin(Point::new(600.0, 400.0)));
+        assert!(s.within_margin(Point::new(600.0, 200.0)));
+        assert!(s.lattice(0.0, 0.0).all(|p| s.reachable(p)));
+        assert!(s.lattice(0.0, 0.0).count() < Scene::new(t, 40.0).lattice(0.0, 0.0).count());
+        // Without a reach, the same draws as before: two numbers per sample.
+        let (mut a, mut b) = (Rng::seed_from_u64(9), Rng::seed_from_u64(9));
+        let plain = Scene::new(t, 40.0);
+        for _ in 0..100 {
+            let p = plain.sample(&mut a);
+            let lo = 40.0 + plain.margin();
+            let q = Point::new(b.range(lo, 1200.0 - lo), b.range(lo, 800.0 - lo));
+            assert_eq!(p, q);
         }
     }
 }

@@ -178,3 +178,59 @@ fn the_validator_names_a_stand_out_of_reach_off_the_perimeter_or_missing() {
         Err(Violation::CostMismatch { .. })
     ));
 }
+
+/// On a 1000 x 1000 table a reach of 400 leaves a 200 x 200 square in the middle that no
+/// stand reaches: every planner's buffers stay out of it (the scene's samplers know the
+/// reach), so every plan gets stands and validates.
+#[test]
+fn buffers_stay_within_reach_when_the_middle_is_out_of_it() {
+    let mut planned = 0;
+    let mut seed = 0;
+    while planned < 12 && seed < 200 {
+        seed += 1;
+        let mut inst = generate(&GenSpec {
+            objects: 8,
+            density: 0.3,
+            table: Table {
+                width: 1000.0,
+                height: 1000.0,
+            },
+            robot: RobotModel::Mobile,
+            robot_start: None,
+            manipulation_cost: 100.0,
+            seed,
+        })
+        .expect("generate")
+        .to_instance();
+        inst.robot.reach = Some(400.0);
+        // Instances with a start or goal in the middle are refused (named): not these tests'.
+        let Ok(problem) = Problem::new(inst.clone()) else {
+            continue;
+        };
+        for (algorithm, iterations) in [
+            ("trlb", 1_000),
+            ("strap", 2_000),
+            ("mcts", 2_000),
+            ("orla", 100_000),
+        ] {
+            let budget = Budget::unlimited().with_iterations(iterations);
+            let plan = solve_instance(
+                inst.clone(),
+                algorithm,
+                &AlgorithmOptions::seeded(seed),
+                &budget,
+                &mut |_| {},
+            )
+            .unwrap_or_else(|e| panic!("{algorithm} seed {seed}: {e}"));
+            validate(&problem, &plan).unwrap_or_else(|v| panic!("{algorithm} seed {seed}: {v}"));
+            for a in &plan.actions {
+                assert!(problem.scene().reachable(a.place), "{algorithm}: {a:?}");
+            }
+        }
+        planned += 1;
+    }
+    assert_eq!(
+        planned, 12,
+        "only {planned} reachable instances in {seed} seeds"
+    );
+}

@@ -218,15 +218,24 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .iter()
             .find(|n| self.run.goals.contains_key(*n))
             .cloned();
+        self.room_once(object, blocker, format!("could not pick `{object}`"))
+    }
+
+    /// Makes room for `object` by moving `blocker`, once per object per task
+    /// (`Interrupt::MakeRoom`); with no blocker, or room made for it already, a replan for
+    /// `why`.
+    pub(super) fn room_once(
+        &mut self,
+        object: &str,
+        blocker: Option<String>,
+        why: String,
+    ) -> Interrupt {
         match blocker {
-            Some(y) if !self.run.made_room_for.iter().any(|n| n == object) => {
+            Some(b) if !self.run.made_room_for.iter().any(|n| n == object) => {
                 self.run.made_room_for.push(object.to_string());
-                Interrupt::MakeRoom {
-                    blocker: y,
-                    why: format!("could not pick `{object}`"),
-                }
+                Interrupt::MakeRoom { blocker: b, why }
             }
-            _ => Interrupt::Replan(format!("could not pick `{object}`")),
+            _ => Interrupt::Replan(why),
         }
     }
 

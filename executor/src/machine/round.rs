@@ -400,7 +400,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// the way (`Interrupt::MakeRoom`): the planner's disks may stand 2R apart, closer than
     /// the open fingers need, and another plan from the same arrangement would come back to
     /// the same grasp. Else a replan.
-    fn blocked(&mut self, name: &str, p: [f64; 2], n: usize, why: &str) -> Interrupt {
+    fn blocked(
+        &mut self,
+        name: &str,
+        p: [f64; 2],
+        n: usize,
+        why: &str,
+        picking: bool,
+    ) -> Interrupt {
         let seen_at = |x: &str| {
             self.run
                 .seen
@@ -412,22 +419,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             .run
             .grasp_blocked_by
             .iter()
-            .filter(|b| *b != name && self.run.goals.contains_key(*b))
+            .filter(|b| picking && *b != name && self.run.goals.contains_key(*b))
             .filter_map(|b| seen_at(b).map(|q| (b.clone(), dist(p, q))))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .map(|(b, _)| b);
-        match blocker {
-            Some(b) if !self.run.made_room_for.iter().any(|x| x == name) => {
-                self.run.made_room_for.push(name.to_string());
-                Interrupt::MakeRoom {
-                    blocker: b,
-                    why: format!("no grasp of `{name}` clears its neighbours: {why}"),
-                }
-            }
-            _ => Interrupt::Replan(format!(
-                "no grasp of `{name}` clears its neighbours from any of {n} approach poses: {why}"
-            )),
-        }
+        let why = format!(
+            "no grasp of `{name}` clears its neighbours from any of {n} approach poses: {why}"
+        );
+        self.room_once(name, blocker, why)
     }
 
     pub(super) fn stand_to_work_from(
@@ -505,7 +504,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             }
         }
         if let Some(why) = blocked {
-            return Err(self.blocked(name, p, n, &why));
+            return Err(self.blocked(name, p, n, &why, held.is_none()));
         }
         match last {
             // Earlier stands reached by the IK were refused by the robot: what the IK says of
