@@ -45,17 +45,12 @@ impl Scene {
         self
     }
 
-    /// Some stand on the perimeter is within the reach of `p` (always, without a reach).
-    /// For a point on the table its distance to the perimeter is its distance to the nearest
-    /// edge.
+    /// Some stand on the perimeter is within the reach of `p` (always, without a reach):
+    /// [`Table::perimeter_distance`], the one rule `Problem::new` and the stands use too.
     #[inline]
     pub fn reachable(&self, p: Point) -> bool {
-        self.reach.is_none_or(|r| self.edge_distance(p) <= r)
-    }
-
-    fn edge_distance(&self, p: Point) -> f64 {
-        let (w, h) = (self.table.width, self.table.height);
-        p.x.min(w - p.x).min(p.y).min(h - p.y)
+        self.reach
+            .is_none_or(|r| self.table.perimeter_distance(p) <= r)
     }
 
     /// Extra clearance kept by poses the planners choose themselves.
@@ -143,16 +138,14 @@ impl Scene {
             return p;
         }
         // Onto the band: the nearest edge's coordinate set to `r` from that edge.
-        let d = self.edge_distance(p);
-        let r = r.max(lo);
-        if d == p.x {
-            Point::new(r, p.y)
-        } else if d == w - p.x {
-            Point::new(w - r, p.y)
-        } else if d == p.y {
-            Point::new(p.x, r)
-        } else {
-            Point::new(p.x, h - r)
+        use rearrange_types::table::Edge;
+        // The margin inside the band, so float noise cannot put it just beyond.
+        let r = (r - self.margin).max(lo);
+        match self.table.closest_edge(p).edge {
+            Edge::Left => Point::new(r, p.y),
+            Edge::Right => Point::new(w - r, p.y),
+            Edge::Bottom => Point::new(p.x, r),
+            Edge::Top => Point::new(p.x, h - r),
         }
     }
 }

@@ -162,6 +162,13 @@ impl Table {
         (e.point.dist(p) <= slack(self)).then_some(e.arc)
     }
 
+    /// How far `p` is from the nearest perimeter point (for a point on the table, its
+    /// distance to the nearest edge): a base with reach `r` can work at `p` from some stand
+    /// exactly when this is at most `r` ([`Table::reaching`] is then not empty).
+    pub fn perimeter_distance(&self, p: Point) -> f64 {
+        self.closest_edge(p).point.dist(p)
+    }
+
     /// Where a base may stand to work at `p` with reach `r`: the perimeter points within `r`
     /// of `p`, as disjoint stretches in increasing arc order (each edge meets the disk in one
     /// segment at most; segments that meet at a corner are one stretch). Empty when no
@@ -374,6 +381,14 @@ mod reach_tests {
                 let inside = st.iter().any(|s| s.contains(arc));
                 assert_eq!(inside, near, "{p:?} r {r}: arc {arc}, {st:?}");
             }
+        }
+        // Reached at all exactly when the perimeter is within reach.
+        for (p, r) in cases {
+            assert_eq!(
+                !T.reaching(p, r).is_empty(),
+                T.perimeter_distance(p) <= r,
+                "{p:?}"
+            );
         }
         // The corner case is two stretches meeting at arc 0 / the perimeter.
         let corner = T.reaching(Point::new(100.0, 100.0), 300.0);

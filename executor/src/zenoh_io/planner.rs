@@ -24,6 +24,10 @@ use zenoh::pubsub::Subscriber;
 use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
+/// How many services' loads are kept before loads of sessions with no live token are
+/// dropped.
+const MAX_SERVICES: usize = 256;
+
 /// How long a service that left a request unanswered is passed over.
 pub const SUSPECT: Duration = Duration::from_secs(5);
 
@@ -188,9 +192,25 @@ fn follow(
             };
             let mut s = lock(&s);
             match sample.kind() {
-                SampleKind::Put => s.live.insert(session.to_string()),
-                SampleKind::Delete => s.live.remove(session),
-            };
+                SampleKind::Put => {
+                    s.live.insert(session.to_string());
+                }
+                SampleKind::Delete => {
+                    // Gone for good (a restart is a new session): forget it, so what is kept
+                    // stays as large as the services that live.
+                    s.live.remove(session);
+                    let gone: Vec<String> = s
+                        .heard
+                        .iter()
+                        .filter(|(_, h)| h.load.session == session)
+                        .map(|(n, _)| n.clone())
+                        .collect();
+                    for n in gone {
+                        s.heard.remove(&n);
+                        s.suspect.remove(&n);
+                    }
+                }
+            }
         })
         .wait()
         .map_err(|e| format!("cannot follow {alive}: {e}"))?;
@@ -211,7 +231,9 @@ fn follow(
                 let newer = s.heard.get(&heard.load.service).is_none_or(|h| {
                     h.load.session != heard.load.session || h.load.seq < heard.load.seq
                 });
-                if newer {
+                // Bounded whatever publishes: loads of sessions with no live token are not
+                // kept once there are many.
+                if newer && (s.heard.len() < MAX_SERVICES || s.live.contains(&heard.load.session)) {
                     s.heard.insert(heard.load.service.clone(), heard);
                 }
             }
