@@ -12,13 +12,14 @@ use planner::scene::Table;
 use planner::validate::{Violation, validate};
 use planner::{Budget, Instance, Point, Problem, RobotModel};
 
-fn demo_instance(n: usize, seed: u64, reach: Option<f64>) -> Instance {
+/// A generated mobile instance (MC = 100) on a `w` x `h` table, with `reach`.
+fn instance_on(w: f64, h: f64, n: usize, density: f64, seed: u64, reach: Option<f64>) -> Instance {
     let mut inst = generate(&GenSpec {
         objects: n,
-        density: 0.2,
+        density,
         table: Table {
-            width: 1200.0,
-            height: 800.0,
+            width: w,
+            height: h,
         },
         robot: RobotModel::Mobile,
         robot_start: None,
@@ -29,6 +30,11 @@ fn demo_instance(n: usize, seed: u64, reach: Option<f64>) -> Instance {
     .to_instance();
     inst.robot.reach = reach;
     inst
+}
+
+/// On the demo table (1200 x 800), D = 0.2.
+fn demo_instance(n: usize, seed: u64, reach: Option<f64>) -> Instance {
+    instance_on(1200.0, 800.0, n, 0.2, seed, reach)
 }
 
 #[test]
@@ -188,21 +194,7 @@ fn buffers_stay_within_reach_when_the_middle_is_out_of_it() {
     let mut seed = 0;
     while planned < 12 && seed < 200 {
         seed += 1;
-        let mut inst = generate(&GenSpec {
-            objects: 8,
-            density: 0.3,
-            table: Table {
-                width: 1000.0,
-                height: 1000.0,
-            },
-            robot: RobotModel::Mobile,
-            robot_start: None,
-            manipulation_cost: 100.0,
-            seed,
-        })
-        .expect("generate")
-        .to_instance();
-        inst.robot.reach = Some(400.0);
+        let inst = instance_on(1000.0, 1000.0, 8, 0.3, seed, Some(400.0));
         // Instances with a start or goal in the middle are refused (named): not these tests'.
         let Ok(problem) = Problem::new(inst.clone()) else {
             continue;
