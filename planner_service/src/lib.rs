@@ -232,9 +232,7 @@ impl InFlight {
     }
 }
 
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
-}
+use protocol::lock;
 
 /// The least a request that waited for a worker is planned for (s): enough for STRAP's
 /// first plan at the largest problem a request may carry.

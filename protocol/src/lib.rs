@@ -101,6 +101,12 @@ impl Header {
     }
 }
 
+/// Locks `m`, taking the guard of a poisoned lock too: a panic in another holder (a
+/// callback thread) must not take down every later user of the same state.
+pub fn lock<T>(m: &std::sync::Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 /// Seconds since this process first asked (the stamp clock of Rust senders).
 pub fn stamp_now() -> f64 {
     static T0: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();

@@ -533,9 +533,7 @@ fn payload(query: &Query) -> Vec<u8> {
         .unwrap_or_default()
 }
 
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
-}
+use crate::lock;
 
 /// The `request_id` (or `command_id`) of a request that did not decode, when its JSON
 /// names one, so that a refusal can say which request it refuses.

@@ -121,9 +121,7 @@ impl std::fmt::Debug for ZenohPlanner {
     }
 }
 
-fn lock(m: &Mutex<Services>) -> std::sync::MutexGuard<'_, Services> {
-    m.lock().unwrap_or_else(|p| p.into_inner())
-}
+use protocol::lock;
 
 impl ZenohPlanner {
     pub fn new(session: &Session, cfg: &Config, log: Arc<WireLog>) -> Result<Self, String> {
