@@ -34,11 +34,11 @@ pub struct World {
     pub gripper: Result<Gripper, String>,
 }
 
-/// A manipulation worked out: it, the yaw rule it took, and the task objects the yaws it
+/// A manipulation worked out: it, the yaw rule it took, and the objects the yaws it
 /// refused would have touched.
 pub type Resolved = (Manipulation, YawChoice, Vec<String>);
 
-/// Why no manipulation: the error, and the task objects refused yaws would have touched
+/// Why no manipulation: the error, and the objects refused yaws would have touched
 /// (boxed: the error is large).
 pub type Unresolved = Box<(TableError, Vec<String>)>;
 
