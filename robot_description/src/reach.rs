@@ -133,3 +133,130 @@ impl Chain {
         [t.translation.vector.x, t.translation.vector.y]
     }
 }
+
+/// The planner's reach (`robot.reach` of an instance, #32): the radius of the disk around a
+/// stand's foot on the table's perimeter within which an overhand grasp always works from
+/// the base standing there.
+///
+/// The base stands `base_radius + clearance` out from the foot, facing into the table
+/// ([`crate::TableGeometry::stand_pose`]): straight out from a point of an edge, and
+/// diagonally out from a corner. The disk is measured with the full reach test the executor
+/// resolves every grasp with ([`crate::TableGeometry::overhand_grasp`]: pre-grasp above,
+/// the forearm above the table, the torso free), over the table points an object's centre
+/// can be at (at least `min_depth`, an object's radius, in from every edge; the point at
+/// the foot itself is too close under the shoulder to reach). Probes run from the foot into
+/// the table: rays 5 degrees apart and the lines `min_depth` in along each edge, from a
+/// straight edge and from a corner. Each probe is walked out in 1 cm steps to its first
+/// refused point, bisected to 1 mm; the disk is the nearest refusal's distance from the foot
+/// over all probes (capped at 1.5 m). A caller takes a safety margin off it for the probes'
+/// gaps and the base's arrival error.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ReachDisk {
+    /// The disk's radius (m).
+    pub radius: f64,
+    /// Where the nearest refusal was: `"edge"` or `"corner"`, and the table-frame point
+    /// (m, the foot at the origin, the table at y >= 0, and x >= 0 for a corner).
+    pub limited_by: (&'static str, [f64; 2]),
+}
+
+/// Builds the [`ReachDisk`] for a table top at `height` (m), objects `object_height` tall
+/// whose centres are at least `min_depth` in from an edge, pre-grasps `pregrasp_height`
+/// above them, and the base's `approach`.
+pub fn reach_disk(
+    chain: &Chain,
+    height: f64,
+    object_height: f64,
+    pregrasp_height: f64,
+    min_depth: f64,
+    approach: &crate::Approach,
+) -> ReachDisk {
+    const CAP: f64 = 1.5;
+    const STEP: f64 = 0.01;
+    // A table large enough that no probe leaves it before the arm gives out; the edge's
+    // foot in the middle of its bottom edge, the corner's at the origin.
+    let size = 2.0 * CAP + 1.0;
+    let table = crate::TableGeometry {
+        corner: crate::Pose2::new(0.0, 0.0, 0.0),
+        width: size,
+        depth: size,
+        height,
+    };
+    let opts = IkOptions::default();
+    let m = min_depth.max(0.0);
+    let deg = |k: usize| (k as f64 * 5.0).to_radians();
+    // Probes as (start, direction), both relative to the foot.
+    // Straight in first: usually the limit, it bounds every later probe's walk.
+    let mut edge: Vec<([f64; 2], [f64; 2])> = std::iter::once(18)
+        .chain((1..36).filter(|&k| k != 18))
+        .map(|k| {
+            let (s, c) = deg(k).sin_cos();
+            ([c * m / s, m], [c, s])
+        })
+        .collect();
+    edge.extend([([0.0, m], [1.0, 0.0]), ([0.0, m], [-1.0, 0.0])]);
+    let mut corner: Vec<([f64; 2], [f64; 2])> = (1..18)
+        .map(|k| {
+            let (s, c) = deg(k).sin_cos();
+            let t = m / s.min(c);
+            ([c * t, s * t], [c, s])
+        })
+        .collect();
+    corner.extend([([m, m], [1.0, 0.0]), ([m, m], [0.0, 1.0])]);
+    let feet: [(&'static str, [f64; 2], f64, Vec<_>); 2] = [
+        ("edge", [size / 2.0, 0.0], std::f64::consts::FRAC_PI_2, edge),
+        ("corner", [0.0, 0.0], std::f64::consts::FRAC_PI_4, corner),
+    ];
+    let mut best = ReachDisk {
+        radius: CAP,
+        limited_by: ("edge", [0.0, CAP]),
+    };
+    for (what, foot, inward, probes) in feet {
+        let base = table.stand_pose(foot, inward, approach);
+        let ok = |p: [f64; 2]| {
+            table
+                .overhand_grasp(
+                    chain,
+                    &base,
+                    [foot[0] + p[0], foot[1] + p[1]],
+                    object_height,
+                    pregrasp_height,
+                    &opts,
+                )
+                .is_ok()
+        };
+        for (s, d) in probes {
+            let at = |t: f64| [s[0] + t * d[0], s[1] + t * d[1]];
+            // Only a refusal nearer the foot than the best so far can shrink the disk, and
+            // refusals are the IK's slow answers (every restart fails): stop there.
+            let near = best.radius;
+            let Some(bad) = (0..=(CAP / STEP) as usize)
+                .map(|i| i as f64 * STEP)
+                .take_while(|&t| at(t)[0].hypot(at(t)[1]) < near)
+                .find(|&t| !ok(at(t)))
+            else {
+                continue;
+            };
+            let mut hi = bad;
+            if bad > 0.0 {
+                let mut lo = bad - STEP;
+                while hi - lo > 1e-3 {
+                    let mid = 0.5 * (lo + hi);
+                    if ok(at(mid)) {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+            }
+            let p = at(hi);
+            let r = p[0].hypot(p[1]);
+            if r < best.radius {
+                best = ReachDisk {
+                    radius: r,
+                    limited_by: (what, p),
+                };
+            }
+        }
+    }
+    best
+}

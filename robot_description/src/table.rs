@@ -223,6 +223,17 @@ impl TableGeometry {
         Ok(Pose2::new(w[0], w[1], wrap_angle(yaw)))
     }
 
+    /// Where the base stands to work from table-frame point `foot` on the perimeter, facing
+    /// table-frame heading `inward`: `base_radius + clearance` back from the foot along the
+    /// heading, in the world frame. A stand on an edge faces along the edge's inward normal,
+    /// so the base stands straight out from it; at a corner the heading is the diagonal.
+    pub fn stand_pose(&self, foot: [f64; 2], inward: f64, a: &Approach) -> Pose2 {
+        let off = a.base_radius + a.clearance;
+        let b = [foot[0] - off * inward.cos(), foot[1] - off * inward.sin()];
+        let w = self.to_world(b);
+        Pose2::new(w[0], w[1], wrap_angle(inward + self.corner.yaw))
+    }
+
     /// Where the base may stand to work on world point `p`, best first: the approach pose
     /// ([`TableGeometry::approach_pose`]), then the same edge `shift` metres to either side
     /// (facing the point, kept on the edge), then the foot on the next-closest edge (ties in

@@ -2,6 +2,8 @@
 //! edge against the published arm lengths.
 
 use robot_description::kinematics::{GraspTarget, IkError, IkOptions, Joints, Torso, ready_pose};
+mod common;
+use common::Lcg;
 use robot_description::{Chain, ReachMap};
 
 const MM: f64 = 1e-3;
@@ -11,17 +13,6 @@ fn chain() -> Chain {
 }
 
 /// Tiny seeded generator for test targets.
-struct Lcg(u64);
-impl Lcg {
-    fn f64(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn check_answer(c: &Chain, t: &GraspTarget, q: &Joints) {
     assert!(c.within_limits(q), "joint limits violated: {q:?}");
     let tip = c.fk(q);

@@ -1,5 +1,7 @@
 //! Approach poses, the reach test and planner units.
 
+mod common;
+use common::Lcg;
 use robot_description::kinematics::IkOptions;
 use robot_description::table::Edge;
 use robot_description::{Approach, Chain, PlannerUnits, Pose2, TableError, TableGeometry};
@@ -235,4 +237,76 @@ fn the_clearance_filter_picks_the_first_clear_yaw_in_order() {
         panic!("{e}");
     };
     assert!(reasons.matches("no").count() >= 3, "{reasons}");
+}
+
+/// The planner's reach disk (#32) from a stand's foot: every table point within it (an
+/// object's radius in from the edges) takes an overhand grasp from the base standing there,
+/// on an edge and at a corner, at random points between the probes the disk was measured
+/// on; the disk lies inside the reach map's annulus for the same grasp height; and the
+/// refusal that limits it is a real one.
+#[test]
+fn the_reach_disk_is_inside_what_the_arm_reaches_from_a_stand() {
+    use robot_description::reach::{ReachMap, reach_disk};
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+    let chain = Chain::fetch();
+    let a = Approach::default();
+    let (h, obj, pre, min_depth) = (0.72, 0.06, 0.10, 0.04);
+    let t0 = std::time::Instant::now();
+    let d = reach_disk(&chain, h, obj, pre, min_depth, &a);
+    eprintln!("{d:?} {:?}", t0.elapsed());
+    // Under 0.6 m: the mock bridge's arm is checked to reach that far from a stand
+    // (bridges/tests/test_world_faults.py, REACH_DISK_BOUND).
+    assert!(d.radius > 0.3 && d.radius < 0.6, "{d:?}");
+    let table = TableGeometry {
+        corner: Pose2::new(0.0, 0.0, 0.0),
+        width: 4.0,
+        depth: 4.0,
+        height: h,
+    };
+    let opts = IkOptions::default();
+    let bearings: Vec<f64> = (-40..=40).map(|k| k as f64 * 0.05).collect();
+    let map = ReachMap::build(&chain, chain.limits(0).1, h + obj, &bearings);
+    let mut u = Lcg(32);
+    let r = d.radius - 0.01;
+    for (what, foot, inward) in [
+        ("edge", [2.0, 0.0], FRAC_PI_2),
+        ("corner", [0.0, 0.0], FRAC_PI_4),
+    ] {
+        let base = table.stand_pose(foot, inward, &a);
+        let mut checked = 0;
+        while checked < 60 {
+            let p = [foot[0] + r * (2.0 * u.f64() - 1.0), r * u.f64()];
+            let local = [p[0] - foot[0], p[1] - foot[1]];
+            let inside = local[0].hypot(local[1]) <= r
+                && p[1] >= min_depth
+                && (what == "edge" || p[0] >= min_depth);
+            if !inside {
+                continue;
+            }
+            checked += 1;
+            table
+                .overhand_grasp(&chain, &base, p, obj, pre, &opts)
+                .unwrap_or_else(|e| panic!("{what}: {p:?} within the disk refused: {e}"));
+            let b = base.to_local(p);
+            assert!(
+                map.contains(b[0], b[1]),
+                "{what}: {p:?} outside the reach map"
+            );
+        }
+    }
+    // The limiting point is refused from its stand.
+    let (what, lp) = d.limited_by;
+    let (foot, inward) = if what == "edge" {
+        ([2.0, 0.0], FRAC_PI_2)
+    } else {
+        ([0.0, 0.0], FRAC_PI_4)
+    };
+    let base = table.stand_pose(foot, inward, &a);
+    let p = [foot[0] + lp[0], foot[1] + lp[1]];
+    assert!(
+        table
+            .overhand_grasp(&chain, &base, p, obj, pre, &opts)
+            .is_err(),
+        "{d:?}"
+    );
 }
