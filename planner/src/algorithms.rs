@@ -136,12 +136,43 @@ pub fn solve_instance(
         crate::Problem::new(instance).map_err(|e| RequestError::InvalidProblem(e.to_string()))?;
     let planner =
         by_name(algorithm, opts).map_err(|e| RequestError::InvalidOption(e.to_string()))?;
-    match planner.solve_with(&problem, budget, on_improve) {
-        crate::Outcome::Solved(plan) => with_stands(&problem, plan),
+    match solve_with_stands(planner.as_ref(), &problem, budget, on_improve) {
+        crate::Outcome::Solved(plan) => Ok(plan),
         crate::Outcome::TimedOut { stopped_by } => {
             Err(RequestError::NoPlan(stopped_by.to_string()))
         }
         crate::Outcome::Infeasible { reason } => Err(RequestError::Infeasible(reason)),
+    }
+}
+
+/// `planner.solve_with` with the plan, and every improvement on the way, as the problem's
+/// robot carries them out: for a robot with a reach, with the cheapest stands for their
+/// order and their reach-model cost ([`with_stands`]; a client may start on an
+/// improvement); unchanged otherwise. Used by every caller that hands plans on (the
+/// service, `planner solve`, the benchmark).
+pub fn solve_with_stands(
+    planner: &dyn crate::Planner,
+    problem: &crate::Problem,
+    budget: &crate::Budget,
+    on_improve: &mut dyn FnMut(&crate::Improvement<'_>),
+) -> crate::Outcome {
+    let mut improved = |imp: &crate::Improvement<'_>| match stands_for(problem, imp.actions) {
+        None => on_improve(imp),
+        Some(Ok((actions, cost))) => on_improve(&crate::Improvement {
+            cost,
+            elapsed: imp.elapsed,
+            actions: &actions,
+        }),
+        Some(Err(_)) => {}
+    };
+    match planner.solve_with(problem, budget, &mut improved) {
+        crate::Outcome::Solved(plan) => match with_stands(problem, plan) {
+            Ok(plan) => crate::Outcome::Solved(plan),
+            Err(e) => crate::Outcome::Infeasible {
+                reason: e.to_string(),
+            },
+        },
+        other => other,
     }
 }
 
@@ -153,26 +184,38 @@ pub fn with_stands(
     problem: &crate::Problem,
     mut plan: crate::Plan,
 ) -> Result<crate::Plan, RequestError> {
-    let Some(reach) = problem.reach() else {
+    let Some(assigned) = stands_for(problem, &plan.actions) else {
         return Ok(plan);
     };
-    let (actions, cost) = crate::stands::assign(
-        &problem.table(),
-        reach,
-        problem.manipulation_cost(),
-        problem.robot().start,
-        &plan.actions,
-    )
-    .map_err(|i| {
-        RequestError::Infeasible(format!(
-            "the {} of action {} is out of every stand's reach",
-            if i % 2 == 0 { "pick" } else { "place" },
-            i / 2
-        ))
-    })?;
+    let (actions, cost) = assigned?;
     plan.stats
         .insert("closest_edge_cost".into(), serde_json::json!(plan.cost));
     plan.actions = actions;
     plan.cost = cost;
     Ok(plan)
+}
+
+/// `actions` with the cheapest stands for their order and their cost, when `problem`'s
+/// robot has a reach; `None` when it has none.
+fn stands_for(
+    problem: &crate::Problem,
+    actions: &[crate::Action],
+) -> Option<Result<(Vec<crate::Action>, f64), RequestError>> {
+    let reach = problem.reach()?;
+    Some(
+        crate::stands::assign(
+            &problem.table(),
+            reach,
+            problem.manipulation_cost(),
+            problem.robot().start,
+            actions,
+        )
+        .map_err(|i| {
+            RequestError::Infeasible(format!(
+                "the {} of action {} is out of every stand's reach",
+                if i % 2 == 0 { "pick" } else { "place" },
+                i / 2
+            ))
+        }),
+    )
 }

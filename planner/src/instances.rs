@@ -36,6 +36,10 @@ pub struct GenSpec {
     pub robot_start: Option<Point>,
     pub manipulation_cost: f64,
     pub seed: u64,
+    /// A mobile robot's reach (`robot.reach`): the instance carries it, and every start
+    /// and goal is drawn where some stand reaches (`Scene::with_reach`; without one, the
+    /// draws are the same as ever).
+    pub reach: Option<f64>,
 }
 
 /// Radius that gives `n` disks density `d` on the table.
@@ -98,7 +102,7 @@ pub fn generate(spec: &GenSpec) -> Result<Problem, InstanceError> {
         )));
     }
     let radius = radius_for_density(spec.objects, spec.density, spec.table);
-    let scene = Scene::new(spec.table, radius);
+    let scene = Scene::new(spec.table, radius).with_reach(spec.reach);
     let mut rng = Rng::seed_from_u64(spec.seed);
     let start = random_arrangement(&scene, spec.objects, spec.density, &mut rng)?;
     let goal = random_arrangement(&scene, spec.objects, spec.density, &mut rng)?;
@@ -109,7 +113,7 @@ pub fn generate(spec: &GenSpec) -> Result<Problem, InstanceError> {
         robot: Robot {
             model: spec.robot,
             start: spec.robot_start.unwrap_or(default_robot_start(spec.table)),
-            reach: None,
+            reach: spec.reach,
         },
         start,
         goal,

@@ -880,6 +880,7 @@ mod tests {
                     robot_start: None,
                     manipulation_cost: 1.0,
                     seed,
+                    reach: None,
                 })
                 .unwrap();
                 let orla = Orla::default();

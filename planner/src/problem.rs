@@ -258,6 +258,21 @@ impl Problem {
         CostModel::for_robot(self.robot.model, self.scene.table, self.manipulation_cost)
     }
 
+    /// What `actions` cost from the robot's start under the instance's model: the cost
+    /// model's (Eq. A.1) without a reach; with one, through the stands each action names
+    /// (`Err` names an action with a stand missing or off the perimeter).
+    pub fn plan_cost(&self, actions: &[crate::Action]) -> Result<f64, String> {
+        match self.reach() {
+            None => Ok(self.cost_model().plan_cost(self.robot.start, actions)),
+            Some(_) => crate::stands::cost_with_stands(
+                &self.scene.table,
+                self.manipulation_cost,
+                self.robot.start,
+                actions,
+            ),
+        }
+    }
+
     /// The lower bound of [`CostModel::transit_bound`] on any plan from `robot` and
     /// arrangement `current` (the problem's start: [`Problem::lower_bound`]).
     pub fn transit_bound_from(&self, robot: Point, current: &[Point]) -> f64 {

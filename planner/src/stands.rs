@@ -166,23 +166,29 @@ pub fn cost_with_stands(
     actions: &[Action],
 ) -> Result<f64, String> {
     let mut here = table.closest_edge(start).arc;
-    let mut walked = 0.0;
+    let mut total = 0.0;
     for (i, a) in actions.iter().enumerate() {
-        for (what, stand) in [("pick_from", a.pick_from), ("place_from", a.place_from)] {
-            let s = stand.ok_or_else(|| format!("action {i}: no {what}"))?;
-            let arc = table
-                .arc_on_perimeter(Point::new(s.x, s.y))
-                .ok_or_else(|| {
-                    format!(
-                        "action {i}: {what} ({}, {}) is not on the table's perimeter",
-                        s.x, s.y
-                    )
-                })?;
-            walked += walk(table, here, arc);
-            here = arc;
-        }
+        let (c, to) = step_cost(table, mc, here, a).map_err(|e| format!("action {i}: {e}"))?;
+        total += c;
+        here = to;
     }
-    Ok(mc * actions.len() as f64 + walked)
+    Ok(total)
+}
+
+/// One action's share of [`cost_with_stands`] from perimeter arc `from`: `mc` plus the
+/// walk to its `pick_from` and on to its `place_from`, and the arc it ends at.
+pub fn step_cost(table: &Table, mc: f64, from: f64, a: &Action) -> Result<(f64, f64), String> {
+    let mut here = from;
+    let mut walked = 0.0;
+    for (what, stand) in [("pick_from", a.pick_from), ("place_from", a.place_from)] {
+        let s = stand.ok_or_else(|| format!("no {what}"))?;
+        let arc = table
+            .arc_on_perimeter(Point::new(s.x, s.y))
+            .ok_or_else(|| format!("{what} ({}, {}) is not on the table's perimeter", s.x, s.y))?;
+        walked += walk(table, here, arc);
+        here = arc;
+    }
+    Ok((mc + walked, here))
 }
 
 #[cfg(test)]

@@ -145,48 +145,37 @@ pub fn validate(problem: &Problem, plan: &Plan) -> Result<f64, Violation> {
             });
         }
     }
-    let recomputed = match problem.reach() {
-        None => problem
-            .cost_model()
-            .plan_cost(problem.robot().start, &plan.actions),
-        Some(reach) => {
-            // The reach model: every pick and place within reach of the stand the plan says
-            // it is done from, stands on the perimeter, the walk through them.
-            let tol = rearrange_types::table::slack(&scene.table);
-            for (index, a) in plan.actions.iter().enumerate() {
-                for (what, point, stand) in [
-                    ("pick", a.pick, a.pick_from),
-                    ("place", a.place, a.place_from),
-                ] {
-                    let Some(s) = stand else {
-                        return Err(Violation::Stand(format!(
-                            "action {index}: no {what}_from (the robot has a reach)"
-                        )));
-                    };
-                    let dist = point.dist(Point::new(s.x, s.y));
-                    // NaN (a non-finite stand) counts as out of reach.
-                    if dist.is_nan() || dist > reach + tol {
-                        return Err(Violation::OutOfReach {
-                            index,
-                            what,
-                            point,
-                            sx: s.x,
-                            sy: s.y,
-                            dist,
-                            reach,
-                        });
-                    }
+    if let Some(reach) = problem.reach() {
+        // The reach model: every pick and place within reach of the stand the plan says
+        // it is done from, stands on the perimeter, the walk through them.
+        let tol = rearrange_types::table::slack(&scene.table);
+        for (index, a) in plan.actions.iter().enumerate() {
+            for (what, point, stand) in [
+                ("pick", a.pick, a.pick_from),
+                ("place", a.place, a.place_from),
+            ] {
+                let Some(s) = stand else {
+                    return Err(Violation::Stand(format!(
+                        "action {index}: no {what}_from (the robot has a reach)"
+                    )));
+                };
+                let dist = point.dist(Point::new(s.x, s.y));
+                // NaN (a non-finite stand) counts as out of reach.
+                if dist.is_nan() || dist > reach + tol {
+                    return Err(Violation::OutOfReach {
+                        index,
+                        what,
+                        point,
+                        sx: s.x,
+                        sy: s.y,
+                        dist,
+                        reach,
+                    });
                 }
             }
-            crate::stands::cost_with_stands(
-                &scene.table,
-                problem.manipulation_cost(),
-                problem.robot().start,
-                &plan.actions,
-            )
-            .map_err(Violation::Stand)?
         }
-    };
+    }
+    let recomputed = problem.plan_cost(&plan.actions).map_err(Violation::Stand)?;
     if !plan.cost.is_finite() || (plan.cost - recomputed).abs() > 1e-6 * recomputed.abs().max(1.0) {
         return Err(Violation::CostMismatch {
             reported: plan.cost,

@@ -25,6 +25,7 @@ fn instance_on(w: f64, h: f64, n: usize, density: f64, seed: u64, reach: Option<
         robot_start: None,
         manipulation_cost: 100.0,
         seed,
+        reach: None,
     })
     .expect("generate")
     .to_instance();

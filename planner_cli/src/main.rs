@@ -81,6 +81,10 @@ enum Cmd {
         manipulation_cost: f64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// A mobile robot's reach (planner units): every start and goal is drawn where some
+        /// stand on the perimeter reaches, and plans name their stands.
+        #[arg(long)]
+        reach: Option<f64>,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -228,13 +232,9 @@ fn run(cli: Cli) -> Result<(), Failure> {
             .map_err(invalid)?;
             let mut budget = Budget::timeout(Duration::from_secs_f64(timeout));
             budget.max_iterations = iterations;
-            match planner.solve(&problem, &budget) {
+            // A robot with a reach: the plan's stands (none otherwise).
+            match algorithms::solve_with_stands(planner.as_ref(), &problem, &budget, &mut |_| {}) {
                 Outcome::Solved(plan) => {
-                    // A robot with a reach: the plan's stands (none otherwise).
-                    let plan = algorithms::with_stands(&problem, plan).map_err(|e| Failure {
-                        code: 3,
-                        message: format!("no plan found: {e}"),
-                    })?;
                     write(&output, &plan.to_json())?;
                     eprintln!(
                         "{}: {} actions, cost {:.3} (seed {seed})",
@@ -288,6 +288,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             robot_start,
             manipulation_cost,
             seed,
+            reach,
             output,
         } => {
             let spec = GenSpec {
@@ -298,6 +299,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 robot_start,
                 manipulation_cost,
                 seed,
+                reach,
             };
             let p = instances::generate(&spec).map_err(invalid)?;
             write(&output, &p.to_json())

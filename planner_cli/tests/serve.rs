@@ -110,6 +110,7 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
         robot_start: None,
         manipulation_cost: 1.0,
         seed: 8,
+        reach: None,
     })
     .expect("generate");
 
@@ -235,6 +236,7 @@ async fn a_cancel_stops_the_request_being_planned() {
         robot_start: None,
         manipulation_cost: 1.0,
         seed: 9,
+        reach: None,
     })
     .expect("generate");
     let mut req = request("long", problem.to_instance());

@@ -21,6 +21,7 @@ fn problem(seed: u64) -> Problem {
         robot_start: None,
         manipulation_cost: 1.0,
         seed,
+        reach: None,
     })
     .expect("generate")
 }

@@ -25,6 +25,7 @@ pub fn generated(n: usize, density: f64, robot: RobotModel, seed: u64) -> Proble
         robot_start: None,
         manipulation_cost: 1.0,
         seed,
+        reach: None,
     })
     .expect("generate")
 }
