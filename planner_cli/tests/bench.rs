@@ -260,7 +260,9 @@ fn every_committed_config_loads() {
             cfg.name,
             "a config's file is named after it"
         );
-        let per_instance = cfg.algorithms.len() * cfg.robots.len() * cfg.budgets_s.len();
+        // A reach runs the mobile robot once more per instance.
+        let robots = cfg.robots.len() + usize::from(cfg.reach.is_some());
+        let per_instance = cfg.algorithms.len() * robots * cfg.budgets_s.len();
         let instances = match &cfg.instances {
             bench::InstanceSource::Trlb { dir, ns, pairs } => {
                 for n in ns {
@@ -286,4 +288,70 @@ fn every_committed_config_loads() {
             "{expected} missing: {names:?}"
         );
     }
+}
+
+/// A config with a reach (#32) runs each instance closest-edge and with the reach: the
+/// reach runs' plans are valid under the reach model (the harness validates every plan),
+/// name their stands through the report's table, are never dearer than the closest-edge
+/// run of the same instance, and the report compares the two.
+#[test]
+fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instances() {
+    let cfg = BenchConfig::from_json(
+        r#"{"name": "tiny-stands",
+            "algorithms": [{"name": "trlb"}, {"name": "strap"}],
+            "robots": ["mobile"],
+            "instances": {"kind": "generated", "table": [1200.0, 800.0], "radius": 40.0,
+                          "ns": [8], "seeds": [0, 1]},
+            "budgets_s": [0.3],
+            "seeds": [0],
+            "reach": 417.0}"#,
+    )
+    .unwrap();
+    let runs = cfg.runs();
+    assert_eq!(runs.len(), 8);
+    assert_eq!(runs.iter().filter(|r| r.reach == Some(417.0)).count(), 4);
+    assert!(runs.iter().any(|r| r.id.contains("/mobile-reach417/")));
+    let tmp = tmp_dir("stands");
+    let results = tmp.join("results.jsonl");
+    assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 8);
+    let rs = bench::read_results(&results).unwrap();
+    for r in rs.iter().filter(|r| r.reach.is_some()) {
+        assert!(r.success, "{r:?}");
+        let e = rs
+            .iter()
+            .find(|e| {
+                e.reach.is_none()
+                    && e.instance == r.instance
+                    && e.algorithm == r.algorithm
+                    && e.seed == r.seed
+            })
+            .expect("the closest-edge run of the same instance");
+        // The same instance: the same manipulations' bound, the same plan length for
+        // TRLB (the same order, its stands chosen after).
+        assert_eq!(r.lower_bound, e.lower_bound.min(r.lower_bound));
+        let (rw, ew) = (r.walk.unwrap(), e.walk.unwrap());
+        assert!(rw <= ew + 1e-6, "{}: walk {rw} > closest-edge {ew}", r.id);
+        if r.algorithm == "trlb" {
+            assert_eq!(r.actions, e.actions, "{}", r.id);
+            assert!(r.cost.unwrap() <= e.cost.unwrap() + 1e-6, "{}", r.id);
+        }
+        assert!(
+            (r.trace.last().unwrap().1 - r.cost.unwrap()).abs() < 1e-6,
+            "{}: the trace is in the reach model's cost",
+            r.id
+        );
+    }
+    let files = bench::report(&rs, &tmp.join("report"), &ReportOptions::default()).unwrap();
+    assert!(file_names(&files).iter().any(|n| n == "stands.md"));
+    let table = std::fs::read_to_string(tmp.join("report/stands.md")).unwrap();
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| l.starts_with("| trlb") || l.starts_with("| strap"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{table}");
+    assert!(
+        rows.iter()
+            .all(|l| l.contains("mobile-reach417") && l.contains("| 2 / 2 |")),
+        "{table}"
+    );
 }

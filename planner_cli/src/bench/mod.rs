@@ -36,6 +36,13 @@ pub struct BenchConfig {
     pub budgets_s: Vec<f64>,
     /// Planner seeds per instance.
     pub seeds: Vec<u64>,
+    /// A mobile robot's reach (#32, planner units): each instance is also run for the
+    /// mobile robot with this reach (robot label `mobile-reach<r>`), beside the closest-edge
+    /// runs, on the same instance. Generated instances are then drawn where some stand
+    /// reaches (the same instances for both); a published pair with a point no stand
+    /// reaches fails its reach runs with the loader's reason.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -80,11 +87,18 @@ pub enum InstanceSource {
         ns: Vec<usize>,
         pairs: Vec<usize>,
     },
-    /// Generated on a 1000 x 1000 table.
+    /// Generated on a 1000 x 1000 table (or `table`), at `density` (or with disks of
+    /// `radius`, the density then following n).
     Generated {
         ns: Vec<usize>,
-        density: f64,
+        #[serde(default)]
+        density: Option<f64>,
         seeds: Vec<u64>,
+        /// `[width, height]` (planner units).
+        #[serde(default)]
+        table: Option<[f64; 2]>,
+        #[serde(default)]
+        radius: Option<f64>,
     },
 }
 
@@ -96,8 +110,19 @@ pub struct RunSpec {
     pub n: usize,
     pub algorithm: AlgorithmSpec,
     pub robot: RobotModel,
+    /// The robot's reach ([`BenchConfig::reach`]); `None`: closest-edge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach: Option<f64>,
     pub budget_s: f64,
     pub seed: u64,
+}
+
+/// A robot as results and reports name it: the model, and its reach if it has one.
+pub fn robot_label(robot: RobotModel, reach: Option<f64>) -> String {
+    match reach {
+        None => robot.to_string(),
+        Some(r) => format!("{robot}-reach{r}"),
+    }
 }
 
 /// One line of the results file.
@@ -110,11 +135,17 @@ pub struct RunResult {
     pub algorithm: String,
     pub options: AlgorithmSpec,
     pub robot: RobotModel,
+    /// The robot's reach; absent for closest-edge runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reach: Option<f64>,
     pub budget_s: f64,
     pub seed: u64,
     pub success: bool,
     pub error: Option<String>,
     pub cost: Option<f64>,
+    /// A mobile robot's walk along the perimeter: the cost less the manipulations.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub walk: Option<f64>,
     pub actions: Option<usize>,
     pub buffer_moves: Option<u64>,
     /// Eq. A.2 with the approach (`CostModel::heuristic`) at the start: the bound of the
@@ -148,6 +179,19 @@ impl BenchConfig {
                 "bench config: algorithms, robots, budgets_s and seeds must be non-empty".into(),
             );
         }
+        if let InstanceSource::Generated {
+            density, radius, ..
+        } = &c.instances
+            && density.is_some() == radius.is_some()
+        {
+            return Err("bench config: generated instances take a density or a radius".into());
+        }
+        if let Some(r) = c.reach.filter(|r| !(r.is_finite() && *r > 0.0)) {
+            return Err(format!("bench config: reach {r} is not a positive number"));
+        }
+        if c.reach.is_some() && !c.robots.contains(&RobotModel::Mobile) {
+            return Err("bench config: reach is for the mobile robot, and robots has none".into());
+        }
         if let Some(b) = c.budgets_s.iter().find(|b| !(b.is_finite() && **b > 0.0)) {
             return Err(format!(
                 "bench config: budget {b} s is not a positive number"
@@ -170,26 +214,49 @@ impl BenchConfig {
                     }
                 }
             }
-            InstanceSource::Generated { ns, density, seeds } => {
+            InstanceSource::Generated {
+                ns,
+                density,
+                seeds,
+                table,
+                radius,
+            } => {
+                // The ids of the 1000 x 1000 table at one density are as they always were.
+                let what = match (table, radius, density) {
+                    (None, None, Some(d)) => format!("d{d}"),
+                    _ => format!(
+                        "{}{}{}",
+                        table.map_or(String::new(), |[w, h]| format!("t{w}x{h}-")),
+                        radius.map_or(String::new(), |r| format!("r{r}")),
+                        density.map_or(String::new(), |d| format!("d{d}"))
+                    ),
+                };
                 for &n in ns {
                     for &s in seeds {
-                        insts.push((format!("gen-n{n}-d{density}-s{s}"), n));
+                        insts.push((format!("gen-n{n}-{what}-s{s}"), n));
                     }
                 }
             }
         }
+        let mut robots: Vec<(RobotModel, Option<f64>)> =
+            self.robots.iter().map(|r| (*r, None)).collect();
+        if let Some(r) = self.reach {
+            robots.push((RobotModel::Mobile, Some(r)));
+        }
         let mut out = Vec::new();
         for (inst, n) in &insts {
-            for robot in &self.robots {
+            for &(robot, reach) in &robots {
+                let who = robot_label(robot, reach);
                 for a in &self.algorithms {
                     for &budget_s in &self.budgets_s {
                         for &seed in &self.seeds {
                             out.push(RunSpec {
-                                id: format!("{inst}/{robot}/{}/{budget_s}s/seed{seed}", a.label()),
+                                id: format!("{inst}/{who}/{}/{budget_s}s/seed{seed}", a.label()),
                                 instance: inst.clone(),
                                 n: *n,
                                 algorithm: a.clone(),
-                                robot: *robot,
+                                robot,
+                                reach,
                                 budget_s,
                                 seed,
                             });
@@ -202,6 +269,20 @@ impl BenchConfig {
     }
 
     fn problem(&self, r: &RunSpec) -> Result<Problem, String> {
+        let p = self.closest_edge_problem(r)?;
+        match r.reach {
+            None => Ok(p),
+            Some(reach) => {
+                let mut inst = p.to_instance();
+                inst.robot.reach = Some(reach);
+                Problem::new(inst).map_err(|e| e.to_string())
+            }
+        }
+    }
+
+    /// The run's instance for its robot without a reach: the same arrangement for the
+    /// closest-edge and the reach runs.
+    fn closest_edge_problem(&self, r: &RunSpec) -> Result<Problem, String> {
         match &self.instances {
             InstanceSource::Trlb { dir, .. } => {
                 let t: usize = id_suffix(&r.instance, "-p")?;
@@ -213,19 +294,33 @@ impl BenchConfig {
                 )
                 .map_err(|e| e.to_string())
             }
-            InstanceSource::Generated { density, .. } => {
+            InstanceSource::Generated {
+                density,
+                table,
+                radius,
+                ..
+            } => {
                 let seed: u64 = id_suffix(&r.instance, "-s")?;
+                let [width, height] = table.unwrap_or([1000.0, 1000.0]);
+                let table = Table { width, height };
+                let density = match (radius, density) {
+                    (Some(rad), _) => {
+                        r.n as f64 * std::f64::consts::PI * rad * rad / (width * height)
+                    }
+                    (None, Some(d)) => *d,
+                    (None, None) => return Err("instances: density or radius".into()),
+                };
                 instances::generate(&GenSpec {
                     objects: r.n,
-                    density: *density,
-                    table: Table {
-                        width: 1000.0,
-                        height: 1000.0,
-                    },
+                    density,
+                    table,
                     robot: r.robot,
                     robot_start: None,
                     manipulation_cost: 1.0,
                     seed,
+                    // Drawn where the config's reach reaches, for every run of the instance;
+                    // the reach itself is the run's.
+                    reach: self.reach,
                 })
                 .map_err(|e| e.to_string())
             }
@@ -268,11 +363,13 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
         algorithm: r.algorithm.label(),
         options: r.algorithm.clone(),
         robot: r.robot,
+        reach: r.reach,
         budget_s: r.budget_s,
         seed: r.seed,
         success: false,
         error: None,
         cost: None,
+        walk: None,
         actions: None,
         buffer_moves: None,
         lower_bound: 0.0,
@@ -291,13 +388,25 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
             return res;
         }
     };
-    res.lower_bound =
-        problem
-            .cost_model()
-            .heuristic(problem.robot().start, problem.start(), problem.goal());
-    res.lower_bound_transit =
-        Some(problem.transit_bound_from(problem.robot().start, problem.start()));
-    res.lower_bound_cycles = Some(problem.lower_bound());
+    if problem.reach().is_some() {
+        // The closest-edge bounds do not hold for a robot that works from where it stands:
+        // only the manipulations are certain.
+        let away = problem
+            .start()
+            .iter()
+            .zip(problem.goal())
+            .filter(|(s, g)| !s.same_place(**g))
+            .count();
+        res.lower_bound = problem.manipulation_cost() * away as f64;
+    } else {
+        res.lower_bound =
+            problem
+                .cost_model()
+                .heuristic(problem.robot().start, problem.start(), problem.goal());
+        res.lower_bound_transit =
+            Some(problem.transit_bound_from(problem.robot().start, problem.start()));
+        res.lower_bound_cycles = Some(problem.lower_bound());
+    }
     let planner = match options(&r.algorithm, r.seed) {
         Ok(p) => p,
         Err(e) => {
@@ -306,7 +415,9 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
         }
     };
     let mut trace = Vec::new();
-    let out = planner.solve_with(
+    // With a reach: the plans' stands, and the trace in the reach model's cost.
+    let out = algorithms::solve_with_stands(
+        planner.as_ref(),
         &problem,
         &Budget::timeout(Duration::from_secs_f64(r.budget_s)),
         &mut |imp| trace.push((imp.elapsed.as_secs_f64(), imp.cost)),
@@ -319,6 +430,9 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
                 let f = |k: &str| plan.stats.get(k).and_then(|v| v.as_f64());
                 res.success = true;
                 res.cost = Some(cost);
+                if r.robot == RobotModel::Mobile {
+                    res.walk = Some(cost - problem.manipulation_cost() * plan.actions.len() as f64);
+                }
                 res.actions = Some(plan.actions.len());
                 res.buffer_moves = plan.stats.get("buffer_moves").and_then(|v| v.as_u64());
                 res.time_to_first_s = f("time_to_first_s").or(res.trace.first().map(|t| t.0));

@@ -16,6 +16,11 @@
 //!   algorithm gets a curve when it solved every instance (others are named in the title),
 //!   and the curve starts once it has a plan on all of them (`anytime-<robot>-n<n>.svg`).
 //!
+//! * **Reach against closest-edge** (#32, when the results hold runs of a robot with a
+//!   reach): each reach run beside the closest-edge run of the same instance, algorithm,
+//!   budget and seed, both solved: the base walk's ratio, the plan cost's ratio, and the
+//!   mean time to the best plan of each, per algorithm, n and budget (`stands.md`).
+//!
 //! Plots are drawn by [`super::plot`] (plotters, SVG): ticks, grid, min-max bands over the
 //! instances, the 1.0 line on ratio plots, one colour and marker per algorithm.
 
@@ -74,7 +79,7 @@ fn longest_runs(results: &[RunResult]) -> Vec<&RunResult> {
     for r in results {
         let k = (
             r.algorithm.clone(),
-            r.robot.to_string(),
+            super::robot_label(r.robot, r.reach),
             r.instance.clone(),
             r.seed,
         );
@@ -119,6 +124,11 @@ pub fn report(
             write(&format!("{name}.svg"), svg, &mut files)?;
         }
     }
+    if let Some(table) = stands(results) {
+        md.push_str("\n## Reach against closest-edge (the same instances)\n\n");
+        md.push_str(&table);
+        write("stands.md", table, &mut files)?;
+    }
     let curves = anytime(results)?;
     if !curves.is_empty() {
         md.push_str("\n## Anytime curves\n");
@@ -144,7 +154,7 @@ fn against_n(results: &[RunResult]) -> Result<(String, Plots), String> {
         groups
             .entry((
                 r.algorithm.clone(),
-                r.robot.to_string(),
+                super::robot_label(r.robot, r.reach),
                 r.n,
                 r.budget_s.to_bits(),
             ))
@@ -264,12 +274,15 @@ fn relative(
     );
     // robot -> (algorithm, n) -> points
     let mut plots: BTreeMap<String, BTreeMap<(String, String), Vec<Point>>> = BTreeMap::new();
-    let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
+    let keys: BTreeSet<(String, usize)> = runs
+        .iter()
+        .map(|r| (super::robot_label(r.robot, r.reach), r.n))
+        .collect();
     let mut any = false;
     for (robot, n) in keys {
         let here: Vec<&&RunResult> = runs
             .iter()
-            .filter(|r| r.robot.to_string() == robot && r.n == n)
+            .filter(|r| super::robot_label(r.robot, r.reach) == robot && r.n == n)
             .collect();
         // Reference cost per instance (mean over its seeds) and mean time.
         let mut ref_cost: BTreeMap<&str, Vec<f64>> = BTreeMap::new();
@@ -363,12 +376,15 @@ fn relative(
 /// Best cost against time per robot and n.
 fn anytime(results: &[RunResult]) -> Result<Plots, String> {
     let runs = longest_runs(results);
-    let keys: BTreeSet<(String, usize)> = runs.iter().map(|r| (r.robot.to_string(), r.n)).collect();
+    let keys: BTreeSet<(String, usize)> = runs
+        .iter()
+        .map(|r| (super::robot_label(r.robot, r.reach), r.n))
+        .collect();
     let mut out = Vec::new();
     for (robot, n) in keys {
         let here: Vec<&&RunResult> = runs
             .iter()
-            .filter(|r| r.robot.to_string() == robot && r.n == n)
+            .filter(|r| super::robot_label(r.robot, r.reach) == robot && r.n == n)
             .collect();
         let all_algs: BTreeSet<&str> = here.iter().map(|r| r.algorithm.as_str()).collect();
         // Algorithms with a plan on every instance of the group get a curve; the others
@@ -449,4 +465,85 @@ fn anytime(results: &[RunResult]) -> Result<Plots, String> {
         out.push((format!("anytime-{robot}-n{n}"), plot(&axes, series)?));
     }
     Ok(out)
+}
+
+/// The reach-against-closest-edge table; `None` when no run has a reach.
+fn stands(results: &[RunResult]) -> Option<String> {
+    let edge: BTreeMap<(&str, &str, u64, u64), &RunResult> = results
+        .iter()
+        .filter(|r| r.success && r.reach.is_none() && r.walk.is_some())
+        .map(|r| {
+            (
+                (
+                    r.instance.as_str(),
+                    r.algorithm.as_str(),
+                    r.budget_s.to_bits(),
+                    r.seed,
+                ),
+                r,
+            )
+        })
+        .collect();
+    // (algorithm, reach, n, budget) -> (walk ratios, cost ratios, reach times, edge times,
+    // reach runs, cheaper-or-equal count)
+    type Row = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>, usize, usize);
+    let mut rows: BTreeMap<(String, String, usize, u64), Row> = BTreeMap::new();
+    let mut any = false;
+    for r in results.iter().filter(|r| r.reach.is_some()) {
+        any = true;
+        let key = (
+            r.algorithm.clone(),
+            super::robot_label(r.robot, r.reach),
+            r.n,
+            r.budget_s.to_bits(),
+        );
+        let row = rows.entry(key).or_default();
+        row.4 += 1;
+        let Some(e) = edge.get(&(
+            r.instance.as_str(),
+            r.algorithm.as_str(),
+            r.budget_s.to_bits(),
+            r.seed,
+        )) else {
+            continue;
+        };
+        let (Some(rc), Some(ec), Some(rw), Some(ew)) = (r.cost, e.cost, r.walk, e.walk) else {
+            continue;
+        };
+        if ew > 0.0 {
+            row.0.push(rw / ew);
+        }
+        row.1.push(rc / ec);
+        row.2.push(r.time_best_s.unwrap_or(r.total_s));
+        row.3.push(e.time_best_s.unwrap_or(e.total_s));
+        if rc < ec {
+            row.5 += 1;
+        }
+    }
+    if !any {
+        return None;
+    }
+    let mut t = String::from(
+        "| algorithm | robot | n | budget (s) | pairs solved / reach runs | base walk, reach / closest-edge (mean, min-max) | plan cost, reach / closest-edge (mean, max) | cheaper with reach | time to best, reach / closest-edge (s, mean) |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let span = |v: &[f64]| {
+        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        (lo, hi)
+    };
+    for ((alg, robot, n, b), (walk, cost, tr, te, runs, cheaper)) in rows {
+        let (wlo, whi) = span(&walk);
+        let (_, chi) = span(&cost);
+        t.push_str(&format!(
+            "| {alg} | {robot} | {n} | {} | {} / {runs} | {:.3} ({wlo:.3}-{whi:.3}) | {:.3} ({chi:.3}) | {cheaper} of {} | {:.3} / {:.3} |\n",
+            f64::from_bits(b),
+            cost.len(),
+            mean(&walk),
+            mean(&cost),
+            cost.len(),
+            mean(&tr),
+            mean(&te),
+        ));
+    }
+    Some(t)
 }
