@@ -130,6 +130,56 @@ fn transform(x: &[f64], per: f64, f: &[f64]) -> (Vec<f64>, Vec<usize>) {
     (g, origin)
 }
 
+/// A lower bound on the walk of any plan that works at a point of every one of `sets` (in
+/// any order), starting from arc `start`: admissible, and exact for one set.
+///
+/// Whatever the order, the walk covers one arc of the circle around `start`, `a` clockwise
+/// and `b` counter-clockwise, and costs at least `min(2a + b, a + 2b)` (one side walked out
+/// and back) or the whole perimeter's worth of travel; every set must meet that arc. For a
+/// given `b` the least `a` is fixed by the sets that `b` does not reach, so the candidates
+/// are `b = 0` and each set's nearest counter-clockwise offset: `O(k log k)` for `k` sets.
+pub fn walk_bound(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> f64 {
+    let per = table.perimeter();
+    let s = start.rem_euclid(per);
+    let off = |x: f64| (x - s).rem_euclid(per);
+    // Per set: the smallest counter-clockwise offset of its points, and how far clockwise
+    // its nearest point is (0 for a set holding the start).
+    let mut need: Vec<(f64, f64)> = Vec::with_capacity(sets.len());
+    for set in sets {
+        if set.is_empty() {
+            continue;
+        }
+        let holds = set
+            .iter()
+            .any(|st| st.contains(s) || st.contains(s + per) || (s == 0.0 && st.contains(per)));
+        if holds {
+            need.push((0.0, 0.0));
+            continue;
+        }
+        let ccw = set
+            .iter()
+            .map(|st| off(st.lo))
+            .fold(f64::INFINITY, f64::min);
+        let cw = set
+            .iter()
+            .map(|st| per - off(st.hi))
+            .fold(f64::INFINITY, f64::min);
+        need.push((ccw, cw));
+    }
+    need.sort_by(|x, y| x.0.total_cmp(&y.0));
+    // Sweep b over 0 and each set's ccw offset (ascending): the sets beyond b need a.
+    let mut suffix = vec![0.0f64; need.len() + 1];
+    for i in (0..need.len()).rev() {
+        suffix[i] = suffix[i + 1].max(need[i].1);
+    }
+    let cost = |a: f64, b: f64| (2.0 * a + b).min(a + 2.0 * b);
+    let mut best = cost(suffix[0], 0.0);
+    for (i, &(b, _)) in need.iter().enumerate() {
+        best = best.min(cost(suffix[i + 1], b));
+    }
+    best
+}
+
 /// `actions` with the cheapest stands for their order (`pick_from`, `place_from`), and the
 /// plan's cost: `mc` per action plus the walk. `Err(i)` names the first work point (the
 /// `i / 2`-th action's pick for even `i`, its place for odd) no stand reaches.
@@ -289,6 +339,63 @@ mod tests {
             checked += 1;
         }
         assert!(checked >= 20, "only {checked} of 40 cases reachable");
+    }
+
+    /// The covering bound is never above the exact cheapest walk of any order of the
+    /// points (brute force over every permutation, each solved by the programme), and is
+    /// that walk for one point.
+    #[test]
+    fn the_walk_bound_never_exceeds_the_cheapest_walk_of_any_order() {
+        fn perms(k: usize) -> Vec<Vec<usize>> {
+            if k == 0 {
+                return vec![vec![]];
+            }
+            let mut out = Vec::new();
+            for p in perms(k - 1) {
+                for i in 0..=p.len() {
+                    let mut q = p.clone();
+                    q.insert(i, k - 1);
+                    out.push(q);
+                }
+            }
+            out
+        }
+        let mut checked = 0;
+        let mut tight = 0;
+        for seed in 0..60 {
+            let mut u = rng(seed + 1000);
+            let n = 1 + (seed as usize % 5);
+            let r = 200.0 + 300.0 * u();
+            let pts: Vec<Point> = (0..n)
+                .map(|_| Point::new(40.0 + 1120.0 * u(), 40.0 + 720.0 * u()))
+                .collect();
+            let start = T.perimeter() * u();
+            let Ok(sets) = reach_sets(&T, &pts, r) else {
+                continue;
+            };
+            let lb = walk_bound(&T, start, &sets);
+            let exact = perms(n)
+                .iter()
+                .map(|o| {
+                    let s: Vec<Vec<Stretch>> = o.iter().map(|&i| sets[i].clone()).collect();
+                    cheapest(&T, start, &s).unwrap().1
+                })
+                .fold(f64::INFINITY, f64::min);
+            assert!(lb <= exact + 1e-6, "seed {seed}: bound {lb} > walk {exact}");
+            if n == 1 {
+                assert!(
+                    (lb - exact).abs() < 1e-6,
+                    "seed {seed}: one point, {lb} != {exact}"
+                );
+            }
+            if (lb - exact).abs() < 1e-6 {
+                tight += 1;
+            }
+            checked += 1;
+        }
+        assert!(checked >= 40, "only {checked} reachable cases");
+        // Not a trivial zero: it is the walk itself in many cases.
+        assert!(tight >= checked / 3, "tight in only {tight} of {checked}");
     }
 
     #[test]
