@@ -326,9 +326,9 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
                     && e.seed == r.seed
             })
             .expect("the closest-edge run of the same instance");
-        // The same instance: the same manipulations' bound, the same plan length for
-        // TRLB (the same order, its stands chosen after).
-        assert_eq!(r.lower_bound, e.lower_bound.min(r.lower_bound));
+        // The reach model's bound (manipulations and the covering walk) holds; the same
+        // plan length for TRLB (the same order, its stands chosen after).
+        assert!(r.lower_bound <= r.cost.unwrap() + 1e-6, "{}", r.id);
         let (rw, ew) = (r.walk.unwrap(), e.walk.unwrap());
         assert!(rw <= ew + 1e-6, "{}: walk {rw} > closest-edge {ew}", r.id);
         if r.algorithm == "trlb" {

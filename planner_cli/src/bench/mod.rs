@@ -388,16 +388,23 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
             return res;
         }
     };
-    if problem.reach().is_some() {
+    if let Some(reach) = problem.reach() {
         // The closest-edge bounds do not hold for a robot that works from where it stands:
-        // only the manipulations are certain.
-        let away = problem
+        // the manipulations, and a walk that reaches every pick and place in some order
+        // (`stands::walk_bound`).
+        let table = problem.table();
+        let must: Vec<planner::Point> = problem
             .start()
             .iter()
             .zip(problem.goal())
             .filter(|(s, g)| !s.same_place(**g))
-            .count();
-        res.lower_bound = problem.manipulation_cost() * away as f64;
+            .flat_map(|(s, g)| [*s, *g])
+            .collect();
+        let walk = planner::stands::reach_sets(&table, &must, reach).map_or(0.0, |sets| {
+            let start = table.closest_edge(problem.robot().start).arc;
+            planner::stands::walk_bound(&table, start, &sets)
+        });
+        res.lower_bound = problem.manipulation_cost() * (must.len() / 2) as f64 + walk;
     } else {
         res.lower_bound =
             problem
