@@ -522,10 +522,11 @@ Point = list[float]
 class Action(TypedDict):
     """One pick-and-place: take `object` from `pick` and put it at `place`.
 
-    A reach-aware robot model may also say where the base stands for each (`pick_from`,
-    `place_from`: poses in the table frame, planner units, yaw from the table's x axis); the
-    executor then drives there instead of to its own approach pose. The planners here leave both
-    out (their cost models place the base by the closest-edge rule)."""
+    A plan for a robot with a reach (`robot.reach`) also says where the base stands for each
+    (`pick_from`, `place_from`: points on the table's perimeter in the table frame, planner
+    units, with the heading into the table); the executor stands the base off the table there
+    instead of at its own approach pose. Plans for a robot without a reach leave both out (the
+    closest-edge rule places the base)."""
 
     object: int
     pick: Point

@@ -348,6 +348,28 @@ pub struct PlanningConfig {
     /// it ran, after asking the planner to stop (s). Past it the robot goes on with the rest
     /// of the plan it has.
     pub lookahead_wait_s: f64,
+    /// Where the base stands for the plan's picks and places.
+    pub stands: Stands,
+    /// `stands = "reach"`: what is taken off the reach the arm has from a stand (m,
+    /// `robot_description::reach::reach_disk`) before planning with it: the gaps between
+    /// the probes it was measured on, and part of the base's arrival error (`move_base`
+    /// stops within 0.1 m; an arrival that leaves a point out of reach is the recovery's:
+    /// the next approach pose, then a replan).
+    pub reach_margin: f64,
+}
+
+/// The planner's model of where the base stands (`[planning] stands`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stands {
+    /// The robot's reach from a stand on the table's perimeter, from the arm's kinematics
+    /// at this table's height (#32): the plan says where the base stands for each pick and
+    /// place, and work within reach of where it stands is done without moving. A scene with
+    /// a point no stand reaches is planned `closest_edge` instead, saying so.
+    Reach,
+    /// The paper's model: the base goes to the table-edge point closest to every pick and
+    /// every place.
+    ClosestEdge,
 }
 
 /// How planning and motion interleave.
@@ -367,6 +389,8 @@ impl Default for PlanningConfig {
             mode: PlanningMode::Anytime,
             first_plan_s: 0.05,
             lookahead_wait_s: 0.5,
+            stands: Stands::Reach,
+            reach_margin: 0.05,
         }
     }
 }
@@ -472,6 +496,7 @@ impl Config {
             ("noise.localisation", self.noise.localisation),
             ("noise.localisation_yaw", self.noise.localisation_yaw),
             ("noise.perception", self.noise.perception),
+            ("planning.reach_margin", self.planning.reach_margin),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::Invalid(format!(

@@ -8,7 +8,7 @@
 //! planner move it by a millimetre.
 
 use crate::capabilities::Manipulation;
-use crate::config::Config;
+use crate::config::{Config, Stands};
 use planner::problem::{Instance, Robot};
 use planner::scene::Table;
 use planner::{Point, RobotModel};
@@ -20,9 +20,11 @@ use protocol::robot::ObservedObject;
 use rearrange_types::wrap_angle;
 use robot_description::clearance::{Gripper, Surroundings};
 use robot_description::kinematics::IkOptions;
+use robot_description::reach::ReachDisk;
 use robot_description::table::YawChoice;
 use robot_description::{Chain, GraspTarget, PlannerUnits, TableError};
 use std::collections::BTreeMap;
+use std::sync::{Arc, OnceLock};
 
 /// Unit conversion and scene questions for one configuration.
 #[derive(Clone, Debug)]
@@ -32,6 +34,9 @@ pub struct World {
     /// The gripper's collision boxes, open `gripper.open_width`; `Err` (a configuration
     /// `Config::check` refuses) refuses every grasp with the reason.
     pub gripper: Result<Gripper, String>,
+    /// The arm's reach from a stand at this table ([`World::reach_disk`]), measured once
+    /// and shared by clones.
+    disk: Arc<OnceLock<ReachDisk>>,
 }
 
 /// A manipulation worked out: it, the yaw rule it took, and the objects the yaws it
@@ -47,6 +52,8 @@ pub type Unresolved = Box<(TableError, Vec<String>)>;
 pub struct Built {
     pub instance: Instance,
     pub names: Vec<String>,
+    /// `stands = "reach"` but planned closest-edge: why (a point no stand reaches).
+    pub closest_edge_because: Option<String>,
 }
 
 impl World {
@@ -56,7 +63,35 @@ impl World {
             cfg,
             chain: Chain::fetch(),
             gripper,
+            disk: Arc::default(),
         }
+    }
+
+    /// The disk around a stand's foot on the table's perimeter within which the arm makes
+    /// every overhand grasp, for this table's height and these objects
+    /// (`robot_description::reach::reach_disk`; about a second of IK, once).
+    pub fn reach_disk(&self) -> ReachDisk {
+        *self.disk.get_or_init(|| {
+            robot_description::reach::reach_disk(
+                &self.chain,
+                self.cfg.table.height,
+                self.cfg.objects.height,
+                self.cfg.objects.pregrasp_height,
+                self.cfg.objects.radius,
+                &self.cfg.approach,
+            )
+        })
+    }
+
+    /// The planner's `robot.reach` (planner units): the reach disk less
+    /// `planning.reach_margin`; `None` with `stands = "closest_edge"` or when the margin
+    /// leaves nothing.
+    pub fn planner_reach(&self) -> Option<f64> {
+        if self.cfg.planning.stands != Stands::Reach {
+            return None;
+        }
+        let r = self.reach_disk().radius - self.cfg.planning.reach_margin;
+        (r > 0.0).then(|| r / self.cfg.metres_per_unit)
     }
 
     fn units(&self) -> PlannerUnits {
@@ -158,16 +193,37 @@ impl World {
             .collect()
     }
 
-    /// The observation with objects seen overlapping pushed apart, each pair along the line
-    /// between their centres to `2R` + 1 mm (and kept on the table), with the names of those
-    /// moved; `Err` naming the pair when an overlap is deeper than
-    /// `tolerances.overlap_noise` (that is not noise).
+    /// The observation with objects seen over the table's edge pulled onto it, and objects
+    /// seen overlapping pushed apart, each pair along the line between their centres to
+    /// `2R` + 1 mm (and kept on the table), with the names of those moved; `Err` naming
+    /// the object or the pair when an overhang or an overlap is deeper than
+    /// `tolerances.overlap_noise` (that is not noise). An object put down near the edge
+    /// and seen from another stand can come out a few millimetres over it: the stands'
+    /// localisation errors differ.
     pub fn separate(&self, obs: &Observation) -> Result<(Observation, Vec<String>), String> {
         let r = self.cfg.objects.radius;
         let want = 2.0 * r + 0.001;
         let limit = self.cfg.tolerances.overlap_noise;
         let mut out = obs.clone();
         let mut moved = std::collections::BTreeSet::new();
+        let (w, d) = (self.cfg.table.width, self.cfg.table.depth);
+        for o in &mut out.objects {
+            let t = self.cfg.table.to_table(o.position);
+            let over = [r - t[0], t[0] - (w - r), r - t[1], t[1] - (d - r)]
+                .into_iter()
+                .fold(0.0, f64::max);
+            if over > limit {
+                return Err(format!(
+                    "`{}` is seen {over:.3} m over the table's edge, more than perception \
+                     noise ({limit} m)",
+                    o.name
+                ));
+            }
+            if over > 0.0 {
+                o.position = self.on_table(o.position);
+                moved.insert(o.name.clone());
+            }
+        }
         let n = out.objects.len();
         for i in 0..n {
             for j in i + 1..n {
@@ -254,18 +310,31 @@ impl World {
             goal.push(g);
             names.push(o.name.clone());
         }
-        let instance = Instance {
+        let mut instance = Instance {
             table: self.planner_table(),
             radius: self.cfg.objects.radius / self.cfg.metres_per_unit,
             manipulation_cost: 1.0,
             robot: Robot {
                 model: RobotModel::Mobile,
                 start: self.robot_start(&obs.robot),
-                reach: None,
+                reach: self.planner_reach(),
             },
             start,
             goal,
         };
+        let mut closest_edge_because = None;
+        if instance.robot.reach.is_some()
+            && let Err(e) = planner::Problem::new(instance.clone())
+            && let planner::ProblemError::Unreachable { index, .. } = &e
+        {
+            // The arm reaches further than the disk from the closest edge point (straight
+            // in is not its limit everywhere): the paper's model, and the IK at each stand.
+            let named = names
+                .get(*index)
+                .map_or(String::new(), |n| format!(" (`{n}`)"));
+            closest_edge_because = Some(format!("{e}{named}"));
+            instance.robot.reach = None;
+        }
         planner::Problem::new(instance.clone()).map_err(|e| {
             let index: Vec<String> = names
                 .iter()
@@ -277,7 +346,11 @@ impl World {
                 index.join(", ")
             )
         })?;
-        Ok(Built { instance, names })
+        Ok(Built {
+            instance,
+            names,
+            closest_edge_because,
+        })
     }
 
     /// Where the base may stand for `p`, best first, at most `retries.approach_poses`
@@ -348,12 +421,12 @@ impl World {
         if !p.is_finite() {
             return None;
         }
-        let w = self.to_world(Point::new(p.x, p.y));
-        Some(Pose2::new(
-            w[0],
-            w[1],
-            wrap_angle(p.yaw + self.cfg.table.corner.yaw),
-        ))
+        let s = self.cfg.metres_per_unit;
+        Some(
+            self.cfg
+                .table
+                .stand_pose([p.x * s, p.y * s], p.yaw, &self.cfg.approach),
+        )
     }
 
     /// Resolves a pick (`picking`) or place of `object` at `p` from `base` through the IK

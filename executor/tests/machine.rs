@@ -274,8 +274,8 @@ fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() 
     let r = run(f);
     all_at_goal(&r);
     assert_eq!(r.status.replans, 0);
-    // Two failures exhaust the first approach pose's two attempts: the next pose is tried,
-    // no replan.
+    // Two failures exhaust the plan's stand's two attempts: the next pose is tried (the
+    // four approach poses come after the plan's stand), no replan.
     let f = Faults {
         nav_failures: 2,
         ..Faults::default()
@@ -286,7 +286,7 @@ fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() 
     let ev = r.rec.events.lock().unwrap();
     assert!(
         ev.iter()
-            .any(|e| e.detail.contains("trying approach pose 2 of 4")),
+            .any(|e| e.detail.contains("trying approach pose 2 of 5")),
         "the next approach pose was tried"
     );
     drop(ev);
@@ -958,7 +958,7 @@ fn a_shallow_overlap_is_pushed_apart_and_a_deep_one_fails_clearly() {
     assert_eq!(looked, 2, "looked again retries.unplannable times");
     assert!(
         ev.iter()
-            .any(|e| e.detail.contains("pushed apart as perception noise")
+            .any(|e| e.detail.contains("onto the table as perception noise")
                 && e.detail.contains("a, b")),
         "the warning names the objects"
     );
@@ -1839,4 +1839,76 @@ fn anytime_falls_back_to_the_whole_budget_when_no_first_plan_comes() {
     assert_eq!(reqs[1].timeout_s, 0.2, "the whole budget next");
     assert_ne!(reqs[0].request_id, reqs[1].request_id);
     assert_eq!(r.status.planner.as_deref(), Some("service strap"));
+}
+
+/// Plans as the fake service gives them, kept.
+#[derive(Default)]
+struct KeptPlans {
+    plans: Arc<Mutex<Vec<planner::Plan>>>,
+}
+
+impl PlanService for KeptPlans {
+    fn plan(&mut self, req: &PlanRequest) -> Result<planner::Plan, PlanServiceError> {
+        let p = solve_request(req)?;
+        self.plans.lock().unwrap().push(p.clone());
+        Ok(p)
+    }
+}
+
+/// `[planning] stands`: with the reach model (the default) the plan says where the base
+/// stands and work reachable from where it stands is done without driving; the same task
+/// under the closest-edge model drives before every pick and every place. Both end with
+/// every object at its goal.
+#[test]
+fn the_reach_model_drives_only_to_the_plans_stands_and_less_often() {
+    use executor::config::Stands;
+    let navigations = |stands: Stands| {
+        let mut c = config();
+        c.planning.stands = stands;
+        let planner = KeptPlans::default();
+        let plans = planner.plans.clone();
+        let r = run_planned(c, Faults::default(), planner, None, (true, None), None);
+        all_at_goal(&r);
+        let goals: Vec<Pose2> = r
+            .rec
+            .events
+            .lock()
+            .unwrap()
+            .iter()
+            .filter(|e| {
+                e.step == protocol::operator::EventStep::Navigate && e.phase == EventPhase::Started
+            })
+            .filter_map(|e| e.data.pose)
+            .collect();
+        let plans = plans.lock().unwrap().clone();
+        (goals, plans)
+    };
+    let (reach, plans) = navigations(Stands::Reach);
+    let (edge, _) = navigations(Stands::ClosestEdge);
+    assert!(
+        reach.len() < edge.len(),
+        "reach model drove {} times, closest-edge {}",
+        reach.len(),
+        edge.len()
+    );
+    // Every drive under the reach model went to a stand a plan gave (the base's pose
+    // `base_radius + clearance` out from it), not to an approach pose of its own.
+    let world = executor::world::World::new(config());
+    let stands: Vec<Pose2> = plans
+        .iter()
+        .flat_map(|p| p.actions.iter().flat_map(|a| [a.pick_from, a.place_from]))
+        .map(|s| {
+            world
+                .stand_point(s.expect("a reach plan names its stands"))
+                .unwrap()
+        })
+        .collect();
+    for g in &reach {
+        assert!(
+            stands
+                .iter()
+                .any(|b| (b.x - g.x).hypot(b.y - g.y) < 1e-9 && (b.yaw - g.yaw).abs() < 1e-9),
+            "drove to {g:?}, which is no stand of the plans"
+        );
+    }
 }

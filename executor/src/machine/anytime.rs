@@ -84,9 +84,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 self.world.planner_table().closest_edge(robot).point,
             )
             .ok()?;
-        let cost = expected
-            .cost_model()
-            .plan_cost(expected.robot().start, rest);
+        let cost = expected.plan_cost(rest).ok()?;
         let rest = Plan {
             algorithm: "rest".into(),
             cost,

@@ -37,6 +37,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Ok(Control::Pause | Control::Stop) | Err(RecvTimeoutError::Timeout) => {}
             }
         }
+        // Whoever held the robot may have pushed its base.
+        self.run.stood = None;
         let why = format!("resumed after a {}", step.name());
         if state == State::Stopped {
             self.event(EventStep::Resume, EventPhase::Started, held, why.clone());

@@ -396,7 +396,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             EventPhase::Succeeded,
             None,
             format!(
-                "warning: {} seen overlapping; pushed apart as perception noise ({why})",
+                "warning: {} seen overlapping or over the table's edge; pushed apart and onto \
+                 the table as perception noise ({why})",
                 moved.join(", ")
             ),
         );

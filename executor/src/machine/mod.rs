@@ -197,8 +197,14 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         ctl: Receiver<Control>,
         out: Box<dyn Reporter>,
     ) -> Self {
+        let world = World::new(cfg);
+        if world.cfg.planning.stands == crate::config::Stands::Reach {
+            // The reach is a second of IK: measured while the robot first looks.
+            let w = world.clone();
+            std::thread::spawn(move || w.reach_disk());
+        }
         Self {
-            world: World::new(cfg),
+            world,
             robot,
             planner,
             fallback: Box::new(crate::in_process::InProcessPlanner),

@@ -14,6 +14,8 @@ use std::time::Duration;
 impl<R: Robot, P: PlanService> Executor<R, P> {
     pub(super) fn navigate(&mut self, goal: &Pose2, object: Option<&str>) -> Step<Pose2> {
         let tries = self.cfg().retries.navigation;
+        // The base may move whatever the outcome.
+        self.run.stood = None;
         let r = self.retry(
             tries,
             true,
@@ -41,6 +43,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         ..EventData::default()
                     },
                 );
+                ex.run.stood = Some((*goal, p));
                 Ok(p)
             },
             |ex, attempt, e| {

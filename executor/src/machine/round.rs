@@ -72,6 +72,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 b
             }
         };
+        if let Some(why) = &built.closest_edge_because {
+            self.count("plan.closest_edge");
+            self.event(
+                EventStep::Plan,
+                EventPhase::Started,
+                None,
+                format!("planning with the closest-edge model: {why}"),
+            );
+        }
         Ok(Some((obs, built)))
     }
 
@@ -106,6 +115,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut actions = plan.actions.clone();
         let mut ahead: Option<anytime::Lookahead> = None;
         let cost_model = base.cost_model();
+        // Under the reach model: where on the perimeter the base stands by the plan.
+        let mc = base.manipulation_cost();
+        let mut stand_arc = base.table().closest_edge(robot_at).arc;
         let mut i = 0;
         while i < actions.len() {
             self.checkpoint()?;
@@ -138,12 +150,25 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let (pick_from, place_from) = (stand(a.pick_from)?, stand(a.place_from)?);
             let mut after = arrangement.clone();
             after[a.object] = a.place;
-            ahead = self.look_ahead(&base, after.clone(), a.place, &actions[i + 1..]);
+            // Where the base stands once this action is done: the plan's stand for the
+            // place (reach model), else the place's closest edge point.
+            let then_at = a
+                .place_from
+                .map_or(a.place, |s| planner::Point::new(s.x, s.y));
+            ahead = self.look_ahead(&base, after.clone(), then_at, &actions[i + 1..]);
             let started = std::time::Instant::now();
             self.execute_action(&name, (pick, pick_from), (place, place_from))?;
             self.run.last_action_s = Some(started.elapsed().as_secs_f64());
-            *self.run.executed_cost.get_or_insert(0.0) +=
-                cost_model.action_cost(robot_at, a.pick, a.place);
+            *self.run.executed_cost.get_or_insert(0.0) += match (base.reach(), &mut stand_arc) {
+                (Some(_), arc) => {
+                    let table = base.table();
+                    let (c, to) = planner::stands::step_cost(&table, mc, *arc, &a)
+                        .map_err(|e| Interrupt::Fail(format!("the plan's stands: {e}")))?;
+                    *arc = to;
+                    c
+                }
+                (None, _) => cost_model.action_cost(robot_at, a.pick, a.place),
+            };
             robot_at = a.place;
             arrangement = after;
             belief[obs_index[a.object]] = place;
@@ -438,21 +463,35 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         here: Option<protocol::Pose2>,
         skip: usize,
     ) -> Step<(protocol::Pose2, Manipulation, usize, usize)> {
-        let cands = match from {
-            Some(b) => vec![b],
-            None => self
-                .world
-                .approach_candidates(p)
-                .map_err(|e| Interrupt::Fail(e.to_string()))?,
-        };
+        // The plan's stand first; after it, recovery's own approach poses.
+        let same = self.cfg().tolerances.same_pose;
+        let mut cands: Vec<protocol::Pose2> = from.into_iter().collect();
+        for c in self
+            .world
+            .approach_candidates(p)
+            .map_err(|e| Interrupt::Fail(e.to_string()))?
+        {
+            if !cands.iter().any(|k| same.same(k, &c)) {
+                cands.push(c);
+            }
+        }
         if skip >= cands.len() {
             return Err(Interrupt::Replan(format!(
                 "no approach pose for `{name}` left to try"
             )));
         }
         let n = cands.len();
-        let from_here = here
-            .filter(|h| skip == 0 && self.cfg().tolerances.same_pose.same(h, &cands[0]))
+        // Where the base stands now, if that is this stand: it drove there and has not
+        // moved since (compared as goals, since move_base stops within its tolerance), or
+        // the caller says it stands there.
+        let stood = self
+            .run
+            .stood
+            .filter(|(goal, _)| same.same(goal, &cands[0]))
+            .map(|(_, at)| at);
+        let from_here = stood
+            .or(here.filter(|h| same.same(h, &cands[0])))
+            .filter(|_| skip == 0)
             .and_then(|h| {
                 self.resolve(&h, name, p, 0, held.is_none())
                     .ok()
@@ -465,6 +504,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         // A stand that reached the object but whose grasps all hit neighbours: the object is
         // within reach, so a later stand out of reach must not make the task fail.
         let mut blocked = None;
+        // A stand the base could not drive to: it may reach the object, so a later stand
+        // out of reach must not make the task fail either.
+        let mut not_driven_to = false;
         for (k, base) in cands.iter().enumerate().skip(skip) {
             let next = if k + 1 < n {
                 format!("; trying approach pose {} of {n}", k + 2)
@@ -487,6 +529,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     }
                 },
                 Err(Interrupt::Unreached(why)) if k + 1 < n => {
+                    not_driven_to = true;
                     self.event(
                         EventStep::Navigate,
                         Reason::Robot(protocol::robot::Failure::NavigationFailed).failed(),
@@ -507,9 +550,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             return Err(self.blocked(name, p, n, &why, held.is_none()));
         }
         match last {
-            // Earlier stands reached by the IK were refused by the robot: what the IK says of
-            // the rest does not make the object unreachable; the next plan starts afresh.
-            Some(Interrupt::Fail(why)) if skip > 0 => Err(Interrupt::Replan(why)),
+            // Earlier stands reached by the IK were refused by the robot, or could not be
+            // driven to: what the IK says of the rest does not make the object unreachable;
+            // the next plan starts afresh.
+            Some(Interrupt::Fail(why)) if skip > 0 || not_driven_to => Err(Interrupt::Replan(why)),
             Some(i) => Err(i),
             None => Err(Interrupt::Fail(format!("no approach pose for `{name}`"))),
         }

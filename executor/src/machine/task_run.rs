@@ -46,6 +46,10 @@ pub(super) struct TaskRun {
     /// The objects the refused yaws of the last grasp with no clear yaw would have touched
     /// (`Executor::resolve`, a `Blocked` grasp): what making room may move.
     pub grasp_blocked_by: Vec<String>,
+    /// The stand the base last drove to and where it arrived, while it has not been asked
+    /// to move since (nor held by an operator, who may have pushed it): a pick or place
+    /// whose stand this is is done without driving.
+    pub stood: Option<(Pose2, Pose2)>,
     /// How long the last pick-and-place took (s): the budget of a look-ahead (`anytime`).
     pub last_action_s: Option<f64>,
     /// Seconds the robot stood waiting for a plan.
@@ -71,6 +75,7 @@ impl Default for TaskRun {
             pick_blockers: Vec::new(),
             made_room_for: Vec::new(),
             grasp_blocked_by: Vec::new(),
+            stood: None,
             last_action_s: None,
             plan_wait_s: 0.0,
             executed_cost: None,
