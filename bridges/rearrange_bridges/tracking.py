@@ -99,5 +99,13 @@ class IdentityTracker:
         return named
 
 
+    def still_named(self, seen: Mapping[str, Sequence[float]]) -> dict[str, Sequence[float]]:
+        """A look's detections gathered over its images (``seen``, name -> where), less
+        the names a later image of the look renamed: an unknown object named by
+        elimination in a later image was seen under its old name in an earlier one, and
+        kept under both it would be two objects at one place."""
+        return {n: p for n, p in seen.items() if n in self.tracks or n == self.held}
+
+
 def _unknown(name: str) -> bool:
     return name.startswith("unknown-")

@@ -60,3 +60,21 @@ def test_a_moved_object_first_seen_as_new_gets_its_name_back_once_its_place_is_s
     got = t.name([[0.30, 0.20], [1.00, 0.70], [0.90, 0.50]])
     assert got == {"a": (0.30, 0.20), "b": (1.00, 0.70), "c": (0.90, 0.50)}
     assert "unknown-1" not in t.tracks
+
+
+def test_a_look_of_several_images_keeps_only_the_name_a_later_image_gave():
+    """One look, two images (the bridge gathers their detections by name): the first sees
+    b's new place, not its old one, so the box is unknown; the second sees b's old place
+    empty and the box again, and names it b by elimination. The look reports b once."""
+    t = IdentityTracker(START)
+    t.name([[0.30, 0.20], [0.60, 0.20], [0.90, 0.50]])
+    seen: dict = {}
+    seen.update(t.name([[1.00, 0.70], [0.90, 0.50]], in_view=lambda p: p[0] > 0.8))
+    assert "unknown-1" in seen
+    seen.update(t.name([[0.30, 0.20], [1.001, 0.70], [0.90, 0.50]]))
+    assert set(seen) == {"unknown-1", "a", "b", "c"}, "both names gathered"
+    merged = t.still_named(seen)
+    assert merged == {"a": (0.30, 0.20), "b": (1.001, 0.70), "c": (0.90, 0.50)}
+    # The held object keeps no track but is no stale name.
+    t.picked("a")
+    assert t.still_named({"a": (0.3, 0.2)}) == {"a": (0.3, 0.2)}

@@ -245,3 +245,40 @@ def test_scene_heights_are_checked_by_name():
         scene_heights({**scene, "heights": {"ghost": 0.3}})
     with pytest.raises(ValueError, match="a's height must be a positive number"):
         scene_heights({**scene, "heights": {"a": 0}})
+
+
+#: The executor plans with a reach disk around a stand's foot on the perimeter that the
+#: Fetch's arm covers (`robot_description::reach::reach_disk`, 0.467 m at this table's
+#: height; its test holds it under this figure).
+REACH_DISK_BOUND = 0.6
+#: Where the executor stands the base off a stand's foot (`[approach]` base_radius +
+#: clearance).
+SETBACK = 0.35
+
+
+def test_the_mocks_arm_reaches_every_point_the_planners_reach_disk_promises():
+    """A stand the planner thinks reaches is one the mock's arm reaches: every table point
+    (an object's radius in from the edges) within the disk's bound of a foot, from the base
+    standing off that foot facing in, on an edge and at a corner; and the mock is no kinder
+    than that far beyond it."""
+    t = TABLE
+    w = World(table=t, radius=0.04, objects={}, robot={"x": 0, "y": 0, "yaw": 0})
+    r, m = REACH_DISK_BOUND, 0.04
+    feet = [((0.6, 0.0), math.pi / 2), ((1.2, 0.4), math.pi), ((0.0, 0.0), math.pi / 4),
+            ((1.2, 0.8), -3 * math.pi / 4)]
+    for (fx, fy), inward in feet:
+        bx, by = t.to_world((fx - SETBACK * math.cos(inward), fy - SETBACK * math.sin(inward)))
+        w.robot = {"x": bx, "y": by, "yaw": inward + t.yaw}
+        checked = 0
+        for i in range(-30, 31):
+            for j in range(-30, 31):
+                p = (fx + r * i / 30, fy + r * j / 30)
+                if (math.hypot(p[0] - fx, p[1] - fy) > r
+                        or not (m <= p[0] <= t.width - m and m <= p[1] <= t.depth - m)):
+                    continue
+                checked += 1
+                assert w.reachable(list(t.to_world(p))), (fx, fy, p)
+        assert checked > 100
+        # Two metres in: out of any arm's reach.
+        far = (fx + 2.0 * math.cos(inward), fy + 2.0 * math.sin(inward))
+        assert not w.reachable(list(t.to_world(far)))

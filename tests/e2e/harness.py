@@ -128,7 +128,7 @@ class Stack:
                  env: dict[str, str] | None = None, secure: bool = False,
                  planning_mode: str | None = None, endpoint: str | None = None,
                  algorithm: str = "strap", planner_service: str | None = None,
-                 robot_id: str | None = None):
+                 robot_id: str | None = None, stands: str | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = robot_id or "e2e-" + uuid.uuid4().hex[:8]
@@ -168,6 +168,8 @@ class Stack:
         self.planner_timeout, self.planner_iterations = planner_timeout, planner_iterations
         #: `[planning] mode` ("anytime", "wait"); None: the executor's default.
         self.planning_mode = planning_mode
+        #: The executor's `[planning] stands` (None: its default, the reach model).
+        self.stands = stands
         self.algorithm = algorithm
         #: `[planner] service`: the one planner service this executor asks (None: any).
         self.planner_service = planner_service
@@ -234,8 +236,10 @@ class Stack:
         it = "" if self.planner_iterations is None else f"iterations = {self.planner_iterations}\n"
         if self.planner_service is not None:
             it += f'service = "{self.planner_service}"\n'
-        planning = ("" if self.planning_mode is None
-                    else f'[planning]\nmode = "{self.planning_mode}"\n')
+        planning = "".join(f'{k} = "{v}"\n' for k, v in
+                           (("mode", self.planning_mode), ("stands", self.stands))
+                           if v is not None)
+        planning = f"[planning]\n{planning}" if planning else ""
         zenoh = (f'mode = "client"\nconnect = ["{self.endpoint}"]\nlisten = []' if self.router
                  else f'mode = "router"\nlisten = ["{self.endpoint}"]')
         if self.secure:

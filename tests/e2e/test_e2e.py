@@ -427,12 +427,14 @@ def test_the_put_down_drives_back_when_caught_away_from_the_table(tmp_path):
 def test_the_fingers_turn_to_clear_a_neighbour_the_mock_would_hit(tmp_path):
     # o0 and o1 9 cm apart along the table's front: from the front the bearing yaw opens
     # the fingers along the front, onto the other one (the mock fails such a grasp with
-    # `collision`). The executor must turn the fingers instead.
+    # `collision`). The executor must turn the fingers instead. From the front: the
+    # closest-edge model's stands (the reach model may come at them from the side, where
+    # the bearing yaw clears).
     start, _ = generate(6, 7, TABLE, 0.04)
     start["o0"], start["o1"] = [0.6, 0.12], [0.69, 0.12]
     others = [p for n, p in start.items() if n not in ("o0", "o1")]
     assert all(dist(p, q) >= 0.09 for p in others for q in (start["o0"], start["o1"]))
-    with Stack(tmp_path, n=6, seed=7, objects=start) as s:
+    with Stack(tmp_path, n=6, seed=7, objects=start, stands="closest_edge") as s:
         final, truth = run_task(s)
         check_success(s, final, truth)
         c = counts(final)

@@ -81,7 +81,17 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     # and for each look the head was pointed at each point the executor asked for, in order
     # (at the table's height; the table centre when it asked for none).
     stows = bag_stows(st.bag)
-    assert stows.count("tuck") >= 1 and stows.count("carry") >= 12, stows
+    # One carry stow per drive with an object in hand (a place from the stand of its pick
+    # drives not at all, under the reach model).
+    holding, drives_holding = False, 0
+    for e in events(st.entries()):
+        if e["phase"] == {"phase": "succeeded"} and e["step"] in ("pick", "place"):
+            holding = e["step"] == "pick"
+        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"} and holding:
+            drives_holding += 1
+    assert drives_holding >= 1
+    assert stows.count("tuck") >= 1 and stows.count("carry") >= drives_holding, (
+        stows, drives_holding)
     asks = [e["msg"] for e in st.entries()
             if e["key"].endswith("robot/observe") and e["dir"] == "out"]
     centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2]

@@ -399,6 +399,8 @@ class RosFetch(RobotServer):
                 seen[name] = xy
         if base is None:
             return None  # no image: unanswered, the executor times out and says so
+        if self.tracker is not None:
+            seen = {n: list(p) for n, p in self.tracker.still_named(seen).items()}
         objects: list[P.ObservedObject] = [{"name": n, "position": p}
                                            for n, p in sorted(seen.items())]
         expected = {o["name"]: o["position"] for o in ask.get("expect", [])}

@@ -1,0 +1,128 @@
+"""Where the base stands, on the mock Fetch: the reach model (`[planning] stands = "reach"`,
+several picks and places from one stand) against the paper's closest-edge model, on the same
+seeded tasks (issue #32; scripts/bench-stands.sh, figures in BENCHMARKS.md). Per object
+count and model one stack runs TASKS tasks back to back (task k: the stack's start from seed
+n, goals from seed 100 + k, as the anytime bench does). Per task, from the executor's events
+and final status: the task time, the drives (navigation goals sent) per object, the base's
+walk along the table's perimeter by the plans' model (the executed cost less one per action:
+the executor's problems cost each manipulation 1, in planner units, 1 mm), whether every
+object ended at its goal (the mock's ground truth), and the replans.
+
+    python tests/e2e/bench_stands.py --tasks 5 --objects 12 16 20 --time-scale 0.05
+
+The mock's motion durations are a Fetch's (its arm at `velocity_scale`, move_base's speeds)
+times ``--time-scale``; planning and looking are not scaled, so the task-time ratio at a
+small scale understates what the robot would save at its own speed. Logs under ``--logs``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from harness import TABLE, Stack, events, generate  # noqa: E402
+
+MODELS = ("closest_edge", "reach")
+
+
+def task_figures(stack: Stack, task_id: str, final: dict, n: int) -> dict:
+    ev = [e for e in events(stack.entries()) if e.get("task_id") == task_id]
+    drives = sum(1 for e in ev if e["step"] == "navigate" and e["phase"]["phase"] == "started")
+    picks = sum(1 for e in ev if e["step"] == "pick" and e["phase"]["phase"] == "succeeded")
+    m = final["metrics"]
+    executed = m.get("executed_cost")
+    truth = stack.truth()
+    at_goal = sum(1 for o in truth["objects"]
+                  if o["name"] in stack.goals
+                  and ((o["position"][0] - stack.goals[o["name"]][0]) ** 2
+                       + (o["position"][1] - stack.goals[o["name"]][1]) ** 2) ** 0.5 < 0.03)
+    return {
+        "task_s": m["elapsed_s"],
+        "drives": drives,
+        "drives_per_object": drives / n,
+        "picks": picks,
+        # One per action carried out, the rest the walk (planner units, mm).
+        "walk": None if executed is None else executed - picks,
+        "at_goal": at_goal,
+        "replans": final.get("replans"),
+        "state": final["state"],
+        "message": final.get("message"),
+    }
+
+
+def run_model(model: str, n: int, tasks: int, args, tmp: Path) -> list[dict]:
+    out = []
+    with Stack(tmp / f"{model}-{n}", n=n, seed=n, time_scale=args.time_scale,
+               planner_timeout=args.budget, stands=model, noise=0.001) as s:
+        for k in range(tasks):
+            _, s.goals = generate(n, 100 + k, TABLE)
+            task = s.task()
+            s.submit(task)
+            final = s.wait_done(task["task_id"], timeout=args.task_timeout)
+            out.append({"model": model, "objects": n, "task": k,
+                        **task_figures(s, task["task_id"], final, n)})
+            print(json.dumps(out[-1]), flush=True)
+    return out
+
+
+def summary(rows: list[dict]) -> str:
+    lines = ["| n | model | tasks | succeeded | objects at goal | task time mean (s) "
+             "| drives per object | walk mean (mm) | replans / task |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for n in sorted({r["objects"] for r in rows}):
+        for model in MODELS:
+            r = [x for x in rows if x["model"] == model and x["objects"] == n]
+            if not r:
+                continue
+            ok = [x for x in r if x["state"] == "succeeded"]
+            walks = [x["walk"] for x in r if x["walk"] is not None]
+            lines.append(
+                f"| {n} | {model} | {len(r)} | {len(ok)} "
+                f"| {sum(x['at_goal'] for x in r)} of {n * len(r)} "
+                f"| {statistics.mean(x['task_s'] for x in r):.1f} "
+                f"| {statistics.mean(x['drives_per_object'] for x in r):.2f} "
+                f"| {statistics.mean(walks):.0f} "
+                f"| {statistics.mean(x['replans'] or 0 for x in r):.1f} |")
+    for n in sorted({r["objects"] for r in rows}):
+        by = {m: [x for x in rows if x["model"] == m and x["objects"] == n] for m in MODELS}
+        if all(by.values()):
+            t = [statistics.mean(x["task_s"] for x in by[m]) for m in MODELS]
+            lines.append(f"\nn = {n}: reach task time / closest-edge = {t[1] / t[0]:.2f}")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tasks", type=int, default=5, help="tasks per object count and model")
+    ap.add_argument("--objects", type=int, nargs="+", default=[12, 16, 20])
+    ap.add_argument("--time-scale", type=float, default=0.05,
+                    help="the mock's motion durations as a fraction of a Fetch's")
+    ap.add_argument("--budget", type=float, default=1.0, help="planner.timeout_s (s)")
+    ap.add_argument("--task-timeout", type=float, default=900.0)
+    ap.add_argument("--out", type=Path, default=Path("out/bench-stands.jsonl"))
+    ap.add_argument("--logs", type=Path, default=Path("out/bench-stands"),
+                    help="where each stack's logs are kept (emptied first)")
+    ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
+    args = ap.parse_args()
+    rows: list[dict] = []
+    if args.logs.exists():
+        shutil.rmtree(args.logs)
+    args.logs.mkdir(parents=True)
+    for n in args.objects:
+        for model in args.models:
+            rows += run_model(model, n, args.tasks, args, args.logs.resolve())
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    print(summary(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
