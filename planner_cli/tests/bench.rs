@@ -315,6 +315,7 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
     let results = tmp.join("results.jsonl");
     assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 8);
     let rs = bench::read_results(&results).unwrap();
+    let mut walks = Vec::new();
     for r in rs.iter().filter(|r| r.reach.is_some()) {
         assert!(r.success, "{r:?}");
         let e = rs
@@ -331,6 +332,7 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
         assert!(r.lower_bound <= r.cost.unwrap() + 1e-6, "{}", r.id);
         let (rw, ew) = (r.walk.unwrap(), e.walk.unwrap());
         assert!(rw <= ew + 1e-6, "{}: walk {rw} > closest-edge {ew}", r.id);
+        walks.push(rw / ew);
         if r.algorithm == "trlb" {
             assert_eq!(r.actions, e.actions, "{}", r.id);
             assert!(r.cost.unwrap() <= e.cost.unwrap() + 1e-6, "{}", r.id);
@@ -341,6 +343,12 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
             r.id
         );
     }
+    // The closest-edge runs walk to the closest edge point of every pick and place: the
+    // reach model walks less (its stands are chosen for the order, #32's whole point).
+    assert!(
+        walks.iter().sum::<f64>() / (walks.len() as f64) < 0.9,
+        "walk ratios {walks:?}"
+    );
     let files = bench::report(&rs, &tmp.join("report"), &ReportOptions::default()).unwrap();
     assert!(file_names(&files).iter().any(|n| n == "stands.md"));
     let table = std::fs::read_to_string(tmp.join("report/stands.md")).unwrap();

@@ -269,20 +269,19 @@ impl BenchConfig {
     }
 
     fn problem(&self, r: &RunSpec) -> Result<Problem, String> {
-        let p = self.closest_edge_problem(r)?;
-        match r.reach {
-            None => Ok(p),
-            Some(reach) => {
-                let mut inst = p.to_instance();
-                inst.robot.reach = Some(reach);
-                Problem::new(inst).map_err(|e| e.to_string())
-            }
+        let p = self.arrangement(r)?;
+        if p.reach() == r.reach {
+            return Ok(p);
         }
+        // The same arrangement for the closest-edge and the reach runs; the reach is the
+        // run's (a generated instance carries the config's).
+        let mut inst = p.to_instance();
+        inst.robot.reach = r.reach;
+        Problem::new(inst).map_err(|e| e.to_string())
     }
 
-    /// The run's instance for its robot without a reach: the same arrangement for the
-    /// closest-edge and the reach runs.
-    fn closest_edge_problem(&self, r: &RunSpec) -> Result<Problem, String> {
+    /// The run's instance as its source gives it.
+    fn arrangement(&self, r: &RunSpec) -> Result<Problem, String> {
         match &self.instances {
             InstanceSource::Trlb { dir, .. } => {
                 let t: usize = id_suffix(&r.instance, "-p")?;
