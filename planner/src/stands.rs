@@ -260,6 +260,20 @@ mod tests {
         }
     }
 
+    /// A seeded case: `n` points on `T` (an object's radius in), a start arc, a reach in
+    /// `[r_lo, 500)`, and the points' stand sets; `None` when some point has none.
+    #[allow(clippy::type_complexity)]
+    fn case(seed: u64, n: usize, r_lo: f64) -> Option<(Vec<Point>, f64, f64, Vec<Vec<Stretch>>)> {
+        let mut u = rng(seed);
+        let r = r_lo + (500.0 - r_lo) * u();
+        let pts: Vec<Point> = (0..n)
+            .map(|_| Point::new(40.0 + 1120.0 * u(), 40.0 + 720.0 * u()))
+            .collect();
+        let start = T.perimeter() * u();
+        let sets = reach_sets(&T, &pts, r).ok()?;
+        Some((pts, start, r, sets))
+    }
+
     /// Brute force over every choice of stands from a fine grid of the perimeter (plus the
     /// start), for two or three points: the programme is never dearer, and its stands reach.
     #[test]
@@ -267,14 +281,8 @@ mod tests {
         let grid: Vec<f64> = (0..400).map(|i| T.perimeter() * i as f64 / 400.0).collect();
         let mut checked = 0;
         for seed in 0..40 {
-            let mut u = rng(seed);
             let n = 2 + (seed as usize % 2);
-            let r = 250.0 + 250.0 * u();
-            let pts: Vec<Point> = (0..n)
-                .map(|_| Point::new(40.0 + 1120.0 * u(), 40.0 + 720.0 * u()))
-                .collect();
-            let start = T.perimeter() * u();
-            let Ok(sets) = reach_sets(&T, &pts, r) else {
+            let Some((pts, start, r, sets)) = case(seed, n, 250.0) else {
                 continue;
             };
             let (arcs, cost) = cheapest(&T, start, &sets).expect("reachable");
@@ -362,15 +370,9 @@ mod tests {
         }
         let mut checked = 0;
         let mut tight = 0;
-        for seed in 0..60 {
-            let mut u = rng(seed + 1000);
+        for seed in 1000..1060 {
             let n = 1 + (seed as usize % 5);
-            let r = 200.0 + 300.0 * u();
-            let pts: Vec<Point> = (0..n)
-                .map(|_| Point::new(40.0 + 1120.0 * u(), 40.0 + 720.0 * u()))
-                .collect();
-            let start = T.perimeter() * u();
-            let Ok(sets) = reach_sets(&T, &pts, r) else {
+            let Some((_, start, _, sets)) = case(seed, n, 200.0) else {
                 continue;
             };
             let lb = walk_bound(&T, start, &sets);

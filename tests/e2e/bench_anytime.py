@@ -24,7 +24,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import TABLE, Stack, events, generate  # noqa: E402
+from harness import Stack, events, seeded_tasks  # noqa: E402
 
 
 def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
@@ -50,18 +50,10 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
 
 
 def run_mode(mode: str, n: int, tasks: int, args, tmp: Path) -> list[dict]:
-    out = []
     with Stack(tmp / f"{mode}-{n}", n=n, seed=n, time_scale=args.time_scale,
                planner_timeout=args.budget, planning_mode=mode, noise=0.001) as s:
-        for k in range(tasks):
-            _, s.goals = generate(n, 100 + k, TABLE)
-            task = s.task()
-            s.submit(task)
-            final = s.wait_done(task["task_id"], timeout=args.task_timeout)
-            out.append({"mode": mode, "objects": n, "task": k,
-                        **task_figures(s, task["task_id"], final)})
-            print(json.dumps(out[-1]), flush=True)
-    return out
+        return seeded_tasks(s, tasks, args.task_timeout, {"mode": mode, "objects": n},
+                            task_figures)
 
 
 def summary(rows: list[dict]) -> str:

@@ -27,12 +27,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import TABLE, Stack, events, generate  # noqa: E402
+from harness import Stack, events, seeded_tasks  # noqa: E402
 
 MODELS = ("closest_edge", "reach")
 
 
-def task_figures(stack: Stack, task_id: str, final: dict, n: int) -> dict:
+def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
+    n = stack.n
     ev = [e for e in events(stack.entries()) if e.get("task_id") == task_id]
     drives = sum(1 for e in ev if e["step"] == "navigate" and e["phase"]["phase"] == "started")
     picks = sum(1 for e in ev if e["step"] == "pick" and e["phase"]["phase"] == "succeeded")
@@ -58,18 +59,10 @@ def task_figures(stack: Stack, task_id: str, final: dict, n: int) -> dict:
 
 
 def run_model(model: str, n: int, tasks: int, args, tmp: Path) -> list[dict]:
-    out = []
     with Stack(tmp / f"{model}-{n}", n=n, seed=n, time_scale=args.time_scale,
                planner_timeout=args.budget, stands=model, noise=0.001) as s:
-        for k in range(tasks):
-            _, s.goals = generate(n, 100 + k, TABLE)
-            task = s.task()
-            s.submit(task)
-            final = s.wait_done(task["task_id"], timeout=args.task_timeout)
-            out.append({"model": model, "objects": n, "task": k,
-                        **task_figures(s, task["task_id"], final, n)})
-            print(json.dumps(out[-1]), flush=True)
-    return out
+        return seeded_tasks(s, tasks, args.task_timeout, {"model": model, "objects": n},
+                            task_figures)
 
 
 def summary(rows: list[dict]) -> str:

@@ -489,3 +489,20 @@ def log_story(entries: list[dict]) -> dict:
 
 def events(entries: list[dict]) -> list[dict]:
     return [e["msg"] for e in entries if e["key"].endswith("executor/events")]
+
+
+def seeded_tasks(stack: Stack, tasks: int, timeout: float, label: dict,
+                 figures) -> list[dict]:
+    """The benchmarks' task loop: on ``stack``, ``tasks`` tasks back to back, task k's goals
+    from seed 100 + k on the harness table; per task ``label``, the task index and
+    ``figures(stack, task_id, final)``, printed as a JSON line as it ends."""
+    out = []
+    for k in range(tasks):
+        _, stack.goals = generate(stack.n, 100 + k, TABLE)
+        task = stack.task()
+        stack.submit(task)
+        final = stack.wait_done(task["task_id"], timeout=timeout)
+        out.append({**label, "task": k, **figures(stack, task["task_id"], final)})
+        print(json.dumps(out[-1]), flush=True)
+    return out
+

@@ -532,6 +532,13 @@ fn stands(results: &[RunResult]) -> Option<String> {
         (lo, hi)
     };
     for ((alg, robot, n, b), (walk, cost, tr, te, runs, cheaper)) in rows {
+        if cost.is_empty() {
+            t.push_str(&format!(
+                "| {alg} | {robot} | {n} | {} | 0 / {runs} | - | - | - | - |\n",
+                f64::from_bits(b)
+            ));
+            continue;
+        }
         let (wlo, whi) = span(&walk);
         let (_, chi) = span(&cost);
         t.push_str(&format!(
