@@ -103,8 +103,9 @@ class IdentityTracker:
         """A look's detections gathered over its images (``seen``, name -> where), less
         the names a later image of the look renamed: an unknown object named by
         elimination in a later image was seen under its old name in an earlier one, and
-        kept under both it would be two objects at one place."""
-        return {n: p for n, p in seen.items() if n in self.tracks or n == self.held}
+        kept under both it would be two objects at one place. (The held object keeps its
+        track.)"""
+        return {n: p for n, p in seen.items() if n in self.tracks}
 
 
 def _unknown(name: str) -> bool:

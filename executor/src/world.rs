@@ -323,19 +323,21 @@ impl World {
             goal,
         };
         let mut closest_edge_because = None;
-        if instance.robot.reach.is_some()
-            && let Err(e) = planner::Problem::new(instance.clone())
-            && let planner::ProblemError::Unreachable { index, .. } = &e
+        let mut checked = planner::Problem::new(instance.clone());
+        if let Err(e @ planner::ProblemError::Unreachable { index, .. }) = &checked
+            && instance.robot.reach.is_some()
         {
-            // The arm reaches further than the disk from the closest edge point (straight
-            // in is not its limit everywhere): the paper's model, and the IK at each stand.
+            // The paper's model then stands the base at the point's closest edge point,
+            // where the IK decides: the disk is what the arm reaches in every direction,
+            // so a point beyond it may still be reached from some stand.
             let named = names
                 .get(*index)
                 .map_or(String::new(), |n| format!(" (`{n}`)"));
             closest_edge_because = Some(format!("{e}{named}"));
             instance.robot.reach = None;
+            checked = planner::Problem::new(instance.clone());
         }
-        planner::Problem::new(instance.clone()).map_err(|e| {
+        checked.map_err(|e| {
             let index: Vec<String> = names
                 .iter()
                 .enumerate()

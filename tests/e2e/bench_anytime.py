@@ -15,8 +15,6 @@ be read afterwards; ``--modes wait`` runs one mode only (the same tasks, to repr
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
 import statistics
 import sys
 from pathlib import Path
@@ -24,7 +22,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import Stack, events, seeded_tasks  # noqa: E402
+from harness import Stack, compare, events, seeded_tasks  # noqa: E402
 
 
 def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
@@ -94,15 +92,8 @@ def main() -> int:
     ap.add_argument("--modes", nargs="+", default=["wait", "anytime"],
                     choices=["wait", "anytime"])
     args = ap.parse_args()
-    rows: list[dict] = []
-    if args.logs.exists():
-        shutil.rmtree(args.logs)
-    args.logs.mkdir(parents=True)
-    for n in args.objects:
-        for mode in args.modes:
-            rows += run_mode(mode, n, args.tasks, args, args.logs.resolve())
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    rows = compare(args.modes, args.objects, args.logs, args.out,
+                   lambda v, n, logs: run_mode(v, n, args.tasks, args, logs))
     print(summary(rows))
     return 0
 

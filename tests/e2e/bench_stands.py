@@ -18,8 +18,6 @@ small scale understates what the robot would save at its own speed. Logs under `
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
 import statistics
 import sys
 from pathlib import Path
@@ -27,7 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from harness import Stack, events, seeded_tasks  # noqa: E402
+from harness import Stack, compare, events, seeded_tasks  # noqa: E402
 
 MODELS = ("closest_edge", "reach")
 
@@ -104,15 +102,8 @@ def main() -> int:
                     help="where each stack's logs are kept (emptied first)")
     ap.add_argument("--models", nargs="+", default=list(MODELS), choices=MODELS)
     args = ap.parse_args()
-    rows: list[dict] = []
-    if args.logs.exists():
-        shutil.rmtree(args.logs)
-    args.logs.mkdir(parents=True)
-    for n in args.objects:
-        for model in args.models:
-            rows += run_model(model, n, args.tasks, args, args.logs.resolve())
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    rows = compare(args.models, args.objects, args.logs, args.out,
+                   lambda v, n, logs: run_model(v, n, args.tasks, args, logs))
     print(summary(rows))
     return 0
 

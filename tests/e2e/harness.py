@@ -20,6 +20,7 @@ import json
 import math
 import os
 import random
+import shutil
 import socket
 import subprocess
 import sys
@@ -505,4 +506,20 @@ def seeded_tasks(stack: Stack, tasks: int, timeout: float, label: dict,
         out.append({**label, "task": k, **figures(stack, task["task_id"], final)})
         print(json.dumps(out[-1]), flush=True)
     return out
+
+
+def compare(variants, objects, logs: Path, out: Path, run) -> list[dict]:
+    """The benchmarks' comparison loop: ``logs`` emptied, then ``run(variant, n, logs)``
+    for each object count and each variant in turn (its rows), all rows written to ``out``
+    as JSON lines and returned."""
+    if logs.exists():
+        shutil.rmtree(logs)
+    logs.mkdir(parents=True)
+    rows: list[dict] = []
+    for n in objects:
+        for v in variants:
+            rows += run(v, n, logs.resolve())
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return rows
 

@@ -159,16 +159,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let started = std::time::Instant::now();
             self.execute_action(&name, (pick, pick_from), (place, place_from))?;
             self.run.last_action_s = Some(started.elapsed().as_secs_f64());
-            *self.run.executed_cost.get_or_insert(0.0) += match (base.reach(), &mut stand_arc) {
-                (Some(_), arc) => {
-                    let table = base.table();
-                    let (c, to) = planner::stands::step_cost(&table, mc, *arc, &a)
-                        .map_err(|e| Interrupt::Fail(format!("the plan's stands: {e}")))?;
-                    *arc = to;
-                    c
-                }
-                (None, _) => cost_model.action_cost(robot_at, a.pick, a.place),
+            let cost = if base.reach().is_some() {
+                let (c, to) = planner::stands::step_cost(&base.table(), mc, stand_arc, &a)
+                    .map_err(|e| Interrupt::Fail(format!("the plan's stands: {e}")))?;
+                stand_arc = to;
+                c
+            } else {
+                cost_model.action_cost(robot_at, a.pick, a.place)
             };
+            *self.run.executed_cost.get_or_insert(0.0) += cost;
             robot_at = a.place;
             arrangement = after;
             belief[obs_index[a.object]] = place;
