@@ -46,6 +46,9 @@ pub struct Ablation {
     pub no_goal_attempting: bool,
     pub no_refinement: bool,
     pub no_robot_in_state: bool,
+    /// For a robot with a reach: search closest-edge and choose the stands afterwards
+    /// (the paper's STRAP under the reach model), not with the stand in the state.
+    pub no_stand_in_state: bool,
     /// Buffer samples per blocked object and expansion (`None`: the number of objects).
     pub buffer_samples: Option<usize>,
 }
@@ -62,7 +65,7 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
         "trlb" | "itrlb" | "mcts" | "orla" | "orla-ga" if !opts.ablation.is_default() => {
             Err(SolveError::InvalidOption(format!(
                 "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
-             --no-robot-in-state, --buffer-samples) do not apply to {name}"
+             --no-robot-in-state, --no-stand-in-state, --buffer-samples) do not apply to {name}"
             )))
         }
         "orla" => Ok(Box::new(Orla {
@@ -100,6 +103,7 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     goal_attempting: !a.no_goal_attempting,
                     refinement: !a.no_refinement,
                     robot_in_state: !a.no_robot_in_state,
+                    stand_in_state: !a.no_stand_in_state,
                     buffer_samples: a.buffer_samples.unwrap_or(0),
                     ..StrapConfig::default()
                 },
@@ -188,8 +192,12 @@ pub fn with_stands(
         return Ok(plan);
     };
     let (actions, cost) = assigned?;
+    // What the same order costs closest-edge (a planner may have searched either model).
+    let closest_edge = problem
+        .cost_model()
+        .plan_cost(problem.robot().start, &plan.actions);
     plan.stats
-        .insert("closest_edge_cost".into(), serde_json::json!(plan.cost));
+        .insert("closest_edge_cost".into(), serde_json::json!(closest_edge));
     plan.actions = actions;
     plan.cost = cost;
     Ok(plan)

@@ -8,6 +8,7 @@ use crate::cost::CostModel;
 use crate::deps::CyclePacking;
 use crate::geometry::Point;
 use crate::scene::{Scene, Table};
+use crate::stands::ReachModel;
 use thiserror::Error;
 
 pub use rearrange_types::instance::{Instance, Robot, RobotModel};
@@ -290,12 +291,56 @@ impl Problem {
     /// For the mobile robot it also adds [`CostModel::balance_excess`], the perimeter balance
     /// bound's excess over the approach (the walking back that carries in one direction
     /// force); it is not consistent either.
+    ///
+    /// With a reach ([`Problem::reach_model`]) the closest-edge terms do not hold (a base
+    /// that works from where it stands walks less): the bound is then
+    /// [`ReachModel::bound`] from the stand at `robot`'s closest edge point.
     pub fn lower_bound_from(&self, robot: Point, current: &[Point]) -> f64 {
         let cycles = CyclePacking::of(&self.scene, current, &self.goal).count;
-        self.lower_bound_with(robot, current, cycles)
+        match self.reach_model() {
+            Some(m) => self.reach_bound_with(
+                &m,
+                self.scene.table.closest_edge(robot).arc,
+                current,
+                cycles,
+            ),
+            None => self.lower_bound_with(robot, current, cycles),
+        }
     }
 
-    /// [`Problem::lower_bound_from`] with the packing's cycle count already known.
+    /// The reach model of a robot with a reach; `None` without one (closest-edge).
+    pub fn reach_model(&self) -> Option<ReachModel> {
+        self.robot.reach.map(|reach| ReachModel {
+            table: self.scene.table,
+            reach,
+            manipulation_cost: self.manipulation_cost,
+        })
+    }
+
+    /// [`ReachModel::bound`] for a base standing at perimeter arc `from` with `current`
+    /// left, the packing's cycle count known.
+    pub fn reach_bound_with(
+        &self,
+        m: &ReachModel,
+        from: f64,
+        current: &[Point],
+        cycles: usize,
+    ) -> f64 {
+        let away: Vec<(Point, Point)> = current
+            .iter()
+            .zip(&self.goal)
+            .filter(|(p, g)| !p.same_place(**g))
+            .map(|(p, g)| (*p, *g))
+            .collect();
+        let sets: Vec<_> = away
+            .iter()
+            .flat_map(|(p, g)| [m.sets(*p), m.sets(*g)])
+            .collect();
+        m.bound(from, away.len(), cycles, sets.iter().map(Vec::as_slice))
+    }
+
+    /// The closest-edge [`Problem::lower_bound_from`] with the packing's cycle count already
+    /// known (for a robot with a reach, [`Problem::reach_bound_with`] is the bound).
     pub fn lower_bound_with(&self, robot: Point, current: &[Point], cycles: usize) -> f64 {
         self.cycle_bound_with(robot, current, cycles)
             + self.cost_model().balance_excess(robot, current, &self.goal)

@@ -66,21 +66,26 @@ pub fn cheapest(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec
     cand.sort_by(f64::total_cmp);
     cand.dedup();
     let k = cand.len();
-    let inside = |set: &[Stretch], a: f64| {
-        set.iter()
-            .any(|s| s.contains(a) || (a == 0.0 && s.contains(per)))
-    };
     // best[c]: the cheapest walk ending at candidate c after the steps so far; from[j][c]:
     // the candidate the step-j stand at c came from.
     let at_start = cand.iter().position(|&a| a == start.rem_euclid(per))?;
     let mut best = vec![f64::INFINITY; k];
     best[at_start] = 0.0;
     let mut from: Vec<Vec<usize>> = Vec::with_capacity(sets.len());
+    let ahead: Vec<f64> = (0..k)
+        .map(|i| {
+            if i + 1 < k {
+                cand[i + 1] - cand[i]
+            } else {
+                cand[0] + per - cand[i]
+            }
+        })
+        .collect();
     for set in sets {
-        let (g, origin) = transform(&cand, per, &best);
+        let (g, origin) = transform(&ahead, &best);
         let mut next = vec![f64::INFINITY; k];
         for c in 0..k {
-            if inside(set, cand[c]) {
+            if holds(per, set, cand[c]) {
                 next[c] = g[c];
             }
         }
@@ -103,17 +108,18 @@ pub fn cheapest(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec
     Some((arcs, total))
 }
 
-/// `g[i] = min_k f[k] + walk(x_k, x_i)` on the circle of circumference `per` (`x` sorted),
-/// with the `k` that gives it: the cone of each finite `f[k]` carried round the circle each
-/// way, twice, so every candidate hears every other along both arcs.
-fn transform(x: &[f64], per: f64, f: &[f64]) -> (Vec<f64>, Vec<usize>) {
-    let k = x.len();
+/// `g[i] = min_k f[k] + walk(x_k, x_i)` on a circle of candidates `x` (sorted), given by
+/// `ahead[i]`, the arc from candidate `i` to the next one counter-clockwise (round the
+/// corner (0, 0) after the last), with the `k` that gives it: the cone of each finite
+/// `f[k]` carried round the circle each way, twice, so every candidate hears every other
+/// along both arcs. The sweeps only step between neighbours.
+fn transform(ahead: &[f64], f: &[f64]) -> (Vec<f64>, Vec<usize>) {
+    let k = ahead.len();
     let mut g = f.to_vec();
     let mut origin: Vec<usize> = (0..k).collect();
-    let gap = |a: usize, b: usize| (x[b] - x[a]).rem_euclid(per);
     for t in 1..2 * k {
         let (prev, i) = ((t - 1) % k, t % k);
-        let v = g[prev] + gap(prev, i);
+        let v = g[prev] + ahead[prev];
         if v < g[i] {
             g[i] = v;
             origin[i] = origin[prev];
@@ -121,13 +127,41 @@ fn transform(x: &[f64], per: f64, f: &[f64]) -> (Vec<f64>, Vec<usize>) {
     }
     for t in 1..2 * k {
         let (prev, i) = ((2 * k - t) % k, (2 * k - t - 1) % k);
-        let v = g[prev] + gap(i, prev);
+        let v = g[prev] + ahead[i];
         if v < g[i] {
             g[i] = v;
             origin[i] = origin[prev];
         }
     }
     (g, origin)
+}
+
+/// Whether a base standing at arc `a` is in `set` (arcs taken modulo the perimeter: a
+/// stretch may end at the perimeter itself, which is the corner at arc 0).
+fn holds(per: f64, set: &[Stretch], a: f64) -> bool {
+    // Searches call this per child and candidate: `rem_euclid` (a libm `fmod`) only when
+    // `a` is not already in range.
+    let a = if (0.0..per).contains(&a) {
+        a
+    } else {
+        a.rem_euclid(per)
+    };
+    set.iter()
+        .any(|st| st.contains(a) || st.contains(a + per) || (a == 0.0 && st.contains(per)))
+}
+
+/// The stand of `set` nearest by walk to arc `from`, and that walk: `from` itself, at no
+/// walk, when it is in the set. `None` for an empty set.
+pub fn nearest(table: &Table, from: f64, set: &[Stretch]) -> Option<(f64, f64)> {
+    let per = table.perimeter();
+    if holds(per, set, from) {
+        return Some((from.rem_euclid(per), 0.0));
+    }
+    // Outside every stretch, the nearest point of a stretch is one of its ends.
+    set.iter()
+        .flat_map(|s| [s.lo, s.hi])
+        .map(|a| (a.rem_euclid(per), walk(table, from, a)))
+        .min_by(|x, y| x.1.total_cmp(&y.1).then(x.0.total_cmp(&y.0)))
 }
 
 /// A lower bound on the walk of any plan that works at a point of every one of `sets` (in
@@ -139,20 +173,37 @@ fn transform(x: &[f64], per: f64, f: &[f64]) -> (Vec<f64>, Vec<usize>) {
 /// given `b` the least `a` is fixed by the sets that `b` does not reach, so the candidates
 /// are `b = 0` and each set's nearest counter-clockwise offset: `O(k log k)` for `k` sets.
 pub fn walk_bound(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> f64 {
+    walk_bound_of(table, start, sets.iter().map(Vec::as_slice))
+}
+
+/// [`walk_bound`] over borrowed sets (a search builds a child's sets from its parent's
+/// without copying them).
+pub fn walk_bound_of<'a>(
+    table: &Table,
+    start: f64,
+    sets: impl IntoIterator<Item = &'a [Stretch]>,
+) -> f64 {
     let per = table.perimeter();
     let s = start.rem_euclid(per);
-    let off = |x: f64| (x - s).rem_euclid(per);
+    // Arcs of stretches lie in [0, per], so one wrap is enough (no `fmod` per set).
+    let off = |x: f64| {
+        let d = x - s;
+        if d < 0.0 {
+            d + per
+        } else if d >= per {
+            d - per
+        } else {
+            d
+        }
+    };
     // Per set: the smallest counter-clockwise offset of its points, and how far clockwise
     // its nearest point is (0 for a set holding the start).
-    let mut need: Vec<(f64, f64)> = Vec::with_capacity(sets.len());
+    let mut need: Vec<(f64, f64)> = Vec::new();
     for set in sets {
         if set.is_empty() {
             continue;
         }
-        let holds = set
-            .iter()
-            .any(|st| st.contains(s) || st.contains(s + per) || (s == 0.0 && st.contains(per)));
-        if holds {
+        if holds(per, set, s) {
             need.push((0.0, 0.0));
             continue;
         }
@@ -178,6 +229,62 @@ pub fn walk_bound(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> f64 {
         best = best.min(cost(suffix[i + 1], b));
     }
     best
+}
+
+/// The reach model as a search uses it: one step's stands and cost, and the bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReachModel {
+    pub table: Table,
+    pub reach: f64,
+    pub manipulation_cost: f64,
+}
+
+/// One action's stands chosen from where the base stands ([`ReachModel::step`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    pub pick_arc: f64,
+    pub place_arc: f64,
+    /// `MC` plus the walk.
+    pub cost: f64,
+}
+
+impl ReachModel {
+    /// The stands reaching `p`.
+    pub fn sets(&self, p: Point) -> Vec<Stretch> {
+        self.table.reaching(p, self.reach)
+    }
+
+    /// One pick-and-place from a base standing at arc `from`, its pick reached from the
+    /// stands `pick` and its place from `place` ([`ReachModel::sets`]): the pick from where
+    /// the base stands when that reaches, else from the nearest stand that does; the place
+    /// likewise from the pick's stand. Greedy, so along a whole order it may walk more than
+    /// [`cheapest`] (which a finished plan's stands come from); `None` for an empty set.
+    pub fn step(&self, from: f64, pick: &[Stretch], place: &[Stretch]) -> Option<Step> {
+        let (pick_arc, w1) = nearest(&self.table, from, pick)?;
+        let (place_arc, w2) = nearest(&self.table, pick_arc, place)?;
+        Some(Step {
+            pick_arc,
+            place_arc,
+            cost: self.manipulation_cost + w1 + w2,
+        })
+    }
+
+    /// A lower bound on every plan's cost from a base at arc `from` with `current` to go to
+    /// `goal`: `MC` for each object not at goal and for each of `cycles` disjoint
+    /// dependency cycles (each forces one move more, as in [`crate::Problem::lower_bound`]),
+    /// plus [`walk_bound_of`] over the stands that reach each such object and its goal (every
+    /// completion picks at the one and places at the other), `sets` holding both for each.
+    /// Admissible; not consistent (the cycle term, and a walk bound that may fall by more
+    /// than a step walks), so a search pathmaxes it.
+    pub fn bound<'a>(
+        &self,
+        from: f64,
+        away: usize,
+        cycles: usize,
+        sets: impl IntoIterator<Item = &'a [Stretch]>,
+    ) -> f64 {
+        self.manipulation_cost * (away + cycles) as f64 + walk_bound_of(&self.table, from, sets)
+    }
 }
 
 /// `actions` with the cheapest stands for their order (`pick_from`, `place_from`), and the

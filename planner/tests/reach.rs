@@ -227,3 +227,128 @@ fn buffers_stay_within_reach_when_the_middle_is_out_of_it() {
         "only {planned} reachable instances in {seed} seeds"
     );
 }
+
+fn strap_with(stand_in_state: bool, seed: u64) -> planner::strap::Strap {
+    planner::strap::Strap {
+        config: planner::strap::StrapConfig {
+            stand_in_state,
+            ..Default::default()
+        },
+        seed,
+    }
+}
+
+/// STRAP searches the reach model itself: the base's stand is in its state, each child's
+/// stands come from where the base stands, its bound is the reach model's. Its plans
+/// validate, already carry the cheapest stands for their order, never cost less than the
+/// reach model's bound, and the same seed gives the same plan.
+#[test]
+fn strap_searches_the_reach_model_with_the_stand_in_its_state() {
+    use planner::Planner;
+    for seed in 0..4 {
+        let problem = Problem::new(demo_instance(8, 30 + seed, Some(417.0))).unwrap();
+        let budget = Budget::unlimited().with_iterations(400);
+        let solve = || match strap_with(true, seed).solve(&problem, &budget) {
+            planner::Outcome::Solved(p) => p,
+            other => panic!("seed {seed}: {other:?}"),
+        };
+        let plan = solve();
+        assert_eq!(plan.stats["stand_in_state"], serde_json::json!(true));
+        let cost = validate(&problem, &plan).unwrap_or_else(|v| panic!("seed {seed}: {v}"));
+        assert!((cost - plan.cost).abs() < 1e-6, "seed {seed}");
+        let (restood, best) = planner::stands::assign(
+            &problem.table(),
+            417.0,
+            problem.manipulation_cost(),
+            problem.robot().start,
+            &plan.actions,
+        )
+        .unwrap();
+        assert!(
+            (best - plan.cost).abs() < 1e-6,
+            "seed {seed}: {best} != {}",
+            plan.cost
+        );
+        assert_eq!(
+            restood, plan.actions,
+            "seed {seed}: not the order's cheapest stands"
+        );
+        assert!(
+            plan.cost >= problem.lower_bound() - 1e-6,
+            "seed {seed}: {} below the bound {}",
+            plan.cost,
+            problem.lower_bound()
+        );
+        assert_eq!(
+            solve().actions,
+            plan.actions,
+            "seed {seed}: same seed, other plan"
+        );
+        // The paper's search (closest-edge, stands afterwards) says so too.
+        let edge = strap_with(false, seed).solve(&problem, &budget);
+        let planner::Outcome::Solved(edge) = edge else {
+            panic!("seed {seed}: {edge:?}")
+        };
+        assert_eq!(edge.stats["stand_in_state"], serde_json::json!(false));
+    }
+}
+
+/// The reach model's bound (`Problem::lower_bound` with a reach) is below every valid plan
+/// any planner finds, and is exact for one object whose pick the base reaches from where it
+/// starts (the walk is then the nearest stand that reaches the goal).
+#[test]
+fn the_reach_bound_is_below_every_plan_and_exact_when_the_base_reaches_the_pick() {
+    let mut checked = 0;
+    for seed in 0..6 {
+        let inst = demo_instance(6, 50 + seed, Some(417.0));
+        let problem = Problem::new(inst.clone()).unwrap();
+        let lb = problem.lower_bound();
+        assert!(lb >= problem.manipulation_cost() * 1.0, "seed {seed}: {lb}");
+        for algorithm in ["trlb", "strap", "mcts", "itrlb"] {
+            let budget = Budget::unlimited().with_iterations(300);
+            let Ok(plan) = solve_instance(
+                inst.clone(),
+                algorithm,
+                &AlgorithmOptions::seeded(seed),
+                &budget,
+                &mut |_| {},
+            ) else {
+                continue;
+            };
+            let cost = validate(&problem, &plan).unwrap_or_else(|v| panic!("{algorithm}: {v}"));
+            assert!(
+                cost >= lb - 1e-6,
+                "{algorithm} seed {seed}: {cost} < bound {lb}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 20, "only {checked} plans");
+    // One object, the base at the bottom edge's middle within reach of it.
+    let t = Table {
+        width: 1200.0,
+        height: 800.0,
+    };
+    let one = Instance {
+        table: t,
+        radius: 40.0,
+        manipulation_cost: 100.0,
+        robot: planner::problem::Robot {
+            model: RobotModel::Mobile,
+            start: Point::new(600.0, 0.0),
+            reach: Some(417.0),
+        },
+        start: vec![Point::new(650.0, 200.0)],
+        goal: vec![Point::new(1100.0, 700.0)],
+    };
+    let problem = Problem::new(one).unwrap();
+    let sets = [t.reaching(Point::new(1100.0, 700.0), 417.0)];
+    let (_, walk) = planner::stands::cheapest(&t, 600.0, &sets).unwrap();
+    assert!(walk > 0.0);
+    assert!(
+        (problem.lower_bound() - (100.0 + walk)).abs() < 1e-6,
+        "{} != {}",
+        problem.lower_bound(),
+        100.0 + walk
+    );
+}

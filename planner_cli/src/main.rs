@@ -47,6 +47,10 @@ enum Cmd {
         /// STRAP: leave the robot pose out of the state (ORLA*-like states).
         #[arg(long)]
         no_robot_in_state: bool,
+        /// STRAP, a robot with a reach: search closest-edge and choose the stands for the
+        /// plan's order afterwards, instead of searching with the base's stand in the state.
+        #[arg(long)]
+        no_stand_in_state: bool,
         /// STRAP: buffer samples per blocked object and expansion (default: number of objects).
         #[arg(long)]
         buffer_samples: Option<usize>,
@@ -208,6 +212,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             no_goal_attempting,
             no_refinement,
             no_robot_in_state,
+            no_stand_in_state,
             buffer_samples,
             output,
         } => {
@@ -225,6 +230,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         no_goal_attempting,
                         no_refinement,
                         no_robot_in_state,
+                        no_stand_in_state,
                         buffer_samples,
                     },
                 },

@@ -298,7 +298,8 @@ fn every_committed_config_loads() {
 fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instances() {
     let cfg = BenchConfig::from_json(
         r#"{"name": "tiny-stands",
-            "algorithms": [{"name": "trlb"}, {"name": "strap"}],
+            "algorithms": [{"name": "trlb"}, {"name": "strap"},
+                           {"name": "strap", "no_stand_in_state": true}],
             "robots": ["mobile"],
             "instances": {"kind": "generated", "table": [1200.0, 800.0], "radius": 40.0,
                           "ns": [8], "seeds": [0, 1]},
@@ -308,12 +309,12 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
     )
     .unwrap();
     let runs = cfg.runs();
-    assert_eq!(runs.len(), 8);
-    assert_eq!(runs.iter().filter(|r| r.reach == Some(417.0)).count(), 4);
+    assert_eq!(runs.len(), 12);
+    assert_eq!(runs.iter().filter(|r| r.reach == Some(417.0)).count(), 6);
     assert!(runs.iter().any(|r| r.id.contains("/mobile-reach417/")));
     let tmp = tmp_dir("stands");
     let results = tmp.join("results.jsonl");
-    assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 8);
+    assert_eq!(bench::run(&cfg, &results, 2).unwrap(), 12);
     let rs = bench::read_results(&results).unwrap();
     let mut walks = Vec::new();
     for r in rs.iter().filter(|r| r.reach.is_some()) {
@@ -331,8 +332,13 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
         // plan length for TRLB (the same order, its stands chosen after).
         assert!(r.lower_bound <= r.cost.unwrap() + 1e-6, "{}", r.id);
         let (rw, ew) = (r.walk.unwrap(), e.walk.unwrap());
-        assert!(rw <= ew + 1e-6, "{}: walk {rw} > closest-edge {ew}", r.id);
         walks.push(rw / ew);
+        // A planner that searches closest-edge and gets its stands afterwards walks no more
+        // than the closest-edge plan of its order (STRAP with the stand in its state
+        // searches another model, so its plan is another one).
+        if r.algorithm != "strap" {
+            assert!(rw <= ew + 1e-6, "{}: walk {rw} > closest-edge {ew}", r.id);
+        }
         if r.algorithm == "trlb" {
             assert_eq!(r.actions, e.actions, "{}", r.id);
             assert!(r.cost.unwrap() <= e.cost.unwrap() + 1e-6, "{}", r.id);
@@ -356,10 +362,20 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
         .lines()
         .filter(|l| l.starts_with("| trlb") || l.starts_with("| strap"))
         .collect();
-    assert_eq!(rows.len(), 2, "{table}");
-    assert!(
+    // Three reach-against-closest-edge rows, and STRAP's stand in its state against its
+    // stands afterwards on both instances.
+    assert_eq!(rows.len(), 4, "{table}");
+    assert_eq!(
         rows.iter()
-            .all(|l| l.contains("mobile-reach417") && l.contains("| 2 / 2 |")),
+            .filter(|l| l.contains("mobile-reach417") && l.contains("| 2 / 2 |"))
+            .count(),
+        3,
+        "{table}"
+    );
+    let twin = rows.last().unwrap();
+    assert!(
+        table.contains("The stand in the search's state")
+            && twin.starts_with("| strap | mobile-reach417 | 8 | 0.3 | 2 |"),
         "{table}"
     );
 }

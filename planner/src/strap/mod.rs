@@ -35,6 +35,25 @@
 //! * **Anytime contract**: the best plan lives in an [`Incumbent`]; its bound is the
 //!   pruning bound.
 //!
+//! * **With a reach** (#32's model, [`crate::stands`]; `stand_in_state`, the default): the
+//!   robot pose of a state is the base's stand on the perimeter. A child's stands come from
+//!   where the base stands ([`ReachModel::step`]: the pick from there when it reaches, else
+//!   from the nearest stand that does; the place likewise from the pick's), so its `g` is
+//!   the reach model's cost of the path with those stands. Its `h` is the reach model's
+//!   bound ([`ReachModel::bound`]: `MC` per object not at goal and per packed cycle, plus the
+//!   covering walk over the stands that reach every remaining pick and place), admissible
+//!   and pathmaxed as above; it prunes. That bound is weak (a walk that covers an arc, not
+//!   one that carries), and ordered by it alone A* stayed among cheap moves near the root
+//!   and its plans were no better than the closest-edge search's with stands chosen
+//!   afterwards; so the open list's *order* takes a child's remaining cost as at least
+//!   `reach_order_weight` (0.7) times the closest-edge transit bound from its place, while
+//!   pruning keeps the admissible `f` (BENCHMARKS.md, "STRAP with the stand in its state").
+//!   Goal attempts cost TRLB's completion by the cheapest stands for its order from where
+//!   the base stands ([`stands::cheapest`], after the covering bound says it can beat the
+//!   incumbent), and every offered plan gets the cheapest stands for its whole order, which
+//!   is never dearer than the path's greedy ones. Alg. 1 still relocates buffers by the
+//!   closest-edge terms; a relocation is kept only when the plan's reach-model cost falls.
+//!
 //! Children's `h` comes from [`ChildHeuristic`] (O(1) per buffer child, O(n) per goal
 //! child, checked against the full transit bound in debug builds) and the parent's cycle
 //! packing (O(n^2) once per expansion, O(1) per child).
@@ -52,7 +71,9 @@ use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::search::{Entry, OpenList, ancestors, path_to, refine};
+use crate::stands::{self, ReachModel};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
+use rearrange_types::table::Stretch;
 use std::collections::HashMap;
 use std::time::Duration;
 
@@ -83,6 +104,16 @@ pub struct StrapConfig {
     pub trlb: TrlbConfig,
     /// Pruning rules of section IV-B; both on in STRAP, switchable for tests.
     pub rules: Rules,
+    /// For a robot with a reach (#32's model, [`crate::stands`]): search in that model, the
+    /// base's stand in the state (module docs). Off: search closest-edge, as the paper's
+    /// STRAP does, and leave the stands to the caller ([`crate::algorithms::solve_with_stands`]).
+    pub stand_in_state: bool,
+    /// With the stand in the state: the open list's order takes each child's remaining cost
+    /// as at least this share of the closest-edge bound (Eq. A.2 from its place). The reach
+    /// model's own bound (the covering walk) is admissible but weak, and ordered by it alone
+    /// A* stays among cheap moves near the root; pruning always uses the admissible bound.
+    /// `0` orders by the reach bound alone (BENCHMARKS.md, "STRAP with the stand").
+    pub reach_order_weight: f64,
 }
 
 /// The two pruning rules of section IV-B.
@@ -110,6 +141,8 @@ impl Default for StrapConfig {
                 no_repeat: true,
                 buffer_to_buffer: true,
             },
+            stand_in_state: true,
+            reach_order_weight: 0.7,
         }
     }
 }
@@ -231,6 +264,9 @@ struct Open {
     parent: usize,
     action: Action,
     arr_hash: u128,
+    /// The admissible `f` (pathmaxed), which prunes; the heap's key may differ (the reach
+    /// model's order, [`Search::expand`]).
+    lb: f64,
 }
 
 /// The state about to be expanded (the start state, or one popped from the open list).
@@ -291,6 +327,11 @@ struct Search<'p, 'i> {
     open: OpenList<Open>,
     incumbent: Incumbent<'i>,
     c: Counters,
+    /// The reach model when the search runs in it (`stand_in_state` and a robot with a
+    /// reach); the robot pose of a state is then the base's stand.
+    reach: Option<ReachModel>,
+    /// With `reach`: the stands that reach each object's goal.
+    goal_sets: Vec<Vec<Stretch>>,
 }
 
 impl<'p, 'i> Search<'p, 'i> {
@@ -305,6 +346,10 @@ impl<'p, 'i> Search<'p, 'i> {
         } else {
             cfg.buffer_samples
         };
+        let reach = problem.reach_model().filter(|_| cfg.stand_in_state);
+        let goal_sets = reach.map_or_else(Vec::new, |m| {
+            problem.goal().iter().map(|g| m.sets(*g)).collect()
+        });
         Self {
             cfg,
             problem,
@@ -321,6 +366,43 @@ impl<'p, 'i> Search<'p, 'i> {
             open: OpenList::default(),
             incumbent: Incumbent::new(on_improve),
             c: Counters::default(),
+            reach,
+            goal_sets,
+        }
+    }
+
+    /// Where the robot is after `a`: its place, or with the reach model the stand it placed
+    /// from.
+    fn robot_after(&self, a: &Action) -> Point {
+        match (self.reach, a.place_from) {
+            (Some(_), Some(s)) => Point::new(s.x, s.y),
+            _ => a.place,
+        }
+    }
+
+    /// The perimeter arc of a stand (a point on the perimeter).
+    fn arc(&self, stand: Point) -> f64 {
+        self.scene.table.closest_edge(stand).arc
+    }
+
+    /// A complete plan as the problem's robot carries it out, and its cost: with the reach
+    /// model, the cheapest stands for its order (never dearer than the stands the search
+    /// chose); else unchanged, Eq. A.1. `None` if a point is out of every stand's reach
+    /// (not for plans of this search: its points are all reachable).
+    fn costed(&self, actions: Vec<Action>) -> Option<(Vec<Action>, f64)> {
+        match self.reach {
+            None => {
+                let c = self.cm.plan_cost(self.problem.robot().start, &actions);
+                Some((actions, c))
+            }
+            Some(m) => stands::assign(
+                &m.table,
+                m.reach,
+                m.manipulation_cost,
+                self.problem.robot().start,
+                &actions,
+            )
+            .ok(),
         }
     }
 
@@ -349,10 +431,20 @@ impl<'p, 'i> Search<'p, 'i> {
             .iter()
             .enumerate()
             .fold(0u128, |h, (i, p)| h ^ zob(i, *p));
-        let robot = self.problem.robot().start;
         let cycles = CyclePacking::of(&self.scene, &start, self.problem.goal()).count;
-        // The bound the children get (no balance term), so pathmax starts level.
-        let f = self.problem.cycle_bound_with(robot, &start, cycles);
+        let (robot, f) = match self.reach {
+            // The base starts at its start's closest edge point, as the stands' walk does.
+            Some(m) => {
+                let e = self.scene.table.closest_edge(self.problem.robot().start);
+                let f = self.problem.reach_bound_with(&m, e.arc, &start, cycles);
+                (e.point, f)
+            }
+            None => {
+                let robot = self.problem.robot().start;
+                // The bound the children get (no balance term), so pathmax starts level.
+                (robot, self.problem.cycle_bound_with(robot, &start, cycles))
+            }
+        };
         Pending {
             parent: None,
             arr: start,
@@ -368,8 +460,10 @@ impl<'p, 'i> Search<'p, 'i> {
     /// a cheaper copy) and entries the incumbent's bound prunes are skipped. `None` when
     /// the open list is empty.
     fn pop(&mut self) -> Option<Pending> {
-        while let Some(Entry { f, g, item: o, .. }) = self.open.pop() {
-            let h = self.state_hash(o.arr_hash, o.action.place);
+        while let Some(Entry { g, item: o, .. }) = self.open.pop() {
+            let f = o.lb;
+            let robot = self.robot_after(&o.action);
+            let h = self.state_hash(o.arr_hash, robot);
             if self.closed_index.contains_key(&h) || self.best_g.get(&h).is_some_and(|&bg| bg < g) {
                 continue;
             }
@@ -381,7 +475,7 @@ impl<'p, 'i> Search<'p, 'i> {
             return Some(Pending {
                 parent: Some(o.parent),
                 arr,
-                robot: o.action.place,
+                robot,
                 g,
                 f,
                 action: Some(o.action),
@@ -407,12 +501,16 @@ impl<'p, 'i> Search<'p, 'i> {
 
     /// Offers a complete plan; on improvement refines it (cheaply), records it and prunes
     /// the open list with the new bound.
+    ///
+    /// `cost` is what the plan costs at most: with the reach model the plan's stands are
+    /// then chosen afresh for its whole order ([`Search::costed`]), which can only lower it.
     fn offer(&mut self, cost: f64, actions: impl FnOnce() -> Vec<Action>) {
         if !self.incumbent.improves(cost) {
             return;
         }
-        let mut actions = actions();
-        let mut cost = cost;
+        let Some((mut actions, mut cost)) = self.costed(actions()) else {
+            return;
+        };
         if self.cfg.refinement && self.cfg.improve_refine_samples > 0 {
             // Refined as found, so the bound prunes with the cost the plan will have, and an
             // anytime caller holds a plan as good as the one a deadline then would return.
@@ -422,14 +520,15 @@ impl<'p, 'i> Search<'p, 'i> {
                 self.cfg.improve_refine_samples,
                 &mut self.refine_rng,
             );
-            let rc = self.cm.plan_cost(self.problem.robot().start, &refined);
-            if rc < cost - 1e-9 {
+            if let Some((refined, rc)) = self.costed(refined)
+                && rc < cost - 1e-9
+            {
                 (actions, cost) = (refined, rc);
             }
         }
         self.incumbent.offer(cost, actions);
         let bound = self.incumbent.bound();
-        let gone = self.open.prune(|e| e.f < bound);
+        let gone = self.open.prune(|e| e.item.lb < bound);
         self.c.pruned += gone.len() as u64;
         self.forget(&gone);
     }
@@ -465,7 +564,28 @@ impl<'p, 'i> Search<'p, 'i> {
             travel,
         };
         if let Ok(rest) = trlb::search(query, &self.cfg.trlb, &mut arng, &sub, &mut st) {
-            let cost = g + cm.plan_cost(robot, &rest);
+            let rest_cost = match self.reach {
+                None => Some(cm.plan_cost(robot, &rest)),
+                // The attempt's cheapest stands from where the base stands (exact for its
+                // order); the offer then chooses the whole plan's.
+                Some(m) => {
+                    let sets: Vec<_> = rest
+                        .iter()
+                        .flat_map(|a| [m.sets(a.pick), m.sets(a.place)])
+                        .collect();
+                    let from = self.arc(robot);
+                    let mc = m.manipulation_cost * rest.len() as f64;
+                    // The programme only when the order's bound leaves room under the
+                    // incumbent (it is most of an attempt's cost).
+                    let lb = mc + stands::walk_bound(&m.table, from, &sets);
+                    if g + lb >= self.incumbent.bound() {
+                        return;
+                    }
+                    stands::cheapest(&m.table, from, &sets).map(|(_, w)| mc + w)
+                }
+            };
+            let Some(rest_cost) = rest_cost else { return };
+            let cost = g + rest_cost;
             if cost < self.incumbent.bound() {
                 let mut full = self.path(id);
                 full.extend(rest);
@@ -509,8 +629,10 @@ impl<'p, 'i> Search<'p, 'i> {
         // it and be taken costliest first (mobile n = 20-50 plans got 12-17% dearer).
         // Without an incumbent nothing is pruned, so the term is not computed (without goal
         // attempting that is the whole search: a quarter to a third of its time on Fig. 7's
-        // mobile scenes).
-        if bound.is_finite()
+        // mobile scenes). The reach model's bound is the children's own, already checked
+        // when this state was popped.
+        if self.reach.is_none()
+            && bound.is_finite()
             && g + self
                 .problem
                 .lower_bound_with(robot, &parent_arr, cycles.count)
@@ -538,28 +660,82 @@ impl<'p, 'i> Search<'p, 'i> {
         };
         let transit = cm.transit_per_object(self.scene.radius);
         let child_h = ChildHeuristic::new(cm, &parent_arr, goal, transit);
+        // With the reach model: the stands reaching each object not at goal where it is.
+        let at_goal: Vec<bool> = parent_arr
+            .iter()
+            .zip(goal)
+            .map(|(p, q)| p.same_place(*q))
+            .collect();
+        let cur_sets: Vec<Vec<Stretch>> = match self.reach {
+            Some(m) => parent_arr
+                .iter()
+                .zip(&at_goal)
+                .map(|(p, done)| if *done { Vec::new() } else { m.sets(*p) })
+                .collect(),
+            None => Vec::new(),
+        };
+        let away = at_goal.iter().filter(|d| !**d).count();
+        let from = self.arc(robot);
         for a in succ {
             self.c.generated += 1;
-            let cg = g + cm.action_cost(robot, a.pick, a.place);
-            let ch = child_h.child(a.object, a.place);
-            debug_assert!(
-                {
-                    let mut child = parent_arr.clone();
-                    child[a.object] = a.place;
-                    let full = cm.transit_bound(a.place, &child, goal, self.scene.radius);
-                    (full - ch).abs() <= 1e-6 * full.max(1.0)
-                },
-                "incremental h disagrees with the transit bound"
-            );
+            let k = a.object;
+            let (a, cg, ch, child_robot, order_h) = match self.reach {
+                None => {
+                    let cg = g + cm.action_cost(robot, a.pick, a.place);
+                    let ch = child_h.child(k, a.place);
+                    debug_assert!(
+                        {
+                            let mut child = parent_arr.clone();
+                            child[k] = a.place;
+                            let full = cm.transit_bound(a.place, &child, goal, self.scene.radius);
+                            (full - ch).abs() <= 1e-6 * full.max(1.0)
+                        },
+                        "incremental h disagrees with the transit bound"
+                    );
+                    (a, cg, ch, a.place, ch)
+                }
+                Some(m) => {
+                    let to_goal = a.place.same_place(goal[k]);
+                    let buffer_sets = (!to_goal).then(|| m.sets(a.place));
+                    let place_sets = buffer_sets.as_deref().unwrap_or(&self.goal_sets[k]);
+                    // A buffer no stand reaches is no move for this robot.
+                    let Some(step) = m.step(from, &cur_sets[k], place_sets) else {
+                        continue;
+                    };
+                    let gs = &self.goal_sets;
+                    let others = (0..parent_arr.len())
+                        .filter(|&j| j != k && !at_goal[j])
+                        .flat_map(|j| [cur_sets[j].as_slice(), gs[j].as_slice()]);
+                    let mine = buffer_sets
+                        .iter()
+                        .flat_map(|b| [b.as_slice(), gs[k].as_slice()]);
+                    // The cycle term is added below, as for the other models.
+                    let ch = m.bound(
+                        step.place_arc,
+                        away - usize::from(to_goal),
+                        0,
+                        others.chain(mine),
+                    );
+                    let table = &m.table;
+                    let a = Action {
+                        pick_from: Some(stands::stand_pose(table, step.pick_arc)),
+                        place_from: Some(stands::stand_pose(table, step.place_arc)),
+                        ..a
+                    };
+                    let oh = ch.max(self.cfg.reach_order_weight * child_h.child(k, a.place));
+                    (a, g + step.cost, ch, table.at_arc(step.place_arc), oh)
+                }
+            };
             // Pathmax: the cycle term is not consistent, and a child's completions are its
             // parent's, so the parent's `f` bounds them too.
-            let f = (cg + ch + cycles.after_moving(a.object) as f64 * charge).max(parent_f);
+            let f = (cg + ch + cycles.after_moving(k) as f64 * charge).max(parent_f);
+            let key = (cg + order_h + cycles.after_moving(k) as f64 * charge).max(parent_f);
             if f >= bound {
                 self.c.pruned += 1;
                 continue;
             }
-            let ah = arr_hash ^ zob(a.object, a.pick) ^ zob(a.object, a.place);
-            let sh = self.state_hash(ah, a.place);
+            let ah = arr_hash ^ zob(k, a.pick) ^ zob(k, a.place);
+            let sh = self.state_hash(ah, child_robot);
             if self.closed_index.contains_key(&sh)
                 || self.best_g.get(&sh).is_some_and(|&bg| bg <= cg)
             {
@@ -568,12 +744,13 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             self.best_g.insert(sh, cg);
             self.open.push(
-                f,
+                key,
                 cg,
                 Open {
                     parent: id,
                     action: a,
                     arr_hash: ah,
+                    lb: f,
                 },
             );
         }
@@ -595,7 +772,7 @@ impl<'p, 'i> Search<'p, 'i> {
     /// the open and closed lists rather than by everything ever generated.
     fn forget(&mut self, gone: &[Entry<Open>]) {
         for e in gone {
-            let h = self.state_hash(e.item.arr_hash, e.item.action.place);
+            let h = self.state_hash(e.item.arr_hash, self.robot_after(&e.item.action));
             if self.best_g.get(&h) == Some(&e.g) {
                 self.best_g.remove(&h);
             }
@@ -643,8 +820,7 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             _ => None,
         };
-        if let Some(refined) = refined {
-            let rc = self.cm.plan_cost(self.problem.robot().start, &refined);
+        if let Some((refined, rc)) = refined.and_then(|r| self.costed(r)) {
             self.incumbent.offer(rc, refined);
         }
         let mut stats = Stats::new();
@@ -661,6 +837,9 @@ impl<'p, 'i> Search<'p, 'i> {
             (self.closed.len() + c.max_open).into(),
         );
         stats.insert("buffer_samples".into(), self.samples.into());
+        if self.problem.reach().is_some() {
+            stats.insert("stand_in_state".into(), self.reach.is_some().into());
+        }
         stats.insert("search_time_s".into(), search_time.as_secs_f64().into());
         if let (Some(before), Some(after)) = (before, self.incumbent.cost()) {
             stats.insert("cost_before_refinement".into(), before.into());

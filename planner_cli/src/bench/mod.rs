@@ -55,6 +55,9 @@ pub struct AlgorithmSpec {
     pub no_refinement: bool,
     #[serde(default)]
     pub no_robot_in_state: bool,
+    /// STRAP under the reach model: plan closest-edge, stands chosen afterwards.
+    #[serde(default)]
+    pub no_stand_in_state: bool,
     /// Label in results and reports (default: the name plus its flags).
     #[serde(default)]
     pub label: Option<String>,
@@ -68,6 +71,7 @@ impl AlgorithmSpec {
                 (self.no_goal_attempting, "-noga"),
                 (self.no_refinement, "-noref"),
                 (self.no_robot_in_state, "-norobot"),
+                (self.no_stand_in_state, "-nostand"),
             ] {
                 if on {
                     s.push_str(f);
@@ -345,6 +349,7 @@ fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn planner::Planner>, St
                 no_goal_attempting: a.no_goal_attempting,
                 no_refinement: a.no_refinement,
                 no_robot_in_state: a.no_robot_in_state,
+                no_stand_in_state: a.no_stand_in_state,
                 buffer_samples: None,
             },
         },
@@ -387,23 +392,10 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
             return res;
         }
     };
-    if let Some(reach) = problem.reach() {
+    if problem.reach().is_some() {
         // The closest-edge bounds do not hold for a robot that works from where it stands:
-        // the manipulations, and a walk that reaches every pick and place in some order
-        // (`stands::walk_bound`).
-        let table = problem.table();
-        let must: Vec<planner::Point> = problem
-            .start()
-            .iter()
-            .zip(problem.goal())
-            .filter(|(s, g)| !s.same_place(**g))
-            .flat_map(|(s, g)| [*s, *g])
-            .collect();
-        let walk = planner::stands::reach_sets(&table, &must, reach).map_or(0.0, |sets| {
-            let start = table.closest_edge(problem.robot().start).arc;
-            planner::stands::walk_bound(&table, start, &sets)
-        });
-        res.lower_bound = problem.manipulation_cost() * (must.len() / 2) as f64 + walk;
+        // the reach model's (`Problem::lower_bound` dispatches).
+        res.lower_bound = problem.lower_bound();
     } else {
         res.lower_bound =
             problem

@@ -552,5 +552,70 @@ fn stands(results: &[RunResult]) -> Option<String> {
             mean(&te),
         ));
     }
+    t.push_str(&in_state_against_afterwards(results));
     Some(t)
+}
+
+/// STRAP searching with the stand in its state against the same STRAP searching
+/// closest-edge with the stands chosen afterwards (label `<algorithm>-nostand`), reach runs
+/// of the same instance, budget and seed, both solved; empty when there is no such twin.
+fn in_state_against_afterwards(results: &[RunResult]) -> String {
+    let key = |r: &RunResult, alg: String| (r.instance.clone(), alg, r.budget_s.to_bits(), r.seed);
+    let after: BTreeMap<_, &RunResult> = results
+        .iter()
+        .filter(|r| r.success && r.reach.is_some() && r.algorithm.ends_with("-nostand"))
+        .map(|r| {
+            (
+                key(r, r.algorithm.trim_end_matches("-nostand").to_string()),
+                r,
+            )
+        })
+        .collect();
+    // (algorithm, robot, n, budget) -> (cost ratios, walk ratios, cheaper count)
+    type Row = (Vec<f64>, Vec<f64>, usize);
+    let mut rows: BTreeMap<(String, String, usize, u64), Row> = BTreeMap::new();
+    for r in results.iter().filter(|r| r.success && r.reach.is_some()) {
+        let Some(a) = after.get(&key(r, r.algorithm.clone())) else {
+            continue;
+        };
+        let (Some(rc), Some(ac)) = (r.cost, a.cost) else {
+            continue;
+        };
+        let row = rows
+            .entry((
+                r.algorithm.clone(),
+                super::robot_label(r.robot, r.reach),
+                r.n,
+                r.budget_s.to_bits(),
+            ))
+            .or_default();
+        row.0.push(rc / ac);
+        if let (Some(rw), Some(aw)) = (r.walk, a.walk)
+            && aw > 0.0
+        {
+            row.1.push(rw / aw);
+        }
+        if rc < ac {
+            row.2 += 1;
+        }
+    }
+    if rows.is_empty() {
+        return String::new();
+    }
+    let mut t = String::from(
+        "\n**The stand in the search's state against stands chosen afterwards** (`-nostand`: the same planner searching closest-edge), reach runs of the same instance, budget and seed:\n\n| algorithm | robot | n | budget (s) | pairs | plan cost, in state / afterwards (mean, min-max) | base walk, in state / afterwards (mean) | cheaper in state |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for ((alg, robot, n, b), (cost, walk, cheaper)) in rows {
+        let lo = cost.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = cost.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        t.push_str(&format!(
+            "| {alg} | {robot} | {n} | {} | {} | {:.3} ({lo:.3}-{hi:.3}) | {:.3} | {cheaper} of {} |\n",
+            f64::from_bits(b),
+            cost.len(),
+            mean(&cost),
+            mean(&walk),
+            cost.len(),
+        ));
+    }
+    t
 }
