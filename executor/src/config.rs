@@ -356,6 +356,15 @@ pub struct PlanningConfig {
     /// stops within 0.1 m; an arrival that leaves a point out of reach is the recovery's:
     /// the next approach pose, then a replan).
     pub reach_margin: f64,
+    /// What one pick-and-place costs in the plans the executor asks for, in metres of
+    /// base walk: the plan's cost is then the robot's time in units of walking, so a plan
+    /// buys a buffer move only with the walk it saves. On the Fetch a pick and a place take
+    /// about 8 s of arm motion (5.3 s and 2.9 s, mean of 57 of each at the Fetch's timings,
+    /// BENCHMARKS.md "Several manipulations per stand") and `move_base` covers a metre in
+    /// about 1.4 s once moving (1.0 m/s, 0.35 m/s^2): 6 m. The paper's costs (`1`, one
+    /// planner unit) make a manipulation nearly free, and a planner then trades a metre of
+    /// walk for extra picks and places that take the robot far longer.
+    pub manipulation_cost_m: f64,
 }
 
 /// The planner's model of where the base stands (`[planning] stands`).
@@ -391,6 +400,7 @@ impl Default for PlanningConfig {
             lookahead_wait_s: 0.5,
             stands: Stands::Reach,
             reach_margin: 0.05,
+            manipulation_cost_m: 6.0,
         }
     }
 }
@@ -497,6 +507,10 @@ impl Config {
             ("noise.localisation_yaw", self.noise.localisation_yaw),
             ("noise.perception", self.noise.perception),
             ("planning.reach_margin", self.planning.reach_margin),
+            (
+                "planning.manipulation_cost_m",
+                self.planning.manipulation_cost_m,
+            ),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::Invalid(format!(

@@ -313,7 +313,7 @@ impl World {
         let mut instance = Instance {
             table: self.planner_table(),
             radius: self.cfg.objects.radius / self.cfg.metres_per_unit,
-            manipulation_cost: 1.0,
+            manipulation_cost: self.cfg.planning.manipulation_cost_m / self.cfg.metres_per_unit,
             robot: Robot {
                 model: RobotModel::Mobile,
                 start: self.robot_start(&obs.robot),

@@ -148,6 +148,16 @@ fn run(faults: Faults) -> Run {
     run_with(faults, FakePlanner::default(), true, None)
 }
 
+/// As [`run`] with the paper's closest-edge stands: a drive before every pick and every
+/// place, for the tests of what happens while the base drives (carrying, or at a stand that
+/// fails). Under the reach model, with a manipulation priced at its 6 m of walk, the scene's
+/// plans place most objects from the stand they were picked from.
+fn run_closest_edge(faults: Faults) -> Run {
+    let mut c = config();
+    c.planning.stands = executor::config::Stands::ClosestEdge;
+    run_configured(c, faults, FakePlanner::default(), true, None, None)
+}
+
 /// Every object exists exactly once, on the table or in the gripper.
 fn conserved(w: &FakeWorld) {
     let mut names: Vec<&str> = w.objects.keys().map(String::as_str).collect();
@@ -290,9 +300,10 @@ fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() 
         "the next approach pose was tried"
     );
     drop(ev);
-    // Every approach pose fails twice: then the round replans.
+    // Every pose (the plan's stand and the four approach poses) fails twice: then the
+    // round replans.
     let f = Faults {
-        nav_failures: 8,
+        nav_failures: 10,
         ..Faults::default()
     };
     let r = run(f);
@@ -593,7 +604,7 @@ fn abort_while_carrying_puts_the_object_down_and_ends_the_task() {
         operator: vec![(3, Control::Abort)],
         ..Faults::default()
     };
-    let r = run(f);
+    let r = run_closest_edge(f);
     assert_eq!(r.status.state, State::Aborted);
     conserved(&r.world);
     assert!(r.world.holding.is_none(), "nothing is left in the gripper");
@@ -615,7 +626,7 @@ fn replan_while_carrying_places_first_then_replans() {
         operator: vec![(3, Control::Replan)],
         ..Faults::default()
     };
-    let r = run(f);
+    let r = run_closest_edge(f);
     all_at_goal(&r);
     assert_eq!(r.status.replans, 1);
     let ev = r.rec.events.lock().unwrap();
@@ -1234,7 +1245,7 @@ fn an_arm_that_cannot_reach_after_arrival_moves_to_the_next_stand() {
         place_failures: vec![Failure::Unreachable],
         ..Faults::default()
     };
-    let r = run(f);
+    let r = run_closest_edge(f);
     all_at_goal(&r);
     assert_eq!(
         r.world.fired,
@@ -1253,7 +1264,7 @@ fn an_arm_that_cannot_reach_after_arrival_moves_to_the_next_stand() {
         pick_failures: vec![Failure::Unreachable; 4],
         ..Faults::default()
     };
-    let r = run(f);
+    let r = run_closest_edge(f);
     all_at_goal(&r);
     assert!(r.status.replans >= 1);
 }

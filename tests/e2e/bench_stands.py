@@ -4,8 +4,9 @@ seeded tasks (issue #32; scripts/bench-stands.sh, figures in BENCHMARKS.md). Per
 count and model one stack runs TASKS tasks back to back (task k: the stack's start from seed
 n, goals from seed 100 + k, as the anytime bench does). Per task, from the executor's events
 and final status: the task time, the drives (navigation goals sent) per object, the base's
-walk along the table's perimeter by the plans' model (the executed cost less one per action:
-the executor's problems cost each manipulation 1, in planner units, 1 mm), whether every
+walk along the table's perimeter by the plans' model (the executed cost less the manipulations':
+the executor's problems cost each one `planning.manipulation_cost_m`, 6 m by default, in
+planner units of 1 mm), whether every
 object ended at its goal (the mock's ground truth), and the replans.
 
     python tests/e2e/bench_stands.py --tasks 5 --objects 12 16 20 --time-scale 0.05
@@ -28,6 +29,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from harness import Stack, compare, events, seeded_tasks  # noqa: E402
 
 MODELS = ("closest_edge", "reach")
+#: The executor's default `planning.manipulation_cost_m` (6 m) in its planner units (1 mm).
+MANIPULATION_COST = 6000.0
 
 
 def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
@@ -47,8 +50,8 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
         "drives": drives,
         "drives_per_object": drives / n,
         "picks": picks,
-        # One per action carried out, the rest the walk (planner units, mm).
-        "walk": None if executed is None else executed - picks,
+        # One manipulation cost per action carried out, the rest the walk (planner units, mm).
+        "walk": None if executed is None else executed - picks * MANIPULATION_COST,
         "at_goal": at_goal,
         "replans": final.get("replans"),
         "state": final["state"],

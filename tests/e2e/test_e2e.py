@@ -346,13 +346,20 @@ def test_a_perception_bias_below_tolerance_is_worked_through(tmp_path):
         final, truth = run_task(s)
         check_success(s, final, truth)
         assert truth["faults"] == ["perception_bias"]
-        # The executor saw every object off by the bias: its last look disagrees with the
-        # truth by about 7 mm, while the truth is exact.
+        # The executor saw the objects off by the bias: its last look disagrees with the
+        # truth by the bias on average, while the truth is exact. Per object the detection
+        # noise (up to about 5 mm along the ray at the far side) can hide much of 7 mm, so
+        # the mean over the look's objects is checked, along the bias.
         seen = [e["msg"] for e in s.entries() if e["key"].endswith("robot/observe")
                 and e["dir"] == "in"][-1]
         pos = positions(truth)
-        off = [dist(o["position"], pos[o["name"]]) for o in seen["objects"]]
-        assert min(off) > 0.004, off
+        off = [(o["position"][0] - pos[o["name"]][0], o["position"][1] - pos[o["name"]][1])
+               for o in seen["objects"]]
+        assert len(off) >= 3, seen
+        bias = F.load(SCENARIOS / "perception_bias.json")[0]["offset"]
+        b = math.hypot(*bias)
+        along = sum(dx * bias[0] + dy * bias[1] for dx, dy in off) / (len(off) * b)
+        assert 0.5 * b < along < 1.5 * b, (along, off)
 
 
 def test_localisation_error_lands_objects_within_it(tmp_path):

@@ -594,7 +594,10 @@ def test_a_detector_of_unnamed_objects_is_named_by_tracking(tmp_path, master, mo
     tracks with its own picks and places; the task finishes. With an object moved by a
     person while the robot drives, the one box no track claims, where the one missing
     object's place was in view, is that object."""
-    faults = [{"kind": "object_moved", "nth": 2, "object": "o3", "to": free_spot(6, 8)}] \
+    # At the first drive, when nothing is in the gripper yet: a person cannot move what the
+    # robot holds (the simulator leaves a held object alone), and which later drive still
+    # finds o3 on the table depends on the plan.
+    faults = [{"kind": "object_moved", "nth": 1, "object": "o3", "to": free_spot(6, 8)}] \
         if moved else []
     st = RosStack(tmp_path, master, n=6, seed=8, faults=faults)
     st.detector = "unnamed"

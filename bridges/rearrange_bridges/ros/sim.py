@@ -548,6 +548,11 @@ class FetchSim:
             for f in self._due("object_moved", "navigate"):
                 if f["object"] in self.world.objects:
                     self.world.objects[f["object"]] = list(f["to"])
+                else:
+                    # A person cannot move what the gripper holds: the fault did nothing,
+                    # and the truth must not say it fired.
+                    self.fired.remove("object_moved")
+                    log(f"fault object_moved: {f['object']} is not on the table, not moved")
             for f in self._due("out_of_view", "navigate"):
                 self.hidden[f["object"]] = time.monotonic() + f["for_s"]
             here = (self.world.robot["x"], self.world.robot["y"])
