@@ -25,6 +25,7 @@ from harness import (
     wait_until,
 )
 from rearrange_bridges import faults as F
+from rearrange_bridges import perception as V
 from rearrange_bridges import protocol as P
 from rearrange_bridges.replay import commands
 from rearrange_bridges.world import dist, generate
@@ -126,9 +127,22 @@ def test_operator_pause_resume_replan_abort(tmp_path):
         assert truth["holding"] is None, "a held object was put down first"
         assert_conserved(truth, s.goals)
         pos = positions(truth)
+        # The status gives the executor's belief, its last sighting of each object, off the
+        # truth by that sighting's perception error: the mock's camera model, sigma0 + k r^2
+        # along the ray, r at most the base-to-object distance with the head 0.5 m above the
+        # table. An object seen only from across the table is off by more than one seen
+        # from its stand (1.5 m: 6 mm is 1 sigma).
+        cam = V.CameraModel()
+        seen_from: dict[str, tuple[float, float]] = {}
+        for e in s.entries():
+            if e["key"].endswith("robot/observe") and e["dir"] == "in":
+                base = (e["msg"]["robot"]["x"], e["msg"]["robot"]["y"])
+                for o in e["msg"]["objects"]:
+                    seen_from[o["name"]] = base
         for n in final["not_at_goal"]:
             assert n["position"] is not None
-            assert dist(n["position"], pos[n["name"]]) < 0.006, n
+            r = math.hypot(dist(pos[n["name"]], seen_from[n["name"]]), 0.5)
+            assert dist(n["position"], pos[n["name"]]) < max(0.006, 3 * cam.sigma(r)), (n, r)
         # After abort, commands that need a task are refused.
         r = s.command("pause")
         assert not r["accepted"] and "no task" in r["reason"]
