@@ -526,11 +526,6 @@ fn stands(results: &[RunResult]) -> Option<String> {
     let mut t = String::from(
         "| algorithm | robot | n | budget (s) | pairs solved / reach runs | base walk, reach / closest-edge (mean, min-max) | plan cost, reach / closest-edge (mean, max) | cheaper with reach | time to best, reach / closest-edge (s, mean) |\n|---|---|---|---|---|---|---|---|---|\n",
     );
-    let span = |v: &[f64]| {
-        let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        (lo, hi)
-    };
     for ((alg, robot, n, b), (walk, cost, tr, te, runs, cheaper)) in rows {
         if cost.is_empty() {
             t.push_str(&format!(
@@ -554,6 +549,13 @@ fn stands(results: &[RunResult]) -> Option<String> {
     }
     t.push_str(&in_state_against_afterwards(results));
     Some(t)
+}
+
+/// The least and the greatest of `v`.
+fn span(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    (lo, hi)
 }
 
 /// STRAP searching with the stand in its state against the same STRAP searching
@@ -606,8 +608,7 @@ fn in_state_against_afterwards(results: &[RunResult]) -> String {
         "\n**The stand in the search's state against stands chosen afterwards** (`-nostand`: the same planner searching closest-edge), reach runs of the same instance, budget and seed:\n\n| algorithm | robot | n | budget (s) | pairs | plan cost, in state / afterwards (mean, min-max) | base walk, in state / afterwards (mean) | cheaper in state |\n|---|---|---|---|---|---|---|---|\n",
     );
     for ((alg, robot, n, b), (cost, walk, cheaper)) in rows {
-        let lo = cost.iter().copied().fold(f64::INFINITY, f64::min);
-        let hi = cost.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = span(&cost);
         t.push_str(&format!(
             "| {alg} | {robot} | {n} | {} | {} | {:.3} ({lo:.3}-{hi:.3}) | {:.3} | {cheaper} of {} |\n",
             f64::from_bits(b),
