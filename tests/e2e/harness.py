@@ -43,6 +43,15 @@ PROFILE_CERTS = "/etc/rearrange/certs"
 TABLE = Table()
 RADIUS = 0.04
 START_POSE = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
+#: How long a restarted process may take to declare its liveliness token. A ROS bridge's
+#: start (rospy's imports, the master, every action server) took 6.5 s with four stacks on
+#: this machine's two cores; a CI run of the full suite failed this way when the
+#: executor gave up after 20 s.
+RESTART_S = 45.0
+#: The executor's patience with a lost robot bridge: the restart's bound and the kill's own
+#: wait for the old token to go, so a restart the harness waits for is one the executor
+#: waits for too.
+ROBOT_LOST_S = RESTART_S + 15.0
 
 
 def wait_until(pred, timeout: float, what: str, step: float = 0.02):
@@ -223,7 +232,7 @@ class Stack:
         assert self.procs[name].poll() is not None, f"{name} is still running"
         self._spawn(name, self.args[name])
         if (key := self._token(name)) is not None:
-            wait_until(lambda: self._alive(key), 30, f"liveliness of {key}")
+            wait_until(lambda: self._alive(key), RESTART_S, f"liveliness of {key}")
 
     def role(self, name: str) -> list[str]:
         """The zenoh arguments of a process of role ``name``: the endpoint, and under the
@@ -262,7 +271,7 @@ seed = 7
 observe_s = {self.observe_s}
 accept_s = 2.0
 action_s = {self.action_s}
-robot_lost_s = 20.0
+robot_lost_s = {ROBOT_LOST_S}
 
 [retries]
 planner_backoff_s = 0.1

@@ -41,7 +41,7 @@ def run_task(stack: Stack, timeout: float = 120) -> tuple[dict, dict]:
 def check_success(stack: Stack, final: dict, truth: dict, tol: float = 1e-6) -> None:
     """Succeeded, every object once and at its goal (within ``tol``: exactly, unless the
     robot is not where it believes), and the executor's log agrees with the ground truth."""
-    assert final["state"] == "succeeded", final
+    assert final["state"] == "succeeded", (final["message"], final)
     assert final["not_at_goal"] == []
     assert_conserved(truth, stack.goals)
     assert_at_goals(truth, stack.goals, tol)
@@ -308,7 +308,7 @@ def test_a_rogue_planner_cannot_crash_the_executor_and_the_fallback_finishes(tmp
         s.submit(task)
         final = s.wait_done(task["task_id"], timeout=120)
         assert s.procs["executor"].poll() is None, "the executor is still running"
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         assert final["planner"] == "fallback trlb", final
         truth = s.truth()
         assert_conserved(truth, s.goals)
@@ -325,7 +325,7 @@ def test_planner_down_waits_then_the_fallback_finishes(tmp_path):
         task = s.task()
         s.submit(task)
         final = s.wait_done(task["task_id"], timeout=120)
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         assert final["planner"] == "fallback trlb", final
         assert_at_goals(s.truth(), s.goals)
         ev = events(s.entries())

@@ -124,7 +124,7 @@ def test_pause_during_a_pick_holds_nothing_and_resume_finishes(tmp_path):
         assert [goal_commands(s)[g]["kind"] for g in cancelled] == ["pick"]
         assert s.command("resume")["accepted"]
         final = s.wait_done(t["task_id"], timeout=60)
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         assert_at_goals(s.truth(), GOALS)
 
 
@@ -145,7 +145,7 @@ def test_stop_while_carrying_holds_the_object_still_until_resume(tmp_path):
         assert pose_of(again) == pose_of(held) and again["holding"] == held["holding"]
         assert s.command("resume")["accepted"]
         final = s.wait_done(t["task_id"], timeout=60)
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         truth = s.truth()
         assert_at_goals(truth, GOALS)
         ev = events(s.entries())
@@ -161,7 +161,7 @@ def test_replan_while_carrying_places_first_then_replans(tmp_path):
         wait_event(s, "navigate", "started", after=picked)
         s.command("replan")
         final = s.wait_done(t["task_id"], timeout=60)
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         assert final["replans"] >= 1
         assert_at_goals(s.truth(), GOALS)
         ev = events(s.entries())
@@ -219,7 +219,7 @@ def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
             os.kill(executor_pid(s), signal.SIGCONT)
         # Thawed, the executor sees the cancelled goal, re-observes and finishes.
         final = s.wait_done(t["task_id"], timeout=60)
-        assert final["state"] == "succeeded", final
+        assert final["state"] == "succeeded", (final["message"], final)
         assert_at_goals(s.truth(), GOALS)
 
 
@@ -335,11 +335,11 @@ def test_each_command_during_each_motion(tmp_path, command, motion):
                 assert pose_of(truth) == pose_of(before), "the base stopped where it was"
             assert s.command("resume")["accepted"]
             final = s.wait_done(t["task_id"], timeout=60)
-            assert final["state"] == "succeeded", final
+            assert final["state"] == "succeeded", (final["message"], final)
             assert_at_goals(s.truth(), GOALS)
         else:
             final = s.wait_done(t["task_id"], timeout=60)
-            assert final["state"] == "succeeded", final
+            assert final["state"] == "succeeded", (final["message"], final)
             assert final["replans"] >= 1
             assert_at_goals(s.truth(), GOALS)
         assert_conserved(s.truth(), GOALS)

@@ -37,7 +37,7 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
         st.submit(t)
         final = st.wait_done(t["task_id"], timeout=240)
         truth = st.truth()
-    assert final["state"] == "succeeded", final
+    assert final["state"] == "succeeded", (final["message"], final)
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
@@ -219,7 +219,7 @@ def run_ok(st, timeout: float = 240) -> tuple[dict, dict]:
     st.submit(t)
     final = st.wait_done(t["task_id"], timeout=timeout)
     truth = st.truth()
-    assert final["state"] == "succeeded", final
+    assert final["state"] == "succeeded", (final["message"], final)
     assert_conserved(truth, st.start_objects)
     assert at_goals(truth, st.goals) == [], truth
     assert truth["collisions"] == [], "the arm touched the table"
@@ -386,7 +386,7 @@ def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_pat
         assert st.command("resume")["accepted"]
         final = st.wait_done(t["task_id"], timeout=120)
         truth = st.truth()
-    assert final["state"] == "succeeded", final
+    assert final["state"] == "succeeded", (final["message"], final)
     assert at_goals(truth, st.goals) == [], _json.dumps(truth)
     assert truth["faults"] == [kind]
     assert n_goals < sum(1 for e in st.entries() if e["dir"] == "out"
@@ -444,7 +444,7 @@ def test_a_bridge_killed_while_holding_comes_back_knowing_what_it_holds(tmp_path
         st.restart("bridge")
         final = st.wait_done(t["task_id"], timeout=180)
         truth = st.truth()
-    assert final["state"] == "succeeded", final
+    assert final["state"] == "succeeded", (final["message"], final)
     assert_conserved(truth, st.goals)
     assert at_goals(truth, st.goals) == [], (held, truth)
     assert "restored from" in (tmp_path / "bridge.log").read_text()
