@@ -596,6 +596,10 @@ class Robot(TypedDict):
     #: stands on the perimeter, and a plan says where it stands for each pick and place
     #: (`Action::pick_from`, `place_from`). Absent: the closest-edge model.
     reach: NotRequired[float | None]
+    #: With a reach: what each walk to another stand costs beside the walk (planner units, at least
+    #: 0; a differential base turns to its path and back to the table whatever the walk's length).
+    #: Absent: 0.
+    stop_cost: NotRequired[float | None]
 
 
 class Instance(TypedDict):

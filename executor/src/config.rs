@@ -365,6 +365,15 @@ pub struct PlanningConfig {
     /// planner unit) make a manipulation nearly free, and a planner then trades a metre of
     /// walk for extra picks and places that take the robot far longer.
     pub manipulation_cost_m: f64,
+    /// `stands = "reach"`: what each drive to another stand costs in the plans beside its
+    /// walk, in the same metres as `manipulation_cost_m`. A stop is not free on a
+    /// differential base: it turns to its path and back to the table (half a turn at
+    /// 1.5 rad/s) and starts and stops whatever the drive's length. At the Fetch's timings
+    /// a drive took 2.6 s plus 2.0 s per metre of perimeter walk (least squares over 72
+    /// drives of the mock, BENCHMARKS.md "Several manipulations per stand"): a third of a
+    /// pick-and-place's 8.2 s, so a third of its 6 m, 2 m. 0 plans by walk alone (#32's
+    /// model).
+    pub stop_cost_m: f64,
 }
 
 /// The planner's model of where the base stands (`[planning] stands`).
@@ -401,6 +410,7 @@ impl Default for PlanningConfig {
             stands: Stands::Reach,
             reach_margin: 0.05,
             manipulation_cost_m: 6.0,
+            stop_cost_m: 2.0,
         }
     }
 }
@@ -511,6 +521,7 @@ impl Config {
                 "planning.manipulation_cost_m",
                 self.planning.manipulation_cost_m,
             ),
+            ("planning.stop_cost_m", self.planning.stop_cost_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(ConfigError::Invalid(format!(

@@ -318,6 +318,9 @@ impl World {
                 model: RobotModel::Mobile,
                 start: self.robot_start(&obs.robot),
                 reach: self.planner_reach(),
+                stop_cost: self
+                    .planner_reach()
+                    .map(|_| self.cfg.planning.stop_cost_m / self.cfg.metres_per_unit),
             },
             start,
             goal,
@@ -335,6 +338,7 @@ impl World {
                 .map_or(String::new(), |n| format!(" (`{n}`)"));
             closest_edge_because = Some(format!("{e}{named}"));
             instance.robot.reach = None;
+            instance.robot.stop_cost = None;
             checked = planner::Problem::new(instance.clone());
         }
         checked.map_err(|e| {

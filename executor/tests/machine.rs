@@ -1407,12 +1407,18 @@ fn success_is_judged_on_a_sighting_not_on_the_filters_memory() {
     let r = run(Faults::default());
     all_at_goal(&r);
     let (cmds, looks) = (r.world.commands.len(), r.world.observations());
-    // Now a person moves `b` (already at its goal) as the last command starts, and the last
-    // two looks miss `b`: the filter would keep it at its goal. The executor looks until it
-    // sees `b`, finds it moved, and puts it back.
+    // The last command's object (`place x`) is still to be put at its goal then; `b` is
+    // the moved object unless it is that one (the plan's order decides), then `a`.
+    let last = r.world.commands.last().cloned().unwrap_or_default();
+    let moved = if last.ends_with(" b") { "a" } else { "b" };
+    // Now a person moves it (already at its goal) as the last command starts, and the last
+    // two looks miss it: the filter would keep it at its goal. The executor looks until it
+    // sees it, finds it moved, and puts it back.
     let f = Faults {
-        moves: vec![(cmds, "b".into(), [1.05, 0.7])],
-        missed_detections: (looks - 1..=looks).map(|k| (k, "b".to_string())).collect(),
+        moves: vec![(cmds, moved.into(), [1.05, 0.7])],
+        missed_detections: (looks - 1..=looks)
+            .map(|k| (k, moved.to_string()))
+            .collect(),
         ..Faults::default()
     };
     let r = run(f);

@@ -102,6 +102,10 @@ fn a_point_no_stand_reaches_falls_back_to_the_closest_edge_model_naming_it() {
     let built = w.problem(&obs, &task(&[("a", at([0.6, 0.4]))])).unwrap();
     assert!(built.instance.robot.reach.is_some());
     assert_eq!(built.closest_edge_because, None);
+    // A stop is priced with the reach: `stop_cost_m` in planner units.
+    let stop = built.instance.robot.stop_cost.expect("a stop cost");
+    assert!((stop - cfg.planning.stop_cost_m / cfg.metres_per_unit).abs() < 1e-9);
+    assert!(stop > 0.0);
     let mut deep = cfg.clone();
     deep.table.depth = 1.2;
     deep.table.width = 1.2;
@@ -110,6 +114,8 @@ fn a_point_no_stand_reaches_falls_back_to_the_closest_edge_model_naming_it() {
     let obs = observation(&[("a", at([0.3, 0.2])), ("mid", at([0.6, 0.6]))]);
     let built = w.problem(&obs, &task(&[("a", at([0.5, 0.2]))])).unwrap();
     assert_eq!(built.instance.robot.reach, None);
+    // Closest-edge has no stop cost (the instance would be refused with one).
+    assert_eq!(built.instance.robot.stop_cost, None);
     let why = built.closest_edge_because.expect("said why");
     assert!(
         why.contains("`mid`") && why.contains("robot.reach"),

@@ -209,21 +209,12 @@ fn stands_for(
     problem: &crate::Problem,
     actions: &[crate::Action],
 ) -> Option<Result<(Vec<crate::Action>, f64), RequestError>> {
-    let reach = problem.reach()?;
-    Some(
-        crate::stands::assign(
-            &problem.table(),
-            reach,
-            problem.manipulation_cost(),
-            problem.robot().start,
-            actions,
-        )
-        .map_err(|i| {
-            RequestError::Infeasible(format!(
-                "the {} of action {} is out of every stand's reach",
-                if i % 2 == 0 { "pick" } else { "place" },
-                i / 2
-            ))
-        }),
-    )
+    let model = problem.reach_model()?;
+    Some(model.assign(problem.robot().start, actions).map_err(|i| {
+        RequestError::Infeasible(format!(
+            "the {} of action {} is out of every stand's reach",
+            if i % 2 == 0 { "pick" } else { "place" },
+            i / 2
+        ))
+    }))
 }

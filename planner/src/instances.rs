@@ -40,6 +40,8 @@ pub struct GenSpec {
     /// and goal is drawn where some stand reaches (`Scene::with_reach`; without one, the
     /// draws are the same as ever).
     pub reach: Option<f64>,
+    /// With a reach, what a stop at another stand costs (`robot.stop_cost`).
+    pub stop_cost: Option<f64>,
 }
 
 /// Radius that gives `n` disks density `d` on the table.
@@ -114,6 +116,7 @@ pub fn generate(spec: &GenSpec) -> Result<Problem, InstanceError> {
             model: spec.robot,
             start: spec.robot_start.unwrap_or(default_robot_start(spec.table)),
             reach: spec.reach,
+            stop_cost: spec.stop_cost,
         },
         start,
         goal,
@@ -193,6 +196,7 @@ pub fn from_trlb(
             model: robot,
             start: robot_start.unwrap_or(default_robot_start(table)),
             reach: None,
+            stop_cost: None,
         },
         start: start.point_list.clone(),
         goal: goal.point_list.clone(),

@@ -881,6 +881,7 @@ mod tests {
                     manipulation_cost: 1.0,
                     seed,
                     reach: None,
+                    stop_cost: None,
                 })
                 .unwrap();
                 let orla = Orla::default();

@@ -53,6 +53,10 @@ pub enum ProblemError {
     Empty,
     #[error("robot.reach is for the mobile model only (this robot is {0})")]
     ReachNotMobile(RobotModel),
+    #[error("robot.stop_cost is for a robot with a reach only (robot.reach is absent)")]
+    StopCostWithoutReach,
+    #[error("robot.stop_cost must be >= 0, got {0}")]
+    NegativeStopCost(f64),
     #[error(
         "{which}[{index}] at {pos}: no stand on the table's perimeter is within robot.reach = {reach} of it"
     )]
@@ -166,6 +170,15 @@ impl Problem {
         let scene = Scene::new(inst.table, radius).with_reach(inst.robot.reach);
         check_arrangement(&scene, "start", &inst.start)?;
         check_arrangement(&scene, "goal", &inst.goal)?;
+        if let Some(stop) = inst.robot.stop_cost {
+            finite("robot.stop_cost", stop)?;
+            if stop < 0.0 {
+                return Err(ProblemError::NegativeStopCost(stop));
+            }
+            if inst.robot.reach.is_none() {
+                return Err(ProblemError::StopCostWithoutReach);
+            }
+        }
         if let Some(reach) = inst.robot.reach {
             positive("robot.reach", reach)?;
             if inst.robot.model != RobotModel::Mobile {
@@ -263,14 +276,9 @@ impl Problem {
     /// model's (Eq. A.1) without a reach; with one, through the stands each action names
     /// (`Err` names an action with a stand missing or off the perimeter).
     pub fn plan_cost(&self, actions: &[crate::Action]) -> Result<f64, String> {
-        match self.reach() {
+        match self.reach_model() {
             None => Ok(self.cost_model().plan_cost(self.robot.start, actions)),
-            Some(_) => crate::stands::cost_with_stands(
-                &self.scene.table,
-                self.manipulation_cost,
-                self.robot.start,
-                actions,
-            ),
+            Some(m) => m.plan_cost(self.robot.start, actions),
         }
     }
 
@@ -314,6 +322,7 @@ impl Problem {
             table: self.scene.table,
             reach,
             manipulation_cost: self.manipulation_cost,
+            stop_cost: self.robot.stop_cost.unwrap_or(0.0),
         })
     }
 

@@ -12,6 +12,12 @@
 //! stretch. Over those `K` candidates (sorted by arc) each step is a circular distance
 //! transform, `g(c) = min_c' f(c') + d(c', c)`, two sweeps each way round the circle:
 //! `O(K)` per step after one sort.
+//!
+//! A robot may also pay a fixed `stop` cost each time it walks to another stand (a
+//! differential base turns to its path and back to the table whatever the walk's length:
+//! [`crate::Problem::stop_cost`]); staying costs nothing. The candidates stay enough (the
+//! stop terms only reward a stand equal to a neighbour's, which is a meeting), and a step
+//! becomes `min(f(c), g(c) + stop)`: stay at `c`, or walk there and stop.
 
 use crate::geometry::Point;
 use crate::plan::Action;
@@ -52,9 +58,15 @@ pub fn reach_sets(table: &Table, points: &[Point], r: f64) -> Result<Vec<Vec<Str
         .collect()
 }
 
-/// The cheapest stands for working at `points` in order, starting from arc `start`: one arc
-/// per point and the total walk. `None` when some point has no stand (empty set).
-pub fn cheapest(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec<f64>, f64)> {
+/// The cheapest stands for working at `points` in order, starting from arc `start`, with
+/// `stop` paid for each move to another stand: one arc per point and the stands' cost (the
+/// total walk plus the stops). `None` when some point has no stand (empty set).
+pub fn cheapest(
+    table: &Table,
+    stop: f64,
+    start: f64,
+    sets: &[Vec<Stretch>],
+) -> Option<(Vec<f64>, f64)> {
     if sets.iter().any(|s| s.is_empty()) {
         return None;
     }
@@ -82,11 +94,17 @@ pub fn cheapest(table: &Table, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec
         })
         .collect();
     for set in sets {
-        let (g, origin) = transform(&ahead, &best);
+        let (g, mut origin) = transform(&ahead, &best);
         let mut next = vec![f64::INFINITY; k];
         for c in 0..k {
             if holds(per, set, cand[c]) {
-                next[c] = g[c];
+                // Stay (no stop) unless walking here from elsewhere and stopping is cheaper.
+                if best[c] <= g[c] + stop {
+                    next[c] = best[c];
+                    origin[c] = c;
+                } else {
+                    next[c] = g[c] + stop;
+                }
             }
         }
         from.push(origin);
@@ -231,12 +249,16 @@ pub fn walk_bound_of<'a>(
     best
 }
 
-/// The reach model as a search uses it: one step's stands and cost, and the bound.
+/// The reach model: the table, the reach, what a pick-and-place costs and what a stop at
+/// another stand costs. A search uses it for one step's stands and cost and for the bound;
+/// a plan's stands and cost come from it ([`ReachModel::assign`], [`ReachModel::plan_cost`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ReachModel {
     pub table: Table,
     pub reach: f64,
     pub manipulation_cost: f64,
+    /// Paid for each walk to another stand, beside the walk (0: walking alone).
+    pub stop_cost: f64,
 }
 
 /// One action's stands chosen from where the base stands ([`ReachModel::step`]).
@@ -244,7 +266,7 @@ pub struct ReachModel {
 pub struct Step {
     pub pick_arc: f64,
     pub place_arc: f64,
-    /// `MC` plus the walk.
+    /// `MC` plus the walk and its stops.
     pub cost: f64,
 }
 
@@ -265,17 +287,23 @@ impl ReachModel {
         Some(Step {
             pick_arc,
             place_arc,
-            cost: self.manipulation_cost + w1 + w2,
+            cost: self.manipulation_cost + self.moved(w1) + self.moved(w2),
         })
+    }
+
+    /// What a walk of `w` costs: the walk, and a stop when the base moved at all.
+    pub fn moved(&self, w: f64) -> f64 {
+        if w > 0.0 { w + self.stop_cost } else { 0.0 }
     }
 
     /// A lower bound on every plan's cost from a base at arc `from` with `current` to go to
     /// `goal`: `MC` for each object not at goal and for each of `cycles` disjoint
     /// dependency cycles (each forces one move more, as in [`crate::Problem::lower_bound`]),
     /// plus [`walk_bound_of`] over the stands that reach each such object and its goal (every
-    /// completion picks at the one and places at the other), `sets` holding both for each.
-    /// Admissible; not consistent (the cycle term, and a walk bound that may fall by more
-    /// than a step walks), so a search pathmaxes it.
+    /// completion picks at the one and places at the other), `sets` holding both for each,
+    /// and one stop when that walk is not zero (some set misses where the base stands, so
+    /// every completion moves at least once). Admissible; not consistent (the cycle term,
+    /// and a walk bound that may fall by more than a step walks), so a search pathmaxes it.
     pub fn bound<'a>(
         &self,
         from: f64,
@@ -283,69 +311,74 @@ impl ReachModel {
         cycles: usize,
         sets: impl IntoIterator<Item = &'a [Stretch]>,
     ) -> f64 {
-        self.manipulation_cost * (away + cycles) as f64 + walk_bound_of(&self.table, from, sets)
+        let walked = walk_bound_of(&self.table, from, sets);
+        self.manipulation_cost * (away + cycles) as f64 + self.moved(walked)
     }
-}
 
-/// `actions` with the cheapest stands for their order (`pick_from`, `place_from`), and the
-/// plan's cost: `mc` per action plus the walk. `Err(i)` names the first work point (the
-/// `i / 2`-th action's pick for even `i`, its place for odd) no stand reaches.
-pub fn assign(
-    table: &Table,
-    reach: f64,
-    mc: f64,
-    start: Point,
-    actions: &[Action],
-) -> Result<(Vec<Action>, f64), usize> {
-    let points: Vec<Point> = actions.iter().flat_map(|a| [a.pick, a.place]).collect();
-    let sets = reach_sets(table, &points, reach)?;
-    let start_arc = table.closest_edge(start).arc;
-    let (arcs, walked) = cheapest(table, start_arc, &sets).ok_or(0usize)?;
-    let out = actions
-        .iter()
-        .zip(arcs.chunks(2))
-        .map(|(a, s)| Action {
-            pick_from: Some(stand_pose(table, s[0])),
-            place_from: Some(stand_pose(table, s[1])),
-            ..*a
-        })
-        .collect();
-    Ok((out, mc * actions.len() as f64 + walked))
-}
-
-/// The cost of `actions` whose stands are given: `mc` per action plus the walk from
-/// `start`'s edge point through every stand in order; `Err` names the first action whose
-/// stand is missing or off the perimeter.
-pub fn cost_with_stands(
-    table: &Table,
-    mc: f64,
-    start: Point,
-    actions: &[Action],
-) -> Result<f64, String> {
-    let mut here = table.closest_edge(start).arc;
-    let mut total = 0.0;
-    for (i, a) in actions.iter().enumerate() {
-        let (c, to) = step_cost(table, mc, here, a).map_err(|e| format!("action {i}: {e}"))?;
-        total += c;
-        here = to;
+    /// The cheapest stands for a work order from arc `start` ([`cheapest`] with this
+    /// model's stop cost).
+    pub fn cheapest(&self, start: f64, sets: &[Vec<Stretch>]) -> Option<(Vec<f64>, f64)> {
+        cheapest(&self.table, self.stop_cost, start, sets)
     }
-    Ok(total)
-}
 
-/// One action's share of [`cost_with_stands`] from perimeter arc `from`: `mc` plus the
-/// walk to its `pick_from` and on to its `place_from`, and the arc it ends at.
-pub fn step_cost(table: &Table, mc: f64, from: f64, a: &Action) -> Result<(f64, f64), String> {
-    let mut here = from;
-    let mut walked = 0.0;
-    for (what, stand) in [("pick_from", a.pick_from), ("place_from", a.place_from)] {
-        let s = stand.ok_or_else(|| format!("no {what}"))?;
-        let arc = table
-            .arc_on_perimeter(Point::new(s.x, s.y))
-            .ok_or_else(|| format!("{what} ({}, {}) is not on the table's perimeter", s.x, s.y))?;
-        walked += walk(table, here, arc);
-        here = arc;
+    /// `actions` with the cheapest stands for their order (`pick_from`, `place_from`), and
+    /// the plan's cost: `MC` per action plus the walk and its stops. `Err(i)` names the
+    /// first work point (the `i / 2`-th action's pick for even `i`, its place for odd) no
+    /// stand reaches.
+    pub fn assign(&self, start: Point, actions: &[Action]) -> Result<(Vec<Action>, f64), usize> {
+        let table = &self.table;
+        let points: Vec<Point> = actions.iter().flat_map(|a| [a.pick, a.place]).collect();
+        let sets = reach_sets(table, &points, self.reach)?;
+        let start_arc = table.closest_edge(start).arc;
+        let (arcs, walked) = self.cheapest(start_arc, &sets).ok_or(0usize)?;
+        let out = actions
+            .iter()
+            .zip(arcs.chunks(2))
+            .map(|(a, s)| Action {
+                pick_from: Some(stand_pose(table, s[0])),
+                place_from: Some(stand_pose(table, s[1])),
+                ..*a
+            })
+            .collect();
+        Ok((out, self.manipulation_cost * actions.len() as f64 + walked))
     }
-    Ok((mc + walked, here))
+
+    /// The cost of `actions` whose stands are given: `MC` per action plus the walk from
+    /// `start`'s edge point through every stand in order and a stop at each stand that is
+    /// not the one before; `Err` names the first action whose stand is missing or off the
+    /// perimeter.
+    pub fn plan_cost(&self, start: Point, actions: &[Action]) -> Result<f64, String> {
+        let mut here = self.table.closest_edge(start).arc;
+        let mut total = 0.0;
+        for (i, a) in actions.iter().enumerate() {
+            let (c, to) = self
+                .step_cost(here, a)
+                .map_err(|e| format!("action {i}: {e}"))?;
+            total += c;
+            here = to;
+        }
+        Ok(total)
+    }
+
+    /// One action's share of [`ReachModel::plan_cost`] from perimeter arc `from`: `MC` plus
+    /// the walk (and stop) to its `pick_from` and on to its `place_from`, and the arc it
+    /// ends at.
+    pub fn step_cost(&self, from: f64, a: &Action) -> Result<(f64, f64), String> {
+        let mut here = from;
+        let mut cost = self.manipulation_cost;
+        for (what, stand) in [("pick_from", a.pick_from), ("place_from", a.place_from)] {
+            let s = stand.ok_or_else(|| format!("no {what}"))?;
+            let arc = self
+                .table
+                .arc_on_perimeter(Point::new(s.x, s.y))
+                .ok_or_else(|| {
+                    format!("{what} ({}, {}) is not on the table's perimeter", s.x, s.y)
+                })?;
+            cost += self.moved(walk(&self.table, here, arc));
+            here = arc;
+        }
+        Ok((cost, here))
+    }
 }
 
 #[cfg(test)]
@@ -382,17 +415,22 @@ mod tests {
     }
 
     /// Brute force over every choice of stands from a fine grid of the perimeter (plus the
-    /// start), for two or three points: the programme is never dearer, and its stands reach.
+    /// start), for two or three points, without and with a stop cost: the programme is
+    /// never dearer, and its stands reach.
     #[test]
     fn the_programme_is_no_dearer_than_any_stands_on_a_fine_grid() {
         let grid: Vec<f64> = (0..400).map(|i| T.perimeter() * i as f64 / 400.0).collect();
         let mut checked = 0;
-        for seed in 0..40 {
+        let mut stayed = 0;
+        for seed in 0..80 {
             let n = 2 + (seed as usize % 2);
+            // Half the cases pay 150 a stop: about a fifth of the table's width.
+            let stop = if seed % 4 < 2 { 0.0 } else { 150.0 };
+            let moved = |w: f64| if w > 0.0 { w + stop } else { 0.0 };
             let Some((pts, start, r, sets)) = case(seed, n, 250.0) else {
                 continue;
             };
-            let (arcs, cost) = cheapest(&T, start, &sets).expect("reachable");
+            let (arcs, cost) = cheapest(&T, stop, start, &sets).expect("reachable");
             for (a, p) in arcs.iter().zip(&pts) {
                 assert!(
                     T.at_arc(*a).dist(*p) <= r + 1e-6,
@@ -402,10 +440,13 @@ mod tests {
             let mut recomputed = 0.0;
             let mut here = start;
             for a in &arcs {
-                recomputed += walk(&T, here, *a);
+                recomputed += moved(walk(&T, here, *a));
                 here = *a;
             }
             assert!((recomputed - cost).abs() < 1e-6, "seed {seed}");
+            if stop > 0.0 && arcs.windows(2).any(|w| w[0] == w[1]) {
+                stayed += 1;
+            }
             // Every grid combination that reaches.
             let ok: Vec<Vec<f64>> = pts
                 .iter()
@@ -425,7 +466,7 @@ mod tests {
                 let mut c = 0.0;
                 let mut here = start;
                 for (j, i) in idx.iter().enumerate() {
-                    c += walk(&T, here, ok[j][*i]);
+                    c += moved(walk(&T, here, ok[j][*i]));
                     here = ok[j][*i];
                 }
                 brute = brute.min(c);
@@ -446,14 +487,20 @@ mod tests {
                 }
             }
             assert!(cost <= brute + 1e-6, "seed {seed}: {cost} > grid {brute}");
-            // The grid's best is within one grid step per stand of the exact one.
+            // The grid's best is within one grid step per stand of the exact one (and a
+            // stop per stand: a shared stretch narrower than a step holds no grid point).
             assert!(
-                brute <= cost + 2.0 * n as f64 * 10.0,
+                brute <= cost + 2.0 * n as f64 * 10.0 + n as f64 * stop,
                 "seed {seed}: {cost} << {brute}"
             );
             checked += 1;
         }
-        assert!(checked >= 20, "only {checked} of 40 cases reachable");
+        assert!(checked >= 40, "only {checked} of 80 cases reachable");
+        // The stop cost is not idle: it keeps the base where it stands in some cases.
+        assert!(
+            stayed >= 3,
+            "a stop cost kept the stand in only {stayed} cases"
+        );
     }
 
     /// The covering bound is never above the exact cheapest walk of any order of the
@@ -487,7 +534,7 @@ mod tests {
                 .iter()
                 .map(|o| {
                     let s: Vec<Vec<Stretch>> = o.iter().map(|&i| sets[i].clone()).collect();
-                    cheapest(&T, start, &s).unwrap().1
+                    cheapest(&T, 0.0, start, &s).unwrap().1
                 })
                 .fold(f64::INFINITY, f64::min);
             assert!(lb <= exact + 1e-6, "seed {seed}: bound {lb} > walk {exact}");
@@ -512,12 +559,12 @@ mod tests {
         let start = 600.0; // (600, 0), the bottom edge's middle
         let pts = [Point::new(600.0, 200.0), Point::new(700.0, 150.0)];
         let sets = reach_sets(&T, &pts, 300.0).unwrap();
-        let (arcs, cost) = cheapest(&T, start, &sets).unwrap();
+        let (arcs, cost) = cheapest(&T, 0.0, start, &sets).unwrap();
         assert_eq!(cost, 0.0);
         assert_eq!(arcs, vec![600.0, 600.0]);
         // Out of reach: the walk to the nearest stand that reaches.
         let far = reach_sets(&T, &[Point::new(600.0, 400.0)], 450.0).unwrap();
-        let (_, c) = cheapest(&T, 0.0, &far).unwrap();
+        let (_, c) = cheapest(&T, 0.0, 0.0, &far).unwrap();
         let want = 600.0 - (450f64.powi(2) - 400f64.powi(2)).sqrt();
         assert!((c - want).abs() < 1e-6, "{c} != {want}");
         // Nothing reaches the centre with a short arm.
@@ -535,15 +582,43 @@ mod tests {
             Point::new(600.0, 200.0),
             Point::new(1000.0, 600.0),
         )];
-        let (with, cost) = assign(&T, 300.0, 10.0, Point::new(600.0, 0.0), &acts).unwrap();
+        let m = ReachModel {
+            table: T,
+            reach: 300.0,
+            manipulation_cost: 10.0,
+            stop_cost: 0.0,
+        };
+        let (with, cost) = m.assign(Point::new(600.0, 0.0), &acts).unwrap();
+        assert_eq!(m.plan_cost(Point::new(600.0, 0.0), &with), Ok(cost));
+        // With a stop cost the same stands cost a stop more per move (walking alone, the
+        // programme may move for the pick at no extra walk: a tie).
+        let stopping = ReachModel {
+            stop_cost: 70.0,
+            ..m
+        };
+        let start = stand_pose(&T, 600.0);
+        let moves = [
+            start,
+            with[0].pick_from.unwrap(),
+            with[0].place_from.unwrap(),
+        ]
+        .windows(2)
+        .filter(|w| w[0] != w[1])
+        .count();
+        assert!(moves >= 1);
         assert_eq!(
-            cost_with_stands(&T, 10.0, Point::new(600.0, 0.0), &with),
-            Ok(cost)
+            stopping.plan_cost(Point::new(600.0, 0.0), &with),
+            Ok(cost + 70.0 * moves as f64)
         );
+        // Its own stands: the pick from where the base starts (it reaches), one stop for
+        // the place, and the same walk.
+        let (own, c) = stopping.assign(Point::new(600.0, 0.0), &acts).unwrap();
+        assert_eq!(own[0].pick_from, Some(start));
+        assert!((c - (cost + 70.0)).abs() < 1e-9, "{c} != {cost} + 70");
         let mut off = with.clone();
         off[0].place_from = Some(Pose2::new(600.0, 400.0, 0.0));
         assert!(
-            cost_with_stands(&T, 10.0, Point::new(600.0, 0.0), &off)
+            m.plan_cost(Point::new(600.0, 0.0), &off)
                 .unwrap_err()
                 .contains("not on the table's perimeter")
         );

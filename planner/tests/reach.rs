@@ -26,6 +26,7 @@ fn instance_on(w: f64, h: f64, n: usize, density: f64, seed: u64, reach: Option<
         manipulation_cost: 100.0,
         seed,
         reach: None,
+        stop_cost: None,
     })
     .expect("generate")
     .to_instance();
@@ -256,14 +257,11 @@ fn strap_searches_the_reach_model_with_the_stand_in_its_state() {
         assert_eq!(plan.stats["stand_in_state"], serde_json::json!(true));
         let cost = validate(&problem, &plan).unwrap_or_else(|v| panic!("seed {seed}: {v}"));
         assert!((cost - plan.cost).abs() < 1e-6, "seed {seed}");
-        let (restood, best) = planner::stands::assign(
-            &problem.table(),
-            417.0,
-            problem.manipulation_cost(),
-            problem.robot().start,
-            &plan.actions,
-        )
-        .unwrap();
+        let (restood, best) = problem
+            .reach_model()
+            .unwrap()
+            .assign(problem.robot().start, &plan.actions)
+            .unwrap();
         assert!(
             (best - plan.cost).abs() < 1e-6,
             "seed {seed}: {best} != {}",
@@ -337,18 +335,106 @@ fn the_reach_bound_is_below_every_plan_and_exact_when_the_base_reaches_the_pick(
             model: RobotModel::Mobile,
             start: Point::new(600.0, 0.0),
             reach: Some(417.0),
+            stop_cost: None,
         },
         start: vec![Point::new(650.0, 200.0)],
         goal: vec![Point::new(1100.0, 700.0)],
     };
     let problem = Problem::new(one).unwrap();
     let sets = [t.reaching(Point::new(1100.0, 700.0), 417.0)];
-    let (_, walk) = planner::stands::cheapest(&t, 600.0, &sets).unwrap();
+    let (_, walk) = planner::stands::cheapest(&t, 0.0, 600.0, &sets).unwrap();
     assert!(walk > 0.0);
     assert!(
         (problem.lower_bound() - (100.0 + walk)).abs() < 1e-6,
         "{} != {}",
         problem.lower_bound(),
         100.0 + walk
+    );
+}
+
+/// The stands of a plan that differ from the one before (from the robot's start's edge
+/// point): the stops a base makes.
+fn stops(problem: &Problem, actions: &[planner::Action]) -> usize {
+    let t = problem.table();
+    let mut here = t.closest_edge(problem.robot().start).arc;
+    let mut n = 0;
+    for a in actions {
+        for s in [a.pick_from, a.place_from].into_iter().flatten() {
+            let arc = t.arc_on_perimeter(Point::new(s.x, s.y)).unwrap();
+            if planner::stands::walk(&t, here, arc) > 0.0 {
+                n += 1;
+            }
+            here = arc;
+        }
+    }
+    n
+}
+
+/// A stop cost (`robot.stop_cost`): loading checks it, the validator's cost counts a stop
+/// for each stand that is not the one before, the bound stays below every plan, and the
+/// plans stop less than the same planners' without it, on the same instances.
+#[test]
+fn a_stop_cost_is_counted_by_the_validator_and_makes_plans_stop_less() {
+    let mut base = demo_instance(3, 1, Some(417.0));
+    base.robot.stop_cost = Some(-1.0);
+    assert!(
+        Problem::new(base.clone())
+            .unwrap_err()
+            .to_string()
+            .contains("robot.stop_cost must be >= 0")
+    );
+    base.robot.stop_cost = Some(10.0);
+    base.robot.reach = None;
+    assert!(
+        Problem::new(base)
+            .unwrap_err()
+            .to_string()
+            .contains("robot.stop_cost is for a robot with a reach")
+    );
+    let (mut with, mut without) = (0, 0);
+    let mut checked = 0;
+    for seed in 0..6 {
+        let plain = demo_instance(10, 70 + seed, Some(417.0));
+        let mut stopping = plain.clone();
+        // Three times MC: about the Fetch's 2 m a stop against 6 m a manipulation is a
+        // third; here more, so that the test sees it at a small budget.
+        stopping.robot.stop_cost = Some(300.0);
+        let (p0, p1) = (
+            Problem::new(plain.clone()).unwrap(),
+            Problem::new(stopping.clone()).unwrap(),
+        );
+        for algorithm in ["strap", "trlb"] {
+            let budget = Budget::unlimited().with_iterations(300);
+            let solve = |inst: &Instance| {
+                solve_instance(
+                    inst.clone(),
+                    algorithm,
+                    &AlgorithmOptions::seeded(seed),
+                    &budget,
+                    &mut |_| {},
+                )
+                .unwrap_or_else(|e| panic!("{algorithm} seed {seed}: {e}"))
+            };
+            let (a, b) = (solve(&plain), solve(&stopping));
+            validate(&p0, &a).unwrap_or_else(|v| panic!("{algorithm} seed {seed}: {v}"));
+            let cost = validate(&p1, &b).unwrap_or_else(|v| panic!("{algorithm} seed {seed}: {v}"));
+            // The validator's cost: the walk-only cost and a stop per move.
+            let walk_only = p0.plan_cost(&b.actions).unwrap();
+            let n = stops(&p1, &b.actions);
+            assert!(
+                (cost - (walk_only + 300.0 * n as f64)).abs() < 1e-6,
+                "{algorithm} seed {seed}: {cost} != {walk_only} + 300 x {n}"
+            );
+            assert!(cost >= p1.lower_bound() - 1e-6, "{algorithm} seed {seed}");
+            with += n;
+            without += stops(&p0, &a.actions);
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 12);
+    eprintln!("stops over 12 plans: {with} with a stop cost, {without} without");
+    assert!(
+        with < without,
+        "plans with a stop cost stopped {with} times, without {without}"
     );
 }

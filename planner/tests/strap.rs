@@ -406,6 +406,7 @@ fn an_iteration_budget_ends_the_first_goal_attempt_on_an_unsolvable_instance() {
                 model: robot,
                 start: Point::new(2.25, 0.0),
                 reach: None,
+                stop_cost: None,
             },
             start: vec![a, b],
             goal: vec![b, a],

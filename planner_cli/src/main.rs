@@ -89,6 +89,10 @@ enum Cmd {
         /// stand on the perimeter reaches, and plans name their stands.
         #[arg(long)]
         reach: Option<f64>,
+        /// With `--reach`: what each walk to another stand costs beside the walk (planner
+        /// units; `robot.stop_cost`).
+        #[arg(long, requires = "reach")]
+        stop_cost: Option<f64>,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -295,6 +299,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             manipulation_cost,
             seed,
             reach,
+            stop_cost,
             output,
         } => {
             let spec = GenSpec {
@@ -306,6 +311,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                 manipulation_cost,
                 seed,
                 reach,
+                stop_cost,
             };
             let p = instances::generate(&spec).map_err(invalid)?;
             write(&output, &p.to_json())

@@ -111,6 +111,7 @@ async fn serves_plans_and_typed_errors_and_keeps_serving() {
         manipulation_cost: 1.0,
         seed: 8,
         reach: None,
+        stop_cost: None,
     })
     .expect("generate");
 
@@ -237,6 +238,7 @@ async fn a_cancel_stops_the_request_being_planned() {
         manipulation_cost: 1.0,
         seed: 9,
         reach: None,
+        stop_cost: None,
     })
     .expect("generate");
     let mut req = request("long", problem.to_instance());

@@ -22,6 +22,7 @@ fn problem(seed: u64) -> Problem {
         manipulation_cost: 1.0,
         seed,
         reach: None,
+        stop_cost: None,
     })
     .expect("generate")
 }

@@ -56,6 +56,7 @@ fn main() {
             model: RobotModel::Mobile,
             start: Point::new(600.0, 0.0),
             reach: None,
+            stop_cost: None,
         },
         start: vec![Point::new(100.0, 100.0), Point::new(300.0, 500.0)],
         goal: vec![Point::new(900.0, 600.0), Point::new(100.0, 100.0)],

@@ -50,6 +50,11 @@ pub struct Robot {
     /// (`Action::pick_from`, `place_from`). Absent: the closest-edge model.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reach: Option<f64>,
+    /// With a reach: what each walk to another stand costs beside the walk (planner units,
+    /// at least 0; a differential base turns to its path and back to the table whatever
+    /// the walk's length). Absent: 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stop_cost: Option<f64>,
 }
 
 fn default_mc() -> f64 {

@@ -31,6 +31,9 @@ from harness import Stack, compare, events, seeded_tasks  # noqa: E402
 MODELS = ("closest_edge", "reach")
 #: The executor's default `planning.manipulation_cost_m` (6 m) in its planner units (1 mm).
 MANIPULATION_COST = 6000.0
+#: Its default `planning.stop_cost_m` (2 m), charged under the reach model for each drive to
+#: another stand (each drive of a run without navigation retries, as these are).
+STOP_COST = 2000.0
 
 
 def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
@@ -40,6 +43,7 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
     picks = sum(1 for e in ev if e["step"] == "pick" and e["phase"]["phase"] == "succeeded")
     m = final["metrics"]
     executed = m.get("executed_cost")
+    stops = drives * STOP_COST if stack.stands == "reach" else 0.0
     truth = stack.truth()
     at_goal = sum(1 for o in truth["objects"]
                   if o["name"] in stack.goals
@@ -50,8 +54,9 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
         "drives": drives,
         "drives_per_object": drives / n,
         "picks": picks,
-        # One manipulation cost per action carried out, the rest the walk (planner units, mm).
-        "walk": None if executed is None else executed - picks * MANIPULATION_COST,
+        # One manipulation cost per action carried out and (reach) a stop cost per drive,
+        # the rest the walk (planner units, mm).
+        "walk": None if executed is None else executed - picks * MANIPULATION_COST - stops,
         "at_goal": at_goal,
         "replans": final.get("replans"),
         "state": final["state"],

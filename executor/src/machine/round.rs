@@ -116,7 +116,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let mut ahead: Option<anytime::Lookahead> = None;
         let cost_model = base.cost_model();
         // Under the reach model: where on the perimeter the base stands by the plan.
-        let mc = base.manipulation_cost();
+        let reach_model = base.reach_model();
         let mut stand_arc = base.table().closest_edge(robot_at).arc;
         let mut i = 0;
         while i < actions.len() {
@@ -159,13 +159,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             let started = std::time::Instant::now();
             self.execute_action(&name, (pick, pick_from), (place, place_from))?;
             self.run.last_action_s = Some(started.elapsed().as_secs_f64());
-            let cost = if base.reach().is_some() {
-                let (c, to) = planner::stands::step_cost(&base.table(), mc, stand_arc, &a)
-                    .map_err(|e| Interrupt::Fail(format!("the plan's stands: {e}")))?;
-                stand_arc = to;
-                c
-            } else {
-                cost_model.action_cost(robot_at, a.pick, a.place)
+            let cost = match &reach_model {
+                Some(m) => {
+                    let (c, to) = m
+                        .step_cost(stand_arc, &a)
+                        .map_err(|e| Interrupt::Fail(format!("the plan's stands: {e}")))?;
+                    stand_arc = to;
+                    c
+                }
+                None => cost_model.action_cost(robot_at, a.pick, a.place),
             };
             *self.run.executed_cost.get_or_insert(0.0) += cost;
             robot_at = a.place;

@@ -395,14 +395,7 @@ impl<'p, 'i> Search<'p, 'i> {
                 let c = self.cm.plan_cost(self.problem.robot().start, &actions);
                 Some((actions, c))
             }
-            Some(m) => stands::assign(
-                &m.table,
-                m.reach,
-                m.manipulation_cost,
-                self.problem.robot().start,
-                &actions,
-            )
-            .ok(),
+            Some(m) => m.assign(self.problem.robot().start, &actions).ok(),
         }
     }
 
@@ -577,11 +570,11 @@ impl<'p, 'i> Search<'p, 'i> {
                     let mc = m.manipulation_cost * rest.len() as f64;
                     // The programme only when the order's bound leaves room under the
                     // incumbent (it is most of an attempt's cost).
-                    let lb = mc + stands::walk_bound(&m.table, from, &sets);
+                    let lb = mc + m.moved(stands::walk_bound(&m.table, from, &sets));
                     if g + lb >= self.incumbent.bound() {
                         return;
                     }
-                    stands::cheapest(&m.table, from, &sets).map(|(_, w)| mc + w)
+                    m.cheapest(from, &sets).map(|(_, w)| mc + w)
                 }
             };
             let Some(rest_cost) = rest_cost else { return };

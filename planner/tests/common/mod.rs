@@ -26,6 +26,7 @@ pub fn generated(n: usize, density: f64, robot: RobotModel, seed: u64) -> Proble
         manipulation_cost: 1.0,
         seed,
         reach: None,
+        stop_cost: None,
     })
     .expect("generate")
 }
@@ -114,6 +115,7 @@ pub fn problem_on(
             model: robot,
             start: Point::new(table.width / 2.0, 0.0),
             reach: None,
+            stop_cost: None,
         },
         start,
         goal,

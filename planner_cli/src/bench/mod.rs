@@ -324,6 +324,8 @@ impl BenchConfig {
                     // Drawn where the config's reach reaches, for every run of the instance;
                     // the reach itself is the run's.
                     reach: self.reach,
+                    // The model: a stop costs its walk alone.
+                    stop_cost: None,
                 })
                 .map_err(|e| e.to_string())
             }
