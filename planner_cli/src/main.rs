@@ -105,7 +105,16 @@ enum Cmd {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Every run in this process: faster to start, but no run's own peak memory
+        /// (`peak_rss_kib`), and a run that exhausts memory takes the others with it. By
+        /// default each run is a process of its own (`planner bench-run`).
+        #[arg(long)]
+        in_process: bool,
     },
+    /// One benchmark run, for `planner bench`: the job (config and run) as JSON on stdin,
+    /// the result line with this process's peak memory on stdout.
+    #[command(hide = true)]
+    BenchRun,
     /// Summarise a results file: summary.md and SVG plots in DIR (the paper's Fig. 5-8,
     /// cost over the lower bound, anytime curves).
     Report {
@@ -320,13 +329,34 @@ fn run(cli: Cli) -> Result<(), Failure> {
             config,
             output,
             threads,
+            in_process,
         } => {
             let cfg =
                 planner_cli::bench::BenchConfig::from_json(&read(&config)?).map_err(invalid)?;
             let threads = threads
                 .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-            let n = planner_cli::bench::run(&cfg, &output, threads).map_err(invalid)?;
+            let n = if in_process {
+                planner_cli::bench::run(&cfg, &output, threads)
+            } else {
+                let exe = std::env::current_exe()
+                    .map_err(|e| invalid(format!("the planner binary's path: {e}")))?;
+                planner_cli::bench::run_isolated(&cfg, &output, threads, &exe)
+            }
+            .map_err(invalid)?;
             eprintln!("planner: {n} runs done, results in {}", output.display());
+            Ok(())
+        }
+        Cmd::BenchRun => {
+            let mut text = String::new();
+            std::io::Read::read_to_string(&mut std::io::stdin(), &mut text)
+                .map_err(|e| invalid(format!("stdin: {e}")))?;
+            let job: planner_cli::bench::ChildRun =
+                serde_json::from_str(&text).map_err(|e| invalid(format!("bench-run job: {e}")))?;
+            let res = planner_cli::bench::execute_child(&job);
+            println!(
+                "{}",
+                serde_json::to_string(&res).map_err(|e| invalid(e.to_string()))?
+            );
             Ok(())
         }
         Cmd::Report {

@@ -379,3 +379,60 @@ fn a_reach_config_compares_the_reach_model_with_closest_edge_on_the_same_instanc
         "{table}"
     );
 }
+
+/// Each run in a process of its own (`planner bench`'s default): the same results as in
+/// this process for a planner whose plan the budget does not decide (TRLB, seeded), each
+/// with its own peak memory, reported by `report`; a process that fails is its run's
+/// error, named.
+#[test]
+fn isolated_runs_report_their_own_peak_memory() {
+    let tmp = tmp_dir("isolated");
+    let mut cfg = config();
+    cfg.algorithms.retain(|a| a.name == "trlb");
+    let exe = std::path::Path::new(env!("CARGO_BIN_EXE_planner"));
+    let (inside, apart) = (tmp.join("in.jsonl"), tmp.join("apart.jsonl"));
+    assert_eq!(bench::run(&cfg, &inside, 1).unwrap(), 2);
+    assert_eq!(bench::run_isolated(&cfg, &apart, 2, exe).unwrap(), 2);
+    let by_id = |p: &std::path::Path| {
+        let mut v = bench::read_results(p).unwrap();
+        v.sort_by(|a, b| a.id.cmp(&b.id));
+        v
+    };
+    let (a, b) = (by_id(&inside), by_id(&apart));
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.id, y.id);
+        assert!(y.success, "{y:?}");
+        assert_eq!(x.cost, y.cost, "{}: same seed, same plan", x.id);
+        assert_eq!(x.actions, y.actions, "{}", x.id);
+        assert_eq!(
+            x.peak_rss_kib, None,
+            "in-process runs claim no memory of their own"
+        );
+        let kib = y.peak_rss_kib.expect("an isolated run's peak memory");
+        // A planner process holds at least its binary's pages and at most what this
+        // machine could give it.
+        assert!(
+            (1024..8 * 1024 * 1024).contains(&kib),
+            "{}: {kib} KiB",
+            y.id
+        );
+    }
+    let files = bench::report(&b, &tmp.join("report"), &ReportOptions::default()).unwrap();
+    assert!(file_names(&files).contains(&"memory.md".to_string()));
+    let table = std::fs::read_to_string(tmp.join("report/memory.md")).unwrap();
+    assert!(table.contains("| trlb | mobile | 10 |"), "{table}");
+    // No memory section from in-process results.
+    let files = bench::report(&a, &tmp.join("report-in"), &ReportOptions::default()).unwrap();
+    assert!(!file_names(&files).contains(&"memory.md".to_string()));
+    // A child that fails: every run records why.
+    let failing = tmp.join("failing.jsonl");
+    assert_eq!(
+        bench::run_isolated(&cfg, &failing, 1, std::path::Path::new("/bin/false")).unwrap(),
+        2
+    );
+    for r in bench::read_results(&failing).unwrap() {
+        assert!(!r.success);
+        let e = r.error.unwrap_or_default();
+        assert!(e.contains("the run's process ended with"), "{e}");
+    }
+}

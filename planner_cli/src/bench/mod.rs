@@ -3,7 +3,8 @@
 //! A [`BenchConfig`] (JSON, unknown keys refused) names algorithms, robot models, an
 //! instance source (the published TRLB pairs or generated instances), budgets and seeds. It
 //! expands into [`RunSpec`]s with stable ids; [`run`] executes the missing ones on worker
-//! threads, validates every plan with the project's validator (an invalid plan is recorded
+//! threads (or, [`run_isolated`], each in a process of its own, so that its peak memory is
+//! its own and a run that exhausts memory fails alone), validates every plan with the project's validator (an invalid plan is recorded
 //! as a failure, never a success) and appends one JSON line per run to the results file, so
 //! an interrupted benchmark resumes where it stopped. [`report`] turns results into the
 //! paper's tables and plots (see its module).
@@ -167,8 +168,86 @@ pub struct RunResult {
     pub time_best_s: Option<f64>,
     pub total_s: f64,
     pub states_stored: Option<u64>,
+    /// The run's peak resident memory (KiB, the kernel's `VmHWM`), when it ran in a process
+    /// of its own ([`run_isolated`]); absent in-process, where the figure would be every
+    /// run's together.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub peak_rss_kib: Option<u64>,
     /// (elapsed s, cost) of every improvement.
     pub trace: Vec<(f64, f64)>,
+}
+
+/// What [`run_isolated`] hands its child process (`planner bench-run`) on stdin.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ChildRun {
+    pub config: BenchConfig,
+    pub run: RunSpec,
+}
+
+/// The child's side of [`run_isolated`]: runs `job` and returns its result with this
+/// process's peak resident memory.
+pub fn execute_child(job: &ChildRun) -> RunResult {
+    let mut res = execute(&job.config, &job.run);
+    res.peak_rss_kib = peak_rss_kib();
+    res
+}
+
+/// This process's peak resident set (`VmHWM` of `/proc/self/status`, KiB); `None` where
+/// the kernel does not say.
+pub fn peak_rss_kib() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+}
+
+/// Runs `r` in a child process (`exe bench-run`, the job on its stdin, the result on its
+/// stdout); a child that fails or says nothing readable is the run's error.
+fn execute_in_child(exe: &Path, cfg: &BenchConfig, r: &RunSpec) -> RunResult {
+    use std::process::{Command, Stdio};
+    let job = ChildRun {
+        config: cfg.clone(),
+        run: r.clone(),
+    };
+    let fail = |why: String| {
+        let mut res = blank(r);
+        res.error = Some(why);
+        res
+    };
+    let child = Command::new(exe)
+        .arg("bench-run")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn();
+    let mut child = match child {
+        Ok(c) => c,
+        Err(e) => return fail(format!("the run's process ({}): {e}", exe.display())),
+    };
+    if let Some(mut stdin) = child.stdin.take() {
+        let text = serde_json::to_string(&job).expect("jobs serialise");
+        // A child that died before reading shows in its status below.
+        let _ = stdin.write_all(text.as_bytes());
+    }
+    let out = match child.wait_with_output() {
+        Ok(o) => o,
+        Err(e) => return fail(format!("the run's process: {e}")),
+    };
+    if !out.status.success() {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return fail(format!(
+            "the run's process ended with {}: {}",
+            out.status,
+            err.trim().lines().last().unwrap_or("")
+        ));
+    }
+    match serde_json::from_slice::<RunResult>(&out.stdout) {
+        Ok(res) if res.id == r.id => res,
+        Ok(res) => fail(format!("the run's process answered for run {}", res.id)),
+        Err(e) => fail(format!("the run's process printed no result: {e}")),
+    }
 }
 
 impl BenchConfig {
@@ -359,10 +438,9 @@ fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn planner::Planner>, St
     .map_err(|e| e.to_string())
 }
 
-/// Executes one run.
-pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
-    let t0 = Instant::now();
-    let mut res = RunResult {
+/// A run's result before it ran: no success, no figures.
+fn blank(r: &RunSpec) -> RunResult {
+    RunResult {
         id: r.id.clone(),
         instance: r.instance.clone(),
         n: r.n,
@@ -385,8 +463,15 @@ pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
         time_best_s: None,
         total_s: 0.0,
         states_stored: None,
+        peak_rss_kib: None,
         trace: vec![],
-    };
+    }
+}
+
+/// Executes one run.
+pub fn execute(cfg: &BenchConfig, r: &RunSpec) -> RunResult {
+    let t0 = Instant::now();
+    let mut res = blank(r);
     let problem = match cfg.problem(r) {
         Ok(p) => p,
         Err(e) => {
@@ -463,9 +548,29 @@ pub fn read_results(path: &Path) -> Result<Vec<RunResult>, String> {
         .collect()
 }
 
-/// Runs every run of `cfg` not yet in `results`, on `threads` workers, appending as they
-/// finish; returns how many were run.
+/// Runs every run of `cfg` not yet in `results`, on `threads` workers in this process,
+/// appending as they finish; returns how many were run.
 pub fn run(cfg: &BenchConfig, results: &Path, threads: usize) -> Result<usize, String> {
+    run_with(cfg, results, threads, &|r| execute(cfg, r))
+}
+
+/// As [`run`], each run in a process of its own (`exe`, the `planner` binary, as `exe
+/// bench-run`): its result carries its peak memory ([`RunResult::peak_rss_kib`]).
+pub fn run_isolated(
+    cfg: &BenchConfig,
+    results: &Path,
+    threads: usize,
+    exe: &Path,
+) -> Result<usize, String> {
+    run_with(cfg, results, threads, &|r| execute_in_child(exe, cfg, r))
+}
+
+fn run_with(
+    cfg: &BenchConfig,
+    results: &Path,
+    threads: usize,
+    exec: &(dyn Fn(&RunSpec) -> RunResult + Sync),
+) -> Result<usize, String> {
     // A wrong instance folder would otherwise fail every run one by one.
     if let InstanceSource::Trlb { dir, .. } = &cfg.instances {
         if !dir.is_dir() {
@@ -500,7 +605,7 @@ pub fn run(cfg: &BenchConfig, results: &Path, threads: usize) -> Result<usize, S
                     let Some(r) = next.lock().unwrap_or_else(|p| p.into_inner()).next() else {
                         break;
                     };
-                    let res = execute(cfg, &r);
+                    let res = exec(&r);
                     let line = serde_json::to_string(&res).expect("results serialise");
                     let mut f = out.lock().unwrap_or_else(|p| p.into_inner());
                     let _ = writeln!(f, "{line}");

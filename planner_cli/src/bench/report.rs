@@ -129,6 +129,11 @@ pub fn report(
         md.push_str(&table);
         write("stands.md", table, &mut files)?;
     }
+    if let Some(table) = memory(results) {
+        md.push_str("\n## Peak memory per run (each run a process of its own)\n\n");
+        md.push_str(&table);
+        write("memory.md", table, &mut files)?;
+    }
     let curves = anytime(results)?;
     if !curves.is_empty() {
         md.push_str("\n## Anytime curves\n");
@@ -468,6 +473,41 @@ fn anytime(results: &[RunResult]) -> Result<Plots, String> {
 }
 
 /// The reach-against-closest-edge table; `None` when no run has a reach.
+/// Peak resident memory per (algorithm, robot, n, budget): mean and largest over the runs
+/// that measured it (`planner bench` without `--in-process`); `None` when none did.
+fn memory(results: &[RunResult]) -> Option<String> {
+    let mut rows: BTreeMap<(String, String, usize, u64), Vec<f64>> = BTreeMap::new();
+    for r in results {
+        if let Some(k) = r.peak_rss_kib {
+            rows.entry((
+                r.algorithm.clone(),
+                super::robot_label(r.robot, r.reach),
+                r.n,
+                r.budget_s.to_bits(),
+            ))
+            .or_default()
+            .push(k as f64 / 1024.0);
+        }
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    let mut t = String::from(
+        "| algorithm | robot | n | budget (s) | runs | mean peak RSS (MiB) | largest (MiB) |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for ((alg, robot, n, budget), v) in &rows {
+        let largest = v.iter().copied().fold(0.0, f64::max);
+        t.push_str(&format!(
+            "| {alg} | {robot} | {n} | {} | {} | {:.1} | {largest:.1} |\n",
+            f64::from_bits(*budget),
+            v.len(),
+            mean(v)
+        ));
+    }
+    Some(t)
+}
+
 fn stands(results: &[RunResult]) -> Option<String> {
     let edge: BTreeMap<(&str, &str, u64, u64), &RunResult> = results
         .iter()
