@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
     names=(fig6 fig7 fig8 orla-scaling fig5 fig6-large trlb-scaling trlb-dense-04 trlb-dense-05
-           strap-vs-trlb)
+           strap-vs-trlb memory)
 fi
 cargo build --release -p planner_cli
 mkdir -p benchmarks/results benchmarks/report
@@ -17,9 +17,9 @@ for name in "${names[@]}"; do
     start=$(date +%s)
     "${CARGO_TARGET_DIR:-target}"/release/planner bench "planner_cli/configs/$name.json" \
         -o "benchmarks/results/$name.jsonl"
-    # STRAP against TRLB is read relative to TRLB; every other config relative to ORLA*.
+    # STRAP against TRLB and the memory runs are read relative to TRLB; the rest to ORLA*.
     reference=orla
-    [ "$name" = strap-vs-trlb ] && reference=trlb
+    case "$name" in strap-vs-trlb | memory) reference=trlb ;; esac
     "${CARGO_TARGET_DIR:-target}"/release/planner report "benchmarks/results/$name.jsonl" -o "benchmarks/report/$name" \
         --reference "$reference"
     echo "== $name: $(( $(date +%s) - start )) s"
