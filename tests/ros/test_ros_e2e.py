@@ -287,9 +287,13 @@ def test_a_controller_rejecting_a_goal_is_a_controller_failure_replanned(tmp_pat
 
 
 def test_an_object_moved_while_unseen_is_replanned_around(tmp_path, master):
+    """The object jumps while the base drives to its first stand (the first navigation goal,
+    before anything is picked: at a later one it may be in the gripper, where the fault does
+    nothing, as the plan decides), after the executor has planned from a look that saw it
+    where it was."""
     to, name = free_spot(6, 4), "o5"
     with RosStack(tmp_path, master, n=6, seed=4,
-                  faults=[{"kind": "object_moved", "nth": 2, "object": name, "to": to}]) as st:
+                  faults=[{"kind": "object_moved", "nth": 1, "object": name, "to": to}]) as st:
         final, truth = run_ok(st)
     assert truth["faults"] == ["object_moved"]
     # The executor saw it where it jumped to, and planned from there.

@@ -668,8 +668,8 @@ class RosFetch(RobotServer):
              cancellable: bool = True, stops: int = 0) -> P.Outcome | None:
         """The waypoints as one arm goal, the first ``stops`` passed at rest (the legs of
         a stow path, which keep clear only along their straight lines); a goal that ends
-        outside its goal tolerance (GOAL_TOLERANCE_VIOLATED) is sent again, timed from
-        where the arm is now, up to ``arm.tolerance_retries`` times."""
+        outside its goal tolerance (GOAL_TOLERANCE_VIOLATED) is sent again from where the
+        arm is now to its last waypoint, up to ``arm.tolerance_retries`` times."""
         out = None
         for attempt in range(1 + self.cfg.arm.tolerance_retries):
             out = self._send(gid, "arm", self._trajectory(joints, wps, stops), what,
@@ -681,6 +681,13 @@ class RosFetch(RobotServer):
             self.log(f"{what}: the arm ended outside its goal tolerance; again from where it "
                      f"is (retry {attempt + 1} of {self.cfg.arm.tolerance_retries})")
             self._fresh_joints(time.monotonic())
+            # The trajectory ran to its end, so the arm is near its last waypoint: sent whole
+            # again it would swing back to the first over a leg cleared from where the arm
+            # started, not from here (the ROS simulator showed one through the torso). From
+            # here to the last waypoint only; a stow by a path cleared from here.
+            here = self._current(joints)
+            wps = self._stow_path(here, wps[-1], joints) if stops else [wps[-1]]
+            stops = len(wps) if stops else 0
         return out
 
     def _gripper(self, gid: int, position: float, effort: float, what: str,
