@@ -19,7 +19,9 @@ and what mypy checks the bridges with:
 - an open enumeration (``anyOf`` of an ``enum`` and any string: a receiver keeps a name it does
   not know): a ``Literal`` of the known names for senders, while fields of that type accept any
   string;
-- an array: a ``list`` alias.
+- an array: a ``list`` alias;
+- an integer with a ``format`` (``uint32``, ``uint64``...): ``Annotated[int, "<format>"]``,
+  which the checker bounds to the Rust type's range.
 
 Any other shape is refused with its path, so the generator never guesses. Standard library
 only: it runs on any ``python3``.
@@ -47,9 +49,14 @@ makes of the schema, and ``protocol/tests/fixtures.rs`` when the schema is not t
 Each TypedDict is both the static type mypy checks the bridges against and the runtime schema
 ``protocol.check`` validates every incoming message with."""
 
-from typing import Any, Literal, NotRequired, TypedDict
+from typing import Annotated, Any, Literal, NotRequired, TypedDict
 
 '''
+
+
+#: The integer formats schemars writes for Rust's integer types, which the checker bounds
+#: (`protocol.INT_RANGES`); `uint` is a `usize`, 64 bits on every target of this project.
+INT_FORMATS = ("uint", "uint8", "uint16", "uint32", "uint64", "int8", "int16", "int32", "int64")
 
 
 class SchemaError(ValueError):
@@ -190,7 +197,13 @@ class Generator:
         if t == "number":
             return "float"
         if t == "integer":
-            return "int"
+            # The Rust type's range, for the checker (`protocol.check`); mypy sees an int.
+            fmt = s.get("format")
+            if fmt is None:
+                return "int"
+            if fmt not in INT_FORMATS:
+                raise SchemaError(f"{where}: integer format {fmt!r} has no range here")
+            return f'Annotated[int, "{fmt}"]'
         if t == "boolean":
             return "bool"
         if t == "array":

@@ -6,7 +6,7 @@ makes of the schema, and ``protocol/tests/fixtures.rs`` when the schema is not t
 Each TypedDict is both the static type mypy checks the bridges against and the runtime schema
 ``protocol.check`` validates every incoming message with."""
 
-from typing import Any, Literal, NotRequired, TypedDict
+from typing import Annotated, Any, Literal, NotRequired, TypedDict
 
 #: The protocol major version (docs/PROTOCOL.md, "Version policy").
 VERSION = 2
@@ -15,6 +15,7 @@ VERSION = 2
 CANCEL_RESULT_WITHIN_S = 2.0
 HEARTBEAT_PERIOD_S = 0.2
 MAP_FRAME = "map"
+MAX_LINK_MESSAGE_BYTES = 1114112
 MAX_MESSAGE_BYTES = 1048576
 TABLE_FRAME = "table"
 
@@ -42,10 +43,10 @@ class Pose2(TypedDict):
 class ActionFeedback(TypedDict):
     """Publication on `robot/action/feedback` while a goal runs."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Per bridge session, strictly increasing over feedback and results together.
-    seq: int
-    goal_id: int
+    seq: Annotated[int, "uint64"]
+    goal_id: Annotated[int, "uint64"]
     header: Header
     #: `navigating`, `pregrasp`, `descend`, `close`, `lift`, `open`, `retreat`.
     phase: str
@@ -112,9 +113,9 @@ Command = NavigateCommand | PickCommand | PlaceCommand
 class ActionGoal(TypedDict):
     """Query payload on `robot/action/goal` (executor -> bridge)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Unique per executor session and strictly increasing; results carry it back.
-    goal_id: int
+    goal_id: Annotated[int, "uint64"]
     task_id: str
     #: The frame of the command's pose or position (`crate::MAP_FRAME`).
     header: Header
@@ -154,9 +155,9 @@ Outcome = SucceededOutcome | FailedOutcome | CancelledOutcome
 class ActionResult(TypedDict):
     """Publication on `robot/action/result`: the end of a goal."""
 
-    v: int
-    seq: int
-    goal_id: int
+    v: Annotated[int, "uint32"]
+    seq: Annotated[int, "uint64"]
+    goal_id: Annotated[int, "uint64"]
     header: Header
     outcome: Outcome
     #: Where the base ended up.
@@ -168,16 +169,16 @@ class ActionResult(TypedDict):
 class CancelAck(TypedDict):
     """Reply to a `CancelRequest`; `cancelled` is false when the goal was not running."""
 
-    v: int
-    goal_id: int
+    v: Annotated[int, "uint32"]
+    goal_id: Annotated[int, "uint64"]
     cancelled: bool
 
 
 class CancelRequest(TypedDict):
     """Query payload on `robot/action/cancel`."""
 
-    v: int
-    goal_id: int
+    v: Annotated[int, "uint32"]
+    goal_id: Annotated[int, "uint64"]
 
 
 #: The step an event is about.
@@ -206,13 +207,13 @@ EventPhase = StartedEventPhase | SucceededEventPhase | FailedEventPhase
 class EventData(TypedDict):
     """Typed facts of an `Event` beside its human text."""
 
-    actions: NotRequired[int | None]
+    actions: NotRequired[Annotated[int, "uint"] | None]
     #: 1-based attempt of a retried step.
-    attempt: NotRequired[int | None]
+    attempt: NotRequired[Annotated[int, "uint32"] | None]
     #: A plan's cost (planner units) and length.
     cost: NotRequired[float | None]
     #: The robot goal the event is about.
-    goal_id: NotRequired[int | None]
+    goal_id: NotRequired[Annotated[int, "uint64"] | None]
     #: A base pose: a navigation's goal when started, where the base is when it ended.
     pose: NotRequired[Pose2 | None]
     #: A pick or place position.
@@ -222,8 +223,8 @@ class EventData(TypedDict):
 class Event(TypedDict):
     """Publication on `executor/events`: one per step start and end."""
 
-    v: int
-    seq: int
+    v: Annotated[int, "uint32"]
+    seq: Annotated[int, "uint64"]
     #: Seconds since the executor started.
     t: float
     #: The frame of `data`'s pose and position (`crate::MAP_FRAME`); `stamp` equals `t`.
@@ -242,8 +243,8 @@ class Event(TypedDict):
 class GoalAck(TypedDict):
     """Reply to an `ActionGoal`."""
 
-    v: int
-    goal_id: int
+    v: Annotated[int, "uint32"]
+    goal_id: Annotated[int, "uint64"]
     accepted: bool
     reason: NotRequired[str | None]
 
@@ -258,7 +259,7 @@ class ObservedObject(TypedDict):
 class GroundTruth(TypedDict):
     """The simulator's true state (tests only)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     header: Header
     robot: Pose2
     objects: list[ObservedObject]
@@ -270,15 +271,15 @@ class GroundTruth(TypedDict):
 class GroundTruthRequest(TypedDict):
     """Query payload on `sim/ground_truth` (mock bridges only)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
 
 
 class Heartbeat(TypedDict):
     """Publication on `executor/heartbeat` and `robot/heartbeat`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Per sender session, strictly increasing.
-    seq: int
+    seq: Annotated[int, "uint64"]
     #: `executor` or the bridge's name.
     sender: str
     #: The sender's period (s).
@@ -299,10 +300,10 @@ class Unseen(TypedDict):
 class Observation(TypedDict):
     """Reply on `robot/observe`: what perception sees now."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
     #: Per bridge session, strictly increasing.
-    seq: int
+    seq: Annotated[int, "uint64"]
     #: The frame of every pose and position below; `stamp` is when the scene was captured.
     header: Header
     robot: Pose2
@@ -317,7 +318,7 @@ class Observation(TypedDict):
 class ObserveRequest(TypedDict):
     """Query payload on `robot/observe`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
     #: Where the executor believes objects are: a bridge that models its camera says of each one it
     #: does not see why (`Observation::unseen`).
@@ -395,7 +396,7 @@ OpCommand = (
 class OperatorCommand(TypedDict):
     """Query payload on `executor/command`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Unique per command; a repeated id is answered again, not executed again.
     command_id: str
     command: OpCommand
@@ -416,8 +417,8 @@ class NotAtGoal(TypedDict):
 
 
 class CurrentAction(TypedDict):
-    plan_id: int
-    index: int
+    plan_id: Annotated[int, "uint64"]
+    index: Annotated[int, "uint"]
     object: str
     pick: list[float]
     place: list[float]
@@ -429,11 +430,11 @@ class Metrics(TypedDict):
     #: Seconds since the task started.
     elapsed_s: float
     #: Robot goals sent, and how many of them failed.
-    goals_sent: int
-    goals_failed: int
+    goals_sent: Annotated[int, "uint64"]
+    goals_failed: Annotated[int, "uint64"]
     #: How often each recovery and perception rule fired in this task, by rule name (`grasp.turned`,
     #: `perception.held_over`, ...; docs/PROTOCOL.md lists them).
-    counts: NotRequired[dict[str, int]]
+    counts: NotRequired[dict[str, Annotated[int, "uint64"]]]
     #: Eq. A.1 over the pick-and-place actions the robot carried out in this task (planner units),
     #: each from where the one before it ended (a round's first from where the robot stood when it
     #: was planned).
@@ -449,7 +450,7 @@ class Metrics(TypedDict):
 class GoalProgress(TypedDict):
     """The bridge's latest feedback on the goal in flight."""
 
-    goal_id: int
+    goal_id: Annotated[int, "uint64"]
     #: `navigate`, `pick` or `place`.
     kind: str
     #: The bridge's phase name (`navigating`, `descend`, ...).
@@ -463,17 +464,17 @@ class GoalProgress(TypedDict):
 class Status(TypedDict):
     """Publication on `executor/status` (and in every `OperatorReply`)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Per executor session, strictly increasing.
-    seq: int
+    seq: Annotated[int, "uint64"]
     #: The frame of the positions below (`crate::MAP_FRAME`).
     header: Header
     state: State
     #: Actions of the current plan done / in the plan.
-    done: int
-    total: int
-    replans: int
-    faults_recovered: int
+    done: Annotated[int, "uint"]
+    total: Annotated[int, "uint"]
+    replans: Annotated[int, "uint32"]
+    faults_recovered: Annotated[int, "uint32"]
     #: Objects not at their goal when the task ended, with why.
     not_at_goal: list[NotAtGoal]
     message: str
@@ -491,7 +492,7 @@ class Status(TypedDict):
 class OperatorReply(TypedDict):
     """Reply to an `OperatorCommand`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     command_id: str
     accepted: bool
     status: Status
@@ -501,7 +502,7 @@ class OperatorReply(TypedDict):
 class PlanCancel(TypedDict):
     """Query payload on `planner/cancel`: stop planning request `request_id`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
 
 
@@ -510,7 +511,7 @@ class PlanCancelAck(TypedDict):
     (already answered, or never seen). A cancelled request is still answered on
     `planner/request`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
     cancelled: bool
 
@@ -528,7 +529,7 @@ class Action(TypedDict):
     instead of at its own approach pose. Plans for a robot without a reach leave both out (the
     closest-edge rule places the base)."""
 
-    object: int
+    object: Annotated[int, "uint"]
     pick: Point
     place: Point
     pick_from: NotRequired[Pose2 | None]
@@ -569,7 +570,7 @@ PlanResult = SolvedPlanResult | ErrorPlanResult
 class PlanReply(TypedDict):
     """Reply payload on `planner/request`."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: The request's id; empty when the request did not decode far enough to have one.
     request_id: str
     #: `crate::TABLE_FRAME`.
@@ -617,7 +618,7 @@ class Instance(TypedDict):
 class PlanRequest(TypedDict):
     """Query payload on `planner/request` (executor -> planner service)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Echoed in the reply and in every `PlanUpdate` of this request.
     request_id: str
     #: `crate::TABLE_FRAME`.
@@ -626,8 +627,8 @@ class PlanRequest(TypedDict):
     algorithm: str
     #: Wall-clock budget (s).
     timeout_s: float
-    seed: int
-    iterations: NotRequired[int | None]
+    seed: Annotated[int, "uint64"]
+    iterations: NotRequired[Annotated[int, "uint64"] | None]
     #: A plan to start from (typically the rest of the previous plan). Used only if it is valid for
     #: `problem`; the answer is then never costlier than it.
     warm_start: NotRequired[Plan | None]
@@ -636,9 +637,9 @@ class PlanRequest(TypedDict):
 class PlanUpdate(TypedDict):
     """Publication on `planner/plans`: each anytime improvement and each final plan."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Per planner-service session, strictly increasing.
-    seq: int
+    seq: Annotated[int, "uint64"]
     request_id: str
     #: `crate::TABLE_FRAME`.
     header: Header
@@ -654,9 +655,9 @@ class PlannerLoad(TypedDict):
     every `LOAD_PERIOD_S`. Executors that take any service send each request to the least loaded
     live one (`docs/PROTOCOL.md`, "Several services")."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     #: Per planner-service session, strictly increasing.
-    seq: int
+    seq: Annotated[int, "uint64"]
     #: The service's name (`planner serve --name`): its own request key is
     #: `planner/service/<service>/request`.
     service: str
@@ -664,12 +665,12 @@ class PlannerLoad(TypedDict):
     #: that token is.
     session: str
     #: Searches running now, over every robot id the process serves.
-    running: int
+    running: Annotated[int, "uint32"]
     #: Requests admitted and waiting for a worker.
-    waiting: int
+    waiting: Annotated[int, "uint32"]
     #: How many searches the process runs at once without slowing each other: its workers over every
     #: robot id it serves, at most its cores.
-    capacity: int
+    capacity: Annotated[int, "uint32"]
     #: The period of these publications when nothing changes (s).
     period_s: float
 
@@ -680,7 +681,7 @@ GoalState = Literal["running", "cancelling"]
 class GoalInFlight(TypedDict):
     """A goal the bridge is running."""
 
-    goal_id: int
+    goal_id: Annotated[int, "uint64"]
     task_id: str
     #: `navigate`, `pick` or `place`.
     kind: str
@@ -691,7 +692,7 @@ class RobotStatus(TypedDict):
     """Reply on `robot/status`: what the bridge is doing. A restarted executor finds an orphaned
     goal here, and a result whose publication it missed (`last_result`)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
     #: The bridge's name and version, e.g. `mock-fetch 0.1.0`.
     bridge: str
@@ -710,7 +711,7 @@ class RobotStatus(TypedDict):
 class RobotStatusRequest(TypedDict):
     """Query payload on `robot/status` (anyone -> bridge)."""
 
-    v: int
+    v: Annotated[int, "uint32"]
     request_id: str
 
 

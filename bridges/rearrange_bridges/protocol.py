@@ -5,13 +5,32 @@ are checked by both languages."""
 
 
 import json
+import math
 import types
 from collections.abc import Mapping
-from typing import Any, Literal, NotRequired, Union, get_args, get_origin, get_type_hints
+from typing import (
+    Annotated,
+    Any,
+    Literal,
+    NotRequired,
+    Union,
+    get_args,
+    get_origin,
+    get_type_hints,
+)
 
 from .keys import Keys as Keys  # re-exported: generated from protocol/src/keys.rs
 from .messages import *  # noqa: F403  (re-exported: the message types, generated)
-from .messages import KINDS, MAP_FRAME, MAX_MESSAGE_BYTES, OPEN, VERSION, ArmMotion, Header
+from .messages import (
+    KINDS,
+    MAP_FRAME,
+    MAX_LINK_MESSAGE_BYTES,
+    MAX_MESSAGE_BYTES,
+    OPEN,
+    VERSION,
+    ArmMotion,
+    Header,
+)
 
 # The messages are generated from the Rust types (``messages.py``, from the JSON Schema
 # ``protocol::schema`` exports): each TypedDict there is both the static type mypy checks the
@@ -29,11 +48,28 @@ def _is_typeddict(t: Any) -> bool:
     return isinstance(t, type) and hasattr(t, "__required_keys__")
 
 
+#: The range of each integer format of the schema (``Annotated[int, "<format>"]`` in
+#: ``messages.py``) and the Rust type's name, as serde names it in its refusal.
+INT_RANGES: dict[str, tuple[int, int, str]] = {
+    "uint": (0, 2**64 - 1, "usize"),
+    **{f"uint{b}": (0, 2**b - 1, f"u{b}") for b in (8, 16, 32, 64)},
+    **{f"int{b}": (-(2 ** (b - 1)), 2 ** (b - 1) - 1, f"i{b}") for b in (8, 16, 32, 64)},
+}
+
+
 def _check_value(where: str, t: Any, v: Any) -> None:
     """Raises ProtocolError unless `v` is of type `t` (a TypedDict, a Literal, a union, a list,
     a dict or a plain type), naming the first path that is wrong."""
     origin = get_origin(t)
     if t is Any:
+        return
+    if origin is Annotated:
+        base, fmt = get_args(t)[:2]
+        _check_value(where, base, v)
+        lo, hi, rust = INT_RANGES[fmt]
+        if not lo <= v <= hi:
+            # serde's words for the same refusal.
+            raise ProtocolError(f"{where}: invalid value: integer `{v}`, expected {rust}")
         return
     if origin is NotRequired:
         return _check_value(where, get_args(t)[0], v)
@@ -113,7 +149,7 @@ def _tags(td: Any) -> list[Any]:
 def _check_fields(where: str, td: Any, msg: Any) -> None:
     if not isinstance(msg, dict):
         raise ProtocolError(f"{where}: expected a JSON object, got {type(msg).__name__}")
-    hints = get_type_hints(td)
+    hints = get_type_hints(td, include_extras=True)
     tag = _tag_field(td)
     if tag is not None and msg.get(tag) not in get_args(hints[tag]):
         raise _TagMismatch(f"{where}.{tag}: {msg.get(tag)!r} is not one of {_tags(td)}")
@@ -140,13 +176,75 @@ def check(kind: str, msg: Any) -> dict[str, Any]:
     return msg
 
 
+#: The longest id accepted (``protocol::codec::strict::MAX_ID_CHARS``).
+MAX_ID_CHARS = 128
+#: The reason for a non-finite number (``protocol::codec::strict::NON_FINITE``).
+NON_FINITE = "non-finite number"
+
+
+class _Refused(ValueError):
+    """A strict-parse refusal (``protocol::codec::strict``): its reason, word for word."""
+
+
+def _non_finite(_: str) -> Any:
+    raise _Refused(NON_FINITE)
+
+
+def _finite_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise _Refused(NON_FINITE)
+    return x
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise _Refused(f"duplicate key `{k}`")
+        out[k] = v
+    return out
+
+
+def is_identifier(s: str) -> bool:
+    """A short printable identifier: 1 to ``MAX_ID_CHARS`` printable ASCII characters, no
+    space (``protocol::codec::strict::is_identifier``)."""
+    return 1 <= len(s) <= MAX_ID_CHARS and all("!" <= c <= "~" for c in s)
+
+
+def _check_ids(v: Any) -> None:
+    if isinstance(v, dict):
+        for k, x in v.items():
+            if (k.endswith("_id") and isinstance(x, str) and not is_identifier(x)
+                    and not (k == "request_id" and x == "")):
+                raise _Refused(f"`{k}` is not a short printable identifier (1 to {MAX_ID_CHARS}"
+                               " printable ASCII characters, no spaces)")
+            _check_ids(x)
+    elif isinstance(v, list):
+        for x in v:
+            _check_ids(x)
+
+
+def strict_loads(data: bytes | str) -> Any:
+    """``json.loads`` refusing what ``protocol::codec::strict`` refuses, with its reasons: a
+    key twice in one object, ``NaN``, ``Infinity`` and numbers that overflow to it, and ids
+    that are not short printable identifiers (raised as ``ValueError``)."""
+    v = json.loads(data, parse_constant=_non_finite, parse_float=_finite_float,
+                   object_pairs_hook=_unique_keys)
+    _check_ids(v)
+    return v
+
+
 def decode(kind: str, data: bytes) -> dict[str, Any]:
-    """Decodes and checks one message; anything wrong is a ProtocolError naming it."""
+    """Decodes and checks one message; anything wrong is a ProtocolError naming it. The
+    strict parse's refusals read as Rust's: ``malformed <kind> message: <reason>``."""
     if len(data) > MAX_MESSAGE_BYTES:
         raise ProtocolError(
             f"{kind} message of {len(data)} bytes is over the {MAX_MESSAGE_BYTES}-byte limit")
     try:
-        msg = json.loads(data)
+        msg = strict_loads(data)
+    except _Refused as e:
+        raise ProtocolError(f"malformed {kind} message: {e}") from None
     except (ValueError, UnicodeDecodeError) as e:
         raise ProtocolError(f"{kind}: malformed JSON: {e}") from e
     except RecursionError:
@@ -232,7 +330,8 @@ def zenoh_file_leaves(path: str) -> list[tuple[str, Any]]:
 def zenoh_config(connect: list[str] | None = None, listen: list[str] | None = None,
                  mode: str = "client", file: str | None = None):
     """A zenoh config by the one precedence (``protocol::session::ZenohConfig``), lowest
-    first: the defaults (scouting off, a 10 s connect timeout with fast retries, ``mode``, a
+    first: the defaults (scouting off, a 10 s connect timeout with fast retries, links that
+    refuse messages over ``MAX_LINK_MESSAGE_BYTES``, ``mode``, a
     client connecting to ``DEFAULT_ENDPOINT``), then every field of the zenoh JSON5 ``file``
     (TLS, authentication, access control...), then the endpoints named here (``connect``,
     ``listen``: None = not named)."""
@@ -253,6 +352,7 @@ def zenoh_config(connect: list[str] | None = None, listen: list[str] | None = No
         ("scouting/multicast/enabled", False),
         ("scouting/gossip/enabled", False),
         ("connect/timeout_ms", 10000),
+        ("transport/link/rx/max_message_size", MAX_LINK_MESSAGE_BYTES),
         ("connect/retry", {"period_init_ms": 100, "period_max_ms": 1000,
                            "period_increase_factor": 2}),
     ]

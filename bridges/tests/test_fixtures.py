@@ -265,3 +265,18 @@ def test_arm_motions_that_cannot_run_are_named():
     assert "not finite" in str(P.arm_problem({**arm, "retreat": [[float("nan")] * 8]}))
     assert "7 joint names" in str(P.arm_problem({**arm, "joints": arm["joints"][:7]}))
     assert "has 3 joints" in str(P.arm_problem({**arm, "pregrasp": [[0.0, 0.0, 0.0]]}))
+
+
+def test_what_both_decoders_refuse_is_refused_here_in_the_same_words():
+    """As ``fixtures.rs``'s test of the same name: each case of ``refusals.json`` (its
+    words written there by hand) refused by the decoder with its reason."""
+    cases = json.loads((FIXTURES / "refusals.json").read_text())["cases"]
+    assert len(cases) >= 10
+    for c in cases:
+        text = (FIX / f"{c['fixture']}.json").read_text()
+        old, new = c["replace"]
+        assert old in text, c
+        P.decode(c["kind"], text.encode())
+        with pytest.raises(P.ProtocolError) as e:
+            P.decode(c["kind"], text.replace(old, new, 1).encode())
+        assert c["reason"] in str(e.value), (c, str(e.value))

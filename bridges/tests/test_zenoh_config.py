@@ -49,3 +49,13 @@ def test_a_bad_file_is_refused_by_name(tmp_path, text, says):
     assert "z.json5" in str(e.value)
     with pytest.raises(ValueError, match="absent.json5"):
         P.zenoh_config(file=str(tmp_path / "absent.json5"))
+
+
+def test_links_refuse_messages_over_the_project_limit(tmp_path):
+    """As ``session::tests::links_refuse_messages_over_the_project_limit``: the codec's 1 MiB
+    plus 64 KiB of framing (zenoh's own default is 1 GiB); a file may still set another."""
+    assert P.MAX_LINK_MESSAGE_BYTES == (1 << 20) + (64 << 10)
+    assert get(P.zenoh_config(), "transport/link/rx/max_message_size") == (1 << 20) + (64 << 10)
+    f = tmp_path / "z.json5"
+    f.write_text("{ transport: { link: { rx: { max_message_size: 4096 } } } }")
+    assert get(P.zenoh_config(file=str(f)), "transport/link/rx/max_message_size") == 4096

@@ -37,7 +37,7 @@ fn the_zenoh_file_is_under_the_keys_the_table_names() {
     let file = dir.path().join("z.json5");
     std::fs::write(
         &file,
-        r#"{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7501"] },
+        r#"{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:7501"] }, listen: { endpoints: [] },
              scouting: { gossip: { enabled: true } }, transport: { unicast: { max_links: 3 } } }"#,
     )
     .unwrap();

@@ -1,6 +1,14 @@
 //! The one codec: JSON (sent with zenoh's `APPLICATION_JSON` encoding), with the size and
 //! the version checked on every decode. serde_json refuses nesting deeper than 128, so no
 //! payload can exhaust the stack.
+//!
+//! The parse is strict where JSON parsers differ ([`strict`]): a key twice in one object,
+//! a number that is not finite (`NaN`, `Infinity`, `1e999`) and an id that is not a short
+//! printable identifier are refused, with the reasons the Python decoder gives word for word
+//! (`bridges/rearrange_bridges/protocol.py`; both checked against
+//! `protocol/fixtures/refusals.json`).
+
+pub mod strict;
 
 use crate::VERSION;
 use serde::Serialize;
@@ -12,6 +20,13 @@ use thiserror::Error;
 /// (`limits::MAX_OBJECTS`) is a few tens of kilobytes, so this refuses only what no peer
 /// of this protocol sends, before any parsing.
 pub const MAX_MESSAGE_BYTES: usize = 1 << 20;
+
+/// The largest zenoh message a link accepts (`transport/link/rx/max_message_size`, set by
+/// every process's defaults and every shipped profile file): [`MAX_MESSAGE_BYTES`] of
+/// payload plus 64 KiB for the key, attachment and framing. zenoh's own default is 1 GiB,
+/// so without it one query can make a process reassemble a gigabyte before any check of
+/// ours sees a byte.
+pub const MAX_LINK_MESSAGE_BYTES: usize = MAX_MESSAGE_BYTES + (64 << 10);
 
 /// Why bytes did not decode into a message.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -51,14 +66,9 @@ pub fn decode<T: DeserializeOwned>(
             max: MAX_MESSAGE_BYTES,
         });
     }
-    let v: serde_json::Value = match serde_json::from_slice(bytes) {
+    let v = match strict::parse(bytes) {
         Ok(v) => v,
-        Err(e) => {
-            return Err(CodecError::Malformed {
-                what,
-                reason: e.to_string(),
-            });
-        }
+        Err(reason) => return Err(CodecError::Malformed { what, reason }),
     };
     match v.get("v").and_then(serde_json::Value::as_u64) {
         Some(x) if x == VERSION as u64 => {}

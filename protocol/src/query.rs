@@ -536,9 +536,11 @@ fn payload(query: &Query) -> Vec<u8> {
 use crate::lock;
 
 /// The `request_id` (or `command_id`) of a request that did not decode, when its JSON
-/// names one, so that a refusal can say which request it refuses.
+/// names one, so that a refusal can say which request it refuses. Only from a payload the
+/// strict parse takes (under the size limit, checked before), so an id that is not a
+/// short printable identifier is never echoed.
 fn readable_id(bytes: &[u8]) -> String {
-    serde_json::from_slice::<serde_json::Value>(bytes)
+    crate::codec::strict::parse(bytes)
         .ok()
         .and_then(|v| {
             v.get("request_id")

@@ -44,6 +44,7 @@ pub fn document() -> Value {
             "TABLE_FRAME": crate::TABLE_FRAME,
             "CANCEL_RESULT_WITHIN_S": crate::CANCEL_RESULT_WITHIN_S,
             "MAX_MESSAGE_BYTES": crate::codec::MAX_MESSAGE_BYTES,
+            "MAX_LINK_MESSAGE_BYTES": crate::codec::MAX_LINK_MESSAGE_BYTES,
         },
         "kinds": kinds,
         "$defs": defs,

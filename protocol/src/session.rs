@@ -29,6 +29,11 @@ pub struct ZenohConfig {
     pub connect: Option<Vec<String>>,
     pub multicast_scouting: Option<bool>,
     pub gossip_scouting: Option<bool>,
+    /// The executor only: open the listeners of `listen` even when `mode` is `client`.
+    /// Without it a client-mode executor whose layers still name a listener (this file's
+    /// router defaults, a profile file that forgets `listen`) is refused: a client that
+    /// listens is a plaintext door beside the profile's TLS router.
+    pub listen_as_client: Option<bool>,
     /// A standard zenoh JSON5 config file, the base the fields above override. In the
     /// executor's TOML a relative path is relative to that TOML file's directory.
     pub config_file: Option<String>,
@@ -46,6 +51,7 @@ impl ZenohConfig {
             connect: Some(vec![]),
             multicast_scouting: Some(false),
             gossip_scouting: Some(false),
+            listen_as_client: Some(false),
             config_file: None,
         }
     }
@@ -58,6 +64,7 @@ impl ZenohConfig {
             connect: Some(endpoints.to_vec()),
             multicast_scouting: Some(false),
             gossip_scouting: Some(false),
+            listen_as_client: None,
             config_file: None,
         }
     }
@@ -138,6 +145,10 @@ pub fn layered(defaults: &ZenohConfig, named: &ZenohConfig) -> Result<zenoh::Con
     let project = [
         ("connect/timeout_ms", json!(10000)),
         (
+            "transport/link/rx/max_message_size",
+            json!(crate::codec::MAX_LINK_MESSAGE_BYTES),
+        ),
+        (
             "connect/retry",
             json!({"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}),
         ),
@@ -162,8 +173,39 @@ pub fn layered(defaults: &ZenohConfig, named: &ZenohConfig) -> Result<zenoh::Con
 }
 
 /// The executor's zenoh config: [`ZenohConfig::router_defaults`] under the file and `z`.
+/// A `client` that would still listen is refused unless `z.listen_as_client` says so.
 pub fn zenoh_config(z: &ZenohConfig) -> Result<zenoh::Config, String> {
-    layered(&ZenohConfig::router_defaults(), z)
+    let c = layered(&ZenohConfig::router_defaults(), z)?;
+    if z.listen_as_client != Some(true) {
+        refuse_client_listener(&c)?;
+    }
+    Ok(c)
+}
+
+/// Errs, naming the endpoints, when `c` is a client that listens.
+fn refuse_client_listener(c: &zenoh::Config) -> Result<(), String> {
+    let read = |k: &str| -> Value {
+        c.get_json(k)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or(Value::Null)
+    };
+    if read("mode").as_str() != Some("client") {
+        return Ok(());
+    }
+    // zenoh keeps endpoints either as one list or per mode.
+    let listen = match read("listen/endpoints") {
+        Value::Object(by_mode) => by_mode.get("client").cloned().unwrap_or(Value::Null),
+        v => v,
+    };
+    match listen.as_array() {
+        Some(l) if !l.is_empty() => Err(format!(
+            "zenoh mode is `client` but the config still listens on {listen}: set `listen = []` \
+             in the [zenoh] table (or `listen: {{ endpoints: [] }}` in the zenoh file), or \
+             `listen_as_client = true` if a client listener is meant"
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// Opens the executor's session (see [`zenoh_config`]).
@@ -293,6 +335,56 @@ mod tests {
             "the rest of the file stays"
         );
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// Every process's links refuse messages over the project's limit (zenoh: 1 GiB).
+    #[test]
+    fn links_refuse_messages_over_the_project_limit() {
+        for c in [
+            zenoh_config(&ZenohConfig::default()).unwrap(),
+            layered(&ZenohConfig::client(&[]), &ZenohConfig::default()).unwrap(),
+        ] {
+            assert_eq!(
+                get(&c, "transport/link/rx/max_message_size"),
+                crate::codec::MAX_LINK_MESSAGE_BYTES.to_string()
+            );
+        }
+    }
+
+    /// A client-mode executor that would still listen (the router defaults' endpoint, or
+    /// one named) is refused by name, unless told that a listener is meant.
+    #[test]
+    fn a_client_executor_that_would_listen_is_refused_unless_told() {
+        let client = ZenohConfig {
+            mode: Some("client".into()),
+            connect: Some(vec!["tcp/127.0.0.1:7999".into()]),
+            ..ZenohConfig::default()
+        };
+        let e = zenoh_config(&client).unwrap_err();
+        assert!(
+            e.contains("`client`") && e.contains("127.0.0.1:7447") && e.contains("listen = []"),
+            "{e}"
+        );
+        let named = ZenohConfig {
+            listen: Some(vec!["tcp/127.0.0.1:7600".into()]),
+            ..client.clone()
+        };
+        assert!(zenoh_config(&named).unwrap_err().contains("7600"));
+        let told = ZenohConfig {
+            listen_as_client: Some(true),
+            ..named
+        };
+        assert!(get(&zenoh_config(&told).unwrap(), "listen/endpoints").contains("7600"));
+        let silent = ZenohConfig {
+            listen: Some(vec![]),
+            ..client
+        };
+        assert_eq!(
+            get(&zenoh_config(&silent).unwrap(), "listen/endpoints"),
+            "[]"
+        );
+        // A router (the default) listens as before.
+        assert!(zenoh_config(&ZenohConfig::default()).is_ok());
     }
 
     #[test]

@@ -537,3 +537,33 @@ fn every_failure_reason_round_trips_and_unknown_ones_are_kept() {
         "a test name per known reason"
     );
 }
+
+/// The refusals both decoders make alike (`protocol/fixtures/refusals.json`, the words
+/// written there by hand; `bridges/tests/test_fixtures.py` checks the same file): each
+/// fixture with its one text replaced is refused, and the error says the case's reason.
+#[test]
+fn what_both_decoders_refuse_is_refused_here_in_the_same_words() {
+    let path = dir(VERSION).join("../refusals.json");
+    let doc: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let cases = doc["cases"].as_array().unwrap();
+    assert!(cases.len() >= 10);
+    for c in cases {
+        let name = c["fixture"].as_str().unwrap();
+        let (old, new) = (
+            c["replace"][0].as_str().unwrap(),
+            c["replace"][1].as_str().unwrap(),
+        );
+        let text = String::from_utf8(fixture(name)).unwrap();
+        assert!(text.contains(old), "{name} has no `{old}`");
+        decode_as(name, text.as_bytes()).unwrap_or_else(|e| panic!("{name} as is: {e}"));
+        let bad = text.replacen(old, new, 1);
+        let e = decode_as(name, bad.as_bytes())
+            .expect_err(&format!("{name} with `{new}` decoded"))
+            .to_string();
+        let reason = c["reason"].as_str().unwrap();
+        assert!(
+            e.contains(reason),
+            "{name} with `{new}`: {e}, not `{reason}`"
+        );
+    }
+}

@@ -1,5 +1,7 @@
 //! Every decoder of every message, fed random bytes, mutated fixture bytes and arbitrary JSON
-//! values: a `CodecError` naming the message, never a panic. proptest, with its seed from the
+//! values: a `CodecError` naming the message, never a panic; and fed a fixture with any of
+//! its numbers made non-finite or any of its keys repeated, the refusal itself, by its
+//! reason (`protocol::codec::strict`). proptest, with its seed from the
 //! failure-persistence file off, so a failure prints the case to reproduce.
 
 mod common;
@@ -108,6 +110,112 @@ proptest! {
             v => v,
         };
         every_decoder(&serde_json::to_vec(&v).unwrap());
+    }
+}
+
+/// The byte ranges of the number values in a fixture's text (after `: `, `[` or `, `).
+fn numbers(text: &str) -> Vec<(usize, usize)> {
+    let b = text.as_bytes();
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < b.len() {
+        let starts = (b[i].is_ascii_digit() || b[i] == b'-')
+            && i > 0
+            && matches!(b[..i].trim_ascii_end().last(), Some(b':' | b'[' | b','));
+        if starts {
+            let end = (i..b.len())
+                .find(|&j| !matches!(b[j], b'0'..=b'9' | b'.' | b'e' | b'E' | b'+' | b'-'))
+                .unwrap_or(b.len());
+            out.push((i, end));
+            i = end;
+        } else {
+            i += 1;
+        }
+    }
+    out
+}
+
+/// `v` as JSON text with the `nth` key met (depth first) written twice.
+fn with_key_twice(v: &serde_json::Value, nth: &mut usize, out: &mut String) {
+    use serde_json::Value;
+    match v {
+        Value::Object(m) => {
+            out.push('{');
+            let mut first = true;
+            for (k, x) in m {
+                let twice = *nth == 0;
+                *nth = nth.wrapping_sub(1);
+                for _ in 0..if twice { 2 } else { 1 } {
+                    if !first {
+                        out.push(',');
+                    }
+                    first = false;
+                    out.push_str(&serde_json::to_string(k).unwrap());
+                    out.push(':');
+                    with_key_twice(x, nth, out);
+                }
+            }
+            out.push('}');
+        }
+        Value::Array(a) => {
+            out.push('[');
+            for (i, x) in a.iter().enumerate() {
+                if i > 0 {
+                    out.push(',');
+                }
+                with_key_twice(x, nth, out);
+            }
+            out.push(']');
+        }
+        x => out.push_str(&x.to_string()),
+    }
+}
+
+fn keys(v: &serde_json::Value) -> usize {
+    match v {
+        serde_json::Value::Object(m) => m.len() + m.values().map(keys).sum::<usize>(),
+        serde_json::Value::Array(a) => a.iter().map(keys).sum(),
+        _ => 0,
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Any number of any fixture made `NaN`, `Infinity`, `-Infinity` or too large for an
+    /// f64: refused as a non-finite number by every decoder (the version field included:
+    /// a non-finite version is no version).
+    #[test]
+    fn a_non_finite_number_anywhere_is_refused_as_such(
+        which in any::<prop::sample::Index>(),
+        at in any::<prop::sample::Index>(),
+        token in prop::sample::select(vec!["NaN", "Infinity", "-Infinity", "1e999", "-2e400"]),
+    ) {
+        let ns = names();
+        let n = which.get(&ns);
+        let text = String::from_utf8(fixture(n)).unwrap();
+        let spots = numbers(&text);
+        prop_assume!(!spots.is_empty());
+        let (a, b) = *at.get(&spots);
+        let bad = format!("{}{token}{}", &text[..a], &text[b..]);
+        let e = decode_as(n, bad.as_bytes()).expect_err("decoded").to_string();
+        prop_assert!(e.contains("non-finite number"), "{n} with {token} at {a}: {e}");
+    }
+
+    /// Any key of any fixture written twice: refused, naming the key.
+    #[test]
+    fn a_repeated_key_anywhere_is_refused_by_name(
+        which in any::<prop::sample::Index>(),
+        at in any::<prop::sample::Index>(),
+    ) {
+        let ns = names();
+        let n = which.get(&ns);
+        let v: serde_json::Value = serde_json::from_slice(&fixture(n)).unwrap();
+        let mut nth = at.index(keys(&v));
+        let mut text = String::new();
+        with_key_twice(&v, &mut nth, &mut text);
+        let e = decode_as(n, text.as_bytes()).expect_err("decoded").to_string();
+        prop_assert!(e.contains("duplicate key `"), "{n}: {e}");
     }
 }
 

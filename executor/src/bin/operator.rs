@@ -140,6 +140,10 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
                 .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
             let file: TaskFile = serde_json::from_str(&text)
                 .map_err(|e| fail(2, format!("{}: {e}", task.display())))?;
+            // Said here, before sending, in the words the executor's decoder would use.
+            if let Some(why) = protocol::codec::strict::id_problem("task_id", &file.task_id) {
+                return Err(fail(2, format!("{}: {why}", task.display())));
+            }
             let task = Task {
                 task_id: file.task_id,
                 header: Header::map(),
