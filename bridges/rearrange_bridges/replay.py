@@ -30,6 +30,8 @@ def load(path: str | Path) -> tuple[list[tuple[dict, dict]], list[dict]]:
     observations = []
     for e in entries:
         k, m = e["key"], e["msg"]
+        if m is None:  # kept as its size and hash, or a count of refusals
+            continue
         if k.endswith("robot/action/goal") and e["dir"] == "out":
             goals[m["goal_id"]] = m
             order.append(m["goal_id"])
@@ -47,7 +49,7 @@ def commands(path: str | Path) -> list[dict]:
     return [
         e["msg"]["command"]
         for e in entries
-        if e["dir"] == "out" and e["key"].endswith("robot/action/goal")
+        if e["dir"] == "out" and e["key"].endswith("robot/action/goal") and e["msg"] is not None
     ]
 
 

@@ -29,6 +29,8 @@ def frames(entries: list[dict]) -> tuple[list[Frame], list[Target]]:
     targets: list[Target] = []
     for e in entries:
         m = e["msg"]
+        if m is None:  # kept as its size and hash, or a count of refusals
+            continue
         if e["dir"] == "in" and e["key"].endswith("robot/observe"):
             obs.append((e["t"], m["robot"], {o["name"]: o["position"] for o in m["objects"]}))
         elif e["dir"] == "out" and e["key"].endswith("robot/action/goal"):
@@ -105,7 +107,7 @@ def render(entries: list[dict], table: Table, goals: dict | None = None) -> str:
     parts.append("</svg>")
     rows = []
     for e in entries:
-        if e["key"].endswith("executor/events"):
+        if e["key"].endswith("executor/events") and e["msg"] is not None:
             m = e["msg"]
             ph = m["phase"]["phase"] + (f" ({m['phase']['reason']})" if "reason" in m["phase"]
                                          else "")

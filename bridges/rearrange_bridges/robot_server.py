@@ -17,9 +17,12 @@ action servers. What every robot side must do the same way lives here:
   take goals (the ROS bridge: its master and every action server are up).
 
 The dead-man: once the executor has been seen (its liveliness token or its heartbeats), the
-goal in flight is cancelled, and the robot holds still, when the executor's token goes or
-its heartbeats stop for ``deadman_s``. A bridge that never saw an executor (a test driving it
-directly) has no dead-man to trip.
+goal in flight is cancelled, and the robot holds still, when its heartbeats stop for
+``deadman_s``, or when its token goes and either its heartbeats stop coming (none within two
+of its periods) or the token stays gone for ``deadman_s``. A token that flaps while the
+heartbeats keep coming (a link re-established under a query flood) is not a lost executor;
+a killed one is noticed within two heartbeat periods. A bridge that never saw an executor (a
+test driving it directly) has no dead-man to trip.
 """
 
 from __future__ import annotations
@@ -83,6 +86,10 @@ class RobotServer:
         self.executor_alive: bool | None = None
         self.executor_tokens: set[str] = set()
         self.executor_beat: float | None = None
+        #: When the executor's last token went (monotonic; None while one is up) and the
+        #: period its heartbeats say they come at.
+        self.executor_gone_at: float | None = None
+        self.executor_period = P.HEARTBEAT_PERIOD_S
         self.deadman_trips = 0
         self.goals: queue.Queue = queue.Queue()
         #: This session's (queryable name, query), as zenoh's callbacks hand them over; None
@@ -162,6 +169,7 @@ class RobotServer:
             self.executor_alive = None
             self.executor_tokens = set()
             self.executor_beat = None
+            self.executor_gone_at = None
         s = zenoh.open(P.zenoh_config(connect=self.connect, file=self.zenoh_file))
         self.session = s
         self.pub_feedback = s.declare_publisher(self.keys.action_feedback, encoding=JSON)
@@ -280,12 +288,16 @@ class RobotServer:
             else:
                 self.executor_tokens.discard(key)
             alive = bool(self.executor_tokens)
+            if not alive and self.executor_alive is not False:
+                self.executor_gone_at = time.monotonic()
+            elif alive:
+                self.executor_gone_at = None
             self.executor_alive = alive
         self.log(f"executor {'up' if alive else 'gone'} ({key} {sample.kind})")
 
     def _on_executor_beat(self, sample) -> None:
         try:
-            P.decode("heartbeat", bytes(sample.payload.to_bytes()))
+            hb = P.decode("heartbeat", bytes(sample.payload.to_bytes()))
         except P.ProtocolError as e:
             self.log(f"ignoring an executor heartbeat: {e}")
             return
@@ -293,14 +305,24 @@ class RobotServer:
             if self.executor_beat is None:
                 self.log("executor heartbeats seen")
             self.executor_beat = time.monotonic()
+            if hb["period_s"] > 0:
+                self.executor_period = hb["period_s"]
 
     def executor_lost(self, now: float) -> str | None:
         """Why the executor counts as gone, if it does (never, before it was seen)."""
         with self.lock:
+            beat = self.executor_beat
+            if beat is not None and now - beat > self.deadman_s:
+                return f"no executor heartbeat for {now - beat:.2f} s"
             if self.executor_alive is False:
-                return "the executor's liveliness token is gone"
-            if self.executor_beat is not None and now - self.executor_beat > self.deadman_s:
-                return f"no executor heartbeat for {now - self.executor_beat:.2f} s"
+                gone = now - (self.executor_gone_at if self.executor_gone_at is not None else now)
+                beating = beat is not None and now - beat <= min(2 * self.executor_period,
+                                                                  self.deadman_s)
+                if not beating:
+                    return "the executor's liveliness token is gone"
+                if gone > self.deadman_s:
+                    return (f"the executor's liveliness token is gone for {gone:.2f} s "
+                            "though its heartbeats come")
         return None
 
     def _deadman(self, now: float) -> None:

@@ -295,6 +295,43 @@ def test_the_dead_man_counts_executor_token_instances():
     assert m.executor_lost(time.monotonic()) == "the executor's liveliness token is gone"
 
 
+def test_the_dead_man_waits_out_a_token_gap_while_heartbeats_come():
+    """A token that goes while the executor's heartbeats keep coming (a link re-established
+    under a flood) is not a lost executor until it has been gone ``deadman_s``; one that goes
+    with the heartbeats (a killed executor) is lost once two periods pass without a beat."""
+    w = World(table=Table(), radius=0.04, objects={"a": [0.3, 0.2]},
+              robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963})
+    m = MockFetch(w, KEYS, [], Faults(), deadman_s=1.0)
+
+    class Sample:
+        def __init__(self, key, kind):
+            self.key_expr, self.kind = key, kind
+
+    key = KEYS.executor_alive[:-2] + "one"
+    m._on_executor_token(Sample(key, zenoh.SampleKind.PUT))
+    t0 = time.monotonic()
+    m.executor_beat, m.executor_period = t0, 0.2
+    m._on_executor_token(Sample(key, zenoh.SampleKind.DELETE))
+    gone = m.executor_gone_at
+    assert gone is not None and gone >= t0
+    # Beats keep coming: waited out for the dead-man's window, then lost.
+    for dt in (0.1, 0.5, 0.9):
+        m.executor_beat = gone + dt - 0.05
+        assert m.executor_lost(gone + dt) is None, dt
+    m.executor_beat = gone + 1.05
+    why = m.executor_lost(gone + 1.1)
+    assert why is not None and "gone for 1.10 s though its heartbeats come" in why, why
+    # Back within the window: up again, nothing lost.
+    m._on_executor_token(Sample(key, zenoh.SampleKind.PUT))
+    assert m.executor_gone_at is None and m.executor_lost(gone + 1.1) is None
+    # Gone with its heartbeats: lost as soon as two periods pass without one.
+    m.executor_beat = gone + 2.0
+    m._on_executor_token(Sample(key, zenoh.SampleKind.DELETE))
+    m.executor_gone_at = gone + 2.0  # as if the delete came with the last beat
+    assert m.executor_lost(gone + 2.3) is None
+    assert m.executor_lost(gone + 2.41) == "the executor's liveliness token is gone"
+
+
 def test_a_look_sees_what_the_head_camera_sees_and_says_why_not(rig):
     """The mock has the robot's camera (``body``, ``perception``): from the middle of the
     front edge, looking at the table's centre, an object in the near corner is outside the

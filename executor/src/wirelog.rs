@@ -7,6 +7,14 @@
 //! runs appended to one file can be put side by side with other machines' logs. The log is
 //! appended to, never truncated; when it grows past its size limit it is renamed to
 //! `<log>.1` (older ones shift to `.2`, ... up to the number kept) and a new file starts.
+//!
+//! What a flood could push through it is kept small, so that it cannot rotate a task's
+//! record away: a payload over [`FULL_MAX_BYTES`] is written as its size and hash only
+//! (`omitted`, `msg` null), and queries refused before they were read (too large, past the
+//! rate limit: `protocol::query::Tap::refused`) are counted per key, one `refused` line at
+//! most every [`REFUSED_EVERY_S`] per key, the count since the last one with the bytes and
+//! the hash of the first. The hash is 64-bit FNV-1a of the bytes, as hex: enough to tell two
+//! payloads apart, not a digest anyone should trust.
 
 use protocol::robot::{ActionGoal, Command};
 use serde::{Deserialize, Serialize};
@@ -34,8 +42,50 @@ pub struct Entry {
     pub wall: Option<f64>,
     pub dir: Dir,
     pub key: String,
-    /// The message as JSON; bytes that were not JSON are kept as a string.
+    /// The message as JSON; bytes that were not JSON are kept as a string; null when
+    /// `omitted` or `refused` says why not.
+    #[serde(default)]
     pub msg: serde_json::Value,
+    /// A payload over [`FULL_MAX_BYTES`]: its size and hash instead of it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omitted: Option<Omitted>,
+    /// Queries on `key` refused before they were read, since the key's last such line.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refused: Option<Refused>,
+}
+
+/// Payloads written as their size and hash (module docs).
+pub const FULL_MAX_BYTES: usize = 64 << 10;
+
+/// At most one `refused` line per key this often (s).
+pub const REFUSED_EVERY_S: f64 = 1.0;
+
+/// A payload kept as its size and hash.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Omitted {
+    pub bytes: u64,
+    pub fnv1a64: String,
+}
+
+/// Refusals counted on one key.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Refused {
+    pub too_large: u64,
+    pub rate_limited: u64,
+    /// The refused payloads' bytes, all together.
+    pub bytes: u64,
+    /// The hash of the first of them.
+    pub first_fnv1a64: String,
+}
+
+/// 64-bit FNV-1a of `bytes`, as 16 hex digits.
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    let h = bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    });
+    format!("{h:016x}")
 }
 
 /// An append-only JSON-lines log; a disabled log records nothing.
@@ -43,6 +93,8 @@ pub struct Entry {
 pub struct WireLog {
     out: Option<Mutex<Sink>>,
     t0: Instant,
+    /// Per key: refusals not written yet, and when its last `refused` line was.
+    refusals: Mutex<std::collections::HashMap<String, (Refused, Option<f64>)>>,
 }
 
 #[derive(Debug)]
@@ -113,6 +165,33 @@ impl protocol::query::Tap for WireLog {
     fn outgoing(&self, key: &str, bytes: &[u8]) {
         self.record(Dir::Out, key, bytes);
     }
+    fn refused(&self, key: &str, bytes: &[u8], why: protocol::query::Refusal) {
+        if self.out.is_none() {
+            return;
+        }
+        let now = self.t0.elapsed().as_secs_f64();
+        let line = {
+            let mut all = self.refusals.lock().unwrap_or_else(|p| p.into_inner());
+            let (r, last) = all.entry(key.to_string()).or_default();
+            match why {
+                protocol::query::Refusal::TooLarge => r.too_large += 1,
+                protocol::query::Refusal::RateLimited => r.rate_limited += 1,
+            }
+            r.bytes += bytes.len() as u64;
+            if r.first_fnv1a64.is_empty() {
+                // One hash per line, not per payload: a flood is not made to hash it all.
+                r.first_fnv1a64 = fnv1a64(bytes);
+            }
+            let due = last.is_none_or(|t| now - t >= REFUSED_EVERY_S);
+            due.then(|| {
+                *last = Some(now);
+                std::mem::take(r)
+            })
+        };
+        if let Some(r) = line {
+            self.write(Dir::In, key, serde_json::Value::Null, None, Some(r));
+        }
+    }
 }
 
 impl WireLog {
@@ -120,6 +199,7 @@ impl WireLog {
         Self {
             out: None,
             t0: Instant::now(),
+            refusals: Mutex::default(),
         }
     }
 
@@ -132,13 +212,60 @@ impl WireLog {
         Ok(Self {
             out: Some(Mutex::new(Sink::open(path, max_bytes, keep)?)),
             t0: Instant::now(),
+            refusals: Mutex::default(),
         })
     }
 
+    /// Writes one message (module docs: a payload over [`FULL_MAX_BYTES`] as its size and
+    /// hash).
     pub fn record(&self, dir: Dir, key: &str, bytes: &[u8]) {
-        let Some(out) = &self.out else { return };
+        if self.out.is_none() {
+            return;
+        }
+        self.flush_refusals();
+        if bytes.len() > FULL_MAX_BYTES {
+            let omitted = Omitted {
+                bytes: bytes.len() as u64,
+                fnv1a64: fnv1a64(bytes),
+            };
+            return self.write(dir, key, serde_json::Value::Null, Some(omitted), None);
+        }
         let msg = serde_json::from_slice(bytes)
             .unwrap_or_else(|_| serde_json::Value::String(String::from_utf8_lossy(bytes).into()));
+        self.write(dir, key, msg, None, None);
+    }
+
+    /// Writes the refusals counted since a key's last `refused` line once that line is
+    /// [`REFUSED_EVERY_S`] old: a flood's last count is written soon after it ends.
+    fn flush_refusals(&self) {
+        let now = self.t0.elapsed().as_secs_f64();
+        let due: Vec<(String, Refused)> = {
+            let mut all = self.refusals.lock().unwrap_or_else(|p| p.into_inner());
+            all.iter_mut()
+                .filter(|(_, (r, last))| {
+                    r.too_large + r.rate_limited > 0
+                        && last.is_none_or(|t| now - t >= REFUSED_EVERY_S)
+                })
+                .map(|(k, (r, last))| {
+                    *last = Some(now);
+                    (k.clone(), std::mem::take(r))
+                })
+                .collect()
+        };
+        for (key, r) in due {
+            self.write(Dir::In, &key, serde_json::Value::Null, None, Some(r));
+        }
+    }
+
+    fn write(
+        &self,
+        dir: Dir,
+        key: &str,
+        msg: serde_json::Value,
+        omitted: Option<Omitted>,
+        refused: Option<Refused>,
+    ) {
+        let Some(out) = &self.out else { return };
         let e = Entry {
             t: self.t0.elapsed().as_secs_f64(),
             wall: std::time::SystemTime::now()
@@ -148,6 +275,8 @@ impl WireLog {
             dir,
             key: key.into(),
             msg,
+            omitted,
+            refused,
         };
         let mut text = serde_json::to_string(&e).unwrap_or_default();
         text.push('\n');

@@ -1,7 +1,7 @@
 //! The executor's Zenoh robot client, driven as the machine drives it (`run_goal`), against
 //! a scripted bridge on a private unix socket:
-//! stale, malformed and duplicate results are ignored; a lost liveliness token fails the
-//! pending goal at once; a goal past its deadline is cancelled and its result fetched from
+//! stale, malformed and duplicate results are ignored; a liveliness token lost for longer
+//! than the heartbeat window fails the pending goal, a shorter gap does not; a goal past its deadline is cancelled and its result fetched from
 //! the status query; feedback reaches the progress sink; a bridge of protocol v1 is refused
 //! at its first message. Scouting off, every wait bounded, readiness by liveliness.
 
@@ -682,6 +682,9 @@ fn orphan_scenario(sock: std::path::PathBuf) {
     let (client, mut robot) = robot_client(&endpoint, "zr-orphan", |c| {
         c.timeouts.action_s = 10.0;
         c.timeouts.accept_s = 5.0;
+        // The token's 300 ms gap below is longer than this window: the bridge is taken as
+        // gone (a shorter gap is waited out: `a_token_gap_shorter_than_the_heartbeat_window...`).
+        c.timeouts.heartbeat_miss_s = 0.2;
     });
     use executor::capabilities::Robot;
     assert!(robot.wait_available(T), "bridge liveliness seen");
@@ -780,4 +783,135 @@ fn orphan_scenario(sock: std::path::PathBuf) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_goal_orphaned_by_a_liveliness_blip_is_ended_before_the_next() {
     within_a_minute("orphan", orphan_scenario).await;
+}
+
+/// The bridge's token goes and comes back within the heartbeat window while its
+/// heartbeats keep coming (what a query flood did to it): the goal is not dropped. Back, the
+/// executor asks the bridge's status: goal 1 still runs there, so it waits on and takes its
+/// result; goal 2 ended during the gap and its result was lost, so its end is the status's
+/// last result. No cancel is sent, no goal is refused as busy.
+fn blip_scenario(sock: std::path::PathBuf) {
+    use protocol::robot::{GoalInFlight, GoalState, RobotStatusRequest};
+    use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+    let (endpoint, keys, router, token) = bridge(&sock, "zr-blip");
+    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
+    let cancels = router
+        .declare_queryable(keys.action_cancel())
+        .wait()
+        .unwrap();
+    let status = router
+        .declare_queryable(keys.robot_status())
+        .wait()
+        .unwrap();
+    let results = router
+        .declare_publisher(keys.action_result())
+        .encoding(Encoding::APPLICATION_JSON)
+        .wait()
+        .unwrap();
+    let beats = router
+        .declare_publisher(keys.robot_heartbeat())
+        .wait()
+        .unwrap();
+    let (client, mut robot) = robot_client(&endpoint, "zr-blip", |c| {
+        c.timeouts.action_s = 10.0;
+        c.timeouts.accept_s = 5.0;
+        c.timeouts.heartbeat_miss_s = 1.0;
+    });
+    use executor::capabilities::Robot;
+    let done = AtomicBool::new(false);
+    let asked = AtomicU32::new(0);
+    struct Stop<'a>(&'a AtomicBool);
+    impl Drop for Stop<'_> {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Relaxed);
+        }
+    }
+    let target = Pose2::new(0.4, -0.35, 1.0);
+    std::thread::scope(|sc| {
+        let _stop = Stop(&done);
+        sc.spawn(|| {
+            let mut seq = 0;
+            while !done.load(Ordering::Relaxed) {
+                seq += 1;
+                let hb = protocol::Heartbeat {
+                    v: VERSION,
+                    seq,
+                    sender: "test".into(),
+                    period_s: 0.05,
+                };
+                beats.put(encode(&hb)).wait().unwrap();
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        });
+        assert!(robot.wait_available(T), "bridge liveliness seen");
+        until("result subscriber matched", || {
+            results.matching_status().wait().unwrap().matching()
+        });
+        until("a heartbeat arrived", || robot.heartbeat_age().is_some());
+        let bridge = sc.spawn(|| {
+            let mut token = Some(token);
+            for lost_result in [false, true] {
+                let a = accept_goal(&goals).goal_id;
+                token.take().unwrap().undeclare().wait().unwrap();
+                std::thread::sleep(Duration::from_millis(150));
+                token = Some(
+                    router
+                        .liveliness()
+                        .declare_token(Keys::token(&keys.robot_alive(), &router.zid().to_string()))
+                        .wait()
+                        .unwrap(),
+                );
+                let q = status
+                    .recv_timeout(T)
+                    .unwrap()
+                    .expect("a status query in time");
+                asked.fetch_add(1, Ordering::Relaxed);
+                let r: RobotStatusRequest =
+                    decode("status", &q.payload().unwrap().to_bytes()).unwrap();
+                let s = if lost_result {
+                    let last: ActionResult = decode("r", &result(a, a, target)).unwrap();
+                    status_reply(r.request_id, None, Some(last))
+                } else {
+                    let running = GoalInFlight {
+                        goal_id: a,
+                        task_id: "t".into(),
+                        kind: "navigate".into(),
+                        state: GoalState::Running,
+                    };
+                    status_reply(r.request_id, Some(running), None)
+                };
+                q.reply(q.key_expr().clone(), encode(&s)).wait().unwrap();
+                drop(q);
+                if !lost_result {
+                    results.put(result(a, a, target)).wait().unwrap();
+                }
+            }
+            assert!(
+                cancels.try_recv().ok().flatten().is_none(),
+                "no cancel was sent"
+            );
+            token
+        });
+        let (_tx, rx) = std::sync::mpsc::channel();
+        let inbox = executor::control::Inbox::new(rx);
+        let sink: &dyn ProgressSink = &NoProgress;
+        for which in ["still running", "ended in the gap"] {
+            let got = go(&mut robot, &inbox, sink, &target);
+            assert_eq!(got.unwrap(), target, "the goal {which} was kept");
+        }
+        let _token = bridge.join().unwrap();
+        assert_eq!(
+            asked.load(Ordering::Relaxed),
+            2,
+            "the status was asked after each gap"
+        );
+        done.store(true, Ordering::Relaxed);
+    });
+    client.close().wait().unwrap();
+    router.close().wait().unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_token_gap_shorter_than_the_heartbeat_window_keeps_the_goal() {
+    within_a_minute("blip", blip_scenario).await;
 }

@@ -405,31 +405,23 @@ pub fn serve(
     // request is planned once; when that service goes, its queryables go with it and the
     // executor's retry reaches another. (Not complete, every service would plan every
     // request sent to the shared key.)
-    let (to_pool, incoming) = std::sync::mpsc::sync_channel::<zenoh::query::Query>(QUEUE);
     let own = keys
         .typed()
         .service_plan_request()
         .one(&load.name)
         .ok_or("the service request key has no `*` for the service's name")?;
-    let mut queryables = Vec::new();
-    for key in [keys.plan_request(), own.key().to_string()] {
-        let to_pool = to_pool.clone();
-        let queryable = session
-            .declare_queryable(key)
-            .complete(true)
-            .callback(move |q| {
-                // Never blocks zenoh's receiving thread: a full queue is a busy service.
-                if let Err(std::sync::mpsc::TrySendError::Full(q)) = to_pool.try_send(q) {
-                    let _ = q
-                        .reply_err("the planner service is busy: its queue is full")
-                        .wait();
-                }
-            })
-            .wait()
-            .map_err(err)?;
-        queryables.push(queryable);
-    }
-    drop(to_pool);
+    // Never blocks zenoh's receiving thread: a full queue is a busy service.
+    let incoming = protocol::query::Incoming::declare(
+        &session,
+        &[keys.plan_request(), own.key().to_string()],
+        true,
+        QUEUE,
+        |q| {
+            let _ = q
+                .reply_err("the planner service is busy: its queue is full")
+                .wait();
+        },
+    )?;
     let in_flight: Arc<Mutex<InFlight>> = Arc::default();
     let cancels = in_flight.clone();
     let _cancels = session
@@ -561,7 +553,6 @@ pub fn serve(
             },
         );
     publishing.store(false, Ordering::Relaxed);
-    drop(queryables);
     session.close().wait().map_err(err)
 }
 

@@ -10,8 +10,8 @@
 //! **The server** treats a query in this order:
 //!
 //! 1. **size** ([`MAX_MESSAGE_BYTES`]) and **rate** (an optional [`RateLimit`]) first, on
-//!    the raw bytes: what is refused here is neither written to the wire log nor parsed, so
-//!    a flood costs as little as it can;
+//!    the raw bytes: what is refused here is not parsed, and the wire log only counts it
+//!    ([`Tap::refused`]), so a flood costs as little as it can;
 //! 2. the **wire log** ([`Tap`]) of what came in;
 //! 3. **decode** (version first, then the message);
 //! 4. the **reply cache**: a repeated request id gets its first answer again, and the
@@ -32,11 +32,94 @@ use zenoh::handlers::FifoChannelHandler;
 use zenoh::query::{Query, Queryable};
 use zenoh::{Session, Wait};
 
+/// The queries of one or more queryables, handed over by a callback that never blocks
+/// zenoh's receiving thread: past `capacity` waiting queries a new one goes to `on_full`
+/// (which answers or drops it) instead of waiting for room, as zenoh's own FIFO handler
+/// would, stalling every other message of the session (a flood of status reads made the
+/// executor's links and liveliness flap that way). Iterate it to serve; it ends when every
+/// queryable is gone and every query taken.
+pub struct Incoming {
+    queries: std::sync::mpsc::Receiver<Query>,
+    _queryables: Vec<Queryable<()>>,
+    full: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl std::fmt::Debug for Incoming {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Incoming")
+            .field("queryables", &self._queryables.len())
+            .field("full", &self.full_count())
+            .finish()
+    }
+}
+
+impl Incoming {
+    /// Queryables on `keys` (declared `complete` when `complete`) feeding one queue of
+    /// `capacity`; errors name the key.
+    pub fn declare(
+        session: &Session,
+        keys: &[String],
+        complete: bool,
+        capacity: usize,
+        on_full: impl Fn(Query) + Send + Sync + 'static,
+    ) -> Result<Self, String> {
+        let (to, queries) = std::sync::mpsc::sync_channel::<Query>(capacity.max(1));
+        let full = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let on_full = Arc::new(on_full);
+        let mut queryables = Vec::new();
+        for key in keys {
+            let (to, full, on_full) = (to.clone(), full.clone(), on_full.clone());
+            let q = session
+                .declare_queryable(key)
+                .complete(complete)
+                .callback(move |q| {
+                    if let Err(std::sync::mpsc::TrySendError::Full(q)) = to.try_send(q) {
+                        full.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        on_full(q);
+                    }
+                })
+                .wait()
+                .map_err(|e| format!("cannot declare the queryable on {key}: {e}"))?;
+            queryables.push(q);
+        }
+        Ok(Self {
+            queries,
+            _queryables: queryables,
+            full,
+        })
+    }
+
+    /// How many queries found the queue full so far.
+    pub fn full_count(&self) -> u64 {
+        self.full.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+impl Iterator for Incoming {
+    type Item = Query;
+    fn next(&mut self) -> Option<Query> {
+        self.queries.recv().ok()
+    }
+}
+
 /// Where the client and the servers write what came in and what went out (the executor's
 /// wire log).
 pub trait Tap: Send + Sync {
     fn incoming(&self, key: &str, bytes: &[u8]);
     fn outgoing(&self, key: &str, bytes: &[u8]);
+    /// A payload refused before it was read (step 1): what to keep of it is the tap's to
+    /// say (the executor's wire log counts them and keeps sizes and a hash, never the
+    /// bytes); by default nothing.
+    fn refused(&self, _key: &str, _bytes: &[u8], _why: Refusal) {}
+}
+
+/// Why a query was refused before it was read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Refusal {
+    /// Over [`MAX_MESSAGE_BYTES`].
+    TooLarge,
+    /// Past the server's [`RateLimit`].
+    RateLimited,
 }
 
 /// Why a query got no usable reply.
@@ -330,6 +413,9 @@ impl QueryServer {
         refuse: &dyn Fn(&str, String) -> Vec<u8>,
     ) -> Admitted<Req> {
         if bytes.len() > MAX_MESSAGE_BYTES {
+            if let Some(t) = &self.tap {
+                t.refused(&self.key, bytes, Refusal::TooLarge);
+            }
             return Admitted::Unlogged(refuse(
                 "",
                 format!(
@@ -342,6 +428,9 @@ impl QueryServer {
         if let Some(limit) = &self.limit {
             let mut limit = lock(limit);
             if !limit.take(Instant::now()) {
+                if let Some(t) = &self.tap {
+                    t.refused(&self.key, bytes, Refusal::RateLimited);
+                }
                 return Admitted::Unlogged(refuse("", limit.refusal()));
             }
         }
@@ -401,15 +490,15 @@ impl QueryServer {
         reply
     }
 
-    /// Serves `queryable` until it closes, each query answered in turn by
-    /// [`Self::reply_to`].
+    /// Serves the queries of `incoming` (one [`Incoming`]) until it ends, each answered in
+    /// turn by [`Self::reply_to`].
     pub fn serve<Req: Request>(
         mut self,
-        queryable: &Queryable<FifoChannelHandler<Query>>,
+        incoming: impl IntoIterator<Item = Query>,
         refuse: &dyn Fn(&str, String) -> Vec<u8>,
         mut answer: impl FnMut(Req) -> Vec<u8>,
     ) {
-        while let Ok(query) = queryable.recv() {
+        for query in incoming {
             let reply = self.reply_to(&payload(&query), refuse, &mut answer);
             self.send_raw(&query, reply);
         }

@@ -3,7 +3,8 @@
 //! viewers read without letting them command: `config/secure/`). Each is a
 //! [`QueryServer`]: queries too large or beyond [`RateLimit::operator`] are refused, saying
 //! so, before they are logged or parsed (each key has its own limit, so a flood of status
-//! reads cannot crowd out an abort); a repeated command id gets its first answer again and
+//! reads cannot crowd out an abort), and queries are handed over without ever blocking
+//! zenoh's receiving thread ([`Incoming`]); a repeated command id gets its first answer again and
 //! is not executed twice. A fresh command is offered to the machine's [`Gate`], and the
 //! answer carries the verdict and the machine's status.
 
@@ -12,10 +13,16 @@ use crate::wirelog::WireLog;
 use protocol::keys::Keys;
 use protocol::limits::RateLimit;
 use protocol::operator::{OpCommand, OperatorCommand, OperatorReply};
-use protocol::query::QueryServer;
+use protocol::query::{Incoming, QueryServer};
 use protocol::{VERSION, encode};
 use std::sync::Arc;
-use zenoh::{Session, Wait};
+use zenoh::Session;
+
+/// Queries waiting for the command thread, per key: past it a query is dropped at once,
+/// unanswered, rather than blocking zenoh's receiving thread (`protocol::query::Incoming`).
+/// zenoh's own FIFO held as many (and then blocked): a burst up to this size is still
+/// answered, each past the rate limit with a refusal that says so.
+const QUEUE: usize = 256;
 
 /// Which commands a key takes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -49,10 +56,23 @@ fn serve(
     log: Arc<WireLog>,
     gate: Gate,
 ) -> Result<std::thread::JoinHandle<()>, String> {
-    let q = session
-        .declare_queryable(&key)
-        .wait()
-        .map_err(|e| e.to_string())?;
+    let full_key = key.clone();
+    let dropped = std::sync::atomic::AtomicU64::new(0);
+    let q = Incoming::declare(
+        session,
+        std::slice::from_ref(&key),
+        false,
+        QUEUE,
+        move |q| {
+            // Dropped unanswered (the asker's query ends), said at 1, 10, 100... drops so a
+            // flood cannot flood stderr too.
+            let n = dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if 10u64.pow(n.ilog10()) == n {
+                eprintln!("{full_key}: {n} queries dropped, the queue of {QUEUE} was full");
+            }
+            drop(q);
+        },
+    )?;
     let server = QueryServer::new(key.clone(), "operator command")
         .with_limit(RateLimit::operator())
         .with_tap(log);
@@ -66,7 +86,7 @@ fn serve(
                 status: gate.status(),
             })
         };
-        server.serve(&q, &refuse, |c: OperatorCommand| {
+        server.serve(q, &refuse, |c: OperatorCommand| {
             let verdict = match (door, &c.command) {
                 (Door::View, OpCommand::Status) | (Door::Command, _) => gate.offer(&c.command),
                 (Door::View, other) => Err(format!(

@@ -3,8 +3,12 @@
 //! Robot goals follow the ROS-action pattern of `docs/PROTOCOL.md`: a short query that
 //! accepts the goal, then feedback and a result by publication, matched on `goal_id`;
 //! results for other goals (stale) and repeated `seq`s (duplicates) are logged and ignored.
-//! Bridge liveliness is followed by a liveliness subscriber: when the token goes, a pending
-//! goal fails with `Unavailable` at once instead of waiting for its timeout. A goal is a
+//! Bridge liveliness is followed by a liveliness subscriber: when the token goes and the
+//! heartbeats stop, or the token stays gone for the heartbeat window
+//! (`timeouts.heartbeat_miss_s`), a pending goal fails with `Unavailable` instead of waiting
+//! for its timeout. A shorter gap while the heartbeats keep coming (a link re-established
+//! under a flood) is waited out; when the token is back the bridge's status says whether it
+//! still runs the goal (wait on) or ended it meanwhile (its last result is the end). A goal is a
 //! [`ZenohGoal`] handle: the machine waits on it and decides when to cancel it; the handle
 //! carries the cancel and brings back the end, within the cancel rule's window.
 
@@ -249,6 +253,7 @@ impl ZenohRobot {
             kind,
             deadline,
             cancelled: None,
+            token_gone: None,
             ended: false,
             output: Box::new(output),
         })
@@ -384,6 +389,9 @@ pub struct ZenohGoal<'r, T> {
     deadline: Instant,
     /// When the cancel was acknowledged (or given up on): the cancel window runs from here.
     cancelled: Option<Instant>,
+    /// Since when the bridge's liveliness token has been gone while this goal runs, if it
+    /// is: a gap shorter than the heartbeat window is waited out ([`ZenohGoal::wait`]).
+    token_gone: Option<Instant>,
     ended: bool,
     output: Output<T>,
 }
@@ -421,6 +429,43 @@ impl<T> ZenohGoal<'_, T> {
 
     /// The cancel window has passed with no result published: the bridge's status may
     /// have it (the publication may have been lost).
+    /// The bridge's token is back after a gap shorter than the heartbeat window: this goal
+    /// goes on if the bridge still runs it (`None`: keep waiting); otherwise it ended
+    /// during the gap, and its end is the bridge's last result for it (or, with none, the
+    /// bridge lost it: unavailable, left to the orphan rule like any lost goal).
+    fn after_token_gap(&mut self, since: Instant) -> Option<Option<GoalEvent<T>>> {
+        let gap = since.elapsed().as_secs_f64();
+        let id = self.goal_id;
+        let status = self.robot.status();
+        let running = status
+            .as_ref()
+            .ok()
+            .and_then(|s| s.goal.as_ref().map(|g| g.goal_id));
+        eprintln!(
+            "executor: the robot's liveliness token came back after {gap:.2} s during goal {id}; \
+             the bridge runs {running:?}"
+        );
+        if running == Some(id) {
+            return None;
+        }
+        let last = status
+            .ok()
+            .and_then(|s| s.last_result)
+            .filter(|r| r.goal_id == id);
+        Some(match last {
+            Some(r) => {
+                let r = self.output_of(&r);
+                self.end(r)
+            }
+            None => {
+                self.robot.orphan = Some(id);
+                self.end(Err(RobotError::Unavailable(format!(
+                    "goal {id} is not the bridge's after its token was gone {gap:.2} s"
+                ))))
+            }
+        })
+    }
+
     fn end_from_status(&mut self) -> Option<GoalEvent<T>> {
         let id = self.goal_id;
         let r = match self.robot.last_result_of(id) {
@@ -450,15 +495,32 @@ impl<T> GoalHandle<T> for ZenohGoal<'_, T> {
             .cancelled
             .map(|t| t + Duration::from_secs_f64(CANCEL_RESULT_WITHIN_S));
         loop {
-            if let Err(e) = self.robot.check_alive() {
-                let e = match e {
-                    RobotError::Unavailable(why) => {
-                        self.robot.orphan = Some(self.goal_id);
-                        RobotError::Unavailable(format!("{why} during goal {}", self.goal_id))
+            match self.robot.check_alive() {
+                Ok(()) => {
+                    if let Some(since) = self.token_gone.take()
+                        && let Some(end) = self.after_token_gap(since)
+                    {
+                        return end;
                     }
-                    e => e,
-                };
-                return self.end(Err(e));
+                }
+                // The token went but the heartbeats have not stopped: a blip (a link
+                // re-established under load, a router restart) rather than a lost bridge,
+                // waited out for the heartbeat window. Results still arrive meanwhile.
+                Err(RobotError::Unavailable(_))
+                    if !self.robot.presence.is_up()
+                        && !self.robot.heartbeat.stopped(self.robot.heartbeat_miss)
+                        && self.token_gone.get_or_insert_with(Instant::now).elapsed()
+                            < self.robot.heartbeat_miss => {}
+                Err(e) => {
+                    let e = match e {
+                        RobotError::Unavailable(why) => {
+                            self.robot.orphan = Some(self.goal_id);
+                            RobotError::Unavailable(format!("{why} during goal {}", self.goal_id))
+                        }
+                        e => e,
+                    };
+                    return self.end(Err(e));
+                }
             }
             if let Some(p) = self.robot.next_feedback(self.goal_id, self.kind) {
                 return Some(GoalEvent::Progress(p));
