@@ -129,3 +129,73 @@ fn tls_and_passwords_from_zenoh_files_admit_only_the_right_clients() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A fake router on the client's endpoint, a zenoh router in this process listening with
+/// `name`'s key and certificate from `certs` (mutual TLS, the CA of `certs`).
+fn fake_router(certs: &Path, name: &str, port: u16) -> Result<zenoh::Session, String> {
+    let file = write(
+        &certs.join(format!("fake-{name}.json5")),
+        &format!(
+            r#"{{
+  listen: {{ endpoints: ["tls/localhost:{port}"] }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", listen_private_key: "{k}", listen_certificate: "{c}",
+    enable_mtls: true,
+  }} }} }},
+}}"#,
+            ca = certs.join("ca.crt").display(),
+            k = certs.join(format!("{name}.key")).display(),
+            c = certs.join(format!("{name}.crt")).display(),
+        ),
+    );
+    let named = ZenohConfig {
+        config_file: Some(file),
+        ..ZenohConfig::default()
+    };
+    layered(&ZenohConfig::router_defaults(), &named).and_then(open_config)
+}
+
+/// Certificates per purpose (`make-certs.sh`): only the router's is a server certificate
+/// with the router's names. An impostor router holding any role's key and certificate (the
+/// review's attack: a viewer's) is refused by an operator's client as the shipped profile
+/// configures it (mutual TLS, the CA, the router's name checked); the router's own
+/// certificate on the same fake is accepted, so the refusal is the certificate's.
+#[test]
+fn no_role_certificate_can_pose_as_the_router() {
+    let dir = std::env::temp_dir().join(format!("router-fake-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let certs_dir = dir.join("certs");
+    certs(&certs_dir);
+    let operator = |port: u16| {
+        write(
+            &dir.join(format!("operator-{port}.json5")),
+            &format!(
+                r#"{{
+  connect: {{ endpoints: ["tls/localhost:{port}"], timeout_ms: 3000 }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", connect_private_key: "{k}", connect_certificate: "{c}",
+    enable_mtls: true, verify_name_on_connect: true,
+  }} }} }},
+}}"#,
+                ca = certs_dir.join("ca.crt").display(),
+                k = certs_dir.join("operator.key").display(),
+                c = certs_dir.join("operator.crt").display(),
+            ),
+        )
+    };
+    for role in ["viewer", "operator", "executor", "robot", "planner"] {
+        let port = free_port();
+        let fake = fake_router(&certs_dir, role, port).expect("the fake router listens");
+        assert!(
+            client(&operator(port)).is_err(),
+            "an operator's client took a fake router holding the {role}'s certificate"
+        );
+        fake.close().wait().unwrap();
+    }
+    let port = free_port();
+    let genuine = fake_router(&certs_dir, "router", port).expect("listens");
+    let c = client(&operator(port)).expect("the router's own certificate is accepted");
+    c.close().wait().unwrap();
+    genuine.close().wait().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}
