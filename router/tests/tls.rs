@@ -199,3 +199,165 @@ fn no_role_certificate_can_pose_as_the_router() {
     genuine.close().wait().unwrap();
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn issue(certs: &Path, role: &str, name: &str) {
+    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scripts/issue-cert.sh");
+    let ok = Command::new("bash")
+        .arg(script)
+        .args([certs.as_os_str(), role.as_ref(), name.as_ref()])
+        .stdout(Stdio::null())
+        .status()
+        .expect("issue-cert runs");
+    assert!(ok.success(), "issue-cert failed");
+}
+
+/// A router whose access-control list lets the common names `publishers` put on
+/// `acl-test/**` and the viewer subscribe there; its stderr goes to `err`.
+fn acl_router(dir: &Path, certs: &Path, port: u16, publishers: &[&str], err: &Path) -> Router {
+    let names = publishers
+        .iter()
+        .map(|n| format!("{n:?}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let file = write(
+        &dir.join(format!("acl-{port}-{}.json5", publishers.len())),
+        &format!(
+            r#"{{
+  listen: {{ endpoints: ["tls/localhost:{port}"] }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", listen_private_key: "{k}", listen_certificate: "{c}",
+    enable_mtls: true,
+  }} }} }},
+  access_control: {{
+    enabled: true, default_permission: "deny",
+    rules: [
+      {{ id: "deliver", flows: ["egress"], messages: ["put", "declare_subscriber"],
+         key_exprs: ["acl-test/**"], permission: "allow" }},
+      {{ id: "publish", flows: ["ingress"], messages: ["put"], key_exprs: ["acl-test/**"],
+         permission: "allow" }},
+      {{ id: "watch", flows: ["ingress"], messages: ["declare_subscriber"],
+         key_exprs: ["acl-test/**"], permission: "allow" }},
+    ],
+    subjects: [
+      {{ id: "operators", cert_common_names: [{names}] }},
+      {{ id: "viewers", cert_common_names: ["viewer"] }},
+    ],
+    policies: [
+      {{ subjects: ["operators"], rules: ["deliver", "publish"] }},
+      {{ subjects: ["viewers"], rules: ["deliver", "watch"] }},
+    ],
+  }},
+}}"#,
+            ca = certs.join("ca.crt").display(),
+            k = certs.join("router.key").display(),
+            c = certs.join("router.crt").display(),
+        ),
+    );
+    Router(
+        Command::new(env!("CARGO_BIN_EXE_router"))
+            .args(["--zenoh-config", &file, "--id", "acl-test"])
+            .stderr(std::fs::File::create(err).unwrap())
+            .spawn()
+            .expect("the router starts"),
+    )
+}
+
+/// One identity each (`issue-cert.sh`: CN `operator:alice`, `operator:bob`), admitted by
+/// name in the router's list; revoking alice is removing her name and restarting the router
+/// (docs/SECURITY.md): her session comes back (her certificate is still the CA's), the
+/// router says that session matches no subject, her puts are dropped, bob's still pass.
+#[test]
+fn an_identity_is_revoked_by_removing_its_name_from_the_acl() {
+    let dir = std::env::temp_dir().join(format!("router-revoke-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let certs_dir = dir.join("certs");
+    certs(&certs_dir);
+    issue(&certs_dir, "operator", "alice");
+    issue(&certs_dir, "operator", "bob");
+    let port = free_port();
+    let client_of = |name: &str| {
+        let f = write(
+            &dir.join(format!("{name}.json5")),
+            &format!(
+                r#"{{
+  connect: {{ endpoints: ["tls/localhost:{port}"] }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", connect_private_key: "{k}", connect_certificate: "{c}",
+    enable_mtls: true, verify_name_on_connect: true,
+  }} }} }},
+}}"#,
+                ca = certs_dir.join("ca.crt").display(),
+                k = certs_dir.join(format!("{name}.key")).display(),
+                c = certs_dir.join(format!("{name}.crt")).display(),
+            ),
+        );
+        client(&f).unwrap_or_else(|e| panic!("{name} connects: {e}"))
+    };
+    let err1 = dir.join("router1.err");
+    let first = acl_router(
+        &dir,
+        &certs_dir,
+        port,
+        &["operator:alice", "operator:bob"],
+        &err1,
+    );
+    let (alice, bob, viewer) = (
+        client_of("operator-alice"),
+        client_of("operator-bob"),
+        client_of("viewer"),
+    );
+    let sub = viewer.declare_subscriber("acl-test/**").wait().unwrap();
+    // Until `who`'s put is seen by the viewer (a bounded wait), or `T` passes: whether it was.
+    let gets_through = |who: &zenoh::Session, key: &str| {
+        let t0 = Instant::now();
+        while t0.elapsed() < T {
+            who.put(key, "hi").wait().unwrap();
+            while let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(50)) {
+                if s.key_expr().as_str() == key {
+                    return true;
+                }
+            }
+        }
+        false
+    };
+    assert!(
+        gets_through(&alice, "acl-test/alice"),
+        "alice, named, publishes"
+    );
+    assert!(gets_through(&bob, "acl-test/bob"), "bob, named, publishes");
+    drop(first);
+    let err2 = dir.join("router2.err");
+    let _second = acl_router(&dir, &certs_dir, port, &["operator:bob"], &err2);
+    // Bob's put through the restarted router: the sessions are back.
+    assert!(
+        gets_through(&bob, "acl-test/bob"),
+        "bob publishes after the restart"
+    );
+    let t0 = Instant::now();
+    while !std::fs::read_to_string(&err2)
+        .unwrap_or_default()
+        .contains("router: access:")
+    {
+        assert!(
+            t0.elapsed() < T,
+            "the router never said alice matches no subject"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The router names the session (its zid), and it is alice's.
+    let said = std::fs::read_to_string(&err2).unwrap();
+    assert!(said.contains(&alice.zid().to_string()), "{said}");
+    assert!(!said.contains(&bob.zid().to_string()), "{said}");
+    // For a while, alice's puts never reach the viewer while bob's keep coming.
+    let (mut bobs, t0) = (0, Instant::now());
+    while t0.elapsed() < Duration::from_secs(2) {
+        alice.put("acl-test/alice", "hi").wait().unwrap();
+        bob.put("acl-test/bob", "hi").wait().unwrap();
+        while let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(20)) {
+            assert_ne!(s.key_expr().as_str(), "acl-test/alice", "alice was revoked");
+            bobs += 1;
+        }
+    }
+    assert!(bobs > 0, "bob's puts kept coming");
+    let _ = std::fs::remove_dir_all(&dir);
+}
