@@ -131,8 +131,14 @@ fn tls_and_passwords_from_zenoh_files_admit_only_the_right_clients() {
 }
 
 /// A fake router on the client's endpoint, a zenoh router in this process listening with
-/// `name`'s key and certificate from `certs` (mutual TLS, the CA of `certs`).
-fn fake_router(certs: &Path, name: &str, port: u16) -> Result<zenoh::Session, String> {
+/// `name`'s key and certificate from `certs`, taking clients of the CA `clients_ca` (an
+/// impostor takes anyone: the refusal under test is the client's).
+fn fake_router(
+    certs: &Path,
+    name: &str,
+    port: u16,
+    clients_ca: &Path,
+) -> Result<zenoh::Session, String> {
     let file = write(
         &certs.join(format!("fake-{name}.json5")),
         &format!(
@@ -143,7 +149,7 @@ fn fake_router(certs: &Path, name: &str, port: u16) -> Result<zenoh::Session, St
     enable_mtls: true,
   }} }} }},
 }}"#,
-            ca = certs.join("ca.crt").display(),
+            ca = clients_ca.display(),
             k = certs.join(format!("{name}.key")).display(),
             c = certs.join(format!("{name}.crt")).display(),
         ),
@@ -159,7 +165,8 @@ fn fake_router(certs: &Path, name: &str, port: u16) -> Result<zenoh::Session, St
 /// with the router's names. An impostor router holding any role's key and certificate (the
 /// review's attack: a viewer's) is refused by an operator's client as the shipped profile
 /// configures it (mutual TLS, the CA, the router's name checked); the router's own
-/// certificate on the same fake is accepted, so the refusal is the certificate's.
+/// certificate on the same fake is accepted, so the refusal is the certificate's; another
+/// CA's router certificate for the same name is refused too.
 #[test]
 fn no_role_certificate_can_pose_as_the_router() {
     let dir = std::env::temp_dir().join(format!("router-fake-{}", std::process::id()));
@@ -183,17 +190,29 @@ fn no_role_certificate_can_pose_as_the_router() {
             ),
         )
     };
+    let ours = certs_dir.join("ca.crt");
     for role in ["viewer", "operator", "executor", "robot", "planner"] {
         let port = free_port();
-        let fake = fake_router(&certs_dir, role, port).expect("the fake router listens");
+        let fake = fake_router(&certs_dir, role, port, &ours).expect("the fake router listens");
         assert!(
             client(&operator(port)).is_err(),
             "an operator's client took a fake router holding the {role}'s certificate"
         );
         fake.close().wait().unwrap();
     }
+    // A router certificate for the right name from another CA (the review's second
+    // attack, short of a publicly trusted one: docs/SECURITY.md says what is trusted).
+    let other = dir.join("other-ca");
+    certs(&other);
     let port = free_port();
-    let genuine = fake_router(&certs_dir, "router", port).expect("listens");
+    let impostor = fake_router(&other, "router", port, &ours).expect("listens");
+    assert!(
+        client(&operator(port)).is_err(),
+        "an operator's client took another CA's router certificate for its router's name"
+    );
+    impostor.close().wait().unwrap();
+    let port = free_port();
+    let genuine = fake_router(&certs_dir, "router", port, &ours).expect("listens");
     let c = client(&operator(port)).expect("the router's own certificate is accepted");
     c.close().wait().unwrap();
     genuine.close().wait().unwrap();
