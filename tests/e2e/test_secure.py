@@ -229,3 +229,49 @@ def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
             rogue.close()
         assert rogue.asked == [], f"the rogue was asked: {rogue.asked}"
 
+
+
+def peak_rss_kib(pid: int) -> int:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1])
+    raise AssertionError(f"no VmHWM for {pid}")
+
+
+def test_oversized_queries_from_a_viewer_are_dropped_before_the_executor(tmp_path):
+    """The review's attack: a viewer's 64 MiB query on ``executor/view`` took the executor to
+    1.29 GB and wrote 64 MiB into its wire log. Under the profile a link reassembles no
+    message over 1 MiB + 64 KiB and the router drops payloads over 1 MiB: 64 MiB, 8 MiB and
+    1 MiB + 16 KiB queries never reach the executor; one of 900 KiB (under every limit,
+    and no command) is refused by the executor's decoder and logged as its size and hash.
+    Meanwhile the task runs, the executor's memory stays bounded, status is still answered,
+    and no wire-log line is larger than a few kilobytes beyond the log's 64 KiB cap."""
+    with Stack(tmp_path, n=6, seed=46, secure=True, time_scale=0.2) as s:
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
+        viewer = zenoh.open(P.zenoh_config(connect=[s.endpoint],
+                                           file=str(s.profile / "viewer.json5")))
+        try:
+            key = s.keys.status_view
+            before = peak_rss_kib(s.procs["executor"].pid)
+            for size in (64 << 20, 8 << 20, (1 << 20) + (16 << 10)):
+                got = [r for r in viewer.get(key, payload=b" " * size, timeout=5)]
+                assert not any(r.ok is not None for r in got), f"{size} bytes were answered"
+            big = viewer.get(key, payload=b"x" * (900 << 10), timeout=10)
+            replies = [json.loads(bytes(r.ok.payload.to_bytes())) for r in big if r.ok]
+            assert replies and not replies[0]["accepted"], replies
+            assert "malformed" in replies[0]["reason"], replies[0]["reason"]
+            after = peak_rss_kib(s.procs["executor"].pid)
+            r = operator(s, "viewer", "status")
+            assert r.returncode == 0, r.stderr
+        finally:
+            close_session(viewer)
+        final = s.wait_done(task["task_id"], 180)
+        check_success(s, final, s.truth())
+    # The executor's peak grew by less than the smallest dropped payload.
+    assert after - before < 8 << 10, (before, after)
+    lines = (s.tmp / "executor.jsonl").read_text().splitlines()
+    assert max(len(line) for line in lines) < 80 << 10
+    omitted = [json.loads(line) for line in lines if '"omitted"' in line]
+    assert any(e["omitted"]["bytes"] == 900 << 10 for e in omitted), omitted
