@@ -13,10 +13,11 @@ from __future__ import annotations
 import json
 import subprocess
 import threading
+import time
 from pathlib import Path
 
 import zenoh
-from harness import BIN, Stack, close_session, make_certs
+from harness import BIN, Stack, close_session, make_certs, wait_until
 from rearrange_bridges import protocol as P
 from test_e2e import check_success
 
@@ -275,3 +276,62 @@ def test_oversized_queries_from_a_viewer_are_dropped_before_the_executor(tmp_pat
     assert max(len(line) for line in lines) < 80 << 10
     omitted = [json.loads(line) for line in lines if '"omitted"' in line]
     assert any(e["omitted"]["bytes"] == 900 << 10 for e in omitted), omitted
+
+
+def test_forged_executor_liveliness_and_heartbeats_do_not_hold_off_the_dead_man(tmp_path):
+    """A viewer and an operator declare tokens on the executor's liveliness keys and publish
+    heartbeats as the executor while it is killed mid-goal: the router drops them (only the
+    executor may), and the bridge's dead-man still cancels the goal within its window."""
+    from test_preemption import (
+        bridge_status,
+        bridge_watches_executor,
+        slow_stack,
+        wait_event,
+        wait_running,
+    )
+    from test_preemption import task as slow_task
+
+    with slow_stack(tmp_path, secure=True, speed=0.2) as s:
+        bridge_watches_executor(s)
+        forgers = [zenoh.open(P.zenoh_config(connect=[s.endpoint],
+                                             file=str(s.profile / f"{role}.json5")))
+                   for role in ("viewer", "operator")]
+        stop = threading.Event()
+
+        def forge(session) -> None:
+            token = session.liveliness().declare_token(
+                P.Keys.token(s.keys.executor_alive, session))
+            seq = 0
+            while not stop.is_set():
+                seq += 1
+                session.put(s.keys.executor_heartbeat, P.encode(
+                    {"v": P.VERSION, "seq": seq, "sender": "executor", "period_s": 0.2}))
+                stop.wait(0.05)
+            token.undeclare()
+
+        threads = [threading.Thread(target=forge, args=(f,), daemon=True) for f in forgers]
+        try:
+            for t in threads:
+                t.start()
+            t = slow_task(s)
+            s.submit(t)
+            wait_event(s, "navigate", "started")
+            wait_running(s, "navigate")
+            s.procs["executor"].kill()
+            s.procs["executor"].wait(timeout=5)
+            t0 = time.monotonic()
+            st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
+                            "the bridge to cancel its goal")
+            took = time.monotonic() - t0
+        finally:
+            stop.set()
+            for th in threads:
+                th.join(timeout=5)
+            for f in forgers:
+                close_session(f)
+        assert st["last_result"]["outcome"] == {"status": "cancelled"}, st
+        assert took < 3.0, f"the dead-man took {took:.2f} s"
+        assert "dead-man" in (s.tmp / "bridge.log").read_text()
+        log = router_log(s)
+        assert f"unauthorized to Put (ingress) on {s.keys.executor_heartbeat}" in log, log
+        assert "unauthorized to Liveliness Token (ingress)" in log, log
