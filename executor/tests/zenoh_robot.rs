@@ -106,6 +106,28 @@ async fn within_a_minute(tag: &str, scenario: fn(std::path::PathBuf)) {
 
 type Queries = zenoh::query::Queryable<zenoh::handlers::FifoChannelHandler<zenoh::query::Query>>;
 
+/// A scripted bridge's goal, cancel and status queryables and its result publisher.
+struct Serving {
+    goals: Queries,
+    cancels: Queries,
+    status: Queries,
+    results: zenoh::pubsub::Publisher<'static>,
+}
+
+fn serving(router: &zenoh::Session, keys: &Keys) -> Serving {
+    let q = |k: String| router.declare_queryable(k).wait().unwrap();
+    Serving {
+        goals: q(keys.action_goal()),
+        cancels: q(keys.action_cancel()),
+        status: q(keys.robot_status()),
+        results: router
+            .declare_publisher(keys.action_result())
+            .encoding(Encoding::APPLICATION_JSON)
+            .wait()
+            .unwrap(),
+    }
+}
+
 /// The scripted bridge takes the next goal and accepts it.
 fn accept_goal(goals: &Queries) -> ActionGoal {
     let q = goals.recv_timeout(T).unwrap().expect("a goal in time");
@@ -665,20 +687,12 @@ async fn an_operator_command_cancels_the_goal_in_flight() {
 fn orphan_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{CancelAck, CancelRequest, GoalInFlight, GoalState, RobotStatusRequest};
     let (endpoint, keys, router, token) = bridge(&sock, "zr-orphan");
-    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
-    let cancels = router
-        .declare_queryable(keys.action_cancel())
-        .wait()
-        .unwrap();
-    let status = router
-        .declare_queryable(keys.robot_status())
-        .wait()
-        .unwrap();
-    let results = router
-        .declare_publisher(keys.action_result())
-        .encoding(Encoding::APPLICATION_JSON)
-        .wait()
-        .unwrap();
+    let Serving {
+        goals,
+        cancels,
+        status,
+        results,
+    } = serving(&router, &keys);
     let (client, mut robot) = robot_client(&endpoint, "zr-orphan", |c| {
         c.timeouts.action_s = 10.0;
         c.timeouts.accept_s = 5.0;
@@ -794,20 +808,12 @@ fn blip_scenario(sock: std::path::PathBuf) {
     use protocol::robot::{GoalInFlight, GoalState, RobotStatusRequest};
     use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
     let (endpoint, keys, router, token) = bridge(&sock, "zr-blip");
-    let goals = router.declare_queryable(keys.action_goal()).wait().unwrap();
-    let cancels = router
-        .declare_queryable(keys.action_cancel())
-        .wait()
-        .unwrap();
-    let status = router
-        .declare_queryable(keys.robot_status())
-        .wait()
-        .unwrap();
-    let results = router
-        .declare_publisher(keys.action_result())
-        .encoding(Encoding::APPLICATION_JSON)
-        .wait()
-        .unwrap();
+    let Serving {
+        goals,
+        cancels,
+        status,
+        results,
+    } = serving(&router, &keys);
     let beats = router
         .declare_publisher(keys.robot_heartbeat())
         .wait()

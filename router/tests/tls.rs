@@ -130,6 +130,27 @@ fn tls_and_passwords_from_zenoh_files_admit_only_the_right_clients() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// A client file as the shipped profile's: mutual TLS with `who`'s key and certificate from
+/// `certs`, the CA there, the router's name checked, connecting to `port` on localhost for
+/// at most `timeout_ms` (a router binary just started may need seconds under load).
+fn mtls_client_file(dir: &Path, certs: &Path, who: &str, port: u16, timeout_ms: u32) -> String {
+    write(
+        &dir.join(format!("{who}-{port}.json5")),
+        &format!(
+            r#"{{
+  connect: {{ endpoints: ["tls/localhost:{port}"], timeout_ms: {timeout_ms} }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", connect_private_key: "{k}", connect_certificate: "{c}",
+    enable_mtls: true, verify_name_on_connect: true,
+  }} }} }},
+}}"#,
+            ca = certs.join("ca.crt").display(),
+            k = certs.join(format!("{who}.key")).display(),
+            c = certs.join(format!("{who}.crt")).display(),
+        ),
+    )
+}
+
 /// A fake router on the client's endpoint, a zenoh router in this process listening with
 /// `name`'s key and certificate from `certs`, taking clients of the CA `clients_ca` (an
 /// impostor takes anyone: the refusal under test is the client's).
@@ -173,23 +194,7 @@ fn no_role_certificate_can_pose_as_the_router() {
     let _ = std::fs::remove_dir_all(&dir);
     let certs_dir = dir.join("certs");
     certs(&certs_dir);
-    let operator = |port: u16| {
-        write(
-            &dir.join(format!("operator-{port}.json5")),
-            &format!(
-                r#"{{
-  connect: {{ endpoints: ["tls/localhost:{port}"], timeout_ms: 3000 }},
-  transport: {{ link: {{ tls: {{
-    root_ca_certificate: "{ca}", connect_private_key: "{k}", connect_certificate: "{c}",
-    enable_mtls: true, verify_name_on_connect: true,
-  }} }} }},
-}}"#,
-                ca = certs_dir.join("ca.crt").display(),
-                k = certs_dir.join("operator.key").display(),
-                c = certs_dir.join("operator.crt").display(),
-            ),
-        )
-    };
+    let operator = |port: u16| mtls_client_file(&dir, &certs_dir, "operator", port, 3000);
     let ours = certs_dir.join("ca.crt");
     for role in ["viewer", "operator", "executor", "robot", "planner"] {
         let port = free_port();
@@ -294,23 +299,9 @@ fn an_identity_is_revoked_by_removing_its_name_from_the_acl() {
     issue(&certs_dir, "operator", "alice");
     issue(&certs_dir, "operator", "bob");
     let port = free_port();
-    let client_of = |name: &str| {
-        let f = write(
-            &dir.join(format!("{name}.json5")),
-            &format!(
-                r#"{{
-  connect: {{ endpoints: ["tls/localhost:{port}"] }},
-  transport: {{ link: {{ tls: {{
-    root_ca_certificate: "{ca}", connect_private_key: "{k}", connect_certificate: "{c}",
-    enable_mtls: true, verify_name_on_connect: true,
-  }} }} }},
-}}"#,
-                ca = certs_dir.join("ca.crt").display(),
-                k = certs_dir.join(format!("{name}.key")).display(),
-                c = certs_dir.join(format!("{name}.crt")).display(),
-            ),
-        );
-        client(&f).unwrap_or_else(|e| panic!("{name} connects: {e}"))
+    let client_of = |who: &str| {
+        client(&mtls_client_file(&dir, &certs_dir, who, port, 20_000))
+            .unwrap_or_else(|e| panic!("{who} connects: {e}"))
     };
     let err1 = dir.join("router1.err");
     let first = acl_router(

@@ -223,6 +223,17 @@ def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
         assert_at_goals(s.truth(), GOALS)
 
 
+def kill_executor_until_cancelled(s: Stack) -> tuple[dict, float]:
+    """Kills the executor and waits (5 s at most) for the bridge to end its goal: the
+    bridge's status then, and how long it took."""
+    s.procs["executor"].kill()
+    s.procs["executor"].wait(timeout=5)
+    t0 = time.monotonic()
+    st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
+                    "the bridge to cancel its goal")
+    return st, time.monotonic() - t0
+
+
 def test_dead_man_a_killed_executor_stops_the_robot_at_once(tmp_path):
     with slow_stack(tmp_path, router=True, speed=0.2) as s:
         bridge_watches_executor(s)
@@ -230,10 +241,7 @@ def test_dead_man_a_killed_executor_stops_the_robot_at_once(tmp_path):
         s.submit(t)
         wait_event(s, "navigate", "started")
         wait_running(s, "navigate")
-        s.procs["executor"].kill()
-        s.procs["executor"].wait(timeout=5)
-        st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
-                        "the bridge to cancel its goal")
+        st, _ = kill_executor_until_cancelled(s)
         assert st["last_result"]["outcome"] == {"status": "cancelled"}, st
         log = (s.tmp / "bridge.log").read_text()
         assert "dead-man" in log, log

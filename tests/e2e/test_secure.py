@@ -13,11 +13,10 @@ from __future__ import annotations
 import json
 import subprocess
 import threading
-import time
 from pathlib import Path
 
 import zenoh
-from harness import BIN, Stack, close_session, make_certs, wait_until
+from harness import BIN, Stack, close_session, make_certs
 from rearrange_bridges import protocol as P
 from test_e2e import check_success
 
@@ -283,8 +282,8 @@ def test_forged_executor_liveliness_and_heartbeats_do_not_hold_off_the_dead_man(
     heartbeats as the executor while it is killed mid-goal: the router drops them (only the
     executor may), and the bridge's dead-man still cancels the goal within its window."""
     from test_preemption import (
-        bridge_status,
         bridge_watches_executor,
+        kill_executor_until_cancelled,
         slow_stack,
         wait_event,
         wait_running,
@@ -317,12 +316,7 @@ def test_forged_executor_liveliness_and_heartbeats_do_not_hold_off_the_dead_man(
             s.submit(t)
             wait_event(s, "navigate", "started")
             wait_running(s, "navigate")
-            s.procs["executor"].kill()
-            s.procs["executor"].wait(timeout=5)
-            t0 = time.monotonic()
-            st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
-                            "the bridge to cancel its goal")
-            took = time.monotonic() - t0
+            st, took = kill_executor_until_cancelled(s)
         finally:
             stop.set()
             for th in threads:
