@@ -329,3 +329,40 @@ def test_forged_executor_liveliness_and_heartbeats_do_not_hold_off_the_dead_man(
         log = router_log(s)
         assert f"unauthorized to Put (ingress) on {s.keys.executor_heartbeat}" in log, log
         assert "unauthorized to Liveliness Token (ingress)" in log, log
+
+
+def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard(tmp_path):
+    """A viewer puts and deletes on status, events, results, feedback and plan updates, and
+    asks the executor's keys by wildcard (``executor/*``, ``executor/**``, ``comm$*``, even
+    ``$*view``, which its own read key matches): the router denies each, nothing of it
+    reaches the executor, no wildcard query is answered, and the task runs to its end."""
+    with Stack(tmp_path, n=4, seed=47, secure=True, time_scale=0.1) as s:
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
+        viewer = zenoh.open(P.zenoh_config(connect=[s.endpoint],
+                                           file=str(s.profile / "viewer.json5")))
+        k = s.keys
+        forged = P.encode({"v": P.VERSION, "forged": "by a viewer"})
+        topics = (k.status, k.events, k.action_result, k.action_feedback, k.plan_updates)
+        prefix = k.operator_command[: -len("command")]
+        wildcards = (prefix + "*", prefix + "**", prefix + "comm$*", prefix + "$*view")
+        try:
+            for key in topics:
+                viewer.put(key, forged)
+                viewer.delete(key)
+            answered = {w: [r for r in viewer.get(w, payload=forged, timeout=3) if r.ok]
+                        for w in wildcards}
+        finally:
+            close_session(viewer)
+        final = s.wait_done(task["task_id"], 180)
+        check_success(s, final, s.truth())
+        assert all(not a for a in answered.values()), answered
+        wire = (s.tmp / "executor.jsonl").read_text()
+        assert "by a viewer" not in wire, "a viewer's message reached the executor"
+        log = router_log(s)
+        for key in topics:
+            assert f"unauthorized to Put (ingress) on {key}" in log, (key, log[-2000:])
+            assert f"unauthorized to Delete (ingress) on {key}" in log, (key, log[-2000:])
+        for w in wildcards:
+            assert f"unauthorized to Query (ingress) on {w}" in log, (w, log[-2000:])
