@@ -177,7 +177,8 @@ class Rogue:
             connect=[s.endpoint], file=str(s.profile / f"{role}.json5")))
         k = s.keys
         self.queryables = [self.session.declare_queryable(key, self._answer)
-                           for key in (k.action_goal, k.observe, k.robot_status, k.plan_request)]
+                           for key in (k.action_goal, k.action_cancel, k.observe,
+                                       k.robot_status, k.plan_request, k.plan_cancel)]
         self.token = self.session.liveliness().declare_token(
             P.Keys.token(k.robot_alive, self.session))
         self.keys = k
@@ -210,7 +211,8 @@ def test_a_rogue_session_cannot_serve_the_robot_or_the_planner(tmp_path):
         wire = (s.tmp / "executor.jsonl").read_text()
         assert "rogue" not in wire, "something of the rogue's reached the executor"
         log = router_log(s)
-        for key in (s.keys.action_goal, s.keys.plan_request):
+        for key in (s.keys.action_goal, s.keys.action_cancel, s.keys.plan_request,
+                    s.keys.plan_cancel):
             assert f"unauthorized to Declare Queryable (ingress) on {key}" in log, log
         assert f"unauthorized to Liveliness Token (ingress) on {s.keys.robot_alive[:-3]}" in log
 
