@@ -371,3 +371,125 @@ fn an_identity_is_revoked_by_removing_its_name_from_the_acl() {
     assert!(bobs > 0, "bob's puts kept coming");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A client certificate of the CA in `certs` with common name `cn`, as `file`.{key,crt}.
+fn client_cert(certs: &Path, cn: &str, file: &str) {
+    let run = |args: &[&str]| {
+        let ok = Command::new("openssl")
+            .args(args)
+            .current_dir(certs)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .expect("openssl runs");
+        assert!(ok.success(), "openssl {args:?}");
+    };
+    let (key, csr, crt, ext) = (
+        format!("{file}.key"),
+        format!("{file}.csr"),
+        format!("{file}.crt"),
+        format!("{file}.ext"),
+    );
+    std::fs::write(certs.join(&ext), "extendedKeyUsage=clientAuth\n").unwrap();
+    let subj = format!("/CN={cn}");
+    run(&[
+        "req",
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+        "-subj",
+        &subj,
+        "-keyout",
+        &key,
+        "-out",
+        &csr,
+    ]);
+    run(&[
+        "x509",
+        "-req",
+        "-in",
+        &csr,
+        "-CA",
+        "ca.crt",
+        "-CAkey",
+        "ca.key",
+        "-CAcreateserial",
+        "-days",
+        "1",
+        "-extfile",
+        &ext,
+        "-out",
+        &crt,
+    ]);
+}
+
+/// Common names that nearly match a role's (`Robot`, `robot ` with a trailing space) are
+/// not that role: the router's list matches names exactly, so their sessions match no
+/// subject and what they send is dropped, while the role's own name passes.
+#[test]
+fn near_miss_common_names_are_not_the_role() {
+    let dir = std::env::temp_dir().join(format!("router-near-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let certs_dir = dir.join("certs");
+    certs(&certs_dir);
+    client_cert(&certs_dir, "Robot", "capital");
+    client_cert(&certs_dir, "robot ", "spaced");
+    let port = free_port();
+    let err = dir.join("router.err");
+    let _router = acl_router(&dir, &certs_dir, port, &["robot"], &err);
+    let client_of = |who: &str| {
+        client(&mtls_client_file(&dir, &certs_dir, who, port, 20_000))
+            .unwrap_or_else(|e| panic!("{who} connects: {e}"))
+    };
+    let viewer = client_of("viewer");
+    let sub = viewer.declare_subscriber("acl-test/**").wait().unwrap();
+    let (robot, capital, spaced) = (
+        client_of("robot"),
+        client_of("capital"),
+        client_of("spaced"),
+    );
+    // The real name's put gets through (the router and every session are up)...
+    let t0 = Instant::now();
+    'through: loop {
+        assert!(t0.elapsed() < T, "the robot's put never got through");
+        robot.put("acl-test/robot", "hi").wait().unwrap();
+        while let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(50)) {
+            if s.key_expr().as_str() == "acl-test/robot" {
+                break 'through;
+            }
+        }
+    }
+    // ...the near misses are named as matching no subject, and their puts never arrive.
+    let t0 = Instant::now();
+    loop {
+        let said = std::fs::read_to_string(&err).unwrap_or_default();
+        if [&capital, &spaced]
+            .iter()
+            .all(|c| said.contains(&format!("{} did not match", c.zid())))
+        {
+            assert!(!said.contains(&format!("{} did not match", robot.zid())));
+            break;
+        }
+        assert!(
+            t0.elapsed() < T,
+            "the router did not name both near misses: {said}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(1) {
+        capital.put("acl-test/capital", "hi").wait().unwrap();
+        spaced.put("acl-test/spaced", "hi").wait().unwrap();
+        robot.put("acl-test/robot", "hi").wait().unwrap();
+        while let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(20)) {
+            assert_eq!(
+                s.key_expr().as_str(),
+                "acl-test/robot",
+                "a near miss got through"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
