@@ -169,10 +169,9 @@ impl protocol::query::Tap for WireLog {
         if self.out.is_none() {
             return;
         }
-        let now = self.t0.elapsed().as_secs_f64();
-        let line = {
+        {
             let mut all = self.refusals.lock().unwrap_or_else(|p| p.into_inner());
-            let (r, last) = all.entry(key.to_string()).or_default();
+            let (r, _) = all.entry(key.to_string()).or_default();
             match why {
                 protocol::query::Refusal::TooLarge => r.too_large += 1,
                 protocol::query::Refusal::RateLimited => r.rate_limited += 1,
@@ -182,15 +181,9 @@ impl protocol::query::Tap for WireLog {
                 // One hash per line, not per payload: a flood is not made to hash it all.
                 r.first_fnv1a64 = fnv1a64(bytes);
             }
-            let due = last.is_none_or(|t| now - t >= REFUSED_EVERY_S);
-            due.then(|| {
-                *last = Some(now);
-                std::mem::take(r)
-            })
-        };
-        if let Some(r) = line {
-            self.write(Dir::In, key, serde_json::Value::Null, None, Some(r));
         }
+        // Written at once on a key's first refusal, then with the rest (`flush_refusals`).
+        self.flush_refusals();
     }
 }
 

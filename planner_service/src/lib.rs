@@ -416,7 +416,7 @@ pub fn serve(
         &[keys.plan_request(), own.key().to_string()],
         true,
         QUEUE,
-        |q| {
+        |q, _| {
             let _ = q
                 .reply_err("the planner service is busy: its queue is full")
                 .wait();

@@ -34,7 +34,8 @@ use zenoh::{Session, Wait};
 
 /// The queries of one or more queryables, handed over by a callback that never blocks
 /// zenoh's receiving thread: past `capacity` waiting queries a new one goes to `on_full`
-/// (which answers or drops it) instead of waiting for room, as zenoh's own FIFO handler
+/// (which answers or drops it; it is told how many have found the queue full, this one
+/// included) instead of waiting for room, as zenoh's own FIFO handler
 /// would, stalling every other message of the session (a flood of status reads made the
 /// executor's links and liveliness flap that way). Iterate it to serve; it ends when every
 /// queryable is gone and every query taken.
@@ -61,7 +62,7 @@ impl Incoming {
         keys: &[String],
         complete: bool,
         capacity: usize,
-        on_full: impl Fn(Query) + Send + Sync + 'static,
+        on_full: impl Fn(Query, u64) + Send + Sync + 'static,
     ) -> Result<Self, String> {
         let (to, queries) = std::sync::mpsc::sync_channel::<Query>(capacity.max(1));
         let full = Arc::new(std::sync::atomic::AtomicU64::new(0));
@@ -74,8 +75,8 @@ impl Incoming {
                 .complete(complete)
                 .callback(move |q| {
                     if let Err(std::sync::mpsc::TrySendError::Full(q)) = to.try_send(q) {
-                        full.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        on_full(q);
+                        let n = full.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                        on_full(q, n);
                     }
                 })
                 .wait()

@@ -22,15 +22,17 @@ fn a_flood_past_the_queue_goes_to_on_full_and_the_session_keeps_moving() {
     let endpoint = format!("unixsock-stream/{}", dir.path().join("z.sock").display());
     let server = session(&ZenohConfig::router(std::slice::from_ref(&endpoint)));
     let key = "rearrange/incoming-test/slow".to_string();
-    let refused = Arc::new(AtomicU64::new(0));
-    let r = refused.clone();
+    // How many times `on_full` ran, and the largest count it was told.
+    let (refused, told) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicU64::new(0)));
+    let (r, t) = (refused.clone(), told.clone());
     let mut incoming = Incoming::declare(
         &server,
         std::slice::from_ref(&key),
         true,
         CAPACITY,
-        move |q| {
+        move |q, n| {
             r.fetch_add(1, Ordering::Relaxed);
+            t.fetch_max(n, Ordering::Relaxed);
             let _ = q.reply_err("busy").wait();
         },
     )
@@ -80,6 +82,7 @@ fn a_flood_past_the_queue_goes_to_on_full_and_the_session_keeps_moving() {
     assert_eq!(ping.payload().to_bytes().as_ref(), b"after the flood");
     assert_eq!(incoming.full_count(), (FLOOD - CAPACITY) as u64);
     assert_eq!(refused.load(Ordering::Relaxed), (FLOOD - CAPACITY) as u64);
+    assert_eq!(told.load(Ordering::Relaxed), (FLOOD - CAPACITY) as u64);
     // A refused asker hears so at once; the first CAPACITY queries are still there to serve.
     let first_refused = replies[CAPACITY]
         .recv_timeout(Duration::from_secs(20))

@@ -26,6 +26,21 @@ fn certs(dir: &Path) {
     assert!(ok.success(), "make-certs failed");
 }
 
+/// A fresh directory for test `tag` with the project's certificates in its `certs/`.
+fn fresh(tag: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("router-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let certs_dir = dir.join("certs");
+    certs(&certs_dir);
+    (dir, certs_dir)
+}
+
+/// `who`'s session to the router on `port`, as the shipped profile connects.
+fn connect_as(dir: &Path, certs: &Path, who: &str, port: u16) -> zenoh::Session {
+    client(&mtls_client_file(dir, certs, who, port, 20_000))
+        .unwrap_or_else(|e| panic!("{who} connects: {e}"))
+}
+
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
@@ -190,10 +205,7 @@ fn fake_router(
 /// CA's router certificate for the same name is refused too.
 #[test]
 fn no_role_certificate_can_pose_as_the_router() {
-    let dir = std::env::temp_dir().join(format!("router-fake-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let certs_dir = dir.join("certs");
-    certs(&certs_dir);
+    let (dir, certs_dir) = fresh("fake");
     let operator = |port: u16| mtls_client_file(&dir, &certs_dir, "operator", port, 3000);
     let ours = certs_dir.join("ca.crt");
     for role in ["viewer", "operator", "executor", "robot", "planner"] {
@@ -292,17 +304,11 @@ fn acl_router(dir: &Path, certs: &Path, port: u16, publishers: &[&str], err: &Pa
 /// router says that session matches no subject, her puts are dropped, bob's still pass.
 #[test]
 fn an_identity_is_revoked_by_removing_its_name_from_the_acl() {
-    let dir = std::env::temp_dir().join(format!("router-revoke-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let certs_dir = dir.join("certs");
-    certs(&certs_dir);
+    let (dir, certs_dir) = fresh("revoke");
     issue(&certs_dir, "operator", "alice");
     issue(&certs_dir, "operator", "bob");
     let port = free_port();
-    let client_of = |who: &str| {
-        client(&mtls_client_file(&dir, &certs_dir, who, port, 20_000))
-            .unwrap_or_else(|e| panic!("{who} connects: {e}"))
-    };
+    let client_of = |who: &str| connect_as(&dir, &certs_dir, who, port);
     let err1 = dir.join("router1.err");
     let first = acl_router(
         &dir,
@@ -430,19 +436,13 @@ fn client_cert(certs: &Path, cn: &str, file: &str) {
 /// subject and what they send is dropped, while the role's own name passes.
 #[test]
 fn near_miss_common_names_are_not_the_role() {
-    let dir = std::env::temp_dir().join(format!("router-near-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let certs_dir = dir.join("certs");
-    certs(&certs_dir);
+    let (dir, certs_dir) = fresh("near");
     client_cert(&certs_dir, "Robot", "capital");
     client_cert(&certs_dir, "robot ", "spaced");
     let port = free_port();
     let err = dir.join("router.err");
     let _router = acl_router(&dir, &certs_dir, port, &["robot"], &err);
-    let client_of = |who: &str| {
-        client(&mtls_client_file(&dir, &certs_dir, who, port, 20_000))
-            .unwrap_or_else(|e| panic!("{who} connects: {e}"))
-    };
+    let client_of = |who: &str| connect_as(&dir, &certs_dir, who, port);
     let viewer = client_of("viewer");
     let sub = viewer.declare_subscriber("acl-test/**").wait().unwrap();
     let (robot, capital, spaced) = (

@@ -29,6 +29,11 @@ def operator(s: Stack, role: str, *args: str, timeout: float = 60) -> subprocess
         capture_output=True, text=True, timeout=timeout)
 
 
+def session_as(s: Stack, role: str) -> zenoh.Session:
+    """A zenoh session of the stack's router with ``role``'s profile file and certificate."""
+    return zenoh.open(P.zenoh_config(connect=[s.endpoint], file=str(s.profile / f"{role}.json5")))
+
+
 def router_log(s: Stack) -> str:
     return (s.tmp / "router.log").read_text()
 
@@ -173,8 +178,7 @@ class Rogue:
 
     def __init__(self, s: Stack, role: str = "operator"):
         self.asked: list[str] = []
-        self.session = zenoh.open(P.zenoh_config(
-            connect=[s.endpoint], file=str(s.profile / f"{role}.json5")))
+        self.session = session_as(s, role)
         k = s.keys
         self.queryables = [self.session.declare_queryable(key, self._answer)
                            for key in (k.action_goal, k.action_cancel, k.observe,
@@ -252,8 +256,7 @@ def test_oversized_queries_from_a_viewer_are_dropped_before_the_executor(tmp_pat
         task = s.task()
         s.submit(task)
         s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
-        viewer = zenoh.open(P.zenoh_config(connect=[s.endpoint],
-                                           file=str(s.profile / "viewer.json5")))
+        viewer = session_as(s, "viewer")
         try:
             key = s.keys.status_view
             before = peak_rss_kib(s.procs["executor"].pid)
@@ -294,9 +297,7 @@ def test_forged_executor_liveliness_and_heartbeats_do_not_hold_off_the_dead_man(
 
     with slow_stack(tmp_path, secure=True, speed=0.2) as s:
         bridge_watches_executor(s)
-        forgers = [zenoh.open(P.zenoh_config(connect=[s.endpoint],
-                                             file=str(s.profile / f"{role}.json5")))
-                   for role in ("viewer", "operator")]
+        forgers = [session_as(s, role) for role in ("viewer", "operator")]
         stop = threading.Event()
 
         def forge(session) -> None:
@@ -342,8 +343,7 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
         task = s.task()
         s.submit(task)
         s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
-        viewer = zenoh.open(P.zenoh_config(connect=[s.endpoint],
-                                           file=str(s.profile / "viewer.json5")))
+        viewer = session_as(s, "viewer")
         k = s.keys
         forged = P.encode({"v": P.VERSION, "forged": "by a viewer"})
         topics = (k.status, k.events, k.action_result, k.action_feedback, k.plan_updates)

@@ -57,16 +57,14 @@ fn serve(
     gate: Gate,
 ) -> Result<std::thread::JoinHandle<()>, String> {
     let full_key = key.clone();
-    let dropped = std::sync::atomic::AtomicU64::new(0);
     let q = Incoming::declare(
         session,
         std::slice::from_ref(&key),
         false,
         QUEUE,
-        move |q| {
+        move |q, n| {
             // Dropped unanswered (the asker's query ends), said at 1, 10, 100... drops so a
             // flood cannot flood stderr too.
-            let n = dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
             if 10u64.pow(n.ilog10()) == n {
                 eprintln!("{full_key}: {n} queries dropped, the queue of {QUEUE} was full");
             }

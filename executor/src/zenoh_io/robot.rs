@@ -427,8 +427,6 @@ impl<T> ZenohGoal<'_, T> {
         }
     }
 
-    /// The cancel window has passed with no result published: the bridge's status may
-    /// have it (the publication may have been lost).
     /// The bridge's token is back after a gap shorter than the heartbeat window: this goal
     /// goes on if the bridge still runs it (`None`: keep waiting); otherwise it ended
     /// during the gap, and its end is the bridge's last result for it (or, with none, the
@@ -466,6 +464,8 @@ impl<T> ZenohGoal<'_, T> {
         })
     }
 
+    /// The cancel window has passed with no result published: the bridge's status may
+    /// have it (the publication may have been lost).
     fn end_from_status(&mut self) -> Option<GoalEvent<T>> {
         let id = self.goal_id;
         let r = match self.robot.last_result_of(id) {
