@@ -32,26 +32,12 @@ HEAD_PAN = (-1.57, 1.57)
 HEAD_TILT = (-0.76, 1.45)
 #: How long the head takes to turn to a new target (s, robot time).
 POINT_HEAD_S = 0.3
-#: The height (m) the head's pan/tilt solution assumes for the camera: the head's offset
-#: from the base centre and the torso's travel are neglected in aiming (the image is then
-#: taken from where forward kinematics puts the camera).
-HEAD_AIM_HEIGHT = 1.1
 #: The arm's links as capsules of this radius around the chain from the shoulder on (m).
 ARM_RADIUS = 0.06
 #: move_base's goal tolerance (fetch_navigation's move_base.yaml: xy_goal_tolerance,
 #: yaw_goal_tolerance): it declares success anywhere inside it.
 XY_GOAL_TOLERANCE = 0.1
 YAW_GOAL_TOLERANCE = 0.1
-
-
-def aim_head(robot: Mapping[str, float], point: Iterable[float]) -> list[float]:
-    """The head's ``[pan, tilt]`` for a base at ``robot`` (x, y, yaw) looking at ``point``
-    (x, y, z in ``map``), within the joints' limits."""
-    x, y, z = point
-    dx, dy = x - robot["x"], y - robot["y"]
-    pan = math.remainder(math.atan2(dy, dx) - robot["yaw"], math.tau)
-    tilt = math.atan2(HEAD_AIM_HEIGHT - z, math.hypot(dx, dy))
-    return [min(max(pan, HEAD_PAN[0]), HEAD_PAN[1]), min(max(tilt, HEAD_TILT[0]), HEAD_TILT[1])]
 
 
 @dataclass(frozen=True)
@@ -79,6 +65,24 @@ class Body:
         """The optical frame in ``base_link`` for the torso and arm joints ``q`` and the
         head at ``head`` (pan, tilt)."""
         return self.camera_chain.tip({**q, HEAD_JOINTS[0]: head[0], HEAD_JOINTS[1]: head[1]})
+
+    def aim(self, robot: Mapping[str, float], q: Mapping[str, float],
+            point: Iterable[float]) -> list[float]:
+        """The head's ``[pan, tilt]`` for a base at ``robot`` (x, y, yaw) with the torso at
+        ``q`` looking at ``point`` (x, y, z in ``map``), within the joints' limits, solved as
+        the head controller solves it (``robot_controllers``' point_head: the pan from the
+        target in the pan joint's frame, then the tilt in the tilt joint's frame at that pan,
+        both from the forward kinematics, so the torso's height counts)."""
+        p = apply(inverse(planar(robot["x"], robot["y"], robot["yaw"])), tuple(point))
+        at = {**q, HEAD_JOINTS[0]: 0.0, HEAD_JOINTS[1]: 0.0}
+        pan_frame = self.camera_chain.frames(at)[self.camera_chain.index[HEAD_JOINTS[0]]]
+        x, y, _ = apply(inverse(pan_frame), p)
+        pan = min(max(math.atan2(y, x), HEAD_PAN[0]), HEAD_PAN[1])
+        at[HEAD_JOINTS[0]] = pan
+        tilt_frame = self.camera_chain.frames(at)[self.camera_chain.index[HEAD_JOINTS[1]]]
+        x, _, z = apply(inverse(tilt_frame), p)
+        tilt = min(max(math.atan2(-z, x), HEAD_TILT[0]), HEAD_TILT[1])
+        return [pan, tilt]
 
     def view(self, world: World, q: Mapping[str, float], head: list[float],
              object_height: float, hidden: Iterable[str] = ()) -> View:

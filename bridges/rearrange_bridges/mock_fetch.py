@@ -20,8 +20,10 @@ for the head's and the arm's actual joints (the frustum, the arm's links and the
 the way, an error growing with range; each switchable with ``perception``), and says why
 each expected object was not seen; before a look, with no goal running, the arm is taken
 out of the camera's view as the ROS bridge takes it (tucked, or in the carry pose holding
-an object), and the head is pointed at each ``look_at`` point in turn; ``move_base`` stops
-anywhere inside its goal tolerance (``arrival``), not on the goal.
+an object, the torso where it is), and the head is pointed at each ``look_at`` point in
+turn (solved for the torso's height, as the head controller does); before a drive the whole
+pose is stowed, torso and all, as the ROS bridge does; ``move_base`` stops anywhere inside
+its goal tolerance (``arrival``), not on the goal.
 """
 
 from __future__ import annotations
@@ -146,7 +148,7 @@ class MockFetch(RobotServer):
         views: list[tuple[V.CameraPose, list[V.Vec3]]] = []
         for point in points:
             with self.lock:
-                aim = B.aim_head(self.world.robot, point)
+                aim = self.body.aim(self.world.robot, self.q, point)
             if aim != self.head:
                 time.sleep(B.POINT_HEAD_S * self.time_scale)
                 self.head = aim
@@ -188,16 +190,29 @@ class MockFetch(RobotServer):
 
     def _clear_view(self) -> None:
         """The arm to where the camera sees past it (the carry pose holding an object, else
-        tucked), in the time a Fetch takes, unless it is there."""
-        rest = M.CARRY if self.world.holding is not None else M.TUCK
+        tucked; the torso stays, ``motion.view_clearing``), in the time a Fetch takes, unless
+        it is there."""
+        joints = list(M.JOINT_VELOCITY)
+        here = [self.q[j] for j in joints]
+        self._stow(M.view_clearing(M.CARRY if self.world.holding is not None else M.TUCK, here,
+                                   joints), None)
+
+    def _stow(self, rest: list[float], gid: int | None) -> P.Outcome | None:
+        """The torso and arm to ``rest`` in the time a Fetch takes, unless they are there;
+        during goal ``gid`` (None: a look's, not cancellable) the outcome that ended it
+        early, or None."""
         joints = list(M.JOINT_VELOCITY)
         here = [self.q[j] for j in joints]
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= 0.02:
-            return
+            return None
         took = M.segment_times(here, [rest], joints, self.arm_scale)[0]
-        time.sleep(took * self.time_scale)
+        if gid is None:
+            time.sleep(took * self.time_scale)
+        elif (early := self._sleep(took, gid)) is not None:
+            return early
         with self.lock:
             self.q.update(zip(joints, rest, strict=True))
+        return None
 
     def _on_truth(self, query) -> None:
         P.decode("ground_truth_request", P.payload(query))
@@ -265,6 +280,12 @@ class MockFetch(RobotServer):
             blocked = self.faults.stand_blocked(self.commands, (pose["x"], pose["y"]))
         if blocked:
             return failed("navigation_failed", "the stand is blocked (injected)")
+        # As the ROS bridge drives: the whole pose stowed first, torso and all (the carry
+        # pose holding an object, else the tuck).
+        self.feedback(gid, "stowing", 0.0)
+        if (early := self._stow(M.CARRY if self.world.holding is not None else M.TUCK,
+                                gid)) is not None:
+            return early
         length = self.world.table.walk(here, (pose["x"], pose["y"])) + 0.2
         turn = math.remainder(pose["yaw"] - self.world.robot["yaw"], math.tau)
         took = M.base_time(length, turn, speed=self.speed)

@@ -37,6 +37,27 @@ TUCK = [0.05, 1.32, 1.40, -0.2, 1.72, 0.0, 1.66, 0.0]
 #: of the table, the object held high and close.
 CARRY = [0.30, 1.32, 0.70, 0.0, -2.0, 0.0, -0.57, 0.0]
 
+#: The torso's joint: a view-clearing stow leaves it where it is (``view_clearing``).
+TORSO = "torso_lift_joint"
+
+
+def view_clearing(rest: Sequence[float], here: Sequence[float],
+                  joints: Sequence[str]) -> list[float]:
+    """Where the arm goes to clear the head camera's view: the stow pose ``rest`` (tuck or
+    carry) for the seven arm joints, the torso kept where it is (``here``). The Fetch's own
+    tuck moves the arm's planning group only (``fetch_teleop/scripts/tuck_arm.py``,
+    ``fetch_gazebo``'s demo: ``moveToJointPosition`` over the seven arm joints), and the head
+    camera rides on the torso, so the folded arm is out of its view at any torso height;
+    lowering the torso for a look and raising it for the next grasp cost ~3.4 s each way at
+    the torso's 0.1 m/s. Driving is another matter: the stow before a drive is the whole pose,
+    torso down, as the demo lowers it before moving."""
+    out = list(rest)
+    if TORSO in joints:
+        k = list(joints).index(TORSO)
+        out[k] = here[k]
+    return out
+
+
 MIN_SEGMENT_S = 0.1
 FINGER_VELOCITY = 0.05  # m/s per finger
 BASE_SPEED = 1.0  # m/s

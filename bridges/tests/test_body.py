@@ -12,8 +12,8 @@ from rearrange_bridges.world import Table, World
 
 #: The base at the middle of the front edge, facing the table.
 FRONT = {"x": 0.6, "y": -0.35, "yaw": math.pi / 2}
-#: The head pointed at the table centre from there.
-AT_CENTRE = [0.0, math.atan2(1.1 - 0.72, 0.75)]
+#: The table's centre, on its top.
+CENTRE = (0.6, 0.4, 0.72)
 #: An arm stretched out over the table in front of the base, the gripper 0.6 m up.
 REACHING = [0.3, 0.0, 0.6, 0.0, -0.6, 0.0, 1.2, 0.0]
 TUCKED = dict(zip(M.JOINT_VELOCITY, M.TUCK, strict=True))
@@ -22,7 +22,8 @@ TUCKED = dict(zip(M.JOINT_VELOCITY, M.TUCK, strict=True))
 def _why(objects: dict, q: list[float] | None = None) -> dict:
     w = World(table=Table(), radius=0.04, objects=objects, robot=dict(FRONT))
     joints = dict(zip(M.JOINT_VELOCITY, q, strict=True)) if q is not None else TUCKED
-    v = B.Body().view(w, joints, AT_CENTRE, object_height=0.06)
+    body = B.Body()
+    v = body.view(w, joints, body.aim(FRONT, joints, CENTRE), object_height=0.06)
     _, seen = V.detect(V.CameraModel(), V.Behaviour(noise=False), v.camera, v.tags, v.bodies,
                        v.arm, random.Random(0), B.ARM_RADIUS)
     return {s.name: s.why for s in seen}
@@ -38,13 +39,32 @@ def test_the_camera_sees_past_a_tucked_arm_not_past_one_over_the_table():
     assert reaching["left"] is None
 
 
+def test_the_arm_folded_at_a_raised_torso_hides_nothing_on_the_table():
+    """A look clears the view by folding the arm and leaving the torso where the last grasp
+    had it (``motion.view_clearing``): the head camera rides on the torso, so the folded arm
+    is out of its view at the torso's top too, as it is tucked with the torso down."""
+    grid = {f"o{i}{j}": [0.15 + 0.3 * i, 0.1 + 0.2 * j] for i in range(4) for j in range(4)}
+    joints = list(M.JOINT_VELOCITY)
+    raised = [0.38615] + M.TUCK[1:]
+    for rest in (M.TUCK, M.CARRY):
+        q = M.view_clearing(rest, raised, joints)
+        assert q[0] == 0.38615 and q[1:] == rest[1:]
+        why = _why(grid, q)
+        assert not [n for n, w in why.items() if w is not None and "hidden" in w], why
+        # What it does not see is out of the frustum, as with the torso down.
+        assert {n for n, w in why.items() if w is None} >= {
+            n for n, w in _why(grid, rest).items() if w is None}, why
+
+
 def test_a_held_object_hides_what_lies_behind_it():
     """The object in the gripper is a body too, hanging below the gripper: an object on the
     table on the line from the camera through it is hidden by it."""
     # The arm raised over the table's far half, the gripper 0.9 m up.
     q = dict(zip(M.JOINT_VELOCITY, [0.3, 0.0, -0.3, 0.0, 0.3, 0.0, 1.2, 0.0], strict=True))
     probe = World(table=Table(), radius=0.04, objects={}, robot=dict(FRONT), holding="held")
-    v = B.Body().view(probe, q, AT_CENTRE, 0.06)
+    body = B.Body()
+    at_centre = body.aim(FRONT, q, CENTRE)
+    v = body.view(probe, q, at_centre, 0.06)
     (c, g) = v.camera.position, v.arm[-1]
     # Where the ray from the camera through the held object's middle meets the tags' height.
     mid = (g[0], g[1], g[2] - 0.03)
@@ -52,7 +72,7 @@ def test_a_held_object_hides_what_lies_behind_it():
     behind = [c[0] + t * (mid[0] - c[0]), c[1] + t * (mid[1] - c[1])]
     w = World(table=Table(), radius=0.04, objects={"behind": behind}, robot=dict(FRONT),
               holding="held")
-    v = B.Body().view(w, q, AT_CENTRE, 0.06)
+    v = body.view(w, q, at_centre, 0.06)
     held = [b for b in v.bodies if b.name == "held"]
     assert len(held) == 1 and (held[0].x, held[0].y, held[0].z1) == pytest.approx(g)
     assert "held" not in v.tags  # it carries no tag the camera could report
@@ -63,23 +83,31 @@ def test_a_held_object_hides_what_lies_behind_it():
 
 def test_the_camera_frame_is_the_urdfs_optical_frame_looking_where_the_head_points():
     """The optical frame's z axis is the camera's axis: with the head pointed at a point, that
-    point lies near the axis (the head's pan and tilt are solved from the base centre, the
-    camera sits a few centimetres off it)."""
+    point lies near the axis (the head controller points the tilt link, the camera sits a
+    few centimetres off it), at the torso's bottom and at its top."""
     w = World(table=Table(), radius=0.04, objects={}, robot=dict(FRONT))
-    aim = B.aim_head(FRONT, (0.6, 0.4, 0.72))
-    assert aim == pytest.approx(AT_CENTRE)
-    v = B.Body().view(w, TUCKED, aim, 0.06)
-    z, x, y = V.in_camera(v.camera, (0.6, 0.4, 0.72))
-    assert z > 0.5 and abs(math.degrees(math.atan2(x, z))) < 3
-    assert abs(math.degrees(math.atan2(y, z))) < 6
-    # The optical frame's own z axis (its third column) is the camera's forward axis.
-    assert [v.optical[i][2] for i in range(3)] == pytest.approx(list(v.camera.forward))
+    body = B.Body()
+    tilts = []
+    for torso in (0.05, 0.38615):
+        q = {**TUCKED, "torso_lift_joint": torso}
+        for target in [CENTRE, (0.3, 0.2, 0.72), (1.0, 0.7, 0.72)]:
+            aim = body.aim(FRONT, q, target)
+            v = body.view(w, q, aim, 0.06)
+            z, x, y = V.in_camera(v.camera, target)
+            assert z > 0.5 and abs(math.degrees(math.atan2(x, z))) < 3, (torso, target)
+            assert abs(math.degrees(math.atan2(y, z))) < 6, (torso, target)
+            # The optical frame's own z axis (its third column) is the camera's forward axis.
+            assert [v.optical[i][2] for i in range(3)] == pytest.approx(list(v.camera.forward))
+        tilts.append(body.aim(FRONT, q, CENTRE)[1])
+    # Raised, the head looks further down at the same point.
+    assert tilts[1] > tilts[0] + 0.1
 
 
 def test_the_head_is_aimed_within_its_joint_limits():
-    behind = B.aim_head(FRONT, (0.6, -2.0, 0.72))
+    body = B.Body()
+    behind = body.aim(FRONT, TUCKED, (0.6, -2.0, 0.72))
     assert behind[0] in (B.HEAD_PAN[0], B.HEAD_PAN[1])
-    below = B.aim_head(FRONT, (0.6, -0.30, 0.0))
+    below = body.aim(FRONT, TUCKED, (0.6, -0.30, 0.0))
     assert below[1] == B.HEAD_TILT[1]
 
 

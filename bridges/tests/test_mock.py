@@ -112,7 +112,10 @@ def test_pick_place_cycle_and_ground_truth(rig):
     t = truth(router)
     assert {o["name"]: o["position"] for o in t["objects"]} == {"a": [0.4, 0.3], "b": [0.9, 0.2]}
     assert t["holding"] is None
-    o = ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x"})
+    # From (0.3, -0.35), b at (0.9, 0.2) lies at the edge of the view of the table's centre:
+    # the look points the head at each object in turn.
+    o = ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x",
+                                   "look_at": [[0.4, 0.3], [0.9, 0.2]]})
     assert o["request_id"] == "x" and len(o["objects"]) == 2
 
 
@@ -354,17 +357,24 @@ def test_a_look_sees_what_the_head_camera_sees_and_says_why_not(rig):
 
 def test_before_a_look_the_arm_leaves_the_cameras_view(rig):
     """After a pick the arm ends over the table (the goal's retreat); a look with no goal
-    running first takes it to the carry pose (an object held), as the ROS bridge does."""
+    running first takes the arm to the carry pose (an object held), the torso left where the
+    pick had it, as the ROS bridge does; a drive then stows the whole pose, torso and all."""
     from rearrange_bridges.motion import CARRY
 
     router, results, make = rig
     m = make(objects={"a": [0.3, 0.2], "b": [0.6, 0.5]})
-    assert ask(router, KEYS.action_goal, goal(1, pick("a", [0.3, 0.2])))["accepted"]
+    raised = [0.2, 0.0, 0.6, 0.0, -0.6, 0.0, 1.2, 0.0]
+    reach = pick("a", [0.3, 0.2])
+    reach["arm"] = {**reach["arm"], "retreat": [raised, raised]}
+    assert ask(router, KEYS.action_goal, goal(1, reach))["accepted"]
     assert result_for(results, 1)["outcome"]["status"] == "succeeded"
-    assert list(m.q.values()) == [0.0] * 8
+    assert list(m.q.values()) == raised
     o = P.check("observation", ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x"}))
-    assert list(m.q.values()) == CARRY
+    assert list(m.q.values()) == [0.2, *CARRY[1:]]
     assert [x["name"] for x in o["objects"]] == ["b"] and o["holding"] == "a"
+    assert ask(router, KEYS.action_goal, goal(2, nav(0.9, -0.35)))["accepted"]
+    assert result_for(results, 2)["outcome"]["status"] == "succeeded"
+    assert list(m.q.values()) == CARRY
 
 
 def test_the_base_stops_inside_move_bases_tolerance_not_on_the_goal(rig):

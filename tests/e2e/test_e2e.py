@@ -287,7 +287,8 @@ def test_operator_cli_submits_and_follows(tmp_path):
         assert "event" in p.stdout and '"state":"succeeded"' in p.stdout
         # The bridge's feedback, shown as progress (which phases are caught depends on timing).
         shown = re.findall(r"^progress goal \d+ (\w+) +(\w+)", p.stdout, re.M)
-        phases = {"navigating", "pregrasp", "descend", "close", "lift", "open", "retreat"}
+        phases = {"stowing", "navigating", "pregrasp", "descend", "close", "lift", "open",
+                  "retreat"}
         assert shown and all(k in {"navigate", "pick", "place"} and ph in phases
                              for k, ph in shown), p.stdout
         wait_until(lambda: s.truth()["holding"] is None, 5, "hands free")

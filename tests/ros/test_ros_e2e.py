@@ -41,10 +41,11 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     assert_conserved(truth, st.goals)
     assert truth["holding"] is None
     assert at_goals(truth, st.goals) == [], truth
-    # The arm never touched the table (the stows kept clear of it), and some stow needed
+    # The arm never touched the table (the stows kept clear of it), and some stow (to the
+    # tuck's or the carry pose's arm joints: a look's keeps the torso where it is) needed
     # legs to do so.
     assert truth["collisions"] == [], truth["collisions"]
-    assert any(len(tr.points) > 1 and close(list(tr.points[-1].positions), q)
+    assert any(len(tr.points) > 1 and close(list(tr.points[-1].positions)[1:], q[1:])
                for tr in arm_goals(st.bag) for q in (M.TUCK, M.CARRY))
     # Every arm goal carried velocities and accelerations (the controller follows quintics,
     # not linear steps or cubics with acceleration steps) and ended at rest.
@@ -180,7 +181,8 @@ def bag_gripper_results(bag_path) -> list:
 
 
 def bag_goals(bag_path) -> list[tuple[str, object]]:
-    """The goals in the bag, in order, without the bridge's own arm stows (tuck or carry)."""
+    """The goals in the bag, in order, without the bridge's own arm stows (to the tuck's or
+    the carry pose's arm joints, the torso anywhere: a look's stow keeps it)."""
     import rosbag
     from rearrange_bridges.ros.config import Arm
 
@@ -193,7 +195,7 @@ def bag_goals(bag_path) -> list[tuple[str, object]]:
                 out.append(("move_base", [p.x, p.y]))
             elif topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal"):
                 pts = [list(pt.positions) for pt in m.goal.trajectory.points]
-                if any(close(pts[-1], q) for q in stows):
+                if any(close(pts[-1][1:], q[1:]) for q in stows):
                     continue
                 out.append(("arm", pts))
             elif topic.startswith("/gripper_controller/") and topic.endswith("/goal"):

@@ -17,8 +17,9 @@ own interfaces through rospy. It runs on the robot (or beside it, on its ROS net
   (``grasp_missed``; the arm retreats and opens). A controller that aborts or rejects is
   ``controller_failed`` with its error string. Once the fingers hold an object the retreat
   runs to its end and the goal succeeds whatever cancel arrives (the protocol's cancel rule).
-* **observe**: the arm leaves the head camera's view first (``arm.observe``, the tuck pose,
-  or the carry pose holding an object; not while a goal runs), the head is pointed at
+* **observe**: the arm leaves the head camera's view first (``arm.observe``, else the tuck
+  pose, or the carry pose holding an object, the torso left where it is; not while a goal
+  runs), the head is pointed at
   ``perception.look_at`` (``PointHead``), and the look is the first image captured after
   both came to rest: the tag detector's array (``perception.detections``, apriltag_ros's
   ``AprilTagDetectionArray``) whose stamp is at or after the second joint state following
@@ -506,15 +507,18 @@ class RosFetch(RobotServer):
             time.sleep(0.005)
 
     def _clear_view(self) -> None:
-        """The arm to where the camera sees past it (``arm.observe`` or the tuck pose, the
-        carry pose holding an object), unless it is there or a goal is running (the goal's
+        """The arm to where the camera sees past it (``arm.observe``, else the tuck pose, or
+        the carry pose holding an object, with the torso where it is:
+        ``motion.view_clearing``), unless it is there or a goal is running (the goal's
         own motion is not the look's to change)."""
         with self.lock:
             if self.running_goal is not None:
                 return
         arm = self.cfg.arm
-        rest = arm.carry if self.held is not None else (arm.observe or arm.tuck)
         here = self._current(arm.joints)
+        rest = (arm.observe if self.held is None and arm.observe else
+                M.view_clearing(arm.carry if self.held is not None else arm.tuck, here,
+                                arm.joints))
         if max(abs(a - b) for a, b in zip(here, rest, strict=True)) <= arm.at_pose_tolerance:
             return
         path = self._stow_path(here, rest)

@@ -75,7 +75,8 @@ class Arm:
     #: Where the arm is carried with an object in the gripper while the base moves.
     carry: list[float] = field(default_factory=lambda: list(M.CARRY))
     #: Where the arm goes, empty-handed, before a look, out of the head camera's view
-    #: ([] = the tuck pose); with an object in the gripper it goes to ``carry``.
+    #: ([] = the tuck pose's arm joints, the torso where it is); with an object in the
+    #: gripper it goes to ``carry``'s arm joints, the torso where it is.
     observe: list[float] = field(default_factory=list)
     #: A joint counts as there within this (rad or m) when deciding whether to tuck.
     at_pose_tolerance: float = 0.02

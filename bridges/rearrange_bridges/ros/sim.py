@@ -826,7 +826,7 @@ class FetchSim:
     def _point_head(self, goal: Any) -> None:
         p = goal.target.point
         with self.lock:
-            aim = B.aim_head(self.world.robot, (p.x, p.y, p.z))
+            aim = self.body.aim(self.world.robot, self.q, (p.x, p.y, p.z))
             self.head_moving = True
         try:
             if not self._wait(B.POINT_HEAD_S, self.head_server.is_preempt_requested):
