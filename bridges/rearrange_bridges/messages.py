@@ -432,6 +432,9 @@ class Metrics(TypedDict):
     #: Robot goals sent, and how many of them failed.
     goals_sent: Annotated[int, "uint64"]
     goals_failed: Annotated[int, "uint64"]
+    #: Metres the base walked in this task by the mobile model (from each drive's start to where it
+    #: arrived, along the table's perimeter, the shorter way round).
+    base_walk_m: NotRequired[float | None]
     #: How often each recovery and perception rule fired in this task, by rule name (`grasp.turned`,
     #: `perception.held_over`, ...; docs/PROTOCOL.md lists them).
     counts: NotRequired[dict[str, Annotated[int, "uint64"]]]
@@ -445,6 +448,10 @@ class Metrics(TypedDict):
     plan_cost: NotRequired[float | None]
     #: Seconds the robot stood waiting for a plan in this task.
     plan_wait_s: NotRequired[float | None]
+    #: Seconds this task spent in each kind of robot step: `observe` (every look, its retries
+    #: included) and each goal kind sent (`navigate`, `pick`, `place`). With `plan_wait_s` they
+    #: account for the task's time but the executor's own work.
+    step_s: NotRequired[dict[str, float]]
 
 
 class GoalProgress(TypedDict):

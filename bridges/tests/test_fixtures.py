@@ -59,6 +59,7 @@ STATUS = {
                  "robot": POSE},
     "metrics": {"elapsed_s": 9.5, "goals_sent": 4, "goals_failed": 1, "plan_cost": 2904.5,
                 "first_plan_cost": 3010.0, "executed_cost": 1450.25, "plan_wait_s": 0.125,
+                "step_s": {"observe": 2.5, "navigate": 1.75, "pick": 3.0}, "base_walk_m": 1.5,
                 "counts": {"grasp.retry_turned_and_offset": 1}},
     "planner": "fallback trlb",
 }

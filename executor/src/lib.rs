@@ -16,6 +16,7 @@
 //! * [`in_process`]: the planner library behind the planner-service trait (the fallback
 //!   ladder's planner).
 //! * [`config`]: the typed configuration file.
+//! * [`readable`]: the status's metrics as text for a person.
 //! * `fake` (feature `test-support`): in-process fakes for tests.
 
 pub use capabilities;
@@ -27,6 +28,7 @@ pub mod in_process;
 pub mod journal;
 pub mod machine;
 pub mod perception;
+pub mod readable;
 pub mod wirelog;
 pub mod world;
 pub mod zenoh_io;

@@ -124,6 +124,15 @@ impl World {
         self.planner_table().closest_edge(p).point
     }
 
+    /// The base's walk (m) from `a` to `b` by the mobile model: each pose's closest-edge
+    /// point on the table's perimeter, the shorter way round (what the plans' walk terms
+    /// count; a base that leaves the perimeter's path walks at least this).
+    pub fn walk(&self, a: &Pose2, b: &Pose2) -> f64 {
+        let t = self.planner_table();
+        let arc = |p: &Pose2| t.closest_edge(self.to_planner([p.x, p.y])).arc;
+        planner::stands::walk(&t, arc(a), arc(b)) * self.cfg.metres_per_unit
+    }
+
     /// Checks a task before accepting it: unique names, finite goals on the table, goals
     /// apart from each other.
     pub fn check_task(&self, task: &Task) -> Result<(), String> {

@@ -461,6 +461,13 @@ fn main() {
             first_plan_cost: Some(3010.0),
             executed_cost: Some(1450.25),
             plan_wait_s: Some(0.125),
+            step_s: [
+                ("observe".to_string(), 2.5),
+                ("navigate".to_string(), 1.75),
+                ("pick".to_string(), 3.0),
+            ]
+            .into(),
+            base_walk_m: Some(1.5),
             counts: [("grasp.retry_turned_and_offset".to_string(), 1)].into(),
         }),
         planner: Some("fallback trlb".into()),

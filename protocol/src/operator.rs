@@ -189,6 +189,15 @@ pub struct Metrics {
     /// Seconds the robot stood waiting for a plan in this task.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_wait_s: Option<f64>,
+    /// Seconds this task spent in each kind of robot step: `observe` (every look, its
+    /// retries included) and each goal kind sent (`navigate`, `pick`, `place`). With
+    /// `plan_wait_s` they account for the task's time but the executor's own work.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub step_s: BTreeMap<String, f64>,
+    /// Metres the base walked in this task by the mobile model (from each drive's start
+    /// to where it arrived, along the table's perimeter, the shorter way round).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base_walk_m: Option<f64>,
     /// How often each recovery and perception rule fired in this task, by rule name
     /// (`grasp.turned`, `perception.held_over`, ...; docs/PROTOCOL.md lists them).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]

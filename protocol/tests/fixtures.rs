@@ -211,6 +211,10 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (m.first_plan_cost, m.executed_cost, m.plan_wait_s),
         (Some(3010.0), Some(1450.25), Some(0.125))
     );
+    assert_eq!(
+        (m.step_s.get("observe"), m.step_s.get("pick"), m.base_walk_m),
+        (Some(&2.5), Some(&3.0), Some(1.5))
+    );
     let e: Event = round_trip("event");
     assert_eq!((e.step, e.t), (EventStep::Pick, 4.25));
     assert_eq!((e.data.goal_id, e.data.attempt), (Some(12), Some(1)));

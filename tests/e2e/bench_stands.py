@@ -7,7 +7,8 @@ and final status: the task time, the drives (navigation goals sent) per object, 
 walk along the table's perimeter by the plans' model (the executed cost less the manipulations':
 the executor's problems cost each one `planning.manipulation_cost_m`, 6 m by default, in
 planner units of 1 mm), whether every
-object ended at its goal (the mock's ground truth), and the replans.
+object ended at its goal (the mock's ground truth), the replans, and where the time went
+(the executor's metrics: seconds per step kind, standing for a plan, the base's walk).
 
     python tests/e2e/bench_stands.py --tasks 5 --objects 12 16 20 --time-scale 0.05
 
@@ -59,6 +60,11 @@ def task_figures(stack: Stack, task_id: str, final: dict) -> dict:
         "walk": None if executed is None else executed - picks * MANIPULATION_COST - stops,
         "at_goal": at_goal,
         "replans": final.get("replans"),
+        # Where the time went (the executor's metrics): seconds per step kind and standing
+        # for a plan, and the base's walk by the executor's own count (m).
+        "step_s": m.get("step_s", {}),
+        "plan_wait_s": m.get("plan_wait_s"),
+        "base_walk_m": m.get("base_walk_m"),
         "state": final["state"],
         "message": final.get("message"),
     }
@@ -89,6 +95,20 @@ def summary(rows: list[dict]) -> str:
                 f"| {statistics.mean(x['drives_per_object'] for x in r):.2f} "
                 f"| {statistics.mean(walks):.0f} "
                 f"| {statistics.mean(x['replans'] or 0 for x in r):.1f} |")
+    lines += ["", "| n | model | observe (s) | navigate (s) | pick (s) | place (s) "
+              "| plan wait (s) | base walk (m) |", "|---|---|---|---|---|---|---|---|"]
+    for n in sorted({r["objects"] for r in rows}):
+        for model in MODELS:
+            r = [x for x in rows if x["model"] == model and x["objects"] == n
+                 and x.get("step_s")]
+            if not r:
+                continue
+            kinds = [statistics.mean(x["step_s"].get(k, 0.0) for x in r)
+                     for k in ("observe", "navigate", "pick", "place")]
+            wait = statistics.mean(x["plan_wait_s"] or 0.0 for x in r)
+            walk = statistics.mean(x["base_walk_m"] or 0.0 for x in r)
+            lines.append(f"| {n} | {model} | " + " | ".join(f"{k:.1f}" for k in kinds)
+                         + f" | {wait:.1f} | {walk:.2f} |")
     for n in sorted({r["objects"] for r in rows}):
         by = {m: [x for x in rows if x["model"] == m and x["objects"] == n] for m in MODELS}
         if all(by.values()):

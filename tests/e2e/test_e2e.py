@@ -296,6 +296,18 @@ def test_operator_cli_submits_and_follows(tmp_path):
         p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
                             s.endpoint, "resume"], capture_output=True, text=True, timeout=30)
         assert p.returncode == 1 and "refused" in p.stderr
+        # The finished task's metrics, as text for a person beside the JSON.
+        p = subprocess.run([str(BIN / "operator"), "--robot-id", s.robot_id, "--connect",
+                            s.endpoint, "status", "--metrics"], capture_output=True, text=True,
+                           timeout=30)
+        assert p.returncode == 0, p.stdout + p.stderr
+        reply = json.loads(p.stdout.splitlines()[0])
+        m = reply["status"]["metrics"]
+        assert {"observe", "navigate", "pick", "place"} <= set(m["step_s"]), m
+        text = p.stdout.splitlines()[1:]
+        assert text[0].startswith(f"task {reply['status']['task_id']} (Succeeded)"), text
+        assert f"observe {m['step_s']['observe']:.1f} s" in text[1], text
+        assert f"base walk: {m['base_walk_m']:.2f} m" in p.stdout, text
 
 
 @pytest.mark.parametrize("mode", ["unknown_object", "overlap", "off_table", "other_problem",

@@ -82,7 +82,12 @@ enum Cmd {
     /// Hold still where the robot is, holding what it holds, until resume or abort. Not an
     /// emergency stop: use the robot's run-stop for that.
     Stop,
-    Status,
+    Status {
+        /// Also the task's metrics as text: time per step kind, recoveries by rule, base
+        /// walk, plan cost against the cost of what was carried out.
+        #[arg(long)]
+        metrics: bool,
+    },
     /// Follow status and events until the current task ends.
     Follow,
 }
@@ -134,6 +139,7 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             ));
         }
     }
+    let metrics = matches!(cli.cmd, Cmd::Status { metrics: true });
     let (command, follow) = match cli.cmd {
         Cmd::Submit { task, follow } => {
             let text = std::fs::read_to_string(&task)
@@ -156,7 +162,7 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
         Cmd::Replan => (Some(OpCommand::Replan), false),
         Cmd::Abort => (Some(OpCommand::Abort), false),
         Cmd::Stop => (Some(OpCommand::Stop), false),
-        Cmd::Status => (Some(OpCommand::Status), false),
+        Cmd::Status { .. } => (Some(OpCommand::Status), false),
         Cmd::Follow => (None, true),
     };
     // Subscribe before sending so no event of the task is missed.
@@ -199,6 +205,9 @@ fn run(cli: Cli) -> Result<(), (u8, String)> {
             }
         };
         println!("{}", serde_json::to_string(&r).unwrap_or_default());
+        if metrics {
+            print!("{}", executor::readable::metrics_text(&r.status));
+        }
         if !r.accepted {
             return Err(fail(
                 1,

@@ -301,6 +301,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let tries = self.cfg().retries.observe;
         let backoff = self.cfg().retries.observe_backoff_s;
         let mut last = String::new();
+        let t0 = std::time::Instant::now();
         let r = self.retry(
             tries,
             true,
@@ -320,8 +321,12 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 Next::Retry(Duration::from_secs_f64(backoff * attempt as f64))
             },
         );
+        self.spent("observe", t0);
         match r {
-            Retried::Done(o) => Ok(o),
+            Retried::Done(o) => {
+                self.base_at(o.robot, false);
+                Ok(o)
+            }
             Retried::Stopped(i) => Err(i),
             Retried::Exhausted => Err(Interrupt::Fail(format!(
                 "perception gives no scene: {last}"

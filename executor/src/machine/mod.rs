@@ -274,6 +274,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             m.first_plan_cost = self.run.first_plan_cost;
             m.executed_cost = self.run.executed_cost;
             m.plan_wait_s = Some(self.run.plan_wait_s);
+            m.step_s = self.run.step_s.clone();
+            m.base_walk_m = Some(self.run.base_walk_m);
         }
         let mut s = self.status.clone();
         Outbox {
@@ -309,6 +311,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             status: &self.status,
         };
         let robot = &mut self.robot;
+        let t0 = Instant::now();
         let r = match goals::run_goal(&self.inbox, &sink, || start(robot, &task_id)) {
             // The run-stop is not a fault to recover from but a person's hand: the step is
             // interrupted like an operator `stop`, and nothing moves until `resume`.
@@ -318,6 +321,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             }
             r => r,
         };
+        self.spent(kind, t0);
         let m = self.status.metrics.get_or_insert_with(Metrics::default);
         m.goals_sent += 1;
         if r.is_err() {
@@ -325,6 +329,20 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         }
         self.journal(Record::CommandEnded { ok: r.is_ok() });
         r
+    }
+
+    /// Adds the time since `t0` to the task's `kind` steps (`Metrics::step_s`).
+    fn spent(&mut self, kind: &str, t0: Instant) {
+        *self.run.step_s.entry(kind.to_string()).or_insert(0.0) += t0.elapsed().as_secs_f64();
+    }
+
+    /// The base is at `p` (a look's or a goal's pose); after a drive (`drove`), the walk
+    /// from where it was is added to the task's (`Metrics::base_walk_m`).
+    fn base_at(&mut self, p: protocol::Pose2, drove: bool) {
+        if drove && let Some(from) = self.run.base_at {
+            self.run.base_walk_m += self.world.walk(&from, &p);
+        }
+        self.run.base_at = Some(p);
     }
 
     /// Writes `r` to the task journal, if there is one.

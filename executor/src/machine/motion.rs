@@ -44,6 +44,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     },
                 );
                 ex.run.stood = Some((*goal, p));
+                ex.base_at(p, true);
                 Ok(p)
             },
             |ex, attempt, e| {

@@ -54,6 +54,12 @@ pub(super) struct TaskRun {
     pub last_action_s: Option<f64>,
     /// Seconds the robot stood waiting for a plan.
     pub plan_wait_s: f64,
+    /// Seconds in each kind of robot step (`Metrics::step_s`).
+    pub step_s: BTreeMap<String, f64>,
+    /// Where the base was last known to be (a look's or a goal's pose), and the walk of
+    /// this task's drives so far (m, `World::walk`).
+    pub base_at: Option<Pose2>,
+    pub base_walk_m: f64,
     /// Eq. A.1 over the actions carried out, and the first plan's cost.
     pub executed_cost: Option<f64>,
     pub first_plan_cost: Option<f64>,
@@ -78,6 +84,9 @@ impl Default for TaskRun {
             stood: None,
             last_action_s: None,
             plan_wait_s: 0.0,
+            step_s: BTreeMap::new(),
+            base_at: None,
+            base_walk_m: 0.0,
             executed_cost: None,
             first_plan_cost: None,
         }
