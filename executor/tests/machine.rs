@@ -1941,11 +1941,20 @@ fn metrics_split_the_time_by_step_kind_and_add_up_the_base_walk() {
         assert!(m.step_s.contains_key(k), "no {k} in {:?}", m.step_s);
     }
     let steps: f64 = m.step_s.values().sum::<f64>() + m.plan_wait_s.unwrap_or(0.0);
-    assert!(steps <= m.elapsed_s + 1e-9, "{steps} s of steps in {} s", m.elapsed_s);
+    assert!(
+        steps <= m.elapsed_s + 1e-9,
+        "{steps} s of steps in {} s",
+        m.elapsed_s
+    );
     let world = executor::world::World::new(config());
     let mut at = Pose2::new(0.6, -0.4, std::f64::consts::FRAC_PI_2);
     let mut walk = 0.0;
-    for c in r.world.commands.iter().filter(|c| c.starts_with("navigate ")) {
+    for c in r
+        .world
+        .commands
+        .iter()
+        .filter(|c| c.starts_with("navigate "))
+    {
         let xy: Vec<f64> = c.split(' ').skip(1).map(|v| v.parse().unwrap()).collect();
         let to = Pose2::new(xy[0], xy[1], 0.0);
         walk += world.walk(&at, &to);

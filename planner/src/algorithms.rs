@@ -51,6 +51,9 @@ pub struct Ablation {
     pub no_stand_in_state: bool,
     /// Buffer samples per blocked object and expansion (`None`: the number of objects).
     pub buffer_samples: Option<usize>,
+    /// The paper's uniform buffer samples only (no anchored buffers,
+    /// [`crate::strap::buffers`]): the paper's STRAP.
+    pub paper_buffers: bool,
 }
 
 impl Ablation {
@@ -65,7 +68,8 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
         "trlb" | "itrlb" | "mcts" | "orla" | "orla-ga" if !opts.ablation.is_default() => {
             Err(SolveError::InvalidOption(format!(
                 "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
-             --no-robot-in-state, --no-stand-in-state, --buffer-samples) do not apply to {name}"
+             --no-robot-in-state, --no-stand-in-state, --buffer-samples, --paper-buffers) do not \
+             apply to {name}"
             )))
         }
         "orla" => Ok(Box::new(Orla {
@@ -105,6 +109,12 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     robot_in_state: !a.no_robot_in_state,
                     stand_in_state: !a.no_stand_in_state,
                     buffer_samples: a.buffer_samples.unwrap_or(0),
+                    anchored_buffers: if a.paper_buffers {
+                        0
+                    } else {
+                        StrapConfig::default().anchored_buffers
+                    },
+                    travel_buffers: !a.paper_buffers,
                     ..StrapConfig::default()
                 },
                 seed: opts.seed,

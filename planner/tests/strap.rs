@@ -305,9 +305,9 @@ fn separated_like(p: &Problem) -> bool {
 fn ablations_still_give_valid_plans() {
     for robot in BOTH {
         let p = generated(8, 0.35, robot, 9);
-        // Pure A* (no goal attempting) needs 2970 expansions here (stationary) and 4151
-        // (mobile, with rule 2's draws around moved objects only; it was under 3000 with the
-        // old draws' random stream).
+        // Pure A* (no goal attempting) needed 2970 expansions here (stationary) and 4151
+        // (mobile) with the paper's buffer sampler alone; the anchored buffers change the
+        // search, not the cap it must finish within.
         let budget = Budget::unlimited().with_iterations(10_000);
         let pure = solved(
             &p,

@@ -54,6 +54,9 @@ enum Cmd {
         /// STRAP: buffer samples per blocked object and expansion (default: number of objects).
         #[arg(long)]
         buffer_samples: Option<usize>,
+        /// STRAP: the paper's uniform buffer samples only, without the anchored ones.
+        #[arg(long)]
+        paper_buffers: bool,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -227,6 +230,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             no_robot_in_state,
             no_stand_in_state,
             buffer_samples,
+            paper_buffers,
             output,
         } => {
             if !(timeout.is_finite() && timeout > 0.0) {
@@ -245,6 +249,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         no_robot_in_state,
                         no_stand_in_state,
                         buffer_samples,
+                        paper_buffers,
                     },
                 },
             )

@@ -22,9 +22,13 @@
 //! * **Successors** ([`successors`]): each object not at goal, except the one moved to reach
 //!   this state (rule 1), goes to its goal if free, else to sampled buffers; an object
 //!   already in a buffer only samples poses where it would have collided with the
-//!   arrangement of the state in which it was last moved (rule 2).
-//! * **Goal attempting**: after each expansion, TRLB from the expanded arrangement; path +
-//!   attempt is a complete plan, kept when cheapest, and every open state with `f` at or
+//!   arrangement of the state in which it was last moved (rule 2). Beside those uniform
+//!   samples, an object still at its start whose goal is taken gets `anchored_buffers`
+//!   children drawn around the travel's anchors and ranked by the travel they add
+//!   ([`buffers`], #33); `--paper-buffers` turns them off.
+//! * **Goal attempting**: after each expansion, TRLB from the expanded arrangement (after
+//!   the first, ordered by travel and with each buffer the valid sample adding the least
+//!   travel, `travel_buffers`, not TRLB's first fit); path + attempt is a complete plan, kept when cheapest, and every open state with `f` at or
 //!   above the best cost is dropped (it cannot lead to a strictly cheaper plan). Each kept
 //!   plan is refined at once by a cheap Alg. 1 pass (32 candidates per buffer): the bound
 //!   then prunes with the cost the plan will really have, and an anytime caller holds what a
@@ -61,6 +65,8 @@
 //! The open list holds only (parent, action, g, f, hash) per state; arrangements are
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
+pub mod buffers;
+
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::{ChildHeuristic, CostModel};
 use crate::deps::CyclePacking;
@@ -89,6 +95,15 @@ pub struct StrapConfig {
     /// Buffer samples per blocked object and expansion; `0` means "the number of objects",
     /// the paper's choice.
     pub buffer_samples: usize,
+    /// Buffers where they pay ([`buffers`]): for each object at its start whose goal is
+    /// blocked, this many extra buffer children drawn around the travel's anchors, ranked
+    /// by the travel they add and refined, beside the uniform samples. `0`: the paper's
+    /// sampler alone.
+    pub anchored_buffers: usize,
+    /// Goal attempts after the first serve each buffer by the travel it adds (the valid
+    /// sample nearest the pick-to-goal travel, `trlb::alloc`), not by TRLB's first fit.
+    /// Off, with `anchored_buffers` 0: the paper's STRAP, its plans exactly as they were.
+    pub travel_buffers: bool,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -132,6 +147,8 @@ impl Default for StrapConfig {
             refinement: true,
             robot_in_state: true,
             buffer_samples: 0,
+            anchored_buffers: 2,
+            travel_buffers: true,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -321,6 +338,8 @@ struct Search<'p, 'i> {
     attempt_rng: Rng,
     /// For refining improvements (its own stream, so refinement never shifts the search's).
     refine_rng: Rng,
+    /// For the anchored buffers (its own stream: the uniform samples stay the paper's).
+    buffer_rng: Rng,
     closed: Vec<Closed>,
     closed_index: HashMap<u128, usize>,
     best_g: HashMap<u128, f64>,
@@ -360,6 +379,7 @@ impl<'p, 'i> Search<'p, 'i> {
             rng: Rng::seed_from_u64(strap.seed),
             attempt_rng: Rng::seed_from_u64(strap.seed),
             refine_rng: Rng::seed_from_u64(strap.seed ^ 0x0005_EED0_FA12),
+            buffer_rng: Rng::seed_from_u64(strap.seed ^ 0x00B0_FFE2_5A3D),
             closed: Vec::new(),
             closed_index: HashMap::new(),
             best_g: HashMap::new(),
@@ -549,7 +569,11 @@ impl<'p, 'i> Search<'p, 'i> {
         };
         let mut st = SearchStats::default();
         let cm = self.cm;
-        let travel = (!first).then_some(TravelAware { cost: &cm, robot });
+        let travel = (!first).then_some(TravelAware {
+            cost: &cm,
+            robot,
+            buffers: self.cfg.travel_buffers,
+        });
         let query = Query {
             scene: &self.scene,
             from: &self.closed[id].arr,
@@ -636,7 +660,7 @@ impl<'p, 'i> Search<'p, 'i> {
         }
         let last_moved = self.closed[id].action.map(|a| a.object);
         let moved_in = self.moved_in(id);
-        let succ = {
+        let mut succ = {
             let closed = &self.closed;
             successors(
                 &self.scene,
@@ -651,6 +675,36 @@ impl<'p, 'i> Search<'p, 'i> {
                 &mut self.rng,
             )
         };
+        if self.cfg.anchored_buffers > 0 {
+            // Objects still at their start (rule 2 governs the buffered ones), not the one
+            // just moved (rule 1), whose goal is taken.
+            for k in 0..parent_arr.len() {
+                let blocked = !parent_arr[k].same_place(goal[k])
+                    && last_moved != Some(k)
+                    && moved_in[k].is_none()
+                    && !self.scene.free_among(
+                        goal[k],
+                        (0..parent_arr.len())
+                            .filter(|&j| j != k)
+                            .map(|j| parent_arr[j]),
+                    );
+                if !blocked {
+                    continue;
+                }
+                let near = buffers::anchored(
+                    &self.scene,
+                    &cm,
+                    &parent_arr,
+                    goal,
+                    k,
+                    robot,
+                    buffers::DRAWS.min(self.samples.max(8)),
+                    self.cfg.anchored_buffers,
+                    &mut self.buffer_rng,
+                );
+                succ.extend(near.into_iter().map(|b| Action::new(k, parent_arr[k], b)));
+            }
+        }
         let transit = cm.transit_per_object(self.scene.radius);
         let child_h = ChildHeuristic::new(cm, &parent_arr, goal, transit);
         // With the reach model: the stands reaching each object not at goal where it is.

@@ -13,6 +13,7 @@
 use super::rbm::Step;
 use super::{Attempt, TrlbConfig};
 use crate::budget::{Budget, StopReason};
+use crate::cost::CostModel;
 use crate::geometry::Point;
 use crate::plan::Action;
 use crate::rng::Rng;
@@ -27,12 +28,21 @@ struct Buffer {
     /// `None` while a new buffer is being served for the first time: it constrains no other
     /// buffer yet, so the repairs may move others to make room for it.
     pose: Option<Point>,
+    /// Where its object was picked from and where it goes when it leaves: the ends of the
+    /// travel the buffer adds (travel-aware serving).
+    pick: Point,
+    goal: Point,
 }
 
 struct Alloc<'a> {
     scene: &'a Scene,
     cfg: &'a TrlbConfig,
     buffers: Vec<Buffer>,
+    /// Travel-aware serving (a STRAP goal attempt's): of the round's samples, half drawn
+    /// near the buffer's pick, its goal and their midpoint, the valid one adding the least
+    /// travel (`tc(pick, b) + tc(b, goal)`) is taken, not the first valid one. `None`: TRLB's
+    /// first fit, its plans unchanged.
+    travel: Option<&'a CostModel>,
 }
 
 impl Alloc<'_> {
@@ -57,6 +67,9 @@ impl Alloc<'_> {
         if self.buffers[b].pose.is_some_and(|p| self.valid_for(b, p)) {
             return true;
         }
+        if let Some(cm) = self.travel {
+            return self.serve_by_travel(b, cm, rng);
+        }
         for _ in 0..self.cfg.samples_per_round {
             let p = self.scene.sample(rng);
             if self.valid_for(b, p) {
@@ -65,6 +78,40 @@ impl Alloc<'_> {
             }
         }
         false
+    }
+
+    /// [`Alloc::serve`] by travel: the round's samples (even ones uniform, odd ones within
+    /// `4R` of the pick, the goal or their midpoint), the valid one adding the least travel.
+    fn serve_by_travel(&mut self, b: usize, cm: &CostModel, rng: &mut Rng) -> bool {
+        let (pick, goal) = (self.buffers[b].pick, self.buffers[b].goal);
+        let mid = Point::new(0.5 * (pick.x + goal.x), 0.5 * (pick.y + goal.y));
+        let spread = 4.0 * self.scene.radius;
+        let mut best: Option<(f64, Point)> = None;
+        for s in 0..self.cfg.samples_per_round {
+            let p = if s % 2 == 0 {
+                self.scene.sample(rng)
+            } else {
+                let a = [pick, goal, mid][rng.below(3)];
+                Point::new(
+                    a.x + rng.range(-spread, spread),
+                    a.y + rng.range(-spread, spread),
+                )
+            };
+            if !self.scene.within_margin(p) || !self.valid_for(b, p) {
+                continue;
+            }
+            let c = cm.tc(pick, p) + cm.tc(p, goal);
+            if best.is_none_or(|(bc, _)| c < bc) {
+                best = Some((c, p));
+            }
+        }
+        match best {
+            Some((_, p)) => {
+                self.buffers[b].pose = Some(p);
+                true
+            }
+            None => false,
+        }
     }
 
     /// Stratified fallback for dense tables: every point of [`Scene::lattice`] with a
@@ -115,7 +162,9 @@ impl Alloc<'_> {
 }
 
 /// Allocates buffer poses for `steps` (from `from` towards `target`) and returns the valid
-/// prefix of actions, complete when every step was served.
+/// prefix of actions, complete when every step was served; with `travel`, each buffer is
+/// served by the travel it adds ([`Alloc::travel`]).
+#[allow(clippy::too_many_arguments)]
 pub fn allocate(
     scene: &Scene,
     from: &[Point],
@@ -124,6 +173,7 @@ pub fn allocate(
     cfg: &TrlbConfig,
     rng: &mut Rng,
     budget: &Budget,
+    travel: Option<&CostModel>,
 ) -> Result<Attempt, StopReason> {
     let n = from.len();
     let mut pos = from.to_vec();
@@ -134,6 +184,7 @@ pub fn allocate(
         scene,
         cfg,
         buffers: Vec::new(),
+        travel,
     };
     let mut cut = steps.len();
     for (i, s) in steps.iter().enumerate() {
@@ -174,6 +225,8 @@ pub fn allocate(
                 until_step: usize::MAX,
                 fixed,
                 pose: None,
+                pick: pos[o],
+                goal: target[o],
             });
             if !al.serve_with_repairs(b, rng) {
                 al.buffers.pop();
@@ -234,14 +287,19 @@ mod tests {
                     until_step: usize::MAX,
                     fixed: vec![],
                     pose: Some(Point::new(3.1, 1.005)),
+                    pick: Point::new(3.1, 1.005),
+                    goal: Point::new(3.1, 1.005),
                 },
                 Buffer {
                     from_step: 1,
                     until_step: usize::MAX,
                     fixed: vec![Point::new(0.0, 1.005), Point::new(6.2, 1.005)],
                     pose: None,
+                    pick: Point::new(1.0, 1.005),
+                    goal: Point::new(5.0, 1.005),
                 },
             ],
+            travel: None,
         };
         for seed in 0..20 {
             let mut rng = Rng::seed_from_u64(seed);

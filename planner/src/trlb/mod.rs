@@ -70,6 +70,8 @@ pub struct Attempt {
 pub struct TravelAware<'a> {
     pub cost: &'a CostModel,
     pub robot: Point,
+    /// Serve buffers by the travel they add too, not only order by it (`alloc`).
+    pub buffers: bool,
 }
 
 /// One TRLB attempt from `from` towards `target` (steps 1-3 above); with `travel`, the
@@ -99,7 +101,8 @@ pub fn attempt(
         cfg.random_component_order,
     )?;
     let steps = rbm::steps_from_order(&graph, &order);
-    alloc::allocate(scene, from, target, &steps, cfg, rng, budget)
+    let by_travel = travel.filter(|t| t.buffers).map(|t| t.cost);
+    alloc::allocate(scene, from, target, &steps, cfg, rng, budget, by_travel)
 }
 
 struct Node {

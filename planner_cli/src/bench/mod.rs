@@ -59,6 +59,9 @@ pub struct AlgorithmSpec {
     /// STRAP under the reach model: plan closest-edge, stands chosen afterwards.
     #[serde(default)]
     pub no_stand_in_state: bool,
+    /// STRAP with the paper's uniform buffer samples only (no anchored buffers).
+    #[serde(default)]
+    pub paper_buffers: bool,
     /// Label in results and reports (default: the name plus its flags).
     #[serde(default)]
     pub label: Option<String>,
@@ -73,6 +76,7 @@ impl AlgorithmSpec {
                 (self.no_refinement, "-noref"),
                 (self.no_robot_in_state, "-norobot"),
                 (self.no_stand_in_state, "-nostand"),
+                (self.paper_buffers, "-paperbuf"),
             ] {
                 if on {
                     s.push_str(f);
@@ -432,6 +436,7 @@ fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn planner::Planner>, St
                 no_robot_in_state: a.no_robot_in_state,
                 no_stand_in_state: a.no_stand_in_state,
                 buffer_samples: None,
+                paper_buffers: a.paper_buffers,
             },
         },
     )
