@@ -64,7 +64,7 @@ for robot in stationary mobile; do
   done
   # STRAP's ablations on one size.
   for flag in --no-goal-attempting --no-refinement --no-robot-in-state "--buffer-samples 3" \
-      --paper-buffers; do
+      --paper; do
     # shellcheck disable=SC2086
     record "$robot" 12 "strap $flag" "$work/$robot-12.json" "{}" \
       --algorithm strap $flag --iterations 60

@@ -51,9 +51,10 @@ pub struct Ablation {
     pub no_stand_in_state: bool,
     /// Buffer samples per blocked object and expansion (`None`: the number of objects).
     pub buffer_samples: Option<usize>,
-    /// The paper's uniform buffer samples only (no anchored buffers,
-    /// [`crate::strap::buffers`]): the paper's STRAP.
-    pub paper_buffers: bool,
+    /// The paper's STRAP: its uniform buffer samples only (no anchored buffers,
+    /// [`crate::strap::buffers`]), goal attempts serving buffers first fit, no local search
+    /// over the order ([`crate::search::reorder`]).
+    pub paper: bool,
 }
 
 impl Ablation {
@@ -68,7 +69,7 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
         "trlb" | "itrlb" | "mcts" | "orla" | "orla-ga" if !opts.ablation.is_default() => {
             Err(SolveError::InvalidOption(format!(
                 "the STRAP ablation flags (--no-goal-attempting, --no-refinement, \
-             --no-robot-in-state, --no-stand-in-state, --buffer-samples, --paper-buffers) do not \
+             --no-robot-in-state, --no-stand-in-state, --buffer-samples, --paper) do not \
              apply to {name}"
             )))
         }
@@ -109,12 +110,17 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     robot_in_state: !a.no_robot_in_state,
                     stand_in_state: !a.no_stand_in_state,
                     buffer_samples: a.buffer_samples.unwrap_or(0),
-                    anchored_buffers: if a.paper_buffers {
+                    anchored_buffers: if a.paper {
                         0
                     } else {
                         StrapConfig::default().anchored_buffers
                     },
-                    travel_buffers: !a.paper_buffers,
+                    travel_buffers: !a.paper,
+                    reorder_moves: if a.paper {
+                        0
+                    } else {
+                        StrapConfig::default().reorder_moves
+                    },
                     ..StrapConfig::default()
                 },
                 seed: opts.seed,

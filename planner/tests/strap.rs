@@ -506,3 +506,30 @@ fn rule_two_draws_around_the_objects_moved_since() {
         "rule-2 children with nothing moved: {still:?}"
     );
 }
+
+/// The local search over the order runs in STRAP's loop (every 32 expansions, and after the
+/// A* ends) and its plans validate; the paper's STRAP runs none.
+#[test]
+fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
+    for robot in BOTH {
+        let p = generated(30, 0.4, robot, 12);
+        let budget = Budget::unlimited().with_iterations(200);
+        let ours = solved(&p, &strap(StrapConfig::default(), 2), &budget);
+        assert!(stat(&ours, "reorder_passes") >= 6.0, "{:?}", ours.stats);
+        let paper = solved(
+            &p,
+            &strap(
+                StrapConfig {
+                    anchored_buffers: 0,
+                    travel_buffers: false,
+                    reorder_moves: 0,
+                    ..StrapConfig::default()
+                },
+                2,
+            ),
+            &budget,
+        );
+        assert_eq!(stat(&paper, "reorder_passes"), 0.0);
+        assert_eq!(stat(&paper, "reordered"), 0.0);
+    }
+}

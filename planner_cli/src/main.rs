@@ -54,9 +54,10 @@ enum Cmd {
         /// STRAP: buffer samples per blocked object and expansion (default: number of objects).
         #[arg(long)]
         buffer_samples: Option<usize>,
-        /// STRAP: the paper's uniform buffer samples only, without the anchored ones.
+        /// STRAP as the paper has it: uniform buffer samples only, goal attempts serving
+        /// buffers first fit, no local search over the order.
         #[arg(long)]
-        paper_buffers: bool,
+        paper: bool,
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -230,7 +231,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
             no_robot_in_state,
             no_stand_in_state,
             buffer_samples,
-            paper_buffers,
+            paper,
             output,
         } => {
             if !(timeout.is_finite() && timeout > 0.0) {
@@ -249,7 +250,7 @@ fn run(cli: Cli) -> Result<(), Failure> {
                         no_robot_in_state,
                         no_stand_in_state,
                         buffer_samples,
-                        paper_buffers,
+                        paper,
                     },
                 },
             )

@@ -12,6 +12,7 @@
 //!   of a finished plan to cheaper clear poses without changing its order.
 
 pub mod refine;
+pub mod reorder;
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;

@@ -25,7 +25,7 @@
 //!   arrangement of the state in which it was last moved (rule 2). Beside those uniform
 //!   samples, an object still at its start whose goal is taken gets `anchored_buffers`
 //!   children drawn around the travel's anchors and ranked by the travel they add
-//!   ([`buffers`], #33); `--paper-buffers` turns them off.
+//!   ([`buffers`], #33); `--paper` turns them off.
 //! * **Goal attempting**: after each expansion, TRLB from the expanded arrangement (after
 //!   the first, ordered by travel and with each buffer the valid sample adding the least
 //!   travel, `travel_buffers`, not TRLB's first fit); path + attempt is a complete plan, kept when cheapest, and every open state with `f` at or
@@ -76,7 +76,12 @@ use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::search::{Entry, OpenList, ancestors, path_to, refine};
+use crate::search::{Entry, OpenList, ancestors, path_to, refine, reorder};
+
+/// Expansions between two local search passes over the best plan's order.
+const REORDER_EVERY: u64 = 32;
+/// Passes at most after the A* has ended (each must improve for the next to run).
+const POLISH_PASSES: usize = 64;
 use crate::stands::{self, ReachModel};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
 use rearrange_types::table::Stretch;
@@ -102,8 +107,13 @@ pub struct StrapConfig {
     pub anchored_buffers: usize,
     /// Goal attempts after the first serve each buffer by the travel it adds (the valid
     /// sample nearest the pick-to-goal travel, `trlb::alloc`), not by TRLB's first fit.
-    /// Off, with `anchored_buffers` 0: the paper's STRAP, its plans exactly as they were.
+    /// Off, with `anchored_buffers` 0 and `reorder_moves` 0: the paper's STRAP, its plans
+    /// exactly as they were.
     pub travel_buffers: bool,
+    /// Improvement at scale ([`crate::search::reorder`]): every `REORDER_EVERY` expansions,
+    /// and in passes after the A* ends with budget left, a local search over the best
+    /// plan's order with this many random moves per action; `0`: none.
+    pub reorder_moves: usize,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -149,6 +159,7 @@ impl Default for StrapConfig {
             buffer_samples: 0,
             anchored_buffers: 2,
             travel_buffers: true,
+            reorder_moves: 4,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -315,6 +326,9 @@ struct Counters {
     pruned: u64,
     open_dropped: u64,
     max_open: usize,
+    /// Local search passes over the order, and those that found a cheaper one.
+    reorder_passes: u64,
+    reordered: u64,
 }
 
 /// STRAP behind the planner interface.
@@ -340,6 +354,8 @@ struct Search<'p, 'i> {
     refine_rng: Rng,
     /// For the anchored buffers (its own stream: the uniform samples stay the paper's).
     buffer_rng: Rng,
+    /// For the order's local search (its own stream too).
+    reorder_rng: Rng,
     closed: Vec<Closed>,
     closed_index: HashMap<u128, usize>,
     best_g: HashMap<u128, f64>,
@@ -380,6 +396,7 @@ impl<'p, 'i> Search<'p, 'i> {
             attempt_rng: Rng::seed_from_u64(strap.seed),
             refine_rng: Rng::seed_from_u64(strap.seed ^ 0x0005_EED0_FA12),
             buffer_rng: Rng::seed_from_u64(strap.seed ^ 0x00B0_FFE2_5A3D),
+            reorder_rng: Rng::seed_from_u64(strap.seed ^ 0x0000_02DE_2F00),
             closed: Vec::new(),
             closed_index: HashMap::new(),
             best_g: HashMap::new(),
@@ -835,14 +852,19 @@ impl<'p, 'i> Search<'p, 'i> {
                 return Some(r);
             }
             // An empty open list ends the search with no limit hit.
-            let p = next.take().or_else(|| self.pop())?;
+            if self.c.expansions > 0 && self.c.expansions % REORDER_EVERY == 0 {
+                self.reorder_pass();
+            }
+            let Some(p) = next.take().or_else(|| self.pop()) else {
+                return self.polish(budget);
+            };
             let (robot, g, f, arr_hash) = (p.robot, p.g, p.f, p.arr_hash);
             let id = self.close(p);
             if all_at_goal(&self.closed[id].arr, self.problem.goal()) {
                 // A popped goal state ends A*.
                 let path = self.path(id);
                 self.offer(g, || path);
-                return None;
+                return self.polish(budget);
             }
             if self.cfg.goal_attempting {
                 self.attempt_goal(id, robot, g, budget);
@@ -853,6 +875,53 @@ impl<'p, 'i> Search<'p, 'i> {
 
     /// The returned plan: the incumbent refined by Alg. 1 (offered again, so a cheaper
     /// refinement counts as an improvement), with STRAP's counters.
+    /// One local search pass over the best plan's order ([`crate::search::reorder`]); an
+    /// improvement is offered (and so refined, and prunes). Whether it found one.
+    fn reorder_pass(&mut self) -> bool {
+        if self.cfg.reorder_moves == 0 {
+            return false;
+        }
+        let (Some(actions), Some(cost)) = (self.incumbent.actions(), self.incumbent.cost()) else {
+            return false;
+        };
+        let actions = actions.to_vec();
+        let tries = self.cfg.reorder_moves * actions.len();
+        let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
+        let found = reorder::pass(
+            self.problem,
+            &actions,
+            cost,
+            tries,
+            &|a| self.costed(a),
+            &mut rng,
+        );
+        self.reorder_rng = rng;
+        self.c.reorder_passes += 1;
+        match found {
+            Some((better, c)) => {
+                self.c.reordered += 1;
+                self.offer(c, || better);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// After the A* has ended with budget left: local search passes on the best plan until
+    /// one finds nothing (at most `POLISH_PASSES`) or the budget is spent. The end of the
+    /// search (no limit hit) is returned as the A*'s was.
+    fn polish(&mut self, budget: &Budget) -> Option<StopReason> {
+        for _ in 0..POLISH_PASSES {
+            if let Some(r) = budget.interrupted() {
+                return Some(r);
+            }
+            if !self.reorder_pass() {
+                break;
+            }
+        }
+        None
+    }
+
     fn finish(mut self, stopped_by: Option<StopReason>, search_time: Duration) -> Outcome {
         let before = self.incumbent.cost();
         let refined = match self.incumbent.actions() {
@@ -878,6 +947,8 @@ impl<'p, 'i> Search<'p, 'i> {
         stats.insert("goal_attempts".into(), c.goal_attempts.into());
         stats.insert("pruned".into(), c.pruned.into());
         stats.insert("open_dropped".into(), c.open_dropped.into());
+        stats.insert("reorder_passes".into(), c.reorder_passes.into());
+        stats.insert("reordered".into(), c.reordered.into());
         stats.insert("max_open".into(), c.max_open.into());
         stats.insert(
             "states_stored".into(),

@@ -59,9 +59,10 @@ pub struct AlgorithmSpec {
     /// STRAP under the reach model: plan closest-edge, stands chosen afterwards.
     #[serde(default)]
     pub no_stand_in_state: bool,
-    /// STRAP with the paper's uniform buffer samples only (no anchored buffers).
+    /// STRAP as the paper has it (no anchored buffers, no travel-served buffers, no local
+    /// search over the order).
     #[serde(default)]
-    pub paper_buffers: bool,
+    pub paper: bool,
     /// Label in results and reports (default: the name plus its flags).
     #[serde(default)]
     pub label: Option<String>,
@@ -76,7 +77,7 @@ impl AlgorithmSpec {
                 (self.no_refinement, "-noref"),
                 (self.no_robot_in_state, "-norobot"),
                 (self.no_stand_in_state, "-nostand"),
-                (self.paper_buffers, "-paperbuf"),
+                (self.paper, "-paper"),
             ] {
                 if on {
                     s.push_str(f);
@@ -436,7 +437,7 @@ fn options(a: &AlgorithmSpec, seed: u64) -> Result<Box<dyn planner::Planner>, St
                 no_robot_in_state: a.no_robot_in_state,
                 no_stand_in_state: a.no_stand_in_state,
                 buffer_samples: None,
-                paper_buffers: a.paper_buffers,
+                paper: a.paper,
             },
         },
     )

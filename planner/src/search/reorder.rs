@@ -1,0 +1,174 @@
+//! Improvement at scale (#33): a local search over a plan's action order. A move takes a
+//! block of one to three consecutive actions out of the order and puts it back elsewhere
+//! (insertion and Or-opt), or reverses a stretch of actions (2-opt); it is kept when the
+//! new order is feasible and costs strictly less, so no pass raises a cost (first
+//! improvement, moves drawn at random from the pass's own generator).
+//!
+//! Feasible is the validator's rule, replayed: every pick is where its object then is (so a
+//! move can never put an object's actions out of their order), and every place is clear of
+//! every other object then on the table (the strict `2R` rule, which the validator's
+//! tolerance only widens). The poses stay what the plan chose; a buffer a new order makes
+//! dear is the refinement's to move ([`super::refine`], which STRAP runs on each improvement
+//! it keeps).
+
+use crate::geometry::Point;
+use crate::plan::Action;
+use crate::problem::Problem;
+use crate::rng::Rng;
+
+/// Longest block an Or-opt move carries.
+const MAX_BLOCK: usize = 3;
+
+/// Does `actions` replay from the problem's start: each pick where its object is, each place
+/// clear of every other object (the strict `2R` rule)?
+pub fn feasible(problem: &Problem, actions: &[Action]) -> bool {
+    let scene = problem.scene();
+    let mut cur: Vec<Point> = problem.start().to_vec();
+    for a in actions {
+        if a.object >= cur.len() || !cur[a.object].same_place(a.pick) {
+            return false;
+        }
+        if cur
+            .iter()
+            .enumerate()
+            .any(|(j, q)| j != a.object && scene.overlaps(a.place, *q))
+        {
+            return false;
+        }
+        cur[a.object] = a.place;
+    }
+    true
+}
+
+/// One pass: `tries` random moves from `actions` (cost `cost`, by `costed`, which gives a
+/// candidate order's cost and may rewrite its stands, or `None` when it has none), each kept
+/// when feasible and cheaper. Returns the best order found and its cost when it beats `cost`.
+pub fn pass(
+    problem: &Problem,
+    actions: &[Action],
+    cost: f64,
+    tries: usize,
+    costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
+    rng: &mut Rng,
+) -> Option<(Vec<Action>, f64)> {
+    let len = actions.len();
+    if len < 2 {
+        return None;
+    }
+    let (mut best, mut best_cost) = (actions.to_vec(), cost);
+    let mut improved = false;
+    for _ in 0..tries {
+        let Some(candidate) = moved(&best, rng) else {
+            continue;
+        };
+        if !feasible(problem, &candidate) {
+            continue;
+        }
+        if let Some((c_actions, c)) = costed(candidate)
+            && c < best_cost - 1e-9 * best_cost.abs().max(1.0)
+        {
+            (best, best_cost) = (c_actions, c);
+            improved = true;
+        }
+    }
+    improved.then_some((best, best_cost))
+}
+
+/// A random neighbour of `actions`: an Or-opt move (a block of 1 to [`MAX_BLOCK`] actions to
+/// another place) two times in three, else a 2-opt reversal of a stretch; `None` when the
+/// draw is no change.
+fn moved(actions: &[Action], rng: &mut Rng) -> Option<Vec<Action>> {
+    let len = actions.len();
+    if rng.below(3) < 2 {
+        let block = 1 + rng.below(MAX_BLOCK.min(len - 1));
+        let from = rng.below(len - block + 1);
+        let mut rest: Vec<Action> = actions[..from].to_vec();
+        rest.extend_from_slice(&actions[from + block..]);
+        let to = rng.below(rest.len() + 1);
+        if to == from {
+            return None;
+        }
+        let mut out = rest[..to].to_vec();
+        out.extend_from_slice(&actions[from..from + block]);
+        out.extend_from_slice(&rest[to..]);
+        Some(out)
+    } else {
+        let i = rng.below(len - 1);
+        let j = i + 1 + rng.below(len - i - 1);
+        let mut out = actions.to_vec();
+        out[i..=j].reverse();
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::problem::Instance;
+
+    /// Three objects on a line, each to be shifted one way; the order given is the dearest
+    /// for a stationary robot that ends each action where it places.
+    fn problem() -> Problem {
+        let text = r#"{"table": {"width": 1000, "height": 1000}, "radius": 40,
+            "robot": {"model": "stationary", "start": [0, 0]}, "manipulation_cost": 1,
+            "start": [[100, 100], [500, 500], [900, 900]],
+            "goal": [[100, 300], [500, 700], [900, 700]]}"#;
+        Problem::new(serde_json::from_str::<Instance>(text).unwrap()).unwrap()
+    }
+
+    fn order(p: &Problem, objects: &[usize]) -> Vec<Action> {
+        objects
+            .iter()
+            .map(|&k| Action::new(k, p.start()[k], p.goal()[k]))
+            .collect()
+    }
+
+    #[test]
+    fn a_pass_finds_a_cheaper_feasible_order_and_never_a_dearer_one() {
+        let p = problem();
+        let cm = p.cost_model();
+        let start = p.robot().start;
+        let costed = |a: Vec<Action>| {
+            let c = cm.plan_cost(start, &a);
+            Some((a, c))
+        };
+        let bad = order(&p, &[2, 0, 1]);
+        let c0 = cm.plan_cost(start, &bad);
+        let mut rng = Rng::seed_from_u64(1);
+        let (better, c) = pass(&p, &bad, c0, 60, &costed, &mut rng).expect("an improvement");
+        assert!(c < c0 && feasible(&p, &better));
+        assert!((cm.plan_cost(start, &better) - c).abs() < 1e-9);
+        // From the cheapest order of all six, nothing is cheaper.
+        let best = [
+            [0, 1, 2],
+            [0, 2, 1],
+            [1, 0, 2],
+            [1, 2, 0],
+            [2, 0, 1],
+            [2, 1, 0],
+        ]
+        .iter()
+        .map(|o| order(&p, o))
+        .min_by(|a, b| cm.plan_cost(start, a).total_cmp(&cm.plan_cost(start, b)))
+        .unwrap();
+        let cb = cm.plan_cost(start, &best);
+        assert!(pass(&p, &best, cb, 200, &costed, &mut rng).is_none());
+    }
+
+    #[test]
+    fn an_order_that_breaks_an_objects_chain_or_collides_is_not_feasible() {
+        let p = problem();
+        // Object 0 to a buffer, then to its goal: swapped, the second pick is not where the
+        // object is.
+        let buffer = Point::new(300.0, 100.0);
+        let chain = vec![
+            Action::new(0, p.start()[0], buffer),
+            Action::new(0, buffer, p.goal()[0]),
+        ];
+        assert!(feasible(&p, &chain));
+        assert!(!feasible(&p, &[chain[1], chain[0]]));
+        // Object 1 placed onto object 2's start while 2 is still there.
+        let onto = vec![Action::new(1, p.start()[1], Point::new(900.0, 860.0))];
+        assert!(!feasible(&p, &onto));
+    }
+}
