@@ -1,10 +1,22 @@
-//! The status's metrics as short text for a person (`operator status --metrics`): where
-//! the task's time went, what was recovered and why, how far the base walked, and the
-//! plan's cost against the cost of what was carried out. The JSON beside it stays the
-//! record for tools.
+//! Text for a person: poses and points as event details say them (`to (0.71, -0.35) m, yaw
+//! 90 deg`; the structured fields ride beside them in `EventData` for tools), and the
+//! status's metrics (`operator status --metrics`): where the task's time went, what was
+//! recovered and why, how far the base walked, and the plan's cost against the cost of what
+//! was carried out. The JSON beside it stays the record for tools.
 
+use protocol::Pose2;
 use protocol::operator::Status;
 use std::fmt::Write;
+
+/// A point on the table in metres, to the centimetre: `(0.71, -0.35) m`.
+pub fn point(p: [f64; 2]) -> String {
+    format!("({:.2}, {:.2}) m", p[0], p[1])
+}
+
+/// A base pose: its point and its heading in whole degrees, `(0.71, -0.35) m, yaw 90 deg`.
+pub fn pose(p: &Pose2) -> String {
+    format!("{}, yaw {:.0} deg", point([p.x, p.y]), p.yaw.to_degrees())
+}
 
 /// The order the step kinds are shown in; a kind not listed follows, by name.
 const STEP_ORDER: [&str; 4] = ["observe", "navigate", "pick", "place"];
@@ -143,6 +155,17 @@ mod tests {
             "{text}"
         );
         assert!(text.contains("rules: grasp.turned 2"), "{text}");
+    }
+
+    #[test]
+    fn poses_and_points_read_as_a_person_says_them() {
+        let p = Pose2::new(0.705_568_074_558_296_2, -0.35, std::f64::consts::FRAC_PI_2);
+        assert_eq!(pose(&p), "(0.71, -0.35) m, yaw 90 deg");
+        assert_eq!(point([1.6, 0.104]), "(1.60, 0.10) m");
+        assert_eq!(
+            pose(&Pose2::new(0.0, 0.0, -3.0)),
+            "(0.00, 0.00) m, yaw -172 deg"
+        );
     }
 
     #[test]

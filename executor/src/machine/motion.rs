@@ -5,6 +5,7 @@ use super::recovery::{Motion, Next, Retried, Rule, rule};
 use super::*;
 use crate::capabilities::{Look, Manipulation, PlanService, Robot};
 use crate::machine::events::Reason;
+use crate::readable;
 use crate::world::dist;
 use protocol::Pose2;
 use protocol::operator::{EventData, EventPhase, EventStep};
@@ -24,7 +25,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     EventStep::Navigate,
                     EventPhase::Started,
                     object,
-                    format!("to {goal:?}"),
+                    format!("to {}", readable::pose(goal)),
                     EventData {
                         pose: Some(*goal),
                         ..EventData::default()
@@ -37,7 +38,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     EventStep::Navigate,
                     EventPhase::Succeeded,
                     object,
-                    format!("at {p:?}"),
+                    format!("at {}", readable::pose(&p)),
                     EventData {
                         pose: Some(p),
                         ..EventData::default()
@@ -161,7 +162,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     EventStep::Pick,
                     EventPhase::Started,
                     Some(&m.object),
-                    format!("attempt {attempt} at {:?}", m.position),
+                    format!("attempt {attempt} at {}", readable::point(m.position)),
                     EventData {
                         attempt: Some(attempt),
                         position: Some(m.position),
@@ -278,7 +279,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             EventStep::Pick,
             EventPhase::Started,
             Some(object),
-            format!("making room: moving `{blocker}` out of the fingers' way, to {spot:?}"),
+            format!(
+                "making room: moving `{blocker}` out of the fingers' way, to {}",
+                readable::point(spot)
+            ),
         );
         self.execute_action(blocker, (y, None), (spot, None))?;
         self.run
@@ -315,8 +319,9 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let seen = self.sighted_from(&m.object, at).unwrap_or(o.position);
         if dist(seen, m.position) > self.cfg().belief_tolerance() {
             return Err(Interrupt::Replan(format!(
-                "`{}` moved to {:?} in the missed grasp",
-                m.object, seen
+                "`{}` moved to {} in the missed grasp",
+                m.object,
+                readable::point(seen)
             )));
         }
         let target = self.world.grasp_target(at, seen, attempt);
@@ -330,7 +335,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             EventStep::Place,
             EventPhase::Started,
             Some(&m.object),
-            format!("at {:?}", m.position),
+            format!("at {}", readable::point(m.position)),
             EventData {
                 position: Some(m.position),
                 ..EventData::default()
@@ -425,7 +430,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 EventStep::PutDown,
                 EventPhase::Started,
                 Some(&held),
-                format!("no free spot reachable from {base:?}; driving back to {p:?}"),
+                format!(
+                    "no free spot reachable from {}; driving back to {}",
+                    readable::pose(&base),
+                    readable::point(p)
+                ),
             );
             let (_, m) = self.stand_to_work(&held, p, None, Some(&held), None)?;
             if let Some(after) = self.put_down_at(&held, p, &m)? {
@@ -454,7 +463,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     EventStep::PutDown,
                     EventPhase::Succeeded,
                     Some(held),
-                    format!("at {p:?}"),
+                    format!("at {}", readable::point(p)),
                 );
                 self.set_carry(None);
                 self.run.tracker.placed(held, p);

@@ -238,7 +238,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                         EventStep::Observe,
                         Reason::ObjectMoved.failed(),
                         Some(&o.name),
-                        format!("expected at {b:?}, seen at {:?}", x.position),
+                        format!(
+                            "expected at {}, seen at {}",
+                            crate::readable::point(*b),
+                            crate::readable::point(x.position)
+                        ),
                     );
                     return Err(Interrupt::Replan(format!("`{}` was moved", o.name)));
                 }
@@ -303,7 +307,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                     EventStep::Place,
                     Reason::PlacementNotConfirmed.failed(),
                     Some(name),
-                    format!("placed at {place:?}, seen at {seen:?}"),
+                    format!(
+                        "placed at {}, seen at {}",
+                        crate::readable::point(place),
+                        crate::readable::point(seen)
+                    ),
                 );
                 Err(Interrupt::Replan(format!(
                     "`{name}` is not where it was placed"
@@ -397,7 +405,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         let detail = if blocked {
             format!("{e}{next}")
         } else {
-            format!("{p:?} out of reach from {at:?}: {e}{next}")
+            format!(
+                "{} out of reach from {}: {e}{next}",
+                crate::readable::point(p),
+                crate::readable::pose(at)
+            )
         };
         self.event(
             EventStep::Navigate,
