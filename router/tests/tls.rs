@@ -493,3 +493,142 @@ fn near_miss_common_names_are_not_the_role() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A certificate of the CA in `certs` that expired in 2020 (valid 2020-01-01 to
+/// 2020-01-02), common name `cn`, with the extensions `ext` (`openssl ca`: OpenSSL 3.0's
+/// `x509` sets no dates in the past), as `file`.{key,crt}.
+fn expired_cert(certs: &Path, cn: &str, file: &str, ext: &str) {
+    let run = |args: &[&str]| {
+        let out = Command::new("openssl")
+            .args(args)
+            .current_dir(certs)
+            .output()
+            .expect("openssl runs");
+        assert!(
+            out.status.success(),
+            "openssl {args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let db = certs.join(format!("{file}-db"));
+    std::fs::create_dir_all(&db).unwrap();
+    std::fs::write(db.join("index.txt"), "").unwrap();
+    std::fs::write(db.join("serial"), "1000\n").unwrap();
+    let cnf = format!(
+        "[ca]\ndefault_ca = here\n[here]\ndatabase = {d}/index.txt\nnew_certs_dir = {d}\n\
+         serial = {d}/serial\ndefault_md = sha256\npolicy = any\nunique_subject = no\n\
+         [any]\ncommonName = supplied\n[ext]\n{ext}\n",
+        d = db.display()
+    );
+    let cnf_file = format!("{file}.cnf");
+    std::fs::write(certs.join(&cnf_file), cnf).unwrap();
+    let (key, csr, crt) = (
+        format!("{file}.key"),
+        format!("{file}.csr"),
+        format!("{file}.crt"),
+    );
+    let subj = format!("/CN={cn}");
+    run(&[
+        "req",
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+        "-subj",
+        &subj,
+        "-keyout",
+        &key,
+        "-out",
+        &csr,
+    ]);
+    run(&[
+        "ca",
+        "-batch",
+        "-config",
+        &cnf_file,
+        "-cert",
+        "ca.crt",
+        "-keyfile",
+        "ca.key",
+        "-in",
+        &csr,
+        "-out",
+        &crt,
+        "-notext",
+        "-extensions",
+        "ext",
+        "-startdate",
+        "20200101000000Z",
+        "-enddate",
+        "20200102000000Z",
+    ]);
+}
+
+/// An expired certificate of the project's CA is refused both ways: a robot's client
+/// certificate by the router (mutual TLS) while the robot's current one is admitted, and a
+/// router certificate for the router's own names by an operator's client.
+#[test]
+fn an_expired_certificate_is_refused_both_ways() {
+    let (dir, certs_dir) = fresh("expired");
+    expired_cert(
+        &certs_dir,
+        "robot",
+        "robot-expired",
+        "extendedKeyUsage=clientAuth",
+    );
+    expired_cert(
+        &certs_dir,
+        "router",
+        "router-expired",
+        "subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth",
+    );
+    // Only their dates are wrong: each chains to the CA when time is not checked.
+    for file in ["robot-expired.crt", "router-expired.crt"] {
+        let verify = |extra: &[&str]| {
+            Command::new("openssl")
+                .args(["verify", "-CAfile", "ca.crt"])
+                .args(extra)
+                .arg(file)
+                .current_dir(&certs_dir)
+                .output()
+                .expect("openssl runs")
+        };
+        assert!(
+            verify(&["-no_check_time"]).status.success(),
+            "{file} chains"
+        );
+        let dated = verify(&[]);
+        let said = format!(
+            "{}{}",
+            String::from_utf8_lossy(&dated.stdout),
+            String::from_utf8_lossy(&dated.stderr)
+        );
+        assert!(
+            !dated.status.success() && said.contains("expired"),
+            "{file} is expired: {said}"
+        );
+    }
+    let ours = certs_dir.join("ca.crt");
+    let port = free_port();
+    let router = fake_router(&certs_dir, "router", port, &ours).expect("the router listens");
+    let robot = |who: &str| client(&mtls_client_file(&dir, &certs_dir, who, port, 3000));
+    assert!(
+        robot("robot-expired").is_err(),
+        "the router took an expired robot certificate"
+    );
+    robot("robot")
+        .expect("the robot's current certificate is admitted")
+        .close()
+        .wait()
+        .unwrap();
+    router.close().wait().unwrap();
+    let port = free_port();
+    let stale = fake_router(&certs_dir, "router-expired", port, &ours).expect("listens");
+    assert!(
+        client(&mtls_client_file(&dir, &certs_dir, "operator", port, 3000)).is_err(),
+        "an operator's client took the router's expired certificate"
+    );
+    stale.close().wait().unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+}
