@@ -32,7 +32,7 @@ BIN="${CARGO_TARGET_DIR:-$ROOT/target}/debug"
 EP="unixsock-stream/$OUT/demo.sock"
 # A fresh scene each run: last run's log and journal (the log appends, the journal would
 # resume an interrupted demo task) go.
-rm -f "$OUT/demo.sock" "$OUT"/executor.jsonl* "$OUT"/journal.jsonl*
+rm -f "$OUT/demo.sock" "$OUT"/executor.jsonl* "$OUT"/journal.jsonl* "$OUT"/*.mcap
 
 # A seeded 12-object scene and task on the 1.2 x 0.8 m table.
 "$PY" - "$OUT" <<'PYEOF'
@@ -49,6 +49,7 @@ PYEOF
 cat > "$OUT/executor.toml" <<TOML
 robot_id = "fetch"
 log = "$OUT/executor.jsonl"
+recording = "$OUT"
 journal = "$OUT/journal.jsonl"
 
 [zenoh]
@@ -100,6 +101,10 @@ set -e
 [ "$MODE" = mock ] && "$PY" -m rearrange_bridges truth --connect "$EP" > "$OUT/truth.json"
 "$PY" -m rearrange_bridges.report "$OUT/executor.jsonl" --goals "$OUT/task.json" -o "$OUT/replay.html"
 echo "== wrote ${OUT#"$ROOT"/}/replay.html (open it in a browser), logs in ${OUT#"$ROOT"/}/"
+for f in "$OUT"/*.mcap; do
+  [ -e "$f" ] && echo "== recorded ${f#"$ROOT"/}: open it in Foxglove (File > Open local file; \
+the Raw Messages and Log panels show /wire/..., /events and /status)"
+done
 "$PY" - "$OUT" <<'PYEOF'
 import json, math, sys
 out = sys.argv[1]

@@ -45,6 +45,9 @@ pub struct Config {
     /// The log is rotated past this size, keeping `log_keep` old files (`<log>.1`, ...).
     pub log_max_bytes: u64,
     pub log_keep: u32,
+    /// Directory for one MCAP file per task (`executor::recording`: every wire message,
+    /// events and status as Foxglove logs); empty = no recording.
+    pub recording: String,
     /// The task journal a restarted executor resumes an unfinished task from (see
     /// `executor::journal`). Absent: `$XDG_STATE_HOME/rearrange/<robot_id>.journal.jsonl`
     /// (`~/.local/state/...` without it); empty: no journal, nothing survives a restart.
@@ -269,6 +272,7 @@ impl Default for Config {
             log: String::new(),
             log_max_bytes: 64 << 20,
             log_keep: 3,
+            recording: String::new(),
             journal: None,
             journal_max_bytes: 4 << 20,
         }

@@ -17,6 +17,7 @@
 //!   ladder's planner).
 //! * [`config`]: the typed configuration file.
 //! * [`readable`]: the status's metrics as text for a person.
+//! * [`recording`]: one MCAP file per task, from the wire log's lines.
 //! * `fake` (feature `test-support`): in-process fakes for tests.
 
 pub use capabilities;
@@ -29,6 +30,7 @@ pub mod journal;
 pub mod machine;
 pub mod perception;
 pub mod readable;
+pub mod recording;
 pub mod wirelog;
 pub mod world;
 pub mod zenoh_io;

@@ -54,12 +54,18 @@ fn run(cli: Cli) -> Result<(), String> {
         cfg.zenoh.config_file = Some(f.clone());
     }
     let keys = Keys::new(&cfg.robot_id).map_err(|e| e.to_string())?;
-    let log = Arc::new(if cfg.log.is_empty() {
+    let mut log = if cfg.log.is_empty() {
         WireLog::disabled()
     } else {
         WireLog::open(&PathBuf::from(&cfg.log), cfg.log_max_bytes, cfg.log_keep)
             .map_err(|e| format!("log {}: {e}", cfg.log))?
-    });
+    };
+    if !cfg.recording.is_empty() {
+        log = log
+            .with_recording(&PathBuf::from(&cfg.recording))
+            .map_err(|e| format!("recording {}: {e}", cfg.recording))?;
+    }
+    let log = Arc::new(log);
     let journal = match cfg.journal_path() {
         Some(p) => Some(Journal::open(&p, cfg.journal_max_bytes)?),
         None => None,

@@ -95,6 +95,8 @@ pub struct WireLog {
     t0: Instant,
     /// Per key: refusals not written yet, and when its last `refused` line was.
     refusals: Mutex<std::collections::HashMap<String, (Refused, Option<f64>)>>,
+    /// One MCAP file per task from the same lines ([`crate::recording`]), if asked for.
+    recorder: Option<Mutex<crate::recording::Recorder>>,
 }
 
 #[derive(Debug)]
@@ -166,7 +168,7 @@ impl protocol::query::Tap for WireLog {
         self.record(Dir::Out, key, bytes);
     }
     fn refused(&self, key: &str, bytes: &[u8], why: protocol::query::Refusal) {
-        if self.out.is_none() {
+        if self.out.is_none() && self.recorder.is_none() {
             return;
         }
         {
@@ -193,7 +195,22 @@ impl WireLog {
             out: None,
             t0: Instant::now(),
             refusals: Mutex::default(),
+            recorder: None,
         }
+    }
+
+    /// Also records each task to an MCAP file of its own in `dir` ([`crate::recording`]),
+    /// from the same lines (written there even when this log itself is disabled).
+    pub fn with_recording(mut self, dir: &Path) -> std::io::Result<Self> {
+        self.recorder = Some(Mutex::new(crate::recording::Recorder::new(dir)?));
+        Ok(self)
+    }
+
+    /// The MCAP file of the task being recorded, if one is.
+    pub fn recording(&self) -> Option<PathBuf> {
+        let r = self.recorder.as_ref()?;
+        let r = r.lock().unwrap_or_else(|p| p.into_inner());
+        r.current().map(Path::to_path_buf)
     }
 
     /// Appends to the log at `path` (creating it), rotated past `max_bytes` keeping `keep`
@@ -206,13 +223,14 @@ impl WireLog {
             out: Some(Mutex::new(Sink::open(path, max_bytes, keep)?)),
             t0: Instant::now(),
             refusals: Mutex::default(),
+            recorder: None,
         })
     }
 
     /// Writes one message (module docs: a payload over [`FULL_MAX_BYTES`] as its size and
     /// hash).
     pub fn record(&self, dir: Dir, key: &str, bytes: &[u8]) {
-        if self.out.is_none() {
+        if self.out.is_none() && self.recorder.is_none() {
             return;
         }
         self.flush_refusals();
@@ -258,7 +276,6 @@ impl WireLog {
         omitted: Option<Omitted>,
         refused: Option<Refused>,
     ) {
-        let Some(out) = &self.out else { return };
         let e = Entry {
             t: self.t0.elapsed().as_secs_f64(),
             wall: std::time::SystemTime::now()
@@ -272,12 +289,24 @@ impl WireLog {
             refused,
         };
         let mut text = serde_json::to_string(&e).unwrap_or_default();
+        // The recording's lock is held while the log writes too, so both have the lines in
+        // one order (the recording rebuilds its slice of the log exactly).
+        let mut rec = self
+            .recorder
+            .as_ref()
+            .map(|r| r.lock().unwrap_or_else(|p| p.into_inner()));
+        if let Some(r) = rec.as_mut() {
+            r.line(&e, &text);
+        }
+        let Some(out) = &self.out else { return };
         text.push('\n');
         let mut w = out.lock().unwrap_or_else(|p| p.into_inner());
         // A log write failure must not stop the robot; it is reported on stderr.
         if let Err(err) = w.line(&text) {
             eprintln!("executor: cannot write the event log: {err}");
         }
+        drop(w);
+        drop(rec);
     }
 }
 

@@ -195,6 +195,8 @@ class Stack:
         self.random_faults = random_faults
         self.holding = holding
         self.log = tmp / "executor.jsonl"
+        #: Where the executor writes one MCAP file per task (its `recording`).
+        self.recordings = tmp / "recordings"
         # The environment every process is started with (the ROS tests add their master's).
         self.env = env
         self.procs: dict[str, subprocess.Popen] = {}
@@ -256,6 +258,7 @@ class Stack:
             zenoh += f'\nconfig_file = "{self.profile / "executor.json5"}"'
         return f"""robot_id = "{self.robot_id}"
 log = "{self.log}"
+recording = "{self.recordings}"
 journal = "{self.tmp / 'journal.jsonl'}"
 
 [zenoh]

@@ -1,0 +1,434 @@
+//! One MCAP file per task (#35), written from the wire log's lines as they are written
+//! ([`crate::wirelog`]): the executor alone sees every query's payload, so its record is the
+//! complete one. A file opens when the executor announces a task (its `task` event, started:
+//! a new task or one resumed after a restart), taking the `submit` command and its reply that
+//! came just before, and closes after the task's terminal status.
+//!
+//! Channels:
+//! * `/wire/in/<key>` and `/wire/out/<key>`: every wire-log line of the task, verbatim (JSON,
+//!   schema `rearrange.WireLogLine`), so the task's slice of the JSON-lines log is rebuilt
+//!   exactly by joining them in file order with newlines (`tests/e2e` does so).
+//! * `/events` and `/status`: the executor's events and status publications as Foxglove's
+//!   well-known `foxglove.Log` (JSON): an event's step, phase, object and detail; a status's
+//!   state, progress and message; failures at level ERROR.
+//!
+//! Log time is the wall clock (what a viewer's timeline shows), publish time the wire log's
+//! monotonic `t`, both in nanoseconds. The file is named by the task's start (UTC) and its id
+//! made safe for a file name: `20261224T093000Z-task-1.mcap`. Chunks are flushed every
+//! [`FLUSH_EVERY`] messages, so a killed executor leaves a file readable up to then.
+//!
+//! A write failure never stops the robot: it is reported on stderr once and the task's
+//! recording stops.
+
+use crate::wirelog::{Dir, Entry};
+use mcap::records::MessageHeader;
+use std::collections::{BTreeMap, HashMap};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// Messages between two chunk flushes.
+pub const FLUSH_EVERY: u32 = 64;
+/// Lines kept from a `submit` while waiting for its task to start.
+const PENDING_MAX: usize = 16;
+
+/// The JSON Schema of a wire-log line's channel.
+const WIRE_SCHEMA: &str = r#"{"title":"rearrange.WireLogLine","type":"object","required":["t","dir","key","msg"],"properties":{"t":{"type":"number","description":"monotonic seconds since the executor started"},"wall":{"type":"number","description":"wall-clock seconds since the Unix epoch"},"dir":{"type":"string","enum":["in","out"]},"key":{"type":"string"},"msg":{"description":"the message as JSON (null when omitted or refused)"},"omitted":{"type":"object"},"refused":{"type":"object"}}}"#;
+
+/// Foxglove's `foxglove.Log`, as its JSON Schema gives it.
+const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"description":"Timestamp of log message"},"level":{"title":"foxglove.LogLevel","description":"Log level","oneOf":[{"title":"UNKNOWN","const":0},{"title":"DEBUG","const":1},{"title":"INFO","const":2},{"title":"WARNING","const":3},{"title":"ERROR","const":4},{"title":"FATAL","const":5}]},"message":{"type":"string","description":"Log message"},"name":{"type":"string","description":"Process or node name"},"file":{"type":"string","description":"Filename"},"line":{"type":"integer","minimum":0,"description":"Line number in the file"}}}"#;
+
+/// Foxglove's log levels used here.
+const INFO: u8 = 2;
+const ERROR: u8 = 4;
+
+/// The recorder: at most one task's file open.
+#[derive(Debug)]
+pub struct Recorder {
+    dir: PathBuf,
+    open: Option<TaskFile>,
+    /// Lines since the last `submit`, while no task is open.
+    pending: Vec<(Entry, String)>,
+}
+
+struct TaskFile {
+    task_id: String,
+    path: PathBuf,
+    w: mcap::Writer<BufWriter<File>>,
+    wire_schema: u16,
+    channels: HashMap<String, (u16, u32)>,
+    events: u16,
+    status: u16,
+    written: u32,
+}
+
+impl std::fmt::Debug for TaskFile {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TaskFile")
+            .field("task_id", &self.task_id)
+            .field("path", &self.path)
+            .field("written", &self.written)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A task id made safe for a file name: letters, digits, `.`, `_` and `-` kept, anything
+/// else `_`, at most 64 characters, never empty nor starting with a dot.
+pub fn file_safe(id: &str) -> String {
+    let mut s: String = id
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || matches!(c, '.' | '_' | '-') {
+                c
+            } else {
+                '_'
+            }
+        })
+        .take(64)
+        .collect();
+    if s.is_empty() || s.starts_with('.') {
+        s.insert(0, '_');
+    }
+    s
+}
+
+/// `20261224T093000Z` for wall-clock seconds `wall` (UTC).
+pub fn utc_stamp(wall: f64) -> String {
+    let secs = wall.max(0.0) as i64;
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}{m:02}{d:02}T{:02}{:02}{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
+fn ns(seconds: f64) -> u64 {
+    (seconds.max(0.0) * 1e9).round() as u64
+}
+
+fn is_key(e: &Entry, tail: &str) -> bool {
+    e.key.ends_with(tail)
+}
+
+/// The task a `submit` command line submits.
+fn submitted(e: &Entry) -> Option<&str> {
+    if e.dir != Dir::In || !is_key(e, "executor/command") {
+        return None;
+    }
+    let c = e.msg.get("command")?;
+    (c.get("kind")?.as_str()? == "submit")
+        .then(|| c.get("task")?.get("task_id")?.as_str())
+        .flatten()
+}
+
+/// The task an outgoing `task` event announces as started.
+fn started(e: &Entry) -> Option<&str> {
+    if e.dir != Dir::Out || !is_key(e, "executor/events") {
+        return None;
+    }
+    let m = &e.msg;
+    let starts =
+        m.get("step")?.as_str()? == "task" && m.get("phase")?.get("phase")?.as_str()? == "started";
+    starts.then(|| m.get("task_id")?.as_str()).flatten()
+}
+
+/// An outgoing status of task `id` in a terminal state.
+fn ended(e: &Entry, id: &str) -> bool {
+    e.dir == Dir::Out
+        && is_key(e, "executor/status")
+        && e.msg.get("task_id").and_then(|t| t.as_str()) == Some(id)
+        && e.msg
+            .get("state")
+            .and_then(|s| s.as_str())
+            .is_some_and(|s| matches!(s, "succeeded" | "failed" | "aborted"))
+}
+
+impl Recorder {
+    /// Records into `dir` (created now).
+    pub fn new(dir: &Path) -> std::io::Result<Self> {
+        std::fs::create_dir_all(dir)?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            open: None,
+            pending: Vec::new(),
+        })
+    }
+
+    /// The file of the task being recorded, if one is.
+    pub fn current(&self) -> Option<&Path> {
+        self.open.as_ref().map(|t| t.path.as_path())
+    }
+
+    /// One wire-log line (`text` without its newline) as it is written.
+    pub fn line(&mut self, e: &Entry, text: &str) {
+        if self.open.is_none() {
+            if submitted(e).is_some() {
+                self.pending = vec![(e.clone(), text.to_string())];
+                return;
+            }
+            if let Some(id) = started(e) {
+                let id = id.to_string();
+                self.start(&id, e.wall.unwrap_or(0.0));
+            } else {
+                if !self.pending.is_empty() {
+                    self.pending.push((e.clone(), text.to_string()));
+                    if self.pending.len() > PENDING_MAX {
+                        self.pending.clear();
+                    }
+                }
+                return;
+            }
+        }
+        self.write(e, text);
+        if let Some(t) = &self.open
+            && ended(e, &t.task_id)
+        {
+            self.close();
+        }
+    }
+
+    /// Opens task `id`'s file and writes what came since its `submit` (nothing for a task
+    /// resumed after a restart, or when the lines kept are another task's).
+    fn start(&mut self, id: &str, wall: f64) {
+        let name = format!("{}-{}.mcap", utc_stamp(wall), file_safe(id));
+        let path = self.dir.join(name);
+        match open_file(&path, id) {
+            Ok(t) => self.open = Some(t),
+            Err(e) => {
+                eprintln!(
+                    "executor: cannot record task `{}` to {}: {e}",
+                    file_safe(id),
+                    path.display()
+                );
+                self.pending.clear();
+                return;
+            }
+        }
+        let pending = std::mem::take(&mut self.pending);
+        if pending.first().and_then(|(e, _)| submitted(e)) == Some(id) {
+            for (e, text) in &pending {
+                self.write(e, text);
+            }
+        }
+    }
+
+    fn write(&mut self, e: &Entry, text: &str) {
+        let Some(t) = &mut self.open else { return };
+        if let Err(err) = t.write(e, text) {
+            eprintln!("executor: the recording {} stops: {err}", t.path.display());
+            self.open = None;
+        }
+    }
+
+    /// Finishes the open file, if any.
+    pub fn close(&mut self) {
+        if let Some(mut t) = self.open.take()
+            && let Err(err) = t.w.finish()
+        {
+            eprintln!("executor: cannot finish {}: {err}", t.path.display());
+        }
+    }
+}
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        self.close();
+    }
+}
+
+fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
+    let f = File::create(path).map_err(|e| e.to_string())?;
+    let mut w = mcap::Writer::new(BufWriter::new(f)).map_err(|e| e.to_string())?;
+    let err = |e: mcap::McapError| e.to_string();
+    let wire_schema = w
+        .add_schema(
+            "rearrange.WireLogLine",
+            "jsonschema",
+            WIRE_SCHEMA.as_bytes(),
+        )
+        .map_err(err)?;
+    let log_schema = w
+        .add_schema("foxglove.Log", "jsonschema", LOG_SCHEMA.as_bytes())
+        .map_err(err)?;
+    let none = BTreeMap::new();
+    let events = w
+        .add_channel(log_schema, "/events", "json", &none)
+        .map_err(err)?;
+    let status = w
+        .add_channel(log_schema, "/status", "json", &none)
+        .map_err(err)?;
+    let mut meta = BTreeMap::new();
+    meta.insert("task_id".to_string(), task_id.to_string());
+    w.write_metadata(&mcap::records::Metadata {
+        name: "task".into(),
+        metadata: meta,
+    })
+    .map_err(err)?;
+    Ok(TaskFile {
+        task_id: task_id.to_string(),
+        path: path.to_path_buf(),
+        w,
+        wire_schema,
+        channels: HashMap::new(),
+        events,
+        status,
+        written: 0,
+    })
+}
+
+impl TaskFile {
+    fn write(&mut self, e: &Entry, text: &str) -> Result<(), mcap::McapError> {
+        let (log_time, publish_time) = (ns(e.wall.unwrap_or(e.t)), ns(e.t));
+        let topic = format!(
+            "/wire/{}/{}",
+            match e.dir {
+                Dir::In => "in",
+                Dir::Out => "out",
+            },
+            e.key
+        );
+        let (channel, seq) = match self.channels.get_mut(&topic) {
+            Some((c, s)) => {
+                *s += 1;
+                (*c, *s)
+            }
+            None => {
+                let mut meta = BTreeMap::new();
+                meta.insert("key".to_string(), e.key.clone());
+                let c = self
+                    .w
+                    .add_channel(self.wire_schema, &topic, "json", &meta)?;
+                self.channels.insert(topic, (c, 0));
+                (c, 0)
+            }
+        };
+        self.w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: channel,
+                sequence: seq,
+                log_time,
+                publish_time,
+            },
+            text.as_bytes(),
+        )?;
+        if let Some((channel, log)) = self.as_log(e) {
+            self.w.write_to_known_channel(
+                &MessageHeader {
+                    channel_id: channel,
+                    sequence: seq,
+                    log_time,
+                    publish_time,
+                },
+                log.to_string().as_bytes(),
+            )?;
+        }
+        self.written += 1;
+        if self.written.is_multiple_of(FLUSH_EVERY) {
+            self.w.flush()?;
+        }
+        Ok(())
+    }
+
+    /// An outgoing event or status as a `foxglove.Log` on its channel.
+    fn as_log(&self, e: &Entry) -> Option<(u16, serde_json::Value)> {
+        if e.dir != Dir::Out {
+            return None;
+        }
+        let m = &e.msg;
+        fn s(v: Option<&serde_json::Value>) -> &str {
+            v.and_then(|v| v.as_str()).unwrap_or("")
+        }
+        let (channel, level, message) = if is_key(e, "executor/events") {
+            let phase = m.get("phase");
+            let (word, level) = match s(phase.and_then(|p| p.get("phase"))) {
+                "failed" => (
+                    format!("failed ({})", s(phase.and_then(|p| p.get("reason")))),
+                    ERROR,
+                ),
+                p => (p.to_string(), INFO),
+            };
+            let object = s(m.get("object"));
+            let object = if object.is_empty() {
+                String::new()
+            } else {
+                format!(" `{object}`")
+            };
+            (
+                self.events,
+                level,
+                format!(
+                    "{} {word}{object}: {}",
+                    s(m.get("step")),
+                    s(m.get("detail"))
+                ),
+            )
+        } else if is_key(e, "executor/status") {
+            let state = s(m.get("state"));
+            let level = if matches!(state, "failed" | "aborted") {
+                ERROR
+            } else {
+                INFO
+            };
+            (
+                self.status,
+                level,
+                format!(
+                    "{state}, {} of {} done: {}",
+                    m.get("done").and_then(|v| v.as_u64()).unwrap_or(0),
+                    m.get("total").and_then(|v| v.as_u64()).unwrap_or(0),
+                    s(m.get("message"))
+                ),
+            )
+        } else {
+            return None;
+        };
+        let wall = e.wall.unwrap_or(e.t).max(0.0);
+        Some((
+            channel,
+            serde_json::json!({
+                "timestamp": {"sec": wall.floor() as u64, "nsec": ((wall.fract()) * 1e9) as u64},
+                "level": level,
+                "message": message,
+                "name": "executor",
+                "file": "",
+                "line": 0,
+            }),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn task_ids_become_safe_file_names() {
+        assert_eq!(file_safe("task-1"), "task-1");
+        assert_eq!(file_safe("../../etc/passwd"), "_.._.._etc_passwd");
+        assert_eq!(file_safe(".hidden"), "_.hidden");
+        assert_eq!(file_safe(""), "_");
+        assert_eq!(file_safe("a\nb\u{1b}[31m"), "a_b__31m");
+        assert_eq!(file_safe(&"x".repeat(300)).len(), 64);
+    }
+
+    #[test]
+    fn stamps_are_utc_calendar_times() {
+        assert_eq!(utc_stamp(0.0), "19700101T000000Z");
+        // 2026-12-24 09:22:07 UTC.
+        assert_eq!(utc_stamp(1_798_104_127.9), "20261224T092207Z");
+        // A leap day.
+        assert_eq!(utc_stamp(951_782_400.0), "20000229T000000Z");
+    }
+}
