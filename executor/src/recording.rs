@@ -314,25 +314,17 @@ impl TaskFile {
                 (c, 0)
             }
         };
-        self.w.write_to_known_channel(
-            &MessageHeader {
-                channel_id: channel,
-                sequence: seq,
-                log_time,
-                publish_time,
-            },
-            text.as_bytes(),
-        )?;
+        let header = |channel_id| MessageHeader {
+            channel_id,
+            sequence: seq,
+            log_time,
+            publish_time,
+        };
+        self.w
+            .write_to_known_channel(&header(channel), text.as_bytes())?;
         if let Some((channel, log)) = self.as_log(e) {
-            self.w.write_to_known_channel(
-                &MessageHeader {
-                    channel_id: channel,
-                    sequence: seq,
-                    log_time,
-                    publish_time,
-                },
-                log.to_string().as_bytes(),
-            )?;
+            self.w
+                .write_to_known_channel(&header(channel), log.to_string().as_bytes())?;
         }
         self.written += 1;
         if self.written.is_multiple_of(FLUSH_EVERY) {

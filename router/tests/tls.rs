@@ -378,6 +378,27 @@ fn an_identity_is_revoked_by_removing_its_name_from_the_acl() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `openssl` arguments for a new P-256 key (`key`) and its request (`csr`) for common name
+/// `cn`.
+fn key_request(cn: &str, key: &str, csr: &str) -> Vec<String> {
+    [
+        "req",
+        "-newkey",
+        "ec",
+        "-pkeyopt",
+        "ec_paramgen_curve:prime256v1",
+        "-nodes",
+        "-subj",
+        &format!("/CN={cn}"),
+        "-keyout",
+        key,
+        "-out",
+        csr,
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
 /// A client certificate of the CA in `certs` with common name `cn`, as `file`.{key,crt}.
 fn client_cert(certs: &Path, cn: &str, file: &str) {
     let run = |args: &[&str]| {
@@ -397,21 +418,8 @@ fn client_cert(certs: &Path, cn: &str, file: &str) {
         format!("{file}.ext"),
     );
     std::fs::write(certs.join(&ext), "extendedKeyUsage=clientAuth\n").unwrap();
-    let subj = format!("/CN={cn}");
-    run(&[
-        "req",
-        "-newkey",
-        "ec",
-        "-pkeyopt",
-        "ec_paramgen_curve:prime256v1",
-        "-nodes",
-        "-subj",
-        &subj,
-        "-keyout",
-        &key,
-        "-out",
-        &csr,
-    ]);
+    let req = key_request(cn, &key, &csr);
+    run(&req.iter().map(String::as_str).collect::<Vec<_>>());
     run(&[
         "x509",
         "-req",
@@ -527,21 +535,8 @@ fn expired_cert(certs: &Path, cn: &str, file: &str, ext: &str) {
         format!("{file}.csr"),
         format!("{file}.crt"),
     );
-    let subj = format!("/CN={cn}");
-    run(&[
-        "req",
-        "-newkey",
-        "ec",
-        "-pkeyopt",
-        "ec_paramgen_curve:prime256v1",
-        "-nodes",
-        "-subj",
-        &subj,
-        "-keyout",
-        &key,
-        "-out",
-        &csr,
-    ]);
+    let req = key_request(cn, &key, &csr);
+    run(&req.iter().map(String::as_str).collect::<Vec<_>>());
     run(&[
         "ca",
         "-batch",
