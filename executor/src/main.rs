@@ -61,9 +61,9 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| format!("log {}: {e}", cfg.log))?
     };
     if !cfg.recording.is_empty() {
-        log = log
-            .with_recording(&PathBuf::from(&cfg.recording))
+        let recorder = executor::recording::Recorder::new(&PathBuf::from(&cfg.recording))
             .map_err(|e| format!("recording {}: {e}", cfg.recording))?;
+        log = log.with_sink(Box::new(recorder));
     }
     let log = Arc::new(log);
     let journal = match cfg.journal_path() {

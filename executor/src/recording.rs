@@ -20,7 +20,7 @@
 //! A write failure never stops the robot: it is reported on stderr once and the task's
 //! recording stops.
 
-use crate::wirelog::{Dir, Entry};
+use crate::wirelog::{Dir, Entry, LineSink};
 use mcap::records::MessageHeader;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
@@ -170,9 +170,11 @@ impl Recorder {
     pub fn current(&self) -> Option<&Path> {
         self.open.as_ref().map(|t| t.path.as_path())
     }
+}
 
+impl LineSink for Recorder {
     /// One wire-log line (`text` without its newline) as it is written.
-    pub fn line(&mut self, e: &Entry, text: &str) {
+    fn line(&mut self, e: &Entry, text: &str) {
         if self.open.is_none() {
             if submitted(e).is_some() {
                 self.pending = vec![(e.clone(), text.to_string())];
@@ -198,7 +200,9 @@ impl Recorder {
             self.close();
         }
     }
+}
 
+impl Recorder {
     /// Opens task `id`'s file and writes what came since its `submit` (nothing for a task
     /// resumed after a restart, or when the lines kept are another task's).
     fn start(&mut self, id: &str, wall: f64) {

@@ -95,8 +95,14 @@ pub struct WireLog {
     t0: Instant,
     /// Per key: refusals not written yet, and when its last `refused` line was.
     refusals: Mutex<std::collections::HashMap<String, (Refused, Option<f64>)>>,
-    /// One MCAP file per task from the same lines ([`crate::recording`]), if asked for.
-    recorder: Option<Mutex<crate::recording::Recorder>>,
+    /// Where the same lines also go, if anywhere (the executor's MCAP recording,
+    /// `crate::recording`).
+    recorder: Option<Mutex<Box<dyn LineSink>>>,
+}
+
+/// Takes each line as the log writes it (`text` without its newline), in the log's order.
+pub trait LineSink: Send + std::fmt::Debug {
+    fn line(&mut self, e: &Entry, text: &str);
 }
 
 #[derive(Debug)]
@@ -199,18 +205,11 @@ impl WireLog {
         }
     }
 
-    /// Also records each task to an MCAP file of its own in `dir` ([`crate::recording`]),
-    /// from the same lines (written there even when this log itself is disabled).
-    pub fn with_recording(mut self, dir: &Path) -> std::io::Result<Self> {
-        self.recorder = Some(Mutex::new(crate::recording::Recorder::new(dir)?));
-        Ok(self)
-    }
-
-    /// The MCAP file of the task being recorded, if one is.
-    pub fn recording(&self) -> Option<PathBuf> {
-        let r = self.recorder.as_ref()?;
-        let r = r.lock().unwrap_or_else(|p| p.into_inner());
-        r.current().map(Path::to_path_buf)
+    /// Also gives every line to `sink`, in this log's order (even when this log itself is
+    /// disabled): the executor's MCAP recording.
+    pub fn with_sink(mut self, sink: Box<dyn LineSink>) -> Self {
+        self.recorder = Some(Mutex::new(sink));
+        self
     }
 
     /// Appends to the log at `path` (creating it), rotated past `max_bytes` keeping `keep`
