@@ -18,8 +18,15 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     /// planner refuses: an object seen within `tolerances.belief` of where this executor put
     /// it is taken to be exactly there; one seen further away has been moved and is taken as
     /// seen.
+    ///
+    /// Snapping never makes two objects overlap that the look saw apart: the one put down
+    /// sits where it was put in the frame of the stand it was placed from, its neighbour as
+    /// seen from this stand, and the two stands' pose estimates differ by centimetres (a
+    /// 12-object ROS run failed on a pair seen 88 mm apart and snapped to 71 mm). Such a pair
+    /// keeps what the look saw ([`keep_seen_apart`]).
     pub(super) fn snap(&mut self, mut o: Observation) -> Observation {
         let tol = self.cfg().belief_tolerance();
+        let seen: Vec<Xy> = o.objects.iter().map(|x| x.position).collect();
         for x in &mut o.objects {
             match self.placed.get(&x.name) {
                 Some(p) if dist(*p, x.position) <= tol => x.position = *p,
@@ -28,6 +35,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 }
                 None => {}
             }
+        }
+        let mut at: Vec<Xy> = o.objects.iter().map(|x| x.position).collect();
+        keep_seen_apart(&seen, &mut at, 2.0 * self.cfg().objects.radius);
+        for (x, p) in o.objects.iter_mut().zip(at) {
+            x.position = p;
         }
         o
     }
@@ -407,5 +419,53 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             ),
         );
         Ok((snapped, b))
+    }
+}
+
+/// Every pair closer than `min` in `at` (snapped) but not in `seen` (the same objects as one
+/// look saw them) goes back to what the look saw, until no such pair is left (each pass
+/// reverts at least one pair for good, so it ends).
+fn keep_seen_apart(seen: &[Xy], at: &mut [Xy], min: f64) {
+    loop {
+        let mut reverted = false;
+        for i in 0..at.len() {
+            for j in i + 1..at.len() {
+                if dist(at[i], at[j]) < min && dist(seen[i], seen[j]) >= min {
+                    for k in [i, j] {
+                        if at[k] != seen[k] {
+                            at[k] = seen[k];
+                            reverted = true;
+                        }
+                    }
+                }
+            }
+        }
+        if !reverted {
+            return;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::keep_seen_apart;
+
+    #[test]
+    fn snapping_never_makes_a_pair_overlap_that_the_look_saw_apart() {
+        // The ROS run's pair: seen 88 mm apart, the first snapped to 71 mm of the second.
+        let seen = [[0.786, 0.172], [0.738, 0.101], [0.3, 0.3]];
+        let mut at = [[0.780, 0.165], [0.738, 0.101], [0.3, 0.3]];
+        keep_seen_apart(&seen, &mut at, 0.08);
+        assert_eq!(at, seen);
+        // Apart after snapping too: the snap stands.
+        let mut at = [[0.790, 0.180], [0.738, 0.101], [0.3, 0.3]];
+        keep_seen_apart(&seen, &mut at, 0.08);
+        assert_eq!(at[0], [0.790, 0.180]);
+        // A pair the look itself saw overlapping is the scene's (the planner says so), not
+        // the snap's.
+        let seen = [[0.5, 0.5], [0.56, 0.5]];
+        let mut at = [[0.5, 0.5], [0.55, 0.5]];
+        keep_seen_apart(&seen, &mut at, 0.08);
+        assert_eq!(at[1], [0.55, 0.5]);
     }
 }
