@@ -63,7 +63,10 @@ def main() -> int:
     kills: Counter = Counter()
     ended: Counter = Counter()
     failures: list[dict] = []
-    lost = duplicated = wrong = recovered = inexact = 0
+    lost = duplicated = wrong = recovered = inexact = replans = 0
+    step_s: Counter[str] = Counter()
+    rules: Counter[str] = Counter()
+    walk_m = 0.0
     seen_faults = 0
     order: list[str] = []
     t0 = time.monotonic()
@@ -96,6 +99,15 @@ def main() -> int:
                 s.wait_done(task["task_id"], 120)
             ended[final["state"]] += 1
             recovered += final.get("faults_recovered", 0)
+            # The executor's own metrics (#35): where the time went, the base's walk, the
+            # replans and each recovery and perception rule that fired.
+            m = final.get("metrics") or {}
+            for kind, sec in (m.get("step_s") or {}).items():
+                step_s[kind] += sec
+            step_s["plan_wait"] += m.get("plan_wait_s") or 0.0
+            walk_m += m.get("base_walk_m") or 0.0
+            replans += final.get("replans") or 0
+            rules.update(m.get("counts") or {})
             truth = s.truth()
             fired = truth["faults"]
             # A restarted mock starts its record again.
@@ -137,6 +149,9 @@ def main() -> int:
         "objects_lost": lost, "objects_duplicated": duplicated,
         "succeeded_not_at_goal": wrong,
         "at_goal_within_tolerance_not_exact": inexact,
+        "seconds_by_step": {k: round(v, 1) for k, v in sorted(step_s.items())},
+        "base_walk_m": round(walk_m, 2), "replans": replans,
+        "rules_fired": dict(sorted(rules.items())),
     }
     a.out.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps(report, indent=1))
