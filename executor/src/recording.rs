@@ -22,6 +22,8 @@
 
 use crate::wirelog::{Dir, Entry, LineSink};
 use mcap::records::MessageHeader;
+use protocol::operator::State;
+use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::fs::File;
 use std::io::BufWriter;
@@ -151,8 +153,8 @@ fn ended(e: &Entry, id: &str) -> bool {
         && e.msg.get("task_id").and_then(|t| t.as_str()) == Some(id)
         && e.msg
             .get("state")
-            .and_then(|s| s.as_str())
-            .is_some_and(|s| matches!(s, "succeeded" | "failed" | "aborted"))
+            .and_then(|s| State::deserialize(s).ok())
+            .is_some_and(State::is_terminal)
 }
 
 impl Recorder {
@@ -164,11 +166,6 @@ impl Recorder {
             open: None,
             pending: Vec::new(),
         })
-    }
-
-    /// The file of the task being recorded, if one is.
-    pub fn current(&self) -> Option<&Path> {
-        self.open.as_ref().map(|t| t.path.as_path())
     }
 }
 

@@ -166,6 +166,21 @@ fn mtls_client_file(dir: &Path, certs: &Path, who: &str, port: u16, timeout_ms: 
     )
 }
 
+/// The JSON5 lines of a mutual-TLS listener on `port` with `name`'s key and certificate
+/// from `certs`, taking clients of the CA `ca`.
+fn tls_listener(port: u16, ca: &Path, certs: &Path, name: &str) -> String {
+    format!(
+        r#"  listen: {{ endpoints: ["tls/localhost:{port}"] }},
+  transport: {{ link: {{ tls: {{
+    root_ca_certificate: "{ca}", listen_private_key: "{k}", listen_certificate: "{c}",
+    enable_mtls: true,
+  }} }} }},"#,
+        ca = ca.display(),
+        k = certs.join(format!("{name}.key")).display(),
+        c = certs.join(format!("{name}.crt")).display(),
+    )
+}
+
 /// A fake router on the client's endpoint, a zenoh router in this process listening with
 /// `name`'s key and certificate from `certs`, taking clients of the CA `clients_ca` (an
 /// impostor takes anyone: the refusal under test is the client's).
@@ -179,15 +194,9 @@ fn fake_router(
         &certs.join(format!("fake-{name}.json5")),
         &format!(
             r#"{{
-  listen: {{ endpoints: ["tls/localhost:{port}"] }},
-  transport: {{ link: {{ tls: {{
-    root_ca_certificate: "{ca}", listen_private_key: "{k}", listen_certificate: "{c}",
-    enable_mtls: true,
-  }} }} }},
+{listener}
 }}"#,
-            ca = clients_ca.display(),
-            k = certs.join(format!("{name}.key")).display(),
-            c = certs.join(format!("{name}.crt")).display(),
+            listener = tls_listener(port, clients_ca, certs, name),
         ),
     );
     let named = ZenohConfig {
@@ -259,11 +268,7 @@ fn acl_router(dir: &Path, certs: &Path, port: u16, publishers: &[&str], err: &Pa
         &dir.join(format!("acl-{port}-{}.json5", publishers.len())),
         &format!(
             r#"{{
-  listen: {{ endpoints: ["tls/localhost:{port}"] }},
-  transport: {{ link: {{ tls: {{
-    root_ca_certificate: "{ca}", listen_private_key: "{k}", listen_certificate: "{c}",
-    enable_mtls: true,
-  }} }} }},
+{listener}
   access_control: {{
     enabled: true, default_permission: "deny",
     rules: [
@@ -284,9 +289,7 @@ fn acl_router(dir: &Path, certs: &Path, port: u16, publishers: &[&str], err: &Pa
     ],
   }},
 }}"#,
-            ca = certs.join("ca.crt").display(),
-            k = certs.join("router.key").display(),
-            c = certs.join("router.crt").display(),
+            listener = tls_listener(port, &certs.join("ca.crt"), certs, "router"),
         ),
     );
     Router(

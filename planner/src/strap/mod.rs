@@ -694,17 +694,19 @@ impl<'p, 'i> Search<'p, 'i> {
         };
         if self.cfg.anchored_buffers > 0 {
             // Objects still at their start (rule 2 governs the buffered ones), not the one
-            // just moved (rule 1), whose goal is taken.
+            // just moved (rule 1), whose goal is taken: `successors` gave each object whose
+            // goal is free its one to-goal child, so the others are the taken ones.
+            let mut goal_free = vec![false; parent_arr.len()];
+            for a in &succ {
+                if a.place.same_place(goal[a.object]) {
+                    goal_free[a.object] = true;
+                }
+            }
             for k in 0..parent_arr.len() {
                 let blocked = !parent_arr[k].same_place(goal[k])
                     && last_moved != Some(k)
                     && moved_in[k].is_none()
-                    && !self.scene.free_among(
-                        goal[k],
-                        (0..parent_arr.len())
-                            .filter(|&j| j != k)
-                            .map(|j| parent_arr[j]),
-                    );
+                    && !goal_free[k];
                 if !blocked {
                     continue;
                 }
