@@ -111,6 +111,15 @@ class Body:
         return View(V.CameraPose.of_optical_frame(optical), tags, bodies, arm, optical)
 
 
+def gripper_in_world(chain: Chain, q: Mapping[str, float],
+                     base: Mapping[str, float]) -> tuple[float, float, float]:
+    """Where ``gripper_link`` is in the world for the joints ``q`` and the base at ``base``
+    (x, y, yaw): the arm's forward kinematics, which both simulators grasp and place by."""
+    x, y, z = chain.tip_position(q)
+    c, s = math.cos(base["yaw"]), math.sin(base["yaw"])
+    return base["x"] + c * x - s * y, base["y"] + s * x + c * y, z
+
+
 def arrival(world: World, here: tuple[float, float], x: float, y: float, yaw: float,
             tolerance: tuple[float, float], rng: random.Random) -> dict[str, float]:
     """Where move_base stops for a goal at ``(x, y, yaw)`` from ``here``: anywhere inside

@@ -23,7 +23,11 @@ out of the camera's view as the ROS bridge takes it (tucked, or in the carry pos
 an object, the torso where it is), and the head is pointed at each ``look_at`` point in
 turn (solved for the torso's height, as the head controller does); before a drive the whole
 pose is stowed, torso and all, as the ROS bridge does; ``move_base`` stops anywhere inside
-its goal tolerance (``arrival``), not on the goal.
+its goal tolerance (``arrival``), not on the goal. A pick or place goes where its joints put
+the gripper: the fingers close on the object the arm's forward kinematics of the descent's
+last waypoint puts them round, from where the base truly stands, and a placed object lands
+under them (``World.grasped``, the ROS-side simulator's rule); the mock has no reach test of
+its own beyond the arm's (an injected ``arm_unreachable`` stands in for a refusing arm).
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from . import perception as V
 from . import protocol as P
 from .faults import Faults
 from .robot_server import POLL_S, RobotServer, Scene, failed, hand_refuses
-from .world import World, dist, write_atomically
+from .world import World, write_atomically
 
 #: The mock's version, reported in its robot status.
 VERSION = "0.2.0"
@@ -330,13 +334,21 @@ class MockFetch(RobotServer):
                     self.q.update(zip(joints, q, strict=True))
         return None
 
+    def _tip(self) -> tuple[float, float, float]:
+        """Where the gripper truly is: the arm's joints from where the base truly stands
+        (its believed pose off by the localisation error)."""
+        x, y, z = B.gripper_in_world(self.body.chain, self.q, self.world.robot)
+        e = self.world.base_error
+        return x + e[0], y + e[1], z
+
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
             if (refused := hand_refuses(cmd, self.world.holding)) is not None:
                 return refused
-            if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
-                return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
+            if self.faults.arm_unreachable(self.commands):
+                return failed("unreachable", f"{p} is out of reach from {self.world.robot} "
+                              "(injected)")
         if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
@@ -346,14 +358,17 @@ class MockFetch(RobotServer):
                 return failed("grasp_missed", "the fingers slid off at this yaw (injected)")
             if self.faults.needs_offset(obj, (p[0], p[1])):
                 return failed("grasp_missed", "a finger landed on the rim (injected)")
-            hit = self.world.finger_hits(self.world.true_point(p), cmd["yaw"], ignore=obj)
+            tip = self._tip()
+            hit = self.world.finger_hits(tip[:2], cmd["yaw"], ignore=obj)
             if hit is not None:
                 return failed("collision", f"a finger came down on {hit}")
-            at = self.world.objects.get(obj)
-            if at is None or dist(at, self.world.true_point(p)) > 0.015:
-                return failed("grasp_missed", f"no {obj} at {p}")
-            del self.world.objects[obj]
-            self.world.holding = obj
+            # The fingers close on whatever the arm put them round, as on the ROS side.
+            held = self.world.grasped(tip, self.object_height)
+            if held is None:
+                return failed("grasp_missed", "the gripper closed on nothing at "
+                              f"({tip[0]:.3f}, {tip[1]:.3f}, {tip[2]:.3f}), aimed at {p}")
+            del self.world.objects[held]
+            self.world.holding = held
             self._save()
         # The object is held once the fingers close: the lift runs to its end, and the goal
         # succeeds, whatever arrives meanwhile.
@@ -372,14 +387,15 @@ class MockFetch(RobotServer):
                 self._save()
                 self.log(f"{obj} fell during transport, landed at {spot}")
                 return failed("nothing_held", "the object fell during transport (injected)")
-            if not self.world.reachable(p) or self.faults.arm_unreachable(self.commands):
-                return failed("unreachable", f"{p} is out of reach from {self.world.robot}")
+            if self.faults.arm_unreachable(self.commands):
+                return failed("unreachable", f"{p} is out of reach from {self.world.robot} "
+                              "(injected)")
         if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
             if self.faults.blocks(obj):
                 return failed("placement_blocked", "something is in the way (injected)")
-            lands = self.world.true_point(p)
+            lands = list(self._tip()[:2])
             hit = self.world.finger_hits(lands, cmd["yaw"], ignore=obj)
             if hit is not None:
                 return failed("collision", f"a finger came down on {hit}")

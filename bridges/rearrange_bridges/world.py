@@ -22,6 +22,9 @@ Edge = str  # "bottom" | "right" | "top" | "left"
 FINGER_THICKNESS = 0.015
 FINGER_WIDTH = 0.025
 FINGER_OPENING = 0.10
+#: How close the gripper frame must come to an object's top for the fingers to hold it (m).
+GRASP_XY = 0.015
+GRASP_Z = 0.02
 
 
 def write_atomically(path: str, text: str) -> None:
@@ -163,12 +166,16 @@ class World:
                 return p
         raise RuntimeError("no free spot on the table")
 
-    def reachable(self, p) -> bool:
-        """A coarse reach test from the current base pose: in front, within arm's length."""
-        dx, dy = p[0] - self.robot["x"], p[1] - self.robot["y"]
-        c, s = math.cos(self.robot["yaw"]), math.sin(self.robot["yaw"])
-        fx, fy = c * dx + s * dy, -s * dx + c * dy
-        return 0.2 <= math.hypot(fx, fy) <= 1.0 and fx > 0
+    def grasped(self, tip: tuple[float, float, float], default_height: float) -> str | None:
+        """The object a gripper closing with ``gripper_link`` at ``tip`` (true world
+        frame) takes, or None: the one whose axis is within ``GRASP_XY`` of the tip and
+        whose top is within ``GRASP_Z`` of it. The one rule of both simulators (the mock
+        and the ROS side): the arm reaches what its joints put the gripper over, no more."""
+        for name, at in self.objects.items():
+            top = self.table.height + self.height_of(name, default_height)
+            if dist(at, tip[:2]) <= GRASP_XY and abs(tip[2] - top) <= GRASP_Z:
+                return name
+        return None
 
     def true_point(self, p) -> list[float]:
         """Where a point the robot aims at (in the frame it believes) truly is."""

@@ -7,11 +7,11 @@ import time
 
 import pytest
 import zenoh
+from arm_motions import command, tip
 from rearrange_bridges import protocol as P
 from rearrange_bridges.faults import Faults
 from rearrange_bridges.mock_fetch import MockFetch
-from rearrange_bridges.motion import JOINT_VELOCITY
-from rearrange_bridges.world import Table, World
+from rearrange_bridges.world import Table, World, dist
 
 T = 10.0
 KEYS = P.Keys("pytest-bot")
@@ -24,11 +24,12 @@ def rig(tmp_path):
     alive = router.liveliness().declare_subscriber(KEYS.robot_alive, history=True)
     results = router.declare_subscriber(KEYS.action_result)
 
-    def make(faults=None, objects=None, time_scale=0.01):
+    def make(faults=None, objects=None, time_scale=0.01, arrival=None):
         w = World(table=Table(), radius=0.04,
                   objects=objects or {"a": [0.3, 0.2], "b": [0.9, 0.2]},
                   robot={"x": 0.6, "y": -0.35, "yaw": 1.5707963}, seed=1)
-        m = MockFetch(w, KEYS, [ep], Faults(faults or []), time_scale=time_scale)
+        m = MockFetch(w, KEYS, [ep], Faults(faults or []), time_scale=time_scale,
+                      **({} if arrival is None else {"arrival": arrival}))
         m.start()
         deadline = time.monotonic() + T
         s = None
@@ -77,18 +78,12 @@ def goal(gid, cmd, deadline_s=60.0):
             "deadline_s": deadline_s, "command": cmd}
 
 
-def arm():
-    q = [0.0] * 8
-    return {"joints": list(JOINT_VELOCITY), "pregrasp": [q], "descend": [q, q],
-            "gripper": {"position": 0.0, "max_effort": 60.0}, "retreat": [q, q]}
+def pick(obj, pos, base=(0.3, -0.35)):
+    return command("pick", obj, pos, base)
 
 
-def pick(obj, pos):
-    return {"kind": "pick", "object": obj, "position": pos, "yaw": 0.0, "arm": arm()}
-
-
-def place(obj, pos):
-    return {**pick(obj, pos), "kind": "place"}
+def place(obj, pos, base=(0.3, -0.35)):
+    return command("place", obj, pos, base)
 
 
 def nav(x, y, yaw=1.5707963):
@@ -101,7 +96,8 @@ def truth(router):
 
 def test_pick_place_cycle_and_ground_truth(rig):
     router, results, make = rig
-    make()
+    # On the goal: the commands' joints are the executor's for the base there.
+    make(arrival=(0.0, 0.0))
     assert ask(router, KEYS.action_goal, goal(1, nav(0.3, -0.35)))["accepted"]
     assert result_for(results, 1)["outcome"]["status"] == "succeeded"
     assert ask(router, KEYS.action_goal, goal(2, pick("a", [0.3, 0.2])))["accepted"]
@@ -110,13 +106,38 @@ def test_pick_place_cycle_and_ground_truth(rig):
     assert ask(router, KEYS.action_goal, goal(3, place("a", [0.4, 0.3])))["accepted"]
     assert result_for(results, 3)["outcome"]["status"] == "succeeded"
     t = truth(router)
-    assert {o["name"]: o["position"] for o in t["objects"]} == {"a": [0.4, 0.3], "b": [0.9, 0.2]}
+    at = {o["name"]: o["position"] for o in t["objects"]}
+    # a lands under the open fingers: where the executor's own kinematics put the gripper
+    # for those joints (the fixture's tip, by the Rust side; the goal's yaw 1.5707963 is
+    # 3e-8 rad off the fixture's pi/2), within a millimetre of the aim.
+    assert at["b"] == [0.9, 0.2] and set(at) == {"a", "b"}
+    assert dist(at["a"], tip("place", "a", [0.4, 0.3], (0.3, -0.35))) < 1e-7, at
+    assert dist(at["a"], [0.4, 0.3]) < 1e-3, at
     assert t["holding"] is None
     # From (0.3, -0.35), b at (0.9, 0.2) lies at the edge of the view of the table's centre:
     # the look points the head at each object in turn.
     o = ask(router, KEYS.observe, {"v": P.VERSION, "request_id": "x",
                                    "look_at": [[0.4, 0.3], [0.9, 0.2]]})
     assert o["request_id"] == "x" and len(o["objects"]) == 2
+
+
+def test_the_gripper_goes_where_the_joints_put_it_not_where_the_command_says(rig):
+    """The mock has no reach test of its own: the fingers close where the commanded joints
+    put the gripper. The joints that take a from (0.6, -0.35), sent from (0.3, -0.35), end
+    0.3 m to the left of a, over nothing; from (0.6, -0.35) the same command takes a."""
+    router, results, make = rig
+    make(arrival=(0.0, 0.0))
+    assert ask(router, KEYS.action_goal, goal(1, nav(0.3, -0.35)))["accepted"]
+    assert result_for(results, 1)["outcome"]["status"] == "succeeded"
+    wrong = pick("a", [0.3, 0.2], base=(0.6, -0.35))
+    assert ask(router, KEYS.action_goal, goal(2, wrong))["accepted"]
+    r = result_for(results, 2)
+    assert r["outcome"]["reason"] == "grasp_missed" and r["holding"] is None, r
+    assert "closed on nothing at (0.000, 0.200, 0.780)" in r["outcome"]["message"], r
+    assert ask(router, KEYS.action_goal, goal(3, nav(0.6, -0.35)))["accepted"]
+    assert result_for(results, 3)["outcome"]["status"] == "succeeded"
+    assert ask(router, KEYS.action_goal, goal(4, wrong))["accepted"]
+    assert result_for(results, 4)["holding"] == "a"
 
 
 def test_stale_duplicate_busy_and_malformed_goals_are_refused(rig):
@@ -155,7 +176,7 @@ def test_injected_faults_behave_as_specified(rig):
     router, results, make = rig
     make(faults=[{"kind": "grasp_miss", "object": "a", "attempt": 1},
                  {"kind": "drop", "object": "a"},
-                 {"kind": "block_place", "object": "b"}])
+                 {"kind": "block_place", "object": "b"}], arrival=(0.0, 0.0))
     ask(router, KEYS.action_goal, goal(1, nav(0.3, -0.35)))
     result_for(results, 1)
     ask(router, KEYS.action_goal, goal(2, pick("a", [0.3, 0.2])))
@@ -170,9 +191,9 @@ def test_injected_faults_behave_as_specified(rig):
     assert landed != [0.3, 0.2] and t["faults"] == ["grasp_miss", "drop"]
     ask(router, KEYS.action_goal, goal(5, nav(0.9, -0.35)))
     result_for(results, 5)
-    ask(router, KEYS.action_goal, goal(6, pick("b", [0.9, 0.2])))
-    result_for(results, 6)
-    ask(router, KEYS.action_goal, goal(7, place("b", [0.8, 0.3])))
+    ask(router, KEYS.action_goal, goal(6, pick("b", [0.9, 0.2], base=(0.9, -0.35))))
+    assert result_for(results, 6)["holding"] == "b"
+    ask(router, KEYS.action_goal, goal(7, place("b", [0.8, 0.3], base=(0.9, -0.35))))
     r = result_for(results, 7)
     assert r["outcome"]["reason"] == "placement_blocked" and r["holding"] == "b"
 
@@ -364,7 +385,7 @@ def test_before_a_look_the_arm_leaves_the_cameras_view(rig):
     router, results, make = rig
     m = make(objects={"a": [0.3, 0.2], "b": [0.6, 0.5]})
     raised = [0.2, 0.0, 0.6, 0.0, -0.6, 0.0, 1.2, 0.0]
-    reach = pick("a", [0.3, 0.2])
+    reach = pick("a", [0.3, 0.2], base=(0.6, -0.35))
     reach["arm"] = {**reach["arm"], "retreat": [raised, raised]}
     assert ask(router, KEYS.action_goal, goal(1, reach))["accepted"]
     assert result_for(results, 1)["outcome"]["status"] == "succeeded"

@@ -247,38 +247,28 @@ def test_scene_heights_are_checked_by_name():
         scene_heights({**scene, "heights": {"a": 0}})
 
 
-#: The executor plans with a reach disk around a stand's foot on the perimeter that the
-#: Fetch's arm covers (`robot_description::reach::reach_disk`, 0.467 m at this table's
-#: height; its test holds it under this figure).
-REACH_DISK_BOUND = 0.6
-#: Where the executor stands the base off a stand's foot (`[approach]` base_radius +
-#: clearance).
-SETBACK = 0.35
+def test_the_mocks_arm_takes_an_object_wherever_the_planners_reach_sends_it():
+    """A stand the planner thinks reaches is one the mock's arm reaches. The mock grasps where
+    the commanded joints put the gripper; for picks from stands at the planner's reach (the
+    reach disk less its margin, on the disk's rim every 15 degrees, from the middle of an
+    edge and from two corners) the executor's joints put the gripper, by this side's own
+    forward kinematics, where the Rust side's put it, and the fingers close on an object
+    there, and on none 2 cm off."""
+    from arm_motions import DOC
+    from rearrange_bridges.body import gripper_in_world
+    from rearrange_bridges.fk import Chain
 
-
-def test_the_mocks_arm_reaches_every_point_the_planners_reach_disk_promises():
-    """A stand the planner thinks reaches is one the mock's arm reaches: every table point
-    (an object's radius in from the edges) within the disk's bound of a foot, from the base
-    standing off that foot facing in, on an edge and at a corner; and the mock is no kinder
-    than that far beyond it."""
-    t = TABLE
-    w = World(table=t, radius=0.04, objects={}, robot={"x": 0, "y": 0, "yaw": 0})
-    r, m = REACH_DISK_BOUND, 0.04
-    feet = [((0.6, 0.0), math.pi / 2), ((1.2, 0.4), math.pi), ((0.0, 0.0), math.pi / 4),
-            ((1.2, 0.8), -3 * math.pi / 4)]
-    for (fx, fy), inward in feet:
-        bx, by = t.to_world((fx - SETBACK * math.cos(inward), fy - SETBACK * math.sin(inward)))
-        w.robot = {"x": bx, "y": by, "yaw": inward + t.yaw}
-        checked = 0
-        for i in range(-30, 31):
-            for j in range(-30, 31):
-                p = (fx + r * i / 30, fy + r * j / 30)
-                if (math.hypot(p[0] - fx, p[1] - fy) > r
-                        or not (m <= p[0] <= t.width - m and m <= p[1] <= t.depth - m)):
-                    continue
-                checked += 1
-                assert w.reachable(list(t.to_world(p))), (fx, fy, p)
-        assert checked > 100
-        # Two metres in: out of any arm's reach.
-        far = (fx + 2.0 * math.cos(inward), fy + 2.0 * math.sin(inward))
-        assert not w.reachable(list(t.to_world(far)))
+    assert 0.3 < DOC["reach"] < 0.6, DOC["reach"]
+    chain = Chain.fetch()
+    stands = DOC["stands"]
+    assert len(stands) >= 15 and len({(m["base"]["x"], m["base"]["y"]) for m in stands}) == 3
+    for m in stands:
+        c = m["command"]
+        q = dict(zip(c["arm"]["joints"], c["arm"]["descend"][-1], strict=True))
+        tip = gripper_in_world(chain, q, m["base"])
+        assert math.dist(tip, m["tip"]) < 1e-6, (tip, m["tip"])
+        w = World(table=Table(), radius=0.04, objects={"s": c["position"]},
+                  robot=dict(m["base"]))
+        assert w.grasped(tip, 0.06) == "s", (tip, c["position"])
+        w.objects = {"s": [c["position"][0] + 0.02, c["position"][1]]}
+        assert w.grasped(tip, 0.06) is None

@@ -25,6 +25,8 @@ pub mod config;
 pub mod control;
 #[cfg(feature = "test-support")]
 pub mod fake;
+#[cfg(feature = "test-support")]
+pub mod fixtures;
 pub mod in_process;
 pub mod journal;
 pub mod machine;

@@ -254,8 +254,9 @@ fn the_reach_disk_is_inside_what_the_arm_reaches_from_a_stand() {
     let t0 = std::time::Instant::now();
     let d = reach_disk(&chain, h, obj, pre, min_depth, &a);
     eprintln!("{d:?} {:?}", t0.elapsed());
-    // Under 0.6 m: the mock bridge's arm is checked to reach that far from a stand
-    // (bridges/tests/test_world_faults.py, REACH_DISK_BOUND).
+    // Under 0.6 m, as the mock's test of picks at the planner's reach expects
+    // (bridges/tests/test_world_faults.py, with the executor's joints from
+    // bridges/tests/fixtures/arm_motions.json).
     assert!(d.radius > 0.3 && d.radius < 0.6, "{d:?}");
     let table = TableGeometry {
         corner: Pose2::new(0.0, 0.0, 0.0),

@@ -477,7 +477,13 @@ def assert_conserved(truth: dict, names) -> None:
     assert seen == sorted(names), f"objects lost or duplicated: {seen}"
 
 
-def assert_at_goals(truth: dict, goals: dict, tol: float = 1e-6) -> None:
+#: How close to where it was sent a placed object lands on the mock (m): the mock puts it
+#: under the gripper, where the arm's joints put that, and the executor's IK accepts joints
+#: that put it within ``IkOptions::position_tol`` (robot_description, 0.1 mm) of the aim.
+PLACED_WITHIN = 1e-4
+
+
+def assert_at_goals(truth: dict, goals: dict, tol: float = PLACED_WITHIN) -> None:
     pos = positions(truth)
     assert truth["holding"] is None
     for name, g in goals.items():

@@ -22,7 +22,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from harness import TABLE, Stack, positions, wait_until
+from harness import PLACED_WITHIN, TABLE, Stack, positions, wait_until
 from rearrange_bridges.world import dist, generate
 
 VICTIMS = ("executor", "bridge", "planner", "router")
@@ -123,12 +123,12 @@ def main() -> int:
                 pos = positions(truth)
                 # At goal as the executor judges it: within tolerances.at_goal (3 cm) as
                 # seen, so within 3 cm + 3 sigma of perception noise in truth. Objects the
-                # executor placed are exact; one left (or dropped, or moved by a person)
-                # within the tolerance is counted apart.
+                # executor placed are where the arm put them (PLACED_WITHIN); one left (or
+                # dropped, or moved by a person) within the tolerance is counted apart.
                 d = {n: dist(pos[n], g) if n in pos else float("inf") for n, g in goals.items()}
                 off = [{"object": n, "at": pos.get(n), "goal": goals[n], "start": before.get(n)}
                        for n in goals if d[n] > AT_GOAL + 3 * NOISE]
-                inexact += sum(1 for n in goals if 1e-6 < d[n] <= AT_GOAL + 3 * NOISE)
+                inexact += sum(1 for n in goals if PLACED_WITHIN < d[n] <= AT_GOAL + 3 * NOISE)
                 if off or truth["holding"]:
                     wrong += 1
                     failures.append({"task": k, "state": "succeeded but not at goal",

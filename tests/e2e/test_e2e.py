@@ -14,6 +14,7 @@ import uuid
 import pytest
 from harness import (
     BIN,
+    PLACED_WITHIN,
     SCENARIOS,
     TABLE,
     Stack,
@@ -38,9 +39,10 @@ def run_task(stack: Stack, timeout: float = 120) -> tuple[dict, dict]:
     return final, stack.truth()
 
 
-def check_success(stack: Stack, final: dict, truth: dict, tol: float = 1e-6) -> None:
-    """Succeeded, every object once and at its goal (within ``tol``: exactly, unless the
-    robot is not where it believes), and the executor's log agrees with the ground truth."""
+def check_success(stack: Stack, final: dict, truth: dict, tol: float = PLACED_WITHIN) -> None:
+    """Succeeded, every object once and at its goal (within ``tol``: where the arm puts
+    it, unless the robot is not where it believes), and the executor's log agrees with the
+    ground truth."""
     assert final["state"] == "succeeded", (final["message"], final)
     assert final["not_at_goal"] == []
     assert_conserved(truth, stack.goals)
@@ -50,7 +52,7 @@ def check_success(stack: Stack, final: dict, truth: dict, tol: float = 1e-6) -> 
     story = log_story(stack.entries())
     pos = positions(truth)
     for name in stack.goals:
-        assert dist(story[name], pos[name]) <= max(tol, 1e-9), name
+        assert dist(story[name], pos[name]) <= tol, name
     ev = events(stack.entries())
     assert ev[-1]["step"] == "task" and ev[-1]["phase"] == {"phase": "succeeded"}
 

@@ -83,7 +83,7 @@ from ..fk import (
     yaw_of,
     yaw_quaternion,
 )
-from ..world import World, dist, write_atomically
+from ..world import World, write_atomically
 from . import msgs
 
 TF_HZ = 20.0
@@ -94,9 +94,6 @@ CAMERA_HZ = 15.0
 OPTICAL_FRAME = B.OPTICAL_FRAME
 #: The printed tags' side (m), as the detector configuration gives it.
 TAG_SIZE = 0.04
-#: How close the gripper frame must come to an object's top for the fingers to hold it (m).
-GRASP_XY = 0.015
-GRASP_Z = 0.02
 FINGER_JOINTS = ["l_gripper_finger_joint", "r_gripper_finger_joint"]
 #: The gripper controller (robot_controllers' ParallelGripperController): a goal whose gap
 #: the fingers come within GRIPPER_REACHED of succeeds with reached_goal; fingers that have
@@ -760,10 +757,7 @@ class FetchSim:
     # -- the gripper and the head -----------------------------------------------------------
 
     def _gripper_in_world(self) -> tuple[float, float, float]:
-        x, y, z = self.chain.tip_position(self.q)
-        r = self.world.robot
-        c, s = math.cos(r["yaw"]), math.sin(r["yaw"])
-        return r["x"] + c * x - s * y, r["y"] + s * x + c * y, z
+        return B.gripper_in_world(self.chain, self.q, self.world.robot)
 
     def _grip(self, goal: Any) -> None:
         target = min(max(goal.command.position, 0.0), GRIPPER_MAX_POSITION)
@@ -789,11 +783,7 @@ class FetchSim:
             if closing and self.world.holding is None:
                 held = None
                 if not misses:
-                    for name, at in self.world.objects.items():
-                        top = self.world.table.height + self.world.height_of(
-                            name, self.object_height)
-                        if dist(at, (gx, gy)) <= GRASP_XY and abs(gz - top) <= GRASP_Z:
-                            held = name
+                    held = self.world.grasped((gx, gy, gz), self.object_height)
                 if held is not None:
                     del self.world.objects[held]
                     self.world.holding = held
