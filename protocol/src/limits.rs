@@ -17,6 +17,19 @@ pub const OPERATOR_COMMANDS_PER_S: f64 = 20.0;
 /// ... and at once after a quiet spell.
 pub const OPERATOR_BURST: f64 = 40.0;
 
+/// Status reads answered per second, sustained, on `executor/view` (cheap: a snapshot, no
+/// work for the machine) ... It bounds what every client together may ask; the secure
+/// profile's router also cuts each client to `STATUS_READS_PER_CLIENT_S`
+/// (`config/secure/router.json5`), so a flooding client is stopped before the executor and
+/// up to `STATUS_READS_PER_S / STATUS_READS_PER_CLIENT_S` flooding clients still leave room.
+pub const STATUS_READS_PER_S: f64 = 100.0;
+/// ... and at once after a quiet spell.
+pub const STATUS_READS_BURST: f64 = 100.0;
+/// One client's status reads a second under the secure profile's router.
+pub const STATUS_READS_PER_CLIENT_S: f64 = 5.0;
+// Four clients flooding at their cap (the attack suite's) are all answered.
+const _: () = assert!(STATUS_READS_PER_S >= 4.0 * STATUS_READS_PER_CLIENT_S);
+
 /// A token bucket: `burst` at once, refilled at `per_s` a second. The clock is passed in,
 /// so the rule is tested without waiting.
 #[derive(Clone, Debug)]
@@ -42,6 +55,11 @@ impl RateLimit {
         Self::new(OPERATOR_COMMANDS_PER_S, OPERATOR_BURST)
     }
 
+    /// The status reads' limit (`executor/view`).
+    pub fn status_reads() -> Self {
+        Self::new(STATUS_READS_PER_S, STATUS_READS_BURST)
+    }
+
     /// Whether one more request may go through at `now` (and counts it if so).
     pub fn take(&mut self, now: std::time::Instant) -> bool {
         if let Some(last) = self.last {
@@ -60,7 +78,7 @@ impl RateLimit {
     /// The refusal text.
     pub fn refusal(&self) -> String {
         format!(
-            "rate limited: at most {} commands a second ({} at once)",
+            "rate limited: at most {} requests a second ({} at once)",
             self.per_s, self.burst
         )
     }
@@ -89,6 +107,6 @@ mod tests {
         // A long quiet spell refills to the burst, not beyond.
         let later = t + Duration::from_secs(60);
         assert!((0..3).all(|_| r.take(later)) && !r.take(later));
-        assert!(r.refusal().contains("at most 10 commands a second"));
+        assert!(r.refusal().contains("at most 10 requests a second"));
     }
 }

@@ -4,6 +4,7 @@
 //! payloads over the codec's limit for every message kind that carries one.
 
 use protocol::codec::{MAX_LINK_MESSAGE_BYTES, MAX_MESSAGE_BYTES};
+use protocol::limits::STATUS_READS_PER_CLIENT_S;
 use protocol::session::{ZenohConfig, file_leaves, zenoh_config};
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -76,4 +77,31 @@ fn the_router_file_bounds_sessions_and_filters_payloads_over_the_codec_limit() {
             "{kind} is not filtered at the codec's limit both ways"
         );
     }
+    // Each client's status reads are cut at the router, before the executor, to the rate
+    // the executor's own limit leaves room for several flooding clients at.
+    let ds = leaf(&l, "downsampling")
+        .and_then(Value::as_array)
+        .expect("a per-client downsampling");
+    let status = ds
+        .iter()
+        .find(|d| d["messages"] == json!(["query"]) && d["flows"] == json!(["ingress"]))
+        .expect("queries downsampled on ingress");
+    let rule = status["rules"]
+        .as_array()
+        .and_then(|r| {
+            r.iter()
+                .find(|r| r["key_expr"] == json!("rearrange/*/executor/view"))
+        })
+        .expect("a rule for executor/view");
+    assert_eq!(rule["freq"], json!(STATUS_READS_PER_CLIENT_S));
+    assert!(
+        ds.iter().all(
+            |d| d["rules"].as_array().unwrap().iter().all(|r| !r["key_expr"]
+                .as_str()
+                .unwrap()
+                .contains("robot/")
+                && !r["key_expr"].as_str().unwrap().contains("planner/"))
+        ),
+        "the executor's own queries of the robot and the planner are never downsampled"
+    );
 }

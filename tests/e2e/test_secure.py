@@ -368,3 +368,30 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
             assert f"unauthorized to Delete (ingress) on {key}" in log, (key, log[-2000:])
         for w in wildcards:
             assert f"unauthorized to Query (ingress) on {w}" in log, (w, log[-2000:])
+
+
+def test_a_status_flood_from_four_viewers_ten_times_leaves_the_task_and_its_record_whole(
+        tmp_path):
+    """The review's flood, ten times during one task (``flood_attack.py``): four viewer
+    sessions in another process ask the executor's status as fast as they can for a second
+    each time. The router cuts each client to its status-read rate
+    (``config/secure/router.json5``), so the executor sees a few a second whatever they send,
+    and its TLS links stay sound under the load (``vendor/zenoh-link-tls``: without that the
+    router died in rustls). Every time the operator's own status read halfway through the
+    flood is answered within a second; the last time an abort lands within a second; neither
+    the executor's nor the robot's liveliness token changes; the bridge's dead-man never
+    fires; the router lives; the task's submission is still in the executor's wire log."""
+    from flood_attack import run
+
+    r = run(tmp_path, seed=47, rounds=10)
+    assert r["reads_lost"] == 0 and r["reads_answered"] == 9, r
+    assert r["slowest_answer_s"] < 1.0, r
+    assert r["abort_accepted"] and r["abort_s"] < 1.0 and r["final"] == "aborted", r
+    assert r["liveliness_changes"] == 0 and not r["dead_man"], r
+    assert r["router_exit"] is None, r
+    assert r["submission_logged"], r
+    # Each of the four clients at most at its cap while flooding, plus one per flood for
+    # the cut's phase; and the flood was one.
+    cap = 4 * (5.0 * r["flood_s"] + 10)
+    assert r["flood_reached_executor"] <= cap, r
+    assert r["flood_sent"] > 10 * cap, r

@@ -1,9 +1,10 @@
 //! The operator command servers: `executor/command`, where operators command, and
 //! `executor/view`, which only answers `status` (so that a router's access control can let
 //! viewers read without letting them command: `config/secure/`). Each is a
-//! [`QueryServer`]: queries too large or beyond [`RateLimit::operator`] are refused, saying
-//! so, before they are logged or parsed (each key has its own limit, so a flood of status
-//! reads cannot crowd out an abort), and queries are handed over without ever blocking
+//! [`QueryServer`]: queries too large or beyond the key's limit ([`RateLimit::operator`] for
+//! commands, the looser [`RateLimit::status_reads`] for status) are refused, saying so,
+//! before they are logged or parsed (each key has its own limit, so a flood of status reads
+//! cannot crowd out an abort), and queries are handed over without ever blocking
 //! zenoh's receiving thread ([`Incoming`]); a repeated command id gets its first answer again and
 //! is not executed twice. A fresh command is offered to the machine's [`Gate`], and the
 //! answer carries the verdict and the machine's status.
@@ -71,8 +72,12 @@ fn serve(
             drop(q);
         },
     )?;
+    let limit = match door {
+        Door::Command => RateLimit::operator(),
+        Door::View => RateLimit::status_reads(),
+    };
     let server = QueryServer::new(key.clone(), "operator command")
-        .with_limit(RateLimit::operator())
+        .with_limit(limit)
         .with_tap(log);
     Ok(std::thread::spawn(move || {
         let refuse = |_: &str, reason: String| {
