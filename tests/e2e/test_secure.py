@@ -263,8 +263,14 @@ def test_oversized_queries_from_a_viewer_are_dropped_before_the_executor(tmp_pat
             for size in (64 << 20, 8 << 20, (1 << 20) + (16 << 10)):
                 got = [r for r in viewer.get(key, payload=b" " * size, timeout=5)]
                 assert not any(r.ok is not None for r in got), f"{size} bytes were answered"
-            big = viewer.get(key, payload=b"x" * (900 << 10), timeout=10)
-            replies = [json.loads(bytes(r.ok.payload.to_bytes())) for r in big if r.ok]
+            # From a second viewer: the router's per-client cut of status reads (5 a
+            # second) would drop a fourth query this quick from the first.
+            second = session_as(s, "viewer")
+            try:
+                big = second.get(key, payload=b"x" * (900 << 10), timeout=10)
+                replies = [json.loads(bytes(r.ok.payload.to_bytes())) for r in big if r.ok]
+            finally:
+                close_session(second)
             assert replies and not replies[0]["accepted"], replies
             assert "malformed" in replies[0]["reason"], replies[0]["reason"]
             after = peak_rss_kib(s.procs["executor"].pid)
@@ -349,14 +355,18 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
         topics = (k.status, k.events, k.action_result, k.action_feedback, k.plan_updates)
         prefix = k.operator_command[: -len("command")]
         wildcards = (prefix + "*", prefix + "**", prefix + "comm$*", prefix + "$*view")
+        # Each wildcard from a session of its own: the router's per-client cut of status
+        # reads runs before its access control and would drop the next one unnamed.
+        askers = [session_as(s, "viewer") for _ in wildcards]
         try:
             for key in topics:
                 viewer.put(key, forged)
                 viewer.delete(key)
-            answered = {w: [r for r in viewer.get(w, payload=forged, timeout=3) if r.ok]
-                        for w in wildcards}
+            answered = {w: [r for r in a.get(w, payload=forged, timeout=3) if r.ok]
+                        for a, w in zip(askers, wildcards, strict=True)}
         finally:
-            close_session(viewer)
+            for v in [viewer, *askers]:
+                close_session(v)
         final = s.wait_done(task["task_id"], 180)
         check_success(s, final, s.truth())
         assert all(not a for a in answered.values()), answered
