@@ -29,9 +29,19 @@ def operator(s: Stack, role: str, *args: str, timeout: float = 60) -> subprocess
         capture_output=True, text=True, timeout=timeout)
 
 
-def session_as(s: Stack, role: str) -> zenoh.Session:
-    """A zenoh session of the stack's router with ``role``'s profile file and certificate."""
-    return zenoh.open(P.zenoh_config(connect=[s.endpoint], file=str(s.profile / f"{role}.json5")))
+def session_as(s: Stack, role: str, mode: str = "client",
+               gossip: bool = False) -> zenoh.Session:
+    """A zenoh session of the stack's router with ``role``'s profile file and certificate;
+    in ``mode`` (``peer`` or ``router``: a member that tries to become part of the routing),
+    with gossip scouting on when ``gossip``."""
+    c = P.zenoh_config(connect=[s.endpoint], file=str(s.profile / f"{role}.json5"))
+    if mode != "client":
+        c.insert_json5("mode", json.dumps(mode))
+    if gossip:
+        c.insert_json5("scouting/gossip", json.dumps(
+            {"enabled": True, "multihop": True, "autoconnect": {"router": ["router", "peer"],
+                                                                "peer": ["router", "peer"]}}))
+    return zenoh.open(c)
 
 
 def router_log(s: Stack) -> str:
@@ -176,9 +186,10 @@ class Rogue:
     declares their queryables and answers every query with a refusal naming itself, holds
     a robot liveliness token, and publishes robot heartbeats and results."""
 
-    def __init__(self, s: Stack, role: str = "operator"):
+    def __init__(self, s: Stack, role: str = "operator", mode: str = "client",
+                 gossip: bool = False):
         self.asked: list[str] = []
-        self.session = session_as(s, role)
+        self.session = session_as(s, role, mode, gossip)
         k = s.keys
         self.queryables = [self.session.declare_queryable(key, self._answer)
                            for key in (k.action_goal, k.action_cancel, k.observe,
@@ -219,6 +230,37 @@ def test_a_rogue_session_cannot_serve_the_robot_or_the_planner(tmp_path):
                     s.keys.plan_cancel):
             assert f"unauthorized to Declare Queryable (ingress) on {key}" in log, log
         assert f"unauthorized to Liveliness Token (ingress) on {s.keys.robot_alive[:-3]}" in log
+
+
+def test_a_rogue_in_router_or_peer_mode_with_gossip_is_held_to_its_role(tmp_path):
+    """A viewer's and an operator's certificate in sessions of router and of peer mode with
+    gossip scouting on (the way a member might try to join the routing, learn the others'
+    locators and link to them past the router) serve the robot's and the planner's keys,
+    hold a robot token and publish as the robot: the router holds each to its role as it
+    holds a client (no query reaches them, nothing of theirs reaches the executor), and the
+    task runs to its end."""
+    with Stack(tmp_path, n=4, seed=48, secure=True, time_scale=0.05) as s:
+        rogues = [Rogue(s, role=role, mode=mode, gossip=True)
+                  for role in ("viewer", "operator") for mode in ("router", "peer")]
+        try:
+            for r in rogues:
+                r.publish()
+            task = s.task()
+            s.submit(task)
+            final = s.wait_done(task["task_id"], 120)
+            check_success(s, final, s.truth())
+            for r in rogues:
+                r.publish()
+        finally:
+            for r in rogues:
+                r.close()
+        assert all(r.asked == [] for r in rogues), [r.asked for r in rogues]
+        wire = (s.tmp / "executor.jsonl").read_text()
+        assert "rogue" not in wire, "something of a rogue's reached the executor"
+        log = router_log(s)
+        denied = log.count(f"unauthorized to Declare Queryable (ingress) on {s.keys.action_goal}")
+        assert denied >= len(rogues), log[-3000:]
+        assert f"unauthorized to Put (ingress) on {s.keys.robot_heartbeat}" in log, log[-3000:]
 
 
 def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
