@@ -15,6 +15,7 @@ import subprocess
 import threading
 from pathlib import Path
 
+import pytest
 import zenoh
 from harness import BIN, Stack, close_session, make_certs
 from rearrange_bridges import protocol as P
@@ -261,6 +262,44 @@ def test_a_rogue_in_router_or_peer_mode_with_gossip_is_held_to_its_role(tmp_path
         denied = log.count(f"unauthorized to Declare Queryable (ingress) on {s.keys.action_goal}")
         assert denied >= len(rogues), log[-3000:]
         assert f"unauthorized to Put (ingress) on {s.keys.robot_heartbeat}" in log, log[-3000:]
+
+
+def test_a_session_reusing_the_bridge_s_session_id_neither_replaces_nor_joins_it(tmp_path):
+    """A viewer's certificate in a session that takes the bridge's zenoh session id (read off
+    the robot's liveliness token) tries to connect while a task runs: the router refuses it
+    (a session of that id is open), does not give it the bridge's place (the robot's token
+    never goes, the dead-man never fires), and the task runs to its end."""
+    with Stack(tmp_path, n=4, seed=49, secure=True, time_scale=0.1) as s:
+        watcher = session_as(s, "operator")
+        tokens = [str(r.ok.key_expr) for r in watcher.liveliness().get(s.keys.robot_alive,
+                                                                       timeout=5) if r.ok]
+        assert len(tokens) == 1, tokens
+        bridge_zid = tokens[0].rsplit("/", 1)[1]
+        changes: list[str] = []
+        sub = watcher.liveliness().declare_subscriber(
+            s.keys.robot_alive, lambda sample: changes.append(f"{sample.kind}"))
+        task = s.task()
+        s.submit(task)
+        s.wait_status(lambda st: st["done"] >= 1, 120, "a placement")
+        def with_id(zid: str | None) -> zenoh.Config:
+            c = P.zenoh_config(connect=[s.endpoint], file=str(s.profile / "viewer.json5"))
+            c.insert_json5("connect/timeout_ms", "3000")
+            if zid is not None:
+                c.insert_json5("id", json.dumps(zid))
+            return c
+
+        try:
+            # The same viewer, its own id: it connects (the refusal below is the id's).
+            close_session(zenoh.open(with_id(None)))
+            with pytest.raises(zenoh.ZError, match="Unable to connect"):
+                zenoh.open(with_id(bridge_zid))
+            final = s.wait_done(task["task_id"], 120)
+        finally:
+            sub.undeclare()
+            close_session(watcher)
+        check_success(s, final, s.truth())
+        assert changes == [], f"the robot's token changed: {changes}"
+        assert "dead-man" not in (s.tmp / "bridge.log").read_text()
 
 
 def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
