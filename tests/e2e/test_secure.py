@@ -302,6 +302,40 @@ def test_a_session_reusing_the_bridge_s_session_id_neither_replaces_nor_joins_it
         assert "dead-man" not in (s.tmp / "bridge.log").read_text()
 
 
+def test_the_bridge_reconnects_past_500_idle_connections_to_the_router(tmp_path):
+    """Five hundred TCP connections to the router's TLS port that never start a handshake
+    (a cheap way to hold a listener): the router's handshakes run side by side, each given
+    up after its timeout, so the bridge, killed and started again meanwhile, connects
+    within the harness's restart bound and the task runs to its end."""
+    import socket
+
+    with Stack(tmp_path, n=4, seed=50, secure=True, time_scale=0.05) as s:
+        host, port = s.endpoint.removeprefix("tls/").rsplit(":", 1)
+        idle = []
+        try:
+            for _ in range(500):
+                idle.append(socket.create_connection((host, int(port)), timeout=5))
+            s.kill("bridge")
+            s.restart("bridge")  # bounded: the robot's token back within RESTART_S
+            # Every idle connection is still held open by the router: the bridge got in
+            # beside them, not after the router gave up on them.
+            def held(c: socket.socket) -> bool:
+                c.setblocking(False)
+                try:
+                    return c.recv(1) != b""
+                except BlockingIOError:
+                    return True
+
+            assert sum(held(c) for c in idle) == len(idle)
+            task = s.task()
+            s.submit(task)
+            final = s.wait_done(task["task_id"], 120)
+        finally:
+            for c in idle:
+                c.close()
+        check_success(s, final, s.truth())
+
+
 def test_a_rogue_liveliness_token_is_not_taken_for_the_robot(tmp_path):
     with Stack(tmp_path, n=4, seed=45, secure=True, time_scale=0.05) as s:
         rogue = Rogue(s, role="viewer")
