@@ -67,6 +67,11 @@ def _check_value(where: str, t: Any, v: Any) -> None:
         base, fmt = get_args(t)[:2]
         _check_value(where, base, v)
         lo, hi, rust = INT_RANGES[fmt]
+        if not -(2**63) <= v <= 2**64 - 1:
+            # serde_json reads an integer beyond i64 and u64 as a float and refuses that,
+            # writing it in the shortest exponent form, as Python's repr does.
+            raise ProtocolError(f"{where}: invalid type: floating point `{float(v)!r}`, "
+                                f"expected {rust}")
         if not lo <= v <= hi:
             # serde's words for the same refusal.
             raise ProtocolError(f"{where}: invalid value: integer `{v}`, expected {rust}")
