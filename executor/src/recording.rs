@@ -11,6 +11,9 @@
 //! * `/events` and `/status`: the executor's events and status publications as Foxglove's
 //!   well-known `foxglove.Log` (JSON): an event's step, phase, object and detail; a status's
 //!   state, progress and message; failures at level ERROR.
+//! * `/metrics`: the task's metrics (`protocol::operator::Metrics`: seconds by step kind,
+//!   base walk, plan and executed cost, replans, rules fired...) from every status that
+//!   carries them, as JSON (schema `rearrange.Metrics`), for plots over the task.
 //!
 //! Log time is the wall clock (what a viewer's timeline shows), publish time the wire log's
 //! monotonic `t`, both in nanoseconds. The file is named by the task's start (UTC) and its id
@@ -40,6 +43,11 @@ const WIRE_SCHEMA: &str = r#"{"title":"rearrange.WireLogLine","type":"object","r
 /// Foxglove's `foxglove.Log`, as its JSON Schema gives it.
 const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"description":"Timestamp of log message"},"level":{"title":"foxglove.LogLevel","description":"Log level","oneOf":[{"title":"UNKNOWN","const":0},{"title":"DEBUG","const":1},{"title":"INFO","const":2},{"title":"WARNING","const":3},{"title":"ERROR","const":4},{"title":"FATAL","const":5}]},"message":{"type":"string","description":"Log message"},"name":{"type":"string","description":"Process or node name"},"file":{"type":"string","description":"Filename"},"line":{"type":"integer","minimum":0,"description":"Line number in the file"}}}"#;
 
+/// The JSON Schema of the `/metrics` channel: the status's `metrics` object as the
+/// protocol defines it (docs/PROTOCOL.md, `Metrics`); its fields are numbers or maps of
+/// numbers, which a plot panel reads by path.
+const METRICS_SCHEMA: &str = r#"{"title":"rearrange.Metrics","description":"protocol::operator::Metrics: a task's metrics as its status carries them","type":"object","required":["elapsed_s","goals_sent","goals_failed"],"properties":{"elapsed_s":{"type":"number"},"goals_sent":{"type":"integer"},"goals_failed":{"type":"integer"},"plan_cost":{"type":"number"},"first_plan_cost":{"type":"number"},"executed_cost":{"type":"number"},"plan_wait_s":{"type":"number"},"step_s":{"type":"object","additionalProperties":{"type":"number"}},"base_walk_m":{"type":"number"},"counts":{"type":"object","additionalProperties":{"type":"integer"}}}}"#;
+
 /// Foxglove's log levels used here.
 const INFO: u8 = 2;
 const ERROR: u8 = 4;
@@ -61,6 +69,8 @@ struct TaskFile {
     channels: HashMap<String, (u16, u32)>,
     events: u16,
     status: u16,
+    /// The `/metrics` channel.
+    metrics: u16,
     written: u32,
 }
 
@@ -270,6 +280,12 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
     let status = w
         .add_channel(log_schema, "/status", "json", &none)
         .map_err(err)?;
+    let metrics_schema = w
+        .add_schema("rearrange.Metrics", "jsonschema", METRICS_SCHEMA.as_bytes())
+        .map_err(err)?;
+    let metrics = w
+        .add_channel(metrics_schema, "/metrics", "json", &none)
+        .map_err(err)?;
     let mut meta = BTreeMap::new();
     meta.insert("task_id".to_string(), task_id.to_string());
     w.write_metadata(&mcap::records::Metadata {
@@ -285,6 +301,7 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
         channels: HashMap::new(),
         events,
         status,
+        metrics,
         written: 0,
     })
 }
@@ -326,6 +343,13 @@ impl TaskFile {
         if let Some((channel, log)) = self.as_log(e) {
             self.w
                 .write_to_known_channel(&header(channel), log.to_string().as_bytes())?;
+        }
+        if e.dir == Dir::Out
+            && is_key(e, "executor/status")
+            && let Some(m) = e.msg.get("metrics").filter(|m| m.is_object())
+        {
+            self.w
+                .write_to_known_channel(&header(self.metrics), m.to_string().as_bytes())?;
         }
         self.written += 1;
         if self.written.is_multiple_of(FLUSH_EVERY) {

@@ -1,7 +1,8 @@
 """The executor's MCAP recording (#35; executor/src/recording.rs): one file per task, named
 by its start (UTC) and its id, read back with the `mcap` package and checked against the
 executor's JSON-lines wire log: its `/wire/...` channels rebuild that task's slice of the log
-exactly, and `/events` and `/status` carry one `foxglove.Log` per event and status line."""
+exactly, `/events` and `/status` carry one `foxglove.Log` per event and status line, and
+`/metrics` the metrics of every status that carries them."""
 
 from __future__ import annotations
 
@@ -68,8 +69,20 @@ def test_each_task_is_recorded_to_an_mcap_that_rebuilds_its_slice_of_the_wire_lo
             e = json.loads(data)
             assert topic == f"/wire/{e['dir']}/{e['key']}"
         for topic, (schema, encoding, message_encoding) in channels.items():
-            want = "rearrange.WireLogLine" if topic.startswith("/wire/") else "foxglove.Log"
+            want = ("rearrange.WireLogLine" if topic.startswith("/wire/") else
+                    "rearrange.Metrics" if topic == "/metrics" else "foxglove.Log")
             assert (schema, encoding, message_encoding) == (want, "jsonschema", "json"), topic
+        assert {"/events", "/status", "/metrics"} <= set(channels), channels
+        # The metrics of every status that carries them, in order: the last is the task's
+        # final account (its time by step kind, the executed cost).
+        statuses = [json.loads(x)["msg"] for x in expected]
+        statuses = [m for m, x in zip(statuses, expected, strict=True)
+                    if json.loads(x)["dir"] == "out" and json.loads(x)["key"].endswith(
+                        "executor/status") and m.get("metrics")]
+        metrics = [json.loads(d) for t, d in messages if t == "/metrics"]
+        assert metrics == [m["metrics"] for m in statuses] and metrics, (len(metrics),
+                                                                          len(statuses))
+        assert metrics[-1]["elapsed_s"] >= metrics[0]["elapsed_s"]
         # One Foxglove log per outgoing event and status line, readable text at its level.
         for topic, tail in (("/events", "executor/events"), ("/status", "executor/status")):
             lines = [json.loads(x) for x in expected]
