@@ -12,7 +12,7 @@
 //! can plan and look while the robot moves, and no adapter polls for operator commands.
 
 use protocol::operator::GoalProgress;
-use protocol::robot::{ArmMotion, Failure, GripperGoal, Observation, ObservedObject};
+use protocol::robot::{ArmMotion, Command, Failure, GripperGoal, Observation, ObservedObject};
 use protocol::{JointVector, Plan, Pose2, Xy};
 use std::time::Instant;
 use thiserror::Error;
@@ -114,6 +114,28 @@ impl Manipulation {
             descend: self.descent.clone(),
             gripper,
             retreat,
+        }
+    }
+
+    /// The robot's command for this manipulation: a pick (`pick`) or a place, its arm
+    /// motion with the gripper goal `gripper`.
+    pub fn command(&self, pick: bool, gripper: GripperGoal) -> Command {
+        let (object, position, yaw) = (self.object.clone(), self.position, self.yaw);
+        let arm = self.arm_motion(gripper);
+        if pick {
+            Command::Pick {
+                object,
+                position,
+                yaw,
+                arm,
+            }
+        } else {
+            Command::Place {
+                object,
+                position,
+                yaw,
+                arm,
+            }
         }
     }
 }

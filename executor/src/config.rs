@@ -83,6 +83,16 @@ pub struct GripperConfig {
     pub max_effort: f64,
 }
 
+impl GripperConfig {
+    /// The gripper goal of a pick (`pick`: close to 0) or a place (open to `open_width`).
+    pub fn goal(&self, pick: bool) -> protocol::robot::GripperGoal {
+        protocol::robot::GripperGoal {
+            position: if pick { 0.0 } else { self.open_width },
+            max_effort: self.max_effort,
+        }
+    }
+}
+
 impl Default for GripperConfig {
     fn default() -> Self {
         // The Fetch's gripper opens 10 cm; its driver's default effort limit.

@@ -9,7 +9,7 @@
 
 use crate::config::Config;
 use crate::world::World;
-use protocol::robot::{Command, GripperGoal, ObservedObject};
+use protocol::robot::ObservedObject;
 use protocol::{Pose2, Xy};
 use serde_json::json;
 
@@ -152,26 +152,7 @@ pub fn arm_motions() -> Result<String, String> {
             base.y + s * tip.x + co * tip.y,
             tip.z,
         ];
-        let arm = m.arm_motion(GripperGoal {
-            position: if pick { 0.0 } else { gripper.open_width },
-            max_effort: gripper.max_effort,
-        });
-        let (object, position, yaw) = (m.object.clone(), m.position, m.yaw);
-        let command = if pick {
-            Command::Pick {
-                object,
-                position,
-                yaw,
-                arm,
-            }
-        } else {
-            Command::Place {
-                object,
-                position,
-                yaw,
-                arm,
-            }
-        };
+        let command = m.command(pick, gripper.goal(pick));
         let entry = json!({"base": base, "command": command, "tip": tip});
         if i < plain {
             motions.push(entry);

@@ -25,8 +25,8 @@ use protocol::keys::Keys;
 use protocol::operator::GoalProgress;
 use protocol::pubsub::{Subscription, subscribe};
 use protocol::robot::{
-    ActionFeedback, ActionGoal, ActionResult, CancelRequest, Command, GoalAck, GripperGoal,
-    Observation, ObserveRequest, Outcome, RobotStatus, RobotStatusRequest,
+    ActionFeedback, ActionGoal, ActionResult, CancelRequest, Command, GoalAck, Observation,
+    ObserveRequest, Outcome, RobotStatus, RobotStatusRequest,
 };
 use protocol::{CANCEL_RESULT_WITHIN_S, Header, MAP_FRAME, Pose2, SeqFilter, SeqVerdict, VERSION};
 use std::sync::Arc;
@@ -597,27 +597,7 @@ impl ZenohRobot {
     /// The pick (or place) command for a resolved manipulation: the gripper closes on a
     /// pick and opens to `gripper.open_width` on a place.
     fn arm_command(&self, pick: bool, m: &Manipulation) -> Command {
-        let g = &self.gripper;
-        let (object, position, yaw) = (m.object.clone(), m.position, m.yaw);
-        let arm = m.arm_motion(GripperGoal {
-            position: if pick { 0.0 } else { g.open_width },
-            max_effort: g.max_effort,
-        });
-        if pick {
-            Command::Pick {
-                object,
-                position,
-                yaw,
-                arm,
-            }
-        } else {
-            Command::Place {
-                object,
-                position,
-                yaw,
-                arm,
-            }
-        }
+        m.command(pick, self.gripper.goal(pick))
     }
 }
 
