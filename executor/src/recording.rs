@@ -43,10 +43,22 @@ const WIRE_SCHEMA: &str = r#"{"title":"rearrange.WireLogLine","type":"object","r
 /// Foxglove's `foxglove.Log`, as its JSON Schema gives it.
 const LOG_SCHEMA: &str = r#"{"title":"foxglove.Log","description":"A log message","type":"object","properties":{"timestamp":{"type":"object","title":"time","properties":{"sec":{"type":"integer","minimum":0},"nsec":{"type":"integer","minimum":0,"maximum":999999999}},"description":"Timestamp of log message"},"level":{"title":"foxglove.LogLevel","description":"Log level","oneOf":[{"title":"UNKNOWN","const":0},{"title":"DEBUG","const":1},{"title":"INFO","const":2},{"title":"WARNING","const":3},{"title":"ERROR","const":4},{"title":"FATAL","const":5}]},"message":{"type":"string","description":"Log message"},"name":{"type":"string","description":"Process or node name"},"file":{"type":"string","description":"Filename"},"line":{"type":"integer","minimum":0,"description":"Line number in the file"}}}"#;
 
-/// The JSON Schema of the `/metrics` channel: the status's `metrics` object as the
-/// protocol defines it (docs/PROTOCOL.md, `Metrics`); its fields are numbers or maps of
-/// numbers, which a plot panel reads by path.
-const METRICS_SCHEMA: &str = r#"{"title":"rearrange.Metrics","description":"protocol::operator::Metrics: a task's metrics as its status carries them","type":"object","required":["elapsed_s","goals_sent","goals_failed"],"properties":{"elapsed_s":{"type":"number"},"goals_sent":{"type":"integer"},"goals_failed":{"type":"integer"},"plan_cost":{"type":"number"},"first_plan_cost":{"type":"number"},"executed_cost":{"type":"number"},"plan_wait_s":{"type":"number"},"step_s":{"type":"object","additionalProperties":{"type":"number"}},"base_walk_m":{"type":"number"},"counts":{"type":"object","additionalProperties":{"type":"integer"}}}}"#;
+/// The protocol's message schema (`protocol/schema/messages.json`, which protocol's tests
+/// hold equal to the Rust types): the `/metrics` channel's schema is its `Metrics`.
+const MESSAGES_SCHEMA: &str = include_str!("../../protocol/schema/messages.json");
+
+/// The JSON Schema of the `/metrics` channel: the protocol's own `Metrics` definition
+/// (self-contained), titled `rearrange.Metrics`.
+fn metrics_schema() -> Result<String, String> {
+    let doc: serde_json::Value =
+        serde_json::from_str(MESSAGES_SCHEMA).map_err(|e| e.to_string())?;
+    let mut m = doc["$defs"]["Metrics"].clone();
+    let obj = m
+        .as_object_mut()
+        .ok_or("the protocol schema has no `Metrics`")?;
+    obj.insert("title".into(), "rearrange.Metrics".into());
+    Ok(m.to_string())
+}
 
 /// Foxglove's log levels used here.
 const INFO: u8 = 2;
@@ -281,7 +293,11 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
         .add_channel(log_schema, "/status", "json", &none)
         .map_err(err)?;
     let metrics_schema = w
-        .add_schema("rearrange.Metrics", "jsonschema", METRICS_SCHEMA.as_bytes())
+        .add_schema(
+            "rearrange.Metrics",
+            "jsonschema",
+            metrics_schema()?.as_bytes(),
+        )
         .map_err(err)?;
     let metrics = w
         .add_channel(metrics_schema, "/metrics", "json", &none)
@@ -429,6 +445,29 @@ impl TaskFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_metrics_channel_s_schema_is_the_protocol_s_metrics() {
+        let schema: serde_json::Value =
+            serde_json::from_str(&metrics_schema().expect("a schema")).expect("json");
+        assert_eq!(schema["title"], "rearrange.Metrics");
+        let props = schema["properties"].as_object().expect("properties");
+        // Every field a status's metrics carry is described.
+        let m = serde_json::to_value(protocol::operator::Metrics {
+            plan_cost: Some(1.0),
+            first_plan_cost: Some(1.0),
+            executed_cost: Some(1.0),
+            plan_wait_s: Some(1.0),
+            step_s: [("navigate".to_string(), 1.0)].into(),
+            base_walk_m: Some(1.0),
+            counts: [("grasp.turned".to_string(), 1)].into(),
+            ..Default::default()
+        })
+        .expect("json");
+        for k in m.as_object().expect("object").keys() {
+            assert!(props.contains_key(k), "{k} is not in the schema");
+        }
+    }
 
     #[test]
     fn task_ids_become_safe_file_names() {
