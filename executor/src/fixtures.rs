@@ -95,7 +95,8 @@ pub fn arm_motions() -> Result<String, String> {
     let cfg = Config::default();
     let gripper = cfg.gripper.clone();
     let world = World::new(cfg);
-    let resolve = |base: Pose2, pick: bool, object: &str, at: Xy, seen: &[(&str, Xy)]| {
+    // A job's command and the tip (world m) its descent ends at.
+    let entry = |(base, pick, object, at, seen): Job| -> Result<serde_json::Value, String> {
         let seen: Vec<ObservedObject> = seen
             .iter()
             .map(|(n, p)| ObservedObject {
@@ -103,24 +104,32 @@ pub fn arm_motions() -> Result<String, String> {
                 position: *p,
             })
             .collect();
-        world
+        let (m, _, _) = world
             .manipulation(&base, object, at, 0, &seen, pick)
-            .map(|r| r.0)
             .map_err(|e| {
                 let what = if pick { "pick" } else { "place" };
                 format!("{what} {object} at {at:?} from {base:?}: {}", e.0)
-            })
+            })?;
+        let last = m.descent.last().ok_or("a descent with no waypoints")?;
+        let tip = world
+            .chain
+            .fk(&robot_description::Joints::from_column_slice(last))
+            .translation
+            .vector;
+        let [x, y] = base.to_world([tip.x, tip.y]);
+        let command = m.command(pick, gripper.goal(pick));
+        Ok(json!({"base": base, "command": command, "tip": [x, y, tip.z]}))
     };
-    let mut cases: Vec<Job> = CASES
+    let motions = CASES
         .iter()
         .map(|c| {
             let base = Pose2::new(c.base.0, c.base.1, FACING);
-            (base, c.pick, c.object, c.at, c.seen.to_vec())
+            entry((base, c.pick, c.object, c.at, c.seen.to_vec()))
         })
-        .collect();
+        .collect::<Result<Vec<_>, _>>()?;
     let reach = world.reach_disk().radius - world.cfg.planning.reach_margin;
     let (t, r_obj) = (&world.cfg.table, world.cfg.objects.radius);
-    let mut stands = 0;
+    let mut stand_jobs: Vec<Job> = Vec::new();
     for (foot, inward) in FEET {
         let base = t.stand_pose(foot, inward, &world.cfg.approach);
         for k in -6..=6 {
@@ -130,37 +139,14 @@ pub fn arm_motions() -> Result<String, String> {
                 && (r_obj..=t.depth - r_obj).contains(&p[1]);
             if fits {
                 let at = t.to_world(p);
-                cases.push((base, true, "s", at, vec![("s", at)]));
-                stands += 1;
+                stand_jobs.push((base, true, "s", at, vec![("s", at)]));
             }
         }
     }
-    let plain = CASES.len();
-    let mut motions = Vec::new();
-    let mut at_stands = Vec::new();
-    for (i, (base, pick, object, at, seen)) in cases.into_iter().enumerate() {
-        let m = resolve(base, pick, object, at, &seen)?;
-        let last = m.descent.last().ok_or("a descent with no waypoints")?;
-        let tip = world
-            .chain
-            .fk(&robot_description::Joints::from_column_slice(last))
-            .translation
-            .vector;
-        let (s, co) = base.yaw.sin_cos();
-        let tip = [
-            base.x + co * tip.x - s * tip.y,
-            base.y + s * tip.x + co * tip.y,
-            tip.z,
-        ];
-        let command = m.command(pick, gripper.goal(pick));
-        let entry = json!({"base": base, "command": command, "tip": tip});
-        if i < plain {
-            motions.push(entry);
-        } else {
-            at_stands.push(entry);
-        }
-    }
-    debug_assert_eq!(at_stands.len(), stands);
+    let at_stands = stand_jobs
+        .into_iter()
+        .map(entry)
+        .collect::<Result<Vec<_>, _>>()?;
     let doc = json!({
         "about": "written by `cargo run -p executor --example write_arm_fixtures`; \
                   the executor's pick and place commands for bridges/tests/test_mock.py, \
