@@ -1,6 +1,6 @@
 """The review's status flood against the shipped secure profile, measured (docs/SECURITY.md;
 #34): four viewer sessions (``flooder.py``, another process) ask the executor's status as
-fast as they can during a task, ``--rounds`` floods of a second each; halfway through each
+fast as they can during a task, ``--rounds`` floods of a second each; once each is under way
 an operator session reads the status, and in the last one it aborts. Each run prints one
 JSON line: status reads answered and lost (with how long a lost one took to end), the
 abort's latency, the liveliness changes of the executor's and the robot's tokens, whether
@@ -61,17 +61,17 @@ def run(tmp: Path, seed: int, rounds: int = 10, cut: bool = True, flood_s: float
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         answered: list[float] = []
         lost: list[float] = []
-        flooded = 0.0
+        flooded, abort, took = 0.0, False, float("nan")
         try:
             assert flood.stdin is not None and flood.stdout is not None
             assert "flooding" in flood.stdout.readline()
             for k in range(rounds):
-                # A flood of `flood_s`; halfway through it, the operator's read (the last
-                # round: the abort).
+                # A flood of `flood_s`; once it is under way, the operator's read (the
+                # last round: the abort).
                 t0 = time.monotonic()
                 flood.stdin.write(f"{flood_s}\n")
                 flood.stdin.flush()
-                time.sleep(flood_s / 2)  # into the flood, not a readiness wait
+                assert "under_way" in flood.stdout.readline()
                 t1 = time.monotonic()
                 if k < rounds - 1:
                     got = [r for r in s.session.get(s.keys.status_view, timeout=5.0,

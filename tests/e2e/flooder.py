@@ -2,9 +2,10 @@
 machines; zenoh's runtime is shared by the sessions of one process, so a flood from the
 measuring process would delay its own queries): ``--sessions`` sessions of one profile file
 ask ``--key`` as fast as they can, not waiting for answers. Each line on stdin is a flood:
-its number of seconds; the line ``{"flooded": n}`` on stdout says it ended, with the number
-sent. At the end of stdin the numbers per session are printed (``{"sent": [...]}``). Driven
-by ``flood_attack.py``."""
+its number of seconds; on stdout ``{"under_way": n}`` says every session has sent
+``UNDER_WAY`` queries of it, and ``{"flooded": n}`` that it ended, with the number sent.
+At the end of stdin the numbers per session are printed (``{"sent": [...]}``). Driven by
+``flood_attack.py``."""
 
 from __future__ import annotations
 
@@ -17,6 +18,9 @@ import time
 import zenoh
 from rearrange_bridges import protocol as P
 
+#: Queries each session has sent before a flood counts as under way.
+UNDER_WAY = 50
+
 
 def main() -> None:
     ap = argparse.ArgumentParser()
@@ -27,14 +31,12 @@ def main() -> None:
     a = ap.parse_args()
     sessions = [zenoh.open(P.zenoh_config(connect=[a.connect], file=a.zenoh_config))
                 for _ in range(a.sessions)]
-    until = [0.0]
-    done = threading.Event()
+    flooding, done = threading.Event(), threading.Event()
     sent = [0] * len(sessions)
 
     def flood(i: int, s: zenoh.Session) -> None:
         while not done.is_set():
-            if time.monotonic() >= until[0]:
-                time.sleep(0.005)
+            if not flooding.wait(0.05):
                 continue
             sent[i] += 1
             s.get(a.key, timeout=0.5, payload=P.encode({
@@ -47,11 +49,18 @@ def main() -> None:
         t.start()
     print(json.dumps({"flooding": len(sessions)}), flush=True)
     for line in sys.stdin:
-        before = sum(sent)
-        until[0] = time.monotonic() + float(line)
-        while time.monotonic() < until[0]:
-            time.sleep(0.01)
-        print(json.dumps({"flooded": sum(sent) - before}), flush=True)
+        before = list(sent)
+        end = time.monotonic() + float(line)
+        flooding.set()
+        # Under way once every session has sent UNDER_WAY queries of this flood (or the
+        # flood is over first).
+        while time.monotonic() < end and any(
+                n - b < UNDER_WAY for n, b in zip(sent, before, strict=True)):
+            time.sleep(0.001)
+        print(json.dumps({"under_way": sum(sent) - sum(before)}), flush=True)
+        time.sleep(max(0.0, end - time.monotonic()))  # the flood's own length
+        flooding.clear()
+        print(json.dumps({"flooded": sum(sent) - sum(before)}), flush=True)
     done.set()
     for t in threads:
         t.join(timeout=5)

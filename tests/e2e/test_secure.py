@@ -502,7 +502,7 @@ def test_a_status_flood_from_four_viewers_ten_times_leaves_the_task_and_its_reco
     each time. The router cuts each client to its status-read rate
     (``config/secure/router.json5``), so the executor sees a few a second whatever they send,
     and its TLS links stay sound under the load (``vendor/zenoh-link-tls``: without that the
-    router died in rustls). Every time the operator's own status read halfway through the
+    router died in rustls). Every time the operator's own status read during the
     flood is answered within a second; the last time an abort lands within a second; neither
     the executor's nor the robot's liveliness token changes; the bridge's dead-man never
     fires; the router lives; the task's submission is still in the executor's wire log."""
