@@ -115,9 +115,7 @@ def gripper_in_world(chain: Chain, q: Mapping[str, float],
                      base: Mapping[str, float]) -> tuple[float, float, float]:
     """Where ``gripper_link`` is in the world for the joints ``q`` and the base at ``base``
     (x, y, yaw): the arm's forward kinematics, which both simulators grasp and place by."""
-    x, y, z = chain.tip_position(q)
-    c, s = math.cos(base["yaw"]), math.sin(base["yaw"])
-    return base["x"] + c * x - s * y, base["y"] + s * x + c * y, z
+    return apply(planar(base["x"], base["y"], base["yaw"]), chain.tip_position(q))
 
 
 def arrival(world: World, here: tuple[float, float], x: float, y: float, yaw: float,

@@ -338,17 +338,24 @@ class MockFetch(RobotServer):
         """Where the gripper truly is: the arm's joints from where the base truly stands
         (its believed pose off by the localisation error)."""
         x, y, z = B.gripper_in_world(self.body.chain, self.q, self.world.robot)
-        e = self.world.base_error
-        return x + e[0], y + e[1], z
+        tx, ty = self.world.true_point((x, y))
+        return tx, ty, z
+
+    def _arm_refuses(self, p) -> P.FailedOutcome | None:
+        """An injected refusal of the arm (``arm_unreachable``), as a refusing arm planner
+        would answer; the mock's arm has no reach test of its own."""
+        if self.faults.arm_unreachable(self.commands):
+            return failed("unreachable", f"{p} is out of reach from {self.world.robot} "
+                          "(injected)")
+        return None
 
     def _pick(self, gid: int, cmd: dict) -> P.Outcome:
         obj, p = cmd["object"], cmd["position"]
         with self.lock:
             if (refused := hand_refuses(cmd, self.world.holding)) is not None:
                 return refused
-            if self.faults.arm_unreachable(self.commands):
-                return failed("unreachable", f"{p} is out of reach from {self.world.robot} "
-                              "(injected)")
+            if (refused := self._arm_refuses(p)) is not None:
+                return refused
         if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
@@ -387,9 +394,8 @@ class MockFetch(RobotServer):
                 self._save()
                 self.log(f"{obj} fell during transport, landed at {spot}")
                 return failed("nothing_held", "the object fell during transport (injected)")
-            if self.faults.arm_unreachable(self.commands):
-                return failed("unreachable", f"{p} is out of reach from {self.world.robot} "
-                              "(injected)")
+            if (refused := self._arm_refuses(p)) is not None:
+                return refused
         if (early := self._arm(gid, cmd, ["pregrasp", "descend"])) is not None:
             return early
         with self.lock:
