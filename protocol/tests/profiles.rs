@@ -105,3 +105,76 @@ fn the_router_file_bounds_sessions_and_filters_payloads_over_the_codec_limit() {
         "the executor's own queries of the robot and the planner are never downsampled"
     );
 }
+
+/// The endpoints of `key` in a profile file, as strings.
+fn endpoints(leaves: &[(String, Value)], key: &str) -> Vec<String> {
+    leaf(leaves, key)
+        .and_then(Value::as_array)
+        .unwrap_or_else(|| panic!("no {key}"))
+        .iter()
+        .map(|e| e.as_str().unwrap().to_owned())
+        .collect()
+}
+
+#[test]
+fn the_python_bridges_connect_over_quic_and_the_router_listens_for_both_links() {
+    // The eclipse-zenoh wheel's TLS link is the released, unsound one (vendor/README.md):
+    // the robot bridges, the only Python processes of the stack, use QUIC.
+    let (_, robot) = profile("robot");
+    let robot = endpoints(&robot, "connect/endpoints");
+    assert!(
+        !robot.is_empty() && robot.iter().all(|e| e.starts_with("quic/")),
+        "{robot:?}"
+    );
+    for name in ["executor", "planner", "operator", "viewer"] {
+        let (_, l) = profile(name);
+        let e = endpoints(&l, "connect/endpoints");
+        assert!(e.iter().all(|e| e.starts_with("tls/")), "{name}: {e:?}");
+    }
+    let (_, router) = profile("router");
+    let listen = endpoints(&router, "listen/endpoints");
+    let port = |proto: &str| {
+        listen
+            .iter()
+            .find_map(|e| e.strip_prefix(proto))
+            .and_then(|a| a.rsplit_once(':'))
+            .map(|(_, p)| p.to_owned())
+    };
+    assert!(
+        port("tls/").is_some() && port("tls/") == port("quic/"),
+        "{listen:?}"
+    );
+}
+
+#[test]
+fn members_may_not_ask_the_robot_anything() {
+    // Only the executor asks the bridge: a member's flood of robot/status would otherwise
+    // reach it, and the router's per-client cut cannot tell it from the executor's queries.
+    let (_, l) = profile("router");
+    let acl = |k: &str| leaf(&l, &format!("access_control/{k}")).and_then(Value::as_array);
+    let rules = acl("rules").expect("rules");
+    let policies = acl("policies").expect("policies");
+    for role in ["operator", "viewer"] {
+        let policy = policies
+            .iter()
+            .find(|p| p["subjects"] == json!([role]))
+            .unwrap_or_else(|| panic!("no policy for {role}"));
+        for id in policy["rules"].as_array().unwrap() {
+            let rule = rules.iter().find(|r| &r["id"] == id).unwrap();
+            if rule["flows"] != json!(["ingress"]) {
+                continue;
+            }
+            let asks = rule["messages"]
+                .as_array()
+                .unwrap()
+                .contains(&json!("query"));
+            for key in rule["key_exprs"].as_array().unwrap() {
+                let key = key.as_str().unwrap();
+                assert!(
+                    !(asks && key.contains("/robot/")),
+                    "{role} may query {key} (rule {id})"
+                );
+            }
+        }
+    }
+}

@@ -1,7 +1,8 @@
 """The review's status flood against the shipped secure profile, measured (docs/SECURITY.md;
-#34): four viewer sessions (``flooder.py``, another process) ask the executor's status as
-fast as they can during a task, ``--rounds`` floods of a second each; once each is under way
-an operator session reads the status, and in the last one it aborts. Each run prints one
+#34): four viewer sessions (``flooder.py``, another process; two on the router's TLS port,
+two on its QUIC port) ask the executor's status as fast as they can during a task,
+``--rounds`` floods of a second each; once each is under way an operator session reads the
+status, and in the last one it aborts. Each run prints one
 JSON line: status reads answered and lost (with how long a lost one took to end), the
 abort's latency, the liveliness changes of the executor's and the robot's tokens, whether
 the bridge's dead-man fired, how many flood queries reached the executor against how many
@@ -46,7 +47,7 @@ def run(tmp: Path, seed: int, rounds: int = 10, cut: bool = True, flood_s: float
     if not cut:
         without_cut(stack.profile)
     with stack as s:
-        watcher = zenoh.open(P.zenoh_config(connect=[s.endpoint],
+        watcher = zenoh.open(P.zenoh_config(connect=[s.py_endpoint],
                                             file=str(s.profile / "operator.json5")))
         changes: list[str] = []
         subs = [watcher.liveliness().declare_subscriber(
@@ -57,6 +58,7 @@ def run(tmp: Path, seed: int, rounds: int = 10, cut: bool = True, flood_s: float
         s.wait_status(lambda st: st.get("progress") is not None, 60, "the first goal")
         flood = subprocess.Popen(
             [sys.executable, str(Path(__file__).parent / "flooder.py"), "--connect", s.endpoint,
+             "--connect", s.py_endpoint,
              "--zenoh-config", str(s.profile / "viewer.json5"), "--key", s.keys.status_view],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
         answered: list[float] = []

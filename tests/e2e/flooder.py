@@ -1,7 +1,9 @@
 """A status-read flood from another process than the one measuring (attackers are other
 machines; zenoh's runtime is shared by the sessions of one process, so a flood from the
 measuring process would delay its own queries): ``--sessions`` sessions of one profile file
-ask ``--key`` as fast as they can, not waiting for answers. Each line on stdin is a flood:
+ask ``--key`` as fast as they can, not waiting for answers; with several ``--connect``
+endpoints the sessions take them in turn (the router's TLS and QUIC ports: a flood on
+each link). Each line on stdin is a flood:
 its number of seconds; on stdout ``{"under_way": n}`` says every session has sent
 ``UNDER_WAY`` queries of it, and ``{"flooded": n}`` that it ended, with the number sent.
 At the end of stdin the numbers per session are printed (``{"sent": [...]}``). Driven by
@@ -24,13 +26,14 @@ UNDER_WAY = 50
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--connect", required=True)
+    ap.add_argument("--connect", required=True, action="append")
     ap.add_argument("--zenoh-config", required=True)
     ap.add_argument("--key", required=True)
     ap.add_argument("--sessions", type=int, default=4)
     a = ap.parse_args()
-    sessions = [zenoh.open(P.zenoh_config(connect=[a.connect], file=a.zenoh_config))
-                for _ in range(a.sessions)]
+    sessions = [zenoh.open(P.zenoh_config(connect=[a.connect[i % len(a.connect)]],
+                                          file=a.zenoh_config))
+                for i in range(a.sessions)]
     flooding, done = threading.Event(), threading.Event()
     sent = [0] * len(sessions)
 

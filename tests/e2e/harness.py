@@ -92,15 +92,17 @@ def end_processes(procs) -> None:
             p.wait(timeout=10)
 
 
-def free_port() -> int:
-    """A TCP port on 127.0.0.1 nobody listens on now, from this worker's slice of ``PORTS``."""
+def free_port(udp: bool = False) -> int:
+    """A TCP (or, ``udp``, UDP) port on 127.0.0.1 nobody listens on now, from this worker's
+    slice of ``PORTS``."""
     worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
     k = int(worker[2:]) if worker[2:].isdigit() else 0
     lo = PORTS.start + (k * _PORT_SLICE) % (len(PORTS) - _PORT_SLICE)
     rng = random.Random()
+    kind = socket.SOCK_DGRAM if udp else socket.SOCK_STREAM
     for _ in range(200):
         port = rng.randrange(lo, lo + _PORT_SLICE)
-        with socket.socket() as s:
+        with socket.socket(socket.AF_INET, kind) as s:
             try:
                 s.bind(("127.0.0.1", port))
             except OSError:
@@ -150,9 +152,15 @@ class Stack:
         if endpoint is not None:
             self.endpoint, router = endpoint, True
         self.secure = secure
+        #: Where this stack's Python processes connect (the bridge, this harness's own
+        #: session). Under the secure profile that is the router's QUIC port: the
+        #: eclipse-zenoh wheel's TLS link is the released one (eclipse-zenoh/zenoh#2557), as
+        #: the shipped robot profile says; the Rust processes use the patched TLS link.
+        self.py_endpoint = self.endpoint
         if secure:
             router = True
             self.endpoint = f"tls/localhost:{free_port()}"
+            self.py_endpoint = f"quic/localhost:{free_port(udp=True)}"
             self.certs = make_certs(tmp / "certs")
             self.profile = secure_profile(tmp / "profile", self.certs)
         # Where the robot side writes the ground truth, when the tests cannot query it
@@ -203,6 +211,10 @@ class Stack:
         self.args: dict[str, list[str]] = {}
         self.history: list[dict] = []
         self.session = None
+        #: Under the secure profile, the session the tests read the bridge's own status with
+        #: (`robot_status`): only the executor may ask it, so this one holds the executor's
+        #: certificate; opened on first use, and used for nothing else.
+        self._robot_reader = None
         self.task_no = 0
 
     # -- processes -------------------------------------------------------------------------
@@ -239,7 +251,7 @@ class Stack:
     def role(self, name: str) -> list[str]:
         """The zenoh arguments of a process of role ``name``: the endpoint, and under the
         secure profile the role's file."""
-        args = ["--connect", self.endpoint]
+        args = ["--connect", self.py_endpoint if name == "robot" else self.endpoint]
         if self.secure:
             args += ["--zenoh-config", str(self.profile / f"{name}.json5")]
         return args
@@ -287,7 +299,8 @@ max_replans = {self.max_replans}
         if self.router and self.own_router:
             secure = (["--zenoh-config", str(self.profile / "router.json5")] if self.secure
                       else [])
-            self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint,
+            quic = ["--listen", self.py_endpoint] if self.py_endpoint != self.endpoint else []
+            self._spawn("router", [str(BIN / "router"), "--listen", self.endpoint, *quic,
                                    "--id", self.robot_id, *secure])
             # Clients only once it listens: a TLS client whose first connect raced the
             # router's start once never came up at all (the executor, silent for 30 s).
@@ -295,7 +308,7 @@ max_replans = {self.max_replans}
             wait_until(lambda: " up on " in log.read_text(), 30, "the router to listen")
         self._spawn("executor", [str(BIN / "executor"), "--config", str(cfg)])
         self.session = zenoh.open(P.zenoh_config(
-            connect=[self.endpoint],
+            connect=[self.py_endpoint],
             file=str(self.profile / "operator.json5") if self.secure else None))
         if self.planner == "serve":
             self._spawn("planner", [str(BIN / "planner"), "serve", "--robot-id",
@@ -303,7 +316,7 @@ max_replans = {self.max_replans}
         elif self.planner is not None and self.planner.startswith("rogue:"):
             self._spawn("planner", [sys.executable, str(Path(__file__).parent / "rogue_planner.py"),
                                     "--mode", self.planner.split(":", 1)[1], "--robot-id",
-                                    self.robot_id, "--connect", self.endpoint])
+                                    self.robot_id, "--connect", self.py_endpoint])
         self.start_bridge()
         # A callback into an unbounded queue: a bounded channel nobody drains would fill and
         # hold up everything this session receives.
@@ -324,7 +337,7 @@ max_replans = {self.max_replans}
         if self.replay_log is not None:
             self._spawn("bridge", [sys.executable, "-m", "rearrange_bridges", "replay",
                                    "--log", str(self.replay_log), "--robot-id", self.robot_id,
-                                   "--connect", self.endpoint])
+                                   "--connect", self.py_endpoint])
         else:
             scene = self.tmp / "scene.json"
             scene.write_text(json.dumps({
@@ -357,6 +370,11 @@ max_replans = {self.max_replans}
         def rank(name: str) -> int:
             return self.STOP_LAST.index(name) + 1 if name in self.STOP_LAST else 0
 
+        # The harness's own sessions first, while the router is there to say goodbye to: a
+        # QUIC link whose router is gone closes only at zenoh's close timeout.
+        for session in (self.session, self._robot_reader):
+            if session is not None:
+                close_session(session)
         late: list[str] = []
         for r in sorted({rank(n) for n in self.procs}):
             group = [(n, p) for n, p in self.procs.items() if rank(n) == r]
@@ -370,8 +388,6 @@ max_replans = {self.max_replans}
                     p.kill()
                     p.wait(timeout=10)
                     late.append(name)
-        if self.session is not None:
-            close_session(self.session)
         if late:
             raise AssertionError(f"{', '.join(late)} did not exit within 10 s of SIGTERM")
 
@@ -393,11 +409,20 @@ max_replans = {self.max_replans}
         assert "liveliness token is absent" in waiting["message"], waiting
         return task
 
-    def _ask(self, key: str, msg: dict, timeout: float = 10.0) -> dict:
-        for r in self.session.get(key, payload=P.encode(msg), timeout=timeout):
+    def _ask(self, key: str, msg: dict, timeout: float = 10.0, session=None) -> dict:
+        for r in (session or self.session).get(key, payload=P.encode(msg), timeout=timeout):
             if r.ok is not None:
                 return json.loads(bytes(r.ok.payload.to_bytes()))
         raise TimeoutError(f"no reply on {key}")
+
+    def robot_status(self) -> dict:
+        """The bridge's own status (``robot/status``), checked against the protocol."""
+        if self.secure and self._robot_reader is None:
+            self._robot_reader = zenoh.open(P.zenoh_config(
+                connect=[self.py_endpoint], file=str(self.profile / "executor.json5")))
+        return P.check("robot_status", self._ask(
+            self.keys.robot_status, {"v": P.VERSION, "request_id": "harness"},
+            session=self._robot_reader))
 
     def command(self, kind: str, **extra) -> dict:
         if "task" in extra:

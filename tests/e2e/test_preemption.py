@@ -49,17 +49,12 @@ def wait_event(s: Stack, step: str, phase: str, timeout: float = 30, after: int 
     return wait_until(find, timeout, f"{step} {phase}") - 1
 
 
-def bridge_status(s: Stack) -> dict:
-    return P.check("robot_status", s._ask(s.keys.robot_status,
-                                          {"v": P.VERSION, "request_id": "dm"}))
-
-
 def wait_running(s: Stack, kind: str, timeout: float = 10) -> dict:
     """The bridge is running a `kind` goal. The executor logs a step's start before it sends
     the goal, so a command sent on the event alone can arrive before the goal exists; the
     machine then holds without a goal to cancel (seen in CI). A test that asserts a cancel
     sends its command once the bridge runs the goal."""
-    return wait_until(lambda: (g := bridge_status(s)["goal"]) is not None
+    return wait_until(lambda: (g := s.robot_status()["goal"]) is not None
                       and g["kind"] == kind and g, timeout, f"the bridge to run a {kind}")
 
 
@@ -209,7 +204,7 @@ def test_dead_man_a_frozen_executor_stops_the_robot(tmp_path):
         os.kill(executor_pid(s), signal.SIGSTOP)
         try:
             t0 = time.monotonic()
-            st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
+            st = wait_until(lambda: (b := s.robot_status())["goal"] is None and b, 5,
                             "the bridge to cancel its goal")
             took = time.monotonic() - t0
             assert st["last_result"]["outcome"] == {"status": "cancelled"}, st
@@ -229,7 +224,7 @@ def kill_executor_until_cancelled(s: Stack) -> tuple[dict, float]:
     s.procs["executor"].kill()
     s.procs["executor"].wait(timeout=5)
     t0 = time.monotonic()
-    st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5,
+    st = wait_until(lambda: (b := s.robot_status())["goal"] is None and b, 5,
                     "the bridge to cancel its goal")
     return st, time.monotonic() - t0
 
@@ -269,7 +264,7 @@ def test_every_process_exits_promptly_mid_task(tmp_path):
         times = {"operator follow": exit_time(op)}
         # The executor first: it cancels its goal on the way out.
         times["executor"] = exit_time(s.procs["executor"])
-        st = wait_until(lambda: (b := bridge_status(s))["goal"] is None and b, 5, "cancelled")
+        st = wait_until(lambda: (b := s.robot_status())["goal"] is None and b, 5, "cancelled")
         assert st["last_result"]["outcome"] == {"status": "cancelled"}
         for name in ("bridge", "planner", "router"):
             times[name] = exit_time(s.procs[name])

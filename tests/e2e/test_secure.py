@@ -30,12 +30,14 @@ def operator(s: Stack, role: str, *args: str, timeout: float = 60) -> subprocess
         capture_output=True, text=True, timeout=timeout)
 
 
-def session_as(s: Stack, role: str, mode: str = "client",
-               gossip: bool = False) -> zenoh.Session:
+def session_as(s: Stack, role: str, mode: str = "client", gossip: bool = False,
+               quic: bool = False) -> zenoh.Session:
     """A zenoh session of the stack's router with ``role``'s profile file and certificate;
     in ``mode`` (``peer`` or ``router``: a member that tries to become part of the routing),
-    with gossip scouting on when ``gossip``."""
-    c = P.zenoh_config(connect=[s.endpoint], file=str(s.profile / f"{role}.json5"))
+    with gossip scouting on when ``gossip``; on the router's QUIC port (where the stack's
+    Python processes connect) when ``quic``, else on its TLS port."""
+    c = P.zenoh_config(connect=[s.py_endpoint if quic else s.endpoint],
+                       file=str(s.profile / f"{role}.json5"))
     if mode != "client":
         c.insert_json5("mode", json.dumps(mode))
     if gossip:
@@ -188,9 +190,9 @@ class Rogue:
     a robot liveliness token, and publishes robot heartbeats and results."""
 
     def __init__(self, s: Stack, role: str = "operator", mode: str = "client",
-                 gossip: bool = False):
+                 gossip: bool = False, quic: bool = False):
         self.asked: list[str] = []
-        self.session = session_as(s, role, mode, gossip)
+        self.session = session_as(s, role, mode, gossip, quic)
         k = s.keys
         self.queryables = [self.session.declare_queryable(key, self._answer)
                            for key in (k.action_goal, k.action_cancel, k.observe,
@@ -239,9 +241,10 @@ def test_a_rogue_in_router_or_peer_mode_with_gossip_is_held_to_its_role(tmp_path
     locators and link to them past the router) serve the robot's and the planner's keys,
     hold a robot token and publish as the robot: the router holds each to its role as it
     holds a client (no query reaches them, nothing of theirs reaches the executor), and the
-    task runs to its end."""
+    task runs to its end. The viewer's sessions come by the router's QUIC port, the
+    operator's by its TLS port: the access control is the same on both links."""
     with Stack(tmp_path, n=4, seed=48, secure=True, time_scale=0.05) as s:
-        rogues = [Rogue(s, role=role, mode=mode, gossip=True)
+        rogues = [Rogue(s, role=role, mode=mode, gossip=True, quic=role == "viewer")
                   for role in ("viewer", "operator") for mode in ("router", "peer")]
         try:
             for r in rogues:
@@ -302,12 +305,20 @@ def test_a_session_reusing_the_bridge_s_session_id_neither_replaces_nor_joins_it
         assert "dead-man" not in (s.tmp / "bridge.log").read_text()
 
 
-def test_the_bridge_reconnects_past_500_idle_connections_to_the_router(tmp_path):
+def test_clients_connect_past_500_idle_connections_to_the_router(tmp_path):
     """Five hundred TCP connections to the router's TLS port that never start a handshake
     (a cheap way to hold a listener): the router's handshakes run side by side, each given
-    up after its timeout, so the bridge, killed and started again meanwhile, connects
-    within the harness's restart bound and the task runs to its end."""
+    up after its timeout, so an operator's ``status`` (a new TLS client) is answered while
+    every one of them is still held; the bridge, killed and started again meanwhile (on the
+    QUIC port), connects within the harness's restart bound; the task runs to its end."""
     import socket
+
+    def held(c: socket.socket) -> bool:
+        c.setblocking(False)
+        try:
+            return c.recv(1) != b""
+        except BlockingIOError:
+            return True
 
     with Stack(tmp_path, n=4, seed=50, secure=True, time_scale=0.05) as s:
         host, port = s.endpoint.removeprefix("tls/").rsplit(":", 1)
@@ -315,18 +326,14 @@ def test_the_bridge_reconnects_past_500_idle_connections_to_the_router(tmp_path)
         try:
             for _ in range(500):
                 idle.append(socket.create_connection((host, int(port)), timeout=5))
+            st = operator(s, "operator", "status", timeout=30)
+            assert st.returncode == 0, st.stderr
+            assert json.loads(st.stdout)["status"]["state"] == "idle", st.stdout
+            # Every idle connection is still held open by the router: the operator got in
+            # beside them, not after the router gave up on them.
+            assert sum(held(c) for c in idle) == len(idle)
             s.kill("bridge")
             s.restart("bridge")  # bounded: the robot's token back within RESTART_S
-            # Every idle connection is still held open by the router: the bridge got in
-            # beside them, not after the router gave up on them.
-            def held(c: socket.socket) -> bool:
-                c.setblocking(False)
-                try:
-                    return c.recv(1) != b""
-                except BlockingIOError:
-                    return True
-
-            assert sum(held(c) for c in idle) == len(idle)
             task = s.task()
             s.submit(task)
             final = s.wait_done(task["task_id"], 120)
@@ -459,7 +466,9 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
     """A viewer puts and deletes on status, events, results, feedback and plan updates, and
     asks the executor's keys by wildcard (``executor/*``, ``executor/**``, ``comm$*``, even
     ``$*view``, which its own read key matches): the router denies each, nothing of it
-    reaches the executor, no wildcard query is answered, and the task runs to its end."""
+    reaches the executor, no wildcard query is answered, and the task runs to its end. A
+    viewer (on the QUIC port) and an operator (on the TLS port) flood the robot's own status:
+    only the executor may ask it, so none is answered and the router names the denial."""
     with Stack(tmp_path, n=4, seed=47, secure=True, time_scale=0.1) as s:
         task = s.task()
         s.submit(task)
@@ -473,14 +482,20 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
         # Each wildcard from a session of its own: the router's per-client cut of status
         # reads runs before its access control and would drop the next one unnamed.
         askers = [session_as(s, "viewer") for _ in wildcards]
+        members: list[zenoh.Session] = []
         try:
             for key in topics:
                 viewer.put(key, forged)
                 viewer.delete(key)
             answered = {w: [r for r in a.get(w, payload=forged, timeout=3) if r.ok]
                         for a, w in zip(askers, wildcards, strict=True)}
+            ask = P.encode({"v": P.VERSION, "request_id": "member"})
+            members += [session_as(s, "viewer", quic=True), session_as(s, "operator")]
+            pending = [m.get(k.robot_status, payload=ask, timeout=3)
+                       for m in members for _ in range(50)]
+            robot_answered = sum(1 for h in pending for r in h if r.ok)
         finally:
-            for v in [viewer, *askers]:
+            for v in [viewer, *askers, *members]:
                 close_session(v)
         final = s.wait_done(task["task_id"], 180)
         check_success(s, final, s.truth())
@@ -493,6 +508,8 @@ def test_a_viewer_cannot_write_the_stack_s_topics_nor_query_commands_by_wildcard
             assert f"unauthorized to Delete (ingress) on {key}" in log, (key, log[-2000:])
         for w in wildcards:
             assert f"unauthorized to Query (ingress) on {w}" in log, (w, log[-2000:])
+        assert robot_answered == 0, f"{robot_answered} of 100 robot status reads answered"
+        assert f"unauthorized to Query (ingress) on {k.robot_status}" in log, log[-2000:]
 
 
 def test_a_status_flood_from_four_viewers_ten_times_leaves_the_task_and_its_record_whole(

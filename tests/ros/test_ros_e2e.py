@@ -11,7 +11,6 @@ from conftest import RosStack
 from harness import RADIUS, TABLE, assert_conserved, dist, events, generate, positions, wait_until
 from rearrange_bridges import body as B
 from rearrange_bridges import motion as M
-from rearrange_bridges import protocol as P
 
 #: How close to its goal the executor holds an object to be (its tolerances.at_goal, from
 #: its [noise] defaults: a Fetch localised by AMCL and seeing tags, as this simulator
@@ -375,11 +374,8 @@ def test_the_run_stop_halts_the_task_and_release_plus_resume_finishes_it(tmp_pat
         stops = [o["message"] for o in outcomes if o.get("reason") == "emergency_stop"]
         assert stops and says in stops[0], outcomes
 
-        def robot_status() -> dict:
-            return st._ask(st.keys.robot_status, {"v": P.VERSION, "request_id": "t"})
-
-        assert robot_status()["emergency_stop"] is True
-        wait_until(lambda: robot_status()["emergency_stop"] is False, 30, "the release")
+        assert st.robot_status()["emergency_stop"] is True
+        wait_until(lambda: st.robot_status()["emergency_stop"] is False, 30, "the release")
         # Held still the whole time: no goal went out between the failure and now.
         n_goals = sum(1 for e in st.entries() if e["dir"] == "out"
                       and e["key"].endswith("robot/action/goal"))
@@ -493,8 +489,7 @@ def test_a_task_finishes_with_the_robots_clock_off_by(tmp_path, master, offset):
     its data's stamp, so grasps close on their objects (the old reading "at now" put them
     27-29 cm off with the robot 0.4 s ahead), and the robot status says the offset."""
     with RosStack(tmp_path, master, n=6, seed=8, clock_offset_s=offset) as st:
-        status = P.check("robot_status", st._ask(st.keys.robot_status,
-                                                 {"v": P.VERSION, "request_id": "clock"}))
+        status = st.robot_status()
         final, truth = run_ok(st)
     assert status["clock_offset_s"] == pytest.approx(offset, abs=0.05), status
     assert "grasp_missed" not in failures(st, "pick") or final["replans"] <= 2, final
