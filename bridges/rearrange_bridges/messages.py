@@ -416,6 +416,13 @@ class NotAtGoal(TypedDict):
     position: NotRequired[list[float] | None]
 
 
+class ObjectAt(TypedDict):
+    """An object and where it is (world frame)."""
+
+    name: str
+    position: list[float]
+
+
 class CurrentAction(TypedDict):
     plan_id: Annotated[int, "uint64"]
     index: Annotated[int, "uint"]
@@ -454,6 +461,25 @@ class Metrics(TypedDict):
     step_s: NotRequired[dict[str, float]]
 
 
+class PlannedAction(TypedDict):
+    """One pick-and-place of a plan, world frame."""
+
+    object: str
+    pick: list[float]
+    place: list[float]
+
+
+class PlanAhead(TypedDict):
+    """The actions of the plan in use not yet done, the one under way first, in the world frame."""
+
+    #: As in `current_action`.
+    plan_id: Annotated[int, "uint64"]
+    #: The cost of the actions listed (planner units), by the plan's own cost model, from where the
+    #: plan has the robot before the first of them.
+    remaining_cost: float
+    actions: list[PlannedAction]
+
+
 class GoalProgress(TypedDict):
     """The bridge's latest feedback on the goal in flight."""
 
@@ -485,9 +511,15 @@ class Status(TypedDict):
     #: Objects not at their goal when the task ended, with why.
     not_at_goal: list[NotAtGoal]
     message: str
+    #: Where the executor believes each object of the scene is while a plan executes, as the action
+    #: under way starts: the round's observation with the actions done since applied. Set beside
+    #: `plan`; what each look saw is on the wire as it is.
+    believed: NotRequired[list[ObjectAt] | None]
     #: `object: pick -> place` of the action under way.
     current_action: NotRequired[CurrentAction | None]
     metrics: NotRequired[Metrics | None]
+    #: The plan still to run while a plan executes: what a viewer draws ahead of the robot.
+    plan: NotRequired[PlanAhead | None]
     #: Which planner produced the plan in use: `service <algorithm>` (the planner service) or
     #: `fallback <algorithm>` (the executor's in-process fallback).
     planner: NotRequired[str | None]

@@ -62,6 +62,10 @@ STATUS = {
                 "step_s": {"observe": 2.5, "navigate": 1.75, "pick": 3.0}, "base_walk_m": 1.5,
                 "counts": {"grasp.retry_turned_and_offset": 1}},
     "planner": "fallback trlb",
+    "plan": {"plan_id": 2, "remaining_cost": 1454.25,
+             "actions": [{"object": "cup", "pick": [1.6, 0.1], "place": [1.9, 0.3]}]},
+    "believed": [{"name": "cup", "position": [1.6, 0.1]},
+                 {"name": "bowl", "position": [1.75, 0.45]}],
 }
 OBJECTS = [{"name": "cup", "position": [1.6, 0.1]}, {"name": "bowl", "position": [1.8, 0.5]}]
 

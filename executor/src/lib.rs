@@ -33,6 +33,7 @@ pub mod machine;
 pub mod perception;
 pub mod readable;
 pub mod recording;
+pub mod scene;
 pub mod wirelog;
 pub mod world;
 pub mod zenoh_io;

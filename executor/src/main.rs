@@ -61,7 +61,12 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| format!("log {}: {e}", cfg.log))?
     };
     if !cfg.recording.is_empty() {
-        let recorder = executor::recording::Recorder::new(&PathBuf::from(&cfg.recording))
+        let scene = executor::scene::SceneConfig {
+            table: cfg.table,
+            radius: cfg.objects.radius,
+            height: cfg.objects.height,
+        };
+        let recorder = executor::recording::Recorder::new(&PathBuf::from(&cfg.recording), scene)
             .map_err(|e| format!("recording {}: {e}", cfg.recording))?;
         log = log.with_sink(Box::new(recorder));
     }

@@ -14,6 +14,9 @@
 //! * `/metrics`: the task's metrics (`protocol::operator::Metrics`: seconds by step kind,
 //!   base walk, plan and executed cost, replans, rules fired...) from every status that
 //!   carries them, as JSON (schema `rearrange.Metrics`), for plots over the task.
+//! * `/scene/...` and `/tf`: the table, the goals, the objects as observed and as believed,
+//!   the plan ahead, the base and the arm's target, as Foxglove's `foxglove.SceneUpdate` and
+//!   `foxglove.FrameTransforms` ([`crate::scene`] says what each topic draws).
 //!
 //! Log time is the wall clock (what a viewer's timeline shows), publish time the wire log's
 //! monotonic `t`, both in nanoseconds. The file is named by the task's start (UTC) and its id
@@ -23,6 +26,9 @@
 //! A write failure never stops the robot: it is reported on stderr once and the task's
 //! recording stops.
 
+use crate::scene::{
+    Drawn, FrameTransforms, SCENE_TOPICS, Scene, SceneConfig, SceneUpdate, TF_TOPIC,
+};
 use crate::wirelog::{Dir, Entry, LineSink};
 use mcap::records::MessageHeader;
 use protocol::operator::State;
@@ -68,6 +74,7 @@ const ERROR: u8 = 4;
 #[derive(Debug)]
 pub struct Recorder {
     dir: PathBuf,
+    scene: SceneConfig,
     open: Option<TaskFile>,
     /// Lines since the last `submit`, while no task is open.
     pending: Vec<(Entry, String)>,
@@ -83,6 +90,10 @@ struct TaskFile {
     status: u16,
     /// The `/metrics` channel.
     metrics: u16,
+    /// The scene topics' channels, and the transforms'.
+    scene_channels: HashMap<&'static str, u16>,
+    tf: u16,
+    scene: Scene,
     written: u32,
 }
 
@@ -180,11 +191,12 @@ fn ended(e: &Entry, id: &str) -> bool {
 }
 
 impl Recorder {
-    /// Records into `dir` (created now).
-    pub fn new(dir: &Path) -> std::io::Result<Self> {
+    /// Records into `dir` (created now), drawing the scene with `scene`.
+    pub fn new(dir: &Path, scene: SceneConfig) -> std::io::Result<Self> {
         std::fs::create_dir_all(dir)?;
         Ok(Self {
             dir: dir.to_path_buf(),
+            scene,
             open: None,
             pending: Vec::new(),
         })
@@ -227,7 +239,7 @@ impl Recorder {
     fn start(&mut self, id: &str, wall: f64) {
         let name = format!("{}-{}.mcap", utc_stamp(wall), file_safe(id));
         let path = self.dir.join(name);
-        match open_file(&path, id) {
+        match open_file(&path, id, self.scene, wall) {
             Ok(t) => self.open = Some(t),
             Err(e) => {
                 eprintln!(
@@ -271,7 +283,12 @@ impl Drop for Recorder {
     }
 }
 
-fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
+fn open_file(
+    path: &Path,
+    task_id: &str,
+    scene: SceneConfig,
+    wall: f64,
+) -> Result<TaskFile, String> {
     let f = File::create(path).map_err(|e| e.to_string())?;
     let mut w = mcap::Writer::new(BufWriter::new(f)).map_err(|e| e.to_string())?;
     let err = |e: mcap::McapError| e.to_string();
@@ -302,6 +319,30 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
     let metrics = w
         .add_channel(metrics_schema, "/metrics", "json", &none)
         .map_err(err)?;
+    let scene_schema = w
+        .add_schema(
+            "foxglove.SceneUpdate",
+            "jsonschema",
+            crate::scene::schema::<SceneUpdate>("foxglove.SceneUpdate").as_bytes(),
+        )
+        .map_err(err)?;
+    let mut scene_channels = HashMap::new();
+    for topic in SCENE_TOPICS {
+        let c = w
+            .add_channel(scene_schema, topic, "json", &none)
+            .map_err(err)?;
+        scene_channels.insert(topic, c);
+    }
+    let tf_schema = w
+        .add_schema(
+            "foxglove.FrameTransforms",
+            "jsonschema",
+            crate::scene::schema::<FrameTransforms>("foxglove.FrameTransforms").as_bytes(),
+        )
+        .map_err(err)?;
+    let tf = w
+        .add_channel(tf_schema, TF_TOPIC, "json", &none)
+        .map_err(err)?;
     let mut meta = BTreeMap::new();
     meta.insert("task_id".to_string(), task_id.to_string());
     w.write_metadata(&mcap::records::Metadata {
@@ -309,7 +350,8 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
         metadata: meta,
     })
     .map_err(err)?;
-    Ok(TaskFile {
+    let scene = Scene::new(scene);
+    let mut t = TaskFile {
         task_id: task_id.to_string(),
         path: path.to_path_buf(),
         w,
@@ -318,8 +360,14 @@ fn open_file(path: &Path, task_id: &str) -> Result<TaskFile, String> {
         events,
         status,
         metrics,
+        scene_channels,
+        tf,
         written: 0,
-    })
+        scene,
+    };
+    let table = t.scene.table(crate::scene::Time::from_seconds(wall));
+    t.write_drawn(table, ns(wall), 0).map_err(err)?;
+    Ok(t)
 }
 
 impl TaskFile {
@@ -367,11 +415,35 @@ impl TaskFile {
             self.w
                 .write_to_known_channel(&header(self.metrics), m.to_string().as_bytes())?;
         }
+        for d in self.scene.draw(e) {
+            self.write_drawn(d, log_time, publish_time)?;
+        }
         self.written += 1;
         if self.written.is_multiple_of(FLUSH_EVERY) {
             self.w.flush()?;
         }
         Ok(())
+    }
+
+    /// One scene or transforms message, sequenced per channel by the file's message count.
+    fn write_drawn(
+        &mut self,
+        d: Drawn,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let (channel, json) = match &d {
+            Drawn::Scene(topic, u) => (self.scene_channels[topic], serde_json::to_string(u)),
+            Drawn::Transforms(t) => (self.tf, serde_json::to_string(t)),
+        };
+        let json = json.map_err(|e| mcap::McapError::Io(std::io::Error::other(e)))?;
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: self.written,
+            log_time,
+            publish_time,
+        };
+        self.w.write_to_known_channel(&header, json.as_bytes())
     }
 
     /// An outgoing event or status as a `foxglove.Log` on its channel.

@@ -471,6 +471,25 @@ fn main() {
             counts: [("grasp.retry_turned_and_offset".to_string(), 1)].into(),
         }),
         planner: Some("fallback trlb".into()),
+        plan: Some(PlanAhead {
+            plan_id: 2,
+            remaining_cost: 1454.25,
+            actions: vec![PlannedAction {
+                object: "cup".into(),
+                pick: [1.6, 0.1],
+                place: [1.9, 0.3],
+            }],
+        }),
+        believed: Some(vec![
+            ObjectAt {
+                name: "cup".into(),
+                position: [1.6, 0.1],
+            },
+            ObjectAt {
+                name: "bowl".into(),
+                position: [1.75, 0.45],
+            },
+        ]),
     };
     write(
         "operator_reply",

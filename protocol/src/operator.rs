@@ -147,6 +147,46 @@ pub struct Status {
     /// or `fallback <algorithm>` (the executor's in-process fallback).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planner: Option<String>,
+    /// The plan still to run while a plan executes: what a viewer draws ahead of the robot.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plan: Option<PlanAhead>,
+    /// Where the executor believes each object of the scene is while a plan executes, as
+    /// the action under way starts: the round's observation with the actions done since
+    /// applied. Set beside `plan`; what each look saw is on the wire as it is.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub believed: Option<Vec<ObjectAt>>,
+}
+
+/// The actions of the plan in use not yet done, the one under way first, in the world frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlanAhead {
+    /// As in `current_action`.
+    pub plan_id: u64,
+    /// The cost of the actions listed (planner units), by the plan's own cost model, from
+    /// where the plan has the robot before the first of them.
+    pub remaining_cost: f64,
+    pub actions: Vec<PlannedAction>,
+}
+
+/// One pick-and-place of a plan, world frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct PlannedAction {
+    pub object: String,
+    pub pick: Xy,
+    pub place: Xy,
+}
+
+/// An object and where it is (world frame).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "schema", derive(schemars::JsonSchema))]
+#[serde(deny_unknown_fields)]
+pub struct ObjectAt {
+    pub name: String,
+    pub position: Xy,
 }
 
 /// The bridge's latest feedback on the goal in flight.
@@ -223,6 +263,8 @@ impl Status {
             progress: None,
             metrics: None,
             planner: None,
+            plan: None,
+            believed: None,
         }
     }
 }

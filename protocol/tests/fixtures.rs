@@ -201,6 +201,17 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (12, "descend", 0.25)
     );
     assert_eq!(s.planner.as_deref(), Some("fallback trlb"));
+    let plan = s.plan.as_ref().expect("the plan ahead");
+    assert_eq!((plan.plan_id, plan.remaining_cost), (2, 1454.25));
+    assert_eq!(
+        (plan.actions[0].object.as_str(), plan.actions[0].place),
+        ("cup", [1.9, 0.3])
+    );
+    let believed = s.believed.as_ref().expect("the belief");
+    assert_eq!(
+        (believed[1].name.as_str(), believed[1].position),
+        ("bowl", [1.75, 0.45])
+    );
     let m = s.metrics.expect("metrics");
     assert_eq!(
         (m.goals_sent, m.goals_failed, m.plan_cost),

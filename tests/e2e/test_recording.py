@@ -1,8 +1,10 @@
 """The executor's MCAP recording (#35; executor/src/recording.rs): one file per task, named
 by its start (UTC) and its id, read back with the `mcap` package and checked against the
 executor's JSON-lines wire log: its `/wire/...` channels rebuild that task's slice of the log
-exactly, `/events` and `/status` carry one `foxglove.Log` per event and status line, and
-`/metrics` the metrics of every status that carries them."""
+exactly, `/events` and `/status` carry one `foxglove.Log` per event and status line,
+`/metrics` the metrics of every status that carries them, and the scene topics and `/tf` draw
+what the wire says: the table, the goals, each look's objects by name, the base and the arm's
+target, the executor's belief and the plan ahead with its remaining cost."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import json
 import re
 from pathlib import Path
 
-from harness import Stack
+from harness import TABLE, Stack
 
 TERMINAL = {"succeeded", "failed", "aborted"}
 
@@ -70,9 +72,12 @@ def test_each_task_is_recorded_to_an_mcap_that_rebuilds_its_slice_of_the_wire_lo
             assert topic == f"/wire/{e['dir']}/{e['key']}"
         for topic, (schema, encoding, message_encoding) in channels.items():
             want = ("rearrange.WireLogLine" if topic.startswith("/wire/") else
-                    "rearrange.Metrics" if topic == "/metrics" else "foxglove.Log")
+                    "rearrange.Metrics" if topic == "/metrics" else
+                    "foxglove.SceneUpdate" if topic.startswith("/scene/") else
+                    "foxglove.FrameTransforms" if topic == "/tf" else "foxglove.Log")
             assert (schema, encoding, message_encoding) == (want, "jsonschema", "json"), topic
-        assert {"/events", "/status", "/metrics"} <= set(channels), channels
+        assert {"/events", "/status", "/metrics", "/tf", "/scene/table", "/scene/goals",
+                "/scene/observed", "/scene/believed", "/scene/plan"} <= set(channels), channels
         # The metrics of every status that carries them, in order: the last is the task's
         # final account (its time by step kind, the executed cost).
         statuses = [json.loads(x)["msg"] for x in expected]
@@ -99,3 +104,95 @@ def test_each_task_is_recorded_to_an_mcap_that_rebuilds_its_slice_of_the_wire_lo
                     assert log["message"].startswith(e["msg"]["state"]), log
         assert any(json.loads(d)["message"].startswith("task succeeded")
                    for t, d in messages if t == "/events")
+
+
+def entities(messages: list[tuple[str, bytes]], topic: str) -> list[dict]:
+    """Each scene update on ``topic``: its one entity, or ``{"deleted": id}``."""
+    out = []
+    for t, d in messages:
+        if t == topic:
+            u = json.loads(d)
+            out += u["entities"] + [{"deleted": x["id"]} for x in u["deletions"]]
+    return out
+
+
+def labelled(entity: dict) -> dict[str, tuple[float, float]]:
+    """Name -> (x, y) of an entity's objects: each cylinder and the label above it."""
+    assert len(entity["cylinders"]) == len(entity["texts"]), entity
+    return {tx["text"]: (c["pose"]["position"]["x"], c["pose"]["position"]["y"])
+            for c, tx in zip(entity["cylinders"], entity["texts"], strict=True)}
+
+
+def close(a, b, tol=1e-9) -> bool:
+    return all(abs(x - y) <= tol for x, y in zip(a, b, strict=True))
+
+
+def test_the_recording_draws_the_scene_the_wire_describes(tmp_path):
+    with Stack(tmp_path, n=5, seed=9) as s:
+        task = s.task()
+        s.submit(task)
+        assert s.wait_done(task["task_id"], timeout=120)["state"] == "succeeded"
+    (f,) = sorted(s.recordings.glob("*.mcap"))
+    _, messages = read_mcap(f)
+    lines = [json.loads(x) for x in task_slice(s.log, task["task_id"])]
+    # The table, once, its size and height the executor's.
+    (table,) = entities(messages, "/scene/table")
+    (cube,) = table["cubes"]
+    assert close((cube["size"]["x"], cube["size"]["y"]), (TABLE.width, TABLE.depth))
+    assert abs(cube["pose"]["position"]["z"] + cube["size"]["z"] / 2 - TABLE.height) < 1e-9
+    # The goals, named, where the task puts them.
+    (goals,) = entities(messages, "/scene/goals")
+    want = {g["name"]: tuple(g["position"]) for g in task["goals"]}
+    got = labelled(goals)
+    assert got.keys() == want.keys() and all(close(got[k], want[k]) for k in want), got
+    # Each look's objects by name where the look saw them, and the base where it was.
+    looks = [e["msg"] for e in lines if e["dir"] == "in" and e["key"].endswith("robot/observe")]
+    observed = entities(messages, "/scene/observed")
+    assert len(observed) == len(looks) > 0
+    for ent, look in zip(observed, looks, strict=True):
+        seen = {o["name"]: tuple(o["position"]) for o in look["objects"]}
+        got = labelled(ent)
+        assert got.keys() == seen.keys() and all(close(got[k], seen[k]) for k in seen)
+    tfs = [tf for t, d in messages if t == "/tf" for tf in json.loads(d)["transforms"]]
+    bases = [tf["translation"] for tf in tfs if tf["child_frame_id"] == "base_link"]
+    statuses = [e["msg"] for e in lines if e["dir"] == "out"
+                and e["key"].endswith("executor/status")]
+    fed = [m["progress"]["robot"] for m in statuses if m.get("progress")]
+    assert len(bases) == len(looks) + len(fed)
+    assert close((bases[0]["x"], bases[0]["y"]), (looks[0]["robot"]["x"], looks[0]["robot"]["y"]))
+    # The arm's target at each pick and place goal's position.
+    arm = [e["msg"]["command"]["position"] for e in lines if e["dir"] == "out"
+           and e["key"].endswith("robot/action/goal")
+           and e["msg"]["command"]["kind"] in ("pick", "place")]
+    targets = [tf["translation"] for tf in tfs if tf["child_frame_id"] == "arm_target"]
+    assert len(targets) == len(arm) >= 2 * 1
+    assert all(close((t["x"], t["y"]), p) for t, p in zip(targets, arm, strict=True))
+    # The plan ahead: the status's, drawn when it changes, its first action the one under
+    # way, its remaining cost falling as the actions are done, and cleared at the end.
+    ahead = [m for m in statuses if m.get("plan")]
+    assert ahead, "no status carried the plan ahead"
+    for m in ahead:
+        if m.get("current_action"):
+            a, c = m["plan"]["actions"][0], m["current_action"]
+            assert (a["object"], a["pick"], a["place"]) == (c["object"], c["pick"], c["place"])
+        assert {o["name"] for o in m["believed"]} == set(want)
+    drawn = entities(messages, "/scene/plan")
+    assert drawn[-1] == {"deleted": "plan"}, drawn[-1]
+    plans = [d for d in drawn if "deleted" not in d]
+    meta = [{kv["key"]: kv["value"] for kv in d["metadata"]} for d in plans]
+    distinct = []
+    for m in ahead:
+        if not distinct or distinct[-1] != m["plan"]:
+            distinct.append(m["plan"])
+    assert [float(x["remaining_cost"]) for x in meta] == \
+        [p["remaining_cost"] for p in distinct]
+    for d, p in zip(plans, distinct, strict=True):
+        points = [(q["x"], q["y"]) for q in d["lines"][0]["points"]]
+        assert points == [tuple(x) for a in p["actions"] for x in (a["pick"], a["place"])]
+    by_plan: dict[int, list[float]] = {}
+    for p in distinct:
+        by_plan.setdefault(p["plan_id"], []).append(p["remaining_cost"])
+    for costs in by_plan.values():
+        assert all(b < a for a, b in zip(costs, costs[1:], strict=False)), by_plan
+    believed = entities(messages, "/scene/believed")
+    assert believed[-1] == {"deleted": "believed"} and len(believed) >= 2

@@ -372,6 +372,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
     }
 
     fn set_state(&mut self, state: State, message: impl Into<String>) {
+        if matches!(state, State::Observing | State::Planning) {
+            // A new round: the plan ahead and the belief are the last round's.
+            self.status.plan = None;
+            self.status.believed = None;
+        }
         self.status.state = state;
         self.status.message = message.into();
         self.publish();

@@ -6,7 +6,7 @@ use super::*;
 use crate::capabilities::{Manipulation, PlanService, Robot};
 use crate::machine::events::Reason;
 use crate::world::dist;
-use protocol::operator::{EventStep, State, Task};
+use protocol::operator::{EventStep, ObjectAt, PlanAhead, PlannedAction, State, Task};
 use protocol::robot::Observation;
 
 impl<R: Robot, P: PlanService> Executor<R, P> {
@@ -118,9 +118,29 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         // Under the reach model: where on the perimeter the base stands by the plan.
         let reach_model = base.reach_model();
         let mut stand_arc = base.table().closest_edge(robot_at).arc;
+        // Where the plan has the base before action `i`: the start, then each action's
+        // place stand (reach model) or place (closest edge), as the look-ahead plans from.
+        let mut plan_at = robot_at;
         let mut i = 0;
         while i < actions.len() {
             self.checkpoint()?;
+            self.status.plan = Some(self.plan_ahead(
+                built,
+                &actions[i..],
+                plan_at,
+                &cost_model,
+                reach_model.as_ref(),
+            ));
+            self.status.believed = Some(
+                obs.objects
+                    .iter()
+                    .zip(&belief)
+                    .map(|(o, p)| ObjectAt {
+                        name: o.name.clone(),
+                        position: *p,
+                    })
+                    .collect(),
+            );
             self.show_action(built, &actions[i], i);
             let now = self.observe()?;
             *last_obs = Some(now.clone());
@@ -131,6 +151,13 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 actions.truncate(i);
                 actions.extend(p.actions.iter().copied());
                 self.switched(built, &actions[i..], p.cost, i);
+                self.status.plan = Some(self.plan_ahead(
+                    built,
+                    &actions[i..],
+                    plan_at,
+                    &cost_model,
+                    reach_model.as_ref(),
+                ));
                 if i == actions.len() {
                     // The arrangement left is the goal already: nothing more to do.
                     break;
@@ -171,6 +198,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             };
             *self.run.executed_cost.get_or_insert(0.0) += cost;
             robot_at = a.place;
+            plan_at = then_at;
             arrangement = after;
             belief[obs_index[a.object]] = place;
             i += 1;
@@ -178,7 +206,37 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
             self.publish();
         }
         self.status.current_action = None;
+        self.status.plan = None;
+        self.status.believed = None;
         Ok(())
+    }
+
+    /// The status's plan ahead: `rest` (the action under way first) in the world frame and
+    /// named, and its cost from `at` by the plan's own model (the reach model's stands when
+    /// the plan has them).
+    fn plan_ahead(
+        &self,
+        built: &world::Built,
+        rest: &[planner::Action],
+        at: planner::Point,
+        cost_model: &planner::cost::CostModel,
+        reach_model: Option<&planner::stands::ReachModel>,
+    ) -> PlanAhead {
+        let remaining_cost = reach_model
+            .and_then(|m| m.plan_cost(at, rest).ok())
+            .unwrap_or_else(|| cost_model.plan_cost(at, rest));
+        PlanAhead {
+            plan_id: self.plan_id,
+            remaining_cost,
+            actions: rest
+                .iter()
+                .map(|a| PlannedAction {
+                    object: built.names[a.object].clone(),
+                    pick: self.world.to_world(a.pick),
+                    place: self.world.to_world(a.place),
+                })
+                .collect(),
+        }
     }
 
     /// Shows action `index` of the round as the one under way.

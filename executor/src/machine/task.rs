@@ -230,6 +230,8 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 .collect(),
         };
         self.status.current_action = None;
+        self.status.plan = None;
+        self.status.believed = None;
         let phase = if state == State::Succeeded {
             EventPhase::Succeeded
         } else {
