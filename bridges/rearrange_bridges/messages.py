@@ -449,6 +449,9 @@ class Metrics(TypedDict):
     #: each from where the one before it ended (a round's first from where the robot stood when it
     #: was planned).
     executed_cost: NotRequired[float | None]
+    #: The failed goals by kind and cause, `<kind>.<cause>` (`pick.grasp_missed`,
+    #: `navigate.timeout`, `place.preempted`, ...): what the retries and recoveries were for.
+    failed_by: NotRequired[dict[str, Annotated[int, "uint64"]]]
     #: The cost of the task's first plan (planner units).
     first_plan_cost: NotRequired[float | None]
     #: The cost of the plan in use (planner units), if any.

@@ -81,8 +81,8 @@ def streams(entries: list[dict], page: _Page) -> dict:
                 arms.append(arm)
                 open_arm[m["goal_id"]] = arm
         elif e["dir"] == "in" and key.endswith("robot/action/result"):
-            if (arm := open_arm.pop(m.get("goal_id", -1), None)) is not None:
-                arm["end"] = t
+            if (ended := open_arm.pop(m.get("goal_id", -1), None)) is not None:
+                ended["end"] = t
         elif e["dir"] == "out" and key.endswith("executor/status"):
             if m.get("progress"):
                 base(t, m["progress"]["robot"])
@@ -171,11 +171,15 @@ function render(t) {
   }
   const p = (latest(D.plans, t) || {plan: null}).plan;
   const plan = $('plan');
-  plan.setAttribute('points', p ? p.actions.flatMap((a) => [a.pick.join(','), a.place.join(',')]).join(' ') : '');
-  plan.setAttribute('data-actions', p ? p.actions.map((a) => a.object).join(' ') : '');
+  const ahead = p ? p.actions : [];
+  const names = ahead.map((a) => a.object);
+  plan.setAttribute('points',
+    ahead.flatMap((a) => [a.pick.join(','), a.place.join(',')]).join(' '));
+  plan.setAttribute('data-actions', names.join(' '));
   plan.setAttribute('data-cost', p ? p.cost : '');
   $('plan-info').textContent = p
-    ? `plan ${p.id}: ${p.actions.length} action(s) ahead (${p.actions.map((a) => a.object).join(', ')}), remaining cost ${p.cost.toFixed(0)}`
+    ? `plan ${p.id}: ${ahead.length} action(s) ahead (${names.join(', ')}), ` +
+      `remaining cost ${p.cost.toFixed(0)}`
     : 'no plan running';
   const bel = (latest(D.believed, t) || {objects: null}).objects;
   for (const [name, c] of Object.entries(believed)) {

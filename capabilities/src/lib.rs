@@ -54,6 +54,21 @@ impl RobotError {
         }
     }
 
+    /// Why the goal failed, as one short name: the robot's failure reason as the wire
+    /// spells it (`grasp_missed`, `navigation_failed`, ...), else the kind of error
+    /// (`unavailable`, `rejected`, `timeout`, `preempted`, `cancelled`, `incompatible`).
+    pub fn cause(&self) -> &str {
+        match self {
+            RobotError::Failed { reason, .. } => reason.name(),
+            RobotError::Unavailable(_) => "unavailable",
+            RobotError::Rejected(_) => "rejected",
+            RobotError::Timeout(_) => "timeout",
+            RobotError::Preempted(_) => "preempted",
+            RobotError::Cancelled(_) => "cancelled",
+            RobotError::Incompatible(_) => "incompatible",
+        }
+    }
+
     /// How recovery takes this error, decided here and nowhere else (docs/PROTOCOL.md,
     /// "Semantics the executor guarantees").
     pub fn recovery(&self) -> Recovery {

@@ -60,10 +60,21 @@ pub fn metrics_text(st: &Status) -> String {
         (m.elapsed_s - accounted).max(0.0)
     ));
     let _ = writeln!(out, "  time: {}", time.join(", "));
+    let by: Vec<String> = m
+        .failed_by
+        .iter()
+        .map(|(k, n)| format!("{k} {n}"))
+        .collect();
     let _ = writeln!(
         out,
-        "  robot goals: {} sent, {} failed",
-        m.goals_sent, m.goals_failed
+        "  robot goals: {} sent, {} failed{}",
+        m.goals_sent,
+        m.goals_failed,
+        if by.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", by.join(", "))
+        }
     );
     if let Some(w) = m.base_walk_m {
         let _ = writeln!(out, "  base walk: {w:.2} m");
@@ -136,6 +147,7 @@ mod tests {
         }
         m.step_s.insert("stow".into(), 2.0);
         m.counts.insert("grasp.turned".into(), 2);
+        m.failed_by.insert("pick.grasp_missed".into(), 1);
         let text = metrics_text(&status(Some(m)));
         assert!(
             text.starts_with("task t-1 (Succeeded): 100.0 s, 3 of 3 actions"),
@@ -148,7 +160,10 @@ mod tests {
             ),
             "{text}"
         );
-        assert!(text.contains("robot goals: 9 sent, 1 failed"), "{text}");
+        assert!(
+            text.contains("robot goals: 9 sent, 1 failed (pick.grasp_missed 1)"),
+            "{text}"
+        );
         assert!(text.contains("base walk: 3.46 m"), "{text}");
         assert!(
             text.contains("plan in use 20000, first plan -, carried out 21000"),

@@ -457,6 +457,7 @@ fn main() {
             elapsed_s: 9.5,
             goals_sent: 4,
             goals_failed: 1,
+            failed_by: [("pick.grasp_missed".to_string(), 1)].into(),
             plan_cost: Some(2904.5),
             first_plan_cost: Some(3010.0),
             executed_cost: Some(1450.25),

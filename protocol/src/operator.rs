@@ -215,6 +215,10 @@ pub struct Metrics {
     /// Robot goals sent, and how many of them failed.
     pub goals_sent: u64,
     pub goals_failed: u64,
+    /// The failed goals by kind and cause, `<kind>.<cause>` (`pick.grasp_missed`,
+    /// `navigate.timeout`, `place.preempted`, ...): what the retries and recoveries were for.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub failed_by: BTreeMap<String, u64>,
     /// The cost of the plan in use (planner units), if any.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plan_cost: Option<f64>,

@@ -218,6 +218,7 @@ fn every_fixture_round_trips_and_holds_the_written_values() {
         (4, 1, Some(2904.5))
     );
     assert_eq!(m.counts.get("grasp.retry_turned_and_offset"), Some(&1));
+    assert_eq!(m.failed_by.get("pick.grasp_missed"), Some(&1));
     assert_eq!(
         (m.first_plan_cost, m.executed_cost, m.plan_wait_s),
         (Some(3010.0), Some(1450.25), Some(0.125))

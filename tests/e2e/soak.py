@@ -66,6 +66,7 @@ def main() -> int:
     lost = duplicated = wrong = recovered = inexact = replans = 0
     step_s: Counter[str] = Counter()
     rules: Counter[str] = Counter()
+    failed_goals: Counter[str] = Counter()
     walk_m = 0.0
     seen_faults = 0
     order: list[str] = []
@@ -100,7 +101,8 @@ def main() -> int:
             ended[final["state"]] += 1
             recovered += final.get("faults_recovered", 0)
             # The executor's own metrics (#35): where the time went, the base's walk, the
-            # replans and each recovery and perception rule that fired.
+            # replans, each failed goal by kind and cause (what was retried or recovered
+            # from) and each recovery and perception rule that fired.
             m = final.get("metrics") or {}
             for kind, sec in (m.get("step_s") or {}).items():
                 step_s[kind] += sec
@@ -108,6 +110,7 @@ def main() -> int:
             walk_m += m.get("base_walk_m") or 0.0
             replans += final.get("replans") or 0
             rules.update(m.get("counts") or {})
+            failed_goals.update(m.get("failed_by") or {})
             truth = s.truth()
             fired = truth["faults"]
             # A restarted mock starts its record again.
@@ -152,6 +155,7 @@ def main() -> int:
         "seconds_by_step": {k: round(v, 1) for k, v in sorted(step_s.items())},
         "base_walk_m": round(walk_m, 2), "replans": replans,
         "rules_fired": dict(sorted(rules.items())),
+        "goals_failed_by_cause": dict(sorted(failed_goals.items())),
     }
     a.out.write_text(json.dumps(report, indent=1) + "\n")
     print(json.dumps(report, indent=1))

@@ -10,6 +10,7 @@ import re
 import subprocess
 import time
 import uuid
+from collections import Counter
 
 import pytest
 from harness import (
@@ -96,6 +97,19 @@ def test_fault_scenario_is_recovered(tmp_path, scenario):
         hits = [e for e in ev if e["step"] == step and
                 (reason is None or e["phase"] == {"phase": "failed", "reason": reason})]
         assert hits, f"no {step}/{reason} event in the executor log"
+        # The failed goals by kind and cause: every failure the robot reported is there,
+        # under its goal's kind and its reason, and they add up to the goals failed.
+        m = final["metrics"]
+        kinds = {e["msg"]["goal_id"]: e["msg"]["command"]["kind"] for e in s.entries()
+                 if e["dir"] == "out" and e["key"].endswith("robot/action/goal")}
+        reported = Counter(f"{kinds[e['msg']['goal_id']]}.{e['msg']['outcome']['reason']}"
+                           for e in s.entries() if e["dir"] == "in"
+                           and e["key"].endswith("robot/action/result")
+                           and e["msg"]["outcome"]["status"] == "failed"
+                           and e["msg"]["goal_id"] in kinds)
+        by = Counter(m.get("failed_by", {}))
+        assert not reported - by, (reported, by)
+        assert sum(by.values()) == m["goals_failed"], m
 
 
 def test_operator_pause_resume_replan_abort(tmp_path):

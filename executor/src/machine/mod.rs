@@ -324,8 +324,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         self.spent(kind, t0);
         let m = self.status.metrics.get_or_insert_with(Metrics::default);
         m.goals_sent += 1;
-        if r.is_err() {
+        if let Err(e) = &r {
             m.goals_failed += 1;
+            *m.failed_by
+                .entry(format!("{kind}.{}", e.cause()))
+                .or_insert(0) += 1;
         }
         self.journal(Record::CommandEnded { ok: r.is_ok() });
         r
