@@ -84,15 +84,9 @@ struct TaskFile {
     task_id: String,
     path: PathBuf,
     w: mcap::Writer<BufWriter<File>>,
-    wire_schema: u16,
+    /// Schema ids by name, and channel ids (with each channel's next sequence) by topic.
+    schemas: HashMap<&'static str, u16>,
     channels: HashMap<String, (u16, u32)>,
-    events: u16,
-    status: u16,
-    /// The `/metrics` channel.
-    metrics: u16,
-    /// The scene topics' channels, and the transforms'.
-    scene_channels: HashMap<&'static str, u16>,
-    tf: u16,
     scene: Scene,
     written: u32,
 }
@@ -283,6 +277,82 @@ impl Drop for Recorder {
     }
 }
 
+/// A channel's schema: its name and its JSON Schema.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SchemaDef {
+    pub name: &'static str,
+    pub text: String,
+}
+
+/// The topics every task's file declares when it opens (the `/wire/...` channels come as
+/// their keys do).
+pub const FIXED_TOPICS: [&str; 9] = [
+    "/events",
+    "/status",
+    "/metrics",
+    SCENE_TOPICS[0],
+    SCENE_TOPICS[1],
+    SCENE_TOPICS[2],
+    SCENE_TOPICS[3],
+    SCENE_TOPICS[4],
+    TF_TOPIC,
+];
+
+/// The schema of `topic`'s channel, for the recording and the live view alike.
+pub fn schema_for(topic: &str) -> Result<SchemaDef, String> {
+    let def = |name: &'static str, text: String| Ok(SchemaDef { name, text });
+    match topic {
+        t if t.starts_with("/wire/") => def("rearrange.WireLogLine", WIRE_SCHEMA.into()),
+        "/events" | "/status" => def("foxglove.Log", LOG_SCHEMA.into()),
+        "/metrics" => def("rearrange.Metrics", metrics_schema()?),
+        t if t.starts_with("/scene/") => def(
+            "foxglove.SceneUpdate",
+            crate::scene::schema::<SceneUpdate>("foxglove.SceneUpdate"),
+        ),
+        TF_TOPIC => def(
+            "foxglove.FrameTransforms",
+            crate::scene::schema::<FrameTransforms>("foxglove.FrameTransforms"),
+        ),
+        t => Err(format!("no channel `{t}`")),
+    }
+}
+
+/// The wire-log line's own channel: `/wire/in/<key>` or `/wire/out/<key>`.
+pub fn wire_topic(e: &Entry) -> String {
+    let dir = match e.dir {
+        Dir::In => "in",
+        Dir::Out => "out",
+    };
+    format!("/wire/{dir}/{}", e.key)
+}
+
+/// Every message of the record wire line `e` (`text`, as written) makes, topic and JSON, in
+/// the order they are written: the line itself, then its log, metrics and what it draws.
+pub fn records(e: &Entry, text: &str, scene: &mut Scene) -> Vec<(String, String)> {
+    let mut out = vec![(wire_topic(e), text.to_string())];
+    if let Some((topic, log)) = as_log(e) {
+        out.push((topic.into(), log.to_string()));
+    }
+    if e.dir == Dir::Out
+        && is_key(e, "executor/status")
+        && let Some(m) = e.msg.get("metrics").filter(|m| m.is_object())
+    {
+        out.push(("/metrics".into(), m.to_string()));
+    }
+    out.extend(scene.draw(e).into_iter().map(drawn));
+    out
+}
+
+/// A drawn message as its topic and JSON.
+pub fn drawn(d: Drawn) -> (String, String) {
+    let (topic, json) = match &d {
+        Drawn::Scene(topic, u) => (*topic, serde_json::to_string(u)),
+        Drawn::Transforms(t) => (TF_TOPIC, serde_json::to_string(t)),
+    };
+    // The scene's types serialise to JSON without fail (numbers, strings, lists).
+    (topic.into(), json.unwrap_or_default())
+}
+
 fn open_file(
     path: &Path,
     task_id: &str,
@@ -290,133 +360,92 @@ fn open_file(
     wall: f64,
 ) -> Result<TaskFile, String> {
     let f = File::create(path).map_err(|e| e.to_string())?;
-    let mut w = mcap::Writer::new(BufWriter::new(f)).map_err(|e| e.to_string())?;
-    let err = |e: mcap::McapError| e.to_string();
-    let wire_schema = w
-        .add_schema(
-            "rearrange.WireLogLine",
-            "jsonschema",
-            WIRE_SCHEMA.as_bytes(),
-        )
-        .map_err(err)?;
-    let log_schema = w
-        .add_schema("foxglove.Log", "jsonschema", LOG_SCHEMA.as_bytes())
-        .map_err(err)?;
-    let none = BTreeMap::new();
-    let events = w
-        .add_channel(log_schema, "/events", "json", &none)
-        .map_err(err)?;
-    let status = w
-        .add_channel(log_schema, "/status", "json", &none)
-        .map_err(err)?;
-    let metrics_schema = w
-        .add_schema(
-            "rearrange.Metrics",
-            "jsonschema",
-            metrics_schema()?.as_bytes(),
-        )
-        .map_err(err)?;
-    let metrics = w
-        .add_channel(metrics_schema, "/metrics", "json", &none)
-        .map_err(err)?;
-    let scene_schema = w
-        .add_schema(
-            "foxglove.SceneUpdate",
-            "jsonschema",
-            crate::scene::schema::<SceneUpdate>("foxglove.SceneUpdate").as_bytes(),
-        )
-        .map_err(err)?;
-    let mut scene_channels = HashMap::new();
-    for topic in SCENE_TOPICS {
-        let c = w
-            .add_channel(scene_schema, topic, "json", &none)
-            .map_err(err)?;
-        scene_channels.insert(topic, c);
-    }
-    let tf_schema = w
-        .add_schema(
-            "foxglove.FrameTransforms",
-            "jsonschema",
-            crate::scene::schema::<FrameTransforms>("foxglove.FrameTransforms").as_bytes(),
-        )
-        .map_err(err)?;
-    let tf = w
-        .add_channel(tf_schema, TF_TOPIC, "json", &none)
-        .map_err(err)?;
-    let mut meta = BTreeMap::new();
-    meta.insert("task_id".to_string(), task_id.to_string());
-    w.write_metadata(&mcap::records::Metadata {
-        name: "task".into(),
-        metadata: meta,
-    })
-    .map_err(err)?;
-    let scene = Scene::new(scene);
+    let w = mcap::Writer::new(BufWriter::new(f)).map_err(|e| e.to_string())?;
     let mut t = TaskFile {
         task_id: task_id.to_string(),
         path: path.to_path_buf(),
         w,
-        wire_schema,
+        schemas: HashMap::new(),
         channels: HashMap::new(),
-        events,
-        status,
-        metrics,
-        scene_channels,
-        tf,
         written: 0,
-        scene,
+        scene: Scene::new(scene),
     };
-    let table = t.scene.table(crate::scene::Time::from_seconds(wall));
-    t.write_drawn(table, ns(wall), 0).map_err(err)?;
+    for topic in FIXED_TOPICS {
+        t.channel(topic, &BTreeMap::new())?;
+    }
+    let mut meta = BTreeMap::new();
+    meta.insert("task_id".to_string(), task_id.to_string());
+    t.w.write_metadata(&mcap::records::Metadata {
+        name: "task".into(),
+        metadata: meta,
+    })
+    .map_err(|e| e.to_string())?;
+    let (topic, json) = drawn(t.scene.table(crate::scene::Time::from_seconds(wall)));
+    t.put(&topic, &json, ns(wall), 0)
+        .map_err(|e| e.to_string())?;
     Ok(t)
 }
 
 impl TaskFile {
-    fn write(&mut self, e: &Entry, text: &str) -> Result<(), mcap::McapError> {
-        let (log_time, publish_time) = (ns(e.wall.unwrap_or(e.t)), ns(e.t));
-        let topic = format!(
-            "/wire/{}/{}",
-            match e.dir {
-                Dir::In => "in",
-                Dir::Out => "out",
-            },
-            e.key
-        );
-        let (channel, seq) = match self.channels.get_mut(&topic) {
-            Some((c, s)) => {
-                *s += 1;
-                (*c, *s)
-            }
+    /// `topic`'s channel id, declared (with its schema, once per file) on first use.
+    fn channel(&mut self, topic: &str, meta: &BTreeMap<String, String>) -> Result<u16, String> {
+        if let Some((c, _)) = self.channels.get(topic) {
+            return Ok(*c);
+        }
+        let def = schema_for(topic)?;
+        let err = |e: mcap::McapError| e.to_string();
+        let schema = match self.schemas.get(def.name) {
+            Some(s) => *s,
             None => {
-                let mut meta = BTreeMap::new();
-                meta.insert("key".to_string(), e.key.clone());
-                let c = self
+                let s = self
                     .w
-                    .add_channel(self.wire_schema, &topic, "json", &meta)?;
-                self.channels.insert(topic, (c, 0));
-                (c, 0)
+                    .add_schema(def.name, "jsonschema", def.text.as_bytes())
+                    .map_err(err)?;
+                self.schemas.insert(def.name, s);
+                s
             }
         };
-        let header = |channel_id| MessageHeader {
-            channel_id,
-            sequence: seq,
+        let c = self
+            .w
+            .add_channel(schema, topic, "json", meta)
+            .map_err(err)?;
+        self.channels.insert(topic.to_string(), (c, 0));
+        Ok(c)
+    }
+
+    /// One message on `topic`, sequenced per channel.
+    fn put(
+        &mut self,
+        topic: &str,
+        json: &str,
+        log_time: u64,
+        publish_time: u64,
+    ) -> Result<(), mcap::McapError> {
+        let Some((channel, seq)) = self.channels.get_mut(topic) else {
+            return Err(mcap::McapError::Io(std::io::Error::other(format!(
+                "no channel `{topic}`"
+            ))));
+        };
+        let header = MessageHeader {
+            channel_id: *channel,
+            sequence: *seq,
             log_time,
             publish_time,
         };
-        self.w
-            .write_to_known_channel(&header(channel), text.as_bytes())?;
-        if let Some((channel, log)) = self.as_log(e) {
-            self.w
-                .write_to_known_channel(&header(channel), log.to_string().as_bytes())?;
-        }
-        if e.dir == Dir::Out
-            && is_key(e, "executor/status")
-            && let Some(m) = e.msg.get("metrics").filter(|m| m.is_object())
-        {
-            self.w
-                .write_to_known_channel(&header(self.metrics), m.to_string().as_bytes())?;
-        }
-        for d in self.scene.draw(e) {
-            self.write_drawn(d, log_time, publish_time)?;
+        *seq += 1;
+        self.w.write_to_known_channel(&header, json.as_bytes())
+    }
+
+    fn write(&mut self, e: &Entry, text: &str) -> Result<(), mcap::McapError> {
+        let (log_time, publish_time) = (ns(e.wall.unwrap_or(e.t)), ns(e.t));
+        for (topic, json) in records(e, text, &mut self.scene) {
+            if !self.channels.contains_key(&topic) {
+                let mut meta = BTreeMap::new();
+                meta.insert("key".to_string(), e.key.clone());
+                self.channel(&topic, &meta)
+                    .map_err(|m| mcap::McapError::Io(std::io::Error::other(m)))?;
+            }
+            self.put(&topic, &json, log_time, publish_time)?;
         }
         self.written += 1;
         if self.written.is_multiple_of(FLUSH_EVERY) {
@@ -424,94 +453,73 @@ impl TaskFile {
         }
         Ok(())
     }
+}
 
-    /// One scene or transforms message, sequenced per channel by the file's message count.
-    fn write_drawn(
-        &mut self,
-        d: Drawn,
-        log_time: u64,
-        publish_time: u64,
-    ) -> Result<(), mcap::McapError> {
-        let (channel, json) = match &d {
-            Drawn::Scene(topic, u) => (self.scene_channels[topic], serde_json::to_string(u)),
-            Drawn::Transforms(t) => (self.tf, serde_json::to_string(t)),
-        };
-        let json = json.map_err(|e| mcap::McapError::Io(std::io::Error::other(e)))?;
-        let header = MessageHeader {
-            channel_id: channel,
-            sequence: self.written,
-            log_time,
-            publish_time,
-        };
-        self.w.write_to_known_channel(&header, json.as_bytes())
+/// An outgoing event or status as a `foxglove.Log`, with its topic.
+fn as_log(e: &Entry) -> Option<(&'static str, serde_json::Value)> {
+    if e.dir != Dir::Out {
+        return None;
     }
-
-    /// An outgoing event or status as a `foxglove.Log` on its channel.
-    fn as_log(&self, e: &Entry) -> Option<(u16, serde_json::Value)> {
-        if e.dir != Dir::Out {
-            return None;
-        }
-        let m = &e.msg;
-        fn s(v: Option<&serde_json::Value>) -> &str {
-            v.and_then(|v| v.as_str()).unwrap_or("")
-        }
-        let (channel, level, message) = if is_key(e, "executor/events") {
-            let phase = m.get("phase");
-            let (word, level) = match s(phase.and_then(|p| p.get("phase"))) {
-                "failed" => (
-                    format!("failed ({})", s(phase.and_then(|p| p.get("reason")))),
-                    ERROR,
-                ),
-                p => (p.to_string(), INFO),
-            };
-            let object = s(m.get("object"));
-            let object = if object.is_empty() {
-                String::new()
-            } else {
-                format!(" `{object}`")
-            };
-            (
-                self.events,
-                level,
-                format!(
-                    "{} {word}{object}: {}",
-                    s(m.get("step")),
-                    s(m.get("detail"))
-                ),
-            )
-        } else if is_key(e, "executor/status") {
-            let state = s(m.get("state"));
-            let level = if matches!(state, "failed" | "aborted") {
-                ERROR
-            } else {
-                INFO
-            };
-            (
-                self.status,
-                level,
-                format!(
-                    "{state}, {} of {} done: {}",
-                    m.get("done").and_then(|v| v.as_u64()).unwrap_or(0),
-                    m.get("total").and_then(|v| v.as_u64()).unwrap_or(0),
-                    s(m.get("message"))
-                ),
-            )
+    let m = &e.msg;
+    fn s(v: Option<&serde_json::Value>) -> &str {
+        v.and_then(|v| v.as_str()).unwrap_or("")
+    }
+    let (topic, level, message) = if is_key(e, "executor/events") {
+        let phase = m.get("phase");
+        let (word, level) = match s(phase.and_then(|p| p.get("phase"))) {
+            "failed" => (
+                format!("failed ({})", s(phase.and_then(|p| p.get("reason")))),
+                ERROR,
+            ),
+            p => (p.to_string(), INFO),
+        };
+        let object = s(m.get("object"));
+        let object = if object.is_empty() {
+            String::new()
         } else {
-            return None;
+            format!(" `{object}`")
         };
-        let wall = e.wall.unwrap_or(e.t).max(0.0);
-        Some((
-            channel,
-            serde_json::json!({
-                "timestamp": {"sec": wall.floor() as u64, "nsec": ((wall.fract()) * 1e9) as u64},
-                "level": level,
-                "message": message,
-                "name": "executor",
-                "file": "",
-                "line": 0,
-            }),
-        ))
-    }
+        (
+            "/events",
+            level,
+            format!(
+                "{} {word}{object}: {}",
+                s(m.get("step")),
+                s(m.get("detail"))
+            ),
+        )
+    } else if is_key(e, "executor/status") {
+        let state = s(m.get("state"));
+        let level = if matches!(state, "failed" | "aborted") {
+            ERROR
+        } else {
+            INFO
+        };
+        (
+            "/status",
+            level,
+            format!(
+                "{state}, {} of {} done: {}",
+                m.get("done").and_then(|v| v.as_u64()).unwrap_or(0),
+                m.get("total").and_then(|v| v.as_u64()).unwrap_or(0),
+                s(m.get("message"))
+            ),
+        )
+    } else {
+        return None;
+    };
+    let wall = e.wall.unwrap_or(e.t).max(0.0);
+    Some((
+        topic,
+        serde_json::json!({
+            "timestamp": {"sec": wall.floor() as u64, "nsec": ((wall.fract()) * 1e9) as u64},
+            "level": level,
+            "message": message,
+            "name": "executor",
+            "file": "",
+            "line": 0,
+        }),
+    ))
 }
 
 #[cfg(test)]
