@@ -48,12 +48,25 @@ pub struct Config {
     /// Directory for one MCAP file per task (`executor::recording`: every wire message,
     /// events and status as Foxglove logs); empty = no recording.
     pub recording: String,
+    /// The live view for Foxglove (`executor::live`); off unless `listen` is set.
+    pub live: LiveConfig,
     /// The task journal a restarted executor resumes an unfinished task from (see
     /// `executor::journal`). Absent: `$XDG_STATE_HOME/rearrange/<robot_id>.journal.jsonl`
     /// (`~/.local/state/...` without it); empty: no journal, nothing survives a restart.
     pub journal: Option<String>,
     /// Between tasks, a journal over this size is rotated to `<journal>.1`.
     pub journal_max_bytes: u64,
+}
+
+/// The live view: a Foxglove WebSocket server streaming the recording's channels
+/// (`executor::live`, whose `check_listen` says where it may listen).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LiveConfig {
+    /// Address and port to listen on (`127.0.0.1:8765`); empty = no live view.
+    pub listen: String,
+    /// Listen off loopback too (refused under the secure profile).
+    pub allow_remote: bool,
 }
 
 /// The objects on the table (equal disks).
@@ -257,6 +270,17 @@ pub struct FallbackPlanner {
     pub timeout_s: f64,
 }
 
+impl Config {
+    /// What the recording and the live view draw the scene with.
+    pub fn scene(&self) -> crate::scene::SceneConfig {
+        crate::scene::SceneConfig {
+            table: self.table,
+            radius: self.objects.radius,
+            height: self.objects.height,
+        }
+    }
+}
+
 impl Default for Config {
     fn default() -> Self {
         Self {
@@ -283,6 +307,7 @@ impl Default for Config {
             log_max_bytes: 64 << 20,
             log_keep: 3,
             recording: String::new(),
+            live: LiveConfig::default(),
             journal: None,
             journal_max_bytes: 4 << 20,
         }

@@ -29,6 +29,7 @@ pub mod fake;
 pub mod fixtures;
 pub mod in_process;
 pub mod journal;
+pub mod live;
 pub mod machine;
 pub mod perception;
 pub mod readable;

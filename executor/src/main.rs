@@ -61,14 +61,25 @@ fn run(cli: Cli) -> Result<(), String> {
             .map_err(|e| format!("log {}: {e}", cfg.log))?
     };
     if !cfg.recording.is_empty() {
-        let scene = executor::scene::SceneConfig {
-            table: cfg.table,
-            radius: cfg.objects.radius,
-            height: cfg.objects.height,
-        };
-        let recorder = executor::recording::Recorder::new(&PathBuf::from(&cfg.recording), scene)
-            .map_err(|e| format!("recording {}: {e}", cfg.recording))?;
+        let recorder =
+            executor::recording::Recorder::new(&PathBuf::from(&cfg.recording), cfg.scene())
+                .map_err(|e| format!("recording {}: {e}", cfg.recording))?;
         log = log.with_sink(Box::new(recorder));
+    }
+    if !cfg.live.listen.is_empty() {
+        // Under the secure profile (mutual TLS on its links) the view stays on loopback.
+        let secure = protocol::session::zenoh_config(&cfg.zenoh)?
+            .get_json("transport/link/tls/enable_mtls")
+            .is_ok_and(|v| v == "true");
+        let addr = executor::live::check_listen(&cfg.live.listen, cfg.live.allow_remote, secure)
+            .map_err(|e| e.to_string())?;
+        let live = executor::live::Live::start(addr, cfg.scene())
+            .map_err(|e| format!("live view on {addr}: {e}"))?;
+        eprintln!(
+            "executor: live view (Foxglove WebSocket) on ws://{}",
+            live.addr()
+        );
+        log = log.with_sink(Box::new(live));
     }
     let log = Arc::new(log);
     let journal = match cfg.journal_path() {

@@ -95,9 +95,10 @@ pub struct WireLog {
     t0: Instant,
     /// Per key: refusals not written yet, and when its last `refused` line was.
     refusals: Mutex<std::collections::HashMap<String, (Refused, Option<f64>)>>,
-    /// Where the same lines also go, if anywhere (the executor's MCAP recording,
-    /// `crate::recording`).
-    recorder: Option<Mutex<Box<dyn LineSink>>>,
+    /// Where the same lines also go, in this order (the executor's MCAP recording,
+    /// `crate::recording`; its live view, `crate::live`).
+    sinks: Mutex<Vec<Box<dyn LineSink>>>,
+    has_sinks: bool,
 }
 
 /// Takes each line as the log writes it (`text` without its newline), in the log's order.
@@ -174,7 +175,7 @@ impl protocol::query::Tap for WireLog {
         self.record(Dir::Out, key, bytes);
     }
     fn refused(&self, key: &str, bytes: &[u8], why: protocol::query::Refusal) {
-        if self.out.is_none() && self.recorder.is_none() {
+        if self.out.is_none() && !self.has_sinks {
             return;
         }
         {
@@ -201,14 +202,20 @@ impl WireLog {
             out: None,
             t0: Instant::now(),
             refusals: Mutex::default(),
-            recorder: None,
+            sinks: Mutex::default(),
+            has_sinks: false,
         }
     }
 
     /// Also gives every line to `sink`, in this log's order (even when this log itself is
-    /// disabled): the executor's MCAP recording.
+    /// disabled), after the sinks given before it: the executor's MCAP recording, its live
+    /// view.
     pub fn with_sink(mut self, sink: Box<dyn LineSink>) -> Self {
-        self.recorder = Some(Mutex::new(sink));
+        self.sinks
+            .get_mut()
+            .unwrap_or_else(|p| p.into_inner())
+            .push(sink);
+        self.has_sinks = true;
         self
     }
 
@@ -222,14 +229,15 @@ impl WireLog {
             out: Some(Mutex::new(Sink::open(path, max_bytes, keep)?)),
             t0: Instant::now(),
             refusals: Mutex::default(),
-            recorder: None,
+            sinks: Mutex::default(),
+            has_sinks: false,
         })
     }
 
     /// Writes one message (module docs: a payload over [`FULL_MAX_BYTES`] as its size and
     /// hash).
     pub fn record(&self, dir: Dir, key: &str, bytes: &[u8]) {
-        if self.out.is_none() && self.recorder.is_none() {
+        if self.out.is_none() && !self.has_sinks {
             return;
         }
         self.flush_refusals();
@@ -288,14 +296,11 @@ impl WireLog {
             refused,
         };
         let mut text = serde_json::to_string(&e).unwrap_or_default();
-        // The recording's lock is held while the log writes too, so both have the lines in
-        // one order (the recording rebuilds its slice of the log exactly).
-        let mut rec = self
-            .recorder
-            .as_ref()
-            .map(|r| r.lock().unwrap_or_else(|p| p.into_inner()));
-        if let Some(r) = rec.as_mut() {
-            r.line(&e, &text);
+        // The sinks' lock is held while the log writes too, so all have the lines in one
+        // order (the recording rebuilds its slice of the log exactly).
+        let mut sinks = self.sinks.lock().unwrap_or_else(|p| p.into_inner());
+        for s in sinks.iter_mut() {
+            s.line(&e, &text);
         }
         let Some(out) = &self.out else { return };
         text.push('\n');
@@ -305,7 +310,7 @@ impl WireLog {
             eprintln!("executor: cannot write the event log: {err}");
         }
         drop(w);
-        drop(rec);
+        drop(sinks);
     }
 }
 

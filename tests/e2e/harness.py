@@ -140,7 +140,8 @@ class Stack:
                  env: dict[str, str] | None = None, secure: bool = False,
                  planning_mode: str | None = None, endpoint: str | None = None,
                  algorithm: str = "strap", planner_service: str | None = None,
-                 robot_id: str | None = None, stands: str | None = None):
+                 robot_id: str | None = None, stands: str | None = None,
+                 live: str | None = None):
         self.tmp = tmp
         self.tmp.mkdir(parents=True, exist_ok=True)
         self.robot_id = robot_id or "e2e-" + uuid.uuid4().hex[:8]
@@ -189,6 +190,8 @@ class Stack:
         #: The executor's `[planning] stands` (None: its default, the reach model).
         self.stands = stands
         self.algorithm = algorithm
+        #: The executor's `[live] listen` (its Foxglove WebSocket), None: no live view.
+        self.live = live
         #: `[planner] service`: the one planner service this executor asks (None: any).
         self.planner_service = planner_service
         self.replay_log = replay_log
@@ -268,6 +271,7 @@ class Stack:
                  else f'mode = "router"\nlisten = ["{self.endpoint}"]')
         if self.secure:
             zenoh += f'\nconfig_file = "{self.profile / "executor.json5"}"'
+        live = f'[live]\nlisten = "{self.live}"\n' if self.live is not None else ""
         return f"""robot_id = "{self.robot_id}"
 log = "{self.log}"
 recording = "{self.recordings}"
@@ -291,7 +295,7 @@ robot_lost_s = {ROBOT_LOST_S}
 [retries]
 planner_backoff_s = 0.1
 max_replans = {self.max_replans}
-"""
+{live}"""
 
     def start(self) -> Stack:
         cfg = self.tmp / "executor.toml"

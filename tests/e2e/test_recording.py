@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
 from pathlib import Path
 
-from harness import TABLE, Stack
+from foxglove_ws import FoxgloveClient
+from harness import BIN, ROOT, TABLE, Stack, free_port
 
 TERMINAL = {"succeeded", "failed", "aborted"}
 
@@ -196,3 +198,80 @@ def test_the_recording_draws_the_scene_the_wire_describes(tmp_path):
         assert all(b < a for a, b in zip(costs, costs[1:], strict=False)), by_plan
     believed = entities(messages, "/scene/believed")
     assert believed[-1] == {"deleted": "believed"} and len(believed) >= 2
+
+
+def test_the_live_view_streams_the_recording_s_channels_to_a_foxglove_client(tmp_path):
+    """The executor's Foxglove WebSocket (`[live] listen`): a client is told the server and
+    its channels, gets the table drawn before it came, subscribes to each channel as it is
+    advertised and receives the run as the recording has it. During the first task it joins
+    channels as they appear (their first messages come before it can ask for them); the
+    second task it gets exactly as its MCAP file holds it: every event and status, in order."""
+    port = free_port()
+    with Stack(tmp_path, n=3, seed=12, live=f"127.0.0.1:{port}") as s:
+        c = FoxgloveClient("127.0.0.1", port)
+        try:
+            assert c.headers.get("sec-websocket-protocol") == "foxglove.websocket.v1"
+            assert c.json()["op"] == "serverInfo"
+            topics: dict[int, str] = {}
+
+            def subscribe(ad: dict) -> None:
+                subs = []
+                for ch in ad["channels"]:
+                    sub = len(topics) + 1
+                    topics[sub] = ch["topic"]
+                    subs.append({"id": sub, "channelId": ch["id"]})
+                c.send({"op": "subscribe", "subscriptions": subs})
+
+            def run(task: dict) -> dict[str, list[dict]]:
+                """What the client gets from the task's submit to its terminal status."""
+                got: dict[str, list[dict]] = {}
+                s.submit(task)
+                while not any(m["message"].startswith(("succeeded", "failed", "aborted"))
+                              for m in got.get("/status", [])):
+                    m = c.recv()
+                    if isinstance(m, str):
+                        if (msg := json.loads(m))["op"] == "advertise":
+                            subscribe(msg)
+                        continue
+                    sub, _, payload = FoxgloveClient.data(m)
+                    got.setdefault(topics[sub], []).append(payload)
+                return got
+
+            first = c.json()
+            assert first["op"] == "advertise"
+            assert {ch["topic"] for ch in first["channels"]} == {"/scene/table"}
+            subscribe(first)
+            tasks = [s.task(), s.task()]
+            live = [run(task) for task in tasks]
+        finally:
+            c.close()
+    files = sorted(s.recordings.glob("*.mcap"))
+    assert len(files) == 2
+    recorded = [read_mcap(f)[1] for f in files]
+    # The table the view drew before the client came, as the file drew it.
+    (table,) = live[0]["/scene/table"]
+    (drawn,) = [json.loads(d) for t, d in recorded[0] if t == "/scene/table"]
+    assert table["entities"][0]["cubes"] == drawn["entities"][0]["cubes"]
+    for topic in ("/events", "/status"):
+        want = [json.loads(d) for t, d in recorded[1] if t == topic]
+        assert live[1][topic] == want and want, topic
+        # The first task: a run of its record, from about when the client subscribed.
+        first_task = [json.loads(d) for t, d in recorded[0] if t == topic]
+        i = first_task.index(live[0][topic][0])
+        assert first_task[i:] == live[0][topic], topic
+
+
+def test_under_the_secure_profile_the_live_view_is_never_off_loopback(tmp_path):
+    cfg = tmp_path / "executor.toml"
+    cfg.write_text(f"""robot_id = "r"
+journal = ""
+[zenoh]
+config_file = "{ROOT / 'config' / 'secure' / 'executor.json5'}"
+[live]
+listen = "0.0.0.0:{free_port()}"
+allow_remote = true
+""")
+    p = subprocess.run([str(BIN / "executor"), "--config", str(cfg)], capture_output=True,
+                       text=True, timeout=60)
+    assert p.returncode != 0, p.stderr
+    assert "secure profile" in p.stderr and "ssh -L" in p.stderr, p.stderr
