@@ -60,50 +60,54 @@ def streams(entries: list[dict], page: _Page) -> dict:
         bases.append({"t": t, "x": p["x"], "y": p["y"], "yaw": p["yaw"],
                       "px": page.px((p["x"], p["y"])), "deg": page.heading(p["yaw"])})
 
-    for e in entries:
-        m, key, t = e.get("msg"), e["key"], round(e["t"] - t0, 4)
-        if not isinstance(m, dict):  # kept as its size and hash, or a count of refusals
-            continue
-        if e["dir"] == "in" and key.endswith("executor/command"):
-            c = m.get("command", {})
-            if c.get("kind") == "submit" and not goals:
-                goals = {g["name"]: g["position"] for g in c["task"]["goals"]}
-        elif e["dir"] == "in" and key.endswith("robot/observe"):
-            looks.append({"t": t, "objects": {o["name"]: {"at": o["position"],
-                                                          "px": page.px(o["position"])}
-                                              for o in m["objects"]}})
-            base(t, m["robot"])
-        elif e["dir"] == "out" and key.endswith("robot/action/goal"):
-            c = m["command"]
-            if c["kind"] in ("pick", "place"):
-                arm = {"t": t, "end": None, "kind": c["kind"], "object": c["object"],
-                       "at": c["position"], "px": page.px(c["position"])}
-                arms.append(arm)
-                open_arm[m["goal_id"]] = arm
-        elif e["dir"] == "in" and key.endswith("robot/action/result"):
-            if (ended := open_arm.pop(m.get("goal_id", -1), None)) is not None:
-                ended["end"] = t
-        elif e["dir"] == "out" and key.endswith("executor/status"):
-            if m.get("progress"):
-                base(t, m["progress"]["robot"])
-            if m.get("plan") != last_plan:
-                last_plan = m.get("plan")
-                p = m.get("plan")
-                plans.append({"t": t, "plan": None if p is None else {
-                    "id": p["plan_id"], "cost": p["remaining_cost"],
-                    "actions": [{"object": a["object"], "pick": page.px(a["pick"]),
-                                 "place": page.px(a["place"])} for a in p["actions"]]}})
-            if m.get("believed") != last_belief:
-                last_belief = m.get("believed")
-                b = m.get("believed")
-                believed.append({"t": t, "objects": None if b is None else {
-                    o["name"]: page.px(o["position"]) for o in b}})
-        elif e["dir"] == "out" and key.endswith("executor/events"):
-            ph = m["phase"]
-            phase = ph["phase"] + (f" ({ph['reason']})" if "reason" in ph else "")
-            events.append({"t": t, "step": m["step"], "phase": phase,
-                           "object": m.get("object") or "", "detail": m["detail"],
-                           "failed": ph["phase"] == "failed"})
+    for n, e in enumerate(entries, 1):
+        try:
+            m, key, t = e.get("msg"), e["key"], round(e["t"] - t0, 4)
+            if not isinstance(m, dict):  # kept as its size and hash, or a count of refusals
+                continue
+            if e["dir"] == "in" and key.endswith("executor/command"):
+                c = m.get("command", {})
+                if c.get("kind") == "submit" and not goals:
+                    goals = {g["name"]: g["position"] for g in c["task"]["goals"]}
+            elif e["dir"] == "in" and key.endswith("robot/observe"):
+                looks.append({"t": t, "objects": {o["name"]: {"at": o["position"],
+                                                              "px": page.px(o["position"])}
+                                                  for o in m["objects"]}})
+                base(t, m["robot"])
+            elif e["dir"] == "out" and key.endswith("robot/action/goal"):
+                c = m["command"]
+                if c["kind"] in ("pick", "place"):
+                    arm = {"t": t, "end": None, "kind": c["kind"], "object": c["object"],
+                           "at": c["position"], "px": page.px(c["position"])}
+                    arms.append(arm)
+                    open_arm[m["goal_id"]] = arm
+            elif e["dir"] == "in" and key.endswith("robot/action/result"):
+                if (ended := open_arm.pop(m.get("goal_id", -1), None)) is not None:
+                    ended["end"] = t
+            elif e["dir"] == "out" and key.endswith("executor/status"):
+                if m.get("progress"):
+                    base(t, m["progress"]["robot"])
+                if m.get("plan") != last_plan:
+                    last_plan = m.get("plan")
+                    p = m.get("plan")
+                    plans.append({"t": t, "plan": None if p is None else {
+                        "id": p["plan_id"], "cost": p["remaining_cost"],
+                        "actions": [{"object": a["object"], "pick": page.px(a["pick"]),
+                                     "place": page.px(a["place"])} for a in p["actions"]]}})
+                if m.get("believed") != last_belief:
+                    last_belief = m.get("believed")
+                    b = m.get("believed")
+                    believed.append({"t": t, "objects": None if b is None else {
+                        o["name"]: page.px(o["position"]) for o in b}})
+            elif e["dir"] == "out" and key.endswith("executor/events"):
+                ph = m["phase"]
+                phase = ph["phase"] + (f" ({ph['reason']})" if "reason" in ph else "")
+                events.append({"t": t, "step": m["step"], "phase": phase,
+                               "object": m.get("object") or "", "detail": m["detail"],
+                               "failed": ph["phase"] == "failed"})
+        except (KeyError, TypeError, IndexError, AttributeError) as err:
+            raise ValueError(f"line {n} ({e.get('key')}): not the message its key carries "
+                             f"({type(err).__name__}: {err})") from None
     if not looks:
         raise ValueError("the log holds no observations")
     return {"end": round(entries[-1]["t"] - t0, 4), "looks": looks, "bases": bases,
@@ -297,11 +301,28 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("-o", "--output", required=True)
     ap.add_argument("--goals", help="task JSON, to draw the goals (else the log's submit)")
     a = ap.parse_args(argv)
-    entries = [json.loads(x) for x in Path(a.log).read_text().splitlines() if x.strip()]
+    entries = []
+    for n, x in enumerate(Path(a.log).read_text().splitlines(), 1):
+        if not x.strip():
+            continue
+        try:
+            e = json.loads(x)
+            if not (isinstance(e, dict) and isinstance(e.get("t"), int | float)
+                    and e.get("dir") in ("in", "out") and isinstance(e.get("key"), str)):
+                raise ValueError("no t, dir and key")
+        except ValueError as err:
+            raise SystemExit(f"report: {a.log}:{n}: not a wire-log line ({err})") from None
+        entries.append(e)
     goals = None
     if a.goals:
         goals = {g["name"]: g["position"] for g in json.loads(Path(a.goals).read_text())["goals"]}
-    Path(a.output).write_text(render(entries, Table(), goals))
+    if not entries:
+        raise SystemExit(f"report: {a.log} holds no wire-log lines")
+    try:
+        page = render(entries, Table(), goals)
+    except ValueError as err:
+        raise SystemExit(f"report: {a.log}: {err}") from None
+    Path(a.output).write_text(page)
 
 
 if __name__ == "__main__":

@@ -73,3 +73,20 @@ def test_the_page_is_one_file_and_escapes_what_the_log_says():
     assert data(page)["events"][0]["detail"] == "attempt 1 <x></script>"
     # With no goals given, the log's own submit would name them; here there is none.
     assert data(page)["goals"] == {}
+
+
+def test_a_log_that_is_not_the_executor_s_is_refused_with_the_line_named(tmp_path):
+    import pytest
+
+    from rearrange_bridges.report import main
+
+    bad = tmp_path / "bad.jsonl"
+    out = str(tmp_path / "page.html")
+    bad.write_text('{"t": 0.0, "dir": "in", "key": "k", "msg": null}\nnot json\n')
+    with pytest.raises(SystemExit, match=r"bad.jsonl:2: not a wire-log line"):
+        main([str(bad), "-o", out])
+    # A line of the right shape whose message is not what its key carries.
+    bad.write_text(json.dumps({"t": 0.0, "dir": "in", "key": "rearrange/f/robot/observe",
+                               "msg": {"robot": {"x": 0.0}}}) + "\n")
+    with pytest.raises(SystemExit, match=r"line 1 \(rearrange/f/robot/observe\).*KeyError"):
+        main([str(bad), "-o", out])

@@ -121,16 +121,11 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         // Where the plan has the base before action `i`: the start, then each action's
         // place stand (reach model) or place (closest edge), as the look-ahead plans from.
         let mut plan_at = robot_at;
+        let models = (&cost_model, reach_model.as_ref());
         let mut i = 0;
         while i < actions.len() {
             self.checkpoint()?;
-            self.status.plan = Some(self.plan_ahead(
-                built,
-                &actions[i..],
-                plan_at,
-                &cost_model,
-                reach_model.as_ref(),
-            ));
+            self.status.plan = Some(self.plan_ahead(built, &actions[i..], plan_at, models));
             self.status.believed = Some(
                 obs.objects
                     .iter()
@@ -151,13 +146,7 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
                 actions.truncate(i);
                 actions.extend(p.actions.iter().copied());
                 self.switched(built, &actions[i..], p.cost, i);
-                self.status.plan = Some(self.plan_ahead(
-                    built,
-                    &actions[i..],
-                    plan_at,
-                    &cost_model,
-                    reach_model.as_ref(),
-                ));
+                self.status.plan = Some(self.plan_ahead(built, &actions[i..], plan_at, models));
                 if i == actions.len() {
                     // The arrangement left is the goal already: nothing more to do.
                     break;
@@ -219,8 +208,10 @@ impl<R: Robot, P: PlanService> Executor<R, P> {
         built: &world::Built,
         rest: &[planner::Action],
         at: planner::Point,
-        cost_model: &planner::cost::CostModel,
-        reach_model: Option<&planner::stands::ReachModel>,
+        (cost_model, reach_model): (
+            &planner::cost::CostModel,
+            Option<&planner::stands::ReachModel>,
+        ),
     ) -> PlanAhead {
         let remaining_cost = reach_model
             .and_then(|m| m.plan_cost(at, rest).ok())
