@@ -4,7 +4,8 @@ drives the page itself)."""
 
 import json
 
-from rearrange_bridges.report import render
+import pytest
+from rearrange_bridges.report import main, render
 from rearrange_bridges.world import Table
 
 
@@ -76,10 +77,6 @@ def test_the_page_is_one_file_and_escapes_what_the_log_says():
 
 
 def test_a_log_that_is_not_the_executor_s_is_refused_with_the_line_named(tmp_path):
-    import pytest
-
-    from rearrange_bridges.report import main
-
     bad = tmp_path / "bad.jsonl"
     out = str(tmp_path / "page.html")
     bad.write_text('{"t": 0.0, "dir": "in", "key": "k", "msg": null}\nnot json\n')
