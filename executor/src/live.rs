@@ -37,8 +37,11 @@ pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
 pub const CLIENT_QUEUE: usize = 4096;
 /// How long a client's thread waits for the client before it looks at its queue again.
 const POLL: Duration = Duration::from_millis(20);
-/// How long a write to a client may wait before the client is taken as gone.
+/// How long a write to a client may wait before the client is taken as gone, and how long
+/// a new connection has to finish its handshake.
 const WRITE_TIMEOUT: Duration = Duration::from_secs(5);
+/// Viewers served at once; a connection past them is closed at once.
+pub const MAX_CLIENTS: usize = 16;
 
 /// Why a live view cannot listen where it was asked to.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -206,14 +209,26 @@ impl Live {
         );
         lock(&hub).publish(&topic, now_ns(), &json);
         let accepting = hub.clone();
+        let served = Arc::new(std::sync::atomic::AtomicUsize::new(0));
         std::thread::Builder::new()
             .name("live-accept".into())
             .spawn(move || {
+                use std::sync::atomic::Ordering::SeqCst;
                 for stream in listener.incoming().flatten() {
-                    let hub = accepting.clone();
-                    let _ = std::thread::Builder::new()
+                    if served.fetch_add(1, SeqCst) >= MAX_CLIENTS {
+                        served.fetch_sub(1, SeqCst);
+                        continue; // dropped: closed
+                    }
+                    let (hub, served) = (accepting.clone(), served.clone());
+                    let spawned = std::thread::Builder::new()
                         .name("live-client".into())
-                        .spawn(move || serve(stream, &hub));
+                        .spawn(move || {
+                            serve(stream, &hub);
+                            served.fetch_sub(1, SeqCst);
+                        });
+                    if spawned.is_err() {
+                        eprintln!("executor: live view: cannot start a thread for a viewer");
+                    }
                 }
             })?;
         Ok(Self { hub, scene, addr })
@@ -239,6 +254,10 @@ impl LineSink for Live {
 /// One client, from its handshake to its leaving.
 fn serve(stream: TcpStream, hub: &Mutex<Hub>) {
     let peer = stream.peer_addr().map_or("?".into(), |a| a.to_string());
+    // A connection that never finishes its handshake does not hold its thread.
+    if stream.set_read_timeout(Some(WRITE_TIMEOUT)).is_err() {
+        return;
+    }
     let handshake = tungstenite::accept_hdr(stream, |req: &Request, mut resp: Response| {
         let offered = req
             .headers()

@@ -210,3 +210,48 @@ fn a_viewer_that_does_not_read_never_holds_up_the_executor() {
     let ad = d.text();
     assert!(channel_id(&ad, "/status").is_some());
 }
+
+#[test]
+fn connections_past_the_cap_are_closed_and_a_silent_one_does_not_hold_a_place() {
+    let live = Live::start("127.0.0.1:0".parse().unwrap(), scene()).unwrap();
+    // Connections that never send their handshake: each holds a place until its timeout.
+    let silent: Vec<TcpStream> = (0..executor::live::MAX_CLIENTS)
+        .map(|_| TcpStream::connect(live.addr()).unwrap())
+        .collect();
+    let extra = TcpStream::connect(live.addr()).unwrap();
+    extra
+        .set_read_timeout(Some(Duration::from_secs(10)))
+        .unwrap();
+    let mut b = [0u8; 1];
+    use std::io::Read;
+    // Closed by the server at once, not served.
+    assert_eq!(
+        (&extra).read(&mut b).unwrap(),
+        0,
+        "a connection past the cap is closed"
+    );
+    drop(silent);
+    // Once they are gone, a viewer is served again (bounded by the client's own timeouts).
+    let deadline = Instant::now() + Duration::from_secs(15);
+    loop {
+        let stream = TcpStream::connect(live.addr()).unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_secs(5)))
+            .unwrap();
+        let mut req = format!("ws://{}", live.addr())
+            .into_client_request()
+            .unwrap();
+        req.headers_mut()
+            .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse().unwrap());
+        if let Ok((mut ws, _)) = tungstenite::client(req, stream) {
+            let m = ws.read().unwrap();
+            assert!(m.to_text().unwrap().contains("serverInfo"));
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "no viewer served after the silent ones left"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
