@@ -76,6 +76,7 @@ cargo_test() {
 
 stage setup-python bash scripts/setup-python.sh
 stage setup-ros bash scripts/setup-ros.sh
+stage setup-browser bash scripts/setup-browser.sh
 stage fmt cargo fmt --all -- --check
 stage ruff .venv/bin/ruff check --config bridges/pyproject.toml bridges tests scripts
 stage mypy .venv/bin/mypy --config-file bridges/pyproject.toml bridges/rearrange_bridges scripts/gen-python-messages.py
