@@ -57,6 +57,11 @@ struct Client(WebSocket<TcpStream>);
 
 impl Client {
     fn connect(live: &Live) -> Self {
+        Self::try_connect(live).expect("the handshake")
+    }
+
+    /// The handshake offering Foxglove's subprotocol, which the server must take.
+    fn try_connect(live: &Live) -> Option<Self> {
         let stream = TcpStream::connect(live.addr()).unwrap();
         stream
             .set_read_timeout(Some(Duration::from_secs(5)))
@@ -66,9 +71,9 @@ impl Client {
             .unwrap();
         req.headers_mut()
             .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse().unwrap());
-        let (ws, resp) = tungstenite::client(req, stream).unwrap();
+        let (ws, resp) = tungstenite::client(req, stream).ok()?;
         assert_eq!(resp.headers()["Sec-WebSocket-Protocol"], SUBPROTOCOL);
-        Self(ws)
+        Some(Self(ws))
     }
 
     fn next(&mut self) -> Message {
@@ -234,18 +239,8 @@ fn connections_past_the_cap_are_closed_and_a_silent_one_does_not_hold_a_place() 
     // Once they are gone, a viewer is served again (bounded by the client's own timeouts).
     let deadline = Instant::now() + Duration::from_secs(15);
     loop {
-        let stream = TcpStream::connect(live.addr()).unwrap();
-        stream
-            .set_read_timeout(Some(Duration::from_secs(5)))
-            .unwrap();
-        let mut req = format!("ws://{}", live.addr())
-            .into_client_request()
-            .unwrap();
-        req.headers_mut()
-            .insert("Sec-WebSocket-Protocol", SUBPROTOCOL.parse().unwrap());
-        if let Ok((mut ws, _)) = tungstenite::client(req, stream) {
-            let m = ws.read().unwrap();
-            assert!(m.to_text().unwrap().contains("serverInfo"));
+        if let Some(mut c) = Client::try_connect(&live) {
+            assert_eq!(c.text()["op"], "serverInfo");
             break;
         }
         assert!(
