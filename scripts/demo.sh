@@ -103,7 +103,8 @@ set -e
 echo "== wrote ${OUT#"$ROOT"/}/replay.html (open it in a browser), logs in ${OUT#"$ROOT"/}/"
 for f in "$OUT"/*.mcap; do
   [ -e "$f" ] && echo "== recorded ${f#"$ROOT"/}: open it in Foxglove (File > Open local file; \
-the Raw Messages and Log panels show /wire/..., /events and /status)"
+a 3D panel in frame map draws /scene/... and /tf, the Log panel /events and /status, Raw Messages \
+/wire/...)"
 done
 "$PY" - "$OUT" <<'PYEOF'
 import json, math, sys
