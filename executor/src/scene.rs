@@ -20,7 +20,7 @@
 //! own JSON encoder writes them.
 
 use crate::wirelog::{Dir, Entry};
-use protocol::operator::{OperatorCommand, Status};
+use protocol::operator::{ObjectAt, OperatorCommand, PlanAhead, Status};
 use protocol::robot::{ActionGoal, Command, Observation};
 use robot_description::TableGeometry;
 use schemars::JsonSchema;
@@ -273,8 +273,8 @@ pub struct SceneConfig {
 #[derive(Debug)]
 pub struct Scene {
     cfg: SceneConfig,
-    plan: Option<serde_json::Value>,
-    believed: Option<serde_json::Value>,
+    plan: Option<PlanAhead>,
+    believed: Option<Vec<ObjectAt>>,
 }
 
 impl Scene {
@@ -356,12 +356,8 @@ impl Scene {
         if let Some(p) = &s.progress {
             out.push(base(at, p.robot));
         }
-        let believed = s
-            .believed
-            .as_ref()
-            .map(|b| serde_json::to_value(b).unwrap_or_default());
-        if believed != self.believed {
-            self.believed = believed;
+        if s.believed != self.believed {
+            self.believed.clone_from(&s.believed);
             out.push(match &s.believed {
                 Some(b) => {
                     let b: Vec<_> = b.iter().map(|o| (&o.name, o.position)).collect();
@@ -370,12 +366,8 @@ impl Scene {
                 None => delete("/scene/believed", "believed", at),
             });
         }
-        let plan = s
-            .plan
-            .as_ref()
-            .map(|p| serde_json::to_value(p).unwrap_or_default());
-        if plan != self.plan {
-            self.plan = plan;
+        if s.plan != self.plan {
+            self.plan.clone_from(&s.plan);
             out.push(match &s.plan {
                 Some(p) => self.plan(at, p),
                 None => delete("/scene/plan", "plan", at),
@@ -418,7 +410,7 @@ impl Scene {
         update(topic, e)
     }
 
-    fn plan(&self, at: Time, p: &protocol::operator::PlanAhead) -> Drawn {
+    fn plan(&self, at: Time, p: &PlanAhead) -> Drawn {
         let z = self.cfg.table.height + self.cfg.height + 0.01;
         let mut e = SceneEntity::new("plan", at);
         e.lines.push(LinePrimitive {
