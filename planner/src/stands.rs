@@ -15,7 +15,7 @@
 //!
 //! A robot may also pay a fixed `stop` cost each time it walks to another stand (a
 //! differential base turns to its path and back to the table whatever the walk's length:
-//! [`crate::Problem::stop_cost`]); staying costs nothing. The candidates stay enough (the
+//! the instance's `robot.stop_cost`); staying costs nothing. The candidates stay enough (the
 //! stop terms only reward a stand equal to a neighbour's, which is a meeting), and a step
 //! becomes `min(f(c), g(c) + stop)`: stay at `c`, or walk there and stop.
 

@@ -163,7 +163,7 @@ impl Alloc<'_> {
 
 /// Allocates buffer poses for `steps` (from `from` towards `target`) and returns the valid
 /// prefix of actions, complete when every step was served; with `travel`, each buffer is
-/// served by the travel it adds ([`Alloc::travel`]).
+/// served by the travel it adds (`Alloc::travel`).
 #[allow(clippy::too_many_arguments)]
 pub fn allocate(
     scene: &Scene,

@@ -2,7 +2,7 @@
 //! lazy buffer allocation.
 //!
 //! One *attempt* from an arrangement towards a target arrangement:
-//! 1. [`deps`]: the dependency graph over objects not at their target (`i -> j` when `j`'s
+//! 1. [`crate::deps`]: the dependency graph over objects not at their target (`i -> j` when `j`'s
 //!    current pose overlaps `i`'s target);
 //! 2. [`rbm`]: a goal order that minimises running buffers (SCCs in topological order, DFS
 //!    over the set of objects already at target, with a raising buffer limit), turned into
