@@ -121,6 +121,16 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     } else {
                         StrapConfig::default().reorder_moves
                     },
+                    window_actions: if a.paper {
+                        0
+                    } else {
+                        StrapConfig::default().window_actions
+                    },
+                    kicks: if a.paper {
+                        0
+                    } else {
+                        StrapConfig::default().kicks
+                    },
                     ..StrapConfig::default()
                 },
                 seed: opts.seed,

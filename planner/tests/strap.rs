@@ -507,8 +507,9 @@ fn rule_two_draws_around_the_objects_moved_since() {
     );
 }
 
-/// The local search over the order runs in STRAP's loop (every 32 expansions, and after the
-/// A* ends) and its plans validate; the paper's STRAP runs none.
+/// The local search over the order and the windows' exact search run in STRAP's loop
+/// (every 32 expansions, and after the A* ends) and their plans validate; the paper's STRAP
+/// runs neither.
 #[test]
 fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
     for robot in BOTH {
@@ -516,6 +517,8 @@ fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
         let budget = Budget::unlimited().with_iterations(200);
         let ours = solved(&p, &strap(StrapConfig::default(), 2), &budget);
         assert!(stat(&ours, "reorder_passes") >= 6.0, "{:?}", ours.stats);
+        assert!(stat(&ours, "windows") >= 6.0, "{:?}", ours.stats);
+        assert!(stat(&ours, "window_expansions") >= stat(&ours, "windows"));
         let paper = solved(
             &p,
             &strap(
@@ -523,6 +526,8 @@ fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
                     anchored_buffers: 0,
                     travel_buffers: false,
                     reorder_moves: 0,
+                    window_actions: 0,
+                    kicks: 0,
                     ..StrapConfig::default()
                 },
                 2,
@@ -531,5 +536,7 @@ fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
         );
         assert_eq!(stat(&paper, "reorder_passes"), 0.0);
         assert_eq!(stat(&paper, "reordered"), 0.0);
+        assert_eq!(stat(&paper, "windows"), 0.0);
+        assert_eq!(stat(&paper, "kicks"), 0.0);
     }
 }

@@ -74,6 +74,112 @@ pub fn pass(
     improved.then_some((best, best_cost))
 }
 
+/// One sweep of best-improvement block moves: for each block of one to [`MAX_BLOCK`]
+/// consecutive actions, in plan order, every other place it could go is priced in O(1) by
+/// the change in travel (the legs cut and the legs made, by `cm`'s travel, from the
+/// problem's robot start), and the cheapest moves are tried in order of that change until
+/// one is feasible and cheaper by `costed` (which has the last word: with a reach it
+/// chooses the stands, which the travel only estimates). The random pass ([`pass`])
+/// samples a few of these moves; this one prices all of them, and checks feasibility only
+/// for those that would pay. Returns the best order found and its cost when it beats
+/// `cost`.
+pub fn sweep(
+    problem: &Problem,
+    actions: &[Action],
+    cost: f64,
+    costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
+) -> Option<(Vec<Action>, f64)> {
+    let cm = problem.cost_model();
+    let start = problem.robot().start;
+    let (mut best, mut best_cost) = (actions.to_vec(), cost);
+    let mut improved = false;
+    let eps = 1e-9 * cost.abs().max(1.0);
+    let mut from = 0;
+    while from < best.len() {
+        for block in 1..=MAX_BLOCK {
+            if from + block > best.len() {
+                break;
+            }
+            let a = best.clone();
+            let len = a.len();
+            // Where the robot comes from before action `i` (the start for the first).
+            let before = |i: usize| if i == 0 { start } else { a[i - 1].place };
+            let (first, last) = (a[from].pick, a[from + block - 1].place);
+            let after = from + block;
+            // Taking the block out: its two legs go, the gap is bridged.
+            let cut = cm.tc(before(from), first)
+                + if after < len {
+                    cm.tc(last, a[after].pick) - cm.tc(before(from), a[after].pick)
+                } else {
+                    0.0
+                };
+            // Putting it back between `rest[to - 1]` and `rest[to]` of the rest.
+            let rest_at = |j: usize| if j < from { j } else { j + block };
+            let mut moves: Vec<(f64, usize)> = (0..=len - block)
+                .filter(|&to| to != from)
+                .map(|to| {
+                    let x = if to == 0 {
+                        start
+                    } else {
+                        a[rest_at(to - 1)].place
+                    };
+                    let made = cm.tc(x, first)
+                        + if to < len - block {
+                            let y = a[rest_at(to)].pick;
+                            cm.tc(last, y) - cm.tc(x, y)
+                        } else {
+                            0.0
+                        };
+                    (made - cut, to)
+                })
+                .filter(|&(d, _)| d < -eps)
+                .collect();
+            moves.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+            for (_, to) in moves {
+                let mut rest: Vec<Action> = a[..from].to_vec();
+                rest.extend_from_slice(&a[after..]);
+                let mut candidate = rest[..to].to_vec();
+                candidate.extend_from_slice(&a[from..after]);
+                candidate.extend_from_slice(&rest[to..]);
+                if !feasible(problem, &candidate) {
+                    continue;
+                }
+                if let Some((c_actions, c)) = costed(candidate)
+                    && c < best_cost - eps
+                {
+                    (best, best_cost) = (c_actions, c);
+                    improved = true;
+                    break;
+                }
+            }
+        }
+        from += 1;
+    }
+    improved.then_some((best, best_cost))
+}
+
+/// A kick for an iterated local search: `moves` random feasible moves of [`pass`]'s kinds,
+/// taken whatever they cost, so that the sweeps after it start from another order.
+pub fn kick(problem: &Problem, actions: &[Action], moves: usize, rng: &mut Rng) -> Vec<Action> {
+    let mut out = actions.to_vec();
+    if out.len() < 2 {
+        return out;
+    }
+    let mut done = 0;
+    for _ in 0..moves * 8 {
+        if done == moves {
+            break;
+        }
+        if let Some(c) = moved(&out, rng)
+            && feasible(problem, &c)
+        {
+            out = c;
+            done += 1;
+        }
+    }
+    out
+}
+
 /// A random neighbour of `actions`: an Or-opt move (a block of 1 to [`MAX_BLOCK`] actions to
 /// another place) two times in three, else a 2-opt reversal of a stretch; `None` when the
 /// draw is no change.
@@ -153,6 +259,106 @@ mod tests {
         .unwrap();
         let cb = cm.plan_cost(start, &best);
         assert!(pass(&p, &best, cb, 200, &costed, &mut rng).is_none());
+    }
+
+    /// Every plan one block move (1 to `MAX_BLOCK` actions to another place) away.
+    fn block_moves(actions: &[Action]) -> Vec<Vec<Action>> {
+        let len = actions.len();
+        let mut out = Vec::new();
+        for block in 1..=MAX_BLOCK.min(len) {
+            for from in 0..=len - block {
+                let mut rest = actions[..from].to_vec();
+                rest.extend_from_slice(&actions[from + block..]);
+                for to in (0..=rest.len()).filter(|&to| to != from) {
+                    let mut c = rest[..to].to_vec();
+                    c.extend_from_slice(&actions[from..from + block]);
+                    c.extend_from_slice(&rest[to..]);
+                    out.push(c);
+                }
+            }
+        }
+        out
+    }
+
+    /// The sweep finds an improvement exactly when some single feasible block move is one
+    /// (every move tried by brute force is the independent expectation), and what it
+    /// returns replays, holds the same actions, validates and costs what it says.
+    #[test]
+    fn the_sweep_improves_exactly_when_some_block_move_does() {
+        use crate::algorithms::{AlgorithmOptions, by_name};
+        use crate::budget::Budget;
+        use crate::instances::{GenSpec, generate};
+        use crate::plan::{Plan, Stats};
+        use crate::scene::Table;
+        use crate::validate::validate;
+        let (mut some, mut none) = (0, 0);
+        for robot in [crate::RobotModel::Stationary, crate::RobotModel::Mobile] {
+            for seed in 0..10 {
+                let p = generate(&GenSpec {
+                    objects: 9,
+                    density: 0.35,
+                    table: Table {
+                        width: 1000.0,
+                        height: 1000.0,
+                    },
+                    robot,
+                    robot_start: None,
+                    manipulation_cost: 1.0,
+                    seed,
+                    reach: None,
+                    stop_cost: None,
+                })
+                .unwrap();
+                let cm = p.cost_model();
+                let start = p.robot().start;
+                let costed = |a: Vec<Action>| {
+                    let c = cm.plan_cost(start, &a);
+                    Some((a, c))
+                };
+                let trlb = by_name("trlb", &AlgorithmOptions::seeded(seed)).unwrap();
+                let plan = trlb
+                    .solve(&p, &Budget::unlimited().with_iterations(2_000))
+                    .into_plan()
+                    .expect("a TRLB plan");
+                // TRLB's plan, and that plan kicked (orders a sweep has more to do on).
+                let mut rng = Rng::seed_from_u64(seed);
+                let kicked = kick(&p, &plan.actions, 3, &mut rng);
+                assert!(feasible(&p, &kicked));
+                assert_eq!(kicked.len(), plan.actions.len());
+                assert!(kicked.iter().all(|a| plan.actions.contains(a)));
+                for actions in [plan.actions.clone(), kicked] {
+                    let cost = cm.plan_cost(start, &actions);
+                    let best_move = block_moves(&actions)
+                        .into_iter()
+                        .filter(|c| feasible(&p, c))
+                        .map(|c| cm.plan_cost(start, &c))
+                        .fold(f64::INFINITY, f64::min);
+                    match sweep(&p, &actions, cost, &costed) {
+                        Some((better, c)) => {
+                            some += 1;
+                            assert!(best_move < cost - 1e-9, "{robot} {seed}");
+                            assert!(c < cost && feasible(&p, &better));
+                            assert!(better.iter().all(|a| actions.contains(a)));
+                            let plan = Plan {
+                                algorithm: "sweep".into(),
+                                cost: c,
+                                actions: better,
+                                stats: Stats::new(),
+                            };
+                            assert!((validate(&p, &plan).expect("valid") - c).abs() < 1e-6);
+                        }
+                        None => {
+                            none += 1;
+                            assert!(
+                                best_move >= cost - 1e-6,
+                                "{robot} {seed}: {best_move} < {cost}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(some > 0 && none > 0, "{some} improved, {none} not");
     }
 
     #[test]

@@ -28,12 +28,22 @@
 //!   ([`buffers`], #33); `--paper` turns them off.
 //! * **Goal attempting**: after each expansion, TRLB from the expanded arrangement (after
 //!   the first, ordered by travel and with each buffer the valid sample adding the least
-//!   travel, `travel_buffers`, not TRLB's first fit); path + attempt is a complete plan, kept when cheapest, and every open state with `f` at or
-//!   above the best cost is dropped (it cannot lead to a strictly cheaper plan). Each kept
+//!   travel, `travel_buffers`, not TRLB's first fit); path + attempt is a complete plan,
+//!   kept when cheapest, and every open state with `f` at or above the best cost is
+//!   dropped (it cannot lead to a strictly cheaper plan). Each kept
 //!   plan is refined at once by a cheap Alg. 1 pass (32 candidates per buffer): the bound
 //!   then prunes with the cost the plan will really have, and an anytime caller holds what a
 //!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
 //!   refinement").
+//! * **The best plan improved** (#33; `--paper` turns it off): every `REORDER_EVERY`
+//!   expansions, a local search pass over its order ([`reorder`]: every block move priced,
+//!   then random moves) and one window of `window_actions` consecutive actions put in its
+//!   cheapest feasible order by exact A* ([`window`]; the windows slide by half their
+//!   length); when neither pays, `kicks` rounds of an iterated local search (a few random
+//!   feasible moves, then sweeps and windows from there, kept when cheaper). When the A*
+//!   ends with budget left, all three until none finds anything. Each improvement is
+//!   offered as a goal attempt's plan is (refined, and it prunes). At scale this is where
+//!   the plan improves: the whole-state A* rarely finds a cheaper plan there.
 //! * **Termination**: a goal state popped, open list empty, or budget spent; the best plan
 //!   is then refined ([`crate::search::refine`], the paper's Alg. 1).
 //! * **Anytime contract**: the best plan lives in an [`Incumbent`]; its bound is the
@@ -66,6 +76,7 @@
 //! materialised when a state is expanded, which keeps memory per generated state small.
 
 pub mod buffers;
+pub mod window;
 
 use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::{ChildHeuristic, CostModel};
@@ -107,13 +118,22 @@ pub struct StrapConfig {
     pub anchored_buffers: usize,
     /// Goal attempts after the first serve each buffer by the travel it adds (the valid
     /// sample nearest the pick-to-goal travel, `trlb::alloc`), not by TRLB's first fit.
-    /// Off, with `anchored_buffers` 0 and `reorder_moves` 0: the paper's STRAP, its plans
-    /// exactly as they were.
+    /// Off, with `anchored_buffers`, `reorder_moves` and `window_actions` 0: the paper's
+    /// STRAP, its plans exactly as they were.
     pub travel_buffers: bool,
     /// Improvement at scale ([`crate::search::reorder`]): every `REORDER_EVERY` expansions,
     /// and in passes after the A* ends with budget left, a local search over the best
     /// plan's order with this many random moves per action; `0`: none.
     pub reorder_moves: usize,
+    /// Exact search over windows of this many consecutive actions of the best plan
+    /// ([`window`]): one window every `REORDER_EVERY` expansions, the windows sliding by
+    /// half their length, and whole sweeps after the A* ends with budget left; `0`: none.
+    pub window_actions: usize,
+    /// Iterated local search: when a pass and a window find nothing, this many rounds of a
+    /// kick (`kick_moves` random feasible moves of the best plan) and a descent (sweeps and
+    /// windows) from it; `0`: none.
+    pub kicks: usize,
+    pub kick_moves: usize,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -160,6 +180,9 @@ impl Default for StrapConfig {
             anchored_buffers: 2,
             travel_buffers: true,
             reorder_moves: 4,
+            window_actions: 10,
+            kicks: 4,
+            kick_moves: 3,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -329,6 +352,13 @@ struct Counters {
     /// Local search passes over the order, and those that found a cheaper one.
     reorder_passes: u64,
     reordered: u64,
+    /// Windows searched exactly, those that found a cheaper order, and their expansions.
+    windows: u64,
+    windowed: u64,
+    window_expansions: u64,
+    /// Rounds of the iterated local search, and those that found a cheaper plan.
+    kicks: u64,
+    kicked: u64,
 }
 
 /// STRAP behind the planner interface.
@@ -356,6 +386,8 @@ struct Search<'p, 'i> {
     buffer_rng: Rng,
     /// For the order's local search (its own stream too).
     reorder_rng: Rng,
+    /// Where the next window starts in the best plan.
+    window_at: usize,
     closed: Vec<Closed>,
     closed_index: HashMap<u128, usize>,
     best_g: HashMap<u128, f64>,
@@ -397,6 +429,7 @@ impl<'p, 'i> Search<'p, 'i> {
             refine_rng: Rng::seed_from_u64(strap.seed ^ 0x0005_EED0_FA12),
             buffer_rng: Rng::seed_from_u64(strap.seed ^ 0x00B0_FFE2_5A3D),
             reorder_rng: Rng::seed_from_u64(strap.seed ^ 0x0000_02DE_2F00),
+            window_at: 0,
             closed: Vec::new(),
             closed_index: HashMap::new(),
             best_g: HashMap::new(),
@@ -855,7 +888,7 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             // An empty open list ends the search with no limit hit.
             if self.c.expansions > 0 && self.c.expansions % REORDER_EVERY == 0 {
-                self.reorder_pass();
+                self.improve_best(budget);
             }
             let Some(p) = next.take().or_else(|| self.pop()) else {
                 return self.polish(budget);
@@ -875,10 +908,26 @@ impl<'p, 'i> Search<'p, 'i> {
         }
     }
 
-    /// The returned plan: the incumbent refined by Alg. 1 (offered again, so a cheaper
-    /// refinement counts as an improvement), with STRAP's counters.
-    /// One local search pass over the best plan's order ([`crate::search::reorder`]); an
-    /// improvement is offered (and so refined, and prunes). Whether it found one.
+    /// The best plan improved, every `REORDER_EVERY` expansions: one local search pass and
+    /// one window, and when neither pays (the plan is at a local optimum of both) `kicks`
+    /// rounds of the iterated local search ([`Search::kick_pass`]).
+    fn improve_best(&mut self, budget: &Budget) {
+        let reordered = self.reorder_pass();
+        let windowed = self.window_pass(budget);
+        if !reordered && !windowed {
+            for _ in 0..self.cfg.kicks {
+                if budget.interrupted().is_some() {
+                    return;
+                }
+                self.kick_pass(budget);
+            }
+        }
+    }
+
+    /// One local search pass over the best plan's order ([`crate::search::reorder`]): the
+    /// sweep of every block move, then (when it finds nothing) the random pass, which also
+    /// tries reversals; an improvement is offered (and so refined, and prunes). Whether it
+    /// found one.
     fn reorder_pass(&mut self) -> bool {
         if self.cfg.reorder_moves == 0 {
             return false;
@@ -887,18 +936,21 @@ impl<'p, 'i> Search<'p, 'i> {
             return false;
         };
         let actions = actions.to_vec();
-        let tries = self.cfg.reorder_moves * actions.len();
-        let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
-        let found = reorder::pass(
-            self.problem,
-            &actions,
-            cost,
-            tries,
-            &|a| self.costed(a),
-            &mut rng,
-        );
-        self.reorder_rng = rng;
         self.c.reorder_passes += 1;
+        let mut found = reorder::sweep(self.problem, &actions, cost, &|a| self.costed(a));
+        if found.is_none() {
+            let tries = self.cfg.reorder_moves * actions.len();
+            let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
+            found = reorder::pass(
+                self.problem,
+                &actions,
+                cost,
+                tries,
+                &|a| self.costed(a),
+                &mut rng,
+            );
+            self.reorder_rng = rng;
+        }
         match found {
             Some((better, c)) => {
                 self.c.reordered += 1;
@@ -909,21 +961,140 @@ impl<'p, 'i> Search<'p, 'i> {
         }
     }
 
+    /// Window `w` of `actions` (cost `cost`) searched exactly ([`window`]), counted.
+    fn window(
+        &mut self,
+        actions: &[Action],
+        cost: f64,
+        w: window::Window,
+        budget: &Budget,
+    ) -> Option<(Vec<Action>, f64)> {
+        let (found, searched) =
+            window::improve(self.problem, actions, cost, w, budget, &|a| self.costed(a));
+        self.c.windows += 1;
+        self.c.window_expansions += searched.expansions;
+        if found.is_some() {
+            self.c.windowed += 1;
+        }
+        found
+    }
+
+    /// One window of the best plan searched exactly, from where the last one left off; an
+    /// improvement is offered. Whether it found one.
+    fn window_pass(&mut self, budget: &Budget) -> bool {
+        let len = self.cfg.window_actions;
+        let (Some(actions), Some(cost)) = (self.incumbent.actions(), self.incumbent.cost()) else {
+            return false;
+        };
+        if len < 2 || actions.len() < 2 {
+            return false;
+        }
+        if self.window_at + 2 > actions.len() {
+            self.window_at = 0;
+        }
+        let w = window::Window {
+            from: self.window_at,
+            len,
+        };
+        self.window_at += (len / 2).max(1);
+        let actions = actions.to_vec();
+        match self.window(&actions, cost, w, budget) {
+            Some((better, c)) => {
+                self.offer(c, || better);
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Windows from the best plan's start to its end, each improvement offered; whether
+    /// any found a cheaper order.
+    fn window_sweep(&mut self, budget: &Budget) -> bool {
+        let Some(len) = self.incumbent.actions().map(<[Action]>::len) else {
+            return false;
+        };
+        let step = (self.cfg.window_actions / 2).max(1);
+        self.window_at = 0;
+        let mut improved = false;
+        for _ in (0..len.saturating_sub(1)).step_by(step) {
+            if self.cfg.window_actions < 2 || budget.interrupted().is_some() {
+                break;
+            }
+            improved |= self.window_pass(budget);
+        }
+        improved
+    }
+
+    /// One round of the iterated local search: the best plan kicked by `kick_moves` random
+    /// feasible moves ([`reorder::kick`]), then sweeps until none pays and windows over the
+    /// whole plan; the result is offered when it beats the best plan. The kick leaves the
+    /// local optimum the passes and windows stopped at, and the descent from it often ends
+    /// in a cheaper one (at scale the A* rarely does: BENCHMARKS.md). Whether it did.
+    fn kick_pass(&mut self, budget: &Budget) -> bool {
+        let (Some(actions), Some(cost)) = (self.incumbent.actions(), self.incumbent.cost()) else {
+            return false;
+        };
+        let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
+        let kicked = reorder::kick(self.problem, actions, self.cfg.kick_moves, &mut rng);
+        self.reorder_rng = rng;
+        self.c.kicks += 1;
+        let Some((mut cur, mut c)) = self.costed(kicked) else {
+            return false;
+        };
+        for _ in 0..POLISH_PASSES {
+            if budget.interrupted().is_some() {
+                return false;
+            }
+            match reorder::sweep(self.problem, &cur, c, &|a| self.costed(a)) {
+                Some(better) => (cur, c) = better,
+                None => break,
+            }
+        }
+        let (len, mut from) = (self.cfg.window_actions, 0);
+        while len >= 2 && from + 2 <= cur.len() {
+            if budget.interrupted().is_some() {
+                return false;
+            }
+            let w = window::Window { from, len };
+            if let Some(better) = self.window(&cur, c, w, budget) {
+                (cur, c) = better;
+            }
+            from += (len / 2).max(1);
+        }
+        if c >= cost - 1e-9 * cost.abs().max(1.0) {
+            return false;
+        }
+        self.c.kicked += 1;
+        self.offer(c, || cur);
+        true
+    }
+
     /// After the A* has ended with budget left: local search passes on the best plan until
-    /// one finds nothing (at most `POLISH_PASSES`) or the budget is spent. The end of the
-    /// search (no limit hit) is returned as the A*'s was.
+    /// one finds nothing, then a sweep of windows over the whole plan, then the kicks'
+    /// rounds, again until none of them finds anything (at most `POLISH_PASSES` rounds) or
+    /// the budget is spent. The end of the search (no limit hit) is returned as the A*'s
+    /// was.
     fn polish(&mut self, budget: &Budget) -> Option<StopReason> {
         for _ in 0..POLISH_PASSES {
             if let Some(r) = budget.interrupted() {
                 return Some(r);
             }
-            if !self.reorder_pass() {
+            if self.reorder_pass() || self.window_sweep(budget) {
+                continue;
+            }
+            let mut kicked = false;
+            for _ in 0..self.cfg.kicks {
+                kicked |= self.kick_pass(budget);
+            }
+            if !kicked {
                 break;
             }
         }
         None
     }
 
+    /// The returned plan: the incumbent refined by Alg. 1 (offered again, so a cheaper
+    /// refinement counts as an improvement), with STRAP's counters.
     fn finish(mut self, stopped_by: Option<StopReason>, search_time: Duration) -> Outcome {
         let before = self.incumbent.cost();
         let refined = match self.incumbent.actions() {
@@ -951,6 +1122,11 @@ impl<'p, 'i> Search<'p, 'i> {
         stats.insert("open_dropped".into(), c.open_dropped.into());
         stats.insert("reorder_passes".into(), c.reorder_passes.into());
         stats.insert("reordered".into(), c.reordered.into());
+        stats.insert("windows".into(), c.windows.into());
+        stats.insert("windowed".into(), c.windowed.into());
+        stats.insert("window_expansions".into(), c.window_expansions.into());
+        stats.insert("kicks".into(), c.kicks.into());
+        stats.insert("kicked".into(), c.kicked.into());
         stats.insert("max_open".into(), c.max_open.into());
         stats.insert(
             "states_stored".into(),
