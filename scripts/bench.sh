@@ -2,7 +2,8 @@
 # Runs the committed benchmark configs and writes their reports: the numbers in
 # BENCHMARKS.md. Usage: scripts/bench.sh [CONFIG_NAME ...] (default: all but quick, in the
 # order below; about 50 minutes on 2 cores). Results append to benchmarks/results/NAME.jsonl,
-# so an interrupted run resumes; delete that file to start a config afresh.
+# so an interrupted run resumes; delete that file to start a config afresh. BENCH_THREADS=1
+# runs one run at a time (the default is one per core), as the comparisons of #33 were run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 names=("$@")
@@ -16,7 +17,7 @@ for name in "${names[@]}"; do
     echo "== $name"
     start=$(date +%s)
     "${CARGO_TARGET_DIR:-target}"/release/planner bench "planner_cli/configs/$name.json" \
-        -o "benchmarks/results/$name.jsonl"
+        -o "benchmarks/results/$name.jsonl" ${BENCH_THREADS:+--threads "$BENCH_THREADS"}
     # STRAP against TRLB and the memory runs are read relative to TRLB; the rest to ORLA*.
     reference=orla
     case "$name" in strap-vs-trlb | memory) reference=trlb ;; esac

@@ -11,6 +11,7 @@
 //! dear is the refinement's to move ([`super::refine`], which STRAP runs on each improvement
 //! it keeps).
 
+use crate::budget::Budget;
 use crate::geometry::Point;
 use crate::plan::Action;
 use crate::problem::Problem;
@@ -22,8 +23,12 @@ const MAX_BLOCK: usize = 3;
 /// Does `actions` replay from the problem's start: each pick where its object is, each place
 /// clear of every other object (the strict `2R` rule)?
 pub fn feasible(problem: &Problem, actions: &[Action]) -> bool {
+    replays(problem, &mut problem.start().to_vec(), actions)
+}
+
+/// Does `actions` replay from arrangement `cur` (which it leaves where the replay stopped)?
+fn replays(problem: &Problem, cur: &mut [Point], actions: &[Action]) -> bool {
     let scene = problem.scene();
-    let mut cur: Vec<Point> = problem.start().to_vec();
     for a in actions {
         if a.object >= cur.len() || !cur[a.object].same_place(a.pick) {
             return false;
@@ -74,19 +79,25 @@ pub fn pass(
     improved.then_some((best, best_cost))
 }
 
+/// Improving moves tried per block at most, cheapest first: in a dense scene most of them
+/// do not replay, and each check is a replay.
+const SWEEP_TRIES: usize = 16;
+
 /// One sweep of best-improvement block moves: for each block of one to [`MAX_BLOCK`]
 /// consecutive actions, in plan order, every other place it could go is priced in O(1) by
-/// the change in travel (the legs cut and the legs made, by `cm`'s travel, from the
-/// problem's robot start), and the cheapest moves are tried in order of that change until
-/// one is feasible and cheaper by `costed` (which has the last word: with a reach it
-/// chooses the stands, which the travel only estimates). The random pass ([`pass`])
-/// samples a few of these moves; this one prices all of them, and checks feasibility only
-/// for those that would pay. Returns the best order found and its cost when it beats
-/// `cost`.
+/// the change in travel (the legs cut and the legs made, by the problem's travel, from its
+/// robot start), and the cheapest moves (at most [`SWEEP_TRIES`]) are tried in order of
+/// that change until one is feasible and cheaper by `costed` (which has the last word:
+/// with a reach it chooses the stands, which the travel only estimates). A move changes
+/// only the stretch between the block's old and new places, so only that stretch is
+/// replayed, from the arrangement the plan has there. The random pass ([`pass`]) samples a
+/// few of these moves; this one prices all of them. Stops early when `budget`'s deadline
+/// or cancel flag says so. Returns the best order found and its cost when it beats `cost`.
 pub fn sweep(
     problem: &Problem,
     actions: &[Action],
     cost: f64,
+    budget: &Budget,
     costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
 ) -> Option<(Vec<Action>, f64)> {
     let cm = problem.cost_model();
@@ -94,8 +105,9 @@ pub fn sweep(
     let (mut best, mut best_cost) = (actions.to_vec(), cost);
     let mut improved = false;
     let eps = 1e-9 * cost.abs().max(1.0);
+    let mut snapshots = arrangements(problem, &best);
     let mut from = 0;
-    while from < best.len() {
+    while from < best.len() && budget.interrupted().is_none() {
         for block in 1..=MAX_BLOCK {
             if from + block > best.len() {
                 break;
@@ -135,19 +147,23 @@ pub fn sweep(
                 .filter(|&(d, _)| d < -eps)
                 .collect();
             moves.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
-            for (_, to) in moves {
+            for &(_, to) in moves.iter().take(SWEEP_TRIES) {
                 let mut rest: Vec<Action> = a[..from].to_vec();
                 rest.extend_from_slice(&a[after..]);
                 let mut candidate = rest[..to].to_vec();
                 candidate.extend_from_slice(&a[from..after]);
                 candidate.extend_from_slice(&rest[to..]);
-                if !feasible(problem, &candidate) {
+                // Before `lo` and from `hi` on the same actions are done as in the plan.
+                let (lo, hi) = (from.min(to), from.max(to) + block);
+                let mut arr = snapshots[lo].clone();
+                if !replays(problem, &mut arr, &candidate[lo..hi]) {
                     continue;
                 }
                 if let Some((c_actions, c)) = costed(candidate)
                     && c < best_cost - eps
                 {
                     (best, best_cost) = (c_actions, c);
+                    snapshots = arrangements(problem, &best);
                     improved = true;
                     break;
                 }
@@ -156,6 +172,20 @@ pub fn sweep(
         from += 1;
     }
     improved.then_some((best, best_cost))
+}
+
+/// The arrangement before each action of `actions` and after the last.
+fn arrangements(problem: &Problem, actions: &[Action]) -> Vec<Vec<Point>> {
+    let mut cur = problem.start().to_vec();
+    let mut out = Vec::with_capacity(actions.len() + 1);
+    out.push(cur.clone());
+    for a in actions {
+        if let Some(p) = cur.get_mut(a.object) {
+            *p = a.place;
+        }
+        out.push(cur.clone());
+    }
+    out
 }
 
 /// A kick for an iterated local search: `moves` random feasible moves of [`pass`]'s kinds,
@@ -281,12 +311,12 @@ mod tests {
     }
 
     /// The sweep finds an improvement exactly when some single feasible block move is one
-    /// (every move tried by brute force is the independent expectation), and what it
-    /// returns replays, holds the same actions, validates and costs what it says.
+    /// (every move tried by brute force is the independent expectation; the plans here are
+    /// short enough that `SWEEP_TRIES` never cuts a block's moves), and what it returns
+    /// replays, holds the same actions, validates and costs what it says.
     #[test]
     fn the_sweep_improves_exactly_when_some_block_move_does() {
         use crate::algorithms::{AlgorithmOptions, by_name};
-        use crate::budget::Budget;
         use crate::instances::{GenSpec, generate};
         use crate::plan::{Plan, Stats};
         use crate::scene::Table;
@@ -327,13 +357,18 @@ mod tests {
                 assert_eq!(kicked.len(), plan.actions.len());
                 assert!(kicked.iter().all(|a| plan.actions.contains(a)));
                 for actions in [plan.actions.clone(), kicked] {
+                    assert!(
+                        actions.len() <= SWEEP_TRIES,
+                        "the cap could cut: {}",
+                        actions.len()
+                    );
                     let cost = cm.plan_cost(start, &actions);
                     let best_move = block_moves(&actions)
                         .into_iter()
                         .filter(|c| feasible(&p, c))
                         .map(|c| cm.plan_cost(start, &c))
                         .fold(f64::INFINITY, f64::min);
-                    match sweep(&p, &actions, cost, &costed) {
+                    match sweep(&p, &actions, cost, &Budget::unlimited(), &costed) {
                         Some((better, c)) => {
                             some += 1;
                             assert!(best_move < cost - 1e-9, "{robot} {seed}");

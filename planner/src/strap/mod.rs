@@ -388,6 +388,8 @@ struct Search<'p, 'i> {
     reorder_rng: Rng,
     /// Where the next window starts in the best plan.
     window_at: usize,
+    /// The best plan's cost when the last round of improvement ended.
+    improved: Option<f64>,
     closed: Vec<Closed>,
     closed_index: HashMap<u128, usize>,
     best_g: HashMap<u128, f64>,
@@ -430,6 +432,7 @@ impl<'p, 'i> Search<'p, 'i> {
             buffer_rng: Rng::seed_from_u64(strap.seed ^ 0x00B0_FFE2_5A3D),
             reorder_rng: Rng::seed_from_u64(strap.seed ^ 0x0000_02DE_2F00),
             window_at: 0,
+            improved: None,
             closed: Vec::new(),
             closed_index: HashMap::new(),
             best_g: HashMap::new(),
@@ -887,7 +890,10 @@ impl<'p, 'i> Search<'p, 'i> {
                 return Some(r);
             }
             // An empty open list ends the search with no limit hit.
-            if self.c.expansions > 0 && self.c.expansions % REORDER_EVERY == 0 {
+            // A plan found since the last round is improved at once (in a dense scene an
+            // expansion can take a tenth of a second, and 32 of them most of the budget).
+            let fresh = self.incumbent.cost().is_some() && self.incumbent.cost() != self.improved;
+            if fresh || (self.c.expansions > 0 && self.c.expansions % REORDER_EVERY == 0) {
                 self.improve_best(budget);
             }
             let Some(p) = next.take().or_else(|| self.pop()) else {
@@ -908,27 +914,35 @@ impl<'p, 'i> Search<'p, 'i> {
         }
     }
 
-    /// The best plan improved, every `REORDER_EVERY` expansions: one local search pass and
+    /// The best plan improved, every `REORDER_EVERY` expansions and whenever a plan was found
+    /// since the last round: one local search pass and
     /// one window, and when neither pays (the plan is at a local optimum of both) `kicks`
     /// rounds of the iterated local search ([`Search::kick_pass`]).
     fn improve_best(&mut self, budget: &Budget) {
-        let reordered = self.reorder_pass();
+        let reordered = self.reorder_pass(budget);
         let windowed = self.window_pass(budget);
-        if !reordered && !windowed {
+        // A plan no longer than a window was put in its best order by the window already:
+        // a kick's descent ends in that order again.
+        let longer = self
+            .incumbent
+            .actions()
+            .is_some_and(|a| a.len() > self.cfg.window_actions);
+        if !reordered && !windowed && longer {
             for _ in 0..self.cfg.kicks {
                 if budget.interrupted().is_some() {
-                    return;
+                    break;
                 }
                 self.kick_pass(budget);
             }
         }
+        self.improved = self.incumbent.cost();
     }
 
     /// One local search pass over the best plan's order ([`crate::search::reorder`]): the
     /// sweep of every block move, then (when it finds nothing) the random pass, which also
     /// tries reversals; an improvement is offered (and so refined, and prunes). Whether it
     /// found one.
-    fn reorder_pass(&mut self) -> bool {
+    fn reorder_pass(&mut self, budget: &Budget) -> bool {
         if self.cfg.reorder_moves == 0 {
             return false;
         }
@@ -937,7 +951,7 @@ impl<'p, 'i> Search<'p, 'i> {
         };
         let actions = actions.to_vec();
         self.c.reorder_passes += 1;
-        let mut found = reorder::sweep(self.problem, &actions, cost, &|a| self.costed(a));
+        let mut found = reorder::sweep(self.problem, &actions, cost, budget, &|a| self.costed(a));
         if found.is_none() {
             let tries = self.cfg.reorder_moves * actions.len();
             let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
@@ -1045,7 +1059,7 @@ impl<'p, 'i> Search<'p, 'i> {
             if budget.interrupted().is_some() {
                 return false;
             }
-            match reorder::sweep(self.problem, &cur, c, &|a| self.costed(a)) {
+            match reorder::sweep(self.problem, &cur, c, budget, &|a| self.costed(a)) {
                 Some(better) => (cur, c) = better,
                 None => break,
             }
@@ -1079,11 +1093,15 @@ impl<'p, 'i> Search<'p, 'i> {
             if let Some(r) = budget.interrupted() {
                 return Some(r);
             }
-            if self.reorder_pass() || self.window_sweep(budget) {
+            if self.reorder_pass(budget) || self.window_sweep(budget) {
                 continue;
             }
+            let longer = self
+                .incumbent
+                .actions()
+                .is_some_and(|a| a.len() > self.cfg.window_actions);
             let mut kicked = false;
-            for _ in 0..self.cfg.kicks {
+            for _ in 0..if longer { self.cfg.kicks } else { 0 } {
                 kicked |= self.kick_pass(budget);
             }
             if !kicked {
