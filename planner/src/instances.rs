@@ -216,3 +216,44 @@ pub fn load_trlb_pair(
     };
     from_trlb(&read(start)?, &read(goal)?, robot, None)
 }
+
+/// What the library's unit tests draw their instances and first plans from (written once).
+#[cfg(test)]
+pub(crate) mod test_support {
+    use super::{GenSpec, generate};
+    use crate::budget::{Budget, Planner};
+    use crate::plan::Action;
+    use crate::problem::{Problem, RobotModel};
+    use crate::scene::Table;
+
+    /// A generated instance on the 1000 x 1000 table, manipulation cost 1, no reach.
+    pub(crate) fn generated(objects: usize, density: f64, robot: RobotModel, seed: u64) -> Problem {
+        generate(&GenSpec {
+            objects,
+            density,
+            table: Table {
+                width: 1000.0,
+                height: 1000.0,
+            },
+            robot,
+            robot_start: None,
+            manipulation_cost: 1.0,
+            seed,
+            reach: None,
+            stop_cost: None,
+        })
+        .expect("a generated instance")
+    }
+
+    /// TRLB's plan for `p` with this seed (2,000 tree attempts at most).
+    pub(crate) fn trlb_plan(p: &Problem, seed: u64) -> Vec<Action> {
+        let trlb = crate::trlb::Trlb {
+            seed,
+            ..Default::default()
+        };
+        trlb.solve(p, &Budget::unlimited().with_iterations(2_000))
+            .into_plan()
+            .expect("a TRLB plan")
+            .actions
+    }
+}

@@ -856,8 +856,7 @@ impl Planner for Orla {
 mod tests {
     use super::*;
     use crate::RobotModel;
-    use crate::instances::{GenSpec, generate};
-    use crate::scene::Table;
+    use crate::instances::test_support::generated;
 
     /// `h` is not consistent (a start-to-buffer move drops the object's carry term while
     /// costing less than it), so a state can be expanded before its cheapest path is
@@ -869,21 +868,7 @@ mod tests {
         let (mut reopened, mut checked) = (0, 0);
         for robot in [RobotModel::Stationary, RobotModel::Mobile] {
             for seed in 0..6 {
-                let problem = generate(&GenSpec {
-                    objects: 6,
-                    density: 0.35,
-                    table: Table {
-                        width: 1000.0,
-                        height: 1000.0,
-                    },
-                    robot,
-                    robot_start: None,
-                    manipulation_cost: 1.0,
-                    seed,
-                    reach: None,
-                    stop_cost: None,
-                })
-                .unwrap();
+                let problem = generated(6, 0.35, robot, seed);
                 let orla = Orla::default();
                 let mut ignore = |_: &Improvement<'_>| {};
                 let mut s = Search::new(&orla, &problem, &mut ignore);

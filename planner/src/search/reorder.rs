@@ -316,47 +316,27 @@ mod tests {
     /// replays, holds the same actions, validates and costs what it says.
     #[test]
     fn the_sweep_improves_exactly_when_some_block_move_does() {
-        use crate::algorithms::{AlgorithmOptions, by_name};
-        use crate::instances::{GenSpec, generate};
+        use crate::instances::test_support::{generated, trlb_plan};
         use crate::plan::{Plan, Stats};
-        use crate::scene::Table;
         use crate::validate::validate;
         let (mut some, mut none) = (0, 0);
         for robot in [crate::RobotModel::Stationary, crate::RobotModel::Mobile] {
             for seed in 0..10 {
-                let p = generate(&GenSpec {
-                    objects: 9,
-                    density: 0.35,
-                    table: Table {
-                        width: 1000.0,
-                        height: 1000.0,
-                    },
-                    robot,
-                    robot_start: None,
-                    manipulation_cost: 1.0,
-                    seed,
-                    reach: None,
-                    stop_cost: None,
-                })
-                .unwrap();
+                let p = generated(9, 0.35, robot, seed);
                 let cm = p.cost_model();
                 let start = p.robot().start;
                 let costed = |a: Vec<Action>| {
                     let c = cm.plan_cost(start, &a);
                     Some((a, c))
                 };
-                let trlb = by_name("trlb", &AlgorithmOptions::seeded(seed)).unwrap();
-                let plan = trlb
-                    .solve(&p, &Budget::unlimited().with_iterations(2_000))
-                    .into_plan()
-                    .expect("a TRLB plan");
+                let plan = trlb_plan(&p, seed);
                 // TRLB's plan, and that plan kicked (orders a sweep has more to do on).
                 let mut rng = Rng::seed_from_u64(seed);
-                let kicked = kick(&p, &plan.actions, 3, &mut rng);
+                let kicked = kick(&p, &plan, 3, &mut rng);
                 assert!(feasible(&p, &kicked));
-                assert_eq!(kicked.len(), plan.actions.len());
-                assert!(kicked.iter().all(|a| plan.actions.contains(a)));
-                for actions in [plan.actions.clone(), kicked] {
+                assert_eq!(kicked.len(), plan.len());
+                assert!(kicked.iter().all(|a| plan.contains(a)));
+                for actions in [plan.clone(), kicked] {
                     assert!(
                         actions.len() <= SWEEP_TRIES,
                         "the cap could cut: {}",

@@ -265,11 +265,9 @@ impl<'a> WindowSearch<'a> {
 mod tests {
     use super::*;
     use crate::RobotModel;
-    use crate::algorithms::{AlgorithmOptions, by_name};
-    use crate::instances::{GenSpec, generate};
+    use crate::instances::test_support::{generated, trlb_plan};
     use crate::plan::{Plan, Stats};
     use crate::problem::Instance;
-    use crate::scene::Table;
     use crate::validate::validate;
 
     fn costed(p: &Problem) -> impl Fn(Vec<Action>) -> Option<(Vec<Action>, f64)> + '_ {
@@ -321,33 +319,17 @@ mod tests {
         let (mut windows, mut improved) = (0, 0);
         for robot in [RobotModel::Stationary, RobotModel::Mobile] {
             for seed in 0..8 {
-                let p = generate(&GenSpec {
-                    objects: 7,
-                    density: 0.4,
-                    table: Table {
-                        width: 1000.0,
-                        height: 1000.0,
-                    },
-                    robot,
-                    robot_start: None,
-                    manipulation_cost: 1.0,
-                    seed,
-                    reach: None,
-                    stop_cost: None,
-                })
-                .unwrap();
-                let trlb = by_name("trlb", &AlgorithmOptions::seeded(seed)).unwrap();
-                let budget = Budget::unlimited().with_iterations(2_000);
-                let plan = trlb.solve(&p, &budget).into_plan().expect("a TRLB plan");
-                let cost = plan.cost;
+                let p = generated(7, 0.4, robot, seed);
+                let plan = trlb_plan(&p, seed);
+                let cost = p.cost_model().plan_cost(p.robot().start, &plan);
                 let f = costed(&p);
                 for len in [2, 4, 6] {
-                    for from in 0..plan.actions.len().saturating_sub(1) {
+                    for from in 0..plan.len().saturating_sub(1) {
                         windows += 1;
                         let w = Window { from, len };
-                        let best = brute(&p, &plan.actions, from, len);
+                        let best = brute(&p, &plan, from, len);
                         let (found, searched) =
-                            improve(&p, &plan.actions, cost, w, &Budget::unlimited(), &f);
+                            improve(&p, &plan, cost, w, &Budget::unlimited(), &f);
                         assert!(searched.expansions > 0);
                         match found {
                             Some((actions, c)) => {
@@ -364,9 +346,9 @@ mod tests {
                                     },
                                 );
                                 assert!(checked.is_ok(), "{checked:?}");
-                                assert_eq!(actions.len(), plan.actions.len());
+                                assert_eq!(actions.len(), plan.len());
                                 assert!(
-                                    actions.iter().all(|x| plan.actions.contains(x)),
+                                    actions.iter().all(|x| plan.contains(x)),
                                     "the same actions"
                                 );
                             }
