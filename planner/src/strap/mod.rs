@@ -36,7 +36,7 @@
 //!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
 //!   refinement").
 //! * **The best plan improved** (#33; `--paper` turns it off): every `REORDER_EVERY`
-//!   expansions, a local search pass over its order ([`reorder`]: every block move priced,
+//!   expansions and whenever a plan was found since the last round, a local search pass over its order ([`reorder`]: every block move priced,
 //!   then random moves) and one window of `window_actions` consecutive actions put in its
 //!   cheapest feasible order by exact A* ([`window`]; the windows slide by half their
 //!   length); when neither pays, `kicks` rounds of an iterated local search (a few random
@@ -121,13 +121,15 @@ pub struct StrapConfig {
     /// Off, with `anchored_buffers`, `reorder_moves` and `window_actions` 0: the paper's
     /// STRAP, its plans exactly as they were.
     pub travel_buffers: bool,
-    /// Improvement at scale ([`crate::search::reorder`]): every `REORDER_EVERY` expansions,
-    /// and in passes after the A* ends with budget left, a local search over the best
-    /// plan's order with this many random moves per action; `0`: none.
+    /// Improvement at scale ([`crate::search::reorder`]): in each round of improvement
+    /// (`Search::improve_best`) and in passes after the A* ends with budget left, a local
+    /// search over the best plan's order: the sweep of every block move, then this many
+    /// random moves per action; `0`: neither.
     pub reorder_moves: usize,
     /// Exact search over windows of this many consecutive actions of the best plan
-    /// ([`window`]): one window every `REORDER_EVERY` expansions, the windows sliding by
-    /// half their length, and whole sweeps after the A* ends with budget left; `0`: none.
+    /// ([`window`], at most `window::MAX_LEN`): one window in each round of improvement,
+    /// the windows sliding by half their length, and whole sweeps after the A* ends with
+    /// budget left; `0`: none.
     pub window_actions: usize,
     /// Iterated local search: when a pass and a window find nothing, this many rounds of a
     /// kick (`kick_moves` random feasible moves of the best plan) and a descent (sweeps and
@@ -921,8 +923,8 @@ impl<'p, 'i> Search<'p, 'i> {
     fn improve_best(&mut self, budget: &Budget) {
         let reordered = self.reorder_pass(budget);
         let windowed = self.window_pass(budget);
-        // A plan no longer than a window was put in its best order by the window already:
-        // a kick's descent ends in that order again.
+        // A plan no longer than a window: a window from its start covers all of it and puts
+        // it in its best order, where a kick's descent would end again.
         let longer = self
             .incumbent
             .actions()
