@@ -27,7 +27,7 @@ pub fn feasible(problem: &Problem, actions: &[Action]) -> bool {
 }
 
 /// Does `actions` replay from arrangement `cur` (which it leaves where the replay stopped)?
-fn replays(problem: &Problem, cur: &mut [Point], actions: &[Action]) -> bool {
+pub fn replays(problem: &Problem, cur: &mut [Point], actions: &[Action]) -> bool {
     let scene = problem.scene();
     for a in actions {
         if a.object >= cur.len() || !cur[a.object].same_place(a.pick) {
@@ -100,78 +100,100 @@ pub fn sweep(
     budget: &Budget,
     costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
 ) -> Option<(Vec<Action>, f64)> {
-    let cm = problem.cost_model();
-    let start = problem.robot().start;
     let (mut best, mut best_cost) = (actions.to_vec(), cost);
     let mut improved = false;
     let eps = 1e-9 * cost.abs().max(1.0);
     let mut snapshots = arrangements(problem, &best);
+    // Moves keep the plan's length.
+    let len = best.len();
     let mut from = 0;
-    while from < best.len() && budget.interrupted().is_none() {
-        for block in 1..=MAX_BLOCK {
-            if from + block > best.len() {
-                break;
-            }
-            let a = best.clone();
-            let len = a.len();
-            // Where the robot comes from before action `i` (the start for the first).
-            let before = |i: usize| if i == 0 { start } else { a[i - 1].place };
-            let (first, last) = (a[from].pick, a[from + block - 1].place);
-            let after = from + block;
-            // Taking the block out: its two legs go, the gap is bridged.
-            let cut = cm.tc(before(from), first)
-                + if after < len {
-                    cm.tc(last, a[after].pick) - cm.tc(before(from), a[after].pick)
-                } else {
-                    0.0
-                };
-            // Putting it back between `rest[to - 1]` and `rest[to]` of the rest.
-            let rest_at = |j: usize| if j < from { j } else { j + block };
-            let mut moves: Vec<(f64, usize)> = (0..=len - block)
-                .filter(|&to| to != from)
-                .map(|to| {
-                    let x = if to == 0 {
-                        start
-                    } else {
-                        a[rest_at(to - 1)].place
-                    };
-                    let made = cm.tc(x, first)
-                        + if to < len - block {
-                            let y = a[rest_at(to)].pick;
-                            cm.tc(last, y) - cm.tc(x, y)
-                        } else {
-                            0.0
-                        };
-                    (made - cut, to)
-                })
-                .filter(|&(d, _)| d < -eps)
-                .collect();
-            moves.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
-            for &(_, to) in moves.iter().take(SWEEP_TRIES) {
-                let mut rest: Vec<Action> = a[..from].to_vec();
-                rest.extend_from_slice(&a[after..]);
-                let mut candidate = rest[..to].to_vec();
-                candidate.extend_from_slice(&a[from..after]);
-                candidate.extend_from_slice(&rest[to..]);
-                // Before `lo` and from `hi` on the same actions are done as in the plan.
-                let (lo, hi) = (from.min(to), from.max(to) + block);
-                let mut arr = snapshots[lo].clone();
-                if !replays(problem, &mut arr, &candidate[lo..hi]) {
-                    continue;
-                }
-                if let Some((c_actions, c)) = costed(candidate)
-                    && c < best_cost - eps
-                {
-                    (best, best_cost) = (c_actions, c);
-                    snapshots = arrangements(problem, &best);
-                    improved = true;
-                    break;
-                }
+    while from < len && budget.interrupted().is_none() {
+        for block in (1..=MAX_BLOCK).take_while(|b| from + b <= len) {
+            let moved = block_move(
+                problem,
+                &best,
+                &snapshots,
+                (from, block),
+                (best_cost, eps),
+                costed,
+            );
+            if let Some(found) = moved {
+                (best, best_cost) = found;
+                snapshots = arrangements(problem, &best);
+                improved = true;
             }
         }
         from += 1;
     }
     improved.then_some((best, best_cost))
+}
+
+/// The sweep's step for the block `a[from..from + block]`: its cheapest moves by the change
+/// in travel (at most [`SWEEP_TRIES`] of those that pay), tried in that order; the first
+/// that replays (from `snapshots`, the arrangement before each action of `a`) and costs
+/// less than `cost - eps` by `costed`; a move pays when it saves more than `eps`.
+fn block_move(
+    problem: &Problem,
+    a: &[Action],
+    snapshots: &[Vec<Point>],
+    (from, block): (usize, usize),
+    (cost, eps): (f64, f64),
+    costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
+) -> Option<(Vec<Action>, f64)> {
+    let cm = problem.cost_model();
+    let start = problem.robot().start;
+    let len = a.len();
+    let (first, last) = (a[from].pick, a[from + block - 1].place);
+    let after = from + block;
+    let came_from = robot_before(problem, a, from);
+    // Taking the block out: its two legs go, the gap is bridged.
+    let cut = cm.tc(came_from, first)
+        + if after < len {
+            cm.tc(last, a[after].pick) - cm.tc(came_from, a[after].pick)
+        } else {
+            0.0
+        };
+    // Putting it back between `rest[to - 1]` and `rest[to]` of the rest.
+    let mut rest: Vec<Action> = a[..from].to_vec();
+    rest.extend_from_slice(&a[after..]);
+    let mut moves: Vec<(f64, usize)> = (0..=rest.len())
+        .filter(|&to| to != from)
+        .map(|to| {
+            let x = if to == 0 { start } else { rest[to - 1].place };
+            let made = cm.tc(x, first)
+                + rest
+                    .get(to)
+                    .map_or(0.0, |y| cm.tc(last, y.pick) - cm.tc(x, y.pick));
+            (made - cut, to)
+        })
+        .filter(|&(d, _)| d < -eps)
+        .collect();
+    moves.sort_by(|p, q| p.0.total_cmp(&q.0).then(p.1.cmp(&q.1)));
+    for &(_, to) in moves.iter().take(SWEEP_TRIES) {
+        let mut candidate = rest[..to].to_vec();
+        candidate.extend_from_slice(&a[from..after]);
+        candidate.extend_from_slice(&rest[to..]);
+        // Before `lo` and from `hi` on the same actions are done as in the plan.
+        let (lo, hi) = (from.min(to), from.max(to) + block);
+        if !replays(problem, &mut snapshots[lo].clone(), &candidate[lo..hi]) {
+            continue;
+        }
+        if let Some((c_actions, c)) = costed(candidate)
+            && c < cost - eps
+        {
+            return Some((c_actions, c));
+        }
+    }
+    None
+}
+
+/// Where the robot comes from before action `i` of `actions`: the previous place, or the
+/// problem's robot start for the first.
+pub fn robot_before(problem: &Problem, actions: &[Action], i: usize) -> Point {
+    match i {
+        0 => problem.robot().start,
+        i => actions[i - 1].place,
+    }
 }
 
 /// The arrangement before each action of `actions` and after the last.

@@ -923,14 +923,8 @@ impl<'p, 'i> Search<'p, 'i> {
     fn improve_best(&mut self, budget: &Budget) {
         let reordered = self.reorder_pass(budget);
         let windowed = self.window_pass(budget);
-        // A plan no longer than a window: a window from its start covers all of it and puts
-        // it in its best order, where a kick's descent would end again.
-        let longer = self
-            .incumbent
-            .actions()
-            .is_some_and(|a| a.len() > self.cfg.window_actions);
-        if !reordered && !windowed && longer {
-            for _ in 0..self.cfg.kicks {
+        if !reordered && !windowed {
+            for _ in 0..self.kick_rounds() {
                 if budget.interrupted().is_some() {
                     break;
                 }
@@ -1041,6 +1035,17 @@ impl<'p, 'i> Search<'p, 'i> {
         improved
     }
 
+    /// How many rounds of the iterated local search a round of improvement runs: `kicks`,
+    /// or none for a plan no longer than a window (a window from its start covers all of it
+    /// and puts it in its best order, where a kick's descent would end again).
+    fn kick_rounds(&self) -> usize {
+        let longer = self
+            .incumbent
+            .actions()
+            .is_some_and(|a| a.len() > self.cfg.window_actions);
+        if longer { self.cfg.kicks } else { 0 }
+    }
+
     /// One round of the iterated local search: the best plan kicked by `kick_moves` random
     /// feasible moves ([`reorder::kick`]), then sweeps until none pays and windows over the
     /// whole plan; the result is offered when it beats the best plan. The kick leaves the
@@ -1098,12 +1103,8 @@ impl<'p, 'i> Search<'p, 'i> {
             if self.reorder_pass(budget) || self.window_sweep(budget) {
                 continue;
             }
-            let longer = self
-                .incumbent
-                .actions()
-                .is_some_and(|a| a.len() > self.cfg.window_actions);
             let mut kicked = false;
-            for _ in 0..if longer { self.cfg.kicks } else { 0 } {
+            for _ in 0..self.kick_rounds() {
                 kicked |= self.kick_pass(budget);
             }
             if !kicked {

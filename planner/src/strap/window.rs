@@ -26,9 +26,10 @@
 //! * **Stands**: with a reach the window is ordered by the closest-edge costs, and the
 //!   caller's costing (which chooses the stands) judges the whole plan.
 //!
-//! The contract: the plan returned replays from the problem's start
-//! ([`reorder::feasible`]), holds the same actions (only their order inside the window
-//! changes), and costs strictly less by `costed`; it is a pure function of its inputs.
+//! The contract: given a plan that replays from the problem's start
+//! ([`reorder::feasible`]), the plan returned replays too, holds the same actions (only
+//! their order inside the window changes), and costs strictly less by `costed`; it is a
+//! pure function of its inputs.
 
 use crate::budget::Budget;
 use crate::geometry::Point;
@@ -68,23 +69,22 @@ pub fn improve(
         return (None, Searched::default());
     }
     let inside = &actions[w.from..end];
-    let robot = match w.from {
-        0 => problem.robot().start,
-        i => actions[i - 1].place,
-    };
+    let robot = reorder::robot_before(problem, actions, w.from);
     let exit = actions.get(end).map(|a| a.pick);
     let mut before: Vec<Point> = problem.start().to_vec();
     for a in &actions[..w.from] {
         before[a.object] = a.place;
     }
-    let Some(order) = WindowSearch::new(problem, inside, &before, robot, exit).run(budget) else {
+    let search = WindowSearch::new(problem, inside, &before, robot, exit);
+    let Some((order, searched)) = search.run(budget) else {
         return (None, Searched::default());
     };
-    let (order, searched) = order;
     let mut candidate: Vec<Action> = actions[..w.from].to_vec();
     candidate.extend(order.iter().map(|&i| inside[i]));
     candidate.extend_from_slice(&actions[end..]);
-    if candidate == actions || !reorder::feasible(problem, &candidate) {
+    // Outside the window the plan is unchanged, and after it every object is where the
+    // plan's own order leaves it, so the window's stretch is all there is to replay.
+    if candidate == actions || !reorder::replays(problem, &mut before, &candidate[w.from..end]) {
         return (None, searched);
     }
     let better = costed(candidate).filter(|(_, c)| *c < cost - 1e-9 * cost.abs().max(1.0));
