@@ -241,6 +241,32 @@ pub enum Travel {
     Mobile(EdgeWalk),
 }
 
+/// [`CostModel::travel_sum`]'s function.
+#[derive(Clone, Debug)]
+pub enum TravelSum {
+    Points(Vec<Point>),
+    Arcs { walk: EdgeWalk, arcs: Vec<f64> },
+}
+
+impl TravelSum {
+    /// The sum of the travels between `q` and the anchors.
+    #[inline]
+    pub fn at(&self, q: Point) -> f64 {
+        match self {
+            TravelSum::Points(points) => points.iter().map(|&a| a.dist(q)).sum(),
+            TravelSum::Arcs { walk, arcs } => {
+                let (s, perimeter) = (walk.arc(q), walk.table.perimeter());
+                arcs.iter()
+                    .map(|&a| {
+                        let d = (a - s).abs();
+                        d.min(perimeter - d)
+                    })
+                    .sum()
+            }
+        }
+    }
+}
+
 impl TravelCost for Travel {
     #[inline]
     fn travel(&self, a: Point, b: Point) -> f64 {
@@ -260,6 +286,26 @@ impl CostModel {
         Self {
             travel,
             manipulation_cost,
+        }
+    }
+
+    /// Is travel the base's walk along the edge (a mobile robot), so that a pose's travel
+    /// depends only on its closest edge point?
+    pub fn walks_edges(&self) -> bool {
+        matches!(self.travel, Travel::Mobile(_))
+    }
+
+    /// The sum of the travels between a point and each of `anchors`, in their order, as a
+    /// function of the point (a candidate pose's travel terms); equal to summing
+    /// [`CostModel::tc`] to each anchor, but for the edge walk each anchor's arc is found
+    /// once, not at every candidate.
+    pub fn travel_sum(&self, anchors: &[Point]) -> TravelSum {
+        match self.travel {
+            Travel::Stationary(_) => TravelSum::Points(anchors.to_vec()),
+            Travel::Mobile(walk) => TravelSum::Arcs {
+                walk,
+                arcs: anchors.iter().map(|&a| walk.arc(a)).collect(),
+            },
         }
     }
 
@@ -460,6 +506,25 @@ impl<'a> ChildHeuristic<'a> {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    proptest! {
+        /// `travel_sum` is the sum of `tc` to each anchor, in their order, to the bit.
+        #[test]
+        fn a_travel_sum_is_the_sum_of_the_travels(
+            mobile: bool,
+            pts in proptest::collection::vec((-50.0f64..1050.0, -50.0f64..850.0), 1..6),
+            q in (-50.0f64..1050.0, -50.0f64..850.0),
+        ) {
+            let table = Table { width: 1000.0, height: 800.0 };
+            let model = if mobile { RobotModel::Mobile } else { RobotModel::Stationary };
+            let cm = CostModel::for_robot(model, table, 1.0);
+            let anchors: Vec<Point> = pts.iter().map(|&(x, y)| Point::new(x, y)).collect();
+            let q = Point::new(q.0, q.1);
+            let by_tc = anchors.iter().fold(0.0, |s, &a| s + cm.tc(a, q));
+            prop_assert_eq!(cm.travel_sum(&anchors).at(q), by_tc);
+            prop_assert_eq!(cm.walks_edges(), mobile);
+        }
+    }
 
     /// `x` on the counter-clockwise arc from `from` to `to` (half-open; empty if equal).
     fn on_arc(x: f64, from: f64, to: f64) -> bool {

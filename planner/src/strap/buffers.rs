@@ -21,14 +21,12 @@ use crate::cost::CostModel;
 use crate::geometry::Point;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::search::poses;
 
 /// Draws per object and expansion at most: the ranking needs a few candidates near each
 /// anchor, not the `n` draws a uniform sampler needs to cover the table (at `n = 100` those
 /// made each expansion twice as dear and the 2 s plans dearer).
 pub const DRAWS: usize = 16;
-/// Local moves per kept candidate, and how often their spread halves.
-const REFINE_STEPS: usize = 12;
-const HALVE_EVERY: usize = 4;
 
 /// Up to `keep` buffer poses for object `k` of `arr` (its goal `goals[k]` blocked), from
 /// `draws` draws around the anchors and their refinement (module docs), cheapest first.
@@ -59,66 +57,23 @@ pub fn anchored(
                     .map(|j| goals[j]),
             )
     };
-    let added = |q: Point| cm.tc(pick, q) + cm.tc(q, goal);
+    let sum = cm.travel_sum(&[pick, goal]);
+    let added = |q: Point| sum.at(q);
     let mid = Point::new(0.5 * (pick.x + goal.x), 0.5 * (pick.y + goal.y));
     let anchors = [pick, goal, robot, mid];
-    let spread = 4.0 * scene.radius;
-    let mut found: Vec<(f64, Point)> = Vec::new();
-    for _ in 0..draws {
-        let a = anchors[rng.below(anchors.len())];
-        let q = Point::new(
-            a.x + rng.range(-spread, spread),
-            a.y + rng.range(-spread, spread),
-        );
-        if valid(q) {
-            found.push((added(q), q));
-        }
-    }
-    // Cheapest first; equal costs keep their drawing order (a stable sort).
-    found.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut out: Vec<(f64, Point)> = Vec::new();
-    for (c, q) in found {
-        if out.len() == keep {
-            break;
-        }
-        let (c, q) = refine(q, c, &valid, &added, scene.radius, rng);
-        if out.iter().all(|&(_, p)| scene.well_clear(p, q)) {
-            out.push((c, q));
-        }
-    }
-    out.sort_by(|a, b| a.0.total_cmp(&b.0));
-    out.into_iter().map(|(_, q)| q).collect()
+    let d = poses::Draw {
+        anchors: &anchors,
+        spread: 4.0 * scene.radius,
+        step: 2.0 * scene.radius,
+        draws,
+        keep,
+    };
+    let distinct = |p: Point, q: Point| scene.well_clear(p, q);
+    poses::near(d, &valid, &added, &distinct, rng)
+        .into_iter()
+        .map(|(_, q)| q)
+        .collect()
 }
-
-/// Local moves from `q` (cost `c`): each a step of at most `spread` (from `2R`, halved every
-/// few steps) in a random direction, kept when the pose stays valid and gets cheaper.
-fn refine(
-    mut q: Point,
-    mut c: f64,
-    valid: &impl Fn(Point) -> bool,
-    added: &impl Fn(Point) -> f64,
-    radius: f64,
-    rng: &mut Rng,
-) -> (f64, Point) {
-    let mut spread = 2.0 * radius;
-    for step in 0..REFINE_STEPS {
-        if step > 0 && step % HALVE_EVERY == 0 {
-            spread *= 0.5;
-        }
-        let p = Point::new(
-            q.x + rng.range(-spread, spread),
-            q.y + rng.range(-spread, spread),
-        );
-        if valid(p) {
-            let pc = added(p);
-            if pc < c {
-                (q, c) = (p, pc);
-            }
-        }
-    }
-    (c, q)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
