@@ -131,6 +131,13 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     } else {
                         StrapConfig::default().kicks
                     },
+                    parks: !a.paper,
+                    edge_poses: !a.paper,
+                    descend_within: if a.paper {
+                        0.0
+                    } else {
+                        StrapConfig::default().descend_within
+                    },
                     ..StrapConfig::default()
                 },
                 seed: opts.seed,

@@ -86,19 +86,22 @@ fn refinement_never_raises_a_cost() {
                 &Budget::unlimited(),
             );
             let cm = p.cost_model();
-            let mut rng = Rng::seed_from_u64(seed);
-            let refined = refine::refine(&p, &t.actions, 128, &mut rng);
-            let rc = cm.plan_cost(p.robot().start, &refined);
-            assert!(rc <= t.cost + 1e-9, "refined {rc} > original {}", t.cost);
-            assert_valid(
-                &p,
-                &Plan {
-                    algorithm: "refined-trlb".into(),
-                    cost: rc,
-                    actions: refined,
-                    stats: Default::default(),
-                },
-            );
+            // Alg. 1 as the paper has it, and with the edges' band for a mobile robot.
+            for edges in [false, true] {
+                let mut rng = Rng::seed_from_u64(seed);
+                let refined = refine::refine(&p, &t.actions, 128, edges, &mut rng);
+                let rc = cm.plan_cost(p.robot().start, &refined);
+                assert!(rc <= t.cost + 1e-9, "refined {rc} > original {}", t.cost);
+                assert_valid(
+                    &p,
+                    &Plan {
+                        algorithm: "refined-trlb".into(),
+                        cost: rc,
+                        actions: refined,
+                        stats: Default::default(),
+                    },
+                );
+            }
             let s = solved(
                 &p,
                 &strap(StrapConfig::default(), seed),
@@ -224,10 +227,25 @@ fn rule_two_only_allows_buffer_moves_impossible_from_the_ancestor() {
     );
 }
 
-fn to_completion(p: &Problem, seed: u64) -> Plan {
+/// The paper's STRAP: none of #33's additions (its plans exactly as they were).
+fn paper() -> StrapConfig {
+    StrapConfig {
+        anchored_buffers: 0,
+        travel_buffers: false,
+        reorder_moves: 0,
+        window_actions: 0,
+        kicks: 0,
+        parks: false,
+        edge_poses: false,
+        descend_within: 0.0,
+        ..StrapConfig::default()
+    }
+}
+
+fn to_completion(p: &Problem, cfg: StrapConfig, seed: u64) -> Plan {
     let plan = solved(
         p,
-        &strap(StrapConfig::default(), seed),
+        &strap(cfg, seed),
         &Budget::timeout(Duration::from_secs(120)),
     );
     assert_eq!(
@@ -243,11 +261,21 @@ fn exact_on_empty_dependency_graphs() {
         for (n, seed) in [(4, 1), (5, 2), (6, 3), (7, 4)] {
             let p = separated(n, robot, seed);
             let opt = best_buffer_free(&p).expect("every order is feasible");
-            let plan = to_completion(&p, seed);
+            // The A* is exact over buffer-free plans: the paper's STRAP, which only moves
+            // objects to their goals here, finds the best order.
+            let plan = to_completion(&p, paper(), seed);
             assert!(
                 (plan.cost - opt).abs() <= 1e-6 * opt,
                 "{robot} n={n}: STRAP {} vs optimal order {opt}",
                 plan.cost
+            );
+            // Ours also parks objects on the way when that is cheaper (#33), so it is at
+            // most the best order, not always equal to it.
+            let ours = to_completion(&p, StrapConfig::default(), seed);
+            assert!(
+                ours.cost <= opt + 1e-6 * opt,
+                "{robot} n={n}: STRAP {} > optimal order {opt}",
+                ours.cost
             );
         }
     }
@@ -285,7 +313,7 @@ fn at_most_the_best_buffer_free_order_on_acyclic_dependencies() {
             let p = chains(n, robot, seed);
             assert!(!separated_like(&p), "the chains make dependencies");
             let best = best_buffer_free(&p).expect("chains are acyclic");
-            let plan = to_completion(&p, seed);
+            let plan = to_completion(&p, StrapConfig::default(), seed);
             assert!(
                 plan.cost <= best + 1e-6 * best,
                 "{robot} n={n} seed {seed}: STRAP {} > best buffer-free order {best}",
@@ -519,24 +547,14 @@ fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
         assert!(stat(&ours, "reorder_passes") >= 6.0, "{:?}", ours.stats);
         assert!(stat(&ours, "windows") >= 6.0, "{:?}", ours.stats);
         assert!(stat(&ours, "window_expansions") >= stat(&ours, "windows"));
-        let paper = solved(
-            &p,
-            &strap(
-                StrapConfig {
-                    anchored_buffers: 0,
-                    travel_buffers: false,
-                    reorder_moves: 0,
-                    window_actions: 0,
-                    kicks: 0,
-                    ..StrapConfig::default()
-                },
-                2,
-            ),
-            &budget,
-        );
+        assert!(stat(&ours, "park_sweeps") >= 1.0, "{:?}", ours.stats);
+        let paper = solved(&p, &strap(paper(), 2), &budget);
         assert_eq!(stat(&paper, "reorder_passes"), 0.0);
         assert_eq!(stat(&paper, "reordered"), 0.0);
         assert_eq!(stat(&paper, "windows"), 0.0);
         assert_eq!(stat(&paper, "kicks"), 0.0);
+        for counter in ["park_sweeps", "parked", "descents", "unparks"] {
+            assert_eq!(stat(&paper, counter), 0.0, "{counter}");
+        }
     }
 }

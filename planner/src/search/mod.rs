@@ -11,6 +11,7 @@
 //! * **Refinement** ([`refine`]): the paper's Alg. 1, which relocates to-buffer placements
 //!   of a finished plan to cheaper clear poses without changing its order.
 
+pub mod parks;
 pub mod poses;
 pub mod refine;
 pub mod reorder;

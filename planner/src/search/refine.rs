@@ -11,6 +11,7 @@
 //! improves nothing (or 32 passes). Candidates are uniform samples plus samples near the
 //! four points, where the cheap poses are.
 
+use super::poses;
 use crate::cost::CostModel;
 use crate::geometry::Point;
 use crate::plan::Action;
@@ -18,6 +19,8 @@ use crate::problem::Problem;
 use crate::rng::Rng;
 
 const MAX_PASSES: usize = 32;
+/// How deep the band along the edges goes, in radii.
+pub const EDGE_DEPTH: f64 = 4.0;
 
 fn local_cost(
     cm: &CostModel,
@@ -36,8 +39,18 @@ fn local_cost(
 }
 
 /// Returns a plan with the same objects and order whose buffer poses are relocated; its
-/// cost is never above the input's.
-pub fn refine(problem: &Problem, actions: &[Action], samples: usize, rng: &mut Rng) -> Vec<Action> {
+/// cost is never above the input's. With `edges`, for a mobile robot, each buffer's
+/// candidates also hold the cheapest clear pose of the band along the edges
+/// ([`super::poses::along_edges`], no draws: without it the passes draw exactly as the
+/// paper's Alg. 1 here always has).
+pub fn refine(
+    problem: &Problem,
+    actions: &[Action],
+    samples: usize,
+    edges: bool,
+    rng: &mut Rng,
+) -> Vec<Action> {
+    let edges = edges && problem.cost_model().walks_edges();
     let scene = problem.scene();
     let cm = problem.cost_model();
     let mut acts = actions.to_vec();
@@ -82,6 +95,23 @@ pub fn refine(problem: &Problem, actions: &[Action], samples: usize, rng: &mut R
                     }
                     let c = local_cost(&cm, q, p1, p2, p3, p4, adjacent);
                     if c < best.0 - 1e-9 {
+                        best = (c, q);
+                    }
+                }
+                if edges {
+                    let clear = |q: Point| {
+                        scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied())
+                    };
+                    let sum = if adjacent {
+                        cm.travel_sum(&[p1, p4])
+                    } else {
+                        cm.travel_sum(&[p1, p3, p2, p4])
+                    };
+                    let local = |q: Point| sum.at(q);
+                    if let Some((c, q)) =
+                        poses::along_edges(scene, EDGE_DEPTH * scene.radius, &clear, &local)
+                        && c < best.0 - 1e-9
+                    {
                         best = (c, q);
                     }
                 }

@@ -197,7 +197,7 @@ pub fn robot_before(problem: &Problem, actions: &[Action], i: usize) -> Point {
 }
 
 /// The arrangement before each action of `actions` and after the last.
-fn arrangements(problem: &Problem, actions: &[Action]) -> Vec<Vec<Point>> {
+pub fn arrangements(problem: &Problem, actions: &[Action]) -> Vec<Vec<Point>> {
     let mut cur = problem.start().to_vec();
     let mut out = Vec::with_capacity(actions.len() + 1);
     out.push(cur.clone());

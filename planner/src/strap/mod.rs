@@ -36,14 +36,22 @@
 //!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
 //!   refinement").
 //! * **The best plan improved** (#33; `--paper` turns it off): every `REORDER_EVERY`
-//!   expansions and whenever a plan was found since the last round, a local search pass over its order ([`reorder`]: every block move priced,
-//!   then random moves) and one window of `window_actions` consecutive actions put in its
-//!   cheapest feasible order by exact A* ([`window`]; the windows slide by half their
-//!   length); when neither pays, `kicks` rounds of an iterated local search (a few random
-//!   feasible moves, then sweeps and windows from there, kept when cheaper). When the A*
-//!   ends with budget left, all three until none finds anything. Each improvement is
-//!   offered as a goal attempt's plan is (refined, and it prunes). At scale this is where
-//!   the plan improves: the whole-state A* rarely finds a cheaper plan there.
+//!   expansions and whenever a plan was found since the last round (a round that improves
+//!   the plan counts, so rounds follow each other, one expansion apart, while they pay), a
+//!   local search pass over its order ([`reorder`]: every block move priced, then random
+//!   moves), a sweep of parks ([`crate::search::parks`]: an object parked on the way, or a
+//!   buffer visit dropped) when the order moves find nothing, and one window of
+//!   `window_actions` consecutive actions put in its cheapest feasible order by exact A*
+//!   ([`window`]; the windows slide by half their length; a plan one window holds gets
+//!   that window and the parks, not the order moves, which it makes redundant). When
+//!   neither pays: descents from the plan with each of its buffer visits dropped (another
+//!   object may be the cheaper one to park), and `kicks` rounds of an iterated local
+//!   search (a few random feasible moves, then sweeps, parks and windows from there, kept
+//!   when cheaper). A goal attempt's plan within `descend_within` of the best plan gets
+//!   such a descent too. When the A* ends with budget left, all of it until nothing pays.
+//!   Each improvement is offered as a goal attempt's plan is (refined, with the band along
+//!   the edges for a mobile robot, `edge_poses`, and it prunes). At scale this is where the
+//!   plan improves: the whole-state A* rarely finds a cheaper plan there.
 //! * **Termination**: a goal state popped, open list empty, or budget spent; the best plan
 //!   is then refined ([`crate::search::refine`], the paper's Alg. 1).
 //! * **Anytime contract**: the best plan lives in an [`Incumbent`]; its bound is the
@@ -87,7 +95,7 @@ use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::search::{Entry, OpenList, ancestors, path_to, refine, reorder};
+use crate::search::{Entry, OpenList, ancestors, parks, path_to, refine, reorder};
 
 /// Expansions between two local search passes over the best plan's order.
 const REORDER_EVERY: u64 = 32;
@@ -136,6 +144,20 @@ pub struct StrapConfig {
     /// windows) from it; `0`: none.
     pub kicks: usize,
     pub kick_moves: usize,
+    /// Buffer visits added and dropped ([`crate::search::parks`]): after the sweep of
+    /// block moves finds nothing, and in the kicks' descents, a sweep that parks an object
+    /// on the way (splits an action in two at a buffer) or drops a buffer visit (merges an
+    /// object's two actions), each kept when it pays. Off: the order search keeps the plan's
+    /// actions, as before.
+    pub parks: bool,
+    /// For a mobile robot, buffer poses also from the band along the table's edges
+    /// ([`crate::search::poses::along_edges`]): in the refinement of every plan and in the
+    /// parks. Off: Alg. 1 draws as the paper's does.
+    pub edge_poses: bool,
+    /// A goal attempt's plan dearer than the best one by less than this share of its cost
+    /// gets a descent (the kicks' sweeps, parks and windows), offered when it ends below
+    /// the best plan; `0`: none.
+    pub descend_within: f64,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -185,6 +207,9 @@ impl Default for StrapConfig {
             window_actions: 10,
             kicks: 4,
             kick_moves: 3,
+            parks: true,
+            edge_poses: true,
+            descend_within: 0.05,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -361,6 +386,15 @@ struct Counters {
     /// Rounds of the iterated local search, and those that found a cheaper plan.
     kicks: u64,
     kicked: u64,
+    /// Sweeps of park and unpark moves, and those that found a cheaper plan.
+    park_sweeps: u64,
+    parked: u64,
+    /// Descents from goal attempts' plans near the best one, and those that beat it.
+    descents: u64,
+    descended: u64,
+    /// Descents from the best plan with a buffer visit dropped, and those that beat it.
+    unparks: u64,
+    unparked: u64,
 }
 
 /// STRAP behind the planner interface.
@@ -586,6 +620,7 @@ impl<'p, 'i> Search<'p, 'i> {
                 self.problem,
                 &actions,
                 self.cfg.improve_refine_samples,
+                self.cfg.edge_poses,
                 &mut self.refine_rng,
             );
             if let Some((refined, rc)) = self.costed(refined)
@@ -658,10 +693,23 @@ impl<'p, 'i> Search<'p, 'i> {
             };
             let Some(rest_cost) = rest_cost else { return };
             let cost = g + rest_cost;
-            if cost < self.incumbent.bound() {
+            let bound = self.incumbent.bound();
+            if cost < bound {
                 let mut full = self.path(id);
                 full.extend(rest);
                 self.offer(cost, || full);
+            } else if cost < bound + self.cfg.descend_within * bound.abs() {
+                // Dearer than the best plan, but near it: its descent may end below it
+                // (another object parked, another order), where the best plan's does not.
+                let mut full = self.path(id);
+                full.extend(rest);
+                self.c.descents += 1;
+                if let Some((better, c)) = self.descend(full, cost, budget)
+                    && c < self.incumbent.bound()
+                {
+                    self.c.descended += 1;
+                    self.offer(c, || better);
+                }
             }
         }
     }
@@ -917,13 +965,16 @@ impl<'p, 'i> Search<'p, 'i> {
     }
 
     /// The best plan improved, every `REORDER_EVERY` expansions and whenever a plan was found
-    /// since the last round: one local search pass and
-    /// one window, and when neither pays (the plan is at a local optimum of both) `kicks`
-    /// rounds of the iterated local search ([`Search::kick_pass`]).
+    /// since the last round: one local search pass (order moves, then parks) and one
+    /// window, and when neither pays (the plan is at a local optimum of both) the descents
+    /// from it with a buffer visit dropped ([`Search::unpark_pass`]) and `kicks` rounds of
+    /// the iterated local search ([`Search::kick_pass`]).
     fn improve_best(&mut self, budget: &Budget) {
+        let c0 = self.incumbent.cost();
         let reordered = self.reorder_pass(budget);
         let windowed = self.window_pass(budget);
         if !reordered && !windowed {
+            self.unpark_pass(budget);
             for _ in 0..self.kick_rounds() {
                 if budget.interrupted().is_some() {
                     break;
@@ -931,13 +982,20 @@ impl<'p, 'i> Search<'p, 'i> {
                 self.kick_pass(budget);
             }
         }
-        self.improved = self.incumbent.cost();
+        // A round that improved the plan is followed by another after the next expansion
+        // (the plan it left is as fresh as a goal attempt's); one that did not waits for a
+        // new plan or the next `REORDER_EVERY` expansions.
+        self.improved = if self.incumbent.cost() == c0 {
+            c0
+        } else {
+            None
+        };
     }
 
-    /// One local search pass over the best plan's order ([`crate::search::reorder`]): the
-    /// sweep of every block move, then (when it finds nothing) the random pass, which also
-    /// tries reversals; an improvement is offered (and so refined, and prunes). Whether it
-    /// found one.
+    /// One local search pass over the best plan ([`crate::search::reorder`]): the sweep of
+    /// every block move, then (when it finds nothing) a sweep of parks, then the random
+    /// pass, which also tries reversals; for a plan one window holds, the parks alone. An
+    /// improvement is offered (and so refined, and prunes). Whether it found one.
     fn reorder_pass(&mut self, budget: &Budget) -> bool {
         if self.cfg.reorder_moves == 0 {
             return false;
@@ -947,8 +1005,18 @@ impl<'p, 'i> Search<'p, 'i> {
         };
         let actions = actions.to_vec();
         self.c.reorder_passes += 1;
-        let mut found = reorder::sweep(self.problem, &actions, cost, budget, &|a| self.costed(a));
+        // A plan one window holds is put in its best order by that window, which no order
+        // move beats: only the parks are left for this pass.
+        let whole = self.one_window(actions.len());
+        let mut found = if whole {
+            None
+        } else {
+            reorder::sweep(self.problem, &actions, cost, budget, &|a| self.costed(a))
+        };
         if found.is_none() {
+            found = self.park_sweep(&actions, cost, budget);
+        }
+        if found.is_none() && !whole {
             let tries = self.cfg.reorder_moves * actions.len();
             let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
             found = reorder::pass(
@@ -969,6 +1037,35 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             None => false,
         }
+    }
+
+    /// One sweep of park and unpark moves over `actions` (cost `cost`,
+    /// [`crate::search::parks`]), its poses drawn from the order search's generator,
+    /// counted; `None` when `parks` is off or nothing pays.
+    fn park_sweep(
+        &mut self,
+        actions: &[Action],
+        cost: f64,
+        budget: &Budget,
+    ) -> Option<(Vec<Action>, f64)> {
+        if !self.cfg.parks {
+            return None;
+        }
+        let mut rng = std::mem::replace(&mut self.reorder_rng, Rng::seed_from_u64(0));
+        let found = parks::sweep(
+            self.problem,
+            actions,
+            cost,
+            budget,
+            &|a| self.costed(a),
+            &mut rng,
+        );
+        self.reorder_rng = rng;
+        self.c.park_sweeps += 1;
+        if found.is_some() {
+            self.c.parked += 1;
+        }
+        found
     }
 
     /// Window `w` of `actions` (cost `cost`) searched exactly ([`window`]), counted.
@@ -999,7 +1096,7 @@ impl<'p, 'i> Search<'p, 'i> {
         if len < 2 || actions.len() < 2 {
             return false;
         }
-        if self.window_at + 2 > actions.len() {
+        if self.window_at + 2 > actions.len() || self.one_window(actions.len()) {
             self.window_at = 0;
         }
         let w = window::Window {
@@ -1015,6 +1112,12 @@ impl<'p, 'i> Search<'p, 'i> {
             }
             None => false,
         }
+    }
+
+    /// Does one window hold a plan of `len` actions (so that it alone puts the plan in its
+    /// best order)?
+    fn one_window(&self, len: usize) -> bool {
+        self.cfg.window_actions >= 2 && len <= self.cfg.window_actions
     }
 
     /// Windows from the best plan's start to its end, each improvement offered; whether
@@ -1059,35 +1162,82 @@ impl<'p, 'i> Search<'p, 'i> {
         let kicked = reorder::kick(self.problem, actions, self.cfg.kick_moves, &mut rng);
         self.reorder_rng = rng;
         self.c.kicks += 1;
-        let Some((mut cur, mut c)) = self.costed(kicked) else {
+        let Some((cur, c)) = self.costed(kicked) else {
             return false;
         };
-        for _ in 0..POLISH_PASSES {
-            if budget.interrupted().is_some() {
-                return false;
-            }
-            match reorder::sweep(self.problem, &cur, c, budget, &|a| self.costed(a)) {
-                Some(better) => (cur, c) = better,
-                None => break,
-            }
-        }
-        let (len, mut from) = (self.cfg.window_actions, 0);
-        while len >= 2 && from + 2 <= cur.len() {
-            if budget.interrupted().is_some() {
-                return false;
-            }
-            let w = window::Window { from, len };
-            if let Some(better) = self.window(&cur, c, w, budget) {
-                (cur, c) = better;
-            }
-            from += (len / 2).max(1);
-        }
+        let Some((cur, c)) = self.descend(cur, c, budget) else {
+            return false;
+        };
         if c >= cost - 1e-9 * cost.abs().max(1.0) {
             return false;
         }
         self.c.kicked += 1;
         self.offer(c, || cur);
         true
+    }
+
+    /// Descents from the best plan with one buffer visit dropped ([`parks::unparked`]),
+    /// each that ends below the best plan offered; whether any did. A plan at a local
+    /// optimum of single moves often has a cheaper one that parks another object instead.
+    fn unpark_pass(&mut self, budget: &Budget) -> bool {
+        if !self.cfg.parks {
+            return false;
+        }
+        let Some(actions) = self.incumbent.actions() else {
+            return false;
+        };
+        let mut improved = false;
+        for start in parks::unparked(self.problem, actions) {
+            if budget.interrupted().is_some() {
+                break;
+            }
+            self.c.unparks += 1;
+            let Some((cur, c)) = self.costed(start) else {
+                continue;
+            };
+            if let Some((cur, c)) = self.descend(cur, c, budget)
+                && c < self.incumbent.bound()
+            {
+                self.c.unparked += 1;
+                self.offer(c, || cur);
+                improved = true;
+            }
+        }
+        improved
+    }
+
+    /// A descent from `cur` (cost `c`): sweeps of block moves and parks until none pays,
+    /// then windows over the whole plan; `None` when the budget interrupts it.
+    fn descend(
+        &mut self,
+        mut cur: Vec<Action>,
+        mut c: f64,
+        budget: &Budget,
+    ) -> Option<(Vec<Action>, f64)> {
+        for _ in 0..POLISH_PASSES {
+            budget.interrupted().is_none().then_some(())?;
+            // A plan one window holds gets that window instead of the order moves.
+            let len = self.cfg.window_actions;
+            let found = if self.one_window(cur.len()) {
+                self.window(&cur, c, window::Window { from: 0, len }, budget)
+            } else {
+                reorder::sweep(self.problem, &cur, c, budget, &|a| self.costed(a))
+            };
+            match found.or_else(|| self.park_sweep(&cur, c, budget)) {
+                Some(better) => (cur, c) = better,
+                None => break,
+            }
+        }
+        let (len, mut from) = (self.cfg.window_actions, 0);
+        while len >= 2 && from + 2 <= cur.len() && !self.one_window(cur.len()) {
+            budget.interrupted().is_none().then_some(())?;
+            let w = window::Window { from, len };
+            if let Some(better) = self.window(&cur, c, w, budget) {
+                (cur, c) = better;
+            }
+            from += (len / 2).max(1);
+        }
+        Some((cur, c))
     }
 
     /// After the A* has ended with budget left: local search passes on the best plan until
@@ -1125,6 +1275,7 @@ impl<'p, 'i> Search<'p, 'i> {
                     self.problem,
                     actions,
                     self.cfg.refine_samples,
+                    self.cfg.edge_poses,
                     &mut rrng,
                 ))
             }
@@ -1148,6 +1299,12 @@ impl<'p, 'i> Search<'p, 'i> {
         stats.insert("window_expansions".into(), c.window_expansions.into());
         stats.insert("kicks".into(), c.kicks.into());
         stats.insert("kicked".into(), c.kicked.into());
+        stats.insert("park_sweeps".into(), c.park_sweeps.into());
+        stats.insert("parked".into(), c.parked.into());
+        stats.insert("descents".into(), c.descents.into());
+        stats.insert("descended".into(), c.descended.into());
+        stats.insert("unparks".into(), c.unparks.into());
+        stats.insert("unparked".into(), c.unparked.into());
         stats.insert("max_open".into(), c.max_open.into());
         stats.insert(
             "states_stored".into(),
