@@ -119,10 +119,22 @@ impl Alloc<'_> {
     fn scan(&mut self, b: usize, rng: &mut Rng) -> bool {
         let h = self.scene.radius / 3.0;
         let (ox, oy) = (rng.range(0.0, h), rng.range(0.0, h));
+        // What `valid_for(b, _)` checks against, indexed: the same answers, from the few
+        // poses near each point.
+        let me = &self.buffers[b];
+        let mut obstacles = me.fixed.clone();
+        obstacles.extend(
+            self.buffers
+                .iter()
+                .enumerate()
+                .filter(|&(o, other)| o != b && other.until_step > me.from_step)
+                .filter_map(|(_, other)| other.pose),
+        );
+        let index = self.scene.clear_index(&obstacles);
         let found: Vec<Point> = self
             .scene
             .lattice(ox, oy)
-            .filter(|&p| self.valid_for(b, p))
+            .filter(|&p| index.clear(p))
             .collect();
         if found.is_empty() {
             return false;

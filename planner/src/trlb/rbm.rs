@@ -8,6 +8,7 @@ use crate::deps::DepGraph;
 use crate::geometry::Point;
 use crate::rng::Rng;
 use std::collections::HashSet;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// A fixed-width bit set over a component's vertices.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -30,6 +31,32 @@ impl Bits {
         self.0.iter().map(|w| w.count_ones() as usize).sum()
     }
 }
+
+/// A multiply-rotate hash of the words of a [`Bits`] (as rustc's `FxHasher` does): the
+/// failed-state set is probed at every DFS node and SipHash was a tenth of an attempt's
+/// time on dense tables. Only membership is asked of the set, never its order, so the hash
+/// cannot change an order or a plan.
+#[derive(Default)]
+struct WordHasher(u64);
+
+impl Hasher for WordHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_u64(u64::from(b));
+        }
+    }
+    fn write_u64(&mut self, x: u64) {
+        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
+    }
+    fn write_usize(&mut self, x: usize) {
+        self.write_u64(x as u64);
+    }
+}
+
+type FailedSet = HashSet<Bits, BuildHasherDefault<WordHasher>>;
 
 /// One step of a primitive plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,7 +83,7 @@ struct Dfs<'a> {
     poses: Option<(&'a CostModel, Vec<Point>, Vec<Point>)>,
     k: usize,
     limit: usize,
-    failed: HashSet<Bits>,
+    failed: FailedSet,
     nodes: usize,
     cap: usize,
     capped: bool,
@@ -66,6 +93,32 @@ struct Dfs<'a> {
 }
 
 impl Dfs<'_> {
+    /// The objects in buffers after `o` goes to its target from `s` with `b` in buffers:
+    /// `(B ∪ (deps(o) \ S)) \ {o}`.
+    fn after(&self, s: &Bits, b: &Bits, o: usize) -> Bits {
+        let mut nb = b.clone();
+        for (w, (d, sw)) in nb.0.iter_mut().zip(self.deps[o].0.iter().zip(&s.0)) {
+            *w |= d & !sw;
+        }
+        nb.clear(o);
+        nb
+    }
+
+    /// `self.after(s, b, o).count()`, without building the set.
+    fn after_count(&self, s: &Bits, b: &Bits, o: usize) -> usize {
+        let words = b.0.iter().zip(self.deps[o].0.iter().zip(&s.0));
+        words
+            .enumerate()
+            .map(|(i, (bw, (d, sw)))| {
+                let mut w = bw | (d & !sw);
+                if i == o / 64 {
+                    w &= !(1 << (o % 64));
+                }
+                w.count_ones() as usize
+            })
+            .sum()
+    }
+
     /// Can the component be finished from `s` (objects at target) with `b` in buffers,
     /// never exceeding `limit` running buffers? On success `order` holds the moves in
     /// reverse.
@@ -91,15 +144,11 @@ impl Dfs<'_> {
         // published code shuffles only, which on large components climbs to needlessly high
         // limits before an order is found.
         let nb_now = b.count();
-        let mut cands: Vec<(usize, u64, usize, Bits)> = Vec::new();
+        // Only the child's buffer count is needed to rank it; its set is built when the
+        // search goes there (most children are never visited).
+        let mut cands: Vec<(usize, u64, usize)> = Vec::new();
         for o in (0..self.k).filter(|&o| !s.has(o)) {
-            // B' = (B ∪ (deps(o) \ S)) \ {o}
-            let mut nb = b.clone();
-            for (w, (d, sw)) in nb.0.iter_mut().zip(self.deps[o].0.iter().zip(&s.0)) {
-                *w |= d & !sw;
-            }
-            nb.clear(o);
-            let after = nb.count();
+            let after = self.after_count(s, b, o);
             let running = if b.has(o) {
                 nb_now.max(after + 1)
             } else {
@@ -111,11 +160,13 @@ impl Dfs<'_> {
                     Some((cm, from, _)) => cm.tc(at, from[o]).to_bits(),
                     None => rng.next_u64(),
                 };
-                cands.push((after, tie, o, nb));
+                cands.push((after, tie, o));
             }
         }
-        cands.sort_unstable_by_key(|c| (c.0, c.1));
-        for (_, _, o, nb) in cands {
+        // Equal counts and ties (equal travels) go to the lower vertex.
+        cands.sort_unstable();
+        for (_, _, o) in cands {
+            let nb = self.after(s, b, o);
             s.set(o);
             let next_at = self.poses.as_ref().map_or(at, |(_, _, t)| t[o]);
             if self.go(s, &nb, done + 1, next_at, rng) {
@@ -197,7 +248,7 @@ pub fn goal_order(
                 poses: poses.clone(),
                 k,
                 limit,
-                failed: HashSet::new(),
+                failed: FailedSet::default(),
                 nodes: 0,
                 cap: node_cap.max(k * 4),
                 capped: false,
