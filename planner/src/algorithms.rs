@@ -133,6 +133,7 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     },
                     parks: !a.paper,
                     edge_poses: !a.paper,
+                    guided_root: !a.paper,
                     descend_within: if a.paper {
                         0.0
                     } else {

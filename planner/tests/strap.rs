@@ -238,6 +238,7 @@ fn paper() -> StrapConfig {
         parks: false,
         edge_poses: false,
         descend_within: 0.0,
+        guided_root: false,
         ..StrapConfig::default()
     }
 }

@@ -107,9 +107,10 @@ const EDGE_POSITIONS: usize = 8;
 /// draw: poses every `R / 3` along each edge and every `R / 3` inward, from the planners'
 /// margin by the edge to `depth` from it. Positions are ranked by the cost of their
 /// shallowest pose (for a mobile robot, the cost of every pose there but near a corner);
-/// at the first `EDGE_POSITIONS` that have a valid pose, the shallowest valid one's own
-/// cost is compared. Ties go to the earlier position (bottom, right, top, left, each in
-/// the direction of its coordinate).
+/// at the first `EDGE_POSITIONS` that have a valid pose, and none whose shallowest pose
+/// costs no less than the cheapest valid pose found, the shallowest valid one's own cost
+/// is compared. Ties go to the earlier position (bottom, right, top, left, each in the
+/// direction of its coordinate).
 pub fn along_edges(
     scene: &Scene,
     depth: f64,
@@ -142,8 +143,9 @@ pub fn along_edges(
     let depths = ((depth - lo) / h).floor().max(0.0) as usize + 1;
     let mut best: Option<(f64, Point)> = None;
     let mut seen = 0;
-    for &(_, edge, t) in &positions {
-        if seen == EDGE_POSITIONS {
+    for &(shallow, edge, t) in &positions {
+        // Past the cheapest found, a position is dearer at every depth but near a corner.
+        if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
             break;
         }
         let Some(q) = (0..depths).map(|j| pose(edge, t, j)).find(|&q| valid(q)) else {

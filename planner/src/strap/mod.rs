@@ -158,6 +158,9 @@ pub struct StrapConfig {
     /// gets a descent (the kicks' sweeps, parks and windows), offered when it ends below
     /// the best plan; `0`: none.
     pub descend_within: f64,
+    /// After the first goal attempt (TRLB's own run), a second from the start ordered by
+    /// travel, as every later attempt is.
+    pub guided_root: bool,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -210,6 +213,7 @@ impl Default for StrapConfig {
             parks: true,
             edge_poses: true,
             descend_within: 0.05,
+            guided_root: true,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -640,9 +644,8 @@ impl<'p, 'i> Search<'p, 'i> {
     /// the goal; path + attempt is offered as a complete plan. The first attempt, from the
     /// start, is exactly a plain TRLB run with this seed and budget; later ones are
     /// travel-aware and capped at `attempt_iterations` tree attempts.
-    fn attempt_goal(&mut self, id: usize, robot: Point, g: f64, budget: &Budget) {
+    fn attempt_goal(&mut self, id: usize, robot: Point, g: f64, budget: &Budget, first: bool) {
         self.c.goal_attempts += 1;
-        let first = id == 0;
         let (mut arng, sub) = if first {
             // Capped by the budget's own iterations, as a plain TRLB run with this budget
             // is: uncapped, an iteration-only budget on an instance TRLB cannot solve never
@@ -958,7 +961,12 @@ impl<'p, 'i> Search<'p, 'i> {
                 return self.polish(budget);
             }
             if self.cfg.goal_attempting {
-                self.attempt_goal(id, robot, g, budget);
+                self.attempt_goal(id, robot, g, budget, id == 0);
+                if id == 0 && self.cfg.guided_root {
+                    // TRLB's own plan first (STRAP is never dearer than it), then one
+                    // ordered by travel from the same root, usually the cheaper start.
+                    self.attempt_goal(id, robot, g, budget, false);
+                }
             }
             self.expand(id, robot, g, f, arr_hash);
         }
@@ -1224,7 +1232,13 @@ impl<'p, 'i> Search<'p, 'i> {
                 reorder::sweep(self.problem, &cur, c, budget, &|a| self.costed(a))
             };
             match found.or_else(|| self.park_sweep(&cur, c, budget)) {
-                Some(better) => (cur, c) = better,
+                Some(better) => {
+                    (cur, c) = better;
+                    // Offered as it comes (anytime): a descent can take many sweeps.
+                    if c < self.incumbent.bound() {
+                        self.offer(c, || cur.clone());
+                    }
+                }
                 None => break,
             }
         }
