@@ -101,6 +101,8 @@ use crate::search::{Entry, OpenList, ancestors, parks, path_to, refine, reorder}
 const REORDER_EVERY: u64 = 32;
 /// Passes at most after the A* has ended (each must improve for the next to run).
 const POLISH_PASSES: usize = 64;
+/// Descents from the best plan with a buffer visit dropped, per round at most.
+const UNPARKS_PER_ROUND: usize = 8;
 use crate::stands::{self, ReachModel};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
 use rearrange_types::table::Stretch;
@@ -428,6 +430,8 @@ struct Search<'p, 'i> {
     reorder_rng: Rng,
     /// Where the next window starts in the best plan.
     window_at: usize,
+    /// Where the next round's descents from unparked plans start.
+    unpark_at: usize,
     /// The best plan's cost when the last round of improvement ended.
     improved: Option<f64>,
     closed: Vec<Closed>,
@@ -472,6 +476,7 @@ impl<'p, 'i> Search<'p, 'i> {
             buffer_rng: Rng::seed_from_u64(strap.seed ^ 0x00B0_FFE2_5A3D),
             reorder_rng: Rng::seed_from_u64(strap.seed ^ 0x0000_02DE_2F00),
             window_at: 0,
+            unpark_at: 0,
             improved: None,
             closed: Vec::new(),
             closed_index: HashMap::new(),
@@ -1194,8 +1199,17 @@ impl<'p, 'i> Search<'p, 'i> {
         let Some(actions) = self.incumbent.actions() else {
             return false;
         };
+        let starts = parks::unparked(self.problem, actions);
+        if starts.is_empty() {
+            return false;
+        }
+        // At most `UNPARKS_PER_ROUND` descents a round, from where the last round stopped:
+        // at scale a plan has dozens of buffer visits and each descent many sweeps.
+        let from = self.unpark_at % starts.len();
+        let take = UNPARKS_PER_ROUND.min(starts.len());
+        self.unpark_at = from + take;
         let mut improved = false;
-        for start in parks::unparked(self.problem, actions) {
+        for start in starts.into_iter().cycle().skip(from).take(take) {
             if budget.interrupted().is_some() {
                 break;
             }
