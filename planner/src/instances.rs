@@ -245,6 +245,29 @@ pub(crate) mod test_support {
         .expect("a generated instance")
     }
 
+    /// The local searches' `costed` with no stands: the plan as it is, at its cost from the
+    /// robot's start.
+    pub(crate) fn plan_costed(
+        p: &Problem,
+    ) -> impl Fn(Vec<Action>) -> Option<(Vec<Action>, f64)> + '_ {
+        move |a: Vec<Action>| {
+            let c = p.cost_model().plan_cost(p.robot().start, &a);
+            Some((a, c))
+        }
+    }
+
+    /// The validator's cost of `actions` for `p` (it panics, naming the violation, when
+    /// they are not a valid plan).
+    pub(crate) fn validated(p: &Problem, actions: &[Action], cost: f64) -> f64 {
+        let plan = crate::plan::Plan {
+            algorithm: "test".into(),
+            cost,
+            actions: actions.to_vec(),
+            stats: crate::plan::Stats::new(),
+        };
+        crate::validate::validate(p, &plan).expect("a valid plan")
+    }
+
     /// TRLB's plan for `p` with this seed (2,000 tree attempts at most).
     pub(crate) fn trlb_plan(p: &Problem, seed: u64) -> Vec<Action> {
         let trlb = crate::trlb::Trlb {

@@ -334,20 +334,12 @@ fn parked(a: &[Action], pk: Park, b: Point) -> (Vec<Action>, usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::instances::test_support::{generated, trlb_plan};
-    use crate::plan::{Plan, Stats};
+    use crate::instances::test_support::{generated, plan_costed, trlb_plan, validated};
     use crate::problem::Instance;
-    use crate::validate::validate;
 
     /// The plan validates and the validator's cost is `cost`.
     fn assert_valid(p: &Problem, actions: &[Action], cost: f64) {
-        let plan = Plan {
-            algorithm: "parks".into(),
-            cost,
-            actions: actions.to_vec(),
-            stats: Stats::new(),
-        };
-        let v = validate(p, &plan).expect("valid");
+        let v = validated(p, actions, cost);
         assert!((v - cost).abs() < 1e-6 * cost.max(1.0), "{v} != {cost}");
     }
 
@@ -396,10 +388,7 @@ mod tests {
                 let p = generated(12, 0.3, robot, seed);
                 let cm = p.cost_model();
                 let start = p.robot().start;
-                let costed = |a: Vec<Action>| {
-                    let c = cm.plan_cost(start, &a);
-                    Some((a, c))
-                };
+                let costed = plan_costed(&p);
                 let mut a = trlb_plan(&p, seed);
                 let mut c = cm.plan_cost(start, &a);
                 let mut rng = Rng::seed_from_u64(seed);
@@ -468,10 +457,7 @@ mod tests {
         ];
         let c_hand = cm.plan_cost(start, &by_hand);
         assert!(super::super::reorder::feasible(&p, &by_hand) && c_hand < 0.9 * c);
-        let costed = |a: Vec<Action>| {
-            let c = cm.plan_cost(start, &a);
-            Some((a, c))
-        };
+        let costed = plan_costed(&p);
         let mut rng = Rng::seed_from_u64(0);
         let (got, cg) =
             sweep(&p, &direct, c, &Budget::unlimited(), &costed, &mut rng).expect("a park");
@@ -501,10 +487,7 @@ mod tests {
             straight(2),
         ];
         let c = cm.plan_cost(start, &detour);
-        let costed = |a: Vec<Action>| {
-            let c = cm.plan_cost(start, &a);
-            Some((a, c))
-        };
+        let costed = plan_costed(&p);
         let mut rng = Rng::seed_from_u64(0);
         let (got, cg) =
             sweep(&p, &detour, c, &Budget::unlimited(), &costed, &mut rng).expect("an unpark");

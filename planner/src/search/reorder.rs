@@ -262,6 +262,7 @@ fn moved(actions: &[Action], rng: &mut Rng) -> Option<Vec<Action>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::instances::test_support::plan_costed;
     use crate::problem::Instance;
 
     /// Three objects on a line, each to be shifted one way; the order given is the dearest
@@ -286,10 +287,7 @@ mod tests {
         let p = problem();
         let cm = p.cost_model();
         let start = p.robot().start;
-        let costed = |a: Vec<Action>| {
-            let c = cm.plan_cost(start, &a);
-            Some((a, c))
-        };
+        let costed = plan_costed(&p);
         let bad = order(&p, &[2, 0, 1]);
         let c0 = cm.plan_cost(start, &bad);
         let mut rng = Rng::seed_from_u64(1);
@@ -338,19 +336,14 @@ mod tests {
     /// replays, holds the same actions, validates and costs what it says.
     #[test]
     fn the_sweep_improves_exactly_when_some_block_move_does() {
-        use crate::instances::test_support::{generated, trlb_plan};
-        use crate::plan::{Plan, Stats};
-        use crate::validate::validate;
+        use crate::instances::test_support::{generated, trlb_plan, validated};
         let (mut some, mut none) = (0, 0);
         for robot in [crate::RobotModel::Stationary, crate::RobotModel::Mobile] {
             for seed in 0..10 {
                 let p = generated(9, 0.35, robot, seed);
                 let cm = p.cost_model();
                 let start = p.robot().start;
-                let costed = |a: Vec<Action>| {
-                    let c = cm.plan_cost(start, &a);
-                    Some((a, c))
-                };
+                let costed = plan_costed(&p);
                 let plan = trlb_plan(&p, seed);
                 // TRLB's plan, and that plan kicked (orders a sweep has more to do on).
                 let mut rng = Rng::seed_from_u64(seed);
@@ -376,13 +369,7 @@ mod tests {
                             assert!(best_move < cost - 1e-9, "{robot} {seed}");
                             assert!(c < cost && feasible(&p, &better));
                             assert!(better.iter().all(|a| actions.contains(a)));
-                            let plan = Plan {
-                                algorithm: "sweep".into(),
-                                cost: c,
-                                actions: better,
-                                stats: Stats::new(),
-                            };
-                            assert!((validate(&p, &plan).expect("valid") - c).abs() < 1e-6);
+                            assert!((validated(&p, &better, c) - c).abs() < 1e-6);
                         }
                         None => {
                             none += 1;

@@ -713,7 +713,7 @@ impl<'p, 'i> Search<'p, 'i> {
                 full.extend(rest);
                 self.c.descents += 1;
                 if let Some((better, c)) = self.descend(full, cost, budget)
-                    && c < self.incumbent.bound()
+                    && c < bound
                 {
                     self.c.descended += 1;
                     self.offer(c, || better);
@@ -1217,8 +1217,10 @@ impl<'p, 'i> Search<'p, 'i> {
             let Some((cur, c)) = self.costed(start) else {
                 continue;
             };
+            // The descent offers what it finds as it goes: count against the bound before.
+            let before = self.incumbent.bound();
             if let Some((cur, c)) = self.descend(cur, c, budget)
-                && c < self.incumbent.bound()
+                && c < before
             {
                 self.c.unparked += 1;
                 self.offer(c, || cur);

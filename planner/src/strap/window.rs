@@ -265,17 +265,8 @@ impl<'a> WindowSearch<'a> {
 mod tests {
     use super::*;
     use crate::RobotModel;
-    use crate::instances::test_support::{generated, trlb_plan};
-    use crate::plan::{Plan, Stats};
+    use crate::instances::test_support::{generated, plan_costed as costed, trlb_plan, validated};
     use crate::problem::Instance;
-    use crate::validate::validate;
-
-    fn costed(p: &Problem) -> impl Fn(Vec<Action>) -> Option<(Vec<Action>, f64)> + '_ {
-        move |a: Vec<Action>| {
-            let c = p.cost_model().plan_cost(p.robot().start, &a);
-            Some((a, c))
-        }
-    }
 
     /// Every permutation of `items` (Heap's algorithm, iteratively).
     fn permutations(items: &[Action]) -> Vec<Vec<Action>> {
@@ -336,16 +327,7 @@ mod tests {
                                 improved += 1;
                                 assert!((c - best).abs() < 1e-6, "{robot} {seed} {w:?}");
                                 assert!(c < cost);
-                                let checked = validate(
-                                    &p,
-                                    &Plan {
-                                        algorithm: "window".into(),
-                                        cost: c,
-                                        actions: actions.clone(),
-                                        stats: Stats::new(),
-                                    },
-                                );
-                                assert!(checked.is_ok(), "{checked:?}");
+                                assert!((validated(&p, &actions, c) - c).abs() < 1e-6);
                                 assert_eq!(actions.len(), plan.len());
                                 assert!(
                                     actions.iter().all(|x| plan.contains(x)),
