@@ -17,10 +17,11 @@
 //! pick after the new put-down, in from the place before the new pick-up, out to `g`), the
 //! same four the refinement weighs; by the triangle inequality no `b` does better than
 //! the two straight legs, so that bound prices every park in O(1) and only those it lets
-//! pay get a pose ([`super::poses`], near those four points). A park's pose is clear of
-//! every pose held while the object is parked, so the plan stays feasible; every candidate
-//! is still replayed over the stretch it changes, and `costed` has the last word, as in the
-//! sweep. First improvement per action, in plan order.
+//! pay get a pose ([`super::poses`]: near those four points, and for the mobile robot
+//! from the band along the edges). A park's pose is clear of every pose held while the
+//! object is parked, so the plan stays feasible; every candidate is still replayed over the
+//! stretch it changes, and `costed` has the last word, as in the order sweep. One move per
+//! sweep, the best found ([`sweep`]).
 
 use super::poses;
 use super::refine::EDGE_DEPTH;

@@ -14,7 +14,8 @@
 //! edge and jumps where the closest edge changes; the cheapest clear pose is at the cheapest
 //! stretch with any room, often a corner's narrow wedge (Fig. 6, mobile n = 5, seed 1: ORLA*
 //! parked an object in the right edge's wedge by the top corner, STRAP's refinement one on
-//! the top edge beside it, 12% dearer), which random draws rarely hit.
+//! the top edge beside it, 12% dearer), which random draws rarely hit. Used by the parks
+//! and, with STRAP's `edge_poses`, by Alg. 1 ([`super::refine`]); it draws nothing.
 
 use crate::geometry::Point;
 use crate::rng::Rng;

@@ -147,17 +147,17 @@ pub struct StrapConfig {
     pub kicks: usize,
     pub kick_moves: usize,
     /// Buffer visits added and dropped ([`crate::search::parks`]): after the sweep of
-    /// block moves finds nothing, and in the kicks' descents, a sweep that parks an object
-    /// on the way (splits an action in two at a buffer) or drops a buffer visit (merges an
-    /// object's two actions), each kept when it pays. Off: the order search keeps the plan's
-    /// actions, as before.
+    /// block moves finds nothing, and in every descent, a sweep that parks an object on the
+    /// way (splits an action in two at a buffer) or drops a buffer visit (merges an
+    /// object's two actions), the best kept when it pays; and descents from the best plan
+    /// with a buffer visit dropped. Off: the order search keeps the plan's actions.
     pub parks: bool,
     /// For a mobile robot, buffer poses also from the band along the table's edges
-    /// ([`crate::search::poses::along_edges`]): in the refinement of every plan and in the
-    /// parks. Off: Alg. 1 draws as the paper's does.
+    /// ([`crate::search::poses::along_edges`]) in the refinement of every plan (the parks
+    /// always look there). Off: Alg. 1 draws as the paper's does.
     pub edge_poses: bool,
-    /// A goal attempt's plan dearer than the best one by less than this share of its cost
-    /// gets a descent (the kicks' sweeps, parks and windows), offered when it ends below
+    /// A goal attempt's plan dearer than the best one by less than this share of the best
+    /// one's cost gets a descent (the kicks' sweeps, parks and windows), offered when it ends below
     /// the best plan; `0`: none.
     pub descend_within: f64,
     /// After the first goal attempt (TRLB's own run), a second from the start ordered by
