@@ -83,10 +83,10 @@ pub fn pass(
 /// do not replay, and each check is a replay.
 const SWEEP_TRIES: usize = 16;
 
-/// One sweep of best-improvement block moves: for each block of one to [`MAX_BLOCK`]
+/// One sweep of best-improvement block moves: for each block of one to `MAX_BLOCK`
 /// consecutive actions, in plan order, every other place it could go is priced in O(1) by
 /// the change in travel (the legs cut and the legs made, by the problem's travel, from its
-/// robot start), and the cheapest moves (at most [`SWEEP_TRIES`]) are tried in order of
+/// robot start), and the cheapest moves (at most `SWEEP_TRIES`) are tried in order of
 /// that change until one is feasible and cheaper by `costed` (which has the last word:
 /// with a reach it chooses the stands, which the travel only estimates). A move changes
 /// only the stretch between the block's old and new places, so only that stretch is
