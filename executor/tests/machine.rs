@@ -285,7 +285,8 @@ fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() 
     all_at_goal(&r);
     assert_eq!(r.status.replans, 0);
     // Two failures exhaust the plan's stand's two attempts: the next pose is tried (the
-    // four approach poses come after the plan's stand), no replan.
+    // approach poses come after the plan's stand; how many there are depends on the
+    // object the plan moves first), no replan.
     let f = Faults {
         nav_failures: 2,
         ..Faults::default()
@@ -296,7 +297,7 @@ fn navigation_failures_are_retried_then_the_next_approach_pose_then_replanned() 
     let ev = r.rec.events.lock().unwrap();
     assert!(
         ev.iter()
-            .any(|e| e.detail.contains("trying approach pose 2 of 5")),
+            .any(|e| e.detail.contains("trying approach pose 2 of ")),
         "the next approach pose was tried"
     );
     drop(ev);
@@ -1145,9 +1146,11 @@ fn a_grasp_retry_aims_off_the_seen_centre() {
 
 #[test]
 fn the_grasp_yaw_turns_so_the_fingers_clear_a_neighbour() {
-    // `n` (not in the task) stands 9 cm beside `a`'s pick and place along the table's
-    // front: the bearing yaw opens the fingers along that line, into `n`.
-    let (r, task) = run_with_object("n", [0.29, 0.15]);
+    // `n` (not in the task) stands 9 cm beside `c`'s pick along the table's front, where
+    // the plan picks `c` from the front: the bearing yaw opens the fingers along that line,
+    // into `n`. (It stood beside `a` until STRAP's plans for this scene changed with #33's
+    // parks: `a` is now picked from the left edge, where its bearing yaw clears `n`.)
+    let (r, task) = run_with_object("n", [0.69, 0.15]);
     assert_eq!(r.status.state, State::Succeeded, "{:?}", r.status);
     for g in &task.goals {
         assert!(
