@@ -82,16 +82,19 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     # (at the table's height; the table centre when it asked for none).
     stows = bag_stows(st.bag)
     # One carry stow per drive with an object in hand (a place from the stand of its pick
-    # drives not at all, under the reach model).
-    holding, drives_holding = False, 0
+    # drives not at all, under the reach model), and one tuck per empty drive once the arm
+    # has left the tuck pose: it starts tucked, so a drive before the first pick needs none
+    # (STRAP's plans here may drive empty only then: with #33's parks they did).
+    holding, moved, drives_holding, drives_empty = False, False, 0, 0
     for e in events(st.entries()):
         if e["phase"] == {"phase": "succeeded"} and e["step"] in ("pick", "place"):
-            holding = e["step"] == "pick"
-        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"} and holding:
-            drives_holding += 1
+            holding, moved = e["step"] == "pick", True
+        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"}:
+            drives_holding += int(holding)
+            drives_empty += int(moved and not holding)
     assert drives_holding >= 1
-    assert stows.count("tuck") >= 1 and stows.count("carry") >= drives_holding, (
-        stows, drives_holding)
+    assert stows.count("tuck") >= drives_empty and stows.count("carry") >= drives_holding, (
+        stows, drives_holding, drives_empty)
     asks = [e["msg"] for e in st.entries()
             if e["key"].endswith("robot/observe") and e["dir"] == "out"]
     centre = [TABLE.x0 + TABLE.width / 2, TABLE.y0 + TABLE.depth / 2]
