@@ -50,16 +50,22 @@ impl Alloc<'_> {
         self.buffers[b].until_step == usize::MAX
     }
 
-    /// Is `p` a valid pose for buffer `b`: clear of its fixed poses and of every other
-    /// buffer whose lifetime overlaps `b`'s?
-    fn valid_for(&self, b: usize, p: Point) -> bool {
+    /// What buffer `b` must stay clear of: its fixed poses and the poses of every other
+    /// buffer whose lifetime overlaps `b`'s (one that is being served has none yet).
+    fn obstacles(&self, b: usize) -> impl Iterator<Item = Point> + '_ {
         let me = &self.buffers[b];
-        self.scene.clear_among(p, me.fixed.iter().copied())
-            && self.buffers.iter().enumerate().all(|(o, other)| {
-                o == b
-                    || other.until_step <= me.from_step
-                    || other.pose.is_none_or(|q| self.scene.well_clear(p, q))
-            })
+        me.fixed.iter().copied().chain(
+            self.buffers
+                .iter()
+                .enumerate()
+                .filter(move |&(o, other)| o != b && other.until_step > me.from_step)
+                .filter_map(|(_, other)| other.pose),
+        )
+    }
+
+    /// Is `p` a valid pose for buffer `b`: clear of its [`Alloc::obstacles`]?
+    fn valid_for(&self, b: usize, p: Point) -> bool {
+        self.scene.clear_among(p, self.obstacles(b))
     }
 
     /// Tries to give buffer `b` a valid pose (keeping the current one if it is valid).
@@ -121,15 +127,7 @@ impl Alloc<'_> {
         let (ox, oy) = (rng.range(0.0, h), rng.range(0.0, h));
         // What `valid_for(b, _)` checks against, indexed: the same answers, from the few
         // poses near each point.
-        let me = &self.buffers[b];
-        let mut obstacles = me.fixed.clone();
-        obstacles.extend(
-            self.buffers
-                .iter()
-                .enumerate()
-                .filter(|&(o, other)| o != b && other.until_step > me.from_step)
-                .filter_map(|(_, other)| other.pose),
-        );
+        let obstacles: Vec<Point> = self.obstacles(b).collect();
         let index = self.scene.clear_index(&obstacles);
         let found: Vec<Point> = self
             .scene
