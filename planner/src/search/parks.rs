@@ -24,7 +24,6 @@
 //! sweep, the best found ([`sweep`]).
 
 use super::poses;
-use super::refine::EDGE_DEPTH;
 use super::reorder::{arrangements, replays, robot_before};
 use crate::budget::Budget;
 use crate::geometry::Point;
@@ -284,8 +283,9 @@ fn pose(
         .map(|(_, q)| *q)
         .collect();
     obstacles.extend(a[lo..hi].iter().map(|x| x.pick));
-    let valid =
-        |q: Point| scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied());
+    // Draws, their refinement and the band ask about a hundred poses or more: indexed.
+    let index = scene.clear_index(&obstacles);
+    let valid = |q: Point| scene.within_margin(q) && index.clear(q);
     let anchors = [pk.p1, pk.p3, pk.p2, pk.p4];
     let sum = cm.travel_sum(&anchors);
     let terms = |q: Point| sum.at(q);
@@ -300,7 +300,7 @@ fn pose(
         .first()
         .copied();
     if cm.walks_edges()
-        && let Some(e) = poses::along_edges(scene, EDGE_DEPTH * scene.radius, &valid, &terms)
+        && let Some(e) = poses::along_edges(scene, poses::EDGE_DEPTH * scene.radius, &valid, &terms)
         && found.is_none_or(|f| e.0 < f.0)
     {
         found = Some(e);

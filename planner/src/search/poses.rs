@@ -101,6 +101,10 @@ fn refine(
     (c, q)
 }
 
+/// How deep the band along the edges goes, in radii, where the planners use it (Alg. 1's
+/// edge poses and the parks).
+pub const EDGE_DEPTH: f64 = 4.0;
+
 /// Positions along the edges whose depths [`along_edges`] looks at, at most.
 const EDGE_POSITIONS: usize = 8;
 

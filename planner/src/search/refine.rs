@@ -19,8 +19,6 @@ use crate::problem::Problem;
 use crate::rng::Rng;
 
 const MAX_PASSES: usize = 32;
-/// How deep the band along the edges goes, in radii.
-pub const EDGE_DEPTH: f64 = 4.0;
 
 fn local_cost(
     cm: &CostModel,
@@ -99,9 +97,10 @@ pub fn refine(
                     }
                 }
                 if edges {
-                    let clear = |q: Point| {
-                        scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied())
-                    };
+                    // The band asks about a hundred poses: indexed, the same answers from
+                    // the few obstacles near each.
+                    let index = scene.clear_index(&obstacles);
+                    let clear = |q: Point| scene.within_margin(q) && index.clear(q);
                     let sum = if adjacent {
                         cm.travel_sum(&[p1, p4])
                     } else {
@@ -109,7 +108,7 @@ pub fn refine(
                     };
                     let local = |q: Point| sum.at(q);
                     if let Some((c, q)) =
-                        poses::along_edges(scene, EDGE_DEPTH * scene.radius, &clear, &local)
+                        poses::along_edges(scene, poses::EDGE_DEPTH * scene.radius, &clear, &local)
                         && c < best.0 - 1e-9
                     {
                         best = (c, q);
