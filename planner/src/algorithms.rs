@@ -103,6 +103,11 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     "--buffer-samples must be at least 1".into(),
                 ));
             }
+            let base = if a.paper {
+                StrapConfig::paper()
+            } else {
+                StrapConfig::default()
+            };
             Ok(Box::new(Strap {
                 config: StrapConfig {
                     goal_attempting: !a.no_goal_attempting,
@@ -110,36 +115,7 @@ pub fn by_name(name: &str, opts: &AlgorithmOptions) -> Result<Box<dyn Planner>, 
                     robot_in_state: !a.no_robot_in_state,
                     stand_in_state: !a.no_stand_in_state,
                     buffer_samples: a.buffer_samples.unwrap_or(0),
-                    anchored_buffers: if a.paper {
-                        0
-                    } else {
-                        StrapConfig::default().anchored_buffers
-                    },
-                    travel_buffers: !a.paper,
-                    reorder_moves: if a.paper {
-                        0
-                    } else {
-                        StrapConfig::default().reorder_moves
-                    },
-                    window_actions: if a.paper {
-                        0
-                    } else {
-                        StrapConfig::default().window_actions
-                    },
-                    kicks: if a.paper {
-                        0
-                    } else {
-                        StrapConfig::default().kicks
-                    },
-                    parks: !a.paper,
-                    edge_poses: !a.paper,
-                    guided_root: !a.paper,
-                    descend_within: if a.paper {
-                        0.0
-                    } else {
-                        StrapConfig::default().descend_within
-                    },
-                    ..StrapConfig::default()
+                    ..base
                 },
                 seed: opts.seed,
             }))

@@ -37,6 +37,70 @@ fn stat(plan: &Plan, key: &str) -> f64 {
         .unwrap_or_else(|| panic!("stat {key} is not a number: {:?}", plan.stats[key]))
 }
 
+/// The first plan is held before Alg. 1 refines it: the first improvement reported is
+/// TRLB's own plan for this seed (STRAP's first goal attempt is a plain TRLB run), valid,
+/// and the refined one follows it. Holding it earlier changes nothing after: with the
+/// switch off, the same seed and iteration budget give the same plan, whose first
+/// improvement is then the refined one.
+#[test]
+fn the_first_plan_is_held_before_it_is_refined() {
+    let budget = Budget::unlimited().with_iterations(40);
+    for robot in BOTH {
+        for seed in 0..3 {
+            let p = generated(12, 0.35, robot, 60 + seed);
+            let trlb = solved(
+                &p,
+                &Trlb {
+                    seed,
+                    ..Trlb::default()
+                },
+                &budget,
+            );
+            let run = |config: StrapConfig| {
+                let mut seen: Vec<(f64, Vec<Action>)> = Vec::new();
+                let out = strap(config, seed).solve_with(&p, &budget, &mut |imp| {
+                    seen.push((imp.cost, imp.actions.to_vec()))
+                });
+                let Outcome::Solved(plan) = out else {
+                    panic!("STRAP found no plan: {out:?}");
+                };
+                assert_valid(&p, &plan);
+                (plan, seen)
+            };
+            let (plan, seen) = run(StrapConfig::default());
+            let (plan_off, seen_off) = run(StrapConfig {
+                offer_unrefined_first: false,
+                ..StrapConfig::default()
+            });
+            let first = Plan {
+                algorithm: "strap".into(),
+                cost: seen[0].0,
+                actions: seen[0].1.clone(),
+                stats: Default::default(),
+            };
+            let cost = assert_valid(&p, &first);
+            assert!(
+                (cost - seen[0].0).abs() < 1e-6,
+                "{robot:?} seed {seed}: {cost} reported {}",
+                seen[0].0
+            );
+            assert_eq!(
+                seen[0].1, trlb.actions,
+                "{robot:?} seed {seed}: not TRLB's plan"
+            );
+            assert_eq!(plan.actions, plan_off.actions, "{robot:?} seed {seed}");
+            // Off, the first plan held is the refined one: the same as the second held
+            // on, unless refining did not lower it (then both hold it first).
+            let on = if seen_off[0].0 < seen[0].0 {
+                &seen[1..]
+            } else {
+                &seen[..]
+            };
+            assert_eq!(on, &seen_off[..], "{robot:?} seed {seed}");
+        }
+    }
+}
+
 #[test]
 fn never_costs_more_than_trlb_with_the_same_seed() {
     let mut cases = Vec::new();
@@ -229,18 +293,7 @@ fn rule_two_only_allows_buffer_moves_impossible_from_the_ancestor() {
 
 /// The paper's STRAP: none of #33's additions (its plans exactly as they were).
 fn paper() -> StrapConfig {
-    StrapConfig {
-        anchored_buffers: 0,
-        travel_buffers: false,
-        reorder_moves: 0,
-        window_actions: 0,
-        kicks: 0,
-        parks: false,
-        edge_poses: false,
-        descend_within: 0.0,
-        guided_root: false,
-        ..StrapConfig::default()
-    }
+    StrapConfig::paper()
 }
 
 fn to_completion(p: &Problem, cfg: StrapConfig, seed: u64) -> Plan {

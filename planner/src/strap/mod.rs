@@ -163,6 +163,10 @@ pub struct StrapConfig {
     /// After the first goal attempt (TRLB's own run), a second from the start ordered by
     /// travel, as every later attempt is.
     pub guided_root: bool,
+    /// The first plan is held as soon as it is found, before Alg. 1 refines it (the
+    /// refined plan follows): an anytime caller has a plan a refinement earlier. Off: the
+    /// first plan held is the refined one, as every later one is.
+    pub offer_unrefined_first: bool,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
     /// budget's own iterations so that it equals a plain TRLB run with the same seed and
     /// budget).
@@ -216,6 +220,7 @@ impl Default for StrapConfig {
             edge_poses: true,
             descend_within: 0.05,
             guided_root: true,
+            offer_unrefined_first: true,
             attempt_iterations: 8,
             refine_samples: 256,
             improve_refine_samples: 32,
@@ -227,6 +232,27 @@ impl Default for StrapConfig {
             },
             stand_in_state: true,
             reach_order_weight: 0.7,
+        }
+    }
+}
+
+impl StrapConfig {
+    /// The paper's STRAP: the full algorithm without any of #33's additions (uniform
+    /// buffer samples only, first-fit goal attempts, no search over the plan's order or its
+    /// buffer visits, Alg. 1 drawing as the paper's); its plans exactly as they were.
+    pub fn paper() -> Self {
+        Self {
+            anchored_buffers: 0,
+            travel_buffers: false,
+            reorder_moves: 0,
+            window_actions: 0,
+            kicks: 0,
+            parks: false,
+            edge_poses: false,
+            descend_within: 0.0,
+            guided_root: false,
+            offer_unrefined_first: false,
+            ..Self::default()
         }
     }
 }
@@ -623,6 +649,9 @@ impl<'p, 'i> Search<'p, 'i> {
             return;
         };
         if self.cfg.refinement && self.cfg.improve_refine_samples > 0 {
+            if self.cfg.offer_unrefined_first && self.incumbent.cost().is_none() {
+                self.incumbent.offer(cost, actions.clone());
+            }
             // Refined as found, so the bound prunes with the cost the plan will have, and an
             // anytime caller holds a plan as good as the one a deadline then would return.
             let refined = refine::refine(
