@@ -81,17 +81,7 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     # and for each look the head was pointed at each point the executor asked for, in order
     # (at the table's height; the table centre when it asked for none).
     stows = bag_stows(st.bag)
-    # One carry stow per drive with an object in hand (a place from the stand of its pick
-    # drives not at all, under the reach model), and one tuck per empty drive once the arm
-    # has left the tuck pose: it starts tucked, so a drive before the first pick needs none
-    # (STRAP's plans here may drive empty only then: with #33's parks they did).
-    holding, moved, drives_holding, drives_empty = False, False, 0, 0
-    for e in events(st.entries()):
-        if e["phase"] == {"phase": "succeeded"} and e["step"] in ("pick", "place"):
-            holding, moved = e["step"] == "pick", True
-        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"}:
-            drives_holding += int(holding)
-            drives_empty += int(moved and not holding)
+    drives_holding, drives_empty = stowed_drives(st.entries())
     assert drives_holding >= 1
     assert stows.count("tuck") >= drives_empty and stows.count("carry") >= drives_holding, (
         stows, drives_holding, drives_empty)
@@ -105,6 +95,40 @@ def test_a_twelve_object_task_over_ros_ends_with_every_object_at_its_goal(tmp_pa
     # The simulator saw with its camera's limits: the executor had to point it elsewhere
     # than the centre at least once.
     assert any(a.get("look_at") for a in asks), asks
+
+
+def stowed_drives(entries) -> tuple[int, int]:
+    """The drives that need a stow first, from the executor's events: (with an object in
+    hand, empty once the arm has left the tuck pose). One carry stow is owed per drive
+    holding (a place from the stand of its pick drives not at all, under the reach model)
+    and one tuck per such empty drive; the arm starts tucked, so a drive before the first
+    pick needs none."""
+    holding, moved, drives_holding, drives_empty = False, False, 0, 0
+    for e in events(entries):
+        if e["phase"] == {"phase": "succeeded"} and e["step"] in ("pick", "place"):
+            holding, moved = e["step"] == "pick", True
+        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"}:
+            drives_holding += int(holding)
+            drives_empty += int(moved and not holding)
+    return drives_holding, drives_empty
+
+
+def test_the_arm_is_tucked_before_an_empty_drive_after_a_place(tmp_path, master):
+    """Two objects at opposite ends of the table, each moved within reach of one stand and
+    more than twice the reach (0.417 m) from the other: whatever the plan, the robot
+    drives empty from one object's stand to the other's after a place, and the bridge
+    tucks the arm first."""
+    objects = {"o0": [0.08, 0.4], "o1": [1.12, 0.4]}
+    st = RosStack(tmp_path, master, n=2, seed=4, objects=objects)
+    st.goals = {"o0": [0.08, 0.25], "o1": [1.12, 0.55]}
+    with st:
+        run_ok(st)
+        entries = st.entries()
+    drives_holding, drives_empty = stowed_drives(entries)
+    assert drives_empty >= 1, "the scene no longer drives empty after a place"
+    stows = bag_stows(st.bag)
+    assert stows.count("tuck") >= drives_empty, (stows, drives_empty)
+    assert stows.count("carry") >= drives_holding, (stows, drives_holding)
 
 
 def bag_stows(bag_path) -> list[str]:
