@@ -136,7 +136,8 @@ impl Scene {
     /// An index over `others` that answers [`Scene::clear_among`] for many points at once:
     /// the same answer, found among the poses in the 3 x 3 cells (of side `2R + margin`)
     /// around the point, since every pose outside them is farther than that. For the
-    /// lattice scans of dense tables, where each of thousands of points met every pose.
+    /// pose searches that ask about a hundred points or more against every pose (the
+    /// band along the edges, the parks' poses).
     pub fn clear_index(&self, others: &[Point]) -> ClearIndex<'_> {
         let side = 2.0 * self.radius + self.margin;
         let cols = (self.table.width / side).floor() as usize + 1;
@@ -171,6 +172,56 @@ impl Scene {
                     .map(move |x| Point::new(x, y))
             })
             .filter(move |p| self.reachable(*p))
+    }
+
+    /// The points of [`Scene::lattice`] clear of every pose of `others`, in the lattice's
+    /// order: exactly `lattice(ox, oy)` filtered by [`Scene::clear_among`]. Found the other
+    /// way round: each pose marks the lattice points nearer than `2R + margin` (a box of
+    /// rows and columns around it, tested with the same predicate on the same
+    /// coordinates), so a scan costs the few points near each pose instead of every point
+    /// asking its neighbourhood. The dense tables' buffer scans, where most of TRLB's
+    /// time on a dense table went to testing each of thousands of points.
+    pub fn clear_lattice(&self, ox: f64, oy: f64, others: &[Point]) -> Vec<Point> {
+        let h = self.radius / 3.0;
+        let lo = self.radius + self.margin;
+        let (hx, hy) = (self.table.width - lo, self.table.height - lo);
+        // The coordinates as `lattice` accumulates them, so each point is the same to the bit.
+        let axis = |start: f64, end: f64| -> Vec<f64> {
+            std::iter::successors(Some(start), |v| Some(v + h))
+                .take_while(|v| *v <= end)
+                .collect()
+        };
+        let (xs, ys) = (axis(lo + ox, hx), axis(lo + oy, hy));
+        let mut blocked = vec![false; xs.len() * ys.len()];
+        let side = 2.0 * self.radius + self.margin;
+        // Indices whose coordinate may lie within `side` of `c`: one step of slack each way
+        // for the accumulated coordinates' rounding.
+        let span = |c: f64, start: f64, len: usize| {
+            let a = ((c - side - start) / h).floor() - 1.0;
+            let b = ((c + side - start) / h).ceil() + 1.0;
+            let clamp = |v: f64| (v.max(0.0) as usize).min(len);
+            clamp(a)..clamp(b + 1.0)
+        };
+        for &q in others {
+            for j in span(q.y, lo + oy, ys.len()) {
+                for i in span(q.x, lo + ox, xs.len()) {
+                    let k = j * xs.len() + i;
+                    if !blocked[k] && !self.well_clear(Point::new(xs[i], ys[j]), q) {
+                        blocked[k] = true;
+                    }
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (j, &y) in ys.iter().enumerate() {
+            for (i, &x) in xs.iter().enumerate() {
+                let p = Point::new(x, y);
+                if !blocked[j * xs.len() + i] && self.reachable(p) {
+                    out.push(p);
+                }
+            }
+        }
+        out
     }
 
     /// A uniform pose whose disk lies on the table with the margin to the edges and, with a
@@ -249,6 +300,39 @@ mod tests {
                 // Both answers were asked for: some points clear, some not.
                 assert!(count > 1 || clear > 0, "R {radius}: none clear");
                 assert!(clear < 4000, "R {radius}, {count} poses: all clear");
+            }
+        }
+    }
+
+    /// The clear lattice is the lattice filtered by `clear_among`, point for point and in
+    /// order: poses on and off the table, packed and sparse, offsets across the step, with
+    /// and without a reach.
+    #[test]
+    fn the_clear_lattice_is_the_lattice_filtered_by_clear_among() {
+        let table = Table {
+            width: 1000.0,
+            height: 700.0,
+        };
+        for (radius, reach) in [
+            (15.0, None),
+            (40.0, None),
+            (40.0, Some(260.0)),
+            (120.0, None),
+        ] {
+            let s = Scene::new(table, radius).with_reach(reach);
+            let mut rng = Rng::seed_from_u64(radius as u64 + 7);
+            for count in [0, 1, 30, 200] {
+                let others: Vec<Point> = (0..count)
+                    .map(|_| Point::new(rng.range(-50.0, 1050.0), rng.range(-50.0, 750.0)))
+                    .collect();
+                let (ox, oy) = (rng.range(0.0, radius / 3.0), rng.range(0.0, radius / 3.0));
+                let want: Vec<Point> = s
+                    .lattice(ox, oy)
+                    .filter(|&p| s.clear_among(p, others.iter().copied()))
+                    .collect();
+                let got = s.clear_lattice(ox, oy, &others);
+                assert_eq!(got, want, "R {radius}, reach {reach:?}, {count} poses");
+                assert!(count < 200 || want.len() < s.lattice(ox, oy).count());
             }
         }
     }

@@ -125,15 +125,9 @@ impl Alloc<'_> {
     fn scan(&mut self, b: usize, rng: &mut Rng) -> bool {
         let h = self.scene.radius / 3.0;
         let (ox, oy) = (rng.range(0.0, h), rng.range(0.0, h));
-        // What `valid_for(b, _)` checks against, indexed: the same answers, from the few
-        // poses near each point.
+        // The lattice's points `valid_for(b, _)` accepts, in its order.
         let obstacles: Vec<Point> = self.obstacles(b).collect();
-        let index = self.scene.clear_index(&obstacles);
-        let found: Vec<Point> = self
-            .scene
-            .lattice(ox, oy)
-            .filter(|&p| index.clear(p))
-            .collect();
+        let found = self.scene.clear_lattice(ox, oy, &obstacles);
         if found.is_empty() {
             return false;
         }
