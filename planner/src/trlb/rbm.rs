@@ -104,19 +104,25 @@ impl Dfs<'_> {
         nb
     }
 
-    /// `self.after(s, b, o).count()`, without building the set.
-    fn after_count(&self, s: &Bits, b: &Bits, o: usize) -> usize {
-        let words = b.0.iter().zip(self.deps[o].0.iter().zip(&s.0));
-        words
-            .enumerate()
-            .map(|(i, (bw, (d, sw)))| {
-                let mut w = bw | (d & !sw);
-                if i == o / 64 {
-                    w &= !(1 << (o % 64));
-                }
-                w.count_ones() as usize
-            })
-            .sum()
+    /// `self.after(s, b, o).count()`, without building the set, given `nb = b.count()`:
+    /// `B` and the dependencies that join it (`deps(o) \ S \ B`, disjoint from `B`), less
+    /// `o` itself when it is among them. A dependency set is a few objects, so its words
+    /// are counted bit by bit: `count_ones` is a loop of about fifteen operations a word on
+    /// the baseline x86-64 this builds for (no `popcnt`), and it was a third of the DFS's
+    /// time on the densest tables (perf, generated D = 0.53, n = 100).
+    fn after_count(&self, s: &Bits, b: &Bits, nb: usize, o: usize) -> usize {
+        let mut joining = 0;
+        for (d, (sw, bw)) in self.deps[o].0.iter().zip(s.0.iter().zip(&b.0)) {
+            let mut w = d & !sw & !bw;
+            while w != 0 {
+                w &= w - 1;
+                joining += 1;
+            }
+        }
+        // `o` is not at its target (it is a candidate): it is among them when buffered or
+        // one of its own dependencies.
+        let own = b.has(o) || self.deps[o].has(o);
+        nb + joining - usize::from(own)
     }
 
     /// Can the component be finished from `s` (objects at target) with `b` in buffers,
@@ -148,7 +154,7 @@ impl Dfs<'_> {
         // search goes there (most children are never visited).
         let mut cands: Vec<(usize, u64, usize)> = Vec::new();
         for o in (0..self.k).filter(|&o| !s.has(o)) {
-            let after = self.after_count(s, b, o);
+            let after = self.after_count(s, b, nb_now, o);
             let running = if b.has(o) {
                 nb_now.max(after + 1)
             } else {
@@ -438,5 +444,53 @@ mod tests {
         let mut rng = Rng::seed_from_u64(5);
         let o = goal_order(&g, 10_000, &mut rng, &Budget::unlimited(), None, false).unwrap();
         assert_eq!(max_running(&steps_from_order(&g, &o)), 1);
+    }
+
+    /// The count without the set is the set's count: random dependency sets (sparse and
+    /// dense, self-dependencies too) over 1-3 words, random done and buffered sets.
+    #[test]
+    fn the_childs_buffer_count_is_its_sets_count() {
+        let mut rng = Rng::seed_from_u64(11);
+        let budget = Budget::unlimited();
+        for k in [3, 64, 65, 150] {
+            for density in [0.02, 0.3, 0.9] {
+                let deps: Vec<Bits> = (0..k)
+                    .map(|_| {
+                        let mut d = Bits::new(k);
+                        (0..k)
+                            .filter(|_| rng.range(0.0, 1.0) < density)
+                            .for_each(|j| d.set(j));
+                        d
+                    })
+                    .collect();
+                let dfs = Dfs {
+                    deps: &deps,
+                    poses: None,
+                    k,
+                    limit: k,
+                    failed: FailedSet::default(),
+                    nodes: 0,
+                    cap: 0,
+                    capped: false,
+                    budget: &budget,
+                    stopped: None,
+                    order: Vec::new(),
+                };
+                for _ in 0..50 {
+                    let (mut s, mut b) = (Bits::new(k), Bits::new(k));
+                    for j in 0..k {
+                        match rng.below(3) {
+                            0 => s.set(j),
+                            1 => b.set(j),
+                            _ => {}
+                        }
+                    }
+                    for o in (0..k).filter(|&o| !s.has(o)) {
+                        let want = dfs.after(&s, &b, o).count();
+                        assert_eq!(dfs.after_count(&s, &b, b.count(), o), want, "k {k}, o {o}");
+                    }
+                }
+            }
+        }
     }
 }
