@@ -25,41 +25,6 @@ pub struct Scene {
     reach: Option<f64>,
 }
 
-/// [`Scene::clear_index`]'s index: poses bucketed by cells of side `2R + margin`.
-#[derive(Debug)]
-pub struct ClearIndex<'a> {
-    scene: &'a Scene,
-    side: f64,
-    cols: usize,
-    rows: usize,
-    cells: Vec<Vec<Point>>,
-}
-
-impl ClearIndex<'_> {
-    /// The cell of `p`, clamped onto the grid.
-    fn cell(&self, p: Point) -> (usize, usize) {
-        let cx = ((p.x / self.side).floor().max(0.0) as usize).min(self.cols - 1);
-        let cy = ((p.y / self.side).floor().max(0.0) as usize).min(self.rows - 1);
-        (cx, cy)
-    }
-
-    /// `scene.clear_among(p, others)`, to the bit. A pose outside the table (clamped into
-    /// an edge cell) is still compared: clamping only moves it nearer the table's cells,
-    /// and those of `p` beyond the 3 x 3 block are farther than a side in `x` or `y`.
-    pub fn clear(&self, p: Point) -> bool {
-        let (cx, cy) = self.cell(p);
-        let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(self.cols - 1));
-        let (y0, y1) = (cy.saturating_sub(1), (cy + 1).min(self.rows - 1));
-        (y0..=y1).all(|y| {
-            (x0..=x1).all(|x| {
-                self.cells[y * self.cols + x]
-                    .iter()
-                    .all(|&q| self.scene.well_clear(p, q))
-            })
-        })
-    }
-}
-
 impl Scene {
     /// `radius` and table sides must be positive and finite (checked by `Problem`).
     pub fn new(table: Table, radius: f64) -> Self {
@@ -131,29 +96,6 @@ impl Scene {
     /// Is `p` at least `2R + margin` from every pose in `others`?
     pub fn clear_among(&self, p: Point, others: impl IntoIterator<Item = Point>) -> bool {
         others.into_iter().all(|q| self.well_clear(p, q))
-    }
-
-    /// An index over `others` that answers [`Scene::clear_among`] for many points at once:
-    /// the same answer, found among the poses in the 3 x 3 cells (of side `2R + margin`)
-    /// around the point, since every pose outside them is farther than that. For the
-    /// pose searches that ask about a hundred points or more against every pose (the
-    /// band along the edges, the parks' poses).
-    pub fn clear_index(&self, others: &[Point]) -> ClearIndex<'_> {
-        let side = 2.0 * self.radius + self.margin;
-        let cols = (self.table.width / side).floor() as usize + 1;
-        let rows = (self.table.height / side).floor() as usize + 1;
-        let mut index = ClearIndex {
-            scene: self,
-            side,
-            cols,
-            rows,
-            cells: vec![Vec::new(); cols * rows],
-        };
-        for &q in others {
-            let (cx, cy) = index.cell(q);
-            index.cells[cy * cols + cx].push(q);
-        }
-        index
     }
 
     /// The points of a square lattice with spacing `R / 3` over the poses whose disk lies on
@@ -261,48 +203,6 @@ impl Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The index answers `clear_among` exactly: for poses on and off the table (packed
-    /// densely, so most points are near some), on points drawn anywhere and at distances
-    /// right at `2R + margin`.
-    #[test]
-    fn the_clear_index_answers_clear_among_exactly() {
-        let table = Table {
-            width: 1000.0,
-            height: 700.0,
-        };
-        for radius in [15.0, 40.0, 120.0] {
-            let s = Scene::new(table, radius);
-            let mut rng = Rng::seed_from_u64(radius as u64);
-            for count in [0, 1, 30, 200] {
-                let mut others: Vec<Point> = (0..count)
-                    .map(|_| Point::new(rng.range(-50.0, 1050.0), rng.range(-50.0, 750.0)))
-                    .collect();
-                others.push(Point::new(500.0, 350.0));
-                let index = s.clear_index(&others);
-                let side = 2.0 * radius + s.margin();
-                let mut disagreements = 0;
-                let mut clear = 0;
-                for i in 0..4000 {
-                    let p = if i % 4 == 0 {
-                        // Right at the bar from the fixed pose, on either side of it.
-                        let a = rng.range(0.0, std::f64::consts::TAU);
-                        let d = side * (1.0 + rng.range(-1e-12, 1e-12));
-                        Point::new(500.0 + d * a.cos(), 350.0 + d * a.sin())
-                    } else {
-                        Point::new(rng.range(-100.0, 1100.0), rng.range(-100.0, 800.0))
-                    };
-                    let want = s.clear_among(p, others.iter().copied());
-                    clear += usize::from(want);
-                    disagreements += usize::from(index.clear(p) != want);
-                }
-                assert_eq!(disagreements, 0, "R {radius}, {count} poses");
-                // Both answers were asked for: some points clear, some not.
-                assert!(count > 1 || clear > 0, "R {radius}: none clear");
-                assert!(clear < 4000, "R {radius}, {count} poses: all clear");
-            }
-        }
-    }
 
     /// The clear lattice is the lattice filtered by `clear_among`, point for point and in
     /// order: poses on and off the table, packed and sparse, offsets across the step, with

@@ -283,9 +283,8 @@ fn pose(
         .map(|(_, q)| *q)
         .collect();
     obstacles.extend(a[lo..hi].iter().map(|x| x.pick));
-    // Draws, their refinement and the band ask about a hundred poses or more: indexed.
-    let index = scene.clear_index(&obstacles);
-    let valid = |q: Point| scene.within_margin(q) && index.clear(q);
+    let valid =
+        |q: Point| scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied());
     let anchors = [pk.p1, pk.p3, pk.p2, pk.p4];
     let sum = cm.travel_sum(&anchors);
     let terms = |q: Point| sum.at(q);

@@ -97,10 +97,9 @@ pub fn refine(
                     }
                 }
                 if edges {
-                    // The band asks about a hundred poses: indexed, the same answers from
-                    // the few obstacles near each.
-                    let index = scene.clear_index(&obstacles);
-                    let clear = |q: Point| scene.within_margin(q) && index.clear(q);
+                    let clear = |q: Point| {
+                        scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied())
+                    };
                     let sum = if adjacent {
                         cm.travel_sum(&[p1, p4])
                     } else {
