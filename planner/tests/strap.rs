@@ -31,6 +31,18 @@ fn solved(p: &Problem, planner: &dyn Planner, budget: &Budget) -> Plan {
     }
 }
 
+/// TRLB's plan for this seed and budget, validated.
+fn trlb(p: &Problem, seed: u64, budget: &Budget) -> Plan {
+    solved(
+        p,
+        &Trlb {
+            seed,
+            ..Trlb::default()
+        },
+        budget,
+    )
+}
+
 fn stat(plan: &Plan, key: &str) -> f64 {
     plan.stats[key]
         .as_f64()
@@ -48,14 +60,7 @@ fn the_first_plan_is_held_before_it_is_refined() {
     for robot in BOTH {
         for seed in 0..3 {
             let p = generated(12, 0.35, robot, 60 + seed);
-            let trlb = solved(
-                &p,
-                &Trlb {
-                    seed,
-                    ..Trlb::default()
-                },
-                &budget,
-            );
+            let t = trlb(&p, seed, &budget);
             let run = |config: StrapConfig| {
                 let mut seen: Vec<(f64, Vec<Action>)> = Vec::new();
                 let out = strap(config, seed).solve_with(&p, &budget, &mut |imp| {
@@ -85,7 +90,7 @@ fn the_first_plan_is_held_before_it_is_refined() {
                 seen[0].0
             );
             assert_eq!(
-                seen[0].1, trlb.actions,
+                seen[0].1, t.actions,
                 "{robot:?} seed {seed}: not TRLB's plan"
             );
             assert_eq!(plan.actions, plan_off.actions, "{robot:?} seed {seed}");
@@ -113,14 +118,7 @@ fn never_costs_more_than_trlb_with_the_same_seed() {
     }
     for p in &cases {
         for seed in [0, 3] {
-            let t = solved(
-                p,
-                &Trlb {
-                    seed,
-                    ..Trlb::default()
-                },
-                &Budget::unlimited(),
-            );
+            let t = trlb(p, seed, &Budget::unlimited());
             let s = solved(
                 p,
                 &strap(StrapConfig::default(), seed),
@@ -141,14 +139,7 @@ fn refinement_never_raises_a_cost() {
     for robot in BOTH {
         for seed in 0..6 {
             let p = generated(16, 0.4, robot, 70 + seed);
-            let t = solved(
-                &p,
-                &Trlb {
-                    seed,
-                    ..Trlb::default()
-                },
-                &Budget::unlimited(),
-            );
+            let t = trlb(&p, seed, &Budget::unlimited());
             let cm = p.cost_model();
             // Alg. 1 as the paper has it, and with the edges' band for a mobile robot.
             for edges in [false, true] {
