@@ -34,7 +34,9 @@
 //!   plan is refined at once by a cheap Alg. 1 pass (32 candidates per buffer): the bound
 //!   then prunes with the cost the plan will really have, and an anytime caller holds what a
 //!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
-//!   refinement").
+//!   refinement"). The first plan alone is also held before its refinement
+//!   (`offer_unrefined_first`, #33; off in `--paper`), so the first plan comes at TRLB's
+//!   own time.
 //! * **The best plan improved** (#33; `--paper` turns it off): every `REORDER_EVERY`
 //!   expansions and whenever a plan was found since the last round (a round that improves
 //!   the plan counts, so rounds follow each other, one expansion apart, while they pay), a
