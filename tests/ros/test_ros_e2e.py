@@ -126,9 +126,33 @@ def test_the_arm_is_tucked_before_an_empty_drive_after_a_place(tmp_path, master)
         entries = st.entries()
     drives_holding, drives_empty = stowed_drives(entries)
     assert drives_empty >= 1, "the scene no longer drives empty after a place"
+    # In the bag's order: every drive with the gripper open after it has been used follows
+    # an arm goal that ended at the tuck pose (all joints, the torso too: a look's stow keeps
+    # the torso where it is, and one that happened to end there leaves nothing to stow).
+    tucked = tucked_before_empty_drives(st.bag)
+    assert len(tucked) >= drives_empty and all(tucked), tucked
     stows = bag_stows(st.bag)
-    assert stows.count("tuck") >= drives_empty, (stows, drives_empty)
     assert stows.count("carry") >= drives_holding, (stows, drives_holding)
+
+
+def tucked_before_empty_drives(bag_path) -> list[bool]:
+    """For each move_base goal the bag holds with the gripper open after its first use (a
+    command of at least 5 cm: the executor's place and the bridge's opens; a grasp closes
+    to less), whether the last arm goal before it ended at the tuck pose."""
+    import rosbag
+    from rearrange_bridges.ros.config import Arm
+
+    tuck = Arm().tuck
+    used, empty, last_arm, out = False, True, None, []
+    with rosbag.Bag(str(bag_path)) as bag:
+        for topic, m, _ in bag.read_messages():
+            if topic == "/move_base/goal" and used and empty:
+                out.append(last_arm is not None and close(last_arm, tuck, 1e-6))
+            elif topic.startswith("/arm_with_torso_controller/") and topic.endswith("/goal"):
+                last_arm = list(m.goal.trajectory.points[-1].positions)
+            elif topic.startswith("/gripper_controller/") and topic.endswith("/goal"):
+                used, empty = True, m.goal.command.position >= 0.05
+    return out
 
 
 def bag_stows(bag_path) -> list[str]:
