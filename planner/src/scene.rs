@@ -103,17 +103,27 @@ impl Scene {
     /// row: the fallback of the buffer samplers on dense tables, where uniform samples
     /// rarely land in the little free space left.
     pub fn lattice(&self, ox: f64, oy: f64) -> impl Iterator<Item = Point> + '_ {
+        let (xs, ys) = self.lattice_axes(ox, oy);
+        ys.into_iter()
+            .flat_map(move |y| xs.clone().into_iter().map(move |x| Point::new(x, y)))
+            .filter(move |p| self.reachable(*p))
+    }
+
+    /// The lattice's columns and rows (before the reach filter): from the margin by the
+    /// edge plus the offset, in steps of `R / 3` accumulated, so that both scans meet the
+    /// same coordinates to the bit.
+    fn lattice_axes(&self, ox: f64, oy: f64) -> (Vec<f64>, Vec<f64>) {
         let h = self.radius / 3.0;
         let lo = self.radius + self.margin;
-        let (hx, hy) = (self.table.width - lo, self.table.height - lo);
-        std::iter::successors(Some(lo + oy), move |y| Some(y + h))
-            .take_while(move |y| *y <= hy)
-            .flat_map(move |y| {
-                std::iter::successors(Some(lo + ox), move |x| Some(x + h))
-                    .take_while(move |x| *x <= hx)
-                    .map(move |x| Point::new(x, y))
-            })
-            .filter(move |p| self.reachable(*p))
+        let axis = |start: f64, end: f64| -> Vec<f64> {
+            std::iter::successors(Some(start), |v| Some(v + h))
+                .take_while(|v| *v <= end)
+                .collect()
+        };
+        (
+            axis(lo + ox, self.table.width - lo),
+            axis(lo + oy, self.table.height - lo),
+        )
     }
 
     /// The points of [`Scene::lattice`] clear of every pose of `others`, in the lattice's
@@ -126,14 +136,7 @@ impl Scene {
     pub fn clear_lattice(&self, ox: f64, oy: f64, others: &[Point]) -> Vec<Point> {
         let h = self.radius / 3.0;
         let lo = self.radius + self.margin;
-        let (hx, hy) = (self.table.width - lo, self.table.height - lo);
-        // The coordinates as `lattice` accumulates them, so each point is the same to the bit.
-        let axis = |start: f64, end: f64| -> Vec<f64> {
-            std::iter::successors(Some(start), |v| Some(v + h))
-                .take_while(|v| *v <= end)
-                .collect()
-        };
-        let (xs, ys) = (axis(lo + ox, hx), axis(lo + oy, hy));
+        let (xs, ys) = self.lattice_axes(ox, oy);
         let mut blocked = vec![false; xs.len() * ys.len()];
         let side = 2.0 * self.radius + self.margin;
         // Indices whose coordinate may lie within `side` of `c`: one step of slack each way

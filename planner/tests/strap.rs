@@ -282,11 +282,6 @@ fn rule_two_only_allows_buffer_moves_impossible_from_the_ancestor() {
     );
 }
 
-/// The paper's STRAP: none of #33's additions (its plans exactly as they were).
-fn paper() -> StrapConfig {
-    StrapConfig::paper()
-}
-
 fn to_completion(p: &Problem, cfg: StrapConfig, seed: u64) -> Plan {
     let plan = solved(
         p,
@@ -308,7 +303,7 @@ fn exact_on_empty_dependency_graphs() {
             let opt = best_buffer_free(&p).expect("every order is feasible");
             // The A* is exact over buffer-free plans: the paper's STRAP, which only moves
             // objects to their goals here, finds the best order.
-            let plan = to_completion(&p, paper(), seed);
+            let plan = to_completion(&p, StrapConfig::paper(), seed);
             assert!(
                 (plan.cost - opt).abs() <= 1e-6 * opt,
                 "{robot} n={n}: STRAP {} vs optimal order {opt}",
@@ -593,7 +588,7 @@ fn the_order_is_searched_locally_and_the_papers_strap_does_not() {
         assert!(stat(&ours, "windows") >= 6.0, "{:?}", ours.stats);
         assert!(stat(&ours, "window_expansions") >= stat(&ours, "windows"));
         assert!(stat(&ours, "park_sweeps") >= 1.0, "{:?}", ours.stats);
-        let paper = solved(&p, &strap(paper(), 2), &budget);
+        let paper = solved(&p, &strap(StrapConfig::paper(), 2), &budget);
         assert_eq!(stat(&paper, "reorder_passes"), 0.0);
         assert_eq!(stat(&paper, "reordered"), 0.0);
         assert_eq!(stat(&paper, "windows"), 0.0);
