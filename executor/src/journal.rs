@@ -261,6 +261,9 @@ fn unfinished(lines: &[Line]) -> Option<Resumable> {
     for l in &lines[start + 1..] {
         match &l.record {
             Record::TaskEnded { task_id, .. } if *task_id == r.task.task_id => return None,
+            // The terminal status goes out with this checkpoint, before `TaskEnded` is
+            // written: an executor killed between the two finished the task.
+            Record::Checkpoint { state, .. } if state.is_terminal() => return None,
             Record::Checkpoint {
                 replans,
                 faults_recovered,
@@ -357,6 +360,37 @@ mod tests {
         });
         drop(j);
         assert_eq!(Journal::open(&p, 1 << 20).unwrap().unfinished, None);
+    }
+
+    /// Killed after its terminal checkpoint and before `TaskEnded`: nothing to resume
+    /// (a flake hunt caught a finished task resumed this way); one checkpoint short of
+    /// the end, it is resumed.
+    #[test]
+    fn a_task_whose_terminal_checkpoint_is_journaled_is_not_resumed() {
+        for (state, resumed) in [
+            (State::Executing, true),
+            (State::Succeeded, false),
+            (State::Failed, false),
+            (State::Aborted, false),
+        ] {
+            let d = dir();
+            let p = d.path().join("j.jsonl");
+            let mut j = Journal::open(&p, 1 << 20).unwrap().journal;
+            j.write(Record::TaskStarted {
+                task: task("t1"),
+                resumes: 0,
+            });
+            j.write(Record::Checkpoint {
+                state,
+                done: 3,
+                total: 3,
+                replans: 0,
+                faults_recovered: 0,
+            });
+            drop(j);
+            let o = Journal::open(&p, 1 << 20).unwrap();
+            assert_eq!(o.unfinished.is_some(), resumed, "{state:?}");
+        }
     }
 
     #[test]
