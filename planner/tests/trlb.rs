@@ -6,7 +6,7 @@ use common::*;
 use planner::plan::count_buffer_moves;
 use planner::rng::Rng;
 use planner::trlb::{Query, SearchStats, Trlb, TrlbConfig, search};
-use planner::{Budget, Outcome, Plan, Planner, RobotModel, StopReason};
+use planner::{Budget, Outcome, Plan, Planner, Problem, RobotModel, StopReason};
 
 #[test]
 fn solves_a_published_pair_for_every_n() {
@@ -150,4 +150,58 @@ fn iterative_trlb_never_costs_more_than_one_run_with_the_same_seed() {
             }
         }
     }
+}
+
+/// Leaning on progress (`TrlbConfig::long_after`): a search that ends before it is the
+/// search without it, attempt for attempt; on tables where uniform picks take hundreds of
+/// attempts (generated n = 30, D = 0.5: 75-740 for these seeds, 2,738 in all), leaning
+/// after 32 takes at most half as many in all (431 when written), and every plan is valid.
+#[test]
+fn leaning_on_progress_changes_only_long_searches_and_shortens_them() {
+    let run = |p: &Problem, long_after: Option<u64>| {
+        let cfg = TrlbConfig {
+            long_after,
+            ..TrlbConfig::default()
+        };
+        let mut st = SearchStats::default();
+        let query = Query {
+            scene: p.scene(),
+            from: p.start(),
+            target: p.goal(),
+            travel: None,
+        };
+        let actions = search(
+            query,
+            &cfg,
+            &mut Rng::seed_from_u64(0),
+            &Budget::unlimited().with_iterations(5_000),
+            &mut st,
+        )
+        .unwrap_or_else(|e| panic!("long_after {long_after:?}: {e:?}"));
+        let cost = p.cost_model().plan_cost(p.robot().start, &actions);
+        let plan = Plan {
+            algorithm: "trlb".into(),
+            cost,
+            actions,
+            stats: Default::default(),
+        };
+        assert_valid(p, &plan);
+        (plan.actions, st.attempts)
+    };
+    let (mut plain, mut leaning) = (0, 0);
+    for seed in 0..8 {
+        let p = generated(30, 0.5, RobotModel::Stationary, seed);
+        let (actions, attempts) = run(&p, None);
+        assert!(
+            attempts > 32,
+            "seed {seed}: a short search ({attempts} attempts)"
+        );
+        assert_eq!(run(&p, Some(attempts)), (actions, attempts), "seed {seed}");
+        plain += attempts;
+        leaning += run(&p, Some(32)).1;
+    }
+    assert!(
+        2 * leaning <= plain,
+        "leaning took {leaning} attempts, uniform picks {plain}"
+    );
 }

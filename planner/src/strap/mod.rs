@@ -36,7 +36,10 @@
 //!   deadline at that moment would return (measured in BENCHMARKS.md, "STRAP's anytime
 //!   refinement"). The first plan alone is also held before its refinement
 //!   (`offer_unrefined_first`, #33; off in `--paper`), so the first plan comes at TRLB's
-//!   own time.
+//!   own time. STRAP's TRLB is the published one but on the longest searches: after 256
+//!   tree attempts it leans on its progress (`TrlbConfig::long_after`, #33; off in
+//!   `--paper`), which on the densest tables cut a heavy-tailed first plan (up to 3,445
+//!   attempts) to at most 297 attempts.
 //! * **The best plan improved** (#33; `--paper` turns it off): every `REORDER_EVERY`
 //!   expansions and whenever a plan was found since the last round (a round that improves
 //!   the plan counts, so rounds follow each other, one expansion apart, while they pay), a
@@ -170,7 +173,7 @@ pub struct StrapConfig {
     /// first plan held is the refined one, as every later one is.
     pub offer_unrefined_first: bool,
     /// Tree attempts per goal attempt (the first one, from the start state, gets the
-    /// budget's own iterations so that it equals a plain TRLB run with the same seed and
+    /// budget's own iterations so that it equals a TRLB run with `trlb`, the same seed and
     /// budget).
     pub attempt_iterations: u64,
     /// Candidate poses per to-buffer action and refinement pass (of the returned plan).
@@ -227,7 +230,11 @@ impl Default for StrapConfig {
             refine_samples: 256,
             improve_refine_samples: 32,
             max_open: 1_000_000,
-            trlb: TrlbConfig::default(),
+            // Published TRLB but on the densest tables (`TrlbConfig::long_after`).
+            trlb: TrlbConfig {
+                long_after: Some(trlb::LONG_AFTER),
+                ..TrlbConfig::default()
+            },
             rules: Rules {
                 no_repeat: true,
                 buffer_to_buffer: true,
@@ -254,6 +261,7 @@ impl StrapConfig {
             descend_within: 0.0,
             guided_root: false,
             offer_unrefined_first: false,
+            trlb: TrlbConfig::default(),
             ..Self::default()
         }
     }
@@ -678,7 +686,8 @@ impl<'p, 'i> Search<'p, 'i> {
 
     /// Goal attempting from closed state `id` (robot at `robot`, path cost `g`): TRLB to
     /// the goal; path + attempt is offered as a complete plan. The first attempt, from the
-    /// start, is exactly a plain TRLB run with this seed and budget; later ones are
+    /// start, is exactly a TRLB run with `cfg.trlb`, this seed and budget (published TRLB's
+    /// run whenever it ends within `trlb::LONG_AFTER` tree attempts); later ones are
     /// travel-aware and capped at `attempt_iterations` tree attempts.
     fn attempt_goal(&mut self, id: usize, robot: Point, g: f64, budget: &Budget, first: bool) {
         self.c.goal_attempts += 1;

@@ -30,6 +30,12 @@ use crate::rng::Rng;
 use crate::scene::Scene;
 use std::collections::HashMap;
 
+/// [`TrlbConfig::long_after`] in STRAP's configuration: more tree attempts than TRLB needs
+/// on any published table, on every generated table up to D = 0.4 and on all but two of
+/// the 25 generated D = 0.5 tables the benchmarks run (929 and 271 there), so only the
+/// searches that take about a second or more change.
+pub const LONG_AFTER: u64 = 256;
+
 /// Tunables, with the published code's values as defaults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrlbConfig {
@@ -44,6 +50,15 @@ pub struct TrlbConfig {
     /// Order independent components randomly (respecting dependencies) instead of in
     /// Tarjan's fixed order; iterative TRLB's later runs use it so reruns explore orders.
     pub random_component_order: bool,
+    /// Tree attempts after which the search leans on its progress (`None`: never, as
+    /// published): every other attempt of a tree then starts from one of its nodes with
+    /// the most objects where the other tree's root has them (at random among those), not
+    /// from a node drawn uniformly. On the densest tables most attempts are cut after one
+    /// action, for want of room for a second buffer, and uniform picks spread them over
+    /// thousands of nodes near the roots: the search took a heavy-tailed 68-3,445 attempts
+    /// (generated D = 0.53, n = 100, 40 runs) where leaning on progress after 256 took at
+    /// most 297. A search that ends sooner draws exactly what it drew without it.
+    pub long_after: Option<u64>,
 }
 
 impl Default for TrlbConfig {
@@ -54,6 +69,7 @@ impl Default for TrlbConfig {
             bidirectional: true,
             dfs_node_cap: 500,
             random_component_order: false,
+            long_after: None,
         }
     }
 }
@@ -115,10 +131,14 @@ struct Node {
 struct Tree {
     nodes: Vec<Node>,
     index: HashMap<Vec<u64>, usize>,
+    /// The most objects any node has where the other tree's root has them, and the nodes
+    /// that have that many, in the order they joined (`TrlbConfig::long_after`).
+    best: usize,
+    leaders: Vec<usize>,
 }
 
 impl Tree {
-    fn new(root: &[Point]) -> Self {
+    fn new(root: &[Point], towards: &[Point]) -> Self {
         let mut index = HashMap::new();
         index.insert(arrangement_key(root, None), 0);
         Self {
@@ -128,7 +148,24 @@ impl Tree {
                 actions: Vec::new(),
             }],
             index,
+            best: placed(root, towards),
+            leaders: vec![0],
         }
+    }
+
+    /// Adds `node`, which has `placed` objects where the other tree's root has them.
+    fn push(&mut self, node: Node, key: Vec<u64>, placed: usize) -> usize {
+        let id = self.nodes.len();
+        self.nodes.push(node);
+        self.index.insert(key, id);
+        if placed > self.best {
+            self.best = placed;
+            self.leaders.clear();
+        }
+        if placed == self.best {
+            self.leaders.push(id);
+        }
+        id
     }
 
     /// Actions from the root to node `i`.
@@ -140,6 +177,14 @@ impl Tree {
         }
         chunks.into_iter().rev().flatten().copied().collect()
     }
+}
+
+/// How many objects of `arr` are where `towards` has them.
+fn placed(arr: &[Point], towards: &[Point]) -> usize {
+    arr.iter()
+        .zip(towards)
+        .filter(|(a, t)| a.same_place(**t))
+        .count()
 }
 
 /// Search statistics of one [`search`] call.
@@ -175,8 +220,8 @@ pub fn search(
         target,
         travel,
     } = q;
-    let mut fwd = Tree::new(from);
-    let mut bwd = Tree::new(target);
+    let mut fwd = Tree::new(from, target);
+    let mut bwd = Tree::new(target, from);
     if fwd.index.contains_key(&arrangement_key(target, None)) {
         return Ok(Vec::new());
     }
@@ -186,13 +231,18 @@ pub fn search(
         }
         // Start-side attempts first, so a one-shot solvable instance costs one attempt.
         let backward = cfg.bidirectional && stats.attempts % 2 == 1;
+        let long = cfg.long_after.is_some_and(|after| stats.attempts >= after);
         stats.attempts += 1;
         let (tree, other) = if backward {
             (&mut bwd, &fwd)
         } else {
             (&mut fwd, &bwd)
         };
-        let pick = rng.below(tree.nodes.len());
+        let pick = if long && rng.below(2) == 0 {
+            tree.leaders[rng.below(tree.leaders.len())]
+        } else {
+            rng.below(tree.nodes.len())
+        };
         let guide = travel.filter(|_| !backward && pick == 0);
         let res = attempt(
             scene,
@@ -224,14 +274,15 @@ pub fn search(
         if tree.index.contains_key(&key) {
             continue;
         }
-        let id = tree.nodes.len();
-        tree.nodes.push(Node {
+        let meet = other.index.get(&key).copied();
+        let towards = &other.nodes[0].arr;
+        let placed = placed(&arr, towards);
+        let node = Node {
             arr,
             parent: Some(pick),
             actions: res.actions,
-        });
-        let meet = other.index.get(&key).copied();
-        tree.index.insert(key, id);
+        };
+        let id = tree.push(node, key, placed);
         if let Some(j) = meet {
             let (f, b) = if backward { (j, id) } else { (id, j) };
             let mut plan = fwd.path(f);
