@@ -23,6 +23,7 @@ pub mod budget;
 pub mod cost;
 pub mod deps;
 pub mod geometry;
+pub mod hash;
 pub mod incumbent;
 pub mod instances;
 pub mod itrlb;

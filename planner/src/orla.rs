@@ -61,6 +61,7 @@ use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
 use crate::deps::CyclePacking;
 use crate::geometry::Point;
+use crate::hash::{FastMap, FastSet};
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats};
 use crate::problem::Problem;
@@ -68,7 +69,6 @@ use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::search::{OpenList, ancestors, refine};
 use crate::trlb::{self, Query, SearchStats, TrlbConfig};
-use std::collections::{HashMap, HashSet};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrlaConfig {
@@ -242,7 +242,7 @@ impl Ctx<'_> {
     ) -> Option<Vec<Action>> {
         let mut acts: Vec<Draft> = Vec::with_capacity(moves.len());
         let mut cur: Vec<Option<Point>> = anchor_arr.iter().copied().map(Some).collect();
-        let mut opened: HashMap<usize, usize> = HashMap::new();
+        let mut opened: FastMap<usize, usize> = FastMap::default();
         let mut lifetimes = Vec::new();
         for (idx, m) in moves.iter().enumerate() {
             let k = m.object;
@@ -432,13 +432,13 @@ struct Search<'a, 'i> {
     open: OpenList<usize>,
     /// The kept paths per (anchor, in-buffer status): duplicates are judged on estimates,
     /// as lazily as the method is, and on how many buffers they held at once.
-    fronts: HashMap<Key, Front>,
+    fronts: FastMap<Key, Front>,
     /// Lowest true g per deterministic status, and the node that has it.
-    best_true: HashMap<Vec<Status>, (f64, usize)>,
+    best_true: FastMap<Vec<Status>, (f64, usize)>,
     /// Dominated in-buffer paths, by state: queued if the open list runs dry.
-    shelved: HashMap<Key, Vec<usize>>,
+    shelved: FastMap<Key, Vec<usize>>,
     /// States expanded at least once (for the `reopened` count).
-    expanded: HashSet<Key>,
+    expanded: FastSet<Key>,
     incumbent: Incumbent<'i>,
     c: Counters,
     /// Every in-buffer child generated, kept or not: (state, peak, g, f), for the test of
@@ -489,10 +489,10 @@ impl<'a, 'i> Search<'a, 'i> {
                 actions: Some(Vec::new()),
             }],
             open,
-            fronts: HashMap::new(),
-            shelved: HashMap::new(),
-            best_true: HashMap::from([(status0, (0.0, 0))]),
-            expanded: HashSet::new(),
+            fronts: FastMap::default(),
+            shelved: FastMap::default(),
+            best_true: FastMap::from_iter([(status0, (0.0, 0))]),
+            expanded: FastSet::default(),
             incumbent: Incumbent::new(on_improve),
             c: Counters::default(),
             #[cfg(test)]
@@ -877,7 +877,7 @@ mod tests {
                 let Some(cost) = s.incumbent.cost() else {
                     continue; // exhausted: no plan to measure paths against
                 };
-                let mut expanded: HashMap<Key, Vec<(usize, f64)>> = HashMap::new();
+                let mut expanded: FastMap<Key, Vec<(usize, f64)>> = FastMap::default();
                 for &id in &s.expanded_nodes {
                     let n = &s.nodes[id];
                     expanded.entry(s.key(id)).or_default().push((n.peak, n.g));

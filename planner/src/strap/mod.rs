@@ -108,10 +108,10 @@ const REORDER_EVERY: u64 = 32;
 const POLISH_PASSES: usize = 64;
 /// Descents from the best plan with a buffer visit dropped, per round at most.
 const UNPARKS_PER_ROUND: usize = 8;
+use crate::hash::FastMap;
 use crate::stands::{self, ReachModel};
 use crate::trlb::{self, Query, SearchStats, TravelAware, TrlbConfig};
 use rearrange_types::table::Stretch;
-use std::collections::HashMap;
 use std::time::Duration;
 
 /// STRAP's options; the defaults are the full algorithm.
@@ -471,8 +471,8 @@ struct Search<'p, 'i> {
     /// The best plan's cost when the last round of improvement ended.
     improved: Option<f64>,
     closed: Vec<Closed>,
-    closed_index: HashMap<u128, usize>,
-    best_g: HashMap<u128, f64>,
+    closed_index: FastMap<u128, usize>,
+    best_g: FastMap<u128, f64>,
     open: OpenList<Open>,
     incumbent: Incumbent<'i>,
     c: Counters,
@@ -515,8 +515,8 @@ impl<'p, 'i> Search<'p, 'i> {
             unpark_at: 0,
             improved: None,
             closed: Vec::new(),
-            closed_index: HashMap::new(),
-            best_g: HashMap::new(),
+            closed_index: FastMap::default(),
+            best_g: FastMap::default(),
             open: OpenList::default(),
             incumbent: Incumbent::new(on_improve),
             c: Counters::default(),

@@ -33,10 +33,10 @@
 
 use crate::budget::Budget;
 use crate::geometry::Point;
+use crate::hash::FastMap;
 use crate::plan::Action;
 use crate::problem::Problem;
 use crate::search::{OpenList, reorder};
-use std::collections::HashMap;
 
 /// The most actions a window holds (the done set is a `u32`).
 pub const MAX_LEN: usize = 20;
@@ -208,7 +208,7 @@ impl<'a> WindowSearch<'a> {
                 .map(|i| self.carry[i])
                 .sum()
         };
-        let mut best: HashMap<State, (f64, Option<State>)> = HashMap::new();
+        let mut best: FastMap<State, (f64, Option<State>)> = FastMap::default();
         let mut open: OpenList<State> = OpenList::default();
         best.insert((0, k), (0.0, None));
         open.push(h(0), 0.0, (0, k));

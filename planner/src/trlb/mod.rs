@@ -23,12 +23,12 @@ use crate::budget::{Budget, Improvement, Outcome, Planner, StopReason};
 use crate::cost::CostModel;
 use crate::deps::DepGraph;
 use crate::geometry::{Point, arrangement_key};
+use crate::hash::FastMap;
 use crate::incumbent::Incumbent;
 use crate::plan::{Action, Stats, reverse_actions};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use std::collections::HashMap;
 
 /// [`TrlbConfig::long_after`] in STRAP's configuration: more tree attempts than TRLB needs
 /// on any published table, on every generated table up to D = 0.4 and on all but two of
@@ -130,7 +130,7 @@ struct Node {
 
 struct Tree {
     nodes: Vec<Node>,
-    index: HashMap<Vec<u64>, usize>,
+    index: FastMap<Vec<u64>, usize>,
     /// The most objects any node has where the other tree's root has them, and the nodes
     /// that have that many, in the order they joined (`TrlbConfig::long_after`).
     best: usize,
@@ -139,7 +139,7 @@ struct Tree {
 
 impl Tree {
     fn new(root: &[Point], towards: &[Point]) -> Self {
-        let mut index = HashMap::new();
+        let mut index = FastMap::default();
         index.insert(arrangement_key(root, None), 0);
         Self {
             nodes: vec![Node {

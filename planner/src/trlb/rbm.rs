@@ -6,9 +6,8 @@ use crate::budget::{Budget, StopReason};
 use crate::cost::CostModel;
 use crate::deps::DepGraph;
 use crate::geometry::Point;
+use crate::hash::FastSet;
 use crate::rng::Rng;
-use std::collections::HashSet;
-use std::hash::{BuildHasherDefault, Hasher};
 
 /// A fixed-width bit set over a component's vertices.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
@@ -32,31 +31,8 @@ impl Bits {
     }
 }
 
-/// A multiply-rotate hash of the words of a [`Bits`] (as rustc's `FxHasher` does): the
-/// failed-state set is probed at every DFS node and SipHash was a tenth of an attempt's
-/// time on dense tables. Only membership is asked of the set, never its order, so the hash
-/// cannot change an order or a plan.
-#[derive(Default)]
-struct WordHasher(u64);
-
-impl Hasher for WordHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
-        }
-    }
-    fn write_u64(&mut self, x: u64) {
-        self.0 = (self.0.rotate_left(5) ^ x).wrapping_mul(0x51_7c_c1_b7_27_22_0a_95);
-    }
-    fn write_usize(&mut self, x: usize) {
-        self.write_u64(x as u64);
-    }
-}
-
-type FailedSet = HashSet<Bits, BuildHasherDefault<WordHasher>>;
+/// Probed at every DFS node: a fast hash ([`crate::hash`]).
+type FailedSet = FastSet<Bits>;
 
 /// One step of a primitive plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
