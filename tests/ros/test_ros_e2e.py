@@ -102,14 +102,17 @@ def stowed_drives(entries) -> tuple[int, int]:
     hand, empty once the arm has left the tuck pose). One carry stow is owed per drive
     holding (a place from the stand of its pick drives not at all, under the reach model)
     and one tuck per such empty drive; the arm starts tucked, so a drive before the first
-    pick needs none."""
+    pick needs none, and a drive straight after another (no pick or place between them: a
+    second stand after a look, a retried drive) finds the arm still stowed and needs none
+    either (the bridge sends no stow to an arm already there)."""
     holding, moved, drives_holding, drives_empty = False, False, 0, 0
     for e in events(entries):
         if e["phase"] == {"phase": "succeeded"} and e["step"] in ("pick", "place"):
             holding, moved = e["step"] == "pick", True
-        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"}:
+        elif e["step"] == "navigate" and e["phase"] == {"phase": "started"} and moved:
             drives_holding += int(holding)
-            drives_empty += int(moved and not holding)
+            drives_empty += int(not holding)
+            moved = False
     return drives_holding, drives_empty
 
 
