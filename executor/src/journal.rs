@@ -311,15 +311,21 @@ mod tests {
         tempfile::tempdir().unwrap()
     }
 
-    #[test]
-    fn an_unfinished_task_is_found_with_its_counters_carry_and_command() {
-        let d = dir();
-        let p = d.path().join("j.jsonl");
-        let mut j = Journal::open(&p, 1 << 20).unwrap().journal;
+    /// A journal at `p` whose first record starts task `t1`.
+    fn started(p: &std::path::Path) -> Journal {
+        let mut j = Journal::open(p, 1 << 20).unwrap().journal;
         j.write(Record::TaskStarted {
             task: task("t1"),
             resumes: 0,
         });
+        j
+    }
+
+    #[test]
+    fn an_unfinished_task_is_found_with_its_counters_carry_and_command() {
+        let d = dir();
+        let p = d.path().join("j.jsonl");
+        let mut j = started(&p);
         j.write(Record::Checkpoint {
             state: State::Executing,
             done: 1,
@@ -349,11 +355,7 @@ mod tests {
     fn an_ended_task_is_not_resumed() {
         let d = dir();
         let p = d.path().join("j.jsonl");
-        let mut j = Journal::open(&p, 1 << 20).unwrap().journal;
-        j.write(Record::TaskStarted {
-            task: task("t1"),
-            resumes: 0,
-        });
+        let mut j = started(&p);
         j.write(Record::TaskEnded {
             task_id: "t1".into(),
             state: State::Succeeded,
@@ -375,11 +377,7 @@ mod tests {
         ] {
             let d = dir();
             let p = d.path().join("j.jsonl");
-            let mut j = Journal::open(&p, 1 << 20).unwrap().journal;
-            j.write(Record::TaskStarted {
-                task: task("t1"),
-                resumes: 0,
-            });
+            let mut j = started(&p);
             j.write(Record::Checkpoint {
                 state,
                 done: 3,
@@ -397,11 +395,7 @@ mod tests {
     fn a_cut_short_last_line_is_cut_off_and_a_damaged_file_set_aside() {
         let d = dir();
         let p = d.path().join("j.jsonl");
-        let mut j = Journal::open(&p, 1 << 20).unwrap().journal;
-        j.write(Record::TaskStarted {
-            task: task("t1"),
-            resumes: 0,
-        });
+        let j = started(&p);
         drop(j);
         let mut f = OpenOptions::new().append(true).open(&p).unwrap();
         f.write_all(br#"{"wall":1.0,"record":"carry","obj"#)
