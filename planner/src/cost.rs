@@ -52,8 +52,9 @@ impl EdgeWalk {
     }
 
     /// Arc length along the perimeter of `p`'s edge point.
+    #[inline]
     pub fn arc(&self, p: Point) -> f64 {
-        self.edge_point_and_arc(p).1
+        self.table.arc(p)
     }
 }
 

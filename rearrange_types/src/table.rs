@@ -101,6 +101,28 @@ impl Table {
         self.on_edge(EDGES[best], x, y)
     }
 
+    /// The arc of `p`'s closest edge point: `closest_edge(p).arc`, bit for bit (the same
+    /// clamp, comparisons, tie order and sums), without building the edge point. The mobile
+    /// travel is two of these per leg, and the planners' searches evaluate legs by the
+    /// million; written as selects, not a `match` on the edge, so it compiles without the
+    /// data-dependent branches that made it a fifth of STRAP's time at n = 5 (#33).
+    #[inline]
+    pub fn arc(&self, p: Point) -> f64 {
+        let (w, h) = (self.width, self.height);
+        let (x, y, d) = self.edge_distances(p);
+        let (mut near, mut arc) = (d[0], x);
+        if d[1] < near {
+            (near, arc) = (d[1], w + y);
+        }
+        if d[2] < near {
+            (near, arc) = (d[2], w + h + (w - x));
+        }
+        if d[3] < near {
+            arc = 2.0 * w + h + (h - y);
+        }
+        arc
+    }
+
     /// Every edge's foot of `p`, nearest first, ties in the rule's order: the first is
     /// [`Table::closest_edge`]. For choosing another side to stand at when the closest fails.
     pub fn edges_by_distance(&self, p: Point) -> [EdgePoint; 4] {
@@ -114,7 +136,7 @@ impl Table {
     /// The shorter walk along the perimeter between the edge points of `a` and `b`.
     #[inline]
     pub fn edge_walk(&self, a: Point, b: Point) -> f64 {
-        let d = (self.closest_edge(a).arc - self.closest_edge(b).arc).abs();
+        let d = (self.arc(a) - self.arc(b)).abs();
         d.min(self.perimeter() - d)
     }
 }
@@ -329,6 +351,30 @@ mod tests {
             (Edge::Left, Point::new(0.0, 1.0), 11.0)
         );
         assert_eq!(T.edge_walk(Point::new(1.0, 0.0), Point::new(0.0, 1.0)), 2.0);
+    }
+
+    /// `arc` is `closest_edge`'s arc bit for bit: on a grid whose steps are exact binary
+    /// fractions (so the diagonals, where edges tie, are hit exactly), outside the table
+    /// (clamped) and at points no grid holds.
+    #[test]
+    fn the_arc_alone_is_the_edge_points_arc_to_the_bit() {
+        let mut ties = 0;
+        for i in -8..=48 {
+            for j in -8..=24 {
+                let p = Point::new(i as f64 * 0.125, j as f64 * 0.125);
+                assert_eq!(T.arc(p).to_bits(), T.closest_edge(p).arc.to_bits(), "{p:?}");
+                let (_, _, d) = T.edge_distances(p);
+                ties += usize::from((1..4).any(|k| d[..k].contains(&d[k])));
+            }
+        }
+        assert!(ties > 50, "{ties} ties on the grid");
+        let mut x = 0.37_f64;
+        for _ in 0..2000 {
+            // A deterministic spread of points a grid does not hold.
+            x = (x * 997.0 + 0.123).fract();
+            let p = Point::new(-1.0 + 6.0 * x, -1.0 + 4.0 * (x * 31.0).fract());
+            assert_eq!(T.arc(p).to_bits(), T.closest_edge(p).arc.to_bits(), "{p:?}");
+        }
     }
 }
 
