@@ -20,6 +20,8 @@
 use crate::geometry::Point;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use std::cmp::{Ordering, Reverse};
+use std::collections::BinaryHeap;
 
 /// Local moves per kept candidate, and how often their spread halves.
 const REFINE_STEPS: usize = 12;
@@ -135,20 +137,36 @@ pub fn along_edges(
             _ => Point::new(d, t),
         }
     };
-    let mut positions: Vec<(f64, usize, f64)> = Vec::new();
+    // Cheapest first, ties to the earlier position: popped from a heap (made in place, one
+    // allocation) rather than sorted, since the walk below ends after a few positions of the
+    // eighty or so.
+    let per_edge = |len: f64| ((len - 2.0 * lo) / h).max(0.0) as usize + 2;
+    let mut positions: Vec<Reverse<Ranked>> = Vec::with_capacity(2 * (per_edge(w) + per_edge(ht)));
     for edge in 0..4 {
         let len = if edge % 2 == 0 { w } else { ht };
         let mut t = lo;
         while t <= len - lo {
-            positions.push((cost(pose(edge, t, 0)), edge, t));
+            let i = positions.len();
+            positions.push(Reverse(Ranked {
+                cost: cost(pose(edge, t, 0)),
+                i,
+                edge,
+                t,
+            }));
             t += h;
         }
     }
-    positions.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut order = BinaryHeap::from(positions);
     let depths = ((depth - lo) / h).floor().max(0.0) as usize + 1;
     let mut best: Option<(f64, Point)> = None;
     let mut seen = 0;
-    for &(shallow, edge, t) in &positions {
+    while let Some(Reverse(Ranked {
+        cost: shallow,
+        edge,
+        t,
+        ..
+    })) = order.pop()
+    {
         // Past the cheapest found, a position is dearer at every depth but near a corner.
         if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
             break;
@@ -163,6 +181,37 @@ pub fn along_edges(
         }
     }
     best
+}
+
+/// A position of the band: its shallow pose's cost, its index in the scan, its edge and
+/// where along it. Ordered by cost (`total_cmp`), then index: the order a stable sort by
+/// cost gives.
+#[derive(Clone, Copy, Debug)]
+struct Ranked {
+    cost: f64,
+    i: usize,
+    edge: usize,
+    t: f64,
+}
+
+impl PartialEq for Ranked {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Ranked {}
+
+impl PartialOrd for Ranked {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Ranked {
+    fn cmp(&self, other: &Self) -> Ordering {
+        self.cost.total_cmp(&other.cost).then(self.i.cmp(&other.i))
+    }
 }
 
 #[cfg(test)]
