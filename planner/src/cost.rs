@@ -257,15 +257,17 @@ impl TravelSum {
             TravelSum::Points(points) => points.iter().map(|&a| a.dist(q)).sum(),
             TravelSum::Arcs { walk, arcs } => {
                 let (s, perimeter) = (walk.arc(q), walk.table.perimeter());
-                arcs.iter()
-                    .map(|&a| {
-                        let d = (a - s).abs();
-                        d.min(perimeter - d)
-                    })
-                    .sum()
+                arcs.iter().map(|&a| arc_walk(a, s, perimeter)).sum()
             }
         }
     }
+}
+
+/// The edge walk between arcs `a` and `s`: the shorter way round a perimeter this long.
+#[inline]
+pub fn arc_walk(a: f64, s: f64, perimeter: f64) -> f64 {
+    let d = (a - s).abs();
+    d.min(perimeter - d)
 }
 
 impl TravelCost for Travel {

@@ -290,7 +290,7 @@ impl Ctx<'_> {
             .problem
             .with_start(anchor_arr.to_vec(), anchor_robot)
             .ok()?;
-        Some(refine::refine(&sub, &acts, samples, false, rng))
+        Some(refine::refine(&sub, &acts, samples, None, rng))
     }
 
     /// The pose of the buffer object `k` occupies from action `t` to action `i`: of the

@@ -142,7 +142,8 @@ fn refinement_never_raises_a_cost() {
             let t = trlb(&p, seed, &Budget::unlimited());
             let cm = p.cost_model();
             // Alg. 1 as the paper has it, and with the edges' band for a mobile robot.
-            for edges in [false, true] {
+            let band = planner::search::poses::Band::new(p.scene());
+            for edges in [None, Some(&band)] {
                 let mut rng = Rng::seed_from_u64(seed);
                 let refined = refine::refine(&p, &t.actions, 128, edges, &mut rng);
                 let rc = cm.plan_cost(p.robot().start, &refined);

@@ -66,7 +66,8 @@ impl Park {
 /// one saves), then they are tried in order of what they save with their pose until
 /// one replays and pays by `costed`; the cheapest of what the two kinds found is returned
 /// when it beats `cost`. `costed` gives a candidate's cost (and may rewrite its stands),
-/// `rng` draws the park poses. Stops early when `budget` says so. One move per sweep: the
+/// `band` is the problem's band along the edges (asked for a mobile robot), `rng` draws
+/// the park poses. Stops early when `budget` says so. One move per sweep: the
 /// best, not the first in plan order, since one park can take the room another needs (a
 /// cheap park of one object early in the plan had filled the corner where parking a later
 /// one would have saved twenty times as much).
@@ -76,6 +77,7 @@ pub fn sweep(
     cost: f64,
     budget: &Budget,
     costed: &dyn Fn(Vec<Action>) -> Option<(Vec<Action>, f64)>,
+    band: &poses::Band,
     rng: &mut Rng,
 ) -> Option<(Vec<Action>, f64)> {
     let eps = 1e-9 * cost.abs().max(1.0);
@@ -112,7 +114,7 @@ pub fn sweep(
         if budget.interrupted().is_some() {
             return best;
         }
-        if let Some((t, b)) = pose(problem, actions, &snapshots, pk, rng)
+        if let Some((t, b)) = pose(problem, actions, &snapshots, pk, band, rng)
             && pk.base + t < -eps
         {
             most = most.min(pk.base + t);
@@ -263,13 +265,13 @@ fn parks_of(problem: &Problem, a: &[Action], k: usize) -> Vec<Park> {
 
 /// The cheapest pose found for park `pk` and its four terms: clear of every pose another
 /// object holds while this one is parked (where they are at its end, and where those moved
-/// in it were picked up), from draws near the four points and, for a mobile robot, the
-/// band along the edges.
+/// in it were picked up), from draws near the four points and, for a mobile robot, `band`.
 fn pose(
     problem: &Problem,
     a: &[Action],
     snapshots: &[Vec<Point>],
     pk: Park,
+    band: &poses::Band,
     rng: &mut Rng,
 ) -> Option<(f64, Point)> {
     let cm = problem.cost_model();
@@ -299,7 +301,7 @@ fn pose(
         .first()
         .copied();
     if cm.walks_edges()
-        && let Some(e) = poses::along_edges(scene, poses::EDGE_DEPTH * scene.radius, &valid, &terms)
+        && let Some(e) = band.cheapest(&valid, &sum)
         && found.is_none_or(|f| e.0 < f.0)
     {
         found = Some(e);
@@ -336,6 +338,7 @@ mod tests {
     use super::*;
     use crate::instances::test_support::{generated, plan_costed, trlb_plan, validated};
     use crate::problem::Instance;
+    use crate::search::poses::Band;
 
     /// The plan validates and the validator's cost is `cost`.
     fn assert_valid(p: &Problem, actions: &[Action], cost: f64) {
@@ -393,8 +396,15 @@ mod tests {
                 let mut c = cm.plan_cost(start, &a);
                 let mut rng = Rng::seed_from_u64(seed);
                 for _ in 0..20 {
-                    let Some((b, cb)) = sweep(&p, &a, c, &Budget::unlimited(), &costed, &mut rng)
-                    else {
+                    let Some((b, cb)) = sweep(
+                        &p,
+                        &a,
+                        c,
+                        &Budget::unlimited(),
+                        &costed,
+                        &Band::new(p.scene()),
+                        &mut rng,
+                    ) else {
                         break;
                     };
                     assert!(cb < c, "{robot} {seed}: {cb} >= {c}");
@@ -459,8 +469,16 @@ mod tests {
         assert!(super::super::reorder::feasible(&p, &by_hand) && c_hand < 0.9 * c);
         let costed = plan_costed(&p);
         let mut rng = Rng::seed_from_u64(0);
-        let (got, cg) =
-            sweep(&p, &direct, c, &Budget::unlimited(), &costed, &mut rng).expect("a park");
+        let (got, cg) = sweep(
+            &p,
+            &direct,
+            c,
+            &Budget::unlimited(),
+            &costed,
+            &Band::new(p.scene()),
+            &mut rng,
+        )
+        .expect("a park");
         assert_valid(&p, &got, cg);
         assert_eq!(got.len(), 6);
         assert_eq!(got.iter().filter(|a| a.object == 1).count(), 2, "{got:?}");
@@ -489,8 +507,16 @@ mod tests {
         let c = cm.plan_cost(start, &detour);
         let costed = plan_costed(&p);
         let mut rng = Rng::seed_from_u64(0);
-        let (got, cg) =
-            sweep(&p, &detour, c, &Budget::unlimited(), &costed, &mut rng).expect("an unpark");
+        let (got, cg) = sweep(
+            &p,
+            &detour,
+            c,
+            &Budget::unlimited(),
+            &costed,
+            &Band::new(p.scene()),
+            &mut rng,
+        )
+        .expect("an unpark");
         assert_valid(&p, &got, cg);
         assert_eq!(got.len(), 3);
         assert!(got.contains(&straight(0)), "{got:?}");

@@ -9,7 +9,7 @@
 //! search adds ([`super::parks`]). Every pose returned is `valid`, the poses are pairwise
 //! `distinct`, cheapest first, and the draws come only from the generator passed in.
 //!
-//! For a mobile robot a second family ([`along_edges`]): its travel to a pose depends only
+//! For a mobile robot a second family ([`Band`]): its travel to a pose depends only
 //! on the pose's closest edge point, so the cost is flat across the band by each stretch of
 //! edge and jumps where the closest edge changes; the cheapest clear pose is at the cheapest
 //! stretch with any room, often a corner's narrow wedge (Fig. 6, mobile n = 5, seed 1: ORLA*
@@ -17,11 +17,10 @@
 //! the top edge beside it, 12% dearer), which random draws rarely hit. Used by the parks
 //! and, with STRAP's `edge_poses`, by Alg. 1 ([`super::refine`]); it draws nothing.
 
+use crate::cost::{TravelSum, arc_walk};
 use crate::geometry::Point;
 use crate::rng::Rng;
 use crate::scene::Scene;
-use std::cmp::{Ordering, Reverse};
-use std::collections::BinaryHeap;
 
 /// Local moves per kept candidate, and how often their spread halves.
 const REFINE_STEPS: usize = 12;
@@ -107,110 +106,144 @@ fn refine(
 /// edge poses and the parks).
 pub const EDGE_DEPTH: f64 = 4.0;
 
-/// Positions along the edges whose depths [`along_edges`] looks at, at most.
+/// Positions along the edges whose depths [`Band::cheapest`] looks at, at most.
 const EDGE_POSITIONS: usize = 8;
 
-/// The cheapest valid pose of a band along the table's edges (module docs), without any
-/// draw: poses every `R / 3` along each edge and every `R / 3` inward, from the planners'
-/// margin by the edge to `depth` from it. Positions are ranked by the cost of their
-/// shallowest pose (for a mobile robot, the cost of every pose there but near a corner);
-/// at the first `EDGE_POSITIONS` that have a valid pose, and none whose shallowest pose
-/// costs no less than the cheapest valid pose found, the shallowest valid one's own cost
-/// is compared. Ties go to the earlier position (bottom, right, top, left, each in the
-/// direction of its coordinate).
-pub fn along_edges(
-    scene: &Scene,
-    depth: f64,
-    valid: &impl Fn(Point) -> bool,
-    cost: &impl Fn(Point) -> f64,
-) -> Option<(f64, Point)> {
-    let h = scene.radius / 3.0;
-    let lo = scene.radius + scene.margin();
-    let (w, ht) = (scene.table.width, scene.table.height);
-    // A position: which edge and how far along it; its pose at depth step `j`.
-    let pose = |edge: usize, t: f64, j: usize| {
-        let d = lo + j as f64 * h;
+/// Positions ranked at first (the cheapest, in order); the rest are sorted only when the
+/// walk gets past them, which it rarely does (it ends after about nine).
+const RANKED_FIRST: usize = 16;
+
+/// The band along the table's edges (module docs) of one scene, `EDGE_DEPTH` radii deep:
+/// poses every `R / 3` along each edge and every `R / 3` inward, from the planners' margin
+/// by the edge. Made once per search (its positions and their shallow poses' arcs depend
+/// only on the scene) and asked many times ([`Band::cheapest`]): once per park posed, once
+/// per buffer and pass of Alg. 1.
+#[derive(Clone, Debug)]
+pub struct Band {
+    scene: Scene,
+    /// The margin by the edge (the shallowest depth) and the step.
+    lo: f64,
+    h: f64,
+    depths: usize,
+    /// Scan order: bottom, right, top, left, each in the direction of its coordinate;
+    /// which edge and how far along it.
+    positions: Vec<(usize, f64)>,
+    /// Each position's shallowest pose, and that pose's arc ([`crate::scene::Table::arc`]).
+    shallow: Vec<Point>,
+    arcs: Vec<f64>,
+}
+
+impl Band {
+    pub fn new(scene: &Scene) -> Self {
+        let h = scene.radius / 3.0;
+        let lo = scene.radius + scene.margin();
+        let depths = ((EDGE_DEPTH * scene.radius - lo) / h).floor().max(0.0) as usize + 1;
+        let mut band = Self {
+            scene: *scene,
+            lo,
+            h,
+            depths,
+            positions: Vec::new(),
+            shallow: Vec::new(),
+            arcs: Vec::new(),
+        };
+        let (w, ht) = (scene.table.width, scene.table.height);
+        for edge in 0..4 {
+            let len = if edge % 2 == 0 { w } else { ht };
+            let mut t = lo;
+            while t <= len - lo {
+                let q = band.pose(edge, t, 0);
+                band.positions.push((edge, t));
+                band.shallow.push(q);
+                band.arcs.push(scene.table.arc(q));
+                t += h;
+            }
+        }
+        band
+    }
+
+    /// A position's pose at depth step `j`.
+    fn pose(&self, edge: usize, t: f64, j: usize) -> Point {
+        let d = self.lo + j as f64 * self.h;
+        let (w, ht) = (self.scene.table.width, self.scene.table.height);
         match edge {
             0 => Point::new(t, d),
             1 => Point::new(w - d, t),
             2 => Point::new(t, ht - d),
             _ => Point::new(d, t),
         }
-    };
-    // Cheapest first, ties to the earlier position: popped from a heap (made in place, one
-    // allocation) rather than sorted, since the walk below ends after a few positions of the
-    // eighty or so.
-    let per_edge = |len: f64| ((len - 2.0 * lo) / h).max(0.0) as usize + 2;
-    let mut positions: Vec<Reverse<Ranked>> = Vec::with_capacity(2 * (per_edge(w) + per_edge(ht)));
-    for edge in 0..4 {
-        let len = if edge % 2 == 0 { w } else { ht };
-        let mut t = lo;
-        while t <= len - lo {
-            let i = positions.len();
-            positions.push(Reverse(Ranked {
-                cost: cost(pose(edge, t, 0)),
-                i,
-                edge,
-                t,
-            }));
-            t += h;
+    }
+
+    /// Every position's shallow pose costed by `cost`, the same bits as
+    /// [`TravelSum::at`]: for the edge walk from the arcs made once, one pass per anchor
+    /// over all positions, each position's terms added in the anchors' order from `-0.0`
+    /// as `at`'s sum adds them.
+    fn shallow_costs(&self, cost: &TravelSum) -> Vec<f64> {
+        match cost {
+            TravelSum::Arcs { walk, arcs } if walk.table == self.scene.table => {
+                let perimeter = walk.table.perimeter();
+                let mut sums = vec![-0.0; self.arcs.len()];
+                for &a in arcs {
+                    for (sum, &s) in sums.iter_mut().zip(&self.arcs) {
+                        *sum += arc_walk(a, s, perimeter);
+                    }
+                }
+                sums
+            }
+            _ => self.shallow.iter().map(|&q| cost.at(q)).collect(),
         }
     }
-    let mut order = BinaryHeap::from(positions);
-    let depths = ((depth - lo) / h).floor().max(0.0) as usize + 1;
-    let mut best: Option<(f64, Point)> = None;
-    let mut seen = 0;
-    while let Some(Reverse(Ranked {
-        cost: shallow,
-        edge,
-        t,
-        ..
-    })) = order.pop()
-    {
-        // Past the cheapest found, a position is dearer at every depth but near a corner.
-        if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
-            break;
-        }
-        let Some(q) = (0..depths).map(|j| pose(edge, t, j)).find(|&q| valid(q)) else {
-            continue;
+
+    /// The cheapest `valid` pose of the band by `cost` (a pose's travel terms), without any
+    /// draw. Positions are ranked by the cost of their shallowest pose (for a mobile robot,
+    /// the cost of every pose there but near a corner); at the first `EDGE_POSITIONS` that
+    /// have a valid pose, and none whose shallowest pose costs no less than the cheapest
+    /// valid pose found, the shallowest valid one's own cost is compared. Ties go to the
+    /// earlier position.
+    pub fn cheapest(
+        &self,
+        valid: &impl Fn(Point) -> bool,
+        cost: &TravelSum,
+    ) -> Option<(f64, Point)> {
+        let costs = self.shallow_costs(cost);
+        // By cost, then scan index: a total order, so a partial selection then sorts give
+        // the order a stable sort of all of them by cost gives.
+        let by = |a: &u32, b: &u32| {
+            costs[*a as usize]
+                .total_cmp(&costs[*b as usize])
+                .then(a.cmp(b))
         };
-        seen += 1;
-        let c = cost(q);
-        if best.is_none_or(|b| c < b.0) {
-            best = Some((c, q));
+        let mut order: Vec<u32> = (0..costs.len() as u32).collect();
+        let first = RANKED_FIRST.min(order.len());
+        if first < order.len() {
+            order.select_nth_unstable_by(first, by);
         }
-    }
-    best
-}
-
-/// A position of the band: its shallow pose's cost, its index in the scan, its edge and
-/// where along it. Ordered by cost (`total_cmp`), then index: the order a stable sort by
-/// cost gives.
-#[derive(Clone, Copy, Debug)]
-struct Ranked {
-    cost: f64,
-    i: usize,
-    edge: usize,
-    t: f64,
-}
-
-impl PartialEq for Ranked {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for Ranked {}
-
-impl PartialOrd for Ranked {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Ranked {
-    fn cmp(&self, other: &Self) -> Ordering {
-        self.cost.total_cmp(&other.cost).then(self.i.cmp(&other.i))
+        order[..first].sort_unstable_by(by);
+        let mut best: Option<(f64, Point)> = None;
+        let mut seen = 0;
+        for k in 0..order.len() {
+            if k == first {
+                order[first..].sort_unstable_by(by);
+            }
+            let i = order[k] as usize;
+            let ((edge, t), shallow) = (self.positions[i], costs[i]);
+            // Past the cheapest found, a position is dearer at every depth but near a corner.
+            if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
+                break;
+            }
+            let Some(q) = (0..self.depths)
+                .map(|j| self.pose(edge, t, j))
+                .find(|&q| valid(q))
+            else {
+                continue;
+            };
+            seen += 1;
+            let c = cost.at(q);
+            if best.is_none_or(|b| c < b.0) {
+                best = Some((c, q));
+            }
+        }
+        best
     }
 }
 
@@ -243,7 +276,7 @@ mod tests {
                 .collect();
             let valid =
                 |q: Point| scene.within_margin(q) && scene.clear_among(q, objects.iter().copied());
-            let (c, q) = along_edges(&scene, 160.0, &valid, &cost).expect("room");
+            let (c, q) = Band::new(&scene).cheapest(&valid, &sum).expect("room");
             assert!(valid(q) && (cost(q) - c).abs() < 1e-9);
             let lo = scene.radius + scene.margin();
             let mut scan = f64::INFINITY;
@@ -264,7 +297,96 @@ mod tests {
                 "{blocked}: {c} > {scan}"
             );
         }
-        assert!(along_edges(&scene, 160.0, &|_| false, &cost).is_none());
+        assert!(Band::new(&scene).cheapest(&|_| false, &sum).is_none());
+    }
+
+    /// The batch costing and the partial ranking give what costing every position by its
+    /// own `TravelSum::at` and a stable sort of them all give: over three tables, both
+    /// robots and many anchor sets and obstacles, the very pose and cost (to the bit).
+    #[test]
+    fn the_band_answers_as_sorting_every_position_does() {
+        use crate::RobotModel;
+        use crate::cost::CostModel;
+        use crate::scene::Table;
+        // The reference: each position costed alone, a stable sort, the same walk.
+        fn sorted(
+            band: &Band,
+            valid: &impl Fn(Point) -> bool,
+            cost: &TravelSum,
+        ) -> Option<(f64, Point)> {
+            let mut ranked: Vec<(f64, usize, f64)> = band
+                .positions
+                .iter()
+                .map(|&(edge, t)| (cost.at(band.pose(edge, t, 0)), edge, t))
+                .collect();
+            ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let (mut best, mut seen): (Option<(f64, Point)>, usize) = (None, 0);
+            for (shallow, edge, t) in ranked {
+                if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
+                    break;
+                }
+                let Some(q) = (0..band.depths)
+                    .map(|j| band.pose(edge, t, j))
+                    .find(|&q| valid(q))
+                else {
+                    continue;
+                };
+                seen += 1;
+                let c = cost.at(q);
+                if best.is_none_or(|b| c < b.0) {
+                    best = Some((c, q));
+                }
+            }
+            best
+        }
+        let mut rng = Rng::seed_from_u64(11);
+        let (mut answered, mut deep) = (0, 0);
+        for (w, h, r) in [
+            (1000.0, 1000.0, 112.8),
+            (1200.0, 800.0, 40.0),
+            (600.0, 900.0, 75.0),
+        ] {
+            let table = Table {
+                width: w,
+                height: h,
+            };
+            let scene = Scene::new(table, r);
+            let band = Band::new(&scene);
+            for robot in [RobotModel::Mobile, RobotModel::Stationary] {
+                let cm = CostModel::for_robot(robot, table, 1.0);
+                for round in 0..400 {
+                    let anchors: Vec<Point> = (0..1 + rng.below(4))
+                        .map(|_| scene.sample(&mut rng))
+                        .collect();
+                    // Some rounds crowd the band, so the walk passes the first ranked.
+                    let crowd = if round % 4 == 0 { 60 } else { 12 };
+                    let objects: Vec<Point> = (0..rng.below(crowd))
+                        .map(|_| scene.sample(&mut rng))
+                        .collect();
+                    let valid = |q: Point| {
+                        scene.within_margin(q) && scene.clear_among(q, objects.iter().copied())
+                    };
+                    let sum = cm.travel_sum(&anchors);
+                    let got = band.cheapest(&valid, &sum);
+                    let want = sorted(&band, &valid, &sum);
+                    assert_eq!(
+                        got.map(|(c, q)| (c.to_bits(), q)),
+                        want.map(|(c, q)| (c.to_bits(), q)),
+                        "{robot} {w}x{h}: {anchors:?} {objects:?}"
+                    );
+                    answered += usize::from(got.is_some());
+                    // Positions the walk had to look past the first ranked for.
+                    let costs = band.shallow_costs(&sum);
+                    let mut c = costs.clone();
+                    c.sort_by(f64::total_cmp);
+                    deep += usize::from(
+                        got.is_some_and(|(bc, _)| c.len() > RANKED_FIRST && bc > c[RANKED_FIRST]),
+                    );
+                }
+            }
+        }
+        assert!(answered > 1500, "{answered}");
+        assert!(deep > 10, "{deep} answers past the first ranked positions");
     }
 
     /// Poses are valid, distinct and cheapest first, and the draws are the generator's: the

@@ -37,18 +37,18 @@ fn local_cost(
 }
 
 /// Returns a plan with the same objects and order whose buffer poses are relocated; its
-/// cost is never above the input's. With `edges`, for a mobile robot, each buffer's
-/// candidates also hold the cheapest clear pose of the band along the edges
-/// ([`super::poses::along_edges`], no draws: without it the passes draw exactly as the
-/// paper's Alg. 1 here always has).
+/// cost is never above the input's. With `edges` (the problem's band along the edges), for
+/// a mobile robot, each buffer's candidates also hold the band's cheapest clear pose
+/// ([`super::poses::Band`], no draws: without it the passes draw exactly as the paper's
+/// Alg. 1 here always has).
 pub fn refine(
     problem: &Problem,
     actions: &[Action],
     samples: usize,
-    edges: bool,
+    edges: Option<&poses::Band>,
     rng: &mut Rng,
 ) -> Vec<Action> {
-    let edges = edges && problem.cost_model().walks_edges();
+    let band = edges.filter(|_| problem.cost_model().walks_edges());
     let scene = problem.scene();
     let cm = problem.cost_model();
     let mut acts = actions.to_vec();
@@ -96,7 +96,7 @@ pub fn refine(
                         best = (c, q);
                     }
                 }
-                if edges {
+                if let Some(band) = band {
                     let clear = |q: Point| {
                         scene.within_margin(q) && scene.clear_among(q, obstacles.iter().copied())
                     };
@@ -105,9 +105,7 @@ pub fn refine(
                     } else {
                         cm.travel_sum(&[p1, p3, p2, p4])
                     };
-                    let local = |q: Point| sum.at(q);
-                    if let Some((c, q)) =
-                        poses::along_edges(scene, poses::EDGE_DEPTH * scene.radius, &clear, &local)
+                    if let Some((c, q)) = band.cheapest(&clear, &sum)
                         && c < best.0 - 1e-9
                     {
                         best = (c, q);

@@ -100,6 +100,7 @@ use crate::plan::{Action, Stats};
 use crate::problem::Problem;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::search::poses::Band;
 use crate::search::{Entry, OpenList, ancestors, parks, path_to, refine, reorder};
 
 /// Expansions between two local search passes over the best plan's order.
@@ -481,6 +482,8 @@ struct Search<'p, 'i> {
     reach: Option<ReachModel>,
     /// With `reach`: the stands that reach each object's goal.
     goal_sets: Vec<Vec<Stretch>>,
+    /// The band along the table's edges, made once (the parks and Alg. 1 ask it).
+    band: Band,
 }
 
 impl<'p, 'i> Search<'p, 'i> {
@@ -522,6 +525,7 @@ impl<'p, 'i> Search<'p, 'i> {
             c: Counters::default(),
             reach,
             goal_sets,
+            band: Band::new(problem.scene()),
         }
     }
 
@@ -668,7 +672,7 @@ impl<'p, 'i> Search<'p, 'i> {
                 self.problem,
                 &actions,
                 self.cfg.improve_refine_samples,
-                self.cfg.edge_poses,
+                self.cfg.edge_poses.then_some(&self.band),
                 &mut self.refine_rng,
             );
             if let Some((refined, rc)) = self.costed(refined)
@@ -1111,6 +1115,7 @@ impl<'p, 'i> Search<'p, 'i> {
             cost,
             budget,
             &|a| self.costed(a),
+            &self.band,
             &mut rng,
         );
         self.reorder_rng = rng;
@@ -1345,7 +1350,7 @@ impl<'p, 'i> Search<'p, 'i> {
                     self.problem,
                     actions,
                     self.cfg.refine_samples,
-                    self.cfg.edge_poses,
+                    self.cfg.edge_poses.then_some(&self.band),
                     &mut rrng,
                 ))
             }
