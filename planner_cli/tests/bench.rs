@@ -436,3 +436,36 @@ fn isolated_runs_report_their_own_peak_memory() {
         assert!(e.contains("the run's process ended with"), "{e}");
     }
 }
+
+/// The warm-up before each run in its process tells the run nothing: warm or cold, every
+/// run of ORLA* and STRAP on these scenes (whose searches end before their budget, so time
+/// does not decide their plans) returns the same plan at the same cost, and the result says
+/// which config it ran under only through the config.
+#[test]
+fn a_warmed_up_run_returns_what_a_cold_one_does() {
+    let cfg = relative_config();
+    let cold = BenchConfig {
+        cold_start: true,
+        ..cfg.clone()
+    };
+    assert!(BenchConfig::from_json(r#"{"name": "x", "algorithms": [{"name": "trlb"}], "robots": ["mobile"], "instances": {"kind": "generated", "ns": [5], "density": 0.2, "seeds": [0]}, "budgets_s": [1], "seeds": [0], "cold_start": true}"#).unwrap().cold_start);
+    let runs = cfg.runs();
+    assert_eq!(runs.len(), 4);
+    for r in runs {
+        let job = |config: &BenchConfig| bench::ChildRun {
+            config: config.clone(),
+            run: r.clone(),
+        };
+        let (w, c) = (
+            bench::execute_child(&job(&cfg)),
+            bench::execute_child(&job(&cold)),
+        );
+        assert!(w.success && c.success, "{w:?} {c:?}");
+        assert_eq!(
+            (w.cost, w.actions, w.buffer_moves),
+            (c.cost, c.actions, c.buffer_moves),
+            "{}",
+            r.id
+        );
+    }
+}

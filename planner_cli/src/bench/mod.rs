@@ -44,6 +44,10 @@ pub struct BenchConfig {
     /// reaches fails its reach runs with the loader's reason.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub reach: Option<f64>,
+    /// Start every run cold: no [`warm_up`] before it in its process (as every run was made
+    /// before the warm-up existed).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub cold_start: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -190,12 +194,57 @@ pub struct ChildRun {
     pub run: RunSpec,
 }
 
-/// The child's side of [`run_isolated`]: runs `job` and returns its result with this
-/// process's peak resident memory.
+/// The child's side of [`run_isolated`]: warms the run's planner up ([`warm_up`]; not with
+/// `cold_start`), runs `job` and returns its result with this process's peak resident
+/// memory.
 pub fn execute_child(job: &ChildRun) -> RunResult {
+    if !job.config.cold_start {
+        warm_up(&job.run);
+    }
     let mut res = execute(&job.config, &job.run);
     res.peak_rss_kib = peak_rss_kib();
     res
+}
+
+/// The warm-up problem: a generated instance this small, on the default table.
+const WARM_UP_OBJECTS: usize = 5;
+const WARM_UP_SEED: u64 = 0x0057_A2B0;
+/// The warm-up's budget at most (less when the run's own budget is less).
+const WARM_UP_S: f64 = 0.02;
+
+/// Solves a small fixed problem (not the run's: `WARM_UP_OBJECTS` objects, this robot and
+/// reach, the run's planner and seed) before the timed run, its result dropped. A process
+/// of its own per run keeps each run's peak memory its own, but makes every run start cold:
+/// its first steps page in and cache the planner's code. At Fig. 6's n = 5 (runs of half a
+/// millisecond) that was half of what STRAP's first plan took (mobile, the `fig6-n5` and
+/// `fig6-n5-cold` configs, 120 runs each: 18.5 us cold, 9.9 us after the warm-up; ORLA*'s
+/// plan 530 and 509 us), a cost of a fresh process that a planner serving requests does
+/// not pay and that neither algorithm's search is. The planners keep nothing from one
+/// solve to the next, so the warm-up cannot tell the run anything about its problem (a
+/// test holds warm and cold runs to the same plans); it adds under 100 KiB to the peak.
+pub fn warm_up(r: &RunSpec) {
+    // A run whose options are refused says so itself, in its result.
+    let Ok(planner) = options(&r.algorithm, r.seed) else {
+        return;
+    };
+    let problem = instances::generate(&GenSpec {
+        objects: WARM_UP_OBJECTS,
+        density: 0.2,
+        table: Table {
+            width: 1000.0,
+            height: 1000.0,
+        },
+        robot: r.robot,
+        robot_start: None,
+        manipulation_cost: 1.0,
+        seed: WARM_UP_SEED,
+        reach: r.reach,
+        stop_cost: None,
+    });
+    if let Ok(p) = problem {
+        let budget = Budget::timeout(Duration::from_secs_f64(r.budget_s.min(WARM_UP_S)));
+        let _ = algorithms::solve_with_stands(planner.as_ref(), &p, &budget, &mut |_| {});
+    }
 }
 
 /// This process's peak resident set (`VmHWM` of `/proc/self/status`, KiB); `None` where
