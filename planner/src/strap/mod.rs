@@ -159,7 +159,7 @@ pub struct StrapConfig {
     /// with a buffer visit dropped. Off: the order search keeps the plan's actions.
     pub parks: bool,
     /// For a mobile robot, buffer poses also from the band along the table's edges
-    /// ([`crate::search::poses::along_edges`]) in the refinement of every plan (the parks
+    /// ([`crate::search::poses::Band`]) in the refinement of every plan (the parks
     /// always look there). Off: Alg. 1 draws as the paper's does.
     pub edge_poses: bool,
     /// A goal attempt's plan dearer than the best one by less than this share of the best
