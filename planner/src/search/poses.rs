@@ -219,14 +219,30 @@ impl Band {
             order.select_nth_unstable_by(first, by);
         }
         order[..first].sort_unstable_by(by);
-        let mut best: Option<(f64, Point)> = None;
-        let mut seen = 0;
-        for k in 0..order.len() {
+        let mut k = 0;
+        let ranked = std::iter::from_fn(|| {
             if k == first {
                 order[first..].sort_unstable_by(by);
             }
-            let i = order[k] as usize;
-            let ((edge, t), shallow) = (self.positions[i], costs[i]);
+            let i = *order.get(k)? as usize;
+            k += 1;
+            Some((costs[i], i))
+        });
+        self.walk(ranked, valid, cost)
+    }
+
+    /// The walk over positions in the order given (their shallow costs and indices),
+    /// cheapest first: [`Band::cheapest`]'s rule.
+    fn walk(
+        &self,
+        ranked: impl Iterator<Item = (f64, usize)>,
+        valid: &impl Fn(Point) -> bool,
+        cost: &TravelSum,
+    ) -> Option<(f64, Point)> {
+        let mut best: Option<(f64, Point)> = None;
+        let mut seen = 0;
+        for (shallow, i) in ranked {
+            let (edge, t) = self.positions[i];
             // Past the cheapest found, a position is dearer at every depth but near a corner.
             if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
                 break;
@@ -308,36 +324,20 @@ mod tests {
         use crate::RobotModel;
         use crate::cost::CostModel;
         use crate::scene::Table;
-        // The reference: each position costed alone, a stable sort, the same walk.
+        // The reference: each position costed alone and a stable sort, then the same walk.
         fn sorted(
             band: &Band,
             valid: &impl Fn(Point) -> bool,
             cost: &TravelSum,
         ) -> Option<(f64, Point)> {
-            let mut ranked: Vec<(f64, usize, f64)> = band
+            let mut ranked: Vec<(f64, usize)> = band
                 .positions
                 .iter()
-                .map(|&(edge, t)| (cost.at(band.pose(edge, t, 0)), edge, t))
+                .enumerate()
+                .map(|(i, &(edge, t))| (cost.at(band.pose(edge, t, 0)), i))
                 .collect();
             ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let (mut best, mut seen): (Option<(f64, Point)>, usize) = (None, 0);
-            for (shallow, edge, t) in ranked {
-                if seen == EDGE_POSITIONS || best.is_some_and(|b| shallow >= b.0) {
-                    break;
-                }
-                let Some(q) = (0..band.depths)
-                    .map(|j| band.pose(edge, t, j))
-                    .find(|&q| valid(q))
-                else {
-                    continue;
-                };
-                seen += 1;
-                let c = cost.at(q);
-                if best.is_none_or(|b| c < b.0) {
-                    best = Some((c, q));
-                }
-            }
-            best
+            band.walk(ranked.into_iter(), valid, cost)
         }
         let mut rng = Rng::seed_from_u64(11);
         let (mut answered, mut deep) = (0, 0);
