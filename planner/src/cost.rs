@@ -261,11 +261,32 @@ impl TravelSum {
             }
         }
     }
+
+    /// `at` at many points given by their arcs on `table` (`Table::arc`), the same bits:
+    /// one pass per anchor over all of them, each point's terms added in the anchors' order
+    /// from `-0.0`, as `at`'s sum adds them. `None` unless this is the edge walk on that
+    /// table.
+    pub fn at_arcs(&self, table: &Table, points: &[f64]) -> Option<Vec<f64>> {
+        let TravelSum::Arcs { walk, arcs } = self else {
+            return None;
+        };
+        if walk.table != *table {
+            return None;
+        }
+        let perimeter = table.perimeter();
+        let mut sums = vec![-0.0; points.len()];
+        for &a in arcs {
+            for (sum, &s) in sums.iter_mut().zip(points) {
+                *sum += arc_walk(a, s, perimeter);
+            }
+        }
+        Some(sums)
+    }
 }
 
 /// The edge walk between arcs `a` and `s`: the shorter way round a perimeter this long.
 #[inline]
-pub fn arc_walk(a: f64, s: f64, perimeter: f64) -> f64 {
+fn arc_walk(a: f64, s: f64, perimeter: f64) -> f64 {
     let d = (a - s).abs();
     d.min(perimeter - d)
 }

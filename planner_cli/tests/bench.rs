@@ -439,8 +439,7 @@ fn isolated_runs_report_their_own_peak_memory() {
 
 /// The warm-up before each run in its process tells the run nothing: warm or cold, every
 /// run of ORLA* and STRAP on these scenes (whose searches end before their budget, so time
-/// does not decide their plans) returns the same plan at the same cost, and the result says
-/// which config it ran under only through the config.
+/// does not decide their plans) returns the same plan at the same cost.
 #[test]
 fn a_warmed_up_run_returns_what_a_cold_one_does() {
     let cfg = relative_config();

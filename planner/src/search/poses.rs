@@ -17,7 +17,7 @@
 //! the top edge beside it, 12% dearer), which random draws rarely hit. Used by the parks
 //! and, with STRAP's `edge_poses`, by Alg. 1 ([`super::refine`]); it draws nothing.
 
-use crate::cost::{TravelSum, arc_walk};
+use crate::cost::TravelSum;
 use crate::geometry::Point;
 use crate::rng::Rng;
 use crate::scene::Scene;
@@ -175,23 +175,11 @@ impl Band {
     }
 
     /// Every position's shallow pose costed by `cost`, the same bits as
-    /// [`TravelSum::at`]: for the edge walk from the arcs made once, one pass per anchor
-    /// over all positions, each position's terms added in the anchors' order from `-0.0`
-    /// as `at`'s sum adds them.
+    /// [`TravelSum::at`] (for the edge walk from the arcs made once,
+    /// [`TravelSum::at_arcs`]).
     fn shallow_costs(&self, cost: &TravelSum) -> Vec<f64> {
-        match cost {
-            TravelSum::Arcs { walk, arcs } if walk.table == self.scene.table => {
-                let perimeter = walk.table.perimeter();
-                let mut sums = vec![-0.0; self.arcs.len()];
-                for &a in arcs {
-                    for (sum, &s) in sums.iter_mut().zip(&self.arcs) {
-                        *sum += arc_walk(a, s, perimeter);
-                    }
-                }
-                sums
-            }
-            _ => self.shallow.iter().map(|&q| cost.at(q)).collect(),
-        }
+        cost.at_arcs(&self.scene.table, &self.arcs)
+            .unwrap_or_else(|| self.shallow.iter().map(|&q| cost.at(q)).collect())
     }
 
     /// The cheapest `valid` pose of the band by `cost` (a pose's travel terms), without any
